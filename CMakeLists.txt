@@ -1,0 +1,69 @@
+cmake_minimum_required(VERSION 3.25)
+project(tdm LANGUAGES C CXX)
+
+# options
+option(TDM_WERROR "Treat compiler warnings as errors (on in CI)" OFF)
+option(TDM_NATIVE "Build with -march=native (Eigen needs it for AVX-512 GEMM)" ON)
+option(TDM_BUILD_TESTS "Build the test suite" ON)
+option(TDM_BUILD_BENCH "Build the benchmarks" ON)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+endif()
+
+# warnings apply to our targets only (added per target through tdm_warnings)
+add_library(tdm_warnings INTERFACE)
+target_compile_options(tdm_warnings INTERFACE -Wall -Wextra -Wpedantic)
+# GCC 12 reports a false maybe-uninitialized inside avx512fintrin.h when Eigen inlines its
+# AVX-512 kernels into our code; the warning points into a system header, not at our code.
+target_compile_options(tdm_warnings INTERFACE $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
+if(TDM_WERROR)
+  target_compile_options(tdm_warnings INTERFACE -Werror)
+endif()
+if(TDM_NATIVE)
+  add_compile_options(-march=native)
+endif()
+# Eigen runs single-threaded GEMMs; we choose what the second core does ourselves.
+add_compile_definitions(EIGEN_DONT_PARALLELIZE)
+
+# dependencies: all from Debian 12 packages
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(spdlog REQUIRED)
+find_package(Protobuf REQUIRED)
+find_package(mujoco REQUIRED)
+find_package(Threads REQUIRED)
+find_program(LCM_GEN lcm-gen REQUIRED)
+find_library(LCM_LIBRARY lcm REQUIRED)
+# libmujoco-dev 2.2.2 names /usr/include/libqhull_r without depending on libqhull-dev
+if(NOT EXISTS /usr/include/libqhull_r)
+  set_property(TARGET mujoco::mujoco PROPERTY INTERFACE_INCLUDE_DIRECTORIES /usr/include)
+endif()
+
+add_subdirectory(common)
+add_subdirectory(common/proto)
+add_subdirectory(lcmtypes)
+add_subdirectory(learner)
+add_subdirectory(actor)
+add_subdirectory(actor/mujoco)
+add_subdirectory(planner)
+add_subdirectory(learner/node)
+
+if(TDM_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  add_subdirectory(tests)
+endif()
+if(TDM_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,51 @@
+#pragma once
+// Env: the one interface the rollout loop knows. MujocoEnv (actor/mujoco), the hardware
+// bridge (later) and test envs are interchangeable behind it.
+// Not thread-safe: one rollout thread owns an Env.
+
+#include <cstdint>
+#include <string>
+
+#include <Eigen/Core>
+
+#include "common/env_spec.h"
+#include "common/rng.h"
+#include "common/status.h"
+
+namespace tdm::actor {
+
+struct StepResult {
+  Eigen::VectorXd observation;    // after the step; never contains the goal
+  double reward = 0.0;            // the task's own reward (logging only; TDM relabels)
+  bool terminated = false;        // a true terminal state: no bootstrap past it
+  bool truncated = false;         // time limit, sim instability, fault: the episode ends here
+  std::string truncation_reason;  // "time_limit", "sim_bad_qacc", "sim_bad_qvel", ...
+};
+
+class Env {
+ public:
+  virtual ~Env() = default;
+
+  // Dims, goal space, horizon and control period. Valid for the Env's lifetime.
+  virtual const common::EnvSpec& spec() const = 0;
+
+  // Starts an episode from the task's reset distribution, seeded by `seed`.
+  // Returns the first observation.
+  virtual Result<Eigen::VectorXd> Reset(uint64_t seed) = 0;
+
+  // Applies `action` (normalised, each entry in [-1, 1]; values outside are clipped) for one
+  // control period. InvalidArgument if action.size() != spec().action_dim or an entry is
+  // not finite (the state is then unchanged). The step at which the horizon is reached
+  // returns truncated with reason "time_limit".
+  virtual Result<StepResult> Step(const Eigen::VectorXd& action) = 0;
+
+  // A rollout goal from the task's goal distribution (goal-space vector). Pure given rng.
+  virtual Eigen::VectorXd SampleGoal(common::Rng& rng) const = 0;
+
+  // Goal features G(s) of an observation. Pure.
+  Eigen::VectorXd GoalOf(const Eigen::VectorXd& observation) const {
+    return common::GoalOfObservation(spec().goal, observation);
+  }
+};
+
+}  // namespace tdm::actor

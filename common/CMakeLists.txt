@@ -1,0 +1,11 @@
+add_library(tdm_common)
+target_sources(tdm_common PRIVATE
+  status.cc
+  log.cc
+  rng.cc
+  env_spec.cc
+)
+target_include_directories(tdm_common PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(tdm_common
+  PUBLIC Eigen3::Eigen spdlog::spdlog
+  PRIVATE tdm_warnings)

@@ -1,0 +1,93 @@
+#pragma once
+// Plain configuration structs, one per component. Parsed from protobuf text format in
+// common/proto (config_io.h), validated whole there, then passed by const& into the
+// components. Every field has a default and a unit. No globals.
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace tdm::common {
+
+enum class Activation { kRelu, kSoftplus };
+enum class OutputActivation { kLinear, kTanh };
+
+struct NetworkConfig {
+  std::vector<int> hidden = {300, 300};    // hidden layer widths
+  Activation activation = Activation::kRelu;  // hidden activation
+};
+
+enum class Algorithm { kTdm };  // baselines (DDPG, HER, model-based) arrive with the experiments issue
+enum class CriticStructure { kVectorized, kScalar };  // Q = -|f - g| per dim, or -sum_j |f_j - g_j|
+enum class GoalStrategy { kFuture, kBuffer, kRollout };
+enum class CriticLoss { kHuber, kMse };
+enum class TargetUpdate { kPolyak, kHard };
+
+struct ReplayConfig {
+  int64_t capacity = 200000;  // transitions kept (ring)
+};
+
+struct RelabelConfig {
+  GoalStrategy strategy = GoalStrategy::kFuture;  // for the non-rollout rows
+  double rollout_goal_fraction = 0.25;            // rows of each batch that keep the rollout goal
+  int tau_max = 15;                               // tau ~ U{0..tau_max}
+};
+
+struct OptimConfig {
+  int batch_size = 128;
+  double critic_lr = 1e-3;
+  double policy_lr = 1e-4;
+  double adam_beta1 = 0.9;
+  double adam_beta2 = 0.999;
+  double adam_eps = 1e-8;
+  double reward_scale = 1.0;    // r = -scale * w .* |G(s') - g| at tau == 0
+  double discount = 1.0;        // gamma in the TD target (1 in every TDM run)
+  CriticLoss loss = CriticLoss::kHuber;  // Huber has delta 1 (SmoothL1)
+  double huber_delta = 1.0;
+  TargetUpdate target_update = TargetUpdate::kPolyak;
+  double polyak = 0.999;           // target <- polyak * target + (1 - polyak) * online
+  int64_t hard_update_period = 1000;  // updates between hard copies (kHard)
+  double policy_pre_activation_weight = 0.0;  // penalty on pre-tanh^2 (HER); 0 for TDM
+};
+
+struct ExplorationConfig {
+  double ou_theta = 0.1;  // x += theta * (0 - x) + sigma * N(0, 1), per env step
+  double ou_sigma = 0.1;
+};
+
+struct EvalConfig {
+  int64_t every_env_steps = 1000;  // evaluate after every this many env steps (and at 0)
+  int episodes = 5;                // noise-free evaluation episodes per evaluation
+};
+
+struct TaskConfig {
+  std::string name = "point2d";  // a registered task: point2d, reacher7dof
+  int horizon = 0;               // episode length override; 0 = the task's own
+};
+
+struct RunConfig {
+  std::string name = "run";         // runs/<name>/ under output_dir
+  std::string output_dir = "runs";  // parent folder of run folders
+  int64_t env_steps = 10000;        // budget: total training env steps
+  int64_t checkpoint_every_env_steps = 5000;  // 0 = only at the end
+  double progress_every_s = 5.0;    // progress line period [s]
+  int threads = 2;                  // learner threads: 1, or 2 (policy and critic steps in parallel)
+};
+
+struct ExperimentConfig {
+  TaskConfig task;
+  Algorithm algorithm = Algorithm::kTdm;
+  CriticStructure critic_structure = CriticStructure::kVectorized;
+  NetworkConfig critic;
+  NetworkConfig policy;
+  ReplayConfig replay;
+  RelabelConfig relabel;
+  OptimConfig optim;
+  int updates_per_env_step = 25;  // I
+  ExplorationConfig exploration;
+  EvalConfig eval;
+  uint64_t seed = 0;
+  RunConfig run;
+};
+
+}  // namespace tdm::common

@@ -1,0 +1,46 @@
+#pragma once
+// EnvSpec: what the learner, actor and planner need to know about a task, with no
+// simulator types. Goals live in a goal space G(s) that selects `goal.indices` of the
+// observation (rlkit convert_obs_to_goals); every task in the paper is of this form.
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace tdm::common {
+
+struct GoalSpec {
+  std::vector<int> indices;     // observation dims a goal constrains, in goal order
+  std::vector<double> weights;  // per goal dim weight w in the TDM reward (same size)
+  // Goal dims the planner may choose freely (eq. 8); the rest are fixed by the task goal.
+  std::vector<int> free_dims;   // indices into the goal vector
+  // Goal dims on which the task metric ("final distance") is measured.
+  std::vector<int> metric_dims;  // indices into the goal vector
+
+  int dim() const { return static_cast<int>(indices.size()); }
+};
+
+struct EnvSpec {
+  std::string name;          // task name, e.g. "reacher7dof"
+  int observation_dim = 0;   // size of s (never includes the goal)
+  int action_dim = 0;        // size of a; actions are normalised to [-1, 1]
+  int horizon = 0;           // episode length in env steps (time limit)
+  double control_dt_s = 0;   // seconds of simulated time per env step
+  GoalSpec goal;
+
+  int goal_dim() const { return goal.dim(); }
+};
+
+// G(s): the goal-space features of one observation. Pure. Requires indices < s.size().
+template <typename Vector>
+Eigen::VectorXd GoalOfObservation(const GoalSpec& spec, const Vector& observation) {
+  Eigen::VectorXd g(spec.dim());
+  for (int i = 0; i < spec.dim(); ++i) g[i] = observation[spec.indices[i]];
+  return g;
+}
+
+// The task metric: Euclidean distance between `achieved` and `goal` over metric_dims.
+double MetricDistance(const GoalSpec& spec, const Eigen::VectorXd& achieved, const Eigen::VectorXd& goal);
+
+}  // namespace tdm::common

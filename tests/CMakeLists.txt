@@ -1,0 +1,27 @@
+# tdm_test(<name> SOURCES <files> LIBS <targets> [LABELS <labels>] [TIMEOUT <s>])
+# One executable per test file; gtest_discover_tests registers each TEST with its labels.
+function(tdm_test name)
+  cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
+  if(NOT ARG_LABELS)
+    set(ARG_LABELS unit)
+  endif()
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 120)
+  endif()
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main tdm_warnings)
+  gtest_discover_tests(${name}
+    PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT}
+               ENVIRONMENT "LCM_DEFAULT_URL=memq://"
+    DISCOVERY_TIMEOUT 60)
+endfunction()
+
+add_subdirectory(common)
+add_subdirectory(learner)
+add_subdirectory(actor)
+add_subdirectory(integration)
+
+add_test(NAME layering.algorithm_code_has_no_transport
+  COMMAND sh -c "! grep -rnE '#include [<\"]([^>\"]*lcmt_|lcm/|mujoco/|google/protobuf/)' common learner actor planner --include=*.h --include=*.cc --exclude-dir=node --exclude-dir=mujoco --exclude-dir=hardware --exclude-dir=proto"
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(layering.algorithm_code_has_no_transport PROPERTIES LABELS unit)

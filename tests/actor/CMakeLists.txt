@@ -1,0 +1,3 @@
+tdm_test(exploration_test SOURCES exploration_test.cc LIBS tdm_actor)
+
+add_subdirectory(mujoco)
