@@ -32,6 +32,8 @@ endif()
 if(TDM_NATIVE)
   add_compile_options(-march=native)
 endif()
+# no errno from math calls: lets sqrt and friends vectorise (we never read errno)
+add_compile_options(-fno-math-errno)
 # Eigen runs single-threaded GEMMs; we choose what the second core does ourselves.
 add_compile_definitions(EIGEN_DONT_PARALLELIZE)
 

@@ -4,6 +4,8 @@ target_sources(tdm_common PRIVATE
   log.cc
   rng.cc
   env_spec.cc
+  mlp.cc
+  adam.cc
 )
 target_include_directories(tdm_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(tdm_common

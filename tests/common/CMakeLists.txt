@@ -2,3 +2,4 @@ tdm_test(status_test SOURCES status_test.cc LIBS tdm_common)
 tdm_test(rng_test SOURCES rng_test.cc LIBS tdm_common)
 
 add_subdirectory(proto)
+tdm_test(mlp_test SOURCES mlp_test.cc LIBS tdm_common)
