@@ -1,1 +1,2 @@
-# (filled in as the code lands)
+add_executable(tdm_update_bench update_bench.cc)
+target_link_libraries(tdm_update_bench PRIVATE tdm_learner tdm_warnings)

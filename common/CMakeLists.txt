@@ -6,8 +6,9 @@ target_sources(tdm_common PRIVATE
   env_spec.cc
   mlp.cc
   adam.cc
+  worker_thread.cc
 )
 target_include_directories(tdm_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(tdm_common
-  PUBLIC Eigen3::Eigen spdlog::spdlog
+  PUBLIC Eigen3::Eigen spdlog::spdlog Threads::Threads
   PRIVATE tdm_warnings)

@@ -1,1 +1,9 @@
-# (filled in as the code lands)
+add_library(tdm_learner)
+target_sources(tdm_learner PRIVATE
+  replay_buffer.cc
+  relabel.cc
+  tdm_targets.cc
+  tdm_learner.cc
+)
+target_include_directories(tdm_learner PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(tdm_learner PUBLIC tdm_common PRIVATE tdm_warnings)

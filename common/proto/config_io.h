@@ -60,7 +60,9 @@ Status Validate(const ExperimentConfig& config, const std::vector<std::string>& 
 // The full resolved config as text format, every field spelled out (including defaults and
 // empty lists as `hidden: []`), with a header comment. ParseConfigText(ToText(c), {}, ...)
 // yields a config equal to `c` (doubles are printed with round-trip precision). Write this
-// to the run folder so the config actually used is never hidden.
+// to the run folder so the config actually used is never hidden. Any config may be printed,
+// valid or not, except that every enum field must hold one of its declared enumerators (a
+// cast-in value is a programmer error: TDM_CHECK aborts).
 std::string ToText(const ExperimentConfig& config);
 
 // Field-by-field equality (doubles compared exactly); for round-trip checks and tests.

@@ -1,0 +1,115 @@
+// One TDM learner update at the paper's reacher shapes (obs 17, action 7, goal 17,
+// 2 x 300 nets, batch 128 by default), reported as updates/s and effective GFLOP/s for
+// 1 and 2 threads. Batches are pre-sampled random data (no replay cost), as in the
+// PyTorch peer (../shared/peers/torch_tdm_update.py) so the two time the same work.
+//
+//   tdm_update_bench [--batch 128] [--seconds 3] [--repeats 5] [--threads 1,2]
+// Prints one line per thread count: median updates/s over repeats, and GFLOP/s.
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "common/config.h"
+#include "common/env_spec.h"
+#include "common/rng.h"
+#include "learner/tdm_learner.h"
+
+namespace {
+
+using tdm::common::EnvSpec;
+
+EnvSpec ReacherShapes() {
+  EnvSpec spec;
+  spec.name = "reacher7dof-shapes";
+  spec.observation_dim = 17;
+  spec.action_dim = 7;
+  spec.horizon = 100;
+  for (int i = 0; i < 17; ++i) {
+    spec.goal.indices.push_back(i);
+    spec.goal.weights.push_back(1.0);
+  }
+  return spec;
+}
+
+tdm::learner::Batch RandomBatch(const EnvSpec& spec, int b, tdm::common::Rng& rng) {
+  tdm::learner::Batch batch;
+  batch.Resize(spec.observation_dim, spec.action_dim, spec.goal_dim(), b);
+  auto fill = [&](Eigen::MatrixXf& m) {
+    for (Eigen::Index i = 0; i < m.size(); ++i) m.data()[i] = static_cast<float>(rng.Uniform(-1, 1));
+  };
+  fill(batch.observation);
+  fill(batch.action);
+  fill(batch.next_observation);
+  fill(batch.goal);
+  fill(batch.next_achieved_goal);
+  for (int i = 0; i < b; ++i) {
+    batch.tau[i] = static_cast<float>(rng.UniformInt(0, 15));
+    batch.terminated[i] = 0.0f;
+  }
+  return batch;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int batch_size = 128;
+  double seconds = 3.0;
+  int repeats = 5;
+  std::vector<int> threads = {1, 2};
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string flag = argv[i];
+    if (flag == "--batch") batch_size = std::atoi(argv[i + 1]);
+    else if (flag == "--seconds") seconds = std::atof(argv[i + 1]);
+    else if (flag == "--repeats") repeats = std::atoi(argv[i + 1]);
+    else if (flag == "--threads") {
+      threads.clear();
+      for (const char* p = argv[i + 1]; *p;) {
+        threads.push_back(std::atoi(p));
+        while (*p && *p != ',') ++p;
+        if (*p == ',') ++p;
+      }
+    } else {
+      std::fprintf(stderr, "unknown flag %s\n", flag.c_str());
+      return 2;
+    }
+  }
+  const EnvSpec spec = ReacherShapes();
+  for (int t : threads) {
+    tdm::common::ExperimentConfig config;
+    config.optim.batch_size = batch_size;
+    config.run.threads = t;
+    tdm::common::Rng rng(1);
+    auto learner = tdm::learner::TdmLearner::Create(spec, config, rng);
+    if (!learner.ok()) {
+      std::fprintf(stderr, "%s\n", learner.status().ToString().c_str());
+      return 1;
+    }
+    std::vector<tdm::learner::Batch> pool;
+    for (int i = 0; i < 16; ++i) pool.push_back(RandomBatch(spec, batch_size, rng));
+    // warm up
+    for (int i = 0; i < 50; ++i) (*learner)->Update(pool[i % pool.size()]);
+    std::vector<double> rates;
+    for (int r = 0; r < repeats; ++r) {
+      const auto start = std::chrono::steady_clock::now();
+      int64_t n = 0;
+      double elapsed = 0;
+      while (elapsed < seconds) {
+        for (int k = 0; k < 20; ++k, ++n) (*learner)->Update(pool[n % pool.size()]);
+        elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      }
+      rates.push_back(static_cast<double>(n) / elapsed);
+    }
+    std::sort(rates.begin(), rates.end());
+    const double median = rates[rates.size() / 2];
+    const double gflop = (*learner)->FlopsPerUpdate(batch_size) / 1e9;
+    std::printf("tdm threads=%d batch=%d updates/s median=%.1f min=%.1f max=%.1f  GFLOP/update=%.3f  GFLOP/s=%.1f\n", t,
+                batch_size, median, rates.front(), rates.back(), gflop, median * gflop);
+    std::fflush(stdout);
+  }
+  return 0;
+}

@@ -1,0 +1,39 @@
+#pragma once
+// Goal and horizon relabelling (paper appendix A.1; REFERENCE.md §1.2). Pure functions
+// over a ReplayBuffer and an injected Rng.
+
+#include <cstdint>
+#include <vector>
+
+#include "common/config.h"
+#include "common/rng.h"
+#include "common/status.h"
+#include "learner/batch.h"
+#include "learner/replay_buffer.h"
+
+namespace tdm::learner {
+
+// Index k of the goal observation s_k for transition t (s_t -> s_{t+1}) of an episode
+// with `length` transitions: uniform in [t+1, length], so s_{t+1} can be picked and no
+// past or present state ever is. Requires 0 <= t < length.
+int SampleFutureGoalIndex(int t, int length, common::Rng& rng);
+
+// tau ~ U{0, ..., tau_max}, independent of the goal. Requires tau_max >= 0.
+int SampleTau(int tau_max, common::Rng& rng);
+
+// Where a row's goal came from (for tests and stats).
+struct GoalProvenance {
+  int64_t transition = 0;   // global index of the sampled transition
+  int64_t goal_source = -1; // global index whose G(s') is the goal; -1 = the rollout goal
+};
+
+// Fills `batch` with `batch_size` samples, transitions uniform over the stored ones.
+// The first round(rollout_goal_fraction * batch_size) rows keep their rollout goal; the
+// others take a goal by `config.strategy`: kFuture = G(s_k) with k from
+// SampleFutureGoalIndex in the same episode, kBuffer = G(s') of a uniformly drawn stored
+// transition, kRollout = the rollout goal. FailedPrecondition if the buffer is empty.
+// `provenance`, when not null, receives one entry per row.
+Status SampleBatch(const ReplayBuffer& replay, const common::RelabelConfig& config, int batch_size, common::Rng& rng,
+                   Batch* batch, std::vector<GoalProvenance>* provenance = nullptr);
+
+}  // namespace tdm::learner

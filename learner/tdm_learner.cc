@@ -1,0 +1,252 @@
+#include "learner/tdm_learner.h"
+
+#include <cmath>
+#include <thread>
+
+#include <fmt/format.h>
+
+#include "common/check.h"
+#include "learner/tdm_targets.h"
+
+namespace tdm::learner {
+
+using common::CriticStructure;
+using common::MatrixXf;
+using common::Mlp;
+using common::MlpShape;
+using common::OutputActivation;
+using common::OutputGradient;
+
+int PolicyInputDim(const common::EnvSpec& spec) { return spec.observation_dim + spec.goal_dim() + 1; }
+int CriticInputDim(const common::EnvSpec& spec) {
+  return spec.observation_dim + spec.action_dim + spec.goal_dim() + 1;
+}
+
+void FillPolicyInput(const MatrixXf& obs, const MatrixXf& goal, const Eigen::VectorXf& tau, float tau_offset,
+                     MatrixXf* input) {
+  const Eigen::Index o = obs.rows(), g = goal.rows();
+  input->resize(o + g + 1, obs.cols());
+  input->topRows(o) = obs;
+  input->middleRows(o, g) = goal;
+  input->row(o + g) = (tau.array() + tau_offset).matrix().transpose();
+}
+
+void FillCriticInput(const MatrixXf& obs, const MatrixXf& action, const MatrixXf& goal, const Eigen::VectorXf& tau,
+                     float tau_offset, MatrixXf* input) {
+  const Eigen::Index o = obs.rows(), a = action.rows(), g = goal.rows();
+  input->resize(o + a + g + 1, obs.cols());
+  input->topRows(o) = obs;
+  input->middleRows(o, a) = action;
+  input->middleRows(o + a, g) = goal;
+  input->row(o + a + g) = (tau.array() + tau_offset).matrix().transpose();
+}
+
+namespace {
+
+MlpShape PolicyShape(const common::EnvSpec& spec, const common::NetworkConfig& net) {
+  return MlpShape{PolicyInputDim(spec), net.hidden, spec.action_dim, net.activation, OutputActivation::kTanh};
+}
+MlpShape CriticShape(const common::EnvSpec& spec, const common::NetworkConfig& net) {
+  return MlpShape{CriticInputDim(spec), net.hidden, spec.goal_dim(), net.activation, OutputActivation::kLinear};
+}
+common::AdamConfig AdamFor(const common::OptimConfig& optim, double lr) {
+  return common::AdamConfig{lr, optim.adam_beta1, optim.adam_beta2, optim.adam_eps};
+}
+bool WidthsOk(const std::vector<int>& hidden) {
+  for (int w : hidden) {
+    if (w <= 0) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+TdmLearner::TdmLearner(const common::EnvSpec& spec, const common::ExperimentConfig& config)
+    : spec_(spec),
+      config_(config),
+      policy_(PolicyShape(spec, config.policy)),
+      critic_(CriticShape(spec, config.critic)),
+      target_policy_(policy_),
+      target_critic_(critic_),
+      policy_adam_(policy_.num_params(), AdamFor(config.optim, config.optim.policy_lr)),
+      critic_adam_(critic_.num_params(), AdamFor(config.optim, config.optim.critic_lr)) {
+  goal_weights_.resize(spec.goal_dim());
+  for (int i = 0; i < spec.goal_dim(); ++i) goal_weights_[i] = static_cast<float>(spec.goal.weights[i]);
+}
+
+Result<std::unique_ptr<TdmLearner>> TdmLearner::Create(const common::EnvSpec& spec,
+                                                       const common::ExperimentConfig& config,
+                                                       common::Rng& init_rng) {
+  std::string problems;
+  if (spec.observation_dim <= 0 || spec.action_dim <= 0 || spec.goal_dim() <= 0) {
+    problems += fmt::format(" spec dims obs={} action={} goal={} (expected > 0);", spec.observation_dim,
+                            spec.action_dim, spec.goal_dim());
+  }
+  if (static_cast<int>(spec.goal.weights.size()) != spec.goal_dim()) {
+    problems += fmt::format(" goal.weights has {} entries (expected {});", spec.goal.weights.size(), spec.goal_dim());
+  }
+  if (config.optim.batch_size <= 0) problems += fmt::format(" optim.batch_size {} (expected > 0);", config.optim.batch_size);
+  if (!WidthsOk(config.policy.hidden) || !WidthsOk(config.critic.hidden)) problems += " hidden widths (expected > 0);";
+  if (config.run.threads != 1 && config.run.threads != 2) {
+    problems += fmt::format(" run.threads {} (expected 1 or 2);", config.run.threads);
+  }
+  if (!problems.empty()) return InvalidArgumentError("TdmLearner::Create:" + problems);
+
+  std::unique_ptr<TdmLearner> learner(new TdmLearner(spec, config));
+  learner->policy_.InitRlkit(init_rng);
+  learner->critic_.InitRlkit(init_rng);
+  learner->target_policy_ = learner->policy_;
+  learner->target_critic_ = learner->critic_;
+  if (config.run.threads == 2) learner->worker_ = std::make_unique<common::WorkerThread>();
+  return learner;
+}
+
+TdmLearner::~TdmLearner() = default;
+
+UpdateStats TdmLearner::Update(const Batch& batch) {
+  TDM_CHECK(batch.observation.rows() == spec_.observation_dim && batch.action.rows() == spec_.action_dim &&
+                batch.goal.rows() == spec_.goal_dim(),
+            "TdmLearner::Update: batch dims {}/{}/{} do not match the spec {}/{}/{}", batch.observation.rows(),
+            batch.action.rows(), batch.goal.rows(), spec_.observation_dim, spec_.action_dim, spec_.goal_dim());
+  UpdateStats stats;
+  critic_reads_done_.store(false, std::memory_order_relaxed);
+  if (worker_) {
+    // the critic step on the second core; its Adam waits for the policy step's critic reads
+    worker_->Run([&] {
+      CriticGradients(batch, &stats);
+      while (!critic_reads_done_.load(std::memory_order_acquire)) std::this_thread::yield();
+      CriticApply(&stats);
+    });
+    PolicyStep(batch, &stats);
+    worker_->Wait();
+  } else {
+    PolicyStep(batch, &stats);
+    CriticGradients(batch, &stats);
+    CriticApply(&stats);
+  }
+  UpdateTargets();
+  ++counters_.updates;
+  if (stats.policy_skipped) ++counters_.policy_nonfinite;
+  if (stats.critic_skipped) ++counters_.critic_nonfinite;
+  return stats;
+}
+
+void TdmLearner::PolicyStep(const Batch& batch, UpdateStats* stats) {
+  const int b = batch.size();
+  const CriticStructure structure = config_.critic_structure;
+  // a_pi = pi(s, g, tau); f = critic(s, a_pi, g, tau)
+  FillPolicyInput(batch.observation, batch.goal, batch.tau, 0.0f, &policy_in_);
+  common::Forward(policy_, policy_in_, &ws_policy_);
+  const MatrixXf& a_pi = ws_policy_.output();
+  FillCriticInput(batch.observation, a_pi, batch.goal, batch.tau, 0.0f, &critic_in_pi_);
+  common::Forward(critic_, critic_in_pi_, &ws_critic_pi_);
+  const MatrixXf& f = ws_critic_pi_.output();
+
+  // loss = -mean(Q); with Q = -|f - g| (summed over dims for scalar) dL/df = sign(f - g) / N
+  TdmQ(f, batch.goal, structure, &q_pi_);
+  const float n = static_cast<float>(q_pi_.size());
+  double loss = -static_cast<double>(q_pi_.mean());
+  dloss_df_pi_ = (f - batch.goal).array().sign() / n;
+
+  // dL/da through the critic; the critic is not read after this point
+  common::Backward(critic_, critic_in_pi_, &ws_critic_pi_, dloss_df_pi_, OutputGradient::kPostActivation, nullptr,
+                   &dloss_da_, spec_.observation_dim, spec_.action_dim);
+  critic_reads_done_.store(true, std::memory_order_release);
+
+  // through tanh, plus the optional pre-activation penalty w * mean_b sum_j z^2
+  dloss_dpre_ = dloss_da_.array() * (1.0f - a_pi.array().square());
+  const double w = config_.optim.policy_pre_activation_weight;
+  if (w > 0) {
+    const MatrixXf& z = ws_policy_.pre_output();
+    loss += w * static_cast<double>(z.squaredNorm()) / b;
+    dloss_dpre_ += (2.0f * static_cast<float>(w) / static_cast<float>(b)) * z;
+  }
+  common::Backward(policy_, policy_in_, &ws_policy_, dloss_dpre_, OutputGradient::kPreActivation, &policy_grad_);
+
+  stats->policy_loss = loss;
+  if (!std::isfinite(loss) || !policy_grad_.allFinite()) {
+    stats->policy_skipped = true;
+    return;
+  }
+  policy_adam_.Step(&policy_.params(), policy_grad_);
+}
+
+void TdmLearner::CriticGradients(const Batch& batch, UpdateStats* stats) {
+  const CriticStructure structure = config_.critic_structure;
+  // target: y = r + (1 - done) * gamma * Q'(s', pi'(s', g, tau - 1), g, tau - 1)
+  FillPolicyInput(batch.next_observation, batch.goal, batch.tau, -1.0f, &next_policy_in_);
+  common::Forward(target_policy_, next_policy_in_, &ws_target_policy_);
+  FillCriticInput(batch.next_observation, ws_target_policy_.output(), batch.goal, batch.tau, -1.0f, &next_critic_in_);
+  common::Forward(target_critic_, next_critic_in_, &ws_target_critic_);
+  TdmQ(ws_target_critic_.output(), batch.goal, structure, &next_q_);
+  ComputeTdmLabels(batch, goal_weights_, static_cast<float>(config_.optim.reward_scale), structure, &reward_, &done_);
+  TdTargets(reward_, done_, next_q_, static_cast<float>(config_.optim.discount), &target_);
+
+  // prediction Q(s, a, g, tau) and the regression loss
+  FillCriticInput(batch.observation, batch.action, batch.goal, batch.tau, 0.0f, &critic_in_);
+  common::Forward(critic_, critic_in_, &ws_critic_);
+  const MatrixXf& f = ws_critic_.output();
+  TdmQ(f, batch.goal, structure, &q_);
+  const float n = static_cast<float>(q_.size());
+  const Eigen::ArrayXXf diff = (q_ - target_).array();
+  double loss;
+  Eigen::ArrayXXf dloss_dq;
+  if (config_.optim.loss == common::CriticLoss::kHuber) {
+    const float delta = static_cast<float>(config_.optim.huber_delta);
+    const Eigen::ArrayXXf a = diff.abs();
+    loss = (a <= delta).select(0.5f * diff.square(), delta * (a - 0.5f * delta)).cast<double>().sum() / n;
+    dloss_dq = diff.max(-delta).min(delta) / n;
+  } else {
+    loss = diff.square().cast<double>().sum() / n;
+    dloss_dq = 2.0f * diff / n;
+  }
+  // dQ/df = -sign(f - g); the scalar Q's gradient is shared by every goal dim
+  const Eigen::ArrayXXf sign = (f - batch.goal).array().sign();
+  if (structure == CriticStructure::kVectorized) {
+    dloss_df_ = -(dloss_dq * sign).matrix();
+  } else {
+    dloss_df_ = -(sign.rowwise() * dloss_dq.row(0)).matrix();
+  }
+  common::Backward(critic_, critic_in_, &ws_critic_, dloss_df_, OutputGradient::kPostActivation, &critic_grad_);
+
+  stats->critic_loss = loss;
+  stats->q_mean = q_.mean();
+  stats->target_mean = target_.mean();
+  critic_grad_ok_ = std::isfinite(loss) && critic_grad_.allFinite();
+}
+
+void TdmLearner::CriticApply(UpdateStats* stats) {
+  if (!critic_grad_ok_) {
+    stats->critic_skipped = true;
+    return;
+  }
+  critic_adam_.Step(&critic_.params(), critic_grad_);
+}
+
+void TdmLearner::UpdateTargets() {
+  if (config_.optim.target_update == common::TargetUpdate::kPolyak) {
+    const float polyak = static_cast<float>(config_.optim.polyak);
+    common::PolyakAverage(policy_.params(), polyak, &target_policy_.params());
+    common::PolyakAverage(critic_.params(), polyak, &target_critic_.params());
+  } else if ((counters_.updates + 1) % config_.optim.hard_update_period == 0) {
+    target_policy_.params() = policy_.params();
+    target_critic_.params() = critic_.params();
+  }
+}
+
+double TdmLearner::FlopsPerUpdate(int batch) const {
+  const MlpShape& p = policy_.shape();
+  const MlpShape& c = critic_.shape();
+  const double pf = static_cast<double>(p.ForwardMacsPerSample());
+  const double cf = static_cast<double>(c.ForwardMacsPerSample());
+  const double p0 = static_cast<double>(p.in_dim(0)) * p.out_dim(0);
+  const double c0 = static_cast<double>(c.in_dim(0)) * c.out_dim(0);
+  const double c0_action = static_cast<double>(spec_.action_dim) * c.out_dim(0);
+  // policy step: fwd pi, fwd Q, Q backward to the action rows, pi backward with weights
+  const double policy_step = pf + cf + (cf - c0 + c0_action) + (pf + pf - p0);
+  // critic step: fwd pi', fwd Q', fwd Q, Q backward with weights (no input gradient)
+  const double critic_step = pf + cf + cf + (cf + cf - c0);
+  return 2.0 * batch * (policy_step + critic_step);
+}
+
+}  // namespace tdm::learner

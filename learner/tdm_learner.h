@@ -1,0 +1,115 @@
+#pragma once
+// TdmLearner: the TDM networks, their optimisers and target copies, and the DDPG-style
+// update of REFERENCE.md §1.3 (the reference implementation's order):
+//   1. policy step: a_pi = pi(s, g, tau); loss = -mean Q(s, a_pi, g, tau) (over batch and
+//      goal dims) + w * mean sum pre_tanh^2; Adam on the policy;
+//   2. critic step: y = r + (1 - done) * gamma * Q'(s', pi'(s', g, tau-1), g, tau-1);
+//      Huber (or MSE) of Q(s, a, g, tau) - y, mean over every element; Adam on the critic;
+//   3. target update: polyak every update, or a hard copy every N updates.
+// Both steps read the parameters as they were before the update, so they are independent:
+// with threads = 2 the critic step runs on a second core while the policy step runs on
+// the calling thread; the only ordering is that the critic's Adam step waits until the
+// policy step has finished reading the critic. Results are bit-identical to threads = 1.
+//
+// A step whose loss or gradient is not finite is skipped (that network's parameters and
+// moments stay unchanged) and counted.
+// Not thread-safe: one owner thread calls Update(); it owns its worker thread.
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+
+#include <Eigen/Core>
+
+#include "common/adam.h"
+#include "common/config.h"
+#include "common/env_spec.h"
+#include "common/mlp.h"
+#include "common/rng.h"
+#include "common/status.h"
+#include "common/worker_thread.h"
+#include "learner/batch.h"
+
+namespace tdm::learner {
+
+struct UpdateStats {
+  double critic_loss = 0;   // Huber/MSE of Q - y
+  double policy_loss = 0;   // -mean Q(s, pi(s, g, tau), g, tau) (+ penalty)
+  double q_mean = 0;        // mean Q(s, a, g, tau) over the batch
+  double target_mean = 0;   // mean y
+  bool critic_skipped = false;  // non-finite loss or gradient: no critic step
+  bool policy_skipped = false;  // non-finite loss or gradient: no policy step
+};
+
+struct LearnerCounters {
+  int64_t updates = 0;
+  int64_t critic_nonfinite = 0;
+  int64_t policy_nonfinite = 0;
+};
+
+// Network input layouts (rows of the column-per-sample matrices).
+int PolicyInputDim(const common::EnvSpec& spec);  // [s; g; tau]
+int CriticInputDim(const common::EnvSpec& spec);  // [s; a; g; tau]
+void FillPolicyInput(const Eigen::MatrixXf& obs, const Eigen::MatrixXf& goal, const Eigen::VectorXf& tau,
+                     float tau_offset, Eigen::MatrixXf* input);
+void FillCriticInput(const Eigen::MatrixXf& obs, const Eigen::MatrixXf& action, const Eigen::MatrixXf& goal,
+                     const Eigen::VectorXf& tau, float tau_offset, Eigen::MatrixXf* input);
+
+class TdmLearner {
+ public:
+  // Builds and initialises the networks (rlkit initialisation drawn from `init_rng`).
+  // InvalidArgument if the config does not fit the spec (batch or widths not positive,
+  // threads not 1 or 2, goal weights of the wrong size).
+  static Result<std::unique_ptr<TdmLearner>> Create(const common::EnvSpec& spec,
+                                                    const common::ExperimentConfig& config, common::Rng& init_rng);
+  ~TdmLearner();
+  TdmLearner(const TdmLearner&) = delete;
+  TdmLearner& operator=(const TdmLearner&) = delete;
+
+  // One update on `batch` (dims must match the spec; checked). Never throws.
+  UpdateStats Update(const Batch& batch);
+
+  const common::Mlp& policy() const { return policy_; }
+  const common::Mlp& critic() const { return critic_; }
+  const common::Mlp& target_policy() const { return target_policy_; }
+  const common::Mlp& target_critic() const { return target_critic_; }
+  common::Mlp& mutable_policy() { return policy_; }
+  common::Mlp& mutable_critic() { return critic_; }
+  common::Mlp& mutable_target_policy() { return target_policy_; }
+  common::Mlp& mutable_target_critic() { return target_critic_; }
+  common::Adam& policy_optimizer() { return policy_adam_; }
+  common::Adam& critic_optimizer() { return critic_adam_; }
+  const LearnerCounters& counters() const { return counters_; }
+  void set_counters(const LearnerCounters& counters) { counters_ = counters; }
+  const common::EnvSpec& spec() const { return spec_; }
+  // Training FLOPs of one update at batch size B (GEMMs only), for reporting.
+  double FlopsPerUpdate(int batch) const;
+
+ private:
+  TdmLearner(const common::EnvSpec& spec, const common::ExperimentConfig& config);
+  void PolicyStep(const Batch& batch, UpdateStats* stats);
+  void CriticGradients(const Batch& batch, UpdateStats* stats);
+  void CriticApply(UpdateStats* stats);
+  void UpdateTargets();
+
+  common::EnvSpec spec_;
+  common::ExperimentConfig config_;
+  Eigen::VectorXf goal_weights_;
+  common::Mlp policy_, critic_, target_policy_, target_critic_;
+  common::Adam policy_adam_, critic_adam_;
+  LearnerCounters counters_;
+  std::unique_ptr<common::WorkerThread> worker_;  // only with threads == 2
+  std::atomic<bool> critic_reads_done_{false};
+
+  // policy-step scratch (calling thread)
+  Eigen::MatrixXf policy_in_, critic_in_pi_, dloss_df_pi_, dloss_da_, dloss_dpre_, q_pi_;
+  Eigen::VectorXf policy_grad_;
+  common::MlpWorkspace ws_policy_, ws_critic_pi_;
+  // critic-step scratch (worker thread when threads == 2)
+  Eigen::MatrixXf next_policy_in_, next_critic_in_, critic_in_, next_q_, reward_, target_, q_, dloss_df_;
+  Eigen::VectorXf done_, critic_grad_;
+  bool critic_grad_ok_ = false;
+  common::MlpWorkspace ws_target_policy_, ws_target_critic_, ws_critic_;
+};
+
+}  // namespace tdm::learner

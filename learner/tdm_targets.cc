@@ -1,0 +1,52 @@
+#include "learner/tdm_targets.h"
+
+namespace tdm::learner {
+
+using common::CriticStructure;
+
+TdmLabel ComputeTdmLabel(const Eigen::VectorXd& next_achieved_goal, const Eigen::VectorXd& goal, int tau,
+                         bool terminated, const Eigen::VectorXd& weights, double reward_scale,
+                         CriticStructure structure) {
+  TdmLabel label;
+  label.done = tau == 0 || terminated;
+  Eigen::VectorXd per_dim = Eigen::VectorXd::Zero(goal.size());
+  if (label.done) per_dim = -reward_scale * weights.cwiseProduct((next_achieved_goal - goal).cwiseAbs());
+  if (structure == CriticStructure::kVectorized) {
+    label.reward = per_dim;
+  } else {
+    label.reward = Eigen::VectorXd::Constant(1, per_dim.sum());
+  }
+  return label;
+}
+
+void ComputeTdmLabels(const Batch& batch, const Eigen::VectorXf& weights, float reward_scale,
+                      CriticStructure structure, Eigen::MatrixXf* reward, Eigen::VectorXf* done) {
+  const int b = batch.size();
+  *done = ((batch.tau.array() == 0.0f) || (batch.terminated.array() != 0.0f)).cast<float>();
+  const int rows = structure == CriticStructure::kVectorized ? static_cast<int>(weights.size()) : 1;
+  reward->resize(rows, b);
+  for (int c = 0; c < b; ++c) {
+    const float scale = -reward_scale * (*done)[c];
+    if (structure == CriticStructure::kVectorized) {
+      reward->col(c) = scale * weights.cwiseProduct((batch.next_achieved_goal.col(c) - batch.goal.col(c)).cwiseAbs());
+    } else {
+      (*reward)(0, c) = scale * weights.dot((batch.next_achieved_goal.col(c) - batch.goal.col(c)).cwiseAbs());
+    }
+  }
+}
+
+void TdTargets(const Eigen::MatrixXf& reward, const Eigen::VectorXf& done, const Eigen::MatrixXf& next_q, float gamma,
+               Eigen::MatrixXf* y) {
+  const Eigen::RowVectorXf keep = (gamma * (1.0f - done.array())).matrix().transpose();
+  *y = reward + (next_q.array().rowwise() * keep.array()).matrix();
+}
+
+void TdmQ(const Eigen::MatrixXf& f, const Eigen::MatrixXf& goal, CriticStructure structure, Eigen::MatrixXf* q) {
+  if (structure == CriticStructure::kVectorized) {
+    *q = -(f - goal).cwiseAbs();
+  } else {
+    *q = -(f - goal).cwiseAbs().colwise().sum();
+  }
+}
+
+}  // namespace tdm::learner

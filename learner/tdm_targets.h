@@ -1,0 +1,39 @@
+#pragma once
+// TDM labels and TD targets (paper eq. 4-6 and appendix A.4; REFERENCE.md §1.2-1.3).
+//
+// For a relabelled sample (s, a, s', g, tau): done = (tau == 0) || terminated;
+// reward = done ? -scale * w .* |G(s') - g| : 0, per goal dim (vectorized) or summed
+// (scalar); target y = reward + (1 - done) * gamma * Q'(s', pi'(s', g, tau - 1), g, tau - 1).
+// The critic is Q = -|f(s, a, g, tau) - g| per dim (vectorized) or -sum_j |f_j - g_j|.
+
+#include <Eigen/Core>
+
+#include "common/config.h"
+#include "learner/batch.h"
+
+namespace tdm::learner {
+
+struct TdmLabel {
+  Eigen::VectorXd reward;  // goal_dim entries (vectorized) or 1 (scalar)
+  bool done = false;       // no bootstrap past this sample
+};
+
+// The label of one sample; the reference formula the batched code is tested against.
+TdmLabel ComputeTdmLabel(const Eigen::VectorXd& next_achieved_goal, const Eigen::VectorXd& goal, int tau,
+                         bool terminated, const Eigen::VectorXd& weights, double reward_scale,
+                         common::CriticStructure structure);
+
+// Batched labels: `reward` (goal_dim x B, or 1 x B scalar) and `done` (B, 0 or 1).
+void ComputeTdmLabels(const Batch& batch, const Eigen::VectorXf& weights, float reward_scale,
+                      common::CriticStructure structure, Eigen::MatrixXf* reward, Eigen::VectorXf* done);
+
+// y = reward + (1 - done) * gamma * next_q, `done` broadcast over the rows.
+void TdTargets(const Eigen::MatrixXf& reward, const Eigen::VectorXf& done, const Eigen::MatrixXf& next_q, float gamma,
+               Eigen::MatrixXf* y);
+
+// Q from the critic's goal-space prediction f (goal_dim x B): -|f - g| (goal_dim x B) or
+// -sum_j |f_j - g_j| (1 x B).
+void TdmQ(const Eigen::MatrixXf& f, const Eigen::MatrixXf& goal, common::CriticStructure structure,
+          Eigen::MatrixXf* q);
+
+}  // namespace tdm::learner

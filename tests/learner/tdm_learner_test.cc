@@ -1,0 +1,192 @@
+#include "learner/tdm_learner.h"
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "learner/relabel.h"
+#include "test_util.h"
+
+namespace tdm::learner {
+namespace {
+
+common::EnvSpec TinySpec() {
+  common::EnvSpec spec;
+  spec.name = "tiny";
+  spec.observation_dim = 1;
+  spec.action_dim = 1;
+  spec.goal.indices = {0};
+  spec.goal.weights = {1.0};
+  spec.goal.metric_dims = {0};
+  return spec;
+}
+
+// Linear policy a = tanh(wp . [s, g, tau] + bp) and linear critic f = wc . [s, a, g, tau] + bc,
+// so one update can be followed by hand.
+class HandSizedUpdate : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    config_.policy.hidden = {};
+    config_.critic.hidden = {};
+    config_.optim.batch_size = 2;
+    config_.optim.policy_lr = 0.01;
+    config_.optim.critic_lr = 0.1;
+    config_.optim.polyak = 0.9;
+    config_.optim.reward_scale = 1.0;
+    config_.run.threads = 1;
+    common::Rng rng(0);
+    auto created = TdmLearner::Create(TinySpec(), config_, rng);
+    ASSERT_TRUE(created.ok()) << created.status().ToString();
+    learner_ = std::move(created).value();
+    learner_->mutable_policy().weight(0) << 0.1f, 0.2f, 0.0f;
+    learner_->mutable_policy().bias(0) << 0.0f;
+    learner_->mutable_critic().weight(0) << 0.5f, 1.0f, 0.3f, 0.1f;
+    learner_->mutable_critic().bias(0) << 0.0f;
+    learner_->mutable_target_policy() = learner_->policy();
+    learner_->mutable_target_critic() = learner_->critic();
+
+    batch_.Resize(1, 1, 1, 2);
+    batch_.observation << 0.5f, -0.5f;
+    batch_.action << 0.2f, -0.4f;
+    batch_.next_observation << 0.7f, -0.3f;
+    batch_.next_achieved_goal << 0.7f, -0.3f;
+    batch_.goal << 1.0f, 0.2f;
+    batch_.tau << 0.0f, 2.0f;
+    batch_.terminated << 0.0f, 0.0f;
+  }
+  common::ExperimentConfig config_;
+  std::unique_ptr<TdmLearner> learner_;
+  Batch batch_;
+};
+
+// Adam's first step: p - lr * g / (|g| + eps).
+double FirstAdamStep(double p, double g, double lr) { return p - lr * g / (std::abs(g) + 1e-8); }
+
+TEST_F(HandSizedUpdate, CriticStepMatchesHandComputedNumbers) {
+  UpdateStats stats = learner_->Update(batch_);
+  // targets: sample 0 has tau = 0 -> y0 = -|0.7 - 1.0| = -0.3.
+  // sample 1 bootstraps at tau - 1 = 1: a' = tanh(0.1*-0.3 + 0.2*0.2) = tanh(0.01),
+  // f' = 0.5*-0.3 + a' + 0.3*0.2 + 0.1*1 = 0.01 + tanh(0.01); y1 = -|f' - 0.2|.
+  const double y1 = -std::abs(0.01 + std::tanh(0.01) - 0.2);
+  EXPECT_NEAR(stats.target_mean, (-0.3 + y1) / 2, 1e-6);
+  // predictions: f0 = 0.25 + 0.2 + 0.3 = 0.75 -> Q0 = -0.25; f1 = -0.25 - 0.4 + 0.06 + 0.2 = -0.39 -> Q1 = -0.59
+  EXPECT_NEAR(stats.q_mean, -0.42, 1e-6);
+  // Huber(delta 1) of d = (0.05, -0.59 - y1), mean over 2
+  const double d0 = 0.05, d1 = -0.59 - y1;
+  EXPECT_NEAR(stats.critic_loss, (0.5 * d0 * d0 + 0.5 * d1 * d1) / 2, 1e-6);
+  // dL/df = (d / 2) * (-sign(f - g)) = d / 2 (both f below g); grads wrt [s, a, g, tau] and bias
+  const double g0 = d0 / 2, g1 = d1 / 2;
+  const double grad_w[4] = {g0 * 0.5 + g1 * -0.5, g0 * 0.2 + g1 * -0.4, g0 * 1.0 + g1 * 0.2, g0 * 0.0 + g1 * 2.0};
+  const double w0[4] = {0.5, 1.0, 0.3, 0.1};
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_NEAR(learner_->critic().weight(0)(0, i), FirstAdamStep(w0[i], grad_w[i], 0.1), 1e-6) << i;
+  }
+  EXPECT_NEAR(learner_->critic().bias(0)[0], FirstAdamStep(0.0, g0 + g1, 0.1), 1e-6);
+  // polyak 0.9: target = 0.9 * old + 0.1 * new
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_NEAR(learner_->target_critic().weight(0)(0, i),
+                0.9 * w0[i] + 0.1 * learner_->critic().weight(0)(0, i), 1e-6);
+  }
+  EXPECT_FALSE(stats.critic_skipped);
+}
+
+TEST_F(HandSizedUpdate, PolicyStepMatchesHandComputedNumbers) {
+  UpdateStats stats = learner_->Update(batch_);
+  // a_i = tanh(0.1 s_i + 0.2 g_i); f_i = 0.5 s_i + a_i + 0.3 g_i + 0.1 tau_i (pre-update critic)
+  const double s[2] = {0.5, -0.5}, g[2] = {1.0, 0.2}, tau[2] = {0, 2};
+  double loss = 0, grad_w[3] = {0, 0, 0}, grad_b = 0;
+  for (int i = 0; i < 2; ++i) {
+    const double a = std::tanh(0.1 * s[i] + 0.2 * g[i]);
+    const double f = 0.5 * s[i] + a + 0.3 * g[i] + 0.1 * tau[i];
+    loss += std::abs(f - g[i]) / 2;  // -mean Q
+    // dL/df = sign(f - g) / 2; df/da = 1; da/dpre = 1 - a^2
+    const double dpre = (f > g[i] ? 1.0 : -1.0) / 2 * 1.0 * (1 - a * a);
+    grad_w[0] += dpre * s[i];
+    grad_w[1] += dpre * g[i];
+    grad_w[2] += dpre * tau[i];
+    grad_b += dpre;
+  }
+  EXPECT_NEAR(stats.policy_loss, loss, 1e-6);
+  const double w0[3] = {0.1, 0.2, 0.0};
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NEAR(learner_->policy().weight(0)(0, i), FirstAdamStep(w0[i], grad_w[i], 0.01), 1e-6) << i;
+  }
+  EXPECT_NEAR(learner_->policy().bias(0)[0], FirstAdamStep(0.0, grad_b, 0.01), 1e-6);
+  EXPECT_EQ(learner_->counters().updates, 1);
+}
+
+TEST_F(HandSizedUpdate, NonFiniteBatchSkipsBothStepsAndKeepsParameters) {
+  const Eigen::VectorXf policy_before = learner_->policy().params();
+  const Eigen::VectorXf critic_before = learner_->critic().params();
+  batch_.observation(0, 1) = std::nanf("");
+  UpdateStats stats = learner_->Update(batch_);
+  EXPECT_TRUE(stats.critic_skipped);
+  EXPECT_TRUE(stats.policy_skipped);
+  EXPECT_EQ(learner_->policy().params(), policy_before);
+  EXPECT_EQ(learner_->critic().params(), critic_before);
+  EXPECT_EQ(learner_->counters().critic_nonfinite, 1);
+  EXPECT_EQ(learner_->counters().policy_nonfinite, 1);
+  EXPECT_EQ(learner_->critic_optimizer().step_count(), 0);
+}
+
+TEST_F(HandSizedUpdate, HardTargetUpdateCopiesEveryNUpdates) {
+  config_.optim.target_update = common::TargetUpdate::kHard;
+  config_.optim.hard_update_period = 3;
+  common::Rng rng(0);
+  auto learner = std::move(TdmLearner::Create(TinySpec(), config_, rng)).value();
+  const Eigen::VectorXf initial = learner->target_critic().params();
+  learner->Update(batch_);
+  learner->Update(batch_);
+  EXPECT_EQ(learner->target_critic().params(), initial);
+  learner->Update(batch_);
+  EXPECT_EQ(learner->target_critic().params(), learner->critic().params());
+  EXPECT_EQ(learner->target_policy().params(), learner->policy().params());
+}
+
+// The two-core update runs the critic step on a worker thread; it must compute exactly
+// what the one-core update computes.
+TEST(TdmLearner, TwoThreadsGiveBitIdenticalResults) {
+  const auto spec = testing::SmallSpec();
+  ReplayBuffer replay(spec, 500);
+  for (int i = 0; i < 10; ++i) ASSERT_TRUE(replay.AddEpisode(testing::CountingEpisode(spec, i, 30, 0.01 * i)).ok());
+  common::ExperimentConfig config;
+  config.critic.hidden = {32, 32};
+  config.policy.hidden = {32, 32};
+  config.optim.batch_size = 16;
+  std::unique_ptr<TdmLearner> learners[2];
+  for (int t = 0; t < 2; ++t) {
+    config.run.threads = t + 1;
+    common::Rng rng(9);
+    learners[t] = std::move(TdmLearner::Create(spec, config, rng)).value();
+  }
+  common::Rng sample_rng(3);
+  Batch batch;
+  for (int i = 0; i < 30; ++i) {
+    ASSERT_TRUE(SampleBatch(replay, config.relabel, 16, sample_rng, &batch).ok());
+    UpdateStats a = learners[0]->Update(batch);
+    UpdateStats b = learners[1]->Update(batch);
+    EXPECT_EQ(a.critic_loss, b.critic_loss);
+    EXPECT_EQ(a.policy_loss, b.policy_loss);
+  }
+  EXPECT_EQ(learners[0]->policy().params(), learners[1]->policy().params());
+  EXPECT_EQ(learners[0]->critic().params(), learners[1]->critic().params());
+  EXPECT_EQ(learners[0]->target_critic().params(), learners[1]->target_critic().params());
+}
+
+TEST(TdmLearner, CreateRejectsConfigsThatDoNotFitTheSpec) {
+  common::ExperimentConfig config;
+  config.run.threads = 3;
+  config.optim.batch_size = 0;
+  common::Rng rng(0);
+  auto spec = TinySpec();
+  spec.goal.weights = {1.0, 2.0};
+  auto result = TdmLearner::Create(spec, config, rng);
+  ASSERT_FALSE(result.ok());
+  const std::string& m = result.status().message();
+  EXPECT_NE(m.find("run.threads 3"), std::string::npos) << m;
+  EXPECT_NE(m.find("optim.batch_size 0"), std::string::npos) << m;
+  EXPECT_NE(m.find("goal.weights has 2 entries (expected 1)"), std::string::npos) << m;
+}
+
+}  // namespace
+}  // namespace tdm::learner

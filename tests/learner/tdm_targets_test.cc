@@ -1,0 +1,103 @@
+#include "learner/tdm_targets.h"
+
+#include <gtest/gtest.h>
+
+namespace tdm::learner {
+namespace {
+
+using common::CriticStructure;
+
+Eigen::VectorXd V(std::initializer_list<double> values) {
+  Eigen::VectorXd v(values.size());
+  int i = 0;
+  for (double x : values) v[i++] = x;
+  return v;
+}
+
+TEST(TdmLabel, TauZeroIsTerminalWithWeightedScaledL1Reward) {
+  // next goal (1, 2), goal (0.5, 3), weights (1, 0.5), scale 10
+  TdmLabel label = ComputeTdmLabel(V({1, 2}), V({0.5, 3}), 0, false, V({1, 0.5}), 10.0, CriticStructure::kVectorized);
+  EXPECT_TRUE(label.done);
+  ASSERT_EQ(label.reward.size(), 2);
+  EXPECT_DOUBLE_EQ(label.reward[0], -10.0 * 1.0 * 0.5);  // -5
+  EXPECT_DOUBLE_EQ(label.reward[1], -10.0 * 0.5 * 1.0);  // -5
+  TdmLabel scalar = ComputeTdmLabel(V({1, 2}), V({0.5, 3}), 0, false, V({1, 0.5}), 10.0, CriticStructure::kScalar);
+  ASSERT_EQ(scalar.reward.size(), 1);
+  EXPECT_DOUBLE_EQ(scalar.reward[0], -10.0);
+}
+
+TEST(TdmLabel, TauAboveZeroBootstrapsWithZeroReward) {
+  TdmLabel label = ComputeTdmLabel(V({1, 2}), V({0.5, 3}), 4, false, V({1, 1}), 1.0, CriticStructure::kVectorized);
+  EXPECT_FALSE(label.done);
+  EXPECT_EQ(label.reward, V({0, 0}));
+}
+
+TEST(TdmLabel, EnvTerminalEndsAtAnyTauButTruncationDoesNot) {
+  // a true terminal (ant fell) stops the bootstrap and pays the distance
+  TdmLabel terminal = ComputeTdmLabel(V({1}), V({3}), 7, true, V({1}), 2.0, CriticStructure::kVectorized);
+  EXPECT_TRUE(terminal.done);
+  EXPECT_DOUBLE_EQ(terminal.reward[0], -4.0);
+  // a truncated episode's last transition is stored with terminated = false: it bootstraps
+  TdmLabel truncated = ComputeTdmLabel(V({1}), V({3}), 7, false, V({1}), 2.0, CriticStructure::kVectorized);
+  EXPECT_FALSE(truncated.done);
+}
+
+TEST(TdmLabels, BatchedMatchesTheSingleSampleFormula) {
+  Batch batch;
+  batch.Resize(2, 1, 2, 4);
+  batch.next_achieved_goal << 1, 2, 3, 4,
+                              -1, 0, 1, 2;
+  batch.goal << 0, 0, 1, 1,
+                1, 1, 0, 0;
+  batch.tau << 0, 3, 0, 1;
+  batch.terminated << 0, 0, 0, 1;
+  Eigen::VectorXf weights(2);
+  weights << 1.0f, 0.25f;
+  for (auto structure : {CriticStructure::kVectorized, CriticStructure::kScalar}) {
+    Eigen::MatrixXf reward;
+    Eigen::VectorXf done;
+    ComputeTdmLabels(batch, weights, 3.0f, structure, &reward, &done);
+    for (int c = 0; c < 4; ++c) {
+      TdmLabel ref = ComputeTdmLabel(batch.next_achieved_goal.col(c).cast<double>(), batch.goal.col(c).cast<double>(),
+                                     static_cast<int>(batch.tau[c]), batch.terminated[c] != 0,
+                                     weights.cast<double>(), 3.0, structure);
+      EXPECT_EQ(done[c], ref.done ? 1.0f : 0.0f);
+      for (int r = 0; r < reward.rows(); ++r) EXPECT_FLOAT_EQ(reward(r, c), static_cast<float>(ref.reward[r]));
+    }
+  }
+}
+
+TEST(TdTargets, MasksTheBootstrapWhereDone) {
+  Eigen::MatrixXf reward(2, 3), next_q(2, 3), y;
+  reward << -1, 0, 0,
+            -2, 0, 0;
+  next_q << -5, -0.5, -3,
+            -6, -1.5, -4;
+  Eigen::VectorXf done(3);
+  done << 1, 0, 0;
+  TdTargets(reward, done, next_q, 0.5f, &y);
+  Eigen::MatrixXf expected(2, 3);
+  expected << -1, -0.25, -1.5,
+              -2, -0.75, -2;
+  EXPECT_TRUE(y.isApprox(expected));
+}
+
+TEST(TdmQ, VectorizedAndScalarForms) {
+  Eigen::MatrixXf f(2, 2), g(2, 2), q;
+  f << 1, 0,
+       2, 5;
+  g << 0, 0,
+       4, 1;
+  TdmQ(f, g, CriticStructure::kVectorized, &q);
+  Eigen::MatrixXf expected(2, 2);
+  expected << -1, 0,
+              -2, -4;
+  EXPECT_EQ(q, expected);
+  TdmQ(f, g, CriticStructure::kScalar, &q);
+  ASSERT_EQ(q.rows(), 1);
+  EXPECT_EQ(q(0, 0), -3);
+  EXPECT_EQ(q(0, 1), -4);
+}
+
+}  // namespace
+}  // namespace tdm::learner
