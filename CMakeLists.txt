@@ -36,6 +36,11 @@ endif()
 add_compile_options(-fno-math-errno)
 # Eigen runs single-threaded GEMMs; we choose what the second core does ourselves.
 add_compile_definitions(EIGEN_DONT_PARALLELIZE)
+# Eigen's GEMM packs its operand blocks into buffers it allocates per product; above
+# 128 KB (the default limit) that is a malloc, which glibc serves with mmap/munmap, so
+# every 300x300 product paid page faults (~30% of an update in the kernel). Blocks at our
+# shapes stay under 1 MB, so they go on the stack (threads have 8 MB stacks).
+add_compile_definitions(EIGEN_STACK_ALLOCATION_LIMIT=1048576)
 
 # dependencies: all from Debian 12 packages
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)

@@ -1,0 +1,385 @@
+#include "common/proto/config_io.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace tdm::common {
+namespace {
+
+const std::vector<std::string> kTasks = {"point2d", "reacher7dof"};
+
+std::string DeployConfig(const std::string& name) {
+  return std::string(TDM_SOURCE_DIR) + "/deploy/configs/" + name;
+}
+
+// the required fields, so each test adds only what it is about
+const char* const kMinimal = R"pb(
+  task { name: "point2d" }
+  seed: 7
+  run { name: "test" env_steps: 100 }
+)pb";
+
+Result<ExperimentConfig> Parse(const std::string& text, const std::vector<std::string>& overrides = {}) {
+  return ParseConfigText(text, overrides, kTasks, "test.pbtxt");
+}
+
+// the message, or a marker that makes a failed EXPECT readable
+std::string ErrorOf(const Result<ExperimentConfig>& result) {
+  return result.ok() ? std::string("<ok>") : result.status().message();
+}
+
+int CountLines(const std::string& s) {
+  int lines = 1;
+  for (char ch : s) lines += ch == '\n' ? 1 : 0;
+  return lines;
+}
+
+TEST(ConfigIo, ExitCodeIsTwo) {
+  EXPECT_EQ(kConfigErrorExitCode, 2);
+  EXPECT_EQ(ExitCodeForConfigError(), 2);
+}
+
+TEST(ConfigIo, DeployPoint2dLoadsAndValidates) {
+  Result<ExperimentConfig> config = LoadConfigFile(DeployConfig("point2d.pbtxt"), {}, kTasks);
+  ASSERT_TRUE(config.ok()) << config.status().ToString();
+  EXPECT_EQ(config->task.name, "point2d");
+  EXPECT_EQ(config->task.horizon, 25);
+  EXPECT_EQ(config->run.threads, 1);
+  EXPECT_EQ(config->eval.every_env_steps, 500);
+  EXPECT_EQ(config->eval.episodes, 10);
+  EXPECT_EQ(config->critic.hidden, (std::vector<int>{64, 64}));
+  EXPECT_TRUE(Validate(*config, kTasks).ok());
+}
+
+TEST(ConfigIo, DeployReacherHasThePaperSettings) {
+  Result<ExperimentConfig> config = LoadConfigFile(DeployConfig("reacher7dof.pbtxt"), {}, kTasks);
+  ASSERT_TRUE(config.ok()) << config.status().ToString();
+  const ExperimentConfig& c = *config;
+  EXPECT_EQ(c.task.name, "reacher7dof");
+  EXPECT_EQ(c.task.horizon, 100);
+  EXPECT_EQ(c.relabel.tau_max, 15);
+  EXPECT_EQ(c.updates_per_env_step, 25);
+  EXPECT_EQ(c.optim.reward_scale, 1.0);
+  EXPECT_EQ(c.optim.batch_size, 64);
+  EXPECT_EQ(c.replay.capacity, 200000);
+  EXPECT_EQ(c.optim.critic_lr, 1e-3);
+  EXPECT_EQ(c.optim.policy_lr, 1e-4);
+  EXPECT_EQ(c.optim.loss, CriticLoss::kHuber);
+  EXPECT_EQ(c.optim.target_update, TargetUpdate::kPolyak);
+  EXPECT_EQ(c.optim.polyak, 0.999);
+  EXPECT_EQ(c.critic.hidden, (std::vector<int>{300, 300}));
+  EXPECT_EQ(c.policy.hidden, (std::vector<int>{300, 300}));
+  EXPECT_EQ(c.policy.activation, Activation::kRelu);
+  EXPECT_EQ(c.exploration.ou_theta, 0.1);
+  EXPECT_EQ(c.exploration.ou_sigma, 0.1);
+  EXPECT_EQ(c.eval.every_env_steps, 1000);
+  EXPECT_EQ(c.run.env_steps, 10000);
+  EXPECT_TRUE(Validate(c, kTasks).ok());
+}
+
+TEST(ConfigIo, MinimalConfigTakesTheDocumentedDefaults) {
+  Result<ExperimentConfig> config = Parse(kMinimal);
+  ASSERT_TRUE(config.ok()) << config.status().ToString();
+  ExperimentConfig expected;  // common/config.h defaults
+  expected.seed = 7;
+  expected.run.name = "test";
+  expected.run.env_steps = 100;
+  EXPECT_TRUE(SameConfig(*config, expected)) << ToText(*config);
+}
+
+TEST(ConfigIo, SeveralBadFieldsAreAllListedWithPathAndValue) {
+  const std::string text = R"pb(
+    task { name: "point2d" horizon: -1 }
+    seed: 7
+    run { name: "test" env_steps: 100 }
+    critic { hidden: [300, 0] }
+    replay { capacity: 10 }
+    relabel { rollout_goal_fraction: 1.5 tau_max: -2 }
+    optim { batch_size: -3 critic_lr: 2 polyak: 1.0 discount: 0 huber_delta: 0 }
+    eval { every_env_steps: 1000 episodes: 0 }
+  )pb";
+  // task.name/run.name/threads also wrong, through the same parse
+  Result<ExperimentConfig> config =
+      Parse(text, {"task.name=pointt2d", "run.name=a/b", "run.threads=3", "exploration.ou_sigma=nan"});
+  ASSERT_FALSE(config.ok());
+  EXPECT_EQ(config.status().code(), StatusCode::kInvalidArgument);
+  const std::string& m = config.status().message();
+  const std::vector<std::string> expected_lines = {
+      "task.name: \"pointt2d\" (expected one of point2d, reacher7dof)",
+      "task.horizon: -1 (expected >= 0",
+      "critic.hidden[1]: 0 (expected a width in [1, 65536])",
+      "relabel.rollout_goal_fraction: 1.5 (expected in [0, 1])",
+      "relabel.tau_max: -2 (expected >= 0)",
+      "optim.batch_size: -3 (expected > 0)",
+      "optim.critic_lr: 2 (expected in (0, 1])",
+      "optim.discount: 0 (expected in (0, 1])",
+      "optim.huber_delta: 0 (expected > 0",
+      "optim.polyak: 1 (expected in [0, 1))",
+      "exploration.ou_sigma: nan (expected >= 0",
+      "eval.episodes: 0 (expected >= 1 when eval.every_env_steps = 1000 > 0)",
+      "run.name: \"a/b\" (expected",
+      "run.threads: 3 (expected 1 or 2)",
+  };
+  for (const std::string& line : expected_lines) EXPECT_NE(m.find(line), std::string::npos) << line << "\n" << m;
+  // one header line, then one line per problem
+  EXPECT_EQ(CountLines(m), 1 + static_cast<int>(expected_lines.size())) << m;
+  EXPECT_NE(m.find("14 problems"), std::string::npos) << m;
+}
+
+TEST(ConfigIo, CapacityBelowBatchSizeIsAnError) {
+  Result<ExperimentConfig> config = Parse(kMinimal, {"replay.capacity=64", "optim.batch_size=128"});
+  EXPECT_NE(ErrorOf(config).find("replay.capacity: 64 (expected >= optim.batch_size = 128)"), std::string::npos)
+      << ErrorOf(config);
+}
+
+TEST(ConfigIo, UnknownFieldsAreAllNamedByPath) {
+  const std::string text = std::string(kMinimal) + R"pb(
+    optim { batchsize: 64 critic_lr: 1e-3 }
+    critic { hiden: [1, 2] }
+    foo: 1
+    bar { baz: 2 }
+  )pb";
+  Result<ExperimentConfig> config = Parse(text);
+  ASSERT_FALSE(config.ok());
+  EXPECT_EQ(config.status().code(), StatusCode::kInvalidArgument);
+  const std::string& m = config.status().message();
+  EXPECT_NE(m.find("optim.batchsize: unknown field (fields of OptimConfig: batch_size, critic_lr"),
+            std::string::npos) << m;
+  EXPECT_NE(m.find("critic.hiden: unknown field (fields of NetworkConfig: hidden, activation)"), std::string::npos)
+      << m;
+  EXPECT_NE(m.find("foo: unknown field (fields of ExperimentConfig: task, algorithm"), std::string::npos) << m;
+  EXPECT_NE(m.find("bar: unknown field"), std::string::npos) << m;
+  // with the position in the file
+  EXPECT_NE(m.find("test.pbtxt:6:"), std::string::npos) << m;
+}
+
+TEST(ConfigIo, UnknownFieldSuggestsWhereTheNameLives) {
+  Result<ExperimentConfig> config = Parse(std::string(kMinimal) + "batch_size: 64\n");
+  EXPECT_NE(ErrorOf(config).find("batch_size: unknown field"), std::string::npos) << ErrorOf(config);
+  EXPECT_NE(ErrorOf(config).find("did you mean optim.batch_size?"), std::string::npos) << ErrorOf(config);
+}
+
+TEST(ConfigIo, UnknownFieldAndBadValuesAreReportedTogether) {
+  Result<ExperimentConfig> config = Parse(std::string(kMinimal) + "optim { batch_size: 0 learning_rate: 1 }\n");
+  const std::string m = ErrorOf(config);
+  EXPECT_NE(m.find("optim.learning_rate: unknown field"), std::string::npos) << m;
+  EXPECT_NE(m.find("optim.batch_size: 0 (expected > 0)"), std::string::npos) << m;
+}
+
+TEST(ConfigIo, MissingRequiredFieldsAreErrors) {
+  Result<ExperimentConfig> config = Parse("optim { batch_size: 64 }\n");
+  ASSERT_FALSE(config.ok());
+  EXPECT_EQ(config.status().code(), StatusCode::kInvalidArgument);
+  const std::string& m = config.status().message();
+  EXPECT_NE(m.find("task.name: missing (required; expected one of point2d, reacher7dof)"), std::string::npos) << m;
+  EXPECT_NE(m.find("seed: missing (required"), std::string::npos) << m;
+  EXPECT_NE(m.find("run.name: missing (required"), std::string::npos) << m;
+  EXPECT_NE(m.find("run.env_steps: missing (required"), std::string::npos) << m;
+}
+
+TEST(ConfigIo, RequiredFieldsCanComeFromOverrides) {
+  Result<ExperimentConfig> config =
+      Parse("task { name: \"point2d\" }\n", {"seed=3", "run.name=cli", "run.env_steps=50"});
+  ASSERT_TRUE(config.ok()) << config.status().ToString();
+  EXPECT_EQ(config->seed, 3u);
+  EXPECT_EQ(config->run.name, "cli");
+  EXPECT_EQ(config->run.env_steps, 50);
+}
+
+TEST(ConfigIo, SyntaxErrorsNameLineAndColumn) {
+  Result<ExperimentConfig> config = Parse("task { name: \"point2d\" }\noptim {\n  batch_size: \"x\"\n}\n");
+  ASSERT_FALSE(config.ok());
+  EXPECT_EQ(config.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(ErrorOf(config).find("test.pbtxt:3:"), std::string::npos) << ErrorOf(config);
+}
+
+TEST(ConfigIo, UnknownEnumValueInFileIsAnError) {
+  Result<ExperimentConfig> config = Parse(std::string(kMinimal) + "optim { loss: L1 }\n");
+  EXPECT_NE(ErrorOf(config).find("test.pbtxt:5:"), std::string::npos) << ErrorOf(config);
+  EXPECT_NE(ErrorOf(config).find("optim.loss: unknown value \"L1\" (expected one of HUBER, MSE)"), std::string::npos)
+      << ErrorOf(config);
+}
+
+TEST(ConfigIo, UnknownActivationNamesBothNetworkFields) {
+  Result<ExperimentConfig> config = Parse(std::string(kMinimal) + "policy { activation: TANH }\n");
+  EXPECT_NE(ErrorOf(config).find(
+                "critic.activation or policy.activation: unknown value \"TANH\" (expected one of RELU, SOFTPLUS)"),
+            std::string::npos)
+      << ErrorOf(config);
+}
+
+TEST(ConfigIo, FieldWrittenTwiceIsAnError) {
+  Result<ExperimentConfig> config = Parse(std::string(kMinimal) + "updates_per_env_step: 1\nupdates_per_env_step: 2\n");
+  EXPECT_NE(ErrorOf(config).find("updates_per_env_step"), std::string::npos) << ErrorOf(config);
+}
+
+TEST(ConfigIo, EnumsAreWrittenByName) {
+  Result<ExperimentConfig> config = Parse(std::string(kMinimal) + R"pb(
+    critic_structure: SCALAR
+    critic { activation: SOFTPLUS }
+    relabel { strategy: BUFFER }
+    optim { loss: MSE target_update: HARD }
+  )pb");
+  ASSERT_TRUE(config.ok()) << config.status().ToString();
+  EXPECT_EQ(config->critic_structure, CriticStructure::kScalar);
+  EXPECT_EQ(config->critic.activation, Activation::kSoftplus);
+  EXPECT_EQ(config->relabel.strategy, GoalStrategy::kBuffer);
+  EXPECT_EQ(config->optim.loss, CriticLoss::kMse);
+  EXPECT_EQ(config->optim.target_update, TargetUpdate::kHard);
+}
+
+TEST(ConfigIo, HiddenAbsentKeepsDefaultAndEmptyListIsLinear) {
+  Result<ExperimentConfig> config =
+      Parse(std::string(kMinimal) + "critic { activation: SOFTPLUS }\npolicy { hidden: [] }\n");
+  ASSERT_TRUE(config.ok()) << config.status().ToString();
+  EXPECT_EQ(config->critic.hidden, (std::vector<int>{300, 300}));
+  EXPECT_TRUE(config->policy.hidden.empty());
+}
+
+TEST(ConfigIo, OverridesSetScalarsEnumsStringsAndRepeatedFields) {
+  Result<ExperimentConfig> config = Parse(std::string(kMinimal) + "critic { hidden: [300, 300, 300] }\n",
+                                          {"optim.batch_size=64", "run.name=foo", "optim.loss=MSE",
+                                           "critic.hidden=400,400", "policy.hidden=[10, 20]", "optim.critic_lr=3e-4",
+                                           "seed=18446744073709551615", "optim.batch_size=32"});
+  ASSERT_TRUE(config.ok()) << config.status().ToString();
+  EXPECT_EQ(config->optim.batch_size, 32);  // the later override wins
+  EXPECT_EQ(config->run.name, "foo");
+  EXPECT_EQ(config->optim.loss, CriticLoss::kMse);
+  EXPECT_EQ(config->critic.hidden, (std::vector<int>{400, 400}));  // replaced, not appended
+  EXPECT_EQ(config->policy.hidden, (std::vector<int>{10, 20}));
+  EXPECT_EQ(config->optim.critic_lr, 3e-4);
+  EXPECT_EQ(config->seed, std::numeric_limits<uint64_t>::max());
+}
+
+TEST(ConfigIo, EmptyListOverrideMakesALinearNetwork) {
+  Result<ExperimentConfig> config = Parse(kMinimal, {"critic.hidden=", "policy.hidden=[]"});
+  ASSERT_TRUE(config.ok()) << config.status().ToString();
+  EXPECT_TRUE(config->critic.hidden.empty());
+  EXPECT_TRUE(config->policy.hidden.empty());
+}
+
+TEST(ConfigIo, BadOverridesAreAllListedClearly) {
+  Result<ExperimentConfig> config =
+      Parse(kMinimal, {"optim.batchsize=64", "optimx.batch_size=1", "optim.batch_size=abc", "optim.loss=L1",
+                       "critic.hidden=300,x", "optim=3", "no_equals", "optim.batch_size.x=1", "seed=-1",
+                       "optim.batch_size=99999999999"});
+  ASSERT_FALSE(config.ok());
+  EXPECT_EQ(config.status().code(), StatusCode::kInvalidArgument);
+  const std::string& m = config.status().message();
+  const std::vector<std::string> expected = {
+      "override \"optim.batchsize=64\": optim.batchsize: unknown field (fields of OptimConfig: batch_size,",
+      "override \"optimx.batch_size=1\": optimx: unknown field (fields of ExperimentConfig: task,",
+      "override \"optim.batch_size=abc\": optim.batch_size: \"abc\" is not valid (expected an integer in",
+      "override \"optim.loss=L1\": optim.loss: \"L1\" is not valid (expected one of HUBER, MSE)",
+      "override \"critic.hidden=300,x\": critic.hidden: element \"x\"",
+      "override \"optim=3\": optim is a message (expected optim.<field>=value, <field> one of: batch_size,",
+      "override \"no_equals\": missing '='",
+      "override \"optim.batch_size.x=1\": optim.batch_size is a int32 field, not a message",
+      "override \"seed=-1\": seed: \"-1\" is not valid (expected an integer in [0, 18446744073709551615])",
+      "override \"optim.batch_size=99999999999\": optim.batch_size: \"99999999999\" is not valid",
+  };
+  for (const std::string& line : expected) EXPECT_NE(m.find(line), std::string::npos) << line << "\n" << m;
+}
+
+TEST(ConfigIo, ValidateAcceptsDefaultsAndChecksTaskMembership) {
+  ExperimentConfig config;
+  EXPECT_TRUE(Validate(config, kTasks).ok());
+  EXPECT_TRUE(Validate(config, {}).ok());  // no registry: only non-empty is checked
+  config.task.name = "cheetah";
+  const Status status = Validate(config, kTasks);
+  EXPECT_EQ(status.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(status.message().find("task.name: \"cheetah\" (expected one of point2d, reacher7dof)"), std::string::npos)
+      << status.message();
+  EXPECT_TRUE(Validate(config, {}).ok());
+  config.task.name = "";
+  EXPECT_FALSE(Validate(config, {}).ok());
+}
+
+TEST(ConfigIo, ValidateRejectsNonFiniteAndOutOfRangeNumbers) {
+  ExperimentConfig config;
+  config.optim.critic_lr = std::nan("");
+  config.optim.adam_eps = 0.0;
+  config.optim.reward_scale = std::numeric_limits<double>::infinity();
+  config.optim.adam_beta2 = 1.0;
+  config.run.progress_every_s = 0.0;
+  config.run.name = "..";
+  config.updates_per_env_step = 0;
+  config.optim.hard_update_period = 0;
+  const Status status = Validate(config, kTasks);
+  ASSERT_FALSE(status.ok());
+  const std::string& m = status.message();
+  for (const char* line : {"optim.critic_lr: nan", "optim.adam_eps: 0", "optim.reward_scale: inf",
+                           "optim.adam_beta2: 1 (expected in [0, 1))", "run.progress_every_s: 0", "run.name: \"..\"",
+                           "updates_per_env_step: 0 (expected > 0)", "optim.hard_update_period: 0 (expected > 0)"}) {
+    EXPECT_NE(m.find(line), std::string::npos) << line << "\n" << m;
+  }
+  EXPECT_NE(m.find("8 problems"), std::string::npos) << m;
+}
+
+TEST(ConfigIo, ZeroHiddenLayersAndNoEvalAreValid) {
+  ExperimentConfig config;
+  config.critic.hidden.clear();
+  config.eval.every_env_steps = 0;
+  config.eval.episodes = 0;
+  EXPECT_TRUE(Validate(config, kTasks).ok());
+}
+
+TEST(ConfigIo, MissingFileIsNotFound) {
+  Result<ExperimentConfig> config = LoadConfigFile("/nonexistent/x.pbtxt", {}, kTasks);
+  ASSERT_FALSE(config.ok());
+  EXPECT_EQ(config.status().code(), StatusCode::kNotFound);
+  EXPECT_NE(config.status().message().find("/nonexistent/x.pbtxt"), std::string::npos);
+}
+
+TEST(ConfigIo, ToTextRoundTripsTheDeployConfigs) {
+  for (const char* name : {"point2d.pbtxt", "reacher7dof.pbtxt"}) {
+    Result<ExperimentConfig> config = LoadConfigFile(DeployConfig(name), {}, kTasks);
+    ASSERT_TRUE(config.ok()) << config.status().ToString();
+    const std::string text = ToText(*config);
+    Result<ExperimentConfig> again = Parse(text);
+    ASSERT_TRUE(again.ok()) << again.status().ToString() << "\n" << text;
+    EXPECT_TRUE(SameConfig(*config, *again)) << text;
+  }
+}
+
+TEST(ConfigIo, ToTextSpellsOutEveryFieldAndRoundTripsEdgeValues) {
+  ExperimentConfig config;
+  config.task.name = "reacher7dof";
+  config.critic.hidden.clear();  // linear
+  config.policy.hidden = {7};
+  config.policy.activation = Activation::kSoftplus;
+  config.critic_structure = CriticStructure::kScalar;
+  config.relabel.strategy = GoalStrategy::kRollout;
+  config.relabel.rollout_goal_fraction = 0.1 + 0.2;  // not exactly 0.3
+  config.optim.critic_lr = 1.0 / 3.0;
+  config.optim.adam_eps = 1e-300;
+  config.optim.loss = CriticLoss::kMse;
+  config.optim.target_update = TargetUpdate::kHard;
+  config.seed = std::numeric_limits<uint64_t>::max();
+  config.run.name = "edge-case_1.0";
+  config.run.output_dir = "/tmp/some dir/with \"quotes\"";
+  const std::string text = ToText(config);
+  for (const char* field : {"task {", "name:", "horizon:", "algorithm: TDM", "critic_structure: SCALAR", "critic {",
+                            "hidden: []", "activation: RELU", "policy {", "hidden: [7]", "activation: SOFTPLUS",
+                            "capacity:", "strategy: ROLLOUT", "rollout_goal_fraction:", "tau_max:", "batch_size:",
+                            "critic_lr:", "policy_lr:", "adam_beta1:", "adam_beta2:", "adam_eps:", "reward_scale:",
+                            "discount:", "loss: MSE", "huber_delta:", "target_update: HARD", "polyak:",
+                            "hard_update_period:", "policy_pre_activation_weight:", "updates_per_env_step:",
+                            "ou_theta:", "ou_sigma:", "every_env_steps:", "episodes:", "seed: 18446744073709551615",
+                            "output_dir:", "env_steps:", "checkpoint_every_env_steps:", "progress_every_s:",
+                            "threads:"}) {
+    EXPECT_NE(text.find(field), std::string::npos) << field << "\n" << text;
+  }
+  Result<ExperimentConfig> again = Parse(text);
+  ASSERT_TRUE(again.ok()) << again.status().ToString() << "\n" << text;
+  EXPECT_TRUE(SameConfig(config, *again)) << text;
+  EXPECT_TRUE(again->critic.hidden.empty());
+}
+
+}  // namespace
+}  // namespace tdm::common
