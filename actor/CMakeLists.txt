@@ -1,6 +1,8 @@
 add_library(tdm_actor)
 target_sources(tdm_actor PRIVATE
   exploration.cc
+  policy.cc
+  rollout.cc
 )
 target_include_directories(tdm_actor PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(tdm_actor PUBLIC tdm_common PRIVATE tdm_warnings)

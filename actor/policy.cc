@@ -1,0 +1,40 @@
+#include "actor/policy.h"
+
+#include <fmt/format.h>
+
+#include "common/check.h"
+
+namespace tdm::actor {
+
+Policy::Policy(const common::EnvSpec& spec, common::Mlp network) : spec_(spec), network_(std::move(network)) {
+  TDM_CHECK(network_.shape().input_dim == spec.observation_dim + spec.goal_dim() + 1 &&
+                network_.shape().output_dim == spec.action_dim,
+            "Policy: network {} -> {} does not fit obs {} goal {} action {}", network_.shape().input_dim,
+            network_.shape().output_dim, spec.observation_dim, spec.goal_dim(), spec.action_dim);
+  input_.resize(network_.shape().input_dim, 1);
+}
+
+Status Policy::SetParams(const Eigen::VectorXf& params, int64_t version) {
+  if (params.size() != network_.num_params()) {
+    return InvalidArgumentError(
+        fmt::format("Policy::SetParams: {} parameters, expected {}", params.size(), network_.num_params()));
+  }
+  if (!params.allFinite()) return InvalidArgumentError("Policy::SetParams: non-finite parameter");
+  network_.params() = params;
+  version_ = version;
+  return OkStatus();
+}
+
+Eigen::VectorXd Policy::Act(const Eigen::VectorXd& observation, const Eigen::VectorXd& goal, int tau) {
+  TDM_CHECK(observation.size() == spec_.observation_dim && goal.size() == spec_.goal_dim(),
+            "Policy::Act: obs {} goal {} expected {} {}", observation.size(), goal.size(), spec_.observation_dim,
+            spec_.goal_dim());
+  const int o = spec_.observation_dim, g = spec_.goal_dim();
+  input_.col(0).head(o) = observation.cast<float>();
+  input_.col(0).segment(o, g) = goal.cast<float>();
+  input_(o + g, 0) = static_cast<float>(tau);
+  common::Forward(network_, input_, &workspace_);
+  return workspace_.output().col(0).cast<double>();
+}
+
+}  // namespace tdm::actor

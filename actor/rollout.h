@@ -1,0 +1,84 @@
+#pragma once
+// The rollout loop over any Env: exploration episodes step by step (so a trainer can
+// interleave updates), and noise-free evaluation episodes.
+//
+// tau during rollouts cycles: it starts at tau_max, counts down each step and wraps to
+// tau_max after 0 (REFERENCE.md §1.6; the reference "cycle_taus_for_rollout").
+// A step the simulator could not take (Env reports truncated with a reason other than
+// "time_limit", e.g. a MuJoCo instability reset) is not stored: the episode ends at the
+// last real state and keeps the reason.
+// Not thread-safe: one owner thread per worker; the Env and Policy must outlive it.
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "actor/env.h"
+#include "actor/exploration.h"
+#include "actor/policy.h"
+#include "common/config.h"
+#include "common/episode.h"
+#include "common/rng.h"
+
+namespace tdm::actor {
+
+// The tau that follows `tau` within an episode.
+int NextRolloutTau(int tau, int tau_max);
+
+struct RolloutCounters {
+  int64_t env_steps = 0;          // real transitions taken
+  int64_t episodes = 0;           // episodes finished
+  int64_t sim_truncations = 0;    // episodes ended because the simulator reset a step
+  int64_t dropped_steps = 0;      // steps not stored (the failed step of those episodes)
+  int64_t empty_episodes = 0;     // episodes with no real transition (not handed on)
+};
+
+struct StepOutcome {
+  bool episode_done = false;
+  // Set when episode_done and the episode has at least one transition.
+  std::optional<common::Episode> episode;
+  double final_distance = 0.0;    // task metric at the last real state (episode_done only)
+};
+
+class RolloutWorker {
+ public:
+  // `episode_id_base` makes episode ids unique across actors (id = base + counter).
+  RolloutWorker(Env* env, const common::ExplorationConfig& exploration, int tau_max, uint64_t seed,
+                int64_t episode_id_base = 0);
+
+  // One env step with `policy` plus OU noise, starting an episode first when none runs.
+  // Errors from the Env are returned unchanged (the episode is then abandoned).
+  Result<StepOutcome> Step(Policy& policy);
+
+  const RolloutCounters& counters() const { return counters_; }
+  common::Rng& rng() { return rng_; }
+
+ private:
+  Status BeginEpisode();
+
+  Env* env_;
+  OuNoise noise_;
+  int tau_max_;
+  common::Rng rng_;
+  int64_t episode_id_base_;
+  RolloutCounters counters_;
+  bool in_episode_ = false;
+  int tau_ = 0;
+  Eigen::VectorXd observation_;
+  Eigen::VectorXd goal_;
+  std::vector<Eigen::VectorXd> observations_, actions_;
+};
+
+struct EvalResult {
+  std::vector<double> final_distances;  // one per episode
+  double mean = 0.0;
+  double stddev = 0.0;  // population std over episodes
+  std::vector<std::string> truncation_reasons;  // reasons other than time_limit, if any
+};
+
+// Runs `episodes` noise-free episodes with fresh goals; the metric is the task's distance
+// at the final state. Seeds come from `rng`.
+Result<EvalResult> Evaluate(Env& env, Policy& policy, int episodes, int tau_max, common::Rng& rng);
+
+}  // namespace tdm::actor
