@@ -42,6 +42,10 @@ class Env {
   // A rollout goal from the task's goal distribution (goal-space vector). Pure given rng.
   virtual Eigen::VectorXd SampleGoal(common::Rng& rng) const = 0;
 
+  // Tells the env the goal the current episode pursues (for its own logged reward and for
+  // display only; learning never reads it). Envs without such a use ignore it.
+  virtual void SetGoal(const Eigen::VectorXd& goal) { (void)goal; }
+
   // Goal features G(s) of an observation. Pure.
   Eigen::VectorXd GoalOf(const Eigen::VectorXd& observation) const {
     return common::GoalOfObservation(spec().goal, observation);

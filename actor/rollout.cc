@@ -34,6 +34,7 @@ RolloutWorker::RolloutWorker(Env* env, const common::ExplorationConfig& explorat
 Status RolloutWorker::BeginEpisode() {
   TDM_ASSIGN_OR_RETURN(observation_, env_->Reset(rng_.NextSeed()));
   goal_ = env_->SampleGoal(rng_);
+  env_->SetGoal(goal_);
   noise_.Reset();
   tau_ = tau_max_;
   observations_.clear();
@@ -88,6 +89,7 @@ Result<EvalResult> Evaluate(Env& env, Policy& policy, int episodes, int tau_max,
   for (int e = 0; e < episodes; ++e) {
     TDM_ASSIGN_OR_RETURN(Eigen::VectorXd observation, env.Reset(rng.NextSeed()));
     const Eigen::VectorXd goal = env.SampleGoal(rng);
+    env.SetGoal(goal);
     int tau = tau_max;
     for (;;) {
       TDM_ASSIGN_OR_RETURN(StepResult step, env.Step(policy.Act(observation, goal, tau)));

@@ -79,6 +79,8 @@ class TdmLearner {
   common::Mlp& mutable_target_critic() { return target_critic_; }
   common::Adam& policy_optimizer() { return policy_adam_; }
   common::Adam& critic_optimizer() { return critic_adam_; }
+  const common::Adam& policy_optimizer() const { return policy_adam_; }
+  const common::Adam& critic_optimizer() const { return critic_adam_; }
   const LearnerCounters& counters() const { return counters_; }
   void set_counters(const LearnerCounters& counters) { counters_ = counters; }
   const common::EnvSpec& spec() const { return spec_; }

@@ -4,7 +4,7 @@
 # generate common/proto/config.pb.{h,cc} under the build tree, so includes read
 # "common/proto/config.pb.h"
 set(TDM_PROTO_GEN_DIR ${PROJECT_BINARY_DIR}/gen)
-set(TDM_PROTO_FILES common/proto/config.proto)
+set(TDM_PROTO_FILES common/proto/config.proto common/proto/checkpoint.proto)
 set(TDM_PROTO_SRCS)
 set(TDM_PROTO_HDRS)
 foreach(proto_file ${TDM_PROTO_FILES})

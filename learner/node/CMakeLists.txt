@@ -1,1 +1,14 @@
-# (filled in as the code lands)
+# tdm_learner_node: what ties the learner to files and tasks (checkpoints, the
+# single-process trainer); the only learner target allowed to see protobuf and MuJoCo.
+add_library(tdm_learner_node)
+target_sources(tdm_learner_node PRIVATE
+  checkpoint_io.cc
+  trainer.cc
+)
+target_include_directories(tdm_learner_node PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(tdm_learner_node
+  PUBLIC tdm_learner tdm_actor
+  PRIVATE tdm_proto tdm_warnings)
+
+add_executable(tdm-train tdm_train_main.cc)
+target_link_libraries(tdm-train PRIVATE tdm_learner_node tdm_actor_mujoco tdm_proto tdm_warnings)

@@ -1,1 +1,2 @@
-# (filled in as the code lands)
+tdm_test(mujoco_env_test SOURCES mujoco_env_test.cc LIBS tdm_actor_mujoco)
+tdm_test(mujoco_tasks_test SOURCES mujoco_tasks_test.cc LIBS tdm_actor_mujoco)

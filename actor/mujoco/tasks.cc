@@ -1,0 +1,228 @@
+#include "actor/mujoco/tasks.h"
+
+#include <array>
+#include <utility>
+
+#include <fmt/format.h>
+
+namespace tdm::actor {
+namespace {
+
+constexpr int kPoint2dHorizon = 25;
+constexpr int kReacher7DofHorizon = 100;
+constexpr int kFrameSkip = 5;  // both tasks: 0.01 s physics steps, 0.05 s env steps
+
+std::string Join(const std::vector<std::string>& items) {
+  std::string out;
+  for (size_t i = 0; i < items.size(); ++i) out += (i ? ", " : "") + items[i];
+  return out;
+}
+
+// the mocap id of body `name`, or -1 when the model has no such mocap body
+int MocapId(const mjModel& m, const char* name) {
+  const int body = mj_name2id(&m, mjOBJ_BODY, name);
+  return body >= 0 ? m.body_mocapid[body] : -1;
+}
+
+common::GoalSpec MakeGoalSpec(std::vector<int> indices, std::vector<int> metric_dims, std::vector<int> free_dims) {
+  common::GoalSpec goal;
+  goal.weights.assign(indices.size(), 1.0);
+  goal.indices = std::move(indices);
+  goal.metric_dims = std::move(metric_dims);
+  goal.free_dims = std::move(free_dims);
+  return goal;
+}
+
+// ---------------------------------------------------------------- point2d
+
+Result<MujocoTaskCallbacks> BindPoint2d(const mjModel& m) {
+  // the model must have slide joints x and y and two actuators
+  std::vector<std::string> problems;
+  const int joint_x = mj_name2id(&m, mjOBJ_JOINT, "x");
+  const int joint_y = mj_name2id(&m, mjOBJ_JOINT, "y");
+  for (const auto& [name, id] : {std::pair<const char*, int>{"x", joint_x}, {"y", joint_y}}) {
+    if (id < 0) {
+      problems.push_back(fmt::format("the model has no joint '{}'", name));
+    } else if (m.jnt_type[id] != mjJNT_SLIDE) {
+      problems.push_back(fmt::format("joint '{}' has type {}, expected slide ({})", name, m.jnt_type[id], mjJNT_SLIDE));
+    }
+  }
+  if (m.nu != 2) problems.push_back(fmt::format("the model has {} actuators, expected 2", m.nu));
+  if (!problems.empty()) return InvalidArgumentError("point2d: " + Join(problems));
+
+  const int qx = m.jnt_qposadr[joint_x], qy = m.jnt_qposadr[joint_y];
+  const int vx = m.jnt_dofadr[joint_x], vy = m.jnt_dofadr[joint_y];
+  const int goal_mocap = MocapId(m, "goal");
+
+  MujocoTaskCallbacks callbacks;
+  // obs = (x, y, vx, vy)
+  callbacks.observe = [qx, qy, vx, vy](const mjModel&, const mjData& d, Eigen::VectorXd* observation) {
+    (*observation)[0] = d.qpos[qx];
+    (*observation)[1] = d.qpos[qy];
+    (*observation)[2] = d.qvel[vx];
+    (*observation)[3] = d.qvel[vy];
+  };
+  // position U([-0.8, 0.8]^2), velocity 0 (from mj_resetData)
+  callbacks.reset = [qx, qy](const mjModel&, common::Rng& rng, mjData* d) {
+    d->qpos[qx] = rng.Uniform(-kPoint2dResetHalfWidth, kPoint2dResetHalfWidth);
+    d->qpos[qy] = rng.Uniform(-kPoint2dResetHalfWidth, kPoint2dResetHalfWidth);
+  };
+  // goal (x, y) ~ U([-0.8, 0.8]^2)
+  callbacks.sample_goal = [](const mjModel&, mjData*, common::Rng& rng) {
+    Eigen::VectorXd goal(2);
+    goal[0] = rng.Uniform(-kPoint2dGoalHalfWidth, kPoint2dGoalHalfWidth);
+    goal[1] = rng.Uniform(-kPoint2dGoalHalfWidth, kPoint2dGoalHalfWidth);
+    return goal;
+  };
+  if (goal_mocap >= 0) {
+    callbacks.show_goal = [goal_mocap](const mjModel&, const Eigen::VectorXd& goal, mjData* d) {
+      d->mocap_pos[3 * goal_mocap + 0] = goal[0];
+      d->mocap_pos[3 * goal_mocap + 1] = goal[1];
+      d->mocap_pos[3 * goal_mocap + 2] = 0.0;
+    };
+  }
+  return callbacks;
+}
+
+MujocoTask Point2dTask(std::string mjcf) {
+  MujocoTask task;
+  task.name = "point2d";
+  task.mjcf_xml = std::move(mjcf);
+  task.frame_skip = kFrameSkip;
+  task.horizon = kPoint2dHorizon;
+  task.observation_dim = 4;
+  task.goal = MakeGoalSpec({0, 1}, {0, 1}, {});
+  task.bind = &BindPoint2d;
+  return task;
+}
+
+// ---------------------------------------------------------------- reacher7dof
+
+constexpr int kReacherObservationDim = 2 * kReacher7DofJoints + 3;  // 17
+constexpr int kReacherXyz = 2 * kReacher7DofJoints;                  // obs/goal index of x
+
+Result<MujocoTaskCallbacks> BindReacher7Dof(const mjModel& m) {
+  // the model must start with 7 hinges driven by 7 motors and have an end-effector body
+  std::vector<std::string> problems;
+  if (m.nu != kReacher7DofJoints) {
+    problems.push_back(fmt::format("the model has {} actuators, expected {}", m.nu, kReacher7DofJoints));
+  }
+  if (m.njnt < kReacher7DofJoints) {
+    problems.push_back(fmt::format("the model has {} joints, expected at least {}", m.njnt, kReacher7DofJoints));
+  } else {
+    for (int j = 0; j < kReacher7DofJoints; ++j) {
+      if (m.jnt_type[j] != mjJNT_HINGE) {
+        problems.push_back(fmt::format("joint {} has type {}, expected hinge ({})", j, m.jnt_type[j], mjJNT_HINGE));
+      }
+    }
+  }
+  const int tip = mj_name2id(&m, mjOBJ_BODY, "tips_arm");
+  if (tip < 0) problems.push_back("the model has no body 'tips_arm'");
+  if (!problems.empty()) return InvalidArgumentError("reacher7dof: " + Join(problems));
+
+  std::array<int, kReacher7DofJoints> qadr{}, vadr{};
+  for (int j = 0; j < kReacher7DofJoints; ++j) {
+    qadr[j] = m.jnt_qposadr[j];
+    vadr[j] = m.jnt_dofadr[j];
+  }
+  const int goal_mocap = MocapId(m, "goal");
+
+  MujocoTaskCallbacks callbacks;
+  // obs = qpos[0:7], qvel[0:7], xpos of tips_arm (its frame origin, see tasks.h)
+  callbacks.observe = [qadr, vadr, tip](const mjModel&, const mjData& d, Eigen::VectorXd* observation) {
+    for (int j = 0; j < kReacher7DofJoints; ++j) {
+      (*observation)[j] = d.qpos[qadr[j]];
+      (*observation)[kReacher7DofJoints + j] = d.qvel[vadr[j]];
+    }
+    for (int k = 0; k < 3; ++k) (*observation)[kReacherXyz + k] = d.xpos[3 * tip + k];
+  };
+  // qpos = qpos0 (mj_resetData), qvel U(+-0.005) on joints 0..5, the last joint at rest
+  callbacks.reset = [vadr](const mjModel&, common::Rng& rng, mjData* d) {
+    for (int j = 0; j + 1 < kReacher7DofJoints; ++j) {
+      d->qvel[vadr[j]] = rng.Uniform(-kReacher7DofResetQvelHalfWidth, kReacher7DofResetQvelHalfWidth);
+    }
+  };
+  // goal joints uniform in the rounded limits, velocities 0, xyz by forward kinematics
+  callbacks.sample_goal = [qadr, tip](const mjModel& model, mjData* scratch, common::Rng& rng) {
+    Eigen::VectorXd goal = Eigen::VectorXd::Zero(kReacherObservationDim);
+    mju_copy(scratch->qpos, model.qpos0, model.nq);
+    for (int j = 0; j < kReacher7DofJoints; ++j) {
+      goal[j] = rng.Uniform(kReacher7DofGoalJointLow[j], kReacher7DofGoalJointHigh[j]);
+      scratch->qpos[qadr[j]] = goal[j];
+    }
+    mj_kinematics(&model, scratch);
+    for (int k = 0; k < 3; ++k) goal[kReacherXyz + k] = scratch->xpos[3 * tip + k];
+    return goal;
+  };
+  if (goal_mocap >= 0) {
+    callbacks.show_goal = [goal_mocap](const mjModel&, const Eigen::VectorXd& goal, mjData* d) {
+      for (int k = 0; k < 3; ++k) d->mocap_pos[3 * goal_mocap + k] = goal[kReacherXyz + k];
+    };
+  }
+  return callbacks;
+}
+
+MujocoTask Reacher7DofTask(std::string mjcf) {
+  MujocoTask task;
+  task.name = "reacher7dof";
+  task.mjcf_xml = std::move(mjcf);
+  task.frame_skip = kFrameSkip;
+  task.horizon = kReacher7DofHorizon;
+  task.observation_dim = kReacherObservationDim;
+  std::vector<int> all(kReacherObservationDim), free(kReacherXyz);
+  for (int i = 0; i < kReacherObservationDim; ++i) all[i] = i;
+  for (int i = 0; i < kReacherXyz; ++i) free[i] = i;
+  task.goal = MakeGoalSpec(all, {kReacherXyz, kReacherXyz + 1, kReacherXyz + 2}, free);
+  task.bind = &BindReacher7Dof;
+  return task;
+}
+
+// ---------------------------------------------------------------- registry
+
+struct TaskEntry {
+  const char* name;   // task name (and embedded model name)
+  MujocoTask (*make)(std::string mjcf);
+};
+constexpr TaskEntry kTasks[] = {
+    {"point2d", &Point2dTask},
+    {"reacher7dof", &Reacher7DofTask},
+};
+
+}  // namespace
+
+Result<std::string> EmbeddedMjcf(const std::string& name) {
+  std::vector<std::string> names;
+  for (const EmbeddedModel& model : EmbeddedModels()) {
+    if (name == model.name) return std::string(model.mjcf);
+    names.emplace_back(model.name);
+  }
+  return NotFoundError(fmt::format("EmbeddedMjcf: no embedded model '{}'; embedded models: {}", name, Join(names)));
+}
+
+std::vector<std::string> TaskNames() {
+  std::vector<std::string> names;
+  for (const TaskEntry& entry : kTasks) names.emplace_back(entry.name);
+  return names;
+}
+
+Result<MujocoTask> TaskDefinition(const std::string& name) {
+  for (const TaskEntry& entry : kTasks) {
+    if (name != entry.name) continue;
+    TDM_ASSIGN_OR_RETURN(std::string mjcf, EmbeddedMjcf(entry.name));
+    return entry.make(std::move(mjcf));
+  }
+  return InvalidArgumentError(fmt::format("unknown task '{}'; known tasks: {}", name, Join(TaskNames())));
+}
+
+Result<std::unique_ptr<MujocoEnv>> MakeTask(const std::string& name, int horizon_override) {
+  if (horizon_override < 0) {
+    return InvalidArgumentError(
+        fmt::format("MakeTask({}): horizon_override is {}, expected 0 (default) or > 0", name, horizon_override));
+  }
+  Result<MujocoTask> task = TaskDefinition(name);
+  if (!task.ok()) return InvalidArgumentError(fmt::format("MakeTask: {}", task.status().message()));
+  if (horizon_override > 0) task->horizon = horizon_override;
+  return MujocoEnv::Create(std::move(task).value());
+}
+
+}  // namespace tdm::actor

@@ -1,0 +1,75 @@
+#pragma once
+// The MuJoCo task registry: named task definitions over the MJCF models compiled into
+// tdm_actor_mujoco (actor/mujoco/models/*.xml, embedded at build time so binaries run from any
+// working directory).
+//
+// Tasks (units SI; angles in rad):
+//   point2d      A 1 kg point mass on a 2 m x 2 m plane (slide joints x, y in [-1, 1] m,
+//                damping 2 N s/m, gear 8 N, no gravity, no contacts), dt 0.05 s (0.01 x 5).
+//                obs 4 = (x, y, vx, vy). goal = (x, y) (obs 0, 1; weights 1; metric on both;
+//                no free dims). Reset: (x, y) ~ U([-0.8, 0.8]^2), velocity 0. Goals
+//                U([-0.8, 0.8]^2). Horizon 25. For fast learning tests.
+//   reacher7dof  TDM's 7-DoF reacher on our own PR2-like arm MJCF (REFERENCE §5.4, §5.8):
+//                dt 0.05 s (0.01 x 5, Euler), gravity off, torques ctrlrange [-2, 2] N m.
+//                obs 17 = qpos[0:7], qvel[0:7], end-effector xyz = the frame origin (xpos) of
+//                body `tips_arm` (rlkit's released convention; in our MJCF tips_arm's only geom
+//                is centred on that origin, so it equals the body's subtree COM as well).
+//                goal = full 17-d state (weights 1); metric on xyz (goal dims 14, 15, 16);
+//                free dims 0..13. Reset: qpos = qpos0 (0), qvel U(+-0.005) for joints 0..5 and
+//                0 for the last joint. Goals: joints U(kReacher7DofGoalJointLow/High),
+//                velocities 0, xyz by forward kinematics. Horizon 100. The logged reward
+//                uses the post-step observation (rlkit measured it before the step's
+//                simulation; TDM relabels, so only logs see the difference).
+// Everything here is pure or returns new objects; thread-safe.
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "actor/mujoco/mujoco_env.h"
+#include "common/status.h"
+
+namespace tdm::actor {
+
+// point2d's reset and goal boxes: positions U([-h, h]^2) with h = these half widths [m].
+inline constexpr double kPoint2dResetHalfWidth = 0.8;
+inline constexpr double kPoint2dGoalHalfWidth = 0.8;
+
+// reacher7dof's goal joint ranges [rad] (rlkit's rounded joint limits; all inside the MJCF
+// joint ranges), joints in order shoulder_pan, shoulder_lift, upper_arm_roll, elbow_flex,
+// forearm_roll, wrist_flex, wrist_roll.
+inline constexpr int kReacher7DofJoints = 7;
+inline constexpr double kReacher7DofGoalJointLow[kReacher7DofJoints] = {-2.28, -0.52, -1.4, -2.32,
+                                                                         -1.5,  -1.094, -1.5};
+inline constexpr double kReacher7DofGoalJointHigh[kReacher7DofJoints] = {1.71, 1.39, 1.7, 0.0, 1.5, 0.0, 1.5};
+// reacher7dof's reset velocity noise: qvel_i ~ U(-h, h) for joints 0..5 [rad/s].
+inline constexpr double kReacher7DofResetQvelHalfWidth = 0.005;
+
+// One MJCF model compiled into the library. Both strings are static (live forever).
+struct EmbeddedModel {
+  const char* name;  // file stem, e.g. "reacher7dof"
+  const char* mjcf;  // the file's full text
+};
+
+// The embedded models, in the order listed in actor/mujoco/CMakeLists.txt.
+std::vector<EmbeddedModel> EmbeddedModels();
+
+// The MJCF text of embedded model `name`. NotFound listing the embedded names otherwise.
+Result<std::string> EmbeddedMjcf(const std::string& name);
+
+// Names accepted by TaskDefinition/MakeTask: {"point2d", "reacher7dof"}.
+std::vector<std::string> TaskNames();
+
+// The definition of task `name` with its default horizon, over its embedded MJCF. Callers may
+// edit it before MujocoEnv::Create, e.g. set mjcf_path (and clear mjcf_xml) to run the task on
+// their own model file; bind then checks the model has what the task reads (reacher7dof: nu 7,
+// the first 7 joints hinges, a body `tips_arm`; point2d: slide joints `x` and `y`, nu 2).
+// InvalidArgument listing the known names for an unknown name.
+Result<MujocoTask> TaskDefinition(const std::string& name);
+
+// TaskDefinition(name) with the horizon replaced by `horizon_override` when it is > 0 (0 keeps
+// the default), compiled into an env. InvalidArgument for an unknown name (listing the known
+// names) or a negative override. The returned env owns its MuJoCo model and data.
+Result<std::unique_ptr<MujocoEnv>> MakeTask(const std::string& name, int horizon_override = 0);
+
+}  // namespace tdm::actor

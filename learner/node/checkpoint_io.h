@@ -1,0 +1,33 @@
+#pragma once
+// Checkpoint files for TdmLearner (common/proto/checkpoint.proto). Writes are atomic: the
+// file is written to "<path>.tmp", flushed, then renamed over <path>, so a crash leaves
+// either the old or the new checkpoint, never half of one.
+
+#include <cstdint>
+#include <string>
+
+#include "common/status.h"
+#include "learner/tdm_learner.h"
+
+namespace tdm::learner {
+
+inline constexpr int kCheckpointFormatVersion = 1;
+
+// Counters and RNG states that travel with the networks.
+struct CheckpointExtras {
+  std::string config_text;
+  int64_t env_steps = 0;
+  int64_t episodes = 0;
+  std::string learner_rng_state, rollout_rng_state, eval_rng_state;
+};
+
+// Writes the learner's networks, targets, Adam moments and counters plus `extras`.
+// Unavailable (with the OS error) if the file cannot be written.
+Status WriteCheckpoint(const std::string& path, const TdmLearner& learner, const CheckpointExtras& extras);
+
+// Restores into `learner` (built for the same spec and network shapes). DataLoss if the
+// file does not parse; InvalidArgument (naming the field, got and expected) if shapes,
+// sizes, the task or the format version differ. On error `learner` is unchanged.
+Status ReadCheckpoint(const std::string& path, TdmLearner* learner, CheckpointExtras* extras);
+
+}  // namespace tdm::learner

@@ -1,0 +1,214 @@
+#include "learner/node/trainer.h"
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include "common/log.h"
+#include "learner/node/checkpoint_io.h"
+
+namespace tdm::learner {
+namespace {
+
+double NowSeconds() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+constexpr const char* kCsvHeader =
+    "env_steps,updates,episodes,eval_final_distance_mean,eval_final_distance_std,critic_loss,policy_loss,q_mean,"
+    "updates_per_s,env_steps_per_s,wall_s,replay_size,nonfinite_updates,sim_truncations,rejected_episodes";
+
+std::string CsvLine(const EvalRow& r) {
+  return fmt::format("{},{},{},{:.6f},{:.6f},{:.6g},{:.6g},{:.6g},{:.1f},{:.1f},{:.1f},{},{},{},{}", r.env_steps,
+                     r.updates, r.episodes, r.final_distance_mean, r.final_distance_std, r.critic_loss, r.policy_loss,
+                     r.q_mean, r.updates_per_s, r.env_steps_per_s, r.wall_s, r.replay_size, r.nonfinite_updates,
+                     r.sim_truncations, r.rejected_episodes);
+}
+
+}  // namespace
+
+Trainer::Trainer(const common::ExperimentConfig& config, std::string config_text, std::unique_ptr<actor::Env> env,
+                 std::unique_ptr<actor::Env> eval_env)
+    : config_(config),
+      config_text_(std::move(config_text)),
+      env_(std::move(env)),
+      eval_env_(std::move(eval_env)),
+      replay_(env_->spec(), config.replay.capacity) {}
+
+Result<std::unique_ptr<Trainer>> Trainer::Create(const common::ExperimentConfig& config, std::string config_text,
+                                                 std::unique_ptr<actor::Env> env,
+                                                 std::unique_ptr<actor::Env> eval_env) {
+  if (env == nullptr || eval_env == nullptr) return InvalidArgumentError("Trainer::Create: env and eval_env are required");
+  if (env->spec().horizon > config.replay.capacity) {
+    return InvalidArgumentError(fmt::format("replay.capacity: {} (expected >= the task horizon {})",
+                                            config.replay.capacity, env->spec().horizon));
+  }
+  std::unique_ptr<Trainer> trainer(new Trainer(config, std::move(config_text), std::move(env), std::move(eval_env)));
+  // independent streams for init, rollouts, batch sampling and evaluation, all from the seed
+  common::Rng master(config.seed);
+  common::Rng init_rng(master.NextSeed());
+  const uint64_t rollout_seed = master.NextSeed();
+  trainer->sample_rng_.Seed(master.NextSeed());
+  trainer->eval_rng_.Seed(master.NextSeed());
+  TDM_ASSIGN_OR_RETURN(trainer->learner_, TdmLearner::Create(trainer->env_->spec(), config, init_rng));
+  trainer->policy_ = std::make_unique<actor::Policy>(trainer->env_->spec(), trainer->learner_->policy());
+  trainer->worker_ = std::make_unique<actor::RolloutWorker>(trainer->env_.get(), config.exploration,
+                                                            config.relabel.tau_max, rollout_seed);
+  return trainer;
+}
+
+Status Trainer::PrepareRunDir() {
+  namespace fs = std::filesystem;
+  run_dir_ = (fs::path(config_.run.output_dir) / config_.run.name).string();
+  std::error_code ec;
+  fs::create_directories(run_dir_, ec);
+  if (ec) return UnavailableError(fmt::format("cannot create run folder {}: {}", run_dir_, ec.message()));
+  {
+    std::ofstream out(run_dir_ + "/config.pbtxt", std::ios::trunc);
+    out << config_text_;
+    if (!out) return UnavailableError("cannot write " + run_dir_ + "/config.pbtxt");
+  }
+  std::ofstream csv(run_dir_ + "/progress.csv", std::ios::trunc);
+  csv << kCsvHeader << "\n";
+  if (!csv) return UnavailableError("cannot write " + run_dir_ + "/progress.csv");
+  return OkStatus();
+}
+
+Status Trainer::EvaluateAndRecord() {
+  EvalRow row;
+  if (config_.eval.every_env_steps > 0) {
+    TDM_ASSIGN_OR_RETURN(actor::EvalResult eval, actor::Evaluate(*eval_env_, *policy_, config_.eval.episodes,
+                                                                 config_.relabel.tau_max, eval_rng_));
+    row.final_distance_mean = eval.mean;
+    row.final_distance_std = eval.stddev;
+  }
+  const double now = NowSeconds();
+  const auto& counters = worker_->counters();
+  row.env_steps = counters.env_steps;
+  row.updates = learner_->counters().updates;
+  row.episodes = counters.episodes;
+  if (loss_count_ > 0) {
+    row.critic_loss = loss_sum_critic_ / loss_count_;
+    row.policy_loss = loss_sum_policy_ / loss_count_;
+    row.q_mean = q_sum_ / loss_count_;
+  }
+  const double dt = std::max(1e-9, now - last_row_time_);
+  row.updates_per_s = (row.updates - last_row_updates_) / dt;
+  row.env_steps_per_s = (row.env_steps - last_row_steps_) / dt;
+  row.wall_s = now - start_time_;
+  row.replay_size = replay_.size();
+  row.nonfinite_updates = learner_->counters().critic_nonfinite + learner_->counters().policy_nonfinite;
+  row.sim_truncations = counters.sim_truncations;
+  row.rejected_episodes = rejected_episodes_;
+  rows_.push_back(row);
+  loss_sum_critic_ = loss_sum_policy_ = q_sum_ = 0;
+  loss_count_ = 0;
+  last_row_time_ = now;
+  last_row_updates_ = row.updates;
+  last_row_steps_ = row.env_steps;
+
+  std::ofstream csv(run_dir_ + "/progress.csv", std::ios::app);
+  csv << CsvLine(row) << "\n";
+  if (!csv) return UnavailableError("cannot append to " + run_dir_ + "/progress.csv");
+  common::Logger("train")->info("eval at {} env steps: final distance {:.4f} +- {:.4f} over {} episodes",
+                                row.env_steps, row.final_distance_mean, row.final_distance_std,
+                                config_.eval.episodes);
+  return OkStatus();
+}
+
+Status Trainer::SaveCheckpoint() {
+  CheckpointExtras extras;
+  extras.config_text = config_text_;
+  extras.env_steps = worker_->counters().env_steps;
+  extras.episodes = worker_->counters().episodes;
+  extras.learner_rng_state = sample_rng_.SaveState();
+  extras.rollout_rng_state = worker_->rng().SaveState();
+  extras.eval_rng_state = eval_rng_.SaveState();
+  const std::string path = run_dir_ + "/checkpoint.pb";
+  TDM_RETURN_IF_ERROR(WriteCheckpoint(path, *learner_, extras));
+  common::Logger("train")->info("checkpoint written: {} ({} env steps, {} updates)", path, extras.env_steps,
+                                learner_->counters().updates);
+  return OkStatus();
+}
+
+void Trainer::PrintProgress(bool force) {
+  const double now = NowSeconds();
+  if (!force && now - last_print_time_ < config_.run.progress_every_s) return;
+  const int64_t steps = worker_->counters().env_steps;
+  const int64_t updates = learner_->counters().updates;
+  const double dt = std::max(1e-9, now - last_print_time_);
+  const double ups = (updates - last_print_updates_) / dt;
+  const double sps = (steps - last_print_steps_) / dt;
+  const double eta = sps > 0 ? (config_.run.env_steps - steps) / sps : 0.0;
+  std::string eval = rows_.empty() ? "-" : fmt::format("{:.4f} (at {})", rows_.back().final_distance_mean,
+                                                       rows_.back().env_steps);
+  common::Logger("train")->info(
+      "step {}/{} ({:.0f}%) | updates {} | {:.0f} updates/s {:.1f} steps/s | eval final distance {} | "
+      "critic loss {:.4g} | eta {:.0f}s",
+      steps, config_.run.env_steps, 100.0 * steps / std::max<int64_t>(1, config_.run.env_steps), updates, ups, sps,
+      eval, loss_count_ > 0 ? loss_sum_critic_ / loss_count_ : (rows_.empty() ? 0.0 : rows_.back().critic_loss), eta);
+  last_print_time_ = now;
+  last_print_updates_ = updates;
+  last_print_steps_ = steps;
+}
+
+Status Trainer::Run() {
+  TDM_RETURN_IF_ERROR(PrepareRunDir());
+  auto log = common::Logger("train");
+  log->info("training {} on {} for {} env steps, I = {}, batch {}, {} thread(s); run folder {}",
+            "TDM", env_->spec().name, config_.run.env_steps, config_.updates_per_env_step, config_.optim.batch_size,
+            config_.run.threads, run_dir_);
+  start_time_ = last_row_time_ = last_print_time_ = NowSeconds();
+  TDM_RETURN_IF_ERROR(EvaluateAndRecord());
+
+  const int64_t budget = config_.run.env_steps;
+  int64_t last_checkpoint_steps = 0;
+  while (worker_->counters().env_steps < budget) {
+    const int64_t steps_before = worker_->counters().env_steps;
+    TDM_ASSIGN_OR_RETURN(actor::StepOutcome outcome, worker_->Step(*policy_));
+    if (outcome.episode.has_value()) {
+      Status added = replay_.AddEpisode(*outcome.episode);
+      if (!added.ok()) {
+        ++rejected_episodes_;
+        log->warn("episode rejected by the replay buffer: {}", added.ToString());
+      }
+    }
+    if (worker_->counters().env_steps == steps_before) continue;  // a dropped sim step: no new data
+
+    // I updates per env step once the replay holds a batch
+    if (replay_.size() >= config_.optim.batch_size) {
+      for (int i = 0; i < config_.updates_per_env_step; ++i) {
+        TDM_RETURN_IF_ERROR(SampleBatch(replay_, config_.relabel, config_.optim.batch_size, sample_rng_, &batch_));
+        const UpdateStats stats = learner_->Update(batch_);
+        loss_sum_critic_ += stats.critic_loss;
+        loss_sum_policy_ += stats.policy_loss;
+        q_sum_ += stats.q_mean;
+        ++loss_count_;
+      }
+      TDM_RETURN_IF_ERROR(policy_->SetParams(learner_->policy().params(), learner_->counters().updates));
+    }
+
+    const int64_t steps = worker_->counters().env_steps;
+    if (config_.eval.every_env_steps > 0 && steps % config_.eval.every_env_steps == 0) {
+      TDM_RETURN_IF_ERROR(EvaluateAndRecord());
+    }
+    if (config_.run.checkpoint_every_env_steps > 0 && steps - last_checkpoint_steps >= config_.run.checkpoint_every_env_steps) {
+      TDM_RETURN_IF_ERROR(SaveCheckpoint());
+      last_checkpoint_steps = steps;
+    }
+    PrintProgress(false);
+  }
+  if (rows_.empty() || rows_.back().env_steps != worker_->counters().env_steps) TDM_RETURN_IF_ERROR(EvaluateAndRecord());
+  TDM_RETURN_IF_ERROR(SaveCheckpoint());
+  PrintProgress(true);
+  log->info("done: {} env steps, {} updates in {:.1f}s; final distance {:.4f} +- {:.4f}; results in {}",
+            worker_->counters().env_steps, learner_->counters().updates, NowSeconds() - start_time_,
+            rows_.back().final_distance_mean, rows_.back().final_distance_std, run_dir_);
+  return OkStatus();
+}
+
+}  // namespace tdm::learner

@@ -1,0 +1,89 @@
+#pragma once
+// Trainer: the deterministic single-process TDM loop behind `tdm-train`. One Env steps
+// with the current policy plus OU noise; after every env step the learner runs
+// I = updates_per_env_step relabelled updates (once the replay holds a batch); every
+// eval.every_env_steps a separate Env runs noise-free evaluation episodes.
+//
+// Writes into runs/<name>/: config.pbtxt (the resolved config), progress.csv (one row
+// per evaluation), checkpoint.pb (latest, atomic). Prints a progress line at least every
+// run.progress_every_s seconds.
+// Same seed and config => the same numbers, whatever run.threads is.
+// Not thread-safe; Run() is called once.
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "actor/env.h"
+#include "actor/policy.h"
+#include "actor/rollout.h"
+#include "common/config.h"
+#include "common/status.h"
+#include "learner/relabel.h"
+#include "learner/replay_buffer.h"
+#include "learner/tdm_learner.h"
+
+namespace tdm::learner {
+
+struct EvalRow {
+  int64_t env_steps = 0;
+  int64_t updates = 0;
+  int64_t episodes = 0;
+  double final_distance_mean = 0;
+  double final_distance_std = 0;
+  double critic_loss = 0;   // mean over the updates since the previous row
+  double policy_loss = 0;
+  double q_mean = 0;
+  double updates_per_s = 0;   // since the previous row
+  double env_steps_per_s = 0;
+  double wall_s = 0;
+  int64_t replay_size = 0;
+  int64_t nonfinite_updates = 0;
+  int64_t sim_truncations = 0;
+  int64_t rejected_episodes = 0;
+};
+
+class Trainer {
+ public:
+  // `env` is trained on, `eval_env` (the same task) evaluated on; both owned.
+  static Result<std::unique_ptr<Trainer>> Create(const common::ExperimentConfig& config, std::string config_text,
+                                                 std::unique_ptr<actor::Env> env,
+                                                 std::unique_ptr<actor::Env> eval_env);
+
+  // Trains until run.env_steps. Unavailable if the run folder cannot be written.
+  Status Run();
+
+  const std::vector<EvalRow>& rows() const { return rows_; }
+  const std::string& run_dir() const { return run_dir_; }
+  const TdmLearner& learner() const { return *learner_; }
+
+ private:
+  Trainer(const common::ExperimentConfig& config, std::string config_text, std::unique_ptr<actor::Env> env,
+          std::unique_ptr<actor::Env> eval_env);
+  Status PrepareRunDir();
+  Status EvaluateAndRecord();
+  Status SaveCheckpoint();
+  void PrintProgress(bool force);
+
+  common::ExperimentConfig config_;
+  std::string config_text_;
+  std::unique_ptr<actor::Env> env_, eval_env_;
+  std::unique_ptr<TdmLearner> learner_;
+  std::unique_ptr<actor::Policy> policy_;
+  std::unique_ptr<actor::RolloutWorker> worker_;
+  ReplayBuffer replay_;
+  common::Rng sample_rng_, eval_rng_;
+  Batch batch_;
+  std::string run_dir_;
+  std::vector<EvalRow> rows_;
+  int64_t rejected_episodes_ = 0;
+
+  // running sums since the last row / progress line
+  double loss_sum_critic_ = 0, loss_sum_policy_ = 0, q_sum_ = 0;
+  int64_t loss_count_ = 0;
+  double start_time_ = 0, last_row_time_ = 0, last_print_time_ = 0;
+  int64_t last_row_updates_ = 0, last_row_steps_ = 0, last_print_updates_ = 0, last_print_steps_ = 0;
+};
+
+}  // namespace tdm::learner

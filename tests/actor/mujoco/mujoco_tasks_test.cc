@@ -1,0 +1,393 @@
+// The task registry and the two built-in tasks (point2d, reacher7dof): specs, models, reset
+// and goal distributions, forward kinematics, and point2d's difficulty.
+#include "actor/mujoco/tasks.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+namespace tdm::actor {
+namespace {
+
+namespace fs = std::filesystem;
+
+// MuJoCo fixture: any MuJoCo warning fails the test.
+class MujocoTasksTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    saved_warning_ = mju_user_warning;
+    mju_user_warning = &FailOnWarning;
+  }
+  void TearDown() override { mju_user_warning = saved_warning_; }
+
+  static std::unique_ptr<MujocoEnv> Make(const std::string& name, int horizon_override = 0) {
+    Result<std::unique_ptr<MujocoEnv>> env = MakeTask(name, horizon_override);
+    EXPECT_TRUE(env.ok()) << env.status().ToString();
+    return env.ok() ? std::move(env).value() : nullptr;
+  }
+
+ private:
+  static void FailOnWarning(const char* message) { ADD_FAILURE() << "unexpected MuJoCo warning: " << message; }
+  void (*saved_warning_)(const char*) = nullptr;
+};
+
+std::vector<int> Range(int begin, int end) {
+  std::vector<int> out;
+  for (int i = begin; i < end; ++i) out.push_back(i);
+  return out;
+}
+
+fs::path MakeTempDir(const std::string& stem) {
+  std::string pattern = (fs::path(::testing::TempDir()) / (stem + "_XXXXXX")).string();
+  EXPECT_NE(mkdtemp(pattern.data()), nullptr);
+  return fs::path(pattern);
+}
+
+// ------------------------------------------------------------------ registry
+
+TEST_F(MujocoTasksTest, TaskNames_ListsBuiltInTasks) {
+  EXPECT_EQ(TaskNames(), (std::vector<std::string>{"point2d", "reacher7dof"}));
+}
+
+TEST_F(MujocoTasksTest, MakeTask_UnknownName_ListsKnownNames) {
+  Result<std::unique_ptr<MujocoEnv>> env = MakeTask("half_cheetah", 0);
+  ASSERT_FALSE(env.ok());
+  EXPECT_EQ(env.status().code(), StatusCode::kInvalidArgument);
+  const std::string& message = env.status().message();
+  EXPECT_NE(message.find("'half_cheetah'"), std::string::npos) << message;
+  EXPECT_NE(message.find("point2d, reacher7dof"), std::string::npos) << message;
+}
+
+TEST_F(MujocoTasksTest, MakeTask_HorizonOverride) {
+  auto env = Make("point2d", 7);
+  ASSERT_NE(env, nullptr);
+  EXPECT_EQ(env->spec().horizon, 7);
+  Result<std::unique_ptr<MujocoEnv>> negative = MakeTask("point2d", -3);
+  ASSERT_FALSE(negative.ok());
+  EXPECT_EQ(negative.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(negative.status().message().find("horizon_override is -3"), std::string::npos);
+}
+
+TEST_F(MujocoTasksTest, EmbeddedModels_HoldBothModelFiles) {
+  std::vector<std::string> names;
+  for (const EmbeddedModel& model : EmbeddedModels()) names.emplace_back(model.name);
+  EXPECT_EQ(names, (std::vector<std::string>{"point2d", "reacher7dof"}));
+  Result<std::string> reacher = EmbeddedMjcf("reacher7dof");
+  ASSERT_TRUE(reacher.ok());
+  EXPECT_NE(reacher->find("<mujoco model=\"reacher7dof\">"), std::string::npos);
+  Result<std::string> missing = EmbeddedMjcf("ant");
+  ASSERT_FALSE(missing.ok());
+  EXPECT_EQ(missing.status().code(), StatusCode::kNotFound);
+  EXPECT_NE(missing.status().message().find("point2d, reacher7dof"), std::string::npos);
+}
+
+TEST_F(MujocoTasksTest, TaskDefinition_OnUsersModelFile_MatchesEmbedded) {
+  const fs::path dir = MakeTempDir("mujoco_tasks_file");
+  const fs::path file = dir / "my_reacher.xml";
+  std::ofstream(file) << EmbeddedMjcf("reacher7dof").value();
+  Result<MujocoTask> task = TaskDefinition("reacher7dof");
+  ASSERT_TRUE(task.ok());
+  task->mjcf_xml.clear();
+  task->mjcf_path = file.string();
+  Result<std::unique_ptr<MujocoEnv>> from_file = MujocoEnv::Create(std::move(task).value());
+  ASSERT_TRUE(from_file.ok()) << from_file.status().ToString();
+  auto embedded = Make("reacher7dof");
+  ASSERT_NE(embedded, nullptr);
+  EXPECT_EQ((*from_file)->Reset(9).value(), embedded->Reset(9).value());
+  fs::remove_all(dir);
+}
+
+TEST_F(MujocoTasksTest, TaskDefinition_OnWrongModel_ListsWhatIsMissing) {
+  Result<MujocoTask> task = TaskDefinition("reacher7dof");
+  ASSERT_TRUE(task.ok());
+  task->mjcf_xml = EmbeddedMjcf("point2d").value();
+  Result<std::unique_ptr<MujocoEnv>> env = MujocoEnv::Create(std::move(task).value());
+  ASSERT_FALSE(env.ok());
+  const std::string& message = env.status().message();
+  EXPECT_EQ(env.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(message.find("2 actuators, expected 7"), std::string::npos) << message;
+  EXPECT_NE(message.find("no body 'tips_arm'"), std::string::npos) << message;
+}
+
+// ------------------------------------------------------------------ point2d
+
+TEST_F(MujocoTasksTest, Point2d_Spec) {
+  auto env = Make("point2d");
+  ASSERT_NE(env, nullptr);
+  const common::EnvSpec& spec = env->spec();
+  EXPECT_EQ(spec.name, "point2d");
+  EXPECT_EQ(spec.observation_dim, 4);
+  EXPECT_EQ(spec.action_dim, 2);
+  EXPECT_EQ(spec.horizon, 25);
+  EXPECT_DOUBLE_EQ(spec.control_dt_s, 0.05);
+  EXPECT_EQ(spec.goal.indices, (std::vector<int>{0, 1}));
+  EXPECT_EQ(spec.goal.weights, (std::vector<double>{1.0, 1.0}));
+  EXPECT_EQ(spec.goal.metric_dims, (std::vector<int>{0, 1}));
+  EXPECT_TRUE(spec.goal.free_dims.empty());
+  // model: no gravity, no contacts, 1 kg, ctrl +-1
+  const mjModel* m = env->model();
+  EXPECT_EQ(m->nq, 2);
+  EXPECT_EQ(m->nv, 2);
+  EXPECT_DOUBLE_EQ(m->opt.timestep, 0.01);
+  EXPECT_EQ(m->opt.gravity[2], 0.0);
+  EXPECT_TRUE(m->opt.disableflags & mjDSBL_CONTACT);
+  for (int j = 0; j < 2; ++j) {
+    EXPECT_TRUE(m->jnt_limited[j]);
+    EXPECT_EQ(m->jnt_range[2 * j], -1.0);
+    EXPECT_EQ(m->jnt_range[2 * j + 1], 1.0);
+  }
+  EXPECT_EQ(env->ctrl_low(), Eigen::Vector2d(-1, -1));
+  EXPECT_EQ(env->ctrl_high(), Eigen::Vector2d(1, 1));
+}
+
+TEST_F(MujocoTasksTest, Point2d_ResetInBoxAtRestAndDeterministic) {
+  auto env = Make("point2d");
+  ASSERT_NE(env, nullptr);
+  for (uint64_t seed = 0; seed < 50; ++seed) {
+    Eigen::VectorXd obs = env->Reset(seed).value();
+    EXPECT_LE(obs.head(2).cwiseAbs().maxCoeff(), kPoint2dResetHalfWidth);
+    EXPECT_EQ(obs[2], 0.0);
+    EXPECT_EQ(obs[3], 0.0);
+    EXPECT_EQ(env->Reset(seed).value(), obs);
+  }
+  EXPECT_NE(env->Reset(1).value(), env->Reset(2).value());
+}
+
+TEST_F(MujocoTasksTest, Point2d_GoalsInBoxAndMarkerFollows) {
+  auto env = Make("point2d");
+  ASSERT_NE(env, nullptr);
+  common::Rng rng(4);
+  for (int i = 0; i < 100; ++i) {
+    Eigen::VectorXd goal = env->SampleGoal(rng);
+    ASSERT_EQ(goal.size(), 2);
+    EXPECT_LE(goal.cwiseAbs().maxCoeff(), kPoint2dGoalHalfWidth);
+  }
+  const Eigen::Vector2d goal(0.3, -0.4);
+  env->SetGoal(goal);
+  ASSERT_TRUE(env->Reset(0).ok());
+  const int marker = mj_name2id(env->model(), mjOBJ_BODY, "goal");
+  ASSERT_GE(marker, 0);
+  EXPECT_DOUBLE_EQ(env->data()->xpos[3 * marker + 0], 0.3);
+  EXPECT_DOUBLE_EQ(env->data()->xpos[3 * marker + 1], -0.4);
+}
+
+// Fixed seed; tolerance stated. Measured: mean 0.91 (seed 123, 200 episodes); the two uniform
+// boxes alone give ~0.83 (1.6 x the mean distance of two points in a unit square), the random
+// walk adds the rest.
+TEST_F(MujocoTasksTest, Point2d_RandomPolicyFinalDistanceNearOne) {
+  auto env = Make("point2d");
+  ASSERT_NE(env, nullptr);
+  common::Rng rng(123);
+  constexpr int kEpisodes = 200;
+  double sum = 0.0;
+  for (int e = 0; e < kEpisodes; ++e) {
+    env->SetGoal(env->SampleGoal(rng));
+    Eigen::VectorXd obs = env->Reset(rng.NextSeed()).value();
+    for (int t = 0; t < env->spec().horizon; ++t) {
+      Eigen::Vector2d action(rng.Uniform(-1, 1), rng.Uniform(-1, 1));
+      obs = env->Step(action).value().observation;
+    }
+    sum += env->FinalDistance(obs, env->goal());
+  }
+  const double mean = sum / kEpisodes;
+  RecordProperty("random_policy_mean_final_distance", std::to_string(mean));
+  EXPECT_GT(mean, 0.8);
+  EXPECT_LT(mean, 1.05);
+}
+
+// The task is solvable within its horizon: a saturated PD controller gets every episode under
+// 0.05 m (measured: worst 0.0015 m over 200 episodes; reached within 17 steps).
+TEST_F(MujocoTasksTest, Point2d_PdControllerReachesGoalWithinHorizon) {
+  auto env = Make("point2d");
+  ASSERT_NE(env, nullptr);
+  constexpr double kP = 20.0, kD = 3.0;  // per m and per m/s of error, in normalised action
+  common::Rng rng(7);
+  double worst = 0.0;
+  for (int e = 0; e < 200; ++e) {
+    env->SetGoal(env->SampleGoal(rng));
+    Eigen::VectorXd obs = env->Reset(rng.NextSeed()).value();
+    Result<StepResult> step = StepResult{};
+    for (int t = 0; t < env->spec().horizon; ++t) {
+      Eigen::Vector2d action;
+      for (int k = 0; k < 2; ++k) action[k] = std::clamp(kP * (env->goal()[k] - obs[k]) - kD * obs[2 + k], -1.0, 1.0);
+      step = env->Step(action);
+      ASSERT_TRUE(step.ok());
+      obs = step->observation;
+    }
+    EXPECT_EQ(step->truncation_reason, "time_limit");
+    worst = std::max(worst, env->FinalDistance(obs, env->goal()));
+  }
+  EXPECT_LT(worst, 0.05);
+}
+
+// ------------------------------------------------------------------ reacher7dof
+
+TEST_F(MujocoTasksTest, Reacher7Dof_Spec) {
+  auto env = Make("reacher7dof");
+  ASSERT_NE(env, nullptr);
+  const common::EnvSpec& spec = env->spec();
+  EXPECT_EQ(spec.name, "reacher7dof");
+  EXPECT_EQ(spec.observation_dim, 17);
+  EXPECT_EQ(spec.action_dim, 7);
+  EXPECT_EQ(spec.horizon, 100);
+  EXPECT_DOUBLE_EQ(spec.control_dt_s, 0.05);
+  EXPECT_EQ(spec.goal.indices, Range(0, 17));
+  EXPECT_EQ(spec.goal.weights, std::vector<double>(17, 1.0));
+  EXPECT_EQ(spec.goal.metric_dims, (std::vector<int>{14, 15, 16}));
+  EXPECT_EQ(spec.goal.free_dims, Range(0, 14));
+}
+
+// the MJCF carries the numbers of REFERENCE.md §5.4
+TEST_F(MujocoTasksTest, Reacher7Dof_ModelMatchesReferenceArm) {
+  auto env = Make("reacher7dof");
+  ASSERT_NE(env, nullptr);
+  const mjModel* m = env->model();
+  EXPECT_EQ(m->nq, 7);
+  EXPECT_EQ(m->nv, 7);
+  EXPECT_EQ(m->nu, 7);
+  EXPECT_DOUBLE_EQ(m->opt.timestep, 0.01);
+  EXPECT_EQ(m->opt.integrator, mjINT_EULER);
+  EXPECT_EQ(m->opt.gravity[0], 0.0);
+  EXPECT_EQ(m->opt.gravity[1], 0.0);
+  EXPECT_EQ(m->opt.gravity[2], 0.0);
+  const double low[7] = {-2.2854, -0.5236, -1.5, -2.3213, -1.5, -1.094, -1.5};
+  const double high[7] = {1.714602, 1.3963, 1.7, 0.0, 1.5, 0.0, 1.5};
+  const double damping[7] = {1, 1, 0.1, 0.1, 0.1, 0.1, 0.1};
+  const int axis[7] = {2, 1, 0, 1, 0, 1, 0};  // z, y, x, y, x, y, x
+  for (int j = 0; j < 7; ++j) {
+    EXPECT_EQ(m->jnt_type[j], mjJNT_HINGE) << j;
+    EXPECT_TRUE(m->jnt_limited[j]) << j;
+    EXPECT_DOUBLE_EQ(m->jnt_range[2 * j], low[j]) << j;
+    EXPECT_DOUBLE_EQ(m->jnt_range[2 * j + 1], high[j]) << j;
+    EXPECT_DOUBLE_EQ(m->dof_damping[j], damping[j]) << j;
+    EXPECT_DOUBLE_EQ(m->dof_armature[j], 0.04) << j;
+    EXPECT_EQ(m->jnt_axis[3 * j + axis[j]], 1.0) << j;
+    EXPECT_DOUBLE_EQ(m->actuator_gear[6 * j], 1.0) << j;
+    EXPECT_EQ(m->actuator_trnid[2 * j], j) << j;
+    // the goal box lies inside the joint range
+    EXPECT_GE(kReacher7DofGoalJointLow[j], low[j]) << j;
+    EXPECT_LE(kReacher7DofGoalJointHigh[j], high[j]) << j;
+  }
+  EXPECT_EQ(env->ctrl_low(), Eigen::VectorXd::Constant(7, -2.0));
+  EXPECT_EQ(env->ctrl_high(), Eigen::VectorXd::Constant(7, 2.0));
+  for (int g = 0; g < m->ngeom; ++g) {
+    EXPECT_EQ(m->geom_contype[g], 0) << g;
+    EXPECT_EQ(m->geom_conaffinity[g], 0) << g;
+  }
+  // upper arm: shoulder lift 3.14 kg, upper arm (+ roll link) 1.72 kg (density 300)
+  EXPECT_NEAR(m->body_mass[mj_name2id(m, mjOBJ_BODY, "shoulder_lift_link")], 3.14, 0.01);
+  EXPECT_NEAR(m->body_mass[mj_name2id(m, mjOBJ_BODY, "upper_arm_roll_link")], 0.086 + 1.63, 0.01);
+  // base at (0, -0.6, 0); at qpos0 the arm points along +x, reaching 0.1 + 0.4 + 0.321 + 0.1 m
+  Eigen::VectorXd obs = env->Reset(0).value();
+  EXPECT_NEAR(obs[14], 0.921, 1e-12);
+  EXPECT_NEAR(obs[15], -0.6, 1e-12);
+  EXPECT_NEAR(obs[16], 0.0, 1e-12);
+}
+
+TEST_F(MujocoTasksTest, Reacher7Dof_ResetAtQpos0WithSmallVelocityAndDeterministic) {
+  auto env = Make("reacher7dof");
+  ASSERT_NE(env, nullptr);
+  for (uint64_t seed = 0; seed < 20; ++seed) {
+    Eigen::VectorXd obs = env->Reset(seed).value();
+    EXPECT_EQ(obs.head(7), Eigen::VectorXd::Zero(7));
+    EXPECT_LE(obs.segment(7, 6).cwiseAbs().maxCoeff(), kReacher7DofResetQvelHalfWidth);
+    EXPECT_GT(obs.segment(7, 6).cwiseAbs().maxCoeff(), 0.0);
+    EXPECT_EQ(obs[13], 0.0);  // the last joint starts at rest
+    EXPECT_EQ(env->Reset(seed).value(), obs);
+  }
+  EXPECT_NE(env->Reset(1).value(), env->Reset(2).value());
+}
+
+TEST_F(MujocoTasksTest, Reacher7Dof_GoalsInLimitsAndConsistentWithForwardKinematics) {
+  auto env = Make("reacher7dof");
+  ASSERT_NE(env, nullptr);
+  common::Rng rng(11);
+  Eigen::VectorXd previous;
+  for (int i = 0; i < 50; ++i) {
+    const Eigen::VectorXd goal = env->SampleGoal(rng);
+    ASSERT_EQ(goal.size(), 17);
+    for (int j = 0; j < 7; ++j) {
+      EXPECT_GE(goal[j], kReacher7DofGoalJointLow[j]) << j;
+      EXPECT_LE(goal[j], kReacher7DofGoalJointHigh[j]) << j;
+    }
+    EXPECT_EQ(goal.segment(7, 7), Eigen::VectorXd::Zero(7));
+    // put the arm at the goal's joints: the observed end effector is the goal's xyz
+    mjData* d = env->data();
+    for (int j = 0; j < 7; ++j) {
+      d->qpos[j] = goal[j];
+      d->qvel[j] = 0.0;
+    }
+    mj_forward(env->model(), d);
+    const Eigen::VectorXd obs = env->Observe();
+    EXPECT_LT((obs.tail(3) - goal.tail(3)).norm(), 1e-12);
+    EXPECT_LT(env->FinalDistance(obs, goal), 1e-12);
+    if (i > 0) {
+      EXPECT_NE(goal, previous);
+    }
+    previous = goal;
+  }
+}
+
+TEST_F(MujocoTasksTest, Reacher7Dof_SampleGoalLeavesEpisodeStateAlone) {
+  auto env = Make("reacher7dof");
+  ASSERT_NE(env, nullptr);
+  const Eigen::VectorXd obs = env->Reset(3).value();
+  common::Rng rng(1);
+  env->SampleGoal(rng);
+  EXPECT_EQ(env->Observe(), obs);
+}
+
+// after Step, positions are current (mj_kinematics on the final qpos), not one substep stale
+TEST_F(MujocoTasksTest, Reacher7Dof_ObservationKinematicsAreCurrent) {
+  auto env = Make("reacher7dof");
+  ASSERT_NE(env, nullptr);
+  ASSERT_TRUE(env->Reset(0).ok());
+  Result<StepResult> step = StepResult{};
+  for (int t = 0; t < 3; ++t) step = env->Step(Eigen::VectorXd::Constant(7, 1.0));
+  ASSERT_TRUE(step.ok());
+  MjDataPtr fresh(mj_makeData(env->model()));
+  for (int i = 0; i < env->model()->nq; ++i) fresh->qpos[i] = env->data()->qpos[i];
+  mj_kinematics(env->model(), fresh.get());
+  const int tip = mj_name2id(env->model(), mjOBJ_BODY, "tips_arm");
+  for (int k = 0; k < 3; ++k) EXPECT_DOUBLE_EQ(step->observation[14 + k], fresh->xpos[3 * tip + k]);
+  // the arm moved, so a stale value would differ
+  EXPECT_GT(step->observation.segment(7, 7).norm(), 0.1);
+}
+
+TEST_F(MujocoTasksTest, Reacher7Dof_RandomEpisodesRunCleanToTheTimeLimit) {
+  auto env = Make("reacher7dof");
+  ASSERT_NE(env, nullptr);
+  common::Rng rng(5);
+  double sum = 0.0;
+  constexpr int kEpisodes = 5;
+  for (int e = 0; e < kEpisodes; ++e) {
+    env->SetGoal(env->SampleGoal(rng));
+    ASSERT_TRUE(env->Reset(rng.NextSeed()).ok());
+    Result<StepResult> step = StepResult{};
+    for (int t = 0; t < env->spec().horizon; ++t) {
+      Eigen::VectorXd action(7);
+      for (int i = 0; i < 7; ++i) action[i] = rng.Uniform(-1, 1);
+      step = env->Step(action);
+      ASSERT_TRUE(step.ok());
+      ASSERT_EQ(step->truncated, t + 1 == env->spec().horizon) << step->truncation_reason;
+    }
+    EXPECT_EQ(step->truncation_reason, "time_limit");
+    EXPECT_DOUBLE_EQ(step->reward, -env->FinalDistance(step->observation, env->goal()));
+    sum += env->FinalDistance(step->observation, env->goal());
+  }
+  RecordProperty("random_policy_mean_final_distance", std::to_string(sum / kEpisodes));
+  const int marker = mj_name2id(env->model(), mjOBJ_BODY, "goal");
+  ASSERT_GE(marker, 0);
+  for (int k = 0; k < 3; ++k) EXPECT_DOUBLE_EQ(env->data()->xpos[3 * marker + k], env->goal()[14 + k]);
+}
+
+}  // namespace
+}  // namespace tdm::actor
