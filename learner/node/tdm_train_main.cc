@@ -26,7 +26,7 @@ constexpr const char* kUsage =
     "  --log-level LEVEL  trace, debug, info (default; or $TDM_LOG_LEVEL), warn, error\n";
 
 int Fail(int code, const std::string& message) {
-  spdlog::error("{}", message);
+  tdm::common::Logger("tdm-train")->error("{}", message);
   return code;
 }
 

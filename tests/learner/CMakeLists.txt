@@ -2,3 +2,13 @@ tdm_test(replay_buffer_test SOURCES replay_buffer_test.cc LIBS tdm_learner)
 tdm_test(relabel_test SOURCES relabel_test.cc LIBS tdm_learner)
 tdm_test(tdm_targets_test SOURCES tdm_targets_test.cc LIBS tdm_learner)
 tdm_test(tdm_learner_test SOURCES tdm_learner_test.cc LIBS tdm_learner)
+tdm_test(trainer_test SOURCES node/trainer_test.cc
+  LIBS tdm_learner_node tdm_actor_mujoco tdm_proto LABELS learning TIMEOUT 300)
+target_compile_definitions(trainer_test PRIVATE TDM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# tdm-train's command line: a bad config exits with code 2 and names every bad field
+add_test(NAME tdm_train.bad_config_exits_2
+  COMMAND sh -c "$<TARGET_FILE:tdm-train> --config ${PROJECT_SOURCE_DIR}/deploy/configs/point2d.pbtxt --set optim.batch_size=-1 --set relabel.tau_max=-2 2>&1; echo exit_code=$?"
+  WORKING_DIRECTORY ${PROJECT_BINARY_DIR})
+set_tests_properties(tdm_train.bad_config_exits_2 PROPERTIES LABELS unit
+  PASS_REGULAR_EXPRESSION "relabel.tau_max: -2.*optim.batch_size: -1.*exit_code=2")

@@ -1,0 +1,155 @@
+// End-to-end learning on point2d: the real MuJoCo task, the deploy config, the trainer.
+// Fixed seed; tolerance: the trained policy's final distance must be under a tenth of a
+// uniformly random policy's on the same evaluation episodes (the bar), and the
+// run must be reproducible bit for bit.
+
+#include "learner/node/trainer.h"
+
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "actor/mujoco/tasks.h"
+#include "common/proto/config_io.h"
+#include "learner/node/checkpoint_io.h"
+
+namespace tdm::learner {
+namespace {
+
+common::ExperimentConfig Point2dConfig(const std::string& out_dir, const std::string& name) {
+  auto config = common::LoadConfigFile(std::string(TDM_SOURCE_DIR) + "/deploy/configs/point2d.pbtxt",
+                                       {"run.output_dir=" + out_dir, "run.name=" + name}, actor::TaskNames());
+  EXPECT_TRUE(config.ok()) << config.status().ToString();
+  return *config;
+}
+
+std::unique_ptr<Trainer> MakeTrainer(const common::ExperimentConfig& config) {
+  auto env = actor::MakeTask(config.task.name, config.task.horizon);
+  auto eval_env = actor::MakeTask(config.task.name, config.task.horizon);
+  EXPECT_TRUE(env.ok() && eval_env.ok());
+  auto trainer = Trainer::Create(config, common::ToText(config), std::move(env).value(), std::move(eval_env).value());
+  EXPECT_TRUE(trainer.ok()) << trainer.status().ToString();
+  return std::move(trainer).value();
+}
+
+double RandomPolicyFinalDistance(const std::string& task, int episodes, uint64_t seed) {
+  auto env = std::move(actor::MakeTask(task)).value();
+  common::Rng rng(seed);
+  double sum = 0;
+  for (int e = 0; e < episodes; ++e) {
+    Eigen::VectorXd obs = *env->Reset(rng.NextSeed());
+    const Eigen::VectorXd goal = env->SampleGoal(rng);
+    for (;;) {
+      Eigen::VectorXd action(env->spec().action_dim);
+      for (int i = 0; i < action.size(); ++i) action[i] = rng.Uniform(-1, 1);
+      auto step = env->Step(action);
+      EXPECT_TRUE(step.ok());
+      obs = step->observation;
+      if (step->terminated || step->truncated) break;
+    }
+    sum += common::MetricDistance(env->spec().goal, env->GoalOf(obs), goal);
+  }
+  return sum / episodes;
+}
+
+class TrainerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() / ("tdm_trainer_test_" + std::to_string(::getpid()));
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+  std::filesystem::path dir_;
+};
+
+TEST_F(TrainerTest, TdmLearnsPoint2dToATenthOfRandom) {
+  const double random = RandomPolicyFinalDistance("point2d", 100, 123);
+  EXPECT_GT(random, 0.7);  // sanity: the task is not trivially solved by noise
+
+  common::ExperimentConfig config = Point2dConfig(dir_.string(), "learn");
+  config.eval.episodes = 50;  // a tighter estimate of the final number
+  auto trainer = MakeTrainer(config);
+  ASSERT_TRUE(trainer->Run().ok());
+  const auto& rows = trainer->rows();
+  ASSERT_GE(rows.size(), 2u);
+  const double first = rows.front().final_distance_mean;
+  const double last = rows.back().final_distance_mean;
+  EXPECT_EQ(rows.back().env_steps, config.run.env_steps);
+  EXPECT_LT(last, 0.1 * random) << "untrained " << first << ", random " << random;
+  EXPECT_EQ(rows.back().nonfinite_updates, 0);
+
+  // the run folder a user looks at
+  const std::filesystem::path run = dir_ / "learn";
+  EXPECT_TRUE(std::filesystem::exists(run / "config.pbtxt"));
+  EXPECT_TRUE(std::filesystem::exists(run / "checkpoint.pb"));
+  std::ifstream csv(run / "progress.csv");
+  std::string header, line;
+  std::getline(csv, header);
+  EXPECT_EQ(header.rfind("env_steps,updates,episodes,eval_final_distance_mean,eval_final_distance_std", 0), 0u);
+  int lines = 0;
+  while (std::getline(csv, line)) ++lines;
+  EXPECT_EQ(lines, static_cast<int>(rows.size()));
+  // the resolved config in the run folder reloads to the same config
+  std::ifstream written(run / "config.pbtxt");
+  std::string text((std::istreambuf_iterator<char>(written)), std::istreambuf_iterator<char>());
+  auto reloaded = common::ParseConfigText(text, {}, actor::TaskNames());
+  ASSERT_TRUE(reloaded.ok()) << reloaded.status().ToString();
+  EXPECT_TRUE(common::SameConfig(*reloaded, config));
+}
+
+TEST_F(TrainerTest, SameSeedSameNumbersWhateverTheThreadCount) {
+  common::ExperimentConfig config = Point2dConfig(dir_.string(), "a");
+  config.run.env_steps = 600;
+  config.eval.every_env_steps = 300;
+  auto a = MakeTrainer(config);
+  ASSERT_TRUE(a->Run().ok());
+  config.run.name = "b";
+  config.run.threads = 2;
+  auto b = MakeTrainer(config);
+  ASSERT_TRUE(b->Run().ok());
+  ASSERT_EQ(a->rows().size(), b->rows().size());
+  for (size_t i = 0; i < a->rows().size(); ++i) {
+    EXPECT_EQ(a->rows()[i].final_distance_mean, b->rows()[i].final_distance_mean);
+    EXPECT_EQ(a->rows()[i].critic_loss, b->rows()[i].critic_loss);
+  }
+  EXPECT_EQ(a->learner().policy().params(), b->learner().policy().params());
+}
+
+TEST_F(TrainerTest, CheckpointRestoresNetworksOptimizerAndCounters) {
+  common::ExperimentConfig config = Point2dConfig(dir_.string(), "ckpt");
+  config.run.env_steps = 300;
+  auto trainer = MakeTrainer(config);
+  ASSERT_TRUE(trainer->Run().ok());
+  const std::string path = (dir_ / "ckpt" / "checkpoint.pb").string();
+
+  common::Rng rng(77);
+  auto env = std::move(actor::MakeTask("point2d", 25)).value();
+  auto fresh = std::move(TdmLearner::Create(env->spec(), config, rng)).value();
+  CheckpointExtras extras;
+  ASSERT_TRUE(ReadCheckpoint(path, fresh.get(), &extras).ok());
+  const TdmLearner& trained = trainer->learner();
+  EXPECT_EQ(fresh->policy().params(), trained.policy().params());
+  EXPECT_EQ(fresh->target_critic().params(), trained.target_critic().params());
+  EXPECT_EQ(fresh->critic_optimizer().v(), trained.critic_optimizer().v());
+  EXPECT_EQ(fresh->critic_optimizer().step_count(), trained.critic_optimizer().step_count());
+  EXPECT_EQ(fresh->counters().updates, trained.counters().updates);
+  EXPECT_EQ(extras.env_steps, 300);
+  EXPECT_FALSE(extras.learner_rng_state.empty());
+  EXPECT_FALSE(std::filesystem::exists(path + ".tmp"));
+
+  // a learner of another shape is refused and left untouched
+  config.critic.hidden = {32};
+  auto other = std::move(TdmLearner::Create(env->spec(), config, rng)).value();
+  const Eigen::VectorXf before = other->critic().params();
+  Status s = ReadCheckpoint(path, other.get(), &extras);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("critic.layer_widths"), std::string::npos) << s.message();
+  EXPECT_EQ(other->critic().params(), before);
+
+  // garbage is data loss
+  std::ofstream(dir_ / "garbage.pb") << "not a checkpoint";
+  EXPECT_EQ(ReadCheckpoint((dir_ / "garbage.pb").string(), other.get(), &extras).code(), StatusCode::kDataLoss);
+}
+
+}  // namespace
+}  // namespace tdm::learner
