@@ -1,2 +1,4 @@
 add_executable(tdm_update_bench update_bench.cc)
 target_link_libraries(tdm_update_bench PRIVATE tdm_learner tdm_warnings)
+add_executable(tdm_gemm_bench gemm_bench.cc)
+target_link_libraries(tdm_gemm_bench PRIVATE tdm_common tdm_warnings)

@@ -4,6 +4,7 @@ target_sources(tdm_common PRIVATE
   log.cc
   rng.cc
   env_spec.cc
+  gemm.cc
   mlp.cc
   adam.cc
   worker_thread.cc

@@ -3,24 +3,10 @@
 #include <cmath>
 
 #include "common/check.h"
+#include "common/gemm.h"
 
 namespace tdm::common {
 namespace {
-
-// z <- act(z + b) in one pass per column.
-void BiasActivation(const Eigen::Map<const VectorXf>& b, Activation activation, MatrixXf* z) {
-  const int rows = static_cast<int>(z->rows());
-  for (Eigen::Index c = 0; c < z->cols(); ++c) {
-    Eigen::Map<VectorXf> col(z->col(c).data(), rows);
-    if (activation == Activation::kRelu) {
-      col = (col + b).cwiseMax(0.0f);
-    } else {
-      // softplus(u) = max(u, 0) + log1p(exp(-|u|)), stable for large |u|
-      col.array() += b.array();
-      col = col.array().max(0.0f) + (-col.array().abs()).exp().log1p();
-    }
-  }
-}
 
 // delta <- delta .* act'(h), with h = act(z) the stored activation.
 void ActivationBackward(const MatrixXf& h, Activation activation, MatrixXf* delta) {
@@ -90,6 +76,27 @@ void MlpWorkspace::Resize(const MlpShape& shape, int batch) {
   batch_ = batch;
 }
 
+namespace {
+
+// out (rows x batch) = W(layer) * input, with the epilogue fused into the GEMM's store.
+void LayerProduct(const Mlp& net, int layer, const MatrixXf& input, GemmEpilogue epilogue, MatrixXf* out) {
+  GemmArgs g;
+  g.m = net.shape().out_dim(layer);
+  g.n = static_cast<int>(input.cols());
+  g.k = net.shape().in_dim(layer);
+  g.a = net.weight(layer).data();
+  g.lda = g.m;
+  g.b = input.data();
+  g.ldb = g.k;
+  g.c = out->data();
+  g.ldc = g.m;
+  g.epilogue = epilogue;
+  g.bias = net.bias(layer).data();
+  Gemm(g);
+}
+
+}  // namespace
+
 void Forward(const Mlp& net, const MatrixXf& x, MlpWorkspace* ws) {
   const MlpShape& shape = net.shape();
   TDM_CHECK(x.rows() == shape.input_dim, "Forward: input has {} rows, expected {}", x.rows(), shape.input_dim);
@@ -99,15 +106,18 @@ void Forward(const Mlp& net, const MatrixXf& x, MlpWorkspace* ws) {
   for (int l = 0; l <= last; ++l) {
     MatrixXf& out = ws->activations[l];
     if (l < last) {
-      out.noalias() = net.weight(l) * (*input);
-      BiasActivation(net.bias(l), shape.activation, &out);
+      if (shape.activation == Activation::kRelu) {
+        LayerProduct(net, l, *input, GemmEpilogue::kBiasRelu, &out);
+      } else {
+        LayerProduct(net, l, *input, GemmEpilogue::kBias, &out);
+        // softplus(u) = max(u, 0) + log1p(exp(-|u|)), stable for large |u|
+        out = out.array().max(0.0f) + (-out.array().abs()).exp().log1p();
+      }
     } else if (shape.output_activation == OutputActivation::kTanh) {
-      ws->pre_output_.noalias() = net.weight(l) * (*input);
-      ws->pre_output_.colwise() += net.bias(l);
+      LayerProduct(net, l, *input, GemmEpilogue::kBias, &ws->pre_output_);
       out = ws->pre_output_.array().tanh();
     } else {
-      out.noalias() = net.weight(l) * (*input);
-      out.colwise() += net.bias(l);
+      LayerProduct(net, l, *input, GemmEpilogue::kBias, &out);
     }
     input = &out;
   }
@@ -133,24 +143,61 @@ void Backward(const Mlp& net, const MatrixXf& x, MlpWorkspace* ws, const MatrixX
   for (int l = last; l >= 0; --l) {
     const MatrixXf& input = l == 0 ? x : ws->activations[l - 1];
     const MatrixXf& delta = ws->deltas[l];
+    const int out_dim = shape.out_dim(l), in_dim = shape.in_dim(l);
+    const int batch = static_cast<int>(x.cols());
     // parameter gradients: dW = delta * input^T, db = sum over the batch
     if (param_grad != nullptr) {
-      Eigen::Map<MatrixXf> dw(param_grad->data() + net.weight_offset(l), shape.out_dim(l), shape.in_dim(l));
-      dw.noalias() = delta * input.transpose();
-      Eigen::Map<VectorXf> db(param_grad->data() + net.bias_offset(l), shape.out_dim(l));
+      GemmArgs g;
+      g.m = out_dim;
+      g.n = in_dim;
+      g.k = batch;
+      g.a = delta.data();
+      g.lda = out_dim;
+      g.b = input.data();
+      g.ldb = in_dim;
+      g.transpose_b = true;
+      g.c = param_grad->data() + net.weight_offset(l);
+      g.ldc = out_dim;
+      Gemm(g);
+      Eigen::Map<VectorXf> db(param_grad->data() + net.bias_offset(l), out_dim);
       db = delta.rowwise().sum();
     }
-    // propagate to the layer below, or to the requested input rows
-    if (l > 0) {
-      MatrixXf& below = ws->deltas[l - 1];
-      below.noalias() = net.weight(l).transpose() * delta;
-      ActivationBackward(ws->activations[l - 1], shape.activation, &below);
-    } else if (input_grad != nullptr) {
-      TDM_CHECK(input_begin >= 0 && input_rows >= 0 && input_begin + input_rows <= shape.input_dim,
-                "Backward: input rows [{}, {}) outside [0, {})", input_begin, input_begin + input_rows,
-                shape.input_dim);
-      input_grad->resize(input_rows, x.cols());
-      input_grad->noalias() = net.weight(0).middleCols(input_begin, input_rows).transpose() * delta;
+    // propagate to the layer below (ReLU mask fused), or to the requested input rows
+    if (l > 0 || input_grad != nullptr) {
+      GemmArgs g;
+      g.n = batch;
+      g.k = out_dim;
+      g.a = net.weight(l).data();
+      g.lda = out_dim;
+      g.transpose_a = true;
+      g.b = delta.data();
+      g.ldb = out_dim;
+      if (l > 0) {
+        MatrixXf& below = ws->deltas[l - 1];
+        g.m = in_dim;
+        g.c = below.data();
+        g.ldc = in_dim;
+        if (shape.activation == Activation::kRelu) {
+          g.epilogue = GemmEpilogue::kReluMask;
+          g.mask = ws->activations[l - 1].data();
+          g.ldm = in_dim;
+          Gemm(g);
+        } else {
+          Gemm(g);
+          ActivationBackward(ws->activations[l - 1], shape.activation, &below);
+        }
+      } else {
+        TDM_CHECK(input_begin >= 0 && input_rows >= 0 && input_begin + input_rows <= shape.input_dim,
+                  "Backward: input rows [{}, {}) outside [0, {})", input_begin, input_begin + input_rows,
+                  shape.input_dim);
+        input_grad->resize(input_rows, batch);
+        // rows [begin, begin + rows) of W0^T * delta: columns begin.. of W0, transposed
+        g.m = input_rows;
+        g.a = net.weight(0).data() + static_cast<size_t>(input_begin) * out_dim;
+        g.c = input_grad->data();
+        g.ldc = input_rows;
+        Gemm(g);
+      }
     }
   }
 }

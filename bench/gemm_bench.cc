@@ -1,0 +1,88 @@
+// GEMM at the MLP's shapes: our fused kernel (common/gemm.h) beside Eigen's product in
+// the same binary, GFLOP/s median of repeats. Ratios matter; the machine is shared.
+//   tdm_gemm_bench [--seconds 0.5] [--repeats 5]
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "common/gemm.h"
+
+namespace {
+
+template <typename F>
+double Rate(F&& f, double flops, double seconds, int repeats) {
+  std::vector<double> rates;
+  for (int r = 0; r < repeats; ++r) {
+    const auto start = std::chrono::steady_clock::now();
+    int64_t n = 0;
+    double elapsed = 0;
+    while (elapsed < seconds) {
+      for (int i = 0; i < 10; ++i, ++n) f();
+      elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    }
+    rates.push_back(flops * n / elapsed / 1e9);
+  }
+  std::sort(rates.begin(), rates.end());
+  return rates[rates.size() / 2];
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  double seconds = 0.5;
+  int repeats = 5;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string flag = argv[i];
+    if (flag == "--seconds") seconds = std::atof(argv[i + 1]);
+    else if (flag == "--repeats") repeats = std::atoi(argv[i + 1]);
+  }
+  struct Case {
+    const char* name;
+    int m, n, k;
+    bool ta, tb;
+  };
+  const Case cases[] = {
+      {"fwd  W(300x300)*H(300x128)", 300, 128, 300, false, false},
+      {"bwd  W^T*D (300x300)x(300x128)", 300, 128, 300, true, false},
+      {"grad D*H^T (300x128)x(128x300)", 300, 300, 128, false, true},
+      {"fwd  W(300x42)*X(42x128)", 300, 128, 42, false, false},
+      {"fwd  W(17x300)*H(300x128)", 17, 128, 300, false, false},
+      {"plan W(300x300)*H(300x10000)", 300, 10000, 300, false, false},
+  };
+  std::printf("%-34s %12s %12s %8s\n", "shape", "ours GF/s", "eigen GF/s", "ratio");
+  for (const Case& c : cases) {
+    Eigen::MatrixXf a = Eigen::MatrixXf::Random(c.ta ? c.k : c.m, c.ta ? c.m : c.k);
+    Eigen::MatrixXf b = Eigen::MatrixXf::Random(c.tb ? c.n : c.k, c.tb ? c.k : c.n);
+    Eigen::MatrixXf out(c.m, c.n);
+    const double flops = 2.0 * c.m * c.n * c.k;
+    tdm::common::GemmArgs g;
+    g.m = c.m;
+    g.n = c.n;
+    g.k = c.k;
+    g.a = a.data();
+    g.lda = static_cast<int>(a.rows());
+    g.transpose_a = c.ta;
+    g.b = b.data();
+    g.ldb = static_cast<int>(b.rows());
+    g.transpose_b = c.tb;
+    g.c = out.data();
+    g.ldc = c.m;
+    const double sec = c.n >= 10000 ? seconds * 2 : seconds;
+    const double ours = Rate([&] { tdm::common::Gemm(g); }, flops, sec, repeats);
+    const double eigen = Rate(
+        [&] {
+          if (c.ta) out.noalias() = a.transpose() * b;
+          else if (c.tb) out.noalias() = a * b.transpose();
+          else out.noalias() = a * b;
+        },
+        flops, sec, repeats);
+    std::printf("%-34s %12.1f %12.1f %8.2f\n", c.name, ours, eigen, ours / eigen);
+  }
+  return 0;
+}
