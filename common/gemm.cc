@@ -40,26 +40,70 @@ void GemmEigen(const GemmArgs& g) {
 constexpr int kRows = 32;  // rows of C per tile: two zmm
 constexpr int kCols = 12;  // columns of C per tile: 24 accumulators
 
-// Packs rows [i0, i0 + rows) of op(A) for all k into panel[p * 32 + r] (zero-padded).
+// Row masks of a 32-row block with `rows` valid rows: lanes 0-15 and 16-31.
+__mmask16 LowMask(int rows) { return rows >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << rows) - 1); }
+__mmask16 HighMask(int rows) { return rows >= 32 ? __mmask16(0xFFFF) : rows > 16 ? __mmask16((1u << (rows - 16)) - 1) : 0; }
+
+// In-register transpose of a 16 x 16 block: r[i][j] -> r[j][i].
+void Transpose16(__m512 r[16]) {
+  __m512 t[16], u[16];
+  // interleave pairs of rows within 128-bit lanes
+  for (int i = 0; i < 16; i += 2) {
+    t[i] = _mm512_unpacklo_ps(r[i], r[i + 1]);
+    t[i + 1] = _mm512_unpackhi_ps(r[i], r[i + 1]);
+  }
+  // 4 x 4 blocks within lanes: u[4q + c] holds columns c, c+4, c+8, c+12 of rows 4q..4q+3
+  for (int q = 0; q < 4; ++q) {
+    const __m512 lo_a = t[4 * q], hi_a = t[4 * q + 1], lo_b = t[4 * q + 2], hi_b = t[4 * q + 3];
+    u[4 * q + 0] = _mm512_shuffle_ps(lo_a, lo_b, _MM_SHUFFLE(1, 0, 1, 0));
+    u[4 * q + 1] = _mm512_shuffle_ps(lo_a, lo_b, _MM_SHUFFLE(3, 2, 3, 2));
+    u[4 * q + 2] = _mm512_shuffle_ps(hi_a, hi_b, _MM_SHUFFLE(1, 0, 1, 0));
+    u[4 * q + 3] = _mm512_shuffle_ps(hi_a, hi_b, _MM_SHUFFLE(3, 2, 3, 2));
+  }
+  // gather the 128-bit lanes: column c lives in lane (c / 4) of u[4q + c % 4]
+  for (int c = 0; c < 4; ++c) {
+    const __m512 v0 = _mm512_shuffle_f32x4(u[c], u[4 + c], 0x88);       // cols c, c+8: rows 0-7
+    const __m512 v1 = _mm512_shuffle_f32x4(u[c], u[4 + c], 0xdd);       // cols c+4, c+12: rows 0-7
+    const __m512 v2 = _mm512_shuffle_f32x4(u[8 + c], u[12 + c], 0x88);  // cols c, c+8: rows 8-15
+    const __m512 v3 = _mm512_shuffle_f32x4(u[8 + c], u[12 + c], 0xdd);  // cols c+4, c+12: rows 8-15
+    r[c] = _mm512_shuffle_f32x4(v0, v2, 0x88);
+    r[c + 8] = _mm512_shuffle_f32x4(v0, v2, 0xdd);
+    r[c + 4] = _mm512_shuffle_f32x4(v1, v3, 0x88);
+    r[c + 12] = _mm512_shuffle_f32x4(v1, v3, 0xdd);
+  }
+}
+
+// Packs rows [i0, i0 + rows) of op(A) for all k into panel[p * 32 + r], zero-padded to 32.
 void PackA(const GemmArgs& g, int i0, int rows, float* panel) {
   if (!g.transpose_a) {
+    const __mmask16 m0 = LowMask(rows), m1 = HighMask(rows);
     for (int p = 0; p < g.k; ++p) {
-      float* dst = panel + static_cast<size_t>(p) * kRows;
       const float* src = g.a + i0 + static_cast<size_t>(p) * g.lda;
-      for (int r = 0; r < rows; ++r) dst[r] = src[r];
-      for (int r = rows; r < kRows; ++r) dst[r] = 0.0f;
+      float* dst = panel + static_cast<size_t>(p) * kRows;
+      _mm512_store_ps(dst, _mm512_maskz_loadu_ps(m0, src));
+      _mm512_store_ps(dst + 16, _mm512_maskz_loadu_ps(m1, src + 16));
     }
     return;
   }
-  // op(A) = A^T: row r of the panel is column i0 + r of A, contiguous in memory; read it
-  // in order and write with stride 32 into the (L1-resident) panel
-  for (int r = 0; r < kRows; ++r) {
-    float* dst = panel + r;
-    if (r < rows) {
-      const float* src = g.a + static_cast<size_t>(i0 + r) * g.lda;
-      for (int p = 0; p < g.k; ++p) dst[static_cast<size_t>(p) * kRows] = src[p];
-    } else {
-      for (int p = 0; p < g.k; ++p) dst[static_cast<size_t>(p) * kRows] = 0.0f;
+  // op(A) = A^T: panel row r is stored column i0 + r (contiguous in p); transpose 16 x 16
+  // blocks in registers, the k % 16 tail element by element
+  const int k16 = g.k / 16 * 16;
+  for (int half = 0; half < 2; ++half) {
+    const int r0 = 16 * half;
+    const int valid = std::clamp(rows - r0, 0, 16);
+    const float* col = g.a + static_cast<size_t>(i0 + r0) * g.lda;
+    for (int p0 = 0; p0 < k16; p0 += 16) {
+      __m512 block[16];
+      for (int i = 0; i < 16; ++i) {
+        block[i] = i < valid ? _mm512_loadu_ps(col + p0 + static_cast<size_t>(i) * g.lda) : _mm512_setzero_ps();
+      }
+      Transpose16(block);
+      for (int j = 0; j < 16; ++j) _mm512_store_ps(panel + static_cast<size_t>(p0 + j) * kRows + r0, block[j]);
+    }
+    for (int p = k16; p < g.k; ++p) {
+      for (int i = 0; i < 16; ++i) {
+        panel[static_cast<size_t>(p) * kRows + r0 + i] = i < valid ? col[p + static_cast<size_t>(i) * g.lda] : 0.0f;
+      }
     }
   }
 }
@@ -137,8 +181,7 @@ void GemmAvx512(const GemmArgs& g) {
     for (int b = 0; b < blocks; ++b) {
       const int i0 = b * kRows;
       const int rows = std::min(kRows, g.m - i0);
-      const __mmask16 m0 = rows >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << rows) - 1);
-      const __mmask16 m1 = rows >= 32 ? __mmask16(0xFFFF) : rows > 16 ? __mmask16((1u << (rows - 16)) - 1) : 0;
+      const __mmask16 m0 = LowMask(rows), m1 = HighMask(rows);
       for (int j0 = c0; j0 < c1; j0 += kCols) {
         kTiles[std::min(kCols, c1 - j0)](g, panels.data() + b * panel_size, i0, j0, m0, m1);
       }
