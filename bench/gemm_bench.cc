@@ -2,8 +2,6 @@
 // the same binary, GFLOP/s median of repeats. Ratios matter; the machine is shared.
 //   tdm_gemm_bench [--seconds 0.5] [--repeats 5]
 
-#include <algorithm>
-#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -11,28 +9,9 @@
 
 #include <Eigen/Core>
 
+#include "bench_util.h"
 #include "common/gemm.h"
 
-namespace {
-
-template <typename F>
-double Rate(F&& f, double flops, double seconds, int repeats) {
-  std::vector<double> rates;
-  for (int r = 0; r < repeats; ++r) {
-    const auto start = std::chrono::steady_clock::now();
-    int64_t n = 0;
-    double elapsed = 0;
-    while (elapsed < seconds) {
-      for (int i = 0; i < 10; ++i, ++n) f();
-      elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    }
-    rates.push_back(flops * n / elapsed / 1e9);
-  }
-  std::sort(rates.begin(), rates.end());
-  return rates[rates.size() / 2];
-}
-
-}  // namespace
 
 int main(int argc, char** argv) {
   double seconds = 0.5;
@@ -74,14 +53,14 @@ int main(int argc, char** argv) {
     g.c = out.data();
     g.ldc = c.m;
     const double sec = c.n >= 10000 ? seconds * 2 : seconds;
-    const double ours = Rate([&] { tdm::common::Gemm(g); }, flops, sec, repeats);
-    const double eigen = Rate(
+    const double ours = tdm::bench::MeasureRate([&] { tdm::common::Gemm(g); }, flops / 1e9, sec, repeats).median;
+    const double eigen = tdm::bench::MeasureRate(
         [&] {
           if (c.ta) out.noalias() = a.transpose() * b;
           else if (c.tb) out.noalias() = a * b.transpose();
           else out.noalias() = a * b;
         },
-        flops, sec, repeats);
+        flops / 1e9, sec, repeats).median;
     std::printf("%-34s %12.1f %12.1f %8.2f\n", c.name, ours, eigen, ours / eigen);
   }
   return 0;

@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_util.h"
 #include "common/config.h"
 #include "common/env_spec.h"
 #include "common/rng.h"
@@ -93,22 +94,13 @@ int main(int argc, char** argv) {
     for (int i = 0; i < 16; ++i) pool.push_back(RandomBatch(spec, batch_size, rng));
     // warm up
     for (int i = 0; i < 50; ++i) (*learner)->Update(pool[i % pool.size()]);
-    std::vector<double> rates;
-    for (int r = 0; r < repeats; ++r) {
-      const auto start = std::chrono::steady_clock::now();
-      int64_t n = 0;
-      double elapsed = 0;
-      while (elapsed < seconds) {
-        for (int k = 0; k < 20; ++k, ++n) (*learner)->Update(pool[n % pool.size()]);
-        elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-      }
-      rates.push_back(static_cast<double>(n) / elapsed);
-    }
-    std::sort(rates.begin(), rates.end());
-    const double median = rates[rates.size() / 2];
+    int64_t n = 0;
+    const tdm::bench::Rates rates = tdm::bench::MeasureRate(
+        [&] { (*learner)->Update(pool[n++ % pool.size()]); }, 1.0, seconds, repeats);
+    const double median = rates.median;
     const double gflop = (*learner)->FlopsPerUpdate(batch_size) / 1e9;
     std::printf("tdm threads=%d batch=%d updates/s median=%.1f min=%.1f max=%.1f  GFLOP/update=%.3f  GFLOP/s=%.1f\n", t,
-                batch_size, median, rates.front(), rates.back(), gflop, median * gflop);
+                batch_size, median, rates.min, rates.max, gflop, median * gflop);
     std::fflush(stdout);
   }
   return 0;

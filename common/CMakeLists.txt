@@ -8,6 +8,7 @@ target_sources(tdm_common PRIVATE
   mlp.cc
   adam.cc
   worker_thread.cc
+  bus.cc
 )
 target_include_directories(tdm_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(tdm_common

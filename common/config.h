@@ -46,7 +46,9 @@ struct OptimConfig {
   double huber_delta = 1.0;
   TargetUpdate target_update = TargetUpdate::kPolyak;
   double polyak = 0.999;           // target <- polyak * target + (1 - polyak) * online
-  int64_t hard_update_period = 1000;  // updates between hard copies (kHard)
+  // Updates between hard copies (kHard). rlkit's examples copied every 1000 *env steps*,
+  // i.e. every 1000 * I updates; set it to that product to reproduce them.
+  int64_t hard_update_period = 1000;
   double policy_pre_activation_weight = 0.0;  // penalty on pre-tanh^2 (HER); 0 for TDM
 };
 
@@ -56,7 +58,7 @@ struct ExplorationConfig {
 };
 
 struct EvalConfig {
-  int64_t every_env_steps = 1000;  // evaluate after every this many env steps (and at 0)
+  int64_t every_env_steps = 1000;  // evaluate after every this many env steps (and at 0); 0 = never
   int episodes = 5;                // noise-free evaluation episodes per evaluation
 };
 

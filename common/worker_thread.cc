@@ -1,51 +1,78 @@
 #include "common/worker_thread.h"
 
+#include <chrono>
+
 #include "common/check.h"
 
-namespace tdm::common {
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
 
-WorkerThread::WorkerThread() : thread_([this] { Loop(); }) {}
+namespace tdm::common {
+namespace {
+inline void CpuRelax() {
+#if defined(__x86_64__)
+  _mm_pause();
+#endif
+}
+}  // namespace
+
+WorkerThread::WorkerThread(int spin_us) : spin_us_(spin_us), thread_([this] { Loop(); }) {}
 
 WorkerThread::~WorkerThread() {
+  Wait();
   {
-    std::unique_lock<std::mutex> lock(mutex_);
-    cv_.wait(lock, [this] { return done_; });
-    stop_ = true;
+    std::lock_guard<std::mutex> lock(mutex_);
+    stop_.store(true, std::memory_order_release);
   }
   cv_.notify_all();
   thread_.join();
 }
 
+template <typename Ready>
+void WorkerThread::Await(Ready ready) {
+  const auto spin_end = std::chrono::steady_clock::now() + std::chrono::microseconds(spin_us_);
+  int polls = 0;
+  while (!ready()) {
+    CpuRelax();
+    // read the clock only now and then; it is not free either
+    if (++polls % 256 == 0 && std::chrono::steady_clock::now() > spin_end) {
+      std::unique_lock<std::mutex> lock(mutex_);
+      cv_.wait(lock, ready);
+      return;
+    }
+  }
+}
+
 void WorkerThread::Run(std::function<void()> task) {
+  TDM_CHECK(completed_.load(std::memory_order_acquire) == submitted_.load(std::memory_order_relaxed),
+            "WorkerThread::Run while a task is still running");
+  task_ = std::move(task);
   {
+    // the lock orders this against a worker that is about to sleep, so no wake-up is lost
     std::lock_guard<std::mutex> lock(mutex_);
-    TDM_CHECK(done_, "WorkerThread::Run while a task is still running");
-    task_ = std::move(task);
-    has_task_ = true;
-    done_ = false;
+    submitted_.fetch_add(1, std::memory_order_release);
   }
   cv_.notify_all();
 }
 
 void WorkerThread::Wait() {
-  std::unique_lock<std::mutex> lock(mutex_);
-  cv_.wait(lock, [this] { return done_; });
+  const uint64_t target = submitted_.load(std::memory_order_relaxed);
+  Await([&] { return completed_.load(std::memory_order_acquire) == target; });
 }
 
 void WorkerThread::Loop() {
+  uint64_t done = 0;
   for (;;) {
-    std::function<void()> task;
-    {
-      std::unique_lock<std::mutex> lock(mutex_);
-      cv_.wait(lock, [this] { return has_task_ || stop_; });
-      if (stop_) return;
-      task = std::move(task_);
-      has_task_ = false;
-    }
-    task();
+    Await([&] {
+      return submitted_.load(std::memory_order_acquire) > done || stop_.load(std::memory_order_acquire);
+    });
+    if (submitted_.load(std::memory_order_acquire) == done) return;  // stop with nothing pending
+    task_();
+    ++done;
     {
       std::lock_guard<std::mutex> lock(mutex_);
-      done_ = true;
+      completed_.store(done, std::memory_order_release);
     }
     cv_.notify_all();
   }

@@ -2,9 +2,15 @@
 // WorkerThread: one persistent thread that runs one task at a time, for splitting an
 // update across the machine's two cores without paying thread start-up per call.
 // Run() and Wait() are called from one owner thread; the task runs on the worker.
+//
+// Hand-offs spin for up to `spin_us` before sleeping on a condition variable: a futex
+// wake-up costs ~0.3 ms on this VM, which at ~1 ms per half-update halved the two-core
+// speed-up. Idle for longer than the spin, the worker sleeps and costs nothing.
 // Destruction waits for the running task and joins.
 
+#include <atomic>
 #include <condition_variable>
+#include <cstdint>
 #include <functional>
 #include <mutex>
 #include <thread>
@@ -13,7 +19,7 @@ namespace tdm::common {
 
 class WorkerThread {
  public:
-  WorkerThread();
+  explicit WorkerThread(int spin_us = 2000);
   ~WorkerThread();
   WorkerThread(const WorkerThread&) = delete;
   WorkerThread& operator=(const WorkerThread&) = delete;
@@ -25,13 +31,17 @@ class WorkerThread {
 
  private:
   void Loop();
+  // Spins (then sleeps) until `ready()` holds.
+  template <typename Ready>
+  void Await(Ready ready);
 
-  std::mutex mutex_;
+  const int spin_us_;
+  std::function<void()> task_;      // written by Run before submitted_ is released
+  std::atomic<uint64_t> submitted_{0};
+  std::atomic<uint64_t> completed_{0};
+  std::atomic<bool> stop_{false};
+  std::mutex mutex_;                // only for sleeping and waking
   std::condition_variable cv_;
-  std::function<void()> task_;  // guarded by mutex_
-  bool has_task_ = false;       // guarded by mutex_
-  bool done_ = true;            // guarded by mutex_
-  bool stop_ = false;           // guarded by mutex_
   std::thread thread_;
 };
 

@@ -1,0 +1,50 @@
+#pragma once
+// Bus: publish/subscribe of raw message bytes on named channels, with no transport types
+// in sight (Drake's DrakeLcmInterface). LcmBus (lcmtypes/lcm_bus.h) is the real one;
+// InMemoryBus serves unit tests of node logic.
+//
+// Threading: Publish may be called from any thread. Handlers run only on the thread that
+// calls HandleFor(), one at a time; they must not throw.
+
+#include <chrono>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <map>
+#include <mutex>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "common/status.h"
+
+namespace tdm::common {
+
+class Bus {
+ public:
+  using Handler = std::function<void(std::string_view channel, const uint8_t* data, size_t size)>;
+  virtual ~Bus() = default;
+
+  // Sends `bytes` on `channel`. Unavailable if the transport refused it.
+  virtual Status Publish(std::string_view channel, const std::vector<uint8_t>& bytes) = 0;
+  // Registers `handler` for every message on exactly `channel`.
+  virtual Status Subscribe(std::string_view channel, Handler handler) = 0;
+  // Dispatches pending messages to handlers, waiting up to `timeout` for the first one.
+  // Returns how many messages were handled (0 on timeout).
+  virtual Result<int> HandleFor(std::chrono::milliseconds timeout) = 0;
+};
+
+// A loopback bus in process memory: Publish queues, HandleFor delivers in order. Thread-safe.
+class InMemoryBus : public Bus {
+ public:
+  Status Publish(std::string_view channel, const std::vector<uint8_t>& bytes) override;
+  Status Subscribe(std::string_view channel, Handler handler) override;
+  Result<int> HandleFor(std::chrono::milliseconds timeout) override;
+
+ private:
+  std::mutex mutex_;
+  std::deque<std::pair<std::string, std::vector<uint8_t>>> queue_;  // guarded by mutex_
+  std::multimap<std::string, Handler, std::less<>> handlers_;       // guarded by mutex_
+};
+
+}  // namespace tdm::common
