@@ -53,6 +53,8 @@ class RolloutWorker {
 
   const RolloutCounters& counters() const { return counters_; }
   common::Rng& rng() { return rng_; }
+  // True between the first step of an episode and the step that ends it.
+  bool in_episode() const { return in_episode_; }
 
  private:
   Status BeginEpisode();

@@ -1,0 +1,38 @@
+#pragma once
+// DropCounters: every rejected message, sample or update is counted here by
+// (channel, reason), so nothing is lost silently (STYLE.md §6.4). The first occurrence of
+// each key is logged at warn level with its detail; Summary() gives a line for periodic
+// logs; Snapshot() feeds lcmt_node_stats. Thread-safe.
+
+#include <cstdint>
+#include <map>
+#include <mutex>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace tdm::common {
+
+class DropCounters {
+ public:
+  struct Entry {
+    std::string channel;
+    std::string reason;
+    int64_t count = 0;
+  };
+
+  // Counts one drop. `detail` is logged the first time this (channel, reason) is seen.
+  void Count(const std::string& channel, const std::string& reason, const std::string& detail);
+
+  int64_t Get(const std::string& channel, const std::string& reason) const;
+  int64_t Total() const;
+  std::vector<Entry> Snapshot() const;  // sorted by channel, then reason
+  // "TDM_TRANSITIONS/dims=3 TDM_WEIGHTS/stale=1", or "" when nothing was dropped.
+  std::string Summary() const;
+
+ private:
+  mutable std::mutex mutex_;
+  std::map<std::pair<std::string, std::string>, int64_t> counts_;  // guarded by mutex_
+};
+
+}  // namespace tdm::common

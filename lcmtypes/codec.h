@@ -1,0 +1,94 @@
+#pragma once
+// The codec: the only code that knows the wire format. Encodes our LCM types and decodes
+// + validates every incoming message before any node logic sees it.
+//
+// A decode either returns a message that passed every check or a Status naming the field,
+// the bad value and the expected one, together with a short `reason` key (for
+// DropCounters): "decode_failed" (not the type / truncated / trailing bytes),
+// "schema_version", "run_id", "dims", "non_finite", "inconsistent" (counts, indices, flags,
+// ranges that do not agree). Decoders never throw and never abort.
+// Pure functions; thread-safe.
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "common/status.h"
+#include "tdm/lcmt_learner_control.hpp"
+#include "tdm/lcmt_node_stats.hpp"
+#include "tdm/lcmt_plan_reply.hpp"
+#include "tdm/lcmt_plan_request.hpp"
+#include "tdm/lcmt_robot_command.hpp"
+#include "tdm/lcmt_robot_estop.hpp"
+#include "tdm/lcmt_robot_status.hpp"
+#include "tdm/lcmt_transition_batch.hpp"
+#include "tdm/lcmt_weights_chunk.hpp"
+
+namespace tdm::wire {
+
+inline constexpr int32_t kSchemaVersion = 1;
+
+// Who is speaking: stamped into every outgoing header, and the run id every incoming
+// header must carry.
+struct Identity {
+  std::string run_id;
+  std::string sender;
+};
+
+// Task dimensions a message must match.
+struct Dims {
+  int obs_dim = 0;
+  int action_dim = 0;
+  int goal_dim = 0;
+};
+
+// Sets utime (now, wall clock), schema_version, run_id and sender of any lcmt_* message.
+template <typename Message>
+void StampHeader(const Identity& identity, Message* message);
+
+// Serialises any lcmt_* message (sizes taken from the vectors; callers set the num_* fields).
+template <typename Message>
+std::vector<uint8_t> Encode(const Message& message);
+
+// Decoders. `reason` (not null) receives the drop reason key on error.
+Result<lcmt_transition_batch> DecodeTransitionBatch(const uint8_t* data, size_t size, const std::string& run_id,
+                                                    const Dims& dims, std::string* reason);
+Result<lcmt_weights_chunk> DecodeWeightsChunk(const uint8_t* data, size_t size, const std::string& run_id,
+                                              std::string* reason);
+Result<lcmt_learner_control> DecodeLearnerControl(const uint8_t* data, size_t size, const std::string& run_id,
+                                                  std::string* reason);
+Result<lcmt_node_stats> DecodeNodeStats(const uint8_t* data, size_t size, const std::string& run_id,
+                                        std::string* reason);
+Result<lcmt_plan_request> DecodePlanRequest(const uint8_t* data, size_t size, const std::string& run_id,
+                                            const Dims& dims, std::string* reason);
+Result<lcmt_plan_reply> DecodePlanReply(const uint8_t* data, size_t size, const std::string& run_id,
+                                        const Dims& dims, std::string* reason);
+Result<lcmt_robot_command> DecodeRobotCommand(const uint8_t* data, size_t size, const std::string& run_id,
+                                              int num_joints, std::string* reason);
+Result<lcmt_robot_status> DecodeRobotStatus(const uint8_t* data, size_t size, const std::string& run_id,
+                                            int num_joints, std::string* reason);
+Result<lcmt_robot_estop> DecodeRobotEstop(const uint8_t* data, size_t size, const std::string& run_id,
+                                          std::string* reason);
+
+// CRC-32 (IEEE 802.3, reflected, as zlib's crc32) of `size` bytes.
+uint32_t Crc32(const uint8_t* data, size_t size);
+
+// ---- implementation of the templates ----
+int64_t WallClockMicros();
+
+template <typename Message>
+void StampHeader(const Identity& identity, Message* message) {
+  message->utime = WallClockMicros();
+  message->schema_version = kSchemaVersion;
+  message->run_id = identity.run_id;
+  message->sender = identity.sender;
+}
+
+template <typename Message>
+std::vector<uint8_t> Encode(const Message& message) {
+  std::vector<uint8_t> bytes(static_cast<size_t>(message.getEncodedSize()));
+  message.encode(bytes.data(), 0, static_cast<int>(bytes.size()));
+  return bytes;
+}
+
+}  // namespace tdm::wire

@@ -1,0 +1,40 @@
+#pragma once
+// LcmBus: the Bus over LCM 1.3.1. Subscriptions are raw (bytes to the handler; decoding is
+// the codec's job), with unlimited queues; a handler that throws is caught here (handlers
+// are called from C) and counted as ("<channel>", "handler_exception").
+// For udpm:// URLs without recv_buf_size, Create adds recv_buf_size=8388608 (the kernel
+// may clamp it to net.core.rmem_max; LCM then warns).
+// Threading: Publish from any thread; HandleFor from one thread (handlers run there).
+
+#include <memory>
+#include <string>
+
+#include "common/bus.h"
+#include "common/drop_counters.h"
+#include "common/status.h"
+
+namespace tdm::wire {
+
+class LcmBus : public common::Bus {
+ public:
+  // Unavailable (with LCM's reason) if the URL cannot be opened, e.g. no multicast route.
+  // `drops` must outlive the bus.
+  static Result<std::unique_ptr<LcmBus>> Create(const std::string& url, common::DropCounters* drops);
+  ~LcmBus() override;
+
+  Status Publish(std::string_view channel, const std::vector<uint8_t>& bytes) override;
+  Status Subscribe(std::string_view channel, Handler handler) override;
+  Result<int> HandleFor(std::chrono::milliseconds timeout) override;
+
+  const std::string& url() const;
+
+ private:
+  struct Impl;
+  explicit LcmBus(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+// Adds recv_buf_size to a udpm URL that lacks it; other URLs are returned unchanged.
+std::string WithReceiveBuffer(const std::string& url, int bytes = 8 << 20);
+
+}  // namespace tdm::wire

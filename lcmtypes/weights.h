@@ -1,0 +1,63 @@
+#pragma once
+// Weights over the wire: a parameter vector is cut into chunks under 64 KB
+// (lcmt_weights_chunk), each tagged with (network, version, index, count, total size,
+// crc32); WeightsAssembler puts them back together and hands out a version only when every
+// chunk arrived and the checksum matches. Older versions than the newest applied one are
+// dropped as "stale"; a version is abandoned when a newer one completes.
+// ChunkWeights is pure; a WeightsAssembler is owned by one thread.
+
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "common/drop_counters.h"
+#include "lcmtypes/codec.h"
+
+namespace tdm::wire {
+
+inline constexpr int kMaxChunkBytes = 60000;
+
+// The chunks for `params`, headers stamped with `identity`.
+std::vector<lcmt_weights_chunk> ChunkWeights(const std::string& network, int64_t version,
+                                             const Eigen::VectorXf& params, const Identity& identity);
+
+struct AssembledWeights {
+  std::string network;
+  int64_t version = 0;
+  Eigen::VectorXf params;
+};
+
+class WeightsAssembler {
+ public:
+  // `network` names the only network accepted; `expected_params` its size (others are
+  // dropped as "dims"). Drops are counted in `drops` (must outlive this) on `channel`.
+  WeightsAssembler(std::string network, int64_t expected_params, common::DropCounters* drops,
+                   std::string channel);
+
+  // Adds one decoded chunk; returns the full weights when this chunk completed a version
+  // newer than the last one returned.
+  std::optional<AssembledWeights> Add(const lcmt_weights_chunk& chunk);
+
+  int64_t applied_version() const { return applied_version_; }
+
+ private:
+  struct Partial {
+    int32_t chunk_count = 0;
+    int64_t total_size = 0;
+    uint32_t crc32 = 0;
+    std::vector<std::vector<uint8_t>> chunks;
+    int32_t received = 0;
+  };
+  std::string network_;
+  int64_t expected_params_;
+  common::DropCounters* drops_;
+  std::string channel_;
+  int64_t applied_version_ = -1;
+  std::map<int64_t, Partial> partial_;  // by version; at most a few kept
+};
+
+}  // namespace tdm::wire
