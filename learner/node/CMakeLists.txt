@@ -4,6 +4,7 @@ add_library(tdm_learner_node)
 target_sources(tdm_learner_node PRIVATE
   checkpoint_io.cc
   trainer.cc
+  progress.cc
 )
 target_include_directories(tdm_learner_node PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(tdm_learner_node

@@ -18,17 +18,6 @@ double NowSeconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 
-constexpr const char* kCsvHeader =
-    "env_steps,updates,episodes,eval_final_distance_mean,eval_final_distance_std,critic_loss,policy_loss,q_mean,"
-    "updates_per_s,env_steps_per_s,wall_s,replay_size,nonfinite_updates,sim_truncations,rejected_episodes";
-
-std::string CsvLine(const EvalRow& r) {
-  return fmt::format("{},{},{},{:.6f},{:.6f},{:.6g},{:.6g},{:.6g},{:.1f},{:.1f},{:.1f},{},{},{},{}", r.env_steps,
-                     r.updates, r.episodes, r.final_distance_mean, r.final_distance_std, r.critic_loss, r.policy_loss,
-                     r.q_mean, r.updates_per_s, r.env_steps_per_s, r.wall_s, r.replay_size, r.nonfinite_updates,
-                     r.sim_truncations, r.rejected_episodes);
-}
-
 }  // namespace
 
 Trainer::Trainer(const common::ExperimentConfig& config, std::string config_text, std::unique_ptr<actor::Env> env,
@@ -72,10 +61,7 @@ Status Trainer::PrepareRunDir() {
     out << config_text_;
     if (!out) return UnavailableError("cannot write " + run_dir_ + "/config.pbtxt");
   }
-  std::ofstream csv(run_dir_ + "/progress.csv", std::ios::trunc);
-  csv << kCsvHeader << "\n";
-  if (!csv) return UnavailableError("cannot write " + run_dir_ + "/progress.csv");
-  return OkStatus();
+  return StartProgressCsv(run_dir_ + "/progress.csv");
 }
 
 Status Trainer::EvaluateAndRecord() {
@@ -111,9 +97,7 @@ Status Trainer::EvaluateAndRecord() {
   last_row_updates_ = row.updates;
   last_row_steps_ = row.env_steps;
 
-  std::ofstream csv(run_dir_ + "/progress.csv", std::ios::app);
-  csv << CsvLine(row) << "\n";
-  if (!csv) return UnavailableError("cannot append to " + run_dir_ + "/progress.csv");
+  TDM_RETURN_IF_ERROR(AppendProgressCsv(run_dir_ + "/progress.csv", row));
   common::Logger("train")->info("eval at {} env steps: final distance {:.4f} +- {:.4f} over {} episodes",
                                 row.env_steps, row.final_distance_mean, row.final_distance_std,
                                 config_.eval.episodes);

@@ -20,29 +20,12 @@
 #include "actor/rollout.h"
 #include "common/config.h"
 #include "common/status.h"
+#include "learner/node/progress.h"
 #include "learner/relabel.h"
 #include "learner/replay_buffer.h"
 #include "learner/tdm_learner.h"
 
 namespace tdm::learner {
-
-struct EvalRow {
-  int64_t env_steps = 0;
-  int64_t updates = 0;
-  int64_t episodes = 0;
-  double final_distance_mean = 0;
-  double final_distance_std = 0;
-  double critic_loss = 0;   // mean over the updates since the previous row
-  double policy_loss = 0;
-  double q_mean = 0;
-  double updates_per_s = 0;   // since the previous row
-  double env_steps_per_s = 0;
-  double wall_s = 0;
-  int64_t replay_size = 0;
-  int64_t nonfinite_updates = 0;
-  int64_t sim_truncations = 0;
-  int64_t rejected_episodes = 0;
-};
 
 class Trainer {
  public:
