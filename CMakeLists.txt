@@ -61,6 +61,7 @@ add_subdirectory(lcmtypes)
 add_subdirectory(learner)
 add_subdirectory(actor)
 add_subdirectory(actor/mujoco)
+add_subdirectory(actor/node)
 add_subdirectory(planner)
 add_subdirectory(learner/node)
 

@@ -14,6 +14,7 @@ packages=(
   libmujoco-dev libqhull-dev
   liblcm-dev liblcm-bin
   libgtest-dev libgmock-dev libbenchmark-dev
+  iproute2
 )
 missing=()
 for p in "${packages[@]}"; do

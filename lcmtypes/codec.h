@@ -6,7 +6,10 @@
 // the bad value and the expected one, together with a short `reason` key (for
 // DropCounters): "decode_failed" (not the type / truncated / trailing bytes),
 // "schema_version", "run_id", "dims", "non_finite", "inconsistent" (counts, indices, flags,
-// ranges that do not agree). Decoders never throw and never abort.
+// ranges that do not agree). Status codes: decode_failed -> kDataLoss; schema_version and
+// run_id -> kFailedPrecondition; dims, non_finite, inconsistent -> kInvalidArgument.
+// Decoders never throw and never abort; a corrupted count is rejected before it can become
+// an allocation.
 // Pure functions; thread-safe.
 
 #include <cstdint>

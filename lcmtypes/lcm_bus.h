@@ -3,7 +3,8 @@
 // the codec's job), with unlimited queues; a handler that throws is caught here (handlers
 // are called from C) and counted as ("<channel>", "handler_exception").
 // For udpm:// URLs without recv_buf_size, Create adds recv_buf_size=8388608 (the kernel
-// may clamp it to net.core.rmem_max; LCM then warns).
+// may clamp it to net.core.rmem_max; LCM then warns). An empty URL means $LCM_DEFAULT_URL,
+// else LCM's default udpm://239.255.76.67:7667?ttl=0; url() is the URL actually opened.
 // Threading: Publish from any thread; HandleFor from one thread (handlers run there).
 
 #include <memory>

@@ -3,7 +3,10 @@
 // (lcmt_weights_chunk), each tagged with (network, version, index, count, total size,
 // crc32); WeightsAssembler puts them back together and hands out a version only when every
 // chunk arrived and the checksum matches. Older versions than the newest applied one are
-// dropped as "stale"; a version is abandoned when a newer one completes.
+// dropped as "stale"; chunks of the applied version itself (re-announcements) and repeated
+// chunks lose nothing and are only tallied in duplicates(); a version is "abandoned" when a
+// newer one completes or when more than 4 versions are being assembled at once (the oldest
+// goes). Every drop is counted.
 // ChunkWeights is pure; a WeightsAssembler is owned by one thread.
 
 #include <cstdint>
@@ -43,6 +46,8 @@ class WeightsAssembler {
   std::optional<AssembledWeights> Add(const lcmt_weights_chunk& chunk);
 
   int64_t applied_version() const { return applied_version_; }
+  // Chunks that repeated what was already held (re-announcements): expected, not drops.
+  int64_t duplicates() const { return duplicates_; }
 
  private:
   struct Partial {
@@ -57,6 +62,7 @@ class WeightsAssembler {
   common::DropCounters* drops_;
   std::string channel_;
   int64_t applied_version_ = -1;
+  int64_t duplicates_ = 0;
   std::map<int64_t, Partial> partial_;  // by version; at most a few kept
 };
 

@@ -17,6 +17,7 @@ function(tdm_test name)
 endfunction()
 
 add_subdirectory(common)
+add_subdirectory(lcmtypes)
 add_subdirectory(learner)
 add_subdirectory(actor)
 add_subdirectory(integration)

@@ -5,11 +5,19 @@ target_sources(tdm_learner_node PRIVATE
   checkpoint_io.cc
   trainer.cc
   progress.cc
+  learner_node.cc
+  embedded.cc
 )
 target_include_directories(tdm_learner_node PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(tdm_learner_node
-  PUBLIC tdm_learner tdm_actor
+  PUBLIC tdm_learner tdm_actor tdm_actor_node tdm_wire
   PRIVATE tdm_proto tdm_warnings)
 
 add_executable(tdm-train tdm_train_main.cc)
 target_link_libraries(tdm-train PRIVATE tdm_learner_node tdm_actor_mujoco tdm_proto tdm_warnings)
+
+add_executable(tdm-learner tdm_learner_main.cc)
+target_link_libraries(tdm-learner PRIVATE tdm_learner_node tdm_actor_mujoco tdm_proto tdm_wire tdm_warnings)
+
+add_executable(tdm-run tdm_run_main.cc)
+target_link_libraries(tdm-run PRIVATE tdm_learner_node tdm_actor_node tdm_actor_mujoco tdm_proto tdm_wire tdm_warnings)

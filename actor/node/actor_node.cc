@@ -1,0 +1,243 @@
+#include "actor/node/actor_node.h"
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include <fmt/format.h>
+
+#include <spdlog/spdlog.h>
+
+#include "common/log.h"
+#include "lcmtypes/channels.h"
+
+namespace tdm::actor {
+namespace {
+
+double NowSeconds() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+common::Mlp PolicyNetwork(const common::EnvSpec& spec, const common::NetworkConfig& net) {
+  return common::Mlp(common::MlpShape{spec.observation_dim + spec.goal_dim() + 1, net.hidden, spec.action_dim,
+                                      net.activation, common::OutputActivation::kTanh});
+}
+
+}  // namespace
+
+ActorNode::ActorNode(const common::ExperimentConfig& config, const ActorNodeOptions& options, std::unique_ptr<Env> env,
+                     common::Bus* bus)
+    : config_(config), options_(options), env_(std::move(env)), bus_(bus) {}
+
+Result<std::unique_ptr<ActorNode>> ActorNode::Create(const common::ExperimentConfig& config,
+                                                     const ActorNodeOptions& options, std::unique_ptr<Env> env,
+                                                     common::Bus* bus) {
+  if (env == nullptr || bus == nullptr) return InvalidArgumentError("ActorNode::Create: env and bus are required");
+  if (options.actor_id < 0) return InvalidArgumentError(fmt::format("actor_id: {} (expected >= 0)", options.actor_id));
+  if (options.max_batch_transitions < 1 || options.resend_ring_batches < 1 || options.steps_per_tick < 1) {
+    return InvalidArgumentError("ActorNodeOptions: max_batch_transitions, resend_ring_batches, steps_per_tick must be >= 1");
+  }
+  std::unique_ptr<ActorNode> node(new ActorNode(config, options, std::move(env), bus));
+  const common::EnvSpec& spec = node->env_->spec();
+  node->identity_ = wire::Identity{options.run_id, fmt::format("actor-{}", options.actor_id)};
+  node->dims_ = wire::Dims{spec.observation_dim, spec.action_dim, spec.goal_dim()};
+  node->policy_ = std::make_unique<Policy>(spec, PolicyNetwork(spec, config.policy));
+  node->worker_ = std::make_unique<RolloutWorker>(node->env_.get(), config.exploration, config.relabel.tau_max,
+                                                  options.seed);
+  node->assembler_ = std::make_unique<wire::WeightsAssembler>("policy", node->policy_->network().num_params(),
+                                                              &node->drops_, node->Channel(wire::kWeightsChannel));
+  node->incarnation_ = wire::WallClockMicros();
+  node->start_s_ = node->last_stats_s_ = NowSeconds();
+  ActorNode* self = node.get();
+  std::weak_ptr<int> alive = node->alive_;
+  TDM_RETURN_IF_ERROR(bus->Subscribe(node->Channel(wire::kWeightsChannel),
+                                     [self, alive](std::string_view, const uint8_t* d, size_t n) {
+                                       if (!alive.expired()) self->OnWeights(d, n);
+                                     }));
+  TDM_RETURN_IF_ERROR(bus->Subscribe(node->Channel(wire::kControlChannel),
+                                     [self, alive](std::string_view, const uint8_t* d, size_t n) {
+                                       if (!alive.expired()) self->OnControl(d, n);
+                                     }));
+  common::Logger(node->identity_.sender)
+      ->info("{} up: task {}, incarnation {}, run {}", node->identity_.sender, spec.name, node->incarnation_,
+             options.run_id);
+  return node;
+}
+
+void ActorNode::OnWeights(const uint8_t* data, size_t size) {
+  std::string reason;
+  auto chunk = wire::DecodeWeightsChunk(data, size, options_.run_id, &reason);
+  const std::string channel = Channel(wire::kWeightsChannel);
+  if (!chunk.ok()) {
+    drops_.Count(channel, reason, chunk.status().message());
+    return;
+  }
+  if (chunk->network != "policy") return;  // other networks are for other nodes
+  auto assembled = assembler_->Add(*chunk);
+  if (!assembled) return;
+  Status applied = policy_->SetParams(assembled->params, assembled->version);
+  if (!applied.ok()) {
+    drops_.Count(channel, "rejected_params", applied.message());
+    return;
+  }
+  have_weights_ = true;
+  ++counters_.weights_applied;
+}
+
+void ActorNode::OnControl(const uint8_t* data, size_t size) {
+  std::string reason;
+  auto control = wire::DecodeLearnerControl(data, size, options_.run_id, &reason);
+  if (!control.ok()) {
+    drops_.Count(Channel(wire::kControlChannel), reason, control.status().message());
+    return;
+  }
+  have_control_ = true;
+  step_budget_ = control->step_budget;
+  run_steps_received_ = control->env_steps_received;
+  learner_weights_version_ = control->weights_version;
+  if (control->stop) stopped_ = true;
+  // my steps the learner has: those published in batches before its next expected seq
+  my_acked_steps_ = 0;
+  for (int i = 0; i < control->num_actors; ++i) {
+    if (control->actor_id[i] != options_.actor_id || control->actor_incarnation[i] != incarnation_) continue;
+    const int64_t next = control->actor_next_seq[i];
+    if (next <= 0) break;
+    if (!ring_.empty() && next - 1 >= ring_.back().seq) {
+      my_acked_steps_ = ring_.back().steps_through;
+    } else {
+      for (const Sent& sent : ring_) {
+        if (sent.seq == next - 1) my_acked_steps_ = sent.steps_through;
+      }
+    }
+  }
+  for (int i = 0; i < control->num_resend; ++i) {
+    if (control->resend_actor[i] == options_.actor_id && control->resend_incarnation[i] == incarnation_) {
+      Resend(control->resend_first_seq[i], control->resend_last_seq[i]);
+    }
+  }
+}
+
+void ActorNode::Resend(int64_t first, int64_t last) {
+  for (int64_t seq = first; seq <= last; ++seq) {
+    bool found = false;
+    for (const Sent& sent : ring_) {
+      if (sent.seq != seq) continue;
+      // re-send the stored encoding with the resend flag set
+      std::string reason;
+      auto batch = wire::DecodeTransitionBatch(sent.bytes.data(), sent.bytes.size(), options_.run_id, dims_, &reason);
+      if (batch.ok()) {
+        batch->resend = true;
+        wire::StampHeader(identity_, &*batch);
+        (void)bus_->Publish(Channel(wire::kTransitionsChannel), wire::Encode(*batch));
+        ++counters_.batches_resent;
+        found = true;
+      }
+      break;
+    }
+    if (!found) ++counters_.resend_misses;
+  }
+}
+
+Status ActorNode::PublishEpisode(const common::Episode& episode) {
+  const int length = episode.length();
+  for (int t0 = 0; t0 < length; t0 += options_.max_batch_transitions) {
+    const int t1 = std::min(length, t0 + options_.max_batch_transitions);
+    const int n = t1 - t0;
+    lcmt_transition_batch batch;
+    wire::StampHeader(identity_, &batch);
+    batch.actor_id = options_.actor_id;
+    batch.incarnation = incarnation_;
+    batch.seq = next_seq_++;
+    batch.policy_version = policy_->version();
+    batch.resend = false;
+    batch.obs_dim = dims_.obs_dim;
+    batch.action_dim = dims_.action_dim;
+    batch.goal_dim = dims_.goal_dim;
+    batch.num_transitions = n;
+    batch.episode_id.assign(n, episode.id);
+    batch.step_index.resize(n);
+    batch.observation.assign(n, std::vector<float>(dims_.obs_dim));
+    batch.next_observation.assign(n, std::vector<float>(dims_.obs_dim));
+    batch.action.assign(n, std::vector<float>(dims_.action_dim));
+    batch.rollout_goal.assign(n, std::vector<float>(dims_.goal_dim));
+    batch.terminated.assign(n, false);
+    batch.truncated.assign(n, false);
+    batch.truncation_reason.assign(n, "");
+    for (int i = 0; i < n; ++i) {
+      const int t = t0 + i;
+      batch.step_index[i] = t;
+      for (int d = 0; d < dims_.obs_dim; ++d) {
+        batch.observation[i][d] = static_cast<float>(episode.observations(d, t));
+        batch.next_observation[i][d] = static_cast<float>(episode.observations(d, t + 1));
+      }
+      for (int d = 0; d < dims_.action_dim; ++d) batch.action[i][d] = static_cast<float>(episode.actions(d, t));
+      for (int d = 0; d < dims_.goal_dim; ++d) batch.rollout_goal[i][d] = static_cast<float>(episode.goal[d]);
+    }
+    if (t1 == length) {
+      batch.terminated[n - 1] = episode.terminated;
+      batch.truncated[n - 1] = !episode.terminated;
+      batch.truncation_reason[n - 1] = episode.terminated ? "" : episode.truncation_reason;
+    }
+    std::vector<uint8_t> bytes = wire::Encode(batch);
+    TDM_RETURN_IF_ERROR(bus_->Publish(Channel(wire::kTransitionsChannel), bytes));
+    steps_published_ += n;
+    ring_.push_back(Sent{batch.seq, steps_published_, std::move(bytes)});
+    while (static_cast<int>(ring_.size()) > options_.resend_ring_batches) ring_.pop_front();
+    ++counters_.batches_sent;
+  }
+  return OkStatus();
+}
+
+Status ActorNode::Tick() {
+  waiting_ = false;
+  if (!stopped_) {
+    for (int i = 0; i < options_.steps_per_tick; ++i) {
+      if (!worker_->in_episode()) {
+        // a new episode only with weights and while the run-wide steps are under budget;
+        // a started episode always finishes (the learner trains on whole episodes only)
+        const int64_t estimate = run_steps_received_ + (counters_.env_steps - my_acked_steps_);
+        if (!have_weights_ || !have_control_ || estimate >= step_budget_) {
+          waiting_ = true;
+          ++counters_.budget_waits;
+          break;
+        }
+      }
+      TDM_ASSIGN_OR_RETURN(StepOutcome outcome, worker_->Step(*policy_));
+      counters_.env_steps = worker_->counters().env_steps;
+      counters_.episodes = worker_->counters().episodes;
+      if (outcome.episode.has_value()) TDM_RETURN_IF_ERROR(PublishEpisode(*outcome.episode));
+    }
+  }
+  if (NowSeconds() - last_stats_s_ >= options_.stats_period_s) PublishStats();
+  return OkStatus();
+}
+
+void ActorNode::PublishStats() {
+  const double now = NowSeconds();
+  lcmt_node_stats stats;
+  wire::StampHeader(identity_, &stats);
+  stats.role = "actor";
+  stats.uptime_s = now - start_s_;
+  stats.env_steps = counters_.env_steps;
+  stats.updates = 0;
+  stats.updates_per_s = 0;
+  stats.env_steps_per_s = (counters_.env_steps - last_stats_steps_) / std::max(1e-9, now - last_stats_s_);
+  stats.replay_size = 0;
+  stats.episodes = counters_.episodes;
+  stats.critic_loss = 0;
+  stats.policy_loss = 0;
+  stats.eval_final_distance = -1.0;  // actors do not evaluate
+  stats.weights_version = policy_->version();
+  stats.weights_lag = std::max<int64_t>(0, learner_weights_version_ - policy_->version());
+  for (const auto& e : drops_.Snapshot()) {
+    stats.drop_channel.push_back(e.channel);
+    stats.drop_reason.push_back(e.reason);
+    stats.drop_count.push_back(e.count);
+  }
+  stats.num_drops = static_cast<int32_t>(stats.drop_count.size());
+  (void)bus_->Publish(Channel(wire::kStatsChannel), wire::Encode(stats));
+  last_stats_s_ = now;
+  last_stats_steps_ = counters_.env_steps;
+}
+
+}  // namespace tdm::actor

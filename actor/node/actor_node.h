@@ -1,0 +1,118 @@
+#pragma once
+// ActorNode: one actor of a distributed run. Owns an Env and steps it with the newest
+// complete policy weights from the learner (TDM_WEIGHTS) plus OU noise; publishes each
+// finished episode as transition batches (TDM_TRANSITIONS) with (actor_id, incarnation,
+// seq); keeps the last batches in a bounded ring and re-sends them when the learner asks
+// (TDM_CONTROL); starts a new episode only while its estimate of the run-wide env steps is
+// under the learner's step budget, so the update/step ratio holds however many actors
+// run (each may overshoot by at most one episode); publishes TDM_STATS at 1 Hz.
+//
+// Passive: bus handlers plus Tick(). Whoever owns the bus pumps it (HandleFor) and calls
+// Tick() on the same thread; nothing here blocks. Not thread-safe otherwise.
+
+#include <cstdint>
+#include <deque>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "actor/env.h"
+#include "actor/policy.h"
+#include "actor/rollout.h"
+#include "common/bus.h"
+#include "common/config.h"
+#include "common/drop_counters.h"
+#include "common/status.h"
+#include "lcmtypes/codec.h"
+#include "lcmtypes/weights.h"
+
+namespace tdm::actor {
+
+struct ActorNodeOptions {
+  int actor_id = 0;                 // unique in the run
+  std::string run_id = "run";
+  std::string channel_prefix;       // prepended to every channel name
+  int max_batch_transitions = 200;  // transitions per TDM_TRANSITIONS message
+  int resend_ring_batches = 256;    // batches kept for resends
+  int steps_per_tick = 25;          // env steps per Tick at most (keeps the bus pumped)
+  double stats_period_s = 1.0;
+  uint64_t seed = 0;                // rollout seed (actor-specific)
+};
+
+struct ActorNodeCounters {
+  int64_t env_steps = 0;
+  int64_t episodes = 0;
+  int64_t batches_sent = 0;
+  int64_t batches_resent = 0;
+  int64_t resend_misses = 0;      // asked for a batch no longer in the ring
+  int64_t budget_waits = 0;       // ticks spent waiting on the step budget
+  int64_t weights_applied = 0;
+};
+
+class ActorNode {
+ public:
+  // Subscribes on `bus` (must outlive the node). The env is owned.
+  static Result<std::unique_ptr<ActorNode>> Create(const common::ExperimentConfig& config,
+                                                   const ActorNodeOptions& options, std::unique_ptr<Env> env,
+                                                   common::Bus* bus);
+
+  // Does up to steps_per_tick env steps if weights and budget allow, publishes finished
+  // episodes, answers resend requests, publishes stats when due.
+  Status Tick();
+
+  bool stopped() const { return stopped_; }  // the learner said the run is over
+  bool waiting() const { return waiting_; }  // the last Tick could not step (no weights / budget)
+  const ActorNodeCounters& counters() const { return counters_; }
+  const common::DropCounters& drops() const { return drops_; }
+  int64_t policy_version() const { return policy_->version(); }
+  int64_t incarnation() const { return incarnation_; }
+
+ private:
+  ActorNode(const common::ExperimentConfig& config, const ActorNodeOptions& options, std::unique_ptr<Env> env,
+            common::Bus* bus);
+  void OnWeights(const uint8_t* data, size_t size);
+  void OnControl(const uint8_t* data, size_t size);
+  Status PublishEpisode(const common::Episode& episode);
+  void Resend(int64_t first, int64_t last);
+  void PublishStats();
+  std::string Channel(const char* name) const { return options_.channel_prefix + name; }
+  // Bus handlers hold a weak reference to this: the bus has no unsubscribe, and a node may
+  // be destroyed before its bus (an actor restarting inside one process).
+  std::shared_ptr<int> alive_ = std::make_shared<int>(0);
+
+  common::ExperimentConfig config_;
+  ActorNodeOptions options_;
+  std::unique_ptr<Env> env_;
+  common::Bus* bus_;
+  wire::Identity identity_;
+  wire::Dims dims_;
+  std::unique_ptr<Policy> policy_;
+  std::unique_ptr<RolloutWorker> worker_;
+  std::unique_ptr<wire::WeightsAssembler> assembler_;
+  common::DropCounters drops_;
+  ActorNodeCounters counters_;
+  int64_t incarnation_ = 0;
+  int64_t next_seq_ = 0;
+  struct Sent {
+    int64_t seq = 0;
+    int64_t steps_through = 0;  // env steps published up to and including this batch
+    std::vector<uint8_t> bytes;
+  };
+  std::deque<Sent> ring_;  // the newest batches, for resends and in-flight accounting
+  int64_t steps_published_ = 0;
+
+  // from the learner's control messages
+  bool have_weights_ = false;
+  bool have_control_ = false;
+  int64_t step_budget_ = 0;
+  int64_t run_steps_received_ = 0;
+  int64_t my_acked_steps_ = 0;  // steps in batches the learner has (from actor_next_seq)
+  int64_t learner_weights_version_ = 0;
+  bool stopped_ = false;
+  bool waiting_ = false;
+  bool in_episode_ = false;
+  double start_s_ = 0, last_stats_s_ = 0;
+  int64_t last_stats_steps_ = 0;
+};
+
+}  // namespace tdm::actor

@@ -1,0 +1,80 @@
+// tdm-actor: one actor process of a distributed run (see actor/node/actor_node.h).
+//   tdm-actor --config FILE --actor-id 2 [--lcm-url URL] [--run-id ID] [--set ...]
+// Exit codes: 0 the learner ended the run (or SIGINT/SIGTERM), 1 runtime failure, 2 bad config.
+
+#include <atomic>
+#include <csignal>
+#include <cstdlib>
+
+#include <spdlog/spdlog.h>
+
+#include "actor/mujoco/mujoco_env.h"
+#include "actor/mujoco/tasks.h"
+#include "actor/node/actor_node.h"
+#include "common/log.h"
+#include "common/proto/cli.h"
+#include "common/proto/config_io.h"
+#include "lcmtypes/lcm_bus.h"
+
+namespace {
+std::atomic<bool> g_stop{false};
+void OnSignal(int) { g_stop.store(true); }
+const char* DefaultUrl() {
+  const char* url = std::getenv("LCM_DEFAULT_URL");
+  return url ? url : "udpm://239.255.76.67:7667?ttl=0";
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  auto parsed = tdm::common::ParseCommandLine(
+      argc, argv, "tdm-actor", "One actor: steps a MuJoCo task and streams transitions to tdm-learner over LCM.",
+      {{"--actor-id", "this actor's id, unique in the run", "0"},
+       {"--lcm-url", "LCM provider URL", DefaultUrl()},
+       {"--run-id", "run id on the wire (default: run.name)", ""},
+       {"--channel-prefix", "prefix for every channel name", ""},
+       {"--seed", "rollout seed (default: derived from seed and actor id)", ""}},
+      tdm::actor::TaskNames());
+  if (std::holds_alternative<int>(parsed)) return std::get<int>(parsed);
+  auto& cli = std::get<tdm::common::CliResult>(parsed);
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  tdm::actor::InstallMujocoLogHandlers();
+
+  tdm::actor::ActorNodeOptions options;
+  options.actor_id = std::atoi(cli.flags["--actor-id"].c_str());
+  options.run_id = cli.flags["--run-id"].empty() ? cli.config.run.name : cli.flags["--run-id"];
+  options.channel_prefix = cli.flags["--channel-prefix"];
+  options.seed = cli.flags["--seed"].empty() ? cli.config.seed * 1000003ULL + 7919ULL * (options.actor_id + 1)
+                                             : std::strtoull(cli.flags["--seed"].c_str(), nullptr, 10);
+  auto log = tdm::common::Logger("actor-" + std::to_string(options.actor_id));
+
+  tdm::common::DropCounters bus_drops;
+  auto bus = tdm::wire::LcmBus::Create(cli.flags["--lcm-url"], &bus_drops);
+  if (!bus.ok()) {
+    log->error("{}", bus.status().ToString());
+    return 1;
+  }
+  auto env = tdm::actor::MakeTask(cli.config.task.name, cli.config.task.horizon);
+  if (!env.ok()) {
+    log->error("{}", env.status().ToString());
+    return tdm::common::kConfigErrorExitCode;
+  }
+  auto node = tdm::actor::ActorNode::Create(cli.config, options, std::move(env).value(), bus->get());
+  if (!node.ok()) {
+    log->error("{}", node.status().ToString());
+    return tdm::common::kConfigErrorExitCode;
+  }
+  while (!g_stop.load() && !(*node)->stopped()) {
+    auto handled = (*bus)->HandleFor(std::chrono::milliseconds((*node)->waiting() ? 5 : 0));
+    if (!handled.ok()) log->error("{}", handled.status().ToString());
+    const tdm::Status status = (*node)->Tick();
+    if (!status.ok()) {
+      log->error("actor failed: {}", status.ToString());
+      return 1;
+    }
+  }
+  log->info("actor {} exits: {} env steps, {} episodes, {} batches sent, {} re-sent", options.actor_id,
+            (*node)->counters().env_steps, (*node)->counters().episodes, (*node)->counters().batches_sent,
+            (*node)->counters().batches_resent);
+  return 0;
+}

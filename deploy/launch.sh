@@ -1,0 +1,92 @@
+#!/usr/bin/env bash
+# Launches a distributed run across processes on this host: one tdm-learner and N
+# tdm-actor processes over LCM udpm (optionally lcm-logger recording every channel).
+# Each node logs to <logs>/<node>.log; a crashed actor is restarted (new incarnation, the
+# learner discards its partial episode); Ctrl-C stops everything cleanly (the learner
+# writes a checkpoint first). Resume a stopped run with --resume.
+#
+#   deploy/launch.sh --config deploy/configs/point2d.pbtxt [--actors 3] [--url URL]
+#                    [--record] [--resume] [--logs DIR] [--set field=value ...]
+#
+# Across hosts: use the same --url everywhere with ttl=1 (one LAN segment), e.g.
+#   udpm://239.255.76.67:7667?ttl=1, and start tdm-actor on the other hosts by hand.
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+bin=${BUILD_DIR:-$root/build}
+config="" actors=2 url="udpm://239.255.76.67:7667?ttl=0" record=0 resume=() logs="" sets=()
+while (($#)); do
+  case $1 in
+    --config) config=$2; shift 2 ;;
+    --actors) actors=$2; shift 2 ;;
+    --url) url=$2; shift 2 ;;
+    --record) record=1; shift ;;
+    --resume) resume=(--resume); shift ;;
+    --logs) logs=$2; shift 2 ;;
+    --set) sets+=(--set "$2"); shift 2 ;;
+    -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
+    *) echo "launch.sh: unknown argument $1 (see --help)" >&2; exit 2 ;;
+  esac
+done
+[[ -n $config ]] || { echo "launch.sh: --config is required" >&2; exit 2; }
+for b in tdm-learner tdm-actor; do
+  [[ -x $bin/learner/node/$b || -x $bin/actor/node/$b ]] || { echo "launch.sh: $b not built; run deploy/setup.sh" >&2; exit 1; }
+done
+
+# udpm needs a route for multicast; a host with only loopback has none
+if [[ $url == udpm://* ]]; then
+  group=${url#udpm://}; group=${group%%:*}
+  if ! ip route get "$group" >/dev/null 2>&1; then
+    cat >&2 <<MSG
+launch.sh: this host has no route for multicast group $group, so LCM udpm cannot work.
+Fix (loopback only, until reboot):   sudo ip route add 224.0.0.0/4 dev lo
+Or run everything in one process:    $bin/learner/node/tdm-run --config $config
+MSG
+    exit 1
+  fi
+fi
+
+logs=${logs:-$root/runs/launch-$(date +%Y%m%d-%H%M%S)}
+mkdir -p "$logs"
+echo "launch.sh: learner + $actors actor(s) on $url; logs in $logs"
+pids=()
+stopping=0
+cleanup() {
+  stopping=1
+  echo "launch.sh: stopping (learner first, so it can write its checkpoint)"
+  [[ -n ${learner_pid:-} ]] && kill -INT "$learner_pid" 2>/dev/null || true
+  wait "${learner_pid:-}" 2>/dev/null || true
+  for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
+  wait 2>/dev/null || true
+}
+trap 'cleanup; exit 130' INT TERM
+
+if ((record)); then
+  lcm-logger --lcm-url="$url" "$logs/run.lcmlog" > "$logs/lcm-logger.log" 2>&1 &
+  pids+=($!)
+fi
+"$bin/learner/node/tdm-learner" --config "$config" --lcm-url "$url" "${resume[@]}" "${sets[@]}" \
+  > "$logs/learner.log" 2>&1 &
+learner_pid=$!
+for ((i = 0; i < actors; i++)); do
+  (
+    # supervise: restart a crashed actor; exit 0 means the learner ended the run
+    trap 'kill -TERM $child 2>/dev/null; exit 0' TERM
+    while :; do
+      "$bin/actor/node/tdm-actor" --config "$config" --lcm-url "$url" --actor-id "$i" "${sets[@]}" \
+        >> "$logs/actor-$i.log" 2>&1 &
+      child=$!
+      rc=0; wait "$child" || rc=$?
+      ((rc == 0)) && break
+      echo "$(date +%T) actor $i exited with code $rc; restarting in 1 s" | tee -a "$logs/actor-$i.log" >&2
+      sleep 1
+    done
+  ) &
+  pids+=($!)
+done
+
+rc=0; wait "$learner_pid" || rc=$?
+learner_pid=""
+((stopping)) || echo "launch.sh: learner finished (exit $rc)"
+for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
+wait 2>/dev/null || true
+exit "$rc"

@@ -1,0 +1,209 @@
+#include "lcmtypes/lcm_bus.h"
+
+#include <lcm/lcm.h>
+
+#include <algorithm>
+#include <climits>
+#include <cstdlib>
+#include <exception>
+#include <mutex>
+#include <utility>
+#include <vector>
+
+#include "common/check.h"
+
+namespace tdm::wire {
+namespace {
+
+// LCM 1.3.1's default when neither a URL nor LCM_DEFAULT_URL is given
+constexpr const char* kLcmDefaultUrl = "udpm://239.255.76.67:7667?ttl=0";
+// HandleFor stops draining after this many messages, so a handler that publishes to its
+// own channel cannot keep one call going forever
+constexpr int kMaxMessagesPerHandle = 1 << 20;
+
+struct LcmDeleter {
+  void operator()(lcm_t* lcm) const {
+    if (lcm != nullptr) lcm_destroy(lcm);
+  }
+};
+using LcmPtr = std::unique_ptr<lcm_t, LcmDeleter>;
+
+bool StartsWith(const std::string& s, const char* prefix) { return s.rfind(prefix, 0) == 0; }
+
+// a channel name is printable ASCII without spaces, 1..LCM_MAX_CHANNEL_NAME_LENGTH long
+Status CheckChannel(std::string_view channel, const char* where) {
+  if (channel.empty() || channel.size() > LCM_MAX_CHANNEL_NAME_LENGTH) {
+    return InvalidArgumentError(std::string(where) + ": channel '" + std::string(channel.substr(0, 80)) +
+                                "' has length " + std::to_string(channel.size()) + ", expected 1.." +
+                                std::to_string(LCM_MAX_CHANNEL_NAME_LENGTH));
+  }
+  for (char c : channel) {
+    const unsigned char u = static_cast<unsigned char>(c);
+    if (u <= 0x20 || u >= 0x7f) {
+      return InvalidArgumentError(std::string(where) + ": channel '" + std::string(channel) +
+                                  "' has a byte " + std::to_string(u) + ", expected printable ASCII without spaces");
+    }
+  }
+  return OkStatus();
+}
+
+// LCM treats a subscription's channel as a regex (anchored ^...$ by LCM itself); escape
+// every non-word character so the name matches only itself
+std::string ExactChannelRegex(std::string_view channel) {
+  std::string regex;
+  for (char c : channel) {
+    const bool word = (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_';
+    if (!word) regex += '\\';
+    regex += c;
+  }
+  return regex;
+}
+
+struct SubscriptionContext {
+  std::string channel;
+  common::Bus::Handler handler;
+  common::DropCounters* drops = nullptr;
+};
+
+void CountException(SubscriptionContext* context, size_t size, const std::string& what) {
+  try {
+    context->drops->Count(context->channel, "handler_exception",
+                          "handler threw on a " + std::to_string(size) + "-byte message: " + what);
+  } catch (...) {
+    // nothing may escape into LCM's C code
+  }
+}
+
+// called by LCM (C) for every message on the subscribed channel
+void DispatchRaw(const lcm_recv_buf_t* rbuf, const char* channel, void* user) {
+  auto* context = static_cast<SubscriptionContext*>(user);
+  const size_t size = rbuf->data_size;
+  try {
+    context->handler(std::string_view(channel), static_cast<const uint8_t*>(rbuf->data), size);
+  } catch (const std::exception& e) {
+    CountException(context, size, e.what());
+  } catch (...) {
+    CountException(context, size, "an exception not derived from std::exception");
+  }
+}
+
+}  // namespace
+
+struct LcmBus::Impl {
+  std::string url;
+  common::DropCounters* drops = nullptr;
+  std::mutex mutex;                                                   // guards subscriptions
+  std::vector<std::unique_ptr<SubscriptionContext>> subscriptions;  // outlive lcm (declared first)
+  LcmPtr lcm;
+};
+
+std::string WithReceiveBuffer(const std::string& url, int bytes) {
+  if (!StartsWith(url, "udpm://") || url.find("recv_buf_size=") != std::string::npos) return url;
+  std::string out = url;
+  if (out.find('?') == std::string::npos) {
+    out += '?';
+  } else if (out.back() != '?' && out.back() != '&') {
+    out += '&';
+  }
+  return out + "recv_buf_size=" + std::to_string(bytes);
+}
+
+Result<std::unique_ptr<LcmBus>> LcmBus::Create(const std::string& url, common::DropCounters* drops) {
+  TDM_CHECK(drops != nullptr, "LcmBus::Create({}): drops must not be null", url);
+  // the URL LCM would pick, made explicit so url() tells the truth and udpm gets a buffer
+  std::string resolved = url;
+  if (resolved.empty()) {
+    const char* env = std::getenv("LCM_DEFAULT_URL");
+    resolved = (env != nullptr && env[0] != '\0') ? env : kLcmDefaultUrl;
+  }
+  resolved = WithReceiveBuffer(resolved);
+
+  LcmPtr lcm(lcm_create(resolved.c_str()));
+  if (lcm == nullptr) {
+    std::string message = "LcmBus::Create: cannot open LCM URL '" + resolved + "' (LCM printed why on stderr)";
+    if (StartsWith(resolved, "udpm://") || StartsWith(resolved, "mpudpm://")) {
+      message +=
+          "; udpm needs a multicast route: on a host with only loopback run "
+          "`sudo ip route add 224.0.0.0/4 dev lo`, "
+          "or use memq:// for a single process";
+    } else {
+      message += "; expected a URL such as udpm://239.255.76.67:7667?ttl=0 or memq://";
+    }
+    return UnavailableError(message);
+  }
+  auto impl = std::make_unique<Impl>();
+  impl->url = resolved;
+  impl->drops = drops;
+  impl->lcm = std::move(lcm);
+  return std::unique_ptr<LcmBus>(new LcmBus(std::move(impl)));
+}
+
+LcmBus::LcmBus(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+
+LcmBus::~LcmBus() = default;
+
+const std::string& LcmBus::url() const { return impl_->url; }
+
+Status LcmBus::Publish(std::string_view channel, const std::vector<uint8_t>& bytes) {
+  TDM_RETURN_IF_ERROR(CheckChannel(channel, "LcmBus::Publish"));
+  const std::string name(channel);
+  if (bytes.size() > static_cast<size_t>(LCM_MAX_MESSAGE_SIZE)) {
+    return InvalidArgumentError("LcmBus::Publish(channel=" + name + "): message of " + std::to_string(bytes.size()) +
+                                " bytes, expected at most " + std::to_string(LCM_MAX_MESSAGE_SIZE));
+  }
+  const int rc = lcm_publish(impl_->lcm.get(), name.c_str(), bytes.data(), static_cast<unsigned int>(bytes.size()));
+  if (rc != 0) {
+    return UnavailableError("LcmBus::Publish(channel=" + name + ", " + std::to_string(bytes.size()) +
+                            " bytes) on '" + impl_->url + "' failed: lcm_publish returned " + std::to_string(rc));
+  }
+  return OkStatus();
+}
+
+Status LcmBus::Subscribe(std::string_view channel, Handler handler) {
+  TDM_RETURN_IF_ERROR(CheckChannel(channel, "LcmBus::Subscribe"));
+  if (!handler) return InvalidArgumentError("LcmBus::Subscribe(channel=" + std::string(channel) + "): empty handler");
+  auto context = std::make_unique<SubscriptionContext>();
+  context->channel = std::string(channel);
+  context->handler = std::move(handler);
+  context->drops = impl_->drops;
+
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  const std::string regex = ExactChannelRegex(channel);
+  lcm_subscription_t* subscription = lcm_subscribe(impl_->lcm.get(), regex.c_str(), &DispatchRaw, context.get());
+  if (subscription == nullptr) {
+    return InternalError("LcmBus::Subscribe(channel=" + context->channel + "): lcm_subscribe failed for regex '" +
+                         regex + "'");
+  }
+  // 0 = unlimited: LCM's default of 30 queued messages per subscription drops silently
+  if (lcm_subscription_set_queue_capacity(subscription, 0) != 0) {
+    lcm_unsubscribe(impl_->lcm.get(), subscription);
+    return InternalError("LcmBus::Subscribe(channel=" + context->channel +
+                         "): lcm_subscription_set_queue_capacity(0) failed");
+  }
+  impl_->subscriptions.push_back(std::move(context));
+  return OkStatus();
+}
+
+Result<int> LcmBus::HandleFor(std::chrono::milliseconds timeout) {
+  const int timeout_ms = static_cast<int>(std::clamp<int64_t>(timeout.count(), 0, INT_MAX));
+  lcm_t* lcm = impl_->lcm.get();
+  // lcm_handle_timeout dispatches at most one message per call: >0 handled, 0 timed out
+  // (with timeout 0: nothing pending), <0 error
+  int rc = lcm_handle_timeout(lcm, timeout_ms);
+  if (rc < 0) {
+    return UnavailableError("LcmBus::HandleFor on '" + impl_->url + "': lcm_handle_timeout returned " +
+                            std::to_string(rc));
+  }
+  if (rc == 0) return 0;
+  int handled = 1;
+  // then everything already waiting, without blocking
+  while (handled < kMaxMessagesPerHandle) {
+    // an error after some messages were delivered is left for the next call to report
+    rc = lcm_handle_timeout(lcm, 0);
+    if (rc <= 0) break;
+    ++handled;
+  }
+  return handled;
+}
+
+}  // namespace tdm::wire

@@ -1,0 +1,82 @@
+// tdm-monitor: prints the TDM_STATS of a running run in the terminal, one line per node,
+// refreshed every second.
+//   tdm-monitor [--lcm-url URL] [--run-id ID] [--channel-prefix P] [--once]
+// --run-id filters to one run (default: every run on the bus); --once prints one table
+// after the first second and exits (for scripts and tests).
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <map>
+#include <string>
+
+#include "common/drop_counters.h"
+#include "lcmtypes/channels.h"
+#include "lcmtypes/codec.h"
+#include "lcmtypes/lcm_bus.h"
+
+int main(int argc, char** argv) {
+  const char* env_url = std::getenv("LCM_DEFAULT_URL");
+  std::string url = env_url ? env_url : "udpm://239.255.76.67:7667?ttl=0";
+  std::string run_id, prefix;
+  bool once = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    if (arg == "--lcm-url" && i + 1 < argc) url = argv[++i];
+    else if (arg == "--run-id" && i + 1 < argc) run_id = argv[++i];
+    else if (arg == "--channel-prefix" && i + 1 < argc) prefix = argv[++i];
+    else if (arg == "--once") once = true;
+    else {
+      std::fprintf(stderr, "usage: tdm-monitor [--lcm-url URL] [--run-id ID] [--channel-prefix P] [--once]\n");
+      return 2;
+    }
+  }
+  tdm::common::DropCounters drops;
+  auto bus = tdm::wire::LcmBus::Create(url, &drops);
+  if (!bus.ok()) {
+    std::fprintf(stderr, "tdm-monitor: %s\n", bus.status().ToString().c_str());
+    return 1;
+  }
+  std::map<std::string, tdm::lcmt_node_stats> latest;
+  int rejected = 0;
+  (void)(*bus)->Subscribe(prefix + tdm::wire::kStatsChannel, [&](std::string_view, const uint8_t* d, size_t n) {
+    std::string reason;
+    // the run id is checked here only when one was asked for
+    tdm::lcmt_node_stats peek;
+    if (peek.decode(d, 0, static_cast<int>(n)) < 0) {
+      ++rejected;
+      return;
+    }
+    auto stats = tdm::wire::DecodeNodeStats(d, n, run_id.empty() ? peek.run_id : run_id, &reason);
+    if (!stats.ok()) {
+      ++rejected;
+      return;
+    }
+    latest[stats->run_id + "/" + stats->sender] = *stats;
+  });
+  auto last = std::chrono::steady_clock::now();
+  for (;;) {
+    (void)(*bus)->HandleFor(std::chrono::milliseconds(100));
+    if (std::chrono::steady_clock::now() - last < std::chrono::seconds(1)) continue;
+    last = std::chrono::steady_clock::now();
+    std::printf("%-24s %-8s %10s %10s %9s %9s %8s %9s %7s %s\n", "run/node", "role", "env_steps", "updates", "upd/s",
+                "steps/s", "replay", "eval_dist", "w_ver", "drops");
+    for (const auto& [key, s] : latest) {
+      std::string dropped;
+      for (int i = 0; i < s.num_drops; ++i) {
+        dropped += s.drop_channel[i] + "/" + s.drop_reason[i] + "=" + std::to_string(s.drop_count[i]) + " ";
+      }
+      const std::string eval = s.eval_final_distance < 0 ? "-" : std::to_string(s.eval_final_distance).substr(0, 6);
+      std::printf("%-24s %-8s %10lld %10lld %9.1f %9.1f %8lld %9s %7lld %s\n", key.c_str(), s.role.c_str(),
+                  static_cast<long long>(s.env_steps), static_cast<long long>(s.updates), s.updates_per_s,
+                  s.env_steps_per_s, static_cast<long long>(s.replay_size), eval.c_str(),
+                  static_cast<long long>(s.weights_version), dropped.empty() ? "none" : dropped.c_str());
+    }
+    if (latest.empty()) std::printf("(no TDM_STATS on %s yet)\n", url.c_str());
+    if (rejected > 0) std::printf("(%d malformed stats messages ignored)\n", rejected);
+    std::printf("\n");
+    std::fflush(stdout);
+    if (once) return latest.empty() ? 1 : 0;
+  }
+}

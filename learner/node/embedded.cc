@@ -1,0 +1,22 @@
+#include "learner/node/embedded.h"
+
+namespace tdm::learner {
+
+Status RunEmbedded(common::Bus* bus, LearnerNode* learner, const std::vector<actor::ActorNode*>& actors,
+                   const std::function<bool()>& interrupted, const std::function<void()>& before_tick) {
+  while (!interrupted()) {
+    bool all_waiting = true;
+    for (actor::ActorNode* actor : actors) all_waiting = all_waiting && (actor->waiting() || actor->stopped());
+    TDM_ASSIGN_OR_RETURN(int handled, bus->HandleFor(std::chrono::milliseconds(all_waiting ? 1 : 0)));
+    (void)handled;
+    if (before_tick) before_tick();
+    TDM_RETURN_IF_ERROR(learner->Tick());
+    for (actor::ActorNode* actor : actors) TDM_RETURN_IF_ERROR(actor->Tick());
+    bool all_stopped = true;
+    for (actor::ActorNode* actor : actors) all_stopped = all_stopped && actor->stopped();
+    if (learner->done() && all_stopped) break;
+  }
+  return OkStatus();
+}
+
+}  // namespace tdm::learner

@@ -1,0 +1,150 @@
+#pragma once
+// LearnerNode: the learner of a distributed run.
+//  - Receives transition batches (TDM_TRANSITIONS) from any number of actors, checks
+//    (actor_id, incarnation, seq), asks for gaps to be re-sent, reassembles whole episodes
+//    and stores them in the replay buffer. A restarted actor (new incarnation) is
+//    recognised and its partial episode discarded; loss that cannot be recovered is
+//    counted (DropCounters) and published, never silent.
+//  - Rate limiter (Reverb's samples-per-insert): updates = I x env steps stored since the
+//    replay first held a batch; the step budget it publishes (TDM_CONTROL) lets actors
+//    run at most `step_slack` env steps ahead of the updates, whatever their number.
+//  - Publishes policy weights (TDM_WEIGHTS, chunked + crc) every K updates and
+//    re-announces the newest version periodically; TDM_STATS at 1 Hz.
+//  - Evaluates with its own eval env (optional) every eval.every_env_steps and writes
+//    progress.csv; checkpoints (and --resume) through checkpoint_io.
+//
+// Passive: bus handlers plus Tick(), on the thread that pumps the bus.
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "actor/env.h"
+#include "actor/policy.h"
+#include "common/bus.h"
+#include "common/config.h"
+#include "common/drop_counters.h"
+#include "common/status.h"
+#include "learner/node/progress.h"
+#include "learner/relabel.h"
+#include "learner/replay_buffer.h"
+#include "learner/tdm_learner.h"
+#include "lcmtypes/codec.h"
+
+namespace tdm::learner {
+
+struct LearnerNodeOptions {
+  std::string run_id = "run";
+  std::string channel_prefix;
+  std::string run_dir;                 // progress.csv, config.pbtxt, checkpoint.pb; "" = none
+  std::string config_text;             // written to run_dir/config.pbtxt and checkpoints
+  bool resume = false;                 // load run_dir/checkpoint.pb at start
+  int64_t weights_every_updates = 250; // publish a new policy version this often
+  double weights_reannounce_s = 1.0;   // re-send the newest version this often
+  double control_period_s = 0.05;      // TDM_CONTROL rate
+  double stats_period_s = 1.0;
+  int64_t step_slack = 0;              // env steps actors may run ahead; 0 = one horizon
+  double resend_after_s = 0.2;         // ask for a missing batch (again) after this
+  double give_up_gap_s = 5.0;          // then count it lost and move on
+  double max_tick_s = 0.02;            // update time per Tick before pumping the bus again
+};
+
+struct LearnerNodeCounters {
+  int64_t steps_received = 0;     // transitions accepted in order
+  int64_t episodes_stored = 0;
+  int64_t transitions_dropped = 0;  // accepted transitions thrown away (restart, lost gap)
+  int64_t resend_requests = 0;
+  int64_t batches_recovered = 0;  // arrived after a resend request
+  int64_t batches_lost = 0;       // given up on
+  int64_t weights_published = 0;
+};
+
+class LearnerNode {
+ public:
+  static Result<std::unique_ptr<LearnerNode>> Create(const common::ExperimentConfig& config,
+                                                     const common::EnvSpec& spec, const LearnerNodeOptions& options,
+                                                     std::unique_ptr<actor::Env> eval_env, common::Bus* bus);
+
+  // Runs due updates (at most max_tick_s), evaluates, checkpoints, publishes.
+  Status Tick();
+
+  // Writes run_dir/checkpoint.pb now (e.g. on SIGINT). No-op without a run_dir.
+  Status WriteCheckpointNow() { return SaveCheckpoint(); }
+
+  // The budget is used up and every due update done; the stop flag has been published.
+  bool done() const { return done_; }
+  const LearnerNodeCounters& counters() const { return counters_; }
+  const common::DropCounters& drops() const { return drops_; }
+  const TdmLearner& learner() const { return *learner_; }
+  const ReplayBuffer& replay() const { return replay_; }
+  const std::vector<EvalRow>& rows() const { return rows_; }
+  int64_t target_updates() const;
+  int64_t step_budget() const;
+
+ private:
+  struct Transition {
+    std::vector<float> observation, action, next_observation, goal;
+  };
+  struct Stream {  // one actor incarnation
+    int64_t incarnation = 0;
+    int64_t next_seq = 0;
+    std::map<int64_t, lcmt_transition_batch> pending;  // arrived ahead of a gap
+    double gap_since_s = -1, last_request_s = -1;
+    bool resend_wanted = false;
+    int64_t episode_id = -1;
+    std::vector<Transition> partial;  // the episode being received
+    int64_t steps_received = 0;
+  };
+
+  LearnerNode(const common::ExperimentConfig& config, const common::EnvSpec& spec, const LearnerNodeOptions& options,
+              std::unique_ptr<actor::Env> eval_env, common::Bus* bus);
+  void OnTransitions(const uint8_t* data, size_t size);
+  void Consume(int actor_id, Stream& stream, const lcmt_transition_batch& batch);
+  void DiscardPartial(Stream& stream, const std::string& reason, const std::string& detail);
+  void CheckGaps(double now);
+  Status RunUpdates();
+  Status MaybeEvaluate();
+  void PublishWeights(bool new_version);
+  void PublishControl();
+  void PublishStats(double now);
+  Status SaveCheckpoint();
+  std::string Channel(const char* name) const { return options_.channel_prefix + name; }
+  // Bus handlers hold a weak reference to this: the bus has no unsubscribe, and a node may
+  // be destroyed before its bus (an actor restarting inside one process).
+  std::shared_ptr<int> alive_ = std::make_shared<int>(0);
+
+  common::ExperimentConfig config_;
+  common::EnvSpec spec_;
+  LearnerNodeOptions options_;
+  std::unique_ptr<actor::Env> eval_env_;
+  common::Bus* bus_;
+  wire::Identity identity_;
+  wire::Dims dims_;
+  std::unique_ptr<TdmLearner> learner_;
+  ReplayBuffer replay_;
+  common::Rng sample_rng_, eval_rng_;
+  Batch batch_;
+  std::unique_ptr<actor::Policy> eval_policy_;
+  common::DropCounters drops_;
+  LearnerNodeCounters counters_;
+  std::map<int, Stream> streams_;  // by actor id
+  std::vector<EvalRow> rows_;
+
+  int64_t trainable_at_steps_ = -1;  // replay.total_inserted() when it first held a batch
+  int64_t resumed_updates_offset_ = 0;
+  int64_t next_eval_steps_ = 0;
+  int64_t next_checkpoint_steps_ = 0;
+  int64_t published_version_ = -1;
+  std::vector<std::vector<uint8_t>> weights_cache_;  // chunks of the newest version
+  bool done_ = false;
+  double start_s_ = 0, last_control_s_ = -1e9, last_stats_s_ = 0, last_announce_s_ = 0;
+  int64_t last_stats_updates_ = 0, last_stats_steps_ = 0;
+  double loss_sum_critic_ = 0, loss_sum_policy_ = 0, q_sum_ = 0;
+  int64_t loss_count_ = 0;
+  double last_row_s_ = 0;
+  int64_t last_row_updates_ = 0, last_row_steps_ = 0;
+};
+
+}  // namespace tdm::learner

@@ -1,0 +1,91 @@
+// tdm-learner: the learner process of a distributed run (see learner/node/learner_node.h).
+//   tdm-learner --config FILE [--lcm-url URL] [--run-id ID] [--resume] [--set ...]
+// Writes runs/<run.name>/ (progress.csv, config.pbtxt, checkpoint.pb).
+// Exit codes: 0 budget reached (or SIGINT/SIGTERM after a checkpoint), 1 runtime failure, 2 bad config.
+
+#include <atomic>
+#include <csignal>
+#include <cstdlib>
+#include <filesystem>
+#include <thread>
+
+#include <spdlog/spdlog.h>
+
+#include "actor/mujoco/mujoco_env.h"
+#include "actor/mujoco/tasks.h"
+#include "common/log.h"
+#include "common/proto/cli.h"
+#include "common/proto/config_io.h"
+#include "learner/node/learner_node.h"
+#include "lcmtypes/lcm_bus.h"
+
+namespace {
+std::atomic<bool> g_stop{false};
+void OnSignal(int) { g_stop.store(true); }
+const char* DefaultUrl() {
+  const char* url = std::getenv("LCM_DEFAULT_URL");
+  return url ? url : "udpm://239.255.76.67:7667?ttl=0";
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  auto parsed = tdm::common::ParseCommandLine(
+      argc, argv, "tdm-learner", "The learner: replay, relabelled TDM updates, weights out to actors over LCM.",
+      {{"--lcm-url", "LCM provider URL", DefaultUrl()},
+       {"--run-id", "run id on the wire (default: run.name)", ""},
+       {"--channel-prefix", "prefix for every channel name", ""},
+       {"--resume", "continue from runs/<name>/checkpoint.pb", "", true}},
+      tdm::actor::TaskNames());
+  if (std::holds_alternative<int>(parsed)) return std::get<int>(parsed);
+  auto& cli = std::get<tdm::common::CliResult>(parsed);
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  tdm::actor::InstallMujocoLogHandlers();
+  auto log = tdm::common::Logger("learner");
+
+  tdm::learner::LearnerNodeOptions options;
+  options.run_id = cli.flags["--run-id"].empty() ? cli.config.run.name : cli.flags["--run-id"];
+  options.channel_prefix = cli.flags["--channel-prefix"];
+  options.run_dir = (std::filesystem::path(cli.config.run.output_dir) / cli.config.run.name).string();
+  options.config_text = cli.config_text;
+  options.resume = cli.flags["--resume"] == "true";
+
+  tdm::common::DropCounters bus_drops;
+  auto bus = tdm::wire::LcmBus::Create(cli.flags["--lcm-url"], &bus_drops);
+  if (!bus.ok()) {
+    log->error("{}", bus.status().ToString());
+    return 1;
+  }
+  auto spec_env = tdm::actor::MakeTask(cli.config.task.name, cli.config.task.horizon);
+  auto eval_env = tdm::actor::MakeTask(cli.config.task.name, cli.config.task.horizon);
+  if (!spec_env.ok() || !eval_env.ok()) {
+    log->error("{}", (spec_env.ok() ? eval_env.status() : spec_env.status()).ToString());
+    return tdm::common::kConfigErrorExitCode;
+  }
+  auto node = tdm::learner::LearnerNode::Create(cli.config, (*spec_env)->spec(), options, std::move(eval_env).value(),
+                                                bus->get());
+  if (!node.ok()) {
+    log->error("{}", node.status().ToString());
+    return node.status().code() == tdm::StatusCode::kInvalidArgument ? tdm::common::kConfigErrorExitCode : 1;
+  }
+  int after_done = 0;
+  while (!g_stop.load() && after_done < 20) {
+    auto handled = (*bus)->HandleFor(std::chrono::milliseconds(1));
+    if (!handled.ok()) log->error("{}", handled.status().ToString());
+    const tdm::Status status = (*node)->Tick();
+    if (!status.ok()) {
+      log->error("learner failed: {}", status.ToString());
+      return 1;
+    }
+    if ((*node)->done()) {
+      ++after_done;  // keep announcing stop for a moment so every actor hears it
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+  }
+  if (g_stop.load() && !(*node)->done()) {
+    const tdm::Status saved = (*node)->WriteCheckpointNow();
+    if (saved.ok()) log->info("interrupted: checkpoint written to {}/checkpoint.pb", options.run_dir);
+    else log->error("interrupted: checkpoint failed: {}", saved.ToString());
+  }
+  return 0;
+}

@@ -1,0 +1,244 @@
+// The distributed runtime in one process over LCM memq://: the real learner and actor
+// nodes, the real codec and LcmBus, the real MuJoCo point2d task. Fixed seeds; learning
+// tolerance: under a tenth of a random policy's final distance (as tdm-train's test).
+
+#include <filesystem>
+#include <functional>
+
+#include <gtest/gtest.h>
+
+#include "actor/mujoco/tasks.h"
+#include "common/proto/config_io.h"
+#include "learner/node/embedded.h"
+#include "lcmtypes/channels.h"
+#include "lcmtypes/lcm_bus.h"
+#include "lcmtypes/weights.h"
+
+namespace tdm::learner {
+namespace {
+
+// A Bus that forwards to another and can drop chosen outgoing messages (lost packets).
+class LossyBus : public common::Bus {
+ public:
+  explicit LossyBus(common::Bus* inner) : inner_(inner) {}
+  Status Publish(std::string_view channel, const std::vector<uint8_t>& bytes) override {
+    if (drop && drop(channel, bytes)) {
+      ++dropped;
+      return OkStatus();
+    }
+    return inner_->Publish(channel, bytes);
+  }
+  Status Subscribe(std::string_view channel, Handler handler) override {
+    return inner_->Subscribe(channel, std::move(handler));
+  }
+  Result<int> HandleFor(std::chrono::milliseconds timeout) override { return inner_->HandleFor(timeout); }
+
+  std::function<bool(std::string_view, const std::vector<uint8_t>&)> drop;
+  int dropped = 0;
+
+ private:
+  common::Bus* inner_;
+};
+
+class EmbeddedRun : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() / ("tdm_embedded_test_" + std::to_string(::getpid()));
+    auto config = common::LoadConfigFile(std::string(TDM_SOURCE_DIR) + "/deploy/configs/point2d.pbtxt",
+                                         {"run.output_dir=" + dir_.string()}, actor::TaskNames());
+    ASSERT_TRUE(config.ok()) << config.status().ToString();
+    config_ = *config;
+    auto bus = wire::LcmBus::Create("memq://", &bus_drops_);
+    ASSERT_TRUE(bus.ok()) << bus.status().ToString();
+    lcm_ = std::move(bus).value();
+    bus_ = std::make_unique<LossyBus>(lcm_.get());
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+
+  std::unique_ptr<LearnerNode> MakeLearner() {
+    LearnerNodeOptions options;
+    options.run_id = "test-run";
+    options.run_dir = (dir_ / config_.run.name).string();
+    options.config_text = common::ToText(config_);
+    auto spec_env = std::move(actor::MakeTask("point2d", config_.task.horizon)).value();
+    auto learner = LearnerNode::Create(config_, spec_env->spec(), options,
+                                       std::move(actor::MakeTask("point2d", config_.task.horizon)).value(), bus_.get());
+    EXPECT_TRUE(learner.ok()) << learner.status().ToString();
+    return std::move(learner).value();
+  }
+  std::unique_ptr<actor::ActorNode> MakeActor(int id, int max_batch = 200, int steps_per_tick = 25) {
+    actor::ActorNodeOptions options;
+    options.actor_id = id;
+    options.run_id = "test-run";
+    options.seed = 100 + id;
+    options.max_batch_transitions = max_batch;
+    options.steps_per_tick = steps_per_tick;
+    auto actor = actor::ActorNode::Create(config_, options,
+                                          std::move(actor::MakeTask("point2d", config_.task.horizon)).value(), bus_.get());
+    EXPECT_TRUE(actor.ok()) << actor.status().ToString();
+    return std::move(actor).value();
+  }
+  static std::function<bool()> Within(double seconds) {
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+    return [deadline] { return std::chrono::steady_clock::now() > deadline; };
+  }
+
+  std::filesystem::path dir_;
+  common::ExperimentConfig config_;
+  common::DropCounters bus_drops_;
+  std::unique_ptr<wire::LcmBus> lcm_;
+  std::unique_ptr<LossyBus> bus_;
+};
+
+TEST_F(EmbeddedRun, LearnerAndThreeActorsLearnPoint2d) {
+  auto learner = MakeLearner();
+  std::vector<std::unique_ptr<actor::ActorNode>> actors;
+  for (int i = 0; i < 3; ++i) actors.push_back(MakeActor(i));
+  std::vector<actor::ActorNode*> ptrs;
+  for (auto& a : actors) ptrs.push_back(a.get());
+  ASSERT_TRUE(RunEmbedded(bus_.get(), learner.get(), ptrs, Within(120)).ok());
+  ASSERT_TRUE(learner->done());
+
+  // it learned (a random policy ends ~0.91 away on point2d; tdm-train reaches ~0.01)
+  ASSERT_FALSE(learner->rows().empty());
+  EXPECT_LT(learner->rows().back().final_distance_mean, 0.09);
+  // every step an actor took reached the replay; the ratio held
+  int64_t actor_steps = 0, actor_episodes = 0;
+  for (auto& a : actors) {
+    actor_steps += a->counters().env_steps;
+    actor_episodes += a->counters().episodes;
+    EXPECT_GT(a->counters().env_steps, 0) << "every actor contributed";
+    EXPECT_EQ(a->drops().Total(), 0) << a->drops().Summary();
+  }
+  EXPECT_EQ(learner->counters().steps_received, actor_steps);
+  EXPECT_EQ(learner->counters().episodes_stored, actor_episodes);
+  EXPECT_EQ(learner->replay().total_inserted(), actor_steps);
+  EXPECT_EQ(learner->drops().Total(), 0) << learner->drops().Summary();
+  EXPECT_EQ(learner->learner().counters().updates, learner->target_updates());
+  // overshoot past the budget is at most one episode per actor
+  EXPECT_GE(actor_steps, config_.run.env_steps);
+  EXPECT_LE(actor_steps, config_.run.env_steps + 3 * config_.task.horizon);
+}
+
+TEST_F(EmbeddedRun, BadMessagesAreDroppedCountedAndTheRunGoesOn) {
+  config_.run.env_steps = 600;
+  auto learner = MakeLearner();
+  auto actor = MakeActor(0);
+  bool injected = false;
+  auto inject = [&] {
+    if (injected || actor->policy_version() < 1) return;  // once the actor follows trained weights
+    injected = true;
+    // a well-formed batch to corrupt in several ways
+    lcmt_transition_batch good;
+    wire::StampHeader(wire::Identity{"test-run", "intruder"}, &good);
+    good.actor_id = 9;
+    good.incarnation = 1;
+    good.seq = 0;
+    good.policy_version = 0;
+    good.resend = false;
+    good.obs_dim = 4;
+    good.action_dim = 2;
+    good.goal_dim = 2;
+    good.num_transitions = 1;
+    good.episode_id = {0};
+    good.step_index = {0};
+    good.observation = {{0, 0, 0, 0}};
+    good.action = {{0, 0}};
+    good.next_observation = {{0, 0, 0, 0}};
+    good.rollout_goal = {{0.5f, 0.5f}};
+    good.terminated = {false};
+    good.truncated = {true};
+    good.truncation_reason = {"time_limit"};
+    const std::string channel = wire::kTransitionsChannel;
+    auto other_run = good;
+    other_run.run_id = "another-run";
+    (void)lcm_->Publish(channel, wire::Encode(other_run));
+    auto bytes = wire::Encode(good);
+    (void)lcm_->Publish(channel, std::vector<uint8_t>(bytes.begin(), bytes.begin() + bytes.size() / 2));
+    auto wrong_dims = good;
+    wrong_dims.obs_dim = 3;
+    wrong_dims.observation = {{0, 0, 0}};
+    wrong_dims.next_observation = {{0, 0, 0}};
+    (void)lcm_->Publish(channel, wire::Encode(wrong_dims));
+    auto nan = good;
+    nan.observation[0][1] = std::nanf("");
+    (void)lcm_->Publish(channel, wire::Encode(nan));
+    // stale weights (version 0 < the version the actor has applied), and weights of the
+    // wrong size
+    const int64_t n = learner->learner().policy().num_params();
+    for (const auto& chunk : wire::ChunkWeights("policy", 0, Eigen::VectorXf::Zero(n), wire::Identity{"test-run", "intruder"})) {
+      (void)lcm_->Publish(wire::kWeightsChannel, wire::Encode(chunk));
+    }
+    for (const auto& chunk : wire::ChunkWeights("policy", actor->policy_version() + 100000, Eigen::VectorXf::Zero(10),
+                                                wire::Identity{"test-run", "intruder"})) {
+      (void)lcm_->Publish(wire::kWeightsChannel, wire::Encode(chunk));
+    }
+  };
+  ASSERT_TRUE(RunEmbedded(bus_.get(), learner.get(), {actor.get()}, Within(60), inject).ok());
+  ASSERT_TRUE(injected);
+  EXPECT_TRUE(learner->done());
+  const std::string channel = wire::kTransitionsChannel;
+  EXPECT_EQ(learner->drops().Get(channel, "run_id"), 1) << learner->drops().Summary();
+  EXPECT_EQ(learner->drops().Get(channel, "decode_failed"), 1) << learner->drops().Summary();
+  EXPECT_EQ(learner->drops().Get(channel, "dims"), 1) << learner->drops().Summary();
+  EXPECT_EQ(learner->drops().Get(channel, "non_finite"), 1) << learner->drops().Summary();
+  EXPECT_EQ(actor->drops().Get(wire::kWeightsChannel, "stale"), 1) << actor->drops().Summary();
+  EXPECT_EQ(actor->drops().Get(wire::kWeightsChannel, "dims"), 1) << actor->drops().Summary();
+  // the real data was untouched by all that
+  EXPECT_EQ(learner->counters().steps_received, actor->counters().env_steps);
+}
+
+TEST_F(EmbeddedRun, LostBatchesAreResentAndRecovered) {
+  config_.run.env_steps = 800;
+  auto learner = MakeLearner();
+  auto actor = MakeActor(0, /*max_batch=*/10);
+  int seen = 0;
+  bus_->drop = [&](std::string_view channel, const std::vector<uint8_t>&) {
+    // lose every 7th first-time transition batch on the way out
+    return channel == wire::kTransitionsChannel && ++seen % 7 == 3 && actor->counters().batches_resent < 1000;
+  };
+  ASSERT_TRUE(RunEmbedded(bus_.get(), learner.get(), {actor.get()}, Within(60)).ok());
+  EXPECT_TRUE(learner->done());
+  EXPECT_GT(bus_->dropped, 0);
+  EXPECT_GT(learner->counters().resend_requests, 0);
+  EXPECT_GT(learner->counters().batches_recovered, 0);
+  EXPECT_EQ(learner->counters().batches_lost, 0);
+  EXPECT_EQ(learner->counters().transitions_dropped, 0);
+  EXPECT_EQ(learner->replay().total_inserted(), actor->counters().env_steps);
+}
+
+TEST_F(EmbeddedRun, RestartedActorIsRecognisedAndItsPartialEpisodeDiscarded) {
+  config_.run.env_steps = 800;
+  auto learner = MakeLearner();
+  auto first = MakeActor(0, /*max_batch=*/10, /*steps_per_tick=*/1);  // 25-step episodes: 3 batches
+  // lose the last batch of the 5th episode, then "kill" the actor before it can resend:
+  // the learner holds 20 steps of an episode that will never finish
+  int batches = 0;
+  bool killed = false;
+  bus_->drop = [&](std::string_view channel, const std::vector<uint8_t>&) {
+    if (channel != wire::kTransitionsChannel || killed) return false;
+    if (++batches == 15) {
+      killed = true;
+      return true;
+    }
+    return false;
+  };
+  ASSERT_TRUE(RunEmbedded(bus_.get(), learner.get(), {first.get()}, [&] { return killed; }).ok());
+  ASSERT_TRUE(killed);
+  const int64_t first_steps = first->counters().env_steps;
+  first.reset();
+  auto second = MakeActor(0, /*max_batch=*/10);
+  ASSERT_NE(second->incarnation(), 0);
+  ASSERT_TRUE(RunEmbedded(bus_.get(), learner.get(), {second.get()}, Within(60)).ok());
+  EXPECT_TRUE(learner->done());
+  EXPECT_EQ(learner->drops().Get(wire::kTransitionsChannel, "actor_restart"), 1) << learner->drops().Summary();
+  EXPECT_EQ(learner->counters().transitions_dropped, 20);
+  // every accepted step is in the replay or counted as dropped
+  EXPECT_EQ(learner->counters().steps_received,
+            learner->replay().total_inserted() + learner->counters().transitions_dropped);
+  // the lost batch (5 steps) never reached the learner; everything else did
+  EXPECT_EQ(learner->counters().steps_received, first_steps - 5 + second->counters().env_steps);
+}
+
+}  // namespace
+}  // namespace tdm::learner

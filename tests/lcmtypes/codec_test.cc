@@ -1,0 +1,787 @@
+// The codec: round trips for every type, and every kind of bad input (corrupted,
+// truncated, trailing bytes, another type, schema version, run id, dims, NaN,
+// inconsistent fields) returns the right code and reason, after which the next good
+// message still decodes.
+
+#include "lcmtypes/codec.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <functional>
+#include <limits>
+#include <random>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "common/drop_counters.h"
+#include "lcmtypes/channels.h"
+#include "lcmtypes/weights.h"
+
+namespace tdm::wire {
+namespace {
+
+const std::string kRun = "run-1";
+const Identity kActor{"run-1", "actor-3"};
+const Dims kDims{17, 7, 17};  // reacher7dof
+constexpr int kJoints = 7;
+const float kNan = std::numeric_limits<float>::quiet_NaN();
+
+// ---- good messages, one per type
+
+// two episodes: 10 (steps 7, 8; terminated) and 11 (steps 0, 1; truncated by time limit)
+lcmt_transition_batch MakeBatch() {
+  lcmt_transition_batch m;
+  StampHeader(kActor, &m);
+  m.actor_id = 3;
+  m.incarnation = 1700000000000000;
+  m.seq = 42;
+  m.policy_version = 9;
+  m.resend = 0;
+  m.obs_dim = kDims.obs_dim;
+  m.action_dim = kDims.action_dim;
+  m.goal_dim = kDims.goal_dim;
+  m.num_transitions = 4;
+  m.episode_id = {10, 10, 11, 11};
+  m.step_index = {7, 8, 0, 1};
+  for (int i = 0; i < 4; ++i) {
+    std::vector<float> obs(17), next(17), action(7), goal(17);
+    for (int j = 0; j < 17; ++j) {
+      obs[j] = 0.1f * static_cast<float>(i) + 0.01f * static_cast<float>(j);
+      next[j] = obs[j] + 0.5f;
+      goal[j] = -0.25f * static_cast<float>(j);
+    }
+    for (int j = 0; j < 7; ++j) action[j] = (j % 2 == 0 ? 1.0f : -0.5f) * static_cast<float>(i) / 3.0f;
+    m.observation.push_back(obs);
+    m.next_observation.push_back(next);
+    m.action.push_back(action);
+    m.rollout_goal.push_back(goal);
+  }
+  m.terminated = {0, 1, 0, 0};
+  m.truncated = {0, 0, 0, 1};
+  m.truncation_reason = {"", "", "", "time_limit"};
+  return m;
+}
+
+lcmt_weights_chunk MakeChunk() {
+  Eigen::VectorXf params(10);
+  for (int i = 0; i < 10; ++i) params[i] = 0.5f * static_cast<float>(i) - 2.0f;
+  return ChunkWeights("policy", 12, params, Identity{kRun, "learner"}).at(0);
+}
+
+lcmt_learner_control MakeControl() {
+  lcmt_learner_control m;
+  StampHeader(Identity{kRun, "learner"}, &m);
+  m.step_budget = 5000;
+  m.env_steps_received = 4200;
+  m.updates = 42000;
+  m.weights_version = 41000;
+  m.stop = 0;
+  m.num_actors = 2;
+  m.actor_id = {0, 3};
+  m.actor_incarnation = {111, 222};
+  m.actor_steps_received = {2000, 2200};
+  m.actor_next_seq = {40, 44};
+  m.num_resend = 2;
+  m.resend_actor = {0, 3};
+  m.resend_incarnation = {111, 222};
+  m.resend_first_seq = {5, 9};
+  m.resend_last_seq = {5, 12};
+  return m;
+}
+
+lcmt_node_stats MakeStats() {
+  lcmt_node_stats m;
+  StampHeader(Identity{kRun, "learner"}, &m);
+  m.role = "learner";
+  m.uptime_s = 12.5;
+  m.env_steps = 1000;
+  m.updates = 10000;
+  m.updates_per_s = 800.0;
+  m.env_steps_per_s = 80.0;
+  m.replay_size = 1000;
+  m.episodes = 10;
+  m.critic_loss = 0.25;
+  m.policy_loss = -3.5;
+  m.eval_final_distance = std::numeric_limits<double>::quiet_NaN();  // none yet: allowed
+  m.weights_version = 9000;
+  m.weights_lag = 0;
+  m.num_drops = 2;
+  m.drop_channel = {kTransitionsChannel, kWeightsChannel};
+  m.drop_reason = {"dims", "stale"};
+  m.drop_count = {3, 1};
+  return m;
+}
+
+lcmt_plan_request MakeRequest() {
+  lcmt_plan_request m;
+  StampHeader(kActor, &m);
+  m.request_id = 77;
+  m.mode = "goal_sampling";
+  m.horizon = 15;
+  m.num_candidates = 512;
+  m.use_cem = 1;
+  m.best_effort = 0;
+  m.deadline_utime = m.utime + 50000;
+  m.obs_dim = kDims.obs_dim;
+  m.state.assign(17, 0.25f);
+  m.goal_dim = kDims.goal_dim;
+  m.goal.assign(17, -0.5f);
+  return m;
+}
+
+lcmt_plan_reply MakeReply() {
+  lcmt_plan_reply m;
+  StampHeader(Identity{kRun, "planner-0"}, &m);
+  m.requester = "actor-3";
+  m.request_id = 77;
+  m.status = 0;
+  m.error = "";
+  m.weights_version = 9000;
+  m.compute_ms = 3.25;
+  m.score = -1.5f;
+  m.action_dim = kDims.action_dim;
+  m.action = {1.0f, -1.0f, 0.0f, 0.5f, -0.5f, 0.25f, 0.999f};
+  m.goal_dim = kDims.goal_dim;
+  m.predicted_goal.assign(17, 0.125f);
+  return m;
+}
+
+lcmt_robot_command MakeCommand() {
+  lcmt_robot_command m;
+  StampHeader(Identity{kRun, "bridge-0"}, &m);
+  m.seq = 100;
+  m.policy_version = 9;
+  m.num_joints = kJoints;
+  m.joint_torque = {1.0, -2.0, 0.5, 0.0, 3.0, -0.25, 0.125};
+  return m;
+}
+
+lcmt_robot_status MakeStatus() {
+  lcmt_robot_status m;
+  StampHeader(Identity{kRun, "robot-sim"}, &m);
+  m.seq = 500;
+  m.command_seq = 99;
+  m.mode = 1;
+  m.fault_flags = 0;
+  m.num_joints = kJoints;
+  m.joint_position.assign(kJoints, 0.1);
+  m.joint_velocity.assign(kJoints, -0.2);
+  m.measured_torque.assign(kJoints, 0.3);
+  m.end_effector_xyz[0] = 0.5;
+  m.end_effector_xyz[1] = -0.1;
+  m.end_effector_xyz[2] = 0.3;
+  return m;
+}
+
+lcmt_robot_estop MakeEstop() {
+  lcmt_robot_estop m;
+  StampHeader(Identity{kRun, "operator"}, &m);
+  m.engaged = 1;
+  m.reason = "operator pressed the button";
+  return m;
+}
+
+// ---- decoders bound to our run and dims
+Result<lcmt_transition_batch> DecodeBatch(const std::vector<uint8_t>& b, std::string* reason) {
+  return DecodeTransitionBatch(b.data(), b.size(), kRun, kDims, reason);
+}
+Result<lcmt_weights_chunk> DecodeChunk(const std::vector<uint8_t>& b, std::string* reason) {
+  return DecodeWeightsChunk(b.data(), b.size(), kRun, reason);
+}
+Result<lcmt_learner_control> DecodeControl(const std::vector<uint8_t>& b, std::string* reason) {
+  return DecodeLearnerControl(b.data(), b.size(), kRun, reason);
+}
+Result<lcmt_node_stats> DecodeStats(const std::vector<uint8_t>& b, std::string* reason) {
+  return DecodeNodeStats(b.data(), b.size(), kRun, reason);
+}
+Result<lcmt_plan_request> DecodeRequest(const std::vector<uint8_t>& b, std::string* reason) {
+  return DecodePlanRequest(b.data(), b.size(), kRun, kDims, reason);
+}
+Result<lcmt_plan_reply> DecodeReply(const std::vector<uint8_t>& b, std::string* reason) {
+  return DecodePlanReply(b.data(), b.size(), kRun, kDims, reason);
+}
+Result<lcmt_robot_command> DecodeCommand(const std::vector<uint8_t>& b, std::string* reason) {
+  return DecodeRobotCommand(b.data(), b.size(), kRun, kJoints, reason);
+}
+Result<lcmt_robot_status> DecodeStatus(const std::vector<uint8_t>& b, std::string* reason) {
+  return DecodeRobotStatus(b.data(), b.size(), kRun, kJoints, reason);
+}
+Result<lcmt_robot_estop> DecodeEstop(const std::vector<uint8_t>& b, std::string* reason) {
+  return DecodeRobotEstop(b.data(), b.size(), kRun, reason);
+}
+
+// Expects `bad` to be rejected with `code` and `reason` (and a message containing
+// `text`), and `good` to decode right after.
+template <typename Message>
+void ExpectRejected(Result<Message> (*decode)(const std::vector<uint8_t>&, std::string*),
+                    const std::vector<uint8_t>& bad, const std::vector<uint8_t>& good, StatusCode code,
+                    const std::string& reason, const std::string& text = "") {
+  std::string got_reason;
+  Result<Message> rejected = decode(bad, &got_reason);
+  ASSERT_FALSE(rejected.ok()) << "accepted a bad " << Message::getTypeName();
+  EXPECT_EQ(rejected.status().code(), code) << rejected.status().ToString();
+  EXPECT_EQ(got_reason, reason) << rejected.status().ToString();
+  EXPECT_NE(rejected.status().message().find(text), std::string::npos)
+      << "message: " << rejected.status().message() << "\nexpected to contain: " << text;
+  std::string good_reason = "stale";
+  Result<Message> accepted = decode(good, &good_reason);
+  EXPECT_TRUE(accepted.ok()) << accepted.status().ToString();
+  EXPECT_EQ(good_reason, "");
+}
+
+template <typename Message>
+std::vector<uint8_t> EncodeWith(Message m, const std::function<void(Message&)>& change) {
+  change(m);
+  return Encode(m);
+}
+
+// ---- the same checks for every type: a table of (type, good bytes, decode -> re-encode)
+struct Case {
+  std::string type;
+  std::vector<uint8_t> good;
+  std::function<Status(const std::vector<uint8_t>&, const std::string&, std::string*, std::vector<uint8_t>*)> decode;
+};
+
+template <typename Message, typename DecodeFn>
+Case MakeCase(const Message& message, DecodeFn decode) {
+  return Case{Message::getTypeName(), Encode(message),
+              [decode](const std::vector<uint8_t>& bytes, const std::string& run_id, std::string* reason,
+                       std::vector<uint8_t>* reencoded) -> Status {
+                Result<Message> result = decode(bytes.data(), bytes.size(), run_id, reason);
+                if (!result.ok()) return result.status();
+                if (reencoded != nullptr) *reencoded = Encode(*result);
+                return OkStatus();
+              }};
+}
+
+std::vector<Case> AllCases() {
+  std::vector<Case> cases;
+  cases.push_back(MakeCase(MakeBatch(), [](const uint8_t* d, size_t s, const std::string& r, std::string* why) {
+    return DecodeTransitionBatch(d, s, r, kDims, why);
+  }));
+  cases.push_back(MakeCase(MakeChunk(), [](const uint8_t* d, size_t s, const std::string& r, std::string* why) {
+    return DecodeWeightsChunk(d, s, r, why);
+  }));
+  cases.push_back(MakeCase(MakeControl(), [](const uint8_t* d, size_t s, const std::string& r, std::string* why) {
+    return DecodeLearnerControl(d, s, r, why);
+  }));
+  cases.push_back(MakeCase(MakeStats(), [](const uint8_t* d, size_t s, const std::string& r, std::string* why) {
+    return DecodeNodeStats(d, s, r, why);
+  }));
+  cases.push_back(MakeCase(MakeRequest(), [](const uint8_t* d, size_t s, const std::string& r, std::string* why) {
+    return DecodePlanRequest(d, s, r, kDims, why);
+  }));
+  cases.push_back(MakeCase(MakeReply(), [](const uint8_t* d, size_t s, const std::string& r, std::string* why) {
+    return DecodePlanReply(d, s, r, kDims, why);
+  }));
+  cases.push_back(MakeCase(MakeCommand(), [](const uint8_t* d, size_t s, const std::string& r, std::string* why) {
+    return DecodeRobotCommand(d, s, r, kJoints, why);
+  }));
+  cases.push_back(MakeCase(MakeStatus(), [](const uint8_t* d, size_t s, const std::string& r, std::string* why) {
+    return DecodeRobotStatus(d, s, r, kJoints, why);
+  }));
+  cases.push_back(MakeCase(MakeEstop(), [](const uint8_t* d, size_t s, const std::string& r, std::string* why) {
+    return DecodeRobotEstop(d, s, r, why);
+  }));
+  return cases;
+}
+
+TEST(Codec, EveryType_RoundTrip_ReencodesToTheSameBytes) {
+  for (const Case& c : AllCases()) {
+    std::string reason = "x";
+    std::vector<uint8_t> reencoded;
+    Status status = c.decode(c.good, kRun, &reason, &reencoded);
+    EXPECT_TRUE(status.ok()) << c.type << ": " << status.ToString();
+    EXPECT_EQ(reason, "") << c.type;
+    EXPECT_EQ(reencoded, c.good) << c.type;
+  }
+}
+
+TEST(Codec, EveryType_TruncatedAtAnyByte_DecodeFailed) {
+  for (const Case& c : AllCases()) {
+    for (size_t n = 0; n < c.good.size(); ++n) {
+      std::vector<uint8_t> prefix(c.good.begin(), c.good.begin() + static_cast<std::ptrdiff_t>(n));
+      std::string reason;
+      Status status = c.decode(prefix, kRun, &reason, nullptr);
+      ASSERT_FALSE(status.ok()) << c.type << " accepted " << n << " of " << c.good.size() << " bytes";
+      EXPECT_EQ(status.code(), StatusCode::kDataLoss) << c.type << " at " << n << ": " << status.ToString();
+      EXPECT_EQ(reason, "decode_failed") << c.type << " at " << n;
+    }
+    EXPECT_TRUE(c.decode(c.good, kRun, nullptr, nullptr).ok()) << c.type;
+  }
+}
+
+TEST(Codec, EveryType_TrailingGarbage_DecodeFailed) {
+  for (const Case& c : AllCases()) {
+    std::vector<uint8_t> longer = c.good;
+    longer.push_back(0);
+    std::string reason;
+    Status status = c.decode(longer, kRun, &reason, nullptr);
+    EXPECT_EQ(status.code(), StatusCode::kDataLoss) << c.type << ": " << status.ToString();
+    EXPECT_EQ(reason, "decode_failed") << c.type;
+    EXPECT_NE(status.message().find("trailing"), std::string::npos) << status.message();
+    EXPECT_TRUE(c.decode(c.good, kRun, nullptr, nullptr).ok()) << c.type;
+  }
+}
+
+TEST(Codec, EveryType_MessageOfAnotherType_DecodeFailed) {
+  const std::vector<Case> cases = AllCases();
+  for (const Case& decoder : cases) {
+    for (const Case& other : cases) {
+      if (&decoder == &other) continue;
+      std::string reason;
+      Status status = decoder.decode(other.good, kRun, &reason, nullptr);
+      EXPECT_EQ(status.code(), StatusCode::kDataLoss) << decoder.type << " given " << other.type;
+      EXPECT_EQ(reason, "decode_failed") << decoder.type << " given " << other.type;
+      EXPECT_NE(status.message().find("fingerprint"), std::string::npos) << status.message();
+    }
+  }
+}
+
+TEST(Codec, EveryType_OtherSchemaVersion_Rejected) {
+  for (const Case& c : AllCases()) {
+    // fingerprint (8 bytes) and utime (8 bytes), then schema_version, big endian
+    std::vector<uint8_t> bad = c.good;
+    bad[16] = 0;
+    bad[17] = 0;
+    bad[18] = 0;
+    bad[19] = 2;
+    std::string reason;
+    Status status = c.decode(bad, kRun, &reason, nullptr);
+    EXPECT_EQ(status.code(), StatusCode::kFailedPrecondition) << c.type << ": " << status.ToString();
+    EXPECT_EQ(reason, "schema_version") << c.type;
+    EXPECT_NE(status.message().find("schema_version is 2, expected 1"), std::string::npos) << status.message();
+    EXPECT_TRUE(c.decode(c.good, kRun, nullptr, nullptr).ok()) << c.type;
+  }
+}
+
+TEST(Codec, EveryType_OtherRunId_Rejected) {
+  for (const Case& c : AllCases()) {
+    std::string reason;
+    Status status = c.decode(c.good, "run-2", &reason, nullptr);
+    EXPECT_EQ(status.code(), StatusCode::kFailedPrecondition) << c.type << ": " << status.ToString();
+    EXPECT_EQ(reason, "run_id") << c.type;
+    EXPECT_NE(status.message().find("run_id is 'run-1', expected 'run-2'"), std::string::npos) << status.message();
+    EXPECT_TRUE(c.decode(c.good, kRun, nullptr, nullptr).ok()) << c.type;
+  }
+}
+
+// every single-byte corruption either decodes to something valid or is rejected with a
+// known reason: never a crash, a throw or a huge allocation
+TEST(Codec, EveryType_AnyCorruptedByte_RejectedOrValidNeverCrashes) {
+  const std::set<std::string> known = {"decode_failed", "schema_version", "run_id", "dims", "non_finite",
+                                       "inconsistent"};
+  for (const Case& c : AllCases()) {
+    int rejected = 0;
+    for (size_t i = 0; i < c.good.size(); ++i) {
+      for (uint8_t flip : {uint8_t{0x01}, uint8_t{0x80}, uint8_t{0xFF}}) {
+        std::vector<uint8_t> bad = c.good;
+        bad[i] ^= flip;
+        std::string reason;
+        Status status = c.decode(bad, kRun, &reason, nullptr);
+        if (status.ok()) continue;
+        ++rejected;
+        EXPECT_EQ(known.count(reason), 1u) << c.type << " byte " << i << ": reason '" << reason << "'";
+        EXPECT_FALSE(status.message().empty());
+      }
+    }
+    EXPECT_GT(rejected, 0) << c.type;
+    EXPECT_TRUE(c.decode(c.good, kRun, nullptr, nullptr).ok()) << c.type;
+  }
+}
+
+// random bytes behind a right fingerprint: the structure walk rejects them cheaply
+TEST(Codec, EveryType_RandomBytesAfterFingerprint_DecodeFailedOrValid) {
+  std::mt19937 rng(1234);
+  for (const Case& c : AllCases()) {
+    for (int trial = 0; trial < 300; ++trial) {
+      std::vector<uint8_t> bytes(c.good.begin(), c.good.begin() + 8);
+      const size_t extra = rng() % (2 * c.good.size());
+      for (size_t i = 0; i < extra; ++i) bytes.push_back(static_cast<uint8_t>(rng()));
+      std::string reason;
+      Status status = c.decode(bytes, kRun, &reason, nullptr);
+      if (!status.ok()) {
+        EXPECT_FALSE(reason.empty()) << c.type;
+      }
+    }
+  }
+}
+
+TEST(Codec, NullOrEmptyBuffer_DecodeFailed) {
+  std::string reason;
+  auto result = DecodeTransitionBatch(nullptr, 0, kRun, kDims, &reason);
+  EXPECT_EQ(result.status().code(), StatusCode::kDataLoss);
+  EXPECT_EQ(reason, "decode_failed");
+  result = DecodeTransitionBatch(nullptr, 10, kRun, kDims, &reason);
+  EXPECT_EQ(reason, "decode_failed");
+}
+
+TEST(Codec, ReasonMayBeNull) {
+  const std::vector<uint8_t> good = Encode(MakeBatch());
+  EXPECT_TRUE(DecodeTransitionBatch(good.data(), good.size(), kRun, kDims, nullptr).ok());
+  EXPECT_FALSE(DecodeTransitionBatch(good.data(), 3, kRun, kDims, nullptr).ok());
+}
+
+// ---- transition batches
+
+TEST(CodecTransitionBatch, RoundTrip_KeepsEveryField) {
+  const lcmt_transition_batch sent = MakeBatch();
+  const std::vector<uint8_t> bytes = Encode(sent);
+  std::string reason;
+  Result<lcmt_transition_batch> got = DecodeBatch(bytes, &reason);
+  ASSERT_TRUE(got.ok()) << got.status().ToString();
+  EXPECT_EQ(got->utime, sent.utime);
+  EXPECT_EQ(got->schema_version, kSchemaVersion);
+  EXPECT_EQ(got->run_id, "run-1");
+  EXPECT_EQ(got->sender, "actor-3");
+  EXPECT_EQ(got->actor_id, 3);
+  EXPECT_EQ(got->incarnation, sent.incarnation);
+  EXPECT_EQ(got->seq, 42);
+  EXPECT_EQ(got->policy_version, 9);
+  EXPECT_EQ(got->num_transitions, 4);
+  EXPECT_EQ(got->episode_id, sent.episode_id);
+  EXPECT_EQ(got->step_index, sent.step_index);
+  EXPECT_EQ(got->observation, sent.observation);
+  EXPECT_EQ(got->action, sent.action);
+  EXPECT_EQ(got->next_observation, sent.next_observation);
+  EXPECT_EQ(got->rollout_goal, sent.rollout_goal);
+  EXPECT_EQ(got->terminated, sent.terminated);
+  EXPECT_EQ(got->truncated, sent.truncated);
+  EXPECT_EQ(got->truncation_reason, sent.truncation_reason);
+}
+
+TEST(CodecTransitionBatch, WrongObsDim_DimsWithFieldAndValues) {
+  const std::vector<uint8_t> good = Encode(MakeBatch());
+  lcmt_transition_batch m = MakeBatch();
+  m.obs_dim = 12;
+  for (auto& row : m.observation) row.resize(12);
+  for (auto& row : m.next_observation) row.resize(12);
+  ExpectRejected(&DecodeBatch, Encode(m), good, StatusCode::kInvalidArgument, "dims",
+                 "lcmt_transition_batch(sender=actor-3): obs_dim is 12, expected 17");
+}
+
+TEST(CodecTransitionBatch, WrongActionAndGoalDim_Dims) {
+  const std::vector<uint8_t> good = Encode(MakeBatch());
+  lcmt_transition_batch m = MakeBatch();
+  m.action_dim = 6;
+  for (auto& row : m.action) row.resize(6);
+  ExpectRejected(&DecodeBatch, Encode(m), good, StatusCode::kInvalidArgument, "dims", "action_dim is 6, expected 7");
+  m = MakeBatch();
+  m.goal_dim = 2;
+  for (auto& row : m.rollout_goal) row.resize(2);
+  ExpectRejected(&DecodeBatch, Encode(m), good, StatusCode::kInvalidArgument, "dims", "goal_dim is 2, expected 17");
+}
+
+TEST(CodecTransitionBatch, NanOrInf_NonFiniteNamesFieldAndIndex) {
+  const std::vector<uint8_t> good = Encode(MakeBatch());
+  using B = lcmt_transition_batch;
+  ExpectRejected(&DecodeBatch, EncodeWith<B>(MakeBatch(), [](B& m) { m.observation[1][2] = kNan; }), good,
+                 StatusCode::kInvalidArgument, "non_finite", "observation[1][2] is nan");
+  ExpectRejected(&DecodeBatch,
+                 EncodeWith<B>(MakeBatch(), [](B& m) { m.next_observation[3][16] = std::numeric_limits<float>::infinity(); }),
+                 good, StatusCode::kInvalidArgument, "non_finite", "next_observation[3][16] is inf");
+  ExpectRejected(&DecodeBatch, EncodeWith<B>(MakeBatch(), [](B& m) { m.action[0][6] = kNan; }), good,
+                 StatusCode::kInvalidArgument, "non_finite", "action[0][6]");
+  ExpectRejected(&DecodeBatch, EncodeWith<B>(MakeBatch(), [](B& m) { m.rollout_goal[2][0] = -kNan; }), good,
+                 StatusCode::kInvalidArgument, "non_finite", "rollout_goal[2][0]");
+}
+
+TEST(CodecTransitionBatch, InconsistentFields_Inconsistent) {
+  const std::vector<uint8_t> good = Encode(MakeBatch());
+  using B = lcmt_transition_batch;
+  struct Bad {
+    std::function<void(B&)> change;
+    std::string text;
+  };
+  const std::vector<Bad> bad = {
+      {[](B& m) {
+         m.num_transitions = 0;
+         m.episode_id.clear();
+         m.step_index.clear();
+         m.observation.clear();
+         m.action.clear();
+         m.next_observation.clear();
+         m.rollout_goal.clear();
+         m.terminated.clear();
+         m.truncated.clear();
+         m.truncation_reason.clear();
+       },
+       "num_transitions is 0, expected 1..100000"},
+      {[](B& m) { m.actor_id = -1; }, "actor_id is -1, expected >= 0"},
+      {[](B& m) { m.seq = -5; }, "seq is -5, expected >= 0"},
+      {[](B& m) { m.step_index[1] = 9; }, "step_index[1] is 9, expected 8"},
+      {[](B& m) { m.step_index[0] = -1; }, "step_index[0] is -1"},
+      {[](B& m) { m.step_index[2] = 3; }, "step_index[2] is 3, expected 0"},
+      {[](B& m) { m.truncated[3] = 1, m.truncation_reason[3] = ""; }, "expected a reason exactly when truncated"},
+      {[](B& m) { m.truncation_reason[0] = "time_limit"; }, "expected a reason exactly when truncated"},
+      {[](B& m) { m.truncated[1] = 1, m.truncation_reason[1] = "time_limit"; }, "both terminated and truncated"},
+      {[](B& m) { m.terminated[1] = 0; }, "did not end"},
+      {[](B& m) { m.terminated[0] = 1; }, "continues episode 10 after it ended"},
+      {[](B& m) { m.episode_id = {10, 10, 9, 9}; }, "episode_id[2] is 9, expected > 10"},
+      {[](B& m) { m.action[2][3] = 1.5f; }, "action[2][3] is 1.5, expected within [-1, 1]"},
+      {[](B& m) { m.action[0][0] = -1.01f; }, "action[0][0]"},
+      {[](B& m) { m.terminated[2] = 2; }, "terminated[2] is 2, expected 0 or 1"},
+      {[](B& m) { m.resend = 7; }, "resend is 7"},
+  };
+  for (const Bad& b : bad) {
+    SCOPED_TRACE(b.text);
+    ExpectRejected(&DecodeBatch, EncodeWith<B>(MakeBatch(), b.change), good, StatusCode::kInvalidArgument,
+                   "inconsistent", b.text);
+  }
+  // rounding at the action bounds is tolerated
+  lcmt_transition_batch m = MakeBatch();
+  m.action[0][0] = std::nextafter(1.0f, 2.0f);
+  EXPECT_TRUE(DecodeBatch(Encode(m), nullptr).ok());
+}
+
+TEST(CodecTransitionBatch, OneTransition_Accepted) {
+  lcmt_transition_batch m = MakeBatch();
+  m.num_transitions = 1;
+  m.episode_id.resize(1);
+  m.step_index.resize(1);
+  m.observation.resize(1);
+  m.action.resize(1);
+  m.next_observation.resize(1);
+  m.rollout_goal.resize(1);
+  m.terminated.resize(1);
+  m.truncated.resize(1);
+  m.truncation_reason.resize(1);
+  std::string reason;
+  auto result = DecodeBatch(Encode(m), &reason);
+  EXPECT_TRUE(result.ok()) << result.status().ToString();
+}
+
+// a corrupted count must not become an allocation of that size
+TEST(CodecTransitionBatch, HugeCountInBytes_DecodeFailedWithoutAllocating) {
+  lcmt_transition_batch m = MakeBatch();
+  std::vector<uint8_t> bytes = Encode(m);
+  // num_transitions follows: hash 8, utime 8, schema 4, run_id 4+6, sender 4+8,
+  // actor_id 4, incarnation 8, seq 8, policy_version 8, resend 1, 3 dims 12
+  const size_t at = 8 + 8 + 4 + (4 + 6) + (4 + 8) + 4 + 8 + 8 + 8 + 1 + 12;
+  ASSERT_EQ(bytes[at + 3], 4);  // big-endian 4
+  for (uint32_t huge : {0x7FFFFFFFu, 0x80000000u, 0xFFFFFFFFu, 100000000u}) {
+    std::vector<uint8_t> bad = bytes;
+    bad[at] = static_cast<uint8_t>(huge >> 24);
+    bad[at + 1] = static_cast<uint8_t>(huge >> 16);
+    bad[at + 2] = static_cast<uint8_t>(huge >> 8);
+    bad[at + 3] = static_cast<uint8_t>(huge);
+    ExpectRejected(&DecodeBatch, bad, bytes, StatusCode::kDataLoss, "decode_failed",
+                   "num_transitions is " + std::to_string(static_cast<int32_t>(huge)) + " (for episode_id)");
+  }
+}
+
+// a node counts every rejection by (channel, reason)
+TEST(CodecTransitionBatch, RejectionCountedByChannelAndReason) {
+  common::DropCounters drops;
+  const std::vector<uint8_t> good = Encode(MakeBatch());
+  const std::vector<uint8_t> bad(good.begin(), good.end() - 1);
+  for (const std::vector<uint8_t>* bytes : {&bad, &good, &bad}) {
+    std::string reason;
+    auto result = DecodeBatch(*bytes, &reason);
+    if (!result.ok()) drops.Count(kTransitionsChannel, reason, result.status().message());
+  }
+  EXPECT_EQ(drops.Get(kTransitionsChannel, "decode_failed"), 2);
+  EXPECT_EQ(drops.Total(), 2);
+}
+
+// ---- weights chunks
+
+TEST(CodecWeightsChunk, InconsistentFields_Inconsistent) {
+  const std::vector<uint8_t> good = Encode(MakeChunk());
+  using C = lcmt_weights_chunk;
+  struct Bad {
+    std::function<void(C&)> change;
+    std::string text;
+  };
+  const std::vector<Bad> bad = {
+      {[](C& m) { m.chunk_index = 1; }, "chunk_index is 1, expected 0..0"},
+      {[](C& m) { m.chunk_index = -1; }, "chunk_index is -1"},
+      {[](C& m) { m.chunk_count = 0; }, "chunk_count is 0"},
+      {[](C& m) { m.total_size = 44; }, "total_size is 44, expected 4 * num_params = 40"},
+      {[](C& m) { m.size = 0, m.data.clear(); }, "size is 0, expected 1..60000"},
+      {[](C& m) { m.network = ""; }, "network is ''"},
+      {[](C& m) { m.num_params = 0, m.total_size = 0; }, "num_params is 0"},
+      {[](C& m) { m.crc32 = -1; }, "crc32 is -1"},
+      {[](C& m) { m.version = -3; }, "version is -3"},
+  };
+  for (const Bad& b : bad) {
+    SCOPED_TRACE(b.text);
+    ExpectRejected(&DecodeChunk, EncodeWith<C>(MakeChunk(), b.change), good, StatusCode::kInvalidArgument,
+                   "inconsistent", b.text);
+  }
+}
+
+// ---- learner control
+
+TEST(CodecLearnerControl, InconsistentResend_Inconsistent) {
+  const std::vector<uint8_t> good = Encode(MakeControl());
+  using L = lcmt_learner_control;
+  ExpectRejected(&DecodeControl, EncodeWith<L>(MakeControl(), [](L& m) { m.resend_last_seq[1] = 8; }), good,
+                 StatusCode::kInvalidArgument, "inconsistent", "resend_last_seq[1] is 8, expected >= resend_first_seq[1] = 9");
+  ExpectRejected(&DecodeControl, EncodeWith<L>(MakeControl(), [](L& m) { m.resend_actor[0] = -2; }), good,
+                 StatusCode::kInvalidArgument, "inconsistent", "resend_actor[0] is -2");
+  ExpectRejected(&DecodeControl, EncodeWith<L>(MakeControl(), [](L& m) { m.step_budget = -1; }), good,
+                 StatusCode::kInvalidArgument, "inconsistent", "step_budget is -1");
+  ExpectRejected(&DecodeControl, EncodeWith<L>(MakeControl(), [](L& m) { m.stop = 3; }), good,
+                 StatusCode::kInvalidArgument, "inconsistent", "stop is 3");
+  ExpectRejected(&DecodeControl, EncodeWith<L>(MakeControl(), [](L& m) { m.actor_next_seq[1] = -1; }), good,
+                 StatusCode::kInvalidArgument, "inconsistent", "actor_next_seq[1] is -1");
+  ExpectRejected(&DecodeControl, EncodeWith<L>(MakeControl(), [](L& m) { m.actor_steps_received[0] = -7; }), good,
+                 StatusCode::kInvalidArgument, "inconsistent", "actor_steps_received[0] is -7");
+  ExpectRejected(&DecodeControl, EncodeWith<L>(MakeControl(), [](L& m) { m.actor_id[1] = -3; }), good,
+                 StatusCode::kInvalidArgument, "inconsistent", "actor_id[1] is -3");
+  ExpectRejected(&DecodeControl,
+                 EncodeWith<L>(MakeControl(), [](L& m) { m.actor_id[1] = 0, m.actor_incarnation[1] = 111; }), good,
+                 StatusCode::kInvalidArgument, "inconsistent", "actor 0 incarnation 111 is listed twice");
+  // the same actor restarted (another incarnation) may appear twice
+  lcmt_learner_control restarted = MakeControl();
+  restarted.actor_id[1] = 0;
+  EXPECT_TRUE(DecodeControl(Encode(restarted), nullptr).ok());
+}
+
+// ---- node stats
+
+TEST(CodecNodeStats, NanLossAndDistanceReported_NanRateRejected) {
+  const std::vector<uint8_t> good = Encode(MakeStats());
+  using S = lcmt_node_stats;
+  lcmt_node_stats diverged = MakeStats();
+  diverged.critic_loss = std::numeric_limits<double>::infinity();
+  diverged.policy_loss = std::numeric_limits<double>::quiet_NaN();
+  auto result = DecodeStats(Encode(diverged), nullptr);
+  ASSERT_TRUE(result.ok()) << result.status().ToString();
+  EXPECT_TRUE(std::isinf(result->critic_loss));
+  EXPECT_TRUE(std::isnan(result->eval_final_distance));
+  ExpectRejected(&DecodeStats,
+                 EncodeWith<S>(MakeStats(), [](S& m) { m.updates_per_s = std::numeric_limits<double>::quiet_NaN(); }),
+                 good, StatusCode::kInvalidArgument, "non_finite", "updates_per_s is nan");
+  ExpectRejected(&DecodeStats, EncodeWith<S>(MakeStats(), [](S& m) { m.drop_count[1] = -1; }), good,
+                 StatusCode::kInvalidArgument, "inconsistent", "drop_count[1] is -1");
+}
+
+// ---- planner
+
+TEST(CodecPlanRequest, BadFields_Rejected) {
+  const std::vector<uint8_t> good = Encode(MakeRequest());
+  using P = lcmt_plan_request;
+  ExpectRejected(&DecodeRequest, EncodeWith<P>(MakeRequest(), [](P& m) { m.horizon = 0; }), good,
+                 StatusCode::kInvalidArgument, "inconsistent", "horizon is 0, expected 1..100000");
+  ExpectRejected(&DecodeRequest, EncodeWith<P>(MakeRequest(), [](P& m) { m.mode = "psychic"; }), good,
+                 StatusCode::kInvalidArgument, "inconsistent", "mode is 'psychic', expected one of direct");
+  ExpectRejected(&DecodeRequest, EncodeWith<P>(MakeRequest(), [](P& m) { m.num_candidates = -1; }), good,
+                 StatusCode::kInvalidArgument, "inconsistent", "num_candidates is -1");
+  ExpectRejected(&DecodeRequest, EncodeWith<P>(MakeRequest(), [](P& m) { m.obs_dim = 3, m.state.resize(3); }), good,
+                 StatusCode::kInvalidArgument, "dims", "lcmt_plan_request(sender=actor-3): obs_dim is 3, expected 17");
+  ExpectRejected(&DecodeRequest, EncodeWith<P>(MakeRequest(), [](P& m) { m.goal_dim = 0, m.goal.clear(); }), good,
+                 StatusCode::kInvalidArgument, "dims", "goal_dim is 0, expected 17");
+  ExpectRejected(&DecodeRequest, EncodeWith<P>(MakeRequest(), [](P& m) { m.state[4] = kNan; }), good,
+                 StatusCode::kInvalidArgument, "non_finite", "state[4] is nan");
+  for (const char* mode : {"direct", "goal_sampling", "multi_step", "model_based", "pusher_stages"}) {
+    lcmt_plan_request m = MakeRequest();
+    m.mode = mode;
+    EXPECT_TRUE(DecodeRequest(Encode(m), nullptr).ok()) << mode;
+  }
+}
+
+TEST(CodecPlanReply, BadFields_Rejected) {
+  const std::vector<uint8_t> good = Encode(MakeReply());
+  using R = lcmt_plan_reply;
+  ExpectRejected(&DecodeReply, EncodeWith<R>(MakeReply(), [](R& m) { m.status = 4; }), good,
+                 StatusCode::kInvalidArgument, "inconsistent", "status is 4, expected 0..3");
+  ExpectRejected(&DecodeReply, EncodeWith<R>(MakeReply(), [](R& m) { m.error = "oops"; }), good,
+                 StatusCode::kInvalidArgument, "inconsistent", "expected an error text exactly when status != 0");
+  ExpectRejected(&DecodeReply, EncodeWith<R>(MakeReply(), [](R& m) { m.status = 1; }), good,
+                 StatusCode::kInvalidArgument, "inconsistent", "expected an error text exactly when status != 0");
+  ExpectRejected(&DecodeReply, EncodeWith<R>(MakeReply(), [](R& m) { m.action[1] = -1.5f; }), good,
+                 StatusCode::kInvalidArgument, "inconsistent", "action[1] is -1.5");
+  ExpectRejected(&DecodeReply, EncodeWith<R>(MakeReply(), [](R& m) { m.predicted_goal[0] = kNan; }), good,
+                 StatusCode::kInvalidArgument, "non_finite", "predicted_goal[0] is nan");
+  ExpectRejected(&DecodeReply, EncodeWith<R>(MakeReply(), [](R& m) { m.action_dim = 2, m.action.resize(2); }), good,
+                 StatusCode::kInvalidArgument, "dims", "action_dim is 2, expected 7");
+  ExpectRejected(&DecodeReply, EncodeWith<R>(MakeReply(), [](R& m) { m.compute_ms = -1.0; }), good,
+                 StatusCode::kInvalidArgument, "inconsistent", "compute_ms is -1");
+}
+
+TEST(CodecPlanReply, ErrorReplyWithoutPlan_Accepted) {
+  lcmt_plan_reply m = MakeReply();
+  m.status = 3;
+  m.error = "not ready: no weights yet";
+  m.action_dim = 0;
+  m.action.clear();
+  m.goal_dim = 0;
+  m.predicted_goal.clear();
+  m.score = -std::numeric_limits<float>::infinity();  // unused when status != 0
+  auto result = DecodeReply(Encode(m), nullptr);
+  ASSERT_TRUE(result.ok()) << result.status().ToString();
+  EXPECT_EQ(result->status, 3);
+}
+
+// ---- robot
+
+TEST(CodecRobot, BadFields_Rejected) {
+  const std::vector<uint8_t> command = Encode(MakeCommand());
+  using C = lcmt_robot_command;
+  ExpectRejected(&DecodeCommand, EncodeWith<C>(MakeCommand(), [](C& m) { m.num_joints = 6, m.joint_torque.resize(6); }),
+                 command, StatusCode::kInvalidArgument, "dims", "lcmt_robot_command(sender=bridge-0): num_joints is 6, expected 7");
+  ExpectRejected(&DecodeCommand, EncodeWith<C>(MakeCommand(), [](C& m) { m.joint_torque[5] = std::nan(""); }), command,
+                 StatusCode::kInvalidArgument, "non_finite", "joint_torque[5] is nan");
+  ExpectRejected(&DecodeCommand, EncodeWith<C>(MakeCommand(), [](C& m) { m.seq = -1; }), command,
+                 StatusCode::kInvalidArgument, "inconsistent", "seq is -1");
+
+  const std::vector<uint8_t> status = Encode(MakeStatus());
+  using S = lcmt_robot_status;
+  ExpectRejected(&DecodeStatus, EncodeWith<S>(MakeStatus(), [](S& m) { m.mode = 5; }), status,
+                 StatusCode::kInvalidArgument, "inconsistent", "mode is 5, expected 0..4");
+  ExpectRejected(&DecodeStatus, EncodeWith<S>(MakeStatus(), [](S& m) { m.fault_flags = 64; }), status,
+                 StatusCode::kInvalidArgument, "inconsistent", "fault_flags is 64, expected 0..31");
+  ExpectRejected(&DecodeStatus, EncodeWith<S>(MakeStatus(), [](S& m) { m.command_seq = -2; }), status,
+                 StatusCode::kInvalidArgument, "inconsistent", "command_seq is -2");
+  ExpectRejected(&DecodeStatus, EncodeWith<S>(MakeStatus(), [](S& m) { m.joint_velocity[2] = std::nan(""); }), status,
+                 StatusCode::kInvalidArgument, "non_finite", "joint_velocity[2] is nan");
+  ExpectRejected(&DecodeStatus, EncodeWith<S>(MakeStatus(), [](S& m) { m.end_effector_xyz[2] = HUGE_VAL; }), status,
+                 StatusCode::kInvalidArgument, "non_finite", "end_effector_xyz[2] is inf");
+  ExpectRejected(&DecodeStatus,
+                 EncodeWith<S>(MakeStatus(),
+                               [](S& m) {
+                                 m.num_joints = 2;
+                                 m.joint_position.resize(2);
+                                 m.joint_velocity.resize(2);
+                                 m.measured_torque.resize(2);
+                               }),
+                 status, StatusCode::kInvalidArgument, "dims", "num_joints is 2, expected 7");
+
+  const std::vector<uint8_t> estop = Encode(MakeEstop());
+  using E = lcmt_robot_estop;
+  ExpectRejected(&DecodeEstop, EncodeWith<E>(MakeEstop(), [](E& m) { m.engaged = 2; }), estop,
+                 StatusCode::kInvalidArgument, "inconsistent", "engaged is 2, expected 0..1");
+  auto result = DecodeEstop(estop, nullptr);
+  ASSERT_TRUE(result.ok());
+  EXPECT_EQ(result->reason, "operator pressed the button");
+}
+
+// ---- helpers
+
+TEST(Crc32, KnownVectors) {
+  const char* check = "123456789";
+  EXPECT_EQ(Crc32(reinterpret_cast<const uint8_t*>(check), 9), 0xCBF43926u);
+  EXPECT_EQ(Crc32(nullptr, 0), 0u);
+  const char* fox = "The quick brown fox jumps over the lazy dog";
+  EXPECT_EQ(Crc32(reinterpret_cast<const uint8_t*>(fox), std::strlen(fox)), 0x414FA339u);
+}
+
+TEST(StampHeader, SetsEveryHeaderField) {
+  lcmt_robot_estop m;
+  const int64_t before = WallClockMicros();
+  StampHeader(Identity{"run-9", "me"}, &m);
+  EXPECT_GE(m.utime, before);
+  EXPECT_LE(m.utime, WallClockMicros());
+  EXPECT_GT(m.utime, int64_t{1600000000} * 1000000);  // a wall clock in us, not a monotonic one
+  EXPECT_EQ(m.schema_version, kSchemaVersion);
+  EXPECT_EQ(m.run_id, "run-9");
+  EXPECT_EQ(m.sender, "me");
+}
+
+}  // namespace
+}  // namespace tdm::wire

@@ -1,0 +1,209 @@
+// LcmBus over LCM's in-process provider (memq://): raw publish/subscribe, exact channel
+// matching, unlimited queues, handler exceptions counted, timeouts.
+
+#include "lcmtypes/lcm_bus.h"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "common/drop_counters.h"
+#include "lcmtypes/channels.h"
+
+namespace tdm::wire {
+namespace {
+
+using std::chrono::milliseconds;
+
+std::vector<uint8_t> Bytes(const std::string& s) { return std::vector<uint8_t>(s.begin(), s.end()); }
+
+struct Received {
+  std::string channel;
+  std::vector<uint8_t> bytes;
+};
+
+class LcmBusTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    Result<std::unique_ptr<LcmBus>> bus = LcmBus::Create("memq://", &drops_);
+    ASSERT_TRUE(bus.ok()) << bus.status().ToString();
+    bus_ = std::move(bus).value();
+  }
+  common::Bus::Handler Recorder() {
+    return [this](std::string_view channel, const uint8_t* data, size_t size) {
+      received_.push_back(Received{std::string(channel), std::vector<uint8_t>(data, data + size)});
+    };
+  }
+  // handles until `n` messages arrived or a HandleFor times out
+  int HandleUntil(size_t n) {
+    int total = 0;
+    while (received_.size() < n) {
+      Result<int> handled = bus_->HandleFor(milliseconds(100));
+      EXPECT_TRUE(handled.ok()) << handled.status().ToString();
+      if (!handled.ok() || *handled == 0) break;
+      total += *handled;
+    }
+    return total;
+  }
+
+  common::DropCounters drops_;
+  std::unique_ptr<LcmBus> bus_;
+  std::vector<Received> received_;
+};
+
+TEST_F(LcmBusTest, PublishSubscribe_RoundTripsRawBytes) {
+  ASSERT_TRUE(bus_->Subscribe(kStatsChannel, Recorder()).ok());
+  std::vector<uint8_t> payload = {0, 1, 2, 255, 0, 7};
+  ASSERT_TRUE(bus_->Publish(kStatsChannel, payload).ok());
+  Result<int> handled = bus_->HandleFor(milliseconds(1000));
+  ASSERT_TRUE(handled.ok()) << handled.status().ToString();
+  EXPECT_EQ(*handled, 1);
+  ASSERT_EQ(received_.size(), 1u);
+  EXPECT_EQ(received_[0].channel, kStatsChannel);
+  EXPECT_EQ(received_[0].bytes, payload);
+  EXPECT_EQ(bus_->url(), "memq://");
+}
+
+TEST_F(LcmBusTest, EmptyMessage_Delivered) {
+  ASSERT_TRUE(bus_->Subscribe(kControlChannel, Recorder()).ok());
+  ASSERT_TRUE(bus_->Publish(kControlChannel, {}).ok());
+  EXPECT_EQ(HandleUntil(1), 1);
+  ASSERT_EQ(received_.size(), 1u);
+  EXPECT_TRUE(received_[0].bytes.empty());
+}
+
+TEST_F(LcmBusTest, Subscribe_MatchesTheExactChannelOnly) {
+  ASSERT_TRUE(bus_->Subscribe("TDM_STATS", Recorder()).ok());
+  ASSERT_TRUE(bus_->Subscribe("A.B", Recorder()).ok());   // '.' is literal, not a regex
+  ASSERT_TRUE(bus_->Subscribe("RUN+1_X", Recorder()).ok());
+  for (const char* other : {"TDM_STATSX", "XTDM_STATS", "TDM_STAT", "tdm_stats", "AxB", "A.BB", "RUNN1_X"}) {
+    ASSERT_TRUE(bus_->Publish(other, Bytes(other)).ok()) << other;
+  }
+  Result<int> handled = bus_->HandleFor(milliseconds(20));
+  ASSERT_TRUE(handled.ok());
+  EXPECT_EQ(received_.size(), 0u);
+  for (const char* mine : {"TDM_STATS", "A.B", "RUN+1_X"}) ASSERT_TRUE(bus_->Publish(mine, Bytes(mine)).ok());
+  HandleUntil(3);
+  ASSERT_EQ(received_.size(), 3u);
+  EXPECT_EQ(received_[0].channel, "TDM_STATS");
+  EXPECT_EQ(received_[1].channel, "A.B");
+  EXPECT_EQ(received_[2].channel, "RUN+1_X");
+  EXPECT_EQ(received_[2].bytes, Bytes("RUN+1_X"));
+}
+
+TEST_F(LcmBusTest, TwoSubscribersOnOneChannel_BothCalled) {
+  int second = 0;
+  ASSERT_TRUE(bus_->Subscribe(kWeightsChannel, Recorder()).ok());
+  ASSERT_TRUE(bus_->Subscribe(kWeightsChannel, [&](std::string_view, const uint8_t*, size_t) { ++second; }).ok());
+  ASSERT_TRUE(bus_->Publish(kWeightsChannel, Bytes("w")).ok());
+  EXPECT_EQ(HandleUntil(1), 1);  // one message, two handlers
+  EXPECT_EQ(received_.size(), 1u);
+  EXPECT_EQ(second, 1);
+}
+
+// LCM's default queue is 30 messages per subscription; ours is unlimited
+TEST_F(LcmBusTest, TenThousandMessagesBeforeHandling_AllArriveInOrder) {
+  constexpr int kMessages = 10000;
+  ASSERT_TRUE(bus_->Subscribe(kTransitionsChannel, Recorder()).ok());
+  for (int i = 0; i < kMessages; ++i) ASSERT_TRUE(bus_->Publish(kTransitionsChannel, Bytes(std::to_string(i))).ok());
+  EXPECT_EQ(HandleUntil(kMessages), kMessages);
+  ASSERT_EQ(received_.size(), static_cast<size_t>(kMessages));
+  for (int i = 0; i < kMessages; ++i) ASSERT_EQ(received_[i].bytes, Bytes(std::to_string(i))) << i;
+  EXPECT_EQ(drops_.Total(), 0);
+}
+
+TEST_F(LcmBusTest, ThrowingHandler_CountedAndNextMessageDelivered) {
+  int calls = 0;
+  ASSERT_TRUE(bus_->Subscribe(kPlanRequestChannel,
+                              [&](std::string_view, const uint8_t* data, size_t size) {
+                                ++calls;
+                                if (size > 0 && data[0] == 'x') throw std::runtime_error("bad request");
+                                if (size > 0 && data[0] == 'y') throw 42;
+                              })
+                  .ok());
+  ASSERT_TRUE(bus_->Subscribe(kPlanRequestChannel, Recorder()).ok());
+  for (const char* m : {"x", "ok1", "y", "ok2"}) ASSERT_TRUE(bus_->Publish(kPlanRequestChannel, Bytes(m)).ok());
+  EXPECT_EQ(HandleUntil(4), 4);
+  EXPECT_EQ(calls, 4);
+  // the other handler of the same channel still saw every message
+  ASSERT_EQ(received_.size(), 4u);
+  EXPECT_EQ(received_[3].bytes, Bytes("ok2"));
+  EXPECT_EQ(drops_.Get(kPlanRequestChannel, "handler_exception"), 2);
+}
+
+TEST_F(LcmBusTest, NothingPending_HandleForTimesOutWithZero) {
+  ASSERT_TRUE(bus_->Subscribe(kStatsChannel, Recorder()).ok());
+  const auto start = std::chrono::steady_clock::now();
+  Result<int> handled = bus_->HandleFor(milliseconds(30));
+  const auto elapsed = std::chrono::steady_clock::now() - start;
+  ASSERT_TRUE(handled.ok()) << handled.status().ToString();
+  EXPECT_EQ(*handled, 0);
+  EXPECT_GE(elapsed, milliseconds(25));
+  // a zero timeout returns at once
+  handled = bus_->HandleFor(milliseconds(0));
+  ASSERT_TRUE(handled.ok());
+  EXPECT_EQ(*handled, 0);
+  handled = bus_->HandleFor(milliseconds(-5));
+  ASSERT_TRUE(handled.ok());
+  EXPECT_EQ(*handled, 0);
+}
+
+TEST_F(LcmBusTest, ZeroTimeout_DrainsEverythingPending) {
+  ASSERT_TRUE(bus_->Subscribe(kStatsChannel, Recorder()).ok());
+  for (int i = 0; i < 50; ++i) ASSERT_TRUE(bus_->Publish(kStatsChannel, Bytes("s")).ok());
+  Result<int> handled = bus_->HandleFor(milliseconds(0));
+  ASSERT_TRUE(handled.ok());
+  EXPECT_EQ(*handled, 50);
+}
+
+TEST_F(LcmBusTest, BadChannelNames_InvalidArgument) {
+  const std::string too_long(64, 'A');
+  for (const std::string& bad : {std::string(""), too_long, std::string("HAS SPACE"), std::string("TAB\t")}) {
+    EXPECT_EQ(bus_->Publish(bad, Bytes("x")).code(), StatusCode::kInvalidArgument) << "'" << bad << "'";
+    EXPECT_EQ(bus_->Subscribe(bad, Recorder()).code(), StatusCode::kInvalidArgument) << "'" << bad << "'";
+  }
+  EXPECT_EQ(bus_->Subscribe(kStatsChannel, nullptr).code(), StatusCode::kInvalidArgument);
+  // the bus still works
+  ASSERT_TRUE(bus_->Subscribe(std::string(63, 'B'), Recorder()).ok());
+  ASSERT_TRUE(bus_->Publish(std::string(63, 'B'), Bytes("x")).ok());
+  EXPECT_EQ(HandleUntil(1), 1);
+}
+
+TEST(LcmBus, UnknownProvider_Unavailable) {
+  common::DropCounters drops;
+  Result<std::unique_ptr<LcmBus>> bus = LcmBus::Create("bogus://nowhere", &drops);
+  ASSERT_FALSE(bus.ok());
+  EXPECT_EQ(bus.status().code(), StatusCode::kUnavailable);
+  EXPECT_NE(bus.status().message().find("bogus://nowhere"), std::string::npos) << bus.status().message();
+}
+
+// tests run with LCM_DEFAULT_URL=memq:// (tests/CMakeLists.txt), as Drake's do
+TEST(LcmBus, EmptyUrl_UsesLcmDefaultUrl) {
+  common::DropCounters drops;
+  Result<std::unique_ptr<LcmBus>> bus = LcmBus::Create("", &drops);
+  ASSERT_TRUE(bus.ok()) << bus.status().ToString();
+  const char* env = std::getenv("LCM_DEFAULT_URL");
+  if (env != nullptr && std::string(env) == "memq://") {
+    EXPECT_EQ((*bus)->url(), "memq://");
+  }
+}
+
+TEST(WithReceiveBuffer, AddsRecvBufSizeToUdpmOnly) {
+  EXPECT_EQ(WithReceiveBuffer("udpm://239.255.76.67:7667"), "udpm://239.255.76.67:7667?recv_buf_size=8388608");
+  EXPECT_EQ(WithReceiveBuffer("udpm://239.255.76.67:7667?ttl=0"),
+            "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=8388608");
+  EXPECT_EQ(WithReceiveBuffer("udpm://239.255.76.67:7667?ttl=1", 1 << 20),
+            "udpm://239.255.76.67:7667?ttl=1&recv_buf_size=1048576");
+  EXPECT_EQ(WithReceiveBuffer("udpm://239.255.76.67:7667?"), "udpm://239.255.76.67:7667?recv_buf_size=8388608");
+  EXPECT_EQ(WithReceiveBuffer("udpm://239.255.76.67:7667?recv_buf_size=100"),
+            "udpm://239.255.76.67:7667?recv_buf_size=100");
+  EXPECT_EQ(WithReceiveBuffer("memq://"), "memq://");
+  EXPECT_EQ(WithReceiveBuffer("file:///tmp/log?mode=r"), "file:///tmp/log?mode=r");
+  EXPECT_EQ(WithReceiveBuffer(""), "");
+}
+
+}  // namespace
+}  // namespace tdm::wire
