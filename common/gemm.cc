@@ -204,7 +204,9 @@ bool GemmHasAvx512Kernel() {
 void Gemm(const GemmArgs& args) {
   if (args.m <= 0 || args.n <= 0) return;
 #if defined(__AVX512F__)
-  if (args.k > 0) {
+  // a few columns (one-sample inference) are matrix-vector products: packing the weights
+  // would cost more than the product, and Eigen's GEMV reads them in place
+  if (args.k > 0 && args.n > 4) {
     GemmAvx512(args);
     return;
   }

@@ -221,7 +221,7 @@ void Walk(WireWalker& w, const lcmt_transition_batch*) {
 void Walk(WireWalker& w, const lcmt_weights_chunk*) {
   WalkHeader(w);
   w.String("network");
-  w.Skip(8 + 4 + 4 + 8 + 8 + 4, "version..num_params");
+  w.Skip(8 + 8 + 4 + 4 + 8 + 8 + 4, "version..num_params");
   const int64_t size = w.Int32("size");
   w.Array(size, "size", 1, "data");
 }
@@ -491,6 +491,7 @@ Status Validate(const lcmt_weights_chunk& m, const std::string& run_id, std::str
   TDM_RETURN_IF_ERROR(CheckHeader(m, run_id, where, reason));
   if (m.network.empty()) return Reject(reason, kInconsistentReason, where, "network is '', expected a name");
   TDM_RETURN_IF_ERROR(CheckRange(m.version, 0, kNoMax, "version", where, reason));
+  TDM_RETURN_IF_ERROR(CheckRange(m.learner_incarnation, 0, kNoMax, "learner_incarnation", where, reason));
   TDM_RETURN_IF_ERROR(CheckRange(m.num_params, 1, kMaxWeightParams, "num_params", where, reason));
   if (m.total_size != 4 * static_cast<int64_t>(m.num_params)) {
     return Reject(reason, kInconsistentReason, where,

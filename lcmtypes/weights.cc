@@ -44,7 +44,8 @@ std::string Describe(const lcmt_weights_chunk& chunk) {
 }  // namespace
 
 std::vector<lcmt_weights_chunk> ChunkWeights(const std::string& network, int64_t version,
-                                             const Eigen::VectorXf& params, const Identity& identity) {
+                                             const Eigen::VectorXf& params, const Identity& identity,
+                                             int64_t learner_incarnation) {
   TDM_CHECK(params.size() > 0, "ChunkWeights({}, version {}): empty parameter vector", network, version);
   TDM_CHECK(params.size() <= std::numeric_limits<int32_t>::max() / 4, "ChunkWeights({}): {} params do not fit",
             network, params.size());
@@ -60,6 +61,7 @@ std::vector<lcmt_weights_chunk> ChunkWeights(const std::string& network, int64_t
     StampHeader(identity, &c);
     c.network = network;
     c.version = version;
+    c.learner_incarnation = learner_incarnation;
     c.chunk_index = static_cast<int32_t>(i);
     c.chunk_count = static_cast<int32_t>(count);
     c.total_size = static_cast<int64_t>(payload.size());
@@ -91,6 +93,16 @@ std::optional<AssembledWeights> WeightsAssembler::Add(const lcmt_weights_chunk& 
   if (chunk.num_params != expected_params_) {
     return drop("dims", "num_params is " + std::to_string(chunk.num_params) + ", expected " +
                             std::to_string(expected_params_));
+  }
+  // a restarted learner counts versions from its checkpoint again: follow the newest one
+  if (chunk.learner_incarnation < learner_incarnation_) {
+    return drop("stale_incarnation", "learner incarnation " + std::to_string(chunk.learner_incarnation) +
+                                         " is older than " + std::to_string(learner_incarnation_));
+  }
+  if (chunk.learner_incarnation > learner_incarnation_) {
+    learner_incarnation_ = chunk.learner_incarnation;
+    applied_version_ = -1;
+    partial_.clear();
   }
   // versions already applied: the newest one comes back with every re-announcement
   if (chunk.version == applied_version_) {

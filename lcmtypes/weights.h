@@ -6,7 +6,9 @@
 // dropped as "stale"; chunks of the applied version itself (re-announcements) and repeated
 // chunks lose nothing and are only tallied in duplicates(); a version is "abandoned" when a
 // newer one completes or when more than 4 versions are being assembled at once (the oldest
-// goes). Every drop is counted.
+// goes). Every drop is counted. Versions are ordered within one learner incarnation: chunks
+// from a newer incarnation (a restarted learner) restart the ordering, chunks from an older
+// one are dropped as "stale_incarnation".
 // ChunkWeights is pure; a WeightsAssembler is owned by one thread.
 
 #include <cstdint>
@@ -25,8 +27,10 @@ namespace tdm::wire {
 inline constexpr int kMaxChunkBytes = 60000;
 
 // The chunks for `params`, headers stamped with `identity`.
+// `learner_incarnation` identifies the publishing learner process (its start time [us]).
 std::vector<lcmt_weights_chunk> ChunkWeights(const std::string& network, int64_t version,
-                                             const Eigen::VectorXf& params, const Identity& identity);
+                                             const Eigen::VectorXf& params, const Identity& identity,
+                                             int64_t learner_incarnation = 0);
 
 struct AssembledWeights {
   std::string network;
@@ -63,6 +67,7 @@ class WeightsAssembler {
   std::string channel_;
   int64_t applied_version_ = -1;
   int64_t duplicates_ = 0;
+  int64_t learner_incarnation_ = 0;  // of the learner whose versions we follow
   std::map<int64_t, Partial> partial_;  // by version; at most a few kept
 };
 

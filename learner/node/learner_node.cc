@@ -43,6 +43,7 @@ Result<std::unique_ptr<LearnerNode>> LearnerNode::Create(const common::Experimen
   std::unique_ptr<LearnerNode> node(new LearnerNode(config, spec, options, std::move(eval_env), bus));
   if (node->options_.step_slack <= 0) node->options_.step_slack = spec.horizon;
   node->identity_ = wire::Identity{options.run_id, "learner"};
+  node->incarnation_ = wire::WallClockMicros();
   node->dims_ = wire::Dims{spec.observation_dim, spec.action_dim, spec.goal_dim()};
   // the same seed streams as tdm-train: init, (rollout: actors), sampling, evaluation
   common::Rng master(config.seed);
@@ -327,7 +328,8 @@ void LearnerNode::PublishWeights(bool new_version) {
   if (new_version) {
     published_version_ = learner_->counters().updates;
     weights_cache_.clear();
-    for (const auto& chunk : wire::ChunkWeights("policy", published_version_, learner_->policy().params(), identity_)) {
+    for (const auto& chunk : wire::ChunkWeights("policy", published_version_, learner_->policy().params(), identity_,
+                                                   incarnation_)) {
       weights_cache_.push_back(wire::Encode(chunk));
     }
     ++counters_.weights_published;

@@ -81,6 +81,7 @@ class LearnerNode {
   const ReplayBuffer& replay() const { return replay_; }
   const std::vector<EvalRow>& rows() const { return rows_; }
   int64_t target_updates() const;
+  int64_t incarnation() const { return incarnation_; }
   int64_t step_budget() const;
 
  private:
@@ -137,6 +138,7 @@ class LearnerNode {
   int64_t next_eval_steps_ = 0;
   int64_t next_checkpoint_steps_ = 0;
   int64_t published_version_ = -1;
+  int64_t incarnation_ = 0;  // [us] this learner process's start, stamped on weights
   std::vector<std::vector<uint8_t>> weights_cache_;  // chunks of the newest version
   bool done_ = false;
   double start_s_ = 0, last_control_s_ = -1e9, last_stats_s_ = 0, last_announce_s_ = 0;

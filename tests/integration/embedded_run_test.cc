@@ -166,7 +166,12 @@ TEST_F(EmbeddedRun, BadMessagesAreDroppedCountedAndTheRunGoesOn) {
     // stale weights (version 0 < the version the actor has applied), and weights of the
     // wrong size
     const int64_t n = learner->learner().policy().num_params();
-    for (const auto& chunk : wire::ChunkWeights("policy", 0, Eigen::VectorXf::Zero(n), wire::Identity{"test-run", "intruder"})) {
+    const wire::Identity intruder{"test-run", "intruder"};
+    for (const auto& chunk : wire::ChunkWeights("policy", 0, Eigen::VectorXf::Zero(n), intruder, learner->incarnation())) {
+      (void)lcm_->Publish(wire::kWeightsChannel, wire::Encode(chunk));
+    }
+    // and a newer version from a learner older than ours
+    for (const auto& chunk : wire::ChunkWeights("policy", 1 << 30, Eigen::VectorXf::Zero(n), intruder, 1)) {
       (void)lcm_->Publish(wire::kWeightsChannel, wire::Encode(chunk));
     }
     for (const auto& chunk : wire::ChunkWeights("policy", actor->policy_version() + 100000, Eigen::VectorXf::Zero(10),
@@ -184,6 +189,7 @@ TEST_F(EmbeddedRun, BadMessagesAreDroppedCountedAndTheRunGoesOn) {
   EXPECT_EQ(learner->drops().Get(channel, "non_finite"), 1) << learner->drops().Summary();
   EXPECT_EQ(actor->drops().Get(wire::kWeightsChannel, "stale"), 1) << actor->drops().Summary();
   EXPECT_EQ(actor->drops().Get(wire::kWeightsChannel, "dims"), 1) << actor->drops().Summary();
+  EXPECT_EQ(actor->drops().Get(wire::kWeightsChannel, "stale_incarnation"), 1) << actor->drops().Summary();
   // the real data was untouched by all that
   EXPECT_EQ(learner->counters().steps_received, actor->counters().env_steps);
 }

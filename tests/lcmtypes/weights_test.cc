@@ -126,6 +126,19 @@ TEST_F(WeightsTest, Shuffled_CompletesOnceAllArrived) {
   EXPECT_EQ(drops_.Total(), 0);
 }
 
+TEST_F(WeightsTest, RestartedLearner_RestartsVersionOrdering_OldIncarnationIsStale) {
+  const Eigen::VectorXf a = MakeParams(kParams, 1.0f), b = MakeParams(kParams, 2.0f);
+  EXPECT_EQ(Feed(ChunkWeights("policy", 5000, a, kLearner, /*learner_incarnation=*/100)), 1);
+  // the learner restarts from a checkpoint at fewer updates: its versions count from there
+  EXPECT_EQ(Feed(ChunkWeights("policy", 3000, b, kLearner, /*learner_incarnation=*/200)), 1);
+  EXPECT_EQ(last_.version, 3000);
+  EXPECT_TRUE(last_.params == b);
+  // a straggler from the dead incarnation is refused, whatever its version
+  EXPECT_EQ(Feed(ChunkWeights("policy", 9000, a, kLearner, /*learner_incarnation=*/100)), 0);
+  EXPECT_EQ(Drops("stale_incarnation"), 3);  // each of its 3 chunks
+  EXPECT_EQ(assembler_.applied_version(), 3000);
+}
+
 TEST_F(WeightsTest, LostChunk_NeverYieldsWeights_ReannouncementCompletes) {
   const Eigen::VectorXf params = MakeParams(kParams, 2.0f);
   const std::vector<lcmt_weights_chunk> chunks = ChunkWeights("policy", 8, params, kLearner);
