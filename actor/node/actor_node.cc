@@ -96,11 +96,14 @@ void ActorNode::OnControl(const uint8_t* data, size_t size) {
   run_steps_received_ = control->env_steps_received;
   learner_weights_version_ = control->weights_version;
   if (control->stop) stopped_ = true;
-  // my steps the learner has: those published in batches before its next expected seq
-  my_acked_steps_ = 0;
+  // my steps the learner has: those published in batches before its next expected seq.
+  // A learner that does not list me yet (just started or restarted) has counted whatever
+  // it kept of mine in env_steps_received already: only my unpublished steps are in flight.
+  my_acked_steps_ = steps_published_;
   for (int i = 0; i < control->num_actors; ++i) {
     if (control->actor_id[i] != options_.actor_id || control->actor_incarnation[i] != incarnation_) continue;
     const int64_t next = control->actor_next_seq[i];
+    my_acked_steps_ = 0;
     if (next <= 0) break;
     if (!ring_.empty() && next - 1 >= ring_.back().seq) {
       my_acked_steps_ = ring_.back().steps_through;

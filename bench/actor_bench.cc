@@ -1,0 +1,182 @@
+// Actor stepping speed on reacher7dof: env steps/s of the rollout loop (RolloutWorker::Step
+// with the reacher policy and OU noise) beside a raw loop of MujocoEnv::Step with a fixed
+// action, and raw mj_step/s on the same model, in one process and one command.
+//
+//   tdm_actor_bench [--config deploy/configs/reacher7dof.pbtxt] [--seconds 2] [--repeats 5]
+//                   [--action 0.1]
+// Prints one line per loop (median, min, max over repeats) and the ratio rollout / raw.
+//
+// Loops (each repeat runs them back to back, so all see the same machine load):
+//   mj_step     mj_step on a fresh mjData of the env's own model; the env step is
+//               frame_skip (5) of them. The physics floor.
+//   env_raw     MujocoEnv::Step(fixed action), Reset on each time limit (horizon 100); a
+//               Reset draws its start state as in a rollout. The baseline of the target.
+//   rollout     RolloutWorker::Step(policy): Policy::Act (one sample through 35 -> 300 ->
+//               300 -> 7, ReLU, tanh, weights rlkit-initialised from the config seed), OU
+//               noise from the config, MujocoEnv::Step, the episode's copies of
+//               observations and actions, and at each episode end Reset + SampleGoal +
+//               Episode assembly (what an actor hands to the publisher).
+//   policy_act  Policy::Act alone on a fixed (s, g, tau), for attribution.
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include "actor/mujoco/mujoco_env.h"
+#include "actor/mujoco/tasks.h"
+#include "actor/policy.h"
+#include "actor/rollout.h"
+#include "common/mlp.h"
+#include "common/proto/config_io.h"
+#include "common/rng.h"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+namespace common = tdm::common;
+namespace actor = tdm::actor;
+
+struct Stats {
+  double median = 0, min = 0, max = 0;
+};
+
+Stats Summarise(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return Stats{v[v.size() / 2], v.front(), v.back()};
+}
+
+// rate of `f` (units of work per call) over `seconds`
+template <typename F>
+double Rate(F&& f, double seconds) {
+  const auto start = Clock::now();
+  int64_t n = 0;
+  double elapsed = 0;
+  while (elapsed < seconds) {
+    for (int i = 0; i < 50; ++i, ++n) f();
+    elapsed = std::chrono::duration<double>(Clock::now() - start).count();
+  }
+  return static_cast<double>(n) / elapsed;
+}
+
+std::unique_ptr<actor::MujocoEnv> MakeEnv(const common::ExperimentConfig& config) {
+  auto env = actor::MakeTask(config.task.name, config.task.horizon);
+  if (!env.ok()) {
+    std::fprintf(stderr, "%s\n", env.status().ToString().c_str());
+    std::exit(2);
+  }
+  return std::move(env).value();
+}
+
+void Check(const tdm::Status& status, const char* where) {
+  if (!status.ok()) {
+    std::fprintf(stderr, "%s: %s\n", where, status.ToString().c_str());
+    std::exit(1);
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string config_path = std::string(TDM_SOURCE_DIR) + "/deploy/configs/reacher7dof.pbtxt";
+  double seconds = 2.0, fixed_action = 0.1;
+  int repeats = 5;
+  if (argc % 2 == 0) {
+    std::fprintf(stderr, "flag %s has no value\n", argv[argc - 1]);
+    return 2;
+  }
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string flag = argv[i];
+    if (flag == "--config") config_path = argv[i + 1];
+    else if (flag == "--seconds") seconds = std::atof(argv[i + 1]);
+    else if (flag == "--repeats") repeats = std::atoi(argv[i + 1]);
+    else if (flag == "--action") fixed_action = std::atof(argv[i + 1]);
+    else {
+      std::fprintf(stderr, "unknown flag %s\n", flag.c_str());
+      return 2;
+    }
+  }
+  actor::InstallMujocoLogHandlers();
+  auto loaded = common::LoadConfigFile(config_path, {}, actor::TaskNames());
+  if (!loaded.ok()) {
+    std::fprintf(stderr, "%s\n", loaded.status().ToString().c_str());
+    return 2;
+  }
+  const common::ExperimentConfig config = *loaded;
+
+  // raw: env steps with a fixed action
+  auto raw_env = MakeEnv(config);
+  const common::EnvSpec spec = raw_env->spec();
+  const Eigen::VectorXd action = Eigen::VectorXd::Constant(spec.action_dim, fixed_action);
+  uint64_t seed = 1;
+  Check(raw_env->Reset(seed++).status(), "Reset");
+  auto raw_step = [&] {
+    auto step = raw_env->Step(action);
+    Check(step.status(), "MujocoEnv::Step");
+    if (step->truncated) Check(raw_env->Reset(seed++).status(), "Reset");
+  };
+
+  // raw mj_step on the same model
+  actor::MjDataPtr data(mj_makeData(raw_env->model()));
+  mj_forward(raw_env->model(), data.get());
+  for (int i = 0; i < raw_env->model()->nu; ++i) data->ctrl[i] = 0.0;
+  int64_t mj_steps = 0;
+  auto mj = [&] {
+    mj_step(raw_env->model(), data.get());
+    if (++mj_steps % 500 == 0) mj_resetData(raw_env->model(), data.get());  // one episode's worth
+  };
+
+  // the rollout loop: policy + OU noise + env
+  auto rollout_env = MakeEnv(config);
+  common::Mlp net(common::MlpShape{spec.observation_dim + spec.goal_dim() + 1, config.policy.hidden, spec.action_dim,
+                                   config.policy.activation, common::OutputActivation::kTanh});
+  common::Rng init(config.seed);
+  net.InitRlkit(init);
+  actor::Policy policy(spec, net);
+  actor::RolloutWorker worker(rollout_env.get(), config.exploration, config.relabel.tau_max, /*seed=*/7);
+  int64_t episodes = 0;
+  auto rollout = [&] {
+    auto outcome = worker.Step(policy);
+    Check(outcome.status(), "RolloutWorker::Step");
+    if (outcome->episode.has_value()) ++episodes;
+  };
+
+  // one-sample inference alone
+  const Eigen::VectorXd s = Eigen::VectorXd::Constant(spec.observation_dim, 0.1);
+  const Eigen::VectorXd g = Eigen::VectorXd::Constant(spec.goal_dim(), -0.2);
+  double sink = 0;
+  auto act = [&] { sink += policy.Act(s, g, 7)[0]; };
+
+  const int frame_skip = static_cast<int>(spec.control_dt_s / raw_env->model()->opt.timestep + 0.5);
+  std::printf("# tdm_actor_bench: %s (frame_skip %d, horizon %d), policy %d -> %d x %d -> %d (%lld params), "
+              "OU theta %.2f sigma %.2f, %.1f s x %d repeats, fixed action %.2f\n",
+              spec.name.c_str(), frame_skip, spec.horizon, net.shape().input_dim,
+              static_cast<int>(config.policy.hidden.size()), config.policy.hidden.empty() ? 0 : config.policy.hidden[0],
+              spec.action_dim, static_cast<long long>(net.num_params()), config.exploration.ou_theta,
+              config.exploration.ou_sigma, seconds, repeats, fixed_action);
+
+  std::vector<double> mj_rates, raw_rates, rollout_rates, act_rates, ratios;
+  for (int r = 0; r < repeats; ++r) {
+    mj_rates.push_back(Rate(mj, seconds));
+    raw_rates.push_back(Rate(raw_step, seconds));
+    rollout_rates.push_back(Rate(rollout, seconds));
+    act_rates.push_back(Rate(act, seconds / 2));
+    ratios.push_back(rollout_rates.back() / raw_rates.back());
+  }
+  const Stats mjs = Summarise(mj_rates), raw = Summarise(raw_rates), roll = Summarise(rollout_rates),
+              acts = Summarise(act_rates), ratio = Summarise(ratios);
+  std::printf("mj_step     median=%.0f min=%.0f max=%.0f mj_steps/s (= %.0f env steps/s at frame_skip %d)\n",
+              mjs.median, mjs.min, mjs.max, mjs.median / frame_skip, frame_skip);
+  std::printf("env_raw     median=%.0f min=%.0f max=%.0f env_steps/s (%.2f us/step)\n", raw.median, raw.min, raw.max,
+              1e6 / raw.median);
+  std::printf("rollout     median=%.0f min=%.0f max=%.0f env_steps/s (%.2f us/step; %lld episodes)\n", roll.median,
+              roll.min, roll.max, 1e6 / roll.median, static_cast<long long>(episodes));
+  std::printf("policy_act  median=%.0f min=%.0f max=%.0f acts/s (%.2f us/act)\n", acts.median, acts.min, acts.max,
+              1e6 / acts.median);
+  std::printf("ratio rollout/env_raw median=%.3f min=%.3f max=%.3f (per-repeat pairs)\n", ratio.median, ratio.min,
+              ratio.max);
+  if (sink == 12345.678) std::printf(" ");  // keeps act() from being optimised away
+  return 0;
+}

@@ -1,0 +1,584 @@
+// Transition batches from N actor-like publisher processes to one learner-like receiver over
+// LCM udpm on this host, at paced offered rates; reports what arrived, what was lost on the
+// first send, what the resend protocol recovered and what stayed lost.
+//
+//   tdm_transport_bench [--url udpm://239.255.76.67:7668?ttl=0] [--publishers 4]
+//                       [--rates 5000,10000,20000,40000] [--seconds 5] [--batch 50]
+//                       [--busy-ms 0] [--ring 256] [--inject-loss 0]
+// Prints one line per rate.
+//
+// Publishers are separate processes (this binary re-executed with --role publisher), each
+// with its own LcmBus, so every one has its own socket, as actors on one host do. Each
+// publishes lcmt_transition_batch messages at reacher dims (obs 17, action 7, goal 17;
+// episodes of 100 steps, consecutive seq) paced to rate / publishers transitions/s, keeps
+// its last --ring batches (ActorNode's resend_ring_batches default, 256) and answers resend
+// requests on TDM_CONTROL as ActorNode::Resend does (decode the stored bytes, set resend,
+// restamp, publish).
+// The receiver (this process) decodes every batch with the codec and runs LearnerNode's
+// gap protocol: batches are consumed in seq order per (actor, incarnation); one arriving
+// ahead of a gap waits in a pending map; every 50 ms (control_period_s) it publishes an
+// lcmt_learner_control whose resend entries ask, per stream whose gap is open and was last
+// asked for >= 0.2 s ago (resend_after_s), for [next_seq, first pending seq - 1]; a gap
+// still open 5 s (give_up_gap_s) after it opened is given up (lost). Between bus pumps
+// it can burn --busy-ms of CPU (LearnerNode runs up to max_tick_s = 20 ms of updates per
+// Tick between HandleFor(1 ms) calls when it is behind).
+// Two deliberate differences from LearnerNode, both so the bench sees every loss:
+// streams start at seq 0 (LearnerNode starts at the first seq it sees, so a lost seq 0
+// would go unnoticed), and each publisher's last seq reaches the receiver through the
+// pipe, so a gap at the very end is asked for like any other (a real learner finds it
+// with the actor's next batch).
+
+#include <algorithm>
+#include <chrono>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <deque>
+#include <map>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "child_process.h"
+#include "common/drop_counters.h"
+#include "lcmtypes/channels.h"
+#include "lcmtypes/codec.h"
+#include "lcmtypes/lcm_bus.h"
+
+namespace {
+
+using tdm::bench::ChildProcess;
+using tdm::lcmt_learner_control;
+using tdm::lcmt_transition_batch;
+namespace wire = tdm::wire;
+
+constexpr int kObsDim = 17, kActionDim = 7, kGoalDim = 17;  // reacher7dof
+constexpr int kHorizon = 100;                                // reacher7dof episode length
+constexpr double kControlPeriodS = 0.05;                     // LearnerNodeOptions defaults
+constexpr double kResendAfterS = 0.2;
+constexpr double kGiveUpGapS = 5.0;
+
+double NowS() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
+
+struct Flags {
+  std::string role = "receiver";
+  std::string url = "udpm://239.255.76.67:7668?ttl=0";
+  std::string run_id;
+  int publishers = 4;
+  std::vector<double> rates = {5000, 10000, 20000, 40000};
+  double rate = 0;  // publisher: its own transitions/s
+  double seconds = 5;
+  int batch = 50;
+  int ring = 256;
+  double busy_ms = 0;
+  double inject_loss = 0;  // publisher: fraction of first sends skipped on purpose (kept in the ring)
+  int id = 0;
+};
+
+std::vector<double> ParseList(const char* text) {
+  std::vector<double> values;
+  for (const char* p = text; *p;) {
+    values.push_back(std::atof(p));
+    while (*p && *p != ',') ++p;
+    if (*p == ',') ++p;
+  }
+  return values;
+}
+
+bool ParseFlags(int argc, char** argv, Flags* f) {
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string flag = argv[i];
+    const char* v = argv[i + 1];
+    if (flag == "--role") f->role = v;
+    else if (flag == "--url") f->url = v;
+    else if (flag == "--run-id") f->run_id = v;
+    else if (flag == "--publishers") f->publishers = std::atoi(v);
+    else if (flag == "--rates") f->rates = ParseList(v);
+    else if (flag == "--rate") f->rate = std::atof(v);
+    else if (flag == "--seconds") f->seconds = std::atof(v);
+    else if (flag == "--batch") f->batch = std::atoi(v);
+    else if (flag == "--ring") f->ring = std::atoi(v);
+    else if (flag == "--busy-ms") f->busy_ms = std::atof(v);
+    else if (flag == "--inject-loss") f->inject_loss = std::atof(v);
+    else if (flag == "--id") f->id = std::atoi(v);
+    else {
+      std::fprintf(stderr, "unknown flag %s\n", flag.c_str());
+      return false;
+    }
+  }
+  if (argc % 2 == 0) {
+    std::fprintf(stderr, "flag %s has no value\n", argv[argc - 1]);
+    return false;
+  }
+  return true;
+}
+
+// "key=value key=value" -> value of key (0 if absent)
+double Field(const std::string& line, const std::string& key) {
+  std::istringstream in(line);
+  std::string word;
+  while (in >> word) {
+    if (word.rfind(key + "=", 0) == 0) return std::atof(word.c_str() + key.size() + 1);
+  }
+  return 0;
+}
+
+// ---- publisher (one actor) ----
+
+// batch `seq` of a stream of reacher-shaped transitions: transition t = seq * n + i is step
+// t % 100 of episode t / 100, the last step truncated by the time limit; values in [-1, 1]
+lcmt_transition_batch MakeBatch(const wire::Identity& identity, int actor_id, int64_t incarnation, int64_t seq,
+                                int n, uint32_t* lcg) {
+  auto next = [lcg] {
+    *lcg = *lcg * 1664525u + 1013904223u;
+    return static_cast<float>(*lcg >> 8) * (2.0f / 16777216.0f) - 1.0f;
+  };
+  lcmt_transition_batch b;
+  wire::StampHeader(identity, &b);
+  b.actor_id = actor_id;
+  b.incarnation = incarnation;
+  b.seq = seq;
+  b.policy_version = 0;
+  b.resend = false;
+  b.obs_dim = kObsDim;
+  b.action_dim = kActionDim;
+  b.goal_dim = kGoalDim;
+  b.num_transitions = n;
+  b.episode_id.resize(n);
+  b.step_index.resize(n);
+  b.observation.assign(n, std::vector<float>(kObsDim));
+  b.next_observation.assign(n, std::vector<float>(kObsDim));
+  b.action.assign(n, std::vector<float>(kActionDim));
+  b.rollout_goal.assign(n, std::vector<float>(kGoalDim));
+  b.terminated.assign(n, 0);
+  b.truncated.assign(n, 0);
+  b.truncation_reason.assign(n, "");
+  for (int i = 0; i < n; ++i) {
+    const int64_t t = seq * n + i;
+    b.episode_id[i] = t / kHorizon;
+    b.step_index[i] = static_cast<int32_t>(t % kHorizon);
+    for (float& x : b.observation[i]) x = next();
+    for (float& x : b.next_observation[i]) x = next();
+    for (float& x : b.action[i]) x = next();
+    for (float& x : b.rollout_goal[i]) x = next();
+    if (t % kHorizon == kHorizon - 1) {
+      b.truncated[i] = 1;
+      b.truncation_reason[i] = "time_limit";
+    }
+  }
+  return b;
+}
+
+int RunPublisher(const Flags& f) {
+  tdm::common::DropCounters drops;
+  auto bus = wire::LcmBus::Create(f.url, &drops);
+  if (!bus.ok()) {
+    std::fprintf(stderr, "publisher %d: %s\n", f.id, bus.status().ToString().c_str());
+    return 1;
+  }
+  const wire::Identity identity{f.run_id, "actor-" + std::to_string(f.id)};
+  const wire::Dims dims{kObsDim, kActionDim, kGoalDim};
+  const int64_t incarnation = wire::WallClockMicros();
+  struct Sent {
+    int64_t seq;
+    std::vector<uint8_t> bytes;
+  };
+  std::deque<Sent> ring;
+  int64_t resent = 0, resend_misses = 0, resend_requests = 0, controls = 0;
+
+  // resend requests, answered as ActorNode::Resend does
+  auto on_control = [&](std::string_view, const uint8_t* data, size_t size) {
+    std::string reason;
+    auto control = wire::DecodeLearnerControl(data, size, f.run_id, &reason);
+    if (!control.ok()) {
+      drops.Count(wire::kControlChannel, reason, control.status().message());
+      return;
+    }
+    ++controls;
+    for (int i = 0; i < control->num_resend; ++i) {
+      if (control->resend_actor[i] != f.id || control->resend_incarnation[i] != incarnation) continue;
+      ++resend_requests;
+      for (int64_t seq = control->resend_first_seq[i]; seq <= control->resend_last_seq[i]; ++seq) {
+        bool found = false;
+        for (const Sent& sent : ring) {
+          if (sent.seq != seq) continue;
+          auto batch = wire::DecodeTransitionBatch(sent.bytes.data(), sent.bytes.size(), f.run_id, dims, &reason);
+          if (batch.ok()) {
+            batch->resend = true;
+            wire::StampHeader(identity, &*batch);
+            (void)(*bus)->Publish(wire::kTransitionsChannel, wire::Encode(*batch));
+            ++resent;
+            found = true;
+          }
+          break;
+        }
+        if (!found) ++resend_misses;
+      }
+    }
+  };
+  if (auto s = (*bus)->Subscribe(wire::kControlChannel, on_control); !s.ok()) {
+    std::fprintf(stderr, "publisher %d: %s\n", f.id, s.ToString().c_str());
+    return 1;
+  }
+  tdm::bench::TellParent("ready id=" + std::to_string(f.id) + " incarnation=" + std::to_string(incarnation));
+  if (!tdm::bench::ReadStdinLine().has_value()) return 0;  // "go"
+
+  // paced publishing: batch k is due at start + k * batch / rate; pump the bus meanwhile
+  const int64_t total = std::max<int64_t>(1, static_cast<int64_t>(f.rate * f.seconds / f.batch + 0.5));
+  const double interval = f.batch / f.rate;
+  uint32_t lcg = 12345u + 7919u * static_cast<uint32_t>(f.id);
+  uint32_t loss_lcg = 777u + 31u * static_cast<uint32_t>(f.id);
+  int64_t published_failures = 0, injected = 0;
+  double max_behind_s = 0;
+  const double start = NowS();
+  for (int64_t k = 0; k < total;) {
+    const double due = start + static_cast<double>(k) * interval;
+    const double now = NowS();
+    if (now >= due) {
+      max_behind_s = std::max(max_behind_s, now - due);
+      std::vector<uint8_t> bytes = wire::Encode(MakeBatch(identity, f.id, incarnation, k, f.batch, &lcg));
+      loss_lcg = loss_lcg * 1664525u + 1013904223u;
+      if (f.inject_loss > 0 && (loss_lcg >> 8) * (1.0 / 16777216.0) < f.inject_loss) {
+        ++injected;  // "lost on the wire": only the ring has it
+      } else if (!(*bus)->Publish(wire::kTransitionsChannel, bytes).ok()) {
+        ++published_failures;
+      }
+      ring.push_back(Sent{k, std::move(bytes)});
+      while (static_cast<int>(ring.size()) > f.ring) ring.pop_front();
+      ++k;
+      continue;
+    }
+    const double wait_ms = (due - now) * 1e3;
+    if (wait_ms >= 1.0) {
+      (void)(*bus)->HandleFor(std::chrono::milliseconds(static_cast<int>(wait_ms)));
+    } else {
+      (void)(*bus)->HandleFor(std::chrono::milliseconds(0));
+      std::this_thread::sleep_for(std::chrono::duration<double>(due - NowS()));
+    }
+  }
+  // the window is total batches x interval (the last batch opens its own interval)
+  const double elapsed = std::max(NowS() - start, static_cast<double>(total) * interval);
+  char line[256];
+  std::snprintf(line, sizeof(line),
+                "done id=%d batches=%lld elapsed_s=%.4f max_behind_ms=%.2f publish_failures=%lld injected=%lld", f.id,
+                static_cast<long long>(total), elapsed, max_behind_s * 1e3, static_cast<long long>(published_failures),
+                static_cast<long long>(injected));
+  tdm::bench::TellParent(line);
+
+  // keep answering resends until the parent closes our stdin
+  while (!tdm::bench::StdinClosed()) (void)(*bus)->HandleFor(std::chrono::milliseconds(5));
+  std::snprintf(line, sizeof(line), "final id=%d resent=%lld resend_misses=%lld resend_requests=%lld controls=%lld",
+                f.id, static_cast<long long>(resent), static_cast<long long>(resend_misses),
+                static_cast<long long>(resend_requests), static_cast<long long>(controls));
+  tdm::bench::TellParent(line);
+  return 0;
+}
+
+// ---- receiver (the learner's side of the protocol) ----
+
+struct Stream {
+  int64_t incarnation = -1;
+  int64_t next_seq = 0;
+  std::map<int64_t, lcmt_transition_batch> pending;  // arrived ahead of a gap
+  double gap_since_s = -1, last_request_s = -1;
+  bool resend_wanted = false;
+  int64_t last_seq = -1;       // from the publisher's "done" line; -1 while publishing
+  std::vector<uint8_t> first;  // per seq: 1 if the original (resend = false) arrived
+  int64_t consumed = 0, transitions = 0, recovered = 0, lost = 0, duplicates = 0, resend_requests = 0;
+  size_t max_pending = 0;
+  double last_consumed_s = 0;
+  double max_gap_s = 0;  // longest time a gap stayed open before it was filled
+};
+
+struct Point {
+  double offered = 0, published_rate = 0, delivered_rate = 0, received_first_rate = 0;
+  int64_t batches = 0, first_lost = 0, recovered = 0, unrecovered = 0, resend_requests = 0, resent = 0,
+          resend_misses = 0, decode_drops = 0, duplicates = 0, injected = 0, max_pending = 0;
+  double max_behind_ms = 0, drain_s = 0, max_gap_ms = 0;
+};
+
+class Receiver {
+ public:
+  Receiver(tdm::common::Bus* bus, std::string run_id, int publishers)
+      : bus_(bus), run_id_(std::move(run_id)), streams_(static_cast<size_t>(publishers)) {}
+
+  void OnTransitions(const uint8_t* data, size_t size) {
+    std::string reason;
+    auto batch = wire::DecodeTransitionBatch(data, size, run_id_, dims_, &reason);
+    if (!batch.ok()) {
+      drops_.Count(wire::kTransitionsChannel, reason, batch.status().message());
+      return;
+    }
+    if (batch->actor_id < 0 || batch->actor_id >= static_cast<int>(streams_.size())) {
+      drops_.Count(wire::kTransitionsChannel, "unknown_actor", std::to_string(batch->actor_id));
+      return;
+    }
+    Stream& s = streams_[static_cast<size_t>(batch->actor_id)];
+    if (s.incarnation < 0) s.incarnation = batch->incarnation;
+    if (batch->incarnation != s.incarnation) {
+      drops_.Count(wire::kTransitionsChannel, "incarnation", std::to_string(batch->incarnation));
+      return;
+    }
+    const auto seq = static_cast<size_t>(batch->seq);
+    if (!batch->resend) {
+      if (s.first.size() <= seq) s.first.resize(seq + 1, 0);
+      s.first[seq] = 1;
+      first_transitions_ += batch->num_transitions;
+    }
+    if (batch->seq < s.next_seq || s.pending.count(batch->seq) > 0) {
+      ++s.duplicates;
+      return;
+    }
+    if (batch->seq > s.next_seq) {
+      if (s.gap_since_s < 0) s.gap_since_s = NowS();
+      s.resend_wanted = true;
+      s.pending.emplace(batch->seq, std::move(batch).value());
+      s.max_pending = std::max(s.max_pending, s.pending.size());
+      return;
+    }
+    if (batch->resend) ++s.recovered;
+    Consume(s, *batch);
+    while (!s.pending.empty() && s.pending.begin()->first == s.next_seq) {
+      auto node = s.pending.extract(s.pending.begin());
+      if (node.mapped().resend) ++s.recovered;
+      Consume(s, node.mapped());
+    }
+    if (s.pending.empty()) {
+      if (s.gap_since_s >= 0) s.max_gap_s = std::max(s.max_gap_s, NowS() - s.gap_since_s);
+      s.gap_since_s = -1;
+      s.resend_wanted = false;
+    }
+  }
+
+  // end of the measurement: every batch not consumed by now counts as lost
+  void GiveUpAll() {
+    for (Stream& s : streams_) {
+      while (s.next_seq <= s.last_seq) {
+        const int64_t end = s.pending.empty() ? s.last_seq + 1 : s.pending.begin()->first;
+        s.lost += end - s.next_seq;
+        s.next_seq = end;
+        while (!s.pending.empty() && s.pending.begin()->first == s.next_seq) {
+          auto node = s.pending.extract(s.pending.begin());
+          Consume(s, node.mapped());
+        }
+      }
+    }
+  }
+
+  // LearnerNode::CheckGaps, plus the tail gap once the publisher's last seq is known
+  void CheckGaps(double now) {
+    for (Stream& s : streams_) {
+      if (s.pending.empty() && s.last_seq >= s.next_seq) {
+        if (s.gap_since_s < 0) s.gap_since_s = now;
+        s.resend_wanted = true;
+      }
+      if (!s.resend_wanted || now - s.gap_since_s < kGiveUpGapS) continue;
+      const int64_t end = s.pending.empty() ? s.last_seq + 1 : s.pending.begin()->first;
+      s.lost += end - s.next_seq;
+      s.next_seq = end;
+      while (!s.pending.empty() && s.pending.begin()->first == s.next_seq) {
+        auto node = s.pending.extract(s.pending.begin());
+        Consume(s, node.mapped());
+      }
+      s.resend_wanted = !s.pending.empty();
+      s.gap_since_s = s.pending.empty() ? -1 : now;
+    }
+  }
+
+  // LearnerNode::PublishControl: budget fields filled, resend requests for open gaps
+  void PublishControl(double now) {
+    lcmt_learner_control control;
+    wire::StampHeader(identity_, &control);
+    control.step_budget = int64_t{1} << 60;
+    control.updates = 0;
+    control.weights_version = 0;
+    control.stop = false;
+    int64_t received = 0;
+    for (size_t id = 0; id < streams_.size(); ++id) {
+      Stream& s = streams_[id];
+      received += s.transitions;
+      if (s.incarnation < 0) continue;
+      control.actor_id.push_back(static_cast<int32_t>(id));
+      control.actor_incarnation.push_back(s.incarnation);
+      control.actor_steps_received.push_back(s.transitions);
+      control.actor_next_seq.push_back(s.next_seq);
+      if (s.resend_wanted && now - s.last_request_s >= kResendAfterS) {
+        const int64_t end = s.pending.empty() ? s.last_seq + 1 : s.pending.begin()->first;
+        control.resend_actor.push_back(static_cast<int32_t>(id));
+        control.resend_incarnation.push_back(s.incarnation);
+        control.resend_first_seq.push_back(s.next_seq);
+        control.resend_last_seq.push_back(end - 1);
+        s.last_request_s = now;
+        ++s.resend_requests;
+      }
+    }
+    control.env_steps_received = received;
+    control.num_actors = static_cast<int32_t>(control.actor_id.size());
+    control.num_resend = static_cast<int32_t>(control.resend_actor.size());
+    (void)bus_->Publish(wire::kControlChannel, wire::Encode(control));
+  }
+
+  bool Complete() const {
+    for (const Stream& s : streams_) {
+      if (s.last_seq < 0 || s.next_seq <= s.last_seq || !s.pending.empty()) return false;
+    }
+    return true;
+  }
+
+  std::vector<Stream>& streams() { return streams_; }
+  const tdm::common::DropCounters& drops() const { return drops_; }
+  int64_t first_transitions() const { return first_transitions_; }
+  void set_incarnation(int id, int64_t incarnation) { streams_[static_cast<size_t>(id)].incarnation = incarnation; }
+
+ private:
+  void Consume(Stream& s, const lcmt_transition_batch& batch) {
+    s.next_seq = batch.seq + 1;
+    ++s.consumed;
+    s.transitions += batch.num_transitions;
+    s.last_consumed_s = NowS();
+  }
+
+  tdm::common::Bus* bus_;
+  std::string run_id_;
+  wire::Identity identity_{run_id_, "learner"};
+  wire::Dims dims_{kObsDim, kActionDim, kGoalDim};
+  std::vector<Stream> streams_;
+  tdm::common::DropCounters drops_;
+  int64_t first_transitions_ = 0;
+};
+
+void BusyFor(double ms) {
+  const double end = NowS() + ms * 1e-3;
+  volatile double sink = 0;  // keeps the spin from being optimised away
+  while (NowS() < end) sink = sink + 1.0;
+}
+
+Point RunPoint(const Flags& f, double offered, int index) {
+  Point p;
+  p.offered = offered;
+  const std::string run_id = "transport-" + std::to_string(getpid()) + "-" + std::to_string(index);
+  tdm::common::DropCounters bus_drops;
+  auto bus = wire::LcmBus::Create(f.url, &bus_drops);
+  if (!bus.ok()) {
+    std::fprintf(stderr, "%s\n", bus.status().ToString().c_str());
+    std::exit(1);
+  }
+  Receiver receiver(bus->get(), run_id, f.publishers);
+  (void)(*bus)->Subscribe(wire::kTransitionsChannel,
+                          [&](std::string_view, const uint8_t* d, size_t n) { receiver.OnTransitions(d, n); });
+
+  // start the publishers, wait until each has its bus, then let them go together
+  std::vector<std::unique_ptr<ChildProcess>> children;
+  char rate[64];
+  std::snprintf(rate, sizeof(rate), "%.3f", offered / f.publishers);
+  for (int i = 0; i < f.publishers; ++i) {
+    children.push_back(ChildProcess::Spawn({"--role", "publisher", "--id", std::to_string(i), "--url", f.url,
+                                            "--run-id", run_id, "--rate", rate, "--seconds",
+                                            std::to_string(f.seconds), "--batch", std::to_string(f.batch), "--ring",
+                                            std::to_string(f.ring), "--inject-loss", std::to_string(f.inject_loss)}));
+  }
+  for (int i = 0; i < f.publishers; ++i) {
+    auto line = children[static_cast<size_t>(i)]->WaitLine(10.0);
+    if (!line || line->rfind("ready", 0) != 0) {
+      std::fprintf(stderr, "publisher %d did not start\n", i);
+      std::exit(1);
+    }
+    receiver.set_incarnation(i, static_cast<int64_t>(Field(*line, "incarnation")));
+  }
+  for (auto& c : children) c->WriteLine("go");
+  const double start = NowS();
+
+  // the learner's loop: HandleFor(1 ms), then the tick (busy work, gaps, control)
+  double last_control = -1e9, all_done_at = -1, max_elapsed = 0;
+  int done = 0;
+  for (;;) {
+    (void)(*bus)->HandleFor(std::chrono::milliseconds(1));
+    if (f.busy_ms > 0 && all_done_at < 0) BusyFor(f.busy_ms);
+    const double now = NowS();
+    receiver.CheckGaps(now);
+    if (now - last_control >= kControlPeriodS) {
+      receiver.PublishControl(now);
+      last_control = now;
+    }
+    for (int i = 0; i < f.publishers; ++i) {
+      for (const std::string& line : children[static_cast<size_t>(i)]->ReadLines()) {
+        if (line.rfind("done", 0) != 0) continue;
+        receiver.streams()[static_cast<size_t>(i)].last_seq = static_cast<int64_t>(Field(line, "batches")) - 1;
+        p.batches += static_cast<int64_t>(Field(line, "batches"));
+        max_elapsed = std::max(max_elapsed, Field(line, "elapsed_s"));
+        p.max_behind_ms = std::max(p.max_behind_ms, Field(line, "max_behind_ms"));
+        p.injected += static_cast<int64_t>(Field(line, "injected"));
+        if (++done == f.publishers) all_done_at = now;
+      }
+    }
+    if (all_done_at >= 0 && (receiver.Complete() || now - all_done_at > kGiveUpGapS + 1.0)) break;
+  }
+  // delivered = consumed in order by the end of the drain; then whatever is missing is lost
+  int64_t transitions = 0;
+  for (const Stream& s : receiver.streams()) transitions += s.transitions;
+  receiver.GiveUpAll();
+  for (auto& c : children) c->CloseStdin();
+  for (auto& c : children) {
+    if (auto line = c->WaitLine(10.0)) {
+      p.resent += static_cast<int64_t>(Field(*line, "resent"));
+      p.resend_misses += static_cast<int64_t>(Field(*line, "resend_misses"));
+    }
+    c->Wait();
+  }
+
+  double last_consumed = start;
+  for (const Stream& s : receiver.streams()) {
+    for (int64_t seq = 0; seq <= s.last_seq; ++seq) {
+      if (seq >= static_cast<int64_t>(s.first.size()) || s.first[static_cast<size_t>(seq)] == 0) ++p.first_lost;
+    }
+    p.recovered += s.recovered;
+    p.unrecovered += s.lost;
+    p.resend_requests += s.resend_requests;
+    p.duplicates += s.duplicates;
+    p.max_pending = std::max(p.max_pending, static_cast<int64_t>(s.max_pending));
+    p.max_gap_ms = std::max(p.max_gap_ms, 1e3 * s.max_gap_s);
+    last_consumed = std::max(last_consumed, s.last_consumed_s);
+  }
+  p.published_rate = static_cast<double>(p.batches) * f.batch / max_elapsed;
+  p.delivered_rate = static_cast<double>(transitions) / max_elapsed;
+  p.received_first_rate = static_cast<double>(receiver.first_transitions()) / max_elapsed;
+  p.decode_drops = receiver.drops().Total();
+  p.drain_s = std::max(0.0, last_consumed - start - max_elapsed);
+  return p;
+}
+
+int RunReceiver(const Flags& f) {
+  uint32_t lcg = 1;
+  const size_t message_bytes = wire::Encode(MakeBatch({"run", "actor-0"}, 0, 0, 0, f.batch, &lcg)).size();
+  std::printf("# tdm_transport_bench: %d publisher processes -> 1 receiver, %s, batch %d transitions "
+              "(%zu-byte messages), %.1f s per rate, receiver busy %.1f ms per pump, ring %d, injected loss %.4f\n",
+              f.publishers, f.url.c_str(), f.batch, message_bytes, f.seconds, f.busy_ms, f.ring, f.inject_loss);
+  int index = 0;
+  for (double offered : f.rates) {
+    const Point p = RunPoint(f, offered, index++);
+    std::printf("offered=%.0f published=%.0f delivered=%.0f first_time=%.0f transitions/s | batches=%lld "
+                "first_time_lost=%lld (%.3f%%) recovered=%lld unrecovered=%lld | resend_requests=%lld resent=%lld "
+                "resend_misses=%lld duplicates=%lld decode_drops=%lld injected=%lld | max_gap_open_ms=%.0f "
+                "max_pending=%lld publisher_max_behind_ms=%.1f drain_after_publish_s=%.2f\n",
+              p.offered, p.published_rate, p.delivered_rate, p.received_first_rate, static_cast<long long>(p.batches),
+              static_cast<long long>(p.first_lost), 100.0 * p.first_lost / std::max<int64_t>(1, p.batches),
+              static_cast<long long>(p.recovered), static_cast<long long>(p.unrecovered),
+              static_cast<long long>(p.resend_requests), static_cast<long long>(p.resent),
+              static_cast<long long>(p.resend_misses), static_cast<long long>(p.duplicates),
+              static_cast<long long>(p.decode_drops), static_cast<long long>(p.injected), p.max_gap_ms,
+              static_cast<long long>(p.max_pending), p.max_behind_ms, p.drain_s);
+    std::fflush(stdout);
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Flags flags;
+  if (!ParseFlags(argc, argv, &flags)) return 2;
+  if (flags.role == "publisher") return RunPublisher(flags);
+  return RunReceiver(flags);
+}

@@ -1,0 +1,83 @@
+#!/usr/bin/env bash
+# Cross-process integration tests: real tdm-learner and tdm-actor processes over LCM udpm
+# on loopback (ttl=0), on point2d. Each case uses its own multicast port.
+#   processes_test.sh BUILD_DIR SOURCE_DIR CASE      CASE: learn | kill_actor | kill_learner
+# Learning tolerance as tdm-train's test: final distance under a tenth of a random
+# policy's (0.91 on point2d), i.e. < 0.09.
+set -uo pipefail
+build=$1 src=$2 case=$3
+learner_bin=$build/learner/node/tdm-learner
+actor_bin=$build/actor/node/tdm-actor
+config=$src/deploy/configs/point2d.pbtxt
+work=$(mktemp -d /tmp/tdm_processes_${case}_XXXX)
+trap 'kill -9 $(jobs -p) 2>/dev/null; rm -rf "$work"' EXIT
+cd "$work"
+fail() { echo "FAIL ($case): $*"; for f in "$work"/*.log; do echo "--- $f"; tail -n 15 "$f"; done; exit 1; }
+
+case $case in
+  learn) port=7691 ;;
+  kill_actor) port=7692 ;;
+  kill_learner) port=7693 ;;
+  *) echo "unknown case $case"; exit 2 ;;
+esac
+url="udpm://239.255.76.67:$port?ttl=0"
+common=(--config "$config" --lcm-url "$url" --set run.output_dir="$work/runs" --set run.checkpoint_every_env_steps=500)
+extra=()
+[[ $case == kill_learner ]] && extra=(--set run.env_steps=6000)
+
+start_actor() { "$actor_bin" "${common[@]}" "${extra[@]}" --actor-id "$1" >> "actor-$1.log" 2>&1 & eval "actor_pid_$1=$!"; }
+final_distance() { tail -n 1 "$work/runs/point2d/progress.csv" | cut -d, -f4; }
+env_steps_in_csv() { tail -n 1 "$work/runs/point2d/progress.csv" 2>/dev/null | cut -d, -f1; }
+wait_for_steps() {  # wait until the learner has evaluated at >= $1 env steps (timeout 60 s)
+  for _ in $(seq 600); do
+    local s; s=$(env_steps_in_csv); [[ $s =~ ^[0-9]+$ ]] && ((s >= $1)) && return 0; sleep 0.1
+  done
+  fail "learner never reached $1 env steps"
+}
+
+"$learner_bin" "${common[@]}" "${extra[@]}" > learner.log 2>&1 &
+learner_pid=$!
+for i in 0 1 2; do start_actor "$i"; done
+
+if [[ $case == kill_actor ]]; then
+  wait_for_steps 1000
+  kill -9 "$actor_pid_1"
+  wait "$actor_pid_1" 2>/dev/null
+  echo "killed actor 1 at $(env_steps_in_csv) env steps; restarting it"
+  start_actor 1
+fi
+if [[ $case == kill_learner ]]; then
+  wait_for_steps 2000
+  [[ -f runs/point2d/checkpoint.pb ]] || fail "no checkpoint before the kill"
+  kill -9 "$learner_pid"
+  wait "$learner_pid" 2>/dev/null
+  echo "killed the learner at $(env_steps_in_csv) env steps; resuming"
+  "$learner_bin" "${common[@]}" "${extra[@]}" --resume >> learner.log 2>&1 &
+  learner_pid=$!
+fi
+
+# the learner ends the run; actors hear the stop and exit 0
+timeout 120 bash -c "while kill -0 $learner_pid 2>/dev/null; do sleep 0.2; done" || fail "learner did not finish in time"
+wait "$learner_pid"; rc=$?
+((rc == 0)) || fail "learner exit code $rc"
+for i in 0 1 2; do
+  pid_var=actor_pid_$i
+  timeout 20 bash -c "while kill -0 ${!pid_var} 2>/dev/null; do sleep 0.2; done" || fail "actor $i did not stop"
+  wait "${!pid_var}"; arc=$?
+  ((arc == 0)) || fail "actor $i exit code $arc"
+done
+
+grep -q "done: " learner.log || fail "learner never reported done"
+d=$(final_distance)
+awk -v d="$d" 'BEGIN { exit !(d < 0.09) }' || fail "final distance $d, expected < 0.09"
+case $case in
+  kill_actor)
+    grep -q "actor 1 rejoined" learner.log || fail "the restarted actor was not recognised"
+    ;;
+  kill_learner)
+    grep -q "resumed from" learner.log || fail "the learner did not resume"
+    # the resumed learner continued the run: its last evaluation is at the full budget
+    s=$(env_steps_in_csv); ((s >= 6000)) || fail "resumed run ended at $s env steps"
+    ;;
+esac
+echo "PASS ($case): final distance $d; $(grep -c 'rejoined' learner.log) rejoin(s); learner drops: $(grep -o 'drops [^|]*$' learner.log | tail -1)"
