@@ -4,7 +4,7 @@
 //
 //   tdm_transport_bench [--url udpm://239.255.76.67:7668?ttl=0] [--publishers 4]
 //                       [--rates 5000,10000,20000,40000] [--seconds 5] [--batch 50]
-//                       [--busy-ms 0] [--ring 256] [--inject-loss 0]
+//                       [--busy-ms 0] [--ring 256] [--inject-loss 0] [--receiver mirror|learner]
 // Prints one line per rate.
 //
 // Publishers are separate processes (this binary re-executed with --role publisher), each
@@ -41,8 +41,11 @@
 #include <thread>
 #include <vector>
 
+#include "actor/mujoco/tasks.h"
 #include "child_process.h"
 #include "common/drop_counters.h"
+#include "common/proto/config_io.h"
+#include "learner/node/learner_node.h"
 #include "lcmtypes/channels.h"
 #include "lcmtypes/codec.h"
 #include "lcmtypes/lcm_bus.h"
@@ -74,6 +77,8 @@ struct Flags {
   int ring = 256;
   double busy_ms = 0;
   double inject_loss = 0;  // publisher: fraction of first sends skipped on purpose (kept in the ring)
+  std::string receiver = "mirror";  // "mirror" (LearnerNode's protocol, here) or "learner" (the real one)
+  std::string config = std::string(TDM_SOURCE_DIR) + "/deploy/configs/reacher7dof.pbtxt";
   int id = 0;
 };
 
@@ -102,6 +107,8 @@ bool ParseFlags(int argc, char** argv, Flags* f) {
     else if (flag == "--ring") f->ring = std::atoi(v);
     else if (flag == "--busy-ms") f->busy_ms = std::atof(v);
     else if (flag == "--inject-loss") f->inject_loss = std::atof(v);
+    else if (flag == "--receiver") f->receiver = v;
+    else if (flag == "--config") f->config = v;
     else if (flag == "--id") f->id = std::atoi(v);
     else {
       std::fprintf(stderr, "unknown flag %s\n", flag.c_str());
@@ -295,8 +302,9 @@ struct Stream {
 struct Point {
   double offered = 0, published_rate = 0, delivered_rate = 0, received_first_rate = 0;
   int64_t batches = 0, first_lost = 0, recovered = 0, unrecovered = 0, resend_requests = 0, resent = 0,
-          resend_misses = 0, decode_drops = 0, duplicates = 0, injected = 0, max_pending = 0;
+          resend_misses = 0, decode_drops = 0, duplicates = 0, injected = 0, max_pending = 0, learner_updates = 0;
   double max_behind_ms = 0, drain_s = 0, max_gap_ms = 0;
+  std::string learner_drops;
 };
 
 class Receiver {
@@ -455,6 +463,28 @@ void BusyFor(double ms) {
   while (NowS() < end) sink = sink + 1.0;
 }
 
+// the real LearnerNode on the reacher config: updates run (I = 25, one thread), no eval env,
+// no run folder, a budget the bench never reaches
+std::unique_ptr<tdm::learner::LearnerNode> MakeLearner(const Flags& f, const std::string& run_id,
+                                                       tdm::common::Bus* bus) {
+  auto config = tdm::common::LoadConfigFile(f.config, {"run.env_steps=1000000000000", "run.threads=1"},
+                                            tdm::actor::TaskNames());
+  if (!config.ok()) {
+    std::fprintf(stderr, "%s\n", config.status().ToString().c_str());
+    std::exit(2);
+  }
+  auto env = tdm::actor::MakeTask(config->task.name, config->task.horizon);
+  if (!env.ok()) std::exit(2);
+  tdm::learner::LearnerNodeOptions options;
+  options.run_id = run_id;
+  auto node = tdm::learner::LearnerNode::Create(*config, (*env)->spec(), options, nullptr, bus);
+  if (!node.ok()) {
+    std::fprintf(stderr, "%s\n", node.status().ToString().c_str());
+    std::exit(1);
+  }
+  return std::move(node).value();
+}
+
 Point RunPoint(const Flags& f, double offered, int index) {
   Point p;
   p.offered = offered;
@@ -465,9 +495,15 @@ Point RunPoint(const Flags& f, double offered, int index) {
     std::fprintf(stderr, "%s\n", bus.status().ToString().c_str());
     std::exit(1);
   }
+  const bool real = f.receiver == "learner";
   Receiver receiver(bus->get(), run_id, f.publishers);
-  (void)(*bus)->Subscribe(wire::kTransitionsChannel,
-                          [&](std::string_view, const uint8_t* d, size_t n) { receiver.OnTransitions(d, n); });
+  std::unique_ptr<tdm::learner::LearnerNode> learner;
+  if (real) {
+    learner = MakeLearner(f, run_id, bus->get());
+  } else {
+    (void)(*bus)->Subscribe(wire::kTransitionsChannel,
+                            [&](std::string_view, const uint8_t* d, size_t n) { receiver.OnTransitions(d, n); });
+  }
 
   // start the publishers, wait until each has its bus, then let them go together
   std::vector<std::unique_ptr<ChildProcess>> children;
@@ -490,17 +526,25 @@ Point RunPoint(const Flags& f, double offered, int index) {
   for (auto& c : children) c->WriteLine("go");
   const double start = NowS();
 
-  // the learner's loop: HandleFor(1 ms), then the tick (busy work, gaps, control)
+  // the learner's loop (tdm-learner main): HandleFor(1 ms), then the tick (the real
+  // LearnerNode::Tick, or busy work + gaps + control for the mirror)
   double last_control = -1e9, all_done_at = -1, max_elapsed = 0;
   int done = 0;
   for (;;) {
     (void)(*bus)->HandleFor(std::chrono::milliseconds(1));
-    if (f.busy_ms > 0 && all_done_at < 0) BusyFor(f.busy_ms);
     const double now = NowS();
-    receiver.CheckGaps(now);
-    if (now - last_control >= kControlPeriodS) {
-      receiver.PublishControl(now);
-      last_control = now;
+    if (real) {
+      if (!learner->Tick().ok()) {
+        std::fprintf(stderr, "LearnerNode::Tick failed\n");
+        std::exit(1);
+      }
+    } else {
+      if (f.busy_ms > 0 && all_done_at < 0) BusyFor(f.busy_ms);
+      receiver.CheckGaps(now);
+      if (now - last_control >= kControlPeriodS) {
+        receiver.PublishControl(now);
+        last_control = now;
+      }
     }
     for (int i = 0; i < f.publishers; ++i) {
       for (const std::string& line : children[static_cast<size_t>(i)]->ReadLines()) {
@@ -513,7 +557,9 @@ Point RunPoint(const Flags& f, double offered, int index) {
         if (++done == f.publishers) all_done_at = now;
       }
     }
-    if (all_done_at >= 0 && (receiver.Complete() || now - all_done_at > kGiveUpGapS + 1.0)) break;
+    if (all_done_at < 0) continue;
+    const bool complete = real ? learner->counters().steps_received >= p.batches * f.batch : receiver.Complete();
+    if (complete || now - all_done_at > kGiveUpGapS + 1.0) break;
   }
   // delivered = consumed in order by the end of the drain; then whatever is missing is lost
   int64_t transitions = 0;
@@ -529,22 +575,37 @@ Point RunPoint(const Flags& f, double offered, int index) {
   }
 
   double last_consumed = start;
-  for (const Stream& s : receiver.streams()) {
-    for (int64_t seq = 0; seq <= s.last_seq; ++seq) {
-      if (seq >= static_cast<int64_t>(s.first.size()) || s.first[static_cast<size_t>(seq)] == 0) ++p.first_lost;
+  if (real) {
+    // LearnerNode's own counters; it cannot tell an original from a late one, so the
+    // first-time loss is what it had to recover or give up, and what never arrived
+    const auto& c = learner->counters();
+    transitions = c.steps_received;
+    p.recovered = c.batches_recovered;
+    p.resend_requests = c.resend_requests;
+    p.unrecovered = p.batches - c.steps_received / f.batch;
+    p.first_lost = p.recovered + p.unrecovered;
+    p.decode_drops = learner->drops().Total();
+    p.learner_updates = learner->learner().counters().updates;
+    p.learner_drops = learner->drops().Summary();
+  } else {
+    for (const Stream& s : receiver.streams()) {
+      for (int64_t seq = 0; seq <= s.last_seq; ++seq) {
+        if (seq >= static_cast<int64_t>(s.first.size()) || s.first[static_cast<size_t>(seq)] == 0) ++p.first_lost;
+      }
+      p.recovered += s.recovered;
+      p.unrecovered += s.lost;
+      p.resend_requests += s.resend_requests;
+      p.duplicates += s.duplicates;
+      p.max_pending = std::max(p.max_pending, static_cast<int64_t>(s.max_pending));
+      p.max_gap_ms = std::max(p.max_gap_ms, 1e3 * s.max_gap_s);
+      last_consumed = std::max(last_consumed, s.last_consumed_s);
     }
-    p.recovered += s.recovered;
-    p.unrecovered += s.lost;
-    p.resend_requests += s.resend_requests;
-    p.duplicates += s.duplicates;
-    p.max_pending = std::max(p.max_pending, static_cast<int64_t>(s.max_pending));
-    p.max_gap_ms = std::max(p.max_gap_ms, 1e3 * s.max_gap_s);
-    last_consumed = std::max(last_consumed, s.last_consumed_s);
+    p.decode_drops = receiver.drops().Total();
   }
   p.published_rate = static_cast<double>(p.batches) * f.batch / max_elapsed;
   p.delivered_rate = static_cast<double>(transitions) / max_elapsed;
-  p.received_first_rate = static_cast<double>(receiver.first_transitions()) / max_elapsed;
-  p.decode_drops = receiver.drops().Total();
+  p.received_first_rate =
+      real ? p.delivered_rate : static_cast<double>(receiver.first_transitions()) / max_elapsed;
   p.drain_s = std::max(0.0, last_consumed - start - max_elapsed);
   return p;
 }
@@ -553,8 +614,9 @@ int RunReceiver(const Flags& f) {
   uint32_t lcg = 1;
   const size_t message_bytes = wire::Encode(MakeBatch({"run", "actor-0"}, 0, 0, 0, f.batch, &lcg)).size();
   std::printf("# tdm_transport_bench: %d publisher processes -> 1 receiver, %s, batch %d transitions "
-              "(%zu-byte messages), %.1f s per rate, receiver busy %.1f ms per pump, ring %d, injected loss %.4f\n",
-              f.publishers, f.url.c_str(), f.batch, message_bytes, f.seconds, f.busy_ms, f.ring, f.inject_loss);
+              "(%zu-byte messages), %.1f s per rate, receiver %s (busy %.1f ms per pump), ring %d, injected loss %.4f\n",
+              f.publishers, f.url.c_str(), f.batch, message_bytes, f.seconds, f.receiver.c_str(), f.busy_ms, f.ring,
+              f.inject_loss);
   int index = 0;
   for (double offered : f.rates) {
     const Point p = RunPoint(f, offered, index++);
@@ -569,6 +631,10 @@ int RunReceiver(const Flags& f) {
               static_cast<long long>(p.resend_misses), static_cast<long long>(p.duplicates),
               static_cast<long long>(p.decode_drops), static_cast<long long>(p.injected), p.max_gap_ms,
               static_cast<long long>(p.max_pending), p.max_behind_ms, p.drain_s);
+    if (f.receiver == "learner") {
+      std::printf("  learner: updates=%lld drops={%s}\n", static_cast<long long>(p.learner_updates),
+                  p.learner_drops.c_str());
+    }
     std::fflush(stdout);
   }
   return 0;

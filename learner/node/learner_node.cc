@@ -254,6 +254,7 @@ int64_t LearnerNode::step_budget() const {
 Status LearnerNode::RunUpdates() {
   if (trainable_at_steps_ < 0 && replay_.size() >= config_.optim.batch_size) {
     trainable_at_steps_ = replay_.total_inserted();
+    trainable_at_run_steps_ = counters_.steps_received;
   }
   const double deadline = NowSeconds() + options_.max_tick_s;
   while (learner_->counters().updates < target_updates() && NowSeconds() < deadline) {
@@ -272,9 +273,19 @@ Status LearnerNode::RunUpdates() {
 
 Status LearnerNode::MaybeEvaluate() {
   const int64_t every = config_.eval.every_env_steps;
-  if (every <= 0 || counters_.steps_received < next_eval_steps_) return OkStatus();
-  // evaluate on the data so far only once the updates for it are done
-  if (learner_->counters().updates < target_updates()) return OkStatus();
+  if (every <= 0) return OkStatus();
+  // an evaluation point is reached when the env steps pass it; it is taken once the
+  // updates due for the data up to that point are done (actors run ahead of the updates)
+  if (pending_eval_steps_ < 0 && counters_.steps_received >= next_eval_steps_) {
+    pending_eval_steps_ = next_eval_steps_;
+    next_eval_steps_ += every;
+  }
+  if (pending_eval_steps_ < 0) return OkStatus();
+  const int64_t due = trainable_at_run_steps_ < 0
+                          ? 0
+                          : resumed_updates_offset_ + static_cast<int64_t>(config_.updates_per_env_step) *
+                                                          std::max<int64_t>(0, pending_eval_steps_ - trainable_at_run_steps_);
+  if (learner_->counters().updates < std::min(due, target_updates())) return OkStatus();
   EvalRow row;
   if (eval_env_ != nullptr) {
     TDM_RETURN_IF_ERROR(eval_policy_->SetParams(learner_->policy().params(), learner_->counters().updates));
@@ -284,7 +295,7 @@ Status LearnerNode::MaybeEvaluate() {
     row.final_distance_std = eval.stddev;
   }
   const double now = NowSeconds();
-  row.env_steps = counters_.steps_received;
+  row.env_steps = pending_eval_steps_;
   row.updates = learner_->counters().updates;
   row.episodes = counters_.episodes_stored;
   if (loss_count_ > 0) {
@@ -304,7 +315,7 @@ Status LearnerNode::MaybeEvaluate() {
   last_row_s_ = now;
   last_row_updates_ = row.updates;
   last_row_steps_ = row.env_steps;
-  next_eval_steps_ = (counters_.steps_received / every + 1) * every;
+  pending_eval_steps_ = -1;
   if (!options_.run_dir.empty()) TDM_RETURN_IF_ERROR(AppendProgressCsv(options_.run_dir + "/progress.csv", row));
   common::Logger("learner")->info("eval at {} env steps ({} updates): final distance {:.4f} +- {:.4f}", row.env_steps,
                                   row.updates, row.final_distance_mean, row.final_distance_std);
@@ -413,8 +424,8 @@ Status LearnerNode::Tick() {
     }
     // the budget is spent and the updates for it done: wrap up
     if (counters_.steps_received >= config_.run.env_steps && learner_->counters().updates >= target_updates()) {
-      if (config_.eval.every_env_steps > 0 && (rows_.empty() || rows_.back().env_steps != counters_.steps_received)) {
-        next_eval_steps_ = counters_.steps_received;
+      if (config_.eval.every_env_steps > 0 && (rows_.empty() || rows_.back().env_steps < counters_.steps_received)) {
+        pending_eval_steps_ = counters_.steps_received;  // the final point, all updates done
         TDM_RETURN_IF_ERROR(MaybeEvaluate());
       }
       TDM_RETURN_IF_ERROR(SaveCheckpoint());

@@ -136,6 +136,8 @@ class LearnerNode {
   int64_t trainable_at_steps_ = -1;  // replay.total_inserted() when it first held a batch
   int64_t resumed_updates_offset_ = 0;
   int64_t next_eval_steps_ = 0;
+  int64_t pending_eval_steps_ = -1;     // an evaluation point reached, waiting for its updates
+  int64_t trainable_at_run_steps_ = -1;  // steps_received when the replay first held a batch
   int64_t next_checkpoint_steps_ = 0;
   int64_t published_version_ = -1;
   int64_t incarnation_ = 0;  // [us] this learner process's start, stamped on weights
