@@ -301,6 +301,10 @@ struct Stream {
 
 struct Point {
   double offered = 0, published_rate = 0, delivered_rate = 0, received_first_rate = 0;
+  // unrecovered: batches not accepted in order by the end of the drain (1 s past give-up)
+  // never_arrived (mirror): batches of which neither the original nor a resend arrived
+  // dropped (learner): accepted transitions LearnerNode then discarded (episodes cut by a gap)
+  int64_t never_arrived = -1, dropped_transitions = -1;
   int64_t batches = 0, first_lost = 0, recovered = 0, unrecovered = 0, resend_requests = 0, resent = 0,
           resend_misses = 0, decode_drops = 0, duplicates = 0, injected = 0, max_pending = 0, learner_updates = 0;
   double max_behind_ms = 0, drain_s = 0, max_gap_ms = 0;
@@ -584,6 +588,7 @@ Point RunPoint(const Flags& f, double offered, int index) {
     p.resend_requests = c.resend_requests;
     p.unrecovered = p.batches - c.steps_received / f.batch;
     p.first_lost = p.recovered + p.unrecovered;
+    p.dropped_transitions = c.transitions_dropped;
     p.decode_drops = learner->drops().Total();
     p.learner_updates = learner->learner().counters().updates;
     p.learner_drops = learner->drops().Summary();
@@ -593,7 +598,7 @@ Point RunPoint(const Flags& f, double offered, int index) {
         if (seq >= static_cast<int64_t>(s.first.size()) || s.first[static_cast<size_t>(seq)] == 0) ++p.first_lost;
       }
       p.recovered += s.recovered;
-      p.unrecovered += s.lost;
+      p.never_arrived = std::max<int64_t>(0, p.never_arrived) + s.lost;
       p.resend_requests += s.resend_requests;
       p.duplicates += s.duplicates;
       p.max_pending = std::max(p.max_pending, static_cast<int64_t>(s.max_pending));
@@ -601,6 +606,7 @@ Point RunPoint(const Flags& f, double offered, int index) {
       last_consumed = std::max(last_consumed, s.last_consumed_s);
     }
     p.decode_drops = receiver.drops().Total();
+    p.unrecovered = p.batches - transitions / f.batch;
   }
   p.published_rate = static_cast<double>(p.batches) * f.batch / max_elapsed;
   p.delivered_rate = static_cast<double>(transitions) / max_elapsed;
@@ -621,16 +627,18 @@ int RunReceiver(const Flags& f) {
   for (double offered : f.rates) {
     const Point p = RunPoint(f, offered, index++);
     std::printf("offered=%.0f published=%.0f delivered=%.0f first_time=%.0f transitions/s | batches=%lld "
-                "first_time_lost=%lld (%.3f%%) recovered=%lld unrecovered=%lld | resend_requests=%lld resent=%lld "
-                "resend_misses=%lld duplicates=%lld decode_drops=%lld injected=%lld | max_gap_open_ms=%.0f "
-                "max_pending=%lld publisher_max_behind_ms=%.1f drain_after_publish_s=%.2f\n",
-              p.offered, p.published_rate, p.delivered_rate, p.received_first_rate, static_cast<long long>(p.batches),
-              static_cast<long long>(p.first_lost), 100.0 * p.first_lost / std::max<int64_t>(1, p.batches),
-              static_cast<long long>(p.recovered), static_cast<long long>(p.unrecovered),
-              static_cast<long long>(p.resend_requests), static_cast<long long>(p.resent),
-              static_cast<long long>(p.resend_misses), static_cast<long long>(p.duplicates),
-              static_cast<long long>(p.decode_drops), static_cast<long long>(p.injected), p.max_gap_ms,
-              static_cast<long long>(p.max_pending), p.max_behind_ms, p.drain_s);
+                "first_time_lost=%lld (%.3f%%) recovered=%lld unrecovered=%lld",
+                p.offered, p.published_rate, p.delivered_rate, p.received_first_rate, static_cast<long long>(p.batches),
+                static_cast<long long>(p.first_lost), 100.0 * p.first_lost / std::max<int64_t>(1, p.batches),
+                static_cast<long long>(p.recovered), static_cast<long long>(p.unrecovered));
+    if (p.never_arrived >= 0) std::printf(" never_arrived=%lld", static_cast<long long>(p.never_arrived));
+    if (p.dropped_transitions >= 0) std::printf(" dropped_transitions=%lld", static_cast<long long>(p.dropped_transitions));
+    std::printf(" | resend_requests=%lld resent=%lld resend_misses=%lld duplicates=%lld decode_drops=%lld injected=%lld "
+                "| max_gap_open_ms=%.0f max_pending=%lld publisher_max_behind_ms=%.1f drain_after_publish_s=%.2f\n",
+                static_cast<long long>(p.resend_requests), static_cast<long long>(p.resent),
+                static_cast<long long>(p.resend_misses), static_cast<long long>(p.duplicates),
+                static_cast<long long>(p.decode_drops), static_cast<long long>(p.injected), p.max_gap_ms,
+                static_cast<long long>(p.max_pending), p.max_behind_ms, p.drain_s);
     if (f.receiver == "learner") {
       std::printf("  learner: updates=%lld drops={%s}\n", static_cast<long long>(p.learner_updates),
                   p.learner_drops.c_str());
