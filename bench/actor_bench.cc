@@ -3,14 +3,19 @@
 // action, and raw mj_step/s on the same model, in one process and one command.
 //
 //   tdm_actor_bench [--config deploy/configs/reacher7dof.pbtxt] [--seconds 2] [--repeats 5]
-//                   [--action 0.1]
+//                   [--action 0.1] [--only rollout]     (--only: one loop, for perf record)
 // Prints one line per loop (median, min, max over repeats) and the ratio rollout / raw.
 //
 // Loops (each repeat runs them back to back, so all see the same machine load):
 //   mj_step     mj_step on a fresh mjData of the env's own model; the env step is
 //               frame_skip (5) of them. The physics floor.
 //   env_raw     MujocoEnv::Step(fixed action), Reset on each time limit (horizon 100); a
-//               Reset draws its start state as in a rollout. The baseline of the target.
+//               Reset draws its start state as in a rollout. The baseline the issue names.
+//               MuJoCo's cost depends on the motion (a fixed 0.1 drives the arm into its
+//               joint limits, 0 leaves it still), so the ratio depends on the constant.
+//   env_replay  MujocoEnv::Step replaying the actions the rollout loop itself took (50
+//               episodes recorded first), Reset on each time limit: the same physics work
+//               as the rollout without the policy, noise and bookkeeping.
 //   rollout     RolloutWorker::Step(policy): Policy::Act (one sample through 35 -> 300 ->
 //               300 -> 7, ReLU, tanh, weights rlkit-initialised from the config seed), OU
 //               noise from the config, MujocoEnv::Step, the episode's copies of
@@ -83,6 +88,7 @@ int main(int argc, char** argv) {
   std::string config_path = std::string(TDM_SOURCE_DIR) + "/deploy/configs/reacher7dof.pbtxt";
   double seconds = 2.0, fixed_action = 0.1;
   int repeats = 5;
+  std::string only;  // profiling: run just this loop (mj_step, env_raw, env_replay, rollout, policy_act)
   if (argc % 2 == 0) {
     std::fprintf(stderr, "flag %s has no value\n", argv[argc - 1]);
     return 2;
@@ -93,6 +99,7 @@ int main(int argc, char** argv) {
     else if (flag == "--seconds") seconds = std::atof(argv[i + 1]);
     else if (flag == "--repeats") repeats = std::atoi(argv[i + 1]);
     else if (flag == "--action") fixed_action = std::atof(argv[i + 1]);
+    else if (flag == "--only") only = argv[i + 1];
     else {
       std::fprintf(stderr, "unknown flag %s\n", flag.c_str());
       return 2;
@@ -121,11 +128,19 @@ int main(int argc, char** argv) {
   // raw mj_step on the same model
   actor::MjDataPtr data(mj_makeData(raw_env->model()));
   mj_forward(raw_env->model(), data.get());
-  for (int i = 0; i < raw_env->model()->nu; ++i) data->ctrl[i] = 0.0;
+  // the ctrl the raw loop's fixed action maps to (MujocoEnv's ctrlrange map)
+  for (int i = 0; i < raw_env->model()->nu; ++i) {
+    data->ctrl[i] = 0.5 * (raw_env->ctrl_low()[i] + raw_env->ctrl_high()[i]) +
+                    0.5 * (raw_env->ctrl_high()[i] - raw_env->ctrl_low()[i]) * fixed_action;
+  }
   int64_t mj_steps = 0;
   auto mj = [&] {
     mj_step(raw_env->model(), data.get());
-    if (++mj_steps % 500 == 0) mj_resetData(raw_env->model(), data.get());  // one episode's worth
+    if (++mj_steps % 500 == 0) {  // one episode's worth, then start over (ctrl kept)
+      std::vector<double> ctrl(data->ctrl, data->ctrl + raw_env->model()->nu);
+      mj_resetData(raw_env->model(), data.get());
+      std::copy(ctrl.begin(), ctrl.end(), data->ctrl);
+    }
   };
 
   // the rollout loop: policy + OU noise + env
@@ -143,6 +158,26 @@ int main(int argc, char** argv) {
     if (outcome->episode.has_value()) ++episodes;
   };
 
+  // the rollout's own actions, recorded over 50 episodes, for a raw loop with the same physics
+  std::vector<Eigen::VectorXd> recorded;
+  while (episodes < 50) {
+    auto outcome = worker.Step(policy);
+    Check(outcome.status(), "RolloutWorker::Step");
+    if (!outcome->episode.has_value()) continue;
+    ++episodes;
+    for (Eigen::Index t = 0; t < outcome->episode->actions.cols(); ++t) recorded.push_back(outcome->episode->actions.col(t));
+  }
+  episodes = 0;
+  auto replay_env = MakeEnv(config);
+  Check(replay_env->Reset(seed++).status(), "Reset");
+  size_t replay_at = 0;
+  auto replay_step = [&] {
+    auto step = replay_env->Step(recorded[replay_at]);
+    Check(step.status(), "MujocoEnv::Step");
+    replay_at = (replay_at + 1) % recorded.size();
+    if (step->truncated) Check(replay_env->Reset(seed++).status(), "Reset");
+  };
+
   // one-sample inference alone
   const Eigen::VectorXd s = Eigen::VectorXd::Constant(spec.observation_dim, 0.1);
   const Eigen::VectorXd g = Eigen::VectorXd::Constant(spec.goal_dim(), -0.2);
@@ -157,26 +192,49 @@ int main(int argc, char** argv) {
               spec.action_dim, static_cast<long long>(net.num_params()), config.exploration.ou_theta,
               config.exploration.ou_sigma, seconds, repeats, fixed_action);
 
-  std::vector<double> mj_rates, raw_rates, rollout_rates, act_rates, ratios;
+  if (!only.empty()) {
+    // for perf: one loop for seconds x repeats
+    double rate = 0;
+    if (only == "mj_step") rate = Rate(mj, seconds * repeats);
+    else if (only == "env_raw") rate = Rate(raw_step, seconds * repeats);
+    else if (only == "env_replay") rate = Rate(replay_step, seconds * repeats);
+    else if (only == "rollout") rate = Rate(rollout, seconds * repeats);
+    else if (only == "policy_act") rate = Rate(act, seconds * repeats);
+    else {
+      std::fprintf(stderr, "unknown loop %s\n", only.c_str());
+      return 2;
+    }
+    std::printf("%s %.0f /s\n", only.c_str(), rate);
+    return sink == 12345.678 ? 1 : 0;
+  }
+
+  std::vector<double> mj_rates, raw_rates, replay_rates, rollout_rates, act_rates, ratios, replay_ratios;
   for (int r = 0; r < repeats; ++r) {
     mj_rates.push_back(Rate(mj, seconds));
     raw_rates.push_back(Rate(raw_step, seconds));
+    replay_rates.push_back(Rate(replay_step, seconds));
     rollout_rates.push_back(Rate(rollout, seconds));
     act_rates.push_back(Rate(act, seconds / 2));
     ratios.push_back(rollout_rates.back() / raw_rates.back());
+    replay_ratios.push_back(rollout_rates.back() / replay_rates.back());
   }
-  const Stats mjs = Summarise(mj_rates), raw = Summarise(raw_rates), roll = Summarise(rollout_rates),
-              acts = Summarise(act_rates), ratio = Summarise(ratios);
+  const Stats mjs = Summarise(mj_rates), raw = Summarise(raw_rates), replay = Summarise(replay_rates),
+              roll = Summarise(rollout_rates), acts = Summarise(act_rates), ratio = Summarise(ratios),
+              replay_ratio = Summarise(replay_ratios);
   std::printf("mj_step     median=%.0f min=%.0f max=%.0f mj_steps/s (= %.0f env steps/s at frame_skip %d)\n",
               mjs.median, mjs.min, mjs.max, mjs.median / frame_skip, frame_skip);
   std::printf("env_raw     median=%.0f min=%.0f max=%.0f env_steps/s (%.2f us/step)\n", raw.median, raw.min, raw.max,
               1e6 / raw.median);
+  std::printf("env_replay  median=%.0f min=%.0f max=%.0f env_steps/s (%.2f us/step; %zu recorded rollout actions)\n",
+              replay.median, replay.min, replay.max, 1e6 / replay.median, recorded.size());
   std::printf("rollout     median=%.0f min=%.0f max=%.0f env_steps/s (%.2f us/step; %lld episodes)\n", roll.median,
               roll.min, roll.max, 1e6 / roll.median, static_cast<long long>(episodes));
   std::printf("policy_act  median=%.0f min=%.0f max=%.0f acts/s (%.2f us/act)\n", acts.median, acts.min, acts.max,
               1e6 / acts.median);
   std::printf("ratio rollout/env_raw median=%.3f min=%.3f max=%.3f (per-repeat pairs)\n", ratio.median, ratio.min,
               ratio.max);
+  std::printf("ratio rollout/env_replay median=%.3f min=%.3f max=%.3f (per-repeat pairs)\n", replay_ratio.median,
+              replay_ratio.min, replay_ratio.max);
   if (sink == 12345.678) std::printf(" ");  // keeps act() from being optimised away
   return 0;
 }

@@ -27,6 +27,18 @@
 // would go unnoticed), and each publisher's last seq reaches the receiver through the
 // pipe, so a gap at the very end is asked for like any other (a real learner finds it
 // with the actor's next batch).
+// --receiver learner replaces the mirror with the real LearnerNode (reacher config, one
+// update thread, I = 25, so it is always behind and runs 20 ms of updates per Tick, with
+// the tdm-learner loop HandleFor(1 ms) + Tick); its counters are reported instead
+// (batches_recovered, resend_requests; unrecovered = published - accepted).
+// --inject-loss p makes each publisher skip the first send of a fraction p of its batches
+// (they stay in the ring), to exercise recovery at a known loss rate.
+//
+// Per rate: offered and published transitions/s; delivered = transitions accepted in seq
+// order by the end of the drain (publishing window, plus until every gap is closed or 1 s
+// past the 5 s give-up), per second of the publishing window; first_time = originals that
+// arrived, per second; first_time_lost = batches whose original never arrived; recovered =
+// of those, accepted from a resend; unrecovered = batches not accepted by the end.
 
 #include <algorithm>
 #include <chrono>

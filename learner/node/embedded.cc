@@ -7,7 +7,8 @@ Status RunEmbedded(common::Bus* bus, LearnerNode* learner, const std::vector<act
   while (!interrupted()) {
     bool all_waiting = true;
     for (actor::ActorNode* actor : actors) all_waiting = all_waiting && (actor->waiting() || actor->stopped());
-    TDM_ASSIGN_OR_RETURN(int handled, bus->HandleFor(std::chrono::milliseconds(all_waiting ? 1 : 0)));
+    const bool idle = all_waiting && !learner->busy();
+    TDM_ASSIGN_OR_RETURN(int handled, bus->HandleFor(std::chrono::milliseconds(idle ? 1 : 0)));
     (void)handled;
     if (before_tick) before_tick();
     TDM_RETURN_IF_ERROR(learner->Tick());

@@ -353,6 +353,7 @@ void LearnerNode::PublishControl() {
   lcmt_learner_control control;
   wire::StampHeader(identity_, &control);
   control.step_budget = step_budget();
+  last_budget_sent_ = control.step_budget;
   control.env_steps_received = counters_.steps_received;
   control.updates = learner_->counters().updates;
   control.weights_version = published_version_;
@@ -436,7 +437,12 @@ Status LearnerNode::Tick() {
     }
   }
   if (now - last_announce_s_ >= options_.weights_reannounce_s) PublishWeights(false);
-  if (done_ || now - last_control_s_ >= options_.control_period_s) PublishControl();
+  // control goes out periodically, and as soon as the budget moves (waiting actors resume)
+  const double since = now - last_control_s_;
+  if (done_ || since >= options_.control_period_s ||
+      (step_budget() != last_budget_sent_ && since >= options_.control_min_gap_s)) {
+    PublishControl();
+  }
   if (now - last_stats_s_ >= options_.stats_period_s) PublishStats(now);
   return OkStatus();
 }

@@ -43,7 +43,8 @@ struct LearnerNodeOptions {
   bool resume = false;                 // load run_dir/checkpoint.pb at start
   int64_t weights_every_updates = 250; // publish a new policy version this often
   double weights_reannounce_s = 1.0;   // re-send the newest version this often
-  double control_period_s = 0.05;      // TDM_CONTROL rate
+  double control_period_s = 0.05;      // TDM_CONTROL at least this often [s]
+  double control_min_gap_s = 0.002;    // and on every budget change, at most this often [s]
   double stats_period_s = 1.0;
   int64_t step_slack = 0;              // env steps actors may run ahead; 0 = one horizon
   double resend_after_s = 0.2;         // ask for a missing batch (again) after this
@@ -82,6 +83,8 @@ class LearnerNode {
   const std::vector<EvalRow>& rows() const { return rows_; }
   int64_t target_updates() const;
   int64_t incarnation() const { return incarnation_; }
+  // Updates are due: the caller should not sleep on the bus.
+  bool busy() const { return !done_ && learner_->counters().updates < target_updates(); }
   int64_t step_budget() const;
 
  private:
@@ -141,6 +144,7 @@ class LearnerNode {
   int64_t next_checkpoint_steps_ = 0;
   int64_t published_version_ = -1;
   int64_t incarnation_ = 0;  // [us] this learner process's start, stamped on weights
+  int64_t last_budget_sent_ = -1;
   std::vector<std::vector<uint8_t>> weights_cache_;  // chunks of the newest version
   bool done_ = false;
   double start_s_ = 0, last_control_s_ = -1e9, last_stats_s_ = 0, last_announce_s_ = 0;

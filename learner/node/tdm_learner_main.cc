@@ -70,7 +70,7 @@ int main(int argc, char** argv) {
   }
   int after_done = 0;
   while (!g_stop.load() && after_done < 20) {
-    auto handled = (*bus)->HandleFor(std::chrono::milliseconds(1));
+    auto handled = (*bus)->HandleFor(std::chrono::milliseconds((*node)->busy() ? 0 : 1));
     if (!handled.ok()) log->error("{}", handled.status().ToString());
     const tdm::Status status = (*node)->Tick();
     if (!status.ok()) {

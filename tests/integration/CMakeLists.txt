@@ -7,5 +7,6 @@ foreach(case learn kill_actor kill_learner)
   add_test(NAME processes.${case}
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/processes_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR} ${case})
   set_tests_properties(processes.${case} PROPERTIES LABELS integration TIMEOUT 240 RUN_SERIAL TRUE
-    PASS_REGULAR_EXPRESSION "PASS \\(${case}\\)" FAIL_REGULAR_EXPRESSION "FAIL \\(")
+    PASS_REGULAR_EXPRESSION "PASS \\(${case}\\)" FAIL_REGULAR_EXPRESSION "FAIL \\("
+    SKIP_REGULAR_EXPRESSION "SKIP \\(${case}\\)")
 endforeach()
