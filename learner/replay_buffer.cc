@@ -65,4 +65,49 @@ Status ReplayBuffer::AddEpisode(const common::Episode& episode) {
   return OkStatus();
 }
 
+ReplayBuffer::Raw ReplayBuffer::GetRaw(int64_t global) const {
+  const int64_t s = slot(global);
+  return Raw{observation_.col(s),        action_.col(s),         next_observation_.col(s),
+             next_achieved_goal_.col(s), rollout_goal_.col(s),   terminated_[s] != 0,
+             episode_start_[s],          episode_end_[s]};
+}
+
+Status ReplayBuffer::Restore(int64_t inserted, int64_t episodes, const std::vector<Raw>& transitions) {
+  const int64_t size = static_cast<int64_t>(transitions.size());
+  if (size > capacity_ || inserted < size || episodes < 0) {
+    return InvalidArgumentError(fmt::format("ReplayBuffer::Restore: {} transitions, inserted {}, capacity {}", size,
+                                            inserted, capacity_));
+  }
+  const int64_t oldest = inserted - size;
+  for (int64_t i = 0; i < size; ++i) {
+    const Raw& r = transitions[i];
+    if (r.observation.size() != spec_.observation_dim || r.next_observation.size() != spec_.observation_dim ||
+        r.action.size() != spec_.action_dim || r.next_achieved_goal.size() != spec_.goal_dim() ||
+        r.rollout_goal.size() != spec_.goal_dim()) {
+      return InvalidArgumentError(fmt::format("ReplayBuffer::Restore: transition {} has the wrong dims", oldest + i));
+    }
+    // a stored transition's future must be stored too (episode end inside the buffer)
+    if (r.episode_start > oldest + i || r.episode_end < oldest + i || r.episode_end >= inserted) {
+      return InvalidArgumentError(fmt::format("ReplayBuffer::Restore: transition {} has episode bounds [{}, {}]",
+                                              oldest + i, r.episode_start, r.episode_end));
+    }
+  }
+  for (int64_t i = 0; i < size; ++i) {
+    const Raw& r = transitions[i];
+    const int64_t s = slot(oldest + i);
+    observation_.col(s) = r.observation;
+    action_.col(s) = r.action;
+    next_observation_.col(s) = r.next_observation;
+    next_achieved_goal_.col(s) = r.next_achieved_goal;
+    rollout_goal_.col(s) = r.rollout_goal;
+    terminated_[s] = r.terminated ? 1 : 0;
+    episode_start_[s] = r.episode_start;
+    episode_end_[s] = r.episode_end;
+  }
+  inserted_ = inserted;
+  size_ = size;
+  episodes_ = episodes;
+  return OkStatus();
+}
+
 }  // namespace tdm::learner

@@ -47,6 +47,18 @@ class ReplayBuffer {
   auto rollout_goal(int64_t g) const { return rollout_goal_.col(slot(g)); }
   bool terminated(int64_t g) const { return terminated_[slot(g)] != 0; }
 
+  // Raw storage access for snapshots (learner/node/replay_snapshot.h): one stored
+  // transition with its episode bounds, by global index.
+  struct Raw {
+    Eigen::VectorXf observation, action, next_observation, next_achieved_goal, rollout_goal;
+    bool terminated = false;
+    int64_t episode_start = 0, episode_end = 0;
+  };
+  Raw GetRaw(int64_t global) const;
+  // Replaces the contents: `transitions` are global indices [inserted - size, inserted)
+  // in order. InvalidArgument (buffer unchanged) if sizes, dims or episode bounds do not fit.
+  Status Restore(int64_t inserted, int64_t episodes, const std::vector<Raw>& transitions);
+
  private:
   common::EnvSpec spec_;
   int64_t capacity_;

@@ -7,6 +7,7 @@ target_sources(tdm_learner_node PRIVATE
   progress.cc
   learner_node.cc
   embedded.cc
+  replay_snapshot.cc
 )
 target_include_directories(tdm_learner_node PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(tdm_learner_node

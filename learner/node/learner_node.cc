@@ -10,6 +10,7 @@
 #include "actor/rollout.h"
 #include "common/log.h"
 #include "learner/node/checkpoint_io.h"
+#include "learner/node/replay_snapshot.h"
 #include "lcmtypes/channels.h"
 #include "lcmtypes/weights.h"
 
@@ -71,8 +72,17 @@ Result<std::unique_ptr<LearnerNode>> LearnerNode::Create(const common::Experimen
     node->counters_.steps_received = extras.env_steps;
     if (!extras.learner_rng_state.empty()) TDM_RETURN_IF_ERROR(node->sample_rng_.RestoreState(extras.learner_rng_state));
     if (!extras.eval_rng_state.empty()) TDM_RETURN_IF_ERROR(node->eval_rng_.RestoreState(extras.eval_rng_state));
-    log->info("resumed from {}: {} env steps, {} updates (replay starts empty)", path, extras.env_steps,
-              node->resumed_updates_offset_);
+    const std::string snapshot = options.run_dir + "/replay.snapshot";
+    if (std::filesystem::exists(snapshot)) {
+      TDM_RETURN_IF_ERROR(ReadReplaySnapshot(snapshot, &node->replay_));
+      if (node->replay_.size() >= config.optim.batch_size) {
+        // the restored data has had its updates: only new data adds to the target
+        node->trainable_at_steps_ = node->replay_.total_inserted();
+        node->trainable_at_run_steps_ = node->counters_.steps_received;
+      }
+    }
+    log->info("resumed from {}: {} env steps, {} updates, {} transitions of replay restored", path, extras.env_steps,
+              node->resumed_updates_offset_, node->replay_.size());
   }
   node->next_eval_steps_ = node->counters_.steps_received;
   node->next_checkpoint_steps_ = node->counters_.steps_received + config.run.checkpoint_every_env_steps;
@@ -330,7 +340,9 @@ Status LearnerNode::SaveCheckpoint() {
   extras.episodes = counters_.episodes_stored;
   extras.learner_rng_state = sample_rng_.SaveState();
   extras.eval_rng_state = eval_rng_.SaveState();
-  return WriteCheckpoint(options_.run_dir + "/checkpoint.pb", *learner_, extras);
+  TDM_RETURN_IF_ERROR(WriteCheckpoint(options_.run_dir + "/checkpoint.pb", *learner_, extras));
+  if (options_.replay_snapshot) TDM_RETURN_IF_ERROR(WriteReplaySnapshot(options_.run_dir + "/replay.snapshot", replay_));
+  return OkStatus();
 }
 
 // ---- out ----

@@ -81,6 +81,7 @@ case $case in
     ;;
   kill_learner)
     grep -q "resumed from" learner.log || fail "the learner did not resume"
+    grep -qE "updates, [1-9][0-9]* transitions of replay restored" learner.log || fail "the replay snapshot was not restored"
     # the resumed learner continued the run: its last evaluation is at the full budget
     s=$(env_steps_in_csv); ((s >= 6000)) || fail "resumed run ended at $s env steps"
     ;;
