@@ -24,6 +24,8 @@ done
 export TDM_LOG_LEVEL=${TDM_LOG_LEVEL:-warn}
 
 date -u +"== %Y-%m-%d %H:%M:%S UTC, $(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg)"
+group=$(echo "$url" | sed -E 's|^udpm://([0-9.]+):.*|\1|')
+echo "== route to $group: $(ip route get "$group" 2>/dev/null | head -1 || echo '(ip not available)')"
 
 echo "== 1. transport: mirror receiver (LearnerNode's gap/resend protocol), batch 50"
 t_mirror=$("$bin/tdm_transport_bench" --url "$url" --rates "$rates" --seconds "$seconds" --batch 50)

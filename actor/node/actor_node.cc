@@ -104,6 +104,14 @@ void ActorNode::OnControl(const uint8_t* data, size_t size) {
     if (control->actor_id[i] != options_.actor_id || control->actor_incarnation[i] != incarnation_) continue;
     const int64_t next = control->actor_next_seq[i];
     my_acked_steps_ = 0;
+    // the learner lacks my newest batches and no later one will show it the gap (a lost
+    // tail): send them again, at most every resend_tail_after_s
+    const double now = NowSeconds();
+    if (next < next_seq_ && now - last_publish_s_ > options_.resend_tail_after_s &&
+        now - last_tail_resend_s_ > options_.resend_tail_after_s) {
+      last_tail_resend_s_ = now;
+      Resend(next, next_seq_ - 1);
+    }
     if (next <= 0) break;
     if (!ring_.empty() && next - 1 >= ring_.back().seq) {
       my_acked_steps_ = ring_.back().steps_through;
@@ -131,7 +139,8 @@ void ActorNode::Resend(int64_t first, int64_t last) {
       if (batch.ok()) {
         batch->resend = true;
         wire::StampHeader(identity_, &*batch);
-        (void)bus_->Publish(Channel(wire::kTransitionsChannel), wire::Encode(*batch));
+        const Status sent = bus_->Publish(Channel(wire::kTransitionsChannel), wire::Encode(*batch));
+        if (!sent.ok()) drops_.Count(Channel(wire::kTransitionsChannel), "publish_failed", sent.message());
         ++counters_.batches_resent;
         found = true;
       }
@@ -182,8 +191,11 @@ Status ActorNode::PublishEpisode(const common::Episode& episode) {
       batch.truncation_reason[n - 1] = episode.terminated ? "" : episode.truncation_reason;
     }
     std::vector<uint8_t> bytes = wire::Encode(batch);
-    TDM_RETURN_IF_ERROR(bus_->Publish(Channel(wire::kTransitionsChannel), bytes));
+    // a failed send is a gap like a lost packet: the batch stays in the ring for a resend
+    const Status sent = bus_->Publish(Channel(wire::kTransitionsChannel), bytes);
+    if (!sent.ok()) drops_.Count(Channel(wire::kTransitionsChannel), "publish_failed", sent.message());
     steps_published_ += n;
+    last_publish_s_ = NowSeconds();
     ring_.push_back(Sent{batch.seq, steps_published_, std::move(bytes)});
     while (static_cast<int>(ring_.size()) > options_.resend_ring_batches) ring_.pop_front();
     ++counters_.batches_sent;
@@ -238,7 +250,8 @@ void ActorNode::PublishStats() {
     stats.drop_count.push_back(e.count);
   }
   stats.num_drops = static_cast<int32_t>(stats.drop_count.size());
-  (void)bus_->Publish(Channel(wire::kStatsChannel), wire::Encode(stats));
+  const Status sent = bus_->Publish(Channel(wire::kStatsChannel), wire::Encode(stats));
+  if (!sent.ok()) drops_.Count(Channel(wire::kStatsChannel), "publish_failed", sent.message());
   last_stats_s_ = now;
   last_stats_steps_ = counters_.env_steps;
 }

@@ -36,6 +36,7 @@ struct ActorNodeOptions {
   int resend_ring_batches = 256;    // batches kept for resends
   int steps_per_tick = 25;          // env steps per Tick at most (keeps the bus pumped)
   double stats_period_s = 1.0;
+  double resend_tail_after_s = 0.5;  // re-send unacknowledged newest batches after this quiet time
   uint64_t seed = 0;                // rollout seed (actor-specific)
 };
 
@@ -111,7 +112,7 @@ class ActorNode {
   bool stopped_ = false;
   bool waiting_ = false;
   bool in_episode_ = false;
-  double start_s_ = 0, last_stats_s_ = 0;
+  double start_s_ = 0, last_stats_s_ = 0, last_publish_s_ = 0, last_tail_resend_s_ = 0;
   int64_t last_stats_steps_ = 0;
 };
 

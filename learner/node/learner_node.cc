@@ -126,7 +126,12 @@ void LearnerNode::OnTransitions(const uint8_t* data, size_t size) {
     // the actor restarted: what it had not finished is gone with the old process
     DiscardPartial(stream, "actor_restart", fmt::format("actor {} restarted (incarnation {} -> {})", batch->actor_id,
                                                         stream.incarnation, batch->incarnation));
-    counters_.batches_lost += static_cast<int64_t>(stream.pending.size());
+    if (!stream.pending.empty()) {
+      counters_.batches_lost += static_cast<int64_t>(stream.pending.size());
+      drops_.Count(channel, "actor_restart_pending",
+                   fmt::format("actor {}: {} batches waiting behind a gap died with incarnation {}", batch->actor_id,
+                               stream.pending.size(), stream.incarnation));
+    }
     const int64_t steps = stream.steps_received;
     stream = Stream{};
     stream.incarnation = batch->incarnation;
@@ -347,6 +352,11 @@ Status LearnerNode::SaveCheckpoint() {
 
 // ---- out ----
 
+void LearnerNode::Publish(const char* channel, const std::vector<uint8_t>& bytes) {
+  const Status sent = bus_->Publish(Channel(channel), bytes);
+  if (!sent.ok()) drops_.Count(Channel(channel), "publish_failed", sent.message());
+}
+
 void LearnerNode::PublishWeights(bool new_version) {
   if (new_version) {
     published_version_ = learner_->counters().updates;
@@ -357,7 +367,7 @@ void LearnerNode::PublishWeights(bool new_version) {
     }
     ++counters_.weights_published;
   }
-  for (const auto& bytes : weights_cache_) (void)bus_->Publish(Channel(wire::kWeightsChannel), bytes);
+  for (const auto& bytes : weights_cache_) Publish(wire::kWeightsChannel, bytes);
   last_announce_s_ = NowSeconds();
 }
 
@@ -387,7 +397,7 @@ void LearnerNode::PublishControl() {
   }
   control.num_actors = static_cast<int32_t>(control.actor_id.size());
   control.num_resend = static_cast<int32_t>(control.resend_actor.size());
-  (void)bus_->Publish(Channel(wire::kControlChannel), wire::Encode(control));
+  Publish(wire::kControlChannel, wire::Encode(control));
   last_control_s_ = now;
 }
 
@@ -414,7 +424,7 @@ void LearnerNode::PublishStats(double now) {
     stats.drop_count.push_back(e.count);
   }
   stats.num_drops = static_cast<int32_t>(stats.drop_count.size());
-  (void)bus_->Publish(Channel(wire::kStatsChannel), wire::Encode(stats));
+  Publish(wire::kStatsChannel, wire::Encode(stats));
   common::Logger("learner")->info(
       "env steps {}/{} | updates {} ({:.0f}/s) | replay {} | actors {} | weights v{} | drops {}",
       stats.env_steps, config_.run.env_steps, stats.updates, stats.updates_per_s, stats.replay_size, streams_.size(),

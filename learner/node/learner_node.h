@@ -111,6 +111,7 @@ class LearnerNode {
   void CheckGaps(double now);
   Status RunUpdates();
   Status MaybeEvaluate();
+  void Publish(const char* channel, const std::vector<uint8_t>& bytes);  // counts failures
   void PublishWeights(bool new_version);
   void PublishControl();
   void PublishStats(double now);

@@ -213,6 +213,22 @@ TEST_F(EmbeddedRun, LostBatchesAreResentAndRecovered) {
   EXPECT_EQ(learner->replay().total_inserted(), actor->counters().env_steps);
 }
 
+TEST_F(EmbeddedRun, LostLastBatchIsResentWithoutALaterOneToRevealTheGap) {
+  config_.run.env_steps = 200;
+  auto learner = MakeLearner();
+  auto actor = MakeActor(0);
+  // lose the very last batch of the run the first time it is sent
+  bus_->drop = [&](std::string_view channel, const std::vector<uint8_t>&) {
+    return channel == wire::kTransitionsChannel && actor->counters().env_steps >= 200 &&
+           actor->counters().batches_resent == 0;
+  };
+  ASSERT_TRUE(RunEmbedded(bus_.get(), learner.get(), {actor.get()}, Within(30)).ok());
+  EXPECT_TRUE(learner->done());
+  EXPECT_GE(bus_->dropped, 1);  // the tail of the run (one episode, or two with the overshoot)
+  EXPECT_GE(actor->counters().batches_resent, 1);
+  EXPECT_EQ(learner->replay().total_inserted(), actor->counters().env_steps);
+}
+
 TEST_F(EmbeddedRun, RestartedActorIsRecognisedAndItsPartialEpisodeDiscarded) {
   config_.run.env_steps = 800;
   auto learner = MakeLearner();
