@@ -10,6 +10,7 @@ target_sources(tdm_common PRIVATE
   worker_thread.cc
   bus.cc
   drop_counters.cc
+  stop_signal.cc
 )
 target_include_directories(tdm_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(tdm_common

@@ -2,8 +2,6 @@
 //   tdm-actor --config FILE --actor-id 2 [--lcm-url URL] [--run-id ID] [--set ...]
 // Exit codes: 0 the learner ended the run (or SIGINT/SIGTERM), 1 runtime failure, 2 bad config.
 
-#include <atomic>
-#include <csignal>
 #include <cstdlib>
 
 #include <spdlog/spdlog.h>
@@ -13,31 +11,22 @@
 #include "actor/node/actor_node.h"
 #include "common/log.h"
 #include "common/proto/cli.h"
+#include "common/stop_signal.h"
 #include "common/proto/config_io.h"
 #include "lcmtypes/lcm_bus.h"
-
-namespace {
-std::atomic<bool> g_stop{false};
-void OnSignal(int) { g_stop.store(true); }
-const char* DefaultUrl() {
-  const char* url = std::getenv("LCM_DEFAULT_URL");
-  return url ? url : "udpm://239.255.76.67:7667?ttl=0";
-}
-}  // namespace
 
 int main(int argc, char** argv) {
   auto parsed = tdm::common::ParseCommandLine(
       argc, argv, "tdm-actor", "One actor: steps a MuJoCo task and streams transitions to tdm-learner over LCM.",
       {{"--actor-id", "this actor's id, unique in the run", "0"},
-       {"--lcm-url", "LCM provider URL", DefaultUrl()},
+       {"--lcm-url", "LCM provider URL (default: $LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0)", ""},
        {"--run-id", "run id on the wire (default: run.name)", ""},
        {"--channel-prefix", "prefix for every channel name", ""},
        {"--seed", "rollout seed (default: derived from seed and actor id)", ""}},
       tdm::actor::TaskNames());
   if (std::holds_alternative<int>(parsed)) return std::get<int>(parsed);
   auto& cli = std::get<tdm::common::CliResult>(parsed);
-  std::signal(SIGINT, OnSignal);
-  std::signal(SIGTERM, OnSignal);
+  tdm::common::InstallStopSignalHandlers();
   tdm::actor::InstallMujocoLogHandlers();
 
   tdm::actor::ActorNodeOptions options;
@@ -64,7 +53,7 @@ int main(int argc, char** argv) {
     log->error("{}", node.status().ToString());
     return tdm::common::kConfigErrorExitCode;
   }
-  while (!g_stop.load() && !(*node)->stopped()) {
+  while (!tdm::common::StopRequested() && !(*node)->stopped()) {
     auto handled = (*bus)->HandleFor(std::chrono::milliseconds((*node)->waiting() ? 5 : 0));
     if (!handled.ok()) log->error("{}", handled.status().ToString());
     const tdm::Status status = (*node)->Tick();

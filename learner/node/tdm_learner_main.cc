@@ -3,8 +3,6 @@
 // Writes runs/<run.name>/ (progress.csv, config.pbtxt, checkpoint.pb).
 // Exit codes: 0 budget reached (or SIGINT/SIGTERM after a checkpoint), 1 runtime failure, 2 bad config.
 
-#include <atomic>
-#include <csignal>
 #include <cstdlib>
 #include <filesystem>
 #include <thread>
@@ -15,31 +13,22 @@
 #include "actor/mujoco/tasks.h"
 #include "common/log.h"
 #include "common/proto/cli.h"
+#include "common/stop_signal.h"
 #include "common/proto/config_io.h"
 #include "learner/node/learner_node.h"
 #include "lcmtypes/lcm_bus.h"
 
-namespace {
-std::atomic<bool> g_stop{false};
-void OnSignal(int) { g_stop.store(true); }
-const char* DefaultUrl() {
-  const char* url = std::getenv("LCM_DEFAULT_URL");
-  return url ? url : "udpm://239.255.76.67:7667?ttl=0";
-}
-}  // namespace
-
 int main(int argc, char** argv) {
   auto parsed = tdm::common::ParseCommandLine(
       argc, argv, "tdm-learner", "The learner: replay, relabelled TDM updates, weights out to actors over LCM.",
-      {{"--lcm-url", "LCM provider URL", DefaultUrl()},
+      {{"--lcm-url", "LCM provider URL (default: $LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0)", ""},
        {"--run-id", "run id on the wire (default: run.name)", ""},
        {"--channel-prefix", "prefix for every channel name", ""},
        {"--resume", "continue from runs/<name>/checkpoint.pb", "", true}},
       tdm::actor::TaskNames());
   if (std::holds_alternative<int>(parsed)) return std::get<int>(parsed);
   auto& cli = std::get<tdm::common::CliResult>(parsed);
-  std::signal(SIGINT, OnSignal);
-  std::signal(SIGTERM, OnSignal);
+  tdm::common::InstallStopSignalHandlers();
   tdm::actor::InstallMujocoLogHandlers();
   auto log = tdm::common::Logger("learner");
 
@@ -69,7 +58,7 @@ int main(int argc, char** argv) {
     return node.status().code() == tdm::StatusCode::kInvalidArgument ? tdm::common::kConfigErrorExitCode : 1;
   }
   int after_done = 0;
-  while (!g_stop.load() && after_done < 20) {
+  while (!tdm::common::StopRequested() && after_done < 20) {
     auto handled = (*bus)->HandleFor(std::chrono::milliseconds((*node)->busy() ? 0 : 1));
     if (!handled.ok()) log->error("{}", handled.status().ToString());
     const tdm::Status status = (*node)->Tick();
@@ -82,7 +71,7 @@ int main(int argc, char** argv) {
       std::this_thread::sleep_for(std::chrono::milliseconds(50));
     }
   }
-  if (g_stop.load() && !(*node)->done()) {
+  if (tdm::common::StopRequested() && !(*node)->done()) {
     const tdm::Status saved = (*node)->WriteCheckpointNow();
     if (saved.ok()) log->info("interrupted: checkpoint written to {}/checkpoint.pb", options.run_dir);
     else log->error("interrupted: checkpoint failed: {}", saved.ToString());

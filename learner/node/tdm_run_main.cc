@@ -5,8 +5,6 @@
 //   tdm-run --config FILE [--actors N] [--set ...]
 // Exit codes: 0 done, 1 runtime failure, 2 bad config.
 
-#include <atomic>
-#include <csignal>
 #include <filesystem>
 #include <thread>
 
@@ -17,15 +15,11 @@
 #include "actor/node/actor_node.h"
 #include "common/log.h"
 #include "common/proto/cli.h"
+#include "common/stop_signal.h"
 #include "common/proto/config_io.h"
 #include "learner/node/embedded.h"
 #include "learner/node/learner_node.h"
 #include "lcmtypes/lcm_bus.h"
-
-namespace {
-std::atomic<bool> g_stop{false};
-void OnSignal(int) { g_stop.store(true); }
-}  // namespace
 
 int main(int argc, char** argv) {
   auto parsed = tdm::common::ParseCommandLine(
@@ -36,8 +30,7 @@ int main(int argc, char** argv) {
       tdm::actor::TaskNames());
   if (std::holds_alternative<int>(parsed)) return std::get<int>(parsed);
   auto& cli = std::get<tdm::common::CliResult>(parsed);
-  std::signal(SIGINT, OnSignal);
-  std::signal(SIGTERM, OnSignal);
+  tdm::common::InstallStopSignalHandlers();
   tdm::actor::InstallMujocoLogHandlers();
   auto log = tdm::common::Logger("tdm-run");
   const int num_actors = std::atoi(cli.flags["--actors"].c_str());
@@ -95,12 +88,12 @@ int main(int argc, char** argv) {
   std::vector<tdm::actor::ActorNode*> actor_ptrs;
   for (auto& actor : actors) actor_ptrs.push_back(actor.get());
   const tdm::Status status =
-      tdm::learner::RunEmbedded(bus->get(), learner->get(), actor_ptrs, [] { return g_stop.load(); });
+      tdm::learner::RunEmbedded(bus->get(), learner->get(), actor_ptrs, [] { return tdm::common::StopRequested(); });
   if (!status.ok()) {
     log->error("run failed: {}", status.ToString());
     return 1;
   }
-  if (g_stop.load() && !(*learner)->done()) (void)(*learner)->WriteCheckpointNow();
+  if (tdm::common::StopRequested() && !(*learner)->done()) (void)(*learner)->WriteCheckpointNow();
   const auto& rows = (*learner)->rows();
   if (!rows.empty()) {
     log->info("final distance {:.4f} +- {:.4f} at {} env steps; results in {}", rows.back().final_distance_mean,
