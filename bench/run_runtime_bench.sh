@@ -75,9 +75,8 @@ for r in assembler actor memq; do
     "$(field p50_ms "$line")" "$(field p99_ms "$line")" "$(field max_ms "$line")" "$(field applied "$line")" \
     "$(field published "$line")"
 done
-raw=$(echo "$a" | awk '/^env_raw/ {print $2}' | sed 's/median=//')
-roll=$(echo "$a" | awk '/^rollout/ {print $2}' | sed 's/median=//')
-mjs=$(echo "$a" | awk '/^mj_step/ {print $2}' | sed 's/median=//')
-ratio=$(echo "$a" | awk '/^ratio/ {print $3}' | sed 's/median=//')
-printf "actor: rollout %s env steps/s vs raw env %s (ratio %s; mj_step %s/s)  [target: ratio >= 0.70]\n" \
-  "$roll" "$raw" "$ratio" "$mjs"
+med() { echo "$a" | awk -v k="$1" '$1 == k {for (i = 2; i <= NF; i++) if ($i ~ /^median=/) {sub("median=", "", $i); print $i; exit}}'; }
+ratio_raw=$(echo "$a" | awk '/^ratio rollout\/env_raw / {sub("median=", "", $3); print $3}')
+ratio_replay=$(echo "$a" | awk '/^ratio rollout\/env_replay / {sub("median=", "", $3); print $3}')
+printf "actor: rollout %s env steps/s; raw env (fixed action) %s -> ratio %s; raw env replaying the rollout's actions %s -> ratio %s; mj_step %s/s  [target: ratio >= 0.70]\n" \
+  "$(med rollout)" "$(med env_raw)" "$ratio_raw" "$(med env_replay)" "$ratio_replay" "$(med mj_step)"

@@ -13,7 +13,8 @@
 // episodes of 100 steps, consecutive seq) paced to rate / publishers transitions/s, keeps
 // its last --ring batches (ActorNode's resend_ring_batches default, 256) and answers resend
 // requests on TDM_CONTROL as ActorNode::Resend does (decode the stored bytes, set resend,
-// restamp, publish).
+// restamp, publish), including ActorNode's lost-tail rule (when a control message shows the
+// learner lacks its newest batches and it has published nothing for 0.5 s, it re-sends them).
 // The receiver (this process) decodes every batch with the codec and runs LearnerNode's
 // gap protocol: batches are consumed in seq order per (actor, incarnation); one arriving
 // ahead of a gap waits in a pending map; every 50 ms (control_period_s) it publishes an
@@ -25,11 +26,11 @@
 // Two deliberate differences from LearnerNode, both so the bench sees every loss:
 // streams start at seq 0 (LearnerNode starts at the first seq it sees, so a lost seq 0
 // would go unnoticed), and each publisher's last seq reaches the receiver through the
-// pipe, so a gap at the very end is asked for like any other (a real learner finds it
-// with the actor's next batch).
+// pipe, so a gap at the very end is asked for like any other (besides the publishers'
+// own lost-tail re-send, which the real LearnerNode relies on).
 // --receiver learner replaces the mirror with the real LearnerNode (reacher config, one
 // update thread, I = 25, so it is always behind and runs 20 ms of updates per Tick, with
-// the tdm-learner loop HandleFor(1 ms) + Tick); its counters are reported instead
+// the tdm-learner loop HandleFor + Tick); its counters are reported instead
 // (batches_recovered, resend_requests; unrecovered = published - accepted).
 // --inject-loss p makes each publisher skip the first send of a fraction p of its batches
 // (they stay in the ring), to exercise recovery at a known loss rate.
@@ -48,6 +49,7 @@
 #include <deque>
 #include <map>
 #include <memory>
+#include <random>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -56,6 +58,7 @@
 #include "actor/mujoco/tasks.h"
 #include "child_process.h"
 #include "common/drop_counters.h"
+#include "common/log.h"
 #include "common/proto/config_io.h"
 #include "learner/node/learner_node.h"
 #include "lcmtypes/channels.h"
@@ -74,6 +77,7 @@ constexpr int kHorizon = 100;                                // reacher7dof epis
 constexpr double kControlPeriodS = 0.05;                     // LearnerNodeOptions defaults
 constexpr double kResendAfterS = 0.2;
 constexpr double kGiveUpGapS = 5.0;
+constexpr double kResendTailAfterS = 0.5;                    // ActorNodeOptions::resend_tail_after_s
 
 double NowS() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
 
@@ -205,7 +209,9 @@ int RunPublisher(const Flags& f) {
     std::vector<uint8_t> bytes;
   };
   std::deque<Sent> ring;
-  int64_t resent = 0, resend_misses = 0, resend_requests = 0, controls = 0;
+  int64_t resent = 0, resend_misses = 0, resend_requests = 0, controls = 0, tail_resends = 0;
+  int64_t next_seq = 0;  // batches published so far
+  double last_publish_s = 0, last_tail_resend_s = 0;
 
   // resend requests, answered as ActorNode::Resend does
   auto on_control = [&](std::string_view, const uint8_t* data, size_t size) {
@@ -216,10 +222,8 @@ int RunPublisher(const Flags& f) {
       return;
     }
     ++controls;
-    for (int i = 0; i < control->num_resend; ++i) {
-      if (control->resend_actor[i] != f.id || control->resend_incarnation[i] != incarnation) continue;
-      ++resend_requests;
-      for (int64_t seq = control->resend_first_seq[i]; seq <= control->resend_last_seq[i]; ++seq) {
+    auto resend = [&](int64_t first, int64_t last) {
+      for (int64_t seq = first; seq <= last; ++seq) {
         bool found = false;
         for (const Sent& sent : ring) {
           if (sent.seq != seq) continue;
@@ -235,6 +239,23 @@ int RunPublisher(const Flags& f) {
         }
         if (!found) ++resend_misses;
       }
+    };
+    // ActorNode's lost-tail rule: the learner lacks my newest batches and nothing later
+    // will show it the gap, so re-send them after resend_tail_after_s of quiet
+    for (int i = 0; i < control->num_actors; ++i) {
+      if (control->actor_id[i] != f.id || control->actor_incarnation[i] != incarnation) continue;
+      const double now = NowS();
+      if (control->actor_next_seq[i] < next_seq && now - last_publish_s > kResendTailAfterS &&
+          now - last_tail_resend_s > kResendTailAfterS) {
+        last_tail_resend_s = now;
+        ++tail_resends;
+        resend(control->actor_next_seq[i], next_seq - 1);
+      }
+    }
+    for (int i = 0; i < control->num_resend; ++i) {
+      if (control->resend_actor[i] != f.id || control->resend_incarnation[i] != incarnation) continue;
+      ++resend_requests;
+      resend(control->resend_first_seq[i], control->resend_last_seq[i]);
     }
   };
   if (auto s = (*bus)->Subscribe(wire::kControlChannel, on_control); !s.ok()) {
@@ -248,7 +269,8 @@ int RunPublisher(const Flags& f) {
   const int64_t total = std::max<int64_t>(1, static_cast<int64_t>(f.rate * f.seconds / f.batch + 0.5));
   const double interval = f.batch / f.rate;
   uint32_t lcg = 12345u + 7919u * static_cast<uint32_t>(f.id);
-  uint32_t loss_lcg = 777u + 31u * static_cast<uint32_t>(f.id);
+  std::mt19937_64 loss_rng(777u + 31u * static_cast<uint64_t>(f.id));  // independent per publisher
+  std::bernoulli_distribution skip(f.inject_loss);
   int64_t published_failures = 0, injected = 0;
   double max_behind_s = 0;
   const double start = NowS();
@@ -258,8 +280,7 @@ int RunPublisher(const Flags& f) {
     if (now >= due) {
       max_behind_s = std::max(max_behind_s, now - due);
       std::vector<uint8_t> bytes = wire::Encode(MakeBatch(identity, f.id, incarnation, k, f.batch, &lcg));
-      loss_lcg = loss_lcg * 1664525u + 1013904223u;
-      if (f.inject_loss > 0 && (loss_lcg >> 8) * (1.0 / 16777216.0) < f.inject_loss) {
+      if (f.inject_loss > 0 && skip(loss_rng)) {
         ++injected;  // "lost on the wire": only the ring has it
       } else if (!(*bus)->Publish(wire::kTransitionsChannel, bytes).ok()) {
         ++published_failures;
@@ -267,6 +288,8 @@ int RunPublisher(const Flags& f) {
       ring.push_back(Sent{k, std::move(bytes)});
       while (static_cast<int>(ring.size()) > f.ring) ring.pop_front();
       ++k;
+      next_seq = k;
+      last_publish_s = NowS();
       continue;
     }
     const double wait_ms = (due - now) * 1e3;
@@ -288,9 +311,11 @@ int RunPublisher(const Flags& f) {
 
   // keep answering resends until the parent closes our stdin
   while (!tdm::bench::StdinClosed()) (void)(*bus)->HandleFor(std::chrono::milliseconds(5));
-  std::snprintf(line, sizeof(line), "final id=%d resent=%lld resend_misses=%lld resend_requests=%lld controls=%lld",
-                f.id, static_cast<long long>(resent), static_cast<long long>(resend_misses),
-                static_cast<long long>(resend_requests), static_cast<long long>(controls));
+  std::snprintf(line, sizeof(line),
+                "final id=%d resent=%lld resend_misses=%lld resend_requests=%lld tail_resends=%lld controls=%lld", f.id,
+                static_cast<long long>(resent), static_cast<long long>(resend_misses),
+                static_cast<long long>(resend_requests), static_cast<long long>(tail_resends),
+                static_cast<long long>(controls));
   tdm::bench::TellParent(line);
   return 0;
 }
@@ -316,9 +341,10 @@ struct Point {
   // unrecovered: batches not accepted in order by the end of the drain (1 s past give-up)
   // never_arrived (mirror): batches of which neither the original nor a resend arrived
   // dropped (learner): accepted transitions LearnerNode then discarded (episodes cut by a gap)
-  int64_t never_arrived = -1, dropped_transitions = -1;
+  int64_t never_arrived = -1, dropped_transitions = -1, tail_resends = 0;
   int64_t batches = 0, first_lost = 0, recovered = 0, unrecovered = 0, resend_requests = 0, resent = 0,
-          resend_misses = 0, decode_drops = 0, duplicates = 0, injected = 0, max_pending = 0, learner_updates = 0;
+          resend_misses = 0, decode_drops = 0, duplicates = 0, injected = 0, max_pending = 0, learner_updates = 0,
+          learner_batches_lost = 0;
   double max_behind_ms = 0, drain_s = 0, max_gap_ms = 0;
   std::string learner_drops;
 };
@@ -542,12 +568,12 @@ Point RunPoint(const Flags& f, double offered, int index) {
   for (auto& c : children) c->WriteLine("go");
   const double start = NowS();
 
-  // the learner's loop (tdm-learner main): HandleFor(1 ms), then the tick (the real
-  // LearnerNode::Tick, or busy work + gaps + control for the mirror)
+  // the learner's loop (tdm-learner main): HandleFor(0 while updates are due, else 1 ms),
+  // then the tick (the real LearnerNode::Tick, or busy work + gaps + control for the mirror)
   double last_control = -1e9, all_done_at = -1, max_elapsed = 0;
   int done = 0;
   for (;;) {
-    (void)(*bus)->HandleFor(std::chrono::milliseconds(1));
+    (void)(*bus)->HandleFor(std::chrono::milliseconds(real && learner->busy() ? 0 : 1));
     const double now = NowS();
     if (real) {
       if (!learner->Tick().ok()) {
@@ -586,6 +612,7 @@ Point RunPoint(const Flags& f, double offered, int index) {
     if (auto line = c->WaitLine(10.0)) {
       p.resent += static_cast<int64_t>(Field(*line, "resent"));
       p.resend_misses += static_cast<int64_t>(Field(*line, "resend_misses"));
+      p.tail_resends += static_cast<int64_t>(Field(*line, "tail_resends"));
     }
     c->Wait();
   }
@@ -603,6 +630,7 @@ Point RunPoint(const Flags& f, double offered, int index) {
     p.dropped_transitions = c.transitions_dropped;
     p.decode_drops = learner->drops().Total();
     p.learner_updates = learner->learner().counters().updates;
+    p.learner_batches_lost = c.batches_lost;
     p.learner_drops = learner->drops().Summary();
   } else {
     for (const Stream& s : receiver.streams()) {
@@ -645,15 +673,17 @@ int RunReceiver(const Flags& f) {
                 static_cast<long long>(p.recovered), static_cast<long long>(p.unrecovered));
     if (p.never_arrived >= 0) std::printf(" never_arrived=%lld", static_cast<long long>(p.never_arrived));
     if (p.dropped_transitions >= 0) std::printf(" dropped_transitions=%lld", static_cast<long long>(p.dropped_transitions));
-    std::printf(" | resend_requests=%lld resent=%lld resend_misses=%lld duplicates=%lld decode_drops=%lld injected=%lld "
+    std::printf(" | resend_requests=%lld tail_resends=%lld resent=%lld resend_misses=%lld duplicates=%lld "
+                "decode_drops=%lld injected=%lld "
                 "| max_gap_open_ms=%.0f max_pending=%lld publisher_max_behind_ms=%.1f drain_after_publish_s=%.2f\n",
-                static_cast<long long>(p.resend_requests), static_cast<long long>(p.resent),
+                static_cast<long long>(p.resend_requests), static_cast<long long>(p.tail_resends),
+                static_cast<long long>(p.resent),
                 static_cast<long long>(p.resend_misses), static_cast<long long>(p.duplicates),
                 static_cast<long long>(p.decode_drops), static_cast<long long>(p.injected), p.max_gap_ms,
                 static_cast<long long>(p.max_pending), p.max_behind_ms, p.drain_s);
     if (f.receiver == "learner") {
-      std::printf("  learner: updates=%lld drops={%s}\n", static_cast<long long>(p.learner_updates),
-                  p.learner_drops.c_str());
+      std::printf("  learner: updates=%lld batches_lost=%lld drops={%s}\n", static_cast<long long>(p.learner_updates),
+                  static_cast<long long>(p.learner_batches_lost), p.learner_drops.c_str());
     }
     std::fflush(stdout);
   }
@@ -665,6 +695,7 @@ int RunReceiver(const Flags& f) {
 int main(int argc, char** argv) {
   Flags flags;
   if (!ParseFlags(argc, argv, &flags)) return 2;
+  tdm::common::InitLogging();  // TDM_LOG_LEVEL (the learner and actor nodes log at info)
   if (flags.role == "publisher") return RunPublisher(flags);
   return RunReceiver(flags);
 }

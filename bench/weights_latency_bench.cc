@@ -44,6 +44,7 @@
 #include "actor/policy.h"
 #include "child_process.h"
 #include "common/drop_counters.h"
+#include "common/log.h"
 #include "common/mlp.h"
 #include "common/proto/config_io.h"
 #include "common/rng.h"
@@ -427,6 +428,7 @@ int RunMain(const Flags& f) {
 int main(int argc, char** argv) {
   Flags flags;
   if (!ParseFlags(argc, argv, &flags)) return 2;
+  tdm::common::InitLogging();  // TDM_LOG_LEVEL (the learner and actor nodes log at info)
   tdm::actor::InstallMujocoLogHandlers();
   if (flags.role == "publisher") return RunPublisher(flags);
   return RunMain(flags);

@@ -105,12 +105,13 @@ void ActorNode::OnControl(const uint8_t* data, size_t size) {
     const int64_t next = control->actor_next_seq[i];
     my_acked_steps_ = 0;
     // the learner lacks my newest batches and no later one will show it the gap (a lost
-    // tail): send them again, at most every resend_tail_after_s
+    // tail): send the newest again, at most every resend_tail_after_s; once it arrives
+    // the learner sees any gap before it and asks for exactly that
     const double now = NowSeconds();
     if (next < next_seq_ && now - last_publish_s_ > options_.resend_tail_after_s &&
         now - last_tail_resend_s_ > options_.resend_tail_after_s) {
       last_tail_resend_s_ = now;
-      Resend(next, next_seq_ - 1);
+      Resend(next_seq_ - 1, next_seq_ - 1);
     }
     if (next <= 0) break;
     if (!ring_.empty() && next - 1 >= ring_.back().seq) {

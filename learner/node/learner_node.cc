@@ -17,6 +17,8 @@
 namespace tdm::learner {
 namespace {
 
+constexpr int kMaxResendRangesPerActor = 32;  // per control message
+
 double NowSeconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
@@ -113,10 +115,11 @@ void LearnerNode::OnTransitions(const uint8_t* data, size_t size) {
   auto [it, fresh] = streams_.try_emplace(batch->actor_id);
   Stream& stream = it->second;
   if (fresh) {
-    // the first batch this learner process sees from the actor: start there (after a
-    // learner restart the actor is far past seq 0, and that is not a loss)
+    // the first batch this learner process sees from the actor. An actor that started
+    // after this learner must be heard from seq 0 (a lost first batch is a gap); one
+    // that was already running (a learner restart) is joined where it is, not a loss
     stream.incarnation = batch->incarnation;
-    stream.next_seq = batch->seq;
+    stream.next_seq = batch->incarnation > incarnation_ ? 0 : batch->seq;
   } else if (batch->incarnation < stream.incarnation) {
     drops_.Count(channel, "stale_incarnation",
                  fmt::format("actor {} incarnation {} < current {}", batch->actor_id, batch->incarnation,
@@ -160,6 +163,8 @@ void LearnerNode::OnTransitions(const uint8_t* data, size_t size) {
   if (stream.pending.empty()) {
     stream.gap_since_s = -1;
     stream.resend_wanted = false;
+  } else {
+    stream.gap_since_s = NowSeconds();  // progress: give the remaining gaps their full time
   }
 }
 
@@ -387,12 +392,21 @@ void LearnerNode::PublishControl() {
     control.actor_steps_received.push_back(stream.steps_received);
     control.actor_next_seq.push_back(stream.next_seq);
     if (stream.resend_wanted && now - stream.last_request_s >= options_.resend_after_s) {
-      control.resend_actor.push_back(actor_id);
-      control.resend_incarnation.push_back(stream.incarnation);
-      control.resend_first_seq.push_back(stream.next_seq);
-      control.resend_last_seq.push_back(stream.pending.begin()->first - 1);
+      // every missing range: before the first pending batch and between pending batches
+      int64_t expected = stream.next_seq;
+      int ranges = 0;
+      for (const auto& [seq, batch] : stream.pending) {
+        if (seq > expected && ranges < kMaxResendRangesPerActor) {
+          control.resend_actor.push_back(actor_id);
+          control.resend_incarnation.push_back(stream.incarnation);
+          control.resend_first_seq.push_back(expected);
+          control.resend_last_seq.push_back(seq - 1);
+          ++ranges;
+          ++counters_.resend_requests;
+        }
+        expected = seq + 1;
+      }
       stream.last_request_s = now;
-      ++counters_.resend_requests;
     }
   }
   control.num_actors = static_cast<int32_t>(control.actor_id.size());
