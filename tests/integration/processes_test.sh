@@ -18,6 +18,7 @@ case $case in
   learn) port=7691 ;;
   kill_actor) port=7692 ;;
   kill_learner) port=7693 ;;
+  bad_messages) port=7694 ;;
   *) echo "unknown case $case"; exit 2 ;;
 esac
 url="udpm://239.255.76.67:$port?ttl=0"
@@ -50,6 +51,11 @@ if [[ $case == kill_actor ]]; then
   wait "$actor_pid_1" 2>/dev/null
   echo "killed actor 1 at $(env_steps_in_csv) env steps; restarting it"
   start_actor 1
+fi
+if [[ $case == bad_messages ]]; then
+  wait_for_steps 1000
+  # 4802 = point2d policy params (7 -> 64 -> 64 -> 2)
+  "$build/tests/integration/tdm-inject" "$url" point2d 4802 || fail "injector failed"
 fi
 if [[ $case == kill_learner ]]; then
   wait_for_steps 2000
@@ -84,6 +90,16 @@ case $case in
     grep -qE "updates, [1-9][0-9]* transitions of replay restored" learner.log || fail "the replay snapshot was not restored"
     # the resumed learner continued the run: its last evaluation is at the full budget
     s=$(env_steps_in_csv); ((s >= 6000)) || fail "resumed run ended at $s env steps"
+    ;;
+  bad_messages)
+    for reason in run_id decode_failed dims non_finite; do
+      grep -q "dropped on TDM_TRANSITIONS ($reason)" learner.log || fail "learner did not count a $reason drop"
+    done
+    grep -q "TDM_TRANSITIONS/decode_failed=1 TDM_TRANSITIONS/dims=1 TDM_TRANSITIONS/non_finite=1 TDM_TRANSITIONS/run_id=1" learner.log ||
+      fail "learner stats do not show exactly one drop of each kind"
+    for i in 0 1 2; do
+      grep -q "dropped on TDM_WEIGHTS (stale_incarnation)" "actor-$i.log" || fail "actor $i did not count the stale weights"
+    done
     ;;
 esac
 echo "PASS ($case): final distance $d; $(grep -c 'rejoined' learner.log) rejoin(s); learner drops: $(grep -o 'drops [^|]*$' learner.log | tail -1)"
