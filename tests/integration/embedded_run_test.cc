@@ -9,6 +9,7 @@
 
 #include "actor/mujoco/tasks.h"
 #include "common/proto/config_io.h"
+#include "bad_batches.h"
 #include "learner/node/embedded.h"
 #include "lcmtypes/channels.h"
 #include "lcmtypes/lcm_bus.h"
@@ -128,41 +129,9 @@ TEST_F(EmbeddedRun, BadMessagesAreDroppedCountedAndTheRunGoesOn) {
   auto inject = [&] {
     if (injected || actor->policy_version() < 1) return;  // once the actor follows trained weights
     injected = true;
-    // a well-formed batch to corrupt in several ways
-    lcmt_transition_batch good;
-    wire::StampHeader(wire::Identity{"test-run", "intruder"}, &good);
-    good.actor_id = 9;
-    good.incarnation = 1;
-    good.seq = 0;
-    good.policy_version = 0;
-    good.resend = false;
-    good.obs_dim = 4;
-    good.action_dim = 2;
-    good.goal_dim = 2;
-    good.num_transitions = 1;
-    good.episode_id = {0};
-    good.step_index = {0};
-    good.observation = {{0, 0, 0, 0}};
-    good.action = {{0, 0}};
-    good.next_observation = {{0, 0, 0, 0}};
-    good.rollout_goal = {{0.5f, 0.5f}};
-    good.terminated = {false};
-    good.truncated = {true};
-    good.truncation_reason = {"time_limit"};
-    const std::string channel = wire::kTransitionsChannel;
-    auto other_run = good;
-    other_run.run_id = "another-run";
-    (void)lcm_->Publish(channel, wire::Encode(other_run));
-    auto bytes = wire::Encode(good);
-    (void)lcm_->Publish(channel, std::vector<uint8_t>(bytes.begin(), bytes.begin() + bytes.size() / 2));
-    auto wrong_dims = good;
-    wrong_dims.obs_dim = 3;
-    wrong_dims.observation = {{0, 0, 0}};
-    wrong_dims.next_observation = {{0, 0, 0}};
-    (void)lcm_->Publish(channel, wire::Encode(wrong_dims));
-    auto nan = good;
-    nan.observation[0][1] = std::nanf("");
-    (void)lcm_->Publish(channel, wire::Encode(nan));
+    for (const auto& [reason, bytes] : testing::BadTransitionBatches("test-run")) {
+      (void)lcm_->Publish(wire::kTransitionsChannel, bytes);
+    }
     // stale weights (version 0 < the version the actor has applied), and weights of the
     // wrong size
     const int64_t n = learner->learner().policy().num_params();
