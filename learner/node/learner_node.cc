@@ -280,10 +280,7 @@ Status LearnerNode::RunUpdates() {
   while (learner_->counters().updates < target_updates() && NowSeconds() < deadline) {
     TDM_RETURN_IF_ERROR(SampleBatch(replay_, config_.relabel, config_.optim.batch_size, sample_rng_, &batch_));
     const UpdateStats stats = learner_->Update(batch_);
-    loss_sum_critic_ += stats.critic_loss;
-    loss_sum_policy_ += stats.policy_loss;
-    q_sum_ += stats.q_mean;
-    ++loss_count_;
+    averages_.Add(stats);
     if ((learner_->counters().updates - resumed_updates_offset_) % options_.weights_every_updates == 0) {
       PublishWeights(true);
     }
@@ -318,11 +315,7 @@ Status LearnerNode::MaybeEvaluate() {
   row.env_steps = pending_eval_steps_;
   row.updates = learner_->counters().updates;
   row.episodes = counters_.episodes_stored;
-  if (loss_count_ > 0) {
-    row.critic_loss = loss_sum_critic_ / loss_count_;
-    row.policy_loss = loss_sum_policy_ / loss_count_;
-    row.q_mean = q_sum_ / loss_count_;
-  }
+  averages_.MoveInto(&row);
   row.updates_per_s = (row.updates - last_row_updates_) / std::max(1e-9, now - last_row_s_);
   row.env_steps_per_s = (row.env_steps - last_row_steps_) / std::max(1e-9, now - last_row_s_);
   row.wall_s = now - start_s_;
@@ -330,8 +323,6 @@ Status LearnerNode::MaybeEvaluate() {
   row.nonfinite_updates = learner_->counters().critic_nonfinite + learner_->counters().policy_nonfinite;
   row.rejected_episodes = drops_.Total();
   rows_.push_back(row);
-  loss_sum_critic_ = loss_sum_policy_ = q_sum_ = 0;
-  loss_count_ = 0;
   last_row_s_ = now;
   last_row_updates_ = row.updates;
   last_row_steps_ = row.env_steps;
@@ -427,8 +418,8 @@ void LearnerNode::PublishStats(double now) {
   stats.env_steps_per_s = (stats.env_steps - last_stats_steps_) / dt;
   stats.replay_size = replay_.size();
   stats.episodes = counters_.episodes_stored;
-  stats.critic_loss = loss_count_ > 0 ? loss_sum_critic_ / loss_count_ : 0.0;
-  stats.policy_loss = loss_count_ > 0 ? loss_sum_policy_ / loss_count_ : 0.0;
+  stats.critic_loss = averages_.critic_loss();
+  stats.policy_loss = averages_.policy_loss();
   stats.eval_final_distance = rows_.empty() ? -1.0 : rows_.back().final_distance_mean;
   stats.weights_version = published_version_;
   stats.weights_lag = 0;

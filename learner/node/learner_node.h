@@ -151,8 +151,7 @@ class LearnerNode {
   bool done_ = false;
   double start_s_ = 0, last_control_s_ = -1e9, last_stats_s_ = 0, last_announce_s_ = 0;
   int64_t last_stats_updates_ = 0, last_stats_steps_ = 0;
-  double loss_sum_critic_ = 0, loss_sum_policy_ = 0, q_sum_ = 0;
-  int64_t loss_count_ = 0;
+  UpdateAverages averages_;  // since the last progress row
   double last_row_s_ = 0;
   int64_t last_row_updates_ = 0, last_row_steps_ = 0;
 };

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "common/status.h"
+#include "learner/tdm_learner.h"
 
 namespace tdm::learner {
 
@@ -25,6 +26,30 @@ struct EvalRow {
   int64_t nonfinite_updates = 0;
   int64_t sim_truncations = 0;
   int64_t rejected_episodes = 0;
+};
+
+// Running means of the update losses between two progress rows.
+struct UpdateAverages {
+  double critic_loss_sum = 0, policy_loss_sum = 0, q_sum = 0;
+  int64_t count = 0;
+
+  void Add(const UpdateStats& stats) {
+    critic_loss_sum += stats.critic_loss;
+    policy_loss_sum += stats.policy_loss;
+    q_sum += stats.q_mean;
+    ++count;
+  }
+  double critic_loss() const { return count > 0 ? critic_loss_sum / count : 0.0; }
+  double policy_loss() const { return count > 0 ? policy_loss_sum / count : 0.0; }
+  // Writes the means into `row` (left as they are when no update happened) and restarts.
+  void MoveInto(EvalRow* row) {
+    if (count > 0) {
+      row->critic_loss = critic_loss();
+      row->policy_loss = policy_loss();
+      row->q_mean = q_sum / count;
+    }
+    *this = UpdateAverages{};
+  }
 };
 
 // Creates (truncates) `path` with the header line.

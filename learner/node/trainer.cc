@@ -77,11 +77,7 @@ Status Trainer::EvaluateAndRecord() {
   row.env_steps = counters.env_steps;
   row.updates = learner_->counters().updates;
   row.episodes = counters.episodes;
-  if (loss_count_ > 0) {
-    row.critic_loss = loss_sum_critic_ / loss_count_;
-    row.policy_loss = loss_sum_policy_ / loss_count_;
-    row.q_mean = q_sum_ / loss_count_;
-  }
+  averages_.MoveInto(&row);
   const double dt = std::max(1e-9, now - last_row_time_);
   row.updates_per_s = (row.updates - last_row_updates_) / dt;
   row.env_steps_per_s = (row.env_steps - last_row_steps_) / dt;
@@ -91,8 +87,6 @@ Status Trainer::EvaluateAndRecord() {
   row.sim_truncations = counters.sim_truncations;
   row.rejected_episodes = rejected_episodes_;
   rows_.push_back(row);
-  loss_sum_critic_ = loss_sum_policy_ = q_sum_ = 0;
-  loss_count_ = 0;
   last_row_time_ = now;
   last_row_updates_ = row.updates;
   last_row_steps_ = row.env_steps;
@@ -134,7 +128,7 @@ void Trainer::PrintProgress(bool force) {
       "step {}/{} ({:.0f}%) | updates {} | {:.0f} updates/s {:.1f} steps/s | eval final distance {} | "
       "critic loss {:.4g} | eta {:.0f}s",
       steps, config_.run.env_steps, 100.0 * steps / std::max<int64_t>(1, config_.run.env_steps), updates, ups, sps,
-      eval, loss_count_ > 0 ? loss_sum_critic_ / loss_count_ : (rows_.empty() ? 0.0 : rows_.back().critic_loss), eta);
+      eval, averages_.count > 0 ? averages_.critic_loss() : (rows_.empty() ? 0.0 : rows_.back().critic_loss), eta);
   last_print_time_ = now;
   last_print_updates_ = updates;
   last_print_steps_ = steps;
@@ -168,10 +162,7 @@ Status Trainer::Run() {
       for (int i = 0; i < config_.updates_per_env_step; ++i) {
         TDM_RETURN_IF_ERROR(SampleBatch(replay_, config_.relabel, config_.optim.batch_size, sample_rng_, &batch_));
         const UpdateStats stats = learner_->Update(batch_);
-        loss_sum_critic_ += stats.critic_loss;
-        loss_sum_policy_ += stats.policy_loss;
-        q_sum_ += stats.q_mean;
-        ++loss_count_;
+        averages_.Add(stats);
       }
       TDM_RETURN_IF_ERROR(policy_->SetParams(learner_->policy().params(), learner_->counters().updates));
     }

@@ -63,8 +63,7 @@ class Trainer {
   int64_t rejected_episodes_ = 0;
 
   // running sums since the last row / progress line
-  double loss_sum_critic_ = 0, loss_sum_policy_ = 0, q_sum_ = 0;
-  int64_t loss_count_ = 0;
+  UpdateAverages averages_;  // since the last progress row
   double start_time_ = 0, last_row_time_ = 0, last_print_time_ = 0;
   int64_t last_row_updates_ = 0, last_row_steps_ = 0, last_print_updates_ = 0, last_print_steps_ = 0;
 };
