@@ -8,13 +8,14 @@
 
 #include <Eigen/Core>
 
+#include "common/controller.h"
 #include "common/env_spec.h"
 #include "common/mlp.h"
 #include "common/status.h"
 
 namespace tdm::actor {
 
-class Policy {
+class Policy final : public common::Controller {
  public:
   // `network` must take [s; g; tau] (obs_dim + goal_dim + 1) and output action_dim.
   Policy(const common::EnvSpec& spec, common::Mlp network);
@@ -24,9 +25,9 @@ class Policy {
   Status SetParams(const Eigen::VectorXf& params, int64_t version);
 
   // The deterministic action in [-1, 1] for (s, g, tau). Requires matching sizes.
-  Eigen::VectorXd Act(const Eigen::VectorXd& observation, const Eigen::VectorXd& goal, int tau);
+  Eigen::VectorXd Act(const Eigen::VectorXd& observation, const Eigen::VectorXd& goal, int tau) override;
 
-  int64_t version() const { return version_; }
+  int64_t version() const override { return version_; }
   const common::Mlp& network() const { return network_; }
 
  private:

@@ -44,7 +44,7 @@ Status RolloutWorker::BeginEpisode() {
   return OkStatus();
 }
 
-Result<StepOutcome> RolloutWorker::Step(Policy& policy) {
+Result<StepOutcome> RolloutWorker::Step(common::Controller& policy) {
   if (!in_episode_) TDM_RETURN_IF_ERROR(BeginEpisode());
   const Eigen::VectorXd action = noise_.Apply(policy.Act(observation_, goal_, tau_), rng_);
   Result<StepResult> result = env_->Step(action);
@@ -84,7 +84,7 @@ Result<StepOutcome> RolloutWorker::Step(Policy& policy) {
   return outcome;
 }
 
-Result<EvalResult> Evaluate(Env& env, Policy& policy, int episodes, int tau_max, common::Rng& rng) {
+Result<EvalResult> Evaluate(Env& env, common::Controller& policy, int episodes, int tau_max, common::Rng& rng) {
   EvalResult eval;
   for (int e = 0; e < episodes; ++e) {
     TDM_ASSIGN_OR_RETURN(Eigen::VectorXd observation, env.Reset(rng.NextSeed()));

@@ -17,6 +17,7 @@
 #include "actor/env.h"
 #include "actor/exploration.h"
 #include "actor/policy.h"
+#include "common/controller.h"
 #include "common/config.h"
 #include "common/episode.h"
 #include "common/rng.h"
@@ -49,7 +50,7 @@ class RolloutWorker {
 
   // One env step with `policy` plus OU noise, starting an episode first when none runs.
   // Errors from the Env are returned unchanged (the episode is then abandoned).
-  Result<StepOutcome> Step(Policy& policy);
+  Result<StepOutcome> Step(common::Controller& policy);
 
   const RolloutCounters& counters() const { return counters_; }
   common::Rng& rng() { return rng_; }
@@ -81,6 +82,6 @@ struct EvalResult {
 
 // Runs `episodes` noise-free episodes with fresh goals; the metric is the task's distance
 // at the final state. Seeds come from `rng`.
-Result<EvalResult> Evaluate(Env& env, Policy& policy, int episodes, int tau_max, common::Rng& rng);
+Result<EvalResult> Evaluate(Env& env, common::Controller& policy, int episodes, int tau_max, common::Rng& rng);
 
 }  // namespace tdm::actor

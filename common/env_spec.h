@@ -15,10 +15,23 @@ struct GoalSpec {
   std::vector<double> weights;  // per goal dim weight w in the TDM reward (same size)
   // Goal dims the planner may choose freely (eq. 8); the rest are fixed by the task goal.
   std::vector<int> free_dims;   // indices into the goal vector
+  // The box the planner samples free dims from: free_low[i] <= g[free_dims[i]] <= free_high[i]
+  // (same size as free_dims; units of the goal dim).
+  std::vector<double> free_low, free_high;
   // Goal dims on which the task metric ("final distance") is measured.
   std::vector<int> metric_dims;  // indices into the goal vector
 
   int dim() const { return static_cast<int>(indices.size()); }
+};
+
+// The pusher's two-stage goal heuristic (paper appendix; REFERENCE.md §1.7): while the hand
+// is farther than `threshold` from the object, aim hand and object at the object's current
+// position; then aim the hand at the object and the object at the task's target.
+struct StageGoalSpec {
+  bool enabled = false;
+  std::vector<int> hand_dims;    // goal dims of the hand position (e.g. hand xy)
+  std::vector<int> object_dims;  // goal dims of the object position, same size
+  double threshold = 0.1;        // [goal units] hand-object distance that ends stage 1
 };
 
 struct EnvSpec {
@@ -28,6 +41,7 @@ struct EnvSpec {
   int horizon = 0;           // episode length in env steps (time limit)
   double control_dt_s = 0;   // seconds of simulated time per env step
   GoalSpec goal;
+  StageGoalSpec stages;      // pusher-like tasks only
 
   int goal_dim() const { return goal.dim(); }
 };

@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 
 #include "common/check.h"
+#include "common/tdm_networks.h"
 #include "learner/tdm_targets.h"
 
 namespace tdm::learner {
@@ -43,12 +44,6 @@ void FillCriticInput(const MatrixXf& obs, const MatrixXf& action, const MatrixXf
 
 namespace {
 
-MlpShape PolicyShape(const common::EnvSpec& spec, const common::NetworkConfig& net) {
-  return MlpShape{PolicyInputDim(spec), net.hidden, spec.action_dim, net.activation, OutputActivation::kTanh};
-}
-MlpShape CriticShape(const common::EnvSpec& spec, const common::NetworkConfig& net) {
-  return MlpShape{CriticInputDim(spec), net.hidden, spec.goal_dim(), net.activation, OutputActivation::kLinear};
-}
 common::AdamConfig AdamFor(const common::OptimConfig& optim, double lr) {
   return common::AdamConfig{lr, optim.adam_beta1, optim.adam_beta2, optim.adam_eps};
 }
@@ -64,8 +59,8 @@ bool WidthsOk(const std::vector<int>& hidden) {
 TdmLearner::TdmLearner(const common::EnvSpec& spec, const common::ExperimentConfig& config)
     : spec_(spec),
       config_(config),
-      policy_(PolicyShape(spec, config.policy)),
-      critic_(CriticShape(spec, config.critic)),
+      policy_(common::TdmPolicyShape(spec, config.policy)),
+      critic_(common::TdmCriticShape(spec, config.critic)),
       target_policy_(policy_),
       target_critic_(critic_),
       policy_adam_(policy_.num_params(), AdamFor(config.optim, config.optim.policy_lr)),

@@ -20,6 +20,7 @@ add_subdirectory(common)
 add_subdirectory(lcmtypes)
 add_subdirectory(learner)
 add_subdirectory(actor)
+add_subdirectory(planner)
 add_subdirectory(integration)
 
 add_test(NAME layering.algorithm_code_has_no_transport

@@ -132,6 +132,30 @@ std::vector<std::string> ValidateTask(const MujocoTask& task) {
     }
   }
   if (goal.metric_dims.empty()) problems.push_back("goal.metric_dims is empty");
+  if (goal.free_low.size() != goal.free_dims.size() || goal.free_high.size() != goal.free_dims.size()) {
+    problems.push_back(fmt::format("goal.free_low/free_high have sizes {}/{}, expected {} (goal.free_dims)",
+                                   goal.free_low.size(), goal.free_high.size(), goal.free_dims.size()));
+  } else {
+    for (size_t i = 0; i < goal.free_dims.size(); ++i) {
+      if (!(std::isfinite(goal.free_low[i]) && std::isfinite(goal.free_high[i]) &&
+            goal.free_low[i] <= goal.free_high[i])) {
+        problems.push_back(fmt::format("goal.free_low/free_high[{}] is [{}, {}], expected finite with low <= high",
+                                       i, goal.free_low[i], goal.free_high[i]));
+      }
+    }
+  }
+  if (task.stages.enabled) {
+    if (task.stages.hand_dims.empty() || task.stages.hand_dims.size() != task.stages.object_dims.size()) {
+      problems.push_back(fmt::format("stages.hand_dims/object_dims have sizes {}/{}, expected equal and > 0",
+                                     task.stages.hand_dims.size(), task.stages.object_dims.size()));
+    }
+    for (int d : task.stages.hand_dims) {
+      if (d < 0 || d >= goal.dim()) problems.push_back(fmt::format("stages.hand_dims has {}, expected in [0, {})", d, goal.dim()));
+    }
+    for (int d : task.stages.object_dims) {
+      if (d < 0 || d >= goal.dim()) problems.push_back(fmt::format("stages.object_dims has {}, expected in [0, {})", d, goal.dim()));
+    }
+  }
   auto check_goal_dims = [&](const char* field, const std::vector<int>& dims) {
     for (size_t i = 0; i < dims.size(); ++i) {
       if (dims[i] < 0 || dims[i] >= goal.dim()) {
@@ -251,6 +275,7 @@ MujocoEnv::MujocoEnv(MujocoTask task, MjModelPtr model, MujocoTaskCallbacks call
   spec_.horizon = task_.horizon;
   spec_.control_dt_s = model_->opt.timestep * task_.frame_skip;
   spec_.goal = task_.goal;
+  spec_.stages = task_.stages;
 
   // normalised action -> ctrl
   ctrl_low_.resize(model_->nu);

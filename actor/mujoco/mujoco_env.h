@@ -84,6 +84,7 @@ struct MujocoTask {
   int horizon = 0;          // env steps per episode (time limit), >= 1
   int observation_dim = 0;  // size of the observation `observe` writes, >= 1
   common::GoalSpec goal;    // goal space over the observation
+  common::StageGoalSpec stages;  // the pusher-like two-stage goal heuristic, if the task has one
   // Resolves names against the compiled model and returns the callbacks, or InvalidArgument
   // when the model lacks what the task needs (say which body/joint, and the counts found).
   std::function<Result<MujocoTaskCallbacks>(const mjModel& model)> bind;

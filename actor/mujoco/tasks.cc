@@ -173,6 +173,16 @@ MujocoTask Reacher7DofTask(std::string mjcf) {
   for (int i = 0; i < kReacherObservationDim; ++i) all[i] = i;
   for (int i = 0; i < kReacherXyz; ++i) free[i] = i;
   task.goal = MakeGoalSpec(all, {kReacherXyz, kReacherXyz + 1, kReacherXyz + 2}, free);
+  // the planner's box for the free dims (REFERENCE.md §1.7, Reacher7DofGoalStateEverything):
+  // joint angles in the goal joint limits, velocities U(-1, 1) [rad/s]
+  for (int j = 0; j < kReacher7DofJoints; ++j) {
+    task.goal.free_low.push_back(kReacher7DofGoalJointLow[j]);
+    task.goal.free_high.push_back(kReacher7DofGoalJointHigh[j]);
+  }
+  for (int j = 0; j < kReacher7DofJoints; ++j) {
+    task.goal.free_low.push_back(-kReacher7DofPlannerVelocityHalfWidth);
+    task.goal.free_high.push_back(kReacher7DofPlannerVelocityHalfWidth);
+  }
   task.bind = &BindReacher7Dof;
   return task;
 }

@@ -15,7 +15,7 @@
 //                body `tips_arm` (rlkit's released convention; in our MJCF tips_arm's only geom
 //                is centred on that origin, so it equals the body's subtree COM as well).
 //                goal = full 17-d state (weights 1); metric on xyz (goal dims 14, 15, 16);
-//                free dims 0..13. Reset: qpos = qpos0 (0), qvel U(+-0.005) for joints 0..5 and
+//                free dims 0..13 (planner box: joints in the goal limits, velocities U(+-1)). Reset: qpos = qpos0 (0), qvel U(+-0.005) for joints 0..5 and
 //                0 for the last joint. Goals: joints U(kReacher7DofGoalJointLow/High),
 //                velocities 0, xyz by forward kinematics. Horizon 100. The logged reward
 //                uses the post-step observation (rlkit measured it before the step's
@@ -42,6 +42,8 @@ inline constexpr int kReacher7DofJoints = 7;
 inline constexpr double kReacher7DofGoalJointLow[kReacher7DofJoints] = {-2.28, -0.52, -1.4, -2.32,
                                                                          -1.5,  -1.094, -1.5};
 inline constexpr double kReacher7DofGoalJointHigh[kReacher7DofJoints] = {1.71, 1.39, 1.7, 0.0, 1.5, 0.0, 1.5};
+// The planner samples reacher7dof's free velocity goal dims from U(-h, h) [rad/s] (REFERENCE §1.7).
+inline constexpr double kReacher7DofPlannerVelocityHalfWidth = 1.0;
 // reacher7dof's reset velocity noise: qvel_i ~ U(-h, h) for joints 0..5 [rad/s].
 inline constexpr double kReacher7DofResetQvelHalfWidth = 0.005;
 

@@ -9,6 +9,7 @@
 #include <spdlog/spdlog.h>
 
 #include "common/log.h"
+#include "common/tdm_networks.h"
 #include "lcmtypes/channels.h"
 
 namespace tdm::actor {
@@ -19,8 +20,7 @@ double NowSeconds() {
 }
 
 common::Mlp PolicyNetwork(const common::EnvSpec& spec, const common::NetworkConfig& net) {
-  return common::Mlp(common::MlpShape{spec.observation_dim + spec.goal_dim() + 1, net.hidden, spec.action_dim,
-                                      net.activation, common::OutputActivation::kTanh});
+  return common::Mlp(common::TdmPolicyShape(spec, net));
 }
 
 }  // namespace

@@ -1,0 +1,24 @@
+#pragma once
+// The TDM's two network shapes, shared by the learner that trains them and the actors and
+// planner that run them:
+//   policy pi: [s; g; tau] (obs + goal + 1) -> a (action_dim, tanh)
+//   critic f:  [s; a; g; tau] (obs + action + goal + 1) -> f (goal_dim, linear); Q = -|f - g|
+// Pure.
+
+#include "common/config.h"
+#include "common/env_spec.h"
+#include "common/mlp.h"
+
+namespace tdm::common {
+
+inline MlpShape TdmPolicyShape(const EnvSpec& spec, const NetworkConfig& net) {
+  return MlpShape{spec.observation_dim + spec.goal_dim() + 1, net.hidden, spec.action_dim, net.activation,
+                  OutputActivation::kTanh};
+}
+
+inline MlpShape TdmCriticShape(const EnvSpec& spec, const NetworkConfig& net) {
+  return MlpShape{spec.observation_dim + spec.action_dim + spec.goal_dim() + 1, net.hidden, spec.goal_dim(),
+                  net.activation, OutputActivation::kLinear};
+}
+
+}  // namespace tdm::common

@@ -1,0 +1,153 @@
+#pragma once
+// Planner: model-predictive control over the learned TDM networks (paper §3-4), one plan per
+// call. Modes:
+//   direct         eq. 9: a = pi(s, g, T - 1) with the task goal as given (all dims).
+//   goal_sampling  eq. 8: N candidate goals share the task goal's fixed dims and draw the free
+//                  dims uniformly from the task's box; a_i = pi(s, g_i, T - 1), the reached
+//                  state p_i from f (TdmEvaluator), score r_c(p_i); act with the best a_i.
+//   multi_step     eq. 7 by shooting through the TDM as a K-step model: M = ceil(T / K) subgoals
+//                  g_1..g_M (the last shares the task goal's fixed dims; intermediate ones draw
+//                  every dim: free dims from the task box, fixed dims from the box spanning the
+//                  current and target values, widened by `intermediate_margin`); segment i
+//                  starts from the state the TDM predicts for segment i - 1 and runs
+//                  pi/f with tau = (its length) - 1; score r_c(p_M) minus
+//                  constraint_weight * sum_i<M |p_i - g_i| (how far the TDM says the arm falls
+//                  short of each intermediate subgoal). With K >= T it is goal_sampling.
+//   model_based    the baseline MPC (eq. 1): N action sequences of H steps, i.i.d. uniform in
+//                  [-1, 1], rolled through a DynamicsModel; cost = sum over steps of the
+//                  weighted squared error on the fixed goal dims; act with the first action of
+//                  the cheapest (N = 512, H = 15 as the reference).
+//   pusher_stages  the appendix's pusher heuristic (StageGoalSpec) picks the goal, then direct.
+// use_cem refines goal_sampling, multi_step and model_based with cross-entropy rounds
+// (planner/cem.h) after the uniform round.
+// r_c on the terminal state = -||p[metric_dims] - goal[metric_dims]||_2 (the task metric), the
+// reported score of every mode. Planning states with a partial goal space (goal indices do not
+// cover the observation) take the non-goal dims from the current state.
+// A deadline stops the sampling between blocks; the result then holds the best plan so far
+// and deadline_exceeded is set.
+// Not thread-safe: one owner thread plans (with threads = 2 the evaluator uses a second core).
+
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include <Eigen/Core>
+
+#include "common/env_spec.h"
+#include "common/mlp.h"
+#include "common/rng.h"
+#include "common/status.h"
+#include "planner/cem.h"
+#include "planner/dynamics_model.h"
+#include "planner/sample_rng.h"
+#include "planner/tdm_evaluator.h"
+
+namespace tdm::planner {
+
+enum class PlanMode { kDirect, kGoalSampling, kMultiStep, kModelBased, kPusherStages };
+
+// "direct", "goal_sampling", "multi_step", "model_based", "pusher_stages".
+const char* PlanModeName(PlanMode mode);
+// InvalidArgument listing the names for anything else.
+Result<PlanMode> ParsePlanMode(const std::string& name);
+
+struct PlannerOptions {
+  int threads = 1;                  // 1 or 2 (the evaluator's second core)
+  int block = 256;                  // candidates per cache block
+  int num_candidates = 10000;       // goal_sampling / multi_step uniform round (the paper's N)
+  CemOptions cem{10000, 3, 2000, 0.1, 0.1, 1e-3};  // rounds after the uniform one, with use_cem
+  int segment_steps = 5;            // multi_step K when the request leaves it 0
+  double intermediate_margin = 0.1;  // [goal units] widening of intermediate fixed-dim boxes
+  double constraint_weight = 0.0;   // multi_step penalty on intermediate shortfalls
+  int model_sequences = 512;        // model_based N when the request leaves it 0
+  int model_horizon = 15;           // model_based H [env steps]
+  int max_horizon = 10000;          // requests above are rejected
+  int max_candidates = 200000;      // requests above are rejected
+  uint64_t seed = 0;
+  // Diagnostics: keep the last round's final goals and scores in PlanResult (goal_sampling,
+  // multi_step). Off in service use.
+  bool keep_candidates = false;
+};
+
+Status ValidatePlannerOptions(const PlannerOptions& options);
+
+struct PlanRequest {
+  PlanMode mode = PlanMode::kDirect;
+  Eigen::VectorXd state;  // observation
+  Eigen::VectorXd goal;   // task goal in goal space (free dims ignored except by direct)
+  int horizon = 1;        // T [env steps]; networks see tau = T - 1
+  int num_candidates = 0;  // 0 = the planner's default for the mode
+  bool use_cem = false;
+  int segment_steps = 0;   // multi_step K; 0 = the planner's default
+  std::optional<Clock::time_point> deadline;
+};
+
+struct PlanResult {
+  Eigen::VectorXd action;          // in [-1, 1]
+  Eigen::VectorXd predicted_goal;  // predicted goal-space state at the end of the plan
+  Eigen::VectorXd plan_goal;       // the goal pi acted toward (chosen candidate / first subgoal)
+  double score = 0;                // r_c(predicted_goal)
+  int64_t weights_version = 0;
+  int64_t evaluated = 0;           // candidates (or sequences) scored, over all rounds
+  int rounds = 0;                  // sampling rounds run (1 + CEM rounds)
+  bool deadline_exceeded = false;  // stopped early or finished late: best so far
+  double compute_ms = 0;
+  // With keep_candidates: the last round's final (sub)goals (goal_dim x N) and their scores.
+  Eigen::MatrixXf candidate_goals;
+  Eigen::VectorXf candidate_scores;
+};
+
+class Planner {
+ public:
+  static Result<std::unique_ptr<Planner>> Create(const common::EnvSpec& spec, const CriticScaling& scaling,
+                                                 const PlannerOptions& options);
+
+  // Installs copies of the TDM networks. InvalidArgument if shapes do not fit the spec or a
+  // parameter is not finite (the old networks stay).
+  Status SetTdmNetworks(const common::Mlp& policy, const common::Mlp& critic, int64_t version);
+  // Replaces the parameters of installed networks (sizes must match). Same errors.
+  Status SetTdmParams(const Eigen::VectorXf& policy, const Eigen::VectorXf& critic, int64_t version);
+  void SetDynamics(DynamicsModel model) { dynamics_ = std::move(model); }
+  bool has_tdm() const { return policy_ != nullptr; }
+  bool has_dynamics() const { return dynamics_.has_value(); }
+  int64_t tdm_version() const { return tdm_version_; }
+
+  // InvalidArgument naming the field, value and expectation for a malformed request;
+  // FailedPrecondition when the mode's networks have not arrived yet.
+  Status CheckRequest(const PlanRequest& request) const;
+  // Plans. Errors as CheckRequest.
+  Result<PlanResult> Plan(const PlanRequest& request);
+
+  const common::EnvSpec& spec() const { return spec_; }
+  const PlannerOptions& options() const { return options_; }
+
+ private:
+  Planner(const common::EnvSpec& spec, const CriticScaling& scaling, const PlannerOptions& options);
+  void PlanDirect(const PlanRequest& request, const Eigen::VectorXf& goal, PlanResult* result);
+  void PlanSubgoals(const PlanRequest& request, int segment_steps, PlanResult* result);
+  void PlanModelBased(const PlanRequest& request, PlanResult* result);
+  Eigen::VectorXf StageGoal(const Eigen::VectorXd& state, const Eigen::VectorXd& goal) const;
+  // r_c per column of predicted goal-space states.
+  void TerminalReward(const Eigen::MatrixXf& predicted, const Eigen::VectorXf& goal, Eigen::VectorXf* scores) const;
+
+  common::EnvSpec spec_;
+  PlannerOptions options_;
+  TdmEvaluator evaluator_;  // the candidate batches
+  TdmEvaluator single_;     // one candidate (direct, pusher_stages)
+  SampleRng rng_;
+  std::unique_ptr<common::Mlp> policy_, critic_;
+  int64_t tdm_version_ = 0;
+  std::optional<DynamicsModel> dynamics_;
+  std::vector<int> fixed_dims_;  // goal dims not in free_dims
+  struct Scratch {
+    CemWorkspace cem;
+    Eigen::MatrixXf goals, states, actions, first_actions, first_goals, predicted, next;
+    Eigen::VectorXf penalty, terminal;
+    std::vector<char> done, all_done;
+    DynamicsModel::Scratch dynamics;
+  } scratch_;
+};
+
+}  // namespace tdm::planner

@@ -1,0 +1,359 @@
+#include "planner/planner.h"
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "actor/policy.h"
+#include "common/tdm_networks.h"
+#include "planner/planning_controller.h"
+
+namespace tdm::planner {
+namespace {
+
+using Eigen::VectorXd;
+
+// obs 3 = goal 3 (weights 1); goal dims 0, 1 free in [-1, 1]; the metric is dim 2.
+common::EnvSpec FreeDimsSpec() {
+  common::EnvSpec spec;
+  spec.name = "free3";
+  spec.observation_dim = 3;
+  spec.action_dim = 2;
+  spec.goal.indices = {0, 1, 2};
+  spec.goal.weights = {1, 1, 1};
+  spec.goal.free_dims = {0, 1};
+  spec.goal.free_low = {-1, -1};
+  spec.goal.free_high = {1, 1};
+  spec.goal.metric_dims = {2};
+  return spec;
+}
+
+common::NetworkConfig Affine() {
+  common::NetworkConfig net;
+  net.hidden = {};
+  return net;
+}
+
+// Hand-made networks for FreeDimsSpec: a = tanh(0.5 g0, 0.5 g1); f = (g0, g1, a0 + a1).
+// So the predicted metric value is tanh(0.5 g0) + tanh(0.5 g1).
+std::pair<common::Mlp, common::Mlp> HandMade(const common::EnvSpec& spec) {
+  common::Mlp policy(common::TdmPolicyShape(spec, Affine())), critic(common::TdmCriticShape(spec, Affine()));
+  policy.weight(0)(0, 3) = 0.5f;  // input [s0 s1 s2 g0 g1 g2 tau]
+  policy.weight(0)(1, 4) = 0.5f;
+  // critic input [s0 s1 s2 a0 a1 g0 g1 g2 tau]
+  critic.weight(0)(0, 5) = 1.0f;
+  critic.weight(0)(1, 6) = 1.0f;
+  critic.weight(0)(2, 3) = 1.0f;
+  critic.weight(0)(2, 4) = 1.0f;
+  return {policy, critic};
+}
+
+std::unique_ptr<Planner> MakePlanner(const common::EnvSpec& spec, PlannerOptions options) {
+  auto planner = Planner::Create(spec, CriticScaling{}, options);
+  EXPECT_TRUE(planner.ok()) << planner.status().ToString();
+  return std::move(planner).value();
+}
+
+PlanRequest Request(PlanMode mode, VectorXd state, VectorXd goal, int horizon) {
+  PlanRequest r;
+  r.mode = mode;
+  r.state = std::move(state);
+  r.goal = std::move(goal);
+  r.horizon = horizon;
+  return r;
+}
+
+TEST(PlannerTest, GoalSamplingKeepsFixedDimsAndPicksTheBestCandidate) {
+  const common::EnvSpec spec = FreeDimsSpec();
+  auto [policy, critic] = HandMade(spec);
+  PlannerOptions options;
+  options.num_candidates = 2000;
+  options.block = 128;
+  options.keep_candidates = true;
+  auto planner = MakePlanner(spec, options);
+  ASSERT_TRUE(planner->SetTdmNetworks(policy, critic, 42).ok());
+  // the free dims of the task goal (0.9, -0.9) must be ignored; the metric target is 0.4
+  const auto plan = planner->Plan(Request(PlanMode::kGoalSampling, VectorXd::Zero(3), VectorXd{{0.9, -0.9, 0.4}}, 10));
+  ASSERT_TRUE(plan.ok()) << plan.status().ToString();
+
+  const Eigen::MatrixXf& goals = plan->candidate_goals;
+  ASSERT_EQ(goals.cols(), 2000);
+  int best = 0;
+  for (int c = 0; c < goals.cols(); ++c) {
+    ASSERT_EQ(goals(2, c), 0.4f) << "fixed dim changed in candidate " << c;
+    ASSERT_TRUE(std::abs(goals(0, c)) <= 1 && std::abs(goals(1, c)) <= 1);
+    // the score by hand: -|tanh(0.5 g0) + tanh(0.5 g1) - 0.4|
+    const float want = -std::abs(std::tanh(0.5f * goals(0, c)) + std::tanh(0.5f * goals(1, c)) - 0.4f);
+    ASSERT_NEAR(plan->candidate_scores[c], want, 1e-5f) << "candidate " << c;
+    if (plan->candidate_scores[c] > plan->candidate_scores[best]) best = c;
+  }
+  EXPECT_GT((goals.row(0).array() - goals(0, 0)).abs().maxCoeff(), 0.5f);  // the free dims really vary
+  EXPECT_EQ(plan->score, plan->candidate_scores[best]);
+  EXPECT_EQ(plan->plan_goal.cast<float>(), goals.col(best));
+  EXPECT_NEAR(plan->action[0], std::tanh(0.5 * goals(0, best)), 1e-6);
+  EXPECT_NEAR(plan->action[1], std::tanh(0.5 * goals(1, best)), 1e-6);
+  EXPECT_NEAR(plan->predicted_goal[2], plan->action[0] + plan->action[1], 1e-5);
+  EXPECT_EQ(plan->weights_version, 42);
+  EXPECT_EQ(plan->evaluated, 2000);
+  EXPECT_FALSE(plan->deadline_exceeded);
+}
+
+TEST(PlannerTest, MultiStepWithOneSegmentIsGoalSampling) {
+  const common::EnvSpec spec = FreeDimsSpec();
+  auto [policy, critic] = HandMade(spec);
+  PlannerOptions options;
+  options.num_candidates = 500;
+  for (int k : {10, 13}) {  // K = T and K > T
+    auto sampling = MakePlanner(spec, options), multi = MakePlanner(spec, options);
+    ASSERT_TRUE(sampling->SetTdmNetworks(policy, critic, 1).ok());
+    ASSERT_TRUE(multi->SetTdmNetworks(policy, critic, 1).ok());
+    const VectorXd state{{0.1, -0.2, 0.3}}, goal{{0, 0, -0.5}};
+    PlanRequest a = Request(PlanMode::kGoalSampling, state, goal, 10);
+    PlanRequest b = Request(PlanMode::kMultiStep, state, goal, 10);
+    b.segment_steps = k;
+    for (bool cem : {false, true}) {
+      a.use_cem = b.use_cem = cem;
+      const auto pa = sampling->Plan(a), pb = multi->Plan(b);
+      ASSERT_TRUE(pa.ok() && pb.ok());
+      EXPECT_EQ(pa->action, pb->action) << "K " << k << " cem " << cem;
+      EXPECT_EQ(pa->score, pb->score);
+      EXPECT_EQ(pa->predicted_goal, pb->predicted_goal);
+      EXPECT_EQ(pa->plan_goal, pb->plan_goal);
+    }
+  }
+}
+
+// 1-d: the TDM says each segment covers half the way to its subgoal, p = s + 0.5 (g - s).
+common::EnvSpec LineSpec() {
+  common::EnvSpec spec;
+  spec.name = "line";
+  spec.observation_dim = 1;
+  spec.action_dim = 1;
+  spec.goal.indices = {0};
+  spec.goal.weights = {1};
+  spec.goal.metric_dims = {0};
+  return spec;
+}
+
+TEST(PlannerTest, MultiStepChainsSegmentsThroughTheTdm) {
+  const common::EnvSpec spec = LineSpec();
+  common::Mlp policy(common::TdmPolicyShape(spec, Affine())), critic(common::TdmCriticShape(spec, Affine()));
+  policy.weight(0)(0, 1) = 1.0f;   // a = tanh(g - s)
+  policy.weight(0)(0, 0) = -1.0f;
+  critic.weight(0)(0, 0) = 0.5f;   // f = 0.5 s + 0.5 g  (input [s a g tau])
+  critic.weight(0)(0, 2) = 0.5f;
+  PlannerOptions options;
+  options.num_candidates = 4000;
+  options.intermediate_margin = 0.1;
+  auto planner = MakePlanner(spec, options);
+  ASSERT_TRUE(planner->SetTdmNetworks(policy, critic, 1).ok());
+  const VectorXd start{{0.0}}, target{{1.0}};
+
+  // one segment: p = 0.5, score -0.5
+  const auto single = planner->Plan(Request(PlanMode::kGoalSampling, start, target, 10));
+  ASSERT_TRUE(single.ok());
+  EXPECT_NEAR(single->score, -0.5, 1e-6);
+  // two segments of 5: the best subgoal is the box edge 1.1, p1 = 0.55, p2 = 0.775
+  PlanRequest two = Request(PlanMode::kMultiStep, start, target, 10);
+  two.segment_steps = 5;
+  const auto p2 = planner->Plan(two);
+  ASSERT_TRUE(p2.ok());
+  EXPECT_NEAR(p2->score, -0.225, 2e-3);
+  EXPECT_GT(p2->plan_goal[0], 1.09);
+  EXPECT_NEAR(p2->predicted_goal[0], 0.775, 2e-3);
+  EXPECT_NEAR(p2->action[0], std::tanh(p2->plan_goal[0]), 1e-6);
+  // five segments of 2 get closer still
+  two.segment_steps = 2;
+  const auto p5 = planner->Plan(two);
+  ASSERT_TRUE(p5.ok());
+  EXPECT_GT(p5->score, -0.05);
+}
+
+TEST(PlannerTest, CemImprovesGoalSampling) {
+  const common::EnvSpec spec = FreeDimsSpec();
+  auto [policy, critic] = HandMade(spec);
+  PlannerOptions options;
+  options.num_candidates = 20;  // few uniform candidates leave room to improve
+  options.cem.population = 50;
+  options.cem.iterations = 4;
+  auto plain = MakePlanner(spec, options), refined = MakePlanner(spec, options);
+  ASSERT_TRUE(plain->SetTdmNetworks(policy, critic, 1).ok());
+  ASSERT_TRUE(refined->SetTdmNetworks(policy, critic, 1).ok());
+  double plain_sum = 0, refined_sum = 0;
+  for (double target : {0.4, -0.7, 0.85}) {
+    PlanRequest r = Request(PlanMode::kGoalSampling, VectorXd::Zero(3), VectorXd{{0, 0, target}}, 5);
+    const auto a = plain->Plan(r);
+    r.use_cem = true;
+    const auto b = refined->Plan(r);
+    ASSERT_TRUE(a.ok() && b.ok());
+    EXPECT_GE(b->score, a->score) << "target " << target;  // same uniform round, best ever kept
+    EXPECT_EQ(b->rounds, 5);
+    EXPECT_EQ(b->evaluated, 20 + 4 * 50);
+    plain_sum += a->score;
+    refined_sum += b->score;
+  }
+  EXPECT_GT(refined_sum, plain_sum);
+  EXPECT_GT(refined_sum / 3, -1e-3);
+}
+
+TEST(PlannerTest, ModelBasedShootsThroughTheDynamicsModel) {
+  common::EnvSpec spec;
+  spec.name = "plane";
+  spec.observation_dim = 2;
+  spec.action_dim = 2;
+  spec.goal.indices = {0, 1};
+  spec.goal.weights = {1, 1};
+  spec.goal.metric_dims = {0, 1};
+  // s' = s + 0.1 a: one affine layer over [s; a] (identity normalisers) predicting the delta
+  common::Mlp net(common::MlpShape{4, {}, 2});
+  net.weight(0)(0, 2) = 0.1f;
+  net.weight(0)(1, 3) = 0.1f;
+  auto model = DynamicsModel::Create(spec, net, Normalizer::Identity(2), Normalizer::Identity(2),
+                                     Normalizer::Identity(2), 9);
+  ASSERT_TRUE(model.ok()) << model.status().ToString();
+  PlannerOptions options;
+  auto planner = MakePlanner(spec, options);
+  EXPECT_EQ(planner->Plan(Request(PlanMode::kModelBased, VectorXd::Zero(2), VectorXd{{0.5, -0.3}}, 15)).status().code(),
+            StatusCode::kFailedPrecondition);
+  planner->SetDynamics(std::move(model).value());
+  const auto plan = planner->Plan(Request(PlanMode::kModelBased, VectorXd::Zero(2), VectorXd{{0.5, -0.3}}, 15));
+  ASSERT_TRUE(plan.ok()) << plan.status().ToString();
+  EXPECT_EQ(plan->evaluated, 512);
+  EXPECT_EQ(plan->weights_version, 9);
+  // the best of 512 random 15-step sequences heads toward the target and ends nearer than it began
+  EXPECT_GT(plan->action[0], 0);
+  EXPECT_LT(plan->action[1], 0);
+  EXPECT_LT(-plan->score, 0.35);  // started 0.58 away
+  EXPECT_NEAR(plan->score, -(plan->predicted_goal - VectorXd{{0.5, -0.3}}).norm(), 1e-5);
+  // and CEM over the sequences does at least as well
+  PlanRequest refined = Request(PlanMode::kModelBased, VectorXd::Zero(2), VectorXd{{0.5, -0.3}}, 15);
+  refined.use_cem = true;
+  const auto cem = planner->Plan(refined);
+  ASSERT_TRUE(cem.ok());
+  EXPECT_EQ(cem->rounds, 1 + options.cem.iterations);
+}
+
+TEST(PlannerTest, PusherStagesPicksTheStageGoal) {
+  common::EnvSpec spec;
+  spec.name = "pusher_like";
+  spec.observation_dim = 4;  // hand xy, puck xy
+  spec.action_dim = 2;
+  spec.goal.indices = {0, 1, 2, 3};
+  spec.goal.weights = {1, 1, 1, 1};
+  spec.goal.metric_dims = {2, 3};
+  spec.stages.enabled = true;
+  spec.stages.hand_dims = {0, 1};
+  spec.stages.object_dims = {2, 3};
+  spec.stages.threshold = 0.1;
+  common::Mlp policy(common::TdmPolicyShape(spec, Affine())), critic(common::TdmCriticShape(spec, Affine()));
+  auto planner = MakePlanner(spec, PlannerOptions{});
+  ASSERT_TRUE(planner->SetTdmNetworks(policy, critic, 1).ok());
+  const VectorXd target{{0, 0, -0.5, 0.2}};
+  // stage 1: the hand is far from the puck: hand and puck both aim at the puck
+  auto far = planner->Plan(Request(PlanMode::kPusherStages, VectorXd{{0, 0, 0.5, 0.5}}, target, 10));
+  ASSERT_TRUE(far.ok());
+  EXPECT_EQ(far->plan_goal.cast<float>(), (Eigen::VectorXf{{0.5f, 0.5f, 0.5f, 0.5f}}));
+  // stage 2: within 0.1: the hand stays on the puck, the puck aims at the target
+  auto near = planner->Plan(Request(PlanMode::kPusherStages, VectorXd{{0.45, 0.5, 0.5, 0.5}}, target, 10));
+  ASSERT_TRUE(near.ok());
+  EXPECT_EQ(near->plan_goal.cast<float>(), (Eigen::VectorXf{{0.5f, 0.5f, -0.5f, 0.2f}}));
+
+  auto other = MakePlanner(FreeDimsSpec(), PlannerOptions{});
+  auto [p2, c2] = HandMade(FreeDimsSpec());
+  ASSERT_TRUE(other->SetTdmNetworks(p2, c2, 1).ok());
+  const auto rejected = other->Plan(Request(PlanMode::kPusherStages, VectorXd::Zero(3), VectorXd::Zero(3), 5));
+  EXPECT_EQ(rejected.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(rejected.status().message().find("has no stage heuristic"), std::string::npos);
+}
+
+TEST(PlannerTest, MalformedRequestsAreRejectedByName) {
+  const common::EnvSpec spec = FreeDimsSpec();
+  auto planner = MakePlanner(spec, PlannerOptions{});
+  // no weights yet
+  const auto not_ready = planner->Plan(Request(PlanMode::kDirect, VectorXd::Zero(3), VectorXd::Zero(3), 5));
+  EXPECT_EQ(not_ready.status().code(), StatusCode::kFailedPrecondition);
+  auto [policy, critic] = HandMade(spec);
+  ASSERT_TRUE(planner->SetTdmNetworks(policy, critic, 1).ok());
+
+  struct Bad {
+    PlanRequest request;
+    std::string message;
+  };
+  PlanRequest nan_goal = Request(PlanMode::kDirect, VectorXd::Zero(3), VectorXd{{0, NAN, 0}}, 5);
+  PlanRequest too_many = Request(PlanMode::kMultiStep, VectorXd::Zero(3), VectorXd::Zero(3), 100);
+  too_many.segment_steps = 1;
+  PlanRequest negative = Request(PlanMode::kGoalSampling, VectorXd::Zero(3), VectorXd::Zero(3), 5);
+  negative.num_candidates = -4;
+  const Bad cases[] = {
+      {Request(PlanMode::kDirect, VectorXd::Zero(2), VectorXd::Zero(3), 5), "state has 2 values, expected 3"},
+      {nan_goal, "goal has a non-finite value"},
+      {Request(PlanMode::kGoalSampling, VectorXd::Zero(3), VectorXd::Zero(3), 0), "horizon is 0, expected in [1, 10000]"},
+      {too_many, "gives 100 segments, expected <= 32"},
+      {negative, "num_candidates is -4"},
+  };
+  for (const Bad& bad : cases) {
+    const auto plan = planner->Plan(bad.request);
+    EXPECT_EQ(plan.status().code(), StatusCode::kInvalidArgument) << bad.message;
+    EXPECT_NE(plan.status().message().find(bad.message), std::string::npos) << plan.status().message();
+  }
+  // wrong networks are refused and the old ones stay
+  common::Mlp wrong(common::MlpShape{5, {}, 2, common::Activation::kRelu, common::OutputActivation::kTanh});
+  EXPECT_FALSE(planner->SetTdmNetworks(wrong, critic, 2).ok());
+  EXPECT_EQ(planner->tdm_version(), 1);
+}
+
+TEST(PlannerTest, DeadlineStopsWithTheBestSoFar) {
+  const common::EnvSpec spec = FreeDimsSpec();
+  common::NetworkConfig net;
+  net.hidden = {256, 256};
+  common::Mlp policy(common::TdmPolicyShape(spec, net)), critic(common::TdmCriticShape(spec, net));
+  common::Rng rng(3);
+  policy.InitRlkit(rng);
+  critic.InitRlkit(rng);
+  PlannerOptions options;
+  options.max_candidates = 400000;
+  auto planner = MakePlanner(spec, options);
+  ASSERT_TRUE(planner->SetTdmNetworks(policy, critic, 1).ok());
+  PlanRequest r = Request(PlanMode::kGoalSampling, VectorXd::Zero(3), VectorXd::Zero(3), 5);
+  r.num_candidates = 400000;  // 0.27 MFLOP each: about 0.7 s of work
+  r.deadline = Clock::now() + std::chrono::milliseconds(150);
+  const auto plan = planner->Plan(r);
+  ASSERT_TRUE(plan.ok()) << plan.status().ToString();
+  EXPECT_TRUE(plan->deadline_exceeded);
+  EXPECT_GT(plan->evaluated, 0);
+  EXPECT_LT(plan->evaluated, 400000);
+  EXPECT_LT(plan->compute_ms, 1000);
+  EXPECT_EQ(plan->action.size(), 2);
+
+  r.deadline = Clock::now() - std::chrono::milliseconds(1);
+  EXPECT_EQ(planner->Plan(r).status().code(), StatusCode::kDeadlineExceeded);
+}
+
+TEST(PlanningControllerTest, DirectActsAsThePolicyAndFallsBackWithoutWeights) {
+  const common::EnvSpec spec = FreeDimsSpec();
+  common::NetworkConfig net;
+  net.hidden = {32, 32};
+  common::Mlp policy(common::TdmPolicyShape(spec, net)), critic(common::TdmCriticShape(spec, net));
+  common::Rng rng(5);
+  policy.InitRlkit(rng, 0.3f);
+  critic.InitRlkit(rng, 0.3f);
+  actor::Policy fallback(spec, policy);
+  ASSERT_TRUE(fallback.SetParams(policy.params(), 3).ok());
+  auto planner = MakePlanner(spec, PlannerOptions{});
+  PlanningController controller(planner.get(), PlanningControllerOptions{}, &fallback);
+  const VectorXd s{{0.2, -0.1, 0.4}}, g{{0.5, 0.5, -0.3}};
+  // before any weights: the fallback acts
+  EXPECT_EQ(controller.Act(s, g, 4), fallback.Act(s, g, 4));
+  EXPECT_EQ(controller.fallbacks(), 1);
+  EXPECT_EQ(controller.version(), 3);
+  ASSERT_TRUE(planner->SetTdmNetworks(policy, critic, 7).ok());
+  for (int tau : {0, 4, 14}) {
+    const VectorXd planned = controller.Act(s, g, tau), direct = fallback.Act(s, g, tau);
+    EXPECT_LT((planned - direct).cwiseAbs().maxCoeff(), 1e-5) << "tau " << tau;
+  }
+  EXPECT_EQ(controller.plans(), 3);
+  EXPECT_EQ(controller.version(), 7);
+}
+
+}  // namespace
+}  // namespace tdm::planner
