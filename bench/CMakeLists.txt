@@ -13,3 +13,7 @@ target_compile_definitions(tdm_weights_latency_bench PRIVATE TDM_SOURCE_DIR="${P
 add_executable(tdm_actor_bench actor_bench.cc)
 target_link_libraries(tdm_actor_bench PRIVATE tdm_actor tdm_actor_mujoco tdm_proto tdm_warnings)
 target_compile_definitions(tdm_actor_bench PRIVATE TDM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# planner latency (bench/RESULTS.md section 6; bench/run_planner_bench.sh)
+add_executable(tdm_planner_bench planner_bench.cc)
+target_link_libraries(tdm_planner_bench PRIVATE tdm_planner tdm_warnings)

@@ -247,12 +247,15 @@ void Walk(WireWalker& w, const lcmt_node_stats*) {
   w.Strings(n, "num_drops", "drop_channel");
   w.Strings(n, "num_drops", "drop_reason");
   w.Array(n, "num_drops", 8, "drop_count");
+  const int64_t c = w.Int32("num_counters");
+  w.Strings(c, "num_counters", "counter_name");
+  w.Array(c, "num_counters", 8, "counter_value");
 }
 void Walk(WireWalker& w, const lcmt_plan_request*) {
   WalkHeader(w);
   w.Skip(8, "request_id");
   w.String("mode");
-  w.Skip(4 + 4 + 1 + 1 + 8, "horizon..deadline_utime");
+  w.Skip(4 + 4 + 4 + 1 + 1 + 8, "horizon..deadline_utime");
   const int64_t obs_dim = w.Int32("obs_dim");
   w.Array(obs_dim, "obs_dim", 4, "state");
   const int64_t goal_dim = w.Int32("goal_dim");
@@ -263,7 +266,7 @@ void Walk(WireWalker& w, const lcmt_plan_reply*) {
   w.String("requester");
   w.Skip(8 + 1, "request_id, status");
   w.String("error");
-  w.Skip(8 + 8 + 4, "weights_version..score");
+  w.Skip(8 + 8 + 4 + 8, "weights_version..evaluated");
   const int64_t action_dim = w.Int32("action_dim");
   w.Array(action_dim, "action_dim", 4, "action");
   const int64_t goal_dim = w.Int32("goal_dim");
@@ -559,6 +562,7 @@ Status Validate(const lcmt_node_stats& m, const std::string& run_id, std::string
   for (size_t i = 0; i < static_cast<size_t>(m.num_drops); ++i) {
     TDM_RETURN_IF_ERROR(CheckRange(m.drop_count[i], 0, kNoMax, Index("drop_count", i).c_str(), where, reason));
   }
+  TDM_RETURN_IF_ERROR(CheckRange(m.num_counters, 0, kMaxDrops, "num_counters", where, reason));
   return OkStatus();
 }
 
@@ -585,6 +589,7 @@ Status Validate(const lcmt_plan_request& m, const std::string& run_id, const Dim
   }
   TDM_RETURN_IF_ERROR(CheckRange(m.horizon, 1, kMaxHorizon, "horizon", where, reason));
   TDM_RETURN_IF_ERROR(CheckRange(m.num_candidates, 0, kMaxCandidates, "num_candidates", where, reason));
+  TDM_RETURN_IF_ERROR(CheckRange(m.segment_steps, 0, kMaxHorizon, "segment_steps", where, reason));
   TDM_RETURN_IF_ERROR(CheckBool(m.use_cem, "use_cem", where, reason));
   TDM_RETURN_IF_ERROR(CheckBool(m.best_effort, "best_effort", where, reason));
   TDM_RETURN_IF_ERROR(CheckRange(m.deadline_utime, 0, kNoMax, "deadline_utime", where, reason));
@@ -594,13 +599,17 @@ Status Validate(const lcmt_plan_request& m, const std::string& run_id, const Dim
 Status Validate(const lcmt_plan_reply& m, const std::string& run_id, const Dims& dims, std::string* reason) {
   const std::string where = Where("lcmt_plan_reply", m.sender);
   TDM_RETURN_IF_ERROR(CheckHeader(m, run_id, where, reason));
-  TDM_RETURN_IF_ERROR(CheckRange(m.status, 0, 3, "status", where, reason));
+  TDM_RETURN_IF_ERROR(CheckRange(m.status, 0, 4, "status", where, reason));
+  TDM_RETURN_IF_ERROR(CheckRange(m.evaluated, 0, kNoMax, "evaluated", where, reason));
   const bool ok = m.status == 0;
+  const bool has_plan = ok || m.status == 4;  // a partial plan is a plan
   // an ok reply carries a full plan; an error reply may leave the payload empty
-  if (ok || m.action_dim != 0) TDM_RETURN_IF_ERROR(CheckDim(m.action_dim, dims.action_dim, "action_dim", where, reason));
-  if (ok || m.goal_dim != 0) TDM_RETURN_IF_ERROR(CheckDim(m.goal_dim, dims.goal_dim, "goal_dim", where, reason));
+  if (has_plan || m.action_dim != 0) {
+    TDM_RETURN_IF_ERROR(CheckDim(m.action_dim, dims.action_dim, "action_dim", where, reason));
+  }
+  if (has_plan || m.goal_dim != 0) TDM_RETURN_IF_ERROR(CheckDim(m.goal_dim, dims.goal_dim, "goal_dim", where, reason));
   TDM_RETURN_IF_ERROR(CheckFinite(m.compute_ms, "compute_ms", where, reason));
-  if (ok) {
+  if (has_plan) {
     TDM_RETURN_IF_ERROR(CheckFinite(m.score, "score", where, reason));
     TDM_RETURN_IF_ERROR(CheckFinite(m.action, "action", where, reason));
     TDM_RETURN_IF_ERROR(CheckFinite(m.predicted_goal, "predicted_goal", where, reason));
@@ -690,6 +699,23 @@ Result<lcmt_node_stats> DecodeNodeStats(const uint8_t* data, size_t size, const 
 Result<lcmt_plan_request> DecodePlanRequest(const uint8_t* data, size_t size, const std::string& run_id,
                                             const Dims& dims, std::string* reason) {
   return DecodeAndValidate<lcmt_plan_request>(data, size, reason, run_id, dims);
+}
+
+Result<lcmt_plan_request> DecodePlanRequestUnvalidated(const uint8_t* data, size_t size, std::string* reason) {
+  std::string local_reason;
+  if (reason == nullptr) reason = &local_reason;
+  reason->clear();
+  lcmt_plan_request message;
+  TDM_RETURN_IF_ERROR(DecodeBytes(data, size, &message, reason));
+  return message;
+}
+
+Status ValidatePlanRequest(const lcmt_plan_request& message, const std::string& run_id, const Dims& dims,
+                           std::string* reason) {
+  std::string local_reason;
+  if (reason == nullptr) reason = &local_reason;
+  reason->clear();
+  return Validate(message, run_id, dims, reason);
 }
 
 Result<lcmt_plan_reply> DecodePlanReply(const uint8_t* data, size_t size, const std::string& run_id,

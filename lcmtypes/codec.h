@@ -64,6 +64,11 @@ Result<lcmt_node_stats> DecodeNodeStats(const uint8_t* data, size_t size, const 
                                         std::string* reason);
 Result<lcmt_plan_request> DecodePlanRequest(const uint8_t* data, size_t size, const std::string& run_id,
                                             const Dims& dims, std::string* reason);
+// The planner answers even a malformed request (with the error), so it decodes the
+// structure alone first (reason "decode_failed" only) and validates separately.
+Result<lcmt_plan_request> DecodePlanRequestUnvalidated(const uint8_t* data, size_t size, std::string* reason);
+Status ValidatePlanRequest(const lcmt_plan_request& message, const std::string& run_id, const Dims& dims,
+                           std::string* reason);
 Result<lcmt_plan_reply> DecodePlanReply(const uint8_t* data, size_t size, const std::string& run_id,
                                         const Dims& dims, std::string* reason);
 Result<lcmt_robot_command> DecodeRobotCommand(const uint8_t* data, size_t size, const std::string& run_id,

@@ -61,11 +61,16 @@ int main(int argc, char** argv) {
     if (std::chrono::steady_clock::now() - last < std::chrono::seconds(1)) continue;
     last = std::chrono::steady_clock::now();
     std::printf("%-24s %-8s %10s %10s %9s %9s %8s %9s %7s %s\n", "run/node", "role", "env_steps", "updates", "upd/s",
-                "steps/s", "replay", "eval_dist", "w_ver", "drops");
+                "steps/s", "replay", "eval_dist", "w_ver", "drops, counters");
     for (const auto& [key, s] : latest) {
       std::string dropped;
       for (int i = 0; i < s.num_drops; ++i) {
         dropped += s.drop_channel[i] + "/" + s.drop_reason[i] + "=" + std::to_string(s.drop_count[i]) + " ";
+      }
+      for (int i = 0; i < s.num_counters; ++i) {
+        char value[32];
+        std::snprintf(value, sizeof(value), "%g", s.counter_value[i]);
+        dropped += s.counter_name[i] + "=" + value + " ";
       }
       const std::string eval = s.eval_final_distance < 0 ? "-" : std::to_string(s.eval_final_distance).substr(0, 6);
       std::printf("%-24s %-8s %10lld %10lld %9.1f %9.1f %8lld %9s %7lld %s\n", key.c_str(), s.role.c_str(),

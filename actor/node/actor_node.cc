@@ -251,6 +251,7 @@ void ActorNode::PublishStats() {
     stats.drop_count.push_back(e.count);
   }
   stats.num_drops = static_cast<int32_t>(stats.drop_count.size());
+  stats.num_counters = 0;
   const Status sent = bus_->Publish(Channel(wire::kStatsChannel), wire::Encode(stats));
   if (!sent.ok()) drops_.Count(Channel(wire::kStatsChannel), "publish_failed", sent.message());
   last_stats_s_ = now;

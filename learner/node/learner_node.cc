@@ -429,6 +429,7 @@ void LearnerNode::PublishStats(double now) {
     stats.drop_count.push_back(e.count);
   }
   stats.num_drops = static_cast<int32_t>(stats.drop_count.size());
+  stats.num_counters = 0;
   Publish(wire::kStatsChannel, wire::Encode(stats));
   common::Logger("learner")->info(
       "env steps {}/{} | updates {} ({:.0f}/s) | replay {} | actors {} | weights v{} | drops {}",

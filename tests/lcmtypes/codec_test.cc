@@ -112,6 +112,9 @@ lcmt_node_stats MakeStats() {
   m.drop_channel = {kTransitionsChannel, kWeightsChannel};
   m.drop_reason = {"dims", "stale"};
   m.drop_count = {3, 1};
+  m.num_counters = 2;
+  m.counter_name = {"replies_ok", "plan_ms_p50"};
+  m.counter_value = {12.0, 3.5};
   return m;
 }
 
@@ -122,6 +125,7 @@ lcmt_plan_request MakeRequest() {
   m.mode = "goal_sampling";
   m.horizon = 15;
   m.num_candidates = 512;
+  m.segment_steps = 5;
   m.use_cem = 1;
   m.best_effort = 0;
   m.deadline_utime = m.utime + 50000;
@@ -142,6 +146,7 @@ lcmt_plan_reply MakeReply() {
   m.weights_version = 9000;
   m.compute_ms = 3.25;
   m.score = -1.5f;
+  m.evaluated = 10000;
   m.action_dim = kDims.action_dim;
   m.action = {1.0f, -1.0f, 0.0f, 0.5f, -0.5f, 0.25f, 0.999f};
   m.goal_dim = kDims.goal_dim;
@@ -688,8 +693,8 @@ TEST(CodecPlanRequest, BadFields_Rejected) {
 TEST(CodecPlanReply, BadFields_Rejected) {
   const std::vector<uint8_t> good = Encode(MakeReply());
   using R = lcmt_plan_reply;
-  ExpectRejected(&DecodeReply, EncodeWith<R>(MakeReply(), [](R& m) { m.status = 4; }), good,
-                 StatusCode::kInvalidArgument, "inconsistent", "status is 4, expected 0..3");
+  ExpectRejected(&DecodeReply, EncodeWith<R>(MakeReply(), [](R& m) { m.status = 5; }), good,
+                 StatusCode::kInvalidArgument, "inconsistent", "status is 5, expected 0..4");
   ExpectRejected(&DecodeReply, EncodeWith<R>(MakeReply(), [](R& m) { m.error = "oops"; }), good,
                  StatusCode::kInvalidArgument, "inconsistent", "expected an error text exactly when status != 0");
   ExpectRejected(&DecodeReply, EncodeWith<R>(MakeReply(), [](R& m) { m.status = 1; }), good,
@@ -702,6 +707,23 @@ TEST(CodecPlanReply, BadFields_Rejected) {
                  StatusCode::kInvalidArgument, "dims", "action_dim is 2, expected 7");
   ExpectRejected(&DecodeReply, EncodeWith<R>(MakeReply(), [](R& m) { m.compute_ms = -1.0; }), good,
                  StatusCode::kInvalidArgument, "inconsistent", "compute_ms is -1");
+}
+
+TEST(CodecPlanReply, PartialReplyCarriesAFullPlan) {
+  lcmt_plan_reply m = MakeReply();
+  m.status = 4;
+  m.error = "deadline reached after 2500 of 10000 candidates; best so far";
+  auto result = DecodeReply(Encode(m), nullptr);
+  ASSERT_TRUE(result.ok()) << result.status().ToString();
+  EXPECT_EQ(result->status, 4);
+  m.action_dim = 0;
+  m.action.clear();
+  std::string reason;
+  EXPECT_FALSE(DecodeReply(Encode(m), &reason).ok());  // status 4 without an action
+  EXPECT_EQ(reason, "dims");
+  m = MakeReply();
+  m.status = 5;
+  EXPECT_FALSE(DecodeReply(Encode(m), &reason).ok());
 }
 
 TEST(CodecPlanReply, ErrorReplyWithoutPlan_Accepted) {

@@ -1,0 +1,228 @@
+// Plan latency of the eq. 8 planner (goal_sampling, 10,000 candidates by default) at the
+// reacher7dof shapes (obs 17, action 7, goal 17 with 14 free dims, 2 x 300 nets), for 1 and 2
+// threads, beside two yardsticks measured in the same process:
+//   roofline  = the plan's GEMM FLOPs / this machine's fp32 FMA peak, measured here by an
+//               FMA loop on as many threads as the plan uses;
+//   gemm-only = the same layer GEMMs, block by block, with nothing else.
+// The PyTorch peer runs the same batched forward (bench/run_planner_bench.sh).
+//
+//   tdm_planner_bench [--candidates 10000] [--repeats 60] [--threads 1,2] [--activation relu|softplus]
+//                     [--block 256]
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <thread>
+#include <vector>
+
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
+
+#include "common/gemm.h"
+#include "common/rng.h"
+#include "common/tdm_networks.h"
+#include "planner/planner.h"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using tdm::common::EnvSpec;
+
+// reacher7dof's planner-facing spec (actor/mujoco/tasks.h), without MuJoCo
+EnvSpec ReacherSpec() {
+  EnvSpec spec;
+  spec.name = "reacher7dof";
+  spec.observation_dim = 17;
+  spec.action_dim = 7;
+  spec.horizon = 100;
+  for (int i = 0; i < 17; ++i) {
+    spec.goal.indices.push_back(i);
+    spec.goal.weights.push_back(1.0);
+  }
+  for (int i = 0; i < 14; ++i) {
+    spec.goal.free_dims.push_back(i);
+    spec.goal.free_low.push_back(i < 7 ? -1.5 : -1.0);
+    spec.goal.free_high.push_back(i < 7 ? 1.5 : 1.0);
+  }
+  spec.goal.metric_dims = {14, 15, 16};
+  return spec;
+}
+
+// fp32 FMA GFLOP/s of `threads` threads running independent FMA chains at once.
+double MeasurePeakGflops(int threads) {
+#if defined(__AVX512F__)
+  constexpr int64_t kIters = 20'000'000;
+  std::vector<double> rates(threads);
+  std::atomic<int> ready{0};
+  auto run = [&](int t) {
+    ready.fetch_add(1);
+    while (ready.load() < threads) {
+    }
+    __m512 acc[12];
+    for (int i = 0; i < 12; ++i) acc[i] = _mm512_set1_ps(0.001f * static_cast<float>(i));
+    const __m512 m = _mm512_set1_ps(0.999999f), a = _mm512_set1_ps(1e-7f);
+    const auto start = Clock::now();
+    for (int64_t it = 0; it < kIters; ++it) {
+      for (int i = 0; i < 12; ++i) acc[i] = _mm512_fmadd_ps(acc[i], m, a);
+    }
+    const double s = std::chrono::duration<double>(Clock::now() - start).count();
+    float sink = 0;
+    alignas(64) float lanes[16];
+    for (int i = 0; i < 12; ++i) {
+      _mm512_store_ps(lanes, acc[i]);
+      sink += lanes[0];
+    }
+    if (sink == 12345.678f) std::printf(" ");
+    rates[t] = 2.0 * 16 * 12 * kIters / s / 1e9;
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(run, t);
+  run(0);
+  for (auto& th : pool) th.join();
+  double total = 0;
+  for (double r : rates) total += r;
+  return total;
+#else
+  (void)threads;
+  return 0;
+#endif
+}
+
+double Percentile(std::vector<double> v, double p) {
+  std::sort(v.begin(), v.end());
+  const size_t i = std::min(v.size() - 1, static_cast<size_t>(p * static_cast<double>(v.size())));
+  return v[i];
+}
+
+// The layer GEMMs of one plan (folded first layers, as TdmEvaluator runs them), block by block.
+void GemmOnly(const tdm::common::Mlp& policy, const tdm::common::Mlp& critic, const EnvSpec& spec, int candidates,
+              int block, std::vector<Eigen::MatrixXf>* bufs) {
+  const int o = spec.observation_dim, a = spec.action_dim, g = spec.goal_dim();
+  const int blocks = (candidates + block - 1) / block;
+  for (int b = 0; b < blocks; ++b) {
+    for (const auto* net : {&policy, &critic}) {
+      const auto& shape = net->shape();
+      int k = net == &policy ? g : a + g;
+      const float* in = (*bufs)[0].data();
+      for (int l = 0; l < shape.num_layers(); ++l) {
+        tdm::common::GemmArgs args;
+        args.m = shape.out_dim(l);
+        args.n = block;
+        args.k = k;
+        args.a = net->weight(l).data() + (l == 0 ? static_cast<int64_t>(o) * args.m : 0);
+        args.lda = args.m;
+        args.b = in;
+        args.ldb = k;
+        args.c = (*bufs)[1 + l].data();
+        args.ldc = args.m;
+        args.epilogue = tdm::common::GemmEpilogue::kBias;
+        args.bias = net->bias(l).data();
+        tdm::common::Gemm(args);
+        in = (*bufs)[1 + l].data();
+        k = args.m;
+      }
+    }
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int candidates = 10000, repeats = 60, block = 256;
+  std::vector<int> thread_counts = {1, 2};
+  std::string activation = "relu";
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string flag = argv[i], value = argv[i + 1];
+    if (flag == "--candidates") {
+      candidates = std::atoi(value.c_str());
+    } else if (flag == "--repeats") {
+      repeats = std::atoi(value.c_str());
+    } else if (flag == "--block") {
+      block = std::atoi(value.c_str());
+    } else if (flag == "--activation") {
+      activation = value;
+    } else if (flag == "--threads") {
+      thread_counts.clear();
+      for (const char* p = value.c_str(); *p;) {
+        thread_counts.push_back(std::atoi(p));
+        while (*p && *p != ',') ++p;
+        if (*p == ',') ++p;
+      }
+    } else {
+      std::fprintf(stderr, "unknown flag %s\n", flag.c_str());
+      return 2;
+    }
+  }
+  const EnvSpec spec = ReacherSpec();
+  tdm::common::NetworkConfig net;
+  net.hidden = {300, 300};
+  net.activation = activation == "softplus" ? tdm::common::Activation::kSoftplus : tdm::common::Activation::kRelu;
+  tdm::common::Mlp policy(tdm::common::TdmPolicyShape(spec, net)), critic(tdm::common::TdmCriticShape(spec, net));
+  tdm::common::Rng rng(0);
+  policy.InitRlkit(rng);
+  critic.InitRlkit(rng);
+  const double macs = static_cast<double>(
+      tdm::planner::TdmEvaluator::MacsPerCandidate(policy.shape(), critic.shape(), spec, /*shared_state=*/true));
+  const double unfolded_macs = static_cast<double>(
+      tdm::planner::TdmEvaluator::MacsPerCandidate(policy.shape(), critic.shape(), spec, /*shared_state=*/false));
+  const double gflop = 2.0 * macs * candidates / 1e9;
+
+  for (int threads : thread_counts) {
+    tdm::planner::PlannerOptions options;
+    options.threads = threads;
+    options.block = block;
+    options.num_candidates = candidates;
+    auto planner = tdm::planner::Planner::Create(spec, tdm::planner::CriticScaling{}, options);
+    if (!planner.ok() || !(*planner)->SetTdmNetworks(policy, critic, 1).ok()) {
+      std::fprintf(stderr, "planner setup failed\n");
+      return 1;
+    }
+    tdm::planner::PlanRequest request;
+    request.mode = tdm::planner::PlanMode::kGoalSampling;
+    request.state = Eigen::VectorXd::Random(17) * 0.5;
+    request.goal = Eigen::VectorXd::Random(17) * 0.5;
+    request.horizon = 16;
+    std::vector<double> ms;
+    for (int r = 0; r < repeats + 3; ++r) {
+      const auto start = Clock::now();
+      auto plan = (*planner)->Plan(request);
+      const double elapsed = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+      if (!plan.ok()) {
+        std::fprintf(stderr, "plan failed: %s\n", plan.status().ToString().c_str());
+        return 1;
+      }
+      if (r >= 3) ms.push_back(elapsed);
+    }
+    // gemm-only on the same threads: each thread runs its share of the blocks
+    std::vector<std::vector<Eigen::MatrixXf>> bufs(threads);
+    for (auto& b : bufs) {
+      b.push_back(Eigen::MatrixXf::Random(spec.action_dim + spec.goal_dim(), block));
+      for (int w : {300, 300, 17}) b.push_back(Eigen::MatrixXf(w, block));
+    }
+    std::vector<double> gemm_ms;
+    for (int r = 0; r < 20; ++r) {
+      const auto start = Clock::now();
+      std::vector<std::thread> pool;
+      for (int t = 1; t < threads; ++t) {
+        pool.emplace_back([&, t] { GemmOnly(policy, critic, spec, candidates / threads, block, &bufs[t]); });
+      }
+      GemmOnly(policy, critic, spec, candidates / threads, block, &bufs[0]);
+      for (auto& th : pool) th.join();
+      gemm_ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - start).count());
+    }
+    const double peak = MeasurePeakGflops(threads);
+    const double roofline_ms = peak > 0 ? gflop / peak * 1e3 : 0;
+    const double p50 = Percentile(ms, 0.5), p99 = Percentile(ms, 0.99);
+    std::printf(
+        "planner threads=%d candidates=%d activation=%s block=%d p50_ms=%.2f p99_ms=%.2f  GFLOP/plan=%.3f "
+        "(unfolded %.3f)  peak_GFLOP/s=%.0f roofline_ms=%.2f gemm_only_ms=%.2f  p50/roofline=%.2f  GFLOP/s=%.0f\n",
+        threads, candidates, activation.c_str(), block, p50, p99, gflop, 2.0 * unfolded_macs * candidates / 1e9, peak,
+        roofline_ms, Percentile(gemm_ms, 0.5), roofline_ms > 0 ? p50 / roofline_ms : 0, gflop / p50 * 1e3);
+  }
+  return 0;
+}
