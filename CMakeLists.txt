@@ -64,6 +64,7 @@ add_subdirectory(actor/mujoco)
 add_subdirectory(actor/node)
 add_subdirectory(planner)
 add_subdirectory(learner/node)
+add_subdirectory(planner/node)
 
 if(TDM_BUILD_TESTS)
   enable_testing()

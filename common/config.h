@@ -62,6 +62,34 @@ struct EvalConfig {
   int episodes = 5;                // noise-free evaluation episodes per evaluation
 };
 
+// How actions are chosen (planner/planner.h has the modes' definitions).
+enum class PlanMode { kDirect, kGoalSampling, kMultiStep, kModelBased, kPusherStages };
+
+// The action source of actors (exploration, noise added on top) or of evaluation.
+struct ControlConfig {
+  PlanMode mode = PlanMode::kDirect;  // kDirect = the in-process policy, eq. 9
+  bool use_planner_service = false;   // actors: ask tdm-planner over LCM (else plan in process)
+  double plan_timeout_ms = 50.0;      // [ms] wait for a reply before acting with the policy
+  bool use_cem = false;               // CEM refinement rounds
+  int num_candidates = 0;             // 0 = the planner's default
+  int segment_steps = 0;              // multi_step K [env steps]; 0 = the planner's default
+  bool best_effort = false;           // past the deadline, take the planner's best plan so far
+};
+
+// The planner (in process or tdm-planner).
+struct PlannerConfig {
+  int threads = 2;                  // 1 or 2
+  int num_candidates = 10000;       // eq. 8's N, multi_step's uniform round
+  int cem_iterations = 3;           // refinement rounds with use_cem
+  int cem_population = 2000;        // candidates per refinement round
+  double cem_elite_fraction = 0.1;  // of each round
+  int segment_steps = 5;            // multi_step K [env steps]
+  double intermediate_margin = 0.1;  // [goal units] widening of intermediate subgoal boxes
+  double constraint_weight = 0.0;   // lambda: feasibility penalty on |p - g| (0 = eq. 8 as published)
+  int model_sequences = 512;        // model_based N
+  int model_horizon = 15;           // model_based H [env steps]
+};
+
 struct TaskConfig {
   std::string name = "point2d";  // a registered task: point2d, reacher7dof
   int horizon = 0;               // episode length override; 0 = the task's own
@@ -88,6 +116,9 @@ struct ExperimentConfig {
   int updates_per_env_step = 25;  // I
   ExplorationConfig exploration;
   EvalConfig eval;
+  ControlConfig control;       // actors' action source during training
+  ControlConfig eval_control;  // evaluation's action source
+  PlannerConfig planner;
   uint64_t seed = 0;
   RunConfig run;
 };

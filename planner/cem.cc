@@ -48,7 +48,8 @@ std::vector<int> TopIndices(const Eigen::VectorXf& scores, int count) {
 }  // namespace
 
 CemResult CemMaximize(const Eigen::VectorXf& low, const Eigen::VectorXf& high, const CemOptions& options,
-                      SampleRng& rng, const BatchObjective& objective, CemWorkspace* workspace) {
+                      SampleRng& rng, const BatchObjective& objective, CemWorkspace* workspace,
+                      const Eigen::MatrixXf* seeds) {
   const int dims = static_cast<int>(low.size());
   CemResult result;
   result.best = Eigen::VectorXf::Zero(dims);
@@ -68,6 +69,10 @@ CemResult CemMaximize(const Eigen::VectorXf& low, const Eigen::VectorXf& high, c
     if (round == 0) {
       for (int c = 0; c < n; ++c) {
         for (int d = 0; d < dims; ++d) points(d, c) = rng.Uniform(low[d], high[d]);
+      }
+      if (seeds != nullptr && seeds->rows() == dims) {
+        const int s = std::min<int>(n, static_cast<int>(seeds->cols()));
+        points.leftCols(s) = seeds->leftCols(s).cwiseMax(low.replicate(1, s)).cwiseMin(high.replicate(1, s));
       }
     } else {
       // column 0 re-evaluates the best point so far (elitism); the rest come from the Gaussian

@@ -54,8 +54,10 @@ struct CemWorkspace {
 };
 
 // Maximises `objective` over [low, high] (D each, low <= high). D = 0 evaluates the single
-// empty point once.
+// empty point once. `seeds` (D x S, optional) replace the first S uniform points of round 0
+// (clipped to the box): known good guesses, e.g. the caller's own goal.
 CemResult CemMaximize(const Eigen::VectorXf& low, const Eigen::VectorXf& high, const CemOptions& options,
-                      SampleRng& rng, const BatchObjective& objective, CemWorkspace* workspace = nullptr);
+                      SampleRng& rng, const BatchObjective& objective, CemWorkspace* workspace = nullptr,
+                      const Eigen::MatrixXf* seeds = nullptr);
 
 }  // namespace tdm::planner

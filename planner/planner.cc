@@ -80,6 +80,30 @@ Status ValidatePlannerOptions(const PlannerOptions& o) {
   return OkStatus();
 }
 
+PlannerOptions PlannerOptionsFromConfig(const common::PlannerConfig& c, uint64_t seed) {
+  PlannerOptions o;
+  o.threads = c.threads;
+  o.num_candidates = c.num_candidates;
+  o.cem.iterations = c.cem_iterations;
+  o.cem.population = c.cem_population;
+  o.cem.elite_fraction = c.cem_elite_fraction;
+  o.segment_steps = c.segment_steps;
+  o.intermediate_margin = c.intermediate_margin;
+  o.constraint_weight = c.constraint_weight;
+  o.model_sequences = c.model_sequences;
+  o.model_horizon = c.model_horizon;
+  o.seed = seed;
+  return o;
+}
+
+CriticScaling CriticScalingFromConfig(const common::ExperimentConfig& config, const common::EnvSpec& spec) {
+  CriticScaling s;
+  s.structure = config.critic_structure;
+  s.reward_scale = config.optim.reward_scale;
+  s.goal_weights = spec.goal.weights;
+  return s;
+}
+
 Planner::Planner(const common::EnvSpec& spec, const CriticScaling& scaling, const PlannerOptions& options)
     : spec_(spec),
       options_(options),
@@ -267,6 +291,17 @@ void Planner::PlanSubgoals(const PlanRequest& r, int k, PlanResult* result) {
   CemOptions cem = options_.cem;
   cem.initial_population = r.num_candidates > 0 ? r.num_candidates : options_.num_candidates;
   if (!r.use_cem) cem.iterations = 0;
+  // candidate 0: the request's own goal (its free dims as given, e.g. an actor's full rollout
+  // goal), reached through subgoals on the straight line from the current goal-space state
+  Eigen::MatrixXf seeds;
+  if (options_.seed_with_request_goal) {
+    seeds.resize(dims, 1);
+    for (int s = 0; s + 1 < segments; ++s) {
+      const float t = static_cast<float>(s + 1) / static_cast<float>(segments);
+      seeds.col(0).segment(s * g, g) = now + t * (goal - now);
+    }
+    for (int i = 0; i < nfree; ++i) seeds((segments - 1) * g + i, 0) = goal[free[i]];
+  }
 
   float best = kNegInf;
   int64_t scored = 0;
@@ -300,8 +335,21 @@ void Planner::PlanSubgoals(const PlanRequest& r, int k, PlanResult* result) {
         first_actions = actions;
         first_goals = goals;
       }
+      if (lambda > 0) {
+        // the shortfall |p - g| the TDM predicts for this (sub)goal: the constraint of eq. 6/7,
+        // Q(s_i, a_i, g_i, tau) = 0, as a penalty (on every dim of intermediate subgoals, on the
+        // free dims of the final one; its fixed dims are scored by r_c)
+        if (s + 1 < segments) {
+          penalty += lambda * (predicted - goals).colwise().norm().transpose();
+        } else if (nfree > 0) {
+          for (int c = 0; c < n; ++c) {
+            float sq = 0;
+            for (int d : free) sq += (predicted(d, c) - goals(d, c)) * (predicted(d, c) - goals(d, c));
+            penalty[c] += lambda * std::sqrt(sq);
+          }
+        }
+      }
       if (s + 1 < segments) {
-        if (lambda > 0) penalty += lambda * (predicted - goals).colwise().norm().transpose();
         // the next segment starts where the TDM says this one ends
         states = state.replicate(1, n);
         for (int j = 0; j < g; ++j) states.row(spec_.goal.indices[j]) = predicted.row(j);
@@ -333,7 +381,8 @@ void Planner::PlanSubgoals(const PlanRequest& r, int k, PlanResult* result) {
     return complete;
   };
   (void)o;
-  const CemResult cem_result = CemMaximize(low, high, cem, rng_, objective, &scratch_.cem);
+  const CemResult cem_result =
+      CemMaximize(low, high, cem, rng_, objective, &scratch_.cem, seeds.size() > 0 ? &seeds : nullptr);
   result->evaluated = scored;
   result->rounds = cem_result.rounds_done;
   if (cem_result.stopped_early) result->deadline_exceeded = true;

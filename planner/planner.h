@@ -10,9 +10,13 @@
 //                  every dim: free dims from the task box, fixed dims from the box spanning the
 //                  current and target values, widened by `intermediate_margin`); segment i
 //                  starts from the state the TDM predicts for segment i - 1 and runs
-//                  pi/f with tau = (its length) - 1; score r_c(p_M) minus
-//                  constraint_weight * sum_i<M |p_i - g_i| (how far the TDM says the arm falls
-//                  short of each intermediate subgoal). With K >= T it is goal_sampling.
+//                  pi/f with tau = (its length) - 1; score r_c(p_M) minus the feasibility
+//                  penalty below. With K >= T it is goal_sampling.
+// constraint_weight (lambda, default 0 = the paper's eq. 8 exactly) adds the constraint of
+// eq. 6/7, Q(s_i, a_i, g_i, tau) = 0, as a penalty: score -= lambda * |p_i - g_i| summed over the
+// intermediate subgoals (all dims) and the final (sub)goal's free dims -- "prefer goals the TDM
+// believes it reaches", which keeps the argmax off goals the networks never saw (reacher: joint
+// angles inconsistent with the target xyz).
 //   model_based    the baseline MPC (eq. 1): N action sequences of H steps, i.i.d. uniform in
 //                  [-1, 1], rolled through a DynamicsModel; cost = sum over steps of the
 //                  weighted squared error on the fixed goal dims; act with the first action of
@@ -35,6 +39,7 @@
 
 #include <Eigen/Core>
 
+#include "common/config.h"
 #include "common/env_spec.h"
 #include "common/mlp.h"
 #include "common/rng.h"
@@ -46,7 +51,7 @@
 
 namespace tdm::planner {
 
-enum class PlanMode { kDirect, kGoalSampling, kMultiStep, kModelBased, kPusherStages };
+using PlanMode = common::PlanMode;  // common/config.h, so configs can name modes
 
 // "direct", "goal_sampling", "multi_step", "model_based", "pusher_stages".
 const char* PlanModeName(PlanMode mode);
@@ -60,18 +65,27 @@ struct PlannerOptions {
   CemOptions cem{10000, 3, 2000, 0.1, 0.1, 1e-3};  // rounds after the uniform one, with use_cem
   int segment_steps = 5;            // multi_step K when the request leaves it 0
   double intermediate_margin = 0.1;  // [goal units] widening of intermediate fixed-dim boxes
-  double constraint_weight = 0.0;   // multi_step penalty on intermediate shortfalls
+  double constraint_weight = 0.0;   // lambda: feasibility penalty (0 = eq. 8 as published)
   int model_sequences = 512;        // model_based N when the request leaves it 0
   int model_horizon = 15;           // model_based H [env steps]
   int max_horizon = 10000;          // requests above are rejected
   int max_candidates = 200000;      // requests above are rejected
   uint64_t seed = 0;
+  // Make the request's goal as given (all dims, free ones too) candidate 0 of goal_sampling and
+  // multi_step (with straight-line subgoals), so a plan can always pick what direct would aim
+  // at. Off = eq. 8's purely uniform candidates.
+  bool seed_with_request_goal = true;
   // Diagnostics: keep the last round's final goals and scores in PlanResult (goal_sampling,
   // multi_step). Off in service use.
   bool keep_candidates = false;
 };
 
 Status ValidatePlannerOptions(const PlannerOptions& options);
+
+// The planner's options from a run config (common/config.h), seeded with `seed`.
+PlannerOptions PlannerOptionsFromConfig(const common::PlannerConfig& config, uint64_t seed);
+// How the run's critic output maps back to states (reward scale, goal weights, structure).
+CriticScaling CriticScalingFromConfig(const common::ExperimentConfig& config, const common::EnvSpec& spec);
 
 struct PlanRequest {
   PlanMode mode = PlanMode::kDirect;

@@ -570,6 +570,72 @@ proto::OptimConfig::TargetUpdate ToProto(TargetUpdate t) {
   return proto::OptimConfig::POLYAK;
 }
 
+PlanMode FromProto(proto::PlanMode m) {
+  switch (m) {
+    case proto::DIRECT: return PlanMode::kDirect;
+    case proto::GOAL_SAMPLING: return PlanMode::kGoalSampling;
+    case proto::MULTI_STEP: return PlanMode::kMultiStep;
+    case proto::MODEL_BASED: return PlanMode::kModelBased;
+    case proto::PUSHER_STAGES: return PlanMode::kPusherStages;
+  }
+  TDM_CHECK(false, "unhandled PlanMode {}", static_cast<int>(m));
+  return PlanMode::kDirect;
+}
+proto::PlanMode ToProto(PlanMode m) {
+  switch (m) {
+    case PlanMode::kDirect: return proto::DIRECT;
+    case PlanMode::kGoalSampling: return proto::GOAL_SAMPLING;
+    case PlanMode::kMultiStep: return proto::MULTI_STEP;
+    case PlanMode::kModelBased: return proto::MODEL_BASED;
+    case PlanMode::kPusherStages: return proto::PUSHER_STAGES;
+  }
+  TDM_CHECK(false, "ToText: plan mode {} is not a valid PlanMode", static_cast<int>(m));
+  return proto::DIRECT;
+}
+
+void FromProto(const proto::ControlConfig& p, ControlConfig* c) {
+  if (p.has_mode()) c->mode = FromProto(p.mode());
+  if (p.has_use_planner_service()) c->use_planner_service = p.use_planner_service();
+  if (p.has_plan_timeout_ms()) c->plan_timeout_ms = p.plan_timeout_ms();
+  if (p.has_use_cem()) c->use_cem = p.use_cem();
+  if (p.has_num_candidates()) c->num_candidates = p.num_candidates();
+  if (p.has_segment_steps()) c->segment_steps = p.segment_steps();
+  if (p.has_best_effort()) c->best_effort = p.best_effort();
+}
+void ToProto(const ControlConfig& c, proto::ControlConfig* p) {
+  p->set_mode(ToProto(c.mode));
+  p->set_use_planner_service(c.use_planner_service);
+  p->set_plan_timeout_ms(c.plan_timeout_ms);
+  p->set_use_cem(c.use_cem);
+  p->set_num_candidates(c.num_candidates);
+  p->set_segment_steps(c.segment_steps);
+  p->set_best_effort(c.best_effort);
+}
+void FromProto(const proto::PlannerConfig& p, PlannerConfig* c) {
+  if (p.has_threads()) c->threads = p.threads();
+  if (p.has_num_candidates()) c->num_candidates = p.num_candidates();
+  if (p.has_cem_iterations()) c->cem_iterations = p.cem_iterations();
+  if (p.has_cem_population()) c->cem_population = p.cem_population();
+  if (p.has_cem_elite_fraction()) c->cem_elite_fraction = p.cem_elite_fraction();
+  if (p.has_segment_steps()) c->segment_steps = p.segment_steps();
+  if (p.has_intermediate_margin()) c->intermediate_margin = p.intermediate_margin();
+  if (p.has_constraint_weight()) c->constraint_weight = p.constraint_weight();
+  if (p.has_model_sequences()) c->model_sequences = p.model_sequences();
+  if (p.has_model_horizon()) c->model_horizon = p.model_horizon();
+}
+void ToProto(const PlannerConfig& c, proto::PlannerConfig* p) {
+  p->set_threads(c.threads);
+  p->set_num_candidates(c.num_candidates);
+  p->set_cem_iterations(c.cem_iterations);
+  p->set_cem_population(c.cem_population);
+  p->set_cem_elite_fraction(c.cem_elite_fraction);
+  p->set_segment_steps(c.segment_steps);
+  p->set_intermediate_margin(c.intermediate_margin);
+  p->set_constraint_weight(c.constraint_weight);
+  p->set_model_sequences(c.model_sequences);
+  p->set_model_horizon(c.model_horizon);
+}
+
 // absent fields keep the struct's defaults (common/config.h)
 void FromProto(const proto::NetworkConfig& p, const std::string& path, const PresentSet& present,
                NetworkConfig* c) {
@@ -624,6 +690,9 @@ ExperimentConfig FromProto(const proto::ExperimentConfig& p, const PresentSet& p
   if (run.has_checkpoint_every_env_steps()) c.run.checkpoint_every_env_steps = run.checkpoint_every_env_steps();
   if (run.has_progress_every_s()) c.run.progress_every_s = run.progress_every_s();
   if (run.has_threads()) c.run.threads = run.threads();
+  FromProto(p.control(), &c.control);
+  FromProto(p.eval_control(), &c.eval_control);
+  FromProto(p.planner(), &c.planner);
   return c;
 }
 
@@ -678,6 +747,9 @@ proto::ExperimentConfig ToProto(const ExperimentConfig& c) {
   run->set_checkpoint_every_env_steps(c.run.checkpoint_every_env_steps);
   run->set_progress_every_s(c.run.progress_every_s);
   run->set_threads(c.run.threads);
+  ToProto(c.control, p.mutable_control());
+  ToProto(c.eval_control, p.mutable_eval_control());
+  ToProto(c.planner, p.mutable_planner());
   return p;
 }
 
@@ -815,6 +887,38 @@ std::vector<std::string> ValidationProblems(const ExperimentConfig& c, const std
   p.Expect(c.run.progress_every_s > 0.0 && std::isfinite(c.run.progress_every_s), "run.progress_every_s",
            c.run.progress_every_s, "> 0 s, finite");
   p.Expect(c.run.threads == 1 || c.run.threads == 2, "run.threads", c.run.threads, "1 or 2");
+
+  // action sources and the planner
+  for (const auto& [path, control] : {std::pair<std::string, const ControlConfig*>{"control", &c.control},
+                                      {"eval_control", &c.eval_control}}) {
+    p.Expect(control->plan_timeout_ms > 0 && std::isfinite(control->plan_timeout_ms), path + ".plan_timeout_ms",
+             control->plan_timeout_ms, "> 0 ms, finite");
+    p.Expect(control->num_candidates >= 0 && control->num_candidates <= 1000000, path + ".num_candidates",
+             control->num_candidates, "in [0, 1000000]; 0 = the planner's default");
+    p.Expect(control->segment_steps >= 0, path + ".segment_steps", control->segment_steps,
+             ">= 0; 0 = the planner's default");
+  }
+  p.Expect(!c.eval_control.use_planner_service, "eval_control.use_planner_service", "true",
+           "false: evaluation plans in process");
+  const PlannerConfig& pl = c.planner;
+  p.Expect(pl.threads == 1 || pl.threads == 2, "planner.threads", pl.threads, "1 or 2");
+  p.Expect(pl.num_candidates >= 1 && pl.num_candidates <= 1000000, "planner.num_candidates", pl.num_candidates,
+           "in [1, 1000000]");
+  p.Expect(pl.cem_iterations >= 0 && pl.cem_iterations <= 100, "planner.cem_iterations", pl.cem_iterations,
+           "in [0, 100]");
+  p.Expect(pl.cem_population >= 2 && pl.cem_population <= 1000000, "planner.cem_population", pl.cem_population,
+           "in [2, 1000000]");
+  p.Expect(pl.cem_elite_fraction > 0 && pl.cem_elite_fraction <= 1, "planner.cem_elite_fraction",
+           pl.cem_elite_fraction, "in (0, 1]");
+  p.Expect(pl.segment_steps >= 1, "planner.segment_steps", pl.segment_steps, ">= 1");
+  p.Expect(pl.intermediate_margin >= 0 && std::isfinite(pl.intermediate_margin), "planner.intermediate_margin",
+           pl.intermediate_margin, ">= 0, finite");
+  p.Expect(pl.constraint_weight >= 0 && std::isfinite(pl.constraint_weight), "planner.constraint_weight",
+           pl.constraint_weight, ">= 0, finite");
+  p.Expect(pl.model_sequences >= 1 && pl.model_sequences <= 1000000, "planner.model_sequences", pl.model_sequences,
+           "in [1, 1000000]");
+  p.Expect(pl.model_horizon >= 1 && pl.model_horizon <= 1000, "planner.model_horizon", pl.model_horizon,
+           "in [1, 1000]");
   return std::move(p.lines());
 }
 
@@ -889,6 +993,21 @@ std::string ToText(const ExperimentConfig& config) {
   return "# tdm experiment config, fully resolved: every field spelled out (common/proto/config.proto)\n" + body;
 }
 
+namespace {
+bool SameControl(const ControlConfig& a, const ControlConfig& b) {
+  return a.mode == b.mode && a.use_planner_service == b.use_planner_service &&
+         a.plan_timeout_ms == b.plan_timeout_ms && a.use_cem == b.use_cem && a.num_candidates == b.num_candidates &&
+         a.segment_steps == b.segment_steps && a.best_effort == b.best_effort;
+}
+bool SamePlanner(const PlannerConfig& a, const PlannerConfig& b) {
+  return a.threads == b.threads && a.num_candidates == b.num_candidates && a.cem_iterations == b.cem_iterations &&
+         a.cem_population == b.cem_population && a.cem_elite_fraction == b.cem_elite_fraction &&
+         a.segment_steps == b.segment_steps && a.intermediate_margin == b.intermediate_margin &&
+         a.constraint_weight == b.constraint_weight && a.model_sequences == b.model_sequences &&
+         a.model_horizon == b.model_horizon;
+}
+}  // namespace
+
 bool SameConfig(const ExperimentConfig& a, const ExperimentConfig& b) {
   auto same_net = [](const NetworkConfig& x, const NetworkConfig& y) {
     return x.hidden == y.hidden && x.activation == y.activation;
@@ -910,7 +1029,9 @@ bool SameConfig(const ExperimentConfig& a, const ExperimentConfig& b) {
          a.eval.episodes == b.eval.episodes && a.seed == b.seed && a.run.name == b.run.name &&
          a.run.output_dir == b.run.output_dir && a.run.env_steps == b.run.env_steps &&
          a.run.checkpoint_every_env_steps == b.run.checkpoint_every_env_steps &&
-         a.run.progress_every_s == b.run.progress_every_s && a.run.threads == b.run.threads;
+         a.run.progress_every_s == b.run.progress_every_s && a.run.threads == b.run.threads &&
+         SameControl(a.control, b.control) && SameControl(a.eval_control, b.eval_control) &&
+         SamePlanner(a.planner, b.planner);
 }
 
 }  // namespace tdm::common

@@ -357,7 +357,12 @@ void LearnerNode::PublishWeights(bool new_version) {
   if (new_version) {
     published_version_ = learner_->counters().updates;
     weights_cache_.clear();
+    // the policy first (actors wait for it); the critic for the planner's eq. 8 / eq. 7
     for (const auto& chunk : wire::ChunkWeights("policy", published_version_, learner_->policy().params(), identity_,
+                                                   incarnation_)) {
+      weights_cache_.push_back(wire::Encode(chunk));
+    }
+    for (const auto& chunk : wire::ChunkWeights("critic", published_version_, learner_->critic().params(), identity_,
                                                    incarnation_)) {
       weights_cache_.push_back(wire::Encode(chunk));
     }

@@ -1,0 +1,252 @@
+#include "planner/node/planner_node.h"
+
+#include <algorithm>
+#include <chrono>
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include "common/log.h"
+#include "common/tdm_networks.h"
+#include "lcmtypes/channels.h"
+
+namespace tdm::planner {
+
+namespace {
+
+double NowSeconds() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+double Percentile(std::vector<double> v, double p) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<size_t>(p * static_cast<double>(v.size())))];
+}
+
+}  // namespace
+
+Result<std::unique_ptr<PlannerNode>> PlannerNode::Create(const common::ExperimentConfig& config,
+                                                         const common::EnvSpec& spec,
+                                                         const PlannerNodeOptions& options, common::Bus* bus) {
+  if (bus == nullptr) return InvalidArgumentError("PlannerNode::Create: bus is required");
+  if (options.planner_id < 0 || !(options.stats_period_s > 0)) {
+    return InvalidArgumentError(fmt::format("PlannerNodeOptions: planner_id {} (expected >= 0), stats_period_s {} "
+                                            "(expected > 0)",
+                                            options.planner_id, options.stats_period_s));
+  }
+  std::unique_ptr<PlannerNode> node(new PlannerNode(spec, options, bus));
+  TDM_ASSIGN_OR_RETURN(node->planner_, Planner::Create(spec, CriticScalingFromConfig(config, spec),
+                                                       PlannerOptionsFromConfig(config.planner, config.seed + 17)));
+  node->identity_ = wire::Identity{options.run_id, fmt::format("planner-{}", options.planner_id)};
+  node->dims_ = wire::Dims{spec.observation_dim, spec.action_dim, spec.goal_dim()};
+  node->policy_shape_ = std::make_unique<common::Mlp>(common::TdmPolicyShape(spec, config.policy));
+  node->critic_shape_ = std::make_unique<common::Mlp>(common::TdmCriticShape(spec, config.critic));
+  const std::string weights = node->Channel(wire::kWeightsChannel);
+  node->policy_assembler_ =
+      std::make_unique<wire::WeightsAssembler>("policy", node->policy_shape_->num_params(), &node->drops_, weights);
+  node->critic_assembler_ =
+      std::make_unique<wire::WeightsAssembler>("critic", node->critic_shape_->num_params(), &node->drops_, weights);
+  node->start_s_ = node->last_stats_s_ = NowSeconds();
+  PlannerNode* self = node.get();
+  std::weak_ptr<int> alive = node->alive_;
+  TDM_RETURN_IF_ERROR(bus->Subscribe(weights, [self, alive](std::string_view, const uint8_t* d, size_t n) {
+    if (!alive.expired()) self->OnWeights(d, n);
+  }));
+  TDM_RETURN_IF_ERROR(bus->Subscribe(node->Channel(wire::kPlanRequestChannel),
+                                     [self, alive](std::string_view, const uint8_t* d, size_t n) {
+                                       if (!alive.expired()) self->OnRequest(d, n);
+                                     }));
+  common::Logger(node->identity_.sender)
+      ->info("{} up: task {}, run {}, {} candidates, {} thread(s)", node->identity_.sender, spec.name, options.run_id,
+             config.planner.num_candidates, config.planner.threads);
+  return node;
+}
+
+void PlannerNode::OnWeights(const uint8_t* data, size_t size) {
+  std::string reason;
+  auto chunk = wire::DecodeWeightsChunk(data, size, options_.run_id, &reason);
+  const std::string channel = Channel(wire::kWeightsChannel);
+  if (!chunk.ok()) {
+    drops_.Count(channel, reason, chunk.status().message());
+    return;
+  }
+  std::optional<wire::AssembledWeights> done;
+  if (chunk->network == "policy") {
+    done = policy_assembler_->Add(*chunk);
+    if (done) policy_pending_ = std::move(done);
+  } else if (chunk->network == "critic") {
+    done = critic_assembler_->Add(*chunk);
+    if (done) critic_pending_ = std::move(done);
+  } else {
+    return;  // other networks (dynamics) are not ours yet
+  }
+  // install a policy and critic of the same version together
+  if (!policy_pending_ || !critic_pending_ || policy_pending_->version != critic_pending_->version) return;
+  Status applied = planner_->has_tdm()
+                       ? planner_->SetTdmParams(policy_pending_->params, critic_pending_->params, policy_pending_->version)
+                       : OkStatus();
+  if (!planner_->has_tdm()) {
+    policy_shape_->params() = policy_pending_->params;
+    critic_shape_->params() = critic_pending_->params;
+    applied = planner_->SetTdmNetworks(*policy_shape_, *critic_shape_, policy_pending_->version);
+  }
+  if (!applied.ok()) {
+    drops_.Count(channel, "rejected_params", applied.message());
+  } else {
+    ++counters_.weights_applied;
+  }
+  policy_pending_.reset();
+  critic_pending_.reset();
+}
+
+void PlannerNode::OnRequest(const uint8_t* data, size_t size) {
+  const std::string channel = Channel(wire::kPlanRequestChannel);
+  std::string reason;
+  auto request = wire::DecodePlanRequestUnvalidated(data, size, &reason);
+  if (!request.ok()) {  // not a request at all: nobody to answer
+    drops_.Count(channel, reason, request.status().message());
+    return;
+  }
+  ++counters_.requests;
+  const Status valid = wire::ValidatePlanRequest(*request, options_.run_id, dims_, &reason);
+  if (!valid.ok()) {
+    drops_.Count(channel, reason, valid.message());
+    // a request from another run is not ours to answer
+    if (reason != "run_id") Reply(*request, 2, valid.message(), nullptr);
+    return;
+  }
+  Answer(*request);
+}
+
+void PlannerNode::Tick() {
+  if (NowSeconds() - last_stats_s_ >= options_.stats_period_s) PublishStats();
+}
+
+void PlannerNode::Answer(const lcmt_plan_request& m) {
+  const int64_t now_us = wire::WallClockMicros();
+  if (m.deadline_utime > 0 && now_us >= m.deadline_utime) {
+    Reply(m, 1,
+          fmt::format("deadline_utime {} passed {:.1f} ms before planning began (sent {:.1f} ms ago)",
+                      m.deadline_utime, (now_us - m.deadline_utime) / 1e3, (now_us - m.utime) / 1e3),
+          nullptr);
+    return;
+  }
+  auto mode = ParsePlanMode(m.mode);
+  if (!mode.ok()) {  // the codec already checked; kept for safety
+    Reply(m, 2, mode.status().message(), nullptr);
+    return;
+  }
+  PlanRequest request;
+  request.mode = *mode;
+  request.state = Eigen::Map<const Eigen::VectorXf>(m.state.data(), m.obs_dim).cast<double>();
+  request.goal = Eigen::Map<const Eigen::VectorXf>(m.goal.data(), m.goal_dim).cast<double>();
+  request.horizon = m.horizon;
+  request.num_candidates = m.num_candidates;
+  request.segment_steps = m.segment_steps;
+  request.use_cem = m.use_cem != 0;
+  if (m.deadline_utime > 0) request.deadline = Clock::now() + std::chrono::microseconds(m.deadline_utime - now_us);
+  auto plan = planner_->Plan(request);
+  if (!plan.ok()) {
+    const StatusCode code = plan.status().code();
+    const int8_t status = code == StatusCode::kFailedPrecondition ? 3 : code == StatusCode::kDeadlineExceeded ? 1 : 2;
+    Reply(m, status, plan.status().message(), nullptr);
+    return;
+  }
+  plan_ms_.push_back(plan->compute_ms);
+  if (!plan->deadline_exceeded) {
+    Reply(m, 0, "", &*plan);
+  } else if (m.best_effort) {
+    Reply(m, 4, fmt::format("deadline reached after {:.1f} ms with {} candidates scored; best plan so far",
+                            plan->compute_ms, plan->evaluated),
+          &*plan);
+  } else {
+    Reply(m, 1, fmt::format("deadline exceeded: planning took {:.1f} ms, {} candidates scored", plan->compute_ms,
+                            plan->evaluated),
+          nullptr);
+  }
+}
+
+void PlannerNode::Reply(const lcmt_plan_request& request, int8_t status, const std::string& error,
+                        const PlanResult* plan) {
+  lcmt_plan_reply reply;
+  wire::StampHeader(identity_, &reply);
+  reply.requester = request.sender;
+  reply.request_id = request.request_id;
+  reply.status = status;
+  reply.error = error;
+  reply.weights_version = plan ? plan->weights_version : planner_->tdm_version();
+  reply.compute_ms = plan ? plan->compute_ms : 0.0;
+  reply.score = plan ? static_cast<float>(plan->score) : 0.0f;
+  reply.evaluated = plan ? plan->evaluated : 0;
+  if (plan) {
+    for (int i = 0; i < plan->action.size(); ++i) {
+      reply.action.push_back(static_cast<float>(std::clamp(plan->action[i], -1.0, 1.0)));
+    }
+    for (int i = 0; i < plan->predicted_goal.size(); ++i) {
+      reply.predicted_goal.push_back(static_cast<float>(plan->predicted_goal[i]));
+    }
+  }
+  reply.action_dim = static_cast<int32_t>(reply.action.size());
+  reply.goal_dim = static_cast<int32_t>(reply.predicted_goal.size());
+  switch (status) {
+    case 0: ++counters_.replies_ok; break;
+    case 1: ++counters_.replies_deadline; break;
+    case 2: ++counters_.replies_invalid; break;
+    case 3: ++counters_.replies_not_ready; break;
+    default: ++counters_.replies_partial; break;
+  }
+  if (status != 0 && status != 4) {
+    common::Logger(identity_.sender)
+        ->debug("request {} from {}: status {}: {}", request.request_id, request.sender, status, error);
+  }
+  const Status sent = bus_->Publish(Channel(wire::kPlanReplyChannel), wire::Encode(reply));
+  if (!sent.ok()) drops_.Count(Channel(wire::kPlanReplyChannel), "publish_failed", sent.message());
+}
+
+void PlannerNode::PublishStats() {
+  const double now = NowSeconds();
+  lcmt_node_stats stats;
+  wire::StampHeader(identity_, &stats);
+  stats.role = "planner";
+  stats.uptime_s = now - start_s_;
+  stats.env_steps = 0;
+  stats.updates = 0;
+  stats.updates_per_s = 0;
+  stats.env_steps_per_s = 0;
+  stats.replay_size = 0;
+  stats.episodes = 0;
+  stats.critic_loss = 0;
+  stats.policy_loss = 0;
+  stats.eval_final_distance = -1.0;
+  stats.weights_version = planner_->tdm_version();
+  stats.weights_lag = 0;
+  for (const auto& e : drops_.Snapshot()) {
+    stats.drop_channel.push_back(e.channel);
+    stats.drop_reason.push_back(e.reason);
+    stats.drop_count.push_back(e.count);
+  }
+  stats.num_drops = static_cast<int32_t>(stats.drop_count.size());
+  const std::pair<const char*, double> counters[] = {
+      {"requests", static_cast<double>(counters_.requests)},
+      {"replies_ok", static_cast<double>(counters_.replies_ok)},
+      {"replies_deadline", static_cast<double>(counters_.replies_deadline)},
+      {"replies_invalid", static_cast<double>(counters_.replies_invalid)},
+      {"replies_not_ready", static_cast<double>(counters_.replies_not_ready)},
+      {"replies_partial", static_cast<double>(counters_.replies_partial)},
+      {"plans_last_period", static_cast<double>(plan_ms_.size())},
+      {"plan_ms_p50", Percentile(plan_ms_, 0.5)},
+      {"plan_ms_p99", Percentile(plan_ms_, 0.99)},
+  };
+  for (const auto& [name, value] : counters) {
+    stats.counter_name.push_back(name);
+    stats.counter_value.push_back(value);
+  }
+  stats.num_counters = static_cast<int32_t>(stats.counter_name.size());
+  const Status sent = bus_->Publish(Channel(wire::kStatsChannel), wire::Encode(stats));
+  if (!sent.ok()) drops_.Count(Channel(wire::kStatsChannel), "publish_failed", sent.message());
+  plan_ms_.clear();
+  last_stats_s_ = now;
+}
+
+}  // namespace tdm::planner

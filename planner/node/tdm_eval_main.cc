@@ -1,0 +1,159 @@
+// tdm-eval: evaluates a trained run with any action source, so eq. 9 (direct), eq. 8
+// (goal_sampling) and eq. 7 (multi_step), with or without CEM, are compared on the same
+// episodes (same seeds: same start states and goals).
+//   tdm-eval --run runs/reacher7dof [--modes direct,goal_sampling,multi_step,multi_step+cem]
+//            [--episodes 10] [--seed 1] [--candidates 0] [--segment-steps 0] [--threads 2]
+//            [--constraint-weight L] [--budget-ms 0]
+// The planner settings are the run config's (planner { ... }) unless a flag overrides them.
+// A mode name may carry "+cem". Prints one line per mode:
+//   mode=goal_sampling episodes=10 final_distance mean=0.0512 std=0.0213 plan_ms mean=14.2 fallbacks=0
+// Exit codes: 0 done, 1 runtime failure, 2 bad arguments or run folder.
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <spdlog/spdlog.h>
+
+#include "actor/mujoco/mujoco_env.h"
+#include "actor/mujoco/tasks.h"
+#include "actor/policy.h"
+#include "actor/rollout.h"
+#include "common/log.h"
+#include "common/proto/config_io.h"
+#include "learner/node/checkpoint_io.h"
+#include "learner/tdm_learner.h"
+#include "planner/planner.h"
+#include "planner/planning_controller.h"
+
+namespace {
+
+int Usage(const char* error) {
+  std::fprintf(stderr,
+               "tdm-eval: %s\nusage: tdm-eval --run DIR [--modes direct,goal_sampling,multi_step,multi_step+cem] "
+               "[--episodes 10] [--seed 1] [--candidates 0] [--segment-steps 0] [--threads 2] [--constraint-weight L] "
+               "[--budget-ms 0]\n",
+               error);
+  return 2;
+}
+
+std::vector<std::string> Split(const std::string& s) {
+  std::vector<std::string> parts;
+  std::stringstream in(s);
+  for (std::string part; std::getline(in, part, ',');) {
+    if (!part.empty()) parts.push_back(part);
+  }
+  return parts;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string run, modes = "direct,goal_sampling,multi_step,multi_step+cem";
+  int episodes = 10, candidates = 0, segment_steps = 0, threads = 2;
+  double budget_ms = 0, constraint_weight = -1;
+  uint64_t seed = 1;
+  for (int i = 1; i < argc; ++i) {
+    const std::string flag = argv[i];
+    if (flag == "--help" || flag == "-h") return Usage("help") == 2 ? 0 : 0;
+    if (i + 1 >= argc) return Usage(("flag " + flag + " needs a value").c_str());
+    const std::string value = argv[++i];
+    if (flag == "--run") {
+      run = value;
+    } else if (flag == "--modes") {
+      modes = value;
+    } else if (flag == "--episodes") {
+      episodes = std::atoi(value.c_str());
+    } else if (flag == "--seed") {
+      seed = std::strtoull(value.c_str(), nullptr, 10);
+    } else if (flag == "--candidates") {
+      candidates = std::atoi(value.c_str());
+    } else if (flag == "--segment-steps") {
+      segment_steps = std::atoi(value.c_str());
+    } else if (flag == "--threads") {
+      threads = std::atoi(value.c_str());
+    } else if (flag == "--constraint-weight") {
+      constraint_weight = std::atof(value.c_str());
+    } else if (flag == "--budget-ms") {
+      budget_ms = std::atof(value.c_str());
+    } else {
+      return Usage(("unknown flag " + flag).c_str());
+    }
+  }
+  if (run.empty()) return Usage("--run is required");
+  if (episodes < 1) return Usage("--episodes must be >= 1");
+  auto log = tdm::common::Logger("eval");
+  tdm::actor::InstallMujocoLogHandlers();
+
+  auto config = tdm::common::LoadConfigFile(run + "/config.pbtxt", {}, tdm::actor::TaskNames());
+  if (!config.ok()) {
+    log->error("{}", config.status().ToString());
+    return 2;
+  }
+  config->planner.threads = threads;
+  if (constraint_weight >= 0) config->planner.constraint_weight = constraint_weight;
+  auto env = tdm::actor::MakeTask(config->task.name, config->task.horizon);
+  if (!env.ok()) {
+    log->error("{}", env.status().ToString());
+    return 2;
+  }
+  const tdm::common::EnvSpec& spec = (*env)->spec();
+  tdm::common::Rng init(0);
+  auto learner = tdm::learner::TdmLearner::Create(spec, *config, init);
+  if (!learner.ok()) {
+    log->error("{}", learner.status().ToString());
+    return 2;
+  }
+  tdm::learner::CheckpointExtras extras;
+  const tdm::Status read = tdm::learner::ReadCheckpoint(run + "/checkpoint.pb", learner->get(), &extras);
+  if (!read.ok()) {
+    log->error("{}", read.ToString());
+    return 2;
+  }
+  const int64_t version = (*learner)->counters().updates;
+  tdm::actor::Policy policy(spec, (*learner)->policy());
+  (void)policy.SetParams((*learner)->policy().params(), version);
+
+  for (const std::string& name : Split(modes)) {
+    const bool cem = name.size() > 4 && name.substr(name.size() - 4) == "+cem";
+    auto mode = tdm::planner::ParsePlanMode(cem ? name.substr(0, name.size() - 4) : name);
+    if (!mode.ok()) return Usage(mode.status().message().c_str());
+    auto planner = tdm::planner::Planner::Create(
+        spec, tdm::planner::CriticScalingFromConfig(*config, spec),
+        tdm::planner::PlannerOptionsFromConfig(config->planner, seed * 7919 + 13));
+    if (!planner.ok()) {
+      log->error("{}", planner.status().ToString());
+      return 2;
+    }
+    if (const tdm::Status s = (*planner)->SetTdmNetworks((*learner)->policy(), (*learner)->critic(), version); !s.ok()) {
+      log->error("{}", s.ToString());
+      return 1;
+    }
+    tdm::planner::PlanningControllerOptions options;
+    options.mode = *mode;
+    options.use_cem = cem;
+    options.num_candidates = candidates;
+    options.segment_steps = segment_steps;
+    options.budget_ms = budget_ms;
+    tdm::planner::PlanningController controller(planner->get(), options, &policy);
+    tdm::common::Rng rng(seed);  // the same episodes for every mode
+    const auto start = std::chrono::steady_clock::now();
+    auto result = tdm::actor::Evaluate(**env, controller, episodes, config->relabel.tau_max, rng);
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (!result.ok()) {
+      log->error("{}", result.status().ToString());
+      return 1;
+    }
+    const double plans = static_cast<double>(std::max<int64_t>(1, controller.plans()));
+    std::printf("mode=%s episodes=%d final_distance mean=%.4f std=%.4f plan_ms mean=%.2f fallbacks=%lld wall_s=%.1f%s%s\n",
+                name.c_str(), episodes, result->mean, result->stddev, controller.total_plan_ms() / plans,
+                static_cast<long long>(controller.fallbacks()), wall,
+                controller.last_error().empty() ? "" : " last_error=", controller.last_error().c_str());
+    std::fflush(stdout);
+  }
+  return 0;
+}

@@ -1,0 +1,65 @@
+// tdm-planner: the MPC planner service of a distributed run (see planner/node/planner_node.h).
+//   tdm-planner --config FILE [--planner-id 0] [--lcm-url URL] [--run-id ID] [--set ...]
+// Exit codes: 0 on SIGINT/SIGTERM, 1 runtime failure, 2 bad config.
+
+#include <cstdlib>
+
+#include <spdlog/spdlog.h>
+
+#include "actor/mujoco/mujoco_env.h"
+#include "actor/mujoco/tasks.h"
+#include "common/log.h"
+#include "common/proto/cli.h"
+#include "common/proto/config_io.h"
+#include "common/stop_signal.h"
+#include "lcmtypes/lcm_bus.h"
+#include "planner/node/planner_node.h"
+
+int main(int argc, char** argv) {
+  auto parsed = tdm::common::ParseCommandLine(
+      argc, argv, "tdm-planner",
+      "The MPC planner service: answers TDM_PLAN_REQUEST with eq. 8 / eq. 7 / model-based plans over the learner's "
+      "newest weights.",
+      {{"--planner-id", "this planner's id (sender planner-<id>)", "0"},
+       {"--lcm-url", "LCM provider URL (default: $LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0)", ""},
+       {"--run-id", "run id on the wire (default: run.name)", ""},
+       {"--channel-prefix", "prefix for every channel name", ""}},
+      tdm::actor::TaskNames());
+  if (std::holds_alternative<int>(parsed)) return std::get<int>(parsed);
+  auto& cli = std::get<tdm::common::CliResult>(parsed);
+  tdm::common::InstallStopSignalHandlers();
+  tdm::actor::InstallMujocoLogHandlers();
+
+  tdm::planner::PlannerNodeOptions options;
+  options.planner_id = std::atoi(cli.flags["--planner-id"].c_str());
+  options.run_id = cli.flags["--run-id"].empty() ? cli.config.run.name : cli.flags["--run-id"];
+  options.channel_prefix = cli.flags["--channel-prefix"];
+  auto log = tdm::common::Logger("planner-" + std::to_string(options.planner_id));
+
+  tdm::common::DropCounters bus_drops;
+  auto bus = tdm::wire::LcmBus::Create(cli.flags["--lcm-url"], &bus_drops);
+  if (!bus.ok()) {
+    log->error("{}", bus.status().ToString());
+    return 1;
+  }
+  // the task's spec (dims, free goal dims and their box, metric) comes from its definition
+  auto env = tdm::actor::MakeTask(cli.config.task.name, cli.config.task.horizon);
+  if (!env.ok()) {
+    log->error("{}", env.status().ToString());
+    return tdm::common::kConfigErrorExitCode;
+  }
+  auto node = tdm::planner::PlannerNode::Create(cli.config, (*env)->spec(), options, bus->get());
+  if (!node.ok()) {
+    log->error("{}", node.status().ToString());
+    return tdm::common::kConfigErrorExitCode;
+  }
+  while (!tdm::common::StopRequested()) {
+    auto handled = (*bus)->HandleFor(std::chrono::milliseconds(5));
+    if (!handled.ok()) log->error("{}", handled.status().ToString());
+    (*node)->Tick();
+  }
+  const auto& c = (*node)->counters();
+  log->info("planner exits: {} requests; replies ok {}, deadline {}, invalid {}, not ready {}, partial {}", c.requests,
+            c.replies_ok, c.replies_deadline, c.replies_invalid, c.replies_not_ready, c.replies_partial);
+  return 0;
+}
