@@ -69,7 +69,7 @@ struct PlannerOptions {
   int model_sequences = 512;        // model_based N when the request leaves it 0
   int model_horizon = 15;           // model_based H [env steps]
   int max_horizon = 10000;          // requests above are rejected
-  int max_candidates = 200000;      // requests above are rejected
+  int max_candidates = 1 << 20;     // requests above are rejected (the wire limit)
   uint64_t seed = 0;
   // Make the request's goal as given (all dims, free ones too) candidate 0 of goal_sampling and
   // multi_step (with straight-line subgoals), so a plan can always pick what direct would aim

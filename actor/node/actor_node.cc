@@ -46,6 +46,18 @@ Result<std::unique_ptr<ActorNode>> ActorNode::Create(const common::ExperimentCon
                                                   options.seed);
   node->assembler_ = std::make_unique<wire::WeightsAssembler>("policy", node->policy_->network().num_params(),
                                                               &node->drops_, node->Channel(wire::kWeightsChannel));
+  if (config.control.use_planner_service) {
+    if (config.control.mode == common::PlanMode::kDirect) {
+      return InvalidArgumentError("control.use_planner_service is true with control.mode DIRECT: direct needs no "
+                                  "planner; set a planner mode (GOAL_SAMPLING, MULTI_STEP, ...) or turn it off");
+    }
+    node->remote_ = std::make_unique<RemotePlanner>(
+        bus, node->identity_, node->dims_, node->Channel(wire::kPlanRequestChannel),
+        node->Channel(wire::kPlanReplyChannel), config.control, node->policy_.get(), &node->drops_);
+  } else if (config.control.mode != common::PlanMode::kDirect) {
+    return InvalidArgumentError("control.mode is not DIRECT but control.use_planner_service is false: actors plan "
+                                "only through tdm-planner (evaluation plans in process via eval_control)");
+  }
   node->incarnation_ = wire::WallClockMicros();
   node->start_s_ = node->last_stats_s_ = NowSeconds();
   ActorNode* self = node.get();
@@ -54,6 +66,12 @@ Result<std::unique_ptr<ActorNode>> ActorNode::Create(const common::ExperimentCon
                                      [self, alive](std::string_view, const uint8_t* d, size_t n) {
                                        if (!alive.expired()) self->OnWeights(d, n);
                                      }));
+  if (node->remote_) {
+    TDM_RETURN_IF_ERROR(bus->Subscribe(node->Channel(wire::kPlanReplyChannel),
+                                       [self, alive](std::string_view, const uint8_t* d, size_t n) {
+                                         if (!alive.expired()) self->remote_->OnReply(d, n);
+                                       }));
+  }
   TDM_RETURN_IF_ERROR(bus->Subscribe(node->Channel(wire::kControlChannel),
                                      [self, alive](std::string_view, const uint8_t* d, size_t n) {
                                        if (!alive.expired()) self->OnControl(d, n);
@@ -218,7 +236,7 @@ Status ActorNode::Tick() {
           break;
         }
       }
-      TDM_ASSIGN_OR_RETURN(StepOutcome outcome, worker_->Step(*policy_));
+      TDM_ASSIGN_OR_RETURN(StepOutcome outcome, worker_->Step(controller()));
       counters_.env_steps = worker_->counters().env_steps;
       counters_.episodes = worker_->counters().episodes;
       if (outcome.episode.has_value()) TDM_RETURN_IF_ERROR(PublishEpisode(*outcome.episode));
@@ -251,7 +269,24 @@ void ActorNode::PublishStats() {
     stats.drop_count.push_back(e.count);
   }
   stats.num_drops = static_cast<int32_t>(stats.drop_count.size());
-  stats.num_counters = 0;
+  if (remote_) {
+    const RemotePlannerCounters& c = remote_->counters();
+    const std::pair<const char*, double> counters[] = {
+        {"plan_requests", static_cast<double>(c.requests)},
+        {"plans", static_cast<double>(c.plans)},
+        {"partial_plans", static_cast<double>(c.partial_plans)},
+        {"plan_fallback_timeout", static_cast<double>(c.fallback_timeout)},
+        {"plan_fallback_status", static_cast<double>(c.fallback_status)},
+        {"plan_fallback_skipped", static_cast<double>(c.fallback_skipped)},
+        {"plan_late_replies", static_cast<double>(c.late_replies)},
+        {"plan_reply_ms_mean", c.plans > 0 ? c.reply_ms_total / static_cast<double>(c.plans) : 0.0},
+    };
+    for (const auto& [name, value] : counters) {
+      stats.counter_name.push_back(name);
+      stats.counter_value.push_back(value);
+    }
+  }
+  stats.num_counters = static_cast<int32_t>(stats.counter_name.size());
   const Status sent = bus_->Publish(Channel(wire::kStatsChannel), wire::Encode(stats));
   if (!sent.ok()) drops_.Count(Channel(wire::kStatsChannel), "publish_failed", sent.message());
   last_stats_s_ = now;

@@ -6,6 +6,8 @@
 // (TDM_CONTROL); starts a new episode only while its estimate of the run-wide env steps is
 // under the learner's step budget, so the update/step ratio holds however many actors
 // run (each may overshoot by at most one episode); publishes TDM_STATS at 1 Hz.
+// With control.use_planner_service the actions come from tdm-planner (RemotePlanner: a late
+// reply falls back to the policy and is counted); OU noise goes on top either way.
 //
 // Passive: bus handlers plus Tick(). Whoever owns the bus pumps it (HandleFor) and calls
 // Tick() on the same thread; nothing here blocks. Not thread-safe otherwise.
@@ -17,6 +19,7 @@
 #include <vector>
 
 #include "actor/env.h"
+#include "actor/node/remote_planner.h"
 #include "actor/policy.h"
 #include "actor/rollout.h"
 #include "common/bus.h"
@@ -66,6 +69,8 @@ class ActorNode {
   const ActorNodeCounters& counters() const { return counters_; }
   const common::DropCounters& drops() const { return drops_; }
   int64_t policy_version() const { return policy_->version(); }
+  // The planner-service client when control.use_planner_service (else null).
+  const RemotePlanner* remote_planner() const { return remote_.get(); }
   int64_t incarnation() const { return incarnation_; }
 
  private:
@@ -73,6 +78,7 @@ class ActorNode {
             common::Bus* bus);
   void OnWeights(const uint8_t* data, size_t size);
   void OnControl(const uint8_t* data, size_t size);
+  common::Controller& controller() { return remote_ ? static_cast<common::Controller&>(*remote_) : *policy_; }
   Status PublishEpisode(const common::Episode& episode);
   void Resend(int64_t first, int64_t last);
   void PublishStats();
@@ -88,6 +94,7 @@ class ActorNode {
   wire::Identity identity_;
   wire::Dims dims_;
   std::unique_ptr<Policy> policy_;
+  std::unique_ptr<RemotePlanner> remote_;  // control.use_planner_service
   std::unique_ptr<RolloutWorker> worker_;
   std::unique_ptr<wire::WeightsAssembler> assembler_;
   common::DropCounters drops_;

@@ -8,10 +8,11 @@ target_sources(tdm_learner_node PRIVATE
   learner_node.cc
   embedded.cc
   replay_snapshot.cc
+  eval_controller.cc
 )
 target_include_directories(tdm_learner_node PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(tdm_learner_node
-  PUBLIC tdm_learner tdm_actor tdm_actor_node tdm_wire
+  PUBLIC tdm_learner tdm_actor tdm_actor_node tdm_planner tdm_wire
   PRIVATE tdm_proto tdm_warnings)
 
 add_executable(tdm-train tdm_train_main.cc)
@@ -21,4 +22,4 @@ add_executable(tdm-learner tdm_learner_main.cc)
 target_link_libraries(tdm-learner PRIVATE tdm_learner_node tdm_actor_mujoco tdm_proto tdm_wire tdm_warnings)
 
 add_executable(tdm-run tdm_run_main.cc)
-target_link_libraries(tdm-run PRIVATE tdm_learner_node tdm_actor_node tdm_actor_mujoco tdm_proto tdm_wire tdm_warnings)
+target_link_libraries(tdm-run PRIVATE tdm_learner_node tdm_planner_node tdm_actor_node tdm_actor_mujoco tdm_proto tdm_wire tdm_warnings)

@@ -56,6 +56,7 @@ Result<std::unique_ptr<LearnerNode>> LearnerNode::Create(const common::Experimen
   node->eval_rng_.Seed(master.NextSeed());
   TDM_ASSIGN_OR_RETURN(node->learner_, TdmLearner::Create(spec, config, init_rng));
   node->eval_policy_ = std::make_unique<actor::Policy>(spec, node->learner_->policy());
+  TDM_ASSIGN_OR_RETURN(node->eval_controller_, EvalController::Create(config, spec));
 
   auto log = common::Logger("learner");
   if (!options.run_dir.empty()) {
@@ -305,8 +306,8 @@ Status LearnerNode::MaybeEvaluate() {
   if (learner_->counters().updates < std::min(due, target_updates())) return OkStatus();
   EvalRow row;
   if (eval_env_ != nullptr) {
-    TDM_RETURN_IF_ERROR(eval_policy_->SetParams(learner_->policy().params(), learner_->counters().updates));
-    TDM_ASSIGN_OR_RETURN(actor::EvalResult eval, actor::Evaluate(*eval_env_, *eval_policy_, config_.eval.episodes,
+    TDM_ASSIGN_OR_RETURN(common::Controller * controller, eval_controller_->Prepare(*learner_, eval_policy_.get()));
+    TDM_ASSIGN_OR_RETURN(actor::EvalResult eval, actor::Evaluate(*eval_env_, *controller, config_.eval.episodes,
                                                                  config_.relabel.tau_max, eval_rng_));
     row.final_distance_mean = eval.mean;
     row.final_distance_std = eval.stddev;

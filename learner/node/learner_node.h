@@ -23,6 +23,7 @@
 
 #include "actor/env.h"
 #include "actor/policy.h"
+#include "learner/node/eval_controller.h"
 #include "common/bus.h"
 #include "common/config.h"
 #include "common/drop_counters.h"
@@ -133,6 +134,7 @@ class LearnerNode {
   common::Rng sample_rng_, eval_rng_;
   Batch batch_;
   std::unique_ptr<actor::Policy> eval_policy_;
+  std::unique_ptr<EvalController> eval_controller_;  // eval_control: the policy or a planner
   common::DropCounters drops_;
   LearnerNodeCounters counters_;
   std::map<int, Stream> streams_;  // by actor id

@@ -20,6 +20,7 @@
 #include "learner/node/embedded.h"
 #include "learner/node/learner_node.h"
 #include "lcmtypes/lcm_bus.h"
+#include "planner/node/planner_node.h"
 
 int main(int argc, char** argv) {
   auto parsed = tdm::common::ParseCommandLine(
@@ -82,13 +83,29 @@ int main(int argc, char** argv) {
     }
     actors.push_back(std::move(actor).value());
   }
-  log->info("tdm-run: learner + {} actor(s) on {}, run {}", num_actors, (*bus)->url(), run_id);
+  // the planner service, when the actors explore through it
+  std::unique_ptr<tdm::planner::PlannerNode> planner;
+  if (cli.config.control.use_planner_service) {
+    tdm::planner::PlannerNodeOptions options;
+    options.run_id = run_id;
+    auto node = tdm::planner::PlannerNode::Create(cli.config, (*spec_env)->spec(), options, bus->get());
+    if (!node.ok()) {
+      log->error("{}", node.status().ToString());
+      return 1;
+    }
+    planner = std::move(node).value();
+  }
+  log->info("tdm-run: learner + {} actor(s){} on {}, run {}", num_actors, planner ? " + planner" : "", (*bus)->url(),
+            run_id);
 
   // one thread pumps the bus and ticks every node
   std::vector<tdm::actor::ActorNode*> actor_ptrs;
   for (auto& actor : actors) actor_ptrs.push_back(actor.get());
   const tdm::Status status =
-      tdm::learner::RunEmbedded(bus->get(), learner->get(), actor_ptrs, [] { return tdm::common::StopRequested(); });
+      tdm::learner::RunEmbedded(bus->get(), learner->get(), actor_ptrs, [] { return tdm::common::StopRequested(); },
+                                [&planner] {
+                                  if (planner) planner->Tick();
+                                });
   if (!status.ok()) {
     log->error("run failed: {}", status.ToString());
     return 1;

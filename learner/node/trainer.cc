@@ -36,6 +36,10 @@ Result<std::unique_ptr<Trainer>> Trainer::Create(const common::ExperimentConfig&
     return InvalidArgumentError(fmt::format("replay.capacity: {} (expected >= the task horizon {})",
                                             config.replay.capacity, env->spec().horizon));
   }
+  if (config.control.mode != common::PlanMode::kDirect || config.control.use_planner_service) {
+    return InvalidArgumentError("control.mode: tdm-train explores with the policy (DIRECT); exploring through the "
+                                "planner runs with tdm-run --planner or tdm-planner beside tdm-actor");
+  }
   std::unique_ptr<Trainer> trainer(new Trainer(config, std::move(config_text), std::move(env), std::move(eval_env)));
   // independent streams for init, rollouts, batch sampling and evaluation, all from the seed
   common::Rng master(config.seed);
@@ -45,6 +49,7 @@ Result<std::unique_ptr<Trainer>> Trainer::Create(const common::ExperimentConfig&
   trainer->eval_rng_.Seed(master.NextSeed());
   TDM_ASSIGN_OR_RETURN(trainer->learner_, TdmLearner::Create(trainer->env_->spec(), config, init_rng));
   trainer->policy_ = std::make_unique<actor::Policy>(trainer->env_->spec(), trainer->learner_->policy());
+  TDM_ASSIGN_OR_RETURN(trainer->eval_controller_, EvalController::Create(config, trainer->env_->spec()));
   trainer->worker_ = std::make_unique<actor::RolloutWorker>(trainer->env_.get(), config.exploration,
                                                             config.relabel.tau_max, rollout_seed);
   return trainer;
@@ -67,7 +72,8 @@ Status Trainer::PrepareRunDir() {
 Status Trainer::EvaluateAndRecord() {
   EvalRow row;
   if (config_.eval.every_env_steps > 0) {
-    TDM_ASSIGN_OR_RETURN(actor::EvalResult eval, actor::Evaluate(*eval_env_, *policy_, config_.eval.episodes,
+    TDM_ASSIGN_OR_RETURN(common::Controller * controller, eval_controller_->Prepare(*learner_, policy_.get()));
+    TDM_ASSIGN_OR_RETURN(actor::EvalResult eval, actor::Evaluate(*eval_env_, *controller, config_.eval.episodes,
                                                                  config_.relabel.tau_max, eval_rng_));
     row.final_distance_mean = eval.mean;
     row.final_distance_std = eval.stddev;

@@ -17,6 +17,7 @@
 
 #include "actor/env.h"
 #include "actor/policy.h"
+#include "learner/node/eval_controller.h"
 #include "actor/rollout.h"
 #include "common/config.h"
 #include "common/status.h"
@@ -54,6 +55,7 @@ class Trainer {
   std::unique_ptr<actor::Env> env_, eval_env_;
   std::unique_ptr<TdmLearner> learner_;
   std::unique_ptr<actor::Policy> policy_;
+  std::unique_ptr<EvalController> eval_controller_;  // eval_control: the policy or a planner
   std::unique_ptr<actor::RolloutWorker> worker_;
   ReplayBuffer replay_;
   common::Rng sample_rng_, eval_rng_;

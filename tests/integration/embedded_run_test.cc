@@ -14,6 +14,7 @@
 #include "lcmtypes/channels.h"
 #include "lcmtypes/lcm_bus.h"
 #include "lcmtypes/weights.h"
+#include "planner/node/planner_node.h"
 
 namespace tdm::learner {
 namespace {
@@ -119,6 +120,56 @@ TEST_F(EmbeddedRun, LearnerAndThreeActorsLearnPoint2d) {
   // overshoot past the budget is at most one episode per actor
   EXPECT_GE(actor_steps, config_.run.env_steps);
   EXPECT_LE(actor_steps, config_.run.env_steps + 3 * config_.task.horizon);
+}
+
+// Actors exploring through the planner service (eq. 8; point2d has no free goal dims, so the
+// single candidate is the task goal and the plans equal the policy's): it learns as direct does.
+TEST_F(EmbeddedRun, ActorsPlanThroughThePlannerService) {
+  config_.control.mode = common::PlanMode::kGoalSampling;
+  config_.control.use_planner_service = true;
+  config_.control.plan_timeout_ms = 500;  // generous: this test is about the path, not the latency
+  config_.planner.threads = 1;
+  auto learner = MakeLearner();
+  auto actor_a = MakeActor(0), actor_b = MakeActor(1);
+  planner::PlannerNodeOptions options;
+  options.run_id = "test-run";
+  auto spec_env = std::move(actor::MakeTask("point2d", config_.task.horizon)).value();
+  auto planner = planner::PlannerNode::Create(config_, spec_env->spec(), options, bus_.get());
+  ASSERT_TRUE(planner.ok()) << planner.status().ToString();
+  ASSERT_TRUE(RunEmbedded(bus_.get(), learner.get(), {actor_a.get(), actor_b.get()}, Within(120),
+                          [&] { (*planner)->Tick(); })
+                  .ok());
+  ASSERT_TRUE(learner->done());
+  EXPECT_LT(learner->rows().back().final_distance_mean, 0.09);
+  for (auto* a : {actor_a.get(), actor_b.get()}) {
+    const actor::RemotePlannerCounters& c = a->remote_planner()->counters();
+    EXPECT_EQ(c.plans, a->counters().env_steps) << "every step was planned";
+    EXPECT_EQ(c.fallbacks(), 0);
+    EXPECT_EQ(a->drops().Total(), 0) << a->drops().Summary();
+  }
+  EXPECT_EQ((*planner)->counters().replies_ok, actor_a->counters().env_steps + actor_b->counters().env_steps);
+  EXPECT_GT((*planner)->weights_version(), 0);
+  EXPECT_EQ((*planner)->drops().Total(), 0) << (*planner)->drops().Summary();
+}
+
+// No planner at all: every missing reply falls back to the policy and is counted; after three
+// timeouts the actor stops asking for a second at a time, and the run completes and learns.
+TEST_F(EmbeddedRun, WithoutAPlannerActorsFallBackToThePolicy) {
+  config_.run.env_steps = 1500;
+  config_.control.mode = common::PlanMode::kGoalSampling;
+  config_.control.use_planner_service = true;
+  config_.control.plan_timeout_ms = 5;
+  auto learner = MakeLearner();
+  auto actor = MakeActor(0);
+  ASSERT_TRUE(RunEmbedded(bus_.get(), learner.get(), {actor.get()}, Within(120)).ok());
+  ASSERT_TRUE(learner->done());
+  const actor::RemotePlannerCounters& c = actor->remote_planner()->counters();
+  EXPECT_EQ(c.plans, 0);
+  EXPECT_GE(c.fallback_timeout, 3);
+  EXPECT_GT(c.fallback_skipped, 0);
+  EXPECT_EQ(c.fallbacks(), actor->counters().env_steps);
+  EXPECT_NE(actor->remote_planner()->last_error().find("no reply"), std::string::npos);
+  EXPECT_LT(learner->rows().back().final_distance_mean, 0.2);
 }
 
 TEST_F(EmbeddedRun, BadMessagesAreDroppedCountedAndTheRunGoesOn) {

@@ -1,0 +1,41 @@
+#pragma once
+// EvalController: what evaluation acts with, per eval_control in the run config -- the
+// policy itself (DIRECT, eq. 9) or an in-process planner (eq. 8, eq. 7, ...) over the
+// learner's current networks, falling back to the policy when a plan fails. Shared by
+// tdm-train and the learner node, so every run can evaluate any plan mode.
+// Not thread-safe: the evaluating thread owns it.
+
+#include <memory>
+
+#include "actor/policy.h"
+#include "common/config.h"
+#include "common/controller.h"
+#include "common/env_spec.h"
+#include "common/status.h"
+#include "learner/tdm_learner.h"
+#include "planner/planner.h"
+#include "planner/planning_controller.h"
+
+namespace tdm::learner {
+
+class EvalController {
+ public:
+  // InvalidArgument if the planner cannot be built for the task.
+  static Result<std::unique_ptr<EvalController>> Create(const common::ExperimentConfig& config,
+                                                        const common::EnvSpec& spec);
+
+  // Installs the learner's current networks (into `policy` and the planner) and returns the
+  // controller to evaluate with; valid until the next call.
+  Result<common::Controller*> Prepare(const TdmLearner& learner, actor::Policy* policy);
+
+  // Plans that failed and fell back to the policy, over all evaluations.
+  int64_t fallbacks() const;
+
+ private:
+  common::ControlConfig control_;
+  std::unique_ptr<planner::Planner> planner_;
+  std::unique_ptr<planner::PlanningController> controller_;
+  int64_t past_fallbacks_ = 0;
+};
+
+}  // namespace tdm::learner
