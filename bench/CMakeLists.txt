@@ -17,3 +17,6 @@ target_compile_definitions(tdm_actor_bench PRIVATE TDM_SOURCE_DIR="${PROJECT_SOU
 # planner latency (bench/RESULTS.md section 6; bench/run_planner_bench.sh)
 add_executable(tdm_planner_bench planner_bench.cc)
 target_link_libraries(tdm_planner_bench PRIVATE tdm_planner tdm_warnings)
+add_executable(tdm_planner_service_bench planner_service_bench.cc)
+target_link_libraries(tdm_planner_service_bench PRIVATE tdm_planner_node tdm_warnings)
+target_include_directories(tdm_planner_service_bench PRIVATE ${PROJECT_SOURCE_DIR})

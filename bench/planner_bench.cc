@@ -1,13 +1,13 @@
 // Plan latency of the eq. 8 planner (goal_sampling, 10,000 candidates by default) at the
 // reacher7dof shapes (obs 17, action 7, goal 17 with 14 free dims, 2 x 300 nets), for 1 and 2
 // threads, beside two yardsticks measured in the same process:
-//   roofline  = the plan's GEMM FLOPs / this machine's fp32 FMA peak, measured here by an
-//               FMA loop on as many threads as the plan uses;
+//   roofline  = the plan's GEMM FLOPs / this machine's peak, measured here by an FMA loop (fp32)
+//               or a vdpbf16ps loop (--precision bf16) on as many threads as the plan uses;
 //   gemm-only = the same layer GEMMs, block by block, with nothing else.
 // The PyTorch peer runs the same batched forward (bench/run_planner_bench.sh).
 //
 //   tdm_planner_bench [--candidates 10000] [--repeats 60] [--threads 1,2] [--activation relu|softplus]
-//                     [--block 256]
+//                     [--block 256] [--precision fp32|bf16]
 
 #include <algorithm>
 #include <atomic>
@@ -53,8 +53,9 @@ EnvSpec ReacherSpec() {
   return spec;
 }
 
-// fp32 FMA GFLOP/s of `threads` threads running independent FMA chains at once.
-double MeasurePeakGflops(int threads) {
+// Peak GFLOP/s of `threads` threads running independent chains at once: fp32 FMA, or with
+// `bf16` the bf16 dot product (vdpbf16ps: 32 multiply-adds per instruction).
+double MeasurePeakGflops(int threads, bool bf16 = false) {
 #if defined(__AVX512F__)
   constexpr int64_t kIters = 20'000'000;
   std::vector<double> rates(threads);
@@ -67,7 +68,16 @@ double MeasurePeakGflops(int threads) {
     for (int i = 0; i < 12; ++i) acc[i] = _mm512_set1_ps(0.001f * static_cast<float>(i));
     const __m512 m = _mm512_set1_ps(0.999999f), a = _mm512_set1_ps(1e-7f);
     const auto start = Clock::now();
-    for (int64_t it = 0; it < kIters; ++it) {
+#if defined(__AVX512BF16__)
+    if (bf16) {
+      __m512bh x = (__m512bh)_mm512_set1_epi16(0x3f80), y = (__m512bh)_mm512_set1_epi16(0x3a00);
+      for (int64_t it = 0; it < kIters; ++it) {
+        for (int i = 0; i < 12; ++i) acc[i] = _mm512_dpbf16_ps(acc[i], x, y);
+        asm volatile("" : "+v"(x));
+      }
+    }
+#endif
+    for (int64_t it = 0; !bf16 && it < kIters; ++it) {
       for (int i = 0; i < 12; ++i) acc[i] = _mm512_fmadd_ps(acc[i], m, a);
     }
     const double s = std::chrono::duration<double>(Clock::now() - start).count();
@@ -78,7 +88,7 @@ double MeasurePeakGflops(int threads) {
       sink += lanes[0];
     }
     if (sink == 12345.678f) std::printf(" ");
-    rates[t] = 2.0 * 16 * 12 * kIters / s / 1e9;
+    rates[t] = 2.0 * (bf16 ? 32 : 16) * 12 * kIters / s / 1e9;
   };
   std::vector<std::thread> pool;
   for (int t = 1; t < threads; ++t) pool.emplace_back(run, t);
@@ -88,7 +98,7 @@ double MeasurePeakGflops(int threads) {
   for (double r : rates) total += r;
   return total;
 #else
-  (void)threads;
+  (void)threads, (void)bf16;
   return 0;
 #endif
 }
@@ -135,7 +145,7 @@ void GemmOnly(const tdm::common::Mlp& policy, const tdm::common::Mlp& critic, co
 int main(int argc, char** argv) {
   int candidates = 10000, repeats = 60, block = 256;
   std::vector<int> thread_counts = {1, 2};
-  std::string activation = "relu";
+  std::string activation = "relu", precision = "fp32";
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string flag = argv[i], value = argv[i + 1];
     if (flag == "--candidates") {
@@ -144,6 +154,8 @@ int main(int argc, char** argv) {
       repeats = std::atoi(value.c_str());
     } else if (flag == "--block") {
       block = std::atoi(value.c_str());
+    } else if (flag == "--precision") {
+      precision = value;
     } else if (flag == "--activation") {
       activation = value;
     } else if (flag == "--threads") {
@@ -177,6 +189,7 @@ int main(int argc, char** argv) {
     options.threads = threads;
     options.block = block;
     options.num_candidates = candidates;
+    options.precision = precision == "bf16" ? tdm::planner::Precision::kBf16 : tdm::planner::Precision::kFp32;
     auto planner = tdm::planner::Planner::Create(spec, tdm::planner::CriticScaling{}, options);
     if (!planner.ok() || !(*planner)->SetTdmNetworks(policy, critic, 1).ok()) {
       std::fprintf(stderr, "planner setup failed\n");
@@ -215,13 +228,13 @@ int main(int argc, char** argv) {
       for (auto& th : pool) th.join();
       gemm_ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - start).count());
     }
-    const double peak = MeasurePeakGflops(threads);
+    const double peak = MeasurePeakGflops(threads, precision == "bf16");
     const double roofline_ms = peak > 0 ? gflop / peak * 1e3 : 0;
     const double p50 = Percentile(ms, 0.5), p99 = Percentile(ms, 0.99);
     std::printf(
-        "planner threads=%d candidates=%d activation=%s block=%d p50_ms=%.2f p99_ms=%.2f  GFLOP/plan=%.3f "
+        "planner threads=%d candidates=%d activation=%s precision=%s block=%d p50_ms=%.2f p99_ms=%.2f  GFLOP/plan=%.3f "
         "(unfolded %.3f)  peak_GFLOP/s=%.0f roofline_ms=%.2f gemm_only_ms=%.2f  p50/roofline=%.2f  GFLOP/s=%.0f\n",
-        threads, candidates, activation.c_str(), block, p50, p99, gflop, 2.0 * unfolded_macs * candidates / 1e9, peak,
+        threads, candidates, activation.c_str(), precision.c_str(), block, p50, p99, gflop, 2.0 * unfolded_macs * candidates / 1e9, peak,
         roofline_ms, Percentile(gemm_ms, 0.5), roofline_ms > 0 ? p50 / roofline_ms : 0, gflop / p50 * 1e3);
   }
   return 0;

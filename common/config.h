@@ -76,9 +76,12 @@ struct ControlConfig {
   bool best_effort = false;           // past the deadline, take the planner's best plan so far
 };
 
+enum class PlannerPrecision { kFp32, kBf16 };
+
 // The planner (in process or tdm-planner).
 struct PlannerConfig {
   int threads = 2;                  // 1 or 2
+  PlannerPrecision precision = PlannerPrecision::kFp32;  // candidate batches; BF16 ~1.8x faster
   int num_candidates = 10000;       // eq. 8's N, multi_step's uniform round
   int cem_iterations = 3;           // refinement rounds with use_cem
   int cem_population = 2000;        // candidates per refinement round

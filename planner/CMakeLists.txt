@@ -1,6 +1,7 @@
 add_library(tdm_planner)
 target_sources(tdm_planner PRIVATE
   cem.cc
+  bf16_gemm.cc
   tdm_evaluator.cc
   dynamics_model.cc
   planner.cc

@@ -56,6 +56,10 @@ Status ValidatePlannerOptions(const PlannerOptions& o) {
     return InvalidArgumentError(fmt::format("planner.num_candidates is {}, expected >= 1", o.num_candidates));
   }
   TDM_RETURN_IF_ERROR(ValidateCemOptions(o.cem));
+  if (o.precision == Precision::kBf16 && !Bf16GemmAvailable()) {
+    return InvalidArgumentError("planner.precision is BF16, but this build has no AVX-512 BF16 kernel (expected FP32 "
+                                "here, or a build with -march=native on a CPU with avx512_bf16)");
+  }
   if (o.segment_steps < 1) {
     return InvalidArgumentError(fmt::format("planner.segment_steps is {}, expected >= 1", o.segment_steps));
   }
@@ -92,6 +96,7 @@ PlannerOptions PlannerOptionsFromConfig(const common::PlannerConfig& c, uint64_t
   o.constraint_weight = c.constraint_weight;
   o.model_sequences = c.model_sequences;
   o.model_horizon = c.model_horizon;
+  o.precision = c.precision == common::PlannerPrecision::kBf16 ? Precision::kBf16 : Precision::kFp32;
   o.seed = seed;
   return o;
 }
@@ -107,7 +112,7 @@ CriticScaling CriticScalingFromConfig(const common::ExperimentConfig& config, co
 Planner::Planner(const common::EnvSpec& spec, const CriticScaling& scaling, const PlannerOptions& options)
     : spec_(spec),
       options_(options),
-      evaluator_(spec, scaling, options.threads, options.block),
+      evaluator_(spec, scaling, options.threads, options.block, options.precision),
       single_(spec, scaling, 1, 1),
       rng_(options.seed) {
   std::vector<char> is_free(spec.goal_dim(), 0);
@@ -156,6 +161,7 @@ Status Planner::SetTdmNetworks(const common::Mlp& policy, const common::Mlp& cri
   }
   policy_ = std::make_unique<common::Mlp>(policy);
   critic_ = std::make_unique<common::Mlp>(critic);
+  evaluator_.Pack(*policy_, *critic_);
   tdm_version_ = version;
   return OkStatus();
 }
@@ -171,6 +177,7 @@ Status Planner::SetTdmParams(const VectorXf& policy, const VectorXf& critic, int
   }
   policy_->params() = policy;
   critic_->params() = critic;
+  evaluator_.Pack(*policy_, *critic_);
   tdm_version_ = version;
   return OkStatus();
 }

@@ -60,6 +60,7 @@ Result<PlanMode> ParsePlanMode(const std::string& name);
 
 struct PlannerOptions {
   int threads = 1;                  // 1 or 2 (the evaluator's second core)
+  Precision precision = Precision::kFp32;  // of the candidate batches (direct is always fp32)
   int block = 256;                  // candidates per cache block
   int num_candidates = 10000;       // goal_sampling / multi_step uniform round (the paper's N)
   CemOptions cem{10000, 3, 2000, 0.1, 0.1, 1e-3};  // rounds after the uniform one, with use_cem

@@ -12,10 +12,15 @@ using common::Mlp;
 using Eigen::MatrixXf;
 using Eigen::VectorXf;
 
-TdmEvaluator::TdmEvaluator(const common::EnvSpec& spec, const CriticScaling& scaling, int threads, int block)
-    : spec_(spec), threads_(threads), block_(block) {
+TdmEvaluator::TdmEvaluator(const common::EnvSpec& spec, const CriticScaling& scaling, int threads, int block,
+                           Precision precision)
+    : spec_(spec), threads_(threads), block_(block), precision_(precision) {
   TDM_CHECK(threads == 1 || threads == 2, "TdmEvaluator: threads is {}, expected 1 or 2", threads);
   TDM_CHECK(block >= 1, "TdmEvaluator: block is {}, expected >= 1", block);
+  if (precision == Precision::kBf16) {
+    TDM_CHECK(Bf16GemmAvailable(), "TdmEvaluator: bf16 precision needs a build with AVX-512 BF16");
+    block_ = (block + kBf16Columns - 1) / kBf16Columns * kBf16Columns;
+  }
   const int g = spec.goal_dim();
   TDM_CHECK(scaling.goal_weights.empty() || static_cast<int>(scaling.goal_weights.size()) == g,
             "TdmEvaluator: {} goal weights, expected {}", scaling.goal_weights.size(), g);
@@ -93,6 +98,11 @@ void TdmEvaluator::RunBlocks(int thread, int num_threads, int num_blocks, const 
     if (deadline && Clock::now() >= *deadline) break;
     const int begin = b * block_;
     const int count = std::min(block_, n_total - begin);
+    if (precision_ == Precision::kBf16) {
+      BlockBf16(scratch, policy, critic, states, goals, begin, count, actions, predicted);
+      (*block_done)[b] = 1;
+      continue;
+    }
     for (int c = 0; c < block_; ++c) {
       const int src = begin + std::min(c, count - 1);  // pad the tail with the last candidate
       if (shared) {
@@ -119,6 +129,109 @@ void TdmEvaluator::RunBlocks(int thread, int num_threads, int num_blocks, const 
   }
 }
 
+namespace {
+
+std::vector<float> PaddedBias(const Eigen::VectorXf& bias, int m_pad) {
+  std::vector<float> out(m_pad, 0.0f);
+  for (int i = 0; i < bias.size(); ++i) out[i] = bias[i];
+  return out;
+}
+
+}  // namespace
+
+void TdmEvaluator::Pack(const Mlp& policy, const Mlp& critic) {
+  if (precision_ != Precision::kBf16) return;
+  const int o = spec_.observation_dim, g = spec_.goal_dim(), a = spec_.action_dim;
+  auto pack = [&](const Mlp& net, int shared_rows, int full_rows, PackedNet* out, std::vector<std::vector<float>>* bias) {
+    const int m0 = net.shape().out_dim(0);
+    out->first_shared = PackBf16(net.weight(0).data() + static_cast<int64_t>(o) * m0, m0, m0, shared_rows);
+    out->first_full = PackBf16(net.weight(0).data(), m0, m0, full_rows);
+    out->rest.clear();
+    bias->clear();
+    int prev_pad = out->first_full.m_pad;
+    for (int l = 1; l < net.num_layers(); ++l) {
+      const int m = net.shape().out_dim(l), k = net.shape().in_dim(l);
+      out->rest.push_back(PackBf16(net.weight(l).data(), m, m, k, prev_pad));
+      bias->push_back(PaddedBias(net.bias(l), out->rest.back().m_pad));
+      prev_pad = out->rest.back().m_pad;
+    }
+  };
+  pack(policy, g, o + g, &packed_policy_, &policy_bias_pad_);
+  pack(critic, a + g, o + a + g, &packed_critic_, &critic_bias_pad_);
+  packed_ = true;
+}
+
+void TdmEvaluator::NetworkBf16(const Mlp& net, const PackedNet& packed, bool shared, const std::vector<float>& bias0,
+                               Scratch& scratch, MatrixXf* out) {
+  const int layers = net.num_layers();
+  const int n = block_;
+  const std::vector<std::vector<float>>& bias_pad = &packed == &packed_policy_ ? policy_bias_pad_ : critic_bias_pad_;
+  const uint16_t* x = scratch.in_bf16.data();
+  for (int l = 0; l < layers; ++l) {
+    const Bf16Layer& layer = l == 0 ? (shared ? packed.first_shared : packed.first_full) : packed.rest[l - 1];
+    const float* bias = l == 0 ? bias0.data() : bias_pad[l - 1].data();
+    if (l + 1 == layers) {
+      out->resize(layer.m, n);
+      Bf16ForwardF32(layer, x, n, bias, Bf16Epilogue::kBias, out->data(), layer.m);
+      if (net.shape().output_activation == common::OutputActivation::kTanh) *out = out->array().tanh();
+      return;
+    }
+    std::vector<uint16_t>& buf = (l % 2 == 0) ? scratch.hidden_a : scratch.hidden_b;
+    buf.resize(static_cast<size_t>(layer.m_pad) * n);
+    if (net.shape().activation == common::Activation::kRelu) {
+      Bf16Forward(layer, x, n, bias, Bf16Epilogue::kBiasRelu, buf.data());
+    } else {
+      // softplus in fp32, then back to bf16; padded rows stay 0 for the next layer's zero columns
+      scratch.hidden_f32.setZero(layer.m_pad, n);
+      Bf16ForwardF32(layer, x, n, bias, Bf16Epilogue::kBias, scratch.hidden_f32.data(), layer.m_pad);
+      MatrixXf& h = scratch.hidden_f32;
+      h = h.array().max(0.0f) + (-h.array().abs()).exp().log1p();
+      h.bottomRows(layer.m_pad - layer.m).setZero();
+      for (int64_t i = 0; i < scratch.hidden_f32.size(); ++i) buf[i] = ToBf16(scratch.hidden_f32.data()[i]);
+    }
+    x = buf.data();
+  }
+}
+
+void TdmEvaluator::BlockBf16(Scratch& scratch, const Mlp& policy, const Mlp& critic, const MatrixXf& states,
+                             const MatrixXf& goals, int begin, int count, MatrixXf* actions, MatrixXf* predicted) {
+  const int o = spec_.observation_dim, g = spec_.goal_dim(), a = spec_.action_dim;
+  const bool shared = states.cols() == 1;
+  const int n = block_;
+  // policy input rows: [g] (shared state) or [s; g]
+  const Bf16Layer& p0 = shared ? packed_policy_.first_shared : packed_policy_.first_full;
+  scratch.in_bf16.assign(static_cast<size_t>(p0.k_pad) * n, 0);
+  for (int c = 0; c < n; ++c) {
+    const int src = begin + std::min(c, count - 1);
+    uint16_t* col = scratch.in_bf16.data() + static_cast<size_t>(c) * p0.k_pad;
+    int r = 0;
+    if (!shared) {
+      for (int d = 0; d < o; ++d) col[r++] = ToBf16(states(d, src));
+    }
+    for (int d = 0; d < g; ++d) col[r++] = ToBf16(goals(d, src));
+  }
+  NetworkBf16(policy, packed_policy_, shared, policy_bias0_pad_, scratch, &scratch.act_f32);
+  // critic input rows: [a; g] or [s; a; g]
+  const Bf16Layer& c0 = shared ? packed_critic_.first_shared : packed_critic_.first_full;
+  scratch.in_bf16.assign(static_cast<size_t>(c0.k_pad) * n, 0);
+  for (int c = 0; c < n; ++c) {
+    const int src = begin + std::min(c, count - 1);
+    uint16_t* col = scratch.in_bf16.data() + static_cast<size_t>(c) * c0.k_pad;
+    int r = 0;
+    if (!shared) {
+      for (int d = 0; d < o; ++d) col[r++] = ToBf16(states(d, src));
+    }
+    for (int d = 0; d < a; ++d) col[r++] = ToBf16(scratch.act_f32(d, c));
+    for (int d = 0; d < g; ++d) col[r++] = ToBf16(goals(d, src));
+  }
+  NetworkBf16(critic, packed_critic_, shared, critic_bias0_pad_, scratch, &scratch.out_f32);
+  actions->middleCols(begin, count) = scratch.act_f32.leftCols(count);
+  predicted->middleCols(begin, count) =
+      goals.middleCols(begin, count) +
+      ((scratch.out_f32.leftCols(count) - goals.middleCols(begin, count)).array().colwise() * inverse_scale_.array())
+          .matrix();
+}
+
 bool TdmEvaluator::Evaluate(const Mlp& policy, const Mlp& critic, const MatrixXf& states, const MatrixXf& goals, int tau,
                             MatrixXf* actions, MatrixXf* predicted, std::optional<Clock::time_point> deadline,
                             std::vector<char>* done_columns) {
@@ -140,6 +253,12 @@ bool TdmEvaluator::Evaluate(const Mlp& policy, const Mlp& critic, const MatrixXf
   if (states.cols() == 1) {
     policy_bias0_ += policy.weight(0).leftCols(o) * states.col(0);
     critic_bias0_ += critic.weight(0).leftCols(o) * states.col(0);
+  }
+  if (precision_ == Precision::kBf16) {
+    TDM_CHECK(packed_, "TdmEvaluator: bf16 precision needs Pack() after the weights change");
+    const bool shared = states.cols() == 1;
+    policy_bias0_pad_ = PaddedBias(policy_bias0_, (shared ? packed_policy_.first_shared : packed_policy_.first_full).m_pad);
+    critic_bias0_pad_ = PaddedBias(critic_bias0_, (shared ? packed_critic_.first_shared : packed_critic_.first_full).m_pad);
   }
   // the tau column is excluded from the per-candidate GEMMs: with a per-candidate state the
   // varying rows are [s; g] / [s; a; g] = the first o + g / o + a + g columns

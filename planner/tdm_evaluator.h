@@ -25,6 +25,7 @@
 #include "common/env_spec.h"
 #include "common/mlp.h"
 #include "common/worker_thread.h"
+#include "planner/bf16_gemm.h"
 
 namespace tdm::planner {
 
@@ -37,10 +38,22 @@ struct CriticScaling {
   std::vector<double> goal_weights;  // goal_dim entries; empty = all 1
 };
 
+enum class Precision {
+  kFp32,  // bit-for-bit the training networks' arithmetic (up to summation order)
+  kBf16,  // bf16 weights and activations, fp32 accumulation (planner/bf16_gemm.h): ~1.8x
+          // faster on AVX-512 BF16 machines, ~1% relative error in f
+};
+
 class TdmEvaluator {
  public:
-  // `threads` 1 or 2; `block` >= 1 candidates per block.
-  TdmEvaluator(const common::EnvSpec& spec, const CriticScaling& scaling, int threads, int block);
+  // `threads` 1 or 2; `block` >= 1 candidates per block (bf16 rounds it up to a multiple of
+  // 12). kBf16 needs Bf16GemmAvailable() (checked) and Pack() after every weights change.
+  TdmEvaluator(const common::EnvSpec& spec, const CriticScaling& scaling, int threads, int block,
+               Precision precision = Precision::kFp32);
+
+  // bf16 only: packs the networks' weights; Evaluate must then get the same networks.
+  void Pack(const common::Mlp& policy, const common::Mlp& critic);
+  Precision precision() const { return precision_; }
   ~TdmEvaluator();
   TdmEvaluator(const TdmEvaluator&) = delete;
   TdmEvaluator& operator=(const TdmEvaluator&) = delete;
@@ -65,7 +78,20 @@ class TdmEvaluator {
   struct Scratch {
     std::vector<Eigen::MatrixXf> policy_layers, critic_layers;  // per layer output, (width x block)
     Eigen::MatrixXf policy_in, critic_in;  // the varying first-layer rows of a block
+    // bf16 path: inputs, hidden activations (ping-pong), fp32 outputs and softplus scratch
+    std::vector<uint16_t> in_bf16, hidden_a, hidden_b;
+    Eigen::MatrixXf out_f32, act_f32, hidden_f32;
   };
+  struct PackedNet {
+    Bf16Layer first_shared, first_full;  // layer 0 over the varying rows (shared / per-candidate state)
+    std::vector<Bf16Layer> rest;         // layers 1..L-1
+  };
+  void BlockBf16(Scratch& scratch, const common::Mlp& policy, const common::Mlp& critic, const Eigen::MatrixXf& states,
+                 const Eigen::MatrixXf& goals, int begin, int count, Eigen::MatrixXf* actions,
+                 Eigen::MatrixXf* predicted);
+  // Runs one packed network; input bf16 (first.k_pad x block); returns fp32 (out_dim x block).
+  void NetworkBf16(const common::Mlp& net, const PackedNet& packed, bool shared, const std::vector<float>& bias0,
+                   Scratch& scratch, Eigen::MatrixXf* out);
   void RunBlocks(int thread, int num_threads, int num_blocks, const common::Mlp& policy, const common::Mlp& critic,
                  const Eigen::MatrixXf& states, const Eigen::MatrixXf& goals, Eigen::MatrixXf* actions,
                  Eigen::MatrixXf* predicted, std::optional<Clock::time_point> deadline, std::vector<char>* block_done);
@@ -81,6 +107,11 @@ class TdmEvaluator {
   std::unique_ptr<common::WorkerThread> worker_;
   Scratch scratch_[2];
   Eigen::VectorXf policy_bias0_, critic_bias0_;  // first-layer biases with the fixed rows folded in
+  Precision precision_;
+  PackedNet packed_policy_, packed_critic_;
+  bool packed_ = false;
+  std::vector<float> policy_bias0_pad_, critic_bias0_pad_;   // padded to the packed first layers
+  std::vector<std::vector<float>> policy_bias_pad_, critic_bias_pad_;  // layers 1.., padded
 };
 
 }  // namespace tdm::planner

@@ -622,6 +622,9 @@ void FromProto(const proto::PlannerConfig& p, PlannerConfig* c) {
   if (p.has_constraint_weight()) c->constraint_weight = p.constraint_weight();
   if (p.has_model_sequences()) c->model_sequences = p.model_sequences();
   if (p.has_model_horizon()) c->model_horizon = p.model_horizon();
+  if (p.has_precision()) {
+    c->precision = p.precision() == proto::PlannerConfig::BF16 ? PlannerPrecision::kBf16 : PlannerPrecision::kFp32;
+  }
 }
 void ToProto(const PlannerConfig& c, proto::PlannerConfig* p) {
   p->set_threads(c.threads);
@@ -634,6 +637,7 @@ void ToProto(const PlannerConfig& c, proto::PlannerConfig* p) {
   p->set_constraint_weight(c.constraint_weight);
   p->set_model_sequences(c.model_sequences);
   p->set_model_horizon(c.model_horizon);
+  p->set_precision(c.precision == PlannerPrecision::kBf16 ? proto::PlannerConfig::BF16 : proto::PlannerConfig::FP32);
 }
 
 // absent fields keep the struct's defaults (common/config.h)
@@ -1004,7 +1008,7 @@ bool SamePlanner(const PlannerConfig& a, const PlannerConfig& b) {
          a.cem_population == b.cem_population && a.cem_elite_fraction == b.cem_elite_fraction &&
          a.segment_steps == b.segment_steps && a.intermediate_margin == b.intermediate_margin &&
          a.constraint_weight == b.constraint_weight && a.model_sequences == b.model_sequences &&
-         a.model_horizon == b.model_horizon;
+         a.model_horizon == b.model_horizon && a.precision == b.precision;
 }
 }  // namespace
 

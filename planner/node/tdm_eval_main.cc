@@ -3,7 +3,7 @@
 // episodes (same seeds: same start states and goals).
 //   tdm-eval --run runs/reacher7dof [--modes direct,goal_sampling,multi_step,multi_step+cem]
 //            [--episodes 10] [--seed 1] [--candidates 0] [--segment-steps 0] [--threads 2]
-//            [--constraint-weight L] [--budget-ms 0]
+//            [--constraint-weight L] [--precision fp32|bf16] [--budget-ms 0]
 // The planner settings are the run config's (planner { ... }) unless a flag overrides them.
 // A mode name may carry "+cem". Prints one line per mode:
 //   mode=goal_sampling episodes=10 final_distance mean=0.0512 std=0.0213 plan_ms mean=14.2 fallbacks=0
@@ -36,7 +36,7 @@ int Usage(const char* error) {
   std::fprintf(stderr,
                "tdm-eval: %s\nusage: tdm-eval --run DIR [--modes direct,goal_sampling,multi_step,multi_step+cem] "
                "[--episodes 10] [--seed 1] [--candidates 0] [--segment-steps 0] [--threads 2] [--constraint-weight L] "
-               "[--budget-ms 0]\n",
+               "[--precision fp32|bf16] [--budget-ms 0]\n",
                error);
   return 2;
 }
@@ -56,6 +56,7 @@ int main(int argc, char** argv) {
   std::string run, modes = "direct,goal_sampling,multi_step,multi_step+cem";
   int episodes = 10, candidates = 0, segment_steps = 0, threads = 2;
   double budget_ms = 0, constraint_weight = -1;
+  std::string precision;
   uint64_t seed = 1;
   for (int i = 1; i < argc; ++i) {
     const std::string flag = argv[i];
@@ -76,6 +77,8 @@ int main(int argc, char** argv) {
       segment_steps = std::atoi(value.c_str());
     } else if (flag == "--threads") {
       threads = std::atoi(value.c_str());
+    } else if (flag == "--precision") {
+      precision = value;
     } else if (flag == "--constraint-weight") {
       constraint_weight = std::atof(value.c_str());
     } else if (flag == "--budget-ms") {
@@ -96,6 +99,8 @@ int main(int argc, char** argv) {
   }
   config->planner.threads = threads;
   if (constraint_weight >= 0) config->planner.constraint_weight = constraint_weight;
+  if (precision == "bf16") config->planner.precision = tdm::common::PlannerPrecision::kBf16;
+  if (precision == "fp32") config->planner.precision = tdm::common::PlannerPrecision::kFp32;
   auto env = tdm::actor::MakeTask(config->task.name, config->task.horizon);
   if (!env.ok()) {
     log->error("{}", env.status().ToString());

@@ -83,6 +83,38 @@ INSTANTIATE_TEST_SUITE_P(Shapes, TdmEvaluatorTest,
                                            Case{common::Activation::kSoftplus, 1, false},
                                            Case{common::Activation::kSoftplus, 2, true}));
 
+// bf16 weights and activations (fp32 sums): outputs within a few bf16 ulps of the fp32 passes
+TEST(TdmEvaluatorBf16Test, CloseToTheFp32Passes) {
+  if (!Bf16GemmAvailable()) GTEST_SKIP() << "built without AVX-512 BF16";
+  const common::EnvSpec spec = SmallSpec();
+  for (auto activation : {common::Activation::kRelu, common::Activation::kSoftplus}) {
+    for (bool shared : {true, false}) {
+      common::NetworkConfig net;
+      net.hidden = {48, 40};  // not multiples of 32: padded rows and columns
+      net.activation = activation;
+      common::Mlp policy(common::TdmPolicyShape(spec, net)), critic(common::TdmCriticShape(spec, net));
+      common::Rng rng(21);
+      policy.InitRlkit(rng, 0.5f);
+      critic.InitRlkit(rng, 0.5f);
+      const int n = 101;  // not a multiple of the 12-column tile
+      Eigen::MatrixXf goals = Eigen::MatrixXf::Random(spec.goal_dim(), n);
+      Eigen::MatrixXf states = Eigen::MatrixXf::Random(spec.observation_dim, shared ? 1 : n);
+      CriticScaling scaling;
+      scaling.goal_weights = spec.goal.weights;
+      TdmEvaluator evaluator(spec, scaling, 2, 24, Precision::kBf16);
+      evaluator.Pack(policy, critic);
+      Eigen::MatrixXf actions, predicted, want_actions, want_predicted;
+      ASSERT_TRUE(evaluator.Evaluate(policy, critic, states, goals, 3, &actions, &predicted));
+      Reference(spec, policy, critic, states, goals, 3, 1.0, &want_actions, &want_predicted);
+      // bf16 keeps 8 mantissa bits (relative 2^-9 per rounding); a few roundings per layer
+      const float scale_a = want_actions.cwiseAbs().maxCoeff(), scale_p = want_predicted.cwiseAbs().maxCoeff();
+      EXPECT_LT((actions - want_actions).cwiseAbs().maxCoeff(), 0.03f * scale_a) << "shared " << shared;
+      EXPECT_LT((predicted - want_predicted).cwiseAbs().maxCoeff(), 0.03f * scale_p) << "shared " << shared;
+      EXPECT_GT((actions - want_actions).cwiseAbs().maxCoeff(), 0.0f) << "really bf16";
+    }
+  }
+}
+
 TEST(TdmEvaluatorDeadlineTest, APassedDeadlineSkipsEveryBlock) {
   const common::EnvSpec spec = SmallSpec();
   common::NetworkConfig net;
