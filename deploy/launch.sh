@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
-# Launches a distributed run across processes on this host: one tdm-learner and N
-# tdm-actor processes over LCM udpm (optionally lcm-logger recording every channel).
+# Launches a distributed run across processes on this host: one tdm-learner, N tdm-actor
+# processes and, when asked (--planners, or the config's control.use_planner_service), M
+# tdm-planner services, over LCM udpm (optionally lcm-logger recording every channel).
+# A crashed planner is restarted like an actor (actors fall back to their policy meanwhile).
 # Each node logs to <logs>/<node>.log; a crashed actor is restarted (new incarnation, the
 # learner discards its partial episode); Ctrl-C stops everything cleanly (the learner
 # writes a checkpoint first). Resume a stopped run with --resume.
 #
-#   deploy/launch.sh --config deploy/configs/point2d.pbtxt [--actors 3] [--url URL]
+#   deploy/launch.sh --config deploy/configs/point2d.pbtxt [--actors 3] [--planners 1] [--url URL]
 #                    [--record] [--resume] [--logs DIR] [--set field=value ...]
 #
 # Across hosts: use the same --url everywhere with ttl=1 (one LAN segment), e.g.
@@ -13,17 +15,18 @@
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 bin=${BUILD_DIR:-$root/build}
-config="" actors=2 url="udpm://239.255.76.67:7667?ttl=0" record=0 resume=() logs="" sets=()
+config="" actors=2 planners="" url="udpm://239.255.76.67:7667?ttl=0" record=0 resume=() logs="" sets=()
 while (($#)); do
   case $1 in
     --config) config=$2; shift 2 ;;
     --actors) actors=$2; shift 2 ;;
+    --planners) planners=$2; shift 2 ;;
     --url) url=$2; shift 2 ;;
     --record) record=1; shift ;;
     --resume) resume=(--resume); shift ;;
     --logs) logs=$2; shift 2 ;;
     --set) sets+=(--set "$2"); shift 2 ;;
-    -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
     *) echo "launch.sh: unknown argument $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -45,9 +48,18 @@ MSG
   fi
 fi
 
+# planners: as asked, else one when the actors explore through the service
+if [[ -z $planners ]]; then
+  planners=0
+  if grep -qE '^\s*use_planner_service:\s*true' "$config" || printf '%s\n' "${sets[@]}" | grep -q 'control.use_planner_service=true'; then
+    planners=1
+  fi
+fi
+((planners == 0)) || [[ -x $bin/planner/node/tdm-planner ]] || { echo "launch.sh: tdm-planner not built" >&2; exit 1; }
+
 logs=${logs:-$root/runs/launch-$(date +%Y%m%d-%H%M%S)}
 mkdir -p "$logs"
-echo "launch.sh: learner + $actors actor(s) on $url; logs in $logs"
+echo "launch.sh: learner + $actors actor(s) + $planners planner(s) on $url; logs in $logs"
 pids=()
 stopping=0
 cleanup() {
@@ -67,6 +79,21 @@ fi
 "$bin/learner/node/tdm-learner" --config "$config" --lcm-url "$url" "${resume[@]}" "${sets[@]}" \
   > "$logs/learner.log" 2>&1 &
 learner_pid=$!
+for ((i = 0; i < planners; i++)); do
+  (
+    trap 'kill -TERM $child 2>/dev/null; exit 0' TERM
+    while :; do
+      "$bin/planner/node/tdm-planner" --config "$config" --lcm-url "$url" --planner-id "$i" "${sets[@]}" \
+        >> "$logs/planner-$i.log" 2>&1 &
+      child=$!
+      rc=0; wait "$child" || rc=$?
+      ((rc == 0)) && break
+      echo "$(date +%T) planner $i exited with code $rc; restarting in 1 s" | tee -a "$logs/planner-$i.log" >&2
+      sleep 1
+    done
+  ) &
+  pids+=($!)
+done
 for ((i = 0; i < actors; i++)); do
   (
     # supervise: restart a crashed actor; exit 0 means the learner ended the run

@@ -55,7 +55,7 @@ int main(int argc, char** argv) {
   }
   while (!tdm::common::StopRequested()) {
     auto handled = (*bus)->HandleFor(std::chrono::milliseconds(5));
-    if (!handled.ok()) log->error("{}", handled.status().ToString());
+    if (!handled.ok() && !tdm::common::StopRequested()) log->error("{}", handled.status().ToString());
     (*node)->Tick();
   }
   const auto& c = (*node)->counters();

@@ -97,6 +97,39 @@ TEST_F(TrainerTest, TdmLearnsPoint2dToATenthOfRandom) {
   EXPECT_TRUE(common::SameConfig(*reloaded, config));
 }
 
+// Evaluation with a plan mode (eval_control): training is untouched (same losses), and on
+// point2d -- no free goal dims, so eq. 8's only candidate is the task goal -- goal_sampling
+// evaluates as the policy does; multi_step (subgoals on the way) still reaches the goal.
+TEST_F(TrainerTest, EvaluationRunsAnyPlanMode) {
+  common::ExperimentConfig config = Point2dConfig(dir_.string(), "direct");
+  config.run.env_steps = 2000;
+  config.eval.every_env_steps = 1000;
+  config.eval.episodes = 10;
+  config.planner.threads = 1;
+  config.planner.num_candidates = 200;
+  auto direct = MakeTrainer(config);
+  ASSERT_TRUE(direct->Run().ok());
+  for (auto mode : {common::PlanMode::kGoalSampling, common::PlanMode::kMultiStep}) {
+    common::ExperimentConfig planned = config;
+    planned.run.name = mode == common::PlanMode::kGoalSampling ? "goal_sampling" : "multi_step";
+    planned.eval_control.mode = mode;
+    planned.eval_control.segment_steps = 5;
+    auto trainer = MakeTrainer(planned);
+    ASSERT_TRUE(trainer->Run().ok());
+    ASSERT_EQ(trainer->rows().size(), direct->rows().size());
+    for (size_t i = 0; i < direct->rows().size(); ++i) {
+      EXPECT_EQ(trainer->rows()[i].critic_loss, direct->rows()[i].critic_loss) << "row " << i;
+    }
+    const double planned_final = trainer->rows().back().final_distance_mean;
+    const double direct_final = direct->rows().back().final_distance_mean;
+    if (mode == common::PlanMode::kGoalSampling) {
+      EXPECT_NEAR(planned_final, direct_final, 0.01);
+    } else {
+      EXPECT_LT(planned_final, 0.2) << "direct " << direct_final;
+    }
+  }
+}
+
 TEST_F(TrainerTest, SameSeedSameNumbersWhateverTheThreadCount) {
   common::ExperimentConfig config = Point2dConfig(dir_.string(), "a");
   config.run.env_steps = 600;
