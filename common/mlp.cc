@@ -4,6 +4,7 @@
 
 #include "common/check.h"
 #include "common/gemm.h"
+#include "common/softplus.h"
 
 namespace tdm::common {
 namespace {
@@ -110,8 +111,7 @@ void Forward(const Mlp& net, const MatrixXf& x, MlpWorkspace* ws) {
         LayerProduct(net, l, *input, GemmEpilogue::kBiasRelu, &out);
       } else {
         LayerProduct(net, l, *input, GemmEpilogue::kBias, &out);
-        // softplus(u) = max(u, 0) + log1p(exp(-|u|)), stable for large |u|
-        out = out.array().max(0.0f) + (-out.array().abs()).exp().log1p();
+        SoftplusInPlace(out.data(), out.size());  // max(u, 0) + log1p(exp(-|u|)), stable
       }
     } else if (shape.output_activation == OutputActivation::kTanh) {
       LayerProduct(net, l, *input, GemmEpilogue::kBias, &ws->pre_output_);

@@ -5,6 +5,7 @@
 
 #include "common/check.h"
 #include "common/gemm.h"
+#include "common/softplus.h"
 
 namespace tdm::planner {
 
@@ -72,7 +73,7 @@ const MatrixXf& TdmEvaluator::NetworkBlock(const Mlp& net, const VectorXf& bias0
     gemm.epilogue = relu ? common::GemmEpilogue::kBiasRelu : common::GemmEpilogue::kBias;
     common::Gemm(gemm);
     if (hidden && shape.activation == common::Activation::kSoftplus) {
-      out = out.array().max(0.0f) + (-out.array().abs()).exp().log1p();
+      common::SoftplusInPlace(out.data(), out.size());
     } else if (!hidden && shape.output_activation == common::OutputActivation::kTanh) {
       out = out.array().tanh();
     }
@@ -185,7 +186,7 @@ void TdmEvaluator::NetworkBf16(const Mlp& net, const PackedNet& packed, bool sha
       scratch.hidden_f32.setZero(layer.m_pad, n);
       Bf16ForwardF32(layer, x, n, bias, Bf16Epilogue::kBias, scratch.hidden_f32.data(), layer.m_pad);
       MatrixXf& h = scratch.hidden_f32;
-      h = h.array().max(0.0f) + (-h.array().abs()).exp().log1p();
+      common::SoftplusInPlace(h.data(), h.size());
       h.bottomRows(layer.m_pad - layer.m).setZero();
       for (int64_t i = 0; i < scratch.hidden_f32.size(); ++i) buf[i] = ToBf16(scratch.hidden_f32.data()[i]);
     }
