@@ -6,7 +6,37 @@
 #include <cstdint>
 #include <vector>
 
+#include "common/env_spec.h"
+
 namespace tdm::bench {
+
+// The value at quantile p in [0, 1] of `v` (0 when empty).
+inline double Percentile(std::vector<double> v, double p) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<size_t>(p * static_cast<double>(v.size())))];
+}
+
+// reacher7dof's planner-facing spec (actor/mujoco/tasks.h) without MuJoCo: obs 17, action 7,
+// goal = the full state, free goal dims 0..13 (box roughly the task's), metric on xyz.
+inline common::EnvSpec ReacherPlannerSpec() {
+  common::EnvSpec spec;
+  spec.name = "reacher7dof";
+  spec.observation_dim = 17;
+  spec.action_dim = 7;
+  spec.horizon = 100;
+  for (int i = 0; i < 17; ++i) {
+    spec.goal.indices.push_back(i);
+    spec.goal.weights.push_back(1.0);
+  }
+  for (int i = 0; i < 14; ++i) {
+    spec.goal.free_dims.push_back(i);
+    spec.goal.free_low.push_back(i < 7 ? -1.5 : -1.0);
+    spec.goal.free_high.push_back(i < 7 ? 1.5 : 1.0);
+  }
+  spec.goal.metric_dims = {14, 15, 16};
+  return spec;
+}
 
 struct Rates {
   double median = 0, min = 0, max = 0;

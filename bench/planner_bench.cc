@@ -23,6 +23,7 @@
 #include <immintrin.h>
 #endif
 
+#include "bench_util.h"
 #include "common/gemm.h"
 #include "common/rng.h"
 #include "common/tdm_networks.h"
@@ -33,25 +34,6 @@ namespace {
 using Clock = std::chrono::steady_clock;
 using tdm::common::EnvSpec;
 
-// reacher7dof's planner-facing spec (actor/mujoco/tasks.h), without MuJoCo
-EnvSpec ReacherSpec() {
-  EnvSpec spec;
-  spec.name = "reacher7dof";
-  spec.observation_dim = 17;
-  spec.action_dim = 7;
-  spec.horizon = 100;
-  for (int i = 0; i < 17; ++i) {
-    spec.goal.indices.push_back(i);
-    spec.goal.weights.push_back(1.0);
-  }
-  for (int i = 0; i < 14; ++i) {
-    spec.goal.free_dims.push_back(i);
-    spec.goal.free_low.push_back(i < 7 ? -1.5 : -1.0);
-    spec.goal.free_high.push_back(i < 7 ? 1.5 : 1.0);
-  }
-  spec.goal.metric_dims = {14, 15, 16};
-  return spec;
-}
 
 // Peak GFLOP/s of `threads` threads running independent chains at once: fp32 FMA, or with
 // `bf16` the bf16 dot product (vdpbf16ps: 32 multiply-adds per instruction).
@@ -103,11 +85,6 @@ double MeasurePeakGflops(int threads, bool bf16 = false) {
 #endif
 }
 
-double Percentile(std::vector<double> v, double p) {
-  std::sort(v.begin(), v.end());
-  const size_t i = std::min(v.size() - 1, static_cast<size_t>(p * static_cast<double>(v.size())));
-  return v[i];
-}
 
 // The layer GEMMs of one plan (folded first layers, as TdmEvaluator runs them), block by block.
 void GemmOnly(const tdm::common::Mlp& policy, const tdm::common::Mlp& critic, const EnvSpec& spec, int candidates,
@@ -170,7 +147,7 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  const EnvSpec spec = ReacherSpec();
+  const EnvSpec spec = tdm::bench::ReacherPlannerSpec();
   tdm::common::NetworkConfig net;
   net.hidden = {300, 300};
   net.activation = activation == "softplus" ? tdm::common::Activation::kSoftplus : tdm::common::Activation::kRelu;
@@ -230,12 +207,12 @@ int main(int argc, char** argv) {
     }
     const double peak = MeasurePeakGflops(threads, precision == "bf16");
     const double roofline_ms = peak > 0 ? gflop / peak * 1e3 : 0;
-    const double p50 = Percentile(ms, 0.5), p99 = Percentile(ms, 0.99);
+    const double p50 = tdm::bench::Percentile(ms, 0.5), p99 = tdm::bench::Percentile(ms, 0.99);
     std::printf(
         "planner threads=%d candidates=%d activation=%s precision=%s block=%d p50_ms=%.2f p99_ms=%.2f  GFLOP/plan=%.3f "
         "(unfolded %.3f)  peak_GFLOP/s=%.0f roofline_ms=%.2f gemm_only_ms=%.2f  p50/roofline=%.2f  GFLOP/s=%.0f\n",
         threads, candidates, activation.c_str(), precision.c_str(), block, p50, p99, gflop, 2.0 * unfolded_macs * candidates / 1e9, peak,
-        roofline_ms, Percentile(gemm_ms, 0.5), roofline_ms > 0 ? p50 / roofline_ms : 0, gflop / p50 * 1e3);
+        roofline_ms, tdm::bench::Percentile(gemm_ms, 0.5), roofline_ms > 0 ? p50 / roofline_ms : 0, gflop / p50 * 1e3);
   }
   return 0;
 }

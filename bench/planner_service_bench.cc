@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "bench/child_process.h"
+#include "bench_util.h"
 #include "common/rng.h"
 #include "common/stop_signal.h"
 #include "common/tdm_networks.h"
@@ -31,24 +32,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-tdm::common::EnvSpec ReacherSpec() {
-  tdm::common::EnvSpec spec;
-  spec.name = "reacher7dof";
-  spec.observation_dim = 17;
-  spec.action_dim = 7;
-  spec.horizon = 100;
-  for (int i = 0; i < 17; ++i) {
-    spec.goal.indices.push_back(i);
-    spec.goal.weights.push_back(1.0);
-  }
-  for (int i = 0; i < 14; ++i) {
-    spec.goal.free_dims.push_back(i);
-    spec.goal.free_low.push_back(i < 7 ? -1.5 : -1.0);
-    spec.goal.free_high.push_back(i < 7 ? 1.5 : 1.0);
-  }
-  spec.goal.metric_dims = {14, 15, 16};
-  return spec;
-}
 
 tdm::common::ExperimentConfig Config(int threads) {
   tdm::common::ExperimentConfig config;
@@ -57,11 +40,6 @@ tdm::common::ExperimentConfig Config(int threads) {
   return config;
 }
 
-double Percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<size_t>(p * static_cast<double>(v.size())))];
-}
 
 int RunPlanner(const std::string& url, int threads) {
   tdm::common::InstallStopSignalHandlers();
@@ -70,7 +48,7 @@ int RunPlanner(const std::string& url, int threads) {
   if (!bus.ok()) return 1;
   tdm::planner::PlannerNodeOptions options;
   options.run_id = "bench";
-  auto node = tdm::planner::PlannerNode::Create(Config(threads), ReacherSpec(), options, bus->get());
+  auto node = tdm::planner::PlannerNode::Create(Config(threads), tdm::bench::ReacherPlannerSpec(), options, bus->get());
   if (!node.ok()) {
     std::fprintf(stderr, "%s\n", node.status().ToString().c_str());
     return 1;
@@ -124,7 +102,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "planner child did not start\n");
     return 1;
   }
-  const tdm::common::EnvSpec spec = ReacherSpec();
+  const tdm::common::EnvSpec spec = tdm::bench::ReacherPlannerSpec();
   const tdm::common::ExperimentConfig config = Config(threads);
   tdm::common::DropCounters drops;
   auto learner_bus = tdm::wire::LcmBus::Create(url, &drops);
@@ -217,8 +195,8 @@ int main(int argc, char** argv) {
     std::printf(
         "planner_service clients=%d planner_threads=%d candidates=10000 requests/s=%.1f round_trip_ms p50=%.2f "
         "p99=%.2f compute_ms p50=%.2f p99=%.2f errors=%lld replies=%zu\n",
-        clients, threads, static_cast<double>(rt.size()) / elapsed, Percentile(rt, 0.5), Percentile(rt, 0.99),
-        Percentile(cm, 0.5), Percentile(cm, 0.99), static_cast<long long>(err), rt.size());
+        clients, threads, static_cast<double>(rt.size()) / elapsed, tdm::bench::Percentile(rt, 0.5), tdm::bench::Percentile(rt, 0.99),
+        tdm::bench::Percentile(cm, 0.5), tdm::bench::Percentile(cm, 0.99), static_cast<long long>(err), rt.size());
     std::fflush(stdout);
   }
   planner->CloseStdin();

@@ -79,35 +79,26 @@ fi
 "$bin/learner/node/tdm-learner" --config "$config" --lcm-url "$url" "${resume[@]}" "${sets[@]}" \
   > "$logs/learner.log" 2>&1 &
 learner_pid=$!
+# supervise NAME CMD...: run CMD, restart it 1 s after a crash; exit 0 means the run is over
+supervise() {
+  local name=$1; shift
+  trap 'kill -TERM $child 2>/dev/null; exit 0' TERM
+  while :; do
+    "$@" >> "$logs/$name.log" 2>&1 &
+    child=$!
+    rc=0; wait "$child" || rc=$?
+    ((rc == 0)) && break
+    echo "$(date +%T) $name exited with code $rc; restarting in 1 s" | tee -a "$logs/$name.log" >&2
+    sleep 1
+  done
+}
 for ((i = 0; i < planners; i++)); do
-  (
-    trap 'kill -TERM $child 2>/dev/null; exit 0' TERM
-    while :; do
-      "$bin/planner/node/tdm-planner" --config "$config" --lcm-url "$url" --planner-id "$i" "${sets[@]}" \
-        >> "$logs/planner-$i.log" 2>&1 &
-      child=$!
-      rc=0; wait "$child" || rc=$?
-      ((rc == 0)) && break
-      echo "$(date +%T) planner $i exited with code $rc; restarting in 1 s" | tee -a "$logs/planner-$i.log" >&2
-      sleep 1
-    done
-  ) &
+  supervise "planner-$i" "$bin/planner/node/tdm-planner" --config "$config" --lcm-url "$url" --planner-id "$i" \
+    "${sets[@]}" &
   pids+=($!)
 done
 for ((i = 0; i < actors; i++)); do
-  (
-    # supervise: restart a crashed actor; exit 0 means the learner ended the run
-    trap 'kill -TERM $child 2>/dev/null; exit 0' TERM
-    while :; do
-      "$bin/actor/node/tdm-actor" --config "$config" --lcm-url "$url" --actor-id "$i" "${sets[@]}" \
-        >> "$logs/actor-$i.log" 2>&1 &
-      child=$!
-      rc=0; wait "$child" || rc=$?
-      ((rc == 0)) && break
-      echo "$(date +%T) actor $i exited with code $rc; restarting in 1 s" | tee -a "$logs/actor-$i.log" >&2
-      sleep 1
-    done
-  ) &
+  supervise "actor-$i" "$bin/actor/node/tdm-actor" --config "$config" --lcm-url "$url" --actor-id "$i" "${sets[@]}" &
   pids+=($!)
 done
 

@@ -264,7 +264,7 @@ void Planner::PlanDirect(const PlanRequest& r, const VectorXf& goal, PlanResult*
 }
 
 void Planner::PlanSubgoals(const PlanRequest& r, int k, PlanResult* result) {
-  const int o = spec_.observation_dim, g = spec_.goal_dim();
+  const int g = spec_.goal_dim();
   const int horizon = r.horizon;
   const int segments = std::max(1, (horizon + k - 1) / k);
   const int last_len = horizon - (segments - 1) * k;
@@ -387,7 +387,6 @@ void Planner::PlanSubgoals(const PlanRequest& r, int k, PlanResult* result) {
     }
     return complete;
   };
-  (void)o;
   const CemResult cem_result =
       CemMaximize(low, high, cem, rng_, objective, &scratch_.cem, seeds.size() > 0 ? &seeds : nullptr);
   result->evaluated = scored;
@@ -396,7 +395,7 @@ void Planner::PlanSubgoals(const PlanRequest& r, int k, PlanResult* result) {
 }
 
 void Planner::PlanModelBased(const PlanRequest& r, PlanResult* result) {
-  const int o = spec_.observation_dim, a = spec_.action_dim;
+  const int a = spec_.action_dim;
   const int steps = options_.model_horizon;
   const VectorXf low = VectorXf::Constant(steps * a, -1.0f), high = VectorXf::Constant(steps * a, 1.0f);
   CemOptions cem = options_.cem;
@@ -437,7 +436,6 @@ void Planner::PlanModelBased(const PlanRequest& r, PlanResult* result) {
     }
     return true;
   };
-  (void)o;
   const CemResult cem_result = CemMaximize(low, high, cem, rng_, objective, &scratch_.cem);
   result->evaluated = cem_result.evaluated;
   result->rounds = cem_result.rounds_done;
