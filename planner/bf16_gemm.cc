@@ -28,6 +28,16 @@ uint16_t ToBf16(float value) {
   return static_cast<uint16_t>(bits >> 16);
 }
 
+void ToBf16(const float* in, uint16_t* out, int64_t n) {
+  int64_t i = 0;
+#ifdef TDM_HAVE_BF16
+  for (; i + 16 <= n; i += 16) {
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(out + i), (__m256i)_mm512_cvtneps_pbh(_mm512_loadu_ps(in + i)));
+  }
+#endif
+  for (; i < n; ++i) out[i] = ToBf16(in[i]);
+}
+
 float FromBf16(uint16_t value) {
   const uint32_t bits = static_cast<uint32_t>(value) << 16;
   float f;

@@ -22,6 +22,8 @@ bool Bf16GemmAvailable();
 // Rounds fp32 to bf16 (round to nearest even; NaN stays NaN).
 uint16_t ToBf16(float value);
 float FromBf16(uint16_t value);
+// out[i] = ToBf16(in[i]) for n values (vectorised when the kernel is compiled in).
+void ToBf16(const float* in, uint16_t* out, int64_t n);
 
 // One layer's weights, packed: rows padded to a multiple of 32, k to a multiple of 2.
 struct Bf16Layer {

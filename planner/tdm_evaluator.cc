@@ -188,7 +188,7 @@ void TdmEvaluator::NetworkBf16(const Mlp& net, const PackedNet& packed, bool sha
       MatrixXf& h = scratch.hidden_f32;
       common::SoftplusInPlace(h.data(), h.size());
       h.bottomRows(layer.m_pad - layer.m).setZero();
-      for (int64_t i = 0; i < scratch.hidden_f32.size(); ++i) buf[i] = ToBf16(scratch.hidden_f32.data()[i]);
+      ToBf16(h.data(), buf.data(), h.size());
     }
     x = buf.data();
   }
