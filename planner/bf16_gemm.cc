@@ -84,16 +84,16 @@ inline void Tile(const Bf16Layer& layer, int panel, const uint16_t* x, int col0,
   }
   const int pairs = layer.k_pad / 2;
   const uint16_t* w = layer.w.data() + static_cast<size_t>(panel) * pairs * 64;
-  const int32_t* xcol[kBf16Columns];
-  for (int j = 0; j < kBf16Columns; ++j) {
-    xcol[j] = reinterpret_cast<const int32_t*>(x + static_cast<size_t>(col0 + j) * layer.k_pad);
-  }
+  const uint16_t* xcol[kBf16Columns];
+  for (int j = 0; j < kBf16Columns; ++j) xcol[j] = x + static_cast<size_t>(col0 + j) * layer.k_pad;
   for (int q = 0; q < pairs; ++q) {
     const __m512bh a0 = (__m512bh)_mm512_loadu_si512(w + q * 64);
     const __m512bh a1 = (__m512bh)_mm512_loadu_si512(w + q * 64 + 32);
 #pragma GCC unroll 12
     for (int j = 0; j < kBf16Columns; ++j) {
-      const __m512bh b = (__m512bh)_mm512_set1_epi32(xcol[j][q]);
+      int32_t pair;  // (x[2q], x[2q + 1]) of column j; memcpy keeps the aliasing rules
+      std::memcpy(&pair, xcol[j] + 2 * q, sizeof(pair));
+      const __m512bh b = (__m512bh)_mm512_set1_epi32(pair);
       acc[0][j] = _mm512_dpbf16_ps(acc[0][j], a0, b);
       acc[1][j] = _mm512_dpbf16_ps(acc[1][j], a1, b);
     }

@@ -75,9 +75,11 @@ CemResult CemMaximize(const Eigen::VectorXf& low, const Eigen::VectorXf& high, c
         points.leftCols(s) = seeds->leftCols(s).cwiseMax(low.replicate(1, s)).cwiseMin(high.replicate(1, s));
       }
     } else {
-      // column 0 re-evaluates the best point so far (elitism); the rest come from the Gaussian
-      points.col(0) = result.best;
-      for (int c = 1; c < n; ++c) {
+      // column 0 re-evaluates the best point so far (elitism, once there is one); the rest come
+      // from the Gaussian
+      const bool elite = std::isfinite(result.best_score);
+      if (elite) points.col(0) = result.best;
+      for (int c = elite ? 1 : 0; c < n; ++c) {
         for (int d = 0; d < dims; ++d) {
           points(d, c) = std::clamp(mean[d] + stddev[d] * rng.Normal(), low[d], high[d]);
         }

@@ -14,6 +14,7 @@ using Eigen::VectorXf;
 namespace {
 
 constexpr int kMaxSegments = 32;
+constexpr int64_t kMaxSampledValues = int64_t{64} << 20;  // 256 MB of floats per round
 constexpr float kNegInf = -std::numeric_limits<float>::infinity();
 
 struct ModeName {
@@ -135,6 +136,10 @@ Result<std::unique_ptr<Planner>> Planner::Create(const common::EnvSpec& spec, co
   for (int d : spec.goal.free_dims) {
     if (d < 0 || d >= g) return InvalidArgumentError(fmt::format("planner: free dim {} outside [0, {})", d, g));
   }
+  if (static_cast<int>(spec.goal.weights.size()) != g || static_cast<int>(spec.goal.indices.size()) != g) {
+    return InvalidArgumentError(fmt::format("planner: task {} has {} goal weights and {} indices, expected {} each",
+                                            spec.name, spec.goal.weights.size(), spec.goal.indices.size(), g));
+  }
   if (!scaling.goal_weights.empty() && static_cast<int>(scaling.goal_weights.size()) != g) {
     return InvalidArgumentError(
         fmt::format("planner: {} goal weights, expected {} (goal dims)", scaling.goal_weights.size(), g));
@@ -204,6 +209,21 @@ Status Planner::CheckRequest(const PlanRequest& r) const {
     if (segments > kMaxSegments) {
       return InvalidArgumentError(fmt::format("horizon {} / segment_steps {} gives {} segments, expected <= {}",
                                               r.horizon, k, segments, kMaxSegments));
+    }
+  }
+  // bound the memory one request can ask for: sampled values per round
+  {
+    const int64_t n = r.num_candidates > 0 ? r.num_candidates
+                      : r.mode == PlanMode::kModelBased ? options_.model_sequences
+                                                        : options_.num_candidates;
+    const int k = r.segment_steps > 0 ? r.segment_steps : options_.segment_steps;
+    const int64_t segments = r.mode == PlanMode::kMultiStep ? (r.horizon + k - 1) / k : 1;
+    const int64_t dims = r.mode == PlanMode::kModelBased
+                             ? static_cast<int64_t>(options_.model_horizon) * spec_.action_dim
+                             : (segments - 1) * g + static_cast<int64_t>(spec_.goal.free_dims.size()) + g;
+    if (n * dims > kMaxSampledValues) {
+      return InvalidArgumentError(fmt::format("num_candidates {} x {} sampled values each = {}, expected <= {}", n,
+                                              dims, n * dims, kMaxSampledValues));
     }
   }
   if (r.mode == PlanMode::kPusherStages && !spec_.stages.enabled) {
@@ -317,6 +337,7 @@ void Planner::PlanSubgoals(const PlanRequest& r, int k, PlanResult* result) {
   MatrixXf &first_actions = scratch_.first_actions, &first_goals = scratch_.first_goals;
   MatrixXf& predicted = scratch_.predicted;
   VectorXf& penalty = scratch_.penalty;
+  VectorXf& terminal = scratch_.terminal;
   std::vector<char>&done = scratch_.done, &all_done = scratch_.all_done;
   const float lambda = static_cast<float>(options_.constraint_weight);
   auto objective = [&](const MatrixXf& points, VectorXf* out) {
@@ -364,8 +385,8 @@ void Planner::PlanSubgoals(const PlanRequest& r, int k, PlanResult* result) {
       if (!complete) break;
     }
     if (reached_last) {  // columns of blocks the deadline skipped stay out
-      TerminalReward(predicted, goal, out);
-      *out -= penalty;
+      TerminalReward(predicted, goal, &terminal);
+      *out = terminal - penalty;
     }
     for (int c = 0; c < n; ++c) {
       if (!reached_last || !all_done[c]) {
@@ -378,7 +399,7 @@ void Planner::PlanSubgoals(const PlanRequest& r, int k, PlanResult* result) {
         result->action = first_actions.col(c).cast<double>();
         result->plan_goal = first_goals.col(c).cast<double>();
         result->predicted_goal = predicted.col(c).cast<double>();
-        result->score = best;
+        result->score = terminal[c];  // r_c; the penalty only ranks candidates
       }
     }
     if (options_.keep_candidates) {

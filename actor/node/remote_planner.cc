@@ -25,6 +25,7 @@ const char* ModeName(common::PlanMode mode) {
 }
 
 constexpr int kTimeoutsBeforeBackoff = 3;
+constexpr double kPlannerShareOfTimeout = 0.8;
 constexpr double kBackoffS = 1.0;
 
 }  // namespace
@@ -39,11 +40,13 @@ RemotePlanner::RemotePlanner(common::Bus* bus, wire::Identity identity, wire::Di
       reply_channel_(std::move(reply_channel)),
       control_(control),
       fallback_(fallback),
-      drops_(drops) {}
+      drops_(drops),
+      next_request_id_(wire::WallClockMicros()) {}
 
 Eigen::VectorXd RemotePlanner::Act(const Eigen::VectorXd& observation, const Eigen::VectorXd& goal, int tau) {
   const double start = NowSeconds();
-  if (consecutive_timeouts_ >= kTimeoutsBeforeBackoff && start < retry_at_s_) {
+  // a nested call (a bus handler acting while this one pumps) would steal our reply
+  if (in_act_ || (consecutive_timeouts_ >= kTimeoutsBeforeBackoff && start < retry_at_s_)) {
     ++counters_.fallback_skipped;
     version_ = fallback_->version();
     return fallback_->Act(observation, goal, tau);
@@ -57,12 +60,14 @@ Eigen::VectorXd RemotePlanner::Act(const Eigen::VectorXd& observation, const Eig
   request.segment_steps = control_.segment_steps;
   request.use_cem = control_.use_cem;
   request.best_effort = control_.best_effort;
-  request.deadline_utime = request.utime + static_cast<int64_t>(control_.plan_timeout_ms * 1000);
-  request.obs_dim = dims_.obs_dim;
-  request.goal_dim = dims_.goal_dim;
+  // the planner must finish early enough for the reply to travel: 80% of our wait
+  request.deadline_utime = request.utime + static_cast<int64_t>(control_.plan_timeout_ms * kPlannerShareOfTimeout * 1000);
+  request.obs_dim = static_cast<int32_t>(observation.size());
+  request.goal_dim = static_cast<int32_t>(goal.size());
   for (int i = 0; i < observation.size(); ++i) request.state.push_back(static_cast<float>(observation[i]));
   for (int i = 0; i < goal.size(); ++i) request.goal.push_back(static_cast<float>(goal[i]));
   ++counters_.requests;
+  in_act_ = true;
   waiting_for_ = request.request_id;
   reply_.reset();
   const Status sent = bus_->Publish(request_channel_, wire::Encode(request));
@@ -76,7 +81,9 @@ Eigen::VectorXd RemotePlanner::Act(const Eigen::VectorXd& observation, const Eig
     const auto wait = std::chrono::milliseconds(std::max<int64_t>(1, static_cast<int64_t>(left * 1e3)));
     if (!bus_->HandleFor(std::min(wait, std::chrono::milliseconds(5))).ok()) break;
   }
+  if (!reply_) (void)bus_->HandleFor(std::chrono::milliseconds(0));  // one last look at what arrived
   waiting_for_ = 0;
+  in_act_ = false;
   if (!reply_) {
     ++counters_.fallback_timeout;
     if (++consecutive_timeouts_ >= kTimeoutsBeforeBackoff) retry_at_s_ = NowSeconds() + kBackoffS;
@@ -85,7 +92,8 @@ Eigen::VectorXd RemotePlanner::Act(const Eigen::VectorXd& observation, const Eig
     return fallback_->Act(observation, goal, tau);
   }
   consecutive_timeouts_ = 0;
-  const lcmt_plan_reply& reply = *reply_;
+  const lcmt_plan_reply reply = std::move(*reply_);
+  reply_.reset();
   if (reply.status != 0 && reply.status != 4) {
     ++counters_.fallback_status;
     last_error_ = fmt::format("status {}: {}", reply.status, reply.error);

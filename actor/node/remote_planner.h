@@ -8,6 +8,7 @@
 // with the policy alone and asks again once a second (each skipped step is counted), so a
 // dead planner costs one timeout per second, not one per step.
 // Replies to other actors are ignored; late replies to this one are counted and dropped.
+// The request's deadline is 80% of plan_timeout_ms, leaving the rest for the reply's trip.
 // Not thread-safe: the actor's thread calls Act and (through the bus pump) OnReply.
 
 #include <cstdint>
@@ -59,7 +60,8 @@ class RemotePlanner final : public common::Controller {
   common::Controller* fallback_;
   common::DropCounters* drops_;
   RemotePlannerCounters counters_;
-  int64_t next_request_id_ = 1;
+  int64_t next_request_id_;  // starts at the wall clock [us]: a restarted actor never reuses ids
+  bool in_act_ = false;
   int64_t waiting_for_ = 0;  // request id being waited for (0: none)
   std::optional<lcmt_plan_reply> reply_;
   int consecutive_timeouts_ = 0;

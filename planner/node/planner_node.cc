@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <exception>
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -30,10 +32,10 @@ Result<std::unique_ptr<PlannerNode>> PlannerNode::Create(const common::Experimen
                                                          const common::EnvSpec& spec,
                                                          const PlannerNodeOptions& options, common::Bus* bus) {
   if (bus == nullptr) return InvalidArgumentError("PlannerNode::Create: bus is required");
-  if (options.planner_id < 0 || !(options.stats_period_s > 0)) {
+  if (options.planner_id < 0 || !(options.stats_period_s > 0) || !(options.max_plan_ms > 0)) {
     return InvalidArgumentError(fmt::format("PlannerNodeOptions: planner_id {} (expected >= 0), stats_period_s {} "
-                                            "(expected > 0)",
-                                            options.planner_id, options.stats_period_s));
+                                            "(expected > 0), max_plan_ms {} (expected > 0)",
+                                            options.planner_id, options.stats_period_s, options.max_plan_ms));
   }
   std::unique_ptr<PlannerNode> node(new PlannerNode(spec, options, bus));
   TDM_ASSIGN_OR_RETURN(node->planner_, Planner::Create(spec, CriticScalingFromConfig(config, spec),
@@ -116,7 +118,12 @@ void PlannerNode::OnRequest(const uint8_t* data, size_t size) {
     if (reason != "run_id") Reply(*request, 2, valid.message(), nullptr);
     return;
   }
-  Answer(*request);
+  try {
+    Answer(*request);
+  } catch (const std::exception& e) {  // e.g. bad_alloc: a handler must not throw
+    drops_.Count(channel, "plan_failed", e.what());
+    Reply(*request, 1, fmt::format("planning failed: {}", e.what()), nullptr);
+  }
 }
 
 void PlannerNode::Tick() {
@@ -145,7 +152,9 @@ void PlannerNode::Answer(const lcmt_plan_request& m) {
   request.num_candidates = m.num_candidates;
   request.segment_steps = m.segment_steps;
   request.use_cem = m.use_cem != 0;
-  if (m.deadline_utime > 0) request.deadline = Clock::now() + std::chrono::microseconds(m.deadline_utime - now_us);
+  const int64_t max_us = static_cast<int64_t>(options_.max_plan_ms * 1000);
+  const int64_t budget_us = m.deadline_utime > 0 ? std::min(m.deadline_utime - now_us, max_us) : max_us;
+  request.deadline = Clock::now() + std::chrono::microseconds(budget_us);
   auto plan = planner_->Plan(request);
   if (!plan.ok()) {
     const StatusCode code = plan.status().code();
@@ -154,6 +163,10 @@ void PlannerNode::Answer(const lcmt_plan_request& m) {
     return;
   }
   plan_ms_.push_back(plan->compute_ms);
+  if (!plan->action.allFinite() || !plan->predicted_goal.allFinite() || !std::isfinite(plan->score)) {
+    Reply(m, 3, "the networks produced a non-finite plan (weights diverged?); not ready", nullptr);
+    return;
+  }
   if (!plan->deadline_exceeded) {
     Reply(m, 0, "", &*plan);
   } else if (m.best_effort) {

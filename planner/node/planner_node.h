@@ -42,6 +42,9 @@ struct PlannerNodeOptions {
   std::string run_id = "run";
   std::string channel_prefix;
   double stats_period_s = 1.0;
+  // A request without a deadline (deadline_utime 0), or with a later one, gets this much
+  // planning time at most, so no request can hold the service (and the weights) for long.
+  double max_plan_ms = 2000.0;
 };
 
 struct PlannerNodeCounters {

@@ -284,12 +284,16 @@ TEST(PlannerTest, MalformedRequestsAreRejectedByName) {
   too_many.segment_steps = 1;
   PlanRequest negative = Request(PlanMode::kGoalSampling, VectorXd::Zero(3), VectorXd::Zero(3), 5);
   negative.num_candidates = -4;
+  PlanRequest huge = Request(PlanMode::kMultiStep, VectorXd::Zero(3), VectorXd::Zero(3), 100);
+  huge.segment_steps = 4;  // 25 segments: 77 sampled values per candidate
+  huge.num_candidates = 1 << 20;
   const Bad cases[] = {
       {Request(PlanMode::kDirect, VectorXd::Zero(2), VectorXd::Zero(3), 5), "state has 2 values, expected 3"},
       {nan_goal, "goal has a non-finite value"},
       {Request(PlanMode::kGoalSampling, VectorXd::Zero(3), VectorXd::Zero(3), 0), "horizon is 0, expected in [1, 10000]"},
       {too_many, "gives 100 segments, expected <= 32"},
       {negative, "num_candidates is -4"},
+      {huge, "x 77 sampled values each"},
   };
   for (const Bad& bad : cases) {
     const auto plan = planner->Plan(bad.request);
