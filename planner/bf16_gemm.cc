@@ -14,7 +14,8 @@ namespace tdm::planner {
 
 bool Bf16GemmAvailable() {
 #ifdef TDM_HAVE_BF16
-  return true;
+  // compiled in, and this CPU has it (a binary may be copied to an older machine)
+  return __builtin_cpu_supports("avx512bf16");
 #else
   return false;
 #endif
