@@ -340,7 +340,7 @@ void Planner::PlanSubgoals(const PlanRequest& r, int k, PlanResult* result) {
   VectorXf& terminal = scratch_.terminal;
   std::vector<char>&done = scratch_.done, &all_done = scratch_.all_done;
   const float lambda = static_cast<float>(options_.constraint_weight);
-  auto objective = [&](const MatrixXf& points, VectorXf* out) {
+  auto all_segments = [&](const MatrixXf& points, VectorXf* out) {
     const int n = static_cast<int>(points.cols());
     all_done.assign(n, 1);
     penalty.setZero(n);
@@ -407,6 +407,25 @@ void Planner::PlanSubgoals(const PlanRequest& r, int k, PlanResult* result) {
       result->candidate_scores = *out;
     }
     return complete;
+  };
+  // With several segments, candidates go through all of them a wave at a time, so a deadline
+  // leaves the waves already done scored (segment by segment over all N would leave none).
+  const int wave = std::max(1024, 4 * options_.block * options_.threads);
+  MatrixXf wave_points;
+  VectorXf wave_scores;
+  auto objective = [&](const MatrixXf& points, VectorXf* out) {
+    const int n = static_cast<int>(points.cols());
+    if (segments == 1 || n <= wave) return all_segments(points, out);
+    out->setConstant(n, kNegInf);
+    for (int begin = 0; begin < n; begin += wave) {
+      const int count = std::min(wave, n - begin);
+      wave_points = points.middleCols(begin, count);
+      wave_scores.resize(count);
+      const bool complete = all_segments(wave_points, &wave_scores);
+      out->segment(begin, count) = wave_scores;
+      if (!complete) return false;
+    }
+    return true;
   };
   const CemResult cem_result =
       CemMaximize(low, high, cem, rng_, objective, &scratch_.cem, seeds.size() > 0 ? &seeds : nullptr);

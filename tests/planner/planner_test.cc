@@ -329,6 +329,17 @@ TEST(PlannerTest, DeadlineStopsWithTheBestSoFar) {
   EXPECT_LT(plan->compute_ms, 1000);
   EXPECT_EQ(plan->action.size(), 2);
 
+  // multi_step goes through all its segments a wave at a time, so it has a best plan too
+  r.mode = PlanMode::kMultiStep;
+  r.segment_steps = 2;  // 3 segments
+  r.deadline = Clock::now() + std::chrono::milliseconds(150);
+  const auto multi = planner->Plan(r);
+  ASSERT_TRUE(multi.ok()) << multi.status().ToString();
+  EXPECT_TRUE(multi->deadline_exceeded);
+  EXPECT_GT(multi->evaluated, 0);
+  EXPECT_LT(multi->evaluated, 400000);
+  EXPECT_EQ(multi->action.size(), 2);
+
   r.deadline = Clock::now() - std::chrono::milliseconds(1);
   EXPECT_EQ(planner->Plan(r).status().code(), StatusCode::kDeadlineExceeded);
 }
