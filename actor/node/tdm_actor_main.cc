@@ -65,5 +65,11 @@ int main(int argc, char** argv) {
   log->info("actor {} exits: {} env steps, {} episodes, {} batches sent, {} re-sent", options.actor_id,
             (*node)->counters().env_steps, (*node)->counters().episodes, (*node)->counters().batches_sent,
             (*node)->counters().batches_resent);
+  if (const auto* remote = (*node)->remote_planner()) {
+    const auto& c = remote->counters();
+    log->info("actor {} planner: {} planned steps, fallbacks {} (timeout {}, status {}, skipped {}), {} late replies",
+              options.actor_id, c.plans, c.fallbacks(), c.fallback_timeout, c.fallback_status, c.fallback_skipped,
+              c.late_replies);
+  }
   return 0;
 }

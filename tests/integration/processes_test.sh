@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
 # Cross-process integration tests: real tdm-learner and tdm-actor processes over LCM udpm
 # on loopback (ttl=0), on point2d. Each case uses its own multicast port.
-#   processes_test.sh BUILD_DIR SOURCE_DIR CASE      CASE: learn | kill_actor | kill_learner
+#   processes_test.sh BUILD_DIR SOURCE_DIR CASE
+#   CASE: learn | kill_actor | kill_learner | bad_messages | planner
+# planner: the actors explore through a tdm-planner process (eq. 8), which is killed with -9
+# mid-run and restarted: the actors fall back to their policy meanwhile, then plan again.
 # Learning tolerance as tdm-train's test: final distance under a tenth of a random
 # policy's (0.91 on point2d), i.e. < 0.09.
 set -uo pipefail
@@ -19,6 +22,7 @@ case $case in
   kill_actor) port=7692 ;;
   kill_learner) port=7693 ;;
   bad_messages) port=7694 ;;
+  planner) port=7695 ;;
   *) echo "unknown case $case"; exit 2 ;;
 esac
 url="udpm://239.255.76.67:$port?ttl=0"
@@ -30,6 +34,10 @@ fi
 common=(--config "$config" --lcm-url "$url" --set run.output_dir="$work/runs" --set run.checkpoint_every_env_steps=500)
 extra=()
 [[ $case == kill_learner ]] && extra=(--set run.env_steps=6000)
+[[ $case == planner ]] && extra=(--set control.mode=GOAL_SAMPLING --set control.use_planner_service=true
+  --set control.plan_timeout_ms=200 --set planner.threads=1 --set planner.num_candidates=256 --set run.env_steps=12000)
+planner_bin=$build/planner/node/tdm-planner
+start_planner() { "$planner_bin" "${common[@]}" "${extra[@]}" >> planner.log 2>&1 & planner_pid=$!; }
 
 start_actor() { "$actor_bin" "${common[@]}" "${extra[@]}" --actor-id "$1" >> "actor-$1.log" 2>&1 & eval "actor_pid_$1=$!"; }
 final_distance() { tail -n 1 "$work/runs/point2d/progress.csv" | cut -d, -f4; }
@@ -41,6 +49,7 @@ wait_for_steps() {  # wait until the learner has evaluated at >= $1 env steps (t
   fail "learner never reached $1 env steps"
 }
 
+[[ $case == planner ]] && start_planner
 "$learner_bin" "${common[@]}" "${extra[@]}" > learner.log 2>&1 &
 learner_pid=$!
 for i in 0 1 2; do start_actor "$i"; done
@@ -56,6 +65,14 @@ if [[ $case == bad_messages ]]; then
   wait_for_steps 1000
   # 4802 = point2d policy params (7 -> 64 -> 64 -> 2)
   "$build/tests/integration/tdm-inject" "$url" point2d 4802 || fail "injector failed"
+fi
+if [[ $case == planner ]]; then
+  wait_for_steps 1000
+  kill -9 "$planner_pid"
+  wait "$planner_pid" 2>/dev/null
+  echo "killed the planner at $(env_steps_in_csv) env steps; restarting it in 1 s"
+  sleep 1
+  start_planner
 fi
 if [[ $case == kill_learner ]]; then
   wait_for_steps 2000
@@ -90,6 +107,16 @@ case $case in
     grep -qE "updates, [1-9][0-9]* transitions of replay restored" learner.log || fail "the replay snapshot was not restored"
     # the resumed learner continued the run: its last evaluation is at the full budget
     s=$(env_steps_in_csv); ((s >= 6000)) || fail "resumed run ended at $s env steps"
+    ;;
+  planner)
+    kill -TERM "$planner_pid"; wait "$planner_pid" 2>/dev/null
+    # the restarted planner answered (weights re-announced to it), and nothing it got was bad
+    grep -qE "planner exits: [1-9][0-9]* requests; replies ok [1-9]" planner.log || fail "the restarted planner answered nothing"
+    grep -q "invalid 0" planner.log || fail "the planner saw invalid requests"
+    for i in 0 1 2; do
+      grep -qE "planner: [1-9][0-9]* planned steps" "actor-$i.log" || fail "actor $i never acted on a plan"
+      grep -qE "fallbacks [1-9][0-9]* \(timeout [1-9]" "actor-$i.log" || fail "actor $i did not count the planner's absence"
+    done
     ;;
   bad_messages)
     for reason in run_id decode_failed dims non_finite; do
