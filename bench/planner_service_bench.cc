@@ -143,6 +143,7 @@ int main(int argc, char** argv) {
         for (int64_t id = 1; !stop.load(); ++id) {
           tdm::lcmt_plan_request m;
           tdm::wire::StampHeader(me, &m);
+          m.planner = "";
           m.request_id = id;
           m.mode = "goal_sampling";
           m.horizon = 16;

@@ -74,6 +74,7 @@ struct ControlConfig {
   int num_candidates = 0;             // 0 = the planner's default
   int segment_steps = 0;              // multi_step K [env steps]; 0 = the planner's default
   bool best_effort = false;           // past the deadline, take the planner's best plan so far
+  int num_planners = 0;               // > 0: actor i asks only planner-(i % num_planners); 0 = any
 };
 
 enum class PlannerPrecision { kFp32, kBf16 };

@@ -56,6 +56,8 @@ if [[ -z $planners ]]; then
   fi
 fi
 ((planners == 0)) || [[ -x $bin/planner/node/tdm-planner ]] || { echo "launch.sh: tdm-planner not built" >&2; exit 1; }
+# several planners: actor i asks planner-(i % N), so each request is planned once
+((planners > 1)) && sets+=(--set "control.num_planners=$planners")
 
 logs=${logs:-$root/runs/launch-$(date +%Y%m%d-%H%M%S)}
 mkdir -p "$logs"

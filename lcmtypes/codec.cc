@@ -253,6 +253,7 @@ void Walk(WireWalker& w, const lcmt_node_stats*) {
 }
 void Walk(WireWalker& w, const lcmt_plan_request*) {
   WalkHeader(w);
+  w.String("planner");
   w.Skip(8, "request_id");
   w.String("mode");
   w.Skip(4 + 4 + 4 + 1 + 1 + 8, "horizon..deadline_utime");

@@ -53,7 +53,9 @@ Result<std::unique_ptr<ActorNode>> ActorNode::Create(const common::ExperimentCon
     }
     node->remote_ = std::make_unique<RemotePlanner>(
         bus, node->identity_, node->dims_, node->Channel(wire::kPlanRequestChannel),
-        node->Channel(wire::kPlanReplyChannel), config.control, node->policy_.get(), &node->drops_);
+        node->Channel(wire::kPlanReplyChannel), config.control, node->policy_.get(), &node->drops_,
+        config.control.num_planners > 0 ? fmt::format("planner-{}", options.actor_id % config.control.num_planners)
+                                        : std::string());
   } else if (config.control.mode != common::PlanMode::kDirect) {
     return InvalidArgumentError("control.mode is not DIRECT but control.use_planner_service is false: actors plan "
                                 "only through tdm-planner (evaluation plans in process via eval_control)");

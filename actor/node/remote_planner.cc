@@ -32,7 +32,7 @@ constexpr double kBackoffS = 1.0;
 
 RemotePlanner::RemotePlanner(common::Bus* bus, wire::Identity identity, wire::Dims dims, std::string request_channel,
                              std::string reply_channel, const common::ControlConfig& control,
-                             common::Controller* fallback, common::DropCounters* drops)
+                             common::Controller* fallback, common::DropCounters* drops, std::string planner)
     : bus_(bus),
       identity_(std::move(identity)),
       dims_(dims),
@@ -41,6 +41,7 @@ RemotePlanner::RemotePlanner(common::Bus* bus, wire::Identity identity, wire::Di
       control_(control),
       fallback_(fallback),
       drops_(drops),
+      planner_(std::move(planner)),
       next_request_id_(wire::WallClockMicros()) {}
 
 Eigen::VectorXd RemotePlanner::Act(const Eigen::VectorXd& observation, const Eigen::VectorXd& goal, int tau) {
@@ -53,6 +54,7 @@ Eigen::VectorXd RemotePlanner::Act(const Eigen::VectorXd& observation, const Eig
   }
   lcmt_plan_request request;
   wire::StampHeader(identity_, &request);
+  request.planner = planner_;
   request.request_id = next_request_id_++;
   request.mode = ModeName(control_.mode);
   request.horizon = tau + 1;

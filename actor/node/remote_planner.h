@@ -40,9 +40,10 @@ class RemotePlanner final : public common::Controller {
  public:
   // `bus`, `fallback` and `drops` must outlive this. The owner subscribes OnReply to
   // `reply_channel` (it holds the liveness guard).
+  // `planner` names the planner to ask ("planner-1"), "" = any.
   RemotePlanner(common::Bus* bus, wire::Identity identity, wire::Dims dims, std::string request_channel,
                 std::string reply_channel, const common::ControlConfig& control, common::Controller* fallback,
-                common::DropCounters* drops);
+                common::DropCounters* drops, std::string planner = "");
 
   Eigen::VectorXd Act(const Eigen::VectorXd& observation, const Eigen::VectorXd& goal, int tau) override;
   int64_t version() const override { return version_; }
@@ -59,6 +60,7 @@ class RemotePlanner final : public common::Controller {
   common::ControlConfig control_;
   common::Controller* fallback_;
   common::DropCounters* drops_;
+  std::string planner_;
   RemotePlannerCounters counters_;
   int64_t next_request_id_;  // starts at the wall clock [us]: a restarted actor never reuses ids
   bool in_act_ = false;

@@ -601,6 +601,7 @@ void FromProto(const proto::ControlConfig& p, ControlConfig* c) {
   if (p.has_num_candidates()) c->num_candidates = p.num_candidates();
   if (p.has_segment_steps()) c->segment_steps = p.segment_steps();
   if (p.has_best_effort()) c->best_effort = p.best_effort();
+  if (p.has_num_planners()) c->num_planners = p.num_planners();
 }
 void ToProto(const ControlConfig& c, proto::ControlConfig* p) {
   p->set_mode(ToProto(c.mode));
@@ -610,6 +611,7 @@ void ToProto(const ControlConfig& c, proto::ControlConfig* p) {
   p->set_num_candidates(c.num_candidates);
   p->set_segment_steps(c.segment_steps);
   p->set_best_effort(c.best_effort);
+  p->set_num_planners(c.num_planners);
 }
 void FromProto(const proto::PlannerConfig& p, PlannerConfig* c) {
   if (p.has_threads()) c->threads = p.threads();
@@ -901,6 +903,8 @@ std::vector<std::string> ValidationProblems(const ExperimentConfig& c, const std
              control->num_candidates, "in [0, 1000000]; 0 = the planner's default");
     p.Expect(control->segment_steps >= 0, path + ".segment_steps", control->segment_steps,
              ">= 0; 0 = the planner's default");
+    p.Expect(control->num_planners >= 0 && control->num_planners <= 1024, path + ".num_planners",
+             control->num_planners, "in [0, 1024]; 0 = any planner");
   }
   p.Expect(!c.eval_control.use_planner_service, "eval_control.use_planner_service", "true",
            "false: evaluation plans in process");
@@ -1001,7 +1005,7 @@ namespace {
 bool SameControl(const ControlConfig& a, const ControlConfig& b) {
   return a.mode == b.mode && a.use_planner_service == b.use_planner_service &&
          a.plan_timeout_ms == b.plan_timeout_ms && a.use_cem == b.use_cem && a.num_candidates == b.num_candidates &&
-         a.segment_steps == b.segment_steps && a.best_effort == b.best_effort;
+         a.segment_steps == b.segment_steps && a.best_effort == b.best_effort && a.num_planners == b.num_planners;
 }
 bool SamePlanner(const PlannerConfig& a, const PlannerConfig& b) {
   return a.threads == b.threads && a.num_candidates == b.num_candidates && a.cem_iterations == b.cem_iterations &&

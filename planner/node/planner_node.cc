@@ -110,6 +110,7 @@ void PlannerNode::OnRequest(const uint8_t* data, size_t size) {
     drops_.Count(channel, reason, request.status().message());
     return;
   }
+  if (!request->planner.empty() && request->planner != identity_.sender) return;  // another planner's
   ++counters_.requests;
   const Status valid = wire::ValidatePlanRequest(*request, options_.run_id, dims_, &reason);
   if (!valid.ok()) {

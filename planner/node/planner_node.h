@@ -12,6 +12,7 @@
 //   2 invalid request (the error names the field, the value and what was expected);
 //   3 not ready (no weights yet for that mode); 4 partial (the deadline stopped planning and
 //   the request set best_effort: the best plan so far is in the reply).
+// A request addressed to another planner (its `planner` field names one) is left to that one.
 // Bytes that do not decode as a request at all cannot be answered; they are counted as drops
 // (like every rejected message) and published in TDM_STATS at 1 Hz, with the reply counts
 // and the plan-time p50/p99 of the last period as counters.

@@ -121,6 +121,7 @@ lcmt_node_stats MakeStats() {
 lcmt_plan_request MakeRequest() {
   lcmt_plan_request m;
   StampHeader(kActor, &m);
+  m.planner = "planner-1";
   m.request_id = 77;
   m.mode = "goal_sampling";
   m.horizon = 15;

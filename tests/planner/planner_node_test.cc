@@ -69,6 +69,7 @@ class PlannerNodeTest : public ::testing::Test {
   lcmt_plan_request Request(const std::string& sender, int64_t id, const std::string& mode = "goal_sampling") {
     lcmt_plan_request m;
     wire::StampHeader(wire::Identity{"run-a", sender}, &m);
+    m.planner = "";
     m.request_id = id;
     m.mode = mode;
     m.horizon = 10;
@@ -218,6 +219,22 @@ TEST_F(PlannerNodeTest, DeadlinesAreAnsweredAsSuchOrWithTheBestPlanSoFar) {
   EXPECT_LT(r.evaluated, 1'000'000);
   EXPECT_LT(r.compute_ms, 500);
   EXPECT_NE(r.error.find("best plan so far"), std::string::npos) << r.error;
+}
+
+TEST_F(PlannerNodeTest, RequestsForAnotherPlannerAreLeftToIt) {
+  PublishWeights(2);
+  lcmt_plan_request theirs = Request("actor-1", 30);
+  theirs.planner = "planner-1";
+  Send(theirs);
+  Pump();
+  EXPECT_TRUE(replies_.empty());
+  EXPECT_EQ(node_->counters().requests, 0);
+  EXPECT_EQ(node_->drops().Total(), 0);
+  lcmt_plan_request ours = Request("actor-2", 31);
+  ours.planner = "planner-0";
+  Send(ours);
+  Pump();
+  EXPECT_EQ(Only().status, 0);
 }
 
 TEST_F(PlannerNodeTest, SeveralActorsEachGetTheirOwnReplies) {
