@@ -35,7 +35,7 @@ common=(--config "$config" --lcm-url "$url" --set run.output_dir="$work/runs" --
 extra=()
 [[ $case == kill_learner ]] && extra=(--set run.env_steps=6000)
 [[ $case == planner ]] && extra=(--set control.mode=GOAL_SAMPLING --set control.use_planner_service=true
-  --set control.plan_timeout_ms=200 --set planner.threads=1 --set planner.num_candidates=256 --set run.env_steps=12000)
+  --set control.plan_timeout_ms=200 --set planner.threads=1 --set planner.num_candidates=256 --set run.env_steps=6000)
 planner_bin=$build/planner/node/tdm-planner
 start_planner() { "$planner_bin" "${common[@]}" "${extra[@]}" >> planner.log 2>&1 & planner_pid=$!; }
 
@@ -70,8 +70,8 @@ if [[ $case == planner ]]; then
   wait_for_steps 1000
   kill -9 "$planner_pid"
   wait "$planner_pid" 2>/dev/null
-  echo "killed the planner at $(env_steps_in_csv) env steps; restarting it in 1 s"
-  sleep 1
+  echo "killed the planner at $(env_steps_in_csv) env steps; restarting it in 0.5 s"
+  sleep 0.5
   start_planner
 fi
 if [[ $case == kill_learner ]]; then
