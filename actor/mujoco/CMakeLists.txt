@@ -7,6 +7,7 @@
 set(TDM_MUJOCO_MODELS
   point2d
   reacher7dof
+  pusher2d
 )
 
 set(tdm_mjcf_delimiter tdm_mjcf)

@@ -10,7 +10,8 @@ namespace {
 
 constexpr int kPoint2dHorizon = 25;
 constexpr int kReacher7DofHorizon = 100;
-constexpr int kFrameSkip = 5;  // both tasks: 0.01 s physics steps, 0.05 s env steps
+constexpr int kPusher2dHorizon = 100;  // REFERENCE §1.5: 100 in the code behind Fig. 2 (the paper says 50)
+constexpr int kFrameSkip = 5;  // every task: 0.01 s physics steps, 0.05 s env steps
 
 std::string Join(const std::vector<std::string>& items) {
   std::string out;
@@ -187,6 +188,97 @@ MujocoTask Reacher7DofTask(std::string mjcf) {
   return task;
 }
 
+// ---------------------------------------------------------------- pusher2d
+
+constexpr int kPusherJoints = 3;
+constexpr int kPusherObservationDim = 10;  // qpos[0:3], qvel[0:3], hand xy, puck xy
+constexpr int kPusherHand = 6;             // obs index of the hand x
+constexpr int kPusherPuck = 8;             // obs index of the puck x
+
+Result<MujocoTaskCallbacks> BindPusher2d(const mjModel& m) {
+  std::vector<std::string> problems;
+  if (m.nu != kPusherJoints) problems.push_back(fmt::format("the model has {} actuators, expected 3", m.nu));
+  const char* arm[kPusherJoints] = {"proximal_j_1", "distal_j_1", "distal_j_2"};
+  std::array<int, kPusherJoints> qadr{}, vadr{};
+  for (int j = 0; j < kPusherJoints; ++j) {
+    const int id = mj_name2id(&m, mjOBJ_JOINT, arm[j]);
+    if (id < 0 || m.jnt_type[id] != mjJNT_HINGE) {
+      problems.push_back(fmt::format("the model has no hinge joint '{}'", arm[j]));
+      continue;
+    }
+    qadr[j] = m.jnt_qposadr[id];
+    vadr[j] = m.jnt_dofadr[id];
+  }
+  const int puck_x = mj_name2id(&m, mjOBJ_JOINT, "puck_x"), puck_y = mj_name2id(&m, mjOBJ_JOINT, "puck_y");
+  for (const auto& [name, id] : {std::pair<const char*, int>{"puck_x", puck_x}, {"puck_y", puck_y}}) {
+    if (id < 0 || m.jnt_type[id] != mjJNT_SLIDE) problems.push_back(fmt::format("the model has no slide joint '{}'", name));
+  }
+  const int hand = mj_name2id(&m, mjOBJ_BODY, "distal_4");
+  const int puck = mj_name2id(&m, mjOBJ_BODY, "puck");
+  if (hand < 0) problems.push_back("the model has no body 'distal_4' (the hand)");
+  if (puck < 0) problems.push_back("the model has no body 'puck'");
+  if (!problems.empty()) return InvalidArgumentError("pusher2d: " + Join(problems));
+  const int px = m.jnt_qposadr[puck_x], py = m.jnt_qposadr[puck_y];
+  const int goal_mocap = MocapId(m, "goal"), hand_goal_mocap = MocapId(m, "hand_goal");
+
+  MujocoTaskCallbacks callbacks;
+  // obs = arm qpos, arm qvel, hand xy (distal_4's centre of mass, xipos), puck xy (its frame)
+  callbacks.observe = [qadr, vadr, hand, puck](const mjModel&, const mjData& d, Eigen::VectorXd* observation) {
+    for (int j = 0; j < kPusherJoints; ++j) {
+      (*observation)[j] = d.qpos[qadr[j]];
+      (*observation)[kPusherJoints + j] = d.qvel[vadr[j]];
+    }
+    for (int k = 0; k < 2; ++k) {
+      (*observation)[kPusherHand + k] = d.xipos[3 * hand + k];
+      (*observation)[kPusherPuck + k] = d.xpos[3 * puck + k];
+    }
+  };
+  // arm qpos0 + U(+-0.1), puck x U(0.3, 0.8), y U(-0.8, -0.3), at rest
+  callbacks.reset = [qadr, px, py](const mjModel&, common::Rng& rng, mjData* d) {
+    for (int j = 0; j < kPusherJoints; ++j) d->qpos[qadr[j]] += rng.Uniform(-kPusher2dResetJointNoise, kPusher2dResetJointNoise);
+    d->qpos[px] = rng.Uniform(kPusher2dPuckResetXLow, kPusher2dPuckResetXHigh);
+    d->qpos[py] = rng.Uniform(kPusher2dPuckResetYLow, kPusher2dPuckResetYHigh);
+  };
+  // hand goal and puck goal, each U([-1, 0] x [-1, 1])
+  callbacks.sample_goal = [](const mjModel&, mjData*, common::Rng& rng) {
+    Eigen::VectorXd goal(4);
+    for (int i = 0; i < 2; ++i) {
+      goal[2 * i] = rng.Uniform(kPusher2dGoalXLow, kPusher2dGoalXHigh);
+      goal[2 * i + 1] = rng.Uniform(kPusher2dGoalYLow, kPusher2dGoalYHigh);
+    }
+    return goal;
+  };
+  if (goal_mocap >= 0 && hand_goal_mocap >= 0) {
+    callbacks.show_goal = [goal_mocap, hand_goal_mocap](const mjModel&, const Eigen::VectorXd& goal, mjData* d) {
+      for (int k = 0; k < 2; ++k) {
+        d->mocap_pos[3 * hand_goal_mocap + k] = goal[k];
+        d->mocap_pos[3 * goal_mocap + k] = goal[2 + k];
+      }
+    };
+  }
+  return callbacks;
+}
+
+MujocoTask Pusher2dTask(std::string mjcf) {
+  MujocoTask task;
+  task.name = "pusher2d";
+  task.mjcf_xml = std::move(mjcf);
+  task.frame_skip = kFrameSkip;
+  task.horizon = kPusher2dHorizon;
+  task.observation_dim = kPusherObservationDim;
+  // goal = hand xy + puck xy (obs 6..9); the metric is the puck's distance (goal dims 2, 3);
+  // the hand goal is what a planner may choose (the arm's full reach, 1.2 m)
+  task.goal = MakeGoalSpec({kPusherHand, kPusherHand + 1, kPusherPuck, kPusherPuck + 1}, {2, 3}, {0, 1});
+  task.goal.free_low = {-kPusher2dReach, -kPusher2dReach};
+  task.goal.free_high = {kPusher2dReach, kPusher2dReach};
+  task.stages.enabled = true;
+  task.stages.hand_dims = {0, 1};
+  task.stages.object_dims = {2, 3};
+  task.stages.threshold = kPusher2dStageThreshold;
+  task.bind = &BindPusher2d;
+  return task;
+}
+
 // ---------------------------------------------------------------- registry
 
 struct TaskEntry {
@@ -196,6 +288,7 @@ struct TaskEntry {
 constexpr TaskEntry kTasks[] = {
     {"point2d", &Point2dTask},
     {"reacher7dof", &Reacher7DofTask},
+    {"pusher2d", &Pusher2dTask},
 };
 
 }  // namespace

@@ -20,6 +20,15 @@
 //                velocities 0, xyz by forward kinematics. Horizon 100. The logged reward
 //                uses the post-step observation (rlkit measured it before the step's
 //                simulation; TDM relabels, so only logs see the difference).
+//   pusher2d     TDM's 3-link planar pusher on our own MJCF (REFERENCE §5.5, §1.8): dt 0.05 s
+//                (0.01 x 5, Euler), gravity off, torques [-3, 3] N m, a nearly massless puck
+//                on damped slides. obs 10 = arm qpos[0:3], qvel[0:3], hand xy (centre of mass
+//                of body distal_4), puck xy. goal = hand xy + puck xy (obs 6..9, weights 1);
+//                metric = the puck's distance to its goal (goal dims 2, 3); free dims = the hand
+//                (planner box +-1.2 m, the arm's reach); the two-stage goal heuristic of the
+//                appendix (stages: hand to the puck until within 0.1 m, then the puck to its
+//                goal). Reset: arm qpos0 + U(+-0.1), puck x U(0.3, 0.8), y U(-0.8, -0.3), at
+//                rest. Goals: hand and puck each U([-1, 0] x [-1, 1]). Horizon 100.
 // Everything here is pure or returns new objects; thread-safe.
 
 #include <memory>
@@ -47,6 +56,15 @@ inline constexpr double kReacher7DofPlannerVelocityHalfWidth = 1.0;
 // reacher7dof's reset velocity noise: qvel_i ~ U(-h, h) for joints 0..5 [rad/s].
 inline constexpr double kReacher7DofResetQvelHalfWidth = 0.005;
 
+// pusher2d's distributions [m, rad] (REFERENCE §5.5) and planner constants.
+inline constexpr double kPusher2dResetJointNoise = 0.1;
+inline constexpr double kPusher2dPuckResetXLow = 0.3, kPusher2dPuckResetXHigh = 0.8;
+inline constexpr double kPusher2dPuckResetYLow = -0.8, kPusher2dPuckResetYHigh = -0.3;
+inline constexpr double kPusher2dGoalXLow = -1.0, kPusher2dGoalXHigh = 0.0;
+inline constexpr double kPusher2dGoalYLow = -1.0, kPusher2dGoalYHigh = 1.0;
+inline constexpr double kPusher2dReach = 1.2;
+inline constexpr double kPusher2dStageThreshold = 0.1;
+
 // One MJCF model compiled into the library. Both strings are static (live forever).
 struct EmbeddedModel {
   const char* name;  // file stem, e.g. "reacher7dof"
@@ -59,7 +77,7 @@ std::vector<EmbeddedModel> EmbeddedModels();
 // The MJCF text of embedded model `name`. NotFound listing the embedded names otherwise.
 Result<std::string> EmbeddedMjcf(const std::string& name);
 
-// Names accepted by TaskDefinition/MakeTask: {"point2d", "reacher7dof"}.
+// Names accepted by TaskDefinition/MakeTask: {"point2d", "reacher7dof", "pusher2d"}.
 std::vector<std::string> TaskNames();
 
 // The definition of task `name` with its default horizon, over its embedded MJCF. Callers may

@@ -1,4 +1,4 @@
-// The task registry and the two built-in tasks (point2d, reacher7dof): specs, models, reset
+// The task registry and the built-in tasks (point2d, reacher7dof, pusher2d): specs, models, reset
 // and goal distributions, forward kinematics, and point2d's difficulty.
 #include "actor/mujoco/tasks.h"
 
@@ -54,7 +54,7 @@ fs::path MakeTempDir(const std::string& stem) {
 // ------------------------------------------------------------------ registry
 
 TEST_F(MujocoTasksTest, TaskNames_ListsBuiltInTasks) {
-  EXPECT_EQ(TaskNames(), (std::vector<std::string>{"point2d", "reacher7dof"}));
+  EXPECT_EQ(TaskNames(), (std::vector<std::string>{"point2d", "reacher7dof", "pusher2d"}));
 }
 
 TEST_F(MujocoTasksTest, MakeTask_UnknownName_ListsKnownNames) {
@@ -63,7 +63,7 @@ TEST_F(MujocoTasksTest, MakeTask_UnknownName_ListsKnownNames) {
   EXPECT_EQ(env.status().code(), StatusCode::kInvalidArgument);
   const std::string& message = env.status().message();
   EXPECT_NE(message.find("'half_cheetah'"), std::string::npos) << message;
-  EXPECT_NE(message.find("point2d, reacher7dof"), std::string::npos) << message;
+  EXPECT_NE(message.find("point2d, reacher7dof, pusher2d"), std::string::npos) << message;
 }
 
 TEST_F(MujocoTasksTest, MakeTask_HorizonOverride) {
@@ -79,7 +79,7 @@ TEST_F(MujocoTasksTest, MakeTask_HorizonOverride) {
 TEST_F(MujocoTasksTest, EmbeddedModels_HoldBothModelFiles) {
   std::vector<std::string> names;
   for (const EmbeddedModel& model : EmbeddedModels()) names.emplace_back(model.name);
-  EXPECT_EQ(names, (std::vector<std::string>{"point2d", "reacher7dof"}));
+  EXPECT_EQ(names, (std::vector<std::string>{"point2d", "reacher7dof", "pusher2d"}));
   Result<std::string> reacher = EmbeddedMjcf("reacher7dof");
   ASSERT_TRUE(reacher.ok());
   EXPECT_NE(reacher->find("<mujoco model=\"reacher7dof\">"), std::string::npos);
@@ -387,6 +387,113 @@ TEST_F(MujocoTasksTest, Reacher7Dof_RandomEpisodesRunCleanToTheTimeLimit) {
   const int marker = mj_name2id(env->model(), mjOBJ_BODY, "goal");
   ASSERT_GE(marker, 0);
   for (int k = 0; k < 3; ++k) EXPECT_DOUBLE_EQ(env->data()->xpos[3 * marker + k], env->goal()[14 + k]);
+}
+
+// ------------------------------------------------------------------ pusher2d
+
+TEST_F(MujocoTasksTest, Pusher2d_Spec) {
+  auto env = Make("pusher2d");
+  ASSERT_NE(env, nullptr);
+  const common::EnvSpec& spec = env->spec();
+  EXPECT_EQ(spec.observation_dim, 10);
+  EXPECT_EQ(spec.action_dim, 3);
+  EXPECT_EQ(spec.horizon, 100);
+  EXPECT_DOUBLE_EQ(spec.control_dt_s, 0.05);
+  EXPECT_EQ(spec.goal.indices, (std::vector<int>{6, 7, 8, 9}));  // hand xy, puck xy
+  EXPECT_EQ(spec.goal.metric_dims, (std::vector<int>{2, 3}));    // the puck
+  EXPECT_EQ(spec.goal.free_dims, (std::vector<int>{0, 1}));      // the hand
+  EXPECT_TRUE(spec.stages.enabled);
+  EXPECT_EQ(spec.stages.hand_dims, (std::vector<int>{0, 1}));
+  EXPECT_EQ(spec.stages.object_dims, (std::vector<int>{2, 3}));
+  EXPECT_DOUBLE_EQ(spec.stages.threshold, 0.1);
+  // torques [-3, 3]: action 1 is 3 N m
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_DOUBLE_EQ(env->model()->actuator_ctrlrange[2 * i], -3.0);
+    EXPECT_DOUBLE_EQ(env->model()->actuator_ctrlrange[2 * i + 1], 3.0);
+  }
+}
+
+TEST_F(MujocoTasksTest, Pusher2d_ResetDistributionAndGoalProjection) {
+  auto env = Make("pusher2d");
+  ASSERT_NE(env, nullptr);
+  const int hand = mj_name2id(env->model(), mjOBJ_BODY, "distal_4");
+  const int puck = mj_name2id(env->model(), mjOBJ_BODY, "puck");
+  double min_x = 9, max_x = -9;
+  for (uint64_t seed = 0; seed < 50; ++seed) {
+    Result<Eigen::VectorXd> obs = env->Reset(seed);
+    ASSERT_TRUE(obs.ok());
+    for (int j = 0; j < 3; ++j) EXPECT_LE(std::abs((*obs)[j]), 0.1 + 1e-12) << "arm at qpos0 + U(+-0.1)";
+    for (int j = 3; j < 6; ++j) EXPECT_EQ((*obs)[j], 0.0) << "at rest";
+    EXPECT_GE((*obs)[8], 0.3);
+    EXPECT_LE((*obs)[8], 0.8);
+    EXPECT_GE((*obs)[9], -0.8);
+    EXPECT_LE((*obs)[9], -0.3);
+    min_x = std::min(min_x, (*obs)[8]);
+    max_x = std::max(max_x, (*obs)[8]);
+    // G(s) = (hand centre of mass xy, puck xy), current kinematics
+    const Eigen::VectorXd g = env->GoalOf(*obs);
+    ASSERT_EQ(g.size(), 4);
+    EXPECT_DOUBLE_EQ(g[0], env->data()->xipos[3 * hand]);
+    EXPECT_DOUBLE_EQ(g[1], env->data()->xipos[3 * hand + 1]);
+    EXPECT_DOUBLE_EQ(g[2], env->data()->xpos[3 * puck]);
+    EXPECT_DOUBLE_EQ(g[3], env->data()->xpos[3 * puck + 1]);
+  }
+  EXPECT_LT(min_x, 0.4);  // the puck really is spread over its box
+  EXPECT_GT(max_x, 0.7);
+  Result<Eigen::VectorXd> a = env->Reset(7), b = env->Reset(7);
+  EXPECT_EQ(*a, *b) << "deterministic per seed";
+  // the hand starts 1.2 m out along the 45-degree base link, far from the puck
+  EXPECT_GT((env->GoalOf(*a).head(2) - env->GoalOf(*a).tail(2)).norm(), 0.5);
+}
+
+TEST_F(MujocoTasksTest, Pusher2d_GoalsInTheirBoxMetricIsThePuck) {
+  auto env = Make("pusher2d");
+  ASSERT_NE(env, nullptr);
+  common::Rng rng(3);
+  for (int i = 0; i < 100; ++i) {
+    const Eigen::VectorXd goal = env->SampleGoal(rng);
+    ASSERT_EQ(goal.size(), 4);
+    for (int k = 0; k < 2; ++k) {
+      EXPECT_GE(goal[2 * k], -1.0);
+      EXPECT_LE(goal[2 * k], 0.0);
+      EXPECT_GE(goal[2 * k + 1], -1.0);
+      EXPECT_LE(goal[2 * k + 1], 1.0);
+    }
+  }
+  // the metric ignores the hand: only the puck's distance counts
+  Eigen::VectorXd achieved(4), goal(4);
+  achieved << 0.5, 0.5, -0.2, 0.1;
+  goal << -0.9, 0.9, -0.5, 0.5;
+  EXPECT_DOUBLE_EQ(common::MetricDistance(env->spec().goal, achieved, goal), 0.5);
+}
+
+TEST_F(MujocoTasksTest, Pusher2d_TheArmPushesThePuck) {
+  // sweep the base joint clockwise with full torque: the arm, pointing up-right at 45 degrees,
+  // swings down through the puck's box and moves it; random flailing stays clean to the limit
+  auto env = Make("pusher2d");
+  ASSERT_NE(env, nullptr);
+  Result<Eigen::VectorXd> obs = env->Reset(1);
+  ASSERT_TRUE(obs.ok());
+  const Eigen::Vector2d puck0 = obs->tail(2);
+  Result<StepResult> step = StepResult{};
+  double moved = 0;
+  for (int t = 0; t < env->spec().horizon; ++t) {
+    step = env->Step(Eigen::Vector3d(-1.0, 0.0, 0.0));
+    ASSERT_TRUE(step.ok());
+    moved = std::max(moved, (step->observation.tail(2) - puck0).norm());
+  }
+  EXPECT_GT(moved, 0.05) << "the sweep never touched the puck";
+  EXPECT_EQ(step->truncation_reason, "time_limit");
+  common::Rng rng(2);
+  for (int e = 0; e < 3; ++e) {
+    ASSERT_TRUE(env->Reset(rng.NextSeed()).ok());
+    for (int t = 0; t < env->spec().horizon; ++t) {
+      step = env->Step(Eigen::Vector3d(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1)));
+      ASSERT_TRUE(step.ok());
+      ASSERT_EQ(step->truncated, t + 1 == env->spec().horizon) << step->truncation_reason;
+      ASSERT_TRUE(step->observation.allFinite());
+    }
+  }
 }
 
 }  // namespace
