@@ -36,9 +36,9 @@ Result<std::unique_ptr<Trainer>> Trainer::Create(const common::ExperimentConfig&
     return InvalidArgumentError(fmt::format("replay.capacity: {} (expected >= the task horizon {})",
                                             config.replay.capacity, env->spec().horizon));
   }
-  if (config.control.mode != common::PlanMode::kDirect || config.control.use_planner_service) {
-    return InvalidArgumentError("control.mode: tdm-train explores with the policy (DIRECT); exploring through the "
-                                "planner runs with tdm-run --planner or tdm-planner beside tdm-actor");
+  if (config.control.use_planner_service) {
+    return InvalidArgumentError("control.use_planner_service: tdm-train plans in process (set it false); the "
+                                "planner service runs with tdm-run or tdm-planner beside tdm-actor");
   }
   std::unique_ptr<Trainer> trainer(new Trainer(config, std::move(config_text), std::move(env), std::move(eval_env)));
   // independent streams for init, rollouts, batch sampling and evaluation, all from the seed
@@ -50,6 +50,23 @@ Result<std::unique_ptr<Trainer>> Trainer::Create(const common::ExperimentConfig&
   TDM_ASSIGN_OR_RETURN(trainer->learner_, TdmLearner::Create(trainer->env_->spec(), config, init_rng));
   trainer->policy_ = std::make_unique<actor::Policy>(trainer->env_->spec(), trainer->learner_->policy());
   TDM_ASSIGN_OR_RETURN(trainer->eval_controller_, EvalController::Create(config, trainer->env_->spec()));
+  if (config.control.mode != common::PlanMode::kDirect) {
+    // exploration through an in-process planner (e.g. the pusher's stage heuristic), over the
+    // learner's current networks
+    const common::EnvSpec& spec = trainer->env_->spec();
+    TDM_ASSIGN_OR_RETURN(trainer->explore_planner_,
+                         planner::Planner::Create(spec, planner::CriticScalingFromConfig(config, spec),
+                                                  planner::PlannerOptionsFromConfig(config.planner, config.seed + 31)));
+    TDM_RETURN_IF_ERROR(trainer->explore_planner_->SetTdmNetworks(trainer->learner_->policy(),
+                                                                  trainer->learner_->critic(), 0));
+    planner::PlanningControllerOptions options;
+    options.mode = config.control.mode;
+    options.use_cem = config.control.use_cem;
+    options.num_candidates = config.control.num_candidates;
+    options.segment_steps = config.control.segment_steps;
+    trainer->explore_controller_ =
+        std::make_unique<planner::PlanningController>(trainer->explore_planner_.get(), options, trainer->policy_.get());
+  }
   trainer->worker_ = std::make_unique<actor::RolloutWorker>(trainer->env_.get(), config.exploration,
                                                             config.relabel.tau_max, rollout_seed);
   return trainer;
@@ -153,7 +170,9 @@ Status Trainer::Run() {
   int64_t last_checkpoint_steps = 0;
   while (worker_->counters().env_steps < budget) {
     const int64_t steps_before = worker_->counters().env_steps;
-    TDM_ASSIGN_OR_RETURN(actor::StepOutcome outcome, worker_->Step(*policy_));
+    common::Controller& explorer =
+        explore_controller_ ? static_cast<common::Controller&>(*explore_controller_) : *policy_;
+    TDM_ASSIGN_OR_RETURN(actor::StepOutcome outcome, worker_->Step(explorer));
     if (outcome.episode.has_value()) {
       Status added = replay_.AddEpisode(*outcome.episode);
       if (!added.ok()) {
@@ -171,6 +190,10 @@ Status Trainer::Run() {
         averages_.Add(stats);
       }
       TDM_RETURN_IF_ERROR(policy_->SetParams(learner_->policy().params(), learner_->counters().updates));
+      if (explore_planner_) {
+        TDM_RETURN_IF_ERROR(explore_planner_->SetTdmParams(learner_->policy().params(), learner_->critic().params(),
+                                                           learner_->counters().updates));
+      }
     }
 
     const int64_t steps = worker_->counters().env_steps;

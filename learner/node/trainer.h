@@ -56,6 +56,9 @@ class Trainer {
   std::unique_ptr<TdmLearner> learner_;
   std::unique_ptr<actor::Policy> policy_;
   std::unique_ptr<EvalController> eval_controller_;  // eval_control: the policy or a planner
+  // control (exploration) through an in-process planner when control.mode is not DIRECT
+  std::unique_ptr<planner::Planner> explore_planner_;
+  std::unique_ptr<planner::PlanningController> explore_controller_;
   std::unique_ptr<actor::RolloutWorker> worker_;
   ReplayBuffer replay_;
   common::Rng sample_rng_, eval_rng_;

@@ -130,6 +130,24 @@ TEST_F(TrainerTest, EvaluationRunsAnyPlanMode) {
   }
 }
 
+// Exploration through an in-process planner (control.mode): point2d's only eq. 8 candidate is
+// the rollout goal, so it explores as the policy does, and it learns.
+TEST_F(TrainerTest, ExploresThroughAPlanMode) {
+  common::ExperimentConfig config = Point2dConfig(dir_.string(), "explore");
+  config.run.env_steps = 2500;
+  config.control.mode = common::PlanMode::kGoalSampling;
+  config.planner.threads = 1;
+  config.planner.num_candidates = 16;
+  auto trainer = MakeTrainer(config);
+  ASSERT_TRUE(trainer->Run().ok());
+  EXPECT_LT(trainer->rows().back().final_distance_mean, 0.1);
+  config.control.use_planner_service = true;  // tdm-train has no service to ask
+  auto env = actor::MakeTask("point2d"), eval_env = actor::MakeTask("point2d");
+  auto refused = Trainer::Create(config, common::ToText(config), std::move(env).value(), std::move(eval_env).value());
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.status().message().find("control.use_planner_service"), std::string::npos);
+}
+
 TEST_F(TrainerTest, SameSeedSameNumbersWhateverTheThreadCount) {
   common::ExperimentConfig config = Point2dConfig(dir_.string(), "a");
   config.run.env_steps = 600;
