@@ -3,7 +3,9 @@
      a gripper body `distal_4` at the end whose centre of mass is the "hand". A nearly
      massless puck (cylinder r 0.1, density 1e-5) on two damped slide joints (damping 0.5,
      armature 0.04), so its motion is set by the damping when the arm pushes it. Motors gear 1,
-     ctrlrange [-3, 3] N m. timestep 0.01 s, Euler, gravity off; frame_skip 5 (in the task). -->
+     ctrlrange [-3, 3] N m. timestep 0.01 s, Euler, gravity off; frame_skip 5 (in the task).
+     The base link is turned -45 degrees, so the arm rests pointing down-right with the hand
+     just beyond the puck's reset box (x 0.3..0.8, y -0.8..-0.3). -->
 <mujoco model="pusher2d">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="0.01" gravity="0 0 0" integrator="Euler" iterations="20"/>
@@ -19,7 +21,7 @@
     <geom name="floor" type="plane" size="1.6 1.6 0.1" pos="0 0 -0.1" contype="0" conaffinity="0"
           rgba="0.85 0.85 0.85 1"/>
 
-    <body name="proximal_1" pos="0 0 0" euler="0 0 0.785">
+    <body name="proximal_1" pos="0 0 0" euler="0 0 -0.785">
       <joint name="proximal_j_1" range="-2.5 2.5"/>
       <geom name="proximal_1" type="capsule" fromto="0 0 0 0.4 0 0" size="0.06"/>
       <body name="distal_1" pos="0.4 0 0">

@@ -442,8 +442,11 @@ TEST_F(MujocoTasksTest, Pusher2d_ResetDistributionAndGoalProjection) {
   EXPECT_GT(max_x, 0.7);
   Result<Eigen::VectorXd> a = env->Reset(7), b = env->Reset(7);
   EXPECT_EQ(*a, *b) << "deterministic per seed";
-  // the hand starts 1.2 m out along the 45-degree base link, far from the puck
-  EXPECT_GT((env->GoalOf(*a).head(2) - env->GoalOf(*a).tail(2)).norm(), 0.5);
+  // the arm rests pointing down-right at 45 degrees: the hand starts just beyond the puck's box
+  const Eigen::VectorXd g = env->GoalOf(*a);
+  EXPECT_GT(g[0], 0.7);
+  EXPECT_LT(g[1], -0.7);
+  EXPECT_LT((g.head(2) - g.tail(2)).norm(), 0.9);
 }
 
 TEST_F(MujocoTasksTest, Pusher2d_GoalsInTheirBoxMetricIsThePuck) {
@@ -468,8 +471,8 @@ TEST_F(MujocoTasksTest, Pusher2d_GoalsInTheirBoxMetricIsThePuck) {
 }
 
 TEST_F(MujocoTasksTest, Pusher2d_TheArmPushesThePuck) {
-  // sweep the base joint clockwise with full torque: the arm, pointing up-right at 45 degrees,
-  // swings down through the puck's box and moves it; random flailing stays clean to the limit
+  // sweep the base joint counter-clockwise with full torque: the arm, pointing down-right at 45
+  // degrees, swings up through the puck's box and moves it; random flailing stays clean
   auto env = Make("pusher2d");
   ASSERT_NE(env, nullptr);
   Result<Eigen::VectorXd> obs = env->Reset(1);
@@ -478,7 +481,7 @@ TEST_F(MujocoTasksTest, Pusher2d_TheArmPushesThePuck) {
   Result<StepResult> step = StepResult{};
   double moved = 0;
   for (int t = 0; t < env->spec().horizon; ++t) {
-    step = env->Step(Eigen::Vector3d(-1.0, 0.0, 0.0));
+    step = env->Step(Eigen::Vector3d(1.0, 0.0, 0.0));
     ASSERT_TRUE(step.ok());
     moved = std::max(moved, (step->observation.tail(2) - puck0).norm());
   }
