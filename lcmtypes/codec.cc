@@ -9,6 +9,7 @@
 #include <set>
 #include <utility>
 
+#include "common/plan_mode.h"
 #include "lcmtypes/weights.h"
 
 namespace tdm::wire {
@@ -567,15 +568,6 @@ Status Validate(const lcmt_node_stats& m, const std::string& run_id, std::string
   return OkStatus();
 }
 
-bool IsPlanMode(const std::string& mode) {
-  static const std::array<const char*, 5> kModes = {"direct", "goal_sampling", "multi_step", "model_based",
-                                                    "pusher_stages"};
-  for (const char* m : kModes) {
-    if (mode == m) return true;
-  }
-  return false;
-}
-
 Status Validate(const lcmt_plan_request& m, const std::string& run_id, const Dims& dims, std::string* reason) {
   const std::string where = Where("lcmt_plan_request", m.sender);
   TDM_RETURN_IF_ERROR(CheckHeader(m, run_id, where, reason));
@@ -583,10 +575,9 @@ Status Validate(const lcmt_plan_request& m, const std::string& run_id, const Dim
   TDM_RETURN_IF_ERROR(CheckDim(m.goal_dim, dims.goal_dim, "goal_dim", where, reason));
   TDM_RETURN_IF_ERROR(CheckFinite(m.state, "state", where, reason));
   TDM_RETURN_IF_ERROR(CheckFinite(m.goal, "goal", where, reason));
-  if (!IsPlanMode(m.mode)) {
+  if (!common::PlanModeFromName(m.mode)) {
     return Reject(reason, kInconsistentReason, where,
-                  "mode is " + Quote(m.mode) +
-                      ", expected one of direct, goal_sampling, multi_step, model_based, pusher_stages");
+                  "mode is " + Quote(m.mode) + ", expected one of " + common::kPlanModeNames);
   }
   TDM_RETURN_IF_ERROR(CheckRange(m.horizon, 1, kMaxHorizon, "horizon", where, reason));
   TDM_RETURN_IF_ERROR(CheckRange(m.num_candidates, 0, kMaxCandidates, "num_candidates", where, reason));

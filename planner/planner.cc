@@ -6,6 +6,8 @@
 
 #include <fmt/format.h>
 
+#include "common/plan_mode.h"
+
 namespace tdm::planner {
 
 using Eigen::MatrixXf;
@@ -17,35 +19,16 @@ constexpr int kMaxSegments = 32;
 constexpr int64_t kMaxSampledValues = int64_t{64} << 20;  // 256 MB of floats per round
 constexpr float kNegInf = -std::numeric_limits<float>::infinity();
 
-struct ModeName {
-  PlanMode mode;
-  const char* name;
-};
-constexpr ModeName kModes[] = {{PlanMode::kDirect, "direct"},
-                               {PlanMode::kGoalSampling, "goal_sampling"},
-                               {PlanMode::kMultiStep, "multi_step"},
-                               {PlanMode::kModelBased, "model_based"},
-                               {PlanMode::kPusherStages, "pusher_stages"}};
-
 double MsSince(Clock::time_point start) {
   return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
 }
 
 }  // namespace
 
-const char* PlanModeName(PlanMode mode) {
-  for (const auto& m : kModes) {
-    if (m.mode == mode) return m.name;
-  }
-  return "unknown";
-}
-
 Result<PlanMode> ParsePlanMode(const std::string& name) {
-  for (const auto& m : kModes) {
-    if (name == m.name) return m.mode;
-  }
-  return InvalidArgumentError(fmt::format(
-      "plan mode '{}' is unknown, expected one of direct, goal_sampling, multi_step, model_based, pusher_stages", name));
+  if (const auto mode = common::PlanModeFromName(name)) return *mode;
+  return InvalidArgumentError(
+      fmt::format("plan mode '{}' is unknown, expected one of {}", name, common::kPlanModeNames));
 }
 
 Status ValidatePlannerOptions(const PlannerOptions& o) {

@@ -41,6 +41,7 @@
 
 #include "common/config.h"
 #include "common/env_spec.h"
+#include "common/plan_mode.h"
 #include "common/mlp.h"
 #include "common/rng.h"
 #include "common/status.h"
@@ -53,8 +54,8 @@ namespace tdm::planner {
 
 using PlanMode = common::PlanMode;  // common/config.h, so configs can name modes
 
-// "direct", "goal_sampling", "multi_step", "model_based", "pusher_stages".
-const char* PlanModeName(PlanMode mode);
+// "direct", "goal_sampling", "multi_step", "model_based", "pusher_stages" (common/plan_mode.h).
+using common::PlanModeName;
 // InvalidArgument listing the names for anything else.
 Result<PlanMode> ParsePlanMode(const std::string& name);
 

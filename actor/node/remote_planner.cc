@@ -5,23 +5,14 @@
 
 #include <fmt/format.h>
 
+#include "common/plan_mode.h"
+
 namespace tdm::actor {
 
 namespace {
 
 double NowSeconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
-
-const char* ModeName(common::PlanMode mode) {
-  switch (mode) {
-    case common::PlanMode::kDirect: return "direct";
-    case common::PlanMode::kGoalSampling: return "goal_sampling";
-    case common::PlanMode::kMultiStep: return "multi_step";
-    case common::PlanMode::kModelBased: return "model_based";
-    case common::PlanMode::kPusherStages: return "pusher_stages";
-  }
-  return "direct";
 }
 
 constexpr int kTimeoutsBeforeBackoff = 3;
@@ -56,7 +47,7 @@ Eigen::VectorXd RemotePlanner::Act(const Eigen::VectorXd& observation, const Eig
   wire::StampHeader(identity_, &request);
   request.planner = planner_;
   request.request_id = next_request_id_++;
-  request.mode = ModeName(control_.mode);
+  request.mode = common::PlanModeName(control_.mode);
   request.horizon = tau + 1;
   request.num_candidates = control_.num_candidates;
   request.segment_steps = control_.segment_steps;
