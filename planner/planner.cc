@@ -133,6 +133,11 @@ Result<std::unique_ptr<Planner>> Planner::Create(const common::EnvSpec& spec, co
   return std::unique_ptr<Planner>(new Planner(spec, scaling, options));
 }
 
+Result<std::unique_ptr<Planner>> Planner::CreateForRun(const common::EnvSpec& spec,
+                                                       const common::ExperimentConfig& config, uint64_t seed) {
+  return Create(spec, CriticScalingFromConfig(config, spec), PlannerOptionsFromConfig(config.planner, seed));
+}
+
 Status Planner::SetTdmNetworks(const common::Mlp& policy, const common::Mlp& critic, int64_t version) {
   const int o = spec_.observation_dim, a = spec_.action_dim, g = spec_.goal_dim();
   if (policy.shape().input_dim != o + g + 1 || policy.shape().output_dim != a ||

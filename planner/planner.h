@@ -119,6 +119,9 @@ class Planner {
  public:
   static Result<std::unique_ptr<Planner>> Create(const common::EnvSpec& spec, const CriticScaling& scaling,
                                                  const PlannerOptions& options);
+  // A planner for a run: the run's critic scaling and planner settings, drawing from `seed`.
+  static Result<std::unique_ptr<Planner>> CreateForRun(const common::EnvSpec& spec,
+                                                       const common::ExperimentConfig& config, uint64_t seed);
 
   // Installs copies of the TDM networks. InvalidArgument if shapes do not fit the spec or a
   // parameter is not finite (the old networks stay).

@@ -4,6 +4,15 @@
 
 namespace tdm::planner {
 
+PlanningControllerOptions PlanningControllerOptionsFromConfig(const common::ControlConfig& control) {
+  PlanningControllerOptions options;
+  options.mode = control.mode;
+  options.use_cem = control.use_cem;
+  options.num_candidates = control.num_candidates;
+  options.segment_steps = control.segment_steps;
+  return options;
+}
+
 PlanningController::PlanningController(Planner* planner, const PlanningControllerOptions& options,
                                        common::Controller* fallback)
     : planner_(planner), options_(options), fallback_(fallback) {}

@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <string>
 
+#include "common/config.h"
 #include "common/controller.h"
 #include "planner/planner.h"
 
@@ -21,6 +22,9 @@ struct PlanningControllerOptions {
   int segment_steps = 0;    // multi_step K; 0 = the planner's default
   double budget_ms = 0;     // per-plan deadline; 0 = none
 };
+
+// The options a run's control config (control or eval_control) asks for; no deadline.
+PlanningControllerOptions PlanningControllerOptionsFromConfig(const common::ControlConfig& control);
 
 class PlanningController final : public common::Controller {
  public:

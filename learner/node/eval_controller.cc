@@ -6,27 +6,24 @@ Result<std::unique_ptr<EvalController>> EvalController::Create(const common::Exp
                                                                const common::EnvSpec& spec) {
   auto eval = std::make_unique<EvalController>();
   eval->control_ = config.eval_control;
+  eval->episodes_ = config.eval.episodes;
+  eval->tau_max_ = config.relabel.tau_max;
   if (config.eval_control.mode != common::PlanMode::kDirect) {
-    TDM_ASSIGN_OR_RETURN(eval->planner_,
-                         planner::Planner::Create(spec, planner::CriticScalingFromConfig(config, spec),
-                                                  planner::PlannerOptionsFromConfig(config.planner, config.seed + 29)));
+    TDM_ASSIGN_OR_RETURN(eval->planner_, planner::Planner::CreateForRun(spec, config, config.seed + 29));
   }
   return eval;
 }
 
-Result<common::Controller*> EvalController::Prepare(const TdmLearner& learner, actor::Policy* policy) {
+Result<actor::EvalResult> EvalController::Evaluate(const TdmLearner& learner, actor::Policy* policy, actor::Env& env,
+                                                   common::Rng& rng) {
   const int64_t version = learner.counters().updates;
   TDM_RETURN_IF_ERROR(policy->SetParams(learner.policy().params(), version));
-  if (!planner_) return static_cast<common::Controller*>(policy);
+  if (!planner_) return actor::Evaluate(env, *policy, episodes_, tau_max_, rng);
   TDM_RETURN_IF_ERROR(planner_->SetTdmNetworks(learner.policy(), learner.critic(), version));
   if (controller_) past_fallbacks_ += controller_->fallbacks();
-  planner::PlanningControllerOptions options;
-  options.mode = control_.mode;
-  options.use_cem = control_.use_cem;
-  options.num_candidates = control_.num_candidates;
-  options.segment_steps = control_.segment_steps;
-  controller_ = std::make_unique<planner::PlanningController>(planner_.get(), options, policy);
-  return static_cast<common::Controller*>(controller_.get());
+  controller_ = std::make_unique<planner::PlanningController>(
+      planner_.get(), planner::PlanningControllerOptionsFromConfig(control_), policy);
+  return actor::Evaluate(env, *controller_, episodes_, tau_max_, rng);
 }
 
 int64_t EvalController::fallbacks() const {

@@ -7,7 +7,9 @@
 
 #include <memory>
 
+#include "actor/env.h"
 #include "actor/policy.h"
+#include "actor/rollout.h"
 #include "common/config.h"
 #include "common/controller.h"
 #include "common/env_spec.h"
@@ -24,15 +26,18 @@ class EvalController {
   static Result<std::unique_ptr<EvalController>> Create(const common::ExperimentConfig& config,
                                                         const common::EnvSpec& spec);
 
-  // Installs the learner's current networks (into `policy` and the planner) and returns the
-  // controller to evaluate with; valid until the next call.
-  Result<common::Controller*> Prepare(const TdmLearner& learner, actor::Policy* policy);
+  // Installs the learner's current networks (into `policy` and the planner) and runs the
+  // run's noise-free evaluation episodes (eval.episodes, tau cycling from relabel.tau_max) on
+  // `env` with the configured action source, seeds from `rng`.
+  Result<actor::EvalResult> Evaluate(const TdmLearner& learner, actor::Policy* policy, actor::Env& env,
+                                     common::Rng& rng);
 
   // Plans that failed and fell back to the policy, over all evaluations.
   int64_t fallbacks() const;
 
  private:
   common::ControlConfig control_;
+  int episodes_ = 0, tau_max_ = 0;
   std::unique_ptr<planner::Planner> planner_;
   std::unique_ptr<planner::PlanningController> controller_;
   int64_t past_fallbacks_ = 0;

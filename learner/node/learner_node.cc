@@ -306,9 +306,8 @@ Status LearnerNode::MaybeEvaluate() {
   if (learner_->counters().updates < std::min(due, target_updates())) return OkStatus();
   EvalRow row;
   if (eval_env_ != nullptr) {
-    TDM_ASSIGN_OR_RETURN(common::Controller * controller, eval_controller_->Prepare(*learner_, eval_policy_.get()));
-    TDM_ASSIGN_OR_RETURN(actor::EvalResult eval, actor::Evaluate(*eval_env_, *controller, config_.eval.episodes,
-                                                                 config_.relabel.tau_max, eval_rng_));
+    TDM_ASSIGN_OR_RETURN(actor::EvalResult eval,
+                         eval_controller_->Evaluate(*learner_, eval_policy_.get(), *eval_env_, eval_rng_));
     row.final_distance_mean = eval.mean;
     row.final_distance_std = eval.stddev;
   }

@@ -54,18 +54,12 @@ Result<std::unique_ptr<Trainer>> Trainer::Create(const common::ExperimentConfig&
     // exploration through an in-process planner (e.g. the pusher's stage heuristic), over the
     // learner's current networks
     const common::EnvSpec& spec = trainer->env_->spec();
-    TDM_ASSIGN_OR_RETURN(trainer->explore_planner_,
-                         planner::Planner::Create(spec, planner::CriticScalingFromConfig(config, spec),
-                                                  planner::PlannerOptionsFromConfig(config.planner, config.seed + 31)));
+    TDM_ASSIGN_OR_RETURN(trainer->explore_planner_, planner::Planner::CreateForRun(spec, config, config.seed + 31));
     TDM_RETURN_IF_ERROR(trainer->explore_planner_->SetTdmNetworks(trainer->learner_->policy(),
                                                                   trainer->learner_->critic(), 0));
-    planner::PlanningControllerOptions options;
-    options.mode = config.control.mode;
-    options.use_cem = config.control.use_cem;
-    options.num_candidates = config.control.num_candidates;
-    options.segment_steps = config.control.segment_steps;
-    trainer->explore_controller_ =
-        std::make_unique<planner::PlanningController>(trainer->explore_planner_.get(), options, trainer->policy_.get());
+    trainer->explore_controller_ = std::make_unique<planner::PlanningController>(
+        trainer->explore_planner_.get(), planner::PlanningControllerOptionsFromConfig(config.control),
+        trainer->policy_.get());
   }
   trainer->worker_ = std::make_unique<actor::RolloutWorker>(trainer->env_.get(), config.exploration,
                                                             config.relabel.tau_max, rollout_seed);
@@ -89,9 +83,8 @@ Status Trainer::PrepareRunDir() {
 Status Trainer::EvaluateAndRecord() {
   EvalRow row;
   if (config_.eval.every_env_steps > 0) {
-    TDM_ASSIGN_OR_RETURN(common::Controller * controller, eval_controller_->Prepare(*learner_, policy_.get()));
-    TDM_ASSIGN_OR_RETURN(actor::EvalResult eval, actor::Evaluate(*eval_env_, *controller, config_.eval.episodes,
-                                                                 config_.relabel.tau_max, eval_rng_));
+    TDM_ASSIGN_OR_RETURN(actor::EvalResult eval,
+                         eval_controller_->Evaluate(*learner_, policy_.get(), *eval_env_, eval_rng_));
     row.final_distance_mean = eval.mean;
     row.final_distance_std = eval.stddev;
   }

@@ -38,8 +38,7 @@ Result<std::unique_ptr<PlannerNode>> PlannerNode::Create(const common::Experimen
                                             options.planner_id, options.stats_period_s, options.max_plan_ms));
   }
   std::unique_ptr<PlannerNode> node(new PlannerNode(spec, options, bus));
-  TDM_ASSIGN_OR_RETURN(node->planner_, Planner::Create(spec, CriticScalingFromConfig(config, spec),
-                                                       PlannerOptionsFromConfig(config.planner, config.seed + 17)));
+  TDM_ASSIGN_OR_RETURN(node->planner_, Planner::CreateForRun(spec, config, config.seed + 17));
   node->identity_ = wire::Identity{options.run_id, fmt::format("planner-{}", options.planner_id)};
   node->dims_ = wire::Dims{spec.observation_dim, spec.action_dim, spec.goal_dim()};
   node->policy_shape_ = std::make_unique<common::Mlp>(common::TdmPolicyShape(spec, config.policy));

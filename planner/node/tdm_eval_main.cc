@@ -127,9 +127,7 @@ int main(int argc, char** argv) {
     const bool cem = name.size() > 4 && name.substr(name.size() - 4) == "+cem";
     auto mode = tdm::planner::ParsePlanMode(cem ? name.substr(0, name.size() - 4) : name);
     if (!mode.ok()) return Usage(mode.status().message().c_str());
-    auto planner = tdm::planner::Planner::Create(
-        spec, tdm::planner::CriticScalingFromConfig(*config, spec),
-        tdm::planner::PlannerOptionsFromConfig(config->planner, seed * 7919 + 13));
+    auto planner = tdm::planner::Planner::CreateForRun(spec, *config, seed * 7919 + 13);
     if (!planner.ok()) {
       log->error("{}", planner.status().ToString());
       return 2;
