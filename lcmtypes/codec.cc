@@ -730,6 +730,26 @@ Result<lcmt_robot_estop> DecodeRobotEstop(const uint8_t* data, size_t size, cons
   return DecodeAndValidate<lcmt_robot_estop>(data, size, reason, run_id);
 }
 
+void SetStatsTables(const common::DropCounters& drops,
+                    std::initializer_list<std::pair<const char*, double>> counters, lcmt_node_stats* stats) {
+  stats->drop_channel.clear();
+  stats->drop_reason.clear();
+  stats->drop_count.clear();
+  for (const auto& e : drops.Snapshot()) {
+    stats->drop_channel.push_back(e.channel);
+    stats->drop_reason.push_back(e.reason);
+    stats->drop_count.push_back(e.count);
+  }
+  stats->num_drops = static_cast<int32_t>(stats->drop_count.size());
+  stats->counter_name.clear();
+  stats->counter_value.clear();
+  for (const auto& [name, value] : counters) {
+    stats->counter_name.push_back(name);
+    stats->counter_value.push_back(value);
+  }
+  stats->num_counters = static_cast<int32_t>(stats->counter_name.size());
+}
+
 uint32_t Crc32(const uint8_t* data, size_t size) {
   // reflected polynomial 0xEDB88320, init and final xor 0xFFFFFFFF (zlib's crc32)
   static const std::array<uint32_t, 256> kTable = [] {

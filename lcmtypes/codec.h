@@ -13,9 +13,11 @@
 // Pure functions; thread-safe.
 
 #include <cstdint>
+#include <initializer_list>
 #include <string>
 #include <vector>
 
+#include "common/drop_counters.h"
 #include "common/status.h"
 #include "tdm/lcmt_learner_control.hpp"
 #include "tdm/lcmt_node_stats.hpp"
@@ -77,6 +79,11 @@ Result<lcmt_robot_status> DecodeRobotStatus(const uint8_t* data, size_t size, co
                                             int num_joints, std::string* reason);
 Result<lcmt_robot_estop> DecodeRobotEstop(const uint8_t* data, size_t size, const std::string& run_id,
                                           std::string* reason);
+
+// Fills the drop table of a stats message from `drops` (every (channel, reason) counted so
+// far) and its role counters from `counters` (name, value), setting num_drops/num_counters.
+void SetStatsTables(const common::DropCounters& drops,
+                    std::initializer_list<std::pair<const char*, double>> counters, lcmt_node_stats* stats);
 
 // CRC-32 (IEEE 802.3, reflected, as zlib's crc32) of `size` bytes.
 uint32_t Crc32(const uint8_t* data, size_t size);

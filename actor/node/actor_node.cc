@@ -265,30 +265,21 @@ void ActorNode::PublishStats() {
   stats.eval_final_distance = -1.0;  // actors do not evaluate
   stats.weights_version = policy_->version();
   stats.weights_lag = std::max<int64_t>(0, learner_weights_version_ - policy_->version());
-  for (const auto& e : drops_.Snapshot()) {
-    stats.drop_channel.push_back(e.channel);
-    stats.drop_reason.push_back(e.reason);
-    stats.drop_count.push_back(e.count);
-  }
-  stats.num_drops = static_cast<int32_t>(stats.drop_count.size());
   if (remote_) {
     const RemotePlannerCounters& c = remote_->counters();
-    const std::pair<const char*, double> counters[] = {
-        {"plan_requests", static_cast<double>(c.requests)},
-        {"plans", static_cast<double>(c.plans)},
-        {"partial_plans", static_cast<double>(c.partial_plans)},
-        {"plan_fallback_timeout", static_cast<double>(c.fallback_timeout)},
-        {"plan_fallback_status", static_cast<double>(c.fallback_status)},
-        {"plan_fallback_skipped", static_cast<double>(c.fallback_skipped)},
-        {"plan_late_replies", static_cast<double>(c.late_replies)},
-        {"plan_reply_ms_mean", c.plans > 0 ? c.reply_ms_total / static_cast<double>(c.plans) : 0.0},
-    };
-    for (const auto& [name, value] : counters) {
-      stats.counter_name.push_back(name);
-      stats.counter_value.push_back(value);
-    }
+    wire::SetStatsTables(drops_,
+                         {{"plan_requests", static_cast<double>(c.requests)},
+                          {"plans", static_cast<double>(c.plans)},
+                          {"partial_plans", static_cast<double>(c.partial_plans)},
+                          {"plan_fallback_timeout", static_cast<double>(c.fallback_timeout)},
+                          {"plan_fallback_status", static_cast<double>(c.fallback_status)},
+                          {"plan_fallback_skipped", static_cast<double>(c.fallback_skipped)},
+                          {"plan_late_replies", static_cast<double>(c.late_replies)},
+                          {"plan_reply_ms_mean", c.plans > 0 ? c.reply_ms_total / static_cast<double>(c.plans) : 0.0}},
+                         &stats);
+  } else {
+    wire::SetStatsTables(drops_, {}, &stats);
   }
-  stats.num_counters = static_cast<int32_t>(stats.counter_name.size());
   const Status sent = bus_->Publish(Channel(wire::kStatsChannel), wire::Encode(stats));
   if (!sent.ok()) drops_.Count(Channel(wire::kStatsChannel), "publish_failed", sent.message());
   last_stats_s_ = now;

@@ -428,13 +428,7 @@ void LearnerNode::PublishStats(double now) {
   stats.eval_final_distance = rows_.empty() ? -1.0 : rows_.back().final_distance_mean;
   stats.weights_version = published_version_;
   stats.weights_lag = 0;
-  for (const auto& e : drops_.Snapshot()) {
-    stats.drop_channel.push_back(e.channel);
-    stats.drop_reason.push_back(e.reason);
-    stats.drop_count.push_back(e.count);
-  }
-  stats.num_drops = static_cast<int32_t>(stats.drop_count.size());
-  stats.num_counters = 0;
+  wire::SetStatsTables(drops_, {}, &stats);
   Publish(wire::kStatsChannel, wire::Encode(stats));
   common::Logger("learner")->info(
       "env steps {}/{} | updates {} ({:.0f}/s) | replay {} | actors {} | weights v{} | drops {}",

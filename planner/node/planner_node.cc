@@ -234,28 +234,17 @@ void PlannerNode::PublishStats() {
   stats.eval_final_distance = -1.0;
   stats.weights_version = planner_->tdm_version();
   stats.weights_lag = 0;
-  for (const auto& e : drops_.Snapshot()) {
-    stats.drop_channel.push_back(e.channel);
-    stats.drop_reason.push_back(e.reason);
-    stats.drop_count.push_back(e.count);
-  }
-  stats.num_drops = static_cast<int32_t>(stats.drop_count.size());
-  const std::pair<const char*, double> counters[] = {
-      {"requests", static_cast<double>(counters_.requests)},
-      {"replies_ok", static_cast<double>(counters_.replies_ok)},
-      {"replies_deadline", static_cast<double>(counters_.replies_deadline)},
-      {"replies_invalid", static_cast<double>(counters_.replies_invalid)},
-      {"replies_not_ready", static_cast<double>(counters_.replies_not_ready)},
-      {"replies_partial", static_cast<double>(counters_.replies_partial)},
-      {"plans_last_period", static_cast<double>(plan_ms_.size())},
-      {"plan_ms_p50", Percentile(plan_ms_, 0.5)},
-      {"plan_ms_p99", Percentile(plan_ms_, 0.99)},
-  };
-  for (const auto& [name, value] : counters) {
-    stats.counter_name.push_back(name);
-    stats.counter_value.push_back(value);
-  }
-  stats.num_counters = static_cast<int32_t>(stats.counter_name.size());
+  wire::SetStatsTables(drops_,
+                       {{"requests", static_cast<double>(counters_.requests)},
+                        {"replies_ok", static_cast<double>(counters_.replies_ok)},
+                        {"replies_deadline", static_cast<double>(counters_.replies_deadline)},
+                        {"replies_invalid", static_cast<double>(counters_.replies_invalid)},
+                        {"replies_not_ready", static_cast<double>(counters_.replies_not_ready)},
+                        {"replies_partial", static_cast<double>(counters_.replies_partial)},
+                        {"plans_last_period", static_cast<double>(plan_ms_.size())},
+                        {"plan_ms_p50", Percentile(plan_ms_, 0.5)},
+                        {"plan_ms_p99", Percentile(plan_ms_, 0.99)}},
+                       &stats);
   const Status sent = bus_->Publish(Channel(wire::kStatsChannel), wire::Encode(stats));
   if (!sent.ok()) drops_.Count(Channel(wire::kStatsChannel), "publish_failed", sent.message());
   plan_ms_.clear();
