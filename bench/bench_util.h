@@ -17,8 +17,9 @@ inline double Percentile(std::vector<double> v, double p) {
   return v[std::min(v.size() - 1, static_cast<size_t>(p * static_cast<double>(v.size())))];
 }
 
-// reacher7dof's planner-facing spec (actor/mujoco/tasks.h) without MuJoCo: obs 17, action 7,
-// goal = the full state, free goal dims 0..13 (box roughly the task's), metric on xyz.
+// reacher7dof's spec (actor/mujoco/tasks.h) without MuJoCo, for the learner and planner
+// benches: obs 17, action 7, goal = the full state, free goal dims 0..13 (box roughly the
+// task's), metric on xyz.
 inline common::EnvSpec ReacherPlannerSpec() {
   common::EnvSpec spec;
   spec.name = "reacher7dof";

@@ -24,19 +24,6 @@ namespace {
 
 using tdm::common::EnvSpec;
 
-EnvSpec ReacherShapes() {
-  EnvSpec spec;
-  spec.name = "reacher7dof-shapes";
-  spec.observation_dim = 17;
-  spec.action_dim = 7;
-  spec.horizon = 100;
-  for (int i = 0; i < 17; ++i) {
-    spec.goal.indices.push_back(i);
-    spec.goal.weights.push_back(1.0);
-  }
-  return spec;
-}
-
 tdm::learner::Batch RandomBatch(const EnvSpec& spec, int b, tdm::common::Rng& rng) {
   tdm::learner::Batch batch;
   batch.Resize(spec.observation_dim, spec.action_dim, spec.goal_dim(), b);
@@ -79,7 +66,7 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  const EnvSpec spec = ReacherShapes();
+  const EnvSpec spec = tdm::bench::ReacherPlannerSpec();
   for (int t : threads) {
     tdm::common::ExperimentConfig config;
     config.optim.batch_size = batch_size;

@@ -143,22 +143,22 @@ std::vector<float> PaddedBias(const Eigen::VectorXf& bias, int m_pad) {
 void TdmEvaluator::Pack(const Mlp& policy, const Mlp& critic) {
   if (precision_ != Precision::kBf16) return;
   const int o = spec_.observation_dim, g = spec_.goal_dim(), a = spec_.action_dim;
-  auto pack = [&](const Mlp& net, int shared_rows, int full_rows, PackedNet* out, std::vector<std::vector<float>>* bias) {
+  auto pack = [&](const Mlp& net, int shared_rows, int full_rows, PackedNet* out) {
     const int m0 = net.shape().out_dim(0);
     out->first_shared = PackBf16(net.weight(0).data() + static_cast<int64_t>(o) * m0, m0, m0, shared_rows);
     out->first_full = PackBf16(net.weight(0).data(), m0, m0, full_rows);
     out->rest.clear();
-    bias->clear();
+    out->rest_bias.clear();
     int prev_pad = out->first_full.m_pad;
     for (int l = 1; l < net.num_layers(); ++l) {
       const int m = net.shape().out_dim(l), k = net.shape().in_dim(l);
       out->rest.push_back(PackBf16(net.weight(l).data(), m, m, k, prev_pad));
-      bias->push_back(PaddedBias(net.bias(l), out->rest.back().m_pad));
+      out->rest_bias.push_back(PaddedBias(net.bias(l), out->rest.back().m_pad));
       prev_pad = out->rest.back().m_pad;
     }
   };
-  pack(policy, g, o + g, &packed_policy_, &policy_bias_pad_);
-  pack(critic, a + g, o + a + g, &packed_critic_, &critic_bias_pad_);
+  pack(policy, g, o + g, &packed_policy_);
+  pack(critic, a + g, o + a + g, &packed_critic_);
   packed_ = true;
 }
 
@@ -166,11 +166,10 @@ void TdmEvaluator::NetworkBf16(const Mlp& net, const PackedNet& packed, bool sha
                                Scratch& scratch, MatrixXf* out) {
   const int layers = net.num_layers();
   const int n = block_;
-  const std::vector<std::vector<float>>& bias_pad = &packed == &packed_policy_ ? policy_bias_pad_ : critic_bias_pad_;
   const uint16_t* x = scratch.in_bf16.data();
   for (int l = 0; l < layers; ++l) {
     const Bf16Layer& layer = l == 0 ? (shared ? packed.first_shared : packed.first_full) : packed.rest[l - 1];
-    const float* bias = l == 0 ? bias0.data() : bias_pad[l - 1].data();
+    const float* bias = l == 0 ? bias0.data() : packed.rest_bias[l - 1].data();
     if (l + 1 == layers) {
       out->resize(layer.m, n);
       Bf16ForwardF32(layer, x, n, bias, Bf16Epilogue::kBias, out->data(), layer.m);

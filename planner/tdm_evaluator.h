@@ -85,6 +85,7 @@ class TdmEvaluator {
   struct PackedNet {
     Bf16Layer first_shared, first_full;  // layer 0 over the varying rows (shared / per-candidate state)
     std::vector<Bf16Layer> rest;         // layers 1..L-1
+    std::vector<std::vector<float>> rest_bias;  // their biases, zero-padded to m_pad
   };
   void BlockBf16(Scratch& scratch, const common::Mlp& policy, const common::Mlp& critic, const Eigen::MatrixXf& states,
                  const Eigen::MatrixXf& goals, int begin, int count, Eigen::MatrixXf* actions,
@@ -111,7 +112,6 @@ class TdmEvaluator {
   PackedNet packed_policy_, packed_critic_;
   bool packed_ = false;
   std::vector<float> policy_bias0_pad_, critic_bias0_pad_;   // padded to the packed first layers
-  std::vector<std::vector<float>> policy_bias_pad_, critic_bias_pad_;  // layers 1.., padded
 };
 
 }  // namespace tdm::planner

@@ -9,23 +9,12 @@
 #include "common/tdm_networks.h"
 #include "lcmtypes/channels.h"
 #include "lcmtypes/lcm_bus.h"
+#include "test_specs.h"
 
 namespace tdm::planner {
 namespace {
 
-common::EnvSpec Spec() {
-  common::EnvSpec spec;
-  spec.name = "free3";
-  spec.observation_dim = 3;
-  spec.action_dim = 2;
-  spec.goal.indices = {0, 1, 2};
-  spec.goal.weights = {1, 1, 1};
-  spec.goal.free_dims = {0, 1};
-  spec.goal.free_low = {-1, -1};
-  spec.goal.free_high = {1, 1};
-  spec.goal.metric_dims = {2};
-  return spec;
-}
+using testing::FreeDimsSpec;
 
 class PlannerNodeTest : public ::testing::Test {
  protected:
@@ -99,7 +88,7 @@ class PlannerNodeTest : public ::testing::Test {
     return r;
   }
 
-  common::EnvSpec spec_ = Spec();
+  common::EnvSpec spec_ = FreeDimsSpec();
   wire::Dims dims_{3, 2, 3};
   common::ExperimentConfig config_;
   common::DropCounters bus_drops_;

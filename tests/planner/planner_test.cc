@@ -7,26 +7,14 @@
 #include "actor/policy.h"
 #include "common/tdm_networks.h"
 #include "planner/planning_controller.h"
+#include "test_specs.h"
 
 namespace tdm::planner {
 namespace {
 
 using Eigen::VectorXd;
 
-// obs 3 = goal 3 (weights 1); goal dims 0, 1 free in [-1, 1]; the metric is dim 2.
-common::EnvSpec FreeDimsSpec() {
-  common::EnvSpec spec;
-  spec.name = "free3";
-  spec.observation_dim = 3;
-  spec.action_dim = 2;
-  spec.goal.indices = {0, 1, 2};
-  spec.goal.weights = {1, 1, 1};
-  spec.goal.free_dims = {0, 1};
-  spec.goal.free_low = {-1, -1};
-  spec.goal.free_high = {1, 1};
-  spec.goal.metric_dims = {2};
-  return spec;
-}
+using testing::FreeDimsSpec;
 
 common::NetworkConfig Affine() {
   common::NetworkConfig net;
