@@ -25,6 +25,9 @@ echo "== 1. tdm planner, softplus critic (deploy/configs/reacher7dof.pbtxt), fp3
 "$build/bench/tdm_planner_bench" --repeats 30 --threads 1,2 --activation softplus
 "$build/bench/tdm_planner_bench" --repeats 30 --threads 1,2 --activation softplus --precision bf16
 
+echo "== 1. softplus, ours vs the Eigen log1p form"
+"$build/bench/tdm_softplus_bench"
+
 p50() { echo "$1" | awk -v t="$2" '$2 == "threads="t {for (i=1;i<=NF;i++) if ($i ~ /^p50_ms=/) {sub("p50_ms=","",$i); print $i}}'; }
 roof() { echo "$1" | awk -v t="$2" '$2 == "threads="t {for (i=1;i<=NF;i++) if ($i ~ /^roofline_ms=/) {sub("roofline_ms=","",$i); print $i}}'; }
 o1=$(p50 "$ours" 1); o2=$(p50 "$ours" 2); r1=$(roof "$ours" 1); r2=$(roof "$ours" 2)
