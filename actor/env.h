@@ -1,13 +1,18 @@
 #pragma once
 // Env: the one interface the rollout loop knows. MujocoEnv (actor/mujoco), the hardware
-// bridge (later) and test envs are interchangeable behind it.
+// bridge (actor/hardware) and test envs are interchangeable behind it.
+// Reset and Step may return Unavailable when the env cannot run right now (a robot that does
+// not answer, an e-stop): the actor node waits and retries; every other error is fatal.
 // Not thread-safe: one rollout thread owns an Env.
 
 #include <cstdint>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <Eigen/Core>
 
+#include "common/drop_counters.h"
 #include "common/env_spec.h"
 #include "common/rng.h"
 #include "common/status.h"
@@ -20,6 +25,14 @@ struct StepResult {
   bool terminated = false;        // a true terminal state: no bootstrap past it
   bool truncated = false;         // time limit, sim instability, fault: the episode ends here
   std::string truncation_reason;  // "time_limit", "sim_bad_qacc", "sim_bad_qvel", ...
+};
+
+// How fresh the weights that produce the next actions are (the actor node says, before each
+// step). Envs that drive real hardware refuse to act on stale weights; simulators ignore it.
+struct WeightsInfo {
+  int64_t acting_version = 0;         // weights version of the policy choosing the actions
+  int64_t latest_version = 0;         // the learner's newest version, as last announced
+  double seconds_since_learner = 0.0;  // since the last learner control message
 };
 
 class Env {
@@ -45,6 +58,16 @@ class Env {
   // Tells the env the goal the current episode pursues (for its own logged reward and for
   // display only; learning never reads it). Envs without such a use ignore it.
   virtual void SetGoal(const Eigen::VectorXd& goal) { (void)goal; }
+
+  // The freshness of the weights acting from the next Step on. Default: ignored.
+  virtual void SetWeightsInfo(const WeightsInfo& info) { (void)info; }
+
+  // Where the env counts rejected input (robot status packets, say); the actor node passes its
+  // own, so the drops reach its stats. Must outlive the env. Default: the env drops nothing.
+  virtual void UseDropCounters(common::DropCounters* drops) { (void)drops; }
+
+  // The env's own counters (name, value) for the actor's stats. Default: none.
+  virtual std::vector<std::pair<std::string, double>> Counters() const { return {}; }
 
   // Goal features G(s) of an observation. Pure.
   Eigen::VectorXd GoalOf(const Eigen::VectorXd& observation) const {

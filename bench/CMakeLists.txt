@@ -22,3 +22,9 @@ target_link_libraries(tdm_planner_service_bench PRIVATE tdm_planner_node tdm_war
 target_include_directories(tdm_planner_service_bench PRIVATE ${PROJECT_SOURCE_DIR})
 add_executable(tdm_softplus_bench softplus_bench.cc)
 target_link_libraries(tdm_softplus_bench PRIVATE tdm_common tdm_warnings)
+
+# the hardware bridge's real-time control loop (bench/RESULTS.md section 8; bench/run_robot_loop_bench.sh)
+add_executable(tdm_robot_loop_bench robot_loop_bench.cc)
+target_link_libraries(tdm_robot_loop_bench PRIVATE tdm_actor_hardware tdm_proto tdm_wire tdm_warnings)
+target_include_directories(tdm_robot_loop_bench PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(tdm_robot_loop_bench PRIVATE TDM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

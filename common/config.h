@@ -108,6 +108,32 @@ struct RunConfig {
   int threads = 2;                  // learner threads: 1, or 2 (policy and critic steps in parallel)
 };
 
+enum class ExpiryAction { kHold, kZeroTorque };  // a robot's answer to an expired command
+
+// The hardware bridge actor and the tdm-robot-sim driver (actor/hardware). Limits come from the
+// task's MJCF, the robot description: torque limits = ctrlrange x gear, joint limits = range.
+struct RobotConfig {
+  bool use_bridge = false;            // actors step the robot through the bridge, not MuJoCo
+  std::string channel_prefix;         // robot channels <prefix>ROBOT_COMMAND/_STATUS/_ESTOP
+  std::string lcm_url;                // the robot's LCM; "" = the actor's URL
+  double status_timeout_ms = 200;     // [ms] wait for the status that answers a command
+  int64_t max_weights_lag = 20;       // [versions] behind the learner's newest: refuse to act
+  double max_weights_age_s = 30;      // [s] without word from the learner: refuse to act
+  double torque_scale = 1.0;          // (0, 1]: fraction of the model's torque limits used
+  double joint_limit_margin = 0.05;   // [rad or m] no torque pushing further within this of a limit
+  double max_joint_velocity = 50;     // [rad/s or m/s] a status beyond it is rejected
+  double reset_kp = 25;               // [1/s^2] reset procedure: PD to the model's qpos0, gains per
+  double reset_kd = 10;               // [1/s]   unit of joint inertia (MJCF dof_M0): w0 5 rad/s, zeta 1
+  double reset_position_tolerance = 0.02;  // [rad] reset done when every joint is this close
+  double reset_velocity_tolerance = 0.05;  // [rad/s] and this slow
+  double reset_timeout_s = 5;         // [s of robot time] then the reset has failed
+  // tdm-robot-sim
+  double sim_rate_hz = 0;             // status rate in real time; 0 = lock-step (a tick per command)
+  double command_expiry_ms = 50;      // [ms] a command older than this is not applied
+  ExpiryAction expiry_action = ExpiryAction::kHold;  // then: hold position, or zero torque
+  double sim_heartbeat_ms = 100;      // [ms] lock-step: status period while no command comes
+};
+
 struct ExperimentConfig {
   TaskConfig task;
   Algorithm algorithm = Algorithm::kTdm;
@@ -123,6 +149,7 @@ struct ExperimentConfig {
   ControlConfig control;       // actors' action source during training
   ControlConfig eval_control;  // evaluation's action source
   PlannerConfig planner;
+  RobotConfig robot;
   uint64_t seed = 0;
   RunConfig run;
 };

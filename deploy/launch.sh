@@ -2,6 +2,10 @@
 # Launches a distributed run across processes on this host: one tdm-learner, N tdm-actor
 # processes and, when asked (--planners, or the config's control.use_planner_service), M
 # tdm-planner services, over LCM udpm (optionally lcm-logger recording every channel).
+# --bridge makes the actors hardware bridges (robot.use_bridge): actor i drives the robot on
+# <prefix><i>_ROBOT_* (prefix ARM by default); --robot-sim also starts one tdm-robot-sim per
+# actor there (lock-step, or real time with --robot-rate HZ). Without --robot-sim, start your
+# robots' drivers on those channels (e.g. a real arm's LCM driver) before or after.
 # A crashed planner is restarted like an actor (actors fall back to their policy meanwhile).
 # Each node logs to <logs>/<node>.log; a crashed actor is restarted (new incarnation, the
 # learner discards its partial episode); Ctrl-C stops everything cleanly (the learner
@@ -9,6 +13,7 @@
 #
 #   deploy/launch.sh --config deploy/configs/point2d.pbtxt [--actors 3] [--planners 1] [--url URL]
 #                    [--record] [--resume] [--logs DIR] [--set field=value ...]
+#                    [--bridge [--robot-sim] [--robot-rate HZ] [--robot-prefix ARM]]
 #
 # Across hosts: use the same --url everywhere with ttl=1 (one LAN segment), e.g.
 #   udpm://239.255.76.67:7667?ttl=1, and start tdm-actor on the other hosts by hand.
@@ -16,6 +21,7 @@ set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 bin=${BUILD_DIR:-$root/build}
 config="" actors=2 planners="" url="udpm://239.255.76.67:7667?ttl=0" record=0 resume=() logs="" sets=()
+bridge=0 robot_sim=0 robot_rate="" robot_prefix=ARM
 while (($#)); do
   case $1 in
     --config) config=$2; shift 2 ;;
@@ -26,11 +32,21 @@ while (($#)); do
     --resume) resume=(--resume); shift ;;
     --logs) logs=$2; shift 2 ;;
     --set) sets+=(--set "$2"); shift 2 ;;
-    -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
+    --bridge) bridge=1; shift ;;
+    --robot-sim) robot_sim=1; shift ;;
+    --robot-rate) robot_rate=$2; shift 2 ;;
+    --robot-prefix) robot_prefix=$2; shift 2 ;;
+    -h|--help) sed -n '2,22p' "$0"; exit 0 ;;
     *) echo "launch.sh: unknown argument $1 (see --help)" >&2; exit 2 ;;
   esac
 done
 [[ -n $config ]] || { echo "launch.sh: --config is required" >&2; exit 2; }
+if ((robot_sim && !bridge)); then echo "launch.sh: --robot-sim needs --bridge" >&2; exit 2; fi
+if ((bridge)); then
+  sets+=(--set "robot.use_bridge=true")
+  [[ -n $robot_rate ]] && sets+=(--set "robot.sim_rate_hz=$robot_rate")
+  ((robot_sim)) && { [[ -x $bin/actor/hardware/tdm-robot-sim ]] || { echo "launch.sh: tdm-robot-sim not built" >&2; exit 1; }; }
+fi
 for b in tdm-learner tdm-actor; do
   [[ -x $bin/learner/node/$b || -x $bin/actor/node/$b ]] || { echo "launch.sh: $b not built; run deploy/setup.sh" >&2; exit 1; }
 done
@@ -61,7 +77,10 @@ fi
 
 logs=${logs:-$root/runs/launch-$(date +%Y%m%d-%H%M%S)}
 mkdir -p "$logs"
-echo "launch.sh: learner + $actors actor(s) + $planners planner(s) on $url; logs in $logs"
+robots=""
+((bridge)) && robots=" through robot bridges on ${robot_prefix}<i>_ROBOT_*"
+((robot_sim)) && robots="$robots with $actors tdm-robot-sim"
+echo "launch.sh: learner + $actors actor(s)$robots + $planners planner(s) on $url; logs in $logs"
 pids=()
 stopping=0
 cleanup() {
@@ -100,7 +119,17 @@ for ((i = 0; i < planners; i++)); do
   pids+=($!)
 done
 for ((i = 0; i < actors; i++)); do
-  supervise "actor-$i" "$bin/actor/node/tdm-actor" --config "$config" --lcm-url "$url" --actor-id "$i" "${sets[@]}" &
+  robot_args=()
+  if ((bridge)); then
+    robot_args=(--robot-prefix "${robot_prefix}${i}_")
+    if ((robot_sim)); then
+      supervise "robot-sim-$i" "$bin/actor/hardware/tdm-robot-sim" --config "$config" --lcm-url "$url" \
+        --robot-prefix "${robot_prefix}${i}_" --sender "robot-sim-$i" "${sets[@]}" &
+      pids+=($!)
+    fi
+  fi
+  supervise "actor-$i" "$bin/actor/node/tdm-actor" --config "$config" --lcm-url "$url" --actor-id "$i" \
+    "${robot_args[@]}" "${sets[@]}" &
   pids+=($!)
 done
 

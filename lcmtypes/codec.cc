@@ -276,7 +276,7 @@ void Walk(WireWalker& w, const lcmt_plan_reply*) {
 }
 void Walk(WireWalker& w, const lcmt_robot_command*) {
   WalkHeader(w);
-  w.Skip(8 + 8, "seq, policy_version");
+  w.Skip(8 + 8 + 8, "seq, status_seq, policy_version");
   const int64_t n = w.Int32("num_joints");
   w.Array(n, "num_joints", 8, "joint_torque");
 }
@@ -627,6 +627,8 @@ Status Validate(const lcmt_robot_command& m, const std::string& run_id, int num_
   TDM_RETURN_IF_ERROR(CheckDim(m.num_joints, num_joints, "num_joints", where, reason));
   TDM_RETURN_IF_ERROR(CheckFinite(m.joint_torque, "joint_torque", where, reason));
   TDM_RETURN_IF_ERROR(CheckRange(m.seq, 0, kNoMax, "seq", where, reason));
+  TDM_RETURN_IF_ERROR(CheckRange(m.status_seq, -1, kNoMax, "status_seq", where, reason));
+  TDM_RETURN_IF_ERROR(CheckRange(m.policy_version, -1, kNoMax, "policy_version", where, reason));
   return OkStatus();
 }
 
@@ -732,6 +734,14 @@ Result<lcmt_robot_estop> DecodeRobotEstop(const uint8_t* data, size_t size, cons
 
 void SetStatsTables(const common::DropCounters& drops,
                     std::initializer_list<std::pair<const char*, double>> counters, lcmt_node_stats* stats) {
+  std::vector<std::pair<std::string, double>> named;
+  named.reserve(counters.size());
+  for (const auto& [name, value] : counters) named.emplace_back(name, value);
+  SetStatsTables(drops, named, stats);
+}
+
+void SetStatsTables(const common::DropCounters& drops, const std::vector<std::pair<std::string, double>>& counters,
+                    lcmt_node_stats* stats) {
   stats->drop_channel.clear();
   stats->drop_reason.clear();
   stats->drop_count.clear();

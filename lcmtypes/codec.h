@@ -84,6 +84,9 @@ Result<lcmt_robot_estop> DecodeRobotEstop(const uint8_t* data, size_t size, cons
 // far) and its role counters from `counters` (name, value), setting num_drops/num_counters.
 void SetStatsTables(const common::DropCounters& drops,
                     std::initializer_list<std::pair<const char*, double>> counters, lcmt_node_stats* stats);
+// The same with counters built at run time (an Env's own counters, say).
+void SetStatsTables(const common::DropCounters& drops, const std::vector<std::pair<std::string, double>>& counters,
+                    lcmt_node_stats* stats);
 
 // CRC-32 (IEEE 802.3, reflected, as zlib's crc32) of `size` bytes.
 uint32_t Crc32(const uint8_t* data, size_t size);

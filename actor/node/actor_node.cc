@@ -61,7 +61,8 @@ Result<std::unique_ptr<ActorNode>> ActorNode::Create(const common::ExperimentCon
                                 "only through tdm-planner (evaluation plans in process via eval_control)");
   }
   node->incarnation_ = wire::WallClockMicros();
-  node->start_s_ = node->last_stats_s_ = NowSeconds();
+  node->start_s_ = node->last_stats_s_ = node->last_control_s_ = NowSeconds();
+  node->env_->UseDropCounters(&node->drops_);
   ActorNode* self = node.get();
   std::weak_ptr<int> alive = node->alive_;
   TDM_RETURN_IF_ERROR(bus->Subscribe(node->Channel(wire::kWeightsChannel),
@@ -112,6 +113,7 @@ void ActorNode::OnControl(const uint8_t* data, size_t size) {
     return;
   }
   have_control_ = true;
+  last_control_s_ = NowSeconds();
   step_budget_ = control->step_budget;
   run_steps_received_ = control->env_steps_received;
   learner_weights_version_ = control->weights_version;
@@ -238,7 +240,22 @@ Status ActorNode::Tick() {
           break;
         }
       }
-      TDM_ASSIGN_OR_RETURN(StepOutcome outcome, worker_->Step(controller()));
+      env_->SetWeightsInfo(WeightsInfo{policy_->version(), learner_weights_version_, NowSeconds() - last_control_s_});
+      Result<StepOutcome> stepped = worker_->Step(controller());
+      if (!stepped.ok() && stepped.status().code() == StatusCode::kUnavailable) {
+        // the env cannot run now (a robot that does not answer, an e-stop): wait and retry
+        ++counters_.env_unavailable;
+        waiting_ = true;
+        const double now = NowSeconds();
+        if (now - last_unavailable_log_s_ >= 5.0) {
+          common::Logger(identity_.sender)
+              ->warn("{} waits for its env ({} times so far): {}", identity_.sender, counters_.env_unavailable,
+                     stepped.status().message());
+          last_unavailable_log_s_ = now;
+        }
+        break;
+      }
+      TDM_ASSIGN_OR_RETURN(StepOutcome outcome, std::move(stepped));
       counters_.env_steps = worker_->counters().env_steps;
       counters_.episodes = worker_->counters().episodes;
       if (outcome.episode.has_value()) TDM_RETURN_IF_ERROR(PublishEpisode(*outcome.episode));
@@ -265,21 +282,21 @@ void ActorNode::PublishStats() {
   stats.eval_final_distance = -1.0;  // actors do not evaluate
   stats.weights_version = policy_->version();
   stats.weights_lag = std::max<int64_t>(0, learner_weights_version_ - policy_->version());
+  std::vector<std::pair<std::string, double>> counters = env_->Counters();
+  counters.emplace_back("env_unavailable", static_cast<double>(counters_.env_unavailable));
   if (remote_) {
     const RemotePlannerCounters& c = remote_->counters();
-    wire::SetStatsTables(drops_,
-                         {{"plan_requests", static_cast<double>(c.requests)},
-                          {"plans", static_cast<double>(c.plans)},
-                          {"partial_plans", static_cast<double>(c.partial_plans)},
-                          {"plan_fallback_timeout", static_cast<double>(c.fallback_timeout)},
-                          {"plan_fallback_status", static_cast<double>(c.fallback_status)},
-                          {"plan_fallback_skipped", static_cast<double>(c.fallback_skipped)},
-                          {"plan_late_replies", static_cast<double>(c.late_replies)},
-                          {"plan_reply_ms_mean", c.plans > 0 ? c.reply_ms_total / static_cast<double>(c.plans) : 0.0}},
-                         &stats);
-  } else {
-    wire::SetStatsTables(drops_, {}, &stats);
+    counters.insert(counters.end(),
+                    {{"plan_requests", static_cast<double>(c.requests)},
+                     {"plans", static_cast<double>(c.plans)},
+                     {"partial_plans", static_cast<double>(c.partial_plans)},
+                     {"plan_fallback_timeout", static_cast<double>(c.fallback_timeout)},
+                     {"plan_fallback_status", static_cast<double>(c.fallback_status)},
+                     {"plan_fallback_skipped", static_cast<double>(c.fallback_skipped)},
+                     {"plan_late_replies", static_cast<double>(c.late_replies)},
+                     {"plan_reply_ms_mean", c.plans > 0 ? c.reply_ms_total / static_cast<double>(c.plans) : 0.0}});
   }
+  wire::SetStatsTables(drops_, counters, &stats);
   const Status sent = bus_->Publish(Channel(wire::kStatsChannel), wire::Encode(stats));
   if (!sent.ok()) drops_.Count(Channel(wire::kStatsChannel), "publish_failed", sent.message());
   last_stats_s_ = now;

@@ -6,6 +6,9 @@
 // (TDM_CONTROL); starts a new episode only while its estimate of the run-wide env steps is
 // under the learner's step budget, so the update/step ratio holds however many actors
 // run (each may overshoot by at most one episode); publishes TDM_STATS at 1 Hz.
+// The env may be the hardware bridge (actor/hardware): it hears the weights' freshness before
+// each step, counts into the node's drops, and its counters join the stats; an env that says
+// Unavailable (the robot does not answer, an e-stop) makes the node wait and retry.
 // With control.use_planner_service the actions come from tdm-planner (RemotePlanner: a late
 // reply falls back to the policy and is counted); OU noise goes on top either way.
 //
@@ -51,6 +54,7 @@ struct ActorNodeCounters {
   int64_t resend_misses = 0;      // asked for a batch no longer in the ring
   int64_t budget_waits = 0;       // ticks spent waiting on the step budget
   int64_t weights_applied = 0;
+  int64_t env_unavailable = 0;    // Reset/Step said the env cannot run now (waited, retried)
 };
 
 class ActorNode {
@@ -72,6 +76,9 @@ class ActorNode {
   // The planner-service client when control.use_planner_service (else null).
   const RemotePlanner* remote_planner() const { return remote_.get(); }
   int64_t incarnation() const { return incarnation_; }
+  // The env's own counters (the hardware bridge's), as in the stats.
+  std::vector<std::pair<std::string, double>> env_counters() const { return env_->Counters(); }
+  Env& env() { return *env_; }
 
  private:
   ActorNode(const common::ExperimentConfig& config, const ActorNodeOptions& options, std::unique_ptr<Env> env,
@@ -119,6 +126,7 @@ class ActorNode {
   bool stopped_ = false;
   bool waiting_ = false;
   bool in_episode_ = false;
+  double last_control_s_ = 0, last_unavailable_log_s_ = -1e9;
   double start_s_ = 0, last_stats_s_ = 0, last_publish_s_ = 0, last_tail_resend_s_ = 0;
   int64_t last_stats_steps_ = 0;
 };

@@ -1,11 +1,14 @@
 // tdm-actor: one actor process of a distributed run (see actor/node/actor_node.h).
 //   tdm-actor --config FILE --actor-id 2 [--lcm-url URL] [--run-id ID] [--set ...]
+// With robot.use_bridge the env is the hardware bridge (actor/hardware) on its own LCM
+// instance (robot.lcm_url, else the same URL) and the robot prefix (--robot-prefix overrides).
 // Exit codes: 0 the learner ended the run (or SIGINT/SIGTERM), 1 runtime failure, 2 bad config.
 
 #include <cstdlib>
 
 #include <spdlog/spdlog.h>
 
+#include "actor/hardware/hardware_bridge_env.h"
 #include "actor/mujoco/mujoco_env.h"
 #include "actor/mujoco/tasks.h"
 #include "actor/node/actor_node.h"
@@ -22,7 +25,8 @@ int main(int argc, char** argv) {
        {"--lcm-url", "LCM provider URL (default: $LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0)", ""},
        {"--run-id", "run id on the wire (default: run.name)", ""},
        {"--channel-prefix", "prefix for every channel name", ""},
-       {"--seed", "rollout seed (default: derived from seed and actor id)", ""}},
+       {"--seed", "rollout seed (default: derived from seed and actor id)", ""},
+       {"--robot-prefix", "robot channel prefix with robot.use_bridge (default: robot.channel_prefix)", ""}},
       tdm::actor::TaskNames());
   if (std::holds_alternative<int>(parsed)) return std::get<int>(parsed);
   auto& cli = std::get<tdm::common::CliResult>(parsed);
@@ -43,12 +47,33 @@ int main(int argc, char** argv) {
     log->error("{}", bus.status().ToString());
     return 1;
   }
-  auto env = tdm::actor::MakeTask(cli.config.task.name, cli.config.task.horizon);
-  if (!env.ok()) {
-    log->error("{}", env.status().ToString());
-    return tdm::common::kConfigErrorExitCode;
+  std::unique_ptr<tdm::actor::Env> env;
+  std::unique_ptr<tdm::wire::LcmBus> robot_bus;  // the bridge's own LCM instance
+  if (cli.config.robot.use_bridge) {
+    if (!cli.flags["--robot-prefix"].empty()) cli.config.robot.channel_prefix = cli.flags["--robot-prefix"];
+    const std::string robot_url = cli.config.robot.lcm_url.empty() ? cli.flags["--lcm-url"] : cli.config.robot.lcm_url;
+    auto opened = tdm::wire::LcmBus::Create(robot_url, &bus_drops);
+    if (!opened.ok()) {
+      log->error("robot bus: {}", opened.status().ToString());
+      return 1;
+    }
+    robot_bus = std::move(opened).value();
+    auto bridge = tdm::actor::HardwareBridgeEnv::Create(cli.config, options.run_id,
+                                                        "bridge-" + std::to_string(options.actor_id), robot_bus.get());
+    if (!bridge.ok()) {
+      log->error("{}", bridge.status().ToString());
+      return tdm::common::kConfigErrorExitCode;
+    }
+    env = std::move(bridge).value();
+  } else {
+    auto mujoco = tdm::actor::MakeTask(cli.config.task.name, cli.config.task.horizon);
+    if (!mujoco.ok()) {
+      log->error("{}", mujoco.status().ToString());
+      return tdm::common::kConfigErrorExitCode;
+    }
+    env = std::move(mujoco).value();
   }
-  auto node = tdm::actor::ActorNode::Create(cli.config, options, std::move(env).value(), bus->get());
+  auto node = tdm::actor::ActorNode::Create(cli.config, options, std::move(env), bus->get());
   if (!node.ok()) {
     log->error("{}", node.status().ToString());
     return tdm::common::kConfigErrorExitCode;
@@ -70,6 +95,9 @@ int main(int argc, char** argv) {
     log->info("actor {} planner: {} planned steps, fallbacks {} (timeout {}, status {}, skipped {}), {} late replies",
               options.actor_id, c.plans, c.fallbacks(), c.fallback_timeout, c.fallback_status, c.fallback_skipped,
               c.late_replies);
+  }
+  if (cli.config.robot.use_bridge) {
+    for (const auto& [name, value] : (*node)->env_counters()) log->info("actor {} {}: {}", options.actor_id, name, value);
   }
   return 0;
 }

@@ -5,6 +5,8 @@
 #include <google/protobuf/message.h>
 #include <google/protobuf/text_format.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdint>
@@ -642,6 +644,51 @@ void ToProto(const PlannerConfig& c, proto::PlannerConfig* p) {
   p->set_precision(c.precision == PlannerPrecision::kBf16 ? proto::PlannerConfig::BF16 : proto::PlannerConfig::FP32);
 }
 
+void FromProto(const proto::RobotConfig& p, RobotConfig* c) {
+  if (p.has_use_bridge()) c->use_bridge = p.use_bridge();
+  if (p.has_channel_prefix()) c->channel_prefix = p.channel_prefix();
+  if (p.has_lcm_url()) c->lcm_url = p.lcm_url();
+  if (p.has_status_timeout_ms()) c->status_timeout_ms = p.status_timeout_ms();
+  if (p.has_max_weights_lag()) c->max_weights_lag = p.max_weights_lag();
+  if (p.has_max_weights_age_s()) c->max_weights_age_s = p.max_weights_age_s();
+  if (p.has_torque_scale()) c->torque_scale = p.torque_scale();
+  if (p.has_joint_limit_margin()) c->joint_limit_margin = p.joint_limit_margin();
+  if (p.has_max_joint_velocity()) c->max_joint_velocity = p.max_joint_velocity();
+  if (p.has_reset_kp()) c->reset_kp = p.reset_kp();
+  if (p.has_reset_kd()) c->reset_kd = p.reset_kd();
+  if (p.has_reset_position_tolerance()) c->reset_position_tolerance = p.reset_position_tolerance();
+  if (p.has_reset_velocity_tolerance()) c->reset_velocity_tolerance = p.reset_velocity_tolerance();
+  if (p.has_reset_timeout_s()) c->reset_timeout_s = p.reset_timeout_s();
+  if (p.has_sim_rate_hz()) c->sim_rate_hz = p.sim_rate_hz();
+  if (p.has_command_expiry_ms()) c->command_expiry_ms = p.command_expiry_ms();
+  if (p.has_expiry_action()) {
+    c->expiry_action = p.expiry_action() == proto::RobotConfig::ZERO_TORQUE ? ExpiryAction::kZeroTorque
+                                                                              : ExpiryAction::kHold;
+  }
+  if (p.has_sim_heartbeat_ms()) c->sim_heartbeat_ms = p.sim_heartbeat_ms();
+}
+void ToProto(const RobotConfig& c, proto::RobotConfig* p) {
+  p->set_use_bridge(c.use_bridge);
+  p->set_channel_prefix(c.channel_prefix);
+  p->set_lcm_url(c.lcm_url);
+  p->set_status_timeout_ms(c.status_timeout_ms);
+  p->set_max_weights_lag(c.max_weights_lag);
+  p->set_max_weights_age_s(c.max_weights_age_s);
+  p->set_torque_scale(c.torque_scale);
+  p->set_joint_limit_margin(c.joint_limit_margin);
+  p->set_max_joint_velocity(c.max_joint_velocity);
+  p->set_reset_kp(c.reset_kp);
+  p->set_reset_kd(c.reset_kd);
+  p->set_reset_position_tolerance(c.reset_position_tolerance);
+  p->set_reset_velocity_tolerance(c.reset_velocity_tolerance);
+  p->set_reset_timeout_s(c.reset_timeout_s);
+  p->set_sim_rate_hz(c.sim_rate_hz);
+  p->set_command_expiry_ms(c.command_expiry_ms);
+  p->set_expiry_action(c.expiry_action == ExpiryAction::kZeroTorque ? proto::RobotConfig::ZERO_TORQUE
+                                                                     : proto::RobotConfig::HOLD);
+  p->set_sim_heartbeat_ms(c.sim_heartbeat_ms);
+}
+
 // absent fields keep the struct's defaults (common/config.h)
 void FromProto(const proto::NetworkConfig& p, const std::string& path, const PresentSet& present,
                NetworkConfig* c) {
@@ -699,6 +746,7 @@ ExperimentConfig FromProto(const proto::ExperimentConfig& p, const PresentSet& p
   FromProto(p.control(), &c.control);
   FromProto(p.eval_control(), &c.eval_control);
   FromProto(p.planner(), &c.planner);
+  FromProto(p.robot(), &c.robot);
   return c;
 }
 
@@ -756,6 +804,7 @@ proto::ExperimentConfig ToProto(const ExperimentConfig& c) {
   ToProto(c.control, p.mutable_control());
   ToProto(c.eval_control, p.mutable_eval_control());
   ToProto(c.planner, p.mutable_planner());
+  ToProto(c.robot, p.mutable_robot());
   return p;
 }
 
@@ -927,6 +976,37 @@ std::vector<std::string> ValidationProblems(const ExperimentConfig& c, const std
            "in [1, 1000000]");
   p.Expect(pl.model_horizon >= 1 && pl.model_horizon <= 1000, "planner.model_horizon", pl.model_horizon,
            "in [1, 1000]");
+
+  // the hardware bridge and the robot stand-in
+  const RobotConfig& ro = c.robot;
+  auto positive = [&p](double v, const char* field, const char* unit) {
+    p.Expect(v > 0 && std::isfinite(v), field, v, fmt::format("> 0 {}, finite", unit));
+  };
+  auto non_negative = [&p](double v, const char* field, const char* unit) {
+    p.Expect(v >= 0 && std::isfinite(v), field, v, fmt::format(">= 0 {}, finite", unit));
+  };
+  p.Expect(std::all_of(ro.channel_prefix.begin(), ro.channel_prefix.end(),
+                       [](char ch) { return std::isalnum(static_cast<unsigned char>(ch)) || ch == '_'; }) &&
+               ro.channel_prefix.size() <= 64,
+           "robot.channel_prefix", Quoted(ro.channel_prefix), "at most 64 characters from [A-Za-z0-9_]");
+  positive(ro.status_timeout_ms, "robot.status_timeout_ms", "ms");
+  p.Expect(ro.max_weights_lag >= 0, "robot.max_weights_lag", ro.max_weights_lag, ">= 0 versions");
+  positive(ro.max_weights_age_s, "robot.max_weights_age_s", "s");
+  p.Expect(ro.torque_scale > 0 && ro.torque_scale <= 1, "robot.torque_scale", ro.torque_scale, "in (0, 1]");
+  non_negative(ro.joint_limit_margin, "robot.joint_limit_margin", "rad");
+  positive(ro.max_joint_velocity, "robot.max_joint_velocity", "rad/s");
+  non_negative(ro.reset_kp, "robot.reset_kp", "1/s^2");
+  non_negative(ro.reset_kd, "robot.reset_kd", "1/s");
+  positive(ro.reset_position_tolerance, "robot.reset_position_tolerance", "rad");
+  positive(ro.reset_velocity_tolerance, "robot.reset_velocity_tolerance", "rad/s");
+  positive(ro.reset_timeout_s, "robot.reset_timeout_s", "s");
+  p.Expect(ro.sim_rate_hz >= 0 && ro.sim_rate_hz <= 2000, "robot.sim_rate_hz", ro.sim_rate_hz,
+           "in [0, 2000] Hz; 0 = lock-step");
+  positive(ro.command_expiry_ms, "robot.command_expiry_ms", "ms");
+  positive(ro.sim_heartbeat_ms, "robot.sim_heartbeat_ms", "ms");
+  p.Expect(!(ro.use_bridge && c.control.use_planner_service && c.control.plan_timeout_ms >= ro.status_timeout_ms),
+           "control.plan_timeout_ms", c.control.plan_timeout_ms,
+           fmt::format("< robot.status_timeout_ms = {} with the bridge", ro.status_timeout_ms));
   return std::move(p.lines());
 }
 
@@ -1007,6 +1087,17 @@ bool SameControl(const ControlConfig& a, const ControlConfig& b) {
          a.plan_timeout_ms == b.plan_timeout_ms && a.use_cem == b.use_cem && a.num_candidates == b.num_candidates &&
          a.segment_steps == b.segment_steps && a.best_effort == b.best_effort && a.num_planners == b.num_planners;
 }
+bool SameRobot(const RobotConfig& a, const RobotConfig& b) {
+  return a.use_bridge == b.use_bridge && a.channel_prefix == b.channel_prefix && a.lcm_url == b.lcm_url &&
+         a.status_timeout_ms == b.status_timeout_ms && a.max_weights_lag == b.max_weights_lag &&
+         a.max_weights_age_s == b.max_weights_age_s && a.torque_scale == b.torque_scale &&
+         a.joint_limit_margin == b.joint_limit_margin && a.max_joint_velocity == b.max_joint_velocity &&
+         a.reset_kp == b.reset_kp && a.reset_kd == b.reset_kd &&
+         a.reset_position_tolerance == b.reset_position_tolerance &&
+         a.reset_velocity_tolerance == b.reset_velocity_tolerance && a.reset_timeout_s == b.reset_timeout_s &&
+         a.sim_rate_hz == b.sim_rate_hz && a.command_expiry_ms == b.command_expiry_ms &&
+         a.expiry_action == b.expiry_action && a.sim_heartbeat_ms == b.sim_heartbeat_ms;
+}
 bool SamePlanner(const PlannerConfig& a, const PlannerConfig& b) {
   return a.threads == b.threads && a.num_candidates == b.num_candidates && a.cem_iterations == b.cem_iterations &&
          a.cem_population == b.cem_population && a.cem_elite_fraction == b.cem_elite_fraction &&
@@ -1039,7 +1130,7 @@ bool SameConfig(const ExperimentConfig& a, const ExperimentConfig& b) {
          a.run.checkpoint_every_env_steps == b.run.checkpoint_every_env_steps &&
          a.run.progress_every_s == b.run.progress_every_s && a.run.threads == b.run.threads &&
          SameControl(a.control, b.control) && SameControl(a.eval_control, b.eval_control) &&
-         SamePlanner(a.planner, b.planner);
+         SamePlanner(a.planner, b.planner) && SameRobot(a.robot, b.robot);
 }
 
 }  // namespace tdm::common

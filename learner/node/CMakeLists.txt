@@ -22,4 +22,4 @@ add_executable(tdm-learner tdm_learner_main.cc)
 target_link_libraries(tdm-learner PRIVATE tdm_learner_node tdm_actor_mujoco tdm_proto tdm_wire tdm_warnings)
 
 add_executable(tdm-run tdm_run_main.cc)
-target_link_libraries(tdm-run PRIVATE tdm_learner_node tdm_planner_node tdm_actor_node tdm_actor_mujoco tdm_proto tdm_wire tdm_warnings)
+target_link_libraries(tdm-run PRIVATE tdm_learner_node tdm_planner_node tdm_actor_node tdm_actor_hardware tdm_actor_mujoco tdm_proto tdm_wire tdm_warnings)

@@ -3,6 +3,10 @@
 // provider (or any URL given), pumped by one thread; the learner's update still uses both
 // cores (learner.run.threads).
 //   tdm-run --config FILE [--actors N] [--set ...]
+// With robot.use_bridge the actors drive robots through the hardware bridge: by default each
+// drives its own in-process tdm-robot-sim (lock-step) over a private memq:// bus; with
+// robot.lcm_url set they drive external robot drivers there (prefix robot.channel_prefix +
+// "<actor id>_" when there are several actors).
 // Exit codes: 0 done, 1 runtime failure, 2 bad config.
 
 #include <filesystem>
@@ -10,6 +14,8 @@
 
 #include <spdlog/spdlog.h>
 
+#include "actor/hardware/hardware_bridge_env.h"
+#include "actor/hardware/robot_sim.h"
 #include "actor/mujoco/mujoco_env.h"
 #include "actor/mujoco/tasks.h"
 #include "actor/node/actor_node.h"
@@ -64,19 +70,61 @@ int main(int argc, char** argv) {
     log->error("{}", learner.status().ToString());
     return 1;
   }
-  // the actors
+  // the actors, and their robots when they drive robots
+  std::vector<std::unique_ptr<tdm::wire::LcmBus>> robot_buses;
+  std::vector<std::unique_ptr<tdm::actor::RobotSim>> robot_sims;
+  const tdm::common::RobotConfig& robot = cli.config.robot;
+  if (robot.use_bridge && robot.lcm_url.empty() && robot.sim_rate_hz > 0) {
+    log->error("robot.sim_rate_hz: {} (expected 0 in tdm-run: in-process robots run lock-step; start tdm-robot-sim "
+               "for a real-time robot and set robot.lcm_url)",
+               robot.sim_rate_hz);
+    return tdm::common::kConfigErrorExitCode;
+  }
   std::vector<std::unique_ptr<tdm::actor::ActorNode>> actors;
   for (int i = 0; i < num_actors; ++i) {
     tdm::actor::ActorNodeOptions options;
     options.actor_id = i;
     options.run_id = run_id;
     options.seed = cli.config.seed * 1000003ULL + 7919ULL * (i + 1);
-    auto env = tdm::actor::MakeTask(cli.config.task.name, cli.config.task.horizon);
-    if (!env.ok()) {
-      log->error("{}", env.status().ToString());
-      return 1;
+    std::unique_ptr<tdm::actor::Env> env;
+    if (robot.use_bridge) {
+      tdm::common::ExperimentConfig actor_config = cli.config;
+      if (num_actors > 1) actor_config.robot.channel_prefix += "ARM" + std::to_string(i) + "_";
+      auto robot_bus = tdm::wire::LcmBus::Create(robot.lcm_url.empty() ? "memq://" : robot.lcm_url, &bus_drops);
+      if (!robot_bus.ok()) {
+        log->error("robot bus: {}", robot_bus.status().ToString());
+        return 1;
+      }
+      if (robot.lcm_url.empty()) {
+        auto task = tdm::actor::TaskDefinition(cli.config.task.name);
+        auto sim = task.ok() ? tdm::actor::RobotSim::Create(
+                                   std::move(task).value(),
+                                   tdm::actor::RobotSimOptionsFromConfig(actor_config.robot, run_id), robot_bus->get())
+                             : tdm::Result<std::unique_ptr<tdm::actor::RobotSim>>(task.status());
+        if (!sim.ok()) {
+          log->error("{}", sim.status().ToString());
+          return tdm::common::kConfigErrorExitCode;
+        }
+        (*sim)->Start();
+        robot_sims.push_back(std::move(sim).value());
+      }
+      auto bridge = tdm::actor::HardwareBridgeEnv::Create(actor_config, run_id, "bridge-" + std::to_string(i),
+                                                          robot_bus->get());
+      if (!bridge.ok()) {
+        log->error("{}", bridge.status().ToString());
+        return tdm::common::kConfigErrorExitCode;
+      }
+      env = std::move(bridge).value();
+      robot_buses.push_back(std::move(robot_bus).value());
+    } else {
+      auto mujoco = tdm::actor::MakeTask(cli.config.task.name, cli.config.task.horizon);
+      if (!mujoco.ok()) {
+        log->error("{}", mujoco.status().ToString());
+        return 1;
+      }
+      env = std::move(mujoco).value();
     }
-    auto actor = tdm::actor::ActorNode::Create(cli.config, options, std::move(env).value(), bus->get());
+    auto actor = tdm::actor::ActorNode::Create(cli.config, options, std::move(env), bus->get());
     if (!actor.ok()) {
       log->error("{}", actor.status().ToString());
       return 1;
@@ -95,16 +143,18 @@ int main(int argc, char** argv) {
     }
     planner = std::move(node).value();
   }
-  log->info("tdm-run: learner + {} actor(s){} on {}, run {}", num_actors, planner ? " + planner" : "", (*bus)->url(),
-            run_id);
+  log->info("tdm-run: learner + {} actor(s){}{} on {}, run {}", num_actors,
+            robot.use_bridge ? (robot_sims.empty() ? " through robot bridges" : " driving in-process robot sims") : "",
+            planner ? " + planner" : "", (*bus)->url(), run_id);
 
   // one thread pumps the bus and ticks every node
   std::vector<tdm::actor::ActorNode*> actor_ptrs;
   for (auto& actor : actors) actor_ptrs.push_back(actor.get());
   const tdm::Status status =
       tdm::learner::RunEmbedded(bus->get(), learner->get(), actor_ptrs, [] { return tdm::common::StopRequested(); },
-                                [&planner] {
+                                [&planner, &robot_sims] {
                                   if (planner) planner->Tick();
+                                  for (auto& sim : robot_sims) sim->Tick();  // lock-step heartbeats
                                 });
   if (!status.ok()) {
     log->error("run failed: {}", status.ToString());
@@ -115,6 +165,9 @@ int main(int argc, char** argv) {
   if (!rows.empty()) {
     log->info("final distance {:.4f} +- {:.4f} at {} env steps; results in {}", rows.back().final_distance_mean,
               rows.back().final_distance_std, rows.back().env_steps, learner_options.run_dir);
+  }
+  for (auto& actor : actors) {
+    for (const auto& [name, value] : actor->env_counters()) log->info("{}: {}", name, value);
   }
   return 0;
 }

@@ -2,11 +2,15 @@ tdm_test(embedded_run_test SOURCES embedded_run_test.cc
   LIBS tdm_learner_node tdm_planner_node tdm_actor_node tdm_actor_mujoco tdm_proto tdm_wire LABELS integration TIMEOUT 300)
 target_compile_definitions(embedded_run_test PRIVATE TDM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
+tdm_test(bridge_learning_test SOURCES bridge_learning_test.cc
+  LIBS tdm_learner_node tdm_actor_node tdm_actor_hardware tdm_actor_mujoco tdm_proto tdm_wire LABELS integration TIMEOUT 600)
+target_compile_definitions(bridge_learning_test PRIVATE TDM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
 add_executable(tdm-inject inject_main.cc)
 target_link_libraries(tdm-inject PRIVATE tdm_wire tdm_warnings)
 
 # real processes over udpm on loopback (needs a multicast route; .ci/run adds it)
-foreach(case learn kill_actor kill_learner bad_messages planner)
+foreach(case learn kill_actor kill_learner bad_messages planner bridge)
   add_test(NAME processes.${case}
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/processes_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR} ${case})
   set_property(TEST processes.${case} APPEND PROPERTY DEPENDS tdm-inject)

@@ -2,9 +2,12 @@
 # Cross-process integration tests: real tdm-learner and tdm-actor processes over LCM udpm
 # on loopback (ttl=0), on point2d. Each case uses its own multicast port.
 #   processes_test.sh BUILD_DIR SOURCE_DIR CASE
-#   CASE: learn | kill_actor | kill_learner | bad_messages | planner
+#   CASE: learn | kill_actor | kill_learner | bad_messages | planner | bridge
 # planner: the actors explore through a tdm-planner process (eq. 8), which is killed with -9
 # mid-run and restarted: the actors fall back to their policy meanwhile, then plan again.
+# bridge: the actors are hardware bridges, each driving its own tdm-robot-sim process
+# (lock-step) on ARM<i>_ROBOT_*; robot-sim 1 is killed with -9 mid-run and restarted: actor 1
+# times out, waits, and carries on with the new driver.
 # Learning tolerance as tdm-train's test: final distance under a tenth of a random
 # policy's (0.91 on point2d), i.e. < 0.09.
 set -uo pipefail
@@ -23,6 +26,7 @@ case $case in
   kill_learner) port=7693 ;;
   bad_messages) port=7694 ;;
   planner) port=7695 ;;
+  bridge) port=7696 ;;
   *) echo "unknown case $case"; exit 2 ;;
 esac
 url="udpm://239.255.76.67:$port?ttl=0"
@@ -39,7 +43,15 @@ extra=()
 planner_bin=$build/planner/node/tdm-planner
 start_planner() { "$planner_bin" "${common[@]}" "${extra[@]}" >> planner.log 2>&1 & planner_pid=$!; }
 
-start_actor() { "$actor_bin" "${common[@]}" "${extra[@]}" --actor-id "$1" >> "actor-$1.log" 2>&1 & eval "actor_pid_$1=$!"; }
+[[ $case == bridge ]] && extra=(--set robot.use_bridge=true --set robot.status_timeout_ms=100)
+robot_sim_bin=$build/actor/hardware/tdm-robot-sim
+start_robot_sim() {
+  "$robot_sim_bin" "${common[@]}" "${extra[@]}" --robot-prefix "ARM$1_" --sender "robot-sim-$1" >> "robot-sim-$1.log" 2>&1 &
+  eval "robot_sim_pid_$1=$!"
+}
+robot_args() { [[ $case == bridge ]] && echo "--robot-prefix ARM$1_"; }
+# shellcheck disable=SC2046
+start_actor() { "$actor_bin" "${common[@]}" "${extra[@]}" $(robot_args "$1") --actor-id "$1" >> "actor-$1.log" 2>&1 & eval "actor_pid_$1=$!"; }
 final_distance() { tail -n 1 "$work/runs/point2d/progress.csv" | cut -d, -f4; }
 env_steps_in_csv() { tail -n 1 "$work/runs/point2d/progress.csv" 2>/dev/null | cut -d, -f1; }
 wait_for_steps() {  # wait until the learner has evaluated at >= $1 env steps (timeout 60 s)
@@ -50,6 +62,7 @@ wait_for_steps() {  # wait until the learner has evaluated at >= $1 env steps (t
 }
 
 [[ $case == planner ]] && start_planner
+if [[ $case == bridge ]]; then for i in 0 1 2; do start_robot_sim "$i"; done; fi
 "$learner_bin" "${common[@]}" "${extra[@]}" > learner.log 2>&1 &
 learner_pid=$!
 for i in 0 1 2; do start_actor "$i"; done
@@ -73,6 +86,14 @@ if [[ $case == planner ]]; then
   echo "killed the planner at $(env_steps_in_csv) env steps; restarting it in 0.5 s"
   sleep 0.5
   start_planner
+fi
+if [[ $case == bridge ]]; then
+  wait_for_steps 1000
+  kill -9 "$robot_sim_pid_1"
+  wait "$robot_sim_pid_1" 2>/dev/null
+  echo "killed robot-sim 1 at $(env_steps_in_csv) env steps; restarting it in 1 s"
+  sleep 1
+  start_robot_sim 1
 fi
 if [[ $case == kill_learner ]]; then
   wait_for_steps 2000
@@ -117,6 +138,17 @@ case $case in
       grep -qE "planner: [1-9][0-9]* planned steps" "actor-$i.log" || fail "actor $i never acted on a plan"
       grep -qE "fallbacks [1-9][0-9]* \(timeout [1-9]" "actor-$i.log" || fail "actor $i did not count the planner's absence"
     done
+    ;;
+  bridge)
+    grep -qE "actor 1 robot_status_timeouts: [1-9]" actor-1.log || fail "actor 1 did not count the robot's absence"
+    grep -q "waits for its env" actor-1.log || fail "actor 1 did not wait for its robot"
+    for i in 0 1 2; do
+      grep -qE "actor $i robot_commands: [1-9]" "actor-$i.log" || fail "actor $i sent no robot command"
+      grep -qE "actor $i robot_missed_ticks: 0$" "actor-$i.log" || fail "actor $i missed control ticks in lock-step"
+    done
+    for i in 0 1 2; do pid_var=robot_sim_pid_$i; kill -TERM "${!pid_var}" 2>/dev/null; done
+    for i in 0 1 2; do pid_var=robot_sim_pid_$i; wait "${!pid_var}" 2>/dev/null; done
+    grep -qE "commands applied" robot-sim-1.log || fail "robot-sim 1 did not report"
     ;;
   bad_messages)
     for reason in run_id decode_failed dims non_finite; do

@@ -159,6 +159,7 @@ lcmt_robot_command MakeCommand() {
   lcmt_robot_command m;
   StampHeader(Identity{kRun, "bridge-0"}, &m);
   m.seq = 100;
+  m.status_seq = 499;
   m.policy_version = 9;
   m.num_joints = kJoints;
   m.joint_torque = {1.0, -2.0, 0.5, 0.0, 3.0, -0.25, 0.125};
@@ -752,6 +753,8 @@ TEST(CodecRobot, BadFields_Rejected) {
                  StatusCode::kInvalidArgument, "non_finite", "joint_torque[5] is nan");
   ExpectRejected(&DecodeCommand, EncodeWith<C>(MakeCommand(), [](C& m) { m.seq = -1; }), command,
                  StatusCode::kInvalidArgument, "inconsistent", "seq is -1");
+  ExpectRejected(&DecodeCommand, EncodeWith<C>(MakeCommand(), [](C& m) { m.status_seq = -2; }), command,
+                 StatusCode::kInvalidArgument, "inconsistent", "status_seq is -2");
 
   const std::vector<uint8_t> status = Encode(MakeStatus());
   using S = lcmt_robot_status;

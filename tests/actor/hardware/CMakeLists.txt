@@ -1,0 +1,1 @@
+tdm_test(hardware_bridge_test SOURCES hardware_bridge_test.cc LIBS tdm_actor_hardware)

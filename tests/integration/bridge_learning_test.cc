@@ -1,0 +1,90 @@
+// The hardware bridge in a whole run: the real learner node and an actor node whose Env is the
+// HardwareBridgeEnv, driving the MuJoCo stand-in robot (RobotSim, lock-step) over its own LCM
+// memq:// bus, learn reacher7dof from deploy/configs/reacher7dof.pbtxt as the MuJoCo actor
+// does. Fixed seed 0, 3000 env steps (75k updates).
+// Tolerance: our MuJoCo-actor runs (bench/RESULTS.md section 2, 3 seeds) end 0.82 +- 0.10 from
+// the goal untrained and 0.23 +- 0.01 at 3000 steps; the bridge run must end under 0.40, i.e.
+// it learned, within seed noise plus the reset difference (the bridge resets by a PD
+// procedure, the MuJoCo env by writing the state). bench/RESULTS.md section 8 has 3 seeds of
+// both at 5k.
+
+#include <filesystem>
+
+#include <gtest/gtest.h>
+
+#include "actor/hardware/hardware_bridge_env.h"
+#include "actor/hardware/robot_sim.h"
+#include "actor/mujoco/tasks.h"
+#include "common/proto/config_io.h"
+#include "learner/node/embedded.h"
+#include "lcmtypes/lcm_bus.h"
+
+namespace tdm::learner {
+namespace {
+
+TEST(BridgeRun, LearnsReacherThroughTheRobotProtocol) {
+  const auto dir = std::filesystem::temp_directory_path() / ("tdm_bridge_run_" + std::to_string(::getpid()));
+  auto config = common::LoadConfigFile(std::string(TDM_SOURCE_DIR) + "/deploy/configs/reacher7dof.pbtxt",
+                                       {"run.output_dir=" + dir.string(), "run.env_steps=3000",
+                                        "run.checkpoint_every_env_steps=0", "robot.use_bridge=true"},
+                                       actor::TaskNames());
+  ASSERT_TRUE(config.ok()) << config.status().ToString();
+  common::DropCounters drops;
+  auto bus = std::move(wire::LcmBus::Create("memq://", &drops)).value();
+  auto robot_bus = std::move(wire::LcmBus::Create("memq://", &drops)).value();
+
+  LearnerNodeOptions learner_options;
+  learner_options.run_id = "bridge-run";
+  learner_options.run_dir = (dir / config->run.name).string();
+  learner_options.config_text = common::ToText(*config);
+  auto spec_env = std::move(actor::MakeTask("reacher7dof", config->task.horizon)).value();
+  auto learner = LearnerNode::Create(*config, spec_env->spec(), learner_options,
+                                     std::move(actor::MakeTask("reacher7dof", config->task.horizon)).value(), bus.get());
+  ASSERT_TRUE(learner.ok()) << learner.status().ToString();
+
+  auto sim = actor::RobotSim::Create(std::move(actor::TaskDefinition("reacher7dof")).value(),
+                                     actor::RobotSimOptionsFromConfig(config->robot, "bridge-run"), robot_bus.get());
+  ASSERT_TRUE(sim.ok()) << sim.status().ToString();
+  (*sim)->Start();
+  auto bridge = actor::HardwareBridgeEnv::Create(*config, "bridge-run", "bridge-0", robot_bus.get());
+  ASSERT_TRUE(bridge.ok()) << bridge.status().ToString();
+  actor::HardwareBridgeEnv* env = bridge->get();
+  actor::ActorNodeOptions actor_options;
+  actor_options.actor_id = 0;
+  actor_options.run_id = "bridge-run";
+  actor_options.seed = config->seed * 1000003ULL + 7919ULL;
+  auto actor = actor::ActorNode::Create(*config, actor_options, std::move(bridge).value(), bus.get());
+  ASSERT_TRUE(actor.ok()) << actor.status().ToString();
+
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(400);
+  ASSERT_TRUE(RunEmbedded(bus.get(), learner->get(), {actor->get()},
+                          [deadline] { return std::chrono::steady_clock::now() > deadline; },
+                          [&sim] { (*sim)->Tick(); })
+                  .ok());
+  ASSERT_TRUE((*learner)->done());
+  const auto& rows = (*learner)->rows();
+  ASSERT_FALSE(rows.empty());
+  const double first = rows.front().final_distance_mean, last = rows.back().final_distance_mean;
+  std::printf("bridge run: final distance %.3f at %ld steps -> %.3f at %ld steps\n", first,
+              static_cast<long>(rows.front().env_steps), last, static_cast<long>(rows.back().env_steps));
+  EXPECT_LT(last, 0.40);
+  EXPECT_LT(last, 0.6 * first);
+
+  // every step went through the protocol, nothing faulted, nothing was refused
+  const actor::BridgeCounters& c = env->counters();
+  EXPECT_GE((*actor)->counters().env_steps, config->run.env_steps);
+  EXPECT_GE(c.commands_sent, (*actor)->counters().env_steps);
+  EXPECT_EQ(c.status_timeouts, 0);
+  EXPECT_EQ(c.missed_ticks, 0);
+  EXPECT_EQ(c.estop_truncations + c.fault_truncations + c.expired_truncations + c.stale_weight_refusals, 0);
+  EXPECT_GE(c.resets, (*actor)->counters().episodes);  // one per episode (an unfinished one may follow)
+  EXPECT_LE(c.resets, (*actor)->counters().episodes + 1);
+  EXPECT_EQ((*sim)->counters().commands_refused, 0);
+  EXPECT_EQ((*sim)->counters().commands_applied, c.commands_sent);
+  EXPECT_EQ((*actor)->drops().Total(), 0) << (*actor)->drops().Summary();
+  EXPECT_EQ((*learner)->drops().Total(), 0) << (*learner)->drops().Summary();
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace tdm::learner
