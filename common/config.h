@@ -17,7 +17,15 @@ struct NetworkConfig {
   Activation activation = Activation::kRelu;  // hidden activation
 };
 
-enum class Algorithm { kTdm };  // baselines (DDPG, HER, model-based) arrive with the experiments issue
+// TDM, or a baseline in the same learner (REFERENCE.md §1, paper appendix A):
+//   kDdpg        dense task reward -d(G(s'), g) on the task metric, rollout goals only
+//   kDdpgSparse  sparse reward (-1 unless within optim.sparse_reward_threshold), rollout goals
+//   kHer         the sparse reward with hindsight (future) goals, pre-tanh penalty
+// Baselines have a scalar critic Q(s, a, g) with no output structure, no horizon input
+// (relabel.tau_max 0 keeps the tau input at 0) and bootstrap until a true terminal.
+enum class Algorithm { kTdm, kDdpg, kDdpgSparse, kHer };
+inline bool IsTdm(Algorithm a) { return a == Algorithm::kTdm; }
+inline bool HasSparseReward(Algorithm a) { return a == Algorithm::kDdpgSparse || a == Algorithm::kHer; }
 enum class CriticStructure { kVectorized, kScalar };  // Q = -|f - g| per dim, or -sum_j |f_j - g_j|
 enum class GoalStrategy { kFuture, kBuffer, kRollout };
 enum class CriticLoss { kHuber, kMse };
@@ -50,6 +58,7 @@ struct OptimConfig {
   // i.e. every 1000 * I updates; set it to that product to reproduce them.
   int64_t hard_update_period = 1000;
   double policy_pre_activation_weight = 0.0;  // penalty on pre-tanh^2 (HER); 0 for TDM
+  double sparse_reward_threshold = 0.05;  // [metric units] DDPG-sparse/HER: reward 0 within, else -1
 };
 
 struct ExplorationConfig {

@@ -21,4 +21,12 @@ inline MlpShape TdmCriticShape(const EnvSpec& spec, const NetworkConfig& net) {
                   net.activation, OutputActivation::kLinear};
 }
 
+// The critic a run trains: the TDM's f, or a baseline's scalar Q(s, a, g) (same inputs, the tau
+// input held at 0; one linear output).
+inline MlpShape CriticShape(const EnvSpec& spec, const ExperimentConfig& config) {
+  MlpShape shape = TdmCriticShape(spec, config.critic);
+  if (!IsTdm(config.algorithm)) shape.output_dim = 1;
+  return shape;
+}
+
 }  // namespace tdm::common

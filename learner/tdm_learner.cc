@@ -60,11 +60,15 @@ TdmLearner::TdmLearner(const common::EnvSpec& spec, const common::ExperimentConf
     : spec_(spec),
       config_(config),
       policy_(common::TdmPolicyShape(spec, config.policy)),
-      critic_(common::TdmCriticShape(spec, config.critic)),
+      critic_(common::CriticShape(spec, config)),
       target_policy_(policy_),
       target_critic_(critic_),
       policy_adam_(policy_.num_params(), AdamFor(config.optim, config.optim.policy_lr)),
       critic_adam_(critic_.num_params(), AdamFor(config.optim, config.optim.critic_lr)) {
+  tdm_ = common::IsTdm(config.algorithm);
+  baseline_reward_.sparse = common::HasSparseReward(config.algorithm);
+  baseline_reward_.threshold = static_cast<float>(config.optim.sparse_reward_threshold);
+  baseline_reward_.scale = static_cast<float>(config.optim.reward_scale);
   goal_weights_.resize(spec.goal_dim());
   for (int i = 0; i < spec.goal_dim(); ++i) goal_weights_[i] = static_cast<float>(spec.goal.weights[i]);
 }
@@ -137,11 +141,18 @@ void TdmLearner::PolicyStep(const Batch& batch, UpdateStats* stats) {
   common::Forward(critic_, critic_in_pi_, &ws_critic_pi_);
   const MatrixXf& f = ws_critic_pi_.output();
 
-  // loss = -mean(Q); with Q = -|f - g| (summed over dims for scalar) dL/df = sign(f - g) / N
-  TdmQ(f, batch.goal, structure, &q_pi_);
-  const float n = static_cast<float>(q_pi_.size());
-  double loss = -static_cast<double>(q_pi_.mean());
-  dloss_df_pi_ = (f - batch.goal).array().sign() / n;
+  // loss = -mean(Q); with Q = -|f - g| (summed over dims for scalar) dL/df = sign(f - g) / N;
+  // a baseline's Q is f itself: dL/df = -1 / N
+  double loss;
+  if (tdm_) {
+    TdmQ(f, batch.goal, structure, &q_pi_);
+    const float n = static_cast<float>(q_pi_.size());
+    loss = -static_cast<double>(q_pi_.mean());
+    dloss_df_pi_ = (f - batch.goal).array().sign() / n;
+  } else {
+    loss = -static_cast<double>(f.mean());
+    dloss_df_pi_.setConstant(f.rows(), f.cols(), -1.0f / static_cast<float>(f.size()));
+  }
 
   // dL/da through the critic; the critic is not read after this point
   common::Backward(critic_, critic_in_pi_, &ws_critic_pi_, dloss_df_pi_, OutputGradient::kPostActivation, nullptr,
@@ -168,20 +179,32 @@ void TdmLearner::PolicyStep(const Batch& batch, UpdateStats* stats) {
 
 void TdmLearner::CriticGradients(const Batch& batch, UpdateStats* stats) {
   const CriticStructure structure = config_.critic_structure;
-  // target: y = r + (1 - done) * gamma * Q'(s', pi'(s', g, tau - 1), g, tau - 1)
-  FillPolicyInput(batch.next_observation, batch.goal, batch.tau, -1.0f, &next_policy_in_);
+  // target: y = r + (1 - done) * gamma * Q'(s', pi'(s', g, tau - 1), g, tau - 1); a baseline has
+  // no horizon (tau stays 0) and its own reward
+  const float next_tau_offset = tdm_ ? -1.0f : 0.0f;
+  FillPolicyInput(batch.next_observation, batch.goal, batch.tau, next_tau_offset, &next_policy_in_);
   common::Forward(target_policy_, next_policy_in_, &ws_target_policy_);
-  FillCriticInput(batch.next_observation, ws_target_policy_.output(), batch.goal, batch.tau, -1.0f, &next_critic_in_);
+  FillCriticInput(batch.next_observation, ws_target_policy_.output(), batch.goal, batch.tau, next_tau_offset,
+                  &next_critic_in_);
   common::Forward(target_critic_, next_critic_in_, &ws_target_critic_);
-  TdmQ(ws_target_critic_.output(), batch.goal, structure, &next_q_);
-  ComputeTdmLabels(batch, goal_weights_, static_cast<float>(config_.optim.reward_scale), structure, &reward_, &done_);
+  if (tdm_) {
+    TdmQ(ws_target_critic_.output(), batch.goal, structure, &next_q_);
+    ComputeTdmLabels(batch, goal_weights_, static_cast<float>(config_.optim.reward_scale), structure, &reward_, &done_);
+  } else {
+    next_q_ = ws_target_critic_.output();
+    ComputeBaselineLabels(batch, spec_.goal.metric_dims, baseline_reward_, &reward_, &done_);
+  }
   TdTargets(reward_, done_, next_q_, static_cast<float>(config_.optim.discount), &target_);
 
   // prediction Q(s, a, g, tau) and the regression loss
   FillCriticInput(batch.observation, batch.action, batch.goal, batch.tau, 0.0f, &critic_in_);
   common::Forward(critic_, critic_in_, &ws_critic_);
   const MatrixXf& f = ws_critic_.output();
-  TdmQ(f, batch.goal, structure, &q_);
+  if (tdm_) {
+    TdmQ(f, batch.goal, structure, &q_);
+  } else {
+    q_ = f;
+  }
   const float n = static_cast<float>(q_.size());
   const Eigen::ArrayXXf diff = (q_ - target_).array();
   double loss;
@@ -195,9 +218,11 @@ void TdmLearner::CriticGradients(const Batch& batch, UpdateStats* stats) {
     loss = diff.square().cast<double>().sum() / n;
     dloss_dq = 2.0f * diff / n;
   }
-  // dQ/df = -sign(f - g); the scalar Q's gradient is shared by every goal dim
-  const Eigen::ArrayXXf sign = (f - batch.goal).array().sign();
-  if (structure == CriticStructure::kVectorized) {
+  // dQ/df = -sign(f - g); the scalar Q's gradient is shared by every goal dim; a baseline's is 1
+  const Eigen::ArrayXXf sign = tdm_ ? Eigen::ArrayXXf((f - batch.goal).array().sign()) : Eigen::ArrayXXf();
+  if (!tdm_) {
+    dloss_df_ = dloss_dq.matrix();
+  } else if (structure == CriticStructure::kVectorized) {
     dloss_df_ = -(dloss_dq * sign).matrix();
   } else {
     dloss_df_ = -(sign.rowwise() * dloss_dq.row(0)).matrix();

@@ -1,6 +1,8 @@
 #pragma once
 // TdmLearner: the TDM networks, their optimisers and target copies, and the DDPG-style
-// update of REFERENCE.md §1.3 (the reference implementation's order):
+// update of REFERENCE.md §1.3 (the reference implementation's order). The baselines
+// (config.algorithm DDPG, DDPG_SPARSE, HER; common/config.h) run the same update with a
+// scalar critic Q(s, a, g) = f, their own reward and no horizon:
 //   1. policy step: a_pi = pi(s, g, tau); loss = -mean Q(s, a_pi, g, tau) (over batch and
 //      goal dims) + w * mean sum pre_tanh^2; Adam on the policy;
 //   2. critic step: y = r + (1 - done) * gamma * Q'(s', pi'(s', g, tau-1), g, tau-1);
@@ -29,6 +31,7 @@
 #include "common/status.h"
 #include "common/worker_thread.h"
 #include "learner/batch.h"
+#include "learner/tdm_targets.h"
 
 namespace tdm::learner {
 
@@ -97,6 +100,8 @@ class TdmLearner {
   common::EnvSpec spec_;
   common::ExperimentConfig config_;
   Eigen::VectorXf goal_weights_;
+  bool tdm_ = true;                 // false: a baseline (scalar Q, its own reward, no horizon)
+  BaselineReward baseline_reward_;
   common::Mlp policy_, critic_, target_policy_, target_critic_;
   common::Adam policy_adam_, critic_adam_;
   LearnerCounters counters_;

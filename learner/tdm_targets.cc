@@ -1,5 +1,7 @@
 #include "learner/tdm_targets.h"
 
+#include <cmath>
+
 namespace tdm::learner {
 
 using common::CriticStructure;
@@ -32,6 +34,28 @@ void ComputeTdmLabels(const Batch& batch, const Eigen::VectorXf& weights, float 
     } else {
       (*reward)(0, c) = scale * weights.dot((batch.next_achieved_goal.col(c) - batch.goal.col(c)).cwiseAbs());
     }
+  }
+}
+
+float BaselineRewardOf(const Eigen::VectorXf& next_achieved_goal, const Eigen::VectorXf& goal,
+                       const std::vector<int>& metric_dims, const BaselineReward& reward) {
+  float sq = 0.0f;
+  for (int d : metric_dims) {
+    const float e = next_achieved_goal[d] - goal[d];
+    sq += e * e;
+  }
+  const float distance = std::sqrt(sq);
+  if (reward.sparse) return distance <= reward.threshold ? 0.0f : -reward.scale;
+  return -reward.scale * distance;
+}
+
+void ComputeBaselineLabels(const Batch& batch, const std::vector<int>& metric_dims, const BaselineReward& reward,
+                           Eigen::MatrixXf* rewards, Eigen::VectorXf* done) {
+  const int b = batch.size();
+  *done = (batch.terminated.array() != 0.0f).cast<float>();
+  rewards->resize(1, b);
+  for (int c = 0; c < b; ++c) {
+    (*rewards)(0, c) = BaselineRewardOf(batch.next_achieved_goal.col(c), batch.goal.col(c), metric_dims, reward);
   }
 }
 

@@ -6,6 +6,8 @@
 // (scalar); target y = reward + (1 - done) * gamma * Q'(s', pi'(s', g, tau - 1), g, tau - 1).
 // The critic is Q = -|f(s, a, g, tau) - g| per dim (vectorized) or -sum_j |f_j - g_j|.
 
+#include <vector>
+
 #include <Eigen/Core>
 
 #include "common/config.h"
@@ -26,6 +28,19 @@ TdmLabel ComputeTdmLabel(const Eigen::VectorXd& next_achieved_goal, const Eigen:
 // Batched labels: `reward` (goal_dim x B, or 1 x B scalar) and `done` (B, 0 or 1).
 void ComputeTdmLabels(const Batch& batch, const Eigen::VectorXf& weights, float reward_scale,
                       common::CriticStructure structure, Eigen::MatrixXf* reward, Eigen::VectorXf* done);
+
+// A baseline's label (DDPG, DDPG-sparse, HER): done only at a true terminal; reward on the task
+// metric d = || G(s')[metric_dims] - g[metric_dims] ||_2: dense -scale * d, or sparse
+// -scale unless d <= threshold (then 0). One row (scalar critic).
+struct BaselineReward {
+  bool sparse = false;
+  float threshold = 0.05f;
+  float scale = 1.0f;
+};
+float BaselineRewardOf(const Eigen::VectorXf& next_achieved_goal, const Eigen::VectorXf& goal,
+                       const std::vector<int>& metric_dims, const BaselineReward& reward);
+void ComputeBaselineLabels(const Batch& batch, const std::vector<int>& metric_dims, const BaselineReward& reward,
+                           Eigen::MatrixXf* rewards, Eigen::VectorXf* done);
 
 // y = reward + (1 - done) * gamma * next_q, `done` broadcast over the rows.
 void TdTargets(const Eigen::MatrixXf& reward, const Eigen::VectorXf& done, const Eigen::MatrixXf& next_q, float gamma,

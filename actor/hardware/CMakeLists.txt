@@ -11,3 +11,6 @@ target_link_libraries(tdm_actor_hardware PUBLIC tdm_actor tdm_actor_mujoco tdm_w
 
 add_executable(tdm-robot-sim tdm_robot_sim_main.cc)
 target_link_libraries(tdm-robot-sim PRIVATE tdm_actor_hardware tdm_proto tdm_wire tdm_warnings)
+
+add_executable(tdm-estop tdm_estop_main.cc)
+target_link_libraries(tdm-estop PRIVATE tdm_wire tdm_warnings)

@@ -121,7 +121,7 @@ int main(int argc, char** argv) {
   }
   tdm::actor::RobotSim& s = **sim;
   const tdm::wire::Identity identity{run_id, options.sender};
-  const std::string stats_channel = options.channel_prefix + tdm::wire::kStatsChannel;
+  const std::string stats_channel = tdm::wire::kStatsChannel;  // with every node's, for tdm-monitor and lcm-spy
   LoopStats loop;
   loop.lateness_us.reserve(1 << 20);
   const auto start = Clock::now();
@@ -130,7 +130,7 @@ int main(int argc, char** argv) {
   auto drain = [&] {
     for (;;) {
       auto handled = (*bus)->HandleFor(std::chrono::milliseconds(0));
-      if (!handled.ok()) log->error("{}", handled.status().ToString());
+      if (!handled.ok() && !tdm::common::StopRequested()) log->error("{}", handled.status().ToString());
       if (!handled.ok() || *handled == 0) break;
     }
   };
@@ -141,14 +141,14 @@ int main(int argc, char** argv) {
   while (!tdm::common::StopRequested() && (duration_s <= 0 || elapsed_s() < duration_s)) {
     if (s.lock_step()) {
       auto handled = (*bus)->HandleFor(std::chrono::milliseconds(10));
-      if (!handled.ok()) log->error("{}", handled.status().ToString());
+      if (!handled.ok() && !tdm::common::StopRequested()) log->error("{}", handled.status().ToString());
       s.Tick();  // a heartbeat when no command came for a while
     } else {
       // real time: take commands until just before the tick, sleep to it, tick
       next += period;
       while (Clock::now() + std::chrono::microseconds(1500) < next) {
         auto handled = (*bus)->HandleFor(std::chrono::milliseconds(1));
-        if (!handled.ok()) log->error("{}", handled.status().ToString());
+        if (!handled.ok() && !tdm::common::StopRequested()) log->error("{}", handled.status().ToString());
       }
       std::this_thread::sleep_until(next);
       drain();

@@ -24,6 +24,7 @@
 #include <fmt/format.h>
 
 #include "common/check.h"
+#include "common/plan_mode.h"
 #include "common/proto/config.pb.h"
 
 namespace tdm::common {
@@ -490,6 +491,9 @@ proto::NetworkConfig::Activation ToProto(Activation a) {
 Algorithm FromProto(proto::ExperimentConfig::Algorithm a) {
   switch (a) {
     case proto::ExperimentConfig::TDM: return Algorithm::kTdm;
+    case proto::ExperimentConfig::DDPG: return Algorithm::kDdpg;
+    case proto::ExperimentConfig::DDPG_SPARSE: return Algorithm::kDdpgSparse;
+    case proto::ExperimentConfig::HER: return Algorithm::kHer;
   }
   TDM_CHECK(false, "unhandled ExperimentConfig.Algorithm {}", static_cast<int>(a));
   return Algorithm::kTdm;
@@ -497,6 +501,9 @@ Algorithm FromProto(proto::ExperimentConfig::Algorithm a) {
 proto::ExperimentConfig::Algorithm ToProto(Algorithm a) {
   switch (a) {
     case Algorithm::kTdm: return proto::ExperimentConfig::TDM;
+    case Algorithm::kDdpg: return proto::ExperimentConfig::DDPG;
+    case Algorithm::kDdpgSparse: return proto::ExperimentConfig::DDPG_SPARSE;
+    case Algorithm::kHer: return proto::ExperimentConfig::HER;
   }
   TDM_CHECK(false, "ToText: algorithm {} is not a valid Algorithm", static_cast<int>(a));
   return proto::ExperimentConfig::TDM;
@@ -725,6 +732,7 @@ ExperimentConfig FromProto(const proto::ExperimentConfig& p, const PresentSet& p
   if (o.has_target_update()) c.optim.target_update = FromProto(o.target_update());
   if (o.has_polyak()) c.optim.polyak = o.polyak();
   if (o.has_hard_update_period()) c.optim.hard_update_period = o.hard_update_period();
+  if (o.has_sparse_reward_threshold()) c.optim.sparse_reward_threshold = o.sparse_reward_threshold();
   if (o.has_policy_pre_activation_weight()) {
     c.optim.policy_pre_activation_weight = o.policy_pre_activation_weight();
   }
@@ -786,6 +794,7 @@ proto::ExperimentConfig ToProto(const ExperimentConfig& c) {
   o->set_polyak(c.optim.polyak);
   o->set_hard_update_period(c.optim.hard_update_period);
   o->set_policy_pre_activation_weight(c.optim.policy_pre_activation_weight);
+  o->set_sparse_reward_threshold(c.optim.sparse_reward_threshold);
 
   p.set_updates_per_env_step(c.updates_per_env_step);
   p.mutable_exploration()->set_ou_theta(c.exploration.ou_theta);
@@ -878,7 +887,16 @@ std::vector<std::string> ValidationProblems(const ExperimentConfig& c, const std
   p.Expect(c.task.horizon >= 0, "task.horizon", c.task.horizon, ">= 0; 0 = the task's own");
 
   // algorithm and networks
-  p.Expect(c.algorithm == Algorithm::kTdm, "algorithm", static_cast<int>(c.algorithm), "TDM");
+  p.Expect(c.optim.sparse_reward_threshold > 0 && std::isfinite(c.optim.sparse_reward_threshold), "optim.sparse_reward_threshold", c.optim.sparse_reward_threshold, "> 0, finite");
+  if (!IsTdm(c.algorithm)) {
+    // baselines have no horizon: the tau input stays 0; they plan with nothing but the policy
+    p.Expect(c.relabel.tau_max == 0, "relabel.tau_max", c.relabel.tau_max,
+             "0 for a baseline (DDPG, DDPG_SPARSE, HER have no horizon input)");
+    p.Expect(c.control.mode == PlanMode::kDirect, "control.mode", PlanModeName(c.control.mode),
+             "DIRECT for a baseline (the planner needs a TDM critic)");
+    p.Expect(c.eval_control.mode == PlanMode::kDirect, "eval_control.mode", PlanModeName(c.eval_control.mode),
+             "DIRECT for a baseline (the planner needs a TDM critic)");
+  }
   p.Expect(c.critic_structure == CriticStructure::kVectorized || c.critic_structure == CriticStructure::kScalar,
            "critic_structure", static_cast<int>(c.critic_structure), "VECTORIZED or SCALAR");
   CheckNetwork(c.critic, "critic", &p);
@@ -1123,6 +1141,7 @@ bool SameConfig(const ExperimentConfig& a, const ExperimentConfig& b) {
          o.loss == q.loss && o.huber_delta == q.huber_delta && o.target_update == q.target_update &&
          o.polyak == q.polyak && o.hard_update_period == q.hard_update_period &&
          o.policy_pre_activation_weight == q.policy_pre_activation_weight &&
+         o.sparse_reward_threshold == q.sparse_reward_threshold &&
          a.updates_per_env_step == b.updates_per_env_step && a.exploration.ou_theta == b.exploration.ou_theta &&
          a.exploration.ou_sigma == b.exploration.ou_sigma && a.eval.every_env_steps == b.eval.every_env_steps &&
          a.eval.episodes == b.eval.episodes && a.seed == b.seed && a.run.name == b.run.name &&

@@ -7,7 +7,8 @@
 # mid-run and restarted: the actors fall back to their policy meanwhile, then plan again.
 # bridge: the actors are hardware bridges, each driving its own tdm-robot-sim process
 # (lock-step) on ARM<i>_ROBOT_*; robot-sim 1 is killed with -9 mid-run and restarted: actor 1
-# times out, waits, and carries on with the new driver.
+# times out, waits, and carries on with the new driver; robot 2 is e-stopped for 1 s
+# (tdm-estop) and released.
 # Learning tolerance as tdm-train's test: final distance under a tenth of a random
 # policy's (0.91 on point2d), i.e. < 0.09.
 set -uo pipefail
@@ -94,6 +95,12 @@ if [[ $case == bridge ]]; then
   echo "killed robot-sim 1 at $(env_steps_in_csv) env steps; restarting it in 1 s"
   sleep 1
   start_robot_sim 1
+  # an operator's e-stop on robot 2 for 1 s: its bridge stops and waits, then resets and goes on
+  "$build/actor/hardware/tdm-estop" engage --run-id point2d --robot-prefix ARM2_ --lcm-url "$url" --reason test > /dev/null ||
+    fail "tdm-estop engage failed"
+  sleep 1
+  "$build/actor/hardware/tdm-estop" release --run-id point2d --robot-prefix ARM2_ --lcm-url "$url" > /dev/null ||
+    fail "tdm-estop release failed"
 fi
 if [[ $case == kill_learner ]]; then
   wait_for_steps 2000
@@ -142,6 +149,8 @@ case $case in
   bridge)
     grep -qE "actor 1 robot_status_timeouts: [1-9]" actor-1.log || fail "actor 1 did not count the robot's absence"
     grep -q "waits for its env" actor-1.log || fail "actor 1 did not wait for its robot"
+    grep -q "e-stop engaged by tdm-estop: test" actor-2.log || fail "bridge 2 did not hear the e-stop"
+    grep -q "e-stop released by tdm-estop" robot-sim-2.log || fail "robot-sim 2 did not hear the release"
     for i in 0 1 2; do
       grep -qE "actor $i robot_commands: [1-9]" "actor-$i.log" || fail "actor $i sent no robot command"
       grep -qE "actor $i robot_missed_ticks: 0$" "actor-$i.log" || fail "actor $i missed control ticks in lock-step"

@@ -67,6 +67,36 @@ TEST(TdmLabels, BatchedMatchesTheSingleSampleFormula) {
   }
 }
 
+// DDPG's dense reward and the sparse reward of DDPG-sparse and HER, on the task metric (here the
+// first two of three goal dims); done only at a true terminal, never at tau 0.
+TEST(BaselineLabels, DenseAndSparseRewardsOnTheMetricDims) {
+  Batch batch;
+  batch.Resize(3, 1, 3, 3);
+  // columns are samples: G(s') and g
+  batch.next_achieved_goal.col(0) << 3, 4, 9;  // 5 from its goal on dims 0, 1
+  batch.goal.col(0) << 0, 0, 0;
+  batch.next_achieved_goal.col(1) << 0.02f, 0, 0;
+  batch.goal.col(1) << 0, 0, 0;
+  batch.next_achieved_goal.col(2) << 1, 1, 1;
+  batch.goal.col(2) << 1, 1, 7;  // dim 2 is not in the metric: ignored
+  batch.tau << 0, 0, 0;
+  batch.terminated << 0, 0, 1;
+  const std::vector<int> metric = {0, 1};
+  Eigen::MatrixXf reward;
+  Eigen::VectorXf done;
+  ComputeBaselineLabels(batch, metric, BaselineReward{false, 0.05f, 2.0f}, &reward, &done);
+  ASSERT_EQ(reward.rows(), 1);
+  EXPECT_FLOAT_EQ(reward(0, 0), -2.0f * 5.0f);     // dense: -scale * ||(3, 4)||
+  EXPECT_FLOAT_EQ(reward(0, 1), -2.0f * 0.02f);
+  EXPECT_FLOAT_EQ(reward(0, 2), 0.0f);             // at the goal
+  EXPECT_EQ(done[0], 0.0f);                        // tau 0 ends nothing for a baseline
+  EXPECT_EQ(done[2], 1.0f);                        // a true terminal does
+  ComputeBaselineLabels(batch, metric, BaselineReward{true, 0.05f, 2.0f}, &reward, &done);
+  EXPECT_FLOAT_EQ(reward(0, 0), -2.0f);            // sparse: -scale outside the threshold
+  EXPECT_FLOAT_EQ(reward(0, 1), 0.0f);             // 0.02 <= 0.05: reached
+  EXPECT_FLOAT_EQ(reward(0, 2), 0.0f);
+}
+
 TEST(TdTargets, MasksTheBootstrapWhereDone) {
   Eigen::MatrixXf reward(2, 3), next_q(2, 3), y;
   reward << -1, 0, 0,

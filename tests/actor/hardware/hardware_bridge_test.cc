@@ -400,3 +400,81 @@ TEST_F(Bridge, BadActionsNeverReachTheRobot) {
 
 }  // namespace
 }  // namespace tdm::actor
+
+namespace tdm::actor {
+namespace {
+
+// The driver's real-time clock, stepped by hand: a tick applies the newest live command; one
+// older than the expiry is held; the e-stop zeroes torque. Statuses are read off the bus.
+TEST(RobotSimRealTime, TicksApplyExpireAndStop) {
+  common::DropCounters drops;
+  auto bus = std::move(wire::LcmBus::Create("memq://", &drops)).value();
+  std::vector<lcmt_robot_status> statuses;
+  ASSERT_TRUE(bus->Subscribe(wire::kRobotStatusChannel, [&](std::string_view, const uint8_t* d, size_t n) {
+                   auto s = wire::DecodeRobotStatus(d, n, kRun, 7, nullptr);
+                   ASSERT_TRUE(s.ok()) << s.status().ToString();
+                   statuses.push_back(*s);
+                 }).ok());
+  int64_t now = 1'000'000'000;
+  RobotSimOptions options;
+  options.run_id = kRun;
+  options.rate_hz = 100;
+  options.clock = [&now] { return now; };
+  auto sim = std::move(RobotSim::Create(std::move(TaskDefinition("reacher7dof")).value(), options, bus.get())).value();
+  EXPECT_DOUBLE_EQ(sim->period_s(), 0.01);  // one 0.01 s physics step per tick
+  auto pump = [&] {
+    for (int i = 0; i < 5; ++i) ASSERT_TRUE(bus->HandleFor(std::chrono::milliseconds(1)).ok());
+  };
+  sim->Start();
+  pump();
+  ASSERT_EQ(statuses.size(), 1u);
+  EXPECT_EQ(statuses[0].mode, robot::kIdle);
+  EXPECT_EQ(statuses[0].command_seq, -1);
+
+  lcmt_robot_command command;
+  wire::StampHeader(wire::Identity{kRun, "bridge-0"}, &command);
+  command.utime = now;
+  command.seq = 10;
+  command.status_seq = statuses[0].seq;
+  command.policy_version = 1;
+  command.num_joints = 7;
+  command.joint_torque.assign(7, 0.5);
+  ASSERT_TRUE(bus->Publish(wire::kRobotCommandChannel, wire::Encode(command)).ok());
+  pump();
+  EXPECT_EQ(statuses.size(), 1u);  // real time: nothing happens before the tick
+  now += 10'000;
+  sim->Tick();
+  pump();
+  ASSERT_EQ(statuses.size(), 2u);
+  EXPECT_EQ(statuses[1].mode, robot::kTorqueControl);
+  EXPECT_EQ(statuses[1].command_seq, 10);
+  EXPECT_EQ(statuses[1].seq, statuses[0].seq + 1);
+  for (int i = 0; i < 7; ++i) EXPECT_DOUBLE_EQ(statuses[1].measured_torque[i], i == 3 || i == 5 ? 0.0 : 0.5) << i;
+  EXPECT_EQ(statuses[1].fault_flags, robot::kJointLimit);  // elbow and wrist start on their upper limits
+
+  now += 60'000;  // the command is now 70 ms old (expiry 50 ms)
+  sim->Tick();
+  pump();
+  ASSERT_EQ(statuses.size(), 3u);
+  EXPECT_EQ(statuses[2].mode, robot::kHolding);
+  EXPECT_TRUE(statuses[2].fault_flags & robot::kCommandExpired);
+  EXPECT_EQ(statuses[2].command_seq, 10);  // still the last one applied
+  EXPECT_EQ(sim->counters().commands_expired, 1);
+
+  lcmt_robot_estop estop;
+  wire::StampHeader(wire::Identity{kRun, "operator"}, &estop);
+  estop.engaged = true;
+  estop.reason = "test";
+  ASSERT_TRUE(bus->Publish(wire::kRobotEstopChannel, wire::Encode(estop)).ok());
+  pump();
+  now += 10'000;
+  sim->Tick();
+  pump();
+  ASSERT_GE(statuses.size(), 4u);
+  EXPECT_EQ(statuses.back().mode, robot::kEstopped);
+  EXPECT_TRUE(statuses.back().fault_flags & robot::kEstop);
+  for (int i = 0; i < 7; ++i) EXPECT_EQ(statuses.back().measured_torque[i], 0.0);
+}
+
+}  // namespace
+}  // namespace tdm::actor

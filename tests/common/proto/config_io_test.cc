@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <cstdint>
 #include <limits>
 #include <string>
@@ -336,14 +337,57 @@ TEST(ConfigIo, MissingFileIsNotFound) {
   EXPECT_NE(config.status().message().find("/nonexistent/x.pbtxt"), std::string::npos);
 }
 
-TEST(ConfigIo, ToTextRoundTripsTheDeployConfigs) {
-  for (const char* name : {"point2d.pbtxt", "reacher7dof.pbtxt"}) {
-    Result<ExperimentConfig> config = LoadConfigFile(DeployConfig(name), {}, kTasks);
-    ASSERT_TRUE(config.ok()) << config.status().ToString();
+// Every config shipped in deploy/configs/ validates and round-trips through ToText.
+TEST(ConfigIo, EveryDeployConfigValidatesAndRoundTrips) {
+  const std::vector<std::string> tasks = {"point2d", "reacher7dof", "pusher2d"};
+  int checked = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(std::filesystem::path(DeployConfig("")))) {
+    if (entry.path().extension() != ".pbtxt") continue;
+    Result<ExperimentConfig> config = LoadConfigFile(entry.path().string(), {}, tasks);
+    ASSERT_TRUE(config.ok()) << entry.path() << ": " << config.status().ToString();
     const std::string text = ToText(*config);
-    Result<ExperimentConfig> again = Parse(text);
+    Result<ExperimentConfig> again = ParseConfigText(text, {}, tasks, "roundtrip.pbtxt");
     ASSERT_TRUE(again.ok()) << again.status().ToString() << "\n" << text;
-    EXPECT_TRUE(SameConfig(*config, *again)) << text;
+    EXPECT_TRUE(SameConfig(*config, *again)) << entry.path();
+    ++checked;
+  }
+  EXPECT_GE(checked, 3);
+}
+
+TEST(ConfigIo, BaselinesHaveNoHorizonAndNoPlanner) {
+  ExperimentConfig config;
+  config.algorithm = Algorithm::kHer;
+  config.relabel.tau_max = 5;
+  config.eval_control.mode = PlanMode::kGoalSampling;
+  config.optim.sparse_reward_threshold = 0;
+  const Status status = Validate(config, kTasks);
+  ASSERT_FALSE(status.ok());
+  for (const char* line : {"relabel.tau_max: 5 (expected 0 for a baseline",
+                           "eval_control.mode: goal_sampling (expected DIRECT for a baseline",
+                           "optim.sparse_reward_threshold: 0 (expected > 0, finite)"}) {
+    EXPECT_NE(status.message().find(line), std::string::npos) << line << "\n" << status.message();
+  }
+  config.relabel.tau_max = 0;
+  config.eval_control.mode = PlanMode::kDirect;
+  config.optim.sparse_reward_threshold = 0.05;
+  EXPECT_TRUE(Validate(config, kTasks).ok());
+  Result<ExperimentConfig> parsed = Parse(std::string(kMinimal) + "algorithm: DDPG_SPARSE\nrelabel { tau_max: 0 }\n");
+  ASSERT_TRUE(parsed.ok()) << parsed.status().ToString();
+  EXPECT_EQ(parsed->algorithm, Algorithm::kDdpgSparse);
+}
+
+TEST(ConfigIo, RobotBlockIsValidated) {
+  ExperimentConfig config;
+  config.robot.channel_prefix = "ARM 0";
+  config.robot.torque_scale = 0;
+  config.robot.sim_rate_hz = 5000;
+  config.robot.status_timeout_ms = -1;
+  const Status status = Validate(config, kTasks);
+  ASSERT_FALSE(status.ok());
+  for (const char* line : {"robot.channel_prefix: \"ARM 0\" (expected at most 64 characters from [A-Za-z0-9_])",
+                           "robot.torque_scale: 0 (expected in (0, 1])", "robot.sim_rate_hz: 5000 (expected in [0, 2000]",
+                           "robot.status_timeout_ms: -1 (expected > 0 ms"}) {
+    EXPECT_NE(status.message().find(line), std::string::npos) << line << "\n" << status.message();
   }
 }
 

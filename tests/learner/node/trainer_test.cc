@@ -97,6 +97,38 @@ TEST_F(TrainerTest, TdmLearnsPoint2dToATenthOfRandom) {
   EXPECT_TRUE(common::SameConfig(*reloaded, config));
 }
 
+// The baselines in the same learner on point2d, from the TDM deploy config with the paper's
+// baseline settings (appendix A: polyak 0.999 for DDPG, 0.95 plus the pre-tanh penalty for the
+// sparse ones; discount 0.99; no horizon). Fixed seed 0. Measured at this budget: DDPG 0.076,
+// HER 0.015, DDPG-sparse 0.33, random 0.97. Tolerances: DDPG and HER under a fifth of random,
+// and HER below DDPG-sparse -- the paper's ordering (Fig. 2: HER significantly outperforms
+// DDPG-Sparse).
+TEST_F(TrainerTest, BaselinesLearnPoint2d) {
+  const double random = RandomPolicyFinalDistance("point2d", 100, 123);
+  auto final_distance = [&](const std::string& name, std::vector<std::string> sets) {
+    sets.insert(sets.end(), {"run.output_dir=" + dir_.string(), "run.name=" + name, "relabel.tau_max=0",
+                             "optim.discount=0.99", "eval.episodes=50", "optim.sparse_reward_threshold=0.1"});
+    auto config = common::LoadConfigFile(std::string(TDM_SOURCE_DIR) + "/deploy/configs/point2d.pbtxt", sets,
+                                         actor::TaskNames());
+    EXPECT_TRUE(config.ok()) << config.status().ToString();
+    auto trainer = MakeTrainer(*config);
+    EXPECT_TRUE(trainer->Run().ok());
+    EXPECT_EQ(trainer->rows().back().nonfinite_updates, 0);
+    std::printf("%s: final distance %.3f (random %.3f)\n", name.c_str(), trainer->rows().back().final_distance_mean,
+                random);
+    return trainer->rows().back().final_distance_mean;
+  };
+  const double ddpg = final_distance("ddpg", {"algorithm=DDPG", "relabel.strategy=ROLLOUT", "relabel.rollout_goal_fraction=1"});
+  const double her = final_distance("her", {"algorithm=HER", "relabel.strategy=FUTURE", "relabel.rollout_goal_fraction=0.2",
+                                            "optim.polyak=0.95", "optim.policy_pre_activation_weight=0.01"});
+  const double sparse = final_distance("ddpg_sparse", {"algorithm=DDPG_SPARSE", "relabel.strategy=ROLLOUT",
+                                                       "relabel.rollout_goal_fraction=1", "optim.polyak=0.95",
+                                                       "optim.policy_pre_activation_weight=0.01"});
+  EXPECT_LT(ddpg, 0.2 * random);
+  EXPECT_LT(her, 0.2 * random);
+  EXPECT_LT(her, sparse);
+}
+
 // Evaluation with a plan mode (eval_control): training is untouched (same losses), and on
 // point2d -- no free goal dims, so eq. 8's only candidate is the task goal -- goal_sampling
 // evaluates as the policy does; multi_step (subgoals on the way) still reaches the goal.

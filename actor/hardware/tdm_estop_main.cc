@@ -1,0 +1,70 @@
+// tdm-estop: engages or releases the e-stop of a robot (<prefix>ROBOT_ESTOP), for an
+// operator's terminal or a watchdog script. Both the bridge and the driver obey it.
+//   tdm-estop engage|release --run-id ID [--robot-prefix ARM0_] [--lcm-url URL] [--reason TEXT]
+// Exit codes: 0 sent, 1 transport failure, 2 bad arguments.
+
+#include <cstdio>
+#include <cstring>
+#include <string>
+
+#include "lcmtypes/channels.h"
+#include "lcmtypes/codec.h"
+#include "lcmtypes/lcm_bus.h"
+
+int main(int argc, char** argv) {
+  std::string action, run_id, prefix, url, reason = "operator";
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    auto value = [&](std::string* out) {
+      if (i + 1 >= argc) return false;
+      *out = argv[++i];
+      return true;
+    };
+    bool ok = true;
+    if (arg == "engage" || arg == "release") {
+      action = arg;
+    } else if (arg == "--run-id") {
+      ok = value(&run_id);
+    } else if (arg == "--robot-prefix") {
+      ok = value(&prefix);
+    } else if (arg == "--lcm-url") {
+      ok = value(&url);
+    } else if (arg == "--reason") {
+      ok = value(&reason);
+    } else {
+      ok = false;
+    }
+    if (!ok) {
+      std::fprintf(stderr, "tdm-estop: bad argument '%s'\n", arg.c_str());
+      action.clear();
+      break;
+    }
+  }
+  if (action.empty() || run_id.empty()) {
+    std::fprintf(stderr,
+                 "usage: tdm-estop engage|release --run-id ID [--robot-prefix ARM0_] [--lcm-url URL] [--reason TEXT]\n");
+    return 2;
+  }
+  tdm::common::DropCounters drops;
+  auto bus = tdm::wire::LcmBus::Create(url, &drops);
+  if (!bus.ok()) {
+    std::fprintf(stderr, "tdm-estop: %s\n", bus.status().ToString().c_str());
+    return 1;
+  }
+  tdm::lcmt_robot_estop estop;
+  tdm::wire::StampHeader(tdm::wire::Identity{run_id, "tdm-estop"}, &estop);
+  estop.engaged = action == "engage";
+  estop.reason = reason;
+  const std::string channel = prefix + tdm::wire::kRobotEstopChannel;
+  // udpm may drop one datagram: say it three times (idempotent)
+  for (int k = 0; k < 3; ++k) {
+    const tdm::Status sent = (*bus)->Publish(channel, tdm::wire::Encode(estop));
+    if (!sent.ok()) {
+      std::fprintf(stderr, "tdm-estop: %s\n", sent.ToString().c_str());
+      return 1;
+    }
+  }
+  std::printf("tdm-estop: %s sent on %s (run %s)\n", estop.engaged ? "engage" : "release", channel.c_str(),
+              run_id.c_str());
+  return 0;
+}
