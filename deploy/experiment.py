@@ -1,0 +1,240 @@
+#!/usr/bin/env python3
+"""Runs {algorithms or variants} x {seeds} on one task with tdm-train, then summarises.
+
+  deploy/experiment.py --task reacher7dof --algorithms tdm,ddpg,her --seeds 0,1,2 \\
+      --env-steps 20000 [--eval-every 1000] [--jobs 2] [--out runs/experiments/reacher7dof] \\
+      [--variant NAME=field=value[,field=value...]] [--set field=value ...] [--report-at 5000,10000]
+
+* Algorithm A uses deploy/configs/<task>.pbtxt for tdm and <task>_<A>.pbtxt otherwise.
+  --variant adds a labelled TDM run with overrides (ablations), e.g.
+  --variant tau5=relabel.tau_max=5 --variant scalar=critic_structure=SCALAR.
+* Runs go to OUT/<label>_s<seed>/ (progress.csv, config.pbtxt, checkpoint.pb, train.log),
+  at most --jobs at a time (default: the core count; each run then gets 1 learner thread,
+  or 2 when --jobs is 1).
+* Stop with Ctrl-C at any time and run the same command again to resume: finished runs
+  (progress.csv at the budget) are kept, interrupted ones start over.
+* A progress line every --progress-s seconds; at the end OUT/summary.csv (mean, std over
+  seeds per label and evaluation point) and OUT/summary.md (the --report-at points beside
+  the paper's numbers). Plot with deploy/plot.py OUT.
+Exit codes: 0 every run finished, 1 a run failed, 2 bad arguments, 130 interrupted.
+"""
+import argparse
+import csv
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+PAPER_KEYS = {"reacher7dof": "reacher", "pusher2d": "pusher", "half_cheetah_vel": "cheetah",
+              "ant_pos": "ant_position", "ant_pos_vel": "ant_pos_vel"}
+PAPER_NAMES = {"tdm": "TDM", "ddpg": "DDPG", "her": "HER", "ddpg_sparse": "DDPG-Sparse",
+               "model_based": "Model Based"}
+
+
+def read_progress(path):
+    """Rows of a progress.csv as dicts of floats (missing file: [])."""
+    if not os.path.exists(path):
+        return []
+    with open(path) as f:
+        rows = []
+        for row in csv.DictReader(f):
+            try:
+                rows.append({k: float(v) for k, v in row.items() if v not in (None, "")})
+            except ValueError:
+                continue  # a half-written last line
+        return rows
+
+
+def finished(run_dir, budget):
+    rows = read_progress(os.path.join(run_dir, "progress.csv"))
+    return bool(rows) and rows[-1]["env_steps"] >= budget
+
+
+def paper_curve(task, label):
+    """(x in env steps, y) of the paper's curve for this task and label, or None."""
+    with open(os.path.join(ROOT, "docs", "paper_curves.json")) as f:
+        figures = json.load(f)["figures"]
+    key = PAPER_KEYS.get(task)
+    name = PAPER_NAMES.get(label, label)
+    if key not in figures:
+        return None
+    curves = figures[key]["curves"]
+    name = next((n for n in curves if n.lower().replace(" ", "").replace("-", "") ==
+                 name.lower().replace(" ", "").replace("-", "")), None)
+    if name is None:
+        return None
+    xs = [1000 * x for x in figures[key]["x_k_steps"]]
+    return [(x, y) for x, y in zip(xs, curves[name]) if y is not None]
+
+
+def summarise(out, labels, seeds, budget, report_at, task):
+    """Writes summary.csv and summary.md; returns the summary rows."""
+    rows = []
+    per_label = {}
+    for label in labels:
+        curves = {}
+        for seed in seeds:
+            for r in read_progress(os.path.join(out, f"{label}_s{seed}", "progress.csv")):
+                curves.setdefault(int(r["env_steps"]), {})[seed] = r["eval_final_distance_mean"]
+        per_label[label] = curves
+        for steps in sorted(curves):
+            values = [curves[steps][s] for s in seeds if s in curves[steps]]
+            mean = sum(values) / len(values)
+            std = math.sqrt(sum((v - mean) ** 2 for v in values) / len(values))
+            rows.append({"label": label, "env_steps": steps, "seeds": len(values), "mean": mean, "std": std,
+                         "values": " ".join(f"{v:.4f}" for v in values)})
+    with open(os.path.join(out, "summary.csv"), "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=["label", "env_steps", "seeds", "mean", "std", "values"])
+        w.writeheader()
+        w.writerows(rows)
+
+    def nearest(curve, steps):
+        if not curve:
+            return None
+        x, y = min(curve, key=lambda p: abs(p[0] - steps))
+        return y if abs(x - steps) <= max(1000, 0.1 * steps) else None
+
+    lines = [f"# {task}: final distance at the checkpoints, mean +- std over seeds {','.join(map(str, seeds))}", "",
+             "| label | " + " | ".join(f"{s // 1000}k" for s in report_at) + " | paper (same points) |",
+             "| --- | " + " | ".join("---" for _ in report_at) + " | --- |"]
+    for label in labels:
+        cells = []
+        for s in report_at:
+            values = [per_label[label].get(s, {}).get(seed) for seed in seeds]
+            values = [v for v in values if v is not None]
+            if values:
+                mean = sum(values) / len(values)
+                std = math.sqrt(sum((v - mean) ** 2 for v in values) / len(values))
+                cells.append(f"{mean:.3f} +- {std:.3f}" + (f" (n={len(values)})" if len(values) < len(seeds) else ""))
+            else:
+                cells.append("")
+        paper = paper_curve(task, label)
+        paper_cells = [nearest(paper, s) for s in report_at] if paper else []
+        paper_text = " / ".join("-" if v is None else f"{v:.2f}" for v in paper_cells) if paper else "n/a"
+        lines.append(f"| {label} | " + " | ".join(cells) + f" | {paper_text} |")
+    with open(os.path.join(out, "summary.md"), "w") as f:
+        f.write("\n".join(lines) + "\n")
+    return lines
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--task", required=True)
+    p.add_argument("--algorithms", default="tdm")
+    p.add_argument("--variant", action="append", default=[], help="LABEL=field=value[,field=value...] (a TDM run)")
+    p.add_argument("--seeds", default="0,1,2")
+    p.add_argument("--env-steps", type=int, required=True)
+    p.add_argument("--eval-every", type=int, default=1000)
+    p.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
+    p.add_argument("--out", default="")
+    p.add_argument("--set", action="append", default=[], dest="sets")
+    p.add_argument("--report-at", default="")
+    p.add_argument("--progress-s", type=float, default=30.0)
+    p.add_argument("--build", default=os.environ.get("BUILD_DIR", os.path.join(ROOT, "build")))
+    a = p.parse_args()
+
+    train = os.path.join(a.build, "learner", "node", "tdm-train")
+    if not os.access(train, os.X_OK):
+        print(f"experiment: {train} not built; run deploy/setup.sh", file=sys.stderr)
+        return 2
+    seeds = [int(s) for s in a.seeds.split(",") if s != ""]
+    out = a.out or os.path.join(ROOT, "runs", "experiments", a.task)
+    os.makedirs(out, exist_ok=True)
+    runs = []  # (label, config, overrides)
+    for algo in [x for x in a.algorithms.split(",") if x]:
+        config = os.path.join(ROOT, "deploy", "configs", a.task + ("" if algo == "tdm" else "_" + algo) + ".pbtxt")
+        if not os.path.exists(config):
+            print(f"experiment: no config {config} for algorithm {algo}", file=sys.stderr)
+            return 2
+        runs.append((algo, config, []))
+    for v in a.variant:
+        label, _, sets = v.partition("=")
+        if not label or not sets:
+            print(f"experiment: --variant {v}: expected LABEL=field=value[,field=value]", file=sys.stderr)
+            return 2
+        runs.append((label, os.path.join(ROOT, "deploy", "configs", a.task + ".pbtxt"), sets.split(",")))
+    labels = [r[0] for r in runs]
+    threads = 2 if a.jobs == 1 else 1
+    queue = []
+    for label, config, extra in runs:
+        for seed in seeds:
+            name = f"{label}_s{seed}"
+            run_dir = os.path.join(out, name)
+            if finished(run_dir, a.env_steps):
+                print(f"experiment: {name} already finished, kept")
+                continue
+            cmd = [train, "--config", config, "--log-level", "info"]
+            for s in a.sets + extra + [f"seed={seed}", f"run.name={name}", f"run.output_dir={out}",
+                                        f"run.env_steps={a.env_steps}", f"eval.every_env_steps={a.eval_every}",
+                                        f"run.threads={threads}"]:
+                cmd += ["--set", s]
+            queue.append((name, run_dir, cmd))
+    total = len(queue)
+    print(f"experiment: {a.task}, {len(labels)} label(s) x {len(seeds)} seed(s), {a.env_steps} env steps, "
+          f"{total} run(s) to do, {a.jobs} at a time, in {out}")
+
+    running = {}  # name -> (process, start, run_dir)
+    failed = []
+    walls = {}
+    interrupted = False
+
+    def stop(*_):
+        nonlocal interrupted
+        interrupted = True
+
+    signal.signal(signal.SIGINT, stop)
+    signal.signal(signal.SIGTERM, stop)
+    last_progress = time.time()
+    while (queue or running) and not interrupted:
+        while queue and len(running) < a.jobs:
+            name, run_dir, cmd = queue.pop(0)
+            os.makedirs(run_dir, exist_ok=True)
+            log = open(os.path.join(run_dir, "train.log"), "w")
+            running[name] = (subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT), time.time(), run_dir)
+        time.sleep(0.5)
+        for name in list(running):
+            proc, start, run_dir = running[name]
+            if proc.poll() is None:
+                continue
+            del running[name]
+            walls[name] = time.time() - start
+            if proc.returncode != 0:
+                failed.append(name)
+                print(f"experiment: {name} FAILED (exit {proc.returncode}); see {run_dir}/train.log")
+            else:
+                rows = read_progress(os.path.join(run_dir, "progress.csv"))
+                print(f"experiment: {name} done in {walls[name]:.0f} s: final distance "
+                      f"{rows[-1]['eval_final_distance_mean']:.4f} at {int(rows[-1]['env_steps'])} env steps")
+        if time.time() - last_progress >= a.progress_s and running:
+            last_progress = time.time()
+            parts = []
+            for name, (_, start, run_dir) in running.items():
+                rows = read_progress(os.path.join(run_dir, "progress.csv"))
+                at = int(rows[-1]["env_steps"]) if rows else 0
+                d = f" d={rows[-1]['eval_final_distance_mean']:.3f}" if rows else ""
+                parts.append(f"{name} {at}/{a.env_steps}{d} ({time.time() - start:.0f} s)")
+            done = total - len(queue) - len(running)
+            print(f"experiment: [{done}/{total} done] " + "; ".join(parts), flush=True)
+    if interrupted:
+        for proc, _, _ in running.values():
+            proc.send_signal(signal.SIGINT)
+        for proc, _, _ in running.values():
+            proc.wait()
+        print("experiment: interrupted; run the same command again to resume (finished runs are kept)")
+    with open(os.path.join(out, "wall_times.csv"), "a") as f:
+        for name, wall in walls.items():
+            f.write(f"{name},{wall:.1f}\n")
+    report_at = [int(x) for x in a.report_at.split(",") if x] or [a.env_steps]
+    for line in summarise(out, labels, seeds, a.env_steps, report_at, a.task):
+        print(line)
+    if interrupted:
+        return 130
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

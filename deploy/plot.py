@@ -1,0 +1,112 @@
+#!/usr/bin/env python3
+"""Learning curves of an experiment folder (deploy/experiment.py) as a PNG, like the paper's
+Fig. 2: per label, the mean over seeds with a shaded +-1 std band, one colour per label, and
+the paper's curves dashed in the same colour (docs/paper_curves.json).
+
+  deploy/plot.py OUT [--png docs/reacher7dof.png] [--title TEXT] [--paper reacher]
+                 [--paper-labels TDM,DDPG] [--ylabel TEXT] [--xmax STEPS]
+
+--paper names the figure in docs/paper_curves.json (default: from the task in the folder
+name: reacher7dof -> reacher, pusher2d -> pusher, ...); --paper-labels picks its curves
+(default: the ones matching the folder's labels, TDM always). Needs gnuplot.
+"""
+import argparse
+import csv
+import json
+import os
+import subprocess
+import sys
+import tempfile
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+PAPER_KEYS = {"reacher7dof": "reacher", "pusher2d": "pusher", "half_cheetah_vel": "cheetah",
+              "ant_pos": "ant_position", "ant_pos_vel": "ant_pos_vel"}
+NAMES = {"tdm": "TDM", "ddpg": "DDPG", "her": "HER", "ddpg_sparse": "DDPG-Sparse", "model_based": "Model Based"}
+COLOURS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f"]
+
+
+def norm(name):
+    return name.lower().replace(" ", "").replace("-", "").replace("_", "")
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("out")
+    p.add_argument("--png", default="")
+    p.add_argument("--title", default="")
+    p.add_argument("--paper", default="")
+    p.add_argument("--paper-labels", default="")
+    p.add_argument("--ylabel", default="final distance to goal")
+    p.add_argument("--xmax", type=float, default=0)
+    a = p.parse_args()
+
+    summary = os.path.join(a.out, "summary.csv")
+    if not os.path.exists(summary):
+        print(f"plot: {summary} missing; run deploy/experiment.py first", file=sys.stderr)
+        return 2
+    series = {}
+    with open(summary) as f:
+        for row in csv.DictReader(f):
+            series.setdefault(row["label"], []).append(
+                (float(row["env_steps"]), float(row["mean"]), float(row["std"])))
+    task = os.path.basename(os.path.normpath(a.out))
+    paper_key = a.paper or PAPER_KEYS.get(task, "")
+    with open(os.path.join(ROOT, "docs", "paper_curves.json")) as f:
+        figures = json.load(f)["figures"]
+    paper = {}
+    if paper_key in figures:
+        fig = figures[paper_key]
+        wanted = [norm(x) for x in a.paper_labels.split(",") if x] or \
+            [norm(NAMES.get(l, l)) for l in series] + [norm("TDM")]
+        for name, ys in fig["curves"].items():
+            if norm(name) in wanted:
+                paper[name] = [(1000 * x, y) for x, y in zip(fig["x_k_steps"], ys) if y is not None]
+
+    tmp = tempfile.mkdtemp(prefix="tdm_plot_")
+    plots = []
+    labels = list(series)
+    for i, label in enumerate(labels):
+        colour = COLOURS[i % len(COLOURS)]
+        path = os.path.join(tmp, f"{i}.dat")
+        with open(path, "w") as f:
+            for x, m, s in sorted(series[label]):
+                f.write(f"{x} {m} {max(0.0, m - s)} {m + s}\n")
+        name = NAMES.get(label, label)
+        plots.append(f"'{path}' using 1:3:4 with filledcurves fc rgb '{colour}' fs transparent solid 0.2 noborder notitle")
+        plots.append(f"'{path}' using 1:2 with lines lw 2 lc rgb '{colour}' title '{name} (ours)'")
+    for j, (name, points) in enumerate(paper.items()):
+        match = next((i for i, l in enumerate(labels) if norm(NAMES.get(l, l)) == norm(name)), None)
+        colour = COLOURS[match % len(COLOURS)] if match is not None else COLOURS[(len(labels) + j) % len(COLOURS)]
+        path = os.path.join(tmp, f"paper{j}.dat")
+        with open(path, "w") as f:
+            for x, y in points:
+                if not a.xmax or x <= a.xmax * 1.05:
+                    f.write(f"{x} {y}\n")
+        plots.append(f"'{path}' using 1:2 with linespoints dt 2 pt 7 ps 0.5 lw 1.5 lc rgb '{colour}' "
+                     f"title '{name} (paper)'")
+    png = a.png or os.path.join(a.out, f"{task}.png")
+    xmax = a.xmax or max(x for s in series.values() for x, _, _ in s)
+    script = f"""set terminal pngcairo size 900,600 font 'sans,11' noenhanced
+set output '{png}'
+set title '{a.title or task}'
+set xlabel 'env steps'
+set ylabel '{a.ylabel}'
+set key top right
+set grid
+set xrange [0:{xmax}]
+set yrange [0:*]
+plot {', '.join(plots)}
+"""
+    with open(os.path.join(tmp, "plot.gp"), "w") as f:
+        f.write(script)
+    try:
+        subprocess.run(["gnuplot", os.path.join(tmp, "plot.gp")], check=True)
+    except FileNotFoundError:
+        print("plot: gnuplot not found (sudo apt-get install gnuplot-nox)", file=sys.stderr)
+        return 1
+    print(f"plot: wrote {png}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
