@@ -21,9 +21,13 @@ struct NetworkConfig {
 //   kDdpg        dense task reward -d(G(s'), g) on the task metric, rollout goals only
 //   kDdpgSparse  sparse reward (-1 unless within optim.sparse_reward_threshold), rollout goals
 //   kHer         the sparse reward with hindsight (future) goals, pre-tanh penalty
+//   kModelBased  a delta-state dynamics MLP trained online, MPC through it (control and
+//                eval_control mode MODEL_BASED: random shooting, planner.model_sequences x
+//                planner.model_horizon); normalisation from the first
+//                optim.dynamics_normalization_episodes episodes of random actions
 // Baselines have a scalar critic Q(s, a, g) with no output structure, no horizon input
 // (relabel.tau_max 0 keeps the tau input at 0) and bootstrap until a true terminal.
-enum class Algorithm { kTdm, kDdpg, kDdpgSparse, kHer };
+enum class Algorithm { kTdm, kDdpg, kDdpgSparse, kHer, kModelBased };
 inline bool IsTdm(Algorithm a) { return a == Algorithm::kTdm; }
 inline bool HasSparseReward(Algorithm a) { return a == Algorithm::kDdpgSparse || a == Algorithm::kHer; }
 enum class CriticStructure { kVectorized, kScalar };  // Q = -|f - g| per dim, or -sum_j |f_j - g_j|
@@ -59,6 +63,7 @@ struct OptimConfig {
   int64_t hard_update_period = 1000;
   double policy_pre_activation_weight = 0.0;  // penalty on pre-tanh^2 (HER); 0 for TDM
   double sparse_reward_threshold = 0.05;  // [metric units] DDPG-sparse/HER: reward 0 within, else -1
+  int dynamics_normalization_episodes = 20;  // MODEL_BASED: random-action episodes for the statistics
 };
 
 struct ExplorationConfig {

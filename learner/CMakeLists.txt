@@ -4,6 +4,7 @@ target_sources(tdm_learner PRIVATE
   relabel.cc
   tdm_targets.cc
   tdm_learner.cc
+  dynamics_learner.cc
 )
 target_include_directories(tdm_learner PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(tdm_learner PUBLIC tdm_common PRIVATE tdm_warnings)

@@ -494,6 +494,7 @@ Algorithm FromProto(proto::ExperimentConfig::Algorithm a) {
     case proto::ExperimentConfig::DDPG: return Algorithm::kDdpg;
     case proto::ExperimentConfig::DDPG_SPARSE: return Algorithm::kDdpgSparse;
     case proto::ExperimentConfig::HER: return Algorithm::kHer;
+    case proto::ExperimentConfig::MODEL_BASED: return Algorithm::kModelBased;
   }
   TDM_CHECK(false, "unhandled ExperimentConfig.Algorithm {}", static_cast<int>(a));
   return Algorithm::kTdm;
@@ -504,6 +505,7 @@ proto::ExperimentConfig::Algorithm ToProto(Algorithm a) {
     case Algorithm::kDdpg: return proto::ExperimentConfig::DDPG;
     case Algorithm::kDdpgSparse: return proto::ExperimentConfig::DDPG_SPARSE;
     case Algorithm::kHer: return proto::ExperimentConfig::HER;
+    case Algorithm::kModelBased: return proto::ExperimentConfig::MODEL_BASED;
   }
   TDM_CHECK(false, "ToText: algorithm {} is not a valid Algorithm", static_cast<int>(a));
   return proto::ExperimentConfig::TDM;
@@ -733,6 +735,9 @@ ExperimentConfig FromProto(const proto::ExperimentConfig& p, const PresentSet& p
   if (o.has_polyak()) c.optim.polyak = o.polyak();
   if (o.has_hard_update_period()) c.optim.hard_update_period = o.hard_update_period();
   if (o.has_sparse_reward_threshold()) c.optim.sparse_reward_threshold = o.sparse_reward_threshold();
+  if (o.has_dynamics_normalization_episodes()) {
+    c.optim.dynamics_normalization_episodes = o.dynamics_normalization_episodes();
+  }
   if (o.has_policy_pre_activation_weight()) {
     c.optim.policy_pre_activation_weight = o.policy_pre_activation_weight();
   }
@@ -795,6 +800,7 @@ proto::ExperimentConfig ToProto(const ExperimentConfig& c) {
   o->set_hard_update_period(c.optim.hard_update_period);
   o->set_policy_pre_activation_weight(c.optim.policy_pre_activation_weight);
   o->set_sparse_reward_threshold(c.optim.sparse_reward_threshold);
+  o->set_dynamics_normalization_episodes(c.optim.dynamics_normalization_episodes);
 
   p.set_updates_per_env_step(c.updates_per_env_step);
   p.mutable_exploration()->set_ou_theta(c.exploration.ou_theta);
@@ -887,15 +893,21 @@ std::vector<std::string> ValidationProblems(const ExperimentConfig& c, const std
   p.Expect(c.task.horizon >= 0, "task.horizon", c.task.horizon, ">= 0; 0 = the task's own");
 
   // algorithm and networks
+  p.Expect(c.optim.dynamics_normalization_episodes >= 1, "optim.dynamics_normalization_episodes",
+           c.optim.dynamics_normalization_episodes, ">= 1");
   p.Expect(c.optim.sparse_reward_threshold > 0 && std::isfinite(c.optim.sparse_reward_threshold), "optim.sparse_reward_threshold", c.optim.sparse_reward_threshold, "> 0, finite");
   if (!IsTdm(c.algorithm)) {
     // baselines have no horizon: the tau input stays 0; they plan with nothing but the policy
     p.Expect(c.relabel.tau_max == 0, "relabel.tau_max", c.relabel.tau_max,
              "0 for a baseline (DDPG, DDPG_SPARSE, HER have no horizon input)");
-    p.Expect(c.control.mode == PlanMode::kDirect, "control.mode", PlanModeName(c.control.mode),
-             "DIRECT for a baseline (the planner needs a TDM critic)");
-    p.Expect(c.eval_control.mode == PlanMode::kDirect, "eval_control.mode", PlanModeName(c.eval_control.mode),
-             "DIRECT for a baseline (the planner needs a TDM critic)");
+    const bool model_based = c.algorithm == Algorithm::kModelBased;
+    const PlanMode mode = model_based ? PlanMode::kModelBased : PlanMode::kDirect;
+    const char* expected = model_based ? "model_based for MODEL_BASED (MPC through the learned dynamics)"
+                                       : "DIRECT for a baseline (the planner needs a TDM critic)";
+    p.Expect(c.control.mode == mode, "control.mode", PlanModeName(c.control.mode), expected);
+    p.Expect(c.eval_control.mode == mode, "eval_control.mode", PlanModeName(c.eval_control.mode), expected);
+    p.Expect(!c.control.use_planner_service, "control.use_planner_service", "true",
+             "false for a baseline (it plans in process)");
   }
   p.Expect(c.critic_structure == CriticStructure::kVectorized || c.critic_structure == CriticStructure::kScalar,
            "critic_structure", static_cast<int>(c.critic_structure), "VECTORIZED or SCALAR");
@@ -1142,6 +1154,7 @@ bool SameConfig(const ExperimentConfig& a, const ExperimentConfig& b) {
          o.polyak == q.polyak && o.hard_update_period == q.hard_update_period &&
          o.policy_pre_activation_weight == q.policy_pre_activation_weight &&
          o.sparse_reward_threshold == q.sparse_reward_threshold &&
+         o.dynamics_normalization_episodes == q.dynamics_normalization_episodes &&
          a.updates_per_env_step == b.updates_per_env_step && a.exploration.ou_theta == b.exploration.ou_theta &&
          a.exploration.ou_sigma == b.exploration.ou_sigma && a.eval.every_env_steps == b.eval.every_env_steps &&
          a.eval.episodes == b.eval.episodes && a.seed == b.seed && a.run.name == b.run.name &&

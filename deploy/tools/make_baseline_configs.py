@@ -12,10 +12,10 @@ def setf(text, block, field, value, comment):
     if block:
         start = text.index(block + ' {'); end = text.index('\n}', start)
         seg = text[start:end]
-        seg2, n = re.subn(r'(\n\s+%s:)\s*[^\n#]*(#[^\n]*)?' % field, lambda m: '%s %s%s' % (m.group(1), value, c), seg, count=1)
+        seg2, n = re.subn(r'(\n\s+%s:)\s*[^\n#]*(#[^\n]*)?(\n\s{8,}#[^\n]*)*' % field, lambda m: '%s %s%s' % (m.group(1), value, c), seg, count=1)
         assert n == 1, (block, field)
         return text[:start] + seg2 + text[end:]
-    text2, n = re.subn(r'(^|\n)(%s:)\s*[^\n#]*(#[^\n]*)?' % field, lambda m: '%s%s %s%s' % (m.group(1), m.group(2), value, c), text, count=1)
+    text2, n = re.subn(r'(^|\n)(%s:)\s*[^\n#]*(#[^\n]*)?(\n\s{8,}#[^\n]*)*' % field, lambda m: '%s%s %s%s' % (m.group(1), m.group(2), value, c), text, count=1)
     assert n == 1, field
     return text2
 common = [('relabel', 'tau_max', '0', 'baselines have no horizon input'),
@@ -44,6 +44,17 @@ variants = {
         ('relabel', 'strategy', 'FUTURE', 'future goals, k = 4: 80% relabelled'),
         ('relabel', 'rollout_goal_fraction', '0.2', ''),
         (None, 'updates_per_env_step', '10', 'HER did benefit from larger I (appendix A)')] + common + sparse),
+    'model_based': ('MODEL_BASED', 'The model-based baseline: a delta-state dynamics MLP (2x300 ReLU) trained one\n# step per env step on batch 128, MPC with 512 random action sequences x 15 steps', [
+        (None, 'algorithm', 'MODEL_BASED', 'dynamics MLP + random-shooting MPC'),
+        ('relabel', 'strategy', 'ROLLOUT', 'goals are not used by the dynamics'),
+        ('relabel', 'rollout_goal_fraction', '1', ''),
+        ('relabel', 'tau_max', '0', 'no horizon input'),
+        ('optim', 'batch_size', '128', 'appendix A: 128'),
+        ('optim', 'dynamics_normalization_episodes', '20', 'appendix A: twenty rollouts for the statistics'),
+        ('critic', 'activation', 'RELU', 'the dynamics MLP (it takes the critic block\'s widths): ReLU'),
+        (None, 'updates_per_env_step', '1', 'appendix A: one gradient step per observed state'),
+        ('control', 'mode', 'MODEL_BASED', 'MPC through the learned model, OU noise on top'),
+        ('eval_control', 'mode', 'MODEL_BASED', '')]),
 }
 for name, (algo, desc, edits) in variants.items():
     text = body

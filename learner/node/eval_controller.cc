@@ -19,7 +19,9 @@ Result<actor::EvalResult> EvalController::Evaluate(const TdmLearner& learner, ac
   const int64_t version = learner.counters().updates;
   TDM_RETURN_IF_ERROR(policy->SetParams(learner.policy().params(), version));
   if (!planner_) return actor::Evaluate(env, *policy, episodes_, tau_max_, rng);
-  TDM_RETURN_IF_ERROR(planner_->SetTdmNetworks(learner.policy(), learner.critic(), version));
+  if (control_.mode != common::PlanMode::kModelBased) {
+    TDM_RETURN_IF_ERROR(planner_->SetTdmNetworks(learner.policy(), learner.critic(), version));
+  }
   if (controller_) past_fallbacks_ += controller_->fallbacks();
   controller_ = std::make_unique<planner::PlanningController>(
       planner_.get(), planner::PlanningControllerOptionsFromConfig(control_), policy);

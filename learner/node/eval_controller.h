@@ -34,6 +34,8 @@ class EvalController {
 
   // Plans that failed and fell back to the policy, over all evaluations.
   int64_t fallbacks() const;
+  // The evaluation planner (null with eval_control DIRECT), e.g. to install a dynamics model.
+  planner::Planner* planner() { return planner_.get(); }
 
  private:
   common::ControlConfig control_;

@@ -39,6 +39,10 @@ Result<std::unique_ptr<LearnerNode>> LearnerNode::Create(const common::Experimen
                                                          const LearnerNodeOptions& options,
                                                          std::unique_ptr<actor::Env> eval_env, common::Bus* bus) {
   if (bus == nullptr) return InvalidArgumentError("LearnerNode::Create: bus is required");
+  if (config.algorithm == common::Algorithm::kModelBased) {
+    return InvalidArgumentError("algorithm: MODEL_BASED (expected TDM, DDPG, DDPG_SPARSE or HER: the model-based "
+                                "baseline trains in tdm-train only)");
+  }
   if (spec.horizon > config.replay.capacity) {
     return InvalidArgumentError(
         fmt::format("replay.capacity: {} (expected >= the task horizon {})", config.replay.capacity, spec.horizon));

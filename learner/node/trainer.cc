@@ -14,6 +14,17 @@
 namespace tdm::learner {
 namespace {
 
+const char* AlgorithmName(common::Algorithm a) {
+  switch (a) {
+    case common::Algorithm::kTdm: return "TDM";
+    case common::Algorithm::kDdpg: return "DDPG";
+    case common::Algorithm::kDdpgSparse: return "DDPG-sparse";
+    case common::Algorithm::kHer: return "HER";
+    case common::Algorithm::kModelBased: return "model-based";
+  }
+  return "?";
+}
+
 double NowSeconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
@@ -50,13 +61,18 @@ Result<std::unique_ptr<Trainer>> Trainer::Create(const common::ExperimentConfig&
   TDM_ASSIGN_OR_RETURN(trainer->learner_, TdmLearner::Create(trainer->env_->spec(), config, init_rng));
   trainer->policy_ = std::make_unique<actor::Policy>(trainer->env_->spec(), trainer->learner_->policy());
   TDM_ASSIGN_OR_RETURN(trainer->eval_controller_, EvalController::Create(config, trainer->env_->spec()));
+  if (config.algorithm == common::Algorithm::kModelBased) {
+    TDM_ASSIGN_OR_RETURN(trainer->dynamics_, DynamicsLearner::Create(trainer->env_->spec(), config, init_rng));
+  }
   if (config.control.mode != common::PlanMode::kDirect) {
     // exploration through an in-process planner (e.g. the pusher's stage heuristic), over the
-    // learner's current networks
+    // learner's current networks (or the dynamics model)
     const common::EnvSpec& spec = trainer->env_->spec();
     TDM_ASSIGN_OR_RETURN(trainer->explore_planner_, planner::Planner::CreateForRun(spec, config, config.seed + 31));
-    TDM_RETURN_IF_ERROR(trainer->explore_planner_->SetTdmNetworks(trainer->learner_->policy(),
-                                                                  trainer->learner_->critic(), 0));
+    if (!trainer->dynamics_) {
+      TDM_RETURN_IF_ERROR(trainer->explore_planner_->SetTdmNetworks(trainer->learner_->policy(),
+                                                                    trainer->learner_->critic(), 0));
+    }
     trainer->explore_controller_ = std::make_unique<planner::PlanningController>(
         trainer->explore_planner_.get(), planner::PlanningControllerOptionsFromConfig(config.control),
         trainer->policy_.get());
@@ -64,6 +80,69 @@ Result<std::unique_ptr<Trainer>> Trainer::Create(const common::ExperimentConfig&
   trainer->worker_ = std::make_unique<actor::RolloutWorker>(trainer->env_.get(), config.exploration,
                                                             config.relabel.tau_max, rollout_seed);
   return trainer;
+}
+
+namespace {
+
+// Uniform random actions in [-1, 1] (the model-based baseline's first episodes).
+class UniformController final : public common::Controller {
+ public:
+  UniformController(int action_dim, uint64_t seed) : action_dim_(action_dim), rng_(seed) {}
+  Eigen::VectorXd Act(const Eigen::VectorXd&, const Eigen::VectorXd&, int) override {
+    Eigen::VectorXd a(action_dim_);
+    for (int i = 0; i < action_dim_; ++i) a[i] = rng_.Uniform(-1.0, 1.0);
+    return a;
+  }
+  int64_t version() const override { return 0; }
+
+ private:
+  int action_dim_;
+  common::Rng rng_;
+};
+
+}  // namespace
+
+Status Trainer::CollectNormalizationEpisodes() {
+  UniformController uniform(env_->spec().action_dim, config_.seed * 7919 + 17);
+  std::vector<common::Episode> episodes;
+  int64_t transitions = 0;
+  while (worker_->counters().episodes < config_.optim.dynamics_normalization_episodes &&
+         worker_->counters().env_steps < config_.run.env_steps) {
+    TDM_ASSIGN_OR_RETURN(actor::StepOutcome outcome, worker_->Step(uniform));
+    if (!outcome.episode.has_value()) continue;
+    transitions += outcome.episode->length();
+    if (!replay_.AddEpisode(*outcome.episode).ok()) ++rejected_episodes_;
+    episodes.push_back(std::move(*outcome.episode));
+  }
+  const common::EnvSpec& spec = env_->spec();
+  Eigen::MatrixXf obs(spec.observation_dim, transitions), act(spec.action_dim, transitions),
+      next(spec.observation_dim, transitions);
+  int64_t col = 0;
+  for (const common::Episode& e : episodes) {
+    for (int t = 0; t < e.length(); ++t, ++col) {
+      obs.col(col) = e.observations.col(t).cast<float>();
+      next.col(col) = e.observations.col(t + 1).cast<float>();
+      act.col(col) = e.actions.col(t).cast<float>();
+    }
+  }
+  TDM_ASSIGN_OR_RETURN(DynamicsStats stats, ComputeDynamicsStats(obs, act, next));
+  dynamics_->SetStats(stats);
+  common::Logger("train")->info("model-based: normalisation from {} random episodes ({} transitions)",
+                                episodes.size(), transitions);
+  return InstallDynamics();
+}
+
+Status Trainer::InstallDynamics() {
+  const DynamicsStats& s = dynamics_->stats();
+  TDM_ASSIGN_OR_RETURN(planner::DynamicsModel model,
+                       planner::DynamicsModel::Create(env_->spec(), dynamics_->network(),
+                                                      planner::Normalizer{s.obs_mean, s.obs_std},
+                                                      planner::Normalizer{s.action_mean, s.action_std},
+                                                      planner::Normalizer{s.delta_mean, s.delta_std},
+                                                      dynamics_->updates()));
+  if (eval_controller_->planner() != nullptr) eval_controller_->planner()->SetDynamics(model);
+  if (explore_planner_) explore_planner_->SetDynamics(std::move(model));
+  return OkStatus();
 }
 
 Status Trainer::PrepareRunDir() {
@@ -154,9 +233,10 @@ Status Trainer::Run() {
   TDM_RETURN_IF_ERROR(PrepareRunDir());
   auto log = common::Logger("train");
   log->info("training {} on {} for {} env steps, I = {}, batch {}, {} thread(s); run folder {}",
-            "TDM", env_->spec().name, config_.run.env_steps, config_.updates_per_env_step, config_.optim.batch_size,
+            AlgorithmName(config_.algorithm), env_->spec().name, config_.run.env_steps, config_.updates_per_env_step, config_.optim.batch_size,
             config_.run.threads, run_dir_);
   start_time_ = last_row_time_ = last_print_time_ = NowSeconds();
+  if (dynamics_) TDM_RETURN_IF_ERROR(CollectNormalizationEpisodes());  // evaluation needs a model
   TDM_RETURN_IF_ERROR(EvaluateAndRecord());
 
   const int64_t budget = config_.run.env_steps;
@@ -176,7 +256,15 @@ Status Trainer::Run() {
     if (worker_->counters().env_steps == steps_before) continue;  // a dropped sim step: no new data
 
     // I updates per env step once the replay holds a batch
-    if (replay_.size() >= config_.optim.batch_size) {
+    if (dynamics_ && replay_.size() >= config_.optim.batch_size) {
+      for (int i = 0; i < config_.updates_per_env_step; ++i) {
+        TDM_RETURN_IF_ERROR(SampleBatch(replay_, config_.relabel, config_.optim.batch_size, sample_rng_, &batch_));
+        UpdateStats stats;
+        stats.critic_loss = dynamics_->Update(batch_);
+        averages_.Add(stats);
+      }
+      TDM_RETURN_IF_ERROR(InstallDynamics());
+    } else if (replay_.size() >= config_.optim.batch_size) {
       for (int i = 0; i < config_.updates_per_env_step; ++i) {
         TDM_RETURN_IF_ERROR(SampleBatch(replay_, config_.relabel, config_.optim.batch_size, sample_rng_, &batch_));
         const UpdateStats stats = learner_->Update(batch_);

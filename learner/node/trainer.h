@@ -1,5 +1,7 @@
 #pragma once
-// Trainer: the deterministic single-process TDM loop behind `tdm-train`. One Env steps
+// Trainer: the deterministic single-process TDM loop behind `tdm-train` (also the baselines:
+// DDPG/HER through the same TdmLearner; MODEL_BASED trains a DynamicsLearner and explores and
+// evaluates by MPC through it, after optim.dynamics_normalization_episodes random episodes). One Env steps
 // with the current policy plus OU noise; after every env step the learner runs
 // I = updates_per_env_step relabelled updates (once the replay holds a batch); every
 // eval.every_env_steps a separate Env runs noise-free evaluation episodes.
@@ -24,6 +26,7 @@
 #include "learner/node/progress.h"
 #include "learner/relabel.h"
 #include "learner/replay_buffer.h"
+#include "learner/dynamics_learner.h"
 #include "learner/tdm_learner.h"
 
 namespace tdm::learner {
@@ -48,12 +51,17 @@ class Trainer {
   Status PrepareRunDir();
   Status EvaluateAndRecord();
   Status SaveCheckpoint();
+  // MODEL_BASED: the random-action episodes whose transitions fix the normalisation
+  Status CollectNormalizationEpisodes();
+  // MODEL_BASED: the current dynamics model into the exploration and evaluation planners
+  Status InstallDynamics();
   void PrintProgress(bool force);
 
   common::ExperimentConfig config_;
   std::string config_text_;
   std::unique_ptr<actor::Env> env_, eval_env_;
   std::unique_ptr<TdmLearner> learner_;
+  std::unique_ptr<DynamicsLearner> dynamics_;  // MODEL_BASED only (learner_ then idles)
   std::unique_ptr<actor::Policy> policy_;
   std::unique_ptr<EvalController> eval_controller_;  // eval_control: the policy or a planner
   // control (exploration) through an in-process planner when control.mode is not DIRECT

@@ -2,6 +2,7 @@ tdm_test(replay_buffer_test SOURCES replay_buffer_test.cc LIBS tdm_learner)
 tdm_test(relabel_test SOURCES relabel_test.cc LIBS tdm_learner)
 tdm_test(tdm_targets_test SOURCES tdm_targets_test.cc LIBS tdm_learner)
 tdm_test(tdm_learner_test SOURCES tdm_learner_test.cc LIBS tdm_learner)
+tdm_test(dynamics_learner_test SOURCES dynamics_learner_test.cc LIBS tdm_learner)
 tdm_test(trainer_test SOURCES node/trainer_test.cc
   LIBS tdm_learner_node tdm_actor_mujoco tdm_proto LABELS learning TIMEOUT 300)
 target_compile_definitions(trainer_test PRIVATE TDM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

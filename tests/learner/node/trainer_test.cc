@@ -129,6 +129,28 @@ TEST_F(TrainerTest, BaselinesLearnPoint2d) {
   EXPECT_LT(her, sparse);
 }
 
+// The model-based baseline on point2d: 20 random episodes fix the normalisation, then a
+// delta-state MLP trains one step per env step and MPC (512 random sequences x 15 steps through
+// it) explores and evaluates. Seed 0, 1500 env steps (fewer planner sequences than the paper's
+// 512 would do here; the paper's are kept). Tolerance: under a fifth of random.
+TEST_F(TrainerTest, ModelBasedLearnsPoint2d) {
+  const double random = RandomPolicyFinalDistance("point2d", 100, 123);
+  auto config = common::LoadConfigFile(
+      std::string(TDM_SOURCE_DIR) + "/deploy/configs/point2d.pbtxt",
+      {"run.output_dir=" + dir_.string(), "run.name=mb", "algorithm=MODEL_BASED", "relabel.tau_max=0",
+       "control.mode=MODEL_BASED", "eval_control.mode=MODEL_BASED", "updates_per_env_step=1", "run.env_steps=1500",
+       "eval.every_env_steps=500", "eval.episodes=20", "planner.threads=1"},
+      actor::TaskNames());
+  ASSERT_TRUE(config.ok()) << config.status().ToString();
+  auto trainer = MakeTrainer(*config);
+  ASSERT_TRUE(trainer->Run().ok());
+  const auto& rows = trainer->rows();
+  std::printf("model-based: final distance %.3f (first %.3f, random %.3f)\n", rows.back().final_distance_mean,
+              rows.front().final_distance_mean, random);
+  EXPECT_EQ(rows.back().env_steps, 1500);
+  EXPECT_LT(rows.back().final_distance_mean, 0.2 * random);
+}
+
 // Evaluation with a plan mode (eval_control): training is untouched (same losses), and on
 // point2d -- no free goal dims, so eq. 8's only candidate is the task goal -- goal_sampling
 // evaluates as the policy does; multi_step (subgoals on the way) still reaches the goal.
