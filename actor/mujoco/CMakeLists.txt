@@ -8,6 +8,7 @@ set(TDM_MUJOCO_MODELS
   point2d
   reacher7dof
   pusher2d
+  half_cheetah
 )
 
 set(tdm_mjcf_delimiter tdm_mjcf)

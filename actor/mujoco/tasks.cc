@@ -10,7 +10,8 @@ namespace {
 
 constexpr int kPoint2dHorizon = 25;
 constexpr int kReacher7DofHorizon = 100;
-constexpr int kPusher2dHorizon = 100;  // REFERENCE §1.5: 100 in the code behind Fig. 2 (the paper says 50)
+constexpr int kPusher2dHorizon = 100;
+constexpr int kHalfCheetahHorizon = 99;  // REFERENCE §1.5 / appendix: 99 env steps  // REFERENCE §1.5: 100 in the code behind Fig. 2 (the paper says 50)
 constexpr int kFrameSkip = 5;  // every task: 0.01 s physics steps, 0.05 s env steps
 
 std::string Join(const std::vector<std::string>& items) {
@@ -279,16 +280,63 @@ MujocoTask Pusher2dTask(std::string mjcf) {
   return task;
 }
 
+// ---------------------------------------------------------------- half_cheetah_vel
+
+constexpr int kCheetahQ = 9;                       // rootx, rootz, rooty, 6 leg hinges
+constexpr int kCheetahObservationDim = 2 * kCheetahQ - 1;  // qpos[1:9] + qvel[0:9] = 17
+constexpr int kCheetahVelocity = kCheetahQ - 1;    // obs index of qvel[0], the root x velocity
+
+Result<MujocoTaskCallbacks> BindHalfCheetah(const mjModel& m) {
+  std::vector<std::string> problems;
+  if (m.nq != kCheetahQ || m.nv != kCheetahQ) {
+    problems.push_back(fmt::format("the model has nq {} / nv {}, expected {} each", m.nq, m.nv, kCheetahQ));
+  }
+  if (m.nu != 6) problems.push_back(fmt::format("the model has {} actuators, expected 6", m.nu));
+  const int rootx = mj_name2id(&m, mjOBJ_JOINT, "rootx");
+  if (rootx != 0 || m.jnt_type[0] != mjJNT_SLIDE) problems.push_back("the first joint must be the slide 'rootx'");
+  if (!problems.empty()) return InvalidArgumentError("half_cheetah_vel: " + Join(problems));
+  MujocoTaskCallbacks callbacks;
+  // obs = qpos[1:9] (everything but the root x position), qvel[0:9]
+  callbacks.observe = [](const mjModel&, const mjData& d, Eigen::VectorXd* observation) {
+    for (int i = 1; i < kCheetahQ; ++i) (*observation)[i - 1] = d.qpos[i];
+    for (int i = 0; i < kCheetahQ; ++i) (*observation)[kCheetahQ - 1 + i] = d.qvel[i];
+  };
+  // qpos0 + U(+-0.1) per coordinate, qvel 0.1 N(0, 1) (gym's HalfCheetah reset)
+  callbacks.reset = [](const mjModel&, common::Rng& rng, mjData* d) {
+    for (int i = 0; i < kCheetahQ; ++i) d->qpos[i] += rng.Uniform(-kHalfCheetahResetQposNoise, kHalfCheetahResetQposNoise);
+    for (int i = 0; i < kCheetahQ; ++i) d->qvel[i] = kHalfCheetahResetQvelStd * rng.Normal();
+  };
+  // target velocity U(-6, 6) m/s, forward or backward
+  callbacks.sample_goal = [](const mjModel&, mjData*, common::Rng& rng) {
+    return Eigen::VectorXd::Constant(1, rng.Uniform(-kHalfCheetahMaxSpeed, kHalfCheetahMaxSpeed));
+  };
+  return callbacks;
+}
+
+MujocoTask HalfCheetahVelTask(std::string mjcf) {
+  MujocoTask task;
+  task.name = "half_cheetah_vel";
+  task.mjcf_xml = std::move(mjcf);
+  task.frame_skip = kFrameSkip;
+  task.horizon = kHalfCheetahHorizon;
+  task.observation_dim = kCheetahObservationDim;
+  task.goal = MakeGoalSpec({kCheetahVelocity}, {0}, {});  // goal = the root x velocity; metric |v - v*|
+  task.bind = &BindHalfCheetah;
+  return task;
+}
+
 // ---------------------------------------------------------------- registry
 
 struct TaskEntry {
-  const char* name;   // task name (and embedded model name)
+  const char* name;   // task name
+  const char* model;  // embedded model name (models/<model>.xml)
   MujocoTask (*make)(std::string mjcf);
 };
 constexpr TaskEntry kTasks[] = {
-    {"point2d", &Point2dTask},
-    {"reacher7dof", &Reacher7DofTask},
-    {"pusher2d", &Pusher2dTask},
+    {"point2d", "point2d", &Point2dTask},
+    {"reacher7dof", "reacher7dof", &Reacher7DofTask},
+    {"pusher2d", "pusher2d", &Pusher2dTask},
+    {"half_cheetah_vel", "half_cheetah", &HalfCheetahVelTask},
 };
 
 }  // namespace
@@ -311,7 +359,7 @@ std::vector<std::string> TaskNames() {
 Result<MujocoTask> TaskDefinition(const std::string& name) {
   for (const TaskEntry& entry : kTasks) {
     if (name != entry.name) continue;
-    TDM_ASSIGN_OR_RETURN(std::string mjcf, EmbeddedMjcf(entry.name));
+    TDM_ASSIGN_OR_RETURN(std::string mjcf, EmbeddedMjcf(entry.model));
     return entry.make(std::move(mjcf));
   }
   return InvalidArgumentError(fmt::format("unknown task '{}'; known tasks: {}", name, Join(TaskNames())));

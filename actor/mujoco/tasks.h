@@ -29,6 +29,11 @@
 //                appendix (stages: hand to the puck until within 0.1 m, then the puck to its
 //                goal). Reset: arm qpos0 + U(+-0.1), puck x U(0.3, 0.8), y U(-0.8, -0.3), at
 //                rest. Goals: hand and puck each U([-1, 0] x [-1, 1]). Horizon 100.
+//   half_cheetah_vel  TDM's target-velocity cheetah on our own planar MJCF (REFERENCE §5.2,
+//                §5.8): dt 0.05 s (0.01 x 5, Euler), gravity, 14 kg, 6 motors (gears 120 90 60
+//                120 60 30, ctrl +-1). obs 17 = qpos[1:9] (root z, pitch, 6 leg angles) + qvel[0:9].
+//                goal = the root x velocity (obs 8); metric |v_x - v*|. Reset: qpos0 + U(+-0.1),
+//                qvel 0.1 N(0, 1). Goals U(-6, 6) m/s. Horizon 99. No termination.
 // Everything here is pure or returns new objects; thread-safe.
 
 #include <memory>
@@ -65,6 +70,11 @@ inline constexpr double kPusher2dGoalYLow = -1.0, kPusher2dGoalYHigh = 1.0;
 inline constexpr double kPusher2dReach = 1.2;
 inline constexpr double kPusher2dStageThreshold = 0.1;
 
+// half_cheetah_vel's distributions (REFERENCE §5.2): reset noise and the target speed range.
+inline constexpr double kHalfCheetahResetQposNoise = 0.1;  // [m, rad] U(+-0.1) per coordinate
+inline constexpr double kHalfCheetahResetQvelStd = 0.1;    // [m/s, rad/s] 0.1 N(0, 1)
+inline constexpr double kHalfCheetahMaxSpeed = 6.0;        // [m/s] targets U(-6, 6)
+
 // One MJCF model compiled into the library. Both strings are static (live forever).
 struct EmbeddedModel {
   const char* name;  // file stem, e.g. "reacher7dof"
@@ -77,7 +87,7 @@ std::vector<EmbeddedModel> EmbeddedModels();
 // The MJCF text of embedded model `name`. NotFound listing the embedded names otherwise.
 Result<std::string> EmbeddedMjcf(const std::string& name);
 
-// Names accepted by TaskDefinition/MakeTask: {"point2d", "reacher7dof", "pusher2d"}.
+// Names accepted by TaskDefinition/MakeTask: {"point2d", "reacher7dof", "pusher2d", "half_cheetah_vel"}.
 std::vector<std::string> TaskNames();
 
 // The definition of task `name` with its default horizon, over its embedded MJCF. Callers may

@@ -54,16 +54,16 @@ fs::path MakeTempDir(const std::string& stem) {
 // ------------------------------------------------------------------ registry
 
 TEST_F(MujocoTasksTest, TaskNames_ListsBuiltInTasks) {
-  EXPECT_EQ(TaskNames(), (std::vector<std::string>{"point2d", "reacher7dof", "pusher2d"}));
+  EXPECT_EQ(TaskNames(), (std::vector<std::string>{"point2d", "reacher7dof", "pusher2d", "half_cheetah_vel"}));
 }
 
 TEST_F(MujocoTasksTest, MakeTask_UnknownName_ListsKnownNames) {
-  Result<std::unique_ptr<MujocoEnv>> env = MakeTask("half_cheetah", 0);
+  Result<std::unique_ptr<MujocoEnv>> env = MakeTask("ant_maze", 0);
   ASSERT_FALSE(env.ok());
   EXPECT_EQ(env.status().code(), StatusCode::kInvalidArgument);
   const std::string& message = env.status().message();
-  EXPECT_NE(message.find("'half_cheetah'"), std::string::npos) << message;
-  EXPECT_NE(message.find("point2d, reacher7dof, pusher2d"), std::string::npos) << message;
+  EXPECT_NE(message.find("'ant_maze'"), std::string::npos) << message;
+  EXPECT_NE(message.find("point2d, reacher7dof, pusher2d, half_cheetah_vel"), std::string::npos) << message;
 }
 
 TEST_F(MujocoTasksTest, MakeTask_HorizonOverride) {
@@ -79,7 +79,7 @@ TEST_F(MujocoTasksTest, MakeTask_HorizonOverride) {
 TEST_F(MujocoTasksTest, EmbeddedModels_HoldBothModelFiles) {
   std::vector<std::string> names;
   for (const EmbeddedModel& model : EmbeddedModels()) names.emplace_back(model.name);
-  EXPECT_EQ(names, (std::vector<std::string>{"point2d", "reacher7dof", "pusher2d"}));
+  EXPECT_EQ(names, (std::vector<std::string>{"point2d", "reacher7dof", "pusher2d", "half_cheetah"}));
   Result<std::string> reacher = EmbeddedMjcf("reacher7dof");
   ASSERT_TRUE(reacher.ok());
   EXPECT_NE(reacher->find("<mujoco model=\"reacher7dof\">"), std::string::npos);
@@ -497,6 +497,70 @@ TEST_F(MujocoTasksTest, Pusher2d_TheArmPushesThePuck) {
       ASSERT_TRUE(step->observation.allFinite());
     }
   }
+}
+
+
+// half_cheetah_vel: dims, goal = the root x velocity, reset noise, goals, 14 kg, and the
+// task reward -|v - v*| (TDM relabels; the logged reward and the metric agree).
+TEST_F(MujocoTasksTest, HalfCheetahVel_SpecModelResetGoalsAndReward) {
+  auto env = Make("half_cheetah_vel");
+  ASSERT_NE(env, nullptr);
+  const common::EnvSpec& spec = env->spec();
+  EXPECT_EQ(spec.observation_dim, 17);
+  EXPECT_EQ(spec.action_dim, 6);
+  EXPECT_EQ(spec.horizon, 99);
+  EXPECT_DOUBLE_EQ(spec.control_dt_s, 0.05);
+  EXPECT_EQ(spec.goal.indices, (std::vector<int>{8}));
+  EXPECT_EQ(spec.goal.metric_dims, (std::vector<int>{0}));
+  EXPECT_TRUE(spec.goal.free_dims.empty());
+  const mjModel* m = env->model();
+  double mass = 0;
+  for (int b = 0; b < m->nbody; ++b) mass += m->body_mass[b];
+  EXPECT_NEAR(mass, 14.0, 1e-9);
+  const double gears[6] = {120, 90, 60, 120, 60, 30};
+  for (int i = 0; i < 6; ++i) EXPECT_DOUBLE_EQ(m->actuator_gear[6 * i], gears[i]) << i;
+
+  double vmin = 9, vmax = -9;
+  for (uint64_t seed = 0; seed < 40; ++seed) {
+    Result<Eigen::VectorXd> obs = env->Reset(seed);
+    ASSERT_TRUE(obs.ok());
+    // obs = qpos[1:9], qvel[0:9]; the goal projection is qvel[0]
+    for (int i = 1; i < 9; ++i) EXPECT_DOUBLE_EQ((*obs)[i - 1], env->data()->qpos[i]);
+    for (int i = 0; i < 9; ++i) EXPECT_DOUBLE_EQ((*obs)[8 + i], env->data()->qvel[i]);
+    EXPECT_DOUBLE_EQ(env->GoalOf(*obs)[0], env->data()->qvel[0]);
+    for (int i = 0; i < 9; ++i) EXPECT_LE(std::abs(env->data()->qpos[i] - m->qpos0[i]), 0.1 + 1e-12) << i;
+    for (int i = 0; i < 9; ++i) EXPECT_LT(std::abs(env->data()->qvel[i]), 0.6) << "0.1 N(0, 1): 6 sigma";
+    vmin = std::min(vmin, (*obs)[8]);
+    vmax = std::max(vmax, (*obs)[8]);
+  }
+  EXPECT_LT(vmin, -0.05);  // velocity noise really is there
+  EXPECT_GT(vmax, 0.05);
+  common::Rng rng(4);
+  double gmin = 9, gmax = -9;
+  for (int i = 0; i < 500; ++i) {
+    const double g = env->SampleGoal(rng)[0];
+    EXPECT_GE(g, -6.0);
+    EXPECT_LE(g, 6.0);
+    gmin = std::min(gmin, g);
+    gmax = std::max(gmax, g);
+  }
+  EXPECT_LT(gmin, -5.5);
+  EXPECT_GT(gmax, 5.5);
+
+  // full forward-stance torques for a second: it moves and stays finite; reward = -|v - v*|
+  ASSERT_TRUE(env->Reset(1).ok());
+  env->SetGoal(Eigen::VectorXd::Constant(1, 3.0));
+  Result<StepResult> step = StepResult{};
+  for (int t = 0; t < 20; ++t) {
+    Eigen::VectorXd action(6);
+    for (int i = 0; i < 6; ++i) action[i] = (t / 3) % 2 ? 1.0 : -1.0;
+    step = env->Step(action);
+    ASSERT_TRUE(step.ok());
+    ASSERT_FALSE(step->truncated) << step->truncation_reason;
+    ASSERT_TRUE(step->observation.allFinite());
+    EXPECT_NEAR(step->reward, -std::abs(step->observation[8] - 3.0), 1e-12);
+  }
+  EXPECT_GT(std::abs(env->data()->qpos[0]), 0.01) << "the cheetah moved";
 }
 
 }  // namespace
