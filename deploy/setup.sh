@@ -15,6 +15,7 @@ packages=(
   liblcm-dev liblcm-bin
   libgtest-dev libgmock-dev libbenchmark-dev
   iproute2
+  python3 gnuplot-nox
 )
 missing=()
 for p in "${packages[@]}"; do

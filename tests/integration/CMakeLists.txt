@@ -18,3 +18,9 @@ foreach(case learn kill_actor kill_learner bad_messages planner bridge)
     PASS_REGULAR_EXPRESSION "PASS \\(${case}\\)" FAIL_REGULAR_EXPRESSION "FAIL \\("
     SKIP_REGULAR_EXPRESSION "SKIP \\(${case}\\)")
 endforeach()
+
+# the experiment runner and the plot command (deploy/experiment.py, deploy/plot.py)
+add_test(NAME experiment.runner_summary_resume_plot
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/experiment_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(experiment.runner_summary_resume_plot PROPERTIES LABELS integration TIMEOUT 300
+  PASS_REGULAR_EXPRESSION "PASS \\(experiment\\)" FAIL_REGULAR_EXPRESSION "FAIL \\(")

@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# The experiment runner and the plot command end to end on point2d: 2 labels x 2 seeds x 300
+# env steps, 2 at a time; then the same command again resumes (every run kept); then a PNG.
+#   experiment_test.sh BUILD_DIR SOURCE_DIR
+set -uo pipefail
+build=$1 src=$2
+out=$(mktemp -d /tmp/tdm_experiment_XXXX)/point2d
+trap 'rm -rf "$(dirname "$out")"' EXIT
+fail() { echo "FAIL (experiment): $*"; exit 1; }
+run() {
+  BUILD_DIR=$build python3 "$src/deploy/experiment.py" --task point2d --algorithms tdm \
+    --variant dense=algorithm=DDPG,relabel.tau_max=0,relabel.strategy=ROLLOUT,relabel.rollout_goal_fraction=1,optim.discount=0.99 \
+    --seeds 0,1 --env-steps 300 --eval-every 150 --jobs 2 --out "$out" --report-at 150,300 --set eval.episodes=3
+}
+first=$(run) || fail "runner exit $?: $first"
+for name in tdm_s0 tdm_s1 dense_s0 dense_s1; do
+  [[ -f $out/$name/progress.csv ]] || fail "no $name/progress.csv"
+  [[ $(tail -n 1 "$out/$name/progress.csv" | cut -d, -f1) == 300 ]] || fail "$name did not reach 300 steps"
+done
+# summary: 2 labels x 3 evaluation points (0, 150, 300), 2 seeds each
+[[ $(grep -c "^tdm," "$out/summary.csv") == 3 ]] || fail "summary.csv: $(cat "$out/summary.csv")"
+grep -q "^dense,300,2," "$out/summary.csv" || fail "summary.csv lacks dense at 300 over 2 seeds"
+grep -q "| tdm | " "$out/summary.md" || fail "summary.md lacks the tdm row"
+# resume: nothing left to do
+again=$(run) || fail "second run failed"
+echo "$again" | grep -q " 0 run(s) to do" || fail "second run redid work: $again"
+[[ $(echo "$again" | grep -c "already finished, kept") == 4 ]] || fail "second run did not keep the 4 runs: $again"
+if command -v gnuplot >/dev/null; then
+  python3 "$src/deploy/plot.py" "$out" --png "$out/curves.png" > /dev/null || fail "plot failed"
+  [[ -s $out/curves.png ]] || fail "no PNG"
+  [[ $(head -c 4 "$out/curves.png" | od -An -c | tr -d ' ') == *PNG* ]] || fail "not a PNG"
+fi
+echo "PASS (experiment): 4 runs, summary, resume$(command -v gnuplot >/dev/null && echo ', plot')"
