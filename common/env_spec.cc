@@ -8,7 +8,7 @@ double MetricDistance(const GoalSpec& spec, const Eigen::VectorXd& achieved, con
   double sum = 0.0;
   for (int i : spec.metric_dims) {
     const double d = achieved[i] - goal[i];
-    sum += d * d;
+    sum += spec.MetricWeight(i) * d * d;
   }
   return std::sqrt(sum);
 }

@@ -20,6 +20,11 @@ struct GoalSpec {
   std::vector<double> free_low, free_high;
   // Goal dims on which the task metric ("final distance") is measured.
   std::vector<int> metric_dims;  // indices into the goal vector
+  // The metric is sqrt(sum_i m_i (a_i - g_i)^2) over metric_dims with m_i = weights[i] when
+  // true (ant_pos_vel's weighted error), plain Euclidean (m_i = 1) when false.
+  bool metric_weighted = false;
+
+  double MetricWeight(int goal_dim) const { return metric_weighted ? weights[goal_dim] : 1.0; }
 
   int dim() const { return static_cast<int>(indices.size()); }
 };

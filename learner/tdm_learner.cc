@@ -69,6 +69,8 @@ TdmLearner::TdmLearner(const common::EnvSpec& spec, const common::ExperimentConf
   baseline_reward_.sparse = common::HasSparseReward(config.algorithm);
   baseline_reward_.threshold = static_cast<float>(config.optim.sparse_reward_threshold);
   baseline_reward_.scale = static_cast<float>(config.optim.reward_scale);
+  baseline_reward_.metric_weights.resize(spec.goal_dim());
+  for (int i = 0; i < spec.goal_dim(); ++i) baseline_reward_.metric_weights[i] = static_cast<float>(spec.goal.MetricWeight(i));
   goal_weights_.resize(spec.goal_dim());
   for (int i = 0; i < spec.goal_dim(); ++i) goal_weights_[i] = static_cast<float>(spec.goal.weights[i]);
 }

@@ -42,7 +42,7 @@ float BaselineRewardOf(const Eigen::VectorXf& next_achieved_goal, const Eigen::V
   float sq = 0.0f;
   for (int d : metric_dims) {
     const float e = next_achieved_goal[d] - goal[d];
-    sq += e * e;
+    sq += (reward.metric_weights.size() > 0 ? reward.metric_weights[d] : 1.0f) * e * e;
   }
   const float distance = std::sqrt(sq);
   if (reward.sparse) return distance <= reward.threshold ? 0.0f : -reward.scale;

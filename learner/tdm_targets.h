@@ -36,6 +36,7 @@ struct BaselineReward {
   bool sparse = false;
   float threshold = 0.05f;
   float scale = 1.0f;
+  Eigen::VectorXf metric_weights;  // per goal dim (GoalSpec::MetricWeight); empty = all 1
 };
 float BaselineRewardOf(const Eigen::VectorXf& next_achieved_goal, const Eigen::VectorXf& goal,
                        const std::vector<int>& metric_dims, const BaselineReward& reward);

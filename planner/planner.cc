@@ -232,7 +232,7 @@ void Planner::TerminalReward(const MatrixXf& predicted, const VectorXf& goal, Ve
     float sum = 0;
     for (int d : spec_.goal.metric_dims) {
       const float e = predicted(d, c) - goal[d];
-      sum += e * e;
+      sum += static_cast<float>(spec_.goal.MetricWeight(d)) * e * e;
     }
     (*scores)[c] = -std::sqrt(sum);
   }

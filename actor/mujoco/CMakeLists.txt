@@ -9,6 +9,7 @@ set(TDM_MUJOCO_MODELS
   reacher7dof
   pusher2d
   half_cheetah
+  ant
 )
 
 set(tdm_mjcf_delimiter tdm_mjcf)

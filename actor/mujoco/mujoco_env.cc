@@ -378,7 +378,11 @@ Result<StepResult> MujocoEnv::Step(const Eigen::VectorXd& action) {
   result.observation = Observe();
   const bool finite = AllFinite(result.observation);
   if (reason.empty() && !finite) reason = "sim_nonfinite";
-  if (reason.empty() && steps_ >= spec_.horizon) reason = "time_limit";
+  if (reason.empty() && callbacks_.terminal && callbacks_.terminal(*m, *d, result.observation, goal_)) {
+    result.terminated = true;
+    episode_running_ = false;
+  }
+  if (reason.empty() && !result.terminated && steps_ >= spec_.horizon) reason = "time_limit";
   result.reward = finite ? -FinalDistance(result.observation, goal_) : 0.0;
   if (!reason.empty()) {
     result.truncated = true;

@@ -71,6 +71,11 @@ struct MujocoTaskCallbacks {
   // Draws a rollout goal (goal-space vector of size goal.dim()). `scratch` is a spare mjData
   // for forward kinematics; its contents on entry are unspecified. Required.
   std::function<Eigen::VectorXd(const mjModel& model, mjData* scratch, common::Rng& rng)> sample_goal;
+  // Whether the state after a step is a true terminal (the ant fell; the goal was reached),
+  // given the observation and the episode's goal. Optional: without it no state is terminal.
+  std::function<bool(const mjModel& model, const mjData& data, const Eigen::VectorXd& observation,
+                     const Eigen::VectorXd& goal)>
+      terminal;
   // Places visual goal markers (mocap bodies) for `goal`. Optional; no effect on dynamics.
   std::function<void(const mjModel& model, const Eigen::VectorXd& goal, mjData* data)> show_goal;
 };
@@ -125,7 +130,8 @@ class MujocoEnv final : public Env {
   //       reset state and the transition is not a real one (do not learn from it).
   //   "sim_nonfinite": the observation has a NaN/Inf entry (reward is then 0).
   //   "time_limit": this step reached spec().horizon.
-  // A sim reason takes precedence over "time_limit". terminated is always false.
+  // A sim reason takes precedence over "time_limit". terminated = true (and truncated false)
+  // when the task's terminal callback says so after a real step, at any step.
   // reward = -FinalDistance(observation, goal()) (logging only; TDM relabels).
   // FailedPrecondition if no episode is running (before the first Reset, or after a step
   // that returned truncated) with the state unchanged.

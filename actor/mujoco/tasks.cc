@@ -1,6 +1,7 @@
 #include "actor/mujoco/tasks.h"
 
 #include <array>
+#include <cmath>
 #include <utility>
 
 #include <fmt/format.h>
@@ -11,7 +12,9 @@ namespace {
 constexpr int kPoint2dHorizon = 25;
 constexpr int kReacher7DofHorizon = 100;
 constexpr int kPusher2dHorizon = 100;
-constexpr int kHalfCheetahHorizon = 99;  // REFERENCE §1.5 / appendix: 99 env steps  // REFERENCE §1.5: 100 in the code behind Fig. 2 (the paper says 50)
+constexpr int kHalfCheetahHorizon = 99;
+constexpr int kAntPosHorizon = 50;      // REFERENCE §1.5: 50
+constexpr int kAntPosVelHorizon = 100;  // REFERENCE §1.5: 100 (rlkit 99)  // REFERENCE §1.5 / appendix: 99 env steps  // REFERENCE §1.5: 100 in the code behind Fig. 2 (the paper says 50)
 constexpr int kFrameSkip = 5;  // every task: 0.01 s physics steps, 0.05 s env steps
 
 std::string Join(const std::vector<std::string>& items) {
@@ -325,6 +328,97 @@ MujocoTask HalfCheetahVelTask(std::string mjcf) {
   return task;
 }
 
+// ---------------------------------------------------------------- ant_pos, ant_pos_vel
+
+constexpr int kAntQ = 15, kAntV = 14;      // free joint (7 / 6) + 8 hinges
+constexpr int kAntCom = (kAntQ - 2) + kAntV;  // obs index of the torso COM x (27)
+constexpr int kAntVel = kAntCom + 3;          // obs index of the torso velocity x (pos_vel: 30)
+
+// `with_velocity`: ant_pos_vel's 3 extra dims, the torso's velocity times the env step
+// (metres per env step, the scale of rlkit's per-step displacement).
+Result<MujocoTaskCallbacks> BindAnt(const mjModel& m, bool with_velocity, const char* task) {
+  std::vector<std::string> problems;
+  if (m.nq != kAntQ || m.nv != kAntV) {
+    problems.push_back(fmt::format("the model has nq {} / nv {}, expected {} / {}", m.nq, m.nv, kAntQ, kAntV));
+  }
+  if (m.nu != 8) problems.push_back(fmt::format("the model has {} actuators, expected 8", m.nu));
+  if (m.njnt < 1 || m.jnt_type[0] != mjJNT_FREE) problems.push_back("the first joint must be the torso's free joint");
+  const int torso = mj_name2id(&m, mjOBJ_BODY, "torso");
+  if (torso < 0) problems.push_back("the model has no body 'torso'");
+  if (!problems.empty()) return InvalidArgumentError(std::string(task) + ": " + Join(problems));
+  const double step_dt = m.opt.timestep * kFrameSkip;
+  MujocoTaskCallbacks callbacks;
+  // obs = qpos[2:15] (z, quaternion, 8 joints), qvel (14), torso COM xyz [, torso velocity x dt]
+  callbacks.observe = [torso, with_velocity, step_dt](const mjModel&, const mjData& d, Eigen::VectorXd* observation) {
+    for (int i = 2; i < kAntQ; ++i) (*observation)[i - 2] = d.qpos[i];
+    for (int i = 0; i < kAntV; ++i) (*observation)[kAntQ - 2 + i] = d.qvel[i];
+    for (int k = 0; k < 3; ++k) (*observation)[kAntCom + k] = d.xipos[3 * torso + k];
+    if (with_velocity) {
+      for (int k = 0; k < 3; ++k) (*observation)[kAntVel + k] = d.qvel[k] * step_dt;
+    }
+  };
+  // qpos0 + U(+-0.1) per coordinate (the quaternion too; MuJoCo normalises it), qvel 0.1 N(0, 1)
+  callbacks.reset = [](const mjModel&, common::Rng& rng, mjData* d) {
+    for (int i = 0; i < kAntQ; ++i) d->qpos[i] += rng.Uniform(-kAntResetQposNoise, kAntResetQposNoise);
+    for (int i = 0; i < kAntV; ++i) d->qvel[i] = kAntResetQvelStd * rng.Normal();
+  };
+  if (!with_velocity) {
+    callbacks.sample_goal = [](const mjModel&, mjData*, common::Rng& rng) {
+      Eigen::VectorXd goal(2);
+      for (int k = 0; k < 2; ++k) goal[k] = rng.Uniform(-kAntPosGoalHalfWidth, kAntPosGoalHalfWidth);
+      return goal;
+    };
+    // fallen (or flipped up): the torso's height leaves [0.2, 1.0] m
+    callbacks.terminal = [](const mjModel&, const mjData& d, const Eigen::VectorXd&, const Eigen::VectorXd&) {
+      const double z = d.qpos[2];
+      return !(z >= kAntHealthyZLow && z <= kAntHealthyZHigh);
+    };
+  } else {
+    callbacks.sample_goal = [](const mjModel&, mjData*, common::Rng& rng) {
+      Eigen::VectorXd goal(4);
+      for (int k = 0; k < 2; ++k) goal[k] = rng.Uniform(-kAntPosVelGoalHalfWidth, kAntPosVelGoalHalfWidth);
+      for (int k = 2; k < 4; ++k) goal[k] = rng.Uniform(-kAntPosVelGoalVelHalfWidth, kAntPosVelGoalVelHalfWidth);
+      return goal;
+    };
+    // the goal is reached: the weighted error falls under 0.005
+    callbacks.terminal = [](const mjModel&, const mjData&, const Eigen::VectorXd& obs, const Eigen::VectorXd& goal) {
+      const double w[4] = {kAntPosVelWeightPos, kAntPosVelWeightPos, kAntPosVelWeightVel, kAntPosVelWeightVel};
+      const int dims[4] = {kAntCom, kAntCom + 1, kAntVel, kAntVel + 1};
+      double sum = 0;
+      for (int i = 0; i < 4; ++i) sum += w[i] * (obs[dims[i]] - goal[i]) * (obs[dims[i]] - goal[i]);
+      return std::sqrt(sum) < kAntPosVelReached;
+    };
+  }
+  return callbacks;
+}
+
+MujocoTask AntPosTask(std::string mjcf) {
+  MujocoTask task;
+  task.name = "ant_pos";
+  task.mjcf_xml = std::move(mjcf);
+  task.frame_skip = kFrameSkip;
+  task.horizon = kAntPosHorizon;
+  task.observation_dim = kAntCom + 3;  // 30
+  task.goal = MakeGoalSpec({kAntCom, kAntCom + 1}, {0, 1}, {});  // torso xy; metric: xy distance
+  task.bind = [](const mjModel& m) { return BindAnt(m, false, "ant_pos"); };
+  return task;
+}
+
+MujocoTask AntPosVelTask(std::string mjcf) {
+  MujocoTask task;
+  task.name = "ant_pos_vel";
+  task.mjcf_xml = std::move(mjcf);
+  task.frame_skip = kFrameSkip;
+  task.horizon = kAntPosVelHorizon;
+  task.observation_dim = kAntVel + 3;  // 33
+  // torso xy + xy velocity (x dt); weights 0.1 / 0.9 in the reward and in the plotted error
+  task.goal = MakeGoalSpec({kAntCom, kAntCom + 1, kAntVel, kAntVel + 1}, {0, 1, 2, 3}, {});
+  task.goal.weights = {kAntPosVelWeightPos, kAntPosVelWeightPos, kAntPosVelWeightVel, kAntPosVelWeightVel};
+  task.goal.metric_weighted = true;
+  task.bind = [](const mjModel& m) { return BindAnt(m, true, "ant_pos_vel"); };
+  return task;
+}
+
 // ---------------------------------------------------------------- registry
 
 struct TaskEntry {
@@ -337,6 +431,8 @@ constexpr TaskEntry kTasks[] = {
     {"reacher7dof", "reacher7dof", &Reacher7DofTask},
     {"pusher2d", "pusher2d", &Pusher2dTask},
     {"half_cheetah_vel", "half_cheetah", &HalfCheetahVelTask},
+    {"ant_pos", "ant", &AntPosTask},
+    {"ant_pos_vel", "ant", &AntPosVelTask},
 };
 
 }  // namespace

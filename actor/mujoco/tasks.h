@@ -34,6 +34,15 @@
 //                120 60 30, ctrl +-1). obs 17 = qpos[1:9] (root z, pitch, 6 leg angles) + qvel[0:9].
 //                goal = the root x velocity (obs 8); metric |v_x - v*|. Reset: qpos0 + U(+-0.1),
 //                qvel 0.1 N(0, 1). Goals U(-6, 6) m/s. Horizon 99. No termination.
+//   ant_pos      TDM's ant on our own MJCF (REFERENCE §5.3, §5.8): RK4 0.01 s x 5, gravity, gear
+//                30. obs 30 = qpos[2:15], qvel (14), torso COM xyz. goal = torso xy (obs 27, 28),
+//                U([-6, 6]^2); metric: xy distance. Terminal when the torso's height leaves
+//                [0.2, 1.0] m (a fall). Reset: qpos0 + U(+-0.1), qvel 0.1 N(0, 1). Horizon 50.
+//   ant_pos_vel  the same ant, obs 33 = ant_pos's + torso velocity x 0.05 s (m per env step; rlkit
+//                used the displacement over the step). goal = torso xy + xy velocity (obs 27, 28,
+//                30, 31), positions U([-1, 1]^2), velocities U(+-0.05); weights 0.1 0.1 0.9 0.9, in
+//                the reward and in the metric (weighted L2). Terminal when the weighted error is
+//                under 0.005. Horizon 100.
 // Everything here is pure or returns new objects; thread-safe.
 
 #include <memory>
@@ -75,6 +84,16 @@ inline constexpr double kHalfCheetahResetQposNoise = 0.1;  // [m, rad] U(+-0.1) 
 inline constexpr double kHalfCheetahResetQvelStd = 0.1;    // [m/s, rad/s] 0.1 N(0, 1)
 inline constexpr double kHalfCheetahMaxSpeed = 6.0;        // [m/s] targets U(-6, 6)
 
+// the ant tasks' distributions and thresholds (REFERENCE §5.3)
+inline constexpr double kAntResetQposNoise = 0.1;         // U(+-0.1) per qpos coordinate
+inline constexpr double kAntResetQvelStd = 0.1;           // 0.1 N(0, 1)
+inline constexpr double kAntHealthyZLow = 0.2, kAntHealthyZHigh = 1.0;  // [m] ant_pos: outside = fallen (terminal)
+inline constexpr double kAntPosGoalHalfWidth = 6.0;       // [m] ant_pos goals U([-6, 6]^2)
+inline constexpr double kAntPosVelGoalHalfWidth = 1.0;    // [m] ant_pos_vel position goals U([-1, 1]^2)
+inline constexpr double kAntPosVelGoalVelHalfWidth = 0.05;  // [m per env step] velocity goals U(+-0.05) (= +-1 m/s)
+inline constexpr double kAntPosVelWeightPos = 0.1, kAntPosVelWeightVel = 0.9;  // goal weights
+inline constexpr double kAntPosVelReached = 0.005;        // weighted error that ends an episode (terminal)
+
 // One MJCF model compiled into the library. Both strings are static (live forever).
 struct EmbeddedModel {
   const char* name;  // file stem, e.g. "reacher7dof"
@@ -87,7 +106,8 @@ std::vector<EmbeddedModel> EmbeddedModels();
 // The MJCF text of embedded model `name`. NotFound listing the embedded names otherwise.
 Result<std::string> EmbeddedMjcf(const std::string& name);
 
-// Names accepted by TaskDefinition/MakeTask: {"point2d", "reacher7dof", "pusher2d", "half_cheetah_vel"}.
+// Names accepted by TaskDefinition/MakeTask: {"point2d", "reacher7dof", "pusher2d", "half_cheetah_vel",
+// "ant_pos", "ant_pos_vel"}.
 std::vector<std::string> TaskNames();
 
 // The definition of task `name` with its default horizon, over its embedded MJCF. Callers may

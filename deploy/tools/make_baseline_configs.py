@@ -21,6 +21,8 @@ def setf(text, block, field, value, comment):
 common = [('relabel', 'tau_max', '0', 'baselines have no horizon input'),
           ('optim', 'batch_size', '128', 'appendix A: 128'),
           ('optim', 'discount', '0.99', 'not published; rlkit DDPG default'),
+          ('optim', 'reward_scale', '1', 'grid-searched in the paper, the choice not published'),
+          ('optim', 'target_update', 'POLYAK', 'appendix A: soft target networks for every baseline'),
           ('critic', 'activation', 'RELU', 'appendix A: ReLU hidden layers'),
           ('control', 'mode', 'DIRECT', 'baselines act with their policy'),
           ('eval_control', 'mode', 'DIRECT', 'baselines act with their policy')]
@@ -50,6 +52,7 @@ variants = {
         ('relabel', 'rollout_goal_fraction', '1', ''),
         ('relabel', 'tau_max', '0', 'no horizon input'),
         ('optim', 'batch_size', '128', 'appendix A: 128'),
+        ('optim', 'loss', 'MSE', 'appendix A: the dynamics regress with MSE'),
         ('optim', 'dynamics_normalization_episodes', '20', 'appendix A: twenty rollouts for the statistics'),
         ('critic', 'activation', 'RELU', 'the dynamics MLP (it takes the critic block\'s widths): ReLU'),
         (None, 'updates_per_env_step', '1', 'appendix A: one gradient step per observed state'),

@@ -54,7 +54,8 @@ fs::path MakeTempDir(const std::string& stem) {
 // ------------------------------------------------------------------ registry
 
 TEST_F(MujocoTasksTest, TaskNames_ListsBuiltInTasks) {
-  EXPECT_EQ(TaskNames(), (std::vector<std::string>{"point2d", "reacher7dof", "pusher2d", "half_cheetah_vel"}));
+  EXPECT_EQ(TaskNames(), (std::vector<std::string>{"point2d", "reacher7dof", "pusher2d", "half_cheetah_vel", "ant_pos",
+                                                "ant_pos_vel"}));
 }
 
 TEST_F(MujocoTasksTest, MakeTask_UnknownName_ListsKnownNames) {
@@ -63,7 +64,8 @@ TEST_F(MujocoTasksTest, MakeTask_UnknownName_ListsKnownNames) {
   EXPECT_EQ(env.status().code(), StatusCode::kInvalidArgument);
   const std::string& message = env.status().message();
   EXPECT_NE(message.find("'ant_maze'"), std::string::npos) << message;
-  EXPECT_NE(message.find("point2d, reacher7dof, pusher2d, half_cheetah_vel"), std::string::npos) << message;
+  EXPECT_NE(message.find("point2d, reacher7dof, pusher2d, half_cheetah_vel, ant_pos, ant_pos_vel"), std::string::npos)
+      << message;
 }
 
 TEST_F(MujocoTasksTest, MakeTask_HorizonOverride) {
@@ -79,11 +81,11 @@ TEST_F(MujocoTasksTest, MakeTask_HorizonOverride) {
 TEST_F(MujocoTasksTest, EmbeddedModels_HoldBothModelFiles) {
   std::vector<std::string> names;
   for (const EmbeddedModel& model : EmbeddedModels()) names.emplace_back(model.name);
-  EXPECT_EQ(names, (std::vector<std::string>{"point2d", "reacher7dof", "pusher2d", "half_cheetah"}));
+  EXPECT_EQ(names, (std::vector<std::string>{"point2d", "reacher7dof", "pusher2d", "half_cheetah", "ant"}));
   Result<std::string> reacher = EmbeddedMjcf("reacher7dof");
   ASSERT_TRUE(reacher.ok());
   EXPECT_NE(reacher->find("<mujoco model=\"reacher7dof\">"), std::string::npos);
-  Result<std::string> missing = EmbeddedMjcf("ant");
+  Result<std::string> missing = EmbeddedMjcf("humanoid");
   ASSERT_FALSE(missing.ok());
   EXPECT_EQ(missing.status().code(), StatusCode::kNotFound);
   EXPECT_NE(missing.status().message().find("point2d, reacher7dof"), std::string::npos);
@@ -561,6 +563,90 @@ TEST_F(MujocoTasksTest, HalfCheetahVel_SpecModelResetGoalsAndReward) {
     EXPECT_NEAR(step->reward, -std::abs(step->observation[8] - 3.0), 1e-12);
   }
   EXPECT_GT(std::abs(env->data()->qpos[0]), 0.01) << "the cheetah moved";
+}
+
+
+// ant_pos: dims, goal = the torso COM xy, reset noise, goals, gear 30, and the fall terminal.
+TEST_F(MujocoTasksTest, AntPos_SpecResetGoalsAndFallTerminal) {
+  auto env = Make("ant_pos");
+  ASSERT_NE(env, nullptr);
+  const common::EnvSpec& spec = env->spec();
+  EXPECT_EQ(spec.observation_dim, 30);
+  EXPECT_EQ(spec.action_dim, 8);
+  EXPECT_EQ(spec.horizon, 50);
+  EXPECT_EQ(spec.goal.indices, (std::vector<int>{27, 28}));
+  EXPECT_EQ(spec.goal.metric_dims, (std::vector<int>{0, 1}));
+  const mjModel* m = env->model();
+  EXPECT_EQ(m->opt.integrator, mjINT_RK4);
+  for (int i = 0; i < 8; ++i) EXPECT_DOUBLE_EQ(m->actuator_gear[6 * i], 30.0);
+  const int torso = mj_name2id(m, mjOBJ_BODY, "torso");
+  for (uint64_t seed = 0; seed < 20; ++seed) {
+    Result<Eigen::VectorXd> obs = env->Reset(seed);
+    ASSERT_TRUE(obs.ok());
+    EXPECT_DOUBLE_EQ((*obs)[0], env->data()->qpos[2]);   // torso z first
+    EXPECT_DOUBLE_EQ((*obs)[13], env->data()->qvel[0]);  // then the 14 velocities
+    const Eigen::VectorXd g = env->GoalOf(*obs);
+    EXPECT_DOUBLE_EQ(g[0], env->data()->xipos[3 * torso]);
+    EXPECT_DOUBLE_EQ(g[1], env->data()->xipos[3 * torso + 1]);
+    EXPECT_LE(std::abs(env->data()->qpos[0]), 0.1 + 1e-12);
+    EXPECT_NEAR(env->data()->qpos[2], 0.75, 0.1 + 1e-12);
+  }
+  common::Rng rng(2);
+  double extreme = 0;
+  for (int i = 0; i < 300; ++i) {
+    const Eigen::VectorXd goal = env->SampleGoal(rng);
+    EXPECT_LE(goal.cwiseAbs().maxCoeff(), 6.0);
+    extreme = std::max(extreme, goal.cwiseAbs().maxCoeff());
+  }
+  EXPECT_GT(extreme, 5.5);
+  // standing still is not terminal; a torso out of [0.2, 1.0] m is (here thrown up to 1.5 m)
+  ASSERT_TRUE(env->Reset(3).ok());
+  Result<StepResult> step = env->Step(Eigen::VectorXd::Zero(8));
+  ASSERT_TRUE(step.ok());
+  EXPECT_FALSE(step->terminated);
+  env->data()->qpos[2] = 1.5;
+  env->data()->qvel[2] = 0;
+  step = env->Step(Eigen::VectorXd::Zero(8));
+  ASSERT_TRUE(step.ok());
+  EXPECT_TRUE(step->terminated) << "a fall ends the episode as a true terminal";
+  EXPECT_FALSE(step->truncated);
+}
+
+// ant_pos_vel: 33-d obs with the torso velocity x dt, weighted goal, weighted metric, and the
+// reached-goal terminal.
+TEST_F(MujocoTasksTest, AntPosVel_WeightedGoalMetricAndReachedTerminal) {
+  auto env = Make("ant_pos_vel");
+  ASSERT_NE(env, nullptr);
+  const common::EnvSpec& spec = env->spec();
+  EXPECT_EQ(spec.observation_dim, 33);
+  EXPECT_EQ(spec.horizon, 100);
+  EXPECT_EQ(spec.goal.indices, (std::vector<int>{27, 28, 30, 31}));
+  EXPECT_EQ(spec.goal.weights, (std::vector<double>{0.1, 0.1, 0.9, 0.9}));
+  Result<Eigen::VectorXd> obs = env->Reset(1);
+  ASSERT_TRUE(obs.ok());
+  for (int k = 0; k < 3; ++k) EXPECT_DOUBLE_EQ((*obs)[30 + k], env->data()->qvel[k] * 0.05);
+  // the weighted metric: 1 m of position error counts sqrt(0.1); 0.1 m/step of velocity sqrt(0.9) x 0.1
+  Eigen::VectorXd goal = Eigen::VectorXd::Zero(4);
+  goal[0] = 1.0;
+  EXPECT_NEAR(env->FinalDistance(Eigen::VectorXd::Zero(33), Eigen::VectorXd(goal)), std::sqrt(0.1), 1e-12);
+  goal.setZero();
+  goal[3] = 0.1;
+  EXPECT_NEAR(env->FinalDistance(Eigen::VectorXd::Zero(33), Eigen::VectorXd(goal)), std::sqrt(0.9) * 0.1, 1e-12);
+  common::Rng rng(6);
+  for (int i = 0; i < 200; ++i) {
+    const Eigen::VectorXd g = env->SampleGoal(rng);
+    EXPECT_LE(std::max(std::abs(g[0]), std::abs(g[1])), 1.0);
+    EXPECT_LE(std::max(std::abs(g[2]), std::abs(g[3])), 0.05);
+  }
+  // a goal far away: not terminal; the state's own goal after a still step: reached
+  env->SetGoal((Eigen::VectorXd(4) << 1.0, 1.0, 0.05, 0.05).finished());
+  Result<StepResult> step = env->Step(Eigen::VectorXd::Zero(8));
+  ASSERT_TRUE(step.ok());
+  EXPECT_FALSE(step->terminated);
+  env->SetGoal(env->GoalOf(step->observation));
+  step = env->Step(Eigen::VectorXd::Zero(8));
+  ASSERT_TRUE(step.ok());
+  EXPECT_EQ(step->terminated, env->FinalDistance(step->observation, env->goal()) < 0.005);
 }
 
 }  // namespace

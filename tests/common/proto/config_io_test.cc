@@ -339,7 +339,7 @@ TEST(ConfigIo, MissingFileIsNotFound) {
 
 // Every config shipped in deploy/configs/ validates and round-trips through ToText.
 TEST(ConfigIo, EveryDeployConfigValidatesAndRoundTrips) {
-  const std::vector<std::string> tasks = {"point2d", "reacher7dof", "pusher2d", "half_cheetah_vel"};
+  const std::vector<std::string> tasks = {"point2d", "reacher7dof", "pusher2d", "half_cheetah_vel", "ant_pos", "ant_pos_vel"};
   int checked = 0;
   for (const auto& entry : std::filesystem::directory_iterator(std::filesystem::path(DeployConfig("")))) {
     if (entry.path().extension() != ".pbtxt") continue;
