@@ -649,5 +649,27 @@ TEST_F(MujocoTasksTest, AntPosVel_WeightedGoalMetricAndReachedTerminal) {
   EXPECT_EQ(step->terminated, env->FinalDistance(step->observation, env->goal()) < 0.005);
 }
 
+
+// The stage heuristic's first stage can end: with the puck held in the gripper's mouth the
+// hand (distal_4's centre of mass) is within the 0.1 m threshold of the puck's centre, and
+// nothing interpenetrates.
+TEST_F(MujocoTasksTest, Pusher2d_PuckFitsInTheMouthWithinTheStageThreshold) {
+  auto env = Make("pusher2d");
+  ASSERT_NE(env, nullptr);
+  ASSERT_TRUE(env->Reset(0).ok());
+  const mjModel* m = env->model();
+  mjData* d = env->data();
+  const int hand = mj_name2id(m, mjOBJ_BODY, "distal_4");
+  // the mouth: 0.16 m along the gripper's x axis from its frame
+  double mouth[3];
+  for (int k = 0; k < 3; ++k) mouth[k] = d->xpos[3 * hand + k] + 0.16 * d->xmat[9 * hand + 3 * k];
+  d->qpos[m->jnt_qposadr[mj_name2id(m, mjOBJ_JOINT, "puck_x")]] = mouth[0];
+  d->qpos[m->jnt_qposadr[mj_name2id(m, mjOBJ_JOINT, "puck_y")]] = mouth[1];
+  mj_forward(m, d);
+  const Eigen::VectorXd g = env->GoalOf(env->Observe());
+  EXPECT_LT((g.head(2) - g.tail(2)).norm(), env->spec().stages.threshold);
+  for (int c = 0; c < d->ncon; ++c) EXPECT_GT(d->contact[c].dist, -0.005) << "contact " << c << " interpenetrates";
+}
+
 }  // namespace
 }  // namespace tdm::actor
