@@ -84,14 +84,19 @@ TEST(BaselineLabels, DenseAndSparseRewardsOnTheMetricDims) {
   const std::vector<int> metric = {0, 1};
   Eigen::MatrixXf reward;
   Eigen::VectorXf done;
-  ComputeBaselineLabels(batch, metric, BaselineReward{false, 0.05f, 2.0f}, &reward, &done);
+  BaselineReward dense;
+  dense.threshold = 0.05f;
+  dense.scale = 2.0f;
+  BaselineReward sparse = dense;
+  sparse.sparse = true;
+  ComputeBaselineLabels(batch, metric, dense, &reward, &done);
   ASSERT_EQ(reward.rows(), 1);
   EXPECT_FLOAT_EQ(reward(0, 0), -2.0f * 5.0f);     // dense: -scale * ||(3, 4)||
   EXPECT_FLOAT_EQ(reward(0, 1), -2.0f * 0.02f);
   EXPECT_FLOAT_EQ(reward(0, 2), 0.0f);             // at the goal
   EXPECT_EQ(done[0], 0.0f);                        // tau 0 ends nothing for a baseline
   EXPECT_EQ(done[2], 1.0f);                        // a true terminal does
-  ComputeBaselineLabels(batch, metric, BaselineReward{true, 0.05f, 2.0f}, &reward, &done);
+  ComputeBaselineLabels(batch, metric, sparse, &reward, &done);
   EXPECT_FLOAT_EQ(reward(0, 0), -2.0f);            // sparse: -scale outside the threshold
   EXPECT_FLOAT_EQ(reward(0, 1), 0.0f);             // 0.02 <= 0.05: reached
   EXPECT_FLOAT_EQ(reward(0, 2), 0.0f);
