@@ -93,13 +93,15 @@ def summarise(out, labels, seeds, budget, report_at, task):
         w.writerows(rows)
 
     def nearest(curve, steps):
+        """The paper's curve averaged over a window around `steps` (as REFERENCE.md windows it)."""
         if not curve:
             return None
-        x, y = min(curve, key=lambda p: abs(p[0] - steps))
-        return y if abs(x - steps) <= max(1000, 0.1 * steps) else None
+        width = max(1000, 0.1 * steps)
+        ys = [y for x, y in curve if abs(x - steps) <= width]
+        return sum(ys) / len(ys) if ys else None
 
     lines = [f"# {task}: final distance at the checkpoints, mean +- std over seeds {','.join(map(str, seeds))}", "",
-             "| label | " + " | ".join(f"{s // 1000}k" for s in report_at) + " | paper (same points) |",
+             "| label | " + " | ".join(f"{s // 1000}k" for s in report_at) + " | paper (same points, windowed) |",
              "| --- | " + " | ".join("---" for _ in report_at) + " | --- |"]
     for label in labels:
         cells = []
