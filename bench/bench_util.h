@@ -7,15 +7,12 @@
 #include <vector>
 
 #include "common/env_spec.h"
+#include "common/percentile.h"
 
 namespace tdm::bench {
 
-// The value at quantile p in [0, 1] of `v` (0 when empty).
-inline double Percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<size_t>(p * static_cast<double>(v.size())))];
-}
+// The value at quantile p in [0, 1] of `v` (0 when empty): the nodes' own (common/percentile.h).
+using common::Percentile;
 
 // reacher7dof's spec (actor/mujoco/tasks.h) without MuJoCo, for the learner and planner
 // benches: obs 17, action 7, goal = the full state, free goal dims 0..13 (box roughly the

@@ -18,6 +18,7 @@
 #include "actor/mujoco/mujoco_env.h"
 #include "actor/mujoco/tasks.h"
 #include "common/log.h"
+#include "common/percentile.h"
 #include "common/proto/cli.h"
 #include "common/proto/config_io.h"
 #include "common/stop_signal.h"
@@ -27,13 +28,7 @@
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-double Percentile(std::vector<double> values, double p) {
-  if (values.empty()) return 0.0;
-  std::sort(values.begin(), values.end());
-  const size_t i = std::min(values.size() - 1, static_cast<size_t>(p * (values.size() - 1) + 0.5));
-  return values[i];
-}
+using tdm::common::Percentile;
 
 struct LoopStats {
   std::vector<double> lateness_us;  // tick start after its scheduled time

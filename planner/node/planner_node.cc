@@ -9,6 +9,7 @@
 #include <spdlog/spdlog.h>
 
 #include "common/log.h"
+#include "common/percentile.h"
 #include "common/tdm_networks.h"
 #include "lcmtypes/channels.h"
 
@@ -18,12 +19,6 @@ namespace {
 
 double NowSeconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
-
-double Percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<size_t>(p * static_cast<double>(v.size())))];
 }
 
 }  // namespace
@@ -242,8 +237,8 @@ void PlannerNode::PublishStats() {
                         {"replies_not_ready", static_cast<double>(counters_.replies_not_ready)},
                         {"replies_partial", static_cast<double>(counters_.replies_partial)},
                         {"plans_last_period", static_cast<double>(plan_ms_.size())},
-                        {"plan_ms_p50", Percentile(plan_ms_, 0.5)},
-                        {"plan_ms_p99", Percentile(plan_ms_, 0.99)}},
+                        {"plan_ms_p50", common::Percentile(plan_ms_, 0.5)},
+                        {"plan_ms_p99", common::Percentile(plan_ms_, 0.99)}},
                        &stats);
   const Status sent = bus_->Publish(Channel(wire::kStatsChannel), wire::Encode(stats));
   if (!sent.ok()) drops_.Count(Channel(wire::kStatsChannel), "publish_failed", sent.message());
