@@ -1,5 +1,6 @@
 add_library(tdm_actor)
 target_sources(tdm_actor PRIVATE
+  env.cc
   exploration.cc
   policy.cc
   rollout.cc

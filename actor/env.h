@@ -35,6 +35,11 @@ struct WeightsInfo {
   double seconds_since_learner = 0.0;  // since the last learner control message
 };
 
+// The check every Env's Step makes of its input: `action` has spec.action_dim entries, all
+// finite. InvalidArgument "<where>: action has size N, expected M" or "<where>: action[i] is v,
+// expected a finite value" otherwise.
+Status ValidateAction(const common::EnvSpec& spec, const Eigen::VectorXd& action, const std::string& where);
+
 class Env {
  public:
   virtual ~Env() = default;

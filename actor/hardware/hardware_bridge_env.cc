@@ -269,12 +269,8 @@ Result<Eigen::VectorXd> HardwareBridgeEnv::Reset(uint64_t seed) {
 }
 
 Result<StepResult> HardwareBridgeEnv::Step(const Eigen::VectorXd& action) {
-  if (action.size() != spec_.action_dim) {
-    return InvalidArgumentError(fmt::format("action has size {}, expected {}", action.size(), spec_.action_dim));
-  }
-  for (Eigen::Index i = 0; i < action.size(); ++i) {
-    if (!std::isfinite(action[i])) return InvalidArgumentError(fmt::format("action[{}] is {}, expected finite", i, action[i]));
-  }
+  TDM_RETURN_IF_ERROR(ValidateAction(spec_, action, fmt::format("{}: HardwareBridgeEnv::Step(task={})",
+                                                                 identity_.sender, spec_.name)));
   if (!episode_running_) return FailedPreconditionError(fmt::format("{}: Step before Reset", identity_.sender));
   StepResult result;
   auto end = [&](const char* reason) {

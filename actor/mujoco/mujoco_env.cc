@@ -345,16 +345,7 @@ Result<StepResult> MujocoEnv::Step(const Eigen::VectorXd& action) {
         "or after a step that returned truncated)",
         spec_.name, steps_));
   }
-  if (action.size() != spec_.action_dim) {
-    return InvalidArgumentError(fmt::format("MujocoEnv::Step(task={}): action has size {}, expected {}", spec_.name,
-                                            action.size(), spec_.action_dim));
-  }
-  for (int i = 0; i < action.size(); ++i) {
-    if (!std::isfinite(action[i])) {
-      return InvalidArgumentError(fmt::format("MujocoEnv::Step(task={}): action[{}] is {}, expected a finite value",
-                                              spec_.name, i, action[i]));
-    }
-  }
+  TDM_RETURN_IF_ERROR(ValidateAction(spec_, action, fmt::format("MujocoEnv::Step(task={})", spec_.name)));
 
   // normalised action -> ctrl
   for (int i = 0; i < m->nu; ++i) d->ctrl[i] = ctrl_mid_[i] + ctrl_half_range_[i] * std::clamp(action[i], -1.0, 1.0);

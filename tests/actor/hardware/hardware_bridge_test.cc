@@ -392,7 +392,7 @@ TEST_F(Bridge, BadActionsNeverReachTheRobot) {
   action[2] = std::nan("");
   auto nan = env_->Step(action);
   ASSERT_FALSE(nan.ok());
-  EXPECT_NE(nan.status().message().find("action[2] is nan, expected finite"), std::string::npos);
+  EXPECT_NE(nan.status().message().find("action[2] is nan, expected a finite value"), std::string::npos);
   auto wrong = env_->Step(Eigen::VectorXd::Zero(6));
   ASSERT_FALSE(wrong.ok());
   EXPECT_EQ(env_->counters().commands_sent, sent);
