@@ -132,16 +132,17 @@ Status Trainer::CollectNormalizationEpisodes() {
   return InstallDynamics();
 }
 
-Status Trainer::InstallDynamics() {
+Result<planner::DynamicsModel> Trainer::CurrentDynamics() const {
   const DynamicsStats& s = dynamics_->stats();
-  TDM_ASSIGN_OR_RETURN(planner::DynamicsModel model,
-                       planner::DynamicsModel::Create(env_->spec(), dynamics_->network(),
-                                                      planner::Normalizer{s.obs_mean, s.obs_std},
-                                                      planner::Normalizer{s.action_mean, s.action_std},
-                                                      planner::Normalizer{s.delta_mean, s.delta_std},
-                                                      dynamics_->updates()));
-  if (eval_controller_->planner() != nullptr) eval_controller_->planner()->SetDynamics(model);
-  if (explore_planner_) explore_planner_->SetDynamics(std::move(model));
+  return planner::DynamicsModel::Create(env_->spec(), dynamics_->network(), planner::Normalizer{s.obs_mean, s.obs_std},
+                                        planner::Normalizer{s.action_mean, s.action_std},
+                                        planner::Normalizer{s.delta_mean, s.delta_std}, dynamics_->updates());
+}
+
+Status Trainer::InstallDynamics() {
+  if (!explore_planner_) return OkStatus();
+  TDM_ASSIGN_OR_RETURN(planner::DynamicsModel model, CurrentDynamics());
+  explore_planner_->SetDynamics(std::move(model));
   return OkStatus();
 }
 
@@ -162,6 +163,10 @@ Status Trainer::PrepareRunDir() {
 Status Trainer::EvaluateAndRecord() {
   EvalRow row;
   if (config_.eval.every_env_steps > 0) {
+    if (dynamics_ && eval_controller_->planner() != nullptr) {
+      TDM_ASSIGN_OR_RETURN(planner::DynamicsModel model, CurrentDynamics());
+      eval_controller_->planner()->SetDynamics(std::move(model));
+    }
     TDM_ASSIGN_OR_RETURN(actor::EvalResult eval,
                          eval_controller_->Evaluate(*learner_, policy_.get(), *eval_env_, eval_rng_));
     row.final_distance_mean = eval.mean;

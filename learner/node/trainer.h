@@ -53,7 +53,10 @@ class Trainer {
   Status SaveCheckpoint();
   // MODEL_BASED: the random-action episodes whose transitions fix the normalisation
   Status CollectNormalizationEpisodes();
-  // MODEL_BASED: the current dynamics model into the exploration and evaluation planners
+  // MODEL_BASED: the current dynamics model (net + fixed normalisation)
+  Result<planner::DynamicsModel> CurrentDynamics() const;
+  // MODEL_BASED: the current dynamics model into the exploration planner (after each update;
+  // the evaluation planner gets it when an evaluation starts)
   Status InstallDynamics();
   void PrintProgress(bool force);
 
