@@ -78,7 +78,6 @@ class ActorNode {
   int64_t incarnation() const { return incarnation_; }
   // The env's own counters (the hardware bridge's), as in the stats.
   std::vector<std::pair<std::string, double>> env_counters() const { return env_->Counters(); }
-  Env& env() { return *env_; }
 
  private:
   ActorNode(const common::ExperimentConfig& config, const ActorNodeOptions& options, std::unique_ptr<Env> env,
