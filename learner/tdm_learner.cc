@@ -69,8 +69,6 @@ TdmLearner::TdmLearner(const common::EnvSpec& spec, const common::ExperimentConf
   baseline_reward_.sparse = common::HasSparseReward(config.algorithm);
   baseline_reward_.threshold = static_cast<float>(config.optim.sparse_reward_threshold);
   baseline_reward_.scale = static_cast<float>(config.optim.reward_scale);
-  baseline_reward_.metric_weights.resize(spec.goal_dim());
-  for (int i = 0; i < spec.goal_dim(); ++i) baseline_reward_.metric_weights[i] = static_cast<float>(spec.goal.MetricWeight(i));
   goal_weights_.resize(spec.goal_dim());
   for (int i = 0; i < spec.goal_dim(); ++i) goal_weights_[i] = static_cast<float>(spec.goal.weights[i]);
 }
@@ -194,7 +192,7 @@ void TdmLearner::CriticGradients(const Batch& batch, UpdateStats* stats) {
     ComputeTdmLabels(batch, goal_weights_, static_cast<float>(config_.optim.reward_scale), structure, &reward_, &done_);
   } else {
     next_q_ = ws_target_critic_.output();
-    ComputeBaselineLabels(batch, spec_.goal.metric_dims, baseline_reward_, &reward_, &done_);
+    ComputeBaselineLabels(batch, spec_.goal, baseline_reward_, &reward_, &done_);
   }
   TdTargets(reward_, done_, next_q_, static_cast<float>(config_.optim.discount), &target_);
 
@@ -221,13 +219,15 @@ void TdmLearner::CriticGradients(const Batch& batch, UpdateStats* stats) {
     dloss_dq = 2.0f * diff / n;
   }
   // dQ/df = -sign(f - g); the scalar Q's gradient is shared by every goal dim; a baseline's is 1
-  const Eigen::ArrayXXf sign = tdm_ ? Eigen::ArrayXXf((f - batch.goal).array().sign()) : Eigen::ArrayXXf();
   if (!tdm_) {
     dloss_df_ = dloss_dq.matrix();
-  } else if (structure == CriticStructure::kVectorized) {
-    dloss_df_ = -(dloss_dq * sign).matrix();
   } else {
-    dloss_df_ = -(sign.rowwise() * dloss_dq.row(0)).matrix();
+    const Eigen::ArrayXXf sign = (f - batch.goal).array().sign();
+    if (structure == CriticStructure::kVectorized) {
+      dloss_df_ = -(dloss_dq * sign).matrix();
+    } else {
+      dloss_df_ = -(sign.rowwise() * dloss_dq.row(0)).matrix();
+    }
   }
   common::Backward(critic_, critic_in_, &ws_critic_, dloss_df_, OutputGradient::kPostActivation, &critic_grad_);
 

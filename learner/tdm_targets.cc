@@ -38,24 +38,25 @@ void ComputeTdmLabels(const Batch& batch, const Eigen::VectorXf& weights, float 
 }
 
 float BaselineRewardOf(const Eigen::VectorXf& next_achieved_goal, const Eigen::VectorXf& goal,
-                       const std::vector<int>& metric_dims, const BaselineReward& reward) {
+                       const common::GoalSpec& goal_spec, const BaselineReward& reward) {
+  // common::MetricDistance in float, without a copy per sample
   float sq = 0.0f;
-  for (int d : metric_dims) {
+  for (int d : goal_spec.metric_dims) {
     const float e = next_achieved_goal[d] - goal[d];
-    sq += (reward.metric_weights.size() > 0 ? reward.metric_weights[d] : 1.0f) * e * e;
+    sq += static_cast<float>(goal_spec.MetricWeight(d)) * e * e;
   }
   const float distance = std::sqrt(sq);
   if (reward.sparse) return distance <= reward.threshold ? 0.0f : -reward.scale;
   return -reward.scale * distance;
 }
 
-void ComputeBaselineLabels(const Batch& batch, const std::vector<int>& metric_dims, const BaselineReward& reward,
+void ComputeBaselineLabels(const Batch& batch, const common::GoalSpec& goal_spec, const BaselineReward& reward,
                            Eigen::MatrixXf* rewards, Eigen::VectorXf* done) {
   const int b = batch.size();
   *done = (batch.terminated.array() != 0.0f).cast<float>();
   rewards->resize(1, b);
   for (int c = 0; c < b; ++c) {
-    (*rewards)(0, c) = BaselineRewardOf(batch.next_achieved_goal.col(c), batch.goal.col(c), metric_dims, reward);
+    (*rewards)(0, c) = BaselineRewardOf(batch.next_achieved_goal.col(c), batch.goal.col(c), goal_spec, reward);
   }
 }
 

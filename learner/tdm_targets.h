@@ -11,6 +11,7 @@
 #include <Eigen/Core>
 
 #include "common/config.h"
+#include "common/env_spec.h"
 #include "learner/batch.h"
 
 namespace tdm::learner {
@@ -30,17 +31,16 @@ void ComputeTdmLabels(const Batch& batch, const Eigen::VectorXf& weights, float 
                       common::CriticStructure structure, Eigen::MatrixXf* reward, Eigen::VectorXf* done);
 
 // A baseline's label (DDPG, DDPG-sparse, HER): done only at a true terminal; reward on the task
-// metric d = || G(s')[metric_dims] - g[metric_dims] ||_2: dense -scale * d, or sparse
-// -scale unless d <= threshold (then 0). One row (scalar critic).
+// metric d = common::MetricDistance(goal_spec, G(s'), g) (its metric dims and weights, in float):
+// dense -scale * d, or sparse -scale unless d <= threshold (then 0). One row (scalar critic).
 struct BaselineReward {
   bool sparse = false;
   float threshold = 0.05f;
   float scale = 1.0f;
-  Eigen::VectorXf metric_weights;  // per goal dim (GoalSpec::MetricWeight); empty = all 1
 };
 float BaselineRewardOf(const Eigen::VectorXf& next_achieved_goal, const Eigen::VectorXf& goal,
-                       const std::vector<int>& metric_dims, const BaselineReward& reward);
-void ComputeBaselineLabels(const Batch& batch, const std::vector<int>& metric_dims, const BaselineReward& reward,
+                       const common::GoalSpec& goal_spec, const BaselineReward& reward);
+void ComputeBaselineLabels(const Batch& batch, const common::GoalSpec& goal_spec, const BaselineReward& reward,
                            Eigen::MatrixXf* rewards, Eigen::VectorXf* done);
 
 // y = reward + (1 - done) * gamma * next_q, `done` broadcast over the rows.

@@ -81,7 +81,10 @@ TEST(BaselineLabels, DenseAndSparseRewardsOnTheMetricDims) {
   batch.goal.col(2) << 1, 1, 7;  // dim 2 is not in the metric: ignored
   batch.tau << 0, 0, 0;
   batch.terminated << 0, 0, 1;
-  const std::vector<int> metric = {0, 1};
+  common::GoalSpec metric;  // metric on goal dims 0 and 1, unweighted
+  metric.indices = {0, 1, 2};
+  metric.weights = {1, 1, 1};
+  metric.metric_dims = {0, 1};
   Eigen::MatrixXf reward;
   Eigen::VectorXf done;
   BaselineReward dense;
