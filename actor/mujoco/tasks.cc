@@ -336,7 +336,9 @@ constexpr int kAntVel = kAntCom + 3;          // obs index of the torso velocity
 
 // `with_velocity`: ant_pos_vel's 3 extra dims, the torso's velocity times the env step
 // (metres per env step, the scale of rlkit's per-step displacement).
-Result<MujocoTaskCallbacks> BindAnt(const mjModel& m, bool with_velocity, const char* task) {
+// `goal` is the task's goal spec (ant_pos_vel's terminal is its weighted metric).
+Result<MujocoTaskCallbacks> BindAnt(const mjModel& m, bool with_velocity, const char* task,
+                                    const common::GoalSpec& goal) {
   std::vector<std::string> problems;
   if (m.nq != kAntQ || m.nv != kAntV) {
     problems.push_back(fmt::format("the model has nq {} / nv {}, expected {} / {}", m.nq, m.nv, kAntQ, kAntV));
@@ -381,12 +383,8 @@ Result<MujocoTaskCallbacks> BindAnt(const mjModel& m, bool with_velocity, const 
       return goal;
     };
     // the goal is reached: the weighted error falls under 0.005
-    callbacks.terminal = [](const mjModel&, const mjData&, const Eigen::VectorXd& obs, const Eigen::VectorXd& goal) {
-      const double w[4] = {kAntPosVelWeightPos, kAntPosVelWeightPos, kAntPosVelWeightVel, kAntPosVelWeightVel};
-      const int dims[4] = {kAntCom, kAntCom + 1, kAntVel, kAntVel + 1};
-      double sum = 0;
-      for (int i = 0; i < 4; ++i) sum += w[i] * (obs[dims[i]] - goal[i]) * (obs[dims[i]] - goal[i]);
-      return std::sqrt(sum) < kAntPosVelReached;
+    callbacks.terminal = [goal](const mjModel&, const mjData&, const Eigen::VectorXd& obs, const Eigen::VectorXd& g) {
+      return common::MetricDistance(goal, common::GoalOfObservation(goal, obs), g) < kAntPosVelReached;
     };
   }
   return callbacks;
@@ -400,7 +398,7 @@ MujocoTask AntPosTask(std::string mjcf) {
   task.horizon = kAntPosHorizon;
   task.observation_dim = kAntCom + 3;  // 30
   task.goal = MakeGoalSpec({kAntCom, kAntCom + 1}, {0, 1}, {});  // torso xy; metric: xy distance
-  task.bind = [](const mjModel& m) { return BindAnt(m, false, "ant_pos"); };
+  task.bind = [goal = task.goal](const mjModel& m) { return BindAnt(m, false, "ant_pos", goal); };
   return task;
 }
 
@@ -415,7 +413,7 @@ MujocoTask AntPosVelTask(std::string mjcf) {
   task.goal = MakeGoalSpec({kAntCom, kAntCom + 1, kAntVel, kAntVel + 1}, {0, 1, 2, 3}, {});
   task.goal.weights = {kAntPosVelWeightPos, kAntPosVelWeightPos, kAntPosVelWeightVel, kAntPosVelWeightVel};
   task.goal.metric_weighted = true;
-  task.bind = [](const mjModel& m) { return BindAnt(m, true, "ant_pos_vel"); };
+  task.bind = [goal = task.goal](const mjModel& m) { return BindAnt(m, true, "ant_pos_vel", goal); };
   return task;
 }
 
