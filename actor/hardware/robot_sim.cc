@@ -43,11 +43,7 @@ Result<std::unique_ptr<RobotSim>> RobotSim::Create(MujocoTask task, const RobotS
   }
   std::unique_ptr<RobotSim> sim(new RobotSim(options, bus));
   if (!sim->options_.clock) sim->options_.clock = [] { return wire::WallClockMicros(); };
-  if (!task.mjcf_xml.empty()) {
-    TDM_ASSIGN_OR_RETURN(sim->model_, LoadMjcfString(task.mjcf_xml, task.name));
-  } else {
-    TDM_ASSIGN_OR_RETURN(sim->model_, LoadMjcfFile(task.mjcf_path));
-  }
+  TDM_ASSIGN_OR_RETURN(sim->model_, LoadTaskModel(task));
   const mjModel& m = *sim->model_;
   TDM_ASSIGN_OR_RETURN(sim->robot_, robot::DescribeRobot(m, task.name));
   sim->data_.reset(mj_makeData(&m));

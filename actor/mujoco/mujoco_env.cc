@@ -204,6 +204,10 @@ Result<MjModelPtr> LoadMjcfFile(const std::string& path) {
   return FinishLoad(model, error, path);
 }
 
+Result<MjModelPtr> LoadTaskModel(const MujocoTask& task) {
+  return task.mjcf_xml.empty() ? LoadMjcfFile(task.mjcf_path) : LoadMjcfString(task.mjcf_xml, task.name);
+}
+
 Result<std::unique_ptr<MujocoEnv>> MujocoEnv::Create(MujocoTask task) {
   InstallMissingMujocoLogHandlers();
   const std::string where = fmt::format("MujocoEnv::Create(task={})", task.name);
@@ -213,8 +217,7 @@ Result<std::unique_ptr<MujocoEnv>> MujocoEnv::Create(MujocoTask task) {
   if (!problems.empty()) return InvalidArgumentError(fmt::format("{}: {}", where, JoinProblems(problems)));
 
   // compile the model
-  Result<MjModelPtr> loaded = task.mjcf_xml.empty() ? LoadMjcfFile(task.mjcf_path)
-                                                    : LoadMjcfString(task.mjcf_xml, task.name);
+  Result<MjModelPtr> loaded = LoadTaskModel(task);
   if (!loaded.ok()) return InvalidArgumentError(fmt::format("{}: {}", where, loaded.status().message()));
   MjModelPtr model = std::move(loaded).value();
 

@@ -95,6 +95,10 @@ struct MujocoTask {
   std::function<Result<MujocoTaskCallbacks>(const mjModel& model)> bind;
 };
 
+// Compiles the task's model: its mjcf_xml if set, else the file at mjcf_path (errors as
+// LoadMjcfString / LoadMjcfFile).
+Result<MjModelPtr> LoadTaskModel(const MujocoTask& task);
+
 class MujocoEnv final : public Env {
  public:
   // Compiles the task's model, validates the task against it (frame_skip, horizon, goal spec
