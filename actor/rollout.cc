@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "common/check.h"
+
 namespace tdm::actor {
 namespace {
 
@@ -30,6 +32,11 @@ RolloutWorker::RolloutWorker(Env* env, const common::ExplorationConfig& explorat
       tau_max_(tau_max),
       rng_(seed),
       episode_id_base_(episode_id_base) {}
+
+void RolloutWorker::RestoreCounters(const RolloutCounters& counters) {
+  TDM_CHECK(!in_episode_, "RestoreCounters during an episode");
+  counters_ = counters;
+}
 
 Status RolloutWorker::BeginEpisode() {
   TDM_ASSIGN_OR_RETURN(observation_, env_->Reset(rng_.NextSeed()));
@@ -84,15 +91,18 @@ Result<StepOutcome> RolloutWorker::Step(common::Controller& policy) {
   return outcome;
 }
 
-Result<EvalResult> Evaluate(Env& env, common::Controller& policy, int episodes, int tau_max, common::Rng& rng) {
+Result<EvalResult> Evaluate(Env& env, common::Controller& policy, int episodes, int tau_max, common::Rng& rng,
+                            const EvalObserver& observer) {
   EvalResult eval;
   for (int e = 0; e < episodes; ++e) {
     TDM_ASSIGN_OR_RETURN(Eigen::VectorXd observation, env.Reset(rng.NextSeed()));
     const Eigen::VectorXd goal = env.SampleGoal(rng);
     env.SetGoal(goal);
     int tau = tau_max;
-    for (;;) {
-      TDM_ASSIGN_OR_RETURN(StepResult step, env.Step(policy.Act(observation, goal, tau)));
+    for (int t = 0;; ++t) {
+      const Eigen::VectorXd action = policy.Act(observation, goal, tau);
+      TDM_ASSIGN_OR_RETURN(StepResult step, env.Step(action));
+      if (observer && !IsSimFailure(step)) observer({e, t, tau, &observation, &action, &step.observation, &goal});
       if (!IsSimFailure(step)) observation = step.observation;
       tau = NextRolloutTau(tau, tau_max);
       if (step.terminated || step.truncated) {

@@ -10,6 +10,7 @@
 // Not thread-safe: one owner thread per worker; the Env and Policy must outlive it.
 
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -53,9 +54,14 @@ class RolloutWorker {
   Result<StepOutcome> Step(common::Controller& policy);
 
   const RolloutCounters& counters() const { return counters_; }
+  // For resuming a run between episodes (with rng().RestoreState): the counters carry on.
+  // Requires !in_episode() (TDM_CHECK).
+  void RestoreCounters(const RolloutCounters& counters);
   common::Rng& rng() { return rng_; }
   // True between the first step of an episode and the step that ends it.
   bool in_episode() const { return in_episode_; }
+  // Steps taken in the running episode (0 between episodes).
+  int64_t episode_steps() const { return in_episode_ ? static_cast<int64_t>(actions_.size()) : 0; }
 
  private:
   Status BeginEpisode();
@@ -80,8 +86,23 @@ struct EvalResult {
   std::vector<std::string> truncation_reasons;  // reasons other than time_limit, if any
 };
 
+// One evaluation step, for traces: the state the action was chosen in, the action, tau,
+// and the state it led to (episode e, step t counted from 0).
+struct EvalStep {
+  int episode = 0;
+  int step = 0;
+  int tau = 0;
+  const Eigen::VectorXd* observation = nullptr;
+  const Eigen::VectorXd* action = nullptr;
+  const Eigen::VectorXd* next_observation = nullptr;
+  const Eigen::VectorXd* goal = nullptr;
+};
+using EvalObserver = std::function<void(const EvalStep&)>;
+
 // Runs `episodes` noise-free episodes with fresh goals; the metric is the task's distance
-// at the final state. Seeds come from `rng`.
-Result<EvalResult> Evaluate(Env& env, common::Controller& policy, int episodes, int tau_max, common::Rng& rng);
+// at the final state. Seeds come from `rng`. `observer`, if set, sees every real step
+// (not sim failures), in order.
+Result<EvalResult> Evaluate(Env& env, common::Controller& policy, int episodes, int tau_max, common::Rng& rng,
+                            const EvalObserver& observer = nullptr);
 
 }  // namespace tdm::actor

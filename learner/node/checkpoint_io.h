@@ -19,6 +19,10 @@ struct CheckpointExtras {
   int64_t env_steps = 0;
   int64_t episodes = 0;
   std::string learner_rng_state, rollout_rng_state, eval_rng_state;
+  int64_t replay_inserted = 0;  // tdm-train: the replay snapshot written with it
+  int64_t sim_truncations = 0;
+  int64_t rejected_episodes = 0;
+  int64_t open_episode_steps = 0;
 };
 
 // Writes the learner's networks, targets, Adam moments and counters plus `extras`.

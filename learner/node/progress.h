@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "common/status.h"
 #include "learner/tdm_learner.h"
@@ -56,5 +57,8 @@ struct UpdateAverages {
 Status StartProgressCsv(const std::string& path);
 // Appends one row.
 Status AppendProgressCsv(const std::string& path, const EvalRow& row);
+// Reads a progress.csv written by the two above (for resuming a run). NotFound if missing;
+// DataLoss naming the line if the header or a row does not parse.
+Result<std::vector<EvalRow>> ReadProgressCsv(const std::string& path);
 
 }  // namespace tdm::learner

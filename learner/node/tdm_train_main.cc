@@ -1,7 +1,9 @@
 // tdm-train: deterministic single-process TDM training on a MuJoCo task.
 //
 //   tdm-train --config deploy/configs/reacher7dof.pbtxt [--set field.path=value ...]
-//             [--log-level info]
+//             [--resume] [--log-level info]
+// --resume continues the run in run.output_dir/run.name from its last checkpoint, to this
+// config's run.env_steps (a larger budget extends a finished run).
 // Exit codes: 0 done, 1 runtime failure, 2 bad config or command line.
 
 #include <cstdio>
@@ -20,9 +22,11 @@
 namespace {
 
 constexpr const char* kUsage =
-    "usage: tdm-train --config FILE [--set field.path=value]... [--log-level LEVEL]\n"
+    "usage: tdm-train --config FILE [--set field.path=value]... [--resume] [--log-level LEVEL]\n"
     "  --config FILE      experiment config, protobuf text format (deploy/configs/*.pbtxt)\n"
     "  --set PATH=VALUE   override one field, e.g. --set run.env_steps=2000 --set optim.loss=MSE\n"
+    "  --resume           continue the run folder's run from its last checkpoint (checkpoint.pb,\n"
+    "                     replay.snapshot, progress.csv) up to run.env_steps\n"
     "  --log-level LEVEL  trace, debug, info (default; or $TDM_LOG_LEVEL), warn, error\n";
 
 int Fail(int code, const std::string& message) {
@@ -35,6 +39,7 @@ int Fail(int code, const std::string& message) {
 int main(int argc, char** argv) {
   std::string config_path, log_level;
   std::vector<std::string> overrides;
+  bool resume = false;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     const bool has_value = i + 1 < argc;
@@ -45,6 +50,8 @@ int main(int argc, char** argv) {
       config_path = argv[++i];
     } else if (arg == "--set" && has_value) {
       overrides.emplace_back(argv[++i]);
+    } else if (arg == "--resume") {
+      resume = true;
     } else if (arg == "--log-level" && has_value) {
       log_level = argv[++i];
     } else {
@@ -74,7 +81,7 @@ int main(int argc, char** argv) {
   auto trainer = tdm::learner::Trainer::Create(*config, tdm::common::ToText(*config), std::move(env).value(),
                                                std::move(eval_env).value());
   if (!trainer.ok()) return Fail(tdm::common::kConfigErrorExitCode, trainer.status().ToString());
-  const tdm::Status status = (*trainer)->Run();
+  const tdm::Status status = (*trainer)->Run(resume);
   if (!status.ok()) return Fail(1, "training failed: " + status.ToString());
   return 0;
 }

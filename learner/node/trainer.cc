@@ -4,12 +4,15 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
 #include "common/log.h"
+#include "common/proto/config_io.h"
 #include "learner/node/checkpoint_io.h"
+#include "learner/node/replay_snapshot.h"
 
 namespace tdm::learner {
 namespace {
@@ -146,7 +149,7 @@ Status Trainer::InstallDynamics() {
   return OkStatus();
 }
 
-Status Trainer::PrepareRunDir() {
+Status Trainer::PrepareRunDir(bool resume) {
   namespace fs = std::filesystem;
   run_dir_ = (fs::path(config_.run.output_dir) / config_.run.name).string();
   std::error_code ec;
@@ -157,7 +160,85 @@ Status Trainer::PrepareRunDir() {
     out << config_text_;
     if (!out) return UnavailableError("cannot write " + run_dir_ + "/config.pbtxt");
   }
-  return StartProgressCsv(run_dir_ + "/progress.csv");
+  return resume ? OkStatus() : StartProgressCsv(run_dir_ + "/progress.csv");
+}
+
+Status Trainer::CheckResumeConfig(const std::string& checkpoint_config_text) const {
+  Result<common::ExperimentConfig> before = common::ParseConfigText(checkpoint_config_text, {}, {}, "checkpoint config");
+  if (!before.ok()) return InvalidArgumentError("--resume: the checkpoint's config: " + before.status().message());
+  // what may change between the legs of a run
+  before->run.env_steps = config_.run.env_steps;
+  before->run.threads = config_.run.threads;
+  before->run.progress_every_s = config_.run.progress_every_s;
+  if (common::SameConfig(*before, config_)) return OkStatus();
+  std::istringstream a(common::ToText(*before)), b(common::ToText(config_));
+  std::string la, lb;
+  for (int line = 1;; ++line) {
+    const bool more_a = static_cast<bool>(std::getline(a, la)), more_b = static_cast<bool>(std::getline(b, lb));
+    if (!more_a && !more_b) break;
+    if (la != lb || more_a != more_b) {
+      return InvalidArgumentError(fmt::format(
+          "--resume: the config differs from the checkpoint's at line {} of the resolved config: '{}' (expected '{}'); "
+          "only run.env_steps, run.threads and run.progress_every_s may change",
+          line, more_b ? lb : "<end>", more_a ? la : "<end>"));
+    }
+  }
+  return InvalidArgumentError("--resume: the config differs from the checkpoint's");
+}
+
+Status Trainer::Resume() {
+  if (dynamics_) {
+    return FailedPreconditionError("--resume: MODEL_BASED runs cannot resume (the checkpoint does not hold the "
+                                   "dynamics model); start the run again");
+  }
+  const std::string checkpoint = run_dir_ + "/checkpoint.pb", snapshot = run_dir_ + "/replay.snapshot";
+  CheckpointExtras extras;
+  TDM_RETURN_IF_ERROR(ReadCheckpoint(checkpoint, learner_.get(), &extras));
+  TDM_RETURN_IF_ERROR(CheckResumeConfig(extras.config_text));
+  if (extras.replay_inserted <= 0) {
+    return FailedPreconditionError(fmt::format("--resume: {} was written without a replay snapshot (an older "
+                                               "tdm-train); start the run again",
+                                               checkpoint));
+  }
+  TDM_RETURN_IF_ERROR(ReadReplaySnapshot(snapshot, &replay_));
+  if (replay_.total_inserted() != extras.replay_inserted) {
+    return DataLossError(fmt::format("--resume: {} holds {} inserted transitions, expected {} (the checkpoint's)",
+                                     snapshot, replay_.total_inserted(), extras.replay_inserted));
+  }
+  TDM_RETURN_IF_ERROR(sample_rng_.RestoreState(extras.learner_rng_state));
+  TDM_RETURN_IF_ERROR(worker_->rng().RestoreState(extras.rollout_rng_state));
+  TDM_RETURN_IF_ERROR(eval_rng_.RestoreState(extras.eval_rng_state));
+  actor::RolloutCounters counters;
+  counters.env_steps = extras.env_steps;
+  counters.episodes = extras.episodes;
+  counters.sim_truncations = extras.sim_truncations;
+  worker_->RestoreCounters(counters);
+  rejected_episodes_ = extras.rejected_episodes;
+  TDM_RETURN_IF_ERROR(policy_->SetParams(learner_->policy().params(), learner_->counters().updates));
+  if (explore_planner_) {
+    TDM_RETURN_IF_ERROR(explore_planner_->SetTdmParams(learner_->policy().params(), learner_->critic().params(),
+                                                       learner_->counters().updates));
+  }
+  // the curve up to the checkpoint; rows written after it are measured again
+  const std::string csv = run_dir_ + "/progress.csv";
+  TDM_ASSIGN_OR_RETURN(std::vector<EvalRow> rows, ReadProgressCsv(csv));
+  TDM_RETURN_IF_ERROR(StartProgressCsv(csv));
+  for (const EvalRow& row : rows) {
+    if (row.env_steps > extras.env_steps) break;
+    rows_.push_back(row);
+    TDM_RETURN_IF_ERROR(AppendProgressCsv(csv, row));
+  }
+  wall_offset_ = rows_.empty() ? 0.0 : rows_.back().wall_s;
+  if (extras.open_episode_steps > 0) {
+    common::Logger("train")->warn("resume: the checkpoint was written {} steps into an episode; those steps are not "
+                                  "in the replay, and training goes on with a new episode",
+                                  extras.open_episode_steps);
+  }
+  last_row_updates_ = last_print_updates_ = learner_->counters().updates;
+  last_row_steps_ = last_print_steps_ = extras.env_steps;
+  common::Logger("train")->info("resumed from {}: {} env steps, {} updates, {} transitions of replay, {} progress rows",
+                                checkpoint, extras.env_steps, learner_->counters().updates, replay_.size(), rows_.size());
+  return OkStatus();
 }
 
 Status Trainer::EvaluateAndRecord() {
@@ -181,7 +262,7 @@ Status Trainer::EvaluateAndRecord() {
   const double dt = std::max(1e-9, now - last_row_time_);
   row.updates_per_s = (row.updates - last_row_updates_) / dt;
   row.env_steps_per_s = (row.env_steps - last_row_steps_) / dt;
-  row.wall_s = now - start_time_;
+  row.wall_s = wall_offset_ + now - start_time_;
   row.replay_size = replay_.size();
   row.nonfinite_updates = learner_->counters().critic_nonfinite + learner_->counters().policy_nonfinite;
   row.sim_truncations = counters.sim_truncations;
@@ -206,6 +287,13 @@ Status Trainer::SaveCheckpoint() {
   extras.learner_rng_state = sample_rng_.SaveState();
   extras.rollout_rng_state = worker_->rng().SaveState();
   extras.eval_rng_state = eval_rng_.SaveState();
+  extras.replay_inserted = replay_.total_inserted();
+  extras.sim_truncations = worker_->counters().sim_truncations;
+  extras.rejected_episodes = rejected_episodes_;
+  extras.open_episode_steps = worker_->episode_steps();
+  // the snapshot first: a checkpoint on disk always has its snapshot (a crash in between
+  // leaves the previous checkpoint and a newer snapshot, which Resume refuses by count)
+  TDM_RETURN_IF_ERROR(WriteReplaySnapshot(run_dir_ + "/replay.snapshot", replay_));
   const std::string path = run_dir_ + "/checkpoint.pb";
   TDM_RETURN_IF_ERROR(WriteCheckpoint(path, *learner_, extras));
   common::Logger("train")->info("checkpoint written: {} ({} env steps, {} updates)", path, extras.env_steps,
@@ -234,18 +322,22 @@ void Trainer::PrintProgress(bool force) {
   last_print_steps_ = steps;
 }
 
-Status Trainer::Run() {
-  TDM_RETURN_IF_ERROR(PrepareRunDir());
+Status Trainer::Run(bool resume) {
+  TDM_RETURN_IF_ERROR(PrepareRunDir(resume));
   auto log = common::Logger("train");
   log->info("training {} on {} for {} env steps, I = {}, batch {}, {} thread(s); run folder {}",
             AlgorithmName(config_.algorithm), env_->spec().name, config_.run.env_steps, config_.updates_per_env_step, config_.optim.batch_size,
             config_.run.threads, run_dir_);
   start_time_ = last_row_time_ = last_print_time_ = NowSeconds();
-  if (dynamics_) TDM_RETURN_IF_ERROR(CollectNormalizationEpisodes());  // evaluation needs a model
-  TDM_RETURN_IF_ERROR(EvaluateAndRecord());
+  if (resume) {
+    TDM_RETURN_IF_ERROR(Resume());
+  } else {
+    if (dynamics_) TDM_RETURN_IF_ERROR(CollectNormalizationEpisodes());  // evaluation needs a model
+    TDM_RETURN_IF_ERROR(EvaluateAndRecord());
+  }
 
   const int64_t budget = config_.run.env_steps;
-  int64_t last_checkpoint_steps = 0;
+  int64_t last_checkpoint_steps = worker_->counters().env_steps;
   while (worker_->counters().env_steps < budget) {
     const int64_t steps_before = worker_->counters().env_steps;
     common::Controller& explorer =
@@ -286,7 +378,9 @@ Status Trainer::Run() {
     if (config_.eval.every_env_steps > 0 && steps % config_.eval.every_env_steps == 0) {
       TDM_RETURN_IF_ERROR(EvaluateAndRecord());
     }
-    if (config_.run.checkpoint_every_env_steps > 0 && steps - last_checkpoint_steps >= config_.run.checkpoint_every_env_steps) {
+    // at an episode boundary, so that a resume starts the next episode as this run would
+    if (config_.run.checkpoint_every_env_steps > 0 && !worker_->in_episode() &&
+        steps - last_checkpoint_steps >= config_.run.checkpoint_every_env_steps) {
       TDM_RETURN_IF_ERROR(SaveCheckpoint());
       last_checkpoint_steps = steps;
     }

@@ -7,9 +7,12 @@
 // eval.every_env_steps a separate Env runs noise-free evaluation episodes.
 //
 // Writes into runs/<name>/: config.pbtxt (the resolved config), progress.csv (one row
-// per evaluation), checkpoint.pb (latest, atomic). Prints a progress line at least every
-// run.progress_every_s seconds.
-// Same seed and config => the same numbers, whatever run.threads is.
+// per evaluation), checkpoint.pb and replay.snapshot (latest, atomic; every
+// run.checkpoint_every_env_steps, at the first episode boundary after it, and at the end).
+// Prints a progress line at least every run.progress_every_s seconds.
+// Same seed and config => the same numbers, whatever run.threads is. A run resumed from its
+// last checkpoint continues with the same numbers as one never stopped (direct and
+// pusher_stages control; the sampling planners' own random streams start afresh).
 // Not thread-safe; Run() is called once.
 
 #include <cstdint>
@@ -39,7 +42,14 @@ class Trainer {
                                                  std::unique_ptr<actor::Env> eval_env);
 
   // Trains until run.env_steps. Unavailable if the run folder cannot be written.
-  Status Run();
+  // `resume`: continue the run in the folder from its checkpoint.pb, replay.snapshot and
+  // progress.csv (rows past the checkpoint are dropped), to this config's run.env_steps
+  // (which may be larger than the first budget). The config must otherwise be the
+  // checkpoint's (run.threads and run.progress_every_s may differ): InvalidArgument naming
+  // the first differing line. NotFound without a checkpoint; FailedPrecondition for
+  // MODEL_BASED (its dynamics model is not checkpointed) and for a checkpoint without a
+  // replay snapshot; DataLoss if the snapshot does not match the checkpoint.
+  Status Run(bool resume = false);
 
   const std::vector<EvalRow>& rows() const { return rows_; }
   const std::string& run_dir() const { return run_dir_; }
@@ -48,7 +58,9 @@ class Trainer {
  private:
   Trainer(const common::ExperimentConfig& config, std::string config_text, std::unique_ptr<actor::Env> env,
           std::unique_ptr<actor::Env> eval_env);
-  Status PrepareRunDir();
+  Status PrepareRunDir(bool resume);
+  Status Resume();
+  Status CheckResumeConfig(const std::string& checkpoint_config_text) const;
   Status EvaluateAndRecord();
   Status SaveCheckpoint();
   // MODEL_BASED: the random-action episodes whose transitions fix the normalisation
@@ -81,6 +93,7 @@ class Trainer {
   // running sums since the last row / progress line
   UpdateAverages averages_;  // since the last progress row
   double start_time_ = 0, last_row_time_ = 0, last_print_time_ = 0;
+  double wall_offset_ = 0;  // wall seconds of the run before a resume
   int64_t last_row_updates_ = 0, last_row_steps_ = 0, last_print_updates_ = 0, last_print_steps_ = 0;
 };
 

@@ -13,6 +13,7 @@
 #include "actor/mujoco/tasks.h"
 #include "common/proto/config_io.h"
 #include "learner/node/checkpoint_io.h"
+#include "learner/node/progress.h"
 
 namespace tdm::learner {
 namespace {
@@ -254,6 +255,83 @@ TEST_F(TrainerTest, CheckpointRestoresNetworksOptimizerAndCounters) {
   // garbage is data loss
   std::ofstream(dir_ / "garbage.pb") << "not a checkpoint";
   EXPECT_EQ(ReadCheckpoint((dir_ / "garbage.pb").string(), other.get(), &extras).code(), StatusCode::kDataLoss);
+}
+
+
+// A run stopped at a checkpoint and resumed to a larger budget gives the numbers of the run
+// that never stopped: the same evaluations, losses and final networks, bit for bit.
+TEST_F(TrainerTest, ResumedRunMatchesTheUninterruptedOne) {
+  common::ExperimentConfig config = Point2dConfig(dir_.string(), "straight");
+  config.run.env_steps = 600;
+  config.eval.every_env_steps = 100;
+  config.run.checkpoint_every_env_steps = 100;
+  auto straight = MakeTrainer(config);
+  ASSERT_TRUE(straight->Run().ok());
+
+  config.run.name = "legs";
+  config.run.env_steps = 300;  // an episode boundary (horizon 25)
+  ASSERT_TRUE(MakeTrainer(config)->Run().ok());
+  config.run.env_steps = 600;
+  config.run.threads = 2;  // may change between legs
+  auto resumed = MakeTrainer(config);
+  const Status status = resumed->Run(/*resume=*/true);
+  ASSERT_TRUE(status.ok()) << status.ToString();
+
+  ASSERT_EQ(resumed->rows().size(), straight->rows().size());
+  for (size_t i = 0; i < straight->rows().size(); ++i) {
+    const EvalRow& a = straight->rows()[i];
+    const EvalRow& b = resumed->rows()[i];
+    EXPECT_EQ(a.env_steps, b.env_steps) << "row " << i;
+    EXPECT_EQ(a.updates, b.updates) << "row " << i;
+    EXPECT_EQ(a.episodes, b.episodes) << "row " << i;
+    EXPECT_EQ(a.replay_size, b.replay_size) << "row " << i;
+    EXPECT_NEAR(a.final_distance_mean, b.final_distance_mean, 1e-6) << "row " << i;  // csv precision before 300
+    EXPECT_NEAR(a.critic_loss, b.critic_loss, 1e-6 * std::abs(a.critic_loss)) << "row " << i;
+  }
+  EXPECT_EQ(resumed->learner().policy().params(), straight->learner().policy().params());
+  EXPECT_EQ(resumed->learner().critic_optimizer().m(), straight->learner().critic_optimizer().m());
+  // progress.csv holds the whole curve once
+  auto csv = ReadProgressCsv((dir_ / "legs" / "progress.csv").string());
+  ASSERT_TRUE(csv.ok()) << csv.status().ToString();
+  ASSERT_EQ(csv->size(), straight->rows().size());
+  EXPECT_EQ(csv->back().env_steps, 600);
+}
+
+TEST_F(TrainerTest, ResumeRefusesWhatItCannotContinue) {
+  common::ExperimentConfig config = Point2dConfig(dir_.string(), "r");
+  config.run.env_steps = 310;  // ends 10 steps into an episode
+  config.eval.every_env_steps = 100;
+  // nothing to resume yet
+  Status missing = MakeTrainer(config)->Run(/*resume=*/true);
+  EXPECT_EQ(missing.code(), StatusCode::kNotFound) << missing.ToString();
+  ASSERT_TRUE(MakeTrainer(config)->Run().ok());
+  CheckpointExtras extras;
+  {
+    common::Rng rng(1);
+    auto env = std::move(actor::MakeTask("point2d", 25)).value();
+    auto learner = std::move(TdmLearner::Create(env->spec(), config, rng)).value();
+    ASSERT_TRUE(ReadCheckpoint((dir_ / "r" / "checkpoint.pb").string(), learner.get(), &extras).ok());
+  }
+  EXPECT_EQ(extras.open_episode_steps, 10);
+  EXPECT_EQ(extras.replay_inserted, 300);  // the open episode's steps are not in the replay
+
+  // another config: refused, naming the line
+  common::ExperimentConfig changed = config;
+  changed.optim.policy_lr = 5e-4;
+  Status differs = MakeTrainer(changed)->Run(/*resume=*/true);
+  EXPECT_EQ(differs.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(differs.message().find("policy_lr: 0.0005"), std::string::npos) << differs.message();
+
+  // a snapshot that does not match the checkpoint is data loss
+  std::filesystem::copy_file(dir_ / "r" / "replay.snapshot", dir_ / "old.snapshot");
+  config.run.env_steps = 400;  // 310 + 75: three new episodes, the fourth open
+  ASSERT_TRUE(MakeTrainer(config)->Run(/*resume=*/true).ok());
+  std::filesystem::copy_file(dir_ / "old.snapshot", dir_ / "r" / "replay.snapshot",
+                             std::filesystem::copy_options::overwrite_existing);
+  config.run.env_steps = 500;
+  Status stale = MakeTrainer(config)->Run(/*resume=*/true);
+  EXPECT_EQ(stale.code(), StatusCode::kDataLoss);
+  EXPECT_NE(stale.message().find("holds 300 inserted transitions, expected 375"), std::string::npos) << stale.message();
 }
 
 }  // namespace
