@@ -3,13 +3,16 @@
 // episodes (same seeds: same start states and goals).
 //   tdm-eval --run runs/reacher7dof [--modes direct,goal_sampling,multi_step,multi_step+cem]
 //            [--episodes 10] [--seed 1] [--candidates 0] [--segment-steps 0] [--threads 2]
-//            [--constraint-weight L] [--precision fp32|bf16] [--budget-ms 0]
+//            [--constraint-weight L] [--precision fp32|bf16] [--budget-ms 0] [--trace FILE]
+// --trace writes one CSV row per step and mode: the goal-space features reached, the goal,
+// the task metric, and for stage tasks the stage the heuristic was in (1 reach, 2 push).
 // The planner settings are the run config's (planner { ... }) unless a flag overrides them.
 // A mode name may carry "+cem". Prints one line per mode:
 //   mode=goal_sampling episodes=10 final_distance mean=0.0512 std=0.0213 plan_ms mean=14.2 fallbacks=0
 // Exit codes: 0 done, 1 runtime failure, 2 bad arguments or run folder.
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -36,7 +39,7 @@ int Usage(const char* error) {
   std::fprintf(stderr,
                "tdm-eval: %s\nusage: tdm-eval --run DIR [--modes direct,goal_sampling,multi_step,multi_step+cem] "
                "[--episodes 10] [--seed 1] [--candidates 0] [--segment-steps 0] [--threads 2] [--constraint-weight L] "
-               "[--precision fp32|bf16] [--budget-ms 0]\n",
+               "[--precision fp32|bf16] [--budget-ms 0] [--trace FILE]\n",
                error);
   return 2;
 }
@@ -56,7 +59,7 @@ int main(int argc, char** argv) {
   std::string run, modes = "direct,goal_sampling,multi_step,multi_step+cem";
   int episodes = 10, candidates = 0, segment_steps = 0, threads = 2;
   double budget_ms = 0, constraint_weight = -1;
-  std::string precision;
+  std::string precision, trace_path;
   uint64_t seed = 1;
   for (int i = 1; i < argc; ++i) {
     const std::string flag = argv[i];
@@ -83,6 +86,8 @@ int main(int argc, char** argv) {
       constraint_weight = std::atof(value.c_str());
     } else if (flag == "--budget-ms") {
       budget_ms = std::atof(value.c_str());
+    } else if (flag == "--trace") {
+      trace_path = value;
     } else {
       return Usage(("unknown flag " + flag).c_str());
     }
@@ -123,6 +128,15 @@ int main(int argc, char** argv) {
   tdm::actor::Policy policy(spec, (*learner)->policy());
   (void)policy.SetParams((*learner)->policy().params(), version);
 
+  std::ofstream trace;
+  if (!trace_path.empty()) {
+    trace.open(trace_path);
+    if (!trace) return Usage(("cannot write --trace " + trace_path).c_str());
+    trace << "mode,episode,step,tau,stage";
+    for (int i = 0; i < spec.goal_dim(); ++i) trace << ",reached_" << i;
+    for (int i = 0; i < spec.goal_dim(); ++i) trace << ",goal_" << i;
+    trace << ",distance\n";
+  }
   for (const std::string& name : Split(modes)) {
     const bool cem = name.size() > 4 && name.substr(name.size() - 4) == "+cem";
     auto mode = tdm::planner::ParsePlanMode(cem ? name.substr(0, name.size() - 4) : name);
@@ -145,7 +159,27 @@ int main(int argc, char** argv) {
     tdm::planner::PlanningController controller(planner->get(), options, &policy);
     tdm::common::Rng rng(seed);  // the same episodes for every mode
     const auto start = std::chrono::steady_clock::now();
-    auto result = tdm::actor::Evaluate(**env, controller, episodes, config->relabel.tau_max, rng);
+    tdm::actor::EvalObserver observer;
+    if (trace.is_open()) {
+      observer = [&](const tdm::actor::EvalStep& step) {
+        const Eigen::VectorXd before = (*env)->GoalOf(*step.observation);
+        const Eigen::VectorXd reached = (*env)->GoalOf(*step.next_observation);
+        int stage = 0;
+        if (spec.stages.enabled) {
+          double sq = 0;
+          for (size_t k = 0; k < spec.stages.hand_dims.size(); ++k) {
+            const double d = before[spec.stages.hand_dims[k]] - before[spec.stages.object_dims[k]];
+            sq += d * d;
+          }
+          stage = std::sqrt(sq) <= spec.stages.threshold ? 2 : 1;
+        }
+        trace << name << ',' << step.episode << ',' << step.step << ',' << step.tau << ',' << stage;
+        for (int i = 0; i < reached.size(); ++i) trace << ',' << reached[i];
+        for (int i = 0; i < step.goal->size(); ++i) trace << ',' << (*step.goal)[i];
+        trace << ',' << tdm::common::MetricDistance(spec.goal, reached, *step.goal) << '\n';
+      };
+    }
+    auto result = tdm::actor::Evaluate(**env, controller, episodes, config->relabel.tau_max, rng, observer);
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (!result.ok()) {
       log->error("{}", result.status().ToString());

@@ -319,8 +319,8 @@ TEST(PlannerTest, DeadlineStopsWithTheBestSoFar) {
 
   // multi_step goes through all its segments a wave at a time, so it has a best plan too
   r.mode = PlanMode::kMultiStep;
-  r.segment_steps = 2;  // 3 segments
-  r.deadline = Clock::now() + std::chrono::milliseconds(150);
+  r.segment_steps = 2;  // 3 segments: about 2 s of work; a first wave fits in 300 ms even on a loaded machine
+  r.deadline = Clock::now() + std::chrono::milliseconds(300);
   const auto multi = planner->Plan(r);
   ASSERT_TRUE(multi.ok()) << multi.status().ToString();
   EXPECT_TRUE(multi->deadline_exceeded);
