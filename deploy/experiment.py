@@ -12,7 +12,9 @@
   at most --jobs at a time (default: the core count; each run then gets 1 learner thread,
   or 2 when --jobs is 1).
 * Stop with Ctrl-C at any time and run the same command again to resume: finished runs
-  (progress.csv at the budget) are kept, interrupted ones start over.
+  (progress.csv at the budget) are kept, interrupted ones continue from their last
+  checkpoint (tdm-train --resume; run.checkpoint_every_env_steps apart), and a larger
+  --env-steps extends finished runs the same way. Model-based runs start over.
 * A progress line every --progress-s seconds; at the end OUT/summary.csv (mean, std over
   seeds per label and evaluation point) and OUT/summary.md (the --report-at points beside
   the paper's numbers). Plot with deploy/plot.py OUT.
@@ -23,6 +25,7 @@ import csv
 import json
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -52,6 +55,19 @@ def read_progress(path):
 def finished(run_dir, budget):
     rows = read_progress(os.path.join(run_dir, "progress.csv"))
     return bool(rows) and rows[-1]["env_steps"] >= budget
+
+
+def resumable(run_dir, config, extra):
+    """Whether tdm-train --resume can continue the run in run_dir (not model-based)."""
+    files = ("checkpoint.pb", "replay.snapshot", "progress.csv")
+    if not all(os.path.exists(os.path.join(run_dir, f)) for f in files):
+        return False
+    with open(config) as f:
+        model_based = re.search(r"^\s*algorithm:\s*MODEL_BASED\b", f.read(), re.M) is not None
+    for e in extra:
+        if e.startswith("algorithm="):
+            model_based = e == "algorithm=MODEL_BASED"
+    return not model_based
 
 
 def paper_curve(task, label):
@@ -170,6 +186,11 @@ def main():
                 print(f"experiment: {name} already finished, kept")
                 continue
             cmd = [train, "--config", config, "--log-level", "info"]
+            if resumable(run_dir, config, extra):
+                rows = read_progress(os.path.join(run_dir, "progress.csv"))
+                print(f"experiment: {name} resumes from its checkpoint (progress at "
+                      f"{int(rows[-1]['env_steps']) if rows else 0} env steps)")
+                cmd.append("--resume")
             for s in a.sets + extra + [f"seed={seed}", f"run.name={name}", f"run.output_dir={out}",
                                         f"run.env_steps={a.env_steps}", f"eval.every_env_steps={a.eval_every}",
                                         f"run.threads={threads}"]:
@@ -195,7 +216,7 @@ def main():
         while queue and len(running) < a.jobs:
             name, run_dir, cmd = queue.pop(0)
             os.makedirs(run_dir, exist_ok=True)
-            log = open(os.path.join(run_dir, "train.log"), "w")
+            log = open(os.path.join(run_dir, "train.log"), "a" if "--resume" in cmd else "w")
             running[name] = (subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT), time.time(), run_dir)
         time.sleep(0.5)
         for name in list(running):
@@ -226,7 +247,8 @@ def main():
             proc.send_signal(signal.SIGINT)
         for proc, _, _ in running.values():
             proc.wait()
-        print("experiment: interrupted; run the same command again to resume (finished runs are kept)")
+        print("experiment: interrupted; run the same command again to resume (finished runs are kept, "
+              "the others continue from their last checkpoint)")
     with open(os.path.join(out, "wall_times.csv"), "a") as f:
         for name, wall in walls.items():
             f.write(f"{name},{wall:.1f}\n")

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The experiment runner and the plot command end to end on point2d: 2 labels x 2 seeds x 300
-# env steps, 2 at a time; then the same command again resumes (every run kept); then a PNG.
+# env steps, 2 at a time; then the same command again resumes (every run kept); then a
+# larger budget extends the TDM runs from their checkpoints; then a PNG.
 #   experiment_test.sh BUILD_DIR SOURCE_DIR
 set -uo pipefail
 build=$1 src=$2
@@ -10,7 +11,7 @@ fail() { echo "FAIL (experiment): $*"; exit 1; }
 run() {
   BUILD_DIR=$build python3 "$src/deploy/experiment.py" --task point2d --algorithms tdm \
     --variant dense=algorithm=DDPG,relabel.tau_max=0,relabel.strategy=ROLLOUT,relabel.rollout_goal_fraction=1,optim.discount=0.99 \
-    --seeds 0,1 --env-steps 300 --eval-every 150 --jobs 2 --out "$out" --report-at 150,300 --set eval.episodes=3
+    --seeds 0,1 --env-steps "${1:-300}" --eval-every 150 --jobs 2 --out "$out" --report-at 150,300 --set eval.episodes=3
 }
 first=$(run) || fail "runner exit $?: $first"
 for name in tdm_s0 tdm_s1 dense_s0 dense_s1; do
@@ -25,9 +26,18 @@ grep -q "| tdm | " "$out/summary.md" || fail "summary.md lacks the tdm row"
 again=$(run) || fail "second run failed"
 echo "$again" | grep -q " 0 run(s) to do" || fail "second run redid work: $again"
 [[ $(echo "$again" | grep -c "already finished, kept") == 4 ]] || fail "second run did not keep the 4 runs: $again"
+# extend: 450 steps continue every run from its 300-step checkpoint
+longer=$(run 450) || fail "extending failed: $longer"
+[[ $(echo "$longer" | grep -c "resumes from its checkpoint (progress at 300 env steps)") == 4 ]] ||
+  fail "the runs did not resume: $longer"
+for name in tdm_s0 dense_s1; do
+  grep -q "resumed from" "$out/$name/train.log" || fail "$name did not resume"
+  [[ $(cut -d, -f1 "$out/$name/progress.csv" | tail -n +2 | tr '\n' ' ') == "0 150 300 450 " ]] ||
+    fail "$name progress rows: $(cut -d, -f1 "$out/$name/progress.csv" | tr '\n' ' ')"
+done
 if command -v gnuplot >/dev/null; then
   python3 "$src/deploy/plot.py" "$out" --png "$out/curves.png" > /dev/null || fail "plot failed"
   [[ -s $out/curves.png ]] || fail "no PNG"
   [[ $(head -c 4 "$out/curves.png" | od -An -c | tr -d ' ') == *PNG* ]] || fail "not a PNG"
 fi
-echo "PASS (experiment): 4 runs, summary, resume$(command -v gnuplot >/dev/null && echo ', plot')"
+echo "PASS (experiment): 4 runs, summary, resume, extend$(command -v gnuplot >/dev/null && echo ', plot')"
