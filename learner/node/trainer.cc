@@ -155,12 +155,16 @@ Status Trainer::PrepareRunDir(bool resume) {
   std::error_code ec;
   fs::create_directories(run_dir_, ec);
   if (ec) return UnavailableError(fmt::format("cannot create run folder {}: {}", run_dir_, ec.message()));
-  {
-    std::ofstream out(run_dir_ + "/config.pbtxt", std::ios::trunc);
-    out << config_text_;
-    if (!out) return UnavailableError("cannot write " + run_dir_ + "/config.pbtxt");
-  }
-  return resume ? OkStatus() : StartProgressCsv(run_dir_ + "/progress.csv");
+  if (resume) return OkStatus();  // the folder's files stay as they are until Resume accepts them
+  TDM_RETURN_IF_ERROR(WriteConfigFile());
+  return StartProgressCsv(run_dir_ + "/progress.csv");
+}
+
+Status Trainer::WriteConfigFile() const {
+  std::ofstream out(run_dir_ + "/config.pbtxt", std::ios::trunc);
+  out << config_text_;
+  if (!out) return UnavailableError("cannot write " + run_dir_ + "/config.pbtxt");
+  return OkStatus();
 }
 
 Status Trainer::CheckResumeConfig(const std::string& checkpoint_config_text) const {
@@ -229,6 +233,7 @@ Status Trainer::Resume() {
     TDM_RETURN_IF_ERROR(AppendProgressCsv(csv, row));
   }
   wall_offset_ = rows_.empty() ? 0.0 : rows_.back().wall_s;
+  TDM_RETURN_IF_ERROR(WriteConfigFile());  // the new budget
   if (extras.open_episode_steps > 0) {
     common::Logger("train")->warn("resume: the checkpoint was written {} steps into an episode; those steps are not "
                                   "in the replay, and training goes on with a new episode",

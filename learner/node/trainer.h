@@ -59,6 +59,7 @@ class Trainer {
   Trainer(const common::ExperimentConfig& config, std::string config_text, std::unique_ptr<actor::Env> env,
           std::unique_ptr<actor::Env> eval_env);
   Status PrepareRunDir(bool resume);
+  Status WriteConfigFile() const;
   Status Resume();
   Status CheckResumeConfig(const std::string& checkpoint_config_text) const;
   Status EvaluateAndRecord();

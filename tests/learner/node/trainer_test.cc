@@ -321,6 +321,9 @@ TEST_F(TrainerTest, ResumeRefusesWhatItCannotContinue) {
   Status differs = MakeTrainer(changed)->Run(/*resume=*/true);
   EXPECT_EQ(differs.code(), StatusCode::kInvalidArgument);
   EXPECT_NE(differs.message().find("policy_lr: 0.0005"), std::string::npos) << differs.message();
+  std::ifstream kept(dir_ / "r" / "config.pbtxt");
+  const std::string kept_text((std::istreambuf_iterator<char>(kept)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(kept_text, common::ToText(config)) << "a refused resume must leave the run's config alone";
 
   // a snapshot that does not match the checkpoint is data loss
   std::filesystem::copy_file(dir_ / "r" / "replay.snapshot", dir_ / "old.snapshot");
