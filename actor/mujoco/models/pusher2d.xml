@@ -1,7 +1,7 @@
 <!-- pusher2d: TDM's 3-link planar pusher (REFERENCE.md §5.5), written for tdm; units SI.
      Three hinge joints about z, each link a 0.4 m capsule (r 0.06), damping 1, armature 0.04;
-     a gripper body `distal_4` at the end (a base and two fingers, the mouth wide enough for the
-     puck) whose centre of mass is the "hand". A nearly
+     a gripper body `distal_4` at the end (a base and two splayed fingers) whose centre of
+     mass is the "hand". A nearly
      massless puck (cylinder r 0.1, density 1e-5) on two damped slide joints (damping 0.5,
      armature 0.04), so its motion is set by the damping when the arm pushes it. Motors gear 1,
      ctrlrange [-3, 3] N m. timestep 0.01 s, Euler, gravity off; frame_skip 5 (in the task).
@@ -32,11 +32,13 @@
           <joint name="distal_j_2" range="-2.3213 2.3"/>
           <geom name="distal_2" type="capsule" fromto="0 0 0 0.4 0 0" size="0.06"/>
           <body name="distal_4" pos="0.4 0 0">
-            <!-- a mouth 0.22 m wide between the fingers: the 0.2 m puck fits in it, so the hand's
-                 centre of mass gets within the stage threshold (0.1 m) of the puck's centre -->
+            <!-- the gripper: a base across the arm and two short fingers splayed into a funnel
+                 (0.22 m between them at the base, 0.32 m at the tips) that centres a pushed
+                 puck. Its centre of mass is the "hand": a puck against the base is 0.14 m
+                 from it, inside the stage heuristic's 0.2 m. -->
             <geom name="gripper_base" type="capsule" fromto="0 -0.15 0 0 0.15 0" size="0.04" rgba="0.8 0.4 0.2 1"/>
-            <geom name="gripper_left" type="capsule" fromto="0 0.15 0 0.25 0.15 0" size="0.04" rgba="0.8 0.4 0.2 1"/>
-            <geom name="gripper_right" type="capsule" fromto="0 -0.15 0 0.25 -0.15 0" size="0.04" rgba="0.8 0.4 0.2 1"/>
+            <geom name="gripper_left" type="capsule" fromto="0 0.15 0 0.1 0.2 0" size="0.04" rgba="0.8 0.4 0.2 1"/>
+            <geom name="gripper_right" type="capsule" fromto="0 -0.15 0 0.1 -0.2 0" size="0.04" rgba="0.8 0.4 0.2 1"/>
           </body>
         </body>
       </body>

@@ -407,7 +407,7 @@ TEST_F(MujocoTasksTest, Pusher2d_Spec) {
   EXPECT_TRUE(spec.stages.enabled);
   EXPECT_EQ(spec.stages.hand_dims, (std::vector<int>{0, 1}));
   EXPECT_EQ(spec.stages.object_dims, (std::vector<int>{2, 3}));
-  EXPECT_DOUBLE_EQ(spec.stages.threshold, 0.1);
+  EXPECT_DOUBLE_EQ(spec.stages.threshold, 0.2);  // our ball tip touches the puck at 0.15
   // torques [-3, 3]: action 1 is 3 N m
   for (int i = 0; i < 3; ++i) {
     EXPECT_DOUBLE_EQ(env->model()->actuator_ctrlrange[2 * i], -3.0);
@@ -650,25 +650,37 @@ TEST_F(MujocoTasksTest, AntPosVel_WeightedGoalMetricAndReachedTerminal) {
 }
 
 
-// The stage heuristic's first stage can end: with the puck held in the gripper's mouth the
-// hand (distal_4's centre of mass) is within the 0.1 m threshold of the puck's centre, and
-// nothing interpenetrates.
-TEST_F(MujocoTasksTest, Pusher2d_PuckFitsInTheMouthWithinTheStageThreshold) {
+// The stage heuristic's first stage can end: a puck in the gripper's mouth, against its base,
+// is within the stage threshold of the hand (the gripper's centre of mass) and nothing
+// interpenetrates; the funnel's fingers leave it room; a puck outside a finger is not in.
+TEST_F(MujocoTasksTest, Pusher2d_APuckInTheMouthIsWithinTheStageThreshold) {
   auto env = Make("pusher2d");
   ASSERT_NE(env, nullptr);
   ASSERT_TRUE(env->Reset(0).ok());
   const mjModel* m = env->model();
   mjData* d = env->data();
-  const int hand = mj_name2id(m, mjOBJ_BODY, "distal_4");
-  // the mouth: 0.16 m along the gripper's x axis from its frame
-  double mouth[3];
-  for (int k = 0; k < 3; ++k) mouth[k] = d->xpos[3 * hand + k] + 0.16 * d->xmat[9 * hand + 3 * k];
-  d->qpos[m->jnt_qposadr[mj_name2id(m, mjOBJ_JOINT, "puck_x")]] = mouth[0];
-  d->qpos[m->jnt_qposadr[mj_name2id(m, mjOBJ_JOINT, "puck_y")]] = mouth[1];
-  mj_forward(m, d);
-  const Eigen::VectorXd g = env->GoalOf(env->Observe());
-  EXPECT_LT((g.head(2) - g.tail(2)).norm(), env->spec().stages.threshold);
+  const int gripper = mj_name2id(m, mjOBJ_BODY, "distal_4");
+  const int px = m->jnt_qposadr[mj_name2id(m, mjOBJ_JOINT, "puck_x")];
+  const int py = m->jnt_qposadr[mj_name2id(m, mjOBJ_JOINT, "puck_y")];
+  // the gripper frame's x axis points out of the mouth, its y axis across it
+  auto place = [&](double along, double across) {
+    for (int k = 0; k < 2; ++k) {
+      d->qpos[k == 0 ? px : py] =
+          d->xpos[3 * gripper + k] + along * d->xmat[9 * gripper + 3 * k] + across * d->xmat[9 * gripper + 3 * k + 1];
+    }
+    mj_forward(m, d);
+    const Eigen::VectorXd g = env->GoalOf(env->Observe());
+    return (g.head(2) - g.tail(2)).norm();
+  };
+  // against the base (the last link's end cap, r 0.06, pokes 0.06 m into the mouth)
+  for (double across : {-0.005, 0.0, 0.005}) {
+    EXPECT_LT(place(0.165, across), env->spec().stages.threshold) << "across " << across;
+    for (int c = 0; c < d->ncon; ++c) EXPECT_GT(d->contact[c].dist, -0.005) << "contact " << c << " interpenetrates";
+  }
+  // further out the funnel is wider: 5 cm of play either side
+  place(0.25, 0.04);
   for (int c = 0; c < d->ncon; ++c) EXPECT_GT(d->contact[c].dist, -0.005) << "contact " << c << " interpenetrates";
+  EXPECT_GT(place(0.05, 0.15 + 0.04 + 0.1 + 0.01), env->spec().stages.threshold) << "outside a finger";
 }
 
 }  // namespace
