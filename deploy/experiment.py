@@ -14,7 +14,7 @@
 * Stop with Ctrl-C at any time and run the same command again to resume: finished runs
   (progress.csv at the budget) are kept, interrupted ones continue from their last
   checkpoint (tdm-train --resume; run.checkpoint_every_env_steps apart), and a larger
-  --env-steps extends finished runs the same way. Model-based runs start over.
+  --env-steps extends finished runs the same way.
 * A progress line every --progress-s seconds; at the end OUT/summary.csv (mean, std over
   seeds per label and evaluation point) and OUT/summary.md (the --report-at points beside
   the paper's numbers). Plot with deploy/plot.py OUT.
@@ -25,7 +25,6 @@ import csv
 import json
 import math
 import os
-import re
 import signal
 import subprocess
 import sys
@@ -57,17 +56,10 @@ def finished(run_dir, budget):
     return bool(rows) and rows[-1]["env_steps"] >= budget
 
 
-def resumable(run_dir, config, extra):
-    """Whether tdm-train --resume can continue the run in run_dir (not model-based)."""
+def resumable(run_dir):
+    """Whether tdm-train --resume can continue the run in run_dir."""
     files = ("checkpoint.pb", "replay.snapshot", "progress.csv")
-    if not all(os.path.exists(os.path.join(run_dir, f)) for f in files):
-        return False
-    with open(config) as f:
-        model_based = re.search(r"^\s*algorithm:\s*MODEL_BASED\b", f.read(), re.M) is not None
-    for e in extra:
-        if e.startswith("algorithm="):
-            model_based = e == "algorithm=MODEL_BASED"
-    return not model_based
+    return all(os.path.exists(os.path.join(run_dir, f)) for f in files)
 
 
 def paper_curve(task, label):
@@ -186,7 +178,7 @@ def main():
                 print(f"experiment: {name} already finished, kept")
                 continue
             cmd = [train, "--config", config, "--log-level", "info"]
-            if resumable(run_dir, config, extra):
+            if resumable(run_dir):
                 rows = read_progress(os.path.join(run_dir, "progress.csv"))
                 print(f"experiment: {name} resumes from its checkpoint (progress at "
                       f"{int(rows[-1]['env_steps']) if rows else 0} env steps)")

@@ -53,9 +53,18 @@ class DynamicsLearner {
   Eigen::MatrixXf Predict(const Eigen::MatrixXf& obs, const Eigen::MatrixXf& action);
 
   const common::Mlp& network() const { return net_; }
+  const common::Adam& optimizer() const { return adam_; }
   const DynamicsStats& stats() const { return stats_; }
   int64_t updates() const { return updates_; }
   int64_t nonfinite() const { return nonfinite_; }
+
+  // For checkpoints: the network, Adam state and counters, restored as they were saved.
+  common::Mlp& mutable_network() { return net_; }
+  common::Adam& mutable_optimizer() { return adam_; }
+  void set_counters(int64_t updates, int64_t nonfinite) {
+    updates_ = updates;
+    nonfinite_ = nonfinite;
+  }
 
  private:
   DynamicsLearner(const common::EnvSpec& spec, const common::ExperimentConfig& config);

@@ -1,14 +1,19 @@
 #include "learner/node/checkpoint_io.h"
 
 #include <cerrno>
+#include <cmath>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <sstream>
+#include <vector>
+#include <utility>
+#include <tuple>
 
 #include <fmt/format.h>
 
+#include "common/check.h"
 #include "common/proto/checkpoint.pb.h"
 
 namespace tdm::learner {
@@ -65,9 +70,89 @@ void LoadNetwork(const proto::NetworkState& in, common::Mlp* net, common::Mlp* t
   adam->set_step_count(in.adam_steps());
 }
 
+void SaveDynamics(const DynamicsLearner& dynamics, proto::DynamicsState* out) {
+  proto::NetworkState* net = out->mutable_network();
+  for (int w : Widths(dynamics.network())) net->add_layer_widths(w);
+  Put(dynamics.network().params(), net->mutable_params());
+  Put(dynamics.optimizer().m(), net->mutable_adam_m());
+  Put(dynamics.optimizer().v(), net->mutable_adam_v());
+  net->set_adam_steps(dynamics.optimizer().step_count());
+  const DynamicsStats& s = dynamics.stats();
+  Put(s.obs_mean, out->mutable_obs_mean());
+  Put(s.obs_std, out->mutable_obs_std());
+  Put(s.action_mean, out->mutable_action_mean());
+  Put(s.action_std, out->mutable_action_std());
+  Put(s.delta_mean, out->mutable_delta_mean());
+  Put(s.delta_std, out->mutable_delta_std());
+  out->set_updates(dynamics.updates());
+  out->set_nonfinite(dynamics.nonfinite());
+}
+
+Status CheckDynamics(const proto::Checkpoint& ckpt, const DynamicsLearner& dynamics) {
+  if (!ckpt.has_dynamics()) return InvalidArgumentError("checkpoint dynamics: missing, expected a dynamics model");
+  const proto::DynamicsState& in = ckpt.dynamics();
+  const std::vector<int> expected = Widths(dynamics.network());
+  const std::vector<int> got(in.network().layer_widths().begin(), in.network().layer_widths().end());
+  if (got != expected) {
+    return InvalidArgumentError(fmt::format("checkpoint dynamics.network.layer_widths: [{}], expected [{}]",
+                                            fmt::join(got, ", "), fmt::join(expected, ", ")));
+  }
+  const int64_t n = dynamics.network().num_params();
+  for (auto [field, size] : {std::pair<const char*, int>{"params", in.network().params_size()},
+                             {"adam_m", in.network().adam_m_size()},
+                             {"adam_v", in.network().adam_v_size()}}) {
+    if (size != n) {
+      return InvalidArgumentError(fmt::format("checkpoint dynamics.network.{}: {} values, expected {}", field, size, n));
+    }
+  }
+  const int o = dynamics.network().shape().output_dim;
+  const int a = dynamics.network().shape().input_dim - o;
+  for (auto [field, size, want] : {std::tuple<const char*, int, int>{"obs_mean", in.obs_mean_size(), o},
+                                   {"obs_std", in.obs_std_size(), o},
+                                   {"action_mean", in.action_mean_size(), a},
+                                   {"action_std", in.action_std_size(), a},
+                                   {"delta_mean", in.delta_mean_size(), o},
+                                   {"delta_std", in.delta_std_size(), o}}) {
+    if (size != want) return InvalidArgumentError(fmt::format("checkpoint dynamics.{}: {} values, expected {}", field, size, want));
+  }
+  for (auto [field, values, positive] : {std::tuple<const char*, const google::protobuf::RepeatedField<float>*, bool>{
+                                             "obs_mean", &in.obs_mean(), false},
+                                         {"obs_std", &in.obs_std(), true},
+                                         {"action_mean", &in.action_mean(), false},
+                                         {"action_std", &in.action_std(), true},
+                                         {"delta_mean", &in.delta_mean(), false},
+                                         {"delta_std", &in.delta_std(), true}}) {
+    for (int i = 0; i < values->size(); ++i) {
+      const float v = values->Get(i);
+      if (!std::isfinite(v) || (positive && v <= 0)) {
+        return InvalidArgumentError(fmt::format("checkpoint dynamics.{}[{}]: {}, expected a finite{} value", field, i,
+                                                v, positive ? " positive" : ""));
+      }
+    }
+  }
+  return OkStatus();
+}
+
+void LoadDynamics(const proto::DynamicsState& in, DynamicsLearner* dynamics) {
+  dynamics->mutable_network().params() = Get(in.network().params());
+  dynamics->mutable_optimizer().m() = Get(in.network().adam_m());
+  dynamics->mutable_optimizer().v() = Get(in.network().adam_v());
+  dynamics->mutable_optimizer().set_step_count(in.network().adam_steps());
+  DynamicsStats stats;
+  stats.obs_mean = Get(in.obs_mean());
+  stats.obs_std = Get(in.obs_std());
+  stats.action_mean = Get(in.action_mean());
+  stats.action_std = Get(in.action_std());
+  stats.delta_mean = Get(in.delta_mean());
+  stats.delta_std = Get(in.delta_std());
+  dynamics->SetStats(stats);
+  dynamics->set_counters(in.updates(), in.nonfinite());
+}
+
 }  // namespace
 
-Status WriteCheckpoint(const std::string& path, const TdmLearner& learner, const CheckpointExtras& extras) {
+Status WriteCheckpoint(const std::string& path, const TdmLearner& learner, const CheckpointExtras& extras,
+                       const DynamicsLearner* dynamics) {
   proto::Checkpoint ckpt;
   ckpt.set_format_version(kCheckpointFormatVersion);
   ckpt.set_task(learner.spec().name);
@@ -86,6 +171,10 @@ Status WriteCheckpoint(const std::string& path, const TdmLearner& learner, const
   ckpt.set_sim_truncations(extras.sim_truncations);
   ckpt.set_rejected_episodes(extras.rejected_episodes);
   ckpt.set_open_episode_steps(extras.open_episode_steps);
+  if (dynamics != nullptr) {
+    TDM_CHECK(dynamics->has_stats(), "WriteCheckpoint: the dynamics model has no normalisation yet");
+    SaveDynamics(*dynamics, ckpt.mutable_dynamics());
+  }
   ckpt.set_utime(std::chrono::duration_cast<std::chrono::microseconds>(
                      std::chrono::system_clock::now().time_since_epoch()).count());
 
@@ -103,7 +192,8 @@ Status WriteCheckpoint(const std::string& path, const TdmLearner& learner, const
   return OkStatus();
 }
 
-Status ReadCheckpoint(const std::string& path, TdmLearner* learner, CheckpointExtras* extras) {
+Status ReadCheckpoint(const std::string& path, TdmLearner* learner, CheckpointExtras* extras,
+                      DynamicsLearner* dynamics) {
   std::ifstream in(path, std::ios::binary);
   if (!in) return NotFoundError(fmt::format("ReadCheckpoint: cannot open {}: {}", path, std::strerror(errno)));
   proto::Checkpoint ckpt;
@@ -118,11 +208,13 @@ Status ReadCheckpoint(const std::string& path, TdmLearner* learner, CheckpointEx
   // validate everything before changing anything
   TDM_RETURN_IF_ERROR(CheckNetwork("policy", ckpt.policy(), learner->policy()));
   TDM_RETURN_IF_ERROR(CheckNetwork("critic", ckpt.critic(), learner->critic()));
+  if (dynamics != nullptr) TDM_RETURN_IF_ERROR(CheckDynamics(ckpt, *dynamics));
   LoadNetwork(ckpt.policy(), &learner->mutable_policy(), &learner->mutable_target_policy(),
               &learner->policy_optimizer());
   LoadNetwork(ckpt.critic(), &learner->mutable_critic(), &learner->mutable_target_critic(),
               &learner->critic_optimizer());
   learner->set_counters(LearnerCounters{ckpt.updates(), ckpt.critic_nonfinite(), ckpt.policy_nonfinite()});
+  if (dynamics != nullptr) LoadDynamics(ckpt.dynamics(), dynamics);
   extras->config_text = ckpt.config_text();
   extras->env_steps = ckpt.env_steps();
   extras->episodes = ckpt.episodes();

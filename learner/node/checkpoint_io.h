@@ -7,6 +7,7 @@
 #include <string>
 
 #include "common/status.h"
+#include "learner/dynamics_learner.h"
 #include "learner/tdm_learner.h"
 
 namespace tdm::learner {
@@ -25,13 +26,17 @@ struct CheckpointExtras {
   int64_t open_episode_steps = 0;
 };
 
-// Writes the learner's networks, targets, Adam moments and counters plus `extras`.
+// Writes the learner's networks, targets, Adam moments and counters plus `extras`, and the
+// model-based baseline's `dynamics` model when given (its normalisation must be set).
 // Unavailable (with the OS error) if the file cannot be written.
-Status WriteCheckpoint(const std::string& path, const TdmLearner& learner, const CheckpointExtras& extras);
+Status WriteCheckpoint(const std::string& path, const TdmLearner& learner, const CheckpointExtras& extras,
+                       const DynamicsLearner* dynamics = nullptr);
 
-// Restores into `learner` (built for the same spec and network shapes). DataLoss if the
-// file does not parse; InvalidArgument (naming the field, got and expected) if shapes,
-// sizes, the task or the format version differ. On error `learner` is unchanged.
-Status ReadCheckpoint(const std::string& path, TdmLearner* learner, CheckpointExtras* extras);
+// Restores into `learner` (built for the same spec and network shapes), and into `dynamics`
+// when given. DataLoss if the file does not parse; InvalidArgument (naming the field, got
+// and expected) if shapes, sizes, the task or the format version differ, or if `dynamics`
+// is given and the file holds none. On error `learner` and `dynamics` are unchanged.
+Status ReadCheckpoint(const std::string& path, TdmLearner* learner, CheckpointExtras* extras,
+                      DynamicsLearner* dynamics = nullptr);
 
 }  // namespace tdm::learner

@@ -191,13 +191,9 @@ Status Trainer::CheckResumeConfig(const std::string& checkpoint_config_text) con
 }
 
 Status Trainer::Resume() {
-  if (dynamics_) {
-    return FailedPreconditionError("--resume: MODEL_BASED runs cannot resume (the checkpoint does not hold the "
-                                   "dynamics model); start the run again");
-  }
   const std::string checkpoint = run_dir_ + "/checkpoint.pb", snapshot = run_dir_ + "/replay.snapshot";
   CheckpointExtras extras;
-  TDM_RETURN_IF_ERROR(ReadCheckpoint(checkpoint, learner_.get(), &extras));
+  TDM_RETURN_IF_ERROR(ReadCheckpoint(checkpoint, learner_.get(), &extras, dynamics_.get()));
   TDM_RETURN_IF_ERROR(CheckResumeConfig(extras.config_text));
   if (extras.replay_inserted <= 0) {
     return FailedPreconditionError(fmt::format("--resume: {} was written without a replay snapshot (an older "
@@ -219,7 +215,9 @@ Status Trainer::Resume() {
   worker_->RestoreCounters(counters);
   rejected_episodes_ = extras.rejected_episodes;
   TDM_RETURN_IF_ERROR(policy_->SetParams(learner_->policy().params(), learner_->counters().updates));
-  if (explore_planner_) {
+  if (dynamics_) {
+    TDM_RETURN_IF_ERROR(InstallDynamics());
+  } else if (explore_planner_) {
     TDM_RETURN_IF_ERROR(explore_planner_->SetTdmParams(learner_->policy().params(), learner_->critic().params(),
                                                        learner_->counters().updates));
   }
@@ -300,7 +298,7 @@ Status Trainer::SaveCheckpoint() {
   // leaves the previous checkpoint and a newer snapshot, which Resume refuses by count)
   TDM_RETURN_IF_ERROR(WriteReplaySnapshot(run_dir_ + "/replay.snapshot", replay_));
   const std::string path = run_dir_ + "/checkpoint.pb";
-  TDM_RETURN_IF_ERROR(WriteCheckpoint(path, *learner_, extras));
+  TDM_RETURN_IF_ERROR(WriteCheckpoint(path, *learner_, extras, dynamics_.get()));
   common::Logger("train")->info("checkpoint written: {} ({} env steps, {} updates)", path, extras.env_steps,
                                 learner_->counters().updates);
   return OkStatus();

@@ -7,7 +7,8 @@
 // eval.every_env_steps a separate Env runs noise-free evaluation episodes.
 //
 // Writes into runs/<name>/: config.pbtxt (the resolved config), progress.csv (one row
-// per evaluation), checkpoint.pb and replay.snapshot (latest, atomic; every
+// per evaluation), checkpoint.pb (with the dynamics model for MODEL_BASED) and
+// replay.snapshot (latest, atomic; every
 // run.checkpoint_every_env_steps, at the first episode boundary after it, and at the end).
 // Prints a progress line at least every run.progress_every_s seconds.
 // Same seed and config => the same numbers, whatever run.threads is. A run resumed from its
@@ -46,9 +47,10 @@ class Trainer {
   // progress.csv (rows past the checkpoint are dropped), to this config's run.env_steps
   // (which may be larger than the first budget). The config must otherwise be the
   // checkpoint's (run.threads and run.progress_every_s may differ): InvalidArgument naming
-  // the first differing line. NotFound without a checkpoint; FailedPrecondition for
-  // MODEL_BASED (its dynamics model is not checkpointed) and for a checkpoint without a
-  // replay snapshot; DataLoss if the snapshot does not match the checkpoint.
+  // the first differing line. NotFound without a checkpoint; FailedPrecondition for a
+  // checkpoint without a replay snapshot; DataLoss if the snapshot does not match the
+  // checkpoint. MODEL_BASED runs resume their dynamics model and its normalisation (their
+  // MPC's random stream starts afresh, so their numbers after a resume differ).
   Status Run(bool resume = false);
 
   const std::vector<EvalRow>& rows() const { return rows_; }

@@ -5,6 +5,7 @@
 
 #include "learner/node/trainer.h"
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
@@ -335,6 +336,50 @@ TEST_F(TrainerTest, ResumeRefusesWhatItCannotContinue) {
   Status stale = MakeTrainer(config)->Run(/*resume=*/true);
   EXPECT_EQ(stale.code(), StatusCode::kDataLoss);
   EXPECT_NE(stale.message().find("holds 300 inserted transitions, expected 375"), std::string::npos) << stale.message();
+}
+
+
+// A model-based run checkpoints its dynamics model and normalisation and resumes them.
+TEST_F(TrainerTest, ModelBasedRunResumesItsDynamicsModel) {
+  auto config = common::LoadConfigFile(
+      std::string(TDM_SOURCE_DIR) + "/deploy/configs/point2d.pbtxt",
+      {"run.output_dir=" + dir_.string(), "run.name=mbr", "algorithm=MODEL_BASED", "relabel.tau_max=0",
+       "control.mode=MODEL_BASED", "eval_control.mode=MODEL_BASED", "updates_per_env_step=1", "run.env_steps=600",
+       "eval.every_env_steps=300", "eval.episodes=2", "planner.threads=1", "planner.model_sequences=64"},
+      actor::TaskNames());
+  ASSERT_TRUE(config.ok()) << config.status().ToString();
+  auto first = MakeTrainer(*config);
+  ASSERT_TRUE(first->Run().ok());
+  const std::string path = (dir_ / "mbr" / "checkpoint.pb").string();
+  {
+    common::Rng rng(1);
+    auto env = std::move(actor::MakeTask("point2d", 25)).value();
+    auto learner = std::move(TdmLearner::Create(env->spec(), *config, rng)).value();
+    auto dynamics = std::move(DynamicsLearner::Create(env->spec(), *config, rng)).value();
+    CheckpointExtras extras;
+    ASSERT_TRUE(ReadCheckpoint(path, learner.get(), &extras, dynamics.get()).ok());
+    EXPECT_TRUE(dynamics->has_stats());
+    EXPECT_EQ(dynamics->updates(), 100);  // one per env step after the 500 normalisation steps
+    EXPECT_GT(dynamics->stats().delta_std.minCoeff(), 0.0f);
+    // a TDM checkpoint holds no dynamics model
+    common::ExperimentConfig tdm = Point2dConfig(dir_.string(), "tdm");
+    tdm.run.env_steps = 50;
+    ASSERT_TRUE(MakeTrainer(tdm)->Run().ok());
+    auto tdm_learner = std::move(TdmLearner::Create(env->spec(), tdm, rng)).value();
+    Status none = ReadCheckpoint((dir_ / "tdm" / "checkpoint.pb").string(), tdm_learner.get(), &extras, dynamics.get());
+    EXPECT_EQ(none.code(), StatusCode::kInvalidArgument);
+    EXPECT_NE(none.message().find("dynamics: missing"), std::string::npos) << none.message();
+  }
+  config->run.env_steps = 700;
+  auto resumed = MakeTrainer(*config);
+  const Status status = resumed->Run(/*resume=*/true);
+  ASSERT_TRUE(status.ok()) << status.ToString();
+  // rows at 500 (after the normalisation episodes) and 600 kept, 700 new
+  ASSERT_EQ(first->rows().size(), 2u);
+  ASSERT_EQ(resumed->rows().size(), 3u);
+  EXPECT_NEAR(resumed->rows()[1].final_distance_mean, first->rows()[1].final_distance_mean, 1e-6);
+  EXPECT_EQ(resumed->rows().back().env_steps, 700);
+  EXPECT_TRUE(std::isfinite(resumed->rows().back().final_distance_mean));
 }
 
 }  // namespace
