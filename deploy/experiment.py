@@ -126,6 +126,29 @@ def summarise(out, labels, seeds, budget, report_at, task):
         paper_cells = [nearest(paper, s) for s in report_at] if paper else []
         paper_text = " / ".join("-" if v is None else f"{v:.2f}" for v in paper_cells) if paper else "n/a"
         lines.append(f"| {label} | " + " | ".join(cells) + f" | {paper_text} |")
+    # the same points averaged over the paper's window, per seed: less noisy than one
+    # evaluation of 10 episodes, and measured as the paper's numbers are
+    lines += ["", "Windowed: each seed's evaluations within the paper's window around the point "
+              "(+-max(1k, 10%)) averaged, then mean +- std over seeds.", "",
+              "| label | " + " | ".join(f"{s // 1000}k" for s in report_at) + " |",
+              "| --- | " + " | ".join("---" for _ in report_at) + " |"]
+    for label in labels:
+        cells = []
+        for s in report_at:
+            width = max(1000, 0.1 * s)
+            values = []
+            for seed in seeds:
+                ys = [per_label[label][x][seed] for x in per_label[label]
+                      if abs(x - s) <= width and seed in per_label[label][x]]
+                if ys and s in per_label[label] and seed in per_label[label][s]:
+                    values.append(sum(ys) / len(ys))
+            if values:
+                mean = sum(values) / len(values)
+                std = math.sqrt(sum((v - mean) ** 2 for v in values) / len(values))
+                cells.append(f"{mean:.3f} +- {std:.3f}" + (f" (n={len(values)})" if len(values) < len(seeds) else ""))
+            else:
+                cells.append("")
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
     with open(os.path.join(out, "summary.md"), "w") as f:
         f.write("\n".join(lines) + "\n")
     return lines

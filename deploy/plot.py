@@ -26,7 +26,7 @@ COLOURS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e
 
 
 def norm(name):
-    return name.lower().replace(" ", "").replace("-", "").replace("_", "")
+    return name.lower().replace(" ", "").replace("-", "").replace("_", "").replace("=", "")
 
 
 def main():
