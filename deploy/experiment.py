@@ -79,6 +79,15 @@ def paper_curve(task, label):
     return [(x, y) for x, y in zip(xs, curves[name]) if y is not None]
 
 
+def seed_cell(values, seeds):
+    """'mean +- std' over the seeds' values (with n= when some seeds lack the point)."""
+    if not values:
+        return ""
+    mean = sum(values) / len(values)
+    std = math.sqrt(sum((v - mean) ** 2 for v in values) / len(values))
+    return f"{mean:.3f} +- {std:.3f}" + (f" (n={len(values)})" if len(values) < seeds else "")
+
+
 def summarise(out, labels, seeds, budget, report_at, task):
     """Writes summary.csv and summary.md; returns the summary rows."""
     rows = []
@@ -116,12 +125,7 @@ def summarise(out, labels, seeds, budget, report_at, task):
         for s in report_at:
             values = [per_label[label].get(s, {}).get(seed) for seed in seeds]
             values = [v for v in values if v is not None]
-            if values:
-                mean = sum(values) / len(values)
-                std = math.sqrt(sum((v - mean) ** 2 for v in values) / len(values))
-                cells.append(f"{mean:.3f} +- {std:.3f}" + (f" (n={len(values)})" if len(values) < len(seeds) else ""))
-            else:
-                cells.append("")
+            cells.append(seed_cell(values, len(seeds)))
         paper = paper_curve(task, label)
         paper_cells = [nearest(paper, s) for s in report_at] if paper else []
         paper_text = " / ".join("-" if v is None else f"{v:.2f}" for v in paper_cells) if paper else "n/a"
@@ -142,12 +146,7 @@ def summarise(out, labels, seeds, budget, report_at, task):
                       if abs(x - s) <= width and seed in per_label[label][x]]
                 if ys and s in per_label[label] and seed in per_label[label][s]:
                     values.append(sum(ys) / len(ys))
-            if values:
-                mean = sum(values) / len(values)
-                std = math.sqrt(sum((v - mean) ** 2 for v in values) / len(values))
-                cells.append(f"{mean:.3f} +- {std:.3f}" + (f" (n={len(values)})" if len(values) < len(seeds) else ""))
-            else:
-                cells.append("")
+            cells.append(seed_cell(values, len(seeds)))
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     with open(os.path.join(out, "summary.md"), "w") as f:
         f.write("\n".join(lines) + "\n")
