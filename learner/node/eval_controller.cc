@@ -2,6 +2,14 @@
 
 namespace tdm::learner {
 
+Result<planner::DynamicsModel> PlannerDynamics(const common::EnvSpec& spec, const DynamicsLearner& dynamics) {
+  if (!dynamics.has_stats()) return FailedPreconditionError("the dynamics model has no normalisation yet");
+  const DynamicsStats& s = dynamics.stats();
+  return planner::DynamicsModel::Create(spec, dynamics.network(), planner::Normalizer{s.obs_mean, s.obs_std},
+                                        planner::Normalizer{s.action_mean, s.action_std},
+                                        planner::Normalizer{s.delta_mean, s.delta_std}, dynamics.updates());
+}
+
 Result<std::unique_ptr<EvalController>> EvalController::Create(const common::ExperimentConfig& config,
                                                                const common::EnvSpec& spec) {
   auto eval = std::make_unique<EvalController>();

@@ -14,11 +14,16 @@
 #include "common/controller.h"
 #include "common/env_spec.h"
 #include "common/status.h"
+#include "learner/dynamics_learner.h"
 #include "learner/tdm_learner.h"
 #include "planner/planner.h"
 #include "planner/planning_controller.h"
 
 namespace tdm::learner {
+
+// The model-based baseline's trained model (net + fixed normalisation) as the planner's
+// model_based DynamicsModel. Requires dynamics.has_stats().
+Result<planner::DynamicsModel> PlannerDynamics(const common::EnvSpec& spec, const DynamicsLearner& dynamics);
 
 class EvalController {
  public:

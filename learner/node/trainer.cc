@@ -136,10 +136,7 @@ Status Trainer::CollectNormalizationEpisodes() {
 }
 
 Result<planner::DynamicsModel> Trainer::CurrentDynamics() const {
-  const DynamicsStats& s = dynamics_->stats();
-  return planner::DynamicsModel::Create(env_->spec(), dynamics_->network(), planner::Normalizer{s.obs_mean, s.obs_std},
-                                        planner::Normalizer{s.action_mean, s.action_std},
-                                        planner::Normalizer{s.delta_mean, s.delta_std}, dynamics_->updates());
+  return PlannerDynamics(env_->spec(), *dynamics_);
 }
 
 Status Trainer::InstallDynamics() {

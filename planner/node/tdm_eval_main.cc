@@ -4,6 +4,9 @@
 //   tdm-eval --run runs/reacher7dof [--modes direct,goal_sampling,multi_step,multi_step+cem]
 //            [--episodes 10] [--seed 1] [--candidates 0] [--segment-steps 0] [--threads 2]
 //            [--constraint-weight L] [--precision fp32|bf16] [--budget-ms 0] [--trace FILE]
+// Baseline runs evaluate too: a model-free baseline's (DDPG, HER, DDPG-sparse) with
+// --modes direct (its policy), a model-based run's with --modes model_based (MPC through the
+// dynamics model in its checkpoint).
 // --trace writes one CSV row per step and mode: the goal-space features reached, the goal,
 // the task metric, and for stage tasks the stage the heuristic was in (1 reach, 2 push).
 // The planner settings are the run config's (planner { ... }) unless a flag overrides them.
@@ -16,10 +19,12 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
 
+#include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
 #include "actor/mujoco/mujoco_env.h"
@@ -28,7 +33,9 @@
 #include "actor/rollout.h"
 #include "common/log.h"
 #include "common/proto/config_io.h"
+#include "learner/dynamics_learner.h"
 #include "learner/node/checkpoint_io.h"
+#include "learner/node/eval_controller.h"
 #include "learner/tdm_learner.h"
 #include "planner/planner.h"
 #include "planner/planning_controller.h"
@@ -118,8 +125,20 @@ int main(int argc, char** argv) {
     log->error("{}", learner.status().ToString());
     return 2;
   }
+  // a model-based run's checkpoint also holds its dynamics model
+  const tdm::common::Algorithm algorithm = config->algorithm;
+  std::unique_ptr<tdm::learner::DynamicsLearner> dynamics;
+  if (algorithm == tdm::common::Algorithm::kModelBased) {
+    auto created = tdm::learner::DynamicsLearner::Create(spec, *config, init);
+    if (!created.ok()) {
+      log->error("{}", created.status().ToString());
+      return 2;
+    }
+    dynamics = std::move(created).value();
+  }
   tdm::learner::CheckpointExtras extras;
-  const tdm::Status read = tdm::learner::ReadCheckpoint(run + "/checkpoint.pb", learner->get(), &extras);
+  const tdm::Status read =
+      tdm::learner::ReadCheckpoint(run + "/checkpoint.pb", learner->get(), &extras, dynamics.get());
   if (!read.ok()) {
     log->error("{}", read.ToString());
     return 2;
@@ -141,14 +160,36 @@ int main(int argc, char** argv) {
     const bool cem = name.size() > 4 && name.substr(name.size() - 4) == "+cem";
     auto mode = tdm::planner::ParsePlanMode(cem ? name.substr(0, name.size() - 4) : name);
     if (!mode.ok()) return Usage(mode.status().message().c_str());
-    auto planner = tdm::planner::Planner::CreateForRun(spec, *config, seed * 7919 + 13);
+    // the baselines: the model-free ones act with their policy (direct), the model-based one
+    // plans through its dynamics model; the TDM modes need a TDM critic
+    const bool tdm_run = algorithm == tdm::common::Algorithm::kTdm;
+    const bool allowed = tdm_run ? *mode != tdm::planner::PlanMode::kModelBased
+                                 : (dynamics ? *mode == tdm::planner::PlanMode::kModelBased
+                                             : *mode == tdm::planner::PlanMode::kDirect);
+    if (!allowed) {
+      return Usage(fmt::format("mode {} cannot evaluate this {} run (expected {})", name,
+                               tdm_run ? "TDM" : (dynamics ? "model-based" : "model-free baseline"),
+                               tdm_run ? "a TDM mode" : (dynamics ? "model_based" : "direct"))
+                       .c_str());
+    }
+    auto planner = tdm::planner::Planner::CreateForRun(spec, *config, seed * 7919 + 13);  // unused by baselines' direct
     if (!planner.ok()) {
       log->error("{}", planner.status().ToString());
       return 2;
     }
-    if (const tdm::Status s = (*planner)->SetTdmNetworks((*learner)->policy(), (*learner)->critic(), version); !s.ok()) {
-      log->error("{}", s.ToString());
-      return 1;
+    if (dynamics) {
+      auto model = tdm::learner::PlannerDynamics(spec, *dynamics);
+      if (!model.ok()) {
+        log->error("{}", model.status().ToString());
+        return 2;
+      }
+      (*planner)->SetDynamics(std::move(model).value());
+    } else if (tdm_run) {
+      if (const tdm::Status s = (*planner)->SetTdmNetworks((*learner)->policy(), (*learner)->critic(), version);
+          !s.ok()) {
+        log->error("{}", s.ToString());
+        return 1;
+      }
     }
     tdm::planner::PlanningControllerOptions options;
     options.mode = *mode;
@@ -157,6 +198,9 @@ int main(int argc, char** argv) {
     options.segment_steps = segment_steps;
     options.budget_ms = budget_ms;
     tdm::planner::PlanningController controller(planner->get(), options, &policy);
+    // a model-free baseline's direct mode is its policy alone (the planner needs a TDM critic)
+    tdm::common::Controller& acting =
+        (!tdm_run && !dynamics) ? static_cast<tdm::common::Controller&>(policy) : controller;
     tdm::common::Rng rng(seed);  // the same episodes for every mode
     const auto start = std::chrono::steady_clock::now();
     tdm::actor::EvalObserver observer;
@@ -179,7 +223,7 @@ int main(int argc, char** argv) {
         trace << ',' << tdm::common::MetricDistance(spec.goal, reached, *step.goal) << '\n';
       };
     }
-    auto result = tdm::actor::Evaluate(**env, controller, episodes, config->relabel.tau_max, rng, observer);
+    auto result = tdm::actor::Evaluate(**env, acting, episodes, config->relabel.tau_max, rng, observer);
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (!result.ok()) {
       log->error("{}", result.status().ToString());

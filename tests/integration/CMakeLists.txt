@@ -24,3 +24,9 @@ add_test(NAME experiment.runner_summary_resume_plot
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/experiment_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(experiment.runner_summary_resume_plot PROPERTIES LABELS integration TIMEOUT 300
   PASS_REGULAR_EXPRESSION "PASS \\(experiment\\)" FAIL_REGULAR_EXPRESSION "FAIL \\(")
+
+# tdm-eval on TDM, baseline and model-based runs, with --trace
+add_test(NAME eval.every_run_kind
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/eval_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(eval.every_run_kind PROPERTIES LABELS integration TIMEOUT 300
+  PASS_REGULAR_EXPRESSION "PASS \\(eval\\)" FAIL_REGULAR_EXPRESSION "FAIL \\(")

@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# tdm-eval end to end on point2d runs of each kind: a TDM run in two modes with --trace, a
+# model-free baseline with its policy (and a TDM mode refused, naming what is expected), and
+# a model-based run through the dynamics model in its checkpoint.
+#   eval_test.sh BUILD_DIR SOURCE_DIR
+set -uo pipefail
+build=$1 src=$2
+out=$(mktemp -d /tmp/tdm_eval_XXXX)
+trap 'rm -rf "$out"' EXIT
+fail() { echo "FAIL (eval): $*"; exit 1; }
+train() {  # NAME STEPS OVERRIDES...
+  local name=$1 steps=$2; shift 2
+  local sets=(--set "run.output_dir=$out" --set "run.name=$name" --set "run.env_steps=$steps" --set eval.every_env_steps=0)
+  for s in "$@"; do sets+=(--set "$s"); done
+  "$build/learner/node/tdm-train" --config "$src/deploy/configs/point2d.pbtxt" "${sets[@]}" --log-level warn ||
+    fail "tdm-train $name exit $?"
+}
+evaluate() { "$build/planner/node/tdm-eval" --run "$out/$1" --episodes 3 --threads 1 "${@:2}" 2>&1; }
+
+train tdm 200
+train ddpg 200 algorithm=DDPG relabel.tau_max=0 relabel.strategy=ROLLOUT relabel.rollout_goal_fraction=1 optim.discount=0.99
+train mb 600 algorithm=MODEL_BASED relabel.tau_max=0 control.mode=MODEL_BASED eval_control.mode=MODEL_BASED \
+  updates_per_env_step=1 planner.model_sequences=64 planner.threads=1
+
+got=$(evaluate tdm --modes direct,goal_sampling --trace "$out/trace.csv") || fail "tdm run: $got"
+[[ $(echo "$got" | grep -c "^mode=") == 2 ]] || fail "tdm run, two modes expected: $got"
+[[ $(head -n 1 "$out/trace.csv") == mode,episode,step,tau,stage,reached_0,reached_1,goal_0,goal_1,distance ]] ||
+  fail "trace header: $(head -n 1 "$out/trace.csv")"
+# 2 modes x 3 episodes x 25 steps (point2d has no terminal)
+[[ $(tail -n +2 "$out/trace.csv" | wc -l) == 150 ]] || fail "trace rows: $(tail -n +2 "$out/trace.csv" | wc -l)"
+
+got=$(evaluate ddpg --modes direct) || fail "ddpg direct: $got"
+echo "$got" | grep -q "^mode=direct episodes=3 final_distance mean=" || fail "ddpg direct: $got"
+got=$(evaluate ddpg --modes goal_sampling)
+[[ $? == 2 ]] || fail "ddpg goal_sampling should be refused with exit 2: $got"
+echo "$got" | grep -q "mode goal_sampling cannot evaluate this model-free baseline run (expected direct)" ||
+  fail "ddpg goal_sampling message: $got"
+
+got=$(evaluate mb --modes model_based) || fail "model-based: $got"
+echo "$got" | grep -q "^mode=model_based episodes=3 final_distance mean=" || fail "model-based: $got"
+echo "PASS (eval): tdm modes + trace, ddpg direct and refusal, model-based MPC"
