@@ -102,8 +102,10 @@ Result<EvalResult> Evaluate(Env& env, common::Controller& policy, int episodes, 
     for (int t = 0;; ++t) {
       const Eigen::VectorXd action = policy.Act(observation, goal, tau);
       TDM_ASSIGN_OR_RETURN(StepResult step, env.Step(action));
-      if (observer && !IsSimFailure(step)) observer({e, t, tau, &observation, &action, &step.observation, &goal});
-      if (!IsSimFailure(step)) observation = step.observation;
+      if (!IsSimFailure(step)) {
+        if (observer) observer({e, t, tau, &observation, &action, &step.observation, &goal});
+        observation = step.observation;
+      }
       tau = NextRolloutTau(tau, tau_max);
       if (step.terminated || step.truncated) {
         if (IsSimFailure(step)) eval.truncation_reasons.push_back(step.truncation_reason);

@@ -62,4 +62,8 @@ Eigen::VectorXd GoalOfObservation(const GoalSpec& spec, const Vector& observatio
 // The task metric: Euclidean distance between `achieved` and `goal` over metric_dims.
 double MetricDistance(const GoalSpec& spec, const Eigen::VectorXd& achieved, const Eigen::VectorXd& goal);
 
+// Whether the stage heuristic's first stage is over for goal-space features `achieved`: the
+// hand is within `stages.threshold` of the object.
+bool StageOneEnded(const StageGoalSpec& stages, const Eigen::VectorXd& achieved);
+
 }  // namespace tdm::common

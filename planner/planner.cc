@@ -241,13 +241,8 @@ void Planner::TerminalReward(const MatrixXf& predicted, const VectorXf& goal, Ve
 VectorXf Planner::StageGoal(const Eigen::VectorXd& state, const Eigen::VectorXd& goal) const {
   const Eigen::VectorXd now = common::GoalOfObservation(spec_.goal, state);
   const auto& st = spec_.stages;
-  double gap2 = 0;
-  for (size_t i = 0; i < st.hand_dims.size(); ++i) {
-    const double e = now[st.hand_dims[i]] - now[st.object_dims[i]];
-    gap2 += e * e;
-  }
   VectorXf stage = goal.cast<float>();
-  const bool reached = std::sqrt(gap2) <= st.threshold;
+  const bool reached = common::StageOneEnded(st, now);
   for (size_t i = 0; i < st.hand_dims.size(); ++i) {
     // stage 1: hand and object both to the object; stage 2: hand to the object, object to the target
     stage[st.hand_dims[i]] = static_cast<float>(now[st.object_dims[i]]);

@@ -15,7 +15,6 @@
 // Exit codes: 0 done, 1 runtime failure, 2 bad arguments or run folder.
 
 #include <chrono>
-#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -206,17 +205,9 @@ int main(int argc, char** argv) {
     tdm::actor::EvalObserver observer;
     if (trace.is_open()) {
       observer = [&](const tdm::actor::EvalStep& step) {
-        const Eigen::VectorXd before = (*env)->GoalOf(*step.observation);
         const Eigen::VectorXd reached = (*env)->GoalOf(*step.next_observation);
-        int stage = 0;
-        if (spec.stages.enabled) {
-          double sq = 0;
-          for (size_t k = 0; k < spec.stages.hand_dims.size(); ++k) {
-            const double d = before[spec.stages.hand_dims[k]] - before[spec.stages.object_dims[k]];
-            sq += d * d;
-          }
-          stage = std::sqrt(sq) <= spec.stages.threshold ? 2 : 1;
-        }
+        int stage = 0;  // of the state the action was chosen in
+        if (spec.stages.enabled) stage = tdm::common::StageOneEnded(spec.stages, (*env)->GoalOf(*step.observation)) ? 2 : 1;
         trace << name << ',' << step.episode << ',' << step.step << ',' << step.tau << ',' << stage;
         for (int i = 0; i < reached.size(); ++i) trace << ',' << reached[i];
         for (int i = 0; i < step.goal->size(); ++i) trace << ',' << (*step.goal)[i];
