@@ -190,7 +190,8 @@ def main():
             return 2
         runs.append((label, os.path.join(ROOT, "deploy", "configs", a.task + ".pbtxt"), sets.split(",")))
     labels = [r[0] for r in runs]
-    threads = 2 if a.jobs == 1 else 1
+    # the learner threads per run, unless --set gives them (a --set run.threads wins, as every --set does)
+    threads = [] if any(s.startswith("run.threads=") for s in a.sets) else [f"run.threads={2 if a.jobs == 1 else 1}"]
     queue = []
     for label, config, extra in runs:
         for seed in seeds:
@@ -206,8 +207,7 @@ def main():
                       f"{int(rows[-1]['env_steps']) if rows else 0} env steps)")
                 cmd.append("--resume")
             for s in a.sets + extra + [f"seed={seed}", f"run.name={name}", f"run.output_dir={out}",
-                                        f"run.env_steps={a.env_steps}", f"eval.every_env_steps={a.eval_every}",
-                                        f"run.threads={threads}"]:
+                                        f"run.env_steps={a.env_steps}", f"eval.every_env_steps={a.eval_every}"] + threads:
                 cmd += ["--set", s]
             queue.append((name, run_dir, cmd))
     total = len(queue)

@@ -167,8 +167,10 @@ Status Trainer::WriteConfigFile() const {
 Status Trainer::CheckResumeConfig(const std::string& checkpoint_config_text) const {
   Result<common::ExperimentConfig> before = common::ParseConfigText(checkpoint_config_text, {}, {}, "checkpoint config");
   if (!before.ok()) return InvalidArgumentError("--resume: the checkpoint's config: " + before.status().message());
-  // what may change between the legs of a run
+  // what may change between the legs of a run: its budget, its speed, and where its folder lives (a run folder
+  // may be moved or linked from elsewhere; the folder itself must be the run's)
   before->run.env_steps = config_.run.env_steps;
+  before->run.output_dir = config_.run.output_dir;
   before->run.threads = config_.run.threads;
   before->run.progress_every_s = config_.run.progress_every_s;
   if (common::SameConfig(*before, config_)) return OkStatus();
@@ -180,7 +182,7 @@ Status Trainer::CheckResumeConfig(const std::string& checkpoint_config_text) con
     if (la != lb || more_a != more_b) {
       return InvalidArgumentError(fmt::format(
           "--resume: the config differs from the checkpoint's at line {} of the resolved config: '{}' (expected '{}'); "
-          "only run.env_steps, run.threads and run.progress_every_s may change",
+          "only run.env_steps, run.threads, run.progress_every_s and run.output_dir may change",
           line, more_b ? lb : "<end>", more_a ? la : "<end>"));
     }
   }

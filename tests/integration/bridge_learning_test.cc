@@ -1,12 +1,14 @@
 // The hardware bridge in a whole run: the real learner node and an actor node whose Env is the
 // HardwareBridgeEnv, driving the MuJoCo stand-in robot (RobotSim, lock-step) over its own LCM
 // memq:// bus, learn reacher7dof from deploy/configs/reacher7dof.pbtxt as the MuJoCo actor
-// does. Fixed seed 0, 3000 env steps (75k updates).
-// Tolerance: our MuJoCo-actor runs (bench/RESULTS.md section 2, 3 seeds) end 0.82 +- 0.10 from
-// the goal untrained and 0.23 +- 0.01 at 3000 steps; the bridge run must end under 0.40, i.e.
-// it learned, within seed noise plus the reset difference (the bridge resets by a PD
-// procedure, the MuJoCo env by writing the state). bench/RESULTS.md section 8 has 3 seeds of
-// both at 5k.
+// does. Fixed seed 0, 5000 env steps (125k updates).
+// Tolerance: the run is not bit-reproducible (which weights the actor acts on depends on
+// timing), so the bar sits where reacher TDM has settled, not mid-descent. bench/RESULTS.md
+// section 8 has 3 seeds of both at 5k: the bridge 0.095 +- 0.017, the MuJoCo actor
+// 0.092 +- 0.017, untrained about 0.8. The run must end under 0.40 and under 0.6x its first
+// evaluation: it learned, with room for seed noise and the reset difference (the bridge resets
+// by a PD procedure, the MuJoCo env by writing the state). At 3000 steps, where this test used
+// to stop, one run in about ten on a loaded machine was still at 0.9.
 
 #include <filesystem>
 
@@ -25,7 +27,7 @@ namespace {
 TEST(BridgeRun, LearnsReacherThroughTheRobotProtocol) {
   const auto dir = std::filesystem::temp_directory_path() / ("tdm_bridge_run_" + std::to_string(::getpid()));
   auto config = common::LoadConfigFile(std::string(TDM_SOURCE_DIR) + "/deploy/configs/reacher7dof.pbtxt",
-                                       {"run.output_dir=" + dir.string(), "run.env_steps=3000",
+                                       {"run.output_dir=" + dir.string(), "run.env_steps=5000",
                                         "run.checkpoint_every_env_steps=0", "robot.use_bridge=true"},
                                        actor::TaskNames());
   ASSERT_TRUE(config.ok()) << config.status().ToString();
@@ -56,7 +58,7 @@ TEST(BridgeRun, LearnsReacherThroughTheRobotProtocol) {
   auto actor = actor::ActorNode::Create(*config, actor_options, std::move(bridge).value(), bus.get());
   ASSERT_TRUE(actor.ok()) << actor.status().ToString();
 
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(400);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(540);
   ASSERT_TRUE(RunEmbedded(bus.get(), learner->get(), {actor->get()},
                           [deadline] { return std::chrono::steady_clock::now() > deadline; },
                           [&sim] { (*sim)->Tick(); })

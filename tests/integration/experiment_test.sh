@@ -11,7 +11,8 @@ fail() { echo "FAIL (experiment): $*"; exit 1; }
 run() {
   BUILD_DIR=$build python3 "$src/deploy/experiment.py" --task point2d --algorithms tdm \
     --variant dense=algorithm=DDPG,relabel.tau_max=0,relabel.strategy=ROLLOUT,relabel.rollout_goal_fraction=1,optim.discount=0.99 \
-    --seeds 0,1 --env-steps "${1:-300}" --eval-every 150 --jobs 2 --out "$out" --report-at 150,300 --set eval.episodes=3
+    --seeds 0,1 --env-steps "${1:-300}" --eval-every 150 --jobs 2 --out "$out" --report-at 150,300 --set eval.episodes=3 \
+    "${@:2}"
 }
 first=$(run) || fail "runner exit $?: $first"
 for name in tdm_s0 tdm_s1 dense_s0 dense_s1; do
@@ -26,12 +27,15 @@ grep -q "| tdm | " "$out/summary.md" || fail "summary.md lacks the tdm row"
 again=$(run) || fail "second run failed"
 echo "$again" | grep -q " 0 run(s) to do" || fail "second run redid work: $again"
 [[ $(echo "$again" | grep -c "already finished, kept") == 4 ]] || fail "second run did not keep the 4 runs: $again"
-# extend: 450 steps continue every run from its 300-step checkpoint
-longer=$(run 450) || fail "extending failed: $longer"
+# extend: 450 steps continue every run from its 300-step checkpoint; a --set run.threads wins
+# over the runner's one thread per run at --jobs 2
+longer=$(run 450 --set run.threads=2) || fail "extending failed: $longer"
 [[ $(echo "$longer" | grep -c "resumes from its checkpoint (progress at 300 env steps)") == 4 ]] ||
   fail "the runs did not resume: $longer"
 for name in tdm_s0 dense_s1; do
   grep -q "resumed from" "$out/$name/train.log" || fail "$name did not resume"
+  grep "training " "$out/$name/train.log" | tail -n 1 | grep -q " 2 thread(s)" ||
+    fail "$name: --set run.threads=2 was not applied: $(grep "training " "$out/$name/train.log" | tail -n 1)"
   [[ $(cut -d, -f1 "$out/$name/progress.csv" | tail -n +2 | tr '\n' ' ') == "0 150 300 450 " ]] ||
     fail "$name progress rows: $(cut -d, -f1 "$out/$name/progress.csv" | tr '\n' ' ')"
 done

@@ -273,7 +273,10 @@ TEST_F(TrainerTest, ResumedRunMatchesTheUninterruptedOne) {
   config.run.env_steps = 300;  // an episode boundary (horizon 25)
   ASSERT_TRUE(MakeTrainer(config)->Run().ok());
   config.run.env_steps = 600;
-  config.run.threads = 2;  // may change between legs
+  config.run.threads = 2;  // may change between legs, and so may the folder's place
+  std::filesystem::create_directories(dir_ / "moved");
+  std::filesystem::rename(dir_ / "legs", dir_ / "moved" / "legs");
+  config.run.output_dir = (dir_ / "moved").string();
   auto resumed = MakeTrainer(config);
   const Status status = resumed->Run(/*resume=*/true);
   ASSERT_TRUE(status.ok()) << status.ToString();
@@ -292,7 +295,7 @@ TEST_F(TrainerTest, ResumedRunMatchesTheUninterruptedOne) {
   EXPECT_EQ(resumed->learner().policy().params(), straight->learner().policy().params());
   EXPECT_EQ(resumed->learner().critic_optimizer().m(), straight->learner().critic_optimizer().m());
   // progress.csv holds the whole curve once
-  auto csv = ReadProgressCsv((dir_ / "legs" / "progress.csv").string());
+  auto csv = ReadProgressCsv((dir_ / "moved" / "legs" / "progress.csv").string());
   ASSERT_TRUE(csv.ok()) << csv.status().ToString();
   ASSERT_EQ(csv->size(), straight->rows().size());
   EXPECT_EQ(csv->back().env_steps, 600);
