@@ -15,6 +15,7 @@
 
 #include "common/check.h"
 #include "common/proto/checkpoint.pb.h"
+#include "common/proto/config_io.h"
 
 namespace tdm::learner {
 namespace {
@@ -226,6 +227,42 @@ Status ReadCheckpoint(const std::string& path, TdmLearner* learner, CheckpointEx
   extras->rejected_episodes = ckpt.rejected_episodes();
   extras->open_episode_steps = ckpt.open_episode_steps();
   return OkStatus();
+}
+
+Status CheckResumeConfig(const std::string& checkpoint_config_text, const common::ExperimentConfig& config) {
+  Result<common::ExperimentConfig> before = common::ParseConfigText(checkpoint_config_text, {}, {}, "checkpoint config");
+  if (!before.ok()) return InvalidArgumentError("--resume: the checkpoint's config: " + before.status().message());
+  // what may change between the legs of a run: its budget, its speed, and where its folder lives (a run folder
+  // may be moved or linked from elsewhere; the folder itself must be the run's)
+  before->run.env_steps = config.run.env_steps;
+  before->run.output_dir = config.run.output_dir;
+  before->run.threads = config.run.threads;
+  before->run.progress_every_s = config.run.progress_every_s;
+  if (common::SameConfig(*before, config)) return OkStatus();
+  std::istringstream a(common::ToText(*before)), b(common::ToText(config));
+  std::string la, lb;
+  for (int line = 1;; ++line) {
+    const bool more_a = static_cast<bool>(std::getline(a, la)), more_b = static_cast<bool>(std::getline(b, lb));
+    if (!more_a && !more_b) break;
+    if (la != lb || more_a != more_b) {
+      return InvalidArgumentError(fmt::format(
+          "--resume: the config differs from the checkpoint's at line {} of the resolved config: '{}' (expected '{}'); "
+          "only run.env_steps, run.threads, run.progress_every_s and run.output_dir may change",
+          line, more_b ? lb : "<end>", more_a ? la : "<end>"));
+    }
+  }
+  return InvalidArgumentError("--resume: the config differs from the checkpoint's");
+}
+
+Status CheckResumeReplay(const std::string& snapshot_path, int64_t restored_inserted, int64_t checkpoint_inserted) {
+  if (checkpoint_inserted <= 0 || restored_inserted == checkpoint_inserted) return OkStatus();
+  if (restored_inserted < 0) {
+    return DataLossError(fmt::format("--resume: the checkpoint was written with a replay snapshot of {} inserted "
+                                     "transitions, but {} is missing",
+                                     checkpoint_inserted, snapshot_path));
+  }
+  return DataLossError(fmt::format("--resume: {} holds {} inserted transitions, expected {} (the checkpoint's)",
+                                   snapshot_path, restored_inserted, checkpoint_inserted));
 }
 
 }  // namespace tdm::learner

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <string>
 
+#include "common/config.h"
 #include "common/status.h"
 #include "learner/dynamics_learner.h"
 #include "learner/tdm_learner.h"
@@ -20,7 +21,7 @@ struct CheckpointExtras {
   int64_t env_steps = 0;
   int64_t episodes = 0;
   std::string learner_rng_state, rollout_rng_state, eval_rng_state;
-  int64_t replay_inserted = 0;  // tdm-train: the replay snapshot written with it
+  int64_t replay_inserted = 0;  // the replay snapshot written with it (total inserted); 0 = none
   int64_t sim_truncations = 0;
   int64_t rejected_episodes = 0;
   int64_t open_episode_steps = 0;
@@ -38,5 +39,16 @@ Status WriteCheckpoint(const std::string& path, const TdmLearner& learner, const
 // is given and the file holds none. On error `learner` and `dynamics` are unchanged.
 Status ReadCheckpoint(const std::string& path, TdmLearner* learner, CheckpointExtras* extras,
                       DynamicsLearner* dynamics = nullptr);
+
+// Whether a run may continue from a checkpoint written under `checkpoint_config_text` with
+// `config`: they must agree except in what may change between the legs of a run
+// (run.env_steps, run.threads, run.progress_every_s, run.output_dir). InvalidArgument naming
+// the first differing line of the resolved config otherwise.
+Status CheckResumeConfig(const std::string& checkpoint_config_text, const common::ExperimentConfig& config);
+
+// Whether the replay restored from `snapshot_path` (total_inserted `restored_inserted`, or -1
+// when there is no snapshot file) is the one written with a checkpoint that recorded
+// `checkpoint_inserted` (0 = written without one). DataLoss naming both counts otherwise.
+Status CheckResumeReplay(const std::string& snapshot_path, int64_t restored_inserted, int64_t checkpoint_inserted);
 
 }  // namespace tdm::learner

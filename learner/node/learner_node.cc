@@ -67,7 +67,8 @@ Result<std::unique_ptr<LearnerNode>> LearnerNode::Create(const common::Experimen
     std::error_code ec;
     std::filesystem::create_directories(options.run_dir, ec);
     if (ec) return UnavailableError(fmt::format("cannot create run folder {}: {}", options.run_dir, ec.message()));
-    std::ofstream(options.run_dir + "/config.pbtxt", std::ios::trunc) << options.config_text;
+    // a resumed run's config is written once the checkpoint has accepted it (below)
+    if (!options.resume) std::ofstream(options.run_dir + "/config.pbtxt", std::ios::trunc) << options.config_text;
     const std::string csv = options.run_dir + "/progress.csv";
     if (!(options.resume && std::filesystem::exists(csv))) TDM_RETURN_IF_ERROR(StartProgressCsv(csv));
   }
@@ -75,19 +76,27 @@ Result<std::unique_ptr<LearnerNode>> LearnerNode::Create(const common::Experimen
     CheckpointExtras extras;
     const std::string path = options.run_dir + "/checkpoint.pb";
     TDM_RETURN_IF_ERROR(ReadCheckpoint(path, node->learner_.get(), &extras));
+    TDM_RETURN_IF_ERROR(CheckResumeConfig(extras.config_text, config));
     node->resumed_updates_offset_ = node->learner_->counters().updates;
     node->counters_.steps_received = extras.env_steps;
     if (!extras.learner_rng_state.empty()) TDM_RETURN_IF_ERROR(node->sample_rng_.RestoreState(extras.learner_rng_state));
     if (!extras.eval_rng_state.empty()) TDM_RETURN_IF_ERROR(node->eval_rng_.RestoreState(extras.eval_rng_state));
     const std::string snapshot = options.run_dir + "/replay.snapshot";
-    if (std::filesystem::exists(snapshot)) {
-      TDM_RETURN_IF_ERROR(ReadReplaySnapshot(snapshot, &node->replay_));
-      if (node->replay_.size() >= config.optim.batch_size) {
-        // the restored data has had its updates: only new data adds to the target
-        node->trainable_at_steps_ = node->replay_.total_inserted();
-        node->trainable_at_run_steps_ = node->counters_.steps_received;
-      }
+    const bool have_snapshot = std::filesystem::exists(snapshot);
+    if (have_snapshot) TDM_RETURN_IF_ERROR(ReadReplaySnapshot(snapshot, &node->replay_));
+    TDM_RETURN_IF_ERROR(
+        CheckResumeReplay(snapshot, have_snapshot ? node->replay_.total_inserted() : -1, extras.replay_inserted));
+    if (have_snapshot && extras.replay_inserted <= 0) {
+      log->warn("{}: the checkpoint recorded no replay snapshot (an older tdm-learner), so this one cannot be checked "
+                "against it",
+                snapshot);
     }
+    if (node->replay_.size() >= config.optim.batch_size) {
+      // the restored data has had its updates: only new data adds to the target
+      node->trainable_at_steps_ = node->replay_.total_inserted();
+      node->trainable_at_run_steps_ = node->counters_.steps_received;
+    }
+    std::ofstream(options.run_dir + "/config.pbtxt", std::ios::trunc) << options.config_text;
     log->info("resumed from {}: {} env steps, {} updates, {} transitions of replay restored", path, extras.env_steps,
               node->resumed_updates_offset_, node->replay_.size());
   }
@@ -345,6 +354,7 @@ Status LearnerNode::SaveCheckpoint() {
   extras.episodes = counters_.episodes_stored;
   extras.learner_rng_state = sample_rng_.SaveState();
   extras.eval_rng_state = eval_rng_.SaveState();
+  if (options_.replay_snapshot) extras.replay_inserted = replay_.total_inserted();
   TDM_RETURN_IF_ERROR(WriteCheckpoint(options_.run_dir + "/checkpoint.pb", *learner_, extras));
   if (options_.replay_snapshot) TDM_RETURN_IF_ERROR(WriteReplaySnapshot(options_.run_dir + "/replay.snapshot", replay_));
   return OkStatus();

@@ -164,46 +164,18 @@ Status Trainer::WriteConfigFile() const {
   return OkStatus();
 }
 
-Status Trainer::CheckResumeConfig(const std::string& checkpoint_config_text) const {
-  Result<common::ExperimentConfig> before = common::ParseConfigText(checkpoint_config_text, {}, {}, "checkpoint config");
-  if (!before.ok()) return InvalidArgumentError("--resume: the checkpoint's config: " + before.status().message());
-  // what may change between the legs of a run: its budget, its speed, and where its folder lives (a run folder
-  // may be moved or linked from elsewhere; the folder itself must be the run's)
-  before->run.env_steps = config_.run.env_steps;
-  before->run.output_dir = config_.run.output_dir;
-  before->run.threads = config_.run.threads;
-  before->run.progress_every_s = config_.run.progress_every_s;
-  if (common::SameConfig(*before, config_)) return OkStatus();
-  std::istringstream a(common::ToText(*before)), b(common::ToText(config_));
-  std::string la, lb;
-  for (int line = 1;; ++line) {
-    const bool more_a = static_cast<bool>(std::getline(a, la)), more_b = static_cast<bool>(std::getline(b, lb));
-    if (!more_a && !more_b) break;
-    if (la != lb || more_a != more_b) {
-      return InvalidArgumentError(fmt::format(
-          "--resume: the config differs from the checkpoint's at line {} of the resolved config: '{}' (expected '{}'); "
-          "only run.env_steps, run.threads, run.progress_every_s and run.output_dir may change",
-          line, more_b ? lb : "<end>", more_a ? la : "<end>"));
-    }
-  }
-  return InvalidArgumentError("--resume: the config differs from the checkpoint's");
-}
-
 Status Trainer::Resume() {
   const std::string checkpoint = run_dir_ + "/checkpoint.pb", snapshot = run_dir_ + "/replay.snapshot";
   CheckpointExtras extras;
   TDM_RETURN_IF_ERROR(ReadCheckpoint(checkpoint, learner_.get(), &extras, dynamics_.get()));
-  TDM_RETURN_IF_ERROR(CheckResumeConfig(extras.config_text));
+  TDM_RETURN_IF_ERROR(CheckResumeConfig(extras.config_text, config_));
   if (extras.replay_inserted <= 0) {
     return FailedPreconditionError(fmt::format("--resume: {} was written without a replay snapshot (an older "
                                                "tdm-train); start the run again",
                                                checkpoint));
   }
   TDM_RETURN_IF_ERROR(ReadReplaySnapshot(snapshot, &replay_));
-  if (replay_.total_inserted() != extras.replay_inserted) {
-    return DataLossError(fmt::format("--resume: {} holds {} inserted transitions, expected {} (the checkpoint's)",
-                                     snapshot, replay_.total_inserted(), extras.replay_inserted));
-  }
+  TDM_RETURN_IF_ERROR(CheckResumeReplay(snapshot, replay_.total_inserted(), extras.replay_inserted));
   TDM_RETURN_IF_ERROR(sample_rng_.RestoreState(extras.learner_rng_state));
   TDM_RETURN_IF_ERROR(worker_->rng().RestoreState(extras.rollout_rng_state));
   TDM_RETURN_IF_ERROR(eval_rng_.RestoreState(extras.eval_rng_state));

@@ -63,7 +63,6 @@ class Trainer {
   Status PrepareRunDir(bool resume);
   Status WriteConfigFile() const;
   Status Resume();
-  Status CheckResumeConfig(const std::string& checkpoint_config_text) const;
   Status EvaluateAndRecord();
   Status SaveCheckpoint();
   // MODEL_BASED: the random-action episodes whose transitions fix the normalisation

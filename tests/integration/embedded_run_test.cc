@@ -3,6 +3,7 @@
 // tolerance: under a tenth of a random policy's final distance (as tdm-train's test).
 
 #include <filesystem>
+#include <fstream>
 #include <functional>
 
 #include <gtest/gtest.h>
@@ -57,14 +58,18 @@ class EmbeddedRun : public ::testing::Test {
   }
   void TearDown() override { std::filesystem::remove_all(dir_); }
 
-  std::unique_ptr<LearnerNode> MakeLearner() {
+  Result<std::unique_ptr<LearnerNode>> CreateLearner(bool resume = false) {
     LearnerNodeOptions options;
     options.run_id = "test-run";
     options.run_dir = (dir_ / config_.run.name).string();
     options.config_text = common::ToText(config_);
+    options.resume = resume;
     auto spec_env = std::move(actor::MakeTask("point2d", config_.task.horizon)).value();
-    auto learner = LearnerNode::Create(config_, spec_env->spec(), options,
-                                       std::move(actor::MakeTask("point2d", config_.task.horizon)).value(), bus_.get());
+    return LearnerNode::Create(config_, spec_env->spec(), options,
+                               std::move(actor::MakeTask("point2d", config_.task.horizon)).value(), bus_.get());
+  }
+  std::unique_ptr<LearnerNode> MakeLearner(bool resume = false) {
+    auto learner = CreateLearner(resume);
     EXPECT_TRUE(learner.ok()) << learner.status().ToString();
     return std::move(learner).value();
   }
@@ -173,6 +178,75 @@ TEST_F(EmbeddedRun, WithoutAPlannerActorsFallBackToThePolicy) {
   // experiments (the actor then acts on staler weights); the bar leaves room for that
   std::printf("final distance with every step on the policy: %.3f\n", learner->rows().back().final_distance_mean);
   EXPECT_LT(learner->rows().back().final_distance_mean, 0.25);
+}
+
+// A learner resumes only its own run: the same config (up to the budget) and the replay
+// snapshot written with its checkpoint. Anything else is refused by name, and a refused resume
+// leaves the run's files alone.
+TEST_F(EmbeddedRun, TheLearnerResumesOnlyItsOwnRun) {
+  config_.run.env_steps = 200;
+  config_.eval.every_env_steps = 100;
+  config_.eval.episodes = 2;
+  const auto run_dir = dir_ / config_.run.name;
+  {
+    auto learner = MakeLearner();
+    auto actor = MakeActor(0);
+    ASSERT_TRUE(RunEmbedded(bus_.get(), learner.get(), {actor.get()}, Within(60)).ok());
+    ASSERT_TRUE(learner->done());
+  }
+  std::filesystem::copy_file(run_dir / "replay.snapshot", dir_ / "old.snapshot");
+  config_.run.env_steps = 300;  // may change
+  // a new bus, as after a restart: memq would hand the new actor the finished learner's stop
+  bus_.reset();
+  lcm_ = std::move(wire::LcmBus::Create("memq://", &bus_drops_)).value();
+  bus_ = std::make_unique<LossyBus>(lcm_.get());
+  {
+    auto learner = MakeLearner(/*resume=*/true);
+    auto actor = MakeActor(0);
+    ASSERT_TRUE(RunEmbedded(bus_.get(), learner.get(), {actor.get()}, Within(60)).ok());
+    ASSERT_TRUE(learner->done());
+    EXPECT_GE(learner->counters().steps_received, 300);
+  }
+  const std::string kept_config = [&] {
+    std::ifstream in(run_dir / "config.pbtxt");
+    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  }();
+  EXPECT_EQ(kept_config, common::ToText(config_));
+  config_.run.env_steps = 400;
+
+  // another config
+  common::ExperimentConfig own = config_;
+  config_.optim.policy_lr = 5e-4;
+  auto differs = CreateLearner(/*resume=*/true);
+  ASSERT_FALSE(differs.ok());
+  EXPECT_EQ(differs.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(differs.status().message().find("policy_lr: 0.0005"), std::string::npos) << differs.status().message();
+  config_ = own;
+  std::ifstream in(run_dir / "config.pbtxt");
+  EXPECT_EQ(std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>()), kept_config)
+      << "a refused resume must leave the run's config alone";
+
+  // a snapshot from an earlier checkpoint
+  std::filesystem::copy_file(run_dir / "replay.snapshot", dir_ / "own.snapshot");
+  std::filesystem::copy_file(dir_ / "old.snapshot", run_dir / "replay.snapshot",
+                             std::filesystem::copy_options::overwrite_existing);
+  auto stale = CreateLearner(/*resume=*/true);
+  ASSERT_FALSE(stale.ok());
+  EXPECT_EQ(stale.status().code(), StatusCode::kDataLoss);
+  EXPECT_NE(stale.status().message().find("expected"), std::string::npos) << stale.status().message();
+
+  // no snapshot at all, where the checkpoint was written with one
+  std::filesystem::remove(run_dir / "replay.snapshot");
+  auto missing = CreateLearner(/*resume=*/true);
+  ASSERT_FALSE(missing.ok());
+  EXPECT_EQ(missing.status().code(), StatusCode::kDataLoss);
+  EXPECT_NE(missing.status().message().find("is missing"), std::string::npos) << missing.status().message();
+
+  // its own snapshot back: accepted
+  std::filesystem::copy_file(dir_ / "own.snapshot", run_dir / "replay.snapshot");
+  auto again = CreateLearner(/*resume=*/true);
+  ASSERT_TRUE(again.ok()) << again.status().ToString();
+  EXPECT_GT((*again)->replay().total_inserted(), 200) << "the second leg's data is restored too";
 }
 
 TEST_F(EmbeddedRun, BadMessagesAreDroppedCountedAndTheRunGoesOn) {
