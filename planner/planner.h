@@ -141,6 +141,10 @@ class Planner {
 
   const common::EnvSpec& spec() const { return spec_; }
   const PlannerOptions& options() const { return options_; }
+  // The sampling stream (candidates, CEM, model-based sequences), so a resumed run plans as
+  // the uninterrupted one would. RestoreRngState: InvalidArgument if `state` does not parse.
+  std::string SaveRngState() const { return rng_.SaveState(); }
+  Status RestoreRngState(const std::string& state) { return rng_.RestoreState(state); }
 
  private:
   Planner(const common::EnvSpec& spec, const CriticScaling& scaling, const PlannerOptions& options);

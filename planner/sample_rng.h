@@ -5,8 +5,14 @@
 // common::Rng so plans stay deterministic under the run's seed.
 // Not thread-safe: one owner thread.
 
+#include <cinttypes>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <string>
+
+#include "common/status.h"
 
 namespace tdm::planner {
 
@@ -54,6 +60,32 @@ class SampleRng {
     spare_ = r * std::sin(6.2831853f * u2);
     has_spare_ = true;
     return r * std::cos(6.2831853f * u2);
+  }
+
+ // The whole state as text (the four words, the cached normal), for checkpoints.
+  std::string SaveState() const {
+    uint32_t spare_bits = 0;
+    std::memcpy(&spare_bits, &spare_, sizeof(spare_bits));
+    char text[96];
+    std::snprintf(text, sizeof(text), "%08" PRIx32 " %08" PRIx32 " %08" PRIx32 " %08" PRIx32 " %d %08" PRIx32, s_[0],
+                  s_[1], s_[2], s_[3], has_spare_ ? 1 : 0, spare_bits);
+    return text;
+  }
+  // Restores a SaveState() string; InvalidArgument (and no change) if it does not parse.
+  Status RestoreState(const std::string& state) {
+    uint32_t words[4], spare_bits = 0;
+    int has_spare = 0, used = 0;
+    if (std::sscanf(state.c_str(), "%" SCNx32 " %" SCNx32 " %" SCNx32 " %" SCNx32 " %d %" SCNx32 "%n", &words[0],
+                    &words[1], &words[2], &words[3], &has_spare, &spare_bits, &used) != 6 ||
+        static_cast<size_t>(used) != state.size() || (has_spare != 0 && has_spare != 1) ||
+        (words[0] | words[1] | words[2] | words[3]) == 0) {
+      return InvalidArgumentError("SampleRng::RestoreState: '" + state +
+                                  "' is not a state (expected 4 hex words, 0 or 1, a hex word; not all words 0)");
+    }
+    std::memcpy(s_, words, sizeof(s_));
+    has_spare_ = has_spare == 1;
+    std::memcpy(&spare_, &spare_bits, sizeof(spare_));
+    return OkStatus();
   }
 
  private:

@@ -168,6 +168,8 @@ Status WriteCheckpoint(const std::string& path, const TdmLearner& learner, const
   ckpt.set_learner_rng_state(extras.learner_rng_state);
   ckpt.set_rollout_rng_state(extras.rollout_rng_state);
   ckpt.set_eval_rng_state(extras.eval_rng_state);
+  ckpt.set_explore_planner_rng_state(extras.explore_planner_rng_state);
+  ckpt.set_eval_planner_rng_state(extras.eval_planner_rng_state);
   ckpt.set_replay_inserted(extras.replay_inserted);
   ckpt.set_sim_truncations(extras.sim_truncations);
   ckpt.set_rejected_episodes(extras.rejected_episodes);
@@ -222,6 +224,8 @@ Status ReadCheckpoint(const std::string& path, TdmLearner* learner, CheckpointEx
   extras->learner_rng_state = ckpt.learner_rng_state();
   extras->rollout_rng_state = ckpt.rollout_rng_state();
   extras->eval_rng_state = ckpt.eval_rng_state();
+  extras->explore_planner_rng_state = ckpt.explore_planner_rng_state();
+  extras->eval_planner_rng_state = ckpt.eval_planner_rng_state();
   extras->replay_inserted = ckpt.replay_inserted();
   extras->sim_truncations = ckpt.sim_truncations();
   extras->rejected_episodes = ckpt.rejected_episodes();

@@ -21,6 +21,7 @@ struct CheckpointExtras {
   int64_t env_steps = 0;
   int64_t episodes = 0;
   std::string learner_rng_state, rollout_rng_state, eval_rng_state;
+  std::string explore_planner_rng_state, eval_planner_rng_state;  // "" = no such planner
   int64_t replay_inserted = 0;  // the replay snapshot written with it (total inserted); 0 = none
   int64_t sim_truncations = 0;
   int64_t rejected_episodes = 0;

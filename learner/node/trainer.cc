@@ -179,6 +179,13 @@ Status Trainer::Resume() {
   TDM_RETURN_IF_ERROR(sample_rng_.RestoreState(extras.learner_rng_state));
   TDM_RETURN_IF_ERROR(worker_->rng().RestoreState(extras.rollout_rng_state));
   TDM_RETURN_IF_ERROR(eval_rng_.RestoreState(extras.eval_rng_state));
+  // planners' streams (a checkpoint from before they were saved leaves them fresh)
+  if (explore_planner_ && !extras.explore_planner_rng_state.empty()) {
+    TDM_RETURN_IF_ERROR(explore_planner_->RestoreRngState(extras.explore_planner_rng_state));
+  }
+  if (eval_controller_->planner() != nullptr && !extras.eval_planner_rng_state.empty()) {
+    TDM_RETURN_IF_ERROR(eval_controller_->planner()->RestoreRngState(extras.eval_planner_rng_state));
+  }
   actor::RolloutCounters counters;
   counters.env_steps = extras.env_steps;
   counters.episodes = extras.episodes;
@@ -265,6 +272,8 @@ Status Trainer::SaveCheckpoint() {
   extras.sim_truncations = worker_->counters().sim_truncations;
   extras.rejected_episodes = rejected_episodes_;
   extras.open_episode_steps = worker_->episode_steps();
+  if (explore_planner_) extras.explore_planner_rng_state = explore_planner_->SaveRngState();
+  if (eval_controller_->planner() != nullptr) extras.eval_planner_rng_state = eval_controller_->planner()->SaveRngState();
   // the snapshot first: a checkpoint on disk always has its snapshot (a crash in between
   // leaves the previous checkpoint and a newer snapshot, which Resume refuses by count)
   TDM_RETURN_IF_ERROR(WriteReplaySnapshot(run_dir_ + "/replay.snapshot", replay_));

@@ -12,8 +12,8 @@
 // run.checkpoint_every_env_steps, at the first episode boundary after it, and at the end).
 // Prints a progress line at least every run.progress_every_s seconds.
 // Same seed and config => the same numbers, whatever run.threads is. A run resumed from its
-// last checkpoint continues with the same numbers as one never stopped (direct and
-// pusher_stages control; the sampling planners' own random streams start afresh).
+// last checkpoint continues with the same numbers as one never stopped, planners included
+// (their sampling streams are in the checkpoint).
 // Not thread-safe; Run() is called once.
 
 #include <cstdint>
@@ -56,6 +56,7 @@ class Trainer {
   const std::vector<EvalRow>& rows() const { return rows_; }
   const std::string& run_dir() const { return run_dir_; }
   const TdmLearner& learner() const { return *learner_; }
+  const DynamicsLearner* dynamics() const { return dynamics_.get(); }  // MODEL_BASED only
 
  private:
   Trainer(const common::ExperimentConfig& config, std::string config_text, std::unique_ptr<actor::Env> env,

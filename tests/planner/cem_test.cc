@@ -1,6 +1,10 @@
 #include "planner/cem.h"
 
+#include <string>
+
 #include <gtest/gtest.h>
+
+#include "planner/sample_rng.h"
 
 namespace tdm::planner {
 namespace {
@@ -39,6 +43,27 @@ TEST(CemTest, ImprovesOnAKnownQuadratic) {
   EXPECT_LT((cem.best - c).norm(), 0.05f);
   EXPECT_EQ(cem.evaluated, 1000 + 6 * 500);
   EXPECT_TRUE(((cem.best.array() >= -1) && (cem.best.array() <= 1)).all());
+}
+
+// The sampling stream's state round-trips through text, the cached normal included, so a
+// resumed run draws what the uninterrupted one would; anything else is refused, unchanged.
+TEST(SampleRngTest, StateRoundTripsAndBadStatesAreRefused) {
+  SampleRng a(11);
+  a.Normal();  // leaves a cached second normal
+  const std::string state = a.SaveState();
+  SampleRng b(99);
+  ASSERT_TRUE(b.RestoreState(state).ok());
+  for (int i = 0; i < 5; ++i) {
+    EXPECT_EQ(a.Normal(), b.Normal()) << i;
+    EXPECT_EQ(a.NextU32(), b.NextU32()) << i;
+  }
+  SampleRng c(5), untouched(5);
+  for (const std::string bad : {"", "1 2 3", "0 0 0 0 0 0", "1 2 3 4 2 0", "1 2 3 4 0 0 extra", "zz 2 3 4 0 0"}) {
+    const Status refused = c.RestoreState(bad);
+    EXPECT_EQ(refused.code(), StatusCode::kInvalidArgument) << "'" << bad << "'";
+    EXPECT_NE(refused.message().find("is not a state"), std::string::npos) << refused.message();
+  }
+  EXPECT_EQ(c.NextU32(), untouched.NextU32());
 }
 
 TEST(CemTest, KeepsSamplesInTheBox) {

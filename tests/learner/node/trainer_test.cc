@@ -383,6 +383,18 @@ TEST_F(TrainerTest, ModelBasedRunResumesItsDynamicsModel) {
   EXPECT_NEAR(resumed->rows()[1].final_distance_mean, first->rows()[1].final_distance_mean, 1e-6);
   EXPECT_EQ(resumed->rows().back().env_steps, 700);
   EXPECT_TRUE(std::isfinite(resumed->rows().back().final_distance_mean));
+
+  // and the numbers are those of a run that never stopped: the planners' sampling streams
+  // (exploration MPC, evaluation MPC) travel in the checkpoint
+  config->run.name = "mbs";
+  auto straight = MakeTrainer(*config);
+  ASSERT_TRUE(straight->Run().ok());
+  ASSERT_EQ(straight->rows().size(), resumed->rows().size());
+  for (size_t i = 0; i < straight->rows().size(); ++i) {
+    EXPECT_NEAR(resumed->rows()[i].final_distance_mean, straight->rows()[i].final_distance_mean, 1e-6) << "row " << i;
+  }
+  EXPECT_EQ(resumed->rows().back().final_distance_mean, straight->rows().back().final_distance_mean);
+  EXPECT_EQ(resumed->dynamics()->network().params(), straight->dynamics()->network().params());
 }
 
 }  // namespace
