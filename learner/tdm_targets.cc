@@ -39,13 +39,7 @@ void ComputeTdmLabels(const Batch& batch, const Eigen::VectorXf& weights, float 
 
 float BaselineRewardOf(const Eigen::VectorXf& next_achieved_goal, const Eigen::VectorXf& goal,
                        const common::GoalSpec& goal_spec, const BaselineReward& reward) {
-  // common::MetricDistance in float, without a copy per sample
-  float sq = 0.0f;
-  for (int d : goal_spec.metric_dims) {
-    const float e = next_achieved_goal[d] - goal[d];
-    sq += static_cast<float>(goal_spec.MetricWeight(d)) * e * e;
-  }
-  const float distance = std::sqrt(sq);
+  const float distance = static_cast<float>(common::MetricDistance(goal_spec, next_achieved_goal, goal));
   if (reward.sparse) return distance <= reward.threshold ? 0.0f : -reward.scale;
   return -reward.scale * distance;
 }

@@ -228,14 +228,7 @@ Status Planner::CheckRequest(const PlanRequest& r) const {
 void Planner::TerminalReward(const MatrixXf& predicted, const VectorXf& goal, VectorXf* scores) const {
   const int n = static_cast<int>(predicted.cols());
   scores->resize(n);
-  for (int c = 0; c < n; ++c) {
-    float sum = 0;
-    for (int d : spec_.goal.metric_dims) {
-      const float e = predicted(d, c) - goal[d];
-      sum += static_cast<float>(spec_.goal.MetricWeight(d)) * e * e;
-    }
-    (*scores)[c] = -std::sqrt(sum);
-  }
+  for (int c = 0; c < n; ++c) (*scores)[c] = -static_cast<float>(common::MetricDistance(spec_.goal, predicted.col(c), goal));
 }
 
 VectorXf Planner::StageGoal(const Eigen::VectorXd& state, const Eigen::VectorXd& goal) const {

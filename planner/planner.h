@@ -24,7 +24,7 @@
 //   pusher_stages  the appendix's pusher heuristic (StageGoalSpec) picks the goal, then direct.
 // use_cem refines goal_sampling, multi_step and model_based with cross-entropy rounds
 // (planner/cem.h) after the uniform round.
-// r_c on the terminal state = -||p[metric_dims] - goal[metric_dims]||_2 (the task metric), the
+// r_c on the terminal state = -common::MetricDistance(p, goal) (the task metric), the
 // reported score of every mode. Planning states with a partial goal space (goal indices do not
 // cover the observation) take the non-goal dims from the current state.
 // A deadline stops the sampling between blocks; the result then holds the best plan so far

@@ -164,6 +164,11 @@ std::vector<std::string> ValidateTask(const MujocoTask& task) {
     }
   };
   check_goal_dims("metric_dims", goal.metric_dims);
+  if (goal.metric == common::MetricKind::kSplitWeighted &&
+      (goal.metric_split <= 0 || goal.metric_split >= static_cast<int>(goal.metric_dims.size()))) {
+    problems.push_back(fmt::format("goal.metric_split is {}, expected in [1, {}) for a split-weighted metric",
+                                   goal.metric_split, goal.metric_dims.size()));
+  }
   check_goal_dims("free_dims", goal.free_dims);
   return problems;
 }

@@ -151,8 +151,8 @@ class MujocoEnv final : public Env {
   void SetGoal(const Eigen::VectorXd& goal) override;
   const Eigen::VectorXd& goal() const { return goal_; }
 
-  // The task metric: common::MetricDistance(spec().goal, GoalOf(observation), goal), i.e. the
-  // Euclidean distance over goal.metric_dims. Requires matching sizes (TDM_CHECK).
+  // The task metric: common::MetricDistance(spec().goal, GoalOf(observation), goal) (the
+  // Euclidean distance over goal.metric_dims for most tasks). Requires matching sizes (TDM_CHECK).
   double FinalDistance(const Eigen::VectorXd& observation, const Eigen::VectorXd& goal) const;
 
   // The observation of the current data(). Requires data()'s kinematics to be current (after

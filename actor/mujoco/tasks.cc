@@ -14,7 +14,7 @@ constexpr int kReacher7DofHorizon = 100;
 constexpr int kPusher2dHorizon = 100;
 constexpr int kHalfCheetahHorizon = 99;
 constexpr int kAntPosHorizon = 50;      // REFERENCE §1.5: 50
-constexpr int kAntPosVelHorizon = 100;  // REFERENCE §1.5: 100 (rlkit 99)  // REFERENCE §1.5 / appendix: 99 env steps  // REFERENCE §1.5: 100 in the code behind Fig. 2 (the paper says 50)
+constexpr int kAntPosVelHorizon = 100;  // REFERENCE §1.5: 100 in the code behind Fig. 2 (rlkit 99)
 constexpr int kFrameSkip = 5;  // every task: 0.01 s physics steps, 0.05 s env steps
 
 std::string Join(const std::vector<std::string>& items) {
@@ -382,9 +382,9 @@ Result<MujocoTaskCallbacks> BindAnt(const mjModel& m, bool with_velocity, const 
       for (int k = 2; k < 4; ++k) goal[k] = rng.Uniform(-kAntPosVelGoalVelHalfWidth, kAntPosVelGoalVelHalfWidth);
       return goal;
     };
-    // the goal is reached: the weighted error falls under 0.005
+    // the goal is reached: the env's weighted error (twice the plotted metric) falls under 0.005
     callbacks.terminal = [goal](const mjModel&, const mjData&, const Eigen::VectorXd& obs, const Eigen::VectorXd& g) {
-      return common::MetricDistance(goal, common::GoalOfObservation(goal, obs), g) < kAntPosVelReached;
+      return common::SplitWeightedError(goal, common::GoalOfObservation(goal, obs), g) < kAntPosVelReached;
     };
   }
   return callbacks;
@@ -409,10 +409,13 @@ MujocoTask AntPosVelTask(std::string mjcf) {
   task.frame_skip = kFrameSkip;
   task.horizon = kAntPosVelHorizon;
   task.observation_dim = kAntVel + 3;  // 33
-  // torso xy + xy velocity (x dt); weights 0.1 / 0.9 in the reward and in the plotted error
+  // torso xy + xy velocity (x dt); weights 0.1 / 0.9 in the TDM reward; the metric is the
+  // paper's plotted "Final Weighted Error" (common::MetricKind::kSplitWeighted: position and
+  // x velocity | y velocity, as rlkit split the 4-d error)
   task.goal = MakeGoalSpec({kAntCom, kAntCom + 1, kAntVel, kAntVel + 1}, {0, 1, 2, 3}, {});
   task.goal.weights = {kAntPosVelWeightPos, kAntPosVelWeightPos, kAntPosVelWeightVel, kAntPosVelWeightVel};
-  task.goal.metric_weighted = true;
+  task.goal.metric = common::MetricKind::kSplitWeighted;
+  task.goal.metric_split = 3;
   task.bind = [goal = task.goal](const mjModel& m) { return BindAnt(m, true, "ant_pos_vel", goal); };
   return task;
 }

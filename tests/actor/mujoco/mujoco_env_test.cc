@@ -167,6 +167,17 @@ TEST_F(MujocoEnvTest, Create_BadTaskFields_ListsEveryProblem) {
   EXPECT_NE(message.find("goal.metric_dims[0] is 3"), std::string::npos) << message;
 }
 
+TEST_F(MujocoEnvTest, Create_SplitMetricWithoutTwoParts_InvalidArgument) {
+  MujocoTask task = SliderTask();
+  task.goal.metric = common::MetricKind::kSplitWeighted;
+  task.goal.metric_split = static_cast<int>(task.goal.metric_dims.size());  // nothing in the second part
+  Result<std::unique_ptr<MujocoEnv>> env = MujocoEnv::Create(std::move(task));
+  ASSERT_FALSE(env.ok());
+  EXPECT_EQ(env.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(env.status().message().find("goal.metric_split is 1, expected in [1, 1)"), std::string::npos)
+      << env.status().message();
+}
+
 TEST_F(MujocoEnvTest, Create_UnlimitedActuator_InvalidArgument) {
   MujocoTask task = SliderTask();
   task.mjcf_xml = R"(

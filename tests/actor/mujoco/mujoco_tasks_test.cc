@@ -612,8 +612,8 @@ TEST_F(MujocoTasksTest, AntPos_SpecResetGoalsAndFallTerminal) {
   EXPECT_FALSE(step->truncated);
 }
 
-// ant_pos_vel: 33-d obs with the torso velocity x dt, weighted goal, weighted metric, and the
-// reached-goal terminal.
+// ant_pos_vel: 33-d obs with the torso velocity x dt, weighted goal, the paper's plotted
+// metric, and the reached-goal terminal.
 TEST_F(MujocoTasksTest, AntPosVel_WeightedGoalMetricAndReachedTerminal) {
   auto env = Make("ant_pos_vel");
   ASSERT_NE(env, nullptr);
@@ -625,13 +625,15 @@ TEST_F(MujocoTasksTest, AntPosVel_WeightedGoalMetricAndReachedTerminal) {
   Result<Eigen::VectorXd> obs = env->Reset(1);
   ASSERT_TRUE(obs.ok());
   for (int k = 0; k < 3; ++k) EXPECT_DOUBLE_EQ((*obs)[30 + k], env->data()->qvel[k] * 0.05);
-  // the weighted metric: 1 m of position error counts sqrt(0.1); 0.1 m/step of velocity sqrt(0.9) x 0.1
-  Eigen::VectorXd goal = Eigen::VectorXd::Zero(4);
-  goal[0] = 1.0;
-  EXPECT_NEAR(env->FinalDistance(Eigen::VectorXd::Zero(33), Eigen::VectorXd(goal)), std::sqrt(0.1), 1e-12);
-  goal.setZero();
-  goal[3] = 0.1;
-  EXPECT_NEAR(env->FinalDistance(Eigen::VectorXd::Zero(33), Eigen::VectorXd(goal)), std::sqrt(0.9) * 0.1, 1e-12);
+  // the metric is half of 0.1 ||(ex, ey, evx)|| + 0.9 |evy| (rlkit's split; Fig. 2e halves it)
+  const Eigen::VectorXd zero = Eigen::VectorXd::Zero(33);
+  EXPECT_NEAR(env->FinalDistance(zero, (Eigen::VectorXd(4) << 1.0, 0, 0, 0).finished()), 0.5 * 0.1, 1e-12);
+  EXPECT_NEAR(env->FinalDistance(zero, (Eigen::VectorXd(4) << 0.3, 0.4, 0, 0).finished()), 0.5 * 0.1 * 0.5, 1e-12);
+  // x velocity counts with the position, y velocity alone
+  EXPECT_NEAR(env->FinalDistance(zero, (Eigen::VectorXd(4) << 0, 0, 0.1, 0).finished()), 0.5 * 0.1 * 0.1, 1e-12);
+  EXPECT_NEAR(env->FinalDistance(zero, (Eigen::VectorXd(4) << 0, 0, 0, 0.1).finished()), 0.5 * 0.9 * 0.1, 1e-12);
+  EXPECT_NEAR(env->FinalDistance(zero, (Eigen::VectorXd(4) << 0.3, 0.4, 0, -0.1).finished()),
+              0.5 * (0.1 * 0.5 + 0.9 * 0.1), 1e-12);
   common::Rng rng(6);
   for (int i = 0; i < 200; ++i) {
     const Eigen::VectorXd g = env->SampleGoal(rng);
@@ -643,10 +645,17 @@ TEST_F(MujocoTasksTest, AntPosVel_WeightedGoalMetricAndReachedTerminal) {
   Result<StepResult> step = env->Step(Eigen::VectorXd::Zero(8));
   ASSERT_TRUE(step.ok());
   EXPECT_FALSE(step->terminated);
+  // 7 cm off: the metric is about 0.0035, the env's error 0.007, so not reached
+  env->SetGoal(env->GoalOf(step->observation) + (Eigen::VectorXd(4) << 0.07, 0, 0, 0).finished());
+  step = env->Step(Eigen::VectorXd::Zero(8));
+  ASSERT_TRUE(step.ok());
+  EXPECT_LT(env->FinalDistance(step->observation, env->goal()), 0.005);
+  EXPECT_FALSE(step->terminated);
   env->SetGoal(env->GoalOf(step->observation));
   step = env->Step(Eigen::VectorXd::Zero(8));
   ASSERT_TRUE(step.ok());
-  EXPECT_EQ(step->terminated, env->FinalDistance(step->observation, env->goal()) < 0.005);
+  // the env's error (twice the metric) under 0.005 ends the episode
+  EXPECT_EQ(step->terminated, 2 * env->FinalDistance(step->observation, env->goal()) < 0.005);
 }
 
 
