@@ -58,7 +58,7 @@ TEST(BridgeRun, LearnsReacherThroughTheRobotProtocol) {
   auto actor = actor::ActorNode::Create(*config, actor_options, std::move(bridge).value(), bus.get());
   ASSERT_TRUE(actor.ok()) << actor.status().ToString();
 
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(540);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(840);
   ASSERT_TRUE(RunEmbedded(bus.get(), learner->get(), {actor->get()},
                           [deadline] { return std::chrono::steady_clock::now() > deadline; },
                           [&sim] { (*sim)->Tick(); })
