@@ -354,10 +354,13 @@ Status LearnerNode::SaveCheckpoint() {
   extras.episodes = counters_.episodes_stored;
   extras.learner_rng_state = sample_rng_.SaveState();
   extras.eval_rng_state = eval_rng_.SaveState();
-  if (options_.replay_snapshot) extras.replay_inserted = replay_.total_inserted();
-  TDM_RETURN_IF_ERROR(WriteCheckpoint(options_.run_dir + "/checkpoint.pb", *learner_, extras));
-  if (options_.replay_snapshot) TDM_RETURN_IF_ERROR(WriteReplaySnapshot(options_.run_dir + "/replay.snapshot", replay_));
-  return OkStatus();
+  // the snapshot first, as tdm-train does: a crash between the two writes leaves a newer
+  // snapshot beside the older checkpoint, which a resume refuses by its insert count
+  if (options_.replay_snapshot) {
+    extras.replay_inserted = replay_.total_inserted();
+    TDM_RETURN_IF_ERROR(WriteReplaySnapshot(options_.run_dir + "/replay.snapshot", replay_));
+  }
+  return WriteCheckpoint(options_.run_dir + "/checkpoint.pb", *learner_, extras);
 }
 
 // ---- out ----
