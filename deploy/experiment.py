@@ -17,7 +17,8 @@
   --env-steps extends finished runs the same way.
 * A progress line every --progress-s seconds; at the end OUT/summary.csv (mean, std over
   seeds per label and evaluation point) and OUT/summary.md (the --report-at points beside
-  the paper's numbers). Plot with deploy/plot.py OUT.
+  the paper's numbers); OUT/wall_times.csv gains a row per run leg (run, from and to env
+  steps, wall seconds, exit code). Plot with deploy/plot.py OUT.
 Exit codes: 0 every run finished, 1 a run failed, 2 bad arguments, 130 interrupted.
 """
 import argparse
@@ -193,6 +194,7 @@ def main():
     # the learner threads per run, unless --set gives them (a --set run.threads wins, as every --set does)
     threads = [] if any(s.startswith("run.threads=") for s in a.sets) else [f"run.threads={2 if a.jobs == 1 else 1}"]
     queue = []
+    from_steps = {}  # name -> env steps this leg starts from
     for label, config, extra in runs:
         for seed in seeds:
             name = f"{label}_s{seed}"
@@ -201,10 +203,11 @@ def main():
                 print(f"experiment: {name} already finished, kept")
                 continue
             cmd = [train, "--config", config, "--log-level", "info"]
+            from_steps[name] = 0
             if resumable(run_dir):
                 rows = read_progress(os.path.join(run_dir, "progress.csv"))
-                print(f"experiment: {name} resumes from its checkpoint (progress at "
-                      f"{int(rows[-1]['env_steps']) if rows else 0} env steps)")
+                from_steps[name] = int(rows[-1]["env_steps"]) if rows else 0
+                print(f"experiment: {name} resumes from its checkpoint (progress at {from_steps[name]} env steps)")
                 cmd.append("--resume")
             for s in a.sets + extra + [f"seed={seed}", f"run.name={name}", f"run.output_dir={out}",
                                         f"run.env_steps={a.env_steps}", f"eval.every_env_steps={a.eval_every}"] + threads:
@@ -238,13 +241,13 @@ def main():
             if proc.poll() is None:
                 continue
             del running[name]
-            walls[name] = time.time() - start
+            walls[name] = (time.time() - start, proc.returncode)
             if proc.returncode != 0:
                 failed.append(name)
                 print(f"experiment: {name} FAILED (exit {proc.returncode}); see {run_dir}/train.log")
             else:
                 rows = read_progress(os.path.join(run_dir, "progress.csv"))
-                print(f"experiment: {name} done in {walls[name]:.0f} s: final distance "
+                print(f"experiment: {name} done in {walls[name][0]:.0f} s: final distance "
                       f"{rows[-1]['eval_final_distance_mean']:.4f} at {int(rows[-1]['env_steps'])} env steps")
         if time.time() - last_progress >= a.progress_s and running:
             last_progress = time.time()
@@ -263,9 +266,14 @@ def main():
             proc.wait()
         print("experiment: interrupted; run the same command again to resume (finished runs are kept, "
               "the others continue from their last checkpoint)")
-    with open(os.path.join(out, "wall_times.csv"), "a") as f:
-        for name, wall in walls.items():
-            f.write(f"{name},{wall:.1f}\n")
+    # one row per leg of a run (a resumed or extended run adds a row), failed legs included
+    wall_csv = os.path.join(out, "wall_times.csv")
+    new_file = not os.path.exists(wall_csv)
+    with open(wall_csv, "a") as f:
+        if new_file:
+            f.write("run,from_env_steps,to_env_steps,wall_s,exit\n")
+        for name, (wall, code) in walls.items():
+            f.write(f"{name},{from_steps[name]},{a.env_steps},{wall:.1f},{code}\n")
     report_at = [int(x) for x in a.report_at.split(",") if x] or [a.env_steps]
     for line in summarise(out, labels, seeds, a.env_steps, report_at, a.task):
         print(line)

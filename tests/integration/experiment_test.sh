@@ -39,6 +39,11 @@ for name in tdm_s0 dense_s1; do
   [[ $(cut -d, -f1 "$out/$name/progress.csv" | tail -n +2 | tr '\n' ' ') == "0 150 300 450 " ]] ||
     fail "$name progress rows: $(cut -d, -f1 "$out/$name/progress.csv" | tr '\n' ' ')"
 done
+# one wall-time row per leg: 4 first legs, then 4 extensions from 300 to 450, all exit 0
+[[ $(head -n 1 "$out/wall_times.csv") == "run,from_env_steps,to_env_steps,wall_s,exit" ]] ||
+  fail "wall_times.csv header: $(head -n 1 "$out/wall_times.csv")"
+[[ $(grep -c ",0,300,.*,0$" "$out/wall_times.csv") == 4 && $(grep -c ",300,450,.*,0$" "$out/wall_times.csv") == 4 ]] ||
+  fail "wall_times.csv legs: $(cat "$out/wall_times.csv")"
 if command -v gnuplot >/dev/null; then
   python3 "$src/deploy/plot.py" "$out" --png "$out/curves.png" > /dev/null || fail "plot failed"
   [[ -s $out/curves.png ]] || fail "no PNG"
