@@ -17,7 +17,7 @@ struct EvalRow {
   int64_t episodes = 0;
   double final_distance_mean = 0;
   double final_distance_std = 0;
-  double critic_loss = 0;   // mean over the updates since the previous row
+  double critic_loss = 0;   // mean over the updates since the previous row (MODEL_BASED: the dynamics loss)
   double policy_loss = 0;
   double q_mean = 0;
   double updates_per_s = 0;   // since the previous row

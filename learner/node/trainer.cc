@@ -214,10 +214,10 @@ Status Trainer::Resume() {
                                   "in the replay, and training goes on with a new episode",
                                   extras.open_episode_steps);
   }
-  last_row_updates_ = last_print_updates_ = learner_->counters().updates;
+  last_row_updates_ = last_print_updates_ = Updates();
   last_row_steps_ = last_print_steps_ = extras.env_steps;
   common::Logger("train")->info("resumed from {}: {} env steps, {} updates, {} transitions of replay, {} progress rows",
-                                checkpoint, extras.env_steps, learner_->counters().updates, replay_.size(), rows_.size());
+                                checkpoint, extras.env_steps, Updates(), replay_.size(), rows_.size());
   return OkStatus();
 }
 
@@ -236,7 +236,7 @@ Status Trainer::EvaluateAndRecord() {
   const double now = NowSeconds();
   const auto& counters = worker_->counters();
   row.env_steps = counters.env_steps;
-  row.updates = learner_->counters().updates;
+  row.updates = Updates();
   row.episodes = counters.episodes;
   averages_.MoveInto(&row);
   const double dt = std::max(1e-9, now - last_row_time_);
@@ -244,7 +244,7 @@ Status Trainer::EvaluateAndRecord() {
   row.env_steps_per_s = (row.env_steps - last_row_steps_) / dt;
   row.wall_s = wall_offset_ + now - start_time_;
   row.replay_size = replay_.size();
-  row.nonfinite_updates = learner_->counters().critic_nonfinite + learner_->counters().policy_nonfinite;
+  row.nonfinite_updates = NonfiniteUpdates();
   row.sim_truncations = counters.sim_truncations;
   row.rejected_episodes = rejected_episodes_;
   rows_.push_back(row);
@@ -279,15 +279,22 @@ Status Trainer::SaveCheckpoint() {
   const std::string path = run_dir_ + "/checkpoint.pb";
   TDM_RETURN_IF_ERROR(WriteCheckpoint(path, *learner_, extras, dynamics_.get()));
   common::Logger("train")->info("checkpoint written: {} ({} env steps, {} updates)", path, extras.env_steps,
-                                learner_->counters().updates);
+                                Updates());
   return OkStatus();
+}
+
+int64_t Trainer::Updates() const { return dynamics_ ? dynamics_->updates() : learner_->counters().updates; }
+
+int64_t Trainer::NonfiniteUpdates() const {
+  if (dynamics_) return dynamics_->nonfinite();
+  return learner_->counters().critic_nonfinite + learner_->counters().policy_nonfinite;
 }
 
 void Trainer::PrintProgress(bool force) {
   const double now = NowSeconds();
   if (!force && now - last_print_time_ < config_.run.progress_every_s) return;
   const int64_t steps = worker_->counters().env_steps;
-  const int64_t updates = learner_->counters().updates;
+  const int64_t updates = Updates();
   const double dt = std::max(1e-9, now - last_print_time_);
   const double ups = (updates - last_print_updates_) / dt;
   const double sps = (steps - last_print_steps_) / dt;
@@ -296,9 +303,9 @@ void Trainer::PrintProgress(bool force) {
                                                        rows_.back().env_steps);
   common::Logger("train")->info(
       "step {}/{} ({:.0f}%) | updates {} | {:.0f} updates/s {:.1f} steps/s | eval final distance {} | "
-      "critic loss {:.4g} | eta {:.0f}s",
+      "{} loss {:.4g} | eta {:.0f}s",
       steps, config_.run.env_steps, 100.0 * steps / std::max<int64_t>(1, config_.run.env_steps), updates, ups, sps,
-      eval, averages_.count > 0 ? averages_.critic_loss() : (rows_.empty() ? 0.0 : rows_.back().critic_loss), eta);
+      eval, dynamics_ ? "model" : "critic", averages_.count > 0 ? averages_.critic_loss() : (rows_.empty() ? 0.0 : rows_.back().critic_loss), eta);
   last_print_time_ = now;
   last_print_updates_ = updates;
   last_print_steps_ = steps;
@@ -372,7 +379,7 @@ Status Trainer::Run(bool resume) {
   TDM_RETURN_IF_ERROR(SaveCheckpoint());
   PrintProgress(true);
   log->info("done: {} env steps, {} updates in {:.1f}s; final distance {:.4f} +- {:.4f}; results in {}",
-            worker_->counters().env_steps, learner_->counters().updates, NowSeconds() - start_time_,
+            worker_->counters().env_steps, Updates(), NowSeconds() - start_time_,
             rows_.back().final_distance_mean, rows_.back().final_distance_std, run_dir_);
   return OkStatus();
 }

@@ -74,6 +74,10 @@ class Trainer {
   // the evaluation planner gets it when an evaluation starts)
   Status InstallDynamics();
   void PrintProgress(bool force);
+  // Gradient steps so far and how many were refused as non-finite: the dynamics model's for
+  // MODEL_BASED (whose TdmLearner idles), else the TDM / DDPG / HER learner's.
+  int64_t Updates() const;
+  int64_t NonfiniteUpdates() const;
 
   common::ExperimentConfig config_;
   std::string config_text_;

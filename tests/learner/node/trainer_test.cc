@@ -151,6 +151,13 @@ TEST_F(TrainerTest, ModelBasedLearnsPoint2d) {
               rows.front().final_distance_mean, random);
   EXPECT_EQ(rows.back().env_steps, 1500);
   EXPECT_LT(rows.back().final_distance_mean, 0.2 * random);
+  // the rows count the dynamics model's steps (one per env step once the replay holds a
+  // batch), not the idle TDM learner's zero
+  ASSERT_NE(trainer->dynamics(), nullptr);
+  EXPECT_EQ(rows.back().updates, trainer->dynamics()->updates());
+  EXPECT_GT(rows.back().updates, 0);
+  EXPECT_LE(rows.back().updates, 1500);  // I = 1
+  EXPECT_GT(rows.back().updates_per_s, 0.0);
 }
 
 // Evaluation with a plan mode (eval_control): training is untouched (same losses), and on
