@@ -17,15 +17,20 @@
   --env-steps extends finished runs the same way.
 * A progress line every --progress-s seconds; at the end OUT/summary.csv (mean, std over
   seeds per label and evaluation point) and OUT/summary.md (the --report-at points beside
-  the paper's numbers); OUT/wall_times.csv gains a row per run leg (run, from and to env
-  steps, wall seconds, exit code). Plot with deploy/plot.py OUT.
+  the paper's numbers), over every label with runs in OUT for these seeds; OUT/wall_times.csv
+  gains a row per run leg (run, the env steps it started from and reached, wall seconds, exit
+  code). Plot with deploy/plot.py OUT.
+* A run folder with a checkpoint but no replay snapshot (an older tdm-train) cannot be
+  continued, and the runner refuses to overwrite it (exit 2): move it aside first.
 Exit codes: 0 every run finished, 1 a run failed, 2 bad arguments, 130 interrupted.
 """
 import argparse
 import csv
+import glob
 import json
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -39,16 +44,20 @@ PAPER_NAMES = {"tdm": "TDM", "ddpg": "DDPG", "her": "HER", "ddpg_sparse": "DDPG-
 
 
 def read_progress(path):
-    """Rows of a progress.csv as dicts of floats (missing file: [])."""
+    """Rows of a progress.csv as dicts of floats (missing file: []). A row without every
+    column of the header, or with more (a half-written or garbled line), is skipped."""
     if not os.path.exists(path):
         return []
     with open(path) as f:
+        reader = csv.DictReader(f)
         rows = []
-        for row in csv.DictReader(f):
+        for row in reader:
+            if None in row or any(v in (None, "") for v in row.values()):
+                continue
             try:
-                rows.append({k: float(v) for k, v in row.items() if v not in (None, "")})
+                rows.append({k: float(v) for k, v in row.items()})
             except ValueError:
-                continue  # a half-written last line
+                continue
         return rows
 
 
@@ -57,10 +66,49 @@ def finished(run_dir, budget):
     return bool(rows) and rows[-1]["env_steps"] >= budget
 
 
+def snapshots(run_dir):
+    """The replay snapshots in run_dir (replay.<inserted>.snapshot; replay.snapshot from
+    runs written before they were numbered)."""
+    return glob.glob(os.path.join(run_dir, "replay.*snapshot"))
+
+
 def resumable(run_dir):
     """Whether tdm-train --resume can continue the run in run_dir."""
-    files = ("checkpoint.pb", "replay.snapshot", "progress.csv")
-    return all(os.path.exists(os.path.join(run_dir, f)) for f in files)
+    files = ("checkpoint.pb", "progress.csv")
+    return all(os.path.exists(os.path.join(run_dir, f)) for f in files) and bool(snapshots(run_dir))
+
+
+def resumed_from(log_path, offset):
+    """The env steps a resumed leg started from, read from its train.log past `offset` (where
+    the leg's output begins); None if it did not say (it failed before resuming)."""
+    try:
+        with open(log_path, "rb") as f:
+            f.seek(offset)
+            text = f.read().decode(errors="replace")
+    except OSError:
+        return None
+    m = re.search(r"resumed from .*?: (\d+) env steps", text)
+    return int(m.group(1)) if m else None
+
+
+def split_sets(text):
+    """'a.b=1,c=2,3' -> ['a.b=1', 'c=2,3']: split before each "field=", so a value may hold
+    commas (critic.hidden=400,400)."""
+    return re.split(r",(?=[A-Za-z_][\w.]*=)", text)
+
+
+def step_label(steps):
+    """5000 -> '5k', 2500 -> '2.5k', 500 -> '500'."""
+    return f"{steps / 1000:g}k" if steps >= 1000 else str(steps)
+
+
+def labels_in(out, seeds):
+    """Labels of the run folders <label>_s<seed> in out for these seeds, sorted."""
+    found = set()
+    for seed in seeds:
+        for path in glob.glob(os.path.join(out, f"*_s{seed}", "progress.csv")):
+            found.add(os.path.basename(os.path.dirname(path))[:-len(f"_s{seed}")])
+    return sorted(found)
 
 
 def paper_curve(task, label):
@@ -111,7 +159,8 @@ def summarise(out, labels, seeds, budget, report_at, task):
         w.writerows(rows)
 
     def nearest(curve, steps):
-        """The paper's curve averaged over a window around `steps` (as REFERENCE.md windows it)."""
+        """The paper's curve averaged over the window we use for ours, +-max(1k, 10%) around `steps`
+        (REFERENCE.md's tables use +-1k, so at 20k and past they can differ a little)."""
         if not curve:
             return None
         width = max(1000, 0.1 * steps)
@@ -119,7 +168,7 @@ def summarise(out, labels, seeds, budget, report_at, task):
         return sum(ys) / len(ys) if ys else None
 
     lines = [f"# {task}: final distance at the checkpoints, mean +- std over seeds {','.join(map(str, seeds))}", "",
-             "| label | " + " | ".join(f"{s // 1000}k" for s in report_at) + " | paper (same points, windowed) |",
+             "| label | " + " | ".join(step_label(s) for s in report_at) + " | paper (same points, windowed) |",
              "| --- | " + " | ".join("---" for _ in report_at) + " | --- |"]
     for label in labels:
         cells = []
@@ -135,7 +184,7 @@ def summarise(out, labels, seeds, budget, report_at, task):
     # evaluation of 10 episodes, and measured as the paper's numbers are
     lines += ["", "Windowed: each seed's evaluations within the paper's window around the point "
               "(+-max(1k, 10%)) averaged, then mean +- std over seeds.", "",
-              "| label | " + " | ".join(f"{s // 1000}k" for s in report_at) + " |",
+              "| label | " + " | ".join(step_label(s) for s in report_at) + " |",
               "| --- | " + " | ".join("---" for _ in report_at) + " |"]
     for label in labels:
         cells = []
@@ -174,7 +223,18 @@ def main():
     if not os.access(train, os.X_OK):
         print(f"experiment: {train} not built; run deploy/setup.sh", file=sys.stderr)
         return 2
-    seeds = [int(s) for s in a.seeds.split(",") if s != ""]
+    try:
+        seeds = [int(s) for s in a.seeds.split(",") if s != ""]
+    except ValueError:
+        print(f"experiment: --seeds {a.seeds}: expected comma-separated integers", file=sys.stderr)
+        return 2
+    if not seeds or len(set(seeds)) != len(seeds):
+        print(f"experiment: --seeds {a.seeds}: expected distinct seeds", file=sys.stderr)
+        return 2
+    if a.jobs < 1 or a.env_steps < 1 or a.eval_every < 1:
+        print(f"experiment: --jobs {a.jobs}, --env-steps {a.env_steps}, --eval-every {a.eval_every}: "
+              "expected each >= 1", file=sys.stderr)
+        return 2
     out = a.out or os.path.join(ROOT, "runs", "experiments", a.task)
     os.makedirs(out, exist_ok=True)
     runs = []  # (label, config, overrides)
@@ -189,10 +249,23 @@ def main():
         if not label or not sets:
             print(f"experiment: --variant {v}: expected LABEL=field=value[,field=value]", file=sys.stderr)
             return 2
-        runs.append((label, os.path.join(ROOT, "deploy", "configs", a.task + ".pbtxt"), sets.split(",")))
+        runs.append((label, os.path.join(ROOT, "deploy", "configs", a.task + ".pbtxt"), split_sets(sets)))
     labels = [r[0] for r in runs]
+    if len(set(labels)) != len(labels):
+        print(f"experiment: labels {','.join(labels)}: each algorithm and --variant label may appear once "
+              "(two runs would share a folder)", file=sys.stderr)
+        return 2
     # the learner threads per run, unless --set gives them (a --set run.threads wins, as every --set does)
     threads = [] if any(s.startswith("run.threads=") for s in a.sets) else [f"run.threads={2 if a.jobs == 1 else 1}"]
+    stuck = [f"{label}_s{seed}" for label, _, _ in runs for seed in seeds
+             if os.path.exists(os.path.join(out, f"{label}_s{seed}", "checkpoint.pb"))
+             and not finished(os.path.join(out, f"{label}_s{seed}"), a.env_steps)
+             and not resumable(os.path.join(out, f"{label}_s{seed}"))]
+    if stuck:
+        print(f"experiment: {', '.join(stuck)} in {out} have a checkpoint but no replay snapshot to resume from "
+              "(written by an older tdm-train); starting them again would overwrite their results: move "
+              "them aside or delete them first", file=sys.stderr)
+        return 2
     queue = []
     from_steps = {}  # name -> env steps this leg starts from
     for label, config, extra in runs:
@@ -206,9 +279,12 @@ def main():
             from_steps[name] = 0
             if resumable(run_dir):
                 rows = read_progress(os.path.join(run_dir, "progress.csv"))
-                from_steps[name] = int(rows[-1]["env_steps"]) if rows else 0
-                print(f"experiment: {name} resumes from its checkpoint (progress at {from_steps[name]} env steps)")
+                at = int(rows[-1]["env_steps"]) if rows else 0
+                from_steps[name] = None  # read from its train.log once it has resumed
+                print(f"experiment: {name} resumes from its checkpoint (progress at {at} env steps)")
                 cmd.append("--resume")
+            elif os.path.exists(os.path.join(run_dir, "progress.csv")):
+                print(f"experiment: {name} starts again from 0 (stopped before its first checkpoint)")
             for s in a.sets + extra + [f"seed={seed}", f"run.name={name}", f"run.output_dir={out}",
                                         f"run.env_steps={a.env_steps}", f"eval.every_env_steps={a.eval_every}"] + threads:
                 cmd += ["--set", s]
@@ -219,7 +295,8 @@ def main():
 
     running = {}  # name -> (process, start, run_dir)
     failed = []
-    walls = {}
+    walls = {}  # name -> (wall s, exit code, env steps reached)
+    log_start = {}  # name -> where this leg's output begins in its train.log
     interrupted = False
 
     def stop(*_):
@@ -233,7 +310,9 @@ def main():
         while queue and len(running) < a.jobs:
             name, run_dir, cmd = queue.pop(0)
             os.makedirs(run_dir, exist_ok=True)
-            log = open(os.path.join(run_dir, "train.log"), "a" if "--resume" in cmd else "w")
+            log_path = os.path.join(run_dir, "train.log")
+            log = open(log_path, "a" if "--resume" in cmd else "w")
+            log_start[name] = log.tell()
             running[name] = (subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT), time.time(), run_dir)
         time.sleep(0.5)
         for name in list(running):
@@ -241,12 +320,12 @@ def main():
             if proc.poll() is None:
                 continue
             del running[name]
-            walls[name] = (time.time() - start, proc.returncode)
+            rows = read_progress(os.path.join(run_dir, "progress.csv"))
+            walls[name] = (time.time() - start, proc.returncode, int(rows[-1]["env_steps"]) if rows else 0)
             if proc.returncode != 0:
                 failed.append(name)
                 print(f"experiment: {name} FAILED (exit {proc.returncode}); see {run_dir}/train.log")
             else:
-                rows = read_progress(os.path.join(run_dir, "progress.csv"))
                 print(f"experiment: {name} done in {walls[name][0]:.0f} s: final distance "
                       f"{rows[-1]['eval_final_distance_mean']:.4f} at {int(rows[-1]['env_steps'])} env steps")
         if time.time() - last_progress >= a.progress_s and running:
@@ -262,19 +341,33 @@ def main():
     if interrupted:
         for proc, _, _ in running.values():
             proc.send_signal(signal.SIGINT)
-        for proc, _, _ in running.values():
+        for name, (proc, start, run_dir) in running.items():
             proc.wait()
+            rows = read_progress(os.path.join(run_dir, "progress.csv"))
+            walls[name] = (time.time() - start, proc.returncode, int(rows[-1]["env_steps"]) if rows else 0)
         print("experiment: interrupted; run the same command again to resume (finished runs are kept, "
               "the others continue from their last checkpoint)")
     # one row per leg of a run (a resumed or extended run adds a row), failed legs included
     wall_csv = os.path.join(out, "wall_times.csv")
-    new_file = not os.path.exists(wall_csv)
+    header = "run,from_env_steps,to_env_steps,wall_s,exit\n"
+    old_lines = open(wall_csv).readlines() if os.path.exists(wall_csv) else []
+    if old_lines[:1] != [header]:
+        # a new file, or one from before the header (rows "run,wall_s"): written anew with it
+        with open(wall_csv, "w") as f:
+            f.write(header)
+            for line in old_lines:
+                parts = line.strip().split(",")
+                f.write((f"{parts[0]},,,{parts[1]},\n" if len(parts) == 2 else line.rstrip("\n") + "\n")
+                        if line.strip() else "")
     with open(wall_csv, "a") as f:
-        if new_file:
-            f.write("run,from_env_steps,to_env_steps,wall_s,exit\n")
-        for name, (wall, code) in walls.items():
-            f.write(f"{name},{from_steps[name]},{a.env_steps},{wall:.1f},{code}\n")
+        for name, (wall, code, reached) in walls.items():
+            start = from_steps[name]
+            if start is None:
+                start = resumed_from(os.path.join(out, name, "train.log"), log_start.get(name, 0))
+            f.write(f"{name},{'' if start is None else start},{reached},{wall:.1f},{code}\n")
     report_at = [int(x) for x in a.report_at.split(",") if x] or [a.env_steps]
+    # every label with runs in OUT for these seeds, not only this command's
+    labels += [label for label in labels_in(out, seeds) if label not in labels]
     for line in summarise(out, labels, seeds, a.env_steps, report_at, a.task):
         print(line)
     if interrupted:

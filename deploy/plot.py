@@ -44,11 +44,23 @@ def main():
     if not os.path.exists(summary):
         print(f"plot: {summary} missing; run deploy/experiment.py first", file=sys.stderr)
         return 2
-    series = {}
+    series, seed_counts = {}, {}
     with open(summary) as f:
         for row in csv.DictReader(f):
             series.setdefault(row["label"], []).append(
                 (float(row["env_steps"]), float(row["mean"]), float(row["std"])))
+            seed_counts.setdefault(row["label"], []).append(int(row.get("seeds") or 1))
+    if not series:
+        print(f"plot: {summary} holds no evaluations yet", file=sys.stderr)
+        return 2
+    # a point where some seeds have not arrived yet would be a mean over fewer seeds than the
+    # rest of its curve: left out, and said
+    for label in series:
+        full = max(seed_counts[label])
+        kept = [p for p, n in zip(series[label], seed_counts[label]) if n == full]
+        if len(kept) < len(series[label]):
+            print(f"plot: {label}: {len(series[label]) - len(kept)} point(s) with fewer than {full} seeds left out")
+        series[label] = kept
     task = os.path.basename(os.path.normpath(a.out))
     paper_key = a.paper or PAPER_KEYS.get(task, "")
     with open(os.path.join(ROOT, "docs", "paper_curves.json")) as f:

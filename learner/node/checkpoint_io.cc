@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <tuple>
@@ -12,8 +13,10 @@
 #include <vector>
 
 #include <fmt/format.h>
+#include <spdlog/spdlog.h>
 
 #include "common/check.h"
+#include "common/log.h"
 #include "common/proto/checkpoint.pb.h"
 #include "common/proto/config_io.h"
 
@@ -267,6 +270,45 @@ Status CheckResumeReplay(const std::string& snapshot_path, int64_t restored_inse
   }
   return DataLossError(fmt::format("--resume: {} holds {} inserted transitions, expected {} (the checkpoint's)",
                                    snapshot_path, restored_inserted, checkpoint_inserted));
+}
+
+std::string ReplaySnapshotPath(const std::string& run_dir, int64_t inserted) {
+  return fmt::format("{}/replay.{}.snapshot", run_dir, inserted);
+}
+
+std::string ResumeSnapshotPath(const std::string& run_dir, int64_t inserted) {
+  const std::string numbered = ReplaySnapshotPath(run_dir, inserted);
+  std::error_code error;
+  if (inserted > 0 && std::filesystem::exists(numbered, error)) return numbered;
+  return run_dir + "/replay.snapshot";
+}
+
+int RemoveStaleSnapshots(const std::string& run_dir, const std::string& keep) {
+  namespace fs = std::filesystem;
+  const auto is_snapshot = [](const std::string& name) {
+    return name == "replay.snapshot" || (name.size() > 16 && name.rfind("replay.", 0) == 0 &&
+                                         name.compare(name.size() - 9, 9, ".snapshot") == 0);
+  };
+  std::error_code error;
+  std::vector<fs::path> stale;
+  for (const auto& entry : fs::directory_iterator(run_dir, error)) {
+    const std::string name = entry.path().filename().string();
+    if (is_snapshot(name) && entry.path().filename() != fs::path(keep).filename()) stale.push_back(entry.path());
+  }
+  int failed = 0;
+  if (error) {
+    ++failed;
+    common::Logger("checkpoint")->warn("could not list {} for stale replay snapshots: {}", run_dir, error.message());
+  }
+  for (const fs::path& path : stale) {
+    std::error_code removed;
+    if (!fs::remove(path, removed) || removed) {
+      ++failed;
+      common::Logger("checkpoint")->warn("could not remove the stale replay snapshot {}: {}", path.string(),
+                                         removed ? removed.message() : "not removed");
+    }
+  }
+  return failed;
 }
 
 }  // namespace tdm::learner

@@ -52,4 +52,19 @@ Status CheckResumeConfig(const std::string& checkpoint_config_text, const common
 // `checkpoint_inserted` (0 = written without one). DataLoss naming both counts otherwise.
 Status CheckResumeReplay(const std::string& snapshot_path, int64_t restored_inserted, int64_t checkpoint_inserted);
 
+// Replay snapshots are named by their insert count, <run_dir>/replay.<inserted>.snapshot, so
+// the snapshot a checkpoint on disk refers to is never overwritten before the checkpoint
+// that replaces it is on disk. A save writes the new snapshot, then the checkpoint, then
+// RemoveStaleSnapshots; a crash at any point leaves a checkpoint and its own snapshot.
+std::string ReplaySnapshotPath(const std::string& run_dir, int64_t inserted);
+
+// The snapshot a checkpoint that recorded `inserted` resumes from: ReplaySnapshotPath when
+// that file exists, else <run_dir>/replay.snapshot (the one name of runs written before
+// snapshots were numbered; CheckResumeReplay still checks its count).
+std::string ResumeSnapshotPath(const std::string& run_dir, int64_t inserted);
+
+// Deletes <run_dir>'s replay snapshots (numbered, and the old unnumbered name) except
+// `keep`. Returns how many could not be removed (each logged); they only cost disk.
+int RemoveStaleSnapshots(const std::string& run_dir, const std::string& keep);
+
 }  // namespace tdm::learner

@@ -81,7 +81,7 @@ Result<std::unique_ptr<LearnerNode>> LearnerNode::Create(const common::Experimen
     node->counters_.steps_received = extras.env_steps;
     if (!extras.learner_rng_state.empty()) TDM_RETURN_IF_ERROR(node->sample_rng_.RestoreState(extras.learner_rng_state));
     if (!extras.eval_rng_state.empty()) TDM_RETURN_IF_ERROR(node->eval_rng_.RestoreState(extras.eval_rng_state));
-    const std::string snapshot = options.run_dir + "/replay.snapshot";
+    const std::string snapshot = ResumeSnapshotPath(options.run_dir, extras.replay_inserted);
     const bool have_snapshot = std::filesystem::exists(snapshot);
     if (have_snapshot) TDM_RETURN_IF_ERROR(ReadReplaySnapshot(snapshot, &node->replay_));
     TDM_RETURN_IF_ERROR(
@@ -354,13 +354,17 @@ Status LearnerNode::SaveCheckpoint() {
   extras.episodes = counters_.episodes_stored;
   extras.learner_rng_state = sample_rng_.SaveState();
   extras.eval_rng_state = eval_rng_.SaveState();
-  // the snapshot first, as tdm-train does: a crash between the two writes leaves a newer
-  // snapshot beside the older checkpoint, which a resume refuses by its insert count
+  // the snapshot first, under its own name, as tdm-train does: a crash at any point leaves
+  // a checkpoint on disk beside the snapshot it recorded
+  std::string snapshot;
   if (options_.replay_snapshot) {
     extras.replay_inserted = replay_.total_inserted();
-    TDM_RETURN_IF_ERROR(WriteReplaySnapshot(options_.run_dir + "/replay.snapshot", replay_));
+    snapshot = ReplaySnapshotPath(options_.run_dir, extras.replay_inserted);
+    TDM_RETURN_IF_ERROR(WriteReplaySnapshot(snapshot, replay_));
   }
-  return WriteCheckpoint(options_.run_dir + "/checkpoint.pb", *learner_, extras);
+  TDM_RETURN_IF_ERROR(WriteCheckpoint(options_.run_dir + "/checkpoint.pb", *learner_, extras));
+  if (!snapshot.empty()) RemoveStaleSnapshots(options_.run_dir, snapshot);
+  return OkStatus();
 }
 
 // ---- out ----

@@ -41,8 +41,8 @@ struct LearnerNodeOptions {
   std::string channel_prefix;
   std::string run_dir;                 // progress.csv, config.pbtxt, checkpoint.pb; "" = none
   std::string config_text;             // written to run_dir/config.pbtxt and checkpoints
-  bool resume = false;                 // load run_dir/checkpoint.pb (+ replay.snapshot if there) at start
-  bool replay_snapshot = true;         // write run_dir/replay.snapshot with every checkpoint
+  bool resume = false;                 // load run_dir/checkpoint.pb (+ its replay snapshot if there) at start
+  bool replay_snapshot = true;         // write run_dir/replay.<inserted>.snapshot with every checkpoint
   int64_t weights_every_updates = 250; // publish a new policy version this often
   double weights_reannounce_s = 1.0;   // re-send the newest version this often
   double control_period_s = 0.05;      // TDM_CONTROL at least this often [s]

@@ -26,7 +26,7 @@ constexpr const char* kUsage =
     "  --config FILE      experiment config, protobuf text format (deploy/configs/*.pbtxt)\n"
     "  --set PATH=VALUE   override one field, e.g. --set run.env_steps=2000 --set optim.loss=MSE\n"
     "  --resume           continue the run folder's run from its last checkpoint (checkpoint.pb,\n"
-    "                     replay.snapshot, progress.csv) up to run.env_steps\n"
+    "                     replay.<n>.snapshot, progress.csv) up to run.env_steps\n"
     "  --log-level LEVEL  trace, debug, info (default; or $TDM_LOG_LEVEL), warn, error\n";
 
 int Fail(int code, const std::string& message) {

@@ -164,9 +164,10 @@ Status Trainer::WriteConfigFile() const {
 }
 
 Status Trainer::Resume() {
-  const std::string checkpoint = run_dir_ + "/checkpoint.pb", snapshot = run_dir_ + "/replay.snapshot";
+  const std::string checkpoint = run_dir_ + "/checkpoint.pb";
   CheckpointExtras extras;
   TDM_RETURN_IF_ERROR(ReadCheckpoint(checkpoint, learner_.get(), &extras, dynamics_.get()));
+  const std::string snapshot = ResumeSnapshotPath(run_dir_, extras.replay_inserted);
   TDM_RETURN_IF_ERROR(CheckResumeConfig(extras.config_text, config_));
   if (extras.replay_inserted <= 0) {
     return FailedPreconditionError(fmt::format("--resume: {} was written without a replay snapshot (an older "
@@ -273,11 +274,13 @@ Status Trainer::SaveCheckpoint() {
   extras.open_episode_steps = worker_->episode_steps();
   if (explore_planner_) extras.explore_planner_rng_state = explore_planner_->SaveRngState();
   if (eval_controller_->planner() != nullptr) extras.eval_planner_rng_state = eval_controller_->planner()->SaveRngState();
-  // the snapshot first: a checkpoint on disk always has its snapshot (a crash in between
-  // leaves the previous checkpoint and a newer snapshot, which Resume refuses by count)
-  TDM_RETURN_IF_ERROR(WriteReplaySnapshot(run_dir_ + "/replay.snapshot", replay_));
+  // the snapshot first, under its own name: a crash at any point leaves a checkpoint on
+  // disk beside the snapshot it recorded
+  const std::string snapshot = ReplaySnapshotPath(run_dir_, extras.replay_inserted);
+  TDM_RETURN_IF_ERROR(WriteReplaySnapshot(snapshot, replay_));
   const std::string path = run_dir_ + "/checkpoint.pb";
   TDM_RETURN_IF_ERROR(WriteCheckpoint(path, *learner_, extras, dynamics_.get()));
+  RemoveStaleSnapshots(run_dir_, snapshot);
   common::Logger("train")->info("checkpoint written: {} ({} env steps, {} updates)", path, extras.env_steps,
                                 Updates());
   return OkStatus();

@@ -7,8 +7,8 @@
 // eval.every_env_steps a separate Env runs noise-free evaluation episodes.
 //
 // Writes into runs/<name>/: config.pbtxt (the resolved config), progress.csv (one row
-// per evaluation), checkpoint.pb (with the dynamics model for MODEL_BASED) and
-// replay.snapshot (latest, atomic; every
+// per evaluation), checkpoint.pb (with the dynamics model for MODEL_BASED) and its replay
+// snapshot replay.<inserted>.snapshot (checkpoint_io.h; both atomic; every
 // run.checkpoint_every_env_steps, at the first episode boundary after it, and at the end).
 // Prints a progress line at least every run.progress_every_s seconds.
 // Same seed and config => the same numbers, whatever run.threads is. A run resumed from its
@@ -43,7 +43,7 @@ class Trainer {
                                                  std::unique_ptr<actor::Env> eval_env);
 
   // Trains until run.env_steps. Unavailable if the run folder cannot be written.
-  // `resume`: continue the run in the folder from its checkpoint.pb, replay.snapshot and
+  // `resume`: continue the run in the folder from its checkpoint.pb, replay snapshot and
   // progress.csv (rows past the checkpoint are dropped), to this config's run.env_steps
   // (which may be larger than the first budget). The config must otherwise be the
   // checkpoint's (run.threads and run.progress_every_s may differ): InvalidArgument naming

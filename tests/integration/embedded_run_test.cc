@@ -180,6 +180,20 @@ TEST_F(EmbeddedRun, WithoutAPlannerActorsFallBackToThePolicy) {
   EXPECT_LT(learner->rows().back().final_distance_mean, 0.25);
 }
 
+// The one replay snapshot in a run folder (replay.<inserted>.snapshot); "" if there is not
+// exactly one.
+std::filesystem::path OnlySnapshot(const std::filesystem::path& run_dir) {
+  std::vector<std::filesystem::path> found;
+  for (const auto& entry : std::filesystem::directory_iterator(run_dir)) {
+    const std::string name = entry.path().filename().string();
+    if (name.rfind("replay.", 0) == 0 && name.size() > 9 && name.compare(name.size() - 9, 9, ".snapshot") == 0) {
+      found.push_back(entry.path());
+    }
+  }
+  EXPECT_EQ(found.size(), 1u) << "replay snapshots in " << run_dir;
+  return found.size() == 1 ? found.front() : std::filesystem::path();
+}
+
 // A learner resumes only its own run: the same config (up to the budget) and the replay
 // snapshot written with its checkpoint. Anything else is refused by name, and a refused resume
 // leaves the run's files alone.
@@ -194,7 +208,7 @@ TEST_F(EmbeddedRun, TheLearnerResumesOnlyItsOwnRun) {
     ASSERT_TRUE(RunEmbedded(bus_.get(), learner.get(), {actor.get()}, Within(60)).ok());
     ASSERT_TRUE(learner->done());
   }
-  std::filesystem::copy_file(run_dir / "replay.snapshot", dir_ / "old.snapshot");
+  std::filesystem::copy_file(OnlySnapshot(run_dir), dir_ / "old.snapshot");
   config_.run.env_steps = 300;  // may change
   // a new bus, as after a restart: memq would hand the new actor the finished learner's stop
   bus_.reset();
@@ -227,23 +241,23 @@ TEST_F(EmbeddedRun, TheLearnerResumesOnlyItsOwnRun) {
       << "a refused resume must leave the run's config alone";
 
   // a snapshot from an earlier checkpoint
-  std::filesystem::copy_file(run_dir / "replay.snapshot", dir_ / "own.snapshot");
-  std::filesystem::copy_file(dir_ / "old.snapshot", run_dir / "replay.snapshot",
-                             std::filesystem::copy_options::overwrite_existing);
+  const std::filesystem::path own_snapshot = OnlySnapshot(run_dir);
+  std::filesystem::copy_file(own_snapshot, dir_ / "own.snapshot");
+  std::filesystem::copy_file(dir_ / "old.snapshot", own_snapshot, std::filesystem::copy_options::overwrite_existing);
   auto stale = CreateLearner(/*resume=*/true);
   ASSERT_FALSE(stale.ok());
   EXPECT_EQ(stale.status().code(), StatusCode::kDataLoss);
   EXPECT_NE(stale.status().message().find("expected"), std::string::npos) << stale.status().message();
 
   // no snapshot at all, where the checkpoint was written with one
-  std::filesystem::remove(run_dir / "replay.snapshot");
+  std::filesystem::remove(own_snapshot);
   auto missing = CreateLearner(/*resume=*/true);
   ASSERT_FALSE(missing.ok());
   EXPECT_EQ(missing.status().code(), StatusCode::kDataLoss);
   EXPECT_NE(missing.status().message().find("is missing"), std::string::npos) << missing.status().message();
 
   // its own snapshot back: accepted
-  std::filesystem::copy_file(dir_ / "own.snapshot", run_dir / "replay.snapshot");
+  std::filesystem::copy_file(dir_ / "own.snapshot", own_snapshot);
   auto again = CreateLearner(/*resume=*/true);
   ASSERT_TRUE(again.ok()) << again.status().ToString();
   EXPECT_GT((*again)->replay().total_inserted(), 200) << "the second leg's data is restored too";

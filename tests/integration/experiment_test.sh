@@ -23,6 +23,32 @@ done
 [[ $(grep -c "^tdm," "$out/summary.csv") == 3 ]] || fail "summary.csv: $(cat "$out/summary.csv")"
 grep -q "^dense,300,2," "$out/summary.csv" || fail "summary.csv lacks dense at 300 over 2 seeds"
 grep -q "| tdm | " "$out/summary.md" || fail "summary.md lacks the tdm row"
+# each run folder holds one replay snapshot, named by its insert count
+for name in tdm_s0 dense_s1; do
+  snaps=$(cd "$out/$name" && ls replay.*snapshot)
+  [[ $snaps =~ ^replay\.[0-9]+\.snapshot$ ]] || fail "$name snapshots: $snaps"
+done
+# the reader skips a garbled last line; a variant's value may hold commas; 2.5k is "2.5k"
+python3 - "$src/deploy" "$out" <<'PY' || fail "runner helpers"
+import os, shutil, sys
+sys.path.insert(0, sys.argv[1])
+import experiment as e
+path = os.path.join(sys.argv[2], "garbled.csv")
+shutil.copy(os.path.join(sys.argv[2], "tdm_s0", "progress.csv"), path)
+rows = e.read_progress(path)
+with open(path, "a") as f:
+    f.write("450,999,9\n")              # cut short
+    f.write("600,1,2,3,4,5,6,7,8,9,10,11,12,13,14,15,16,17,18,19,20\n")  # too many fields
+assert e.read_progress(path) == rows, e.read_progress(path)[-1]
+assert e.split_sets("critic.hidden=400,400,relabel.tau_max=5") == ["critic.hidden=400,400", "relabel.tau_max=5"]
+assert e.step_label(2500) == "2.5k" and e.step_label(20000) == "20k" and e.step_label(500) == "500"
+os.remove(path)
+PY
+# refused: two runs in one folder, and no jobs
+dup=$(run 300 --variant tdm=relabel.tau_max=2 2>&1); [[ $? == 2 ]] || fail "duplicate label not refused: $dup"
+echo "$dup" | grep -q "may appear once" || fail "duplicate label message: $dup"
+BUILD_DIR=$build python3 "$src/deploy/experiment.py" --task point2d --env-steps 10 --jobs 0 --out "$out" \
+  > /dev/null 2>&1; [[ $? == 2 ]] || fail "--jobs 0 not refused"
 # resume: nothing left to do
 again=$(run) || fail "second run failed"
 echo "$again" | grep -q " 0 run(s) to do" || fail "second run redid work: $again"
@@ -44,6 +70,14 @@ done
   fail "wall_times.csv header: $(head -n 1 "$out/wall_times.csv")"
 [[ $(grep -c ",0,300,.*,0$" "$out/wall_times.csv") == 4 && $(grep -c ",300,450,.*,0$" "$out/wall_times.csv") == 4 ]] ||
   fail "wall_times.csv legs: $(cat "$out/wall_times.csv")"
+# a run with a checkpoint and no snapshot (an older tdm-train) is not overwritten
+stuck=$(dirname "$out")/stuck
+mkdir -p "$stuck" && cp -r "$out/tdm_s0" "$stuck/" && rm -f "$stuck"/tdm_s0/replay.*snapshot
+before=$(md5sum < "$stuck/tdm_s0/progress.csv")
+refused=$(BUILD_DIR=$build python3 "$src/deploy/experiment.py" --task point2d --algorithms tdm --seeds 0 \
+  --env-steps 600 --eval-every 150 --out "$stuck" 2>&1); [[ $? == 2 ]] || fail "stuck run not refused: $refused"
+echo "$refused" | grep -q "no replay snapshot" || fail "stuck run message: $refused"
+[[ $(md5sum < "$stuck/tdm_s0/progress.csv") == "$before" ]] || fail "the stuck run's progress.csv changed"
 if command -v gnuplot >/dev/null; then
   python3 "$src/deploy/plot.py" "$out" --png "$out/curves.png" > /dev/null || fail "plot failed"
   [[ -s $out/curves.png ]] || fail "no PNG"

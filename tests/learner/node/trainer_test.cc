@@ -279,6 +279,10 @@ TEST_F(TrainerTest, ResumedRunMatchesTheUninterruptedOne) {
   config.run.name = "legs";
   config.run.env_steps = 300;  // an episode boundary (horizon 25)
   ASSERT_TRUE(MakeTrainer(config)->Run().ok());
+  // a crash after writing a newer snapshot and before its checkpoint leaves a stray one;
+  // the checkpoint's own snapshot is still there under its own name
+  ASSERT_TRUE(std::filesystem::exists(dir_ / "legs" / "replay.300.snapshot"));
+  std::filesystem::copy_file(dir_ / "legs" / "replay.300.snapshot", dir_ / "legs" / "replay.325.snapshot");
   config.run.env_steps = 600;
   config.run.threads = 2;  // may change between legs, and so may the folder's place
   std::filesystem::create_directories(dir_ / "moved");
@@ -301,6 +305,13 @@ TEST_F(TrainerTest, ResumedRunMatchesTheUninterruptedOne) {
   }
   EXPECT_EQ(resumed->learner().policy().params(), straight->learner().policy().params());
   EXPECT_EQ(resumed->learner().critic_optimizer().m(), straight->learner().critic_optimizer().m());
+  // its checkpoints replaced the stray and the old snapshot: one is left, the last one's
+  std::vector<std::string> snapshots;
+  for (const auto& entry : std::filesystem::directory_iterator(dir_ / "moved" / "legs")) {
+    const std::string name = entry.path().filename().string();
+    if (name.find("snapshot") != std::string::npos) snapshots.push_back(name);
+  }
+  EXPECT_EQ(snapshots, std::vector<std::string>{"replay.600.snapshot"});
   // progress.csv holds the whole curve once
   auto csv = ReadProgressCsv((dir_ / "moved" / "legs" / "progress.csv").string());
   ASSERT_TRUE(csv.ok()) << csv.status().ToString();
@@ -336,11 +347,15 @@ TEST_F(TrainerTest, ResumeRefusesWhatItCannotContinue) {
   const std::string kept_text((std::istreambuf_iterator<char>(kept)), std::istreambuf_iterator<char>());
   EXPECT_EQ(kept_text, common::ToText(config)) << "a refused resume must leave the run's config alone";
 
-  // a snapshot that does not match the checkpoint is data loss
-  std::filesystem::copy_file(dir_ / "r" / "replay.snapshot", dir_ / "old.snapshot");
+  // a snapshot under the old unnumbered name (runs written before snapshots were numbered)
+  // still resumes; a snapshot that does not match the checkpoint is data loss
+  std::filesystem::copy_file(dir_ / "r" / "replay.300.snapshot", dir_ / "old.snapshot");
+  std::filesystem::rename(dir_ / "r" / "replay.300.snapshot", dir_ / "r" / "replay.snapshot");
   config.run.env_steps = 400;  // 310 + 75: three new episodes, the fourth open
-  ASSERT_TRUE(MakeTrainer(config)->Run(/*resume=*/true).ok());
-  std::filesystem::copy_file(dir_ / "old.snapshot", dir_ / "r" / "replay.snapshot",
+  const Status legacy = MakeTrainer(config)->Run(/*resume=*/true);
+  ASSERT_TRUE(legacy.ok()) << legacy.ToString();
+  EXPECT_FALSE(std::filesystem::exists(dir_ / "r" / "replay.snapshot")) << "replaced by replay.375.snapshot";
+  std::filesystem::copy_file(dir_ / "old.snapshot", dir_ / "r" / "replay.375.snapshot",
                              std::filesystem::copy_options::overwrite_existing);
   config.run.env_steps = 500;
   Status stale = MakeTrainer(config)->Run(/*resume=*/true);
