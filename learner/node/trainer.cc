@@ -330,6 +330,7 @@ Status Trainer::Run(bool resume) {
 
   const int64_t budget = config_.run.env_steps;
   int64_t last_checkpoint_steps = worker_->counters().env_steps;
+  bool boundary_in_last_stretch = false;  // a checkpoint at a boundary < one horizon before the end
   while (worker_->counters().env_steps < budget) {
     const int64_t steps_before = worker_->counters().env_steps;
     common::Controller& explorer =
@@ -370,16 +371,25 @@ Status Trainer::Run(bool resume) {
     if (config_.eval.every_env_steps > 0 && steps % config_.eval.every_env_steps == 0) {
       TDM_RETURN_IF_ERROR(EvaluateAndRecord());
     }
-    // at an episode boundary, so that a resume starts the next episode as this run would
-    if (config_.run.checkpoint_every_env_steps > 0 && !worker_->in_episode() &&
-        steps - last_checkpoint_steps >= config_.run.checkpoint_every_env_steps) {
+    // at an episode boundary, so that a resume starts the next episode as this run would;
+    // also at every boundary from which no whole episode fits in the budget, so that a run
+    // ending inside an episode has a checkpoint at its last boundary to be extended from
+    const bool due = config_.run.checkpoint_every_env_steps > 0 &&
+                     steps - last_checkpoint_steps >= config_.run.checkpoint_every_env_steps;
+    const bool last_stretch = budget - steps < env_->spec().horizon && steps > last_checkpoint_steps;
+    if (!worker_->in_episode() && (due || last_stretch)) {
       TDM_RETURN_IF_ERROR(SaveCheckpoint());
       last_checkpoint_steps = steps;
+      boundary_in_last_stretch = budget - steps < env_->spec().horizon;
     }
     PrintProgress(false);
   }
   if (rows_.empty() || rows_.back().env_steps != worker_->counters().env_steps) TDM_RETURN_IF_ERROR(EvaluateAndRecord());
-  TDM_RETURN_IF_ERROR(SaveCheckpoint());
+  // A run that ends inside an episode keeps the checkpoint of its last episode boundary:
+  // one written here would drop the open episode from the replay, and an extension would
+  // then differ from a straight run. Its progress rows past that checkpoint are redone
+  // (identically) by a resume.
+  if (!worker_->in_episode() || !boundary_in_last_stretch) TDM_RETURN_IF_ERROR(SaveCheckpoint());
   PrintProgress(true);
   log->info("done: {} env steps, {} updates in {:.1f}s; final distance {:.4f} +- {:.4f}; results in {}",
             worker_->counters().env_steps, Updates(), NowSeconds() - start_time_,

@@ -9,7 +9,9 @@
 // Writes into runs/<name>/: config.pbtxt (the resolved config), progress.csv (one row
 // per evaluation), checkpoint.pb (with the dynamics model for MODEL_BASED) and its replay
 // snapshot replay.<inserted>.snapshot (checkpoint_io.h; both atomic; every
-// run.checkpoint_every_env_steps, at the first episode boundary after it, and at the end).
+// run.checkpoint_every_env_steps, at the first episode boundary after it, and at the end;
+// a run that ends inside an episode keeps the one of its last episode boundary instead, so
+// an extension continues exactly as a straight run).
 // Prints a progress line at least every run.progress_every_s seconds.
 // Same seed and config => the same numbers, whatever run.threads is. A run resumed from its
 // last checkpoint continues with the same numbers as one never stopped, planners included

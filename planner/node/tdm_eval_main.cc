@@ -6,7 +6,8 @@
 //            [--constraint-weight L] [--precision fp32|bf16] [--budget-ms 0] [--trace FILE]
 // Baseline runs evaluate too: a model-free baseline's (DDPG, HER, DDPG-sparse) with
 // --modes direct (its policy), a model-based run's with --modes model_based (MPC through the
-// dynamics model in its checkpoint).
+// dynamics model in its checkpoint). The weights are the run's checkpoint.pb: the end of the
+// run, or its last episode boundary when the budget ended inside an episode (tdm-train).
 // --trace writes one CSV row per step and mode: the goal-space features reached, the goal,
 // the task metric, and for stage tasks the stage the heuristic was in (1 reach, 2 push).
 // The planner settings are the run config's (planner { ... }) unless a flag overrides them.

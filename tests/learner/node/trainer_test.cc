@@ -312,6 +312,22 @@ TEST_F(TrainerTest, ResumedRunMatchesTheUninterruptedOne) {
     if (name.find("snapshot") != std::string::npos) snapshots.push_back(name);
   }
   EXPECT_EQ(snapshots, std::vector<std::string>{"replay.600.snapshot"});
+
+  // a first leg that ends inside an episode (310, horizon 25) keeps its checkpoint at the
+  // last boundary (300), so the extension still equals the straight run, row for row
+  config.run.name = "odd";
+  config.run.env_steps = 310;
+  ASSERT_TRUE(MakeTrainer(config)->Run().ok());
+  config.run.env_steps = 600;
+  auto extended = MakeTrainer(config);
+  const Status extended_status = extended->Run(/*resume=*/true);
+  ASSERT_TRUE(extended_status.ok()) << extended_status.ToString();
+  ASSERT_EQ(extended->rows().size(), straight->rows().size()) << "the 310 row is redone past, not kept";
+  for (size_t i = 0; i < straight->rows().size(); ++i) {
+    EXPECT_EQ(extended->rows()[i].env_steps, straight->rows()[i].env_steps) << "row " << i;
+    EXPECT_NEAR(extended->rows()[i].final_distance_mean, straight->rows()[i].final_distance_mean, 1e-6) << "row " << i;
+  }
+  EXPECT_EQ(extended->learner().policy().params(), straight->learner().policy().params());
   // progress.csv holds the whole curve once
   auto csv = ReadProgressCsv((dir_ / "moved" / "legs" / "progress.csv").string());
   ASSERT_TRUE(csv.ok()) << csv.status().ToString();
@@ -321,7 +337,7 @@ TEST_F(TrainerTest, ResumedRunMatchesTheUninterruptedOne) {
 
 TEST_F(TrainerTest, ResumeRefusesWhatItCannotContinue) {
   common::ExperimentConfig config = Point2dConfig(dir_.string(), "r");
-  config.run.env_steps = 310;  // ends 10 steps into an episode
+  config.run.env_steps = 310;  // ends 10 steps into an episode: the checkpoint stays at 300
   config.eval.every_env_steps = 100;
   // nothing to resume yet
   Status missing = MakeTrainer(config)->Run(/*resume=*/true);
@@ -334,8 +350,9 @@ TEST_F(TrainerTest, ResumeRefusesWhatItCannotContinue) {
     auto learner = std::move(TdmLearner::Create(env->spec(), config, rng)).value();
     ASSERT_TRUE(ReadCheckpoint((dir_ / "r" / "checkpoint.pb").string(), learner.get(), &extras).ok());
   }
-  EXPECT_EQ(extras.open_episode_steps, 10);
-  EXPECT_EQ(extras.replay_inserted, 300);  // the open episode's steps are not in the replay
+  EXPECT_EQ(extras.env_steps, 300);
+  EXPECT_EQ(extras.open_episode_steps, 0);
+  EXPECT_EQ(extras.replay_inserted, 300);
 
   // another config: refused, naming the line
   common::ExperimentConfig changed = config;
@@ -351,16 +368,16 @@ TEST_F(TrainerTest, ResumeRefusesWhatItCannotContinue) {
   // still resumes; a snapshot that does not match the checkpoint is data loss
   std::filesystem::copy_file(dir_ / "r" / "replay.300.snapshot", dir_ / "old.snapshot");
   std::filesystem::rename(dir_ / "r" / "replay.300.snapshot", dir_ / "r" / "replay.snapshot");
-  config.run.env_steps = 400;  // 310 + 75: three new episodes, the fourth open
+  config.run.env_steps = 400;  // 300 + 100: four new episodes
   const Status legacy = MakeTrainer(config)->Run(/*resume=*/true);
   ASSERT_TRUE(legacy.ok()) << legacy.ToString();
-  EXPECT_FALSE(std::filesystem::exists(dir_ / "r" / "replay.snapshot")) << "replaced by replay.375.snapshot";
-  std::filesystem::copy_file(dir_ / "old.snapshot", dir_ / "r" / "replay.375.snapshot",
+  EXPECT_FALSE(std::filesystem::exists(dir_ / "r" / "replay.snapshot")) << "replaced by replay.400.snapshot";
+  std::filesystem::copy_file(dir_ / "old.snapshot", dir_ / "r" / "replay.400.snapshot",
                              std::filesystem::copy_options::overwrite_existing);
   config.run.env_steps = 500;
   Status stale = MakeTrainer(config)->Run(/*resume=*/true);
   EXPECT_EQ(stale.code(), StatusCode::kDataLoss);
-  EXPECT_NE(stale.message().find("holds 300 inserted transitions, expected 375"), std::string::npos) << stale.message();
+  EXPECT_NE(stale.message().find("holds 300 inserted transitions, expected 400"), std::string::npos) << stale.message();
 }
 
 
