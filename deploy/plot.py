@@ -76,7 +76,10 @@ def main():
 
     tmp = tempfile.mkdtemp(prefix="tdm_plot_")
     plots = []
-    labels = list(series)
+    # the algorithms in the paper's order (so TDM keeps its colour whichever ran first), then
+    # any other labels (variants) as the summary lists them
+    order = ["tdm", "ddpg", "her", "ddpg_sparse", "model_based"]
+    labels = sorted(series, key=lambda l: (order.index(l) if l in order else len(order), list(series).index(l)))
     for i, label in enumerate(labels):
         colour = COLOURS[i % len(COLOURS)]
         path = os.path.join(tmp, f"{i}.dat")
