@@ -91,6 +91,12 @@ def resumed_from(log_path, offset):
     return int(m.group(1)) if m else None
 
 
+def leg_result(proc, start, run_dir):
+    """(wall seconds, exit code, env steps reached) of a run leg whose process has ended."""
+    rows = read_progress(os.path.join(run_dir, "progress.csv"))
+    return time.time() - start, proc.returncode, int(rows[-1]["env_steps"]) if rows else 0
+
+
 def split_sets(text):
     """'a.b=1,c=2,3' -> ['a.b=1', 'c=2,3']: split before each "field=", so a value may hold
     commas (critic.hidden=400,400)."""
@@ -257,16 +263,8 @@ def main():
         return 2
     # the learner threads per run, unless --set gives them (a --set run.threads wins, as every --set does)
     threads = [] if any(s.startswith("run.threads=") for s in a.sets) else [f"run.threads={2 if a.jobs == 1 else 1}"]
-    stuck = [f"{label}_s{seed}" for label, _, _ in runs for seed in seeds
-             if os.path.exists(os.path.join(out, f"{label}_s{seed}", "checkpoint.pb"))
-             and not finished(os.path.join(out, f"{label}_s{seed}"), a.env_steps)
-             and not resumable(os.path.join(out, f"{label}_s{seed}"))]
-    if stuck:
-        print(f"experiment: {', '.join(stuck)} in {out} have a checkpoint but no replay snapshot to resume from "
-              "(written by an older tdm-train); starting them again would overwrite their results: move "
-              "them aside or delete them first", file=sys.stderr)
-        return 2
     queue = []
+    stuck = []  # runs with a checkpoint but no snapshot: refused before anything starts
     from_steps = {}  # name -> env steps this leg starts from
     for label, config, extra in runs:
         for seed in seeds:
@@ -277,6 +275,9 @@ def main():
                 continue
             cmd = [train, "--config", config, "--log-level", "info"]
             from_steps[name] = 0
+            if os.path.exists(os.path.join(run_dir, "checkpoint.pb")) and not resumable(run_dir):
+                stuck.append(name)
+                continue
             if resumable(run_dir):
                 rows = read_progress(os.path.join(run_dir, "progress.csv"))
                 at = int(rows[-1]["env_steps"]) if rows else 0
@@ -289,6 +290,11 @@ def main():
                                         f"run.env_steps={a.env_steps}", f"eval.every_env_steps={a.eval_every}"] + threads:
                 cmd += ["--set", s]
             queue.append((name, run_dir, cmd))
+    if stuck:
+        print(f"experiment: {', '.join(stuck)} in {out} have a checkpoint but no replay snapshot to resume from "
+              "(written by an older tdm-train); starting them again would overwrite their results: move "
+              "them aside or delete them first", file=sys.stderr)
+        return 2
     total = len(queue)
     print(f"experiment: {a.task}, {len(labels)} label(s) x {len(seeds)} seed(s), {a.env_steps} env steps, "
           f"{total} run(s) to do, {a.jobs} at a time, in {out}")
@@ -320,12 +326,12 @@ def main():
             if proc.poll() is None:
                 continue
             del running[name]
-            rows = read_progress(os.path.join(run_dir, "progress.csv"))
-            walls[name] = (time.time() - start, proc.returncode, int(rows[-1]["env_steps"]) if rows else 0)
+            walls[name] = leg_result(proc, start, run_dir)
             if proc.returncode != 0:
                 failed.append(name)
                 print(f"experiment: {name} FAILED (exit {proc.returncode}); see {run_dir}/train.log")
             else:
+                rows = read_progress(os.path.join(run_dir, "progress.csv"))
                 print(f"experiment: {name} done in {walls[name][0]:.0f} s: final distance "
                       f"{rows[-1]['eval_final_distance_mean']:.4f} at {int(rows[-1]['env_steps'])} env steps")
         if time.time() - last_progress >= a.progress_s and running:
@@ -343,8 +349,7 @@ def main():
             proc.send_signal(signal.SIGINT)
         for name, (proc, start, run_dir) in running.items():
             proc.wait()
-            rows = read_progress(os.path.join(run_dir, "progress.csv"))
-            walls[name] = (time.time() - start, proc.returncode, int(rows[-1]["env_steps"]) if rows else 0)
+            walls[name] = leg_result(proc, start, run_dir)
         print("experiment: interrupted; run the same command again to resume (finished runs are kept, "
               "the others continue from their last checkpoint)")
     # one row per leg of a run (a resumed or extended run adds a row), failed legs included

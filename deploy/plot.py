@@ -78,7 +78,7 @@ def main():
     plots = []
     # the algorithms in the paper's order (so TDM keeps its colour whichever ran first), then
     # any other labels (variants) as the summary lists them
-    order = ["tdm", "ddpg", "her", "ddpg_sparse", "model_based"]
+    order = list(NAMES)
     labels = sorted(series, key=lambda l: (order.index(l) if l in order else len(order), list(series).index(l)))
     for i, label in enumerate(labels):
         colour = COLOURS[i % len(COLOURS)]

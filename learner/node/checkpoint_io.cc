@@ -283,17 +283,20 @@ std::string ResumeSnapshotPath(const std::string& run_dir, int64_t inserted) {
   return run_dir + "/replay.snapshot";
 }
 
+bool IsReplaySnapshotName(const std::string& name) {
+  return name == "replay.snapshot" ||
+         (name.size() > 16 && name.rfind("replay.", 0) == 0 && name.compare(name.size() - 9, 9, ".snapshot") == 0);
+}
+
 int RemoveStaleSnapshots(const std::string& run_dir, const std::string& keep) {
   namespace fs = std::filesystem;
-  const auto is_snapshot = [](const std::string& name) {
-    return name == "replay.snapshot" || (name.size() > 16 && name.rfind("replay.", 0) == 0 &&
-                                         name.compare(name.size() - 9, 9, ".snapshot") == 0);
-  };
   std::error_code error;
   std::vector<fs::path> stale;
   for (const auto& entry : fs::directory_iterator(run_dir, error)) {
     const std::string name = entry.path().filename().string();
-    if (is_snapshot(name) && entry.path().filename() != fs::path(keep).filename()) stale.push_back(entry.path());
+    if (IsReplaySnapshotName(name) && entry.path().filename() != fs::path(keep).filename()) {
+      stale.push_back(entry.path());
+    }
   }
   int failed = 0;
   if (error) {

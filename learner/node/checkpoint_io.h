@@ -63,6 +63,10 @@ std::string ReplaySnapshotPath(const std::string& run_dir, int64_t inserted);
 // snapshots were numbered; CheckResumeReplay still checks its count).
 std::string ResumeSnapshotPath(const std::string& run_dir, int64_t inserted);
 
+// Whether a file name is a replay snapshot's: replay.<inserted>.snapshot, or the old
+// unnumbered replay.snapshot.
+bool IsReplaySnapshotName(const std::string& name);
+
 // Deletes <run_dir>'s replay snapshots (numbered, and the old unnumbered name) except
 // `keep`. Returns how many could not be removed (each logged); they only cost disk.
 int RemoveStaleSnapshots(const std::string& run_dir, const std::string& keep);

@@ -308,7 +308,8 @@ void Trainer::PrintProgress(bool force) {
       "step {}/{} ({:.0f}%) | updates {} | {:.0f} updates/s {:.1f} steps/s | eval final distance {} | "
       "{} loss {:.4g} | eta {:.0f}s",
       steps, config_.run.env_steps, 100.0 * steps / std::max<int64_t>(1, config_.run.env_steps), updates, ups, sps,
-      eval, dynamics_ ? "model" : "critic", averages_.count > 0 ? averages_.critic_loss() : (rows_.empty() ? 0.0 : rows_.back().critic_loss), eta);
+      eval, dynamics_ ? "model" : "critic",
+      averages_.count > 0 ? averages_.critic_loss() : (rows_.empty() ? 0.0 : rows_.back().critic_loss), eta);
   last_print_time_ = now;
   last_print_updates_ = updates;
   last_print_steps_ = steps;
@@ -376,11 +377,11 @@ Status Trainer::Run(bool resume) {
     // ending inside an episode has a checkpoint at its last boundary to be extended from
     const bool due = config_.run.checkpoint_every_env_steps > 0 &&
                      steps - last_checkpoint_steps >= config_.run.checkpoint_every_env_steps;
-    const bool last_stretch = budget - steps < env_->spec().horizon && steps > last_checkpoint_steps;
-    if (!worker_->in_episode() && (due || last_stretch)) {
+    const bool in_last_stretch = budget - steps < env_->spec().horizon;
+    if (!worker_->in_episode() && (due || (in_last_stretch && steps > last_checkpoint_steps))) {
       TDM_RETURN_IF_ERROR(SaveCheckpoint());
       last_checkpoint_steps = steps;
-      boundary_in_last_stretch = budget - steps < env_->spec().horizon;
+      boundary_in_last_stretch = in_last_stretch;
     }
     PrintProgress(false);
   }

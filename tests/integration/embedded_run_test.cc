@@ -11,6 +11,7 @@
 #include "actor/mujoco/tasks.h"
 #include "common/proto/config_io.h"
 #include "bad_batches.h"
+#include "learner/node/checkpoint_io.h"
 #include "learner/node/embedded.h"
 #include "lcmtypes/channels.h"
 #include "lcmtypes/lcm_bus.h"
@@ -185,10 +186,7 @@ TEST_F(EmbeddedRun, WithoutAPlannerActorsFallBackToThePolicy) {
 std::filesystem::path OnlySnapshot(const std::filesystem::path& run_dir) {
   std::vector<std::filesystem::path> found;
   for (const auto& entry : std::filesystem::directory_iterator(run_dir)) {
-    const std::string name = entry.path().filename().string();
-    if (name.rfind("replay.", 0) == 0 && name.size() > 9 && name.compare(name.size() - 9, 9, ".snapshot") == 0) {
-      found.push_back(entry.path());
-    }
+    if (IsReplaySnapshotName(entry.path().filename().string())) found.push_back(entry.path());
   }
   EXPECT_EQ(found.size(), 1u) << "replay snapshots in " << run_dir;
   return found.size() == 1 ? found.front() : std::filesystem::path();
