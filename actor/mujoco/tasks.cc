@@ -217,23 +217,23 @@ Result<MujocoTaskCallbacks> BindPusher2d(const mjModel& m) {
   for (const auto& [name, id] : {std::pair<const char*, int>{"puck_x", puck_x}, {"puck_y", puck_y}}) {
     if (id < 0 || m.jnt_type[id] != mjJNT_SLIDE) problems.push_back(fmt::format("the model has no slide joint '{}'", name));
   }
-  const int hand = mj_name2id(&m, mjOBJ_BODY, "distal_4");
+  const int hand = mj_name2id(&m, mjOBJ_SITE, "hand");
   const int puck = mj_name2id(&m, mjOBJ_BODY, "puck");
-  if (hand < 0) problems.push_back("the model has no body 'distal_4' (the hand)");
+  if (hand < 0) problems.push_back("the model has no site 'hand' (in the gripper's mouth)");
   if (puck < 0) problems.push_back("the model has no body 'puck'");
   if (!problems.empty()) return InvalidArgumentError("pusher2d: " + Join(problems));
   const int px = m.jnt_qposadr[puck_x], py = m.jnt_qposadr[puck_y];
   const int goal_mocap = MocapId(m, "goal"), hand_goal_mocap = MocapId(m, "hand_goal");
 
   MujocoTaskCallbacks callbacks;
-  // obs = arm qpos, arm qvel, hand xy (distal_4's centre of mass, xipos), puck xy (its frame)
+  // obs = arm qpos, arm qvel, hand xy (the site in the gripper's mouth), puck xy (its frame)
   callbacks.observe = [qadr, vadr, hand, puck](const mjModel&, const mjData& d, Eigen::VectorXd* observation) {
     for (int j = 0; j < kPusherJoints; ++j) {
       (*observation)[j] = d.qpos[qadr[j]];
       (*observation)[kPusherJoints + j] = d.qvel[vadr[j]];
     }
     for (int k = 0; k < 2; ++k) {
-      (*observation)[kPusherHand + k] = d.xipos[3 * hand + k];
+      (*observation)[kPusherHand + k] = d.site_xpos[3 * hand + k];
       (*observation)[kPusherPuck + k] = d.xpos[3 * puck + k];
     }
   };

@@ -22,11 +22,13 @@
 //                simulation; TDM relabels, so only logs see the difference).
 //   pusher2d     TDM's 3-link planar pusher on our own MJCF (REFERENCE §5.5, §1.8): dt 0.05 s
 //                (0.01 x 5, Euler), gravity off, torques [-3, 3] N m, a nearly massless puck
-//                on damped slides. obs 10 = arm qpos[0:3], qvel[0:3], hand xy (centre of mass
-//                of body distal_4, the gripper), puck xy. goal = hand xy + puck xy (obs 6..9, weights 1);
+//                on damped slides, a static palm at the base; the arm rests bent with the U
+//                gripper's mouth facing the puck's reset box. obs 10 = arm qpos[0:3], qvel[0:3],
+//                hand xy (site `hand`, 0.15 m into the mouth), puck xy. goal = hand xy + puck xy
+//                (obs 6..9, weights 1);
 //                metric = the puck's distance to its goal (goal dims 2, 3); free dims = the hand
 //                (planner box +-1.2 m, the arm's reach); the two-stage goal heuristic of the
-//                appendix (stages: hand to the puck until within 0.2 m, then the puck to its
+//                appendix (stages: hand to the puck until within 0.1 m, then the puck to its
 //                goal). Reset: arm qpos0 + U(+-0.1), puck x U(0.3, 0.8), y U(-0.8, -0.3), at
 //                rest. Goals: hand and puck each U([-1, 0] x [-1, 1]). Horizon 100.
 //   half_cheetah_vel  TDM's target-velocity cheetah on our own planar MJCF (REFERENCE §5.2,
@@ -77,9 +79,9 @@ inline constexpr double kPusher2dPuckResetYLow = -0.8, kPusher2dPuckResetYHigh =
 inline constexpr double kPusher2dGoalXLow = -1.0, kPusher2dGoalXHigh = 0.0;
 inline constexpr double kPusher2dGoalYLow = -1.0, kPusher2dGoalYHigh = 1.0;
 inline constexpr double kPusher2dReach = 1.2;
-// [m] hand-puck distance that ends stage 1. The paper's 0.1 was for its gripper; a puck
-// against our gripper's base is 0.14 m from its centre of mass, so 0.2 means "in the mouth".
-inline constexpr double kPusher2dStageThreshold = 0.2;
+// [m] hand-puck distance that ends stage 1 (the authors' 0.1): the hand site is where a seated
+// puck's centre is, so within 0.1 the puck is in the mouth.
+inline constexpr double kPusher2dStageThreshold = 0.1;
 
 // half_cheetah_vel's distributions (REFERENCE §5.2): reset noise and the target speed range.
 inline constexpr double kHalfCheetahResetQposNoise = 0.1;  // [m, rad] U(+-0.1) per coordinate

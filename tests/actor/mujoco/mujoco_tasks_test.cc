@@ -407,7 +407,7 @@ TEST_F(MujocoTasksTest, Pusher2d_Spec) {
   EXPECT_TRUE(spec.stages.enabled);
   EXPECT_EQ(spec.stages.hand_dims, (std::vector<int>{0, 1}));
   EXPECT_EQ(spec.stages.object_dims, (std::vector<int>{2, 3}));
-  EXPECT_DOUBLE_EQ(spec.stages.threshold, 0.2);  // our ball tip touches the puck at 0.15
+  EXPECT_DOUBLE_EQ(spec.stages.threshold, 0.1);  // the authors' 0.1: the hand site is a seated puck's centre
   // torques [-3, 3]: action 1 is 3 N m
   for (int i = 0; i < 3; ++i) {
     EXPECT_DOUBLE_EQ(env->model()->actuator_ctrlrange[2 * i], -3.0);
@@ -418,7 +418,7 @@ TEST_F(MujocoTasksTest, Pusher2d_Spec) {
 TEST_F(MujocoTasksTest, Pusher2d_ResetDistributionAndGoalProjection) {
   auto env = Make("pusher2d");
   ASSERT_NE(env, nullptr);
-  const int hand = mj_name2id(env->model(), mjOBJ_BODY, "distal_4");
+  const int hand = mj_name2id(env->model(), mjOBJ_SITE, "hand");
   const int puck = mj_name2id(env->model(), mjOBJ_BODY, "puck");
   double min_x = 9, max_x = -9;
   for (uint64_t seed = 0; seed < 50; ++seed) {
@@ -432,11 +432,11 @@ TEST_F(MujocoTasksTest, Pusher2d_ResetDistributionAndGoalProjection) {
     EXPECT_LE((*obs)[9], -0.3);
     min_x = std::min(min_x, (*obs)[8]);
     max_x = std::max(max_x, (*obs)[8]);
-    // G(s) = (hand centre of mass xy, puck xy), current kinematics
+    // G(s) = (hand site xy, puck xy), current kinematics
     const Eigen::VectorXd g = env->GoalOf(*obs);
     ASSERT_EQ(g.size(), 4);
-    EXPECT_DOUBLE_EQ(g[0], env->data()->xipos[3 * hand]);
-    EXPECT_DOUBLE_EQ(g[1], env->data()->xipos[3 * hand + 1]);
+    EXPECT_DOUBLE_EQ(g[0], env->data()->site_xpos[3 * hand]);
+    EXPECT_DOUBLE_EQ(g[1], env->data()->site_xpos[3 * hand + 1]);
     EXPECT_DOUBLE_EQ(g[2], env->data()->xpos[3 * puck]);
     EXPECT_DOUBLE_EQ(g[3], env->data()->xpos[3 * puck + 1]);
   }
@@ -444,11 +444,18 @@ TEST_F(MujocoTasksTest, Pusher2d_ResetDistributionAndGoalProjection) {
   EXPECT_GT(max_x, 0.7);
   Result<Eigen::VectorXd> a = env->Reset(7), b = env->Reset(7);
   EXPECT_EQ(*a, *b) << "deterministic per seed";
-  // the arm rests pointing down-right at 45 degrees: the hand starts just beyond the puck's box
-  const Eigen::VectorXd g = env->GoalOf(*a);
-  EXPECT_GT(g[0], 0.7);
-  EXPECT_LT(g[1], -0.7);
-  EXPECT_LT((g.head(2) - g.tail(2)).norm(), 0.9);
+  // the arm rests bent (REFERENCE §5.5): at qpos = 0 the gripper base is near (0.683, -0.117)
+  // and the mouth faces -y, over the puck's reset box (x 0.3..0.8, y -0.8..-0.3)
+  mjData* d = env->data();
+  for (int j = 0; j < 3; ++j) d->qpos[j] = 0;
+  mj_forward(env->model(), d);
+  const int gripper = mj_name2id(env->model(), mjOBJ_BODY, "distal_4");
+  EXPECT_NEAR(d->xpos[3 * gripper], 0.683, 0.01);
+  EXPECT_NEAR(d->xpos[3 * gripper + 1], -0.117, 0.01);
+  EXPECT_NEAR(d->xmat[9 * gripper], 0.0, 0.01) << "the mouth (gripper x axis) points along -y";
+  EXPECT_NEAR(d->xmat[9 * gripper + 3], -1.0, 0.01);
+  EXPECT_NEAR(d->site_xpos[3 * hand], 0.683, 0.01) << "the hand site is 0.15 m into the mouth";
+  EXPECT_NEAR(d->site_xpos[3 * hand + 1], -0.267, 0.01);
 }
 
 TEST_F(MujocoTasksTest, Pusher2d_GoalsInTheirBoxMetricIsThePuck) {
@@ -473,8 +480,8 @@ TEST_F(MujocoTasksTest, Pusher2d_GoalsInTheirBoxMetricIsThePuck) {
 }
 
 TEST_F(MujocoTasksTest, Pusher2d_TheArmPushesThePuck) {
-  // sweep the base joint counter-clockwise with full torque: the arm, pointing down-right at 45
-  // degrees, swings up through the puck's box and moves it; random flailing stays clean
+  // sweep the base joint clockwise with full torque: the bent arm's gripper swings down
+  // through the puck's box and moves it; random flailing stays clean
   auto env = Make("pusher2d");
   ASSERT_NE(env, nullptr);
   Result<Eigen::VectorXd> obs = env->Reset(1);
@@ -483,7 +490,7 @@ TEST_F(MujocoTasksTest, Pusher2d_TheArmPushesThePuck) {
   Result<StepResult> step = StepResult{};
   double moved = 0;
   for (int t = 0; t < env->spec().horizon; ++t) {
-    step = env->Step(Eigen::Vector3d(1.0, 0.0, 0.0));
+    step = env->Step(Eigen::Vector3d(-1.0, 0.0, 0.0));
     ASSERT_TRUE(step.ok());
     moved = std::max(moved, (step->observation.tail(2) - puck0).norm());
   }
@@ -659,10 +666,11 @@ TEST_F(MujocoTasksTest, AntPosVel_WeightedGoalMetricAndReachedTerminal) {
 }
 
 
-// The stage heuristic's first stage can end: a puck in the gripper's mouth, against its base,
-// is within the stage threshold of the hand (the gripper's centre of mass) and nothing
-// interpenetrates; the funnel's fingers leave it room; a puck outside a finger is not in.
-TEST_F(MujocoTasksTest, Pusher2d_APuckInTheMouthIsWithinTheStageThreshold) {
+// The stage heuristic's first stage can end: a puck seated in the U gripper's mouth, against
+// its base, has its centre at the hand site (within the 0.1 m threshold) and nothing
+// interpenetrates; the 0.32 m mouth leaves 6 cm of play either side of the 0.2 m puck; a puck
+// outside a finger is far from the hand; the static palm stops the puck.
+TEST_F(MujocoTasksTest, Pusher2d_APuckInTheMouthIsAtTheHand) {
   auto env = Make("pusher2d");
   ASSERT_NE(env, nullptr);
   ASSERT_TRUE(env->Reset(0).ok());
@@ -671,6 +679,11 @@ TEST_F(MujocoTasksTest, Pusher2d_APuckInTheMouthIsWithinTheStageThreshold) {
   const int gripper = mj_name2id(m, mjOBJ_BODY, "distal_4");
   const int px = m->jnt_qposadr[mj_name2id(m, mjOBJ_JOINT, "puck_x")];
   const int py = m->jnt_qposadr[mj_name2id(m, mjOBJ_JOINT, "puck_y")];
+  auto penetration = [&] {
+    double worst = 0;
+    for (int c = 0; c < d->ncon; ++c) worst = std::min(worst, d->contact[c].dist);
+    return worst;
+  };
   // the gripper frame's x axis points out of the mouth, its y axis across it
   auto place = [&](double along, double across) {
     for (int k = 0; k < 2; ++k) {
@@ -681,15 +694,28 @@ TEST_F(MujocoTasksTest, Pusher2d_APuckInTheMouthIsWithinTheStageThreshold) {
     const Eigen::VectorXd g = env->GoalOf(env->Observe());
     return (g.head(2) - g.tail(2)).norm();
   };
-  // against the base (the last link's end cap, r 0.06, pokes 0.06 m into the mouth)
-  for (double across : {-0.005, 0.0, 0.005}) {
-    EXPECT_LT(place(0.165, across), env->spec().stages.threshold) << "across " << across;
-    for (int c = 0; c < d->ncon; ++c) EXPECT_GT(d->contact[c].dist, -0.005) << "contact " << c << " interpenetrates";
+  // seated: against the last link's end cap (r 0.06 at the gripper's origin) the puck's
+  // centre is 0.16 m in, 1 cm from the hand site
+  for (double across : {-0.05, 0.0, 0.05}) {
+    EXPECT_LT(place(0.165, across), across == 0.0 ? 0.02 : env->spec().stages.threshold) << "across " << across;
+    EXPECT_GT(penetration(), -0.003) << "across " << across;
   }
-  // further out the funnel is wider: 5 cm of play either side
-  place(0.25, 0.04);
-  for (int c = 0; c < d->ncon; ++c) EXPECT_GT(d->contact[c].dist, -0.005) << "contact " << c << " interpenetrates";
-  EXPECT_GT(place(0.05, 0.15 + 0.04 + 0.1 + 0.01), env->spec().stages.threshold) << "outside a finger";
+  place(0.15, 0.0);
+  EXPECT_LT(penetration(), -0.005) << "1.5 cm deeper meets the arm";
+  EXPECT_GT(place(0.1, 0.15 + 0.2), env->spec().stages.threshold) << "outside a finger";
+  // the palm at the origin (r 0.12) meets the puck (r 0.1): a puck placed over it is pushed out
+  const int palm = mj_name2id(m, mjOBJ_GEOM, "palm"), puck = mj_name2id(m, mjOBJ_GEOM, "puck");
+  d->qpos[px] = -0.15;
+  d->qpos[py] = 0.05;
+  mj_forward(m, d);
+  bool palm_puck = false;
+  for (int c = 0; c < d->ncon; ++c) {
+    const mjContact& con = d->contact[c];
+    const bool pair = (con.geom1 == palm && con.geom2 == puck) || (con.geom1 == puck && con.geom2 == palm);
+    if (pair) palm_puck = con.dist < -0.05;
+    else EXPECT_FALSE(con.geom1 == palm || con.geom2 == palm) << "the palm touches only the puck";
+  }
+  EXPECT_TRUE(palm_puck) << "the palm collides with the puck";
 }
 
 }  // namespace

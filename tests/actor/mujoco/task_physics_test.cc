@@ -1,0 +1,219 @@
+// What each task's physics allows, with no learner: a scripted controller that knows the model
+// reaches the goal. A learning curve that stays far from these numbers points at the learner;
+// one that cannot be beaten by a script points at the model (the pusher taught us this: on our
+// first gripper the same two-stage script below ended at a mean 1.16, and no learner beat 0.8).
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include <Eigen/Core>
+#include <gtest/gtest.h>
+
+#include "actor/mujoco/tasks.h"
+
+namespace tdm::actor {
+namespace {
+
+std::unique_ptr<MujocoEnv> Make(const std::string& name) {
+  Result<std::unique_ptr<MujocoEnv>> env = MakeTask(name);
+  EXPECT_TRUE(env.ok()) << env.status().ToString();
+  return env.ok() ? std::move(env).value() : nullptr;
+}
+
+constexpr double kPi = 3.14159265358979323846;
+
+double WrapAngle(double a) { return std::remainder(a, 2 * kPi); }
+
+// ------------------------------------------------------------------ pusher2d
+
+// A two-stage pusher controller in the task's own terms. Stage 1 (hand site farther than the
+// stage threshold from the puck) brings the gripper behind the puck, mouth facing the goal,
+// then into contact; stage 2 drives the hand site (the seated puck's centre) to the goal. Both
+// are Jacobian-transpose pose control of the hand site's xy and the gripper's heading, the
+// torques clipped to the motors' +-3 N m.
+class ScriptedPusher {
+ public:
+  explicit ScriptedPusher(const MujocoEnv& env) : m_(env.model()) {
+    hand_ = mj_name2id(m_, mjOBJ_SITE, "hand");
+    gripper_ = mj_name2id(m_, mjOBJ_BODY, "distal_4");
+    puck_ = mj_name2id(m_, mjOBJ_BODY, "puck");
+    jacp_.resize(3 * m_->nv);
+  }
+
+  // The normalised action for the current state of `d` and the puck goal (x, y).
+  Eigen::Vector3d Act(const mjData& d, const Eigen::Vector2d& goal, double threshold) {
+    const Eigen::Vector2d hand(d.site_xpos[3 * hand_], d.site_xpos[3 * hand_ + 1]);
+    const Eigen::Vector2d puck(d.xpos[3 * puck_], d.xpos[3 * puck_ + 1]);
+    Eigen::Vector2d push = goal - puck;
+    const double left = push.norm();
+    push = left > 1e-6 ? Eigen::Vector2d(push / left) : Eigen::Vector2d(1, 0);
+    const double heading = std::atan2(push.y(), push.x());
+    Eigen::Vector2d target;
+    if ((hand - puck).norm() > threshold) {
+      // behind the puck first (the mouth's fingers clear it), then in
+      const Eigen::Vector2d behind = puck - kBehind * push;
+      const bool lined_up = (hand - behind).norm() < 0.08 && std::abs(WrapAngle(heading - Heading(d))) < 0.35;
+      if (lined_up) approach_ = true;
+      target = approach_ ? puck : behind;
+    } else {
+      target = puck + std::min(left, kLead) * push;
+    }
+    return Torques(d, target, heading);
+  }
+
+  void Reset() { approach_ = false; }
+
+ private:
+  static constexpr double kBehind = 0.3;  // [m] the approach point behind the puck
+  static constexpr double kLead = 0.25;   // [m] how far ahead of the puck stage 2 aims
+  static constexpr double kP = 60, kD = 20, kRot = 3, kRotD = 0.6, kMax = 3;
+
+  double Heading(const mjData& d) const { return std::atan2(d.xmat[9 * gripper_ + 3], d.xmat[9 * gripper_]); }
+
+  Eigen::Vector3d Torques(const mjData& d, const Eigen::Vector2d& target, double heading) {
+    mj_jacSite(m_, &d, jacp_.data(), nullptr, hand_);
+    const Eigen::Vector2d hand(d.site_xpos[3 * hand_], d.site_xpos[3 * hand_ + 1]);
+    Eigen::Vector2d velocity = Eigen::Vector2d::Zero();
+    double spin = 0;
+    for (int j = 0; j < 3; ++j) {
+      velocity.x() += jacp_[j] * d.qvel[j];
+      velocity.y() += jacp_[m_->nv + j] * d.qvel[j];
+      spin += d.qvel[j];
+    }
+    const Eigen::Vector2d force = kP * (target - hand) - kD * velocity;
+    const double moment = kRot * WrapAngle(heading - Heading(d)) - kRotD * spin;
+    Eigen::Vector3d action;
+    for (int j = 0; j < 3; ++j) {
+      const double tau = jacp_[j] * force.x() + jacp_[m_->nv + j] * force.y() + moment;
+      action[j] = std::clamp(tau, -kMax, kMax) / kMax;
+    }
+    return action;
+  }
+
+  const mjModel* m_;
+  int hand_ = -1, gripper_ = -1, puck_ = -1;
+  std::vector<mjtNum> jacp_;
+  bool approach_ = false;
+};
+
+// The authors' model allows a mean final puck distance of about 0.28 to such a script
+// (REFERENCE §5.5). Ours, rebuilt from its facts, must allow at most 0.35 over 200 fixed-seed
+// episodes (it reaches 0.22, with stage 2 begun in 194). Our first pusher (the arm straight
+// and turned -45 degrees, a funnel gripper whose centre of mass was the hand, the puck always
+// between gripper and base, the mouth facing away) allowed 1.16 to this same script with its
+// 0.2 m threshold, stage 2 begun in 38 of 200: the model, not the learner, capped TDM there.
+TEST(TaskPhysics, Pusher2d_AScriptedTwoStageControllerPushesThePuckHome) {
+  auto env = Make("pusher2d");
+  ASSERT_NE(env, nullptr);
+  ScriptedPusher script(*env);
+  const double threshold = env->spec().stages.threshold;
+  constexpr int kEpisodes = 200;
+  common::Rng rng(11);
+  std::vector<double> finals, starts;
+  int stage2 = 0;
+  for (int e = 0; e < kEpisodes; ++e) {
+    const Eigen::VectorXd goal = env->SampleGoal(rng);
+    env->SetGoal(goal);
+    Result<Eigen::VectorXd> obs = env->Reset(rng.NextSeed());
+    ASSERT_TRUE(obs.ok());
+    starts.push_back(env->FinalDistance(*obs, goal));
+    script.Reset();
+    bool seated = false;
+    Result<StepResult> step = StepResult{};
+    for (int t = 0; t < env->spec().horizon; ++t) {
+      step = env->Step(script.Act(*env->data(), goal.tail(2), threshold));
+      ASSERT_TRUE(step.ok());
+      ASSERT_FALSE(step->truncated && step->truncation_reason != "time_limit") << step->truncation_reason;
+      const Eigen::VectorXd g = env->GoalOf(step->observation);
+      seated = seated || (g.head(2) - g.tail(2)).norm() <= threshold;
+    }
+    stage2 += seated;
+    finals.push_back(env->FinalDistance(step->observation, goal));
+  }
+  double mean = 0, start = 0;
+  for (int e = 0; e < kEpisodes; ++e) {
+    mean += finals[e] / kEpisodes;
+    start += starts[e] / kEpisodes;
+  }
+  RecordProperty("mean_final_puck_distance", std::to_string(mean));
+  std::printf("pusher2d scripted: start %.3f -> final %.3f, stage 2 reached in %d/%d\n", start, mean, stage2,
+              kEpisodes);
+  EXPECT_NEAR(start, 1.31, 0.1) << "the goal and reset boxes of REFERENCE §5.5";
+  EXPECT_LE(mean, 0.35);
+  EXPECT_GE(stage2, kEpisodes * 9 / 10) << "stage 1 should end in most episodes";
+}
+
+
+// ------------------------------------------------------------------ reacher7dof
+
+// A joint-space PD controller toward the goal's joint angles (goal dims 0..6) brings the end
+// effector to the goal's xyz: the goals are reachable and the torques (+-2 N m) suffice within
+// the horizon. Random actions stay near 1 m away (RESULTS §9: DDPG's 0.4, TDM's 0.05).
+TEST(TaskPhysics, Reacher7Dof_AJointSpacePdControllerReachesTheGoal) {
+  auto env = Make("reacher7dof");
+  ASSERT_NE(env, nullptr);
+  constexpr int kEpisodes = 30;
+  constexpr double kP = 8, kD = 2, kMax = 2;
+  common::Rng rng(5);
+  double mean = 0, worst = 0;
+  for (int e = 0; e < kEpisodes; ++e) {
+    const Eigen::VectorXd goal = env->SampleGoal(rng);
+    env->SetGoal(goal);
+    ASSERT_TRUE(env->Reset(rng.NextSeed()).ok());
+    Result<StepResult> step = StepResult{};
+    for (int t = 0; t < env->spec().horizon; ++t) {
+      const mjData* d = env->data();
+      Eigen::VectorXd action(7);
+      for (int j = 0; j < 7; ++j) action[j] = std::clamp(kP * (goal[j] - d->qpos[j]) - kD * d->qvel[j], -kMax, kMax) / kMax;
+      step = env->Step(action);
+      ASSERT_TRUE(step.ok());
+    }
+    const double final = env->FinalDistance(step->observation, goal);
+    mean += final / kEpisodes;
+    worst = std::max(worst, final);
+  }
+  std::printf("reacher7dof joint PD: final distance mean %.4f, worst %.4f\n", mean, worst);
+  EXPECT_LT(mean, 0.02);
+  EXPECT_LT(worst, 0.1);
+}
+
+// ------------------------------------------------------------------ half_cheetah_vel
+
+// Open-loop gaits (every joint a sine, at a few frequencies and phase lags along the leg and
+// between the legs) carry the cheetah forward and backward: the best of a small fixed grid
+// averages more than 1 m/s either way (1.45 and 2.13 as built) over the episode's second half, so the model can move
+// toward the targets U(-6, 6) m/s in both directions. The best speeds are printed; a trained
+// policy's closed loop does much better (gym's cheetah runs at ~10 m/s).
+TEST(TaskPhysics, HalfCheetahVel_ScriptedGaitsRunBothWays) {
+  auto env = Make("half_cheetah_vel");
+  ASSERT_NE(env, nullptr);
+  const double dt = env->spec().control_dt_s;
+  const int horizon = env->spec().horizon;
+  double fastest = 0, slowest = 0;  // the best mean speed forward (> 0) and backward (< 0)
+  for (double hz : {1.5, 2.5, 4.0}) {
+    for (double lag : {-0.5 * kPi, -0.25 * kPi, 0.25 * kPi, 0.5 * kPi}) {
+      for (double between : {0.0, 0.5 * kPi, kPi}) {
+        ASSERT_TRUE(env->Reset(3).ok());
+        double speed = 0;
+        for (int t = 0; t < horizon; ++t) {
+          Eigen::VectorXd action(6);
+          for (int j = 0; j < 6; ++j) {
+            action[j] = std::sin(2 * kPi * hz * t * dt + (j < 3 ? 0.0 : between) + (j % 3) * lag);
+          }
+          Result<StepResult> step = env->Step(action);
+          ASSERT_TRUE(step.ok());
+          ASSERT_FALSE(step->truncated && step->truncation_reason != "time_limit") << step->truncation_reason;
+          if (t >= horizon / 2) speed += step->observation[8] / (horizon - horizon / 2);
+        }
+        fastest = std::max(fastest, speed);
+        slowest = std::min(slowest, speed);
+      }
+    }
+  }
+  std::printf("half_cheetah_vel gaits: best forward %.2f m/s, best backward %.2f m/s\n", fastest, slowest);
+  EXPECT_GT(fastest, 1.0);
+  EXPECT_LT(slowest, -1.0);
+}
+
+}  // namespace
+}  // namespace tdm::actor
