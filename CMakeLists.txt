@@ -3,7 +3,14 @@ project(tdm LANGUAGES C CXX)
 
 # options
 option(TDM_WERROR "Treat compiler warnings as errors (on in CI)" OFF)
-option(TDM_NATIVE "Build with -march=native (Eigen needs it for AVX-512 GEMM)" ON)
+# The baseline ISA of everything but the per-ISA kernels. "portable" (the default) is
+# x86-64-v2 on x86-64 (any x86-64 CPU since 2009) and the compiler's default elsewhere: the
+# binaries run on every machine of their architecture, and the GEMM and bf16 kernels for AVX2
+# and AVX-512 are compiled in anyway and chosen at run time (common/gemm.h). "x86-64-v3"
+# (Haswell and later: AVX2, FMA) lets Eigen's own code use AVX2 too; "native" is -march=native
+# (fastest on the build machine, may die with SIGILL on another CPU).
+set(TDM_ISA "portable" CACHE STRING "Baseline ISA: portable, x86-64-v3 or native")
+set_property(CACHE TDM_ISA PROPERTY STRINGS portable x86-64-v3 native)
 option(TDM_BUILD_TESTS "Build the test suite" ON)
 option(TDM_BUILD_BENCH "Build the benchmarks" ON)
 
@@ -29,9 +36,28 @@ target_compile_options(tdm_warnings INTERFACE $<$<CXX_COMPILER_ID:GNU>:-Wno-mayb
 if(TDM_WERROR)
   target_compile_options(tdm_warnings INTERFACE -Werror)
 endif()
-if(TDM_NATIVE)
-  add_compile_options(-march=native)
+set(TDM_X86 OFF)
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
+  set(TDM_X86 ON)
 endif()
+if(TDM_ISA STREQUAL "native")
+  add_compile_options(-march=native)
+elseif(TDM_ISA STREQUAL "x86-64-v3")
+  if(NOT TDM_X86)
+    message(FATAL_ERROR "TDM_ISA=x86-64-v3 needs an x86-64 target (this is ${CMAKE_SYSTEM_PROCESSOR})")
+  endif()
+  add_compile_options(-march=x86-64-v3)
+elseif(TDM_ISA STREQUAL "portable")
+  if(TDM_X86)
+    add_compile_options(-march=x86-64-v2)
+  endif()
+else()
+  message(FATAL_ERROR "TDM_ISA=${TDM_ISA} (expected portable, x86-64-v3 or native)")
+endif()
+# flags of the per-ISA kernel files (common/gemm_kernels.h, planner/bf16_gemm_kernel.h)
+set(TDM_AVX2_FLAGS -mavx2 -mfma)
+set(TDM_AVX512_FLAGS -mavx512f -mavx512vl -mavx512bw -mavx512dq -mfma)
+set(TDM_AVX512BF16_FLAGS ${TDM_AVX512_FLAGS} -mavx512bf16)
 # no errno from math calls: lets sqrt and friends vectorise (we never read errno)
 add_compile_options(-fno-math-errno)
 # Eigen runs single-threaded GEMMs; we choose what the second core does ourselves.
@@ -50,6 +76,8 @@ find_package(mujoco REQUIRED)
 find_package(Threads REQUIRED)
 find_program(LCM_GEN lcm-gen REQUIRED)
 find_library(LCM_LIBRARY lcm REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
 # libmujoco-dev 2.2.2 names /usr/include/libqhull_r without depending on libqhull-dev
 if(NOT EXISTS /usr/include/libqhull_r)
   set_property(TARGET mujoco::mujoco PROPERTY INTERFACE_INCLUDE_DIRECTORIES /usr/include)

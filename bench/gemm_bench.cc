@@ -1,5 +1,7 @@
-// GEMM at the MLP's shapes: our fused kernel (common/gemm.h) beside Eigen's product in
-// the same binary, GFLOP/s median of repeats. Ratios matter; the machine is shared.
+// GEMM at the MLP's shapes: every kernel this CPU runs (common/gemm.h: generic = Eigen plus
+// the elementwise pass, avx2, avx512) beside Eigen's bare product in the same binary, GFLOP/s
+// median of repeats, and each x86 kernel's share of the one-core FMA peak of its ISA,
+// measured first (bench/fma_peak.h). Ratios matter; the machine is shared.
 //   tdm_gemm_bench [--seconds 0.5] [--repeats 5]
 
 #include <cstdio>
@@ -11,6 +13,7 @@
 
 #include "bench_util.h"
 #include "common/gemm.h"
+#include "fma_peak.h"
 
 
 int main(int argc, char** argv) {
@@ -34,7 +37,17 @@ int main(int argc, char** argv) {
       {"fwd  W(17x300)*H(300x128)", 17, 128, 300, false, false},
       {"plan W(300x300)*H(300x10000)", 300, 10000, 300, false, false},
   };
-  std::printf("%-34s %12s %12s %8s\n", "shape", "ours GF/s", "eigen GF/s", "ratio");
+  using tdm::common::GemmKernel;
+  const std::vector<GemmKernel> kernels = tdm::common::RunnableGemmKernels();
+  std::vector<double> peaks;
+  std::printf("one-core fp32 FMA peak (independent chains):");
+  for (GemmKernel k : kernels) {
+    peaks.push_back(tdm::bench::FmaPeakGflops(k));
+    if (peaks.back() > 0) std::printf("  %s %.1f GFLOP/s", tdm::common::GemmKernelName(k), peaks.back());
+  }
+  std::printf("\n%-34s %12s", "shape", "eigen GF/s");
+  for (GemmKernel k : kernels) std::printf(" %9s GF/s (%%peak)", tdm::common::GemmKernelName(k));
+  std::printf("\n");
   for (const Case& c : cases) {
     Eigen::MatrixXf a = Eigen::MatrixXf::Random(c.ta ? c.k : c.m, c.ta ? c.m : c.k);
     Eigen::MatrixXf b = Eigen::MatrixXf::Random(c.tb ? c.n : c.k, c.tb ? c.k : c.n);
@@ -53,7 +66,6 @@ int main(int argc, char** argv) {
     g.c = out.data();
     g.ldc = c.m;
     const double sec = c.n >= 10000 ? seconds * 2 : seconds;
-    const double ours = tdm::bench::MeasureRate([&] { tdm::common::Gemm(g); }, flops / 1e9, sec, repeats).median;
     const double eigen = tdm::bench::MeasureRate(
         [&] {
           if (c.ta) out.noalias() = a.transpose() * b;
@@ -61,7 +73,14 @@ int main(int argc, char** argv) {
           else out.noalias() = a * b;
         },
         flops / 1e9, sec, repeats).median;
-    std::printf("%-34s %12.1f %12.1f %8.2f\n", c.name, ours, eigen, ours / eigen);
+    std::printf("%-34s %12.1f", c.name, eigen);
+    for (size_t i = 0; i < kernels.size(); ++i) {
+      const double rate =
+          tdm::bench::MeasureRate([&] { tdm::common::GemmWith(kernels[i], g); }, flops / 1e9, sec, repeats).median;
+      if (peaks[i] > 0) std::printf(" %14.1f (%3.0f%%)", rate, 100 * rate / peaks[i]);
+      else std::printf(" %14.1f       ", rate);
+    }
+    std::printf("\n");
   }
   return 0;
 }

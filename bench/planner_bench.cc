@@ -19,11 +19,8 @@
 #include <thread>
 #include <vector>
 
-#if defined(__AVX512F__)
-#include <immintrin.h>
-#endif
-
 #include "bench_util.h"
+#include "fma_peak.h"
 #include "common/gemm.h"
 #include "common/rng.h"
 #include "common/tdm_networks.h"
@@ -35,42 +32,18 @@ using Clock = std::chrono::steady_clock;
 using tdm::common::EnvSpec;
 
 
-// Peak GFLOP/s of `threads` threads running independent chains at once: fp32 FMA, or with
-// `bf16` the bf16 dot product (vdpbf16ps: 32 multiply-adds per instruction).
+// Peak GFLOP/s of `threads` threads running independent chains at once: fp32 FMA at the width
+// of the active GEMM kernel (bench/fma_peak.h), or with `bf16` the bf16 dot product
+// (vdpbf16ps: 32 multiply-adds per instruction). 0 when this CPU has neither.
 double MeasurePeakGflops(int threads, bool bf16 = false) {
-#if defined(__AVX512F__)
-  constexpr int64_t kIters = 20'000'000;
+  const tdm::common::GemmKernel kernel = tdm::common::ActiveGemmKernel();
   std::vector<double> rates(threads);
   std::atomic<int> ready{0};
   auto run = [&](int t) {
     ready.fetch_add(1);
     while (ready.load() < threads) {
     }
-    __m512 acc[12];
-    for (int i = 0; i < 12; ++i) acc[i] = _mm512_set1_ps(0.001f * static_cast<float>(i));
-    const __m512 m = _mm512_set1_ps(0.999999f), a = _mm512_set1_ps(1e-7f);
-    const auto start = Clock::now();
-#if defined(__AVX512BF16__)
-    if (bf16) {
-      __m512bh x = (__m512bh)_mm512_set1_epi16(0x3f80), y = (__m512bh)_mm512_set1_epi16(0x3a00);
-      for (int64_t it = 0; it < kIters; ++it) {
-        for (int i = 0; i < 12; ++i) acc[i] = _mm512_dpbf16_ps(acc[i], x, y);
-        asm volatile("" : "+v"(x));
-      }
-    }
-#endif
-    for (int64_t it = 0; !bf16 && it < kIters; ++it) {
-      for (int i = 0; i < 12; ++i) acc[i] = _mm512_fmadd_ps(acc[i], m, a);
-    }
-    const double s = std::chrono::duration<double>(Clock::now() - start).count();
-    float sink = 0;
-    alignas(64) float lanes[16];
-    for (int i = 0; i < 12; ++i) {
-      _mm512_store_ps(lanes, acc[i]);
-      sink += lanes[0];
-    }
-    if (sink == 12345.678f) std::printf(" ");
-    rates[t] = 2.0 * (bf16 ? 32 : 16) * 12 * kIters / s / 1e9;
+    rates[t] = bf16 ? tdm::bench::Bf16DotPeakGflops() : tdm::bench::FmaPeakGflops(kernel);
   };
   std::vector<std::thread> pool;
   for (int t = 1; t < threads; ++t) pool.emplace_back(run, t);
@@ -79,12 +52,7 @@ double MeasurePeakGflops(int threads, bool bf16 = false) {
   double total = 0;
   for (double r : rates) total += r;
   return total;
-#else
-  (void)threads, (void)bf16;
-  return 0;
-#endif
 }
-
 
 // The layer GEMMs of one plan (folded first layers, as TdmEvaluator runs them), block by block.
 void GemmOnly(const tdm::common::Mlp& policy, const tdm::common::Mlp& critic, const EnvSpec& spec, int candidates,

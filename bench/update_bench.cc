@@ -4,7 +4,9 @@
 // PyTorch peer (../shared/peers/torch_tdm_update.py) so the two time the same work.
 //
 //   tdm_update_bench [--batch 128] [--seconds 3] [--repeats 5] [--threads 1,2]
-// Prints one line per thread count: median updates/s over repeats, and GFLOP/s.
+//                    [--kernel auto|generic|avx2|avx512]
+// Prints the GEMM kernel and the one-core FMA peak of its ISA (measured here), then one line
+// per thread count: median updates/s over repeats, GFLOP/s and its share of the peak.
 
 #include <algorithm>
 #include <chrono>
@@ -15,6 +17,8 @@
 #include <vector>
 
 #include "bench_util.h"
+#include "common/gemm.h"
+#include "fma_peak.h"
 #include "common/config.h"
 #include "common/env_spec.h"
 #include "common/rng.h"
@@ -54,7 +58,15 @@ int main(int argc, char** argv) {
     if (flag == "--batch") batch_size = std::atoi(argv[i + 1]);
     else if (flag == "--seconds") seconds = std::atof(argv[i + 1]);
     else if (flag == "--repeats") repeats = std::atoi(argv[i + 1]);
-    else if (flag == "--threads") {
+    else if (flag == "--kernel") {
+      if (std::string(argv[i + 1]) == "auto") continue;
+      auto kernel = tdm::common::ParseGemmKernel(argv[i + 1]);
+      tdm::Status set = kernel.ok() ? tdm::common::SetGemmKernel(*kernel) : kernel.status();
+      if (!set.ok()) {
+        std::fprintf(stderr, "--kernel: %s\n", set.ToString().c_str());
+        return 2;
+      }
+    } else if (flag == "--threads") {
       threads.clear();
       for (const char* p = argv[i + 1]; *p;) {
         threads.push_back(std::atoi(p));
@@ -67,6 +79,9 @@ int main(int argc, char** argv) {
     }
   }
   const EnvSpec spec = tdm::bench::ReacherPlannerSpec();
+  const tdm::common::GemmKernel kernel = tdm::common::ActiveGemmKernel();
+  const double peak = tdm::bench::FmaPeakGflops(kernel);
+  std::printf("kernel=%s peak_GFLOP/s=%.1f\n", tdm::common::GemmKernelName(kernel), peak);
   for (int t : threads) {
     tdm::common::ExperimentConfig config;
     config.optim.batch_size = batch_size;
@@ -86,8 +101,10 @@ int main(int argc, char** argv) {
         [&] { (*learner)->Update(pool[n++ % pool.size()]); }, 1.0, seconds, repeats);
     const double median = rates.median;
     const double gflop = (*learner)->FlopsPerUpdate(batch_size) / 1e9;
-    std::printf("tdm threads=%d batch=%d updates/s median=%.1f min=%.1f max=%.1f  GFLOP/update=%.3f  GFLOP/s=%.1f\n", t,
-                batch_size, median, rates.min, rates.max, gflop, median * gflop);
+    std::printf("tdm kernel=%s threads=%d batch=%d updates/s median=%.1f min=%.1f max=%.1f  GFLOP/update=%.3f  "
+                "GFLOP/s=%.1f  peak%%=%.0f\n",
+                tdm::common::GemmKernelName(kernel), t, batch_size, median, rates.min, rates.max, gflop,
+                median * gflop, peak > 0 ? 100 * median * gflop / (t * peak) : 0.0);
     std::fflush(stdout);
   }
   return 0;

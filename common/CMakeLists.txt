@@ -12,6 +12,12 @@ target_sources(tdm_common PRIVATE
   drop_counters.cc
   stop_signal.cc
 )
+if(TDM_X86)
+  target_sources(tdm_common PRIVATE gemm_avx2.cc gemm_avx512.cc)
+  set_source_files_properties(gemm_avx2.cc PROPERTIES COMPILE_OPTIONS "${TDM_AVX2_FLAGS}")
+  set_source_files_properties(gemm_avx512.cc PROPERTIES COMPILE_OPTIONS "${TDM_AVX512_FLAGS}")
+  target_compile_definitions(tdm_common PRIVATE TDM_GEMM_X86_KERNELS)
+endif()
 target_include_directories(tdm_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(tdm_common
   PUBLIC Eigen3::Eigen spdlog::spdlog Threads::Threads

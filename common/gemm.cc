@@ -1,13 +1,19 @@
 #include "common/gemm.h"
 
 #include <algorithm>
+#include <atomic>
+#include <cstdlib>
+#include <mutex>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
 
-#if defined(__AVX512F__)
-#include <immintrin.h>
-#endif
+#include <spdlog/spdlog.h>
+
+#include "common/gemm_kernels.h"
+#include "common/check.h"
+#include "common/log.h"
 
 namespace tdm::common {
 namespace {
@@ -35,183 +41,160 @@ void GemmEigen(const GemmArgs& g) {
   }
 }
 
-#if defined(__AVX512F__)
 
-constexpr int kRows = 32;  // rows of C per tile: two zmm
-constexpr int kCols = 12;  // columns of C per tile: 24 accumulators
-
-// Row masks of a 32-row block with `rows` valid rows: lanes 0-15 and 16-31.
-__mmask16 LowMask(int rows) { return rows >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << rows) - 1); }
-__mmask16 HighMask(int rows) { return rows >= 32 ? __mmask16(0xFFFF) : rows > 16 ? __mmask16((1u << (rows - 16)) - 1) : 0; }
-
-// In-register transpose of a 16 x 16 block: r[i][j] -> r[j][i].
-void Transpose16(__m512 r[16]) {
-  __m512 t[16], u[16];
-  // interleave pairs of rows within 128-bit lanes
-  for (int i = 0; i < 16; i += 2) {
-    t[i] = _mm512_unpacklo_ps(r[i], r[i + 1]);
-    t[i + 1] = _mm512_unpackhi_ps(r[i], r[i + 1]);
+// One kernel per ISA, compiled only where the compiler can target it (TDM_GEMM_X86_KERNELS).
+bool Compiled(GemmKernel kernel) {
+  switch (kernel) {
+    case GemmKernel::kGeneric: return true;
+#if defined(TDM_GEMM_X86_KERNELS)
+    case GemmKernel::kAvx2:
+    case GemmKernel::kAvx512: return true;
+#else
+    case GemmKernel::kAvx2:
+    case GemmKernel::kAvx512: return false;
+#endif
   }
-  // 4 x 4 blocks within lanes: u[4q + c] holds columns c, c+4, c+8, c+12 of rows 4q..4q+3
-  for (int q = 0; q < 4; ++q) {
-    const __m512 lo_a = t[4 * q], hi_a = t[4 * q + 1], lo_b = t[4 * q + 2], hi_b = t[4 * q + 3];
-    u[4 * q + 0] = _mm512_shuffle_ps(lo_a, lo_b, _MM_SHUFFLE(1, 0, 1, 0));
-    u[4 * q + 1] = _mm512_shuffle_ps(lo_a, lo_b, _MM_SHUFFLE(3, 2, 3, 2));
-    u[4 * q + 2] = _mm512_shuffle_ps(hi_a, hi_b, _MM_SHUFFLE(1, 0, 1, 0));
-    u[4 * q + 3] = _mm512_shuffle_ps(hi_a, hi_b, _MM_SHUFFLE(3, 2, 3, 2));
-  }
-  // gather the 128-bit lanes: column c lives in lane (c / 4) of u[4q + c % 4]
-  for (int c = 0; c < 4; ++c) {
-    const __m512 v0 = _mm512_shuffle_f32x4(u[c], u[4 + c], 0x88);       // cols c, c+8: rows 0-7
-    const __m512 v1 = _mm512_shuffle_f32x4(u[c], u[4 + c], 0xdd);       // cols c+4, c+12: rows 0-7
-    const __m512 v2 = _mm512_shuffle_f32x4(u[8 + c], u[12 + c], 0x88);  // cols c, c+8: rows 8-15
-    const __m512 v3 = _mm512_shuffle_f32x4(u[8 + c], u[12 + c], 0xdd);  // cols c+4, c+12: rows 8-15
-    r[c] = _mm512_shuffle_f32x4(v0, v2, 0x88);
-    r[c + 8] = _mm512_shuffle_f32x4(v0, v2, 0xdd);
-    r[c + 4] = _mm512_shuffle_f32x4(v1, v3, 0x88);
-    r[c + 12] = _mm512_shuffle_f32x4(v1, v3, 0xdd);
-  }
+  return false;
 }
 
-// Packs rows [i0, i0 + rows) of op(A) for all k into panel[p * 32 + r], zero-padded to 32.
-void PackA(const GemmArgs& g, int i0, int rows, float* panel) {
-  if (!g.transpose_a) {
-    const __mmask16 m0 = LowMask(rows), m1 = HighMask(rows);
-    for (int p = 0; p < g.k; ++p) {
-      const float* src = g.a + i0 + static_cast<size_t>(p) * g.lda;
-      float* dst = panel + static_cast<size_t>(p) * kRows;
-      _mm512_store_ps(dst, _mm512_maskz_loadu_ps(m0, src));
-      _mm512_store_ps(dst + 16, _mm512_maskz_loadu_ps(m1, src + 16));
+bool CpuHas(GemmKernel kernel) {
+#if defined(__x86_64__) || defined(__i386__)
+  switch (kernel) {
+    case GemmKernel::kGeneric: return true;
+    case GemmKernel::kAvx2: return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+    case GemmKernel::kAvx512: return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("fma");
+  }
+  return false;
+#else
+  return kernel == GemmKernel::kGeneric;
+#endif
+}
+
+// -1 = not chosen yet
+std::atomic<int> active_kernel{-1};
+std::once_flag choose_once;
+
+void ChooseKernel() {
+  GemmKernel best = GemmKernel::kGeneric;
+  for (GemmKernel k : {GemmKernel::kAvx2, GemmKernel::kAvx512}) {
+    if (GemmKernelRuns(k)) best = k;
+  }
+  GemmKernel chosen = best;
+  std::string why = "the best this CPU runs";
+  const char* forced = std::getenv("TDM_GEMM_KERNEL");
+  if (forced != nullptr && *forced != '\0' && std::string(forced) != "auto") {
+    Result<GemmKernel> parsed = ParseGemmKernel(forced);
+    if (!parsed.ok()) {
+      why = fmt::format("TDM_GEMM_KERNEL={} is not a kernel (expected auto, generic, avx2 or avx512), so the best",
+                        forced);
+    } else if (!GemmKernelRuns(*parsed)) {
+      why = fmt::format("TDM_GEMM_KERNEL={} cannot run here ({}), so the best", forced,
+                        Compiled(*parsed) ? "the CPU lacks it" : "not compiled in");
+    } else {
+      chosen = *parsed;
+      why = "forced by TDM_GEMM_KERNEL";
     }
+  }
+  active_kernel.store(static_cast<int>(chosen));
+  Logger("gemm")->info("gemm kernel: {} ({}; this CPU runs: {})", GemmKernelName(chosen), why,
+                       [] {
+                         std::string runs;
+                         for (GemmKernel k : RunnableGemmKernels()) runs += (runs.empty() ? "" : ", ") + std::string(GemmKernelName(k));
+                         return runs;
+                       }());
+}
+
+// This thread's packing buffer of at least `floats` floats, 64-byte aligned (the kernels'
+// aligned panel loads; Eigen's allocator aligns only to what the baseline ISA needs).
+float* PanelScratch(size_t floats) {
+  struct Buffer {
+    float* data = nullptr;
+    size_t size = 0;
+    ~Buffer() { std::free(data); }
+  };
+  thread_local Buffer buffer;
+  if (buffer.size < floats) {
+    std::free(buffer.data);
+    const size_t bytes = (floats * sizeof(float) + 63) / 64 * 64;
+    buffer.data = static_cast<float*>(std::aligned_alloc(64, bytes));
+    TDM_CHECK(buffer.data != nullptr, "Gemm: cannot allocate {} bytes of packing buffer", bytes);
+    buffer.size = floats;
+  }
+  return buffer.data;
+}
+
+void Dispatch(GemmKernel kernel, const GemmArgs& g) {
+#if defined(TDM_GEMM_X86_KERNELS)
+  // a few columns (one-sample inference) are matrix-vector products: packing the weights
+  // would cost more than the product, and Eigen's GEMV reads them in place
+  if (kernel != GemmKernel::kGeneric && g.k > 0 && g.n > 4) {
+    const size_t need = static_cast<size_t>((g.m + 31) / 32 * 32) * static_cast<size_t>(g.k);
+    float* panels = PanelScratch(need);
+    if (kernel == GemmKernel::kAvx512) gemm_internal::GemmAvx512(g, panels);
+    else gemm_internal::GemmAvx2(g, panels);
     return;
   }
-  // op(A) = A^T: panel row r is stored column i0 + r (contiguous in p); transpose 16 x 16
-  // blocks in registers, the k % 16 tail element by element
-  const int k16 = g.k / 16 * 16;
-  for (int half = 0; half < 2; ++half) {
-    const int r0 = 16 * half;
-    const int valid = std::clamp(rows - r0, 0, 16);
-    const float* col = g.a + static_cast<size_t>(i0 + r0) * g.lda;
-    for (int p0 = 0; p0 < k16; p0 += 16) {
-      __m512 block[16];
-      for (int i = 0; i < 16; ++i) {
-        block[i] = i < valid ? _mm512_loadu_ps(col + p0 + static_cast<size_t>(i) * g.lda) : _mm512_setzero_ps();
-      }
-      Transpose16(block);
-      for (int j = 0; j < 16; ++j) _mm512_store_ps(panel + static_cast<size_t>(p0 + j) * kRows + r0, block[j]);
-    }
-    for (int p = k16; p < g.k; ++p) {
-      for (int i = 0; i < 16; ++i) {
-        panel[static_cast<size_t>(p) * kRows + r0 + i] = i < valid ? col[p + static_cast<size_t>(i) * g.lda] : 0.0f;
-      }
-    }
-  }
+#else
+  (void)kernel;
+#endif
+  GemmEigen(g);
 }
-
-// One 32 x NC tile of C over the full k. op(B)(p, j) is at b[p * sp + j * sj].
-template <int NC>
-void Tile(const GemmArgs& g, const float* panel, int i0, int j0, __mmask16 m0, __mmask16 m1) {
-  __m512 acc0[NC], acc1[NC];
-  for (int j = 0; j < NC; ++j) acc0[j] = acc1[j] = _mm512_setzero_ps();
-  const size_t sp = g.transpose_b ? static_cast<size_t>(g.ldb) : 1;
-  const size_t sj = g.transpose_b ? 1 : static_cast<size_t>(g.ldb);
-  const float* b = g.b + j0 * sj;
-  for (int p = 0; p < g.k; ++p) {
-    const __m512 a0 = _mm512_load_ps(panel + static_cast<size_t>(p) * kRows);
-    const __m512 a1 = _mm512_load_ps(panel + static_cast<size_t>(p) * kRows + 16);
-    const float* bp = b + p * sp;
-    for (int j = 0; j < NC; ++j) {
-      const __m512 bj = _mm512_set1_ps(bp[j * sj]);
-      acc0[j] = _mm512_fmadd_ps(a0, bj, acc0[j]);
-      acc1[j] = _mm512_fmadd_ps(a1, bj, acc1[j]);
-    }
-  }
-  // epilogue and store
-  __m512 bias0 = _mm512_setzero_ps(), bias1 = _mm512_setzero_ps();
-  if (g.epilogue == GemmEpilogue::kBias || g.epilogue == GemmEpilogue::kBiasRelu) {
-    bias0 = _mm512_maskz_loadu_ps(m0, g.bias + i0);
-    bias1 = _mm512_maskz_loadu_ps(m1, g.bias + i0 + 16);
-  }
-  const __m512 zero = _mm512_setzero_ps();
-  for (int j = 0; j < NC; ++j) {
-    __m512 v0 = acc0[j], v1 = acc1[j];
-    switch (g.epilogue) {
-      case GemmEpilogue::kNone: break;
-      case GemmEpilogue::kBias:
-        v0 = _mm512_add_ps(v0, bias0);
-        v1 = _mm512_add_ps(v1, bias1);
-        break;
-      case GemmEpilogue::kBiasRelu:
-        v0 = _mm512_max_ps(_mm512_add_ps(v0, bias0), zero);
-        v1 = _mm512_max_ps(_mm512_add_ps(v1, bias1), zero);
-        break;
-      case GemmEpilogue::kReluMask: {
-        const float* mask = g.mask + i0 + static_cast<size_t>(j0 + j) * g.ldm;
-        const __mmask16 k0 = _mm512_cmp_ps_mask(_mm512_maskz_loadu_ps(m0, mask), zero, _CMP_GT_OQ);
-        const __mmask16 k1 = _mm512_cmp_ps_mask(_mm512_maskz_loadu_ps(m1, mask + 16), zero, _CMP_GT_OQ);
-        v0 = _mm512_maskz_mov_ps(k0, v0);
-        v1 = _mm512_maskz_mov_ps(k1, v1);
-        break;
-      }
-    }
-    float* c = g.c + i0 + static_cast<size_t>(j0 + j) * g.ldc;
-    _mm512_mask_storeu_ps(c, m0, v0);
-    _mm512_mask_storeu_ps(c + 16, m1, v1);
-  }
-}
-
-using TileFn = void (*)(const GemmArgs&, const float*, int, int, __mmask16, __mmask16);
-constexpr TileFn kTiles[kCols + 1] = {nullptr,  &Tile<1>, &Tile<2>, &Tile<3>,  &Tile<4>,  &Tile<5>, &Tile<6>,
-                                      &Tile<7>, &Tile<8>, &Tile<9>, &Tile<10>, &Tile<11>, &Tile<12>};
-
-void GemmAvx512(const GemmArgs& g) {
-  // all of op(A) packed once (one 32-row panel per row block), into a per-thread buffer
-  // grown on demand, 64-byte aligned
-  const int blocks = (g.m + kRows - 1) / kRows;
-  const size_t panel_size = static_cast<size_t>(g.k) * kRows;
-  thread_local std::vector<float, Eigen::aligned_allocator<float>> panels;
-  if (panels.size() < panel_size * blocks) panels.resize(panel_size * blocks);
-  for (int b = 0; b < blocks; ++b) {
-    PackA(g, b * kRows, std::min(kRows, g.m - b * kRows), panels.data() + b * panel_size);
-  }
-  // column chunks keep the op(B) columns in use inside L2 when n is large (planner batches)
-  constexpr int kChunk = 16 * kCols;
-  for (int c0 = 0; c0 < g.n; c0 += kChunk) {
-    const int c1 = std::min(g.n, c0 + kChunk);
-    for (int b = 0; b < blocks; ++b) {
-      const int i0 = b * kRows;
-      const int rows = std::min(kRows, g.m - i0);
-      const __mmask16 m0 = LowMask(rows), m1 = HighMask(rows);
-      for (int j0 = c0; j0 < c1; j0 += kCols) {
-        kTiles[std::min(kCols, c1 - j0)](g, panels.data() + b * panel_size, i0, j0, m0, m1);
-      }
-    }
-  }
-}
-
-#endif  // __AVX512F__
 
 }  // namespace
 
-bool GemmHasAvx512Kernel() {
-#if defined(__AVX512F__)
-  return true;
-#else
-  return false;
-#endif
+const char* GemmKernelName(GemmKernel kernel) {
+  switch (kernel) {
+    case GemmKernel::kGeneric: return "generic";
+    case GemmKernel::kAvx2: return "avx2";
+    case GemmKernel::kAvx512: return "avx512";
+  }
+  return "?";
+}
+
+Result<GemmKernel> ParseGemmKernel(const std::string& name) {
+  for (GemmKernel k : {GemmKernel::kGeneric, GemmKernel::kAvx2, GemmKernel::kAvx512}) {
+    if (name == GemmKernelName(k)) return k;
+  }
+  return InvalidArgumentError(fmt::format("gemm kernel '{}' (expected generic, avx2 or avx512)", name));
+}
+
+bool GemmKernelRuns(GemmKernel kernel) { return Compiled(kernel) && CpuHas(kernel); }
+
+std::vector<GemmKernel> RunnableGemmKernels() {
+  std::vector<GemmKernel> out;
+  for (GemmKernel k : {GemmKernel::kGeneric, GemmKernel::kAvx2, GemmKernel::kAvx512}) {
+    if (GemmKernelRuns(k)) out.push_back(k);
+  }
+  return out;
+}
+
+GemmKernel ActiveGemmKernel() {
+  std::call_once(choose_once, ChooseKernel);
+  return static_cast<GemmKernel>(active_kernel.load());
+}
+
+Status SetGemmKernel(GemmKernel kernel) {
+  std::call_once(choose_once, ChooseKernel);
+  if (!GemmKernelRuns(kernel)) {
+    return InvalidArgumentError(fmt::format("gemm kernel {}: {}", GemmKernelName(kernel),
+                                            Compiled(kernel) ? "this CPU lacks it" : "not compiled into this build"));
+  }
+  if (static_cast<int>(kernel) != active_kernel.load()) {
+    active_kernel.store(static_cast<int>(kernel));
+    Logger("gemm")->info("gemm kernel: {} (set)", GemmKernelName(kernel));
+  }
+  return OkStatus();
 }
 
 void Gemm(const GemmArgs& args) {
   if (args.m <= 0 || args.n <= 0) return;
-#if defined(__AVX512F__)
-  // a few columns (one-sample inference) are matrix-vector products: packing the weights
-  // would cost more than the product, and Eigen's GEMV reads them in place
-  if (args.k > 0 && args.n > 4) {
-    GemmAvx512(args);
-    return;
-  }
-#endif
-  GemmEigen(args);
+  Dispatch(ActiveGemmKernel(), args);
+}
+
+void GemmWith(GemmKernel kernel, const GemmArgs& args) {
+  if (args.m <= 0 || args.n <= 0) return;
+  TDM_CHECK(GemmKernelRuns(kernel), "GemmWith: kernel {} cannot run here", GemmKernelName(kernel));
+  Dispatch(kernel, args);
 }
 
 }  // namespace tdm::common

@@ -1,42 +1,43 @@
 #pragma once
 // Single-threaded float32 GEMM for the MLP's shapes (m, k ~ 300, n = batch 64..10,000),
-// with the elementwise work that follows each product fused into its store:
+// with the elementwise work that follows each product fused into its store (GemmArgs in
+// common/gemm_args.h):
 //   C = op(A) * op(B)  [+ bias per row]  [ReLU | ReLU-mask]
-// All matrices are column-major with leading dimensions (Eigen's default layout).
 //
-// With AVX-512 (built with -march=native on these machines) it runs a register-blocked
-// kernel: 32-row panels of op(A) packed contiguous, 32 x 12 tiles of C in 24 zmm
-// accumulators, op(B) read by broadcast in place. Otherwise it falls back to Eigen.
+// Kernels, chosen once at the first call from what the CPU reports (and logged once):
+//   avx512   32 x 12 register tiles in 24 zmm accumulators, op(A) packed in 32-row panels;
+//   avx2     AVX2 + FMA, 16 x 6 tiles in 12 ymm accumulators, 16-row panels;
+//   generic  Eigen's product plus a separate elementwise pass (any CPU, ARM64 included).
+// The x86 kernels are compiled for their ISA in their own files whatever the build's baseline
+// ISA, so one portable binary runs the best kernel on every x86-64 CPU. TDM_GEMM_KERNEL=
+// generic|avx2|avx512|auto in the environment forces one (a kernel this CPU cannot run falls
+// back to the best, with a warning in the log); SetGemmKernel does the same from code.
+// Products with n <= 4 columns (one-sample inference) always go to Eigen's GEMV.
 // Reentrant; each thread uses its own packing buffer.
+
+#include <string>
+#include <vector>
+
+#include "common/gemm_args.h"
+#include "common/status.h"
 
 namespace tdm::common {
 
-enum class GemmEpilogue {
-  kNone,      // C = AB
-  kBias,      // C = AB + bias (bias has m entries)
-  kBiasRelu,  // C = max(AB + bias, 0)
-  kReluMask,  // C = (mask > 0) ? AB : 0, mask laid out like C with leading dim ldm
-};
+enum class GemmKernel { kGeneric = 0, kAvx2 = 1, kAvx512 = 2 };
 
-struct GemmArgs {
-  int m = 0, n = 0, k = 0;
-  const float* a = nullptr;
-  int lda = 0;
-  bool transpose_a = false;  // op(A) = A^T: A is stored (k x m)
-  const float* b = nullptr;
-  int ldb = 0;
-  bool transpose_b = false;  // op(B) = B^T: B is stored (n x k)
-  float* c = nullptr;
-  int ldc = 0;
-  GemmEpilogue epilogue = GemmEpilogue::kNone;
-  const float* bias = nullptr;  // kBias, kBiasRelu
-  const float* mask = nullptr;  // kReluMask
-  int ldm = 0;
-};
+const char* GemmKernelName(GemmKernel kernel);  // "generic", "avx2", "avx512"
+// InvalidArgument naming the expected names for anything else.
+Result<GemmKernel> ParseGemmKernel(const std::string& name);
+// Compiled into this build and supported by this CPU (and its OS).
+bool GemmKernelRuns(GemmKernel kernel);
+std::vector<GemmKernel> RunnableGemmKernels();  // in order generic, avx2, avx512
+// The kernel Gemm uses (chosen on first use).
+GemmKernel ActiveGemmKernel();
+// Makes Gemm use `kernel` from now on, process-wide. InvalidArgument if it cannot run here.
+Status SetGemmKernel(GemmKernel kernel);
 
 void Gemm(const GemmArgs& args);
-
-// True when the AVX-512 kernel is compiled in (else Gemm uses Eigen).
-bool GemmHasAvx512Kernel();
+// Gemm with a given kernel, whatever is active (tests and benchmarks). The kernel must run here.
+void GemmWith(GemmKernel kernel, const GemmArgs& args);
 
 }  // namespace tdm::common

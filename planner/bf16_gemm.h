@@ -16,8 +16,8 @@ namespace tdm::planner {
 inline constexpr int kBf16Columns = 12;  // columns per register tile
 inline constexpr int kBf16Rows = 32;     // rows per register tile
 
-// True when compiled with AVX-512 BF16 and the CPU running it has the instructions (then the
-// kernels below run; otherwise do not call them).
+// True when the kernel is compiled in (every x86-64 build, whatever its baseline ISA) and the
+// CPU running it has AVX-512 BF16 (then the kernels below run; otherwise do not call them).
 bool Bf16GemmAvailable();
 
 // Rounds fp32 to bf16 (round to nearest even; NaN stays NaN).

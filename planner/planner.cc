@@ -42,7 +42,7 @@ Status ValidatePlannerOptions(const PlannerOptions& o) {
   TDM_RETURN_IF_ERROR(ValidateCemOptions(o.cem));
   if (o.precision == Precision::kBf16 && !Bf16GemmAvailable()) {
     return InvalidArgumentError("planner.precision is BF16, but this build has no AVX-512 BF16 kernel (expected FP32 "
-                                "here, or a build with -march=native on a CPU with avx512_bf16)");
+                                "on this CPU: it needs avx512_bf16)");
   }
   if (o.segment_steps < 1) {
     return InvalidArgumentError(fmt::format("planner.segment_steps is {}, expected >= 1", o.segment_steps));

@@ -19,7 +19,7 @@ TdmEvaluator::TdmEvaluator(const common::EnvSpec& spec, const CriticScaling& sca
   TDM_CHECK(threads == 1 || threads == 2, "TdmEvaluator: threads is {}, expected 1 or 2", threads);
   TDM_CHECK(block >= 1, "TdmEvaluator: block is {}, expected >= 1", block);
   if (precision == Precision::kBf16) {
-    TDM_CHECK(Bf16GemmAvailable(), "TdmEvaluator: bf16 precision needs a build with AVX-512 BF16");
+    TDM_CHECK(Bf16GemmAvailable(), "TdmEvaluator: bf16 precision needs a CPU with AVX-512 BF16");
     block_ = (block + kBf16Columns - 1) / kBf16Columns * kBf16Columns;
   }
   const int g = spec.goal_dim();

@@ -29,10 +29,14 @@ TEST(SoftplusTest, SpecialValues) {
   SoftplusInPlace(v.data(), static_cast<int64_t>(v.size()));
   EXPECT_NEAR(v[0], std::log(2.0f), 1e-7f);
   EXPECT_EQ(v[1], inf);
-  EXPECT_EQ(v[2], 0.0f);
+  // 0 up to Eigen's vectorised exp, which clamps its input at -88.4 on SSE (e^-88.4 = 3e-39)
+  // and underflows to 0 on AVX-512
+  EXPECT_GE(v[2], 0.0f);
+  EXPECT_LT(v[2], 1e-37f);
   EXPECT_TRUE(std::isnan(v[3]));  // a diverged network stays visible
   EXPECT_EQ(v[4], 100.0f);
-  EXPECT_NEAR(v[5], std::exp(-100.0f), 1e-45f);
+  EXPECT_GE(v[5], 0.0f);
+  EXPECT_LT(v[5], 1e-37f);  // e^-100 = 4e-44, up to the same clamp
 }
 
 }  // namespace

@@ -12,6 +12,7 @@
 #include <gtest/gtest.h>
 
 #include "actor/mujoco/tasks.h"
+#include "common/gemm.h"
 #include "common/proto/config_io.h"
 #include "learner/node/checkpoint_io.h"
 #include "learner/node/progress.h"
@@ -209,6 +210,36 @@ TEST_F(TrainerTest, ExploresThroughAPlanMode) {
   auto refused = Trainer::Create(config, common::ToText(config), std::move(env).value(), std::move(eval_env).value());
   ASSERT_FALSE(refused.ok());
   EXPECT_NE(refused.status().message().find("control.use_planner_service"), std::string::npos);
+}
+
+// The same seeded run under every GEMM kernel this CPU runs (generic, avx2, avx512): the kernels
+// sum in different orders, so the numbers drift apart after some updates, but each learns,
+// and the curves agree within the tolerance stated here (0.1 at every evaluation past the
+// start, where random is ~0.9 and the learned policy ~0.03).
+TEST_F(TrainerTest, EveryGemmKernelLearnsTheSameCurve) {
+  const common::GemmKernel active = common::ActiveGemmKernel();
+  std::vector<std::vector<double>> curves;
+  std::vector<std::string> names;
+  for (common::GemmKernel kernel : common::RunnableGemmKernels()) {
+    ASSERT_TRUE(common::SetGemmKernel(kernel).ok());
+    common::ExperimentConfig config = Point2dConfig(dir_.string(), std::string("k_") + common::GemmKernelName(kernel));
+    config.eval.episodes = 30;
+    auto trainer = MakeTrainer(config);
+    ASSERT_TRUE(trainer->Run().ok());
+    std::vector<double> curve;
+    for (const EvalRow& row : trainer->rows()) curve.push_back(row.final_distance_mean);
+    curves.push_back(curve);
+    names.emplace_back(common::GemmKernelName(kernel));
+  }
+  ASSERT_TRUE(common::SetGemmKernel(active).ok());
+  for (size_t k = 0; k < curves.size(); ++k) {
+    EXPECT_LT(curves[k].back(), 0.09) << names[k] << " did not learn";
+    ASSERT_EQ(curves[k].size(), curves[0].size());
+    EXPECT_EQ(curves[k][0], curves[0][0]) << "the untrained evaluation is the same network";
+    for (size_t i = 1; i < curves[k].size(); ++i) {
+      EXPECT_NEAR(curves[k][i], curves[0][i], 0.1) << names[k] << " vs " << names[0] << " at evaluation " << i;
+    }
+  }
 }
 
 TEST_F(TrainerTest, SameSeedSameNumbersWhateverTheThreadCount) {
