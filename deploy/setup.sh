@@ -13,6 +13,7 @@ packages=(
   libprotobuf-dev protobuf-compiler
   libmujoco-dev libqhull-dev
   liblcm-dev liblcm-bin
+  libsodium-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   iproute2
   python3 gnuplot-nox

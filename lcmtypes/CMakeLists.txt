@@ -45,13 +45,18 @@ target_sources(tdm_wire PRIVATE
   codec.cc
   weights.cc
   lcm_bus.cc
+  auth_bus.cc
 )
 target_include_directories(tdm_wire PUBLIC ${PROJECT_SOURCE_DIR})
 # the generated headers only need lcm/lcm_coretypes.h (inline); the library itself is
 # used by lcm_bus.cc alone
 target_link_libraries(tdm_wire
   PUBLIC tdm_common tdm_lcmtypes
-  PRIVATE ${LCM_LIBRARY} tdm_warnings)
+  PRIVATE ${LCM_LIBRARY} PkgConfig::SODIUM tdm_warnings)
+
+# tdm-keygen: a new 32-byte key file (mode 600) for --key / --robot-key
+add_executable(tdm-keygen keygen_main.cc)
+target_link_libraries(tdm-keygen PRIVATE tdm_wire tdm_warnings)
 
 # tdm-monitor: the TDM_STATS of a running run in the terminal
 add_executable(tdm-monitor monitor_main.cc)

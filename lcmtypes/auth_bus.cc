@@ -1,0 +1,333 @@
+#include "lcmtypes/auth_bus.h"
+
+#include <fcntl.h>
+#include <sodium.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <utility>
+
+#include <fmt/format.h>
+
+#include "common/check.h"
+
+namespace tdm::wire {
+namespace {
+
+constexpr uint8_t kVersion = 1;
+constexpr char kMagic[4] = {'T', 'D', 'M', 'A'};
+constexpr size_t kMaxSender = 64;
+// the fixed part after the sender: incarnation, seq, timestamp, sender length, version, magic
+constexpr size_t kFixedBytes = 8 + 8 + 8 + 1 + 1 + 4;
+
+int64_t WallMicros() {
+  return std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+void PutU64(uint64_t v, uint8_t* out) {
+  for (int i = 7; i >= 0; --i, v >>= 8) out[i] = static_cast<uint8_t>(v & 0xff);
+}
+uint64_t GetU64(const uint8_t* in) {
+  uint64_t v = 0;
+  for (int i = 0; i < 8; ++i) v = (v << 8) | in[i];
+  return v;
+}
+
+bool SodiumReady() {
+  static const bool ready = sodium_init() >= 0;
+  return ready;
+}
+
+// HMAC-SHA256(key, len(channel) || channel || data[0, n)), truncated to kAuthTagBytes
+std::array<uint8_t, kAuthTagBytes> Tag(const AuthKey& key, std::string_view channel, const uint8_t* data, size_t n) {
+  crypto_auth_hmacsha256_state state;
+  crypto_auth_hmacsha256_init(&state, key.bytes.data(), key.bytes.size());
+  const uint8_t length = static_cast<uint8_t>(channel.size());
+  crypto_auth_hmacsha256_update(&state, &length, 1);
+  crypto_auth_hmacsha256_update(&state, reinterpret_cast<const uint8_t*>(channel.data()), channel.size());
+  crypto_auth_hmacsha256_update(&state, data, n);
+  uint8_t full[crypto_auth_hmacsha256_BYTES];
+  crypto_auth_hmacsha256_final(&state, full);
+  std::array<uint8_t, kAuthTagBytes> tag{};
+  std::memcpy(tag.data(), full, kAuthTagBytes);
+  sodium_memzero(full, sizeof(full));
+  return tag;
+}
+
+}  // namespace
+
+// ---- keys
+
+Result<AuthKey> ReadKeyFile(const std::string& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) {
+    return InvalidArgumentError(fmt::format("key file {}: {} (expected a 32-byte key; make one with "
+                                            "`tdm-keygen {}`)",
+                                            path, std::strerror(errno), path));
+  }
+  if (!S_ISREG(st.st_mode)) return InvalidArgumentError(fmt::format("key file {}: not a regular file", path));
+  if ((st.st_mode & 077) != 0) {
+    return InvalidArgumentError(fmt::format("key file {}: mode {:o} lets group or others read it (expected 600: "
+                                            "chmod 600 {})",
+                                            path, st.st_mode & 0777, path));
+  }
+  if (st.st_size != static_cast<off_t>(kKeyBytes)) {
+    return InvalidArgumentError(
+        fmt::format("key file {}: {} bytes (expected exactly {} random bytes)", path, st.st_size, kKeyBytes));
+  }
+  std::ifstream in(path, std::ios::binary);
+  AuthKey key;
+  key.path = path;
+  if (!in.read(reinterpret_cast<char*>(key.bytes.data()), kKeyBytes)) {
+    return InvalidArgumentError(fmt::format("key file {}: cannot read {} bytes", path, kKeyBytes));
+  }
+  return key;
+}
+
+Status WriteNewKeyFile(const std::string& path) {
+  TDM_CHECK(SodiumReady(), "libsodium failed to initialise");
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
+  if (fd < 0) {
+    if (errno == EEXIST) return FailedPreconditionError(fmt::format("key file {} exists; it is never overwritten", path));
+    return UnavailableError(fmt::format("cannot create key file {}: {}", path, std::strerror(errno)));
+  }
+  std::array<uint8_t, kKeyBytes> bytes{};
+  randombytes_buf(bytes.data(), bytes.size());
+  const ssize_t written = ::write(fd, bytes.data(), bytes.size());
+  sodium_memzero(bytes.data(), bytes.size());
+  const bool ok = written == static_cast<ssize_t>(kKeyBytes) && ::fsync(fd) == 0;
+  ::close(fd);
+  if (!ok) {
+    ::unlink(path.c_str());
+    return UnavailableError(fmt::format("cannot write key file {}: {}", path, std::strerror(errno)));
+  }
+  return OkStatus();
+}
+
+AuthKey RandomKey() {
+  TDM_CHECK(SodiumReady(), "libsodium failed to initialise");
+  AuthKey key;
+  randombytes_buf(key.bytes.data(), key.bytes.size());
+  return key;
+}
+
+bool IsRobotChannel(std::string_view channel) { return channel.find("ROBOT_") != std::string_view::npos; }
+
+std::vector<common::CliFlag> AuthCliFlags(bool robot_key_flag) {
+  std::vector<common::CliFlag> flags = {
+      {"--key", "run key file (32 bytes, mode 600) authenticating every TDM_* message", ""},
+      {"--insecure", "run without keys: messages are neither signed nor checked (said in every stats message)", "",
+       true}};
+  if (robot_key_flag) {
+    flags.push_back({"--robot-key", "robot key file authenticating the robot channels (commands, status, e-stop)", ""});
+  }
+  return flags;
+}
+
+Result<AuthOptions> AuthOptionsFromFlags(const std::map<std::string, std::string>& flags, const std::string& role,
+                                         bool need_robot_key) {
+  auto get = [&flags](const char* name) {
+    auto it = flags.find(name);
+    return it == flags.end() ? std::string() : it->second;
+  };
+  AuthOptions options;
+  options.insecure = get("--insecure") == "true";
+  const std::string key = get("--key"), robot_key = get("--robot-key");
+  if (options.insecure) {
+    if (!key.empty() || !robot_key.empty()) {
+      return InvalidArgumentError(role + ": --insecure with a key (expected one or the other)");
+    }
+    return options;
+  }
+  if (key.empty()) {
+    return InvalidArgumentError(role + ": --key: none given (expected --key FILE with the run's 32-byte key, as "
+                                       "launch.sh makes in the run folder; or --insecure to run unauthenticated)");
+  }
+  TDM_ASSIGN_OR_RETURN(AuthKey run_key, ReadKeyFile(key));
+  options.run_key = run_key;
+  if (need_robot_key) {
+    if (robot_key.empty()) {
+      return InvalidArgumentError(role + ": --robot-key: none given (expected --robot-key FILE: the robot channels "
+                                         "take their own key, held by the bridge, tdm-robot-sim and tdm-estop)");
+    }
+    TDM_ASSIGN_OR_RETURN(AuthKey robot, ReadKeyFile(robot_key));
+    options.robot_key = robot;
+  }
+  return options;
+}
+
+// ---- the bus
+
+AuthBus::AuthBus(common::Bus* inner, AuthOptions options, std::string sender, common::DropCounters* drops)
+    : inner_(inner), options_(std::move(options)), sender_(std::move(sender)), drops_(drops) {
+  TDM_CHECK(inner_ != nullptr && drops_ != nullptr, "AuthBus: inner bus and drops are required");
+  TDM_CHECK(!sender_.empty() && sender_.size() <= kMaxSender, "AuthBus: sender '{}' must be 1..{} bytes", sender_,
+            kMaxSender);
+  TDM_CHECK(SodiumReady(), "libsodium failed to initialise");
+  TDM_CHECK(options_.replay_window >= 1 && options_.max_senders >= 1 && options_.max_skew_s > 0,
+            "AuthBus: replay_window, max_senders and max_skew_s must be positive");
+  incarnation_ = WallMicros();
+}
+
+const AuthKey* AuthBus::KeyFor(std::string_view channel) const {
+  const std::optional<AuthKey>& key = IsRobotChannel(channel) ? options_.robot_key : options_.run_key;
+  return key ? &*key : nullptr;
+}
+
+Result<std::vector<uint8_t>> AuthBus::Seal(std::string_view channel, const std::vector<uint8_t>& body) {
+  const AuthKey* key = KeyFor(channel);
+  if (key == nullptr) {
+    return FailedPreconditionError(fmt::format("AuthBus {}: no {} key to sign channel {}", sender_,
+                                               IsRobotChannel(channel) ? "robot" : "run", channel));
+  }
+  if (channel.size() > 255) return InvalidArgumentError(fmt::format("channel name of {} bytes", channel.size()));
+  std::vector<uint8_t> out;
+  out.reserve(body.size() + sender_.size() + kFixedBytes + kAuthTagBytes);
+  out = body;
+  out.insert(out.end(), sender_.begin(), sender_.end());
+  uint8_t fixed[kFixedBytes];
+  PutU64(static_cast<uint64_t>(incarnation_), fixed);
+  PutU64(next_seq_.fetch_add(1), fixed + 8);
+  PutU64(static_cast<uint64_t>(WallMicros()), fixed + 16);
+  fixed[24] = static_cast<uint8_t>(sender_.size());
+  fixed[25] = kVersion;
+  std::memcpy(fixed + 26, kMagic, 4);
+  out.insert(out.end(), fixed, fixed + kFixedBytes);
+  const auto tag = Tag(*key, channel, out.data(), out.size());
+  out.insert(out.end(), tag.begin(), tag.end());
+  return out;
+}
+
+Result<size_t> AuthBus::Verify(std::string_view channel, const uint8_t* data, size_t size, std::string* reason) {
+  *reason = "auth_missing";
+  if (size < kFixedBytes + kAuthTagBytes) {
+    return DataLossError(fmt::format("{} bytes, expected an LCM message and a {}+ byte auth trailer", size,
+                                     kFixedBytes + kAuthTagBytes));
+  }
+  const uint8_t* fixed = data + size - kAuthTagBytes - kFixedBytes;
+  if (std::memcmp(fixed + 26, kMagic, 4) != 0) {
+    return DataLossError("no auth trailer (expected one: is the sender running without --key, or not tdm?)");
+  }
+  if (fixed[25] != kVersion) {
+    return DataLossError(fmt::format("auth trailer version {} (expected {})", fixed[25], kVersion));
+  }
+  const size_t sender_size = fixed[24];
+  if (sender_size == 0 || sender_size > kMaxSender || size < kFixedBytes + kAuthTagBytes + sender_size) {
+    return DataLossError(fmt::format("auth trailer sender length {} (expected 1..{})", sender_size, kMaxSender));
+  }
+  const size_t signed_size = size - kAuthTagBytes;
+  const size_t body_size = signed_size - kFixedBytes - sender_size;
+  const AuthKey* key = KeyFor(channel);
+  if (key == nullptr) {
+    *reason = "auth_no_key";
+    return FailedPreconditionError(
+        fmt::format("no {} key here to check channel {}", IsRobotChannel(channel) ? "robot" : "run", channel));
+  }
+  const auto tag = Tag(*key, channel, data, signed_size);
+  if (sodium_memcmp(tag.data(), data + signed_size, kAuthTagBytes) != 0) {
+    *reason = "auth_bad_tag";
+    return InvalidArgumentError("the tag does not match (a forged or corrupted message, or another run's key)");
+  }
+  // authentic from here on: what follows may be trusted as the sender's own words
+  const std::string sender(reinterpret_cast<const char*>(data + body_size), sender_size);
+  const int64_t incarnation = static_cast<int64_t>(GetU64(fixed));
+  const uint64_t seq = GetU64(fixed + 8);
+  const int64_t timestamp = static_cast<int64_t>(GetU64(fixed + 16));
+  const double skew_s = static_cast<double>(timestamp - WallMicros()) * 1e-6;
+  if (std::abs(skew_s) > options_.max_skew_s) {
+    *reason = "auth_clock_skew";
+    return FailedPreconditionError(fmt::format(
+        "{}: timestamp {:.1f} s {} this node's clock (expected within {:.0f} s: a late replay, or a clock to fix "
+        "with NTP)",
+        sender, std::abs(skew_s), skew_s > 0 ? "ahead of" : "behind", options_.max_skew_s));
+  }
+  std::lock_guard<std::mutex> lock(mutex_);
+  auto it = senders_.find(sender);
+  if (it == senders_.end()) {
+    if (senders_.size() >= options_.max_senders) {
+      auto oldest = senders_.begin();
+      for (auto s = senders_.begin(); s != senders_.end(); ++s) {
+        if (s->second.last_used < oldest->second.last_used) oldest = s;
+      }
+      senders_.erase(oldest);
+    }
+    it = senders_.emplace(sender, SenderState{}).first;
+    it->second.incarnation = incarnation;
+    it->second.newest_seq = seq;
+    it->second.seen.assign(options_.replay_window, false);
+    it->second.seen[0] = true;
+    it->second.last_used = ++uses_;
+    *reason = "";
+    return body_size;
+  }
+  SenderState& state = it->second;
+  if (incarnation < state.incarnation) {
+    *reason = "auth_replay";
+    return FailedPreconditionError(fmt::format("{}: incarnation {} is older than its newest {} (a replay, or two "
+                                               "processes with one name)",
+                                               sender, incarnation, state.incarnation));
+  }
+  if (incarnation > state.incarnation) {  // the sender restarted
+    state.incarnation = incarnation;
+    state.newest_seq = seq;
+    state.seen.assign(options_.replay_window, false);
+    state.seen[0] = true;
+  } else if (seq > state.newest_seq) {
+    const uint64_t shift = seq - state.newest_seq;
+    const size_t window = state.seen.size();
+    if (shift >= window) {
+      state.seen.assign(window, false);
+    } else {
+      for (size_t i = window - 1; i >= shift; --i) state.seen[i] = state.seen[i - shift];
+      for (size_t i = 0; i < shift; ++i) state.seen[i] = false;
+    }
+    state.seen[0] = true;
+    state.newest_seq = seq;
+  } else {
+    const uint64_t age = state.newest_seq - seq;
+    if (age >= state.seen.size() || state.seen[age]) {
+      *reason = "auth_replay";
+      return FailedPreconditionError(fmt::format("{}: seq {} {} (newest {})", sender, seq,
+                                                 age >= state.seen.size() ? "is older than the replay window"
+                                                                          : "was seen already",
+                                                 state.newest_seq));
+    }
+    state.seen[age] = true;
+  }
+  state.last_used = ++uses_;
+  *reason = "";
+  return body_size;
+}
+
+Status AuthBus::Publish(std::string_view channel, const std::vector<uint8_t>& bytes) {
+  if (options_.insecure) return inner_->Publish(channel, bytes);
+  TDM_ASSIGN_OR_RETURN(std::vector<uint8_t> sealed, Seal(channel, bytes));
+  return inner_->Publish(channel, sealed);
+}
+
+Status AuthBus::Subscribe(std::string_view channel, Handler handler) {
+  if (options_.insecure) return inner_->Subscribe(channel, std::move(handler));
+  if (KeyFor(channel) == nullptr) {
+    return FailedPreconditionError(fmt::format("AuthBus {}: no {} key to check channel {} (expected {})", sender_,
+                                               IsRobotChannel(channel) ? "robot" : "run", channel,
+                                               IsRobotChannel(channel) ? "--robot-key FILE" : "--key FILE"));
+  }
+  return inner_->Subscribe(channel, [this, handler = std::move(handler)](std::string_view name, const uint8_t* data,
+                                                                        size_t size) {
+    std::string reason;
+    Result<size_t> body = Verify(name, data, size, &reason);
+    if (!body.ok()) {
+      drops_->Count(std::string(name), reason, body.status().message());
+      return;
+    }
+    handler(name, data, *body);
+  });
+}
+
+}  // namespace tdm::wire

@@ -1,0 +1,255 @@
+// AuthBus over a real LCM bus (memq://): what passes, what is dropped and under which reason,
+// tried the way an attacker on the multicast group would (no key, a wrong key, replays, a
+// message moved to another channel, one flipped bit), and the key files.
+#include "lcmtypes/auth_bus.h"
+
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "lcmtypes/codec.h"
+#include "lcmtypes/lcm_bus.h"
+
+namespace tdm::wire {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr const char* kChannel = "TDM_CONTROL";
+
+class AuthBusTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    auto bus = LcmBus::Create("memq://", &lcm_drops_);
+    ASSERT_TRUE(bus.ok()) << bus.status().ToString();
+    lcm_ = std::move(bus).value();
+    run_key_ = RandomKey();
+    robot_key_ = RandomKey();
+  }
+
+  AuthOptions Keys(bool robot = false) const {
+    AuthOptions o;
+    o.run_key = run_key_;
+    if (robot) o.robot_key = robot_key_;
+    return o;
+  }
+
+  // a receiver on `channel` that keeps every body it is handed
+  void Listen(AuthBus& bus, const std::string& channel) {
+    ASSERT_TRUE(bus.Subscribe(channel, [this](std::string_view, const uint8_t* d, size_t n) {
+                     received_.emplace_back(d, d + n);
+                   }).ok());
+  }
+  void Pump() {
+    for (int i = 0; i < 5; ++i) ASSERT_TRUE(lcm_->HandleFor(std::chrono::milliseconds(1)).ok());
+  }
+
+  std::vector<uint8_t> ControlBytes(int64_t budget) const {
+    lcmt_learner_control control{};
+    StampHeader(Identity{"run", "learner"}, &control);
+    control.step_budget = budget;
+    return Encode(control);
+  }
+
+  common::DropCounters lcm_drops_, drops_;
+  std::unique_ptr<LcmBus> lcm_;
+  AuthKey run_key_, robot_key_;
+  std::vector<std::vector<uint8_t>> received_;
+};
+
+TEST_F(AuthBusTest, AnAuthenticMessageArrivesAsItsPlainLcmEncoding) {
+  AuthBus sender(lcm_.get(), Keys(), "learner", &drops_);
+  AuthBus receiver(lcm_.get(), Keys(), "actor-0", &drops_);
+  Listen(receiver, kChannel);
+  const std::vector<uint8_t> body = ControlBytes(500);
+  ASSERT_TRUE(sender.Publish(kChannel, body).ok());
+  Pump();
+  ASSERT_EQ(received_.size(), 1u);
+  EXPECT_EQ(received_[0], body) << "the trailer is stripped before the handler";
+  std::string reason;
+  auto decoded = DecodeLearnerControl(received_[0].data(), received_[0].size(), "run", &reason);
+  ASSERT_TRUE(decoded.ok()) << decoded.status().ToString();
+  EXPECT_EQ(decoded->step_budget, 500);
+  EXPECT_EQ(drops_.Total(), 0);
+  // and an LCM decoder reads the sealed bytes as they are (lcm-spy, lcm-logger): it stops at
+  // the end of its fields
+  auto sealed = sender.Seal(kChannel, body);
+  ASSERT_TRUE(sealed.ok());
+  lcmt_learner_control plain;
+  EXPECT_EQ(plain.decode(sealed->data(), 0, static_cast<int>(sealed->size())), static_cast<int>(body.size()));
+  EXPECT_EQ(plain.step_budget, 500);
+}
+
+TEST_F(AuthBusTest, UnsignedForgedAndFlippedMessagesAreDroppedByReason) {
+  AuthBus receiver(lcm_.get(), Keys(), "actor-0", &drops_);
+  Listen(receiver, kChannel);
+  // an outsider's valid LCM message with stop = true and no trailer
+  lcmt_learner_control stop{};
+  StampHeader(Identity{"run", "learner"}, &stop);
+  stop.stop = true;
+  ASSERT_TRUE(lcm_->Publish(kChannel, Encode(stop)).ok());
+  // signed with another run's key
+  AuthOptions other;
+  other.run_key = RandomKey();
+  AuthBus outsider(lcm_.get(), other, "learner", &drops_);
+  ASSERT_TRUE(outsider.Publish(kChannel, Encode(stop)).ok());
+  // one bit flipped in each byte position class: body, trailer fields, tag
+  AuthBus learner(lcm_.get(), Keys(), "learner", &drops_);
+  auto sealed = learner.Seal(kChannel, ControlBytes(100));
+  ASSERT_TRUE(sealed.ok());
+  for (size_t at : {size_t{10}, sealed->size() - 30, sealed->size() - 1}) {
+    std::vector<uint8_t> flipped = *sealed;
+    flipped[at] ^= 0x04;
+    ASSERT_TRUE(lcm_->Publish(kChannel, flipped).ok());
+  }
+  Pump();
+  EXPECT_TRUE(received_.empty());
+  EXPECT_EQ(drops_.Get(kChannel, "auth_missing"), 1);
+  EXPECT_GE(drops_.Get(kChannel, "auth_bad_tag"), 3);
+  EXPECT_EQ(drops_.Get(kChannel, "auth_bad_tag") + drops_.Get(kChannel, "auth_missing"), 5)
+      << drops_.Summary();
+}
+
+TEST_F(AuthBusTest, ReplaysAndMovesToAnotherChannelAreDropped) {
+  AuthBus learner(lcm_.get(), Keys(), "learner", &drops_);
+  AuthBus receiver(lcm_.get(), Keys(), "actor-0", &drops_);
+  Listen(receiver, kChannel);
+  Listen(receiver, "TDM_WEIGHTS");
+  auto first = learner.Seal(kChannel, ControlBytes(1));
+  auto second = learner.Seal(kChannel, ControlBytes(2));
+  ASSERT_TRUE(first.ok() && second.ok());
+  // out of order within the window: both accepted once
+  ASSERT_TRUE(lcm_->Publish(kChannel, *second).ok());
+  ASSERT_TRUE(lcm_->Publish(kChannel, *first).ok());
+  // the same bytes again, and on another channel
+  ASSERT_TRUE(lcm_->Publish(kChannel, *first).ok());
+  ASSERT_TRUE(lcm_->Publish(kChannel, *second).ok());
+  ASSERT_TRUE(lcm_->Publish("TDM_WEIGHTS", *first).ok());
+  Pump();
+  EXPECT_EQ(received_.size(), 2u);
+  EXPECT_EQ(drops_.Get(kChannel, "auth_replay"), 2);
+  EXPECT_EQ(drops_.Get("TDM_WEIGHTS", "auth_bad_tag"), 1) << "the channel is inside the tag";
+}
+
+TEST_F(AuthBusTest, ARestartedSenderIsFollowedAndItsOldIncarnationIsNot) {
+  AuthBus receiver(lcm_.get(), Keys(), "actor-0", &drops_);
+  Listen(receiver, kChannel);
+  auto old_learner = std::make_unique<AuthBus>(lcm_.get(), Keys(), "learner", &drops_);
+  auto old_message = old_learner->Seal(kChannel, ControlBytes(1));
+  auto old_later = old_learner->Seal(kChannel, ControlBytes(3));
+  ASSERT_TRUE(old_message.ok() && old_later.ok());
+  ASSERT_TRUE(lcm_->Publish(kChannel, *old_message).ok());
+  Pump();
+  std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  AuthBus new_learner(lcm_.get(), Keys(), "learner", &drops_);
+  ASSERT_GT(new_learner.incarnation(), old_learner->incarnation());
+  ASSERT_TRUE(new_learner.Publish(kChannel, ControlBytes(2)).ok());
+  Pump();
+  ASSERT_TRUE(lcm_->Publish(kChannel, *old_later).ok());  // the dead process's words, replayed
+  Pump();
+  EXPECT_EQ(received_.size(), 2u);
+  EXPECT_EQ(drops_.Get(kChannel, "auth_replay"), 1);
+}
+
+TEST_F(AuthBusTest, MessagesOutsideTheClockSkewBoundAreDropped) {
+  AuthOptions strict = Keys();
+  strict.max_skew_s = 0.005;
+  AuthBus receiver(lcm_.get(), strict, "actor-0", &drops_);
+  Listen(receiver, kChannel);
+  AuthBus learner(lcm_.get(), Keys(), "learner", &drops_);
+  auto late = learner.Seal(kChannel, ControlBytes(1));
+  ASSERT_TRUE(late.ok());
+  std::this_thread::sleep_for(std::chrono::milliseconds(30));
+  ASSERT_TRUE(lcm_->Publish(kChannel, *late).ok());
+  Pump();
+  EXPECT_TRUE(received_.empty());
+  EXPECT_EQ(drops_.Get(kChannel, "auth_clock_skew"), 1);
+}
+
+TEST_F(AuthBusTest, TheRobotChannelsTakeTheirOwnKey) {
+  const std::string command = "ARM0_ROBOT_COMMAND";
+  EXPECT_TRUE(IsRobotChannel(command));
+  EXPECT_FALSE(IsRobotChannel(kChannel));
+  AuthBus learner(lcm_.get(), Keys(/*robot=*/false), "learner", &drops_);
+  const Status refused = learner.Publish(command, ControlBytes(1));
+  EXPECT_EQ(refused.code(), StatusCode::kFailedPrecondition) << refused.ToString();
+  EXPECT_EQ(learner.Subscribe(command, [](std::string_view, const uint8_t*, size_t) {}).code(),
+            StatusCode::kFailedPrecondition);
+  AuthBus robot(lcm_.get(), Keys(/*robot=*/true), "robot-sim-0", &drops_);
+  Listen(robot, command);
+  // a robot command signed with the run key (a learner or an actor gone rogue) is refused
+  AuthOptions run_key_as_robot_key = Keys();
+  run_key_as_robot_key.robot_key = run_key_;
+  AuthBus rogue(lcm_.get(), run_key_as_robot_key, "bridge-0", &drops_);
+  ASSERT_TRUE(rogue.Publish(command, ControlBytes(1)).ok());
+  AuthBus bridge(lcm_.get(), Keys(/*robot=*/true), "bridge-0", &drops_);
+  ASSERT_TRUE(bridge.Publish(command, ControlBytes(2)).ok());
+  Pump();
+  EXPECT_EQ(received_.size(), 1u);
+  EXPECT_EQ(drops_.Get(command, "auth_bad_tag"), 1);
+}
+
+TEST_F(AuthBusTest, InsecureMode_PassesThroughUnsigned) {
+  AuthOptions none;
+  none.insecure = true;
+  AuthBus a(lcm_.get(), none, "learner", &drops_), b(lcm_.get(), none, "actor-0", &drops_);
+  Listen(b, kChannel);
+  const std::vector<uint8_t> body = ControlBytes(7);
+  ASSERT_TRUE(a.Publish(kChannel, body).ok());
+  Pump();
+  ASSERT_EQ(received_.size(), 1u);
+  EXPECT_EQ(received_[0], body);
+  EXPECT_TRUE(a.insecure());
+}
+
+TEST(AuthKeys, KeyFilesAreMadeOnceReadStrictlyAndRefusedWhenExposed) {
+  const fs::path dir = fs::path(::testing::TempDir()) / ("tdm_keys_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const std::string path = (dir / "run.key").string();
+  fs::remove(path);
+  ASSERT_TRUE(WriteNewKeyFile(path).ok());
+  struct stat st {};
+  ASSERT_EQ(::stat(path.c_str(), &st), 0);
+  EXPECT_EQ(st.st_mode & 0777, 0600u);
+  auto key = ReadKeyFile(path);
+  ASSERT_TRUE(key.ok()) << key.status().ToString();
+  const Status again = WriteNewKeyFile(path);
+  EXPECT_EQ(again.code(), StatusCode::kFailedPrecondition) << "never overwritten";
+  auto same = ReadKeyFile(path);
+  ASSERT_TRUE(same.ok());
+  EXPECT_EQ(same->bytes, key->bytes);
+
+  ::chmod(path.c_str(), 0644);
+  auto exposed = ReadKeyFile(path);
+  ASSERT_FALSE(exposed.ok());
+  EXPECT_NE(exposed.status().message().find("mode 644"), std::string::npos) << exposed.status().ToString();
+  const std::string short_key = (dir / "short.key").string();
+  { std::ofstream(short_key) << "too short"; }
+  ::chmod(short_key.c_str(), 0600);
+  auto bad = ReadKeyFile(short_key);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("9 bytes (expected exactly 32"), std::string::npos) << bad.status().ToString();
+  EXPECT_FALSE(ReadKeyFile((dir / "missing.key").string()).ok());
+  fs::remove_all(dir);
+}
+
+TEST(AuthKeys, FlagsNeedAKeyOrAnExplicitInsecure) {
+  auto none = AuthOptionsFromFlags({}, "tdm-actor", false);
+  ASSERT_FALSE(none.ok());
+  EXPECT_NE(none.status().message().find("--insecure"), std::string::npos);
+  auto insecure = AuthOptionsFromFlags({{"--insecure", "true"}}, "tdm-actor", false);
+  ASSERT_TRUE(insecure.ok());
+  EXPECT_TRUE(insecure->insecure);
+  EXPECT_FALSE(AuthOptionsFromFlags({{"--insecure", "true"}, {"--key", "/tmp/x"}}, "tdm-actor", false).ok());
+}
+
+}  // namespace
+}  // namespace tdm::wire
