@@ -10,18 +10,23 @@
 # Each node logs to <logs>/<node>.log; a crashed actor is restarted (new incarnation, the
 # learner discards its partial episode); Ctrl-C stops everything cleanly (the learner
 # writes a checkpoint first). Resume a stopped run with --resume.
+# Every message is signed with the run key (and the robot channels with the robot key):
+# --key FILE / --robot-key FILE, else <logs>/run.key and <logs>/robot.key, made here
+# (tdm-keygen, mode 600). Give the run key to nodes started on other hosts (--key FILE).
 #
 #   deploy/launch.sh --config deploy/configs/point2d.pbtxt [--actors 3] [--planners 1] [--url URL]
 #                    [--record] [--resume] [--logs DIR] [--set field=value ...]
+#                    [--key FILE] [--robot-key FILE]
 #                    [--bridge [--robot-sim] [--robot-rate HZ] [--robot-prefix ARM]]
 #
 # Across hosts: use the same --url everywhere with ttl=1 (one LAN segment), e.g.
-#   udpm://239.255.76.67:7667?ttl=1, and start tdm-actor on the other hosts by hand.
+#   udpm://239.255.76.67:7667?ttl=1, and start tdm-actor on the other hosts by hand
+#   (with --key and a copy of the run key).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 bin=${BUILD_DIR:-$root/build}
 config="" actors=2 planners="" url="udpm://239.255.76.67:7667?ttl=0" record=0 resume=() logs="" sets=()
-bridge=0 robot_sim=0 robot_rate="" robot_prefix=ARM
+bridge=0 robot_sim=0 robot_rate="" robot_prefix=ARM key="" robot_key=""
 while (($#)); do
   case $1 in
     --config) config=$2; shift 2 ;;
@@ -36,7 +41,9 @@ while (($#)); do
     --robot-sim) robot_sim=1; shift ;;
     --robot-rate) robot_rate=$2; shift 2 ;;
     --robot-prefix) robot_prefix=$2; shift 2 ;;
-    -h|--help) sed -n '2,22p' "$0"; exit 0 ;;
+    --key) key=$2; shift 2 ;;
+    --robot-key) robot_key=$2; shift 2 ;;
+    -h|--help) sed -n '2,27p' "$0"; exit 0 ;;
     *) echo "launch.sh: unknown argument $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -77,10 +84,18 @@ fi
 
 logs=${logs:-$root/runs/launch-$(date +%Y%m%d-%H%M%S)}
 mkdir -p "$logs"
+# the run's keys: given, or made once in the log folder (kept for --resume with --logs)
+make_key() { [[ -f $1 ]] || "$bin/lcmtypes/tdm-keygen" "$1" > /dev/null || { echo "launch.sh: cannot make key $1" >&2; exit 1; }; }
+if [[ -z $key ]]; then key=$logs/run.key; make_key "$key"; fi
+robot_key_args=()
+if ((bridge)); then
+  if [[ -z $robot_key ]]; then robot_key=$logs/robot.key; make_key "$robot_key"; fi
+  robot_key_args=(--robot-key "$robot_key")
+fi
 robots=""
 ((bridge)) && robots=" through robot bridges on ${robot_prefix}<i>_ROBOT_*"
 ((robot_sim)) && robots="$robots with $actors tdm-robot-sim"
-echo "launch.sh: learner + $actors actor(s)$robots + $planners planner(s) on $url; logs in $logs"
+echo "launch.sh: learner + $actors actor(s)$robots + $planners planner(s) on $url; logs in $logs; run key $key"
 pids=()
 stopping=0
 cleanup() {
@@ -97,7 +112,7 @@ if ((record)); then
   lcm-logger --lcm-url="$url" "$logs/run.lcmlog" > "$logs/lcm-logger.log" 2>&1 &
   pids+=($!)
 fi
-"$bin/learner/node/tdm-learner" --config "$config" --lcm-url "$url" "${resume[@]}" "${sets[@]}" \
+"$bin/learner/node/tdm-learner" --config "$config" --lcm-url "$url" --key "$key" "${resume[@]}" "${sets[@]}" \
   > "$logs/learner.log" 2>&1 &
 learner_pid=$!
 # supervise NAME CMD...: run CMD, restart it 1 s after a crash; exit 0 means the run is over
@@ -114,7 +129,7 @@ supervise() {
   done
 }
 for ((i = 0; i < planners; i++)); do
-  supervise "planner-$i" "$bin/planner/node/tdm-planner" --config "$config" --lcm-url "$url" --planner-id "$i" \
+  supervise "planner-$i" "$bin/planner/node/tdm-planner" --config "$config" --lcm-url "$url" --key "$key" --planner-id "$i" \
     "${sets[@]}" &
   pids+=($!)
 done
@@ -124,11 +139,13 @@ for ((i = 0; i < actors; i++)); do
     robot_args=(--robot-prefix "${robot_prefix}${i}_")
     if ((robot_sim)); then
       supervise "robot-sim-$i" "$bin/actor/hardware/tdm-robot-sim" --config "$config" --lcm-url "$url" \
+        --key "$key" "${robot_key_args[@]}" \
         --robot-prefix "${robot_prefix}${i}_" --sender "robot-sim-$i" "${sets[@]}" &
       pids+=($!)
     fi
   fi
-  supervise "actor-$i" "$bin/actor/node/tdm-actor" --config "$config" --lcm-url "$url" --actor-id "$i" \
+  supervise "actor-$i" "$bin/actor/node/tdm-actor" --config "$config" --lcm-url "$url" --key "$key" --actor-id "$i" \
+    "${robot_key_args[@]}" \
     "${robot_args[@]}" "${sets[@]}" &
   pids+=($!)
 done

@@ -46,6 +46,7 @@ target_sources(tdm_wire PRIVATE
   weights.cc
   lcm_bus.cc
   auth_bus.cc
+  node_bus.cc
 )
 target_include_directories(tdm_wire PUBLIC ${PROJECT_SOURCE_DIR})
 # the generated headers only need lcm/lcm_coretypes.h (inline); the library itself is

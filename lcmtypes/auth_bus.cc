@@ -15,6 +15,8 @@
 #include <fmt/format.h>
 
 #include "common/check.h"
+#include "lcmtypes/channels.h"
+#include "lcmtypes/codec.h"
 
 namespace tdm::wire {
 namespace {
@@ -130,8 +132,13 @@ std::vector<common::CliFlag> AuthCliFlags(bool robot_key_flag) {
   return flags;
 }
 
+std::vector<common::CliFlag> WithAuthFlags(std::vector<common::CliFlag> flags, bool robot_key_flag) {
+  for (common::CliFlag& flag : AuthCliFlags(robot_key_flag)) flags.push_back(std::move(flag));
+  return flags;
+}
+
 Result<AuthOptions> AuthOptionsFromFlags(const std::map<std::string, std::string>& flags, const std::string& role,
-                                         bool need_robot_key) {
+                                         bool need_run_key, bool need_robot_key) {
   auto get = [&flags](const char* name) {
     auto it = flags.find(name);
     return it == flags.end() ? std::string() : it->second;
@@ -145,17 +152,21 @@ Result<AuthOptions> AuthOptionsFromFlags(const std::map<std::string, std::string
     }
     return options;
   }
-  if (key.empty()) {
+  if (need_run_key && key.empty()) {
     return InvalidArgumentError(role + ": --key: none given (expected --key FILE with the run's 32-byte key, as "
-                                       "launch.sh makes in the run folder; or --insecure to run unauthenticated)");
+                                       "launch.sh makes in its log folder, or tdm-keygen FILE; or --insecure to run "
+                                       "unauthenticated)");
   }
-  TDM_ASSIGN_OR_RETURN(AuthKey run_key, ReadKeyFile(key));
-  options.run_key = run_key;
-  if (need_robot_key) {
-    if (robot_key.empty()) {
-      return InvalidArgumentError(role + ": --robot-key: none given (expected --robot-key FILE: the robot channels "
-                                         "take their own key, held by the bridge, tdm-robot-sim and tdm-estop)");
-    }
+  if (!key.empty()) {
+    TDM_ASSIGN_OR_RETURN(AuthKey run_key, ReadKeyFile(key));
+    options.run_key = run_key;
+  }
+  if (need_robot_key && robot_key.empty()) {
+    return InvalidArgumentError(role + ": --robot-key: none given (expected --robot-key FILE: the robot channels "
+                                       "take their own key, held by the bridge, tdm-robot-sim and tdm-estop; or "
+                                       "--insecure)");
+  }
+  if (!robot_key.empty()) {
     TDM_ASSIGN_OR_RETURN(AuthKey robot, ReadKeyFile(robot_key));
     options.robot_key = robot;
   }
@@ -306,7 +317,20 @@ Result<size_t> AuthBus::Verify(std::string_view channel, const uint8_t* data, si
 }
 
 Status AuthBus::Publish(std::string_view channel, const std::vector<uint8_t>& bytes) {
-  if (options_.insecure) return inner_->Publish(channel, bytes);
+  if (options_.insecure) {
+    // every stats message of an insecure node says so (counter "insecure" = 1)
+    const std::string_view stats = kStatsChannel;
+    if (channel.size() >= stats.size() && channel.substr(channel.size() - stats.size()) == stats) {
+      lcmt_node_stats message;
+      if (message.decode(bytes.data(), 0, static_cast<int>(bytes.size())) == static_cast<int>(bytes.size())) {
+        message.counter_name.push_back("insecure");
+        message.counter_value.push_back(1.0);
+        message.num_counters = static_cast<int32_t>(message.counter_name.size());
+        return inner_->Publish(channel, Encode(message));
+      }
+    }
+    return inner_->Publish(channel, bytes);
+  }
   TDM_ASSIGN_OR_RETURN(std::vector<uint8_t> sealed, Seal(channel, bytes));
   return inner_->Publish(channel, sealed);
 }

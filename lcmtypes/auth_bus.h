@@ -73,11 +73,14 @@ struct AuthOptions {
 
 // The flags every node takes for this: --key FILE, --robot-key FILE, --insecure.
 std::vector<common::CliFlag> AuthCliFlags(bool robot_key_flag);
-// AuthOptions from those flags. InvalidArgument (exit 2) when neither a key nor --insecure is
-// given (`role` names the binary in the message), when --insecure is given with a key, or
-// when a key file is bad. `need_robot_key`: the node talks on robot channels.
+// `flags` followed by AuthCliFlags(robot_key_flag).
+std::vector<common::CliFlag> WithAuthFlags(std::vector<common::CliFlag> flags, bool robot_key_flag);
+// AuthOptions from those flags. InvalidArgument (exit 2) when a key the node needs is missing
+// and --insecure is not given (`role` names the binary in the message), when --insecure is
+// given with a key, or when a key file is bad. `need_run_key`: the node talks on TDM_*
+// channels; `need_robot_key`: on robot channels.
 Result<AuthOptions> AuthOptionsFromFlags(const std::map<std::string, std::string>& flags, const std::string& role,
-                                         bool need_robot_key);
+                                         bool need_run_key, bool need_robot_key);
 
 class AuthBus final : public common::Bus {
  public:
@@ -88,6 +91,10 @@ class AuthBus final : public common::Bus {
   Status Publish(std::string_view channel, const std::vector<uint8_t>& bytes) override;
   Status Subscribe(std::string_view channel, Handler handler) override;
   Result<int> HandleFor(std::chrono::milliseconds timeout) override { return inner_->HandleFor(timeout); }
+
+  // Counts drops into `drops` from now on (a node's own counters, so its stats show them).
+  // Call before the bus is pumped; `drops` must outlive the bus.
+  void CountDropsInto(common::DropCounters* drops) { drops_ = drops; }
 
   bool insecure() const { return options_.insecure; }
   int64_t incarnation() const { return incarnation_; }

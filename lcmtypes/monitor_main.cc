@@ -1,8 +1,10 @@
 // tdm-monitor: prints the TDM_STATS of a running run in the terminal, one line per node,
 // refreshed every second.
-//   tdm-monitor [--lcm-url URL] [--run-id ID] [--channel-prefix P] [--once]
+//   tdm-monitor [--lcm-url URL] [--run-id ID] [--channel-prefix P] [--key FILE] [--once]
 // --run-id filters to one run (default: every run on the bus); --once prints one table
-// after the first second and exits (for scripts and tests).
+// after the first second and exits (for scripts and tests). With --key only stats signed
+// with that run key are shown (marked "verified"); without it every stats message is shown
+// as the sender said it, unverified (anyone on the network could have sent it).
 
 #include <chrono>
 #include <cmath>
@@ -14,23 +16,47 @@
 #include "common/drop_counters.h"
 #include "lcmtypes/channels.h"
 #include "lcmtypes/codec.h"
+#include "lcmtypes/auth_bus.h"
 #include "lcmtypes/lcm_bus.h"
+
+namespace {
+
+constexpr const char* kUsage =
+    "usage: tdm-monitor [--lcm-url URL] [--run-id ID] [--channel-prefix P] [--key FILE] [--once]\n";
+
+}  // namespace
 
 int main(int argc, char** argv) {
   const char* env_url = std::getenv("LCM_DEFAULT_URL");
   std::string url = env_url ? env_url : "udpm://239.255.76.67:7667?ttl=0";
-  std::string run_id, prefix;
+  std::string run_id, prefix, key_path;
   bool once = false;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     if (arg == "--lcm-url" && i + 1 < argc) url = argv[++i];
     else if (arg == "--run-id" && i + 1 < argc) run_id = argv[++i];
     else if (arg == "--channel-prefix" && i + 1 < argc) prefix = argv[++i];
+    else if (arg == "--key" && i + 1 < argc) key_path = argv[++i];
     else if (arg == "--once") once = true;
-    else {
-      std::fprintf(stderr, "usage: tdm-monitor [--lcm-url URL] [--run-id ID] [--channel-prefix P] [--once]\n");
+    else if (arg == "--help" || arg == "-h") {
+      std::printf("tdm-monitor: the TDM_STATS of the nodes on an LCM bus, one line per node, every second.\n%s",
+                  kUsage);
+      return 0;
+    } else {
+      std::fprintf(stderr, "tdm-monitor: unknown or incomplete argument '%s'\n%s", arg.c_str(), kUsage);
       return 2;
     }
+  }
+  tdm::wire::AuthOptions auth;
+  if (key_path.empty()) {
+    auth.insecure = true;
+  } else {
+    auto key = tdm::wire::ReadKeyFile(key_path);
+    if (!key.ok()) {
+      std::fprintf(stderr, "tdm-monitor: %s\n", key.status().ToString().c_str());
+      return 2;
+    }
+    auth.run_key = *key;
   }
   tdm::common::DropCounters drops;
   auto bus = tdm::wire::LcmBus::Create(url, &drops);
@@ -38,17 +64,20 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "tdm-monitor: %s\n", bus.status().ToString().c_str());
     return 1;
   }
+  tdm::wire::AuthBus verified(bus->get(), auth, "tdm-monitor", &drops);
   std::map<std::string, tdm::lcmt_node_stats> latest;
   int rejected = 0;
-  (void)(*bus)->Subscribe(prefix + tdm::wire::kStatsChannel, [&](std::string_view, const uint8_t* d, size_t n) {
+  (void)verified.Subscribe(prefix + tdm::wire::kStatsChannel, [&](std::string_view, const uint8_t* d, size_t n) {
     std::string reason;
-    // the run id is checked here only when one was asked for
+    // the run id is checked here only when one was asked for; unverified, the LCM message
+    // is what its decoder reads (a signed message's trailer follows it)
     tdm::lcmt_node_stats peek;
-    if (peek.decode(d, 0, static_cast<int>(n)) < 0) {
+    const int used = peek.decode(d, 0, static_cast<int>(n));
+    if (used < 0) {
       ++rejected;
       return;
     }
-    auto stats = tdm::wire::DecodeNodeStats(d, n, run_id.empty() ? peek.run_id : run_id, &reason);
+    auto stats = tdm::wire::DecodeNodeStats(d, static_cast<size_t>(used), run_id.empty() ? peek.run_id : run_id, &reason);
     if (!stats.ok()) {
       ++rejected;
       return;
@@ -79,6 +108,10 @@ int main(int argc, char** argv) {
                   static_cast<long long>(s.weights_version), dropped.empty() ? "none" : dropped.c_str());
     }
     if (latest.empty()) std::printf("(no TDM_STATS on %s yet)\n", url.c_str());
+    std::printf("(%s)\n", key_path.empty() ? "unverified: give --key to show only stats signed with the run key"
+                                            : ("verified with " + key_path + "; " + std::to_string(drops.Total()) +
+                                               " unsigned or forged stats dropped")
+                                                  .c_str());
     if (rejected > 0) std::printf("(%d malformed stats messages ignored)\n", rejected);
     std::printf("\n");
     std::fflush(stdout);

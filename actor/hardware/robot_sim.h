@@ -88,6 +88,8 @@ class RobotSim {
   bool lock_step() const { return options_.rate_hz <= 0.0; }
   const RobotSimCounters& counters() const { return counters_; }
   const common::DropCounters& drops() const { return drops_; }
+  // Where the transport's own drops (the AuthBus's) go, so the stats show them too.
+  common::DropCounters* mutable_drops() { return &drops_; }
   const robot::RobotModel& robot() const { return robot_; }
   int64_t first_seq() const { return first_seq_; }
   int64_t last_seq() const { return seq_ - 1; }

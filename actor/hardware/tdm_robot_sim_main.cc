@@ -1,8 +1,9 @@
 // tdm-robot-sim: a MuJoCo stand-in for a robot driver, speaking the robot protocol
 // (actor/hardware/robot_sim.h): lock-step for fast training (robot.sim_rate_hz 0), or a
 // fixed-rate real-time control loop (e.g. --set robot.sim_rate_hz=100).
-//   tdm-robot-sim --config FILE [--robot-prefix ARM0_] [--lcm-url URL] [--run-id ID] [--duration-s S]
-// Publishes its stats (role robot-sim: ticks, tick lateness p50/p99, overruns, command
+//   tdm-robot-sim --config FILE --robot-key FILE [--key FILE] | --insecure [--robot-prefix ARM0_] [--lcm-url URL]
+//                 [--run-id ID] [--duration-s S]
+// With the run key (or --insecure) it publishes its stats (role robot-sim: ticks, tick lateness p50/p99, overruns, command
 // latency) on TDM_STATS at 1 Hz and logs a summary at exit.
 // Exit codes: 0 on SIGINT/SIGTERM or after --duration-s, 1 runtime failure, 2 bad config.
 
@@ -23,7 +24,7 @@
 #include "common/proto/config_io.h"
 #include "common/stop_signal.h"
 #include "lcmtypes/channels.h"
-#include "lcmtypes/lcm_bus.h"
+#include "lcmtypes/node_bus.h"
 
 namespace {
 
@@ -78,11 +79,14 @@ int main(int argc, char** argv) {
   auto parsed = tdm::common::ParseCommandLine(
       argc, argv, "tdm-robot-sim",
       "A MuJoCo stand-in robot driver on <prefix>ROBOT_COMMAND / ROBOT_STATUS / ROBOT_ESTOP (lock-step or real time).",
-      {{"--robot-prefix", "robot channel prefix (default: robot.channel_prefix)", ""},
-       {"--lcm-url", "LCM URL (default: robot.lcm_url, else $LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0)", ""},
-       {"--run-id", "run id on the wire (default: run.name)", ""},
-       {"--sender", "name on the wire", "robot-sim"},
-       {"--duration-s", "exit after this many seconds (0 = run until stopped)", "0"}},
+      tdm::wire::WithAuthFlags(
+          {{"--robot-prefix", "robot channel prefix (default: robot.channel_prefix)", ""},
+           {"--lcm-url", "LCM URL (default: robot.lcm_url, else $LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0)",
+            ""},
+           {"--run-id", "run id on the wire (default: run.name)", ""},
+           {"--sender", "name on the wire", "robot-sim"},
+           {"--duration-s", "exit after this many seconds (0 = run until stopped)", "0"}},
+          /*robot_key_flag=*/true),
       tdm::actor::TaskNames());
   if (std::holds_alternative<int>(parsed)) return std::get<int>(parsed);
   auto& cli = std::get<tdm::common::CliResult>(parsed);
@@ -97,9 +101,17 @@ int main(int argc, char** argv) {
   if (!cli.flags["--robot-prefix"].empty()) options.channel_prefix = cli.flags["--robot-prefix"];
   const double duration_s = std::atof(cli.flags["--duration-s"].c_str());
 
+  // the robot key for the robot channels; the run key, when given, for its stats on TDM_STATS
+  auto auth = tdm::wire::AuthOptionsFromFlags(cli.flags, "tdm-robot-sim", /*need_run_key=*/false,
+                                              /*need_robot_key=*/true);
+  if (!auth.ok()) {
+    log->error("{}", auth.status().ToString());
+    return tdm::common::kConfigErrorExitCode;
+  }
+  const bool stats = auth->insecure || auth->run_key.has_value();
   tdm::common::DropCounters bus_drops;
   const std::string url = !cli.flags["--lcm-url"].empty() ? cli.flags["--lcm-url"] : robot.lcm_url;
-  auto bus = tdm::wire::LcmBus::Create(url, &bus_drops);
+  auto bus = tdm::wire::OpenNodeBus(url, *auth, options.sender, &bus_drops);
   if (!bus.ok()) {
     log->error("{}", bus.status().ToString());
     return 1;
@@ -109,12 +121,13 @@ int main(int argc, char** argv) {
     log->error("{}", task.status().ToString());
     return tdm::common::kConfigErrorExitCode;
   }
-  auto sim = tdm::actor::RobotSim::Create(std::move(task).value(), options, bus->get());
+  auto sim = tdm::actor::RobotSim::Create(std::move(task).value(), options, bus->bus());
   if (!sim.ok()) {
     log->error("{}", sim.status().ToString());
     return tdm::common::kConfigErrorExitCode;
   }
   tdm::actor::RobotSim& s = **sim;
+  bus->auth->CountDropsInto(s.mutable_drops());
   const tdm::wire::Identity identity{run_id, options.sender};
   const std::string stats_channel = tdm::wire::kStatsChannel;  // with every node's, for tdm-monitor and lcm-spy
   LoopStats loop;
@@ -124,7 +137,7 @@ int main(int argc, char** argv) {
   auto elapsed_s = [&start] { return std::chrono::duration<double>(Clock::now() - start).count(); };
   auto drain = [&] {
     for (;;) {
-      auto handled = (*bus)->HandleFor(std::chrono::milliseconds(0));
+      auto handled = bus->bus()->HandleFor(std::chrono::milliseconds(0));
       if (!handled.ok() && !tdm::common::StopRequested()) log->error("{}", handled.status().ToString());
       if (!handled.ok() || *handled == 0) break;
     }
@@ -135,14 +148,14 @@ int main(int argc, char** argv) {
   auto next = Clock::now();
   while (!tdm::common::StopRequested() && (duration_s <= 0 || elapsed_s() < duration_s)) {
     if (s.lock_step()) {
-      auto handled = (*bus)->HandleFor(std::chrono::milliseconds(10));
+      auto handled = bus->bus()->HandleFor(std::chrono::milliseconds(10));
       if (!handled.ok() && !tdm::common::StopRequested()) log->error("{}", handled.status().ToString());
       s.Tick();  // a heartbeat when no command came for a while
     } else {
       // real time: take commands until just before the tick, sleep to it, tick
       next += period;
       while (Clock::now() + std::chrono::microseconds(1500) < next) {
-        auto handled = (*bus)->HandleFor(std::chrono::milliseconds(1));
+        auto handled = bus->bus()->HandleFor(std::chrono::milliseconds(1));
         if (!handled.ok() && !tdm::common::StopRequested()) log->error("{}", handled.status().ToString());
       }
       std::this_thread::sleep_until(next);
@@ -156,8 +169,8 @@ int main(int argc, char** argv) {
       }
       s.Tick();
     }
-    if (Clock::now() - last_stats >= std::chrono::seconds(1)) {
-      PublishStats(s, loop, identity, elapsed_s(), stats_channel, bus->get());
+    if (stats && Clock::now() - last_stats >= std::chrono::seconds(1)) {
+      PublishStats(s, loop, identity, elapsed_s(), stats_channel, bus->bus());
       last_stats = Clock::now();
     }
   }

@@ -72,6 +72,8 @@ class ActorNode {
   bool waiting() const { return waiting_; }  // the last Tick could not step (no weights / budget)
   const ActorNodeCounters& counters() const { return counters_; }
   const common::DropCounters& drops() const { return drops_; }
+  // Where the transport's own drops (the AuthBus's) go, so the stats show them too.
+  common::DropCounters* mutable_drops() { return &drops_; }
   int64_t policy_version() const { return policy_->version(); }
   // The planner-service client when control.use_planner_service (else null).
   const RemotePlanner* remote_planner() const { return remote_.get(); }

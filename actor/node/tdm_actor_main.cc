@@ -1,5 +1,6 @@
 // tdm-actor: one actor process of a distributed run (see actor/node/actor_node.h).
-//   tdm-actor --config FILE --actor-id 2 [--lcm-url URL] [--run-id ID] [--set ...]
+//   tdm-actor --config FILE --actor-id 2 --key FILE|--insecure [--robot-key FILE] [--lcm-url URL] [--run-id ID]
+//             [--set ...]
 // With robot.use_bridge the env is the hardware bridge (actor/hardware) on its own LCM
 // instance (robot.lcm_url, else the same URL) and the robot prefix (--robot-prefix overrides).
 // Exit codes: 0 the learner ended the run (or SIGINT/SIGTERM), 1 runtime failure, 2 bad config.
@@ -16,17 +17,19 @@
 #include "common/proto/cli.h"
 #include "common/stop_signal.h"
 #include "common/proto/config_io.h"
-#include "lcmtypes/lcm_bus.h"
+#include "lcmtypes/node_bus.h"
 
 int main(int argc, char** argv) {
   auto parsed = tdm::common::ParseCommandLine(
       argc, argv, "tdm-actor", "One actor: steps a MuJoCo task and streams transitions to tdm-learner over LCM.",
-      {{"--actor-id", "this actor's id, unique in the run", "0"},
-       {"--lcm-url", "LCM provider URL (default: $LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0)", ""},
-       {"--run-id", "run id on the wire (default: run.name)", ""},
-       {"--channel-prefix", "prefix for every channel name", ""},
-       {"--seed", "rollout seed (default: derived from seed and actor id)", ""},
-       {"--robot-prefix", "robot channel prefix with robot.use_bridge (default: robot.channel_prefix)", ""}},
+      tdm::wire::WithAuthFlags(
+          {{"--actor-id", "this actor's id, unique in the run", "0"},
+           {"--lcm-url", "LCM provider URL (default: $LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0)", ""},
+           {"--run-id", "run id on the wire (default: run.name)", ""},
+           {"--channel-prefix", "prefix for every channel name", ""},
+           {"--seed", "rollout seed (default: derived from seed and actor id)", ""},
+           {"--robot-prefix", "robot channel prefix with robot.use_bridge (default: robot.channel_prefix)", ""}},
+          /*robot_key_flag=*/true),
       tdm::actor::TaskNames());
   if (std::holds_alternative<int>(parsed)) return std::get<int>(parsed);
   auto& cli = std::get<tdm::common::CliResult>(parsed);
@@ -41,25 +44,31 @@ int main(int argc, char** argv) {
                                              : std::strtoull(cli.flags["--seed"].c_str(), nullptr, 10);
   auto log = tdm::common::Logger("actor-" + std::to_string(options.actor_id));
 
+  auto auth = tdm::wire::AuthOptionsFromFlags(cli.flags, "tdm-actor", /*need_run_key=*/true, /*need_robot_key=*/cli.config.robot.use_bridge);
+  if (!auth.ok()) {
+    log->error("{}", auth.status().ToString());
+    return tdm::common::kConfigErrorExitCode;
+  }
   tdm::common::DropCounters bus_drops;
-  auto bus = tdm::wire::LcmBus::Create(cli.flags["--lcm-url"], &bus_drops);
+  const std::string sender = "actor-" + std::to_string(options.actor_id);
+  auto bus = tdm::wire::OpenNodeBus(cli.flags["--lcm-url"], *auth, sender, &bus_drops);
   if (!bus.ok()) {
     log->error("{}", bus.status().ToString());
     return 1;
   }
   std::unique_ptr<tdm::actor::Env> env;
-  std::unique_ptr<tdm::wire::LcmBus> robot_bus;  // the bridge's own LCM instance
+  tdm::wire::NodeBus robot_bus;  // the bridge's own LCM instance
   if (cli.config.robot.use_bridge) {
     if (!cli.flags["--robot-prefix"].empty()) cli.config.robot.channel_prefix = cli.flags["--robot-prefix"];
     const std::string robot_url = cli.config.robot.lcm_url.empty() ? cli.flags["--lcm-url"] : cli.config.robot.lcm_url;
-    auto opened = tdm::wire::LcmBus::Create(robot_url, &bus_drops);
+    const std::string bridge_name = "bridge-" + std::to_string(options.actor_id);
+    auto opened = tdm::wire::OpenNodeBus(robot_url, *auth, bridge_name, &bus_drops);
     if (!opened.ok()) {
       log->error("robot bus: {}", opened.status().ToString());
       return 1;
     }
     robot_bus = std::move(opened).value();
-    auto bridge = tdm::actor::HardwareBridgeEnv::Create(cli.config, options.run_id,
-                                                        "bridge-" + std::to_string(options.actor_id), robot_bus.get());
+    auto bridge = tdm::actor::HardwareBridgeEnv::Create(cli.config, options.run_id, bridge_name, robot_bus.bus());
     if (!bridge.ok()) {
       log->error("{}", bridge.status().ToString());
       return tdm::common::kConfigErrorExitCode;
@@ -73,13 +82,15 @@ int main(int argc, char** argv) {
     }
     env = std::move(mujoco).value();
   }
-  auto node = tdm::actor::ActorNode::Create(cli.config, options, std::move(env), bus->get());
+  auto node = tdm::actor::ActorNode::Create(cli.config, options, std::move(env), bus->bus());
   if (!node.ok()) {
     log->error("{}", node.status().ToString());
     return tdm::common::kConfigErrorExitCode;
   }
+  bus->auth->CountDropsInto((*node)->mutable_drops());
+  if (robot_bus.auth) robot_bus.auth->CountDropsInto((*node)->mutable_drops());
   while (!tdm::common::StopRequested() && !(*node)->stopped()) {
-    auto handled = (*bus)->HandleFor(std::chrono::milliseconds((*node)->waiting() ? 5 : 0));
+    auto handled = bus->bus()->HandleFor(std::chrono::milliseconds((*node)->waiting() ? 5 : 0));
     if (!handled.ok()) log->error("{}", handled.status().ToString());
     const tdm::Status status = (*node)->Tick();
     if (!status.ok()) {

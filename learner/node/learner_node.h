@@ -80,6 +80,8 @@ class LearnerNode {
   bool done() const { return done_; }
   const LearnerNodeCounters& counters() const { return counters_; }
   const common::DropCounters& drops() const { return drops_; }
+  // Where the transport's own drops (the AuthBus's) go, so the stats show them too.
+  common::DropCounters* mutable_drops() { return &drops_; }
   const TdmLearner& learner() const { return *learner_; }
   const ReplayBuffer& replay() const { return replay_; }
   const std::vector<EvalRow>& rows() const { return rows_; }

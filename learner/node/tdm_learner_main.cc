@@ -1,5 +1,5 @@
 // tdm-learner: the learner process of a distributed run (see learner/node/learner_node.h).
-//   tdm-learner --config FILE [--lcm-url URL] [--run-id ID] [--resume] [--set ...]
+//   tdm-learner --config FILE --key FILE|--insecure [--lcm-url URL] [--run-id ID] [--resume] [--set ...]
 // Writes runs/<run.name>/ (progress.csv, config.pbtxt, checkpoint.pb).
 // Exit codes: 0 budget reached (or SIGINT/SIGTERM after a checkpoint), 1 runtime failure, 2 bad config.
 
@@ -16,15 +16,17 @@
 #include "common/stop_signal.h"
 #include "common/proto/config_io.h"
 #include "learner/node/learner_node.h"
-#include "lcmtypes/lcm_bus.h"
+#include "lcmtypes/node_bus.h"
 
 int main(int argc, char** argv) {
   auto parsed = tdm::common::ParseCommandLine(
       argc, argv, "tdm-learner", "The learner: replay, relabelled TDM updates, weights out to actors over LCM.",
-      {{"--lcm-url", "LCM provider URL (default: $LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0)", ""},
-       {"--run-id", "run id on the wire (default: run.name)", ""},
-       {"--channel-prefix", "prefix for every channel name", ""},
-       {"--resume", "continue from runs/<name>/checkpoint.pb", "", true}},
+      tdm::wire::WithAuthFlags(
+          {{"--lcm-url", "LCM provider URL (default: $LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0)", ""},
+           {"--run-id", "run id on the wire (default: run.name)", ""},
+           {"--channel-prefix", "prefix for every channel name", ""},
+           {"--resume", "continue from runs/<name>/checkpoint.pb", "", true}},
+          /*robot_key_flag=*/false),
       tdm::actor::TaskNames());
   if (std::holds_alternative<int>(parsed)) return std::get<int>(parsed);
   auto& cli = std::get<tdm::common::CliResult>(parsed);
@@ -39,8 +41,13 @@ int main(int argc, char** argv) {
   options.config_text = cli.config_text;
   options.resume = cli.flags["--resume"] == "true";
 
+  auto auth = tdm::wire::AuthOptionsFromFlags(cli.flags, "tdm-learner", /*need_run_key=*/true, /*need_robot_key=*/false);
+  if (!auth.ok()) {
+    log->error("{}", auth.status().ToString());
+    return tdm::common::kConfigErrorExitCode;
+  }
   tdm::common::DropCounters bus_drops;
-  auto bus = tdm::wire::LcmBus::Create(cli.flags["--lcm-url"], &bus_drops);
+  auto bus = tdm::wire::OpenNodeBus(cli.flags["--lcm-url"], *auth, "learner", &bus_drops);
   if (!bus.ok()) {
     log->error("{}", bus.status().ToString());
     return 1;
@@ -52,14 +59,15 @@ int main(int argc, char** argv) {
     return tdm::common::kConfigErrorExitCode;
   }
   auto node = tdm::learner::LearnerNode::Create(cli.config, (*spec_env)->spec(), options, std::move(eval_env).value(),
-                                                bus->get());
+                                                bus->bus());
   if (!node.ok()) {
     log->error("{}", node.status().ToString());
     return node.status().code() == tdm::StatusCode::kInvalidArgument ? tdm::common::kConfigErrorExitCode : 1;
   }
+  bus->auth->CountDropsInto((*node)->mutable_drops());
   int after_done = 0;
   while (!tdm::common::StopRequested() && after_done < 20) {
-    auto handled = (*bus)->HandleFor(std::chrono::milliseconds((*node)->busy() ? 0 : 1));
+    auto handled = bus->bus()->HandleFor(std::chrono::milliseconds((*node)->busy() ? 0 : 1));
     if (!handled.ok()) log->error("{}", handled.status().ToString());
     const tdm::Status status = (*node)->Tick();
     if (!status.ok()) {

@@ -2,7 +2,11 @@
 // node code as tdm-learner / tdm-actor, over one LCM instance on the in-process memq://
 // provider (or any URL given), pumped by one thread; the learner's update still uses both
 // cores (learner.run.threads).
-//   tdm-run --config FILE [--actors N] [--set ...]
+//   tdm-run --config FILE [--actors N] [--key FILE | --insecure] [--robot-key FILE] [--set ...]
+// Every node signs and checks its messages (lcmtypes/auth_bus.h) with the run key: --key, else
+// a key made for this process alone over memq://, else (another URL, which other processes
+// may join) <run folder>/run.key, made when missing. The in-process robots take a robot key
+// made in memory; external robot drivers (robot.lcm_url) need --robot-key.
 // With robot.use_bridge the actors drive robots through the hardware bridge: by default each
 // drives its own in-process tdm-robot-sim (lock-step) over a private memq:// bus; with
 // robot.lcm_url set they drive external robot drivers there (prefix robot.channel_prefix +
@@ -25,15 +29,17 @@
 #include "common/proto/config_io.h"
 #include "learner/node/embedded.h"
 #include "learner/node/learner_node.h"
+#include "lcmtypes/auth_bus.h"
 #include "lcmtypes/lcm_bus.h"
 #include "planner/node/planner_node.h"
 
 int main(int argc, char** argv) {
   auto parsed = tdm::common::ParseCommandLine(
       argc, argv, "tdm-run", "Learner and actors in one process over LCM memq:// (the embedded setup).",
-      {{"--actors", "number of actors", "1"},
-       {"--lcm-url", "LCM provider URL", "memq://"},
-       {"--run-id", "run id on the wire (default: run.name)", ""}},
+      tdm::wire::WithAuthFlags({{"--actors", "number of actors", "1"},
+                                {"--lcm-url", "LCM provider URL", "memq://"},
+                                {"--run-id", "run id on the wire (default: run.name)", ""}},
+                               /*robot_key_flag=*/true),
       tdm::actor::TaskNames());
   if (std::holds_alternative<int>(parsed)) return std::get<int>(parsed);
   auto& cli = std::get<tdm::common::CliResult>(parsed);
@@ -47,16 +53,54 @@ int main(int argc, char** argv) {
   }
   const std::string run_id = cli.flags["--run-id"].empty() ? cli.config.run.name : cli.flags["--run-id"];
 
+  const tdm::common::RobotConfig& robot = cli.config.robot;
+  const std::string run_dir = (std::filesystem::path(cli.config.run.output_dir) / cli.config.run.name).string();
+  auto auth = tdm::wire::AuthOptionsFromFlags(cli.flags, "tdm-run", /*need_run_key=*/false,
+                                              /*need_robot_key=*/robot.use_bridge && !robot.lcm_url.empty());
+  if (!auth.ok()) {
+    log->error("{}", auth.status().ToString());
+    return tdm::common::kConfigErrorExitCode;
+  }
+  if (!auth->insecure && !auth->run_key) {
+    if (cli.flags["--lcm-url"] == "memq://") {
+      auth->run_key = tdm::wire::RandomKey();  // no other process can hear memq://
+    } else {
+      std::filesystem::create_directories(run_dir);
+      const std::string key_path = run_dir + "/run.key";
+      if (!std::filesystem::exists(key_path)) {
+        const tdm::Status made = tdm::wire::WriteNewKeyFile(key_path);
+        if (!made.ok()) {
+          log->error("{}", made.ToString());
+          return 1;
+        }
+      }
+      auto key = tdm::wire::ReadKeyFile(key_path);
+      if (!key.ok()) {
+        log->error("{}", key.status().ToString());
+        return tdm::common::kConfigErrorExitCode;
+      }
+      auth->run_key = *key;
+      log->info("run key {} (give it to nodes on other hosts with --key)", key_path);
+    }
+  }
+  if (!auth->insecure && robot.use_bridge && !auth->robot_key) auth->robot_key = tdm::wire::RandomKey();
+
   tdm::common::DropCounters bus_drops;
   auto bus = tdm::wire::LcmBus::Create(cli.flags["--lcm-url"], &bus_drops);
   if (!bus.ok()) {
     log->error("{}", bus.status().ToString());
     return 1;
   }
+  // each node signs as itself over the one LCM instance
+  std::vector<std::unique_ptr<tdm::wire::AuthBus>> node_buses;
+  auto node_bus = [&](const std::string& sender, tdm::common::Bus* inner) {
+    node_buses.push_back(std::make_unique<tdm::wire::AuthBus>(inner, *auth, sender, &bus_drops));
+    return node_buses.back().get();
+  };
   // the learner
   tdm::learner::LearnerNodeOptions learner_options;
   learner_options.run_id = run_id;
-  learner_options.run_dir = (std::filesystem::path(cli.config.run.output_dir) / cli.config.run.name).string();
+  learner_options.run_dir = run_dir;
   learner_options.config_text = cli.config_text;
   auto spec_env = tdm::actor::MakeTask(cli.config.task.name, cli.config.task.horizon);
   auto eval_env = tdm::actor::MakeTask(cli.config.task.name, cli.config.task.horizon);
@@ -65,7 +109,7 @@ int main(int argc, char** argv) {
     return tdm::common::kConfigErrorExitCode;
   }
   auto learner = tdm::learner::LearnerNode::Create(cli.config, (*spec_env)->spec(), learner_options,
-                                                   std::move(eval_env).value(), bus->get());
+                                                   std::move(eval_env).value(), node_bus("learner", bus->get()));
   if (!learner.ok()) {
     log->error("{}", learner.status().ToString());
     return 1;
@@ -73,7 +117,6 @@ int main(int argc, char** argv) {
   // the actors, and their robots when they drive robots
   std::vector<std::unique_ptr<tdm::wire::LcmBus>> robot_buses;
   std::vector<std::unique_ptr<tdm::actor::RobotSim>> robot_sims;
-  const tdm::common::RobotConfig& robot = cli.config.robot;
   if (robot.use_bridge && robot.lcm_url.empty() && robot.sim_rate_hz > 0) {
     log->error("robot.sim_rate_hz: {} (expected 0 in tdm-run: in-process robots run lock-step; start tdm-robot-sim "
                "for a real-time robot and set robot.lcm_url)",
@@ -99,7 +142,8 @@ int main(int argc, char** argv) {
         auto task = tdm::actor::TaskDefinition(cli.config.task.name);
         auto sim = task.ok() ? tdm::actor::RobotSim::Create(
                                    std::move(task).value(),
-                                   tdm::actor::RobotSimOptionsFromConfig(actor_config.robot, run_id), robot_bus->get())
+                                   tdm::actor::RobotSimOptionsFromConfig(actor_config.robot, run_id),
+                                   node_bus("robot-sim-" + std::to_string(i), robot_bus->get()))
                              : tdm::Result<std::unique_ptr<tdm::actor::RobotSim>>(task.status());
         if (!sim.ok()) {
           log->error("{}", sim.status().ToString());
@@ -109,7 +153,7 @@ int main(int argc, char** argv) {
         robot_sims.push_back(std::move(sim).value());
       }
       auto bridge = tdm::actor::HardwareBridgeEnv::Create(actor_config, run_id, "bridge-" + std::to_string(i),
-                                                          robot_bus->get());
+                                                          node_bus("bridge-" + std::to_string(i), robot_bus->get()));
       if (!bridge.ok()) {
         log->error("{}", bridge.status().ToString());
         return tdm::common::kConfigErrorExitCode;
@@ -124,7 +168,8 @@ int main(int argc, char** argv) {
       }
       env = std::move(mujoco).value();
     }
-    auto actor = tdm::actor::ActorNode::Create(cli.config, options, std::move(env), bus->get());
+    auto actor = tdm::actor::ActorNode::Create(cli.config, options, std::move(env),
+                                               node_bus("actor-" + std::to_string(i), bus->get()));
     if (!actor.ok()) {
       log->error("{}", actor.status().ToString());
       return 1;
@@ -136,12 +181,29 @@ int main(int argc, char** argv) {
   if (cli.config.control.use_planner_service) {
     tdm::planner::PlannerNodeOptions options;
     options.run_id = run_id;
-    auto node = tdm::planner::PlannerNode::Create(cli.config, (*spec_env)->spec(), options, bus->get());
+    auto node = tdm::planner::PlannerNode::Create(cli.config, (*spec_env)->spec(), options,
+                                                  node_bus("planner-0", bus->get()));
     if (!node.ok()) {
       log->error("{}", node.status().ToString());
       return 1;
     }
     planner = std::move(node).value();
+  }
+  // each node's transport drops into its own counters (its stats show them)
+  for (auto& node : node_buses) {
+    const std::string& sender = node->sender();
+    tdm::common::DropCounters* into = nullptr;
+    if (sender == "learner") into = (*learner)->mutable_drops();
+    if (sender == "planner-0" && planner) into = planner->mutable_drops();
+    for (int i = 0; i < num_actors; ++i) {
+      if (sender == "actor-" + std::to_string(i) || sender == "bridge-" + std::to_string(i)) {
+        into = actors[i]->mutable_drops();
+      }
+      if (sender == "robot-sim-" + std::to_string(i) && static_cast<size_t>(i) < robot_sims.size()) {
+        into = robot_sims[i]->mutable_drops();
+      }
+    }
+    if (into != nullptr) node->CountDropsInto(into);
   }
   log->info("tdm-run: learner + {} actor(s){}{} on {}, run {}", num_actors,
             robot.use_bridge ? (robot_sims.empty() ? " through robot bridges" : " driving in-process robot sims") : "",

@@ -69,6 +69,8 @@ class PlannerNode {
 
   const PlannerNodeCounters& counters() const { return counters_; }
   const common::DropCounters& drops() const { return drops_; }
+  // Where the transport's own drops (the AuthBus's) go, so the stats show them too.
+  common::DropCounters* mutable_drops() { return &drops_; }
   int64_t weights_version() const { return planner_->tdm_version(); }
   Planner& planner() { return *planner_; }
 

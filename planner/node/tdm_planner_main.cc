@@ -1,5 +1,5 @@
 // tdm-planner: the MPC planner service of a distributed run (see planner/node/planner_node.h).
-//   tdm-planner --config FILE [--planner-id 0] [--lcm-url URL] [--run-id ID] [--set ...]
+//   tdm-planner --config FILE --key FILE|--insecure [--planner-id 0] [--lcm-url URL] [--run-id ID] [--set ...]
 // Exit codes: 0 on SIGINT/SIGTERM, 1 runtime failure, 2 bad config.
 
 #include <cstdlib>
@@ -12,7 +12,7 @@
 #include "common/proto/cli.h"
 #include "common/proto/config_io.h"
 #include "common/stop_signal.h"
-#include "lcmtypes/lcm_bus.h"
+#include "lcmtypes/node_bus.h"
 #include "planner/node/planner_node.h"
 
 int main(int argc, char** argv) {
@@ -20,10 +20,12 @@ int main(int argc, char** argv) {
       argc, argv, "tdm-planner",
       "The MPC planner service: answers TDM_PLAN_REQUEST with eq. 8 / eq. 7 / model-based plans over the learner's "
       "newest weights.",
-      {{"--planner-id", "this planner's id (sender planner-<id>)", "0"},
-       {"--lcm-url", "LCM provider URL (default: $LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0)", ""},
-       {"--run-id", "run id on the wire (default: run.name)", ""},
-       {"--channel-prefix", "prefix for every channel name", ""}},
+      tdm::wire::WithAuthFlags(
+          {{"--planner-id", "this planner's id (sender planner-<id>)", "0"},
+           {"--lcm-url", "LCM provider URL (default: $LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0)", ""},
+           {"--run-id", "run id on the wire (default: run.name)", ""},
+           {"--channel-prefix", "prefix for every channel name", ""}},
+          /*robot_key_flag=*/false),
       tdm::actor::TaskNames());
   if (std::holds_alternative<int>(parsed)) return std::get<int>(parsed);
   auto& cli = std::get<tdm::common::CliResult>(parsed);
@@ -36,8 +38,14 @@ int main(int argc, char** argv) {
   options.channel_prefix = cli.flags["--channel-prefix"];
   auto log = tdm::common::Logger("planner-" + std::to_string(options.planner_id));
 
+  auto auth = tdm::wire::AuthOptionsFromFlags(cli.flags, "tdm-planner", /*need_run_key=*/true, /*need_robot_key=*/false);
+  if (!auth.ok()) {
+    log->error("{}", auth.status().ToString());
+    return tdm::common::kConfigErrorExitCode;
+  }
   tdm::common::DropCounters bus_drops;
-  auto bus = tdm::wire::LcmBus::Create(cli.flags["--lcm-url"], &bus_drops);
+  auto bus = tdm::wire::OpenNodeBus(cli.flags["--lcm-url"], *auth, "planner-" + std::to_string(options.planner_id),
+                                    &bus_drops);
   if (!bus.ok()) {
     log->error("{}", bus.status().ToString());
     return 1;
@@ -48,13 +56,14 @@ int main(int argc, char** argv) {
     log->error("{}", env.status().ToString());
     return tdm::common::kConfigErrorExitCode;
   }
-  auto node = tdm::planner::PlannerNode::Create(cli.config, (*env)->spec(), options, bus->get());
+  auto node = tdm::planner::PlannerNode::Create(cli.config, (*env)->spec(), options, bus->bus());
   if (!node.ok()) {
     log->error("{}", node.status().ToString());
     return tdm::common::kConfigErrorExitCode;
   }
+  bus->auth->CountDropsInto((*node)->mutable_drops());
   while (!tdm::common::StopRequested()) {
-    auto handled = (*bus)->HandleFor(std::chrono::milliseconds(5));
+    auto handled = bus->bus()->HandleFor(std::chrono::milliseconds(5));
     if (!handled.ok() && !tdm::common::StopRequested()) log->error("{}", handled.status().ToString());
     (*node)->Tick();
   }

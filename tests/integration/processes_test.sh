@@ -36,7 +36,11 @@ if ! ip route get 239.255.76.67 >/dev/null 2>&1; then
   echo "SKIP ($case): no route for multicast; add one with: sudo ip route add 224.0.0.0/4 dev lo"
   exit 0
 fi
-common=(--config "$config" --lcm-url "$url" --set run.output_dir="$work/runs" --set run.checkpoint_every_env_steps=500)
+# every node signs and checks with the run key; the robot channels take the robot key
+"$build/lcmtypes/tdm-keygen" "$work/run.key" > /dev/null || fail "tdm-keygen failed"
+"$build/lcmtypes/tdm-keygen" "$work/robot.key" > /dev/null || fail "tdm-keygen failed"
+common=(--config "$config" --lcm-url "$url" --key "$work/run.key" --set run.output_dir="$work/runs"
+  --set run.checkpoint_every_env_steps=500)
 extra=()
 [[ $case == kill_learner ]] && extra=(--set run.env_steps=6000)
 [[ $case == planner ]] && extra=(--set control.mode=GOAL_SAMPLING --set control.use_planner_service=true
@@ -47,10 +51,11 @@ start_planner() { "$planner_bin" "${common[@]}" "${extra[@]}" >> planner.log 2>&
 [[ $case == bridge ]] && extra=(--set robot.use_bridge=true --set robot.status_timeout_ms=100)
 robot_sim_bin=$build/actor/hardware/tdm-robot-sim
 start_robot_sim() {
-  "$robot_sim_bin" "${common[@]}" "${extra[@]}" --robot-prefix "ARM$1_" --sender "robot-sim-$1" >> "robot-sim-$1.log" 2>&1 &
+  "$robot_sim_bin" "${common[@]}" "${extra[@]}" --robot-key "$work/robot.key" --robot-prefix "ARM$1_" \
+    --sender "robot-sim-$1" >> "robot-sim-$1.log" 2>&1 &
   eval "robot_sim_pid_$1=$!"
 }
-robot_args() { [[ $case == bridge ]] && echo "--robot-prefix ARM$1_"; }
+robot_args() { [[ $case == bridge ]] && echo "--robot-prefix ARM$1_ --robot-key $work/robot.key"; }
 # shellcheck disable=SC2046
 start_actor() { "$actor_bin" "${common[@]}" "${extra[@]}" $(robot_args "$1") --actor-id "$1" >> "actor-$1.log" 2>&1 & eval "actor_pid_$1=$!"; }
 final_distance() { tail -n 1 "$work/runs/point2d/progress.csv" | cut -d, -f4; }
@@ -77,8 +82,10 @@ if [[ $case == kill_actor ]]; then
 fi
 if [[ $case == bad_messages ]]; then
   wait_for_steps 1000
-  # 4802 = point2d policy params (7 -> 64 -> 64 -> 2)
+  # 4802 = point2d policy params (7 -> 64 -> 64 -> 2). An outsider's (unsigned), then the same
+  # signed with the run key (an insider's, or a buggy node's): the decoders must catch those
   "$build/tests/integration/tdm-inject" "$url" point2d 4802 || fail "injector failed"
+  "$build/tests/integration/tdm-inject" "$url" point2d 4802 "$work/run.key" || fail "injector failed"
 fi
 if [[ $case == planner ]]; then
   wait_for_steps 1000
@@ -96,11 +103,14 @@ if [[ $case == bridge ]]; then
   sleep 1
   start_robot_sim 1
   # an operator's e-stop on robot 2 for 1 s: its bridge stops and waits, then resets and goes on
-  "$build/actor/hardware/tdm-estop" engage --run-id point2d --robot-prefix ARM2_ --lcm-url "$url" --reason test > /dev/null ||
-    fail "tdm-estop engage failed"
+  # an outsider's forged release first: it must not count
+  "$build/actor/hardware/tdm-estop" release --run-id point2d --robot-prefix ARM2_ --lcm-url "$url" --insecure \
+    > /dev/null || fail "tdm-estop (unsigned) failed"
+  "$build/actor/hardware/tdm-estop" engage --run-id point2d --robot-prefix ARM2_ --lcm-url "$url" --reason test \
+    --robot-key "$work/robot.key" > /dev/null || fail "tdm-estop engage failed"
   sleep 1
-  "$build/actor/hardware/tdm-estop" release --run-id point2d --robot-prefix ARM2_ --lcm-url "$url" > /dev/null ||
-    fail "tdm-estop release failed"
+  "$build/actor/hardware/tdm-estop" release --run-id point2d --robot-prefix ARM2_ --lcm-url "$url" \
+    --robot-key "$work/robot.key" > /dev/null || fail "tdm-estop release failed"
 fi
 if [[ $case == kill_learner ]]; then
   wait_for_steps 2000
@@ -151,6 +161,7 @@ case $case in
     grep -q "waits for its env" actor-1.log || fail "actor 1 did not wait for its robot"
     grep -q "e-stop engaged by tdm-estop: test" actor-2.log || fail "bridge 2 did not hear the e-stop"
     grep -q "e-stop released by tdm-estop" robot-sim-2.log || fail "robot-sim 2 did not hear the release"
+    grep -q "dropped on ARM2_ROBOT_ESTOP (auth_missing)" robot-sim-2.log || fail "robot-sim 2 did not drop the forged release"
     for i in 0 1 2; do
       grep -qE "actor $i robot_commands: [1-9]" "actor-$i.log" || fail "actor $i sent no robot command"
       grep -qE "actor $i robot_missed_ticks: 0$" "actor-$i.log" || fail "actor $i missed control ticks in lock-step"
@@ -160,11 +171,15 @@ case $case in
     grep -qE "commands applied" robot-sim-1.log || fail "robot-sim 1 did not report"
     ;;
   bad_messages)
+    grep -q "dropped on TDM_TRANSITIONS (auth_missing)" learner.log || fail "learner did not count the unsigned batches"
+    for i in 0 1 2; do
+      grep -q "dropped on TDM_WEIGHTS (auth_missing)" "actor-$i.log" || fail "actor $i did not count unsigned weights"
+    done
     for reason in run_id decode_failed dims non_finite; do
       grep -q "dropped on TDM_TRANSITIONS ($reason)" learner.log || fail "learner did not count a $reason drop"
     done
-    grep -q "TDM_TRANSITIONS/decode_failed=1 TDM_TRANSITIONS/dims=1 TDM_TRANSITIONS/non_finite=1 TDM_TRANSITIONS/run_id=1" learner.log ||
-      fail "learner stats do not show exactly one drop of each kind"
+    grep -q "TDM_TRANSITIONS/auth_missing=4 TDM_TRANSITIONS/decode_failed=1 TDM_TRANSITIONS/dims=1 TDM_TRANSITIONS/non_finite=1 TDM_TRANSITIONS/run_id=1" learner.log ||
+      fail "learner stats do not show exactly the drops injected"
     for i in 0 1 2; do
       grep -q "dropped on TDM_WEIGHTS (stale_incarnation)" "actor-$i.log" || fail "actor $i did not count the stale weights"
     done

@@ -242,13 +242,13 @@ TEST(AuthKeys, KeyFilesAreMadeOnceReadStrictlyAndRefusedWhenExposed) {
 }
 
 TEST(AuthKeys, FlagsNeedAKeyOrAnExplicitInsecure) {
-  auto none = AuthOptionsFromFlags({}, "tdm-actor", false);
+  auto none = AuthOptionsFromFlags({}, "tdm-actor", true, false);
   ASSERT_FALSE(none.ok());
   EXPECT_NE(none.status().message().find("--insecure"), std::string::npos);
-  auto insecure = AuthOptionsFromFlags({{"--insecure", "true"}}, "tdm-actor", false);
+  auto insecure = AuthOptionsFromFlags({{"--insecure", "true"}}, "tdm-actor", true, false);
   ASSERT_TRUE(insecure.ok());
   EXPECT_TRUE(insecure->insecure);
-  EXPECT_FALSE(AuthOptionsFromFlags({{"--insecure", "true"}, {"--key", "/tmp/x"}}, "tdm-actor", false).ok());
+  EXPECT_FALSE(AuthOptionsFromFlags({{"--insecure", "true"}, {"--key", "/tmp/x"}}, "tdm-actor", true, false).ok());
 }
 
 }  // namespace
