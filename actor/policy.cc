@@ -1,5 +1,8 @@
 #include "actor/policy.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include <fmt/format.h>
 
 #include "common/check.h"
@@ -22,6 +25,25 @@ Status Policy::SetParams(const Eigen::VectorXf& params, int64_t version) {
   if (!params.allFinite()) return InvalidArgumentError("Policy::SetParams: non-finite parameter");
   network_.params() = params;
   version_ = version;
+  return OkStatus();
+}
+
+Status Policy::TrialForward(const Eigen::VectorXf& params, int tau_max) const {
+  Policy trial(spec_, network_);
+  TDM_RETURN_IF_ERROR(trial.SetParams(params, 0));
+  const int o = spec_.observation_dim, g = spec_.goal_dim();
+  for (double level : {0.0, 1.0, -1.0}) {
+    for (int tau : {0, std::max(0, tau_max)}) {
+      const Eigen::VectorXd action = trial.Act(Eigen::VectorXd::Constant(o, level), Eigen::VectorXd::Constant(g, level), tau);
+      for (Eigen::Index i = 0; i < action.size(); ++i) {
+        if (!std::isfinite(action[i])) {
+          return InvalidArgumentError(fmt::format("trial forward pass (inputs {}, tau {}): action[{}] is {}, expected "
+                                                  "a finite value",
+                                                  level, tau, i, action[i]));
+        }
+      }
+    }
+  }
   return OkStatus();
 }
 

@@ -28,6 +28,11 @@ class Policy final : public common::Controller {
   Eigen::VectorXd Act(const Eigen::VectorXd& observation, const Eigen::VectorXd& goal, int tau) override;
 
   int64_t version() const override { return version_; }
+
+  // A trial forward pass of `params` (this network's shape) on probe inputs: zero, +1 and -1
+  // observations and goals at tau 0 and tau_max. InvalidArgument naming the first non-finite
+  // action, the sizes as SetParams. Weights are adopted only after this passes.
+  Status TrialForward(const Eigen::VectorXf& params, int tau_max) const;
   const common::Mlp& network() const { return network_; }
 
  private:

@@ -54,6 +54,16 @@ Status RolloutWorker::BeginEpisode() {
 Result<StepOutcome> RolloutWorker::Step(common::Controller& policy) {
   if (!in_episode_) TDM_RETURN_IF_ERROR(BeginEpisode());
   const Eigen::VectorXd action = noise_.Apply(policy.Act(observation_, goal_, tau_), rng_);
+  if (!action.allFinite()) {
+    // a diverged or hostile network must not reach the env (or stop the actor): the episode
+    // ends here, truncated, with what was real before it
+    ++counters_.non_finite_actions;
+    StepResult stop;
+    stop.observation = observation_;
+    stop.truncated = true;
+    stop.truncation_reason = "non_finite_action";
+    return EndEpisode(stop);
+  }
   Result<StepResult> result = env_->Step(action);
   if (!result.ok()) {
     in_episode_ = false;
@@ -73,8 +83,11 @@ Result<StepOutcome> RolloutWorker::Step(common::Controller& policy) {
   }
   tau_ = NextRolloutTau(tau_, tau_max_);
   if (!(step.terminated || step.truncated)) return outcome;
+  return EndEpisode(step);
+}
 
-  // the episode ends here
+StepOutcome RolloutWorker::EndEpisode(const StepResult& step) {
+  StepOutcome outcome;
   in_episode_ = false;
   ++counters_.episodes;
   outcome.episode_done = true;

@@ -34,6 +34,7 @@ struct RolloutCounters {
   int64_t sim_truncations = 0;    // episodes ended because the simulator reset a step
   int64_t dropped_steps = 0;      // steps not stored (the failed step of those episodes)
   int64_t empty_episodes = 0;     // episodes with no real transition (not handed on)
+  int64_t non_finite_actions = 0; // episodes ended because the controller gave a NaN/Inf action
 };
 
 struct StepOutcome {
@@ -64,6 +65,8 @@ class RolloutWorker {
   int64_t episode_steps() const { return in_episode_ ? static_cast<int64_t>(actions_.size()) : 0; }
 
  private:
+  // Ends the episode at `step` (terminated or truncated): counts it and assembles what it holds.
+  StepOutcome EndEpisode(const StepResult& step);
   Status BeginEpisode();
 
   Env* env_;

@@ -94,22 +94,19 @@ std::optional<AssembledWeights> WeightsAssembler::Add(const lcmt_weights_chunk& 
     return drop("dims", "num_params is " + std::to_string(chunk.num_params) + ", expected " +
                             std::to_string(expected_params_));
   }
-  // a restarted learner counts versions from its checkpoint again: follow the newest one
+  // a restarted learner counts versions from its checkpoint again: follow the newest one, but
+  // only once a whole, valid version of it is in (a chunk alone changes nothing)
   if (chunk.learner_incarnation < learner_incarnation_) {
     return drop("stale_incarnation", "learner incarnation " + std::to_string(chunk.learner_incarnation) +
                                          " is older than " + std::to_string(learner_incarnation_));
   }
-  if (chunk.learner_incarnation > learner_incarnation_) {
-    learner_incarnation_ = chunk.learner_incarnation;
-    applied_version_ = -1;
-    partial_.clear();
-  }
+  const bool newer_learner = chunk.learner_incarnation > learner_incarnation_;
   // versions already applied: the newest one comes back with every re-announcement
-  if (chunk.version == applied_version_) {
+  if (!newer_learner && chunk.version == applied_version_) {
     ++duplicates_;  // expected: not a loss, so not a drop
     return std::nullopt;
   }
-  if (chunk.version < applied_version_) {
+  if (!newer_learner && chunk.version < applied_version_) {
     return drop("stale", "version " + std::to_string(chunk.version) + " is older than the applied version " +
                              std::to_string(applied_version_));
   }
@@ -126,15 +123,16 @@ std::optional<AssembledWeights> WeightsAssembler::Add(const lcmt_weights_chunk& 
   const uint32_t crc = static_cast<uint32_t>(chunk.crc32 & 0xFFFFFFFFLL);
 
   // find or start the partial version; at most kMaxPartialVersions are kept
-  auto it = partial_.find(chunk.version);
+  const Key key{chunk.learner_incarnation, chunk.version};
+  auto it = partial_.find(key);
   if (it == partial_.end()) {
     if (partial_.size() >= kMaxPartialVersions) {
       auto oldest = partial_.begin();
-      if (chunk.version < oldest->first) {
+      if (key < oldest->first) {
         return drop("abandoned", "older than all " + std::to_string(partial_.size()) + " versions being assembled");
       }
       drops_->Count(channel_, "abandoned",
-                    "version " + std::to_string(oldest->first) + " of " + network_ + " abandoned incomplete (" +
+                    "version " + std::to_string(oldest->first.second) + " of " + network_ + " abandoned incomplete (" +
                         std::to_string(oldest->second.received) + "/" + std::to_string(oldest->second.chunk_count) +
                         " chunks): more than " + std::to_string(kMaxPartialVersions) + " versions in flight");
       partial_.erase(oldest);
@@ -144,7 +142,7 @@ std::optional<AssembledWeights> WeightsAssembler::Add(const lcmt_weights_chunk& 
     fresh.total_size = chunk.total_size;
     fresh.crc32 = crc;
     fresh.chunks.resize(static_cast<size_t>(chunk.chunk_count));
-    it = partial_.emplace(chunk.version, std::move(fresh)).first;
+    it = partial_.emplace(key, std::move(fresh)).first;
   }
   Partial& partial = it->second;
   if (partial.chunk_count != chunk.chunk_count || partial.total_size != chunk.total_size || partial.crc32 != crc) {
@@ -188,13 +186,23 @@ std::optional<AssembledWeights> WeightsAssembler::Add(const lcmt_weights_chunk& 
     if (!std::isfinite(weights.params[i])) {
       return drop("non_finite", "parameter " + std::to_string(i) + " is not finite, version not applied");
     }
+    if (std::abs(weights.params[i]) > kMaxParamMagnitude) {
+      return drop("implausible", "parameter " + std::to_string(i) + " is " + std::to_string(weights.params[i]) +
+                                     ", expected |p| <= " + std::to_string(kMaxParamMagnitude) +
+                                     " (no trained network holds such a weight), version not applied");
+    }
+  }
+  if (validate_) {
+    const Status valid = validate_(weights.params);
+    if (!valid.ok()) return drop("rejected_params", valid.message() + ", version not applied");
   }
 
-  // older partial versions can never be applied now
+  // adopted: follow this learner; older partial versions can never be applied now
+  learner_incarnation_ = chunk.learner_incarnation;
   applied_version_ = version;
-  for (auto older = partial_.begin(); older != partial_.end() && older->first < version;) {
+  for (auto older = partial_.begin(); older != partial_.end() && older->first < key;) {
     drops_->Count(channel_, "abandoned",
-                  "version " + std::to_string(older->first) + " of " + network_ + " abandoned incomplete (" +
+                  "version " + std::to_string(older->first.second) + " of " + network_ + " abandoned incomplete (" +
                       std::to_string(older->second.received) + "/" + std::to_string(older->second.chunk_count) +
                       " chunks): version " + std::to_string(version) + " completed first");
     older = partial_.erase(older);

@@ -12,9 +12,11 @@
 // ChunkWeights is pure; a WeightsAssembler is owned by one thread.
 
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -25,6 +27,8 @@
 namespace tdm::wire {
 
 inline constexpr int kMaxChunkBytes = 60000;
+// No network trained here holds a weight this large; a version that does is refused.
+inline constexpr float kMaxParamMagnitude = 1e4f;
 
 // The chunks for `params`, headers stamped with `identity`.
 // `learner_incarnation` identifies the publishing learner process (its start time [us]).
@@ -49,6 +53,10 @@ class WeightsAssembler {
   // newer than the last one returned.
   std::optional<AssembledWeights> Add(const lcmt_weights_chunk& chunk);
 
+  // A check every complete version must pass before it is returned (say, a trial forward pass
+  // giving finite actions); a failing one is dropped as "rejected_params" with nothing changed.
+  void SetValidator(std::function<Status(const Eigen::VectorXf& params)> validate) { validate_ = std::move(validate); }
+
   int64_t applied_version() const { return applied_version_; }
   // Chunks that repeated what was already held (re-announcements): expected, not drops.
   int64_t duplicates() const { return duplicates_; }
@@ -68,7 +76,9 @@ class WeightsAssembler {
   int64_t applied_version_ = -1;
   int64_t duplicates_ = 0;
   int64_t learner_incarnation_ = 0;  // of the learner whose versions we follow
-  std::map<int64_t, Partial> partial_;  // by version; at most a few kept
+  using Key = std::pair<int64_t, int64_t>;  // (learner incarnation, version)
+  std::map<Key, Partial> partial_;           // at most a few kept
+  std::function<Status(const Eigen::VectorXf&)> validate_;
 };
 
 }  // namespace tdm::wire

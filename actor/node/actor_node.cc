@@ -15,6 +15,8 @@
 namespace tdm::actor {
 namespace {
 
+constexpr int kMaxResendRanges = 64;
+
 double NowSeconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
@@ -46,6 +48,11 @@ Result<std::unique_ptr<ActorNode>> ActorNode::Create(const common::ExperimentCon
                                                   options.seed);
   node->assembler_ = std::make_unique<wire::WeightsAssembler>("policy", node->policy_->network().num_params(),
                                                               &node->drops_, node->Channel(wire::kWeightsChannel));
+  // weights whose forward pass gives a NaN action never reach the env
+  const Policy* policy = node->policy_.get();
+  const int tau_max = config.relabel.tau_max;
+  node->assembler_->SetValidator(
+      [policy, tau_max](const Eigen::VectorXf& params) { return policy->TrialForward(params, tau_max); });
   if (config.control.use_planner_service) {
     if (config.control.mode == common::PlanMode::kDirect) {
       return InvalidArgumentError("control.use_planner_service is true with control.mode DIRECT: direct needs no "
@@ -144,33 +151,43 @@ void ActorNode::OnControl(const uint8_t* data, size_t size) {
       }
     }
   }
+  // at most kMaxResendRanges ranges per control message are honoured (the learner sends
+  // at most 32 per actor); each one costs at most one pass over the ring
+  int honoured = 0;
   for (int i = 0; i < control->num_resend; ++i) {
     if (control->resend_actor[i] == options_.actor_id && control->resend_incarnation[i] == incarnation_) {
+      if (++honoured > kMaxResendRanges) {
+        drops_.Count(Channel(wire::kControlChannel), "too_many_resend_ranges",
+                     fmt::format("control asks for more than {} resend ranges of actor {}; the rest ignored",
+                                 kMaxResendRanges, options_.actor_id));
+        break;
+      }
       Resend(control->resend_first_seq[i], control->resend_last_seq[i]);
     }
   }
 }
 
 void ActorNode::Resend(int64_t first, int64_t last) {
-  for (int64_t seq = first; seq <= last; ++seq) {
-    bool found = false;
-    for (const Sent& sent : ring_) {
-      if (sent.seq != seq) continue;
-      // re-send the stored encoding with the resend flag set
-      std::string reason;
-      auto batch = wire::DecodeTransitionBatch(sent.bytes.data(), sent.bytes.size(), options_.run_id, dims_, &reason);
-      if (batch.ok()) {
-        batch->resend = true;
-        wire::StampHeader(identity_, &*batch);
-        const Status sent = bus_->Publish(Channel(wire::kTransitionsChannel), wire::Encode(*batch));
-        if (!sent.ok()) drops_.Count(Channel(wire::kTransitionsChannel), "publish_failed", sent.message());
-        ++counters_.batches_resent;
-        found = true;
-      }
-      break;
-    }
-    if (!found) ++counters_.resend_misses;
+  // walk the ring, not the range: a request for [0, INT64_MAX] costs one pass over what we
+  // hold, and what is not held any more is counted once
+  if (last < first) return;
+  int64_t found = 0;
+  for (const Sent& sent : ring_) {
+    if (sent.seq < first || sent.seq > last) continue;
+    // re-send the stored encoding with the resend flag set
+    std::string reason;
+    auto batch = wire::DecodeTransitionBatch(sent.bytes.data(), sent.bytes.size(), options_.run_id, dims_, &reason);
+    if (!batch.ok()) continue;
+    batch->resend = true;
+    wire::StampHeader(identity_, &*batch);
+    const Status published = bus_->Publish(Channel(wire::kTransitionsChannel), wire::Encode(*batch));
+    if (!published.ok()) drops_.Count(Channel(wire::kTransitionsChannel), "publish_failed", published.message());
+    ++counters_.batches_resent;
+    ++found;
   }
+  // misses: the part of the range we ever sent (seq < next_seq_) but no longer hold
+  const int64_t sent_last = std::min(last, next_seq_ - 1);
+  if (sent_last >= first) counters_.resend_misses += (sent_last - first + 1) - found;
 }
 
 Status ActorNode::PublishEpisode(const common::Episode& episode) {
@@ -256,6 +273,12 @@ Status ActorNode::Tick() {
         break;
       }
       TDM_ASSIGN_OR_RETURN(StepOutcome outcome, std::move(stepped));
+      if (worker_->counters().non_finite_actions > non_finite_actions_) {
+        non_finite_actions_ = worker_->counters().non_finite_actions;
+        drops_.Count(Channel(wire::kWeightsChannel), "non_finite_action",
+                     fmt::format("policy version {} gave a non-finite action; the episode ended there (truncated)",
+                                 policy_->version()));
+      }
       counters_.env_steps = worker_->counters().env_steps;
       counters_.episodes = worker_->counters().episodes;
       if (outcome.episode.has_value()) TDM_RETURN_IF_ERROR(PublishEpisode(*outcome.episode));

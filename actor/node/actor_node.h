@@ -68,6 +68,8 @@ class ActorNode {
   // episodes, answers resend requests, publishes stats when due.
   Status Tick();
 
+  // A control message from the learner has arrived.
+  bool heard_learner() const { return have_control_; }
   bool stopped() const { return stopped_; }  // the learner said the run is over
   bool waiting() const { return waiting_; }  // the last Tick could not step (no weights / budget)
   const ActorNodeCounters& counters() const { return counters_; }
@@ -107,6 +109,7 @@ class ActorNode {
   std::unique_ptr<wire::WeightsAssembler> assembler_;
   common::DropCounters drops_;
   ActorNodeCounters counters_;
+  int64_t non_finite_actions_ = 0;  // the worker's count already counted as drops
   int64_t incarnation_ = 0;
   int64_t next_seq_ = 0;
   struct Sent {

@@ -5,8 +5,11 @@
 // instance (robot.lcm_url, else the same URL) and the robot prefix (--robot-prefix overrides).
 // Exit codes: 0 the learner ended the run (or SIGINT/SIGTERM), 1 runtime failure, 2 bad config.
 
+#include <chrono>
 #include <cstdlib>
+#include <memory>
 
+#include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
 #include "actor/hardware/hardware_bridge_env.h"
@@ -17,6 +20,8 @@
 #include "common/proto/cli.h"
 #include "common/stop_signal.h"
 #include "common/proto/config_io.h"
+#include "lcmtypes/channels.h"
+#include "lcmtypes/codec.h"
 #include "lcmtypes/node_bus.h"
 
 int main(int argc, char** argv) {
@@ -56,6 +61,34 @@ int main(int argc, char** argv) {
     log->error("{}", bus.status().ToString());
     return 1;
   }
+  // an actor id already in use is refused, naming the other process: its stats say who it is
+  {
+    // the bus has no unsubscribe: the handler owns what it writes and goes quiet after the check
+    auto other = std::make_shared<std::string>();
+    auto listening = std::make_shared<bool>(true);
+    const tdm::Status subscribed = bus->bus()->Subscribe(
+        options.channel_prefix + tdm::wire::kStatsChannel,
+        [other, listening, sender, run_id = options.run_id](std::string_view, const uint8_t* d, size_t n) {
+          if (!*listening) return;
+          std::string reason;
+          auto stats = tdm::wire::DecodeNodeStats(d, n, run_id, &reason);
+          if (stats.ok() && stats->sender == sender && stats->role == "actor") {
+            *other = fmt::format("{} (up {:.0f} s, {} env steps)", stats->sender, stats->uptime_s, stats->env_steps);
+          }
+        });
+    const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(1500);
+    while (subscribed.ok() && other->empty() && std::chrono::steady_clock::now() < until &&
+           !tdm::common::StopRequested()) {
+      (void)bus->bus()->HandleFor(std::chrono::milliseconds(50));
+    }
+    *listening = false;
+    if (!other->empty()) {
+      log->error("--actor-id {}: in use in run {} by another running process, {}: its data and ours would overwrite "
+                 "each other. Pick an unused --actor-id.",
+                 options.actor_id, options.run_id, *other);
+      return tdm::common::kConfigErrorExitCode;
+    }
+  }
   std::unique_ptr<tdm::actor::Env> env;
   tdm::wire::NodeBus robot_bus;  // the bridge's own LCM instance
   if (cli.config.robot.use_bridge) {
@@ -89,7 +122,18 @@ int main(int argc, char** argv) {
   }
   bus->auth->CountDropsInto((*node)->mutable_drops());
   if (robot_bus.auth) robot_bus.auth->CountDropsInto((*node)->mutable_drops());
+  const auto started = std::chrono::steady_clock::now();
+  bool warned_no_learner = false;
   while (!tdm::common::StopRequested() && !(*node)->stopped()) {
+    if (!warned_no_learner && !(*node)->heard_learner() &&
+        std::chrono::steady_clock::now() - started > std::chrono::seconds(5)) {
+      warned_no_learner = true;
+      log->warn("actor {}: no learner heard in 5 s on {} (run {}). Check: the learner runs with the same --run-id, "
+                "--key and URL; across hosts the URL needs ttl=1 or more (ttl=0 stays on this host) and a multicast "
+                "route (ip route get 239.255.76.67), and the firewall must pass UDP to the port; on Wi-Fi or routed "
+                "networks use tcpq:// through lcm's TCP service instead",
+                options.actor_id, bus->lcm->url(), options.run_id);
+    }
     auto handled = bus->bus()->HandleFor(std::chrono::milliseconds((*node)->waiting() ? 5 : 0));
     if (!handled.ok()) log->error("{}", handled.status().ToString());
     const tdm::Status status = (*node)->Tick();

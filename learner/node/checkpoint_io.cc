@@ -19,6 +19,7 @@
 #include "common/log.h"
 #include "common/proto/checkpoint.pb.h"
 #include "common/proto/config_io.h"
+#include "lcmtypes/weights.h"
 
 namespace tdm::learner {
 namespace {
@@ -49,6 +50,8 @@ void SaveNetwork(const common::Mlp& net, const common::Mlp& target, const common
   out->set_adam_steps(adam.step_count());
 }
 
+constexpr char kChecksumMagic[4] = {'T', 'D', 'M', 'C'};
+
 Status CheckNetwork(const std::string& name, const proto::NetworkState& in, const common::Mlp& net) {
   const std::vector<int> expected = Widths(net);
   const std::vector<int> got(in.layer_widths().begin(), in.layer_widths().end());
@@ -62,6 +65,19 @@ Status CheckNetwork(const std::string& name, const proto::NetworkState& in, cons
                              {"adam_m", in.adam_m_size()},
                              {"adam_v", in.adam_v_size()}}) {
     if (size != n) return InvalidArgumentError(fmt::format("checkpoint {}.{}: {} values, expected {}", name, field, size, n));
+  }
+  // every array finite (a NaN in Adam's state would surface as a dead learner seconds later)
+  for (auto [field, values] : {std::pair<const char*, const google::protobuf::RepeatedField<float>*>{"params", &in.params()},
+                               {"target_params", &in.target_params()},
+                               {"adam_m", &in.adam_m()},
+                               {"adam_v", &in.adam_v()}}) {
+    for (int i = 0; i < values->size(); ++i) {
+      const float v = values->Get(i);
+      if (!std::isfinite(v) || (std::string(field) == "adam_v" && v < 0)) {
+        return InvalidArgumentError(fmt::format("checkpoint {}.{}[{}]: {}, expected a finite{} value", name, field, i,
+                                                v, std::string(field) == "adam_v" ? ", non-negative" : ""));
+      }
+    }
   }
   return OkStatus();
 }
@@ -186,9 +202,15 @@ Status WriteCheckpoint(const std::string& path, const TdmLearner& learner, const
 
   const std::string tmp = path + ".tmp";
   {
+    std::string bytes;
+    if (!ckpt.SerializeToString(&bytes)) return UnavailableError("WriteCheckpoint: serialisation for " + tmp + " failed");
+    // a checksum trailer: the message, then "TDMC" and the crc32 of the message (little endian)
+    const uint32_t crc = wire::Crc32(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size());
+    bytes.append(kChecksumMagic, 4);
+    for (int i = 0; i < 4; ++i) bytes.push_back(static_cast<char>((crc >> (8 * i)) & 0xff));
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     if (!out) return UnavailableError(fmt::format("WriteCheckpoint: cannot open {}: {}", tmp, std::strerror(errno)));
-    if (!ckpt.SerializeToOstream(&out)) return UnavailableError("WriteCheckpoint: serialisation to " + tmp + " failed");
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
     out.flush();
     if (!out) return UnavailableError(fmt::format("WriteCheckpoint: write to {} failed: {}", tmp, std::strerror(errno)));
   }
@@ -202,8 +224,22 @@ Status ReadCheckpoint(const std::string& path, TdmLearner* learner, CheckpointEx
                       DynamicsLearner* dynamics) {
   std::ifstream in(path, std::ios::binary);
   if (!in) return NotFoundError(fmt::format("ReadCheckpoint: cannot open {}: {}", path, std::strerror(errno)));
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (bytes.size() >= 8 && bytes.compare(bytes.size() - 8, 4, kChecksumMagic, 4) == 0) {
+    uint32_t stored = 0;
+    for (int i = 0; i < 4; ++i) stored |= static_cast<uint32_t>(static_cast<uint8_t>(bytes[bytes.size() - 4 + i])) << (8 * i);
+    bytes.resize(bytes.size() - 8);
+    const uint32_t actual = wire::Crc32(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size());
+    if (actual != stored) {
+      return DataLossError(fmt::format("ReadCheckpoint: {} fails its checksum (crc32 {:08x}, stored {:08x}): the file "
+                                       "is corrupted; resume from a copy or start the run again",
+                                       path, actual, stored));
+    }
+  } else {
+    common::Logger("checkpoint")->warn("{} has no checksum (written by an older tdm): read as it is", path);
+  }
   proto::Checkpoint ckpt;
-  if (!ckpt.ParseFromIstream(&in)) return DataLossError("ReadCheckpoint: " + path + " does not parse as a Checkpoint");
+  if (!ckpt.ParseFromString(bytes)) return DataLossError("ReadCheckpoint: " + path + " does not parse as a Checkpoint");
   if (ckpt.format_version() != kCheckpointFormatVersion) {
     return InvalidArgumentError(fmt::format("checkpoint format_version: {}, expected {}", ckpt.format_version(),
                                             kCheckpointFormatVersion));

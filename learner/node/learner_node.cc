@@ -18,6 +18,11 @@ namespace tdm::learner {
 namespace {
 
 constexpr int kMaxResendRangesPerActor = 32;  // per control message
+// streams (actor ids) followed at once; more are refused, so forged or stray ids cannot grow
+// the state or the control message without bound
+constexpr size_t kMaxStreams = 256;
+// batches held behind a gap per stream; beyond it the gap is given up at once
+constexpr size_t kMaxPendingBatches = 1024;
 
 double NowSeconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
@@ -126,6 +131,12 @@ void LearnerNode::OnTransitions(const uint8_t* data, size_t size) {
     drops_.Count(channel, reason, batch.status().message());
     return;
   }
+  if (streams_.count(batch->actor_id) == 0 && streams_.size() >= kMaxStreams) {
+    drops_.Count(channel, "too_many_actors",
+                 fmt::format("actor {}: already {} actors in this run (expected at most {})", batch->actor_id,
+                             streams_.size(), kMaxStreams));
+    return;
+  }
   auto [it, fresh] = streams_.try_emplace(batch->actor_id);
   Stream& stream = it->second;
   if (fresh) {
@@ -161,6 +172,14 @@ void LearnerNode::OnTransitions(const uint8_t* data, size_t size) {
     return;
   }
   if (batch->seq > stream.next_seq) {
+    if (stream.pending.size() >= kMaxPendingBatches) {
+      drops_.Count(channel, "pending_overflow",
+                   fmt::format("actor {}: {} batches already wait behind the gap at seq {} (expected at most {}); "
+                               "seq {} dropped, a resend recovers it",
+                               batch->actor_id, stream.pending.size(), stream.next_seq, kMaxPendingBatches,
+                               batch->seq));
+      return;
+    }
     if (stream.gap_since_s < 0) stream.gap_since_s = NowSeconds();
     stream.resend_wanted = true;
     stream.pending.emplace(batch->seq, std::move(batch).value());
@@ -213,6 +232,14 @@ void LearnerNode::Consume(int actor_id, Stream& stream, const lcmt_transition_ba
       DiscardPartial(stream, "episode_out_of_order",
                      fmt::format("actor {}: episode {} step {} after {} steps", actor_id, stream.episode_id,
                                  batch.step_index[i], stream.partial.size()));
+      continue;
+    }
+    if (static_cast<int>(stream.partial.size()) >= spec_.horizon) {
+      // no episode of this task is longer than its horizon
+      DiscardPartial(stream, "episode_too_long",
+                     fmt::format("actor {}: episode {} goes past the task horizon {}", actor_id, stream.episode_id,
+                                 spec_.horizon));
+      ++counters_.transitions_dropped;
       continue;
     }
     stream.partial.push_back(

@@ -73,6 +73,14 @@ if [[ $case == bridge ]]; then for i in 0 1 2; do start_robot_sim "$i"; done; fi
 learner_pid=$!
 for i in 0 1 2; do start_actor "$i"; done
 
+if [[ $case == learn ]]; then
+  # a second process with an actor id in use is refused, naming the running one
+  wait_for_steps 500
+  "$actor_bin" "${common[@]}" "${extra[@]}" --actor-id 1 > duplicate.log 2>&1; drc=$?
+  ((drc == 2)) || fail "a duplicate actor id exited $drc, expected 2"
+  grep -q "in use in run point2d by another running process, actor-1" duplicate.log ||
+    fail "the duplicate actor did not name the other process"
+fi
 if [[ $case == kill_actor ]]; then
   wait_for_steps 1000
   kill -9 "$actor_pid_1"

@@ -139,6 +139,36 @@ TEST_F(WeightsTest, RestartedLearner_RestartsVersionOrdering_OldIncarnationIsSta
   EXPECT_EQ(assembler_.applied_version(), 3000);
 }
 
+// Nothing latches: a "newer learner" whose only version is bad (NaN, huge, or refused by the
+// node's trial forward pass), or that never completes a version, changes nothing, and the real
+// learner's next version is still taken.
+TEST_F(WeightsTest, ANewerIncarnationIsFollowedOnlyOnceAWholeValidVersionOfItIsIn) {
+  const Eigen::VectorXf good = MakeParams(kParams, 1.0f);
+  EXPECT_EQ(Feed(ChunkWeights("policy", 100, good, kLearner, /*learner_incarnation=*/100)), 1);
+  const int64_t latest = std::numeric_limits<int64_t>::max();
+  Eigen::VectorXf nan = good;
+  nan[5] = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_EQ(Feed(ChunkWeights("policy", latest, nan, kLearner, latest)), 0);
+  EXPECT_EQ(Drops("non_finite"), 1);
+  Eigen::VectorXf huge = good;
+  huge[7] = 3e38f;
+  EXPECT_EQ(Feed(ChunkWeights("policy", latest, huge, kLearner, latest - 1)), 0);
+  EXPECT_EQ(Drops("implausible"), 1);
+  const auto half = ChunkWeights("policy", latest, good, kLearner, latest - 2);
+  EXPECT_EQ(Feed({half[0]}), 0);  // one chunk of a newer incarnation: nothing changes yet
+  EXPECT_EQ(Feed(ChunkWeights("policy", 200, good, kLearner, /*learner_incarnation=*/100)), 1);
+  EXPECT_EQ(last_.version, 200);
+  // a validator (the actor's trial forward pass) that refuses a version: not adopted either
+  assembler_.SetValidator([](const Eigen::VectorXf& p) {
+    return p[0] > 1.5f ? InvalidArgumentError("trial forward pass: action[0] is nan") : OkStatus();
+  });
+  EXPECT_EQ(Feed(ChunkWeights("policy", latest, MakeParams(kParams, 2.0f), kLearner, latest - 3)), 0);
+  EXPECT_EQ(Drops("rejected_params"), 1);
+  EXPECT_EQ(Feed(ChunkWeights("policy", 300, good, kLearner, /*learner_incarnation=*/100)), 1);
+  EXPECT_EQ(assembler_.applied_version(), 300);
+  EXPECT_EQ(Drops("stale_incarnation"), 0);
+}
+
 TEST_F(WeightsTest, LostChunk_NeverYieldsWeights_ReannouncementCompletes) {
   const Eigen::VectorXf params = MakeParams(kParams, 2.0f);
   const std::vector<lcmt_weights_chunk> chunks = ChunkWeights("policy", 8, params, kLearner);

@@ -6,6 +6,7 @@
 #include "learner/node/trainer.h"
 
 #include <cmath>
+#include <limits>
 #include <filesystem>
 #include <fstream>
 
@@ -294,6 +295,48 @@ TEST_F(TrainerTest, CheckpointRestoresNetworksOptimizerAndCounters) {
   // garbage is data loss
   std::ofstream(dir_ / "garbage.pb") << "not a checkpoint";
   EXPECT_EQ(ReadCheckpoint((dir_ / "garbage.pb").string(), other.get(), &extras).code(), StatusCode::kDataLoss);
+}
+
+// Every one-bit flip anywhere in checkpoint.pb is refused by its checksum, leaving the learner
+// as it was (17 of 47 such flips used to resume silently); a NaN in Adam's state written by a
+// diverged run is refused at load, naming the array, not two seconds into the resumed run.
+TEST_F(TrainerTest, CorruptedOrNonFiniteCheckpointsAreRefused) {
+  common::ExperimentConfig config = Point2dConfig(dir_.string(), "flip");
+  config.run.env_steps = 100;
+  auto trainer = MakeTrainer(config);
+  ASSERT_TRUE(trainer->Run().ok());
+  const std::filesystem::path path = dir_ / "flip" / "checkpoint.pb";
+  std::ifstream in(path, std::ios::binary);
+  const std::string good((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  ASSERT_GT(good.size(), 1000u);
+  common::Rng rng(5);
+  auto env = std::move(actor::MakeTask("point2d", 25)).value();
+  auto fresh = std::move(TdmLearner::Create(env->spec(), config, rng)).value();
+  const Eigen::VectorXf before = fresh->policy().params();
+  CheckpointExtras extras;
+  const std::filesystem::path flipped = dir_ / "flipped.pb";
+  int refused = 0;
+  constexpr int kFlips = 47;
+  for (int f = 0; f < kFlips; ++f) {
+    std::string bytes = good;
+    const size_t at = static_cast<size_t>(rng.UniformInt(0, static_cast<int>(bytes.size()) - 1));
+    bytes[at] = static_cast<char>(bytes[at] ^ (1 << rng.UniformInt(0, 7)));
+    std::ofstream(flipped, std::ios::binary | std::ios::trunc) << bytes;
+    const Status s = ReadCheckpoint(flipped.string(), fresh.get(), &extras);
+    refused += s.code() == StatusCode::kDataLoss || s.code() == StatusCode::kInvalidArgument;
+    EXPECT_FALSE(s.ok()) << "flip at byte " << at << " of " << bytes.size() << " was read";
+  }
+  EXPECT_EQ(refused, kFlips);
+  EXPECT_EQ(fresh->policy().params(), before) << "a refused checkpoint changes nothing";
+
+  auto diverged = std::move(TdmLearner::Create(env->spec(), config, rng)).value();
+  diverged->critic_optimizer().m()[3] = std::numeric_limits<float>::quiet_NaN();
+  const std::string nan_path = (dir_ / "nan.pb").string();
+  ASSERT_TRUE(WriteCheckpoint(nan_path, *diverged, CheckpointExtras{}).ok());
+  const Status s = ReadCheckpoint(nan_path, fresh.get(), &extras);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("critic.adam_m[3]: nan"), std::string::npos) << s.message();
+  EXPECT_EQ(fresh->policy().params(), before);
 }
 
 
