@@ -5,6 +5,7 @@
 //   tdm_transport_bench [--url udpm://239.255.76.67:7668?ttl=0] [--publishers 4]
 //                       [--rates 5000,10000,20000,40000] [--seconds 5] [--batch 50]
 //                       [--busy-ms 0] [--ring 256] [--inject-loss 0] [--receiver mirror|learner]
+//                       [--key FILE]   (every message signed and checked, as the nodes do)
 // Prints one line per rate.
 //
 // Publishers are separate processes (this binary re-executed with --role publisher), each
@@ -63,6 +64,8 @@
 #include "learner/node/learner_node.h"
 #include "lcmtypes/channels.h"
 #include "lcmtypes/codec.h"
+#include "lcmtypes/auth_bus.h"
+#include "signed_bus.h"
 #include "lcmtypes/lcm_bus.h"
 
 namespace {
@@ -82,6 +85,7 @@ constexpr double kResendTailAfterS = 0.5;                    // ActorNodeOptions
 double NowS() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
 
 struct Flags {
+  std::string key;  // --key FILE: every message signed and checked (lcmtypes/auth_bus.h); "" = plain LcmBus
   std::string role = "receiver";
   std::string url = "udpm://239.255.76.67:7668?ttl=0";
   std::string run_id;
@@ -126,6 +130,7 @@ bool ParseFlags(int argc, char** argv, Flags* f) {
     else if (flag == "--receiver") f->receiver = v;
     else if (flag == "--config") f->config = v;
     else if (flag == "--id") f->id = std::atoi(v);
+    else if (flag == "--key") f->key = v;
     else {
       std::fprintf(stderr, "unknown flag %s\n", flag.c_str());
       return false;
@@ -201,6 +206,8 @@ int RunPublisher(const Flags& f) {
     std::fprintf(stderr, "publisher %d: %s\n", f.id, bus.status().ToString().c_str());
     return 1;
   }
+  std::unique_ptr<wire::AuthBus> auth = tdm::bench::SignedBus(f.key, bus->get(), "actor-" + std::to_string(f.id), &drops);
+  tdm::common::Bus* net = auth ? static_cast<tdm::common::Bus*>(auth.get()) : bus->get();
   const wire::Identity identity{f.run_id, "actor-" + std::to_string(f.id)};
   const wire::Dims dims{kObsDim, kActionDim, kGoalDim};
   const int64_t incarnation = wire::WallClockMicros();
@@ -231,7 +238,7 @@ int RunPublisher(const Flags& f) {
           if (batch.ok()) {
             batch->resend = true;
             wire::StampHeader(identity, &*batch);
-            (void)(*bus)->Publish(wire::kTransitionsChannel, wire::Encode(*batch));
+            (void)net->Publish(wire::kTransitionsChannel, wire::Encode(*batch));
             ++resent;
             found = true;
           }
@@ -258,7 +265,7 @@ int RunPublisher(const Flags& f) {
       resend(control->resend_first_seq[i], control->resend_last_seq[i]);
     }
   };
-  if (auto s = (*bus)->Subscribe(wire::kControlChannel, on_control); !s.ok()) {
+  if (auto s = net->Subscribe(wire::kControlChannel, on_control); !s.ok()) {
     std::fprintf(stderr, "publisher %d: %s\n", f.id, s.ToString().c_str());
     return 1;
   }
@@ -282,7 +289,7 @@ int RunPublisher(const Flags& f) {
       std::vector<uint8_t> bytes = wire::Encode(MakeBatch(identity, f.id, incarnation, k, f.batch, &lcg));
       if (f.inject_loss > 0 && skip(loss_rng)) {
         ++injected;  // "lost on the wire": only the ring has it
-      } else if (!(*bus)->Publish(wire::kTransitionsChannel, bytes).ok()) {
+      } else if (!net->Publish(wire::kTransitionsChannel, bytes).ok()) {
         ++published_failures;
       }
       ring.push_back(Sent{k, std::move(bytes)});
@@ -294,9 +301,9 @@ int RunPublisher(const Flags& f) {
     }
     const double wait_ms = (due - now) * 1e3;
     if (wait_ms >= 1.0) {
-      (void)(*bus)->HandleFor(std::chrono::milliseconds(static_cast<int>(wait_ms)));
+      (void)net->HandleFor(std::chrono::milliseconds(static_cast<int>(wait_ms)));
     } else {
-      (void)(*bus)->HandleFor(std::chrono::milliseconds(0));
+      (void)net->HandleFor(std::chrono::milliseconds(0));
       std::this_thread::sleep_for(std::chrono::duration<double>(due - NowS()));
     }
   }
@@ -310,7 +317,7 @@ int RunPublisher(const Flags& f) {
   tdm::bench::TellParent(line);
 
   // keep answering resends until the parent closes our stdin
-  while (!tdm::bench::StdinClosed()) (void)(*bus)->HandleFor(std::chrono::milliseconds(5));
+  while (!tdm::bench::StdinClosed()) (void)net->HandleFor(std::chrono::milliseconds(5));
   std::snprintf(line, sizeof(line),
                 "final id=%d resent=%lld resend_misses=%lld resend_requests=%lld tail_resends=%lld controls=%lld", f.id,
                 static_cast<long long>(resent), static_cast<long long>(resend_misses),
@@ -537,13 +544,15 @@ Point RunPoint(const Flags& f, double offered, int index) {
     std::fprintf(stderr, "%s\n", bus.status().ToString().c_str());
     std::exit(1);
   }
+  std::unique_ptr<wire::AuthBus> auth = tdm::bench::SignedBus(f.key, bus->get(), "learner", &bus_drops);
+  tdm::common::Bus* net = auth ? static_cast<tdm::common::Bus*>(auth.get()) : bus->get();
   const bool real = f.receiver == "learner";
-  Receiver receiver(bus->get(), run_id, f.publishers);
+  Receiver receiver(net, run_id, f.publishers);
   std::unique_ptr<tdm::learner::LearnerNode> learner;
   if (real) {
-    learner = MakeLearner(f, run_id, bus->get());
+    learner = MakeLearner(f, run_id, net);
   } else {
-    (void)(*bus)->Subscribe(wire::kTransitionsChannel,
+    (void)net->Subscribe(wire::kTransitionsChannel,
                             [&](std::string_view, const uint8_t* d, size_t n) { receiver.OnTransitions(d, n); });
   }
 
@@ -555,7 +564,7 @@ Point RunPoint(const Flags& f, double offered, int index) {
     children.push_back(ChildProcess::Spawn({"--role", "publisher", "--id", std::to_string(i), "--url", f.url,
                                             "--run-id", run_id, "--rate", rate, "--seconds",
                                             std::to_string(f.seconds), "--batch", std::to_string(f.batch), "--ring",
-                                            std::to_string(f.ring), "--inject-loss", std::to_string(f.inject_loss)}));
+                                            std::to_string(f.ring), "--inject-loss", std::to_string(f.inject_loss), "--key", f.key.empty() ? "-" : f.key}));
   }
   for (int i = 0; i < f.publishers; ++i) {
     auto line = children[static_cast<size_t>(i)]->WaitLine(10.0);
@@ -573,7 +582,7 @@ Point RunPoint(const Flags& f, double offered, int index) {
   double last_control = -1e9, all_done_at = -1, max_elapsed = 0;
   int done = 0;
   for (;;) {
-    (void)(*bus)->HandleFor(std::chrono::milliseconds(real && learner->busy() ? 0 : 1));
+    (void)net->HandleFor(std::chrono::milliseconds(real && learner->busy() ? 0 : 1));
     const double now = NowS();
     if (real) {
       if (!learner->Tick().ok()) {

@@ -4,7 +4,7 @@
 //
 //   tdm_weights_latency_bench [--url udpm://239.255.76.67:7668?ttl=0] [--versions 250]
 //                             [--hz 10] [--receivers assembler,actor,memq]
-//                             [--config deploy/configs/reacher7dof.pbtxt]
+//                             [--config deploy/configs/reacher7dof.pbtxt] [--key FILE]
 // Prints one line per receiver: p50 / p99 / max latency [ms] and versions applied vs
 // published.
 //
@@ -43,6 +43,7 @@
 #include "actor/node/actor_node.h"
 #include "actor/policy.h"
 #include "child_process.h"
+#include "signed_bus.h"
 #include "common/drop_counters.h"
 #include "common/log.h"
 #include "common/mlp.h"
@@ -67,6 +68,7 @@ constexpr double kReannounceS = 1.0;       // LearnerNodeOptions::weights_reanno
 double NowS() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
 
 struct Flags {
+  std::string key;  // --key FILE: every message signed and checked (lcmtypes/auth_bus.h)
   std::string role = "main";
   std::string url = "udpm://239.255.76.67:7668?ttl=0";
   std::string run_id = "weights-bench";
@@ -92,6 +94,7 @@ bool ParseFlags(int argc, char** argv, Flags* f) {
     else if (flag == "--versions") f->versions = std::atoi(v.c_str());
     else if (flag == "--hz") f->hz = std::atof(v.c_str());
     else if (flag == "--control") f->control = v == "1";
+    else if (flag == "--key") f->key = v;
     else if (flag == "--receivers") {
       f->receivers.clear();
       std::istringstream in(v);
@@ -160,6 +163,8 @@ int RunPublisher(const Flags& f) {
     std::fprintf(stderr, "%s\n", bus.status().ToString().c_str());
     return 1;
   }
+  std::unique_ptr<wire::AuthBus> auth = tdm::bench::SignedBus(f.key, bus->get(), "learner", &drops);
+  common::Bus* wire_bus = auth ? static_cast<common::Bus*>(auth.get()) : bus->get();
   const wire::Identity identity{f.run_id, "learner"};
   const int64_t incarnation = wire::WallClockMicros();
   tdm::bench::TellParent("ready");
@@ -178,7 +183,7 @@ int RunPublisher(const Flags& f) {
     control.stop = false;
     control.num_actors = 0;
     control.num_resend = 0;
-    (void)(*bus)->Publish(wire::kControlChannel, wire::Encode(control));
+    (void)wire_bus->Publish(wire::kControlChannel, wire::Encode(control));
   };
   const double start = NowS();
   for (int v = 1; v <= f.versions;) {
@@ -191,12 +196,12 @@ int RunPublisher(const Flags& f) {
     if (now >= due) {
       version = v++;
       cache = EncodeVersion(version, &net, identity, incarnation);
-      for (const auto& bytes : cache) (void)(*bus)->Publish(wire::kWeightsChannel, bytes);
+      for (const auto& bytes : cache) (void)wire_bus->Publish(wire::kWeightsChannel, bytes);
       last_announce = NowS();
       continue;
     }
     if (!cache.empty() && now - last_announce >= kReannounceS) {
-      for (const auto& bytes : cache) (void)(*bus)->Publish(wire::kWeightsChannel, bytes);
+      for (const auto& bytes : cache) (void)wire_bus->Publish(wire::kWeightsChannel, bytes);
       last_announce = now;
     }
     std::this_thread::sleep_for(std::chrono::duration<double>(std::min(due - now, 0.005)));
@@ -272,6 +277,8 @@ Latencies RunOverUdpm(const Flags& f, const common::ExperimentConfig& config, bo
     std::fprintf(stderr, "%s\n", bus.status().ToString().c_str());
     std::exit(1);
   }
+  std::unique_ptr<wire::AuthBus> auth = tdm::bench::SignedBus(f.key, bus->get(), "actor-0", &bus_drops);
+  common::Bus* net = auth ? static_cast<common::Bus*>(auth.get()) : bus->get();
   Latencies result;
   std::unique_ptr<AssemblerReceiver> bare;
   std::unique_ptr<tdm::actor::ActorNode> node;
@@ -282,23 +289,23 @@ Latencies RunOverUdpm(const Flags& f, const common::ExperimentConfig& config, bo
     options.run_id = run_id;
     options.seed = 1;
     auto env = tdm::actor::MakeTask(config.task.name, config.task.horizon);
-    auto created = tdm::actor::ActorNode::Create(config, options, std::move(env).value(), bus->get());
+    auto created = tdm::actor::ActorNode::Create(config, options, std::move(env).value(), net);
     if (!created.ok()) {
       std::fprintf(stderr, "%s\n", created.status().ToString().c_str());
       std::exit(1);
     }
     node = std::move(created).value();
-    (void)(*bus)->Subscribe(wire::kWeightsChannel,
+    (void)net->Subscribe(wire::kWeightsChannel,
                             [&](std::string_view, const uint8_t* d, size_t n) { (void)utimes.Record(d, n); });
   } else {
     bare = std::make_unique<AssemblerReceiver>(spec, config, run_id);
-    (void)(*bus)->Subscribe(wire::kWeightsChannel,
+    (void)net->Subscribe(wire::kWeightsChannel,
                             [&](std::string_view, const uint8_t* d, size_t n) { bare->OnChunk(d, n); });
   }
 
   auto child = ChildProcess::Spawn({"--role", "publisher", "--url", f.url, "--run-id", run_id, "--config", f.config,
                                     "--versions", std::to_string(f.versions), "--hz", std::to_string(f.hz),
-                                    "--control", actor ? "1" : "0"});
+                                    "--control", actor ? "1" : "0", "--key", f.key.empty() ? "-" : f.key});
   auto ready = child->WaitLine(30.0);
   if (!ready || *ready != "ready") {
     std::fprintf(stderr, "publisher did not start\n");
@@ -310,7 +317,7 @@ Latencies RunOverUdpm(const Flags& f, const common::ExperimentConfig& config, bo
   for (;;) {
     if (actor) {
       // the tdm-actor main loop
-      (void)(*bus)->HandleFor(std::chrono::milliseconds(node->waiting() ? 5 : 0));
+      (void)net->HandleFor(std::chrono::milliseconds(node->waiting() ? 5 : 0));
       if (node->policy_version() != last_version) {
         last_version = node->policy_version();
         const double ms = utimes.LatencyMs(last_version);
@@ -326,7 +333,7 @@ Latencies RunOverUdpm(const Flags& f, const common::ExperimentConfig& config, bo
         std::exit(1);
       }
     } else {
-      (void)(*bus)->HandleFor(std::chrono::milliseconds(5));
+      (void)net->HandleFor(std::chrono::milliseconds(5));
     }
     for (const std::string& line : child->ReadLines()) {
       if (line.rfind("done", 0) == 0) {

@@ -12,6 +12,8 @@ namespace {
 
 // partial versions kept at once; a further one abandons the oldest
 constexpr size_t kMaxPartialVersions = 4;
+// how far a learner's clock may run ahead of ours (the AuthBus's clock-skew bound)
+constexpr int64_t kMaxIncarnationAheadUs = 10'000'000;
 
 std::vector<uint8_t> ToLittleEndianBytes(const Eigen::VectorXf& params) {
   std::vector<uint8_t> bytes(static_cast<size_t>(params.size()) * 4);
@@ -99,6 +101,13 @@ std::optional<AssembledWeights> WeightsAssembler::Add(const lcmt_weights_chunk& 
   if (chunk.learner_incarnation < learner_incarnation_) {
     return drop("stale_incarnation", "learner incarnation " + std::to_string(chunk.learner_incarnation) +
                                          " is older than " + std::to_string(learner_incarnation_));
+  }
+  // an incarnation is its learner's start time: one from the future is no learner's
+  if (chunk.learner_incarnation > WallClockMicros() + kMaxIncarnationAheadUs) {
+    return drop("implausible_incarnation",
+                "learner incarnation " + std::to_string(chunk.learner_incarnation) + " is more than " +
+                    std::to_string(kMaxIncarnationAheadUs / 1000000) + " s ahead of this node's clock (" +
+                    std::to_string(WallClockMicros()) + "): no learner started then");
   }
   const bool newer_learner = chunk.learner_incarnation > learner_incarnation_;
   // versions already applied: the newest one comes back with every re-announcement

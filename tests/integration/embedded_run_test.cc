@@ -3,6 +3,7 @@
 // tolerance: under a tenth of a random policy's final distance (as tdm-train's test).
 
 #include <filesystem>
+#include <limits>
 #include <fstream>
 #include <functional>
 
@@ -301,6 +302,82 @@ TEST_F(EmbeddedRun, BadMessagesAreDroppedCountedAndTheRunGoesOn) {
   EXPECT_EQ(actor->drops().Get(wire::kWeightsChannel, "stale_incarnation"), 1) << actor->drops().Summary();
   // the real data was untouched by all that
   EXPECT_EQ(learner->counters().steps_received, actor->counters().env_steps);
+}
+
+// What a key holder gone wrong (a buggy or compromised node: signed, so past the AuthBus) used
+// to latch, freeze or crash, tried against a live learner and actor: each is dropped or
+// bounded and counted, and the run reaches its budget.
+//  - weights from a newer "learner" with a NaN: the actor keeps following the real learner (it
+//    used to record the incarnation first and freeze for good);
+//  - a whole, finite version from a learner "started" in the future (incarnation INT64_MAX - 1),
+//    which used to be adopted and silence the real learner for good;
+//  - a resend request for [0, INT64_MAX]: one pass over the ring (it used to spin for ever);
+//  - batches from 300 actor ids: streams capped at 256, the rest counted;
+//  - an episode that never ends: cut at the task horizon, counted.
+TEST_F(EmbeddedRun, AKeyHoldersBadValuesNeitherLatchNorFreeze) {
+  config_.run.env_steps = 800;
+  auto learner = MakeLearner();
+  auto actor = MakeActor(0);
+  const int64_t n = learner->learner().policy().num_params();
+  const wire::Identity insider{"test-run", "learner"};
+  const int64_t latest = std::numeric_limits<int64_t>::max();
+  int64_t version_at_attack = -1;
+  bool attacked = false;
+  auto attack = [&] {
+    if (attacked || actor->policy_version() < 1) return;
+    attacked = true;
+    version_at_attack = actor->policy_version();
+    Eigen::VectorXf nan = learner->learner().policy().params();
+    nan[0] = std::numeric_limits<float>::quiet_NaN();
+    for (const auto& chunk : wire::ChunkWeights("policy", latest, nan, insider, learner->incarnation() + 1)) {
+      (void)lcm_->Publish(wire::kWeightsChannel, wire::Encode(chunk));
+    }
+    const Eigen::VectorXf plausible = Eigen::VectorXf::Constant(n, 0.01f);
+    for (const auto& chunk : wire::ChunkWeights("policy", latest, plausible, insider, latest - 1)) {
+      (void)lcm_->Publish(wire::kWeightsChannel, wire::Encode(chunk));
+    }
+    lcmt_learner_control control{};
+    wire::StampHeader(insider, &control);
+    control.step_budget = learner->step_budget();
+    control.env_steps_received = learner->counters().steps_received;
+    control.num_resend = 1;
+    control.resend_actor = {0};
+    control.resend_incarnation = {actor->incarnation()};
+    control.resend_first_seq = {0};
+    control.resend_last_seq = {latest};
+    (void)lcm_->Publish(wire::kControlChannel, wire::Encode(control));
+    for (int id = 1000; id < 1300; ++id) {
+      auto batches = testing::BadTransitionBatches("test-run");
+      lcmt_transition_batch b;
+      ASSERT_GE(b.decode(batches.back().second.data(), 0, static_cast<int>(batches.back().second.size())), 0);
+      b.actor_id = id;
+      b.incarnation = learner->incarnation() + 1;
+      b.observation[0][1] = 0.0f;
+      b.truncated = {false};
+      b.truncation_reason = {""};
+      (void)lcm_->Publish(wire::kTransitionsChannel, wire::Encode(b));
+      if (id == 1000) {  // and actor 1000's episode goes on past the horizon
+        for (int t = 1; t <= config_.task.horizon + 5; ++t) {
+          b.seq = t;
+          b.step_index = {t};
+          (void)lcm_->Publish(wire::kTransitionsChannel, wire::Encode(b));
+        }
+      }
+    }
+  };
+  const auto start = std::chrono::steady_clock::now();
+  ASSERT_TRUE(RunEmbedded(bus_.get(), learner.get(), {actor.get()}, Within(90), attack).ok());
+  ASSERT_TRUE(attacked);
+  EXPECT_TRUE(learner->done()) << "the run reached its budget";
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(60));
+  EXPECT_GT(actor->policy_version(), version_at_attack) << "the actor still follows the real learner";
+  EXPECT_EQ(actor->drops().Get(wire::kWeightsChannel, "non_finite"), 1) << actor->drops().Summary();
+  EXPECT_EQ(actor->drops().Get(wire::kWeightsChannel, "implausible_incarnation"), 1) << actor->drops().Summary();
+  EXPECT_EQ(actor->drops().Get(wire::kWeightsChannel, "stale_incarnation"), 0) << actor->drops().Summary();
+  EXPECT_LE(actor->counters().batches_resent, 256) << "one pass over the ring";
+  const std::string channel = wire::kTransitionsChannel;
+  EXPECT_GE(learner->drops().Get(channel, "too_many_actors"), 1) << learner->drops().Summary();
+  EXPECT_EQ(learner->drops().Get(channel, "episode_too_long"), 1) << learner->drops().Summary();
 }
 
 TEST_F(EmbeddedRun, LostBatchesAreResentAndRecovered) {

@@ -139,22 +139,24 @@ TEST_F(WeightsTest, RestartedLearner_RestartsVersionOrdering_OldIncarnationIsSta
   EXPECT_EQ(assembler_.applied_version(), 3000);
 }
 
-// Nothing latches: a "newer learner" whose only version is bad (NaN, huge, or refused by the
-// node's trial forward pass), or that never completes a version, changes nothing, and the real
-// learner's next version is still taken.
+// Nothing latches: a "newer learner" whose only version is bad (NaN, huge, refused by the
+// node's trial forward pass), that never completes a version, or whose incarnation lies in
+// the future (INT64_MAX), changes nothing, and the real learner's next version is still taken.
 TEST_F(WeightsTest, ANewerIncarnationIsFollowedOnlyOnceAWholeValidVersionOfItIsIn) {
   const Eigen::VectorXf good = MakeParams(kParams, 1.0f);
   EXPECT_EQ(Feed(ChunkWeights("policy", 100, good, kLearner, /*learner_incarnation=*/100)), 1);
   const int64_t latest = std::numeric_limits<int64_t>::max();
+  EXPECT_EQ(Feed(ChunkWeights("policy", latest, good, kLearner, latest)), 0);
+  EXPECT_EQ(Drops("implausible_incarnation"), 3);  // each chunk: no learner started in the future
   Eigen::VectorXf nan = good;
   nan[5] = std::numeric_limits<float>::quiet_NaN();
-  EXPECT_EQ(Feed(ChunkWeights("policy", latest, nan, kLearner, latest)), 0);
+  EXPECT_EQ(Feed(ChunkWeights("policy", latest, nan, kLearner, 201)), 0);
   EXPECT_EQ(Drops("non_finite"), 1);
   Eigen::VectorXf huge = good;
   huge[7] = 3e38f;
-  EXPECT_EQ(Feed(ChunkWeights("policy", latest, huge, kLearner, latest - 1)), 0);
+  EXPECT_EQ(Feed(ChunkWeights("policy", latest, huge, kLearner, 202)), 0);
   EXPECT_EQ(Drops("implausible"), 1);
-  const auto half = ChunkWeights("policy", latest, good, kLearner, latest - 2);
+  const auto half = ChunkWeights("policy", latest, good, kLearner, 203);
   EXPECT_EQ(Feed({half[0]}), 0);  // one chunk of a newer incarnation: nothing changes yet
   EXPECT_EQ(Feed(ChunkWeights("policy", 200, good, kLearner, /*learner_incarnation=*/100)), 1);
   EXPECT_EQ(last_.version, 200);
@@ -162,7 +164,7 @@ TEST_F(WeightsTest, ANewerIncarnationIsFollowedOnlyOnceAWholeValidVersionOfItIsI
   assembler_.SetValidator([](const Eigen::VectorXf& p) {
     return p[0] > 1.5f ? InvalidArgumentError("trial forward pass: action[0] is nan") : OkStatus();
   });
-  EXPECT_EQ(Feed(ChunkWeights("policy", latest, MakeParams(kParams, 2.0f), kLearner, latest - 3)), 0);
+  EXPECT_EQ(Feed(ChunkWeights("policy", latest, MakeParams(kParams, 2.0f), kLearner, 204)), 0);
   EXPECT_EQ(Drops("rejected_params"), 1);
   EXPECT_EQ(Feed(ChunkWeights("policy", 300, good, kLearner, /*learner_incarnation=*/100)), 1);
   EXPECT_EQ(assembler_.applied_version(), 300);
