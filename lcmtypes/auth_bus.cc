@@ -342,15 +342,24 @@ Status AuthBus::Subscribe(std::string_view channel, Handler handler) {
                                                IsRobotChannel(channel) ? "robot" : "run", channel,
                                                IsRobotChannel(channel) ? "--robot-key FILE" : "--key FILE"));
   }
-  return inner_->Subscribe(channel, [this, handler = std::move(handler)](std::string_view name, const uint8_t* data,
-                                                                        size_t size) {
+  // one inner subscription per channel: each message is verified once (a second check of the
+  // same bytes would be a replay) and then handed to every handler of the channel
+  auto it = handlers_.find(channel);
+  if (it != handlers_.end()) {
+    it->second->push_back(std::move(handler));
+    return OkStatus();
+  }
+  auto list = std::make_shared<std::vector<Handler>>();
+  list->push_back(std::move(handler));
+  handlers_.emplace(std::string(channel), list);
+  return inner_->Subscribe(channel, [this, list](std::string_view name, const uint8_t* data, size_t size) {
     std::string reason;
     Result<size_t> body = Verify(name, data, size, &reason);
     if (!body.ok()) {
       drops_->Count(std::string(name), reason, body.status().message());
       return;
     }
-    handler(name, data, *body);
+    for (size_t i = 0; i < list->size(); ++i) (*list)[i](name, data, *body);
   });
 }
 

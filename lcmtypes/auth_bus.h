@@ -125,6 +125,8 @@ class AuthBus final : public common::Bus {
   std::mutex mutex_;  // guards senders_ (handlers of several subscriptions)
   std::map<std::string, SenderState, std::less<>> senders_;
   uint64_t uses_ = 0;
+  // the handlers of each channel, behind one inner subscription (Subscribe's thread only)
+  std::map<std::string, std::shared_ptr<std::vector<Handler>>, std::less<>> handlers_;
 };
 
 }  // namespace tdm::wire

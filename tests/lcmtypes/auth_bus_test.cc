@@ -88,6 +88,17 @@ TEST_F(AuthBusTest, AnAuthenticMessageArrivesAsItsPlainLcmEncoding) {
   EXPECT_EQ(plain.step_budget, 500);
 }
 
+TEST_F(AuthBusTest, TwoHandlersOnOneChannelEachGetTheMessageOnce) {
+  AuthBus sender(lcm_.get(), Keys(), "learner", &drops_);
+  AuthBus receiver(lcm_.get(), Keys(), "actor-0", &drops_);
+  Listen(receiver, kChannel);
+  Listen(receiver, kChannel);
+  ASSERT_TRUE(sender.Publish(kChannel, ControlBytes(1)).ok());
+  Pump();
+  EXPECT_EQ(received_.size(), 2u);
+  EXPECT_EQ(drops_.Total(), 0) << drops_.Summary() << " (the second handler must not see a replay)";
+}
+
 TEST_F(AuthBusTest, UnsignedForgedAndFlippedMessagesAreDroppedByReason) {
   AuthBus receiver(lcm_.get(), Keys(), "actor-0", &drops_);
   Listen(receiver, kChannel);
