@@ -1,5 +1,6 @@
 cmake_minimum_required(VERSION 3.25)
-project(tdm LANGUAGES C CXX)
+project(tdm VERSION 0.13.0 LANGUAGES C CXX)
+add_compile_definitions(TDM_VERSION="${PROJECT_VERSION}")
 
 # options
 option(TDM_WERROR "Treat compiler warnings as errors (on in CI)" OFF)

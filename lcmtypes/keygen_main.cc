@@ -8,6 +8,10 @@
 
 int main(int argc, char** argv) {
   const std::string arg = argc == 2 ? argv[1] : "";
+  if (arg == "--version") {
+    std::printf("tdm-keygen %s\n", TDM_VERSION);
+    return 0;
+  }
   if (arg == "--help" || arg == "-h") {
     std::printf("usage: tdm-keygen FILE\nWrites a new 32-byte random key (mode 600) for --key or --robot-key.\n"
                 "Give the run key to every node of the run, the robot key only to the bridge, tdm-robot-sim and\n"

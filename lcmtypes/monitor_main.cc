@@ -38,7 +38,10 @@ int main(int argc, char** argv) {
     else if (arg == "--channel-prefix" && i + 1 < argc) prefix = argv[++i];
     else if (arg == "--key" && i + 1 < argc) key_path = argv[++i];
     else if (arg == "--once") once = true;
-    else if (arg == "--help" || arg == "-h") {
+    else if (arg == "--version") {
+      std::printf("tdm-monitor %s\n", TDM_VERSION);
+      return 0;
+    } else if (arg == "--help" || arg == "-h") {
       std::printf("tdm-monitor: the TDM_STATS of the nodes on an LCM bus, one line per node, every second.\n%s",
                   kUsage);
       return 0;

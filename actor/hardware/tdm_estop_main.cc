@@ -33,6 +33,10 @@ int main(int argc, char** argv) {
       return true;
     };
     bool ok = true;
+    if (arg == "--version") {
+      std::printf("tdm-estop %s\n", TDM_VERSION);
+      return 0;
+    }
     if (arg == "--help" || arg == "-h") {
       std::printf("tdm-estop: engages or releases a robot's e-stop (<prefix>ROBOT_ESTOP); the bridge and the driver "
                   "both obey it.\n%s",

@@ -35,6 +35,10 @@ std::variant<CliResult, int> ParseCommandLine(int argc, char** argv, const std::
       std::fputs(usage.c_str(), stdout);
       return 0;
     }
+    if (arg == "--version") {
+      std::printf("%s %s\n", program.c_str(), TDM_VERSION);
+      return 0;
+    }
     if (arg == "--config" && has_value) {
       config_path = argv[++i];
       continue;

@@ -42,12 +42,13 @@
 
 namespace {
 
+constexpr const char* kUsage =
+    "usage: tdm-eval --run DIR [--modes direct,goal_sampling,multi_step,multi_step+cem] [--episodes 10] [--seed 1] "
+    "[--candidates 0] [--segment-steps 0] [--threads 2] [--constraint-weight L] [--precision fp32|bf16] "
+    "[--budget-ms 0] [--trace FILE]\n";
+
 int Usage(const char* error) {
-  std::fprintf(stderr,
-               "tdm-eval: %s\nusage: tdm-eval --run DIR [--modes direct,goal_sampling,multi_step,multi_step+cem] "
-               "[--episodes 10] [--seed 1] [--candidates 0] [--segment-steps 0] [--threads 2] [--constraint-weight L] "
-               "[--precision fp32|bf16] [--budget-ms 0] [--trace FILE]\n",
-               error);
+  std::fprintf(stderr, "tdm-eval: %s\n%s", error, kUsage);
   return 2;
 }
 
@@ -70,7 +71,14 @@ int main(int argc, char** argv) {
   uint64_t seed = 1;
   for (int i = 1; i < argc; ++i) {
     const std::string flag = argv[i];
-    if (flag == "--help" || flag == "-h") return Usage("help") == 2 ? 0 : 0;
+    if (flag == "--help" || flag == "-h") {
+      std::printf("tdm-eval: evaluates a trained run folder under plan modes (eq. 9, eq. 8, eq. 7, ...).\n%s", kUsage);
+      return 0;
+    }
+    if (flag == "--version") {
+      std::printf("tdm-eval %s\n", TDM_VERSION);
+      return 0;
+    }
     if (i + 1 >= argc) return Usage(("flag " + flag + " needs a value").c_str());
     const std::string value = argv[++i];
     if (flag == "--run") {

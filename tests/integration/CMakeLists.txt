@@ -30,3 +30,8 @@ add_test(NAME eval.every_run_kind
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/eval_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(eval.every_run_kind PROPERTIES LABELS integration TIMEOUT 300
   PASS_REGULAR_EXPRESSION "PASS \\(eval\\)" FAIL_REGULAR_EXPRESSION "FAIL \\(")
+
+# every binary: --help, --version, a bad flag; nodes refuse to start without a key
+add_test(NAME cli.help_version_bad_flag COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh ${PROJECT_BINARY_DIR})
+set_tests_properties(cli.help_version_bad_flag PROPERTIES LABELS integration TIMEOUT 60
+  PASS_REGULAR_EXPRESSION "PASS \\(cli\\)" FAIL_REGULAR_EXPRESSION "FAIL \\(")

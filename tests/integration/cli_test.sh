@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# Every binary answers --help (stdout, exit 0) and --version (exit 0, the project version),
+# and names a bad flag with exit 2. A node given no key and no --insecure refuses to start
+# (exit 2) and says what to pass.
+#   cli_test.sh BUILD_DIR
+set -uo pipefail
+build=$1
+fail() { echo "FAIL (cli): $*"; exit 1; }
+for b in learner/node/tdm-learner learner/node/tdm-run learner/node/tdm-train actor/node/tdm-actor \
+         planner/node/tdm-planner planner/node/tdm-eval actor/hardware/tdm-robot-sim actor/hardware/tdm-estop \
+         lcmtypes/tdm-monitor lcmtypes/tdm-keygen; do
+  name=$(basename "$b")
+  out=$("$build/$b" --help 2>/dev/null); rc=$?
+  ((rc == 0)) || fail "$name --help exited $rc"
+  [[ $out == *usage* || $out == *Usage* || $out == *"--"* ]] || fail "$name --help printed no usage on stdout"
+  out=$("$build/$b" --version 2>&1); rc=$?
+  ((rc == 0)) || fail "$name --version exited $rc"
+  [[ $out =~ ^$name\ [0-9]+\.[0-9]+\.[0-9]+ ]] || fail "$name --version printed '$out'"
+  err=$("$build/$b" --no-such-flag 2>&1 >/dev/null); rc=$?
+  ((rc == 2)) || fail "$name with a bad flag exited $rc, expected 2"
+  [[ $err == *no-such-flag* ]] || fail "$name did not name the bad flag: $err"
+done
+err=$("$build/learner/node/tdm-learner" --config "$(dirname "$0")/../../deploy/configs/point2d.pbtxt" 2>&1); rc=$?
+((rc == 2)) || fail "tdm-learner without a key exited $rc, expected 2"
+[[ $err == *"--key"*"--insecure"* ]] || fail "tdm-learner without a key did not say what to pass: $err"
+echo "PASS (cli)"
