@@ -8,8 +8,9 @@
 # robots' drivers on those channels (e.g. a real arm's LCM driver) before or after.
 # A crashed planner is restarted like an actor (actors fall back to their policy meanwhile).
 # Each node logs to <logs>/<node>.log; a crashed actor is restarted (new incarnation, the
-# learner discards its partial episode); Ctrl-C stops everything cleanly (the learner
-# writes a checkpoint first). Resume a stopped run with --resume.
+# learner discards its partial episode); Ctrl-C or SIGTERM stops everything cleanly (the
+# learner writes a checkpoint first). Started in the background (`launch.sh ... &`), bash
+# ignores SIGINT for it, so stop it with `kill -TERM <pid>`. Resume a stopped run with --resume.
 # Every message is signed with the run key (and the robot channels with the robot key):
 # --key FILE / --robot-key FILE, else <logs>/run.key and <logs>/robot.key, made here
 # (tdm-keygen, mode 600). Give the run key to nodes started on other hosts (--key FILE).
@@ -43,7 +44,7 @@ while (($#)); do
     --robot-prefix) robot_prefix=$2; shift 2 ;;
     --key) key=$2; shift 2 ;;
     --robot-key) robot_key=$2; shift 2 ;;
-    -h|--help) sed -n '2,27p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,25p' "$0"; exit 0 ;;
     *) echo "launch.sh: unknown argument $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -101,7 +102,7 @@ stopping=0
 cleanup() {
   stopping=1
   echo "launch.sh: stopping (learner first, so it can write its checkpoint)"
-  [[ -n ${learner_pid:-} ]] && kill -INT "$learner_pid" 2>/dev/null || true
+  [[ -n ${learner_pid:-} ]] && kill -TERM "$learner_pid" 2>/dev/null || true
   wait "${learner_pid:-}" 2>/dev/null || true
   for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
   wait 2>/dev/null || true

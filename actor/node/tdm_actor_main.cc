@@ -135,7 +135,7 @@ int main(int argc, char** argv) {
                 options.actor_id, bus->lcm->url(), options.run_id);
     }
     auto handled = bus->bus()->HandleFor(std::chrono::milliseconds((*node)->waiting() ? 5 : 0));
-    if (!handled.ok()) log->error("{}", handled.status().ToString());
+    if (!handled.ok() && !tdm::common::StopRequested()) log->error("{}", handled.status().ToString());
     const tdm::Status status = (*node)->Tick();
     if (!status.ok()) {
       log->error("actor failed: {}", status.ToString());

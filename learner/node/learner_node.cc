@@ -8,6 +8,7 @@
 #include <spdlog/spdlog.h>
 
 #include "actor/rollout.h"
+#include "common/gemm.h"
 #include "common/log.h"
 #include "learner/node/checkpoint_io.h"
 #include "learner/node/replay_snapshot.h"
@@ -476,7 +477,9 @@ void LearnerNode::PublishStats(double now) {
   stats.eval_final_distance = rows_.empty() ? -1.0 : rows_.back().final_distance_mean;
   stats.weights_version = published_version_;
   stats.weights_lag = 0;
-  wire::SetStatsTables(drops_, {}, &stats);
+  // the GEMM kernel this learner runs (common/gemm.h), as a 1-valued counter named after it
+  wire::SetStatsTables(drops_, {{std::string("gemm_kernel_") + common::GemmKernelName(common::ActiveGemmKernel()), 1.0}},
+                       &stats);
   Publish(wire::kStatsChannel, wire::Encode(stats));
   common::Logger("learner")->info(
       "env steps {}/{} | updates {} ({:.0f}/s) | replay {} | actors {} | weights v{} | drops {}",

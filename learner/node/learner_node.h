@@ -87,6 +87,8 @@ class LearnerNode {
   const std::vector<EvalRow>& rows() const { return rows_; }
   int64_t target_updates() const;
   int64_t incarnation() const { return incarnation_; }
+  // Actors (streams) this learner process has heard from.
+  size_t actors_heard() const { return streams_.size(); }
   // Updates are due: the caller should not sleep on the bus.
   bool busy() const { return !done_ && learner_->counters().updates < target_updates(); }
   int64_t step_budget() const;

@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include "common/gemm.h"
 #include "common/log.h"
 #include "common/percentile.h"
 #include "common/tdm_networks.h"
@@ -230,7 +231,8 @@ void PlannerNode::PublishStats() {
   stats.weights_version = planner_->tdm_version();
   stats.weights_lag = 0;
   wire::SetStatsTables(drops_,
-                       {{"requests", static_cast<double>(counters_.requests)},
+                       {{std::string("gemm_kernel_") + common::GemmKernelName(common::ActiveGemmKernel()), 1.0},
+                        {"requests", static_cast<double>(counters_.requests)},
                         {"replies_ok", static_cast<double>(counters_.replies_ok)},
                         {"replies_deadline", static_cast<double>(counters_.replies_deadline)},
                         {"replies_invalid", static_cast<double>(counters_.replies_invalid)},
