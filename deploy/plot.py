@@ -5,6 +5,11 @@ the paper's curves dashed in the same colour (docs/paper_curves.json).
 
   deploy/plot.py OUT [--png docs/reacher7dof.png] [--title TEXT] [--paper reacher]
                  [--paper-labels TDM,DDPG] [--ylabel TEXT] [--xmax STEPS]
+  deploy/plot.py RUN_DIR [RUN_DIR ...] --png curves.png     # run folders of tdm-train / tdm-run
+
+OUT is an experiment folder (its summary.csv). Given run folders instead (each with its
+progress.csv), each is one curve named after its folder, with the run's own evaluation std
+as the band, and the task read from its config.pbtxt.
 
 --paper names the figure in docs/paper_curves.json (default: from the task in the folder
 name: reacher7dof -> reacher, pusher2d -> pusher, ...); --paper-labels picks its curves
@@ -31,7 +36,7 @@ def norm(name):
 
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("out")
+    p.add_argument("out", nargs="+")
     p.add_argument("--png", default="")
     p.add_argument("--title", default="")
     p.add_argument("--paper", default="")
@@ -40,16 +45,43 @@ def main():
     p.add_argument("--xmax", type=float, default=0)
     a = p.parse_args()
 
-    summary = os.path.join(a.out, "summary.csv")
-    if not os.path.exists(summary):
-        print(f"plot: {summary} missing; run deploy/experiment.py first", file=sys.stderr)
-        return 2
     series, seed_counts = {}, {}
-    with open(summary) as f:
-        for row in csv.DictReader(f):
-            series.setdefault(row["label"], []).append(
-                (float(row["env_steps"]), float(row["mean"]), float(row["std"])))
-            seed_counts.setdefault(row["label"], []).append(int(row.get("seeds") or 1))
+    task = ""
+    runs = [d for d in a.out if os.path.exists(os.path.join(d, "progress.csv"))]
+    if runs and len(runs) == len(a.out):
+        # run folders: one curve each
+        for d in runs:
+            label = os.path.basename(os.path.normpath(d))
+            with open(os.path.join(d, "progress.csv")) as f:
+                for row in csv.DictReader(f):
+                    try:
+                        point = (float(row["env_steps"]), float(row["eval_final_distance_mean"]),
+                                 float(row["eval_final_distance_std"]))
+                    except (KeyError, ValueError):
+                        continue
+                    series.setdefault(label, []).append(point)
+                    seed_counts.setdefault(label, []).append(1)
+            config = os.path.join(d, "config.pbtxt")
+            if not task and os.path.exists(config):
+                for line in open(config):
+                    if line.strip().startswith("name:") and "task" not in line:
+                        task = line.split(":", 1)[1].strip().strip('"')
+                        break
+        a.out = os.path.dirname(os.path.normpath(runs[0])) or "."
+    elif len(a.out) != 1:
+        print("plot: give one experiment folder, or run folders that each hold progress.csv", file=sys.stderr)
+        return 2
+    else:
+        a.out = a.out[0]
+        summary = os.path.join(a.out, "summary.csv")
+        if not os.path.exists(summary):
+            print(f"plot: {summary} missing; run deploy/experiment.py first (or give run folders)", file=sys.stderr)
+            return 2
+        with open(summary) as f:
+            for row in csv.DictReader(f):
+                series.setdefault(row["label"], []).append(
+                    (float(row["env_steps"]), float(row["mean"]), float(row["std"])))
+                seed_counts.setdefault(row["label"], []).append(int(row.get("seeds") or 1))
     if not series:
         print(f"plot: {summary} holds no evaluations yet", file=sys.stderr)
         return 2
@@ -61,7 +93,7 @@ def main():
         if len(kept) < len(series[label]):
             print(f"plot: {label}: {len(series[label]) - len(kept)} point(s) with fewer than {full} seeds left out")
         series[label] = kept
-    task = os.path.basename(os.path.normpath(a.out))
+    task = task or os.path.basename(os.path.normpath(a.out))
     paper_key = a.paper or PAPER_KEYS.get(task, "")
     with open(os.path.join(ROOT, "docs", "paper_curves.json")) as f:
         figures = json.load(f)["figures"]

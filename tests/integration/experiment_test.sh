@@ -82,5 +82,9 @@ if command -v gnuplot >/dev/null; then
   python3 "$src/deploy/plot.py" "$out" --png "$out/curves.png" > /dev/null || fail "plot failed"
   [[ -s $out/curves.png ]] || fail "no PNG"
   [[ $(head -c 4 "$out/curves.png" | od -An -c | tr -d ' ') == *PNG* ]] || fail "not a PNG"
+  # and straight from run folders, one curve each
+  python3 "$src/deploy/plot.py" "$out/tdm_s0" "$out/tdm_s1" --png "$out/runs.png" > /dev/null ||
+    fail "plot of run folders failed"
+  [[ -s $out/runs.png ]] || fail "no PNG from run folders"
 fi
 echo "PASS (experiment): 4 runs, summary, resume, extend$(command -v gnuplot >/dev/null && echo ', plot')"
