@@ -22,6 +22,10 @@ struct NodeBus {
 
 // Opens `url` (errors as LcmBus::Create) and wraps it for `sender`; says once in the log when
 // the bus is insecure.
+// What a node that has heard no `peers` (e.g. "learner", "actors") logs: the URL it listens on
+// and what to check (run id, key, ttl, route, firewall, tcpq://).
+std::string NoPeerHint(const std::string& peers, const std::string& url, const std::string& run_id);
+
 Result<NodeBus> OpenNodeBus(const std::string& url, const AuthOptions& auth, const std::string& sender,
                             common::DropCounters* drops);
 

@@ -128,11 +128,7 @@ int main(int argc, char** argv) {
     if (!warned_no_learner && !(*node)->heard_learner() &&
         std::chrono::steady_clock::now() - started > std::chrono::seconds(5)) {
       warned_no_learner = true;
-      log->warn("actor {}: no learner heard in 5 s on {} (run {}). Check: the learner runs with the same --run-id, "
-                "--key and URL; across hosts the URL needs ttl=1 or more (ttl=0 stays on this host) and a multicast "
-                "route (ip route get 239.255.76.67), and the firewall must pass UDP to the port; on Wi-Fi or routed "
-                "networks use tcpq:// through lcm's TCP service instead",
-                options.actor_id, bus->lcm->url(), options.run_id);
+      log->warn("actor {}: {}", options.actor_id, tdm::wire::NoPeerHint("learner", bus->lcm->url(), options.run_id));
     }
     auto handled = bus->bus()->HandleFor(std::chrono::milliseconds((*node)->waiting() ? 5 : 0));
     if (!handled.ok() && !tdm::common::StopRequested()) log->error("{}", handled.status().ToString());

@@ -74,11 +74,7 @@ int main(int argc, char** argv) {
     if (!warned_no_actor && (*node)->actors_heard() == 0 &&
         std::chrono::steady_clock::now() - started > std::chrono::seconds(5)) {
       warned_no_actor = true;
-      log->warn("learner: no actor heard in 5 s on {} (run {}). Check: the actors run with the same --run-id, --key "
-                "and URL; across hosts the URL needs ttl=1 or more (ttl=0 stays on this host) and a multicast route "
-                "(ip route get 239.255.76.67), and the firewall must pass UDP to the port; on Wi-Fi or routed networks "
-                "use tcpq:// through lcm's TCP service instead",
-                bus->lcm->url(), options.run_id);
+      log->warn("learner: {}", tdm::wire::NoPeerHint("actors", bus->lcm->url(), options.run_id));
     }
     const tdm::Status status = (*node)->Tick();
     if (!status.ok()) {

@@ -108,12 +108,15 @@ int main(int argc, char** argv) {
     log->error("{}", (spec_env.ok() ? eval_env.status() : spec_env.status()).ToString());
     return tdm::common::kConfigErrorExitCode;
   }
+  tdm::wire::AuthBus* learner_bus = node_bus("learner", bus->get());
   auto learner = tdm::learner::LearnerNode::Create(cli.config, (*spec_env)->spec(), learner_options,
-                                                   std::move(eval_env).value(), node_bus("learner", bus->get()));
+                                                   std::move(eval_env).value(), learner_bus);
   if (!learner.ok()) {
     log->error("{}", learner.status().ToString());
     return 1;
   }
+  // each node's transport drops go into its own counters (its stats show them)
+  learner_bus->CountDropsInto((*learner)->mutable_drops());
   // the actors, and their robots when they drive robots
   std::vector<std::unique_ptr<tdm::wire::LcmBus>> robot_buses;
   std::vector<std::unique_ptr<tdm::actor::RobotSim>> robot_sims;
@@ -130,6 +133,7 @@ int main(int argc, char** argv) {
     options.run_id = run_id;
     options.seed = cli.config.seed * 1000003ULL + 7919ULL * (i + 1);
     std::unique_ptr<tdm::actor::Env> env;
+    tdm::wire::AuthBus* bridge_bus = nullptr;
     if (robot.use_bridge) {
       tdm::common::ExperimentConfig actor_config = cli.config;
       if (num_actors > 1) actor_config.robot.channel_prefix += "ARM" + std::to_string(i) + "_";
@@ -140,20 +144,21 @@ int main(int argc, char** argv) {
       }
       if (robot.lcm_url.empty()) {
         auto task = tdm::actor::TaskDefinition(cli.config.task.name);
+        tdm::wire::AuthBus* sim_bus = node_bus("robot-sim-" + std::to_string(i), robot_bus->get());
         auto sim = task.ok() ? tdm::actor::RobotSim::Create(
                                    std::move(task).value(),
-                                   tdm::actor::RobotSimOptionsFromConfig(actor_config.robot, run_id),
-                                   node_bus("robot-sim-" + std::to_string(i), robot_bus->get()))
+                                   tdm::actor::RobotSimOptionsFromConfig(actor_config.robot, run_id), sim_bus)
                              : tdm::Result<std::unique_ptr<tdm::actor::RobotSim>>(task.status());
         if (!sim.ok()) {
           log->error("{}", sim.status().ToString());
           return tdm::common::kConfigErrorExitCode;
         }
+        sim_bus->CountDropsInto((*sim)->mutable_drops());
         (*sim)->Start();
         robot_sims.push_back(std::move(sim).value());
       }
-      auto bridge = tdm::actor::HardwareBridgeEnv::Create(actor_config, run_id, "bridge-" + std::to_string(i),
-                                                          node_bus("bridge-" + std::to_string(i), robot_bus->get()));
+      bridge_bus = node_bus("bridge-" + std::to_string(i), robot_bus->get());
+      auto bridge = tdm::actor::HardwareBridgeEnv::Create(actor_config, run_id, "bridge-" + std::to_string(i), bridge_bus);
       if (!bridge.ok()) {
         log->error("{}", bridge.status().ToString());
         return tdm::common::kConfigErrorExitCode;
@@ -168,12 +173,14 @@ int main(int argc, char** argv) {
       }
       env = std::move(mujoco).value();
     }
-    auto actor = tdm::actor::ActorNode::Create(cli.config, options, std::move(env),
-                                               node_bus("actor-" + std::to_string(i), bus->get()));
+    tdm::wire::AuthBus* actor_bus = node_bus("actor-" + std::to_string(i), bus->get());
+    auto actor = tdm::actor::ActorNode::Create(cli.config, options, std::move(env), actor_bus);
     if (!actor.ok()) {
       log->error("{}", actor.status().ToString());
       return 1;
     }
+    actor_bus->CountDropsInto((*actor)->mutable_drops());
+    if (bridge_bus != nullptr) bridge_bus->CountDropsInto((*actor)->mutable_drops());
     actors.push_back(std::move(actor).value());
   }
   // the planner service, when the actors explore through it
@@ -181,29 +188,14 @@ int main(int argc, char** argv) {
   if (cli.config.control.use_planner_service) {
     tdm::planner::PlannerNodeOptions options;
     options.run_id = run_id;
-    auto node = tdm::planner::PlannerNode::Create(cli.config, (*spec_env)->spec(), options,
-                                                  node_bus("planner-0", bus->get()));
+    tdm::wire::AuthBus* planner_bus = node_bus("planner-0", bus->get());
+    auto node = tdm::planner::PlannerNode::Create(cli.config, (*spec_env)->spec(), options, planner_bus);
     if (!node.ok()) {
       log->error("{}", node.status().ToString());
       return 1;
     }
+    planner_bus->CountDropsInto((*node)->mutable_drops());
     planner = std::move(node).value();
-  }
-  // each node's transport drops into its own counters (its stats show them)
-  for (auto& node : node_buses) {
-    const std::string& sender = node->sender();
-    tdm::common::DropCounters* into = nullptr;
-    if (sender == "learner") into = (*learner)->mutable_drops();
-    if (sender == "planner-0" && planner) into = planner->mutable_drops();
-    for (int i = 0; i < num_actors; ++i) {
-      if (sender == "actor-" + std::to_string(i) || sender == "bridge-" + std::to_string(i)) {
-        into = actors[i]->mutable_drops();
-      }
-      if (sender == "robot-sim-" + std::to_string(i) && static_cast<size_t>(i) < robot_sims.size()) {
-        into = robot_sims[i]->mutable_drops();
-      }
-    }
-    if (into != nullptr) node->CountDropsInto(into);
   }
   log->info("tdm-run: learner + {} actor(s){}{} on {}, run {}", num_actors,
             robot.use_bridge ? (robot_sims.empty() ? " through robot bridges" : " driving in-process robot sims") : "",
