@@ -138,9 +138,10 @@ int main(int argc, char** argv) {
       return 1;
     }
   }
-  log->info("actor {} exits: {} env steps, {} episodes, {} batches sent, {} re-sent", options.actor_id,
-            (*node)->counters().env_steps, (*node)->counters().episodes, (*node)->counters().batches_sent,
-            (*node)->counters().batches_resent);
+  log->info("actor {} exits: {} env steps, {} episodes, {} batches sent, {} re-sent, {} weights applied (last v{})",
+            options.actor_id, (*node)->counters().env_steps, (*node)->counters().episodes,
+            (*node)->counters().batches_sent, (*node)->counters().batches_resent, (*node)->counters().weights_applied,
+            (*node)->policy_version());
   if (const auto* remote = (*node)->remote_planner()) {
     const auto& c = remote->counters();
     log->info("actor {} planner: {} planned steps, fallbacks {} (timeout {}, status {}, skipped {}), {} late replies",
