@@ -57,6 +57,10 @@ struct EnvSpec {
   double control_dt_s = 0;   // seconds of simulated time per env step
   GoalSpec goal;
   StageGoalSpec stages;      // pusher-like tasks only
+  // What the physics can give: |s_d| <= observation_bound[d] in every state a rollout can
+  // reach (generous: a joint velocity bound is far above any seen). The learner refuses
+  // data outside them (a goal dim is bounded as its observation dim). Empty: no bounds.
+  std::vector<double> observation_bound;
 
   int goal_dim() const { return goal.dim(); }
 };

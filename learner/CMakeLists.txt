@@ -5,6 +5,7 @@ target_sources(tdm_learner PRIVATE
   tdm_targets.cc
   tdm_learner.cc
   dynamics_learner.cc
+  rate_limiter.cc
 )
 target_include_directories(tdm_learner PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(tdm_learner PUBLIC tdm_common PRIVATE tdm_warnings)

@@ -113,6 +113,17 @@ std::vector<std::string> ValidateTask(const MujocoTask& task) {
   if (task.observation_dim < 1) {
     problems.push_back(fmt::format("observation_dim is {}, expected >= 1", task.observation_dim));
   }
+  if (!task.observation_bound.empty() &&
+      task.observation_bound.size() != static_cast<size_t>(std::max(0, task.observation_dim))) {
+    problems.push_back(fmt::format("observation_bound has size {}, expected 0 or {} (observation_dim)",
+                                   task.observation_bound.size(), task.observation_dim));
+  }
+  for (size_t i = 0; i < task.observation_bound.size(); ++i) {
+    if (!(task.observation_bound[i] > 0) || !std::isfinite(task.observation_bound[i])) {
+      problems.push_back(fmt::format("observation_bound[{}] is {}, expected finite and > 0", i,
+                                     task.observation_bound[i]));
+    }
+  }
   if (!task.bind) problems.push_back("bind is not set");
   const common::GoalSpec& goal = task.goal;
   if (goal.indices.empty()) problems.push_back("goal.indices is empty");
@@ -284,6 +295,7 @@ MujocoEnv::MujocoEnv(MujocoTask task, MjModelPtr model, MujocoTaskCallbacks call
   spec_.control_dt_s = model_->opt.timestep * task_.frame_skip;
   spec_.goal = task_.goal;
   spec_.stages = task_.stages;
+  spec_.observation_bound = task_.observation_bound;
 
   // normalised action -> ctrl
   ctrl_low_.resize(model_->nu);

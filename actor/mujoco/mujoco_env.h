@@ -90,6 +90,9 @@ struct MujocoTask {
   int observation_dim = 0;  // size of the observation `observe` writes, >= 1
   common::GoalSpec goal;    // goal space over the observation
   common::StageGoalSpec stages;  // the pusher-like two-stage goal heuristic, if the task has one
+  // |observation[d]| <= observation_bound[d] in any reachable state (EnvSpec::observation_bound);
+  // empty, or one value per observation dim
+  std::vector<double> observation_bound;
   // Resolves names against the compiled model and returns the callbacks, or InvalidArgument
   // when the model lacks what the task needs (say which body/joint, and the counts found).
   std::function<Result<MujocoTaskCallbacks>(const mjModel& model)> bind;

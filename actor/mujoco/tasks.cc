@@ -16,6 +16,12 @@ constexpr int kHalfCheetahHorizon = 99;
 constexpr int kAntPosHorizon = 50;      // REFERENCE §1.5: 50
 constexpr int kAntPosVelHorizon = 100;  // REFERENCE §1.5: 100 in the code behind Fig. 2 (rlkit 99)
 constexpr int kFrameSkip = 5;  // every task: 0.01 s physics steps, 0.05 s env steps
+// Observation bounds (EnvSpec::observation_bound): what no rollout of <= 100 steps of 0.05 s
+// can pass, with room to spare, so only impossible data is refused. Lengths [m], angles [rad],
+// velocities [m/s, rad/s]. Unlimited hinges and free bodies get the wide ones: 5 s at
+// 200 rad/s is 1000 rad.
+constexpr double kBoundWide = 1e3;
+constexpr double kBoundVelocity = 1e3;
 
 std::string Join(const std::vector<std::string>& items) {
   std::string out;
@@ -96,6 +102,7 @@ MujocoTask Point2dTask(std::string mjcf) {
   task.frame_skip = kFrameSkip;
   task.horizon = kPoint2dHorizon;
   task.observation_dim = 4;
+  task.observation_bound = {10, 10, 100, 100};  // xy in its arena, xy velocity
   task.goal = MakeGoalSpec({0, 1}, {0, 1}, {});
   task.bind = &BindPoint2d;
   return task;
@@ -174,6 +181,10 @@ MujocoTask Reacher7DofTask(std::string mjcf) {
   task.frame_skip = kFrameSkip;
   task.horizon = kReacher7DofHorizon;
   task.observation_dim = kReacherObservationDim;
+  // joint angles (limited hinges), joint velocities, the end effector's xyz
+  task.observation_bound.assign(kReacher7DofJoints, 10.0);
+  task.observation_bound.resize(kReacherXyz, kBoundVelocity);
+  task.observation_bound.resize(kReacherObservationDim, 10.0);
   std::vector<int> all(kReacherObservationDim), free(kReacherXyz);
   for (int i = 0; i < kReacherObservationDim; ++i) all[i] = i;
   for (int i = 0; i < kReacherXyz; ++i) free[i] = i;
@@ -270,6 +281,9 @@ MujocoTask Pusher2dTask(std::string mjcf) {
   task.frame_skip = kFrameSkip;
   task.horizon = kPusher2dHorizon;
   task.observation_dim = kPusherObservationDim;
+  // hinge angles (unlimited), their velocities, hand and puck xy on the table
+  task.observation_bound = {kBoundWide, kBoundWide, kBoundWide, kBoundVelocity, kBoundVelocity, kBoundVelocity,
+                            10, 10, 10, 10};
   // goal = hand xy + puck xy (obs 6..9); the metric is the puck's distance (goal dims 2, 3);
   // the hand goal is what a planner may choose (the arm's full reach, 1.2 m)
   task.goal = MakeGoalSpec({kPusherHand, kPusherHand + 1, kPusherPuck, kPusherPuck + 1}, {2, 3}, {0, 1});
@@ -323,6 +337,9 @@ MujocoTask HalfCheetahVelTask(std::string mjcf) {
   task.frame_skip = kFrameSkip;
   task.horizon = kHalfCheetahHorizon;
   task.observation_dim = kCheetahObservationDim;
+  // root z, root pitch (it can flip), leg hinges, then every velocity
+  task.observation_bound.assign(kCheetahVelocity, kBoundWide);
+  task.observation_bound.resize(kCheetahObservationDim, kBoundVelocity);
   task.goal = MakeGoalSpec({kCheetahVelocity}, {0}, {});  // goal = the root x velocity; metric |v - v*|
   task.bind = &BindHalfCheetah;
   return task;
@@ -397,6 +414,7 @@ MujocoTask AntPosTask(std::string mjcf) {
   task.frame_skip = kFrameSkip;
   task.horizon = kAntPosHorizon;
   task.observation_dim = kAntCom + 3;  // 30
+  task.observation_bound.assign(task.observation_dim, kBoundWide);  // poses, velocities, COM xyz
   task.goal = MakeGoalSpec({kAntCom, kAntCom + 1}, {0, 1}, {});  // torso xy; metric: xy distance
   task.bind = [goal = task.goal](const mjModel& m) { return BindAnt(m, false, "ant_pos", goal); };
   return task;
@@ -409,6 +427,7 @@ MujocoTask AntPosVelTask(std::string mjcf) {
   task.frame_skip = kFrameSkip;
   task.horizon = kAntPosVelHorizon;
   task.observation_dim = kAntVel + 3;  // 33
+  task.observation_bound.assign(task.observation_dim, kBoundWide);  // as ant_pos, and the torso velocity x dt
   // torso xy + xy velocity (x dt); weights 0.1 / 0.9 in the TDM reward; the metric is the
   // paper's plotted "Final Weighted Error" (common::MetricKind::kSplitWeighted: position and
   // x velocity | y velocity, as rlkit split the 4-d error)

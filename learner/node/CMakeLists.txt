@@ -6,6 +6,7 @@ target_sources(tdm_learner_node PRIVATE
   trainer.cc
   progress.cc
   learner_node.cc
+  episode_assembler.cc
   embedded.cc
   replay_snapshot.cc
   eval_controller.cc

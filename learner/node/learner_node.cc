@@ -19,11 +19,24 @@ namespace tdm::learner {
 namespace {
 
 constexpr int kMaxResendRangesPerActor = 32;  // per control message
-// streams (actor ids) followed at once; more are refused, so forged or stray ids cannot grow
-// the state or the control message without bound
-constexpr size_t kMaxStreams = 256;
-// batches held behind a gap per stream; beyond it the gap is given up at once
+// batches held behind a gap per stream, and bytes in all; beyond them a batch is dropped
+// (and recovered by a resend once the gap closes)
 constexpr size_t kMaxPendingBatches = 1024;
+constexpr size_t kMaxPendingBytes = size_t{64} << 20;
+
+EpisodeAssemblerOptions AssemblerOptions(const LearnerNodeOptions& options, int64_t incarnation) {
+  EpisodeAssemblerOptions out;
+  out.learner_incarnation = incarnation;
+  out.max_streams = options.max_actors;
+  out.idle_expire_s = options.actor_idle_expire_s;
+  out.max_pending_batches = kMaxPendingBatches;
+  out.max_pending_bytes = kMaxPendingBytes;
+  out.resend_after_s = options.resend_after_s;
+  out.give_up_gap_s = options.give_up_gap_s;
+  out.max_resend_ranges = kMaxResendRangesPerActor;
+  out.bound_margin = options.bound_margin;
+  return out;
+}
 
 double NowSeconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
@@ -32,13 +45,18 @@ double NowSeconds() {
 }  // namespace
 
 LearnerNode::LearnerNode(const common::ExperimentConfig& config, const common::EnvSpec& spec,
-                         const LearnerNodeOptions& options, std::unique_ptr<actor::Env> eval_env, common::Bus* bus)
+                         const LearnerNodeOptions& options, RateLimiter rate, int64_t incarnation,
+                         std::unique_ptr<actor::Env> eval_env, common::Bus* bus)
     : config_(config),
       spec_(spec),
       options_(options),
       eval_env_(std::move(eval_env)),
       bus_(bus),
-      replay_(spec, config.replay.capacity) {}
+      replay_(spec, config.replay.capacity),
+      assembler_(spec, AssemblerOptions(options, incarnation), &drops_,
+                 options.channel_prefix + wire::kTransitionsChannel),
+      rate_(rate),
+      incarnation_(incarnation) {}
 
 Result<std::unique_ptr<LearnerNode>> LearnerNode::Create(const common::ExperimentConfig& config,
                                                          const common::EnvSpec& spec,
@@ -53,10 +71,21 @@ Result<std::unique_ptr<LearnerNode>> LearnerNode::Create(const common::Experimen
     return InvalidArgumentError(
         fmt::format("replay.capacity: {} (expected >= the task horizon {})", config.replay.capacity, spec.horizon));
   }
-  std::unique_ptr<LearnerNode> node(new LearnerNode(config, spec, options, std::move(eval_env), bus));
-  if (node->options_.step_slack <= 0) node->options_.step_slack = spec.horizon;
+  RateLimiterOptions rate_options;
+  rate_options.updates_per_env_step = config.updates_per_env_step;
+  rate_options.step_slack = options.step_slack > 0 ? options.step_slack : spec.horizon;
+  rate_options.env_steps = config.run.env_steps;
+  rate_options.min_replay_size = config.optim.batch_size;
+  TDM_ASSIGN_OR_RETURN(RateLimiter rate, RateLimiter::Create(rate_options));
+  if (options.max_actors < 1) {
+    return InvalidArgumentError(fmt::format("max_actors: {} (expected >= 1)", options.max_actors));
+  }
+  if (!(options.bound_margin >= 1.0)) {
+    return InvalidArgumentError(fmt::format("bound_margin: {} (expected >= 1)", options.bound_margin));
+  }
+  std::unique_ptr<LearnerNode> node(
+      new LearnerNode(config, spec, options, rate, wire::WallClockMicros(), std::move(eval_env), bus));
   node->identity_ = wire::Identity{options.run_id, "learner"};
-  node->incarnation_ = wire::WallClockMicros();
   node->dims_ = wire::Dims{spec.observation_dim, spec.action_dim, spec.goal_dim()};
   // the same seed streams as tdm-train: init, (rollout: actors), sampling, evaluation
   common::Rng master(config.seed);
@@ -84,7 +113,7 @@ Result<std::unique_ptr<LearnerNode>> LearnerNode::Create(const common::Experimen
     TDM_RETURN_IF_ERROR(ReadCheckpoint(path, node->learner_.get(), &extras));
     TDM_RETURN_IF_ERROR(CheckResumeConfig(extras.config_text, config));
     node->resumed_updates_offset_ = node->learner_->counters().updates;
-    node->counters_.steps_received = extras.env_steps;
+    node->resumed_steps_ = node->counters_.steps_stored = extras.env_steps;
     if (!extras.learner_rng_state.empty()) TDM_RETURN_IF_ERROR(node->sample_rng_.RestoreState(extras.learner_rng_state));
     if (!extras.eval_rng_state.empty()) TDM_RETURN_IF_ERROR(node->eval_rng_.RestoreState(extras.eval_rng_state));
     const std::string snapshot = ResumeSnapshotPath(options.run_dir, extras.replay_inserted);
@@ -97,17 +126,14 @@ Result<std::unique_ptr<LearnerNode>> LearnerNode::Create(const common::Experimen
                 "against it",
                 snapshot);
     }
-    if (node->replay_.size() >= config.optim.batch_size) {
-      // the restored data has had its updates: only new data adds to the target
-      node->trainable_at_steps_ = node->replay_.total_inserted();
-      node->trainable_at_run_steps_ = node->counters_.steps_received;
-    }
+    // the restored data has had its updates: only new data adds to the target
+    node->rate_.Resume(extras.env_steps, node->resumed_updates_offset_, node->replay_.size());
     std::ofstream(options.run_dir + "/config.pbtxt", std::ios::trunc) << options.config_text;
     log->info("resumed from {}: {} env steps, {} updates, {} transitions of replay restored", path, extras.env_steps,
               node->resumed_updates_offset_, node->replay_.size());
   }
-  node->next_eval_steps_ = node->counters_.steps_received;
-  node->next_checkpoint_steps_ = node->counters_.steps_received + config.run.checkpoint_every_env_steps;
+  node->next_eval_steps_ = node->counters_.steps_stored;
+  node->next_checkpoint_steps_ = node->counters_.steps_stored + config.run.checkpoint_every_env_steps;
   node->start_s_ = node->last_stats_s_ = node->last_row_s_ = NowSeconds();
 
   LearnerNode* self = node.get();
@@ -127,197 +153,52 @@ Result<std::unique_ptr<LearnerNode>> LearnerNode::Create(const common::Experimen
 void LearnerNode::OnTransitions(const uint8_t* data, size_t size) {
   std::string reason;
   auto batch = wire::DecodeTransitionBatch(data, size, options_.run_id, dims_, &reason);
-  const std::string channel = Channel(wire::kTransitionsChannel);
   if (!batch.ok()) {
-    drops_.Count(channel, reason, batch.status().message());
+    drops_.Count(Channel(wire::kTransitionsChannel), reason, batch.status().message());
     return;
   }
-  if (streams_.count(batch->actor_id) == 0 && streams_.size() >= kMaxStreams) {
-    drops_.Count(channel, "too_many_actors",
-                 fmt::format("actor {}: already {} actors in this run (expected at most {})", batch->actor_id,
-                             streams_.size(), kMaxStreams));
-    return;
-  }
-  auto [it, fresh] = streams_.try_emplace(batch->actor_id);
-  Stream& stream = it->second;
-  if (fresh) {
-    // the first batch this learner process sees from the actor. An actor that started
-    // after this learner must be heard from seq 0 (a lost first batch is a gap); one
-    // that was already running (a learner restart) is joined where it is, not a loss
-    stream.incarnation = batch->incarnation;
-    stream.next_seq = batch->incarnation > incarnation_ ? 0 : batch->seq;
-  } else if (batch->incarnation < stream.incarnation) {
-    drops_.Count(channel, "stale_incarnation",
-                 fmt::format("actor {} incarnation {} < current {}", batch->actor_id, batch->incarnation,
-                             stream.incarnation));
-    return;
-  } else if (batch->incarnation > stream.incarnation) {
-    // the actor restarted: what it had not finished is gone with the old process
-    DiscardPartial(stream, "actor_restart", fmt::format("actor {} restarted (incarnation {} -> {})", batch->actor_id,
-                                                        stream.incarnation, batch->incarnation));
-    if (!stream.pending.empty()) {
-      counters_.batches_lost += static_cast<int64_t>(stream.pending.size());
-      drops_.Count(channel, "actor_restart_pending",
-                   fmt::format("actor {}: {} batches waiting behind a gap died with incarnation {}", batch->actor_id,
-                               stream.pending.size(), stream.incarnation));
-    }
-    const int64_t steps = stream.steps_received;
-    stream = Stream{};
-    stream.incarnation = batch->incarnation;
-    stream.steps_received = steps;
-    stream.next_seq = batch->seq;
-    common::Logger("learner")->info("actor {} rejoined with incarnation {}", batch->actor_id, batch->incarnation);
-  }
-  if (batch->seq < stream.next_seq || stream.pending.count(batch->seq) > 0) {
-    if (!batch->resend) drops_.Count(channel, "duplicate", fmt::format("actor {} seq {}", batch->actor_id, batch->seq));
-    return;
-  }
-  if (batch->seq > stream.next_seq) {
-    if (stream.pending.size() >= kMaxPendingBatches) {
-      drops_.Count(channel, "pending_overflow",
-                   fmt::format("actor {}: {} batches already wait behind the gap at seq {} (expected at most {}); "
-                               "seq {} dropped, a resend recovers it",
-                               batch->actor_id, stream.pending.size(), stream.next_seq, kMaxPendingBatches,
-                               batch->seq));
-      return;
-    }
-    if (stream.gap_since_s < 0) stream.gap_since_s = NowSeconds();
-    stream.resend_wanted = true;
-    stream.pending.emplace(batch->seq, std::move(batch).value());
-    return;
-  }
-  if (batch->resend) ++counters_.batches_recovered;
-  Consume(it->first, stream, *batch);
-  // drain what was waiting behind the gap
-  while (!stream.pending.empty() && stream.pending.begin()->first == stream.next_seq) {
-    auto node = stream.pending.extract(stream.pending.begin());
-    if (node.mapped().resend) ++counters_.batches_recovered;
-    Consume(it->first, stream, node.mapped());
-  }
-  if (stream.pending.empty()) {
-    stream.gap_since_s = -1;
-    stream.resend_wanted = false;
-  } else {
-    stream.gap_since_s = NowSeconds();  // progress: give the remaining gaps their full time
+  const int64_t incarnation = batch->incarnation;
+  const int actor_id = batch->actor_id;
+  const size_t heard = assembler_.num_streams();
+  const int64_t restarts = assembler_.counters().actor_restarts;
+  Store(assembler_.Add(std::move(batch).value(), NowSeconds()));
+  if (assembler_.num_streams() > heard) {
+    common::Logger("learner")->info("actor {} joined with incarnation {}", actor_id, incarnation);
+  } else if (assembler_.counters().actor_restarts > restarts) {
+    common::Logger("learner")->info("actor {} rejoined with incarnation {}", actor_id, incarnation);
   }
 }
 
-void LearnerNode::DiscardPartial(Stream& stream, const std::string& reason, const std::string& detail) {
-  if (stream.partial.empty()) return;
-  counters_.transitions_dropped += static_cast<int64_t>(stream.partial.size());
-  drops_.Count(Channel(wire::kTransitionsChannel), reason,
-               fmt::format("{} ({} transitions of episode {})", detail, stream.partial.size(), stream.episode_id));
-  stream.partial.clear();
-  stream.episode_id = -1;
-}
-
-void LearnerNode::Consume(int actor_id, Stream& stream, const lcmt_transition_batch& batch) {
-  stream.next_seq = batch.seq + 1;
-  const std::string channel = Channel(wire::kTransitionsChannel);
-  for (int i = 0; i < batch.num_transitions; ++i) {
-    ++stream.steps_received;
-    ++counters_.steps_received;
-    // an episode must arrive whole and in order
-    if (batch.episode_id[i] != stream.episode_id) {
-      DiscardPartial(stream, "episode_incomplete",
-                     fmt::format("actor {}: episode {} ended without its last step", actor_id, stream.episode_id));
-      if (batch.step_index[i] != 0) {
-        ++counters_.transitions_dropped;
-        drops_.Count(channel, "episode_start_missing",
-                     fmt::format("actor {}: episode {} starts at step {}", actor_id, batch.episode_id[i],
-                                 batch.step_index[i]));
-        continue;
-      }
-      stream.episode_id = batch.episode_id[i];
-    } else if (batch.step_index[i] != static_cast<int32_t>(stream.partial.size())) {
-      DiscardPartial(stream, "episode_out_of_order",
-                     fmt::format("actor {}: episode {} step {} after {} steps", actor_id, stream.episode_id,
-                                 batch.step_index[i], stream.partial.size()));
-      continue;
-    }
-    if (static_cast<int>(stream.partial.size()) >= spec_.horizon) {
-      // no episode of this task is longer than its horizon
-      DiscardPartial(stream, "episode_too_long",
-                     fmt::format("actor {}: episode {} goes past the task horizon {}", actor_id, stream.episode_id,
-                                 spec_.horizon));
-      ++counters_.transitions_dropped;
-      continue;
-    }
-    stream.partial.push_back(
-        Transition{batch.observation[i], batch.action[i], batch.next_observation[i], batch.rollout_goal[i]});
-    if (!(batch.terminated[i] || batch.truncated[i])) continue;
-
-    // a whole episode: into the replay buffer
-    const int length = static_cast<int>(stream.partial.size());
-    common::Episode episode;
-    episode.id = stream.episode_id;
-    episode.observations.resize(spec_.observation_dim, length + 1);
-    episode.actions.resize(spec_.action_dim, length);
-    for (int t = 0; t < length; ++t) {
-      const Transition& tr = stream.partial[t];
-      for (int d = 0; d < spec_.observation_dim; ++d) episode.observations(d, t) = tr.observation[d];
-      for (int d = 0; d < spec_.action_dim; ++d) episode.actions(d, t) = tr.action[d];
-    }
-    for (int d = 0; d < spec_.observation_dim; ++d) {
-      episode.observations(d, length) = stream.partial.back().next_observation[d];
-    }
-    episode.goal = Eigen::Map<const Eigen::VectorXf>(stream.partial.front().goal.data(), spec_.goal_dim()).cast<double>();
-    episode.terminated = batch.terminated[i];
-    episode.truncated = batch.truncated[i];
-    episode.truncation_reason = batch.truncation_reason[i];
+void LearnerNode::Store(std::vector<common::Episode> episodes) {
+  for (common::Episode& episode : episodes) {
+    const int length = episode.length();
     Status added = replay_.AddEpisode(episode);
     if (added.ok()) {
       ++counters_.episodes_stored;
+      counters_.steps_stored += length;
+      rate_.OnStored(counters_.steps_stored, replay_.size());
     } else {
       counters_.transitions_dropped += length;
-      drops_.Count(channel, "replay_rejected", added.message());
+      drops_.Count(Channel(wire::kTransitionsChannel), "replay_rejected", added.message());
     }
-    stream.partial.clear();
-    stream.episode_id = -1;
   }
 }
 
-void LearnerNode::CheckGaps(double now) {
-  for (auto& [actor_id, stream] : streams_) {
-    if (stream.pending.empty()) continue;
-    if (now - stream.gap_since_s < options_.give_up_gap_s) continue;
-    // give up on the missing batches: count them, skip to what did arrive
-    const int64_t first_pending = stream.pending.begin()->first;
-    const int64_t lost = first_pending - stream.next_seq;
-    counters_.batches_lost += lost;
-    drops_.Count(Channel(wire::kTransitionsChannel), "unrecovered_batch",
-                 fmt::format("actor {}: batches {}..{} never arrived", actor_id, stream.next_seq, first_pending - 1));
-    DiscardPartial(stream, "episode_lost_in_gap", fmt::format("actor {}: gap before seq {}", actor_id, first_pending));
-    stream.next_seq = first_pending;
-    while (!stream.pending.empty() && stream.pending.begin()->first == stream.next_seq) {
-      auto node = stream.pending.extract(stream.pending.begin());
-      Consume(actor_id, stream, node.mapped());
-    }
-    stream.gap_since_s = stream.pending.empty() ? -1 : now;
-    stream.resend_wanted = !stream.pending.empty();
-  }
+LearnerNodeCounters LearnerNode::counters() const {
+  LearnerNodeCounters c = counters_;
+  const EpisodeAssemblerCounters& a = assembler_.counters();
+  c.steps_received = resumed_steps_ + a.steps_received;
+  c.transitions_dropped += a.transitions_dropped;
+  c.resend_requests = a.resend_requests;
+  c.batches_recovered = a.batches_recovered;
+  c.batches_lost = a.batches_lost;
+  return c;
 }
 
 // ---- updates ----
 
-int64_t LearnerNode::target_updates() const {
-  if (trainable_at_steps_ < 0) return 0;
-  return resumed_updates_offset_ +
-         static_cast<int64_t>(config_.updates_per_env_step) * (replay_.total_inserted() - trainable_at_steps_);
-}
-
-int64_t LearnerNode::step_budget() const {
-  const int64_t base = counters_.steps_received - replay_.total_inserted();  // steps before this replay's data
-  if (trainable_at_steps_ < 0) return counters_.steps_received + options_.step_slack;
-  const int64_t consumed = (learner_->counters().updates - resumed_updates_offset_) / config_.updates_per_env_step;
-  return std::min(config_.run.env_steps, base + trainable_at_steps_ + consumed + options_.step_slack);
-}
 
 Status LearnerNode::RunUpdates() {
-  if (trainable_at_steps_ < 0 && replay_.size() >= config_.optim.batch_size) {
-    trainable_at_steps_ = replay_.total_inserted();
-    trainable_at_run_steps_ = counters_.steps_received;
-  }
   const double deadline = NowSeconds() + options_.max_tick_s;
   while (learner_->counters().updates < target_updates() && NowSeconds() < deadline) {
     TDM_RETURN_IF_ERROR(SampleBatch(replay_, config_.relabel, config_.optim.batch_size, sample_rng_, &batch_));
@@ -335,16 +216,12 @@ Status LearnerNode::MaybeEvaluate() {
   if (every <= 0) return OkStatus();
   // an evaluation point is reached when the env steps pass it; it is taken once the
   // updates due for the data up to that point are done (actors run ahead of the updates)
-  if (pending_eval_steps_ < 0 && counters_.steps_received >= next_eval_steps_) {
+  if (pending_eval_steps_ < 0 && counters_.steps_stored >= next_eval_steps_) {
     pending_eval_steps_ = next_eval_steps_;
     next_eval_steps_ += every;
   }
   if (pending_eval_steps_ < 0) return OkStatus();
-  const int64_t due = trainable_at_run_steps_ < 0
-                          ? 0
-                          : resumed_updates_offset_ + static_cast<int64_t>(config_.updates_per_env_step) *
-                                                          std::max<int64_t>(0, pending_eval_steps_ - trainable_at_run_steps_);
-  if (learner_->counters().updates < std::min(due, target_updates())) return OkStatus();
+  if (learner_->counters().updates < rate_.UpdatesDueAt(pending_eval_steps_)) return OkStatus();
   EvalRow row;
   if (eval_env_ != nullptr) {
     TDM_ASSIGN_OR_RETURN(actor::EvalResult eval,
@@ -378,7 +255,7 @@ Status LearnerNode::SaveCheckpoint() {
   if (options_.run_dir.empty()) return OkStatus();
   CheckpointExtras extras;
   extras.config_text = options_.config_text;
-  extras.env_steps = counters_.steps_received;
+  extras.env_steps = counters_.steps_stored;
   extras.episodes = counters_.episodes_stored;
   extras.learner_rng_state = sample_rng_.SaveState();
   extras.eval_rng_state = eval_rng_.SaveState();
@@ -426,33 +303,22 @@ void LearnerNode::PublishControl() {
   wire::StampHeader(identity_, &control);
   control.step_budget = step_budget();
   last_budget_sent_ = control.step_budget;
-  control.env_steps_received = counters_.steps_received;
+  control.env_steps_received = steps_accounted();
   control.updates = learner_->counters().updates;
   control.weights_version = published_version_;
   control.stop = done_;
   const double now = NowSeconds();
-  for (auto& [actor_id, stream] : streams_) {
-    control.actor_id.push_back(actor_id);
+  for (const StreamState& stream : assembler_.Streams()) {
+    control.actor_id.push_back(stream.actor_id);
     control.actor_incarnation.push_back(stream.incarnation);
     control.actor_steps_received.push_back(stream.steps_received);
     control.actor_next_seq.push_back(stream.next_seq);
-    if (stream.resend_wanted && now - stream.last_request_s >= options_.resend_after_s) {
-      // every missing range: before the first pending batch and between pending batches
-      int64_t expected = stream.next_seq;
-      int ranges = 0;
-      for (const auto& [seq, batch] : stream.pending) {
-        if (seq > expected && ranges < kMaxResendRangesPerActor) {
-          control.resend_actor.push_back(actor_id);
-          control.resend_incarnation.push_back(stream.incarnation);
-          control.resend_first_seq.push_back(expected);
-          control.resend_last_seq.push_back(seq - 1);
-          ++ranges;
-          ++counters_.resend_requests;
-        }
-        expected = seq + 1;
-      }
-      stream.last_request_s = now;
-    }
+  }
+  for (const ResendRange& range : assembler_.ResendRanges(now)) {
+    control.resend_actor.push_back(range.actor_id);
+    control.resend_incarnation.push_back(range.incarnation);
+    control.resend_first_seq.push_back(range.first_seq);
+    control.resend_last_seq.push_back(range.last_seq);
   }
   control.num_actors = static_cast<int32_t>(control.actor_id.size());
   control.num_resend = static_cast<int32_t>(control.resend_actor.size());
@@ -466,7 +332,7 @@ void LearnerNode::PublishStats(double now) {
   const double dt = std::max(1e-9, now - last_stats_s_);
   stats.role = "learner";
   stats.uptime_s = now - start_s_;
-  stats.env_steps = counters_.steps_received;
+  stats.env_steps = counters_.steps_stored;
   stats.updates = learner_->counters().updates;
   stats.updates_per_s = (stats.updates - last_stats_updates_) / dt;
   stats.env_steps_per_s = (stats.env_steps - last_stats_steps_) / dt;
@@ -483,7 +349,7 @@ void LearnerNode::PublishStats(double now) {
   Publish(wire::kStatsChannel, wire::Encode(stats));
   common::Logger("learner")->info(
       "env steps {}/{} | updates {} ({:.0f}/s) | replay {} | actors {} | weights v{} | drops {}",
-      stats.env_steps, config_.run.env_steps, stats.updates, stats.updates_per_s, stats.replay_size, streams_.size(),
+      stats.env_steps, config_.run.env_steps, stats.updates, stats.updates_per_s, stats.replay_size, assembler_.num_streams(),
       published_version_, drops_.Summary().empty() ? "none" : drops_.Summary());
   last_stats_s_ = now;
   last_stats_updates_ = stats.updates;
@@ -492,26 +358,26 @@ void LearnerNode::PublishStats(double now) {
 
 Status LearnerNode::Tick() {
   const double now = NowSeconds();
-  CheckGaps(now);
+  Store(assembler_.CheckGaps(now));
   if (!done_) {
     TDM_RETURN_IF_ERROR(RunUpdates());
     TDM_RETURN_IF_ERROR(MaybeEvaluate());
-    if (config_.run.checkpoint_every_env_steps > 0 && counters_.steps_received >= next_checkpoint_steps_ &&
+    if (config_.run.checkpoint_every_env_steps > 0 && counters_.steps_stored >= next_checkpoint_steps_ &&
         learner_->counters().updates >= target_updates()) {
       TDM_RETURN_IF_ERROR(SaveCheckpoint());
-      next_checkpoint_steps_ = counters_.steps_received + config_.run.checkpoint_every_env_steps;
+      next_checkpoint_steps_ = counters_.steps_stored + config_.run.checkpoint_every_env_steps;
     }
-    // the budget is spent and the updates for it done: wrap up
-    if (counters_.steps_received >= config_.run.env_steps && learner_->counters().updates >= target_updates()) {
-      if (config_.eval.every_env_steps > 0 && (rows_.empty() || rows_.back().env_steps < counters_.steps_received)) {
-        pending_eval_steps_ = counters_.steps_received;  // the final point, all updates done
+    // the budget is stored and the updates for it done: wrap up
+    if (rate_.Finished(learner_->counters().updates)) {
+      if (config_.eval.every_env_steps > 0 && (rows_.empty() || rows_.back().env_steps < counters_.steps_stored)) {
+        pending_eval_steps_ = counters_.steps_stored;  // the final point, all updates done
         TDM_RETURN_IF_ERROR(MaybeEvaluate());
       }
       TDM_RETURN_IF_ERROR(SaveCheckpoint());
       PublishWeights(true);
       done_ = true;
-      common::Logger("learner")->info("done: {} env steps, {} updates", counters_.steps_received,
-                                      learner_->counters().updates);
+      common::Logger("learner")->info("done: {} env steps stored ({} received), {} updates", counters_.steps_stored,
+                                      counters().steps_received, learner_->counters().updates);
     }
   }
   if (now - last_announce_s_ >= options_.weights_reannounce_s) PublishWeights(false);

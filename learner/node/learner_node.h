@@ -1,13 +1,13 @@
 #pragma once
 // LearnerNode: the learner of a distributed run.
-//  - Receives transition batches (TDM_TRANSITIONS) from any number of actors, checks
-//    (actor_id, incarnation, seq), asks for gaps to be re-sent, reassembles whole episodes
-//    and stores them in the replay buffer. A restarted actor (new incarnation) is
-//    recognised and its partial episode discarded; loss that cannot be recovered is
-//    counted (DropCounters) and published, never silent.
-//  - Rate limiter (Reverb's samples-per-insert): updates = I x env steps stored since the
-//    replay first held a batch; the step budget it publishes (TDM_CONTROL) lets actors
-//    run at most `step_slack` env steps ahead of the updates, whatever their number.
+//  - Receives transition batches (TDM_TRANSITIONS) from any number of actors; an
+//    EpisodeAssembler (episode_assembler.h) turns them into whole episodes within the task's
+//    bounds and says which gaps to ask for again; they go into the replay buffer. Loss that
+//    cannot be recovered is counted (DropCounters) and published, never silent.
+//  - Rate limiter (learner/rate_limiter.h, Reverb's samples-per-insert): updates = I x env
+//    steps stored since the replay first held a batch; the step budget it publishes
+//    (TDM_CONTROL) lets actors run at most `step_slack` env steps ahead of the updates,
+//    whatever their number. Only stored steps count toward run.env_steps.
 //  - Publishes policy weights (TDM_WEIGHTS, chunked + crc) every K updates and
 //    re-announces the newest version periodically; TDM_STATS at 1 Hz.
 //  - Evaluates with its own eval env (optional) every eval.every_env_steps and writes
@@ -28,7 +28,9 @@
 #include "common/config.h"
 #include "common/drop_counters.h"
 #include "common/status.h"
+#include "learner/node/episode_assembler.h"
 #include "learner/node/progress.h"
+#include "learner/rate_limiter.h"
 #include "learner/relabel.h"
 #include "learner/replay_buffer.h"
 #include "learner/tdm_learner.h"
@@ -51,13 +53,17 @@ struct LearnerNodeOptions {
   int64_t step_slack = 0;              // env steps actors may run ahead; 0 = one horizon
   double resend_after_s = 0.2;         // ask for a missing batch (again) after this
   double give_up_gap_s = 5.0;          // then count it lost and move on
+  size_t max_actors = 256;             // actor ids followed at once (idle ones make room)
+  double actor_idle_expire_s = 30.0;   // [s] an actor this quiet may give its place to a new one
+  double bound_margin = 1.0;           // observations/goals within EnvSpec::observation_bound x this
   double max_tick_s = 0.02;            // update time per Tick before pumping the bus again
 };
 
 struct LearnerNodeCounters {
-  int64_t steps_received = 0;     // transitions accepted in order
+  int64_t steps_received = 0;     // transitions accepted in order (a resumed run's included)
+  int64_t steps_stored = 0;       // env steps in whole episodes stored: what the budget counts
   int64_t episodes_stored = 0;
-  int64_t transitions_dropped = 0;  // accepted transitions thrown away (restart, lost gap)
+  int64_t transitions_dropped = 0;  // accepted transitions thrown away (restart, lost gap, bounds)
   int64_t resend_requests = 0;
   int64_t batches_recovered = 0;  // arrived after a resend request
   int64_t batches_lost = 0;       // given up on
@@ -78,42 +84,31 @@ class LearnerNode {
 
   // The budget is used up and every due update done; the stop flag has been published.
   bool done() const { return done_; }
-  const LearnerNodeCounters& counters() const { return counters_; }
+  LearnerNodeCounters counters() const;
   const common::DropCounters& drops() const { return drops_; }
   // Where the transport's own drops (the AuthBus's) go, so the stats show them too.
   common::DropCounters* mutable_drops() { return &drops_; }
   const TdmLearner& learner() const { return *learner_; }
   const ReplayBuffer& replay() const { return replay_; }
   const std::vector<EvalRow>& rows() const { return rows_; }
-  int64_t target_updates() const;
+  int64_t target_updates() const { return rate_.TargetUpdates(); }
   int64_t incarnation() const { return incarnation_; }
   // Actors (streams) this learner process has heard from.
-  size_t actors_heard() const { return streams_.size(); }
+  size_t actors_heard() const { return assembler_.num_streams(); }
   // Updates are due: the caller should not sleep on the bus.
   bool busy() const { return !done_ && learner_->counters().updates < target_updates(); }
-  int64_t step_budget() const;
+  int64_t step_budget() const { return rate_.StepBudget(learner_->counters().updates, steps_held()); }
+  // Env steps of episodes still arriving: neither stored nor thrown away yet.
+  int64_t steps_held() const { return assembler_.held_steps(); }
+  // The run-wide env steps the actors' accounting counts: stored plus held (a thrown-away
+  // episode's steps leave it, so the actors replace them).
+  int64_t steps_accounted() const { return counters_.steps_stored + steps_held(); }
 
  private:
-  struct Transition {
-    std::vector<float> observation, action, next_observation, goal;
-  };
-  struct Stream {  // one actor incarnation
-    int64_t incarnation = 0;
-    int64_t next_seq = 0;
-    std::map<int64_t, lcmt_transition_batch> pending;  // arrived ahead of a gap
-    double gap_since_s = -1, last_request_s = -1;
-    bool resend_wanted = false;
-    int64_t episode_id = -1;
-    std::vector<Transition> partial;  // the episode being received
-    int64_t steps_received = 0;
-  };
-
   LearnerNode(const common::ExperimentConfig& config, const common::EnvSpec& spec, const LearnerNodeOptions& options,
-              std::unique_ptr<actor::Env> eval_env, common::Bus* bus);
+              RateLimiter rate, int64_t incarnation, std::unique_ptr<actor::Env> eval_env, common::Bus* bus);
   void OnTransitions(const uint8_t* data, size_t size);
-  void Consume(int actor_id, Stream& stream, const lcmt_transition_batch& batch);
-  void DiscardPartial(Stream& stream, const std::string& reason, const std::string& detail);
-  void CheckGaps(double now);
+  void Store(std::vector<common::Episode> episodes);
   Status RunUpdates();
   Status MaybeEvaluate();
   void Publish(const char* channel, const std::vector<uint8_t>& bytes);  // counts failures
@@ -140,15 +135,15 @@ class LearnerNode {
   std::unique_ptr<actor::Policy> eval_policy_;
   std::unique_ptr<EvalController> eval_controller_;  // eval_control: the policy or a planner
   common::DropCounters drops_;
-  LearnerNodeCounters counters_;
-  std::map<int, Stream> streams_;  // by actor id
+  LearnerNodeCounters counters_;  // this node's part (the assembler keeps the rest)
+  int64_t resumed_steps_ = 0;     // env steps before a resume
+  EpisodeAssembler assembler_;
   std::vector<EvalRow> rows_;
 
-  int64_t trainable_at_steps_ = -1;  // replay.total_inserted() when it first held a batch
+  RateLimiter rate_;
   int64_t resumed_updates_offset_ = 0;
   int64_t next_eval_steps_ = 0;
   int64_t pending_eval_steps_ = -1;     // an evaluation point reached, waiting for its updates
-  int64_t trainable_at_run_steps_ = -1;  // steps_received when the replay first held a batch
   int64_t next_checkpoint_steps_ = 0;
   int64_t published_version_ = -1;
   int64_t incarnation_ = 0;  // [us] this learner process's start, stamped on weights

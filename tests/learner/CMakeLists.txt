@@ -3,6 +3,7 @@ tdm_test(relabel_test SOURCES relabel_test.cc LIBS tdm_learner)
 tdm_test(tdm_targets_test SOURCES tdm_targets_test.cc LIBS tdm_learner)
 tdm_test(tdm_learner_test SOURCES tdm_learner_test.cc LIBS tdm_learner)
 tdm_test(dynamics_learner_test SOURCES dynamics_learner_test.cc LIBS tdm_learner)
+tdm_test(rate_limiter_test SOURCES rate_limiter_test.cc LIBS tdm_learner)
 tdm_test(trainer_test SOURCES node/trainer_test.cc
   LIBS tdm_learner_node tdm_actor_mujoco tdm_proto LABELS learning TIMEOUT 300)
 target_compile_definitions(trainer_test PRIVATE TDM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -14,3 +15,4 @@ add_test(NAME tdm_train.bad_config_exits_2
 set_tests_properties(tdm_train.bad_config_exits_2 PROPERTIES LABELS unit
   PASS_REGULAR_EXPRESSION "relabel.tau_max: -2.*optim.batch_size: -1.*exit_code=2")
 tdm_test(replay_snapshot_test SOURCES node/replay_snapshot_test.cc LIBS tdm_learner_node)
+tdm_test(episode_assembler_test SOURCES node/episode_assembler_test.cc LIBS tdm_learner_node)

@@ -184,6 +184,43 @@ TEST_F(MujocoTasksTest, Point2d_GoalsInBoxAndMarkerFollows) {
 // Fixed seed; tolerance stated. Measured: mean 0.91 (seed 123, 200 episodes); the two uniform
 // boxes alone give ~0.83 (1.6 x the mean distance of two points in a unit square), the random
 // walk adds the rest.
+// The learner refuses data outside EnvSpec::observation_bound, so no real rollout may come near
+// it: bang-bang actions held for random stretches (the hardest the motors can drive the model)
+// stay within half of every bound on every task.
+TEST_F(MujocoTasksTest, EveryTask_ObservationBoundsHoldWithRoomUnderBangBangActions) {
+  for (const std::string& name : TaskNames()) {
+    auto env = Make(name);
+    ASSERT_NE(env, nullptr);
+    const common::EnvSpec& spec = env->spec();
+    ASSERT_EQ(static_cast<int>(spec.observation_bound.size()), spec.observation_dim) << name;
+    common::Rng rng(7);
+    double worst = 0.0;
+    int worst_dim = -1;
+    auto check = [&](const Eigen::VectorXd& obs) {
+      for (int d = 0; d < spec.observation_dim; ++d) {
+        const double ratio = std::abs(obs[d]) / spec.observation_bound[d];
+        if (ratio > worst) worst = ratio, worst_dim = d;
+      }
+    };
+    for (int e = 0; e < 10; ++e) {
+      env->SetGoal(env->SampleGoal(rng));
+      check(env->Reset(rng.NextSeed()).value());
+      Eigen::VectorXd action(spec.action_dim);
+      for (int t = 0; t < spec.horizon; ++t) {
+        if (t % 10 == 0) {
+          for (int i = 0; i < spec.action_dim; ++i) action[i] = rng.Uniform(0, 1) < 0.5 ? -1.0 : 1.0;
+        }
+        auto outcome = env->Step(action);
+        ASSERT_TRUE(outcome.ok()) << name << ": " << outcome.status().ToString();
+        check(outcome->observation);
+        if (outcome->terminated || outcome->truncated) break;
+      }
+    }
+    RecordProperty(name + "_worst_bound_ratio", std::to_string(worst));
+    EXPECT_LT(worst, 0.5) << name << ": observation dim " << worst_dim << " reached " << worst << " of its bound";
+  }
+}
+
 TEST_F(MujocoTasksTest, Point2d_RandomPolicyFinalDistanceNearOne) {
   auto env = Make("point2d");
   ASSERT_NE(env, nullptr);
