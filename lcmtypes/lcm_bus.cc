@@ -17,9 +17,13 @@ namespace {
 
 // LCM 1.3.1's default when neither a URL nor LCM_DEFAULT_URL is given
 constexpr const char* kLcmDefaultUrl = "udpm://239.255.76.67:7667?ttl=0";
-// HandleFor stops draining after this many messages, so a handler that publishes to its
-// own channel cannot keep one call going forever
-constexpr int kMaxMessagesPerHandle = 1 << 20;
+// HandleFor stops draining after this many messages, so a flood (or a handler that publishes
+// to its own channel) cannot keep one call going and the node's own work still gets its turn
+constexpr int kMaxMessagesPerHandle = 4096;
+// messages waiting per subscription; beyond it LCM drops the newest. Far above any honest
+// burst (a weights version is < 100 chunks, actors send a batch per episode), it bounds what
+// a flood of datagrams, forged or not, can make a node hold before it checks them
+constexpr int kQueueCapacity = 16384;
 
 struct LcmDeleter {
   void operator()(lcm_t* lcm) const {
@@ -174,11 +178,12 @@ Status LcmBus::Subscribe(std::string_view channel, Handler handler) {
     return InternalError("LcmBus::Subscribe(channel=" + context->channel + "): lcm_subscribe failed for regex '" +
                          regex + "'");
   }
-  // 0 = unlimited: LCM's default of 30 queued messages per subscription drops silently
-  if (lcm_subscription_set_queue_capacity(subscription, 0) != 0) {
+  // LCM's default of 30 queued messages per subscription drops honest bursts; unlimited lets
+  // a flood take the memory
+  if (lcm_subscription_set_queue_capacity(subscription, kQueueCapacity) != 0) {
     lcm_unsubscribe(impl_->lcm.get(), subscription);
     return InternalError("LcmBus::Subscribe(channel=" + context->channel +
-                         "): lcm_subscription_set_queue_capacity(0) failed");
+                         "): lcm_subscription_set_queue_capacity(" + std::to_string(kQueueCapacity) + ") failed");
   }
   impl_->subscriptions.push_back(std::move(context));
   return OkStatus();

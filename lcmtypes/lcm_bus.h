@@ -1,6 +1,8 @@
 #pragma once
 // LcmBus: the Bus over LCM 1.3.1. Subscriptions are raw (bytes to the handler; decoding is
-// the codec's job), with unlimited queues; a handler that throws is caught here (handlers
+// the codec's job). Each holds at most 16384 waiting messages (LCM drops the newest past it:
+// a flood cannot take the memory; the transitions' seqs show the loss as a gap, resent) and
+// HandleFor handles at most 4096 per call. A handler that throws is caught here (handlers
 // are called from C) and counted as ("<channel>", "handler_exception").
 // For udpm:// URLs without recv_buf_size, Create adds recv_buf_size=8388608 (the kernel
 // may clamp it to net.core.rmem_max; LCM then warns). An empty URL means $LCM_DEFAULT_URL,

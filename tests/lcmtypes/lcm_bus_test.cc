@@ -1,13 +1,15 @@
 // LcmBus over LCM's in-process provider (memq://): raw publish/subscribe, exact channel
-// matching, unlimited queues, handler exceptions counted, timeouts.
+// matching, bounded queues, handler exceptions counted, timeouts.
 
 #include "lcmtypes/lcm_bus.h"
 
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <cstdlib>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "common/drop_counters.h"
@@ -104,7 +106,7 @@ TEST_F(LcmBusTest, TwoSubscribersOnOneChannel_BothCalled) {
   EXPECT_EQ(second, 1);
 }
 
-// LCM's default queue is 30 messages per subscription; ours is unlimited
+// LCM's default queue is 30 messages per subscription; ours holds 16384
 TEST_F(LcmBusTest, TenThousandMessagesBeforeHandling_AllArriveInOrder) {
   constexpr int kMessages = 10000;
   ASSERT_TRUE(bus_->Subscribe(kTransitionsChannel, Recorder()).ok());
@@ -113,6 +115,47 @@ TEST_F(LcmBusTest, TenThousandMessagesBeforeHandling_AllArriveInOrder) {
   ASSERT_EQ(received_.size(), static_cast<size_t>(kMessages));
   for (int i = 0; i < kMessages; ++i) ASSERT_EQ(received_[i].bytes, Bytes(std::to_string(i))) << i;
   EXPECT_EQ(drops_.Total(), 0);
+}
+
+// one HandleFor call handles at most 4096 messages, so a node gets its turn between drains
+TEST_F(LcmBusTest, AFloodIsDrainedInSlices) {
+  constexpr int kMessages = 10000;
+  ASSERT_TRUE(bus_->Subscribe(kTransitionsChannel, Recorder()).ok());
+  for (int i = 0; i < kMessages; ++i) ASSERT_TRUE(bus_->Publish(kTransitionsChannel, Bytes(std::to_string(i))).ok());
+  std::vector<int> slices;
+  for (;;) {
+    auto handled = bus_->HandleFor(std::chrono::milliseconds(slices.empty() ? 100 : 0));
+    ASSERT_TRUE(handled.ok());
+    if (*handled == 0) break;
+    slices.push_back(*handled);
+  }
+  EXPECT_EQ(slices, (std::vector<int>{4096, 4096, 1808}));
+  ASSERT_EQ(received_.size(), static_cast<size_t>(kMessages));
+}
+
+// over udpm a subscription holds at most 16384 waiting messages (memq:// has no receive
+// queue to bound): a flood sent before the node handles anything leaves at most that many
+TEST(LcmBusUdpm, AFloodBeforeHandlingIsHeldBounded) {
+  if (system("ip route get 239.255.76.67 > /dev/null 2>&1") != 0) {
+    GTEST_SKIP() << "no route for multicast; add one with: sudo ip route add 224.0.0.0/4 dev lo";
+  }
+  common::DropCounters drops;
+  auto bus = LcmBus::Create("udpm://239.255.76.67:7681?ttl=0", &drops);
+  ASSERT_TRUE(bus.ok()) << bus.status().ToString();
+  int received = 0;
+  ASSERT_TRUE((*bus)->Subscribe("FLOOD", [&](std::string_view, const uint8_t*, size_t) { ++received; }).ok());
+  constexpr int kMessages = 30000;
+  const std::vector<uint8_t> bytes(16, 0x5a);
+  for (int i = 0; i < kMessages; ++i) ASSERT_TRUE((*bus)->Publish("FLOOD", bytes).ok());
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));  // LCM's receive thread queues what it can
+  for (int idle = 0; idle < 3;) {
+    auto handled = (*bus)->HandleFor(std::chrono::milliseconds(50));
+    ASSERT_TRUE(handled.ok());
+    idle = *handled == 0 ? idle + 1 : 0;
+  }
+  RecordProperty("udpm_flood_received", received);
+  EXPECT_GT(received, 0);
+  EXPECT_LE(received, 16384 + 1);  // and the one LCM's receive thread is handing over
 }
 
 TEST_F(LcmBusTest, ThrowingHandler_CountedAndNextMessageDelivered) {
