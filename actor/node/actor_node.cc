@@ -119,6 +119,18 @@ void ActorNode::OnControl(const uint8_t* data, size_t size) {
     drops_.Count(Channel(wire::kControlChannel), reason, control.status().message());
     return;
   }
+  // the learner's budget is at most the run's, plus the steps of episodes it is still
+  // receiving (at most a horizon per actor it lists): anything above is not from a learner
+  // of this run, and none of the message is followed
+  const int64_t horizon = std::max(1, env_->spec().horizon);
+  const int64_t most = config_.run.env_steps + horizon * std::max<int64_t>(1, control->num_actors);
+  if (control->step_budget > most || control->env_steps_received > most) {
+    drops_.Count(Channel(wire::kControlChannel), "implausible_budget",
+                 fmt::format("step_budget {} / env_steps_received {} (expected at most {}: run.env_steps {} + a "
+                             "horizon of {} per listed actor)",
+                             control->step_budget, control->env_steps_received, most, config_.run.env_steps, horizon));
+    return;
+  }
   have_control_ = true;
   last_control_s_ = NowSeconds();
   step_budget_ = control->step_budget;

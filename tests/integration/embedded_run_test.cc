@@ -313,7 +313,9 @@ TEST_F(EmbeddedRun, BadMessagesAreDroppedCountedAndTheRunGoesOn) {
 //    which used to be adopted and silence the real learner for good;
 //  - a resend request for [0, INT64_MAX]: one pass over the ring (it used to spin for ever);
 //  - batches from 300 actor ids: streams capped at 256, the rest counted;
-//  - an episode that never ends: cut at the task horizon, counted.
+//  - an episode that never ends: cut at the task horizon, counted;
+//  - a control with step_budget INT64_MAX: dropped by the actor as implausible;
+//  - an episode with a finite observation of 1e30: refused whole as out of bounds.
 TEST_F(EmbeddedRun, AKeyHoldersBadValuesNeitherLatchNorFreeze) {
   config_.run.env_steps = 800;
   auto learner = MakeLearner();
@@ -346,6 +348,27 @@ TEST_F(EmbeddedRun, AKeyHoldersBadValuesNeitherLatchNorFreeze) {
     control.resend_first_seq = {0};
     control.resend_last_seq = {latest};
     (void)lcm_->Publish(wire::kControlChannel, wire::Encode(control));
+    // a budget no learner of this run can give: it would switch the rate limiter off
+    lcmt_learner_control open = control;
+    open.num_resend = 0;
+    open.resend_actor.clear();
+    open.resend_incarnation.clear();
+    open.resend_first_seq.clear();
+    open.resend_last_seq.clear();
+    open.step_budget = latest;
+    (void)lcm_->Publish(wire::kControlChannel, wire::Encode(open));
+    // a whole, finite episode of actor 0's shape far outside point2d's arena
+    {
+      auto batches = testing::BadTransitionBatches("test-run");
+      lcmt_transition_batch b;
+      ASSERT_GE(b.decode(batches.back().second.data(), 0, static_cast<int>(batches.back().second.size())), 0);
+      b.actor_id = 2000;
+      b.incarnation = learner->incarnation() + 1;
+      b.observation[0][1] = 0.0f;  // the NaN that batch was made with
+      b.observation[0][0] = 1e30f;
+      b.truncated = {true};
+      (void)lcm_->Publish(wire::kTransitionsChannel, wire::Encode(b));
+    }
     for (int id = 1000; id < 1300; ++id) {
       auto batches = testing::BadTransitionBatches("test-run");
       lcmt_transition_batch b;
@@ -378,6 +401,13 @@ TEST_F(EmbeddedRun, AKeyHoldersBadValuesNeitherLatchNorFreeze) {
   const std::string channel = wire::kTransitionsChannel;
   EXPECT_GE(learner->drops().Get(channel, "too_many_actors"), 1) << learner->drops().Summary();
   EXPECT_EQ(learner->drops().Get(channel, "episode_too_long"), 1) << learner->drops().Summary();
+  EXPECT_EQ(learner->drops().Get(channel, "out_of_bounds"), 1) << learner->drops().Summary();
+  EXPECT_EQ(actor->drops().Get(wire::kControlChannel, "implausible_budget"), 1) << actor->drops().Summary();
+  // the budget held: the actor stepped no further than the run and one episode past it
+  const int horizon = std::move(actor::MakeTask("point2d", 0)).value()->spec().horizon;
+  EXPECT_LE(actor->counters().env_steps, config_.run.env_steps + horizon);
+  // and only stored steps counted toward the run: it ended with its budget of real data
+  EXPECT_GE(learner->counters().steps_stored, config_.run.env_steps);
 }
 
 TEST_F(EmbeddedRun, LostBatchesAreResentAndRecovered) {
