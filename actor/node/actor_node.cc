@@ -11,6 +11,7 @@
 #include "common/log.h"
 #include "common/tdm_networks.h"
 #include "lcmtypes/channels.h"
+#include "lcmtypes/typed_subscribe.h"
 
 namespace tdm::actor {
 namespace {
@@ -72,36 +73,31 @@ Result<std::unique_ptr<ActorNode>> ActorNode::Create(const common::ExperimentCon
   node->env_->UseDropCounters(&node->drops_);
   ActorNode* self = node.get();
   std::weak_ptr<int> alive = node->alive_;
-  TDM_RETURN_IF_ERROR(bus->Subscribe(node->Channel(wire::kWeightsChannel),
-                                     [self, alive](std::string_view, const uint8_t* d, size_t n) {
-                                       if (!alive.expired()) self->OnWeights(d, n);
-                                     }));
+  const std::string run_id = options.run_id;
+  TDM_RETURN_IF_ERROR(wire::Subscribe<lcmt_weights_chunk>(
+      bus, node->Channel(wire::kWeightsChannel), &node->drops_,
+      [run_id](const uint8_t* d, size_t n, std::string* why) { return wire::DecodeWeightsChunk(d, n, run_id, why); },
+      [self](lcmt_weights_chunk chunk) { self->OnWeights(chunk); }, alive));
   if (node->remote_) {
     TDM_RETURN_IF_ERROR(bus->Subscribe(node->Channel(wire::kPlanReplyChannel),
                                        [self, alive](std::string_view, const uint8_t* d, size_t n) {
                                          if (!alive.expired()) self->remote_->OnReply(d, n);
                                        }));
   }
-  TDM_RETURN_IF_ERROR(bus->Subscribe(node->Channel(wire::kControlChannel),
-                                     [self, alive](std::string_view, const uint8_t* d, size_t n) {
-                                       if (!alive.expired()) self->OnControl(d, n);
-                                     }));
+  TDM_RETURN_IF_ERROR(wire::Subscribe<lcmt_learner_control>(
+      bus, node->Channel(wire::kControlChannel), &node->drops_,
+      [run_id](const uint8_t* d, size_t n, std::string* why) { return wire::DecodeLearnerControl(d, n, run_id, why); },
+      [self](lcmt_learner_control control) { self->OnControl(control); }, alive));
   common::Logger(node->identity_.sender)
       ->info("{} up: task {}, incarnation {}, run {}", node->identity_.sender, spec.name, node->incarnation_,
              options.run_id);
   return node;
 }
 
-void ActorNode::OnWeights(const uint8_t* data, size_t size) {
-  std::string reason;
-  auto chunk = wire::DecodeWeightsChunk(data, size, options_.run_id, &reason);
+void ActorNode::OnWeights(const lcmt_weights_chunk& chunk) {
   const std::string channel = Channel(wire::kWeightsChannel);
-  if (!chunk.ok()) {
-    drops_.Count(channel, reason, chunk.status().message());
-    return;
-  }
-  if (chunk->network != "policy") return;  // other networks are for other nodes
-  auto assembled = assembler_->Add(*chunk);
+  if (chunk.network != "policy") return;  // other networks are for other nodes
+  auto assembled = assembler_->Add(chunk);
   if (!assembled) return;
   Status applied = policy_->SetParams(assembled->params, assembled->version);
   if (!applied.ok()) {
@@ -112,38 +108,32 @@ void ActorNode::OnWeights(const uint8_t* data, size_t size) {
   ++counters_.weights_applied;
 }
 
-void ActorNode::OnControl(const uint8_t* data, size_t size) {
-  std::string reason;
-  auto control = wire::DecodeLearnerControl(data, size, options_.run_id, &reason);
-  if (!control.ok()) {
-    drops_.Count(Channel(wire::kControlChannel), reason, control.status().message());
-    return;
-  }
+void ActorNode::OnControl(const lcmt_learner_control& control) {
   // the learner's budget is at most the run's, plus the steps of episodes it is still
   // receiving (at most a horizon per actor it lists): anything above is not from a learner
   // of this run, and none of the message is followed
   const int64_t horizon = std::max(1, env_->spec().horizon);
-  const int64_t most = config_.run.env_steps + horizon * std::max<int64_t>(1, control->num_actors);
-  if (control->step_budget > most || control->env_steps_received > most) {
+  const int64_t most = config_.run.env_steps + horizon * std::max<int64_t>(1, control.num_actors);
+  if (control.step_budget > most || control.env_steps_received > most) {
     drops_.Count(Channel(wire::kControlChannel), "implausible_budget",
                  fmt::format("step_budget {} / env_steps_received {} (expected at most {}: run.env_steps {} + a "
                              "horizon of {} per listed actor)",
-                             control->step_budget, control->env_steps_received, most, config_.run.env_steps, horizon));
+                             control.step_budget, control.env_steps_received, most, config_.run.env_steps, horizon));
     return;
   }
   have_control_ = true;
   last_control_s_ = NowSeconds();
-  step_budget_ = control->step_budget;
-  run_steps_received_ = control->env_steps_received;
-  learner_weights_version_ = control->weights_version;
-  if (control->stop) stopped_ = true;
+  step_budget_ = control.step_budget;
+  run_steps_received_ = control.env_steps_received;
+  learner_weights_version_ = control.weights_version;
+  if (control.stop) stopped_ = true;
   // my steps the learner has: those published in batches before its next expected seq.
   // A learner that does not list me yet (just started or restarted) has counted whatever
   // it kept of mine in env_steps_received already: only my unpublished steps are in flight.
   my_acked_steps_ = steps_published_;
-  for (int i = 0; i < control->num_actors; ++i) {
-    if (control->actor_id[i] != options_.actor_id || control->actor_incarnation[i] != incarnation_) continue;
-    const int64_t next = control->actor_next_seq[i];
+  for (int i = 0; i < control.num_actors; ++i) {
+    if (control.actor_id[i] != options_.actor_id || control.actor_incarnation[i] != incarnation_) continue;
+    const int64_t next = control.actor_next_seq[i];
     my_acked_steps_ = 0;
     // the learner lacks my newest batches and no later one will show it the gap (a lost
     // tail): send the newest again, at most every resend_tail_after_s; once it arrives
@@ -166,15 +156,15 @@ void ActorNode::OnControl(const uint8_t* data, size_t size) {
   // at most kMaxResendRanges ranges per control message are honoured (the learner sends
   // at most 32 per actor); each one costs at most one pass over the ring
   int honoured = 0;
-  for (int i = 0; i < control->num_resend; ++i) {
-    if (control->resend_actor[i] == options_.actor_id && control->resend_incarnation[i] == incarnation_) {
+  for (int i = 0; i < control.num_resend; ++i) {
+    if (control.resend_actor[i] == options_.actor_id && control.resend_incarnation[i] == incarnation_) {
       if (++honoured > kMaxResendRanges) {
         drops_.Count(Channel(wire::kControlChannel), "too_many_resend_ranges",
                      fmt::format("control asks for more than {} resend ranges of actor {}; the rest ignored",
                                  kMaxResendRanges, options_.actor_id));
         break;
       }
-      Resend(control->resend_first_seq[i], control->resend_last_seq[i]);
+      Resend(control.resend_first_seq[i], control.resend_last_seq[i]);
     }
   }
 }

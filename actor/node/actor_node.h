@@ -86,8 +86,8 @@ class ActorNode {
  private:
   ActorNode(const common::ExperimentConfig& config, const ActorNodeOptions& options, std::unique_ptr<Env> env,
             common::Bus* bus);
-  void OnWeights(const uint8_t* data, size_t size);
-  void OnControl(const uint8_t* data, size_t size);
+  void OnWeights(const lcmt_weights_chunk& chunk);      // decoded and checked (wire::Subscribe)
+  void OnControl(const lcmt_learner_control& control);  // decoded and checked
   common::Controller& controller() { return remote_ ? static_cast<common::Controller&>(*remote_) : *policy_; }
   Status PublishEpisode(const common::Episode& episode);
   void Resend(int64_t first, int64_t last);

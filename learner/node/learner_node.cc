@@ -13,6 +13,7 @@
 #include "learner/node/checkpoint_io.h"
 #include "learner/node/replay_snapshot.h"
 #include "lcmtypes/channels.h"
+#include "lcmtypes/typed_subscribe.h"
 #include "lcmtypes/weights.h"
 
 namespace tdm::learner {
@@ -138,10 +139,14 @@ Result<std::unique_ptr<LearnerNode>> LearnerNode::Create(const common::Experimen
 
   LearnerNode* self = node.get();
   std::weak_ptr<int> alive = node->alive_;
-  TDM_RETURN_IF_ERROR(bus->Subscribe(node->Channel(wire::kTransitionsChannel),
-                                     [self, alive](std::string_view, const uint8_t* d, size_t n) {
-                                       if (!alive.expired()) self->OnTransitions(d, n);
-                                     }));
+  const std::string run_id = options.run_id;
+  const wire::Dims dims = node->dims_;
+  TDM_RETURN_IF_ERROR(wire::Subscribe<lcmt_transition_batch>(
+      bus, node->Channel(wire::kTransitionsChannel), &node->drops_,
+      [run_id, dims](const uint8_t* d, size_t n, std::string* why) {
+        return wire::DecodeTransitionBatch(d, n, run_id, dims, why);
+      },
+      [self](lcmt_transition_batch batch) { self->OnTransitions(std::move(batch)); }, alive));
   node->PublishWeights(/*new_version=*/true);
   log->info("learner up: task {}, I = {}, batch {}, budget {} env steps, run {}", spec.name,
             config.updates_per_env_step, config.optim.batch_size, config.run.env_steps, options.run_id);
@@ -150,18 +155,12 @@ Result<std::unique_ptr<LearnerNode>> LearnerNode::Create(const common::Experimen
 
 // ---- transitions in ----
 
-void LearnerNode::OnTransitions(const uint8_t* data, size_t size) {
-  std::string reason;
-  auto batch = wire::DecodeTransitionBatch(data, size, options_.run_id, dims_, &reason);
-  if (!batch.ok()) {
-    drops_.Count(Channel(wire::kTransitionsChannel), reason, batch.status().message());
-    return;
-  }
-  const int64_t incarnation = batch->incarnation;
-  const int actor_id = batch->actor_id;
+void LearnerNode::OnTransitions(lcmt_transition_batch batch) {
+  const int64_t incarnation = batch.incarnation;
+  const int actor_id = batch.actor_id;
   const size_t heard = assembler_.num_streams();
   const int64_t restarts = assembler_.counters().actor_restarts;
-  Store(assembler_.Add(std::move(batch).value(), NowSeconds()));
+  Store(assembler_.Add(std::move(batch), NowSeconds()));
   if (assembler_.num_streams() > heard) {
     common::Logger("learner")->info("actor {} joined with incarnation {}", actor_id, incarnation);
   } else if (assembler_.counters().actor_restarts > restarts) {

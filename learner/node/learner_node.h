@@ -107,7 +107,7 @@ class LearnerNode {
  private:
   LearnerNode(const common::ExperimentConfig& config, const common::EnvSpec& spec, const LearnerNodeOptions& options,
               RateLimiter rate, int64_t incarnation, std::unique_ptr<actor::Env> eval_env, common::Bus* bus);
-  void OnTransitions(const uint8_t* data, size_t size);
+  void OnTransitions(lcmt_transition_batch batch);  // decoded and checked (wire::Subscribe)
   void Store(std::vector<common::Episode> episodes);
   Status RunUpdates();
   Status MaybeEvaluate();

@@ -13,6 +13,7 @@
 #include "common/percentile.h"
 #include "common/tdm_networks.h"
 #include "lcmtypes/channels.h"
+#include "lcmtypes/typed_subscribe.h"
 
 namespace tdm::planner {
 
@@ -47,9 +48,11 @@ Result<std::unique_ptr<PlannerNode>> PlannerNode::Create(const common::Experimen
   node->start_s_ = node->last_stats_s_ = NowSeconds();
   PlannerNode* self = node.get();
   std::weak_ptr<int> alive = node->alive_;
-  TDM_RETURN_IF_ERROR(bus->Subscribe(weights, [self, alive](std::string_view, const uint8_t* d, size_t n) {
-    if (!alive.expired()) self->OnWeights(d, n);
-  }));
+  const std::string run_id = options.run_id;
+  TDM_RETURN_IF_ERROR(wire::Subscribe<lcmt_weights_chunk>(
+      bus, weights, &node->drops_,
+      [run_id](const uint8_t* d, size_t n, std::string* why) { return wire::DecodeWeightsChunk(d, n, run_id, why); },
+      [self](lcmt_weights_chunk chunk) { self->OnWeights(chunk); }, alive));
   TDM_RETURN_IF_ERROR(bus->Subscribe(node->Channel(wire::kPlanRequestChannel),
                                      [self, alive](std::string_view, const uint8_t* d, size_t n) {
                                        if (!alive.expired()) self->OnRequest(d, n);
@@ -60,20 +63,14 @@ Result<std::unique_ptr<PlannerNode>> PlannerNode::Create(const common::Experimen
   return node;
 }
 
-void PlannerNode::OnWeights(const uint8_t* data, size_t size) {
-  std::string reason;
-  auto chunk = wire::DecodeWeightsChunk(data, size, options_.run_id, &reason);
+void PlannerNode::OnWeights(const lcmt_weights_chunk& chunk) {
   const std::string channel = Channel(wire::kWeightsChannel);
-  if (!chunk.ok()) {
-    drops_.Count(channel, reason, chunk.status().message());
-    return;
-  }
   std::optional<wire::AssembledWeights> done;
-  if (chunk->network == "policy") {
-    done = policy_assembler_->Add(*chunk);
+  if (chunk.network == "policy") {
+    done = policy_assembler_->Add(chunk);
     if (done) policy_pending_ = std::move(done);
-  } else if (chunk->network == "critic") {
-    done = critic_assembler_->Add(*chunk);
+  } else if (chunk.network == "critic") {
+    done = critic_assembler_->Add(chunk);
     if (done) critic_pending_ = std::move(done);
   } else {
     return;  // other networks (dynamics) are not ours yet
