@@ -119,6 +119,7 @@ class HardwareBridgeEnv final : public Env {
   bool have_last_ = false;
   int64_t last_read_us_ = 0;               // steady clock when last_ was read
   int64_t last_seq_ = -1, last_utime_ = 0;
+  bool have_seq_ = false;  // a status was accepted: seq jumps are bounded from it
   bool restarted_ = false;                 // a driver restart seen since the last step
   bool estop_engaged_ = false, robot_estopped_ = false;
   std::string estop_reason_;

@@ -3,6 +3,7 @@
 // arm is reacher7dof's 7-DoF MJCF.
 
 #include <cmath>
+#include <limits>
 #include <memory>
 
 #include <gtest/gtest.h>
@@ -316,6 +317,31 @@ TEST_F(Bridge, GarbageAndOutOfRangeStatusesAreRejectedAndCounted) {
   EXPECT_FALSE(step->truncated) << step->truncation_reason;
 }
 
+// A key holder's status with a seq or a time no real status reaches used to latch the bridge:
+// every real status after it was "stale" and the bridge stalled. Both are refused, counted, and
+// the bridge goes on with the driver's statuses.
+TEST_F(Bridge, StatusesFromTheFutureOrFarAheadInSeqDoNotLatch) {
+  ASSERT_TRUE(env_->Reset(0).ok());
+  const int64_t accepted = env_->counters().statuses;
+  const int64_t latest = std::numeric_limits<int64_t>::max();
+  lcmt_robot_status jump = MakeStatus(latest - 1'000'000);
+  Publish(wire::kRobotStatusChannel, wire::Encode(jump));
+  lcmt_robot_status future = MakeStatus(sim_->last_seq() + 1);
+  future.utime = latest - 1;
+  Publish(wire::kRobotStatusChannel, wire::Encode(future));
+  Pump();
+  const char* ch = wire::kRobotStatusChannel;
+  EXPECT_EQ(env_->drops().Get(ch, "seq_jump"), 1) << env_->drops().Summary();
+  EXPECT_EQ(env_->drops().Get(ch, "future_status"), 1) << env_->drops().Summary();
+  EXPECT_EQ(env_->counters().statuses, accepted);
+  for (int t = 0; t < 5; ++t) {
+    auto step = env_->Step(Eigen::VectorXd::Constant(7, 0.2));
+    ASSERT_TRUE(step.ok());
+    EXPECT_FALSE(step->truncated) << step->truncation_reason;
+  }
+  EXPECT_EQ(env_->drops().Get(ch, "stale_status"), 0) << env_->drops().Summary();
+}
+
 TEST_F(Bridge, TorquesBeyondLimitsAreClippedOnBothSides) {
   config_.robot.torque_scale = 0.5;
   auto scaled = HardwareBridgeEnv::Create(config_, kRun, "bridge-1", bus_.get());
@@ -362,6 +388,31 @@ TEST_F(Bridge, StartupGuardRefusesAControllerFromBeforeTheDriver) {
   ASSERT_TRUE(step.ok());
   EXPECT_FALSE(step->truncated) << step->truncation_reason;
   EXPECT_EQ(sim_->counters().commands_applied, 1);
+}
+
+// A key holder's command as the bridge with a seq near INT64_MAX used to be applied and then
+// lock the real bridge out as out_of_order for good; one stamped in the future likewise. Both are
+// refused before any torque is applied, and the bridge keeps driving.
+TEST_F(Bridge, ACommandFarAheadInSeqOrTimeIsRefusedAndTheBridgeKeepsControl) {
+  ASSERT_TRUE(env_->Reset(0).ok());
+  ASSERT_TRUE(env_->Step(Eigen::VectorXd::Constant(7, 0.1)).ok());
+  const int64_t applied = sim_->counters().commands_applied;
+  const int64_t latest = std::numeric_limits<int64_t>::max();
+  Publish(wire::kRobotCommandChannel, wire::Encode(MakeCommand(latest - 1'000'000, sim_->last_seq(), 3.0, "bridge-0")));
+  lcmt_robot_command future = MakeCommand(wire::WallClockMicros() + 1'000'000'000, sim_->last_seq(), 3.0, "bridge-0");
+  future.utime = latest - 1;
+  Publish(wire::kRobotCommandChannel, wire::Encode(future));
+  Pump();
+  EXPECT_EQ(sim_->drops().Get(wire::kRobotCommandChannel, "seq_jump"), 1) << sim_->drops().Summary();
+  EXPECT_EQ(sim_->drops().Get(wire::kRobotCommandChannel, "future_command"), 1) << sim_->drops().Summary();
+  EXPECT_EQ(sim_->counters().commands_applied, applied);
+  for (int t = 0; t < 5; ++t) {
+    auto step = env_->Step(Eigen::VectorXd::Constant(7, 0.1));
+    ASSERT_TRUE(step.ok());
+    EXPECT_FALSE(step->truncated) << step->truncation_reason;
+  }
+  EXPECT_EQ(sim_->counters().commands_applied, applied + 5);
+  EXPECT_EQ(sim_->drops().Get(wire::kRobotCommandChannel, "out_of_order"), 0) << sim_->drops().Summary();
 }
 
 TEST_F(Bridge, RefusesToActOnStaleWeights) {
