@@ -15,6 +15,7 @@ set_property(CACHE TDM_ISA PROPERTY STRINGS portable x86-64-v3 native)
 option(TDM_BUILD_TESTS "Build the test suite" ON)
 option(TDM_BUILD_BENCH "Build the benchmarks" ON)
 
+include(GNUInstallDirs)
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
@@ -95,6 +96,9 @@ add_subdirectory(actor/node)
 add_subdirectory(planner)
 add_subdirectory(learner/node)
 add_subdirectory(planner/node)
+
+# install rules, the exported CMake package (find_package(tdm)) and the Debian package (cpack)
+include(cmake/TdmInstall.cmake)
 
 if(TDM_BUILD_TESTS)
   enable_testing()

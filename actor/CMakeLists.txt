@@ -5,5 +5,6 @@ target_sources(tdm_actor PRIVATE
   policy.cc
   rollout.cc
 )
-target_include_directories(tdm_actor PUBLIC ${PROJECT_SOURCE_DIR})
+target_include_directories(tdm_actor PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+                                    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/tdm>)
 target_link_libraries(tdm_actor PUBLIC tdm_common PRIVATE tdm_warnings)

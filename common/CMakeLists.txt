@@ -18,7 +18,8 @@ if(TDM_X86)
   set_source_files_properties(gemm_avx512.cc PROPERTIES COMPILE_OPTIONS "${TDM_AVX512_FLAGS}")
   target_compile_definitions(tdm_common PRIVATE TDM_GEMM_X86_KERNELS)
 endif()
-target_include_directories(tdm_common PUBLIC ${PROJECT_SOURCE_DIR})
+target_include_directories(tdm_common PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+                                    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/tdm>)
 target_link_libraries(tdm_common
   PUBLIC Eigen3::Eigen spdlog::spdlog Threads::Threads
   PRIVATE tdm_warnings)

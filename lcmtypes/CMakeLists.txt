@@ -37,7 +37,8 @@ add_custom_target(tdm_lcmtypes_gen DEPENDS ${LCM_HPP})
 add_library(tdm_lcmtypes INTERFACE)
 add_dependencies(tdm_lcmtypes tdm_lcmtypes_gen)
 # SYSTEM: warnings inside generated code must not break -Werror builds
-target_include_directories(tdm_lcmtypes SYSTEM INTERFACE ${GEN_DIR})
+target_include_directories(tdm_lcmtypes SYSTEM INTERFACE $<BUILD_INTERFACE:${GEN_DIR}>
+                                                   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/tdm>)
 
 # ---- tdm_wire: codec (the only code that knows the wire), weights chunking, LcmBus
 add_library(tdm_wire)
@@ -48,7 +49,8 @@ target_sources(tdm_wire PRIVATE
   auth_bus.cc
   node_bus.cc
 )
-target_include_directories(tdm_wire PUBLIC ${PROJECT_SOURCE_DIR})
+target_include_directories(tdm_wire PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+                                    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/tdm>)
 # the generated headers only need lcm/lcm_coretypes.h (inline); the library itself is
 # used by lcm_bus.cc alone
 target_link_libraries(tdm_wire

@@ -12,5 +12,6 @@ if(TDM_X86)
   set_source_files_properties(bf16_gemm_avx512.cc PROPERTIES COMPILE_OPTIONS "${TDM_AVX512BF16_FLAGS}")
   target_compile_definitions(tdm_planner PRIVATE TDM_BF16_KERNEL)
 endif()
-target_include_directories(tdm_planner PUBLIC ${PROJECT_SOURCE_DIR})
+target_include_directories(tdm_planner PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+                                    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/tdm>)
 target_link_libraries(tdm_planner PUBLIC tdm_common PRIVATE tdm_warnings)

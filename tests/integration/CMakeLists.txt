@@ -35,3 +35,10 @@ set_tests_properties(eval.every_run_kind PROPERTIES LABELS integration TIMEOUT 3
 add_test(NAME cli.help_version_bad_flag COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh ${PROJECT_BINARY_DIR})
 set_tests_properties(cli.help_version_bad_flag PROPERTIES LABELS integration TIMEOUT 60
   PASS_REGULAR_EXPRESSION "PASS \\(cli\\)" FAIL_REGULAR_EXPRESSION "FAIL \\(")
+
+# the installed tdm: cmake --install, find_package(tdm) from another project, tdm-train from
+# another directory, and the Debian package (installed with dpkg where the test runs as root)
+add_test(NAME install.package_find_package_train
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(install.package_find_package_train PROPERTIES LABELS integration TIMEOUT 600
+  PASS_REGULAR_EXPRESSION "PASS \\(install\\)" FAIL_REGULAR_EXPRESSION "FAIL \\(" SKIP_REGULAR_EXPRESSION "SKIP \\(install\\)")
