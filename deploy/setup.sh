@@ -15,7 +15,7 @@ packages=(
   liblcm-dev liblcm-bin
   libsodium-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  iproute2
+  iproute2 dpkg-dev file
   python3 gnuplot-nox
 )
 missing=()
