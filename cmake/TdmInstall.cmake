@@ -12,6 +12,7 @@
 #   share/tdm/lcmtypes/       the .lcm message definitions (and tdm_lcmtypes.jar for lcm-spy,
 #                             when Java was there to build it)
 #   share/doc/tdm/            README, LICENSE, CITATION.cff
+#   lib/python3/dist-packages/tdm   the Python package (python/CMakeLists.txt), when built
 
 set(TDM_BINARIES tdm-train tdm-learner tdm-run tdm-actor tdm-planner tdm-eval tdm-robot-sim tdm-estop
                  tdm-keygen tdm-monitor)
@@ -66,5 +67,8 @@ set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
 set(CPACK_DEBIAN_PACKAGE_SECTION science)
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
 set(CPACK_DEBIAN_PACKAGE_DEPENDS "libeigen3-dev, libspdlog-dev, liblcm-dev, libsodium-dev, pkg-config")
+if(TDM_BUILD_PYTHON)
+  string(APPEND CPACK_DEBIAN_PACKAGE_DEPENDS ", python3, python3-numpy")  # the tdm Python package
+endif()
 set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
 include(CPack)

@@ -18,6 +18,7 @@ set(TDM_LCM_FILES "")
 foreach(type IN LISTS TDM_LCM_TYPES)
   list(APPEND TDM_LCM_FILES ${CMAKE_CURRENT_SOURCE_DIR}/${type}.lcm)
 endforeach()
+set(TDM_LCM_FILES ${TDM_LCM_FILES} PARENT_SCOPE)  # python/ generates its types from them too
 
 # ---- C++: headers land in ${GEN_DIR}/tdm/lcmt_*.hpp; includes read "tdm/lcmt_x.hpp"
 set(GEN_DIR ${CMAKE_CURRENT_BINARY_DIR}/generated)

@@ -4,6 +4,7 @@
 #  2. another CMake project finds it (find_package(tdm)), links tdm::tdm_wire and talks over a
 #     signed bus with tdm's codec (tests/integration/consumer);
 #  3. the installed tdm-train trains point2d from another directory on the installed config;
+#     the Python package imports from the prefix and steps a task;
 #  4. cpack makes the Debian package; its contents and dependencies are checked, and where this
 #     runs as root (CI) it is installed with dpkg, trains point2d from another directory, and is
 #     removed again.
@@ -37,6 +38,21 @@ train_from_elsewhere() {  # BIN CONFIG: a short point2d run in a fresh directory
 }
 train_from_elsewhere "$prefix/bin/tdm-train" "$prefix/share/tdm/configs/point2d.pbtxt"
 
+# the Python package, when the build has one: importable from the prefix, and it steps a task
+py_check() {  # PYTHONPATH...: import tdm, step point2d, decode a message type
+  PYTHONPATH="$1" /usr/bin/python3 -c '
+import numpy as np, tdm
+env = tdm.make_env("point2d"); env.reset(seed=0)
+obs, *_ = env.step(np.zeros(2, dtype=np.float32))
+m = tdm.lcmtypes.lcmt_learner_control(); m.step_budget = 5
+assert tdm.lcmtypes.lcmt_learner_control.decode(m.encode()).step_budget == 5
+print("python ok", tdm.__version__)' || fail "the installed Python package does not work (PYTHONPATH=$1)"
+}
+if [[ -d $build/python/tdm ]]; then
+  [[ -f $prefix/lib/python3/dist-packages/tdm/__init__.py ]] || fail "the Python package was not installed"
+  py_check "$prefix/lib/python3/dist-packages"
+fi
+
 # the Debian package
 (cd "$work" && cpack -G DEB --config "$build/CPackConfig.cmake" -B "$work/pkg" > "$work/cpack.log" 2>&1) ||
   { tail -n 30 "$work/cpack.log"; fail "cpack -G DEB failed"; }
@@ -62,6 +78,7 @@ trap 'dpkg -r tdm > /dev/null 2>&1; rm -rf "$work"' EXIT
 /usr/bin/tdm-train --version > "$work/version.txt"
 grep -q "$(dpkg-deb -f "$deb" Version)" "$work/version.txt" || fail "tdm-train --version does not match the package"
 train_from_elsewhere /usr/bin/tdm-train /usr/share/tdm/configs/point2d.pbtxt
+if [[ -d $build/python/tdm ]]; then py_check ""; fi  # Debian's python3 finds it in dist-packages
 dpkg -r tdm > /dev/null || fail "dpkg -r tdm failed"
 [[ ! -e /usr/bin/tdm-train ]] || fail "dpkg -r left /usr/bin/tdm-train"
 echo "PASS (install)"

@@ -1,0 +1,341 @@
+// _tdm: the C++ half of the Python package `tdm` (python/tdm/__init__.py wraps it).
+//  - Bus: tdm's LCM bus with message authentication (LcmBus + AuthBus), with lcm-python's
+//    method names (publish, subscribe, handle, handle_timeout) so scripts carry over.
+//  - load_run(dir): a trained run folder; act() is the policy's action and f() the TDM's
+//    predicted goal-space state f(s, a, g, tau), both batched over numpy rows.
+//  - make_env(name): a task (the same MuJoCo models the actors step).
+// Every error is a Python exception (ValueError for bad input, RuntimeError otherwise) with
+// tdm's own message; nothing here aborts the interpreter.
+
+#include <pybind11/functional.h>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <chrono>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "actor/mujoco/mujoco_env.h"
+#include "actor/mujoco/tasks.h"
+#include "common/drop_counters.h"
+#include "common/mlp.h"
+#include "common/proto/config_io.h"
+#include "common/rng.h"
+#include "learner/node/checkpoint_io.h"
+#include "learner/tdm_learner.h"
+#include "lcmtypes/auth_bus.h"
+#include "lcmtypes/lcm_bus.h"
+
+namespace py = pybind11;
+
+namespace tdm::python {
+namespace {
+
+using RowMajor = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+using Array = py::array_t<float, py::array::c_style | py::array::forcecast>;
+
+std::string AlgorithmName(common::Algorithm a) {
+  switch (a) {
+    case common::Algorithm::kTdm: return "TDM";
+    case common::Algorithm::kDdpg: return "DDPG";
+    case common::Algorithm::kDdpgSparse: return "DDPG_SPARSE";
+    case common::Algorithm::kHer: return "HER";
+    case common::Algorithm::kModelBased: return "MODEL_BASED";
+  }
+  return "?";
+}
+
+[[noreturn]] void Throw(const Status& status) {
+  if (status.code() == StatusCode::kInvalidArgument || status.code() == StatusCode::kNotFound) {
+    throw py::value_error(status.ToString());
+  }
+  throw std::runtime_error(status.ToString());
+}
+template <typename T>
+T Take(Result<T> result) {
+  if (!result.ok()) Throw(result.status());
+  return std::move(result).value();
+}
+
+// rows x cols float matrix from a 1-d (one row) or 2-d array; `what` names it in errors
+Eigen::MatrixXf Columns(const Array& a, int cols, const char* what) {
+  if (a.ndim() != 1 && a.ndim() != 2) {
+    throw py::value_error(std::string(what) + ": expected a 1-d or 2-d array, got " + std::to_string(a.ndim()) + "-d");
+  }
+  const ssize_t rows = a.ndim() == 1 ? 1 : a.shape(0);
+  const ssize_t width = a.ndim() == 1 ? a.shape(0) : a.shape(1);
+  if (width != cols) {
+    throw py::value_error(std::string(what) + ": rows of " + std::to_string(width) + " values, expected " +
+                          std::to_string(cols));
+  }
+  Eigen::Map<const RowMajor> map(a.data(), rows, width);
+  Eigen::MatrixXf out = map.transpose();  // one column per sample, as the networks take them
+  if (!out.allFinite()) throw py::value_error(std::string(what) + ": a value is not finite");
+  return out;
+}
+
+Array ToArray(const Eigen::MatrixXf& columns, bool one_row) {
+  const RowMajor rows = columns.transpose();
+  if (one_row) {
+    Array out(rows.cols());
+    std::copy(rows.data(), rows.data() + rows.size(), out.mutable_data());
+    return out;
+  }
+  Array out({rows.rows(), rows.cols()});
+  std::copy(rows.data(), rows.data() + rows.size(), out.mutable_data());
+  return out;
+}
+
+py::dict SpecDict(const common::EnvSpec& spec) {
+  py::dict d;
+  d["name"] = spec.name;
+  d["observation_dim"] = spec.observation_dim;
+  d["action_dim"] = spec.action_dim;
+  d["goal_dim"] = spec.goal_dim();
+  d["horizon"] = spec.horizon;
+  d["control_dt_s"] = spec.control_dt_s;
+  d["goal_indices"] = spec.goal.indices;
+  d["goal_weights"] = spec.goal.weights;
+  d["observation_bound"] = spec.observation_bound;
+  return d;
+}
+
+// ---------------------------------------------------------------- Bus
+
+class PyBus {
+ public:
+  PyBus(const std::string& url, const std::optional<std::string>& key, const std::optional<std::string>& robot_key,
+        bool insecure, const std::string& sender) {
+    lcm_ = Take(wire::LcmBus::Create(url, &drops_));
+    wire::AuthOptions options;
+    options.insecure = insecure;
+    if (key) options.run_key = Take(wire::ReadKeyFile(*key));
+    if (robot_key) options.robot_key = Take(wire::ReadKeyFile(*robot_key));
+    if (insecure && (key || robot_key)) throw py::value_error("Bus: insecure=True with a key (expected one or the other)");
+    if (!insecure && !key && !robot_key) {
+      throw py::value_error("Bus: no key (expected key=PATH to the run's run.key, or insecure=True for a run "
+                            "started with --insecure)");
+    }
+    auth_ = std::make_unique<wire::AuthBus>(lcm_.get(), options, sender, &drops_);
+  }
+
+  void Publish(const std::string& channel, const py::bytes& data) {
+    const std::string s = data;
+    const Status sent = auth_->Publish(channel, std::vector<uint8_t>(s.begin(), s.end()));
+    if (!sent.ok()) Throw(sent);
+  }
+  // handler(channel: str, data: bytes), called from handle()/handle_timeout() only
+  void Subscribe(const std::string& channel, std::function<void(const std::string&, py::bytes)> handler) {
+    const Status subscribed = auth_->Subscribe(channel, [handler](std::string_view ch, const uint8_t* d, size_t n) {
+      py::gil_scoped_acquire gil;
+      handler(std::string(ch), py::bytes(reinterpret_cast<const char*>(d), n));
+    });
+    if (!subscribed.ok()) Throw(subscribed);
+  }
+  // lcm-python: > 0 when messages were handled, 0 on timeout
+  int HandleTimeout(int timeout_ms) {
+    Result<int> handled = 0;
+    {
+      py::gil_scoped_release release;
+      handled = auth_->HandleFor(std::chrono::milliseconds(std::max(0, timeout_ms)));
+    }
+    if (!handled.ok()) Throw(handled.status());
+    return *handled;
+  }
+  void Handle() {
+    while (HandleTimeout(100) == 0) {
+      if (PyErr_CheckSignals() != 0) throw py::error_already_set();
+    }
+  }
+  std::string url() const { return lcm_->url(); }
+  std::map<std::string, int64_t> Drops() const {
+    std::map<std::string, int64_t> out;
+    for (const auto& entry : drops_.Snapshot()) out[entry.channel + "/" + entry.reason] = entry.count;
+    return out;
+  }
+
+ private:
+  common::DropCounters drops_;  // outlives both buses (declared first)
+  std::unique_ptr<wire::LcmBus> lcm_;
+  std::unique_ptr<wire::AuthBus> auth_;
+};
+
+// ---------------------------------------------------------------- Run
+
+class PyRun {
+ public:
+  explicit PyRun(const std::string& dir) : dir_(dir) {
+    actor::InstallMujocoLogHandlers();
+    config_ = Take(common::LoadConfigFile(dir + "/config.pbtxt", {}, actor::TaskNames()));
+    env_ = Take(actor::MakeTask(config_.task.name, config_.task.horizon));
+    spec_ = env_->spec();
+    common::Rng init(0);
+    learner_ = Take(learner::TdmLearner::Create(spec_, config_, init));
+    learner::CheckpointExtras extras;
+    const Status read = learner::ReadCheckpoint(dir + "/checkpoint.pb", learner_.get(), &extras, nullptr);
+    if (!read.ok()) Throw(read);
+    env_steps_ = extras.env_steps;
+    const int g = spec_.goal_dim();
+    inverse_scale_.resize(g);
+    for (int j = 0; j < g; ++j) {
+      const double s = config_.optim.reward_scale * spec_.goal.weights[j];
+      inverse_scale_[j] = s > 0 ? static_cast<float>(1.0 / s) : 0.0f;
+    }
+  }
+
+  // a = pi(s, g, tau): rows of observations and goals, tau one int or one per row
+  Array Act(const Array& obs, const Array& goal, const py::object& tau) {
+    const bool one = obs.ndim() == 1;
+    const Eigen::MatrixXf s = Columns(obs, spec_.observation_dim, "obs");
+    const Eigen::MatrixXf g = Columns(goal, spec_.goal_dim(), "goal");
+    const int n = static_cast<int>(s.cols());
+    if (g.cols() != n) throw py::value_error("goal: " + std::to_string(g.cols()) + " rows, expected " + std::to_string(n));
+    Eigen::MatrixXf in(spec_.observation_dim + spec_.goal_dim() + 1, n);
+    in.topRows(spec_.observation_dim) = s;
+    in.middleRows(spec_.observation_dim, spec_.goal_dim()) = g;
+    in.bottomRows(1) = Taus(tau, n);
+    common::Forward(learner_->policy(), in, &policy_ws_);
+    return ToArray(policy_ws_.output(), one);
+  }
+
+  // f(s, a, g, tau): the goal-space state the TDM predicts tau steps on (vectorized critics)
+  Array F(const Array& obs, const Array& action, const Array& goal, const py::object& tau) {
+    if (config_.algorithm != common::Algorithm::kTdm || config_.critic_structure != common::CriticStructure::kVectorized) {
+      throw py::value_error("f: this run's critic is not a vectorized TDM (algorithm " +
+                            AlgorithmName(config_.algorithm) + "): it predicts no state");
+    }
+    const bool one = obs.ndim() == 1;
+    const Eigen::MatrixXf s = Columns(obs, spec_.observation_dim, "obs");
+    const Eigen::MatrixXf a = Columns(action, spec_.action_dim, "action");
+    const Eigen::MatrixXf g = Columns(goal, spec_.goal_dim(), "goal");
+    const int n = static_cast<int>(s.cols());
+    if (a.cols() != n || g.cols() != n) throw py::value_error("obs, action and goal must have the same number of rows");
+    const int o = spec_.observation_dim, ad = spec_.action_dim, gd = spec_.goal_dim();
+    Eigen::MatrixXf in(o + ad + gd + 1, n);
+    in.topRows(o) = s;
+    in.middleRows(o, ad) = a;
+    in.middleRows(o + ad, gd) = g;
+    in.bottomRows(1) = Taus(tau, n);
+    common::Forward(learner_->critic(), in, &critic_ws_);
+    // as the planner reads it (planner/tdm_evaluator.cc): p = g + (f - g) / (scale w)
+    const Eigen::MatrixXf p =
+        g + ((critic_ws_.output() - g).array().colwise() * inverse_scale_.array()).matrix();
+    return ToArray(p, one);
+  }
+
+  py::dict spec() const { return SpecDict(spec_); }
+  std::string algorithm() const { return AlgorithmName(config_.algorithm); }
+  int tau_max() const { return config_.relabel.tau_max; }
+  int64_t updates() const { return learner_->counters().updates; }
+  int64_t env_steps() const { return env_steps_; }
+  std::string config_text() const { return common::ToText(config_); }
+
+ private:
+  Eigen::RowVectorXf Taus(const py::object& tau, int n) const {
+    Eigen::RowVectorXf t(n);
+    if (py::isinstance<py::int_>(tau) || py::isinstance<py::float_>(tau)) {
+      t.setConstant(tau.cast<float>());
+    } else {
+      const Array a = tau.cast<Array>();
+      if (a.ndim() != 1 || a.shape(0) != n) throw py::value_error("tau: one value, or one per row (" + std::to_string(n) + ")");
+      for (int i = 0; i < n; ++i) t[i] = a.data()[i];
+    }
+    if (!t.allFinite() || (t.array() < 0).any()) throw py::value_error("tau: expected finite values >= 0");
+    return t;
+  }
+
+  std::string dir_;
+  common::ExperimentConfig config_;
+  std::unique_ptr<actor::MujocoEnv> env_;
+  common::EnvSpec spec_;
+  std::unique_ptr<learner::TdmLearner> learner_;
+  int64_t env_steps_ = 0;
+  Eigen::VectorXf inverse_scale_;
+  common::MlpWorkspace policy_ws_, critic_ws_;
+};
+
+// ---------------------------------------------------------------- Env
+
+class PyEnv {
+ public:
+  PyEnv(const std::string& name, int horizon) {
+    actor::InstallMujocoLogHandlers();
+    env_ = Take(actor::MakeTask(name, horizon));
+  }
+  Array Reset(uint64_t seed) {
+    const Eigen::VectorXd obs = Take(env_->Reset(seed));
+    return ToArray(obs.cast<float>(), true);
+  }
+  py::tuple Step(const Array& action) {
+    const Eigen::MatrixXf a = Columns(action, env_->spec().action_dim, "action");
+    if (a.cols() != 1) throw py::value_error("action: one action, expected a 1-d array");
+    const actor::StepResult r = Take(env_->Step(a.col(0).cast<double>()));
+    py::dict info;
+    info["truncation_reason"] = r.truncation_reason;
+    return py::make_tuple(ToArray(r.observation.cast<float>(), true), r.reward, r.terminated, r.truncated, info);
+  }
+  Array SampleGoal(uint64_t seed) const {
+    common::Rng rng(seed);
+    return ToArray(env_->SampleGoal(rng).cast<float>(), true);
+  }
+  void SetGoal(const Array& goal) {
+    const Eigen::MatrixXf g = Columns(goal, env_->spec().goal_dim(), "goal");
+    env_->SetGoal(g.col(0).cast<double>());
+  }
+  Array goal() const { return ToArray(env_->goal().cast<float>(), true); }
+  double FinalDistance(const Array& obs, const Array& goal) const {
+    const Eigen::MatrixXf s = Columns(obs, env_->spec().observation_dim, "obs");
+    const Eigen::MatrixXf g = Columns(goal, env_->spec().goal_dim(), "goal");
+    return env_->FinalDistance(s.col(0).cast<double>(), g.col(0).cast<double>());
+  }
+  py::dict spec() const { return SpecDict(env_->spec()); }
+
+ private:
+  std::unique_ptr<actor::MujocoEnv> env_;
+};
+
+}  // namespace
+}  // namespace tdm::python
+
+PYBIND11_MODULE(_tdm, m) {
+  using namespace tdm::python;
+  m.doc() = "tdm's C++ core: the signed LCM bus, trained runs and tasks";
+  m.attr("__version__") = TDM_VERSION;
+  py::class_<PyBus>(m, "Bus", "tdm's LCM bus; every message signed and checked with the run's key")
+      .def(py::init<const std::string&, const std::optional<std::string>&, const std::optional<std::string>&, bool,
+                    const std::string&>(),
+           py::arg("url") = "", py::arg("key") = py::none(), py::arg("robot_key") = py::none(),
+           py::arg("insecure") = false, py::arg("sender") = "python")
+      .def("publish", &PyBus::Publish, py::arg("channel"), py::arg("data"))
+      .def("subscribe", &PyBus::Subscribe, py::arg("channel"), py::arg("handler"))
+      .def("handle_timeout", &PyBus::HandleTimeout, py::arg("timeout_ms"))
+      .def("handle", &PyBus::Handle)
+      .def_property_readonly("url", &PyBus::url)
+      .def("drops", &PyBus::Drops, "messages refused so far, by 'CHANNEL/reason'");
+  py::class_<PyRun>(m, "Run", "a trained run folder (config.pbtxt + checkpoint.pb)")
+      .def(py::init<const std::string&>(), py::arg("dir"))
+      .def("act", &PyRun::Act, py::arg("obs"), py::arg("goal"), py::arg("tau"))
+      .def("f", &PyRun::F, py::arg("obs"), py::arg("action"), py::arg("goal"), py::arg("tau"))
+      .def_property_readonly("spec", &PyRun::spec)
+      .def_property_readonly("algorithm", &PyRun::algorithm)
+      .def_property_readonly("tau_max", &PyRun::tau_max)
+      .def_property_readonly("updates", &PyRun::updates)
+      .def_property_readonly("env_steps", &PyRun::env_steps)
+      .def_property_readonly("config_text", &PyRun::config_text);
+  py::class_<PyEnv>(m, "Env", "a tdm task on MuJoCo")
+      .def(py::init<const std::string&, int>(), py::arg("name"), py::arg("horizon") = 0)
+      .def("reset", &PyEnv::Reset, py::arg("seed"))
+      .def("step", &PyEnv::Step, py::arg("action"))
+      .def("sample_goal", &PyEnv::SampleGoal, py::arg("seed"))
+      .def("set_goal", &PyEnv::SetGoal, py::arg("goal"))
+      .def_property_readonly("goal", &PyEnv::goal)
+      .def("final_distance", &PyEnv::FinalDistance, py::arg("obs"), py::arg("goal"))
+      .def_property_readonly("spec", &PyEnv::spec);
+  m.def("task_names", [] { return tdm::actor::TaskNames(); });
+}
