@@ -42,3 +42,9 @@ add_test(NAME install.package_find_package_train
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(install.package_find_package_train PROPERTIES LABELS integration TIMEOUT 600
   PASS_REGULAR_EXPRESSION "PASS \\(install\\)" FAIL_REGULAR_EXPRESSION "FAIL \\(" SKIP_REGULAR_EXPRESSION "SKIP \\(install\\)")
+
+# two hosts as network namespaces: a run across them with ttl=1, and ttl=0 named by both sides
+add_test(NAME multihost.netns_ttl
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/multihost_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(multihost.netns_ttl PROPERTIES LABELS integration TIMEOUT 240 RUN_SERIAL TRUE
+  PASS_REGULAR_EXPRESSION "PASS \\(multihost\\)" FAIL_REGULAR_EXPRESSION "FAIL \\(" SKIP_REGULAR_EXPRESSION "SKIP \\(multihost\\)")
