@@ -16,6 +16,12 @@ Status InMemoryBus::Subscribe(std::string_view channel, Handler handler) {
   return OkStatus();
 }
 
+Status InMemoryBus::SubscribePrefix(std::string_view prefix, Handler handler) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  prefix_handlers_.emplace_back(std::string(prefix), std::move(handler));
+  return OkStatus();
+}
+
 Result<int> InMemoryBus::HandleFor(std::chrono::milliseconds timeout) {
   const auto deadline = std::chrono::steady_clock::now() + timeout;
   int handled = 0;
@@ -31,6 +37,9 @@ Result<int> InMemoryBus::HandleFor(std::chrono::milliseconds timeout) {
         queue_.pop_front();
         auto range = handlers_.equal_range(message.first);
         for (auto it = range.first; it != range.second; ++it) targets.push_back(it->second);
+        for (const auto& [prefix, handler] : prefix_handlers_) {
+          if (message.first.rfind(prefix, 0) == 0) targets.push_back(handler);
+        }
       }
     }
     if (targets.empty() && message.first.empty()) {

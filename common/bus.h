@@ -29,6 +29,13 @@ class Bus {
   virtual Status Publish(std::string_view channel, const std::vector<uint8_t>& bytes) = 0;
   // Registers `handler` for every message on exactly `channel`.
   virtual Status Subscribe(std::string_view channel, Handler handler) = 0;
+  // Registers `handler` for every message on a channel that starts with `prefix` (e.g. every
+  // node's TDM_STATS_<node>). A channel should not be matched by two subscriptions of one
+  // node. FailedPrecondition on buses that cannot match by prefix.
+  virtual Status SubscribePrefix(std::string_view prefix, Handler handler) {
+    (void)handler;
+    return FailedPreconditionError("this bus cannot subscribe by prefix (" + std::string(prefix) + ")");
+  }
   // Dispatches pending messages to handlers, waiting up to `timeout` for the first one.
   // Returns how many messages were handled (0 on timeout).
   virtual Result<int> HandleFor(std::chrono::milliseconds timeout) = 0;
@@ -39,10 +46,12 @@ class InMemoryBus : public Bus {
  public:
   Status Publish(std::string_view channel, const std::vector<uint8_t>& bytes) override;
   Status Subscribe(std::string_view channel, Handler handler) override;
+  Status SubscribePrefix(std::string_view prefix, Handler handler) override;
   Result<int> HandleFor(std::chrono::milliseconds timeout) override;
 
  private:
   std::mutex mutex_;
+  std::vector<std::pair<std::string, Handler>> prefix_handlers_;    // guarded by mutex_
   std::deque<std::pair<std::string, std::vector<uint8_t>>> queue_;  // guarded by mutex_
   std::multimap<std::string, Handler, std::less<>> handlers_;       // guarded by mutex_
 };

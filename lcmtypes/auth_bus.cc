@@ -363,4 +363,21 @@ Status AuthBus::Subscribe(std::string_view channel, Handler handler) {
   });
 }
 
+Status AuthBus::SubscribePrefix(std::string_view prefix, Handler handler) {
+  if (options_.insecure) return inner_->SubscribePrefix(prefix, std::move(handler));
+  if (!handler) return InvalidArgumentError(fmt::format("AuthBus {}: empty handler for prefix {}", sender_, prefix));
+  // each message is checked under the key of its own channel (a prefix may span run and robot
+  // channels); one without a key here is auth_no_key
+  return inner_->SubscribePrefix(prefix, [this, handler = std::move(handler)](std::string_view name,
+                                                                               const uint8_t* data, size_t size) {
+    std::string reason;
+    Result<size_t> body = Verify(name, data, size, &reason);
+    if (!body.ok()) {
+      drops_->Count(std::string(name), reason, body.status().message());
+      return;
+    }
+    handler(name, data, *body);
+  });
+}
+
 }  // namespace tdm::wire

@@ -90,6 +90,7 @@ class AuthBus final : public common::Bus {
 
   Status Publish(std::string_view channel, const std::vector<uint8_t>& bytes) override;
   Status Subscribe(std::string_view channel, Handler handler) override;
+  Status SubscribePrefix(std::string_view prefix, Handler handler) override;
   Result<int> HandleFor(std::chrono::milliseconds timeout) override { return inner_->HandleFor(timeout); }
 
   // Counts drops into `drops` from now on (a node's own counters, so its stats show them).

@@ -2,14 +2,29 @@
 // Every LCM channel name, in one place. A run may put a prefix in front of all of them
 // (config / --channel-prefix) so runs sharing a multicast group stay apart.
 
+#include <string>
+
 namespace tdm::wire {
 
 inline constexpr const char* kTransitionsChannel = "TDM_TRANSITIONS";
 inline constexpr const char* kWeightsChannel = "TDM_WEIGHTS";
 inline constexpr const char* kControlChannel = "TDM_CONTROL";
-inline constexpr const char* kStatsChannel = "TDM_STATS";
+// every node's stats go on its own channel, TDM_STATS_<sender> (StatsChannel), so lcm-spy plots
+// one node per row; tdm-monitor and tools subscribe to the prefix
+inline constexpr const char* kStatsChannel = "TDM_STATS_";
 inline constexpr const char* kPlanRequestChannel = "TDM_PLAN_REQUEST";
 inline constexpr const char* kPlanReplyChannel = "TDM_PLAN_REPLY";
+// TDM_STATS_<sender>, the sender's characters outside [A-Za-z0-9_] as '_' ("actor-0" ->
+// TDM_STATS_actor_0), so the name is one lcm-spy and LCM's regexes take as it is
+inline std::string StatsChannel(const std::string& sender) {
+  std::string channel = kStatsChannel;
+  for (char c : sender) {
+    const bool word = (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_';
+    channel += word ? c : '_';
+  }
+  return channel;
+}
+
 // robot channels take the robot prefix (Drake iiwa/Franka style), e.g. "ARM0_ROBOT_COMMAND"
 inline constexpr const char* kRobotCommandChannel = "ROBOT_COMMAND";
 inline constexpr const char* kRobotStatusChannel = "ROBOT_STATUS";

@@ -165,6 +165,15 @@ Status LcmBus::Publish(std::string_view channel, const std::vector<uint8_t>& byt
 
 Status LcmBus::Subscribe(std::string_view channel, Handler handler) {
   TDM_RETURN_IF_ERROR(CheckChannel(channel, "LcmBus::Subscribe"));
+  return SubscribeRegex(channel, ExactChannelRegex(channel), std::move(handler));
+}
+
+Status LcmBus::SubscribePrefix(std::string_view prefix, Handler handler) {
+  TDM_RETURN_IF_ERROR(CheckChannel(prefix, "LcmBus::SubscribePrefix"));
+  return SubscribeRegex(prefix, ExactChannelRegex(prefix) + ".*", std::move(handler));
+}
+
+Status LcmBus::SubscribeRegex(std::string_view channel, const std::string& regex, Handler handler) {
   if (!handler) return InvalidArgumentError("LcmBus::Subscribe(channel=" + std::string(channel) + "): empty handler");
   auto context = std::make_unique<SubscriptionContext>();
   context->channel = std::string(channel);
@@ -172,7 +181,6 @@ Status LcmBus::Subscribe(std::string_view channel, Handler handler) {
   context->drops = impl_->drops;
 
   std::lock_guard<std::mutex> lock(impl_->mutex);
-  const std::string regex = ExactChannelRegex(channel);
   lcm_subscription_t* subscription = lcm_subscribe(impl_->lcm.get(), regex.c_str(), &DispatchRaw, context.get());
   if (subscription == nullptr) {
     return InternalError("LcmBus::Subscribe(channel=" + context->channel + "): lcm_subscribe failed for regex '" +

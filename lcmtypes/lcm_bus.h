@@ -27,11 +27,13 @@ class LcmBus : public common::Bus {
 
   Status Publish(std::string_view channel, const std::vector<uint8_t>& bytes) override;
   Status Subscribe(std::string_view channel, Handler handler) override;
+  Status SubscribePrefix(std::string_view prefix, Handler handler) override;
   Result<int> HandleFor(std::chrono::milliseconds timeout) override;
 
   const std::string& url() const;
 
  private:
+  Status SubscribeRegex(std::string_view channel, const std::string& regex, Handler handler);
   struct Impl;
   explicit LcmBus(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;

@@ -1,4 +1,4 @@
-// tdm-monitor: prints the TDM_STATS of a running run in the terminal, one line per node,
+// tdm-monitor: prints every TDM_STATS_<node> of a running run in the terminal, one line per node,
 // refreshed every second.
 //   tdm-monitor [--lcm-url URL] [--run-id ID] [--channel-prefix P] [--key FILE] [--once]
 // --run-id filters to one run (default: every run on the bus); --once prints one table
@@ -42,7 +42,7 @@ int main(int argc, char** argv) {
       std::printf("tdm-monitor %s\n", TDM_VERSION);
       return 0;
     } else if (arg == "--help" || arg == "-h") {
-      std::printf("tdm-monitor: the TDM_STATS of the nodes on an LCM bus, one line per node, every second.\n%s",
+      std::printf("tdm-monitor: the TDM_STATS_<node> of the nodes on an LCM bus, one line per node, every second.\n%s",
                   kUsage);
       return 0;
     } else {
@@ -70,7 +70,7 @@ int main(int argc, char** argv) {
   tdm::wire::AuthBus verified(bus->get(), auth, "tdm-monitor", &drops);
   std::map<std::string, tdm::lcmt_node_stats> latest;
   int rejected = 0;
-  (void)verified.Subscribe(prefix + tdm::wire::kStatsChannel, [&](std::string_view, const uint8_t* d, size_t n) {
+  (void)verified.SubscribePrefix(prefix + tdm::wire::kStatsChannel, [&](std::string_view, const uint8_t* d, size_t n) {
     std::string reason;
     // the run id is checked here only when one was asked for; unverified, the LCM message
     // is what its decoder reads (a signed message's trailer follows it)
@@ -110,7 +110,7 @@ int main(int argc, char** argv) {
                   s.env_steps_per_s, static_cast<long long>(s.replay_size), eval.c_str(),
                   static_cast<long long>(s.weights_version), dropped.empty() ? "none" : dropped.c_str());
     }
-    if (latest.empty()) std::printf("(no TDM_STATS on %s yet)\n", url.c_str());
+    if (latest.empty()) std::printf("(no TDM_STATS_* on %s yet)\n", url.c_str());
     std::printf("(%s)\n", key_path.empty() ? "unverified: give --key to show only stats signed with the run key"
                                             : ("verified with " + key_path + "; " + std::to_string(drops.Total()) +
                                                " unsigned or forged stats dropped")

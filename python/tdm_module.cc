@@ -130,12 +130,17 @@ class PyBus {
     const Status sent = auth_->Publish(channel, std::vector<uint8_t>(s.begin(), s.end()));
     if (!sent.ok()) Throw(sent);
   }
-  // handler(channel: str, data: bytes), called from handle()/handle_timeout() only
+  // handler(channel: str, data: bytes), called from handle()/handle_timeout() only. `channel`
+  // is a name, or PREFIX.* for every channel starting with PREFIX (lcm-python takes a regex;
+  // these two forms are the ones tdm's channels need, e.g. "TDM_STATS_.*")
   void Subscribe(const std::string& channel, std::function<void(const std::string&, py::bytes)> handler) {
-    const Status subscribed = auth_->Subscribe(channel, [handler](std::string_view ch, const uint8_t* d, size_t n) {
+    auto call = [handler](std::string_view ch, const uint8_t* d, size_t n) {
       py::gil_scoped_acquire gil;
       handler(std::string(ch), py::bytes(reinterpret_cast<const char*>(d), n));
-    });
+    };
+    const bool prefix = channel.size() > 2 && channel.compare(channel.size() - 2, 2, ".*") == 0;
+    const Status subscribed =
+        prefix ? auth_->SubscribePrefix(channel.substr(0, channel.size() - 2), call) : auth_->Subscribe(channel, call);
     if (!subscribed.ok()) Throw(subscribed);
   }
   // lcm-python: > 0 when messages were handled, 0 on timeout

@@ -4,7 +4,7 @@
 //   tdm-robot-sim --config FILE --robot-key FILE [--key FILE] | --insecure [--robot-prefix ARM0_] [--lcm-url URL]
 //                 [--run-id ID] [--duration-s S]
 // With the run key (or --insecure) it publishes its stats (role robot-sim: ticks, tick lateness p50/p99, overruns, command
-// latency) on TDM_STATS at 1 Hz and logs a summary at exit.
+// latency) on TDM_STATS_<sender> at 1 Hz and logs a summary at exit.
 // Exit codes: 0 on SIGINT/SIGTERM or after --duration-s, 1 runtime failure, 2 bad config.
 
 #include <algorithm>
@@ -101,7 +101,7 @@ int main(int argc, char** argv) {
   if (!cli.flags["--robot-prefix"].empty()) options.channel_prefix = cli.flags["--robot-prefix"];
   const double duration_s = std::atof(cli.flags["--duration-s"].c_str());
 
-  // the robot key for the robot channels; the run key, when given, for its stats on TDM_STATS
+  // the robot key for the robot channels; the run key, when given, for its stats on TDM_STATS_<sender>
   auto auth = tdm::wire::AuthOptionsFromFlags(cli.flags, "tdm-robot-sim", /*need_run_key=*/false,
                                               /*need_robot_key=*/true);
   if (!auth.ok()) {
@@ -129,7 +129,7 @@ int main(int argc, char** argv) {
   tdm::actor::RobotSim& s = **sim;
   bus->auth->CountDropsInto(s.mutable_drops());
   const tdm::wire::Identity identity{run_id, options.sender};
-  const std::string stats_channel = tdm::wire::kStatsChannel;  // with every node's, for tdm-monitor and lcm-spy
+  const std::string stats_channel = tdm::wire::StatsChannel(options.sender);  // its own, as every node's
   LoopStats loop;
   loop.lateness_us.reserve(1 << 20);
   const auto start = Clock::now();

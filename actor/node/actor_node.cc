@@ -322,8 +322,9 @@ void ActorNode::PublishStats() {
                      {"plan_reply_ms_mean", c.plans > 0 ? c.reply_ms_total / static_cast<double>(c.plans) : 0.0}});
   }
   wire::SetStatsTables(drops_, counters, &stats);
-  const Status sent = bus_->Publish(Channel(wire::kStatsChannel), wire::Encode(stats));
-  if (!sent.ok()) drops_.Count(Channel(wire::kStatsChannel), "publish_failed", sent.message());
+  const std::string channel = options_.channel_prefix + wire::StatsChannel(identity_.sender);
+  const Status sent = bus_->Publish(channel, wire::Encode(stats));
+  if (!sent.ok()) drops_.Count(channel, "publish_failed", sent.message());
   last_stats_s_ = now;
   last_stats_steps_ = counters_.env_steps;
 }

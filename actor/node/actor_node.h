@@ -5,7 +5,7 @@
 // seq); keeps the last batches in a bounded ring and re-sends them when the learner asks
 // (TDM_CONTROL); starts a new episode only while its estimate of the run-wide env steps is
 // under the learner's step budget, so the update/step ratio holds however many actors
-// run (each may overshoot by at most one episode); publishes TDM_STATS at 1 Hz.
+// run (each may overshoot by at most one episode); publishes TDM_STATS_<sender> at 1 Hz.
 // The env may be the hardware bridge (actor/hardware): it hears the weights' freshness before
 // each step, counts into the node's drops, and its counters join the stats; an env that says
 // Unavailable (the robot does not answer, an e-stop) makes the node wait and retry.

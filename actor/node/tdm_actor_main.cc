@@ -66,7 +66,7 @@ int main(int argc, char** argv) {
     // the bus has no unsubscribe: the handler owns what it writes and goes quiet after the check
     auto other = std::make_shared<std::string>();
     auto listening = std::make_shared<bool>(true);
-    const tdm::Status subscribed = bus->bus()->Subscribe(
+    const tdm::Status subscribed = bus->bus()->SubscribePrefix(
         options.channel_prefix + tdm::wire::kStatsChannel,
         [other, listening, sender, run_id = options.run_id](std::string_view, const uint8_t* d, size_t n) {
           if (!*listening) return;

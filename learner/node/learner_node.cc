@@ -345,7 +345,7 @@ void LearnerNode::PublishStats(double now) {
   // the GEMM kernel this learner runs (common/gemm.h), as a 1-valued counter named after it
   wire::SetStatsTables(drops_, {{std::string("gemm_kernel_") + common::GemmKernelName(common::ActiveGemmKernel()), 1.0}},
                        &stats);
-  Publish(wire::kStatsChannel, wire::Encode(stats));
+  Publish(wire::StatsChannel(identity_.sender).c_str(), wire::Encode(stats));
   common::Logger("learner")->info(
       "env steps {}/{} | updates {} ({:.0f}/s) | replay {} | actors {} | weights v{} | drops {}",
       stats.env_steps, config_.run.env_steps, stats.updates, stats.updates_per_s, stats.replay_size, assembler_.num_streams(),

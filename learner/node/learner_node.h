@@ -9,7 +9,7 @@
 //    (TDM_CONTROL) lets actors run at most `step_slack` env steps ahead of the updates,
 //    whatever their number. Only stored steps count toward run.env_steps.
 //  - Publishes policy weights (TDM_WEIGHTS, chunked + crc) every K updates and
-//    re-announces the newest version periodically; TDM_STATS at 1 Hz.
+//    re-announces the newest version periodically; TDM_STATS_learner at 1 Hz.
 //  - Evaluates with its own eval env (optional) every eval.every_env_steps and writes
 //    progress.csv; checkpoints (and --resume) through checkpoint_io.
 //

@@ -239,8 +239,9 @@ void PlannerNode::PublishStats() {
                         {"plan_ms_p50", common::Percentile(plan_ms_, 0.5)},
                         {"plan_ms_p99", common::Percentile(plan_ms_, 0.99)}},
                        &stats);
-  const Status sent = bus_->Publish(Channel(wire::kStatsChannel), wire::Encode(stats));
-  if (!sent.ok()) drops_.Count(Channel(wire::kStatsChannel), "publish_failed", sent.message());
+  const std::string channel = options_.channel_prefix + wire::StatsChannel(identity_.sender);
+  const Status sent = bus_->Publish(channel, wire::Encode(stats));
+  if (!sent.ok()) drops_.Count(channel, "publish_failed", sent.message());
   plan_ms_.clear();
   last_stats_s_ = now;
 }

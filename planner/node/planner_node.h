@@ -14,7 +14,7 @@
 //   the request set best_effort: the best plan so far is in the reply).
 // A request addressed to another planner (its `planner` field names one) is left to that one.
 // Bytes that do not decode as a request at all cannot be answered; they are counted as drops
-// (like every rejected message) and published in TDM_STATS at 1 Hz, with the reply counts
+// (like every rejected message) and published in TDM_STATS_<sender> at 1 Hz, with the reply counts
 // and the plan-time p50/p99 of the last period as counters.
 //
 // Passive: bus handlers plan and reply; Tick() publishes stats when due. Handlers and Tick run

@@ -24,7 +24,7 @@ def show(channel, data):
           (s.sender, s.role, s.env_steps, s.updates, s.updates_per_s, s.replay_size, s.eval_final_distance))
 
 
-bus.subscribe("TDM_STATS", show)
+bus.subscribe("TDM_STATS_.*", show)  # every node publishes on TDM_STATS_<node>
 end = time.time() + args.seconds
 while time.time() < end:
     bus.handle_timeout(200)

@@ -2,7 +2,7 @@
 
     import tdm
     bus = tdm.Bus("udpm://239.255.76.67:7667?ttl=0", key="runs/point2d/run.key")
-    bus.subscribe("TDM_STATS", lambda channel, data: print(tdm.lcmtypes.lcmt_node_stats.decode(data).env_steps))
+    bus.subscribe("TDM_STATS_.*", lambda channel, data: print(channel, tdm.lcmtypes.lcmt_node_stats.decode(data).env_steps))
     while True:
         bus.handle_timeout(1000)
 
@@ -12,7 +12,8 @@
     action = run.act(obs, goal, tau=0)           # rows of numpy arrays in, rows out
     predicted = run.f(obs, action, goal, tau=5)  # the TDM's f(s, a, g, tau)
 
-Bus keeps lcm-python's method names (publish, subscribe, handle, handle_timeout); a message
+Bus keeps lcm-python's method names (publish, subscribe, handle, handle_timeout); subscribe takes
+a channel name or PREFIX.* (each node's stats are on TDM_STATS_<node>); a message
 that fails authentication or comes from another run never reaches a handler and is counted
 in bus.drops().
 """

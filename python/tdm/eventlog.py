@@ -6,7 +6,7 @@ The format (LCM's event log): every event is
 all big-endian. The names follow lcm-python's EventLog so scripts carry over:
 
     for event in tdm.EventLog("run.lcmlog"):
-        if event.channel == "TDM_STATS":
+        if event.channel.startswith("TDM_STATS_"):
             stats = tdm.lcmtypes.lcmt_node_stats.decode(event.data)
 
 tdm's messages carry a signature trailer after their LCM encoding; the generated decoders

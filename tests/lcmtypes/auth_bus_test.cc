@@ -15,6 +15,7 @@
 
 #include <gtest/gtest.h>
 
+#include "lcmtypes/channels.h"
 #include "lcmtypes/codec.h"
 #include "lcmtypes/lcm_bus.h"
 
@@ -97,6 +98,26 @@ TEST_F(AuthBusTest, TwoHandlersOnOneChannelEachGetTheMessageOnce) {
   Pump();
   EXPECT_EQ(received_.size(), 2u);
   EXPECT_EQ(drops_.Total(), 0) << drops_.Summary() << " (the second handler must not see a replay)";
+}
+
+// every node's stats go on TDM_STATS_<node>: a prefix subscription hears them all, each
+// checked under its own channel's key, and a forged one is dropped on the channel it came on
+TEST_F(AuthBusTest, APrefixSubscriptionHearsEveryNodesChannelChecked) {
+  AuthBus learner(lcm_.get(), Keys(), "learner", &drops_);
+  AuthBus actor(lcm_.get(), Keys(), "actor-0", &drops_);
+  AuthBus monitor(lcm_.get(), Keys(), "tdm-monitor", &drops_);
+  std::vector<std::string> channels;
+  ASSERT_TRUE(monitor.SubscribePrefix(kStatsChannel, [&](std::string_view ch, const uint8_t*, size_t) {
+                       channels.emplace_back(ch);
+                     }).ok());
+  EXPECT_EQ(StatsChannel("actor-0"), "TDM_STATS_actor_0");
+  ASSERT_TRUE(learner.Publish(StatsChannel("learner"), ControlBytes(1)).ok());
+  ASSERT_TRUE(actor.Publish(StatsChannel("actor-0"), ControlBytes(2)).ok());
+  ASSERT_TRUE(lcm_->Publish(StatsChannel("intruder"), ControlBytes(3)).ok());  // unsigned
+  ASSERT_TRUE(learner.Publish("TDM_STATX", ControlBytes(4)).ok());              // not the prefix
+  Pump();
+  EXPECT_EQ(channels, (std::vector<std::string>{"TDM_STATS_learner", "TDM_STATS_actor_0"}));
+  EXPECT_EQ(drops_.Get("TDM_STATS_intruder", "auth_missing"), 1) << drops_.Summary();
 }
 
 TEST_F(AuthBusTest, UnsignedForgedAndFlippedMessagesAreDroppedByReason) {

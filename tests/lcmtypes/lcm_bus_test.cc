@@ -106,6 +106,20 @@ TEST_F(LcmBusTest, TwoSubscribersOnOneChannel_BothCalled) {
   EXPECT_EQ(second, 1);
 }
 
+// a prefix is matched as text, not as a regex: "A.B" does not match "AxB_1"
+TEST_F(LcmBusTest, SubscribePrefix_MatchesEveryChannelStartingWithIt) {
+  ASSERT_TRUE(bus_->SubscribePrefix("TDM_STATS_", Recorder()).ok());
+  ASSERT_TRUE(bus_->SubscribePrefix("A.B", Recorder()).ok());
+  for (const char* c : {"TDM_STATS_learner", "TDM_STATS_actor_0", "TDM_STATS", "XTDM_STATS_a", "A.B_1", "AxB_1"}) {
+    ASSERT_TRUE(bus_->Publish(c, Bytes(c)).ok());
+  }
+  EXPECT_EQ(HandleUntil(3), 3);
+  ASSERT_EQ(received_.size(), 3u);
+  EXPECT_EQ(received_[0].channel, "TDM_STATS_learner");
+  EXPECT_EQ(received_[1].channel, "TDM_STATS_actor_0");
+  EXPECT_EQ(received_[2].channel, "A.B_1");
+}
+
 // LCM's default queue is 30 messages per subscription; ours holds 16384
 TEST_F(LcmBusTest, TenThousandMessagesBeforeHandling_AllArriveInOrder) {
   constexpr int kMessages = 10000;
