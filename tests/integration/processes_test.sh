@@ -94,6 +94,8 @@ if [[ $case == bad_messages ]]; then
   # signed with the run key (an insider's, or a buggy node's): the decoders must catch those
   "$build/tests/integration/tdm-inject" "$url" point2d 4802 || fail "injector failed"
   "$build/tests/integration/tdm-inject" "$url" point2d 4802 "$work/run.key" || fail "injector failed"
+  # and well-formed, signed messages with values no honest node sends
+  "$build/tests/integration/tdm-inject" "$url" point2d 4802 "$work/run.key" values || fail "injector (values) failed"
 fi
 if [[ $case == planner ]]; then
   wait_for_steps 1000
@@ -191,8 +193,16 @@ case $case in
     for reason in run_id decode_failed dims non_finite; do
       grep -q "dropped on TDM_TRANSITIONS ($reason)" learner.log || fail "learner did not count a $reason drop"
     done
-    grep -q "TDM_TRANSITIONS/auth_missing=4 TDM_TRANSITIONS/decode_failed=1 TDM_TRANSITIONS/dims=1 TDM_TRANSITIONS/non_finite=1 TDM_TRANSITIONS/run_id=1" learner.log ||
+    grep -q "TDM_TRANSITIONS/auth_missing=4 TDM_TRANSITIONS/decode_failed=1 TDM_TRANSITIONS/dims=1 TDM_TRANSITIONS/episode_too_long=1 TDM_TRANSITIONS/non_finite=1 TDM_TRANSITIONS/out_of_bounds=1 TDM_TRANSITIONS/run_id=1" learner.log ||
       fail "learner stats do not show exactly the drops injected"
+    # the insider's values: none latched, each counted where it landed
+    for i in 0 1 2; do
+      for reason in "TDM_CONTROL (implausible_budget)" "TDM_WEIGHTS (implausible_incarnation)" "TDM_WEIGHTS (non_finite)"; do
+        grep -qF "dropped on $reason" "actor-$i.log" || fail "actor $i did not count $reason"
+      done
+    done
+    resent=$(grep -oE "actor 0 exits: .* ([0-9]+) re-sent" actor-0.log | grep -oE "[0-9]+ re-sent" | grep -oE "^[0-9]+")
+    ((resent <= 256)) || fail "actor 0 re-sent $resent batches for one request (expected one pass over its 256-batch ring)"
     for i in 0 1 2; do
       grep -q "dropped on TDM_WEIGHTS (stale_incarnation)" "actor-$i.log" || fail "actor $i did not count the stale weights"
     done
