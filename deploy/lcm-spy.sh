@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Starts lcm-spy with tdm's message types decoded. Builds the types jar first
-# (build/lcmtypes/tdm_lcmtypes.jar) and installs what lcm-spy needs on Debian 12.
+# Starts lcm-spy with tdm's message types decoded. Builds the types jar first from
+# lcmtypes/*.lcm alone (deploy/lcmtypes-jar.sh: no CMake, no C++ build) and installs what
+# lcm-spy needs on Debian 12. An installed tdm has the jar in /usr/share/tdm/lcmtypes.
 #   deploy/lcm-spy.sh [--lcm-url URL]      (default udpm://239.255.76.67:7667?ttl=0)
 # Decode a recording instead: lcm-logplayer-gui run.lcmlog with the same CLASSPATH.
 set -euo pipefail
@@ -10,17 +11,16 @@ url="udpm://239.255.76.67:7667?ttl=0"
 [[ ${1:-} == --lcm-url ]] && url=$2
 
 need=()
-for p in liblcm-java libjchart2d-java default-jdk-headless; do
+for p in liblcm-bin liblcm-java libjchart2d-java default-jdk-headless; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || need+=("$p")
 done
 if ((${#need[@]})); then
   sudo=""; [[ $(id -u) -ne 0 ]] && sudo=sudo
   $sudo apt-get update -qq && DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq "${need[@]}"
 fi
-cmake -S "$root" -B "$build" > /dev/null
-cmake --build "$build" --target tdm_lcmtypes_jar
+mkdir -p "$build/lcmtypes"
 jar="$build/lcmtypes/tdm_lcmtypes.jar"
-[[ -f $jar ]] || { echo "lcm-spy.sh: $jar was not built (see cmake output)" >&2; exit 1; }
+"$root/deploy/lcmtypes-jar.sh" "$jar"
 
 # Debian's lcm-spy passes a JVM option JDK 17 rejects; jchart2d draws the plots
 export JAVA_TOOL_OPTIONS="${JAVA_TOOL_OPTIONS:-} -XX:+IgnoreUnrecognizedVMOptions"

@@ -18,6 +18,7 @@ packages=(
   iproute2 dpkg-dev file
   python3 gnuplot-nox
   pybind11-dev python3-dev python3-numpy python3-pytest
+  liblcm-java default-jdk-headless
 )
 missing=()
 for p in "${packages[@]}"; do

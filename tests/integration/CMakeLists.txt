@@ -48,3 +48,9 @@ add_test(NAME multihost.netns_ttl
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/multihost_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(multihost.netns_ttl PROPERTIES LABELS integration TIMEOUT 240 RUN_SERIAL TRUE
   PASS_REGULAR_EXPRESSION "PASS \\(multihost\\)" FAIL_REGULAR_EXPRESSION "FAIL \\(" SKIP_REGULAR_EXPRESSION "SKIP \\(multihost\\)")
+
+# a run through LCM's TCP service (tcpq://), and the lcm-spy types jar built without CMake
+add_test(NAME multihost.tcpq
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tcpq_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(multihost.tcpq PROPERTIES LABELS integration TIMEOUT 240 RUN_SERIAL TRUE
+  PASS_REGULAR_EXPRESSION "PASS \\(tcpq\\)" FAIL_REGULAR_EXPRESSION "FAIL \\(" SKIP_REGULAR_EXPRESSION "SKIP \\(tcpq\\)")
