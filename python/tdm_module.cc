@@ -27,8 +27,7 @@
 #include "common/mlp.h"
 #include "common/proto/config_io.h"
 #include "common/rng.h"
-#include "learner/node/checkpoint_io.h"
-#include "learner/tdm_learner.h"
+#include "learner/node/trained_run.h"
 #include "lcmtypes/auth_bus.h"
 #include "lcmtypes/lcm_bus.h"
 
@@ -176,15 +175,10 @@ class PyBus {
 class PyRun {
  public:
   explicit PyRun(const std::string& dir) : dir_(dir) {
-    actor::InstallMujocoLogHandlers();
-    config_ = Take(common::LoadConfigFile(dir + "/config.pbtxt", {}, actor::TaskNames()));
-    env_ = Take(actor::MakeTask(config_.task.name, config_.task.horizon));
-    spec_ = env_->spec();
-    common::Rng init(0);
-    learner_ = Take(learner::TdmLearner::Create(spec_, config_, init));
-    learner::CheckpointExtras extras;
-    const Status read = learner::ReadCheckpoint(dir + "/checkpoint.pb", learner_.get(), &extras, nullptr);
-    if (!read.ok()) Throw(read);
+    run_ = Take(learner::LoadTrainedRun(dir));  // as tdm-eval loads it
+    const learner::CheckpointExtras& extras = run_.extras;
+    config_ = run_.config;
+    spec_ = run_.env->spec();
     env_steps_ = extras.env_steps;
     const int g = spec_.goal_dim();
     inverse_scale_.resize(g);
@@ -205,7 +199,7 @@ class PyRun {
     in.topRows(spec_.observation_dim) = s;
     in.middleRows(spec_.observation_dim, spec_.goal_dim()) = g;
     in.bottomRows(1) = Taus(tau, n);
-    common::Forward(learner_->policy(), in, &policy_ws_);
+    common::Forward(run_.learner->policy(), in, &policy_ws_);
     return ToArray(policy_ws_.output(), one);
   }
 
@@ -227,7 +221,7 @@ class PyRun {
     in.middleRows(o, ad) = a;
     in.middleRows(o + ad, gd) = g;
     in.bottomRows(1) = Taus(tau, n);
-    common::Forward(learner_->critic(), in, &critic_ws_);
+    common::Forward(run_.learner->critic(), in, &critic_ws_);
     // as the planner reads it (planner/tdm_evaluator.cc): p = g + (f - g) / (scale w)
     const Eigen::MatrixXf p =
         g + ((critic_ws_.output() - g).array().colwise() * inverse_scale_.array()).matrix();
@@ -237,7 +231,7 @@ class PyRun {
   py::dict spec() const { return SpecDict(spec_); }
   std::string algorithm() const { return AlgorithmName(config_.algorithm); }
   int tau_max() const { return config_.relabel.tau_max; }
-  int64_t updates() const { return learner_->counters().updates; }
+  int64_t updates() const { return run_.learner->counters().updates; }
   int64_t env_steps() const { return env_steps_; }
   std::string config_text() const { return common::ToText(config_); }
 
@@ -256,10 +250,9 @@ class PyRun {
   }
 
   std::string dir_;
+  learner::TrainedRun run_;
   common::ExperimentConfig config_;
-  std::unique_ptr<actor::MujocoEnv> env_;
   common::EnvSpec spec_;
-  std::unique_ptr<learner::TdmLearner> learner_;
   int64_t env_steps_ = 0;
   Eigen::VectorXf inverse_scale_;
   common::MlpWorkspace policy_ws_, critic_ws_;

@@ -27,3 +27,11 @@ add_test(NAME layering.algorithm_code_has_no_transport
   COMMAND sh -c "! grep -rnE '#include [<\"]([^>\"]*lcmt_|lcm/|mujoco/|google/protobuf/)' common learner actor planner --include=*.h --include=*.cc --exclude-dir=node --exclude-dir=mujoco --exclude-dir=hardware --exclude-dir=proto"
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(layering.algorithm_code_has_no_transport PROPERTIES LABELS unit)
+
+# the floors: the actor includes neither learner nor planner, the planner (node included) no
+# learner, and the learner's algorithm code neither actor nor planner; only learner/node, which
+# assembles runs, reaches across
+add_test(NAME layering.no_import_runs_back_up
+  COMMAND sh -c "! grep -rnE '#include \"(learner|planner)/' actor && ! grep -rnE '#include \"learner/' planner && ! grep -rnE '#include \"(actor|planner)/' learner --include=*.h --include=*.cc --exclude-dir=node"
+  WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(layering.no_import_runs_back_up PROPERTIES LABELS unit)

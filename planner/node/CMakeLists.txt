@@ -6,5 +6,3 @@ target_link_libraries(tdm_planner_node PUBLIC tdm_planner tdm_wire tdm_common PR
 add_executable(tdm-planner tdm_planner_main.cc)
 target_link_libraries(tdm-planner PRIVATE tdm_planner_node tdm_actor_mujoco tdm_proto tdm_warnings)
 
-add_executable(tdm-eval tdm_eval_main.cc)
-target_link_libraries(tdm-eval PRIVATE tdm_planner tdm_learner_node tdm_actor_mujoco tdm_proto tdm_warnings)

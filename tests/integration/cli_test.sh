@@ -7,7 +7,7 @@ set -uo pipefail
 build=$1
 fail() { echo "FAIL (cli): $*"; exit 1; }
 for b in learner/node/tdm-learner learner/node/tdm-run learner/node/tdm-train actor/node/tdm-actor \
-         planner/node/tdm-planner planner/node/tdm-eval actor/hardware/tdm-robot-sim actor/hardware/tdm-estop \
+         planner/node/tdm-planner learner/node/tdm-eval actor/hardware/tdm-robot-sim actor/hardware/tdm-estop \
          lcmtypes/tdm-monitor lcmtypes/tdm-keygen; do
   name=$(basename "$b")
   out=$("$build/$b" --help 2>/dev/null); rc=$?

@@ -15,7 +15,7 @@ train() {  # NAME STEPS OVERRIDES...
   "$build/learner/node/tdm-train" --config "$src/deploy/configs/point2d.pbtxt" "${sets[@]}" --log-level warn ||
     fail "tdm-train $name exit $?"
 }
-evaluate() { "$build/planner/node/tdm-eval" --run "$out/$1" --episodes 3 --threads 1 "${@:2}" 2>&1; }
+evaluate() { "$build/learner/node/tdm-eval" --run "$out/$1" --episodes 3 --threads 1 "${@:2}" 2>&1; }
 
 train tdm 200
 train ddpg 200 algorithm=DDPG relabel.tau_max=0 relabel.strategy=ROLLOUT relabel.rollout_goal_fraction=1 optim.discount=0.99

@@ -33,10 +33,8 @@
 #include "actor/rollout.h"
 #include "common/log.h"
 #include "common/proto/config_io.h"
-#include "learner/dynamics_learner.h"
-#include "learner/node/checkpoint_io.h"
 #include "learner/node/eval_controller.h"
-#include "learner/tdm_learner.h"
+#include "learner/node/trained_run.h"
 #include "planner/planner.h"
 #include "planner/planning_controller.h"
 
@@ -110,47 +108,25 @@ int main(int argc, char** argv) {
   if (run.empty()) return Usage("--run is required");
   if (episodes < 1) return Usage("--episodes must be >= 1");
   auto log = tdm::common::Logger("eval");
-  tdm::actor::InstallMujocoLogHandlers();
 
-  auto config = tdm::common::LoadConfigFile(run + "/config.pbtxt", {}, tdm::actor::TaskNames());
-  if (!config.ok()) {
-    log->error("{}", config.status().ToString());
+  auto loaded = tdm::learner::LoadTrainedRun(run);
+  if (!loaded.ok()) {
+    log->error("{}", loaded.status().ToString());
     return 2;
   }
+  tdm::learner::TrainedRun& trained = *loaded;
+  tdm::common::ExperimentConfig* config = &trained.config;
+  // the planner settings are the run's unless a flag overrides them (they change no network)
   config->planner.threads = threads;
   if (constraint_weight >= 0) config->planner.constraint_weight = constraint_weight;
   if (precision == "bf16") config->planner.precision = tdm::common::PlannerPrecision::kBf16;
   if (precision == "fp32") config->planner.precision = tdm::common::PlannerPrecision::kFp32;
-  auto env = tdm::actor::MakeTask(config->task.name, config->task.horizon);
-  if (!env.ok()) {
-    log->error("{}", env.status().ToString());
-    return 2;
-  }
-  const tdm::common::EnvSpec& spec = (*env)->spec();
-  tdm::common::Rng init(0);
-  auto learner = tdm::learner::TdmLearner::Create(spec, *config, init);
-  if (!learner.ok()) {
-    log->error("{}", learner.status().ToString());
-    return 2;
-  }
+  const std::unique_ptr<tdm::actor::Env>* env = &trained.env;
+  const tdm::common::EnvSpec& spec = trained.env->spec();
+  const std::unique_ptr<tdm::learner::TdmLearner>* learner = &trained.learner;
   // a model-based run's checkpoint also holds its dynamics model
   const tdm::common::Algorithm algorithm = config->algorithm;
-  std::unique_ptr<tdm::learner::DynamicsLearner> dynamics;
-  if (algorithm == tdm::common::Algorithm::kModelBased) {
-    auto created = tdm::learner::DynamicsLearner::Create(spec, *config, init);
-    if (!created.ok()) {
-      log->error("{}", created.status().ToString());
-      return 2;
-    }
-    dynamics = std::move(created).value();
-  }
-  tdm::learner::CheckpointExtras extras;
-  const tdm::Status read =
-      tdm::learner::ReadCheckpoint(run + "/checkpoint.pb", learner->get(), &extras, dynamics.get());
-  if (!read.ok()) {
-    log->error("{}", read.ToString());
-    return 2;
-  }
+  const std::unique_ptr<tdm::learner::DynamicsLearner>& dynamics = trained.dynamics;
   const int64_t version = (*learner)->counters().updates;
   tdm::actor::Policy policy(spec, (*learner)->policy());
   (void)policy.SetParams((*learner)->policy().params(), version);

@@ -1,0 +1,25 @@
+#include "learner/node/trained_run.h"
+
+#include "actor/mujoco/mujoco_env.h"
+#include "actor/mujoco/tasks.h"
+#include "common/proto/config_io.h"
+#include "common/rng.h"
+
+namespace tdm::learner {
+
+Result<TrainedRun> LoadTrainedRun(const std::string& dir) {
+  actor::InstallMujocoLogHandlers();
+  TrainedRun run;
+  TDM_ASSIGN_OR_RETURN(run.config, common::LoadConfigFile(dir + "/config.pbtxt", {}, actor::TaskNames()));
+  TDM_ASSIGN_OR_RETURN(run.env, actor::MakeTask(run.config.task.name, run.config.task.horizon));
+  const common::EnvSpec& spec = run.env->spec();
+  common::Rng init(0);  // overwritten by the checkpoint
+  TDM_ASSIGN_OR_RETURN(run.learner, TdmLearner::Create(spec, run.config, init));
+  if (run.config.algorithm == common::Algorithm::kModelBased) {
+    TDM_ASSIGN_OR_RETURN(run.dynamics, DynamicsLearner::Create(spec, run.config, init));
+  }
+  TDM_RETURN_IF_ERROR(ReadCheckpoint(dir + "/checkpoint.pb", run.learner.get(), &run.extras, run.dynamics.get()));
+  return run;
+}
+
+}  // namespace tdm::learner
