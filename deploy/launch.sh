@@ -9,8 +9,9 @@
 # A crashed planner is restarted like an actor (actors fall back to their policy meanwhile).
 # Each node logs to <logs>/<node>.log; a crashed actor is restarted (new incarnation, the
 # learner discards its partial episode); Ctrl-C or SIGTERM stops everything cleanly (the
-# learner writes a checkpoint first). Started in the background (`launch.sh ... &`), bash
-# ignores SIGINT for it, so stop it with `kill -TERM <pid>`. Resume a stopped run with --resume.
+# learner writes a checkpoint first), in the foreground or the background (`launch.sh ... &`
+# from a script too: it restores SIGINT, which bash ignores in background jobs of scripts).
+# Resume a stopped run with --resume.
 # Every message is signed with the run key (and the robot channels with the robot key):
 # --key FILE / --robot-key FILE, else <logs>/run.key and <logs>/robot.key, made here
 # (tdm-keygen, mode 600). Give the run key to nodes started on other hosts (--key FILE).
@@ -24,6 +25,12 @@
 #   udpm://239.255.76.67:7667?ttl=1, and start tdm-actor on the other hosts by hand
 #   (with --key and a copy of the run key).
 set -euo pipefail
+# a script's background job starts with SIGINT ignored, and no trap can undo an ignore
+# inherited at start: re-exec once with SIGINT at its default, so Ctrl-C / kill -INT stop
+# the run cleanly however it was started
+if [[ -z ${TDM_LAUNCH_SIGNALS:-} ]]; then
+  TDM_LAUNCH_SIGNALS=1 exec env --default-signal=INT bash "$0" "$@"
+fi
 root=$(cd "$(dirname "$0")/.." && pwd)
 bin=${BUILD_DIR:-$root/build}
 config="" actors=2 planners="" url="udpm://239.255.76.67:7667?ttl=0" record=0 resume=() logs="" sets=()
