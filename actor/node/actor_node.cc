@@ -40,6 +40,9 @@ Result<std::unique_ptr<ActorNode>> ActorNode::Create(const common::ExperimentCon
   if (options.max_batch_transitions < 1 || options.resend_ring_batches < 1 || options.steps_per_tick < 1) {
     return InvalidArgumentError("ActorNodeOptions: max_batch_transitions, resend_ring_batches, steps_per_tick must be >= 1");
   }
+  if (!(options.resend_bytes_per_s > 0)) {
+    return InvalidArgumentError(fmt::format("resend_bytes_per_s: {} (expected > 0)", options.resend_bytes_per_s));
+  }
   std::unique_ptr<ActorNode> node(new ActorNode(config, options, std::move(env), bus));
   const common::EnvSpec& spec = node->env_->spec();
   node->identity_ = wire::Identity{options.run_id, fmt::format("actor-{}", options.actor_id)};
@@ -69,7 +72,8 @@ Result<std::unique_ptr<ActorNode>> ActorNode::Create(const common::ExperimentCon
                                 "only through tdm-planner (evaluation plans in process via eval_control)");
   }
   node->incarnation_ = wire::WallClockMicros();
-  node->start_s_ = node->last_stats_s_ = node->last_control_s_ = NowSeconds();
+  node->start_s_ = node->last_stats_s_ = node->last_control_s_ = node->resend_refill_s_ = NowSeconds();
+  node->resend_tokens_ = options.resend_bytes_per_s;
   node->env_->UseDropCounters(&node->drops_);
   ActorNode* self = node.get();
   std::weak_ptr<int> alive = node->alive_;
@@ -142,7 +146,8 @@ void ActorNode::OnControl(const lcmt_learner_control& control) {
     if (next < next_seq_ && now - last_publish_s_ > options_.resend_tail_after_s &&
         now - last_tail_resend_s_ > options_.resend_tail_after_s) {
       last_tail_resend_s_ = now;
-      Resend(next_seq_ - 1, next_seq_ - 1);
+      std::set<int64_t> tail;
+      Resend(next_seq_ - 1, next_seq_ - 1, &tail);
     }
     if (next <= 0) break;
     if (!ring_.empty() && next - 1 >= ring_.back().seq) {
@@ -154,8 +159,10 @@ void ActorNode::OnControl(const lcmt_learner_control& control) {
     }
   }
   // at most kMaxResendRanges ranges per control message are honoured (the learner sends
-  // at most 32 per actor); each one costs at most one pass over the ring
+  // at most 32 per actor); each costs at most one pass over the ring, and a batch asked for
+  // by several ranges of one message goes out once
   int honoured = 0;
+  std::set<int64_t> resent;
   for (int i = 0; i < control.num_resend; ++i) {
     if (control.resend_actor[i] == options_.actor_id && control.resend_incarnation[i] == incarnation_) {
       if (++honoured > kMaxResendRanges) {
@@ -164,18 +171,31 @@ void ActorNode::OnControl(const lcmt_learner_control& control) {
                                  kMaxResendRanges, options_.actor_id));
         break;
       }
-      Resend(control.resend_first_seq[i], control.resend_last_seq[i]);
+      Resend(control.resend_first_seq[i], control.resend_last_seq[i], &resent);
     }
   }
 }
 
-void ActorNode::Resend(int64_t first, int64_t last) {
+void ActorNode::Resend(int64_t first, int64_t last, std::set<int64_t>* done) {
   // walk the ring, not the range: a request for [0, INT64_MAX] costs one pass over what we
   // hold, and what is not held any more is counted once
   if (last < first) return;
+  const double now = NowSeconds();
+  const double burst = options_.resend_bytes_per_s;  // one second's worth
+  resend_tokens_ = std::min(burst, resend_tokens_ + (now - resend_refill_s_) * options_.resend_bytes_per_s);
+  resend_refill_s_ = now;
   int64_t found = 0;
   for (const Sent& sent : ring_) {
     if (sent.seq < first || sent.seq > last) continue;
+    ++found;
+    if (!done->insert(sent.seq).second) continue;  // already re-sent for this message
+    if (resend_tokens_ < static_cast<double>(sent.bytes.size())) {
+      drops_.Count(Channel(wire::kControlChannel), "resend_budget",
+                   fmt::format("actor {}: re-sending seq {} would pass {:.0f} bytes/s; it waits for the next ask",
+                               options_.actor_id, sent.seq, options_.resend_bytes_per_s));
+      break;
+    }
+    resend_tokens_ -= static_cast<double>(sent.bytes.size());
     // re-send the stored encoding with the resend flag set
     std::string reason;
     auto batch = wire::DecodeTransitionBatch(sent.bytes.data(), sent.bytes.size(), options_.run_id, dims_, &reason);
@@ -185,7 +205,6 @@ void ActorNode::Resend(int64_t first, int64_t last) {
     const Status published = bus_->Publish(Channel(wire::kTransitionsChannel), wire::Encode(*batch));
     if (!published.ok()) drops_.Count(Channel(wire::kTransitionsChannel), "publish_failed", published.message());
     ++counters_.batches_resent;
-    ++found;
   }
   // misses: the part of the range we ever sent (seq < next_seq_) but no longer hold
   const int64_t sent_last = std::min(last, next_seq_ - 1);

@@ -18,6 +18,7 @@
 #include <cstdint>
 #include <deque>
 #include <memory>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -43,6 +44,7 @@ struct ActorNodeOptions {
   int steps_per_tick = 25;          // env steps per Tick at most (keeps the bus pumped)
   double stats_period_s = 1.0;
   double resend_tail_after_s = 0.5;  // re-send unacknowledged newest batches after this quiet time
+  double resend_bytes_per_s = 16e6;  // re-sent bytes at most this fast (1 s burst); the rest waits for the next ask
   uint64_t seed = 0;                // rollout seed (actor-specific)
 };
 
@@ -90,7 +92,9 @@ class ActorNode {
   void OnControl(const lcmt_learner_control& control);  // decoded and checked
   common::Controller& controller() { return remote_ ? static_cast<common::Controller&>(*remote_) : *policy_; }
   Status PublishEpisode(const common::Episode& episode);
-  void Resend(int64_t first, int64_t last);
+  // Re-sends what the ring holds of [first, last], each batch at most once per `done` set
+  // (one control message), within the byte budget.
+  void Resend(int64_t first, int64_t last, std::set<int64_t>* done);
   void PublishStats();
   std::string Channel(const char* name) const { return options_.channel_prefix + name; }
   // Bus handlers hold a weak reference to this: the bus has no unsubscribe, and a node may
@@ -132,6 +136,7 @@ class ActorNode {
   bool in_episode_ = false;
   double last_control_s_ = 0, last_unavailable_log_s_ = -1e9;
   double start_s_ = 0, last_stats_s_ = 0, last_publish_s_ = 0, last_tail_resend_s_ = 0;
+  double resend_tokens_ = 0, resend_refill_s_ = 0;  // the resend byte budget (token bucket)
   int64_t last_stats_steps_ = 0;
 };
 

@@ -75,8 +75,10 @@ class EmbeddedRun : public ::testing::Test {
     EXPECT_TRUE(learner.ok()) << learner.status().ToString();
     return std::move(learner).value();
   }
-  std::unique_ptr<actor::ActorNode> MakeActor(int id, int max_batch = 200, int steps_per_tick = 25) {
+  std::unique_ptr<actor::ActorNode> MakeActor(int id, int max_batch = 200, int steps_per_tick = 25,
+                                              double resend_bytes_per_s = 16e6) {
     actor::ActorNodeOptions options;
+    options.resend_bytes_per_s = resend_bytes_per_s;
     options.actor_id = id;
     options.run_id = "test-run";
     options.seed = 100 + id;
@@ -311,7 +313,8 @@ TEST_F(EmbeddedRun, BadMessagesAreDroppedCountedAndTheRunGoesOn) {
 //    used to record the incarnation first and freeze for good);
 //  - a whole, finite version from a learner "started" in the future (incarnation INT64_MAX - 1),
 //    which used to be adopted and silence the real learner for good;
-//  - a resend request for [0, INT64_MAX]: one pass over the ring (it used to spin for ever);
+//  - 40 resend requests for [0, INT64_MAX] in one control: one pass over the ring (it used to
+//    spin for ever), each batch once;
 //  - batches from 300 actor ids: streams capped at 256, the rest counted;
 //  - an episode that never ends: cut at the task horizon, counted;
 //  - a control with step_budget INT64_MAX: dropped by the actor as implausible;
@@ -323,7 +326,7 @@ TEST_F(EmbeddedRun, AKeyHoldersBadValuesNeitherLatchNorFreeze) {
   const int64_t n = learner->learner().policy().num_params();
   const wire::Identity insider{"test-run", "learner"};
   const int64_t latest = std::numeric_limits<int64_t>::max();
-  int64_t version_at_attack = -1;
+  int64_t version_at_attack = -1, sent_at_attack = -1;
   bool attacked = false;
   auto attack = [&] {
     if (attacked || actor->policy_version() < 1) return;
@@ -342,11 +345,13 @@ TEST_F(EmbeddedRun, AKeyHoldersBadValuesNeitherLatchNorFreeze) {
     wire::StampHeader(insider, &control);
     control.step_budget = learner->step_budget();
     control.env_steps_received = learner->counters().steps_received;
-    control.num_resend = 1;
-    control.resend_actor = {0};
-    control.resend_incarnation = {actor->incarnation()};
-    control.resend_first_seq = {0};
-    control.resend_last_seq = {latest};
+    // the whole ring asked for 40 times over in one message: each batch goes out once
+    sent_at_attack = actor->counters().batches_sent;
+    control.num_resend = 40;
+    control.resend_actor.assign(40, 0);
+    control.resend_incarnation.assign(40, actor->incarnation());
+    control.resend_first_seq.assign(40, 0);
+    control.resend_last_seq.assign(40, latest);
     (void)lcm_->Publish(wire::kControlChannel, wire::Encode(control));
     // a budget no learner of this run can give: it would switch the rate limiter off
     lcmt_learner_control open = control;
@@ -397,7 +402,8 @@ TEST_F(EmbeddedRun, AKeyHoldersBadValuesNeitherLatchNorFreeze) {
   EXPECT_EQ(actor->drops().Get(wire::kWeightsChannel, "non_finite"), 1) << actor->drops().Summary();
   EXPECT_EQ(actor->drops().Get(wire::kWeightsChannel, "implausible_incarnation"), 1) << actor->drops().Summary();
   EXPECT_EQ(actor->drops().Get(wire::kWeightsChannel, "stale_incarnation"), 0) << actor->drops().Summary();
-  EXPECT_LE(actor->counters().batches_resent, 256) << "one pass over the ring";
+  // one pass over what the ring held (a few tail re-sends besides), not 40
+  EXPECT_LE(actor->counters().batches_resent, std::min<int64_t>(sent_at_attack, 256) + 10);
   const std::string channel = wire::kTransitionsChannel;
   EXPECT_GE(learner->drops().Get(channel, "too_many_actors"), 1) << learner->drops().Summary();
   EXPECT_EQ(learner->drops().Get(channel, "episode_too_long"), 1) << learner->drops().Summary();
@@ -408,6 +414,40 @@ TEST_F(EmbeddedRun, AKeyHoldersBadValuesNeitherLatchNorFreeze) {
   EXPECT_LE(actor->counters().env_steps, config_.run.env_steps + horizon);
   // and only stored steps counted toward the run: it ended with its budget of real data
   EXPECT_GE(learner->counters().steps_stored, config_.run.env_steps);
+}
+
+// Re-sends have a byte budget: an actor allowed 2 KB/s of re-sends answers a storm of resend
+// requests for its whole ring with about that much, counts the rest as resend_budget, and the
+// run still completes (what was not re-sent is asked for again).
+TEST_F(EmbeddedRun, ReSendsStayWithinTheirByteBudget) {
+  config_.run.env_steps = 400;
+  auto learner = MakeLearner();
+  auto actor = MakeActor(0, 200, 25, /*resend_bytes_per_s=*/2000);
+  const wire::Identity insider{"test-run", "learner"};
+  int storms = 0;
+  auto storm = [&] {
+    if (actor->counters().batches_sent < 4 || storms >= 20) return;
+    ++storms;
+    lcmt_learner_control control{};
+    wire::StampHeader(insider, &control);
+    control.step_budget = learner->step_budget();
+    control.env_steps_received = learner->counters().steps_received;
+    control.num_resend = 1;
+    control.resend_actor = {0};
+    control.resend_incarnation = {actor->incarnation()};
+    control.resend_first_seq = {0};
+    control.resend_last_seq = {std::numeric_limits<int64_t>::max()};
+    (void)lcm_->Publish(wire::kControlChannel, wire::Encode(control));
+  };
+  const auto start = std::chrono::steady_clock::now();
+  ASSERT_TRUE(RunEmbedded(bus_.get(), learner.get(), {actor.get()}, Within(60), storm).ok());
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_TRUE(learner->done());
+  EXPECT_EQ(storms, 20);
+  EXPECT_GE(actor->drops().Get(wire::kControlChannel, "resend_budget"), 1) << actor->drops().Summary();
+  // a point2d batch of one 25-step episode is ~1.5 KB: 2 KB/s, with a 1 s burst, allows about
+  // (1 + seconds) * 2000 bytes of re-sends
+  EXPECT_LE(actor->counters().batches_resent, static_cast<int64_t>((1 + seconds) * 2000 / 1000) + 1);
 }
 
 TEST_F(EmbeddedRun, LostBatchesAreResentAndRecovered) {
