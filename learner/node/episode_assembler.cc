@@ -6,6 +6,8 @@
 
 #include <fmt/format.h>
 
+#include "lcmtypes/codec.h"
+
 namespace tdm::learner {
 
 size_t BatchBytes(const lcmt_transition_batch& batch) {
@@ -20,6 +22,7 @@ size_t BatchBytes(const lcmt_transition_batch& batch) {
 EpisodeAssembler::EpisodeAssembler(const common::EnvSpec& spec, const EpisodeAssemblerOptions& options,
                                    common::DropCounters* drops, std::string channel)
     : spec_(spec), options_(options), drops_(drops), channel_(std::move(channel)) {
+  if (!options_.wall_clock_us) options_.wall_clock_us = [] { return wire::WallClockMicros(); };
   const double inf = std::numeric_limits<double>::infinity();
   observation_bound_.assign(spec.observation_dim, inf);
   if (static_cast<int>(spec.observation_bound.size()) == spec.observation_dim) {
@@ -76,6 +79,15 @@ bool EpisodeAssembler::MakeRoom(int actor_id, double now) {
 
 std::vector<common::Episode> EpisodeAssembler::Add(lcmt_transition_batch batch, double now) {
   std::vector<common::Episode> out;
+  const int64_t clock_us = options_.wall_clock_us();
+  if (batch.incarnation > clock_us + options_.max_incarnation_ahead_us) {
+    Count("implausible_incarnation",
+          fmt::format("actor {}: incarnation {} is {:.1f} s ahead of this node's clock (expected at most {:.0f} s): "
+                      "no actor started then",
+                      batch.actor_id, batch.incarnation, (batch.incarnation - clock_us) / 1e6,
+                      options_.max_incarnation_ahead_us / 1e6));
+    return out;
+  }
   auto found = streams_.find(batch.actor_id);
   if (found == streams_.end()) {
     if (!MakeRoom(batch.actor_id, now)) return out;
@@ -109,6 +121,14 @@ std::vector<common::Episode> EpisodeAssembler::Add(lcmt_transition_batch batch, 
     stream.incarnation = batch.incarnation;
     stream.steps_received = steps;
     stream.next_seq = batch.seq;
+  }
+  if (batch.incarnation == stream.incarnation && batch.seq > stream.next_seq &&
+      batch.seq - stream.next_seq > static_cast<int64_t>(options_.max_pending_batches)) {
+    // an actor runs a few batches ahead of what the learner holds at most (its budget stops
+    // it): a batch this far ahead would, given up on, skip the stream past every real one
+    Count("seq_jump", fmt::format("actor {}: seq {} with seq {} expected next (expected at most {} ahead)", actor_id,
+                                  batch.seq, stream.next_seq, options_.max_pending_batches));
+    return out;
   }
   stream.last_heard_s = now;
   if (batch.seq < stream.next_seq || stream.pending.count(batch.seq) > 0) {

@@ -10,12 +10,16 @@
 //  - the bounds on all of it: streams (max_streams; at the cap the longest-idle stream,
 //    idle for idle_expire_s, makes room), pending batches per stream and pending bytes in
 //    all. A restarted actor (a newer incarnation) starts a new stream; an older one is stale.
+//  - nothing latches: an incarnation ahead of the wall clock (implausible_incarnation) or a
+//    seq further ahead than pending can hold (seq_jump) is refused before it changes a
+//    stream, so no single batch can make a real actor's batches stale or duplicates for good.
 // Every transition that goes in comes out in an episode or in a drop counted by reason
 // (DropCounters on `channel`). It never sees the bus: batches come decoded (run id, sizes
 // and finiteness checked by the codec) and authenticated, and tests feed it directly.
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <string>
 #include <vector>
@@ -37,6 +41,10 @@ struct EpisodeAssemblerOptions {
   double give_up_gap_s = 5.0;         // [s] then count it lost and move on
   int max_resend_ranges = 32;         // per actor per request
   double bound_margin = 1.0;          // observation/goal bounds are the spec's times this
+  // incarnations are their process's start [us, wall clock]: one more than this ahead of the
+  // clock is from no process running now (as the weights' and the AuthBus's bound)
+  int64_t max_incarnation_ahead_us = 10'000'000;
+  std::function<int64_t()> wall_clock_us;  // default wire::WallClockMicros
 };
 
 struct EpisodeAssemblerCounters {

@@ -46,6 +46,7 @@ class EpisodeAssemblerTest : public ::testing::Test {
  protected:
   EpisodeAssembler Make(EpisodeAssemblerOptions options = {}) {
     options.learner_incarnation = kLearner;
+    if (!options.wall_clock_us) options.wall_clock_us = [] { return int64_t{1'000'000'000}; };
     return EpisodeAssembler(Spec(), options, &drops_, kChannel);
   }
   int64_t Drops(const char* reason) const { return drops_.Get(kChannel, reason); }
@@ -127,6 +128,26 @@ TEST_F(EpisodeAssemblerTest, AnActorRunningBeforeTheLearnerIsJoinedWhereItIs) {
   EXPECT_TRUE(assembler.ResendRanges(1.0).empty());
 }
 
+// A batch that claims a process started in the future, or a seq further ahead than any real
+// actor can be, would latch the stream (every real batch after it stale, or a duplicate once
+// the gap is given up). Both are refused before they change anything.
+TEST_F(EpisodeAssemblerTest, FutureIncarnationsAndSeqJumpsDoNotLatch) {
+  EpisodeAssembler assembler = Make();
+  EXPECT_EQ(assembler.Add(Batch(0, 2000, 0, 0, 0, 4, true), 0.0).size(), 1u);
+  // the clock reads 1e9 us: an incarnation an hour ahead is from no process running now
+  EXPECT_TRUE(assembler.Add(Batch(0, 1'000'000'000 + 3'600'000'000LL, 0, 0, 0, 4, true), 0.1).empty());
+  EXPECT_EQ(Drops("implausible_incarnation"), 1);
+  EXPECT_EQ(assembler.counters().actor_restarts, 0);
+  // seq 5000 while 1 is next: far past what pending can hold
+  EXPECT_TRUE(assembler.Add(Batch(0, 2000, 5000, 9, 0, 4, true), 0.2).empty());
+  EXPECT_EQ(Drops("seq_jump"), 1);
+  EXPECT_TRUE(assembler.ResendRanges(1.0).empty()) << "nothing waits behind a gap";
+  EXPECT_TRUE(assembler.CheckGaps(100.0).empty());
+  // the real actor goes on as if nothing had come
+  EXPECT_EQ(assembler.Add(Batch(0, 2000, 1, 1, 0, 4, true), 0.3).size(), 1u);
+  EXPECT_EQ(Drops("duplicate") + Drops("stale_incarnation"), 0);
+}
+
 TEST_F(EpisodeAssemblerTest, AnEpisodePastTheHorizonIsCut) {
   EpisodeAssembler assembler = Make();
   // 6 steps of one episode under a 4-step horizon, never ending
@@ -182,8 +203,9 @@ TEST_F(EpisodeAssemblerTest, PendingIsBoundedInBatchesAndBytes) {
   EpisodeAssemblerOptions options;
   options.max_pending_batches = 3;
   EpisodeAssembler by_count = Make(options);
+  // seqs more than 3 ahead cannot wait at all (seq_jump): pending holds at most 3
   for (int seq = 1; seq <= 5; ++seq) by_count.Add(Batch(0, 2000, seq, seq, 0, 4, true), 0.0);
-  EXPECT_EQ(Drops("pending_overflow"), 2);
+  EXPECT_EQ(Drops("seq_jump"), 2);
   // closing the gap drains what waited
   EXPECT_EQ(by_count.Add(Batch(0, 2000, 0, 0, 0, 4, true), 0.1).size(), 4u);
 
@@ -191,7 +213,7 @@ TEST_F(EpisodeAssemblerTest, PendingIsBoundedInBatchesAndBytes) {
   tight.max_pending_bytes = 2 * BatchBytes(Batch(0, 2000, 1, 1, 0, 4, true)) + 1;
   EpisodeAssembler by_bytes = Make(tight);
   for (int seq = 1; seq <= 4; ++seq) by_bytes.Add(Batch(1, 2000, seq, seq, 0, 4, true), 0.0);
-  EXPECT_EQ(Drops("pending_overflow"), 4);
+  EXPECT_EQ(Drops("pending_overflow"), 2);
   EXPECT_LE(by_bytes.pending_bytes(), tight.max_pending_bytes);
 }
 
