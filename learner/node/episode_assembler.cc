@@ -64,11 +64,11 @@ bool EpisodeAssembler::MakeRoom(int actor_id, double now) {
     return false;
   }
   Stream& idle = oldest->second;
-  DiscardPartial(idle, "stream_expired", fmt::format("actor {} idle for {:.0f} s", oldest->first,
+  DiscardPartial(idle, "stream_expired", fmt::format("actor {} idle for {:.0f} s", oldest->first.first,
                                                      now - idle.last_heard_s));
   if (!idle.pending.empty()) {
     counters_.batches_lost += static_cast<int64_t>(idle.pending.size());
-    Count("stream_expired_pending", fmt::format("actor {}: {} batches behind a gap", oldest->first,
+    Count("stream_expired_pending", fmt::format("actor {}: {} batches behind a gap", oldest->first.first,
                                                 idle.pending.size()));
     DropPending(idle);
   }
@@ -88,40 +88,44 @@ std::vector<common::Episode> EpisodeAssembler::Add(lcmt_transition_batch batch, 
                       options_.max_incarnation_ahead_us / 1e6));
     return out;
   }
-  auto found = streams_.find(batch.actor_id);
+  const Key key{batch.actor_id, batch.incarnation};
+  auto found = streams_.find(key);
   if (found == streams_.end()) {
-    if (!MakeRoom(batch.actor_id, now)) return out;
-    found = streams_.emplace(batch.actor_id, Stream{}).first;
-    // the first batch this learner process sees from the actor. An actor that started
-    // after this learner must be heard from seq 0 (a lost first batch is a gap); one
-    // that was already running (a learner restart) is joined where it is, not a loss
-    found->second.incarnation = batch.incarnation;
-    found->second.next_seq = batch.incarnation > options_.learner_incarnation ? 0 : batch.seq;
-  }
-  const int actor_id = found->first;
-  Stream& stream = found->second;
-  if (batch.incarnation < stream.incarnation) {
-    Count("stale_incarnation", fmt::format("actor {} incarnation {} < current {}", actor_id, batch.incarnation,
-                                           stream.incarnation));
-    return out;
-  }
-  if (batch.incarnation > stream.incarnation) {
-    // the actor restarted: what it had not finished is gone with the old process
-    DiscardPartial(stream, "actor_restart", fmt::format("actor {} restarted (incarnation {} -> {})", actor_id,
-                                                        stream.incarnation, batch.incarnation));
-    if (!stream.pending.empty()) {
-      counters_.batches_lost += static_cast<int64_t>(stream.pending.size());
-      Count("actor_restart_pending", fmt::format("actor {}: {} batches waiting behind a gap died with incarnation {}",
-                                                 actor_id, stream.pending.size(), stream.incarnation));
-      DropPending(stream);
+    auto newest = newest_.find(batch.actor_id);
+    if (newest != newest_.end() && batch.incarnation < newest->second) {
+      // an older process of an actor whose stream is gone (expired, or never had one here)
+      Count("stale_incarnation", fmt::format("actor {} incarnation {} < current {}", batch.actor_id,
+                                             batch.incarnation, newest->second));
+      return out;
     }
-    const int64_t steps = stream.steps_received;
-    ++counters_.actor_restarts;
-    stream = Stream{};
-    stream.incarnation = batch.incarnation;
-    stream.steps_received = steps;
-    stream.next_seq = batch.seq;
+    if (!MakeRoom(batch.actor_id, now)) return out;
+    int64_t steps = 0;
+    // the same process again after its stream expired: joined where it is (its old batches
+    // are stored or counted already)
+    const bool returning = newest != newest_.end() && newest->second == batch.incarnation;
+    if (newest != newest_.end() && !returning) {
+      // the actor restarted: what its old process had not finished is gone with it. The old
+      // stream stays (a live process claimed to be restarted goes on from its next episode)
+      auto old = streams_.find(Key{batch.actor_id, newest->second});
+      if (old != streams_.end()) {
+        DiscardPartial(old->second, "actor_restart", fmt::format("actor {} restarted (incarnation {} -> {})",
+                                                                 batch.actor_id, newest->second, batch.incarnation));
+        steps = old->second.steps_received;
+      }
+      ++counters_.actor_restarts;
+    }
+    newest_[batch.actor_id] = batch.incarnation;
+    found = streams_.emplace(key, Stream{}).first;
+    // the first batch this learner process sees from this process. One that started after
+    // this learner must be heard from seq 0 (a lost first batch is a gap); one that was
+    // already running (a learner restart) is joined where it is, not a loss
+    found->second.incarnation = batch.incarnation;
+    found->second.steps_received = steps;
+    found->second.next_seq = (batch.incarnation > options_.learner_incarnation && !returning) ? 0 : batch.seq;
+    found->second.last_heard_s = now;
   }
+  const int actor_id = batch.actor_id;
+  Stream& stream = found->second;
   if (batch.incarnation == stream.incarnation && batch.seq > stream.next_seq &&
       batch.seq - stream.next_seq > static_cast<int64_t>(options_.max_pending_batches)) {
     // an actor runs a few batches ahead of what the learner holds at most (its budget stops
@@ -183,7 +187,26 @@ void EpisodeAssembler::DropPending(Stream& stream) {
 
 std::vector<common::Episode> EpisodeAssembler::CheckGaps(double now) {
   std::vector<common::Episode> out;
-  for (auto& [actor_id, stream] : streams_) {
+  // superseded streams (an older incarnation of an actor id) quiet for idle_expire_s go
+  for (auto it = streams_.begin(); it != streams_.end();) {
+    const auto newest = newest_.find(it->first.first);
+    const bool superseded = newest != newest_.end() && it->first.second < newest->second;
+    if (superseded && now - it->second.last_heard_s >= options_.idle_expire_s) {
+      DiscardPartial(it->second, "stream_expired", fmt::format("actor {} incarnation {} idle for {:.0f} s",
+                                                               it->first.first, it->first.second,
+                                                               now - it->second.last_heard_s));
+      if (!it->second.pending.empty()) {
+        counters_.batches_lost += static_cast<int64_t>(it->second.pending.size());
+        DropPending(it->second);
+      }
+      ++counters_.streams_expired;
+      it = streams_.erase(it);
+    } else {
+      ++it;
+    }
+  }
+  for (auto& [key, stream] : streams_) {
+    const int actor_id = key.first;
     if (stream.pending.empty()) continue;
     if (now - stream.gap_since_s < options_.give_up_gap_s) continue;
     // give up on the missing batches: count them, skip to what did arrive
@@ -203,7 +226,8 @@ std::vector<common::Episode> EpisodeAssembler::CheckGaps(double now) {
 
 std::vector<ResendRange> EpisodeAssembler::ResendRanges(double now) {
   std::vector<ResendRange> ranges;
-  for (auto& [actor_id, stream] : streams_) {
+  for (auto& [key, stream] : streams_) {
+    const int actor_id = key.first;
     if (!stream.resend_wanted || now - stream.last_request_s < options_.resend_after_s) continue;
     // every missing range: before the first pending batch and between pending batches
     int64_t expected = stream.next_seq;
@@ -224,15 +248,15 @@ std::vector<ResendRange> EpisodeAssembler::ResendRanges(double now) {
 std::vector<StreamState> EpisodeAssembler::Streams() const {
   std::vector<StreamState> states;
   states.reserve(streams_.size());
-  for (const auto& [actor_id, stream] : streams_) {
-    states.push_back(StreamState{actor_id, stream.incarnation, stream.steps_received, stream.next_seq});
+  for (const auto& [key, stream] : streams_) {
+    states.push_back(StreamState{key.first, stream.incarnation, stream.steps_received, stream.next_seq});
   }
   return states;
 }
 
 int64_t EpisodeAssembler::held_steps() const {
   int64_t held = 0;
-  for (const auto& [actor_id, stream] : streams_) held += static_cast<int64_t>(stream.partial.size());
+  for (const auto& [key, stream] : streams_) held += static_cast<int64_t>(stream.partial.size());
   return held;
 }
 

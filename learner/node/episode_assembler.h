@@ -1,7 +1,7 @@
 #pragma once
 // EpisodeAssembler: turns the transition batches of any number of actors into whole
 // episodes, and says what is missing. It owns everything the learner keeps per actor:
-//  - a stream per actor incarnation, batches in seq order; those ahead of a gap wait
+//  - a stream per (actor id, incarnation), batches in seq order; those ahead of a gap wait
 //    (pending) and the gap is asked for again (ResendRanges) until it arrives or
 //    give_up_gap_s passes, then it is counted lost and what waited goes on;
 //  - the episode being received; an episode must arrive whole and in step order, no
@@ -9,7 +9,10 @@
 //    per-dimension bounds (EnvSpec::observation_bound x bound_margin);
 //  - the bounds on all of it: streams (max_streams; at the cap the longest-idle stream,
 //    idle for idle_expire_s, makes room), pending batches per stream and pending bytes in
-//    all. A restarted actor (a newer incarnation) starts a new stream; an older one is stale.
+//    all. A restarted actor (a newer incarnation) starts a new stream and the old stream's
+//    unfinished episode is discarded; the old stream itself lives on until it has been quiet
+//    for idle_expire_s, so a key holder claiming a newer incarnation of a live actor costs it
+//    one episode, not its place. An incarnation older than one whose stream expired is stale.
 //  - nothing latches: an incarnation ahead of the wall clock (implausible_incarnation) or a
 //    seq further ahead than pending can hold (seq_jump) is refused before it changes a
 //    stream, so no single batch can make a real actor's batches stale or duplicates for good.
@@ -117,7 +120,11 @@ class EpisodeAssembler {
   common::DropCounters* drops_;
   std::string channel_;
   std::vector<double> observation_bound_, goal_bound_;  // per dim, margin applied
-  std::map<int, Stream> streams_;                       // by actor id
+  using Key = std::pair<int, int64_t>;                  // (actor id, incarnation)
+  std::map<Key, Stream> streams_;
+  // the newest incarnation heard per actor id, kept after its streams expire (bounded: an
+  // entry per actor id that ever got a stream)
+  std::map<int, int64_t> newest_;
   size_t pending_bytes_ = 0;
   EpisodeAssemblerCounters counters_;
 };

@@ -161,10 +161,10 @@ void LearnerNode::OnTransitions(lcmt_transition_batch batch) {
   const size_t heard = assembler_.num_streams();
   const int64_t restarts = assembler_.counters().actor_restarts;
   Store(assembler_.Add(std::move(batch), NowSeconds()));
-  if (assembler_.num_streams() > heard) {
-    common::Logger("learner")->info("actor {} joined with incarnation {}", actor_id, incarnation);
-  } else if (assembler_.counters().actor_restarts > restarts) {
+  if (assembler_.counters().actor_restarts > restarts) {
     common::Logger("learner")->info("actor {} rejoined with incarnation {}", actor_id, incarnation);
+  } else if (assembler_.num_streams() > heard) {
+    common::Logger("learner")->info("actor {} joined with incarnation {}", actor_id, incarnation);
   }
 }
 

@@ -116,9 +116,35 @@ TEST_F(EpisodeAssemblerTest, ARestartedActorsUnfinishedEpisodeIsDiscarded) {
   ASSERT_EQ(episodes.size(), 1u);
   EXPECT_EQ(Drops("actor_restart"), 1);
   EXPECT_EQ(assembler.counters().actor_restarts, 1);
-  // and the old process can no longer speak for the actor
-  EXPECT_TRUE(assembler.Add(Batch(0, 2000, 1, 1, 0, 4, true), 0.2).empty());
+  EXPECT_EQ(assembler.held_steps(), 0) << "the old process's unfinished episode is gone";
+  // once the old process has been quiet for idle_expire_s its stream goes, and anything it
+  // sends after that is stale
+  EXPECT_TRUE(assembler.CheckGaps(31.0).empty());
+  EXPECT_EQ(assembler.counters().streams_expired, 1);
+  EXPECT_TRUE(assembler.Add(Batch(0, 2000, 1, 1, 0, 4, true), 32.0).empty());
   EXPECT_EQ(Drops("stale_incarnation"), 1);
+  EXPECT_EQ(assembler.Add(Batch(0, 3000, 1, 1, 0, 4, true), 33.0).size(), 1u);
+}
+
+// A key holder claiming a newer incarnation of a live actor (a plausible one: now) used to make
+// every real batch of that actor stale until it restarted. Now the live actor loses the episode
+// it was in the middle of and goes on; the impostor gets a stream of its own.
+TEST_F(EpisodeAssemblerTest, AnImpostorsNewerIncarnationCostsALiveActorOneEpisode) {
+  EpisodeAssembler assembler = Make();
+  EXPECT_EQ(assembler.Add(Batch(0, 2000, 0, 0, 0, 4, true), 0.0).size(), 1u);
+  EXPECT_TRUE(assembler.Add(Batch(0, 2000, 1, 1, 0, 2, false), 0.1).empty());  // mid-episode
+  EXPECT_EQ(assembler.Add(Batch(0, 5000, 0, 0, 0, 4, true), 0.2).size(), 1u);  // the impostor
+  EXPECT_EQ(Drops("actor_restart"), 1);
+  // the real actor's episode 1 was cut; it finishes (counted) and episode 2 is stored
+  EXPECT_TRUE(assembler.Add(Batch(0, 2000, 2, 1, 2, 2, true), 0.3).empty());
+  EXPECT_EQ(assembler.Add(Batch(0, 2000, 3, 2, 0, 4, true), 0.4).size(), 1u);
+  EXPECT_EQ(Drops("stale_incarnation"), 0);
+  // both are listed in the control message, so each process finds its own acknowledgements
+  const auto states = assembler.Streams();
+  ASSERT_EQ(states.size(), 2u);
+  EXPECT_EQ(states[0].incarnation, 2000);
+  EXPECT_EQ(states[0].next_seq, 4);
+  EXPECT_EQ(states[1].incarnation, 5000);
 }
 
 TEST_F(EpisodeAssemblerTest, AnActorRunningBeforeTheLearnerIsJoinedWhereItIs) {
