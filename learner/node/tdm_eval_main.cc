@@ -50,6 +50,18 @@ int Usage(const char* error) {
   return 2;
 }
 
+// the whole of `value` as a number, else false (std::atoi read "abc" as 0 and "5x" as 5)
+template <typename T>
+bool ParseNumber(const std::string& value, T* out) {
+  if (value.empty()) return false;
+  std::istringstream in(value);
+  T parsed{};
+  in >> parsed;
+  if (in.fail() || !in.eof()) return false;
+  *out = parsed;
+  return true;
+}
+
 std::vector<std::string> Split(const std::string& s) {
   std::vector<std::string> parts;
   std::stringstream in(s);
@@ -84,21 +96,29 @@ int main(int argc, char** argv) {
     } else if (flag == "--modes") {
       modes = value;
     } else if (flag == "--episodes") {
-      episodes = std::atoi(value.c_str());
+      if (!ParseNumber(value, &episodes)) return Usage(("--episodes: '" + value + "' is not an integer").c_str());
     } else if (flag == "--seed") {
-      seed = std::strtoull(value.c_str(), nullptr, 10);
+      if (!ParseNumber(value, &seed)) return Usage(("--seed: '" + value + "' is not an unsigned integer").c_str());
     } else if (flag == "--candidates") {
-      candidates = std::atoi(value.c_str());
+      if (!ParseNumber(value, &candidates)) return Usage(("--candidates: '" + value + "' is not an integer").c_str());
     } else if (flag == "--segment-steps") {
-      segment_steps = std::atoi(value.c_str());
+      if (!ParseNumber(value, &segment_steps)) {
+        return Usage(("--segment-steps: '" + value + "' is not an integer").c_str());
+      }
     } else if (flag == "--threads") {
-      threads = std::atoi(value.c_str());
+      if (!ParseNumber(value, &threads) || (threads != 1 && threads != 2)) {
+        return Usage(("--threads: '" + value + "', expected 1 or 2").c_str());
+      }
     } else if (flag == "--precision") {
       precision = value;
     } else if (flag == "--constraint-weight") {
-      constraint_weight = std::atof(value.c_str());
+      if (!ParseNumber(value, &constraint_weight)) {
+        return Usage(("--constraint-weight: '" + value + "' is not a number").c_str());
+      }
     } else if (flag == "--budget-ms") {
-      budget_ms = std::atof(value.c_str());
+      if (!ParseNumber(value, &budget_ms) || budget_ms < 0) {
+        return Usage(("--budget-ms: '" + value + "', expected a number >= 0").c_str());
+      }
     } else if (flag == "--trace") {
       trace_path = value;
     } else {

@@ -23,4 +23,11 @@ done
 err=$("$build/learner/node/tdm-learner" --config "$(dirname "$0")/../../deploy/configs/point2d.pbtxt" 2>&1); rc=$?
 ((rc == 2)) || fail "tdm-learner without a key exited $rc, expected 2"
 [[ $err == *"--key"*"--insecure"* ]] || fail "tdm-learner without a key did not say what to pass: $err"
+# numbers are read whole: "abc" and "5x" are errors naming the flag, not 0 and 5
+for bad in "--episodes abc" "--episodes 5x" "--threads 3" "--budget-ms -1"; do
+  # shellcheck disable=SC2086
+  err=$("$build/learner/node/tdm-eval" --run /nonexistent $bad 2>&1); rc=$?
+  ((rc == 2)) || fail "tdm-eval $bad exited $rc, expected 2"
+  [[ $err == *"${bad%% *}"* ]] || fail "tdm-eval $bad did not name the flag: $err"
+done
 echo "PASS (cli)"
