@@ -12,27 +12,37 @@
 
 namespace tdm::testing {
 
+// A well-formed point2d batch: steps [0, n) of episode 0 of `actor_id`, signed by nobody,
+// the last step ending the episode when `ends`; observations (0.1, 0.1, 0, 0).
+inline lcmt_transition_batch Point2dBatch(const std::string& run_id, int actor_id, int64_t incarnation, int n,
+                                          bool ends) {
+  lcmt_transition_batch b;
+  wire::StampHeader(wire::Identity{run_id, "intruder"}, &b);
+  b.actor_id = actor_id;
+  b.incarnation = incarnation;
+  b.seq = 0;
+  b.policy_version = 0;
+  b.resend = false;
+  b.obs_dim = 4;
+  b.action_dim = 2;
+  b.goal_dim = 2;
+  b.num_transitions = n;
+  for (int t = 0; t < n; ++t) {
+    b.episode_id.push_back(0);
+    b.step_index.push_back(t);
+    b.observation.push_back({0.1f, 0.1f, 0, 0});
+    b.action.push_back({0, 0});
+    b.next_observation.push_back({0.1f, 0.1f, 0, 0});
+    b.rollout_goal.push_back({0.5f, 0.5f});
+    b.terminated.push_back(false);
+    b.truncated.push_back(ends && t == n - 1);
+    b.truncation_reason.push_back(ends && t == n - 1 ? "time_limit" : "");
+  }
+  return b;
+}
+
 inline std::vector<std::pair<std::string, std::vector<uint8_t>>> BadTransitionBatches(const std::string& run_id) {
-  lcmt_transition_batch good;  // well formed, then corrupted in one way each
-  wire::StampHeader(wire::Identity{run_id, "intruder"}, &good);
-  good.actor_id = 99;
-  good.incarnation = 1;
-  good.seq = 0;
-  good.policy_version = 0;
-  good.resend = false;
-  good.obs_dim = 4;
-  good.action_dim = 2;
-  good.goal_dim = 2;
-  good.num_transitions = 1;
-  good.episode_id = {0};
-  good.step_index = {0};
-  good.observation = {{0, 0, 0, 0}};
-  good.action = {{0, 0}};
-  good.next_observation = {{0, 0, 0, 0}};
-  good.rollout_goal = {{0.5f, 0.5f}};
-  good.terminated = {false};
-  good.truncated = {true};
-  good.truncation_reason = {"time_limit"};
+  lcmt_transition_batch good = Point2dBatch(run_id, 99, 1, 1, true);  // well formed, then corrupted in one way each
 
   std::vector<std::pair<std::string, std::vector<uint8_t>>> bad;
   auto other_run = good;

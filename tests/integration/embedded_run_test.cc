@@ -443,7 +443,9 @@ TEST_F(EmbeddedRun, ReSendsStayWithinTheirByteBudget) {
   ASSERT_TRUE(RunEmbedded(bus_.get(), learner.get(), {actor.get()}, Within(60), storm).ok());
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   EXPECT_TRUE(learner->done());
-  EXPECT_EQ(storms, 20);
+  // one storm per tick once 4 batches are out, at most 20: how many fit depends on the speed
+  // of the run, not on the budget
+  EXPECT_GE(storms, 5);
   EXPECT_GE(actor->drops().Get(wire::kControlChannel, "resend_budget"), 1) << actor->drops().Summary();
   // a point2d batch of one 25-step episode is ~1.5 KB: 2 KB/s, with a 1 s burst, allows about
   // (1 + seconds) * 2000 bytes of re-sends

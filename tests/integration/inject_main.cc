@@ -32,31 +32,9 @@ namespace {
 constexpr int64_t kLatest = std::numeric_limits<int64_t>::max();
 constexpr int kPoint2dHorizon = 25;
 
-// one point2d transition batch of `n` steps of episode 0 from fake actor `actor_id`
+// one point2d transition batch of `n` steps of episode 0 from fake actor `actor_id`, started now
 tdm::lcmt_transition_batch Episode(const std::string& run_id, int actor_id, int n, bool ends) {
-  tdm::lcmt_transition_batch b;
-  tdm::wire::StampHeader(tdm::wire::Identity{run_id, "intruder"}, &b);
-  b.actor_id = actor_id;
-  b.incarnation = tdm::wire::WallClockMicros();
-  b.seq = 0;
-  b.policy_version = 0;
-  b.resend = false;
-  b.obs_dim = 4;
-  b.action_dim = 2;
-  b.goal_dim = 2;
-  b.num_transitions = n;
-  for (int t = 0; t < n; ++t) {
-    b.episode_id.push_back(0);
-    b.step_index.push_back(t);
-    b.observation.push_back({0.1f, 0.1f, 0, 0});
-    b.action.push_back({0, 0});
-    b.next_observation.push_back({0.1f, 0.1f, 0, 0});
-    b.rollout_goal.push_back({0.5f, 0.5f});
-    b.terminated.push_back(false);
-    b.truncated.push_back(ends && t == n - 1);
-    b.truncation_reason.push_back(ends && t == n - 1 ? "time_limit" : "");
-  }
-  return b;
+  return tdm::testing::Point2dBatch(run_id, actor_id, tdm::wire::WallClockMicros(), n, ends);
 }
 
 int InjectValues(tdm::wire::NodeBus& bus, const std::string& run_id, int policy_params) {

@@ -161,7 +161,9 @@ TEST(LcmBusUdpm, AFloodBeforeHandlingIsHeldBounded) {
   constexpr int kMessages = 30000;
   const std::vector<uint8_t> bytes(16, 0x5a);
   for (int i = 0; i < kMessages; ++i) ASSERT_TRUE((*bus)->Publish("FLOOD", bytes).ok());
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));  // LCM's receive thread queues what it can
+  // LCM's receive thread empties the socket into the queue meanwhile (the kernel holds a few
+  // thousand such datagrams at most); 2 s leaves it time even on a loaded machine
+  std::this_thread::sleep_for(std::chrono::seconds(2));
   for (int idle = 0; idle < 3;) {
     auto handled = (*bus)->HandleFor(std::chrono::milliseconds(50));
     ASSERT_TRUE(handled.ok());
