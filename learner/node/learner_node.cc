@@ -114,7 +114,7 @@ Result<std::unique_ptr<LearnerNode>> LearnerNode::Create(const common::Experimen
     TDM_RETURN_IF_ERROR(ReadCheckpoint(path, node->learner_.get(), &extras));
     TDM_RETURN_IF_ERROR(CheckResumeConfig(extras.config_text, config));
     node->resumed_updates_offset_ = node->learner_->counters().updates;
-    node->resumed_steps_ = node->counters_.steps_stored = extras.env_steps;
+    node->resumed_steps_ = extras.env_steps;
     if (!extras.learner_rng_state.empty()) TDM_RETURN_IF_ERROR(node->sample_rng_.RestoreState(extras.learner_rng_state));
     if (!extras.eval_rng_state.empty()) TDM_RETURN_IF_ERROR(node->eval_rng_.RestoreState(extras.eval_rng_state));
     const std::string snapshot = ResumeSnapshotPath(options.run_dir, extras.replay_inserted);
@@ -133,8 +133,8 @@ Result<std::unique_ptr<LearnerNode>> LearnerNode::Create(const common::Experimen
     log->info("resumed from {}: {} env steps, {} updates, {} transitions of replay restored", path, extras.env_steps,
               node->resumed_updates_offset_, node->replay_.size());
   }
-  node->next_eval_steps_ = node->counters_.steps_stored;
-  node->next_checkpoint_steps_ = node->counters_.steps_stored + config.run.checkpoint_every_env_steps;
+  node->next_eval_steps_ = node->rate_.stored_steps();
+  node->next_checkpoint_steps_ = node->rate_.stored_steps() + config.run.checkpoint_every_env_steps;
   node->start_s_ = node->last_stats_s_ = node->last_row_s_ = NowSeconds();
 
   LearnerNode* self = node.get();
@@ -174,8 +174,7 @@ void LearnerNode::Store(std::vector<common::Episode> episodes) {
     Status added = replay_.AddEpisode(episode);
     if (added.ok()) {
       ++counters_.episodes_stored;
-      counters_.steps_stored += length;
-      rate_.OnStored(counters_.steps_stored, replay_.size());
+      rate_.OnStored(rate_.stored_steps() + length, replay_.size());
     } else {
       counters_.transitions_dropped += length;
       drops_.Count(Channel(wire::kTransitionsChannel), "replay_rejected", added.message());
@@ -186,6 +185,7 @@ void LearnerNode::Store(std::vector<common::Episode> episodes) {
 LearnerNodeCounters LearnerNode::counters() const {
   LearnerNodeCounters c = counters_;
   const EpisodeAssemblerCounters& a = assembler_.counters();
+  c.steps_stored = rate_.stored_steps();
   c.steps_received = resumed_steps_ + a.steps_received;
   c.transitions_dropped += a.transitions_dropped;
   c.resend_requests = a.resend_requests;
@@ -215,7 +215,7 @@ Status LearnerNode::MaybeEvaluate() {
   if (every <= 0) return OkStatus();
   // an evaluation point is reached when the env steps pass it; it is taken once the
   // updates due for the data up to that point are done (actors run ahead of the updates)
-  if (pending_eval_steps_ < 0 && counters_.steps_stored >= next_eval_steps_) {
+  if (pending_eval_steps_ < 0 && rate_.stored_steps() >= next_eval_steps_) {
     pending_eval_steps_ = next_eval_steps_;
     next_eval_steps_ += every;
   }
@@ -254,7 +254,7 @@ Status LearnerNode::SaveCheckpoint() {
   if (options_.run_dir.empty()) return OkStatus();
   CheckpointExtras extras;
   extras.config_text = options_.config_text;
-  extras.env_steps = counters_.steps_stored;
+  extras.env_steps = rate_.stored_steps();
   extras.episodes = counters_.episodes_stored;
   extras.learner_rng_state = sample_rng_.SaveState();
   extras.eval_rng_state = eval_rng_.SaveState();
@@ -331,7 +331,7 @@ void LearnerNode::PublishStats(double now) {
   const double dt = std::max(1e-9, now - last_stats_s_);
   stats.role = "learner";
   stats.uptime_s = now - start_s_;
-  stats.env_steps = counters_.steps_stored;
+  stats.env_steps = rate_.stored_steps();
   stats.updates = learner_->counters().updates;
   stats.updates_per_s = (stats.updates - last_stats_updates_) / dt;
   stats.env_steps_per_s = (stats.env_steps - last_stats_steps_) / dt;
@@ -361,21 +361,21 @@ Status LearnerNode::Tick() {
   if (!done_) {
     TDM_RETURN_IF_ERROR(RunUpdates());
     TDM_RETURN_IF_ERROR(MaybeEvaluate());
-    if (config_.run.checkpoint_every_env_steps > 0 && counters_.steps_stored >= next_checkpoint_steps_ &&
+    if (config_.run.checkpoint_every_env_steps > 0 && rate_.stored_steps() >= next_checkpoint_steps_ &&
         learner_->counters().updates >= target_updates()) {
       TDM_RETURN_IF_ERROR(SaveCheckpoint());
-      next_checkpoint_steps_ = counters_.steps_stored + config_.run.checkpoint_every_env_steps;
+      next_checkpoint_steps_ = rate_.stored_steps() + config_.run.checkpoint_every_env_steps;
     }
     // the budget is stored and the updates for it done: wrap up
     if (rate_.Finished(learner_->counters().updates)) {
-      if (config_.eval.every_env_steps > 0 && (rows_.empty() || rows_.back().env_steps < counters_.steps_stored)) {
-        pending_eval_steps_ = counters_.steps_stored;  // the final point, all updates done
+      if (config_.eval.every_env_steps > 0 && (rows_.empty() || rows_.back().env_steps < rate_.stored_steps())) {
+        pending_eval_steps_ = rate_.stored_steps();  // the final point, all updates done
         TDM_RETURN_IF_ERROR(MaybeEvaluate());
       }
       TDM_RETURN_IF_ERROR(SaveCheckpoint());
       PublishWeights(true);
       done_ = true;
-      common::Logger("learner")->info("done: {} env steps stored ({} received), {} updates", counters_.steps_stored,
+      common::Logger("learner")->info("done: {} env steps stored ({} received), {} updates", rate_.stored_steps(),
                                       counters().steps_received, learner_->counters().updates);
     }
   }

@@ -61,7 +61,7 @@ struct LearnerNodeOptions {
 
 struct LearnerNodeCounters {
   int64_t steps_received = 0;     // transitions accepted in order (a resumed run's included)
-  int64_t steps_stored = 0;       // env steps in whole episodes stored: what the budget counts
+  int64_t steps_stored = 0;       // env steps in whole episodes stored: what the budget counts (the rate limiter's)
   int64_t episodes_stored = 0;
   int64_t transitions_dropped = 0;  // accepted transitions thrown away (restart, lost gap, bounds)
   int64_t resend_requests = 0;
@@ -102,7 +102,7 @@ class LearnerNode {
   int64_t steps_held() const { return assembler_.held_steps(); }
   // The run-wide env steps the actors' accounting counts: stored plus held (a thrown-away
   // episode's steps leave it, so the actors replace them).
-  int64_t steps_accounted() const { return counters_.steps_stored + steps_held(); }
+  int64_t steps_accounted() const { return rate_.stored_steps() + steps_held(); }
 
  private:
   LearnerNode(const common::ExperimentConfig& config, const common::EnvSpec& spec, const LearnerNodeOptions& options,
@@ -135,7 +135,7 @@ class LearnerNode {
   std::unique_ptr<actor::Policy> eval_policy_;
   std::unique_ptr<EvalController> eval_controller_;  // eval_control: the policy or a planner
   common::DropCounters drops_;
-  LearnerNodeCounters counters_;  // this node's part (the assembler keeps the rest)
+  LearnerNodeCounters counters_;  // this node's part (the assembler and the rate limiter keep the rest)
   int64_t resumed_steps_ = 0;     // env steps before a resume
   EpisodeAssembler assembler_;
   std::vector<EvalRow> rows_;
