@@ -63,18 +63,23 @@ bool EpisodeAssembler::MakeRoom(int actor_id, double now) {
                                          actor_id, streams_.size(), options_.max_streams, options_.idle_expire_s));
     return false;
   }
-  Stream& idle = oldest->second;
-  DiscardPartial(idle, "stream_expired", fmt::format("actor {} idle for {:.0f} s", oldest->first.first,
-                                                     now - idle.last_heard_s));
+  Expire(oldest, now);
+  return true;
+}
+
+std::map<EpisodeAssembler::Key, EpisodeAssembler::Stream>::iterator EpisodeAssembler::Expire(
+    std::map<Key, Stream>::iterator it, double now) {
+  Stream& idle = it->second;
+  DiscardPartial(idle, "stream_expired", fmt::format("actor {} incarnation {} idle for {:.0f} s", it->first.first,
+                                                     it->first.second, now - idle.last_heard_s));
   if (!idle.pending.empty()) {
     counters_.batches_lost += static_cast<int64_t>(idle.pending.size());
-    Count("stream_expired_pending", fmt::format("actor {}: {} batches behind a gap", oldest->first.first,
+    Count("stream_expired_pending", fmt::format("actor {}: {} batches behind a gap", it->first.first,
                                                 idle.pending.size()));
     DropPending(idle);
   }
   ++counters_.streams_expired;
-  streams_.erase(oldest);
-  return true;
+  return streams_.erase(it);
 }
 
 std::vector<common::Episode> EpisodeAssembler::Add(lcmt_transition_batch batch, double now) {
@@ -192,15 +197,7 @@ std::vector<common::Episode> EpisodeAssembler::CheckGaps(double now) {
     const auto newest = newest_.find(it->first.first);
     const bool superseded = newest != newest_.end() && it->first.second < newest->second;
     if (superseded && now - it->second.last_heard_s >= options_.idle_expire_s) {
-      DiscardPartial(it->second, "stream_expired", fmt::format("actor {} incarnation {} idle for {:.0f} s",
-                                                               it->first.first, it->first.second,
-                                                               now - it->second.last_heard_s));
-      if (!it->second.pending.empty()) {
-        counters_.batches_lost += static_cast<int64_t>(it->second.pending.size());
-        DropPending(it->second);
-      }
-      ++counters_.streams_expired;
-      it = streams_.erase(it);
+      it = Expire(it, now);
     } else {
       ++it;
     }

@@ -106,10 +106,13 @@ class EpisodeAssembler {
     int64_t steps_received = 0;
   };
 
+  using Key = std::pair<int, int64_t>;  // (actor id, incarnation)
   bool MakeRoom(int actor_id, double now);
   void Consume(int actor_id, Stream& stream, const lcmt_transition_batch& batch, std::vector<common::Episode>* out);
   void DrainPending(int actor_id, Stream& stream, std::vector<common::Episode>* out);
   void DropPending(Stream& stream);
+  // Drops a stream: its unfinished episode and what waited behind its gaps are counted.
+  std::map<Key, Stream>::iterator Expire(std::map<Key, Stream>::iterator it, double now);
   void DiscardPartial(Stream& stream, const std::string& reason, const std::string& detail);
   // "" if transition i of `batch` is within the bounds, else what is out of them
   std::string OutOfBounds(const lcmt_transition_batch& batch, int i) const;
@@ -120,7 +123,6 @@ class EpisodeAssembler {
   common::DropCounters* drops_;
   std::string channel_;
   std::vector<double> observation_bound_, goal_bound_;  // per dim, margin applied
-  using Key = std::pair<int, int64_t>;                  // (actor id, incarnation)
   std::map<Key, Stream> streams_;
   // the newest incarnation heard per actor id, kept after its streams expire (bounded: an
   // entry per actor id that ever got a stream)
