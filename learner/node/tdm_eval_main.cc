@@ -135,21 +135,21 @@ int main(int argc, char** argv) {
     return 2;
   }
   tdm::learner::TrainedRun& trained = *loaded;
-  tdm::common::ExperimentConfig* config = &trained.config;
+  tdm::common::ExperimentConfig& config = trained.config;
   // the planner settings are the run's unless a flag overrides them (they change no network)
-  config->planner.threads = threads;
-  if (constraint_weight >= 0) config->planner.constraint_weight = constraint_weight;
-  if (precision == "bf16") config->planner.precision = tdm::common::PlannerPrecision::kBf16;
-  if (precision == "fp32") config->planner.precision = tdm::common::PlannerPrecision::kFp32;
-  const std::unique_ptr<tdm::actor::Env>* env = &trained.env;
-  const tdm::common::EnvSpec& spec = trained.env->spec();
-  const std::unique_ptr<tdm::learner::TdmLearner>* learner = &trained.learner;
+  config.planner.threads = threads;
+  if (constraint_weight >= 0) config.planner.constraint_weight = constraint_weight;
+  if (precision == "bf16") config.planner.precision = tdm::common::PlannerPrecision::kBf16;
+  if (precision == "fp32") config.planner.precision = tdm::common::PlannerPrecision::kFp32;
+  tdm::actor::Env& env = *trained.env;
+  const tdm::common::EnvSpec& spec = env.spec();
+  const tdm::learner::TdmLearner& learner = *trained.learner;
   // a model-based run's checkpoint also holds its dynamics model
-  const tdm::common::Algorithm algorithm = config->algorithm;
+  const tdm::common::Algorithm algorithm = config.algorithm;
   const std::unique_ptr<tdm::learner::DynamicsLearner>& dynamics = trained.dynamics;
-  const int64_t version = (*learner)->counters().updates;
-  tdm::actor::Policy policy(spec, (*learner)->policy());
-  (void)policy.SetParams((*learner)->policy().params(), version);
+  const int64_t version = learner.counters().updates;
+  tdm::actor::Policy policy(spec, learner.policy());
+  (void)policy.SetParams(learner.policy().params(), version);
 
   std::ofstream trace;
   if (!trace_path.empty()) {
@@ -176,7 +176,7 @@ int main(int argc, char** argv) {
                                tdm_run ? "a TDM mode" : (dynamics ? "model_based" : "direct"))
                        .c_str());
     }
-    auto planner = tdm::planner::Planner::CreateForRun(spec, *config, seed * 7919 + 13);  // unused by baselines' direct
+    auto planner = tdm::planner::Planner::CreateForRun(spec, config, seed * 7919 + 13);  // unused by baselines' direct
     if (!planner.ok()) {
       log->error("{}", planner.status().ToString());
       return 2;
@@ -189,7 +189,7 @@ int main(int argc, char** argv) {
       }
       (*planner)->SetDynamics(std::move(model).value());
     } else if (tdm_run) {
-      if (const tdm::Status s = (*planner)->SetTdmNetworks((*learner)->policy(), (*learner)->critic(), version);
+      if (const tdm::Status s = (*planner)->SetTdmNetworks(learner.policy(), learner.critic(), version);
           !s.ok()) {
         log->error("{}", s.ToString());
         return 1;
@@ -210,16 +210,16 @@ int main(int argc, char** argv) {
     tdm::actor::EvalObserver observer;
     if (trace.is_open()) {
       observer = [&](const tdm::actor::EvalStep& step) {
-        const Eigen::VectorXd reached = (*env)->GoalOf(*step.next_observation);
+        const Eigen::VectorXd reached = env.GoalOf(*step.next_observation);
         int stage = 0;  // of the state the action was chosen in
-        if (spec.stages.enabled) stage = tdm::common::StageOneEnded(spec.stages, (*env)->GoalOf(*step.observation)) ? 2 : 1;
+        if (spec.stages.enabled) stage = tdm::common::StageOneEnded(spec.stages, env.GoalOf(*step.observation)) ? 2 : 1;
         trace << name << ',' << step.episode << ',' << step.step << ',' << step.tau << ',' << stage;
         for (int i = 0; i < reached.size(); ++i) trace << ',' << reached[i];
         for (int i = 0; i < step.goal->size(); ++i) trace << ',' << (*step.goal)[i];
         trace << ',' << tdm::common::MetricDistance(spec.goal, reached, *step.goal) << '\n';
       };
     }
-    auto result = tdm::actor::Evaluate(**env, acting, episodes, config->relabel.tau_max, rng, observer);
+    auto result = tdm::actor::Evaluate(env, acting, episodes, config.relabel.tau_max, rng, observer);
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (!result.ok()) {
       log->error("{}", result.status().ToString());
