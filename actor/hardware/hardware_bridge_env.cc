@@ -16,13 +16,6 @@ namespace {
 
 constexpr double kStatusJointSlack = 0.5;         // [rad or m] beyond the model's joint limits
 constexpr double kStatusMaxReach = 10.0;          // [m] end-effector distance from the origin
-// a status stamped further ahead of this node's clock than this is from no driver running now
-// (the AuthBus's clock-skew bound, for the same reason)
-constexpr int64_t kStatusMaxFutureUs = 10'000'000;
-// a driver's seq moves by one per status; beyond this (plus the microseconds since its last
-// status: robot-sim seeds its seqs with its clock, so a restart jumps by the time it was away)
-// one status could latch the bridge on a seq no real status reaches
-constexpr int64_t kStatusMaxSeqJump = int64_t{1} << 20;
 constexpr double kEndEffectorMismatch = 0.05;     // [m] status xyz vs the model's kinematics
 
 int64_t SteadyMicros() {
@@ -101,16 +94,16 @@ void HardwareBridgeEnv::OnStatus(const uint8_t* data, size_t size) {
     return;
   }
   const int64_t now_us = wire::WallClockMicros();
-  if (status->utime > now_us + kStatusMaxFutureUs) {
+  if (status->utime > now_us + robot::kMaxFutureUs) {
     drops_->Count(channel, "future_status",
                   fmt::format("lcmt_robot_status(sender={}): utime {} is {:.1f} s ahead of this node's clock, "
                               "expected at most {:.0f} s",
                               status->sender, status->utime, (status->utime - now_us) / 1e6,
-                              kStatusMaxFutureUs / 1e6));
+                              robot::kMaxFutureUs / 1e6));
     return;
   }
   if (have_seq_) {
-    const int64_t allowed = kStatusMaxSeqJump + std::max<int64_t>(0, status->utime - last_utime_);
+    const int64_t allowed = robot::MaxSeqStep(last_utime_, status->utime);
     if (status->seq > last_seq_ && status->seq - last_seq_ > allowed) {
       drops_->Count(channel, "seq_jump",
                     fmt::format("lcmt_robot_status(sender={}): seq {} after {}, expected a step of at most {}",

@@ -60,4 +60,15 @@ struct ClampResult {
 ClampResult ClampTorques(const RobotModel& robot, double scale, double margin, const Eigen::VectorXd& position,
                          Eigen::VectorXd* torque);
 
+// The stamps a robot message must keep to be followed: statuses at the bridge, commands at the
+// driver. One stamped further ahead of the receiver's clock than kMaxFutureUs is from no node
+// running now (the AuthBus's clock-skew bound). Seqs move by one per message and are seeded from
+// the sender's clock, so a restart jumps by the time it was away: a step beyond
+// MaxSeqStep(last utime, utime) could latch the receiver on a seq no real message reaches.
+inline constexpr int64_t kMaxFutureUs = 10'000'000;
+inline constexpr int64_t kMaxSeqJump = int64_t{1} << 20;
+inline int64_t MaxSeqStep(int64_t last_utime_us, int64_t utime_us) {
+  return kMaxSeqJump + (utime_us > last_utime_us ? utime_us - last_utime_us : 0);
+}
+
 }  // namespace tdm::actor::robot

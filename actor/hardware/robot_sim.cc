@@ -12,10 +12,6 @@
 namespace tdm::actor {
 namespace {
 
-// the bounds a command must keep to be followed (the bridge's status checks, mirrored)
-constexpr int64_t kMaxFutureUs = 10'000'000;       // [us] ahead of this driver's clock
-constexpr int64_t kMaxSeqJump = int64_t{1} << 20;  // commands, plus the microseconds since the last
-
 constexpr size_t kPublishedKept = 256;
 constexpr size_t kLatenciesKept = 100000;
 
@@ -151,16 +147,16 @@ void RobotSim::OnCommand(const uint8_t* data, size_t size) {
   }
   // a command stamped in the future, or a seq far past the controller's last one, comes from no
   // controller running now: followed, it would lock the real one out (out_of_order) for good
-  if (command->utime > now + kMaxFutureUs) {
+  if (command->utime > now + robot::kMaxFutureUs) {
     refuse("future_command",
            fmt::format("command seq {} from {} stamped {:.1f} s ahead of this driver's clock, expected at most {:.0f} s",
-                       command->seq, command->sender, (command->utime - now) / 1e6, kMaxFutureUs / 1e6),
+                       command->seq, command->sender, (command->utime - now) / 1e6, robot::kMaxFutureUs / 1e6),
            0);
     return;
   }
   if (command->sender == controller_ && command->seq > command_seq_) {
     // a bridge seeds its seqs with its clock: a restart jumps by the time it was away
-    const int64_t allowed = kMaxSeqJump + std::max<int64_t>(0, command->utime - command_utime_);
+    const int64_t allowed = robot::MaxSeqStep(command_utime_, command->utime);
     if (command->seq - command_seq_ > allowed) {
       refuse("seq_jump", fmt::format("command seq {} from {} after {}, expected a step of at most {}", command->seq,
                                      command->sender, command_seq_, allowed),
