@@ -15,7 +15,8 @@ std::variant<CliResult, int> ParseCommandLine(int argc, char** argv, const std::
   std::string usage = "usage: " + program + " --config FILE [--set field.path=value]... [options]\n" + summary +
                       "\n  --config FILE      experiment config, protobuf text format (deploy/configs/*.pbtxt)\n"
                       "  --set PATH=VALUE   override one config field, e.g. --set run.env_steps=2000\n"
-                      "  --log-level LEVEL  trace, debug, info (default; or $TDM_LOG_LEVEL), warn, error\n";
+                      "  --log-level LEVEL  trace, debug, info (default; or $TDM_LOG_LEVEL), warn, error\n"
+                      "  --print-config     print the resolved config (every field) and exit\n";
   for (const CliFlag& f : flags) {
     usage += "  " + f.name + (f.is_switch ? "" : " VALUE") + "  " + f.help +
              (f.default_value.empty() ? "" : " (default " + f.default_value + ")") + "\n";
@@ -23,6 +24,7 @@ std::variant<CliResult, int> ParseCommandLine(int argc, char** argv, const std::
   CliResult result;
   for (const CliFlag& f : flags) result.flags[f.name] = f.default_value;
   std::string config_path, log_level;
+  bool print_config = false;
   std::vector<std::string> overrides;
   const auto fail = [&](const std::string& message) {
     std::fprintf(stderr, "%s: %s\n%s", program.c_str(), message.c_str(), usage.c_str());
@@ -38,6 +40,10 @@ std::variant<CliResult, int> ParseCommandLine(int argc, char** argv, const std::
     if (arg == "--version") {
       std::printf("%s %s\n", program.c_str(), TDM_VERSION);
       return 0;
+    }
+    if (arg == "--print-config") {
+      print_config = true;
+      continue;
     }
     if (arg == "--config" && has_value) {
       config_path = argv[++i];
@@ -74,6 +80,10 @@ std::variant<CliResult, int> ParseCommandLine(int argc, char** argv, const std::
   }
   result.config = std::move(config).value();
   result.config_text = ToText(result.config);
+  if (print_config) {
+    std::fputs(result.config_text.c_str(), stdout);
+    return 0;
+  }
   return result;
 }
 
