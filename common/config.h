@@ -1,20 +1,35 @@
 #pragma once
 // Plain configuration structs, one per component. Parsed from protobuf text format in
 // common/proto (config_io.h), validated whole there, then passed by const& into the
-// components. Every field has a default and a unit. No globals.
+// components. Every field has a default and a unit, written here only. No globals.
+//
+// Each struct lists its fields once, in Serialize(Archive*), under the name config.proto
+// gives them: reading, writing, comparing and printing follow from that list
+// (common/proto/config_archive.cc). A new field is: the member here, one TDM_CONFIG_FIELD
+// line, the proto field (same name and type), and its check in config_validate.cc.
+// Enumerators carry the proto's numbers.
 
 #include <cstdint>
 #include <string>
 #include <vector>
 
+// Archive::Visit("name", &member): the member's name is its proto field's name.
+#define TDM_CONFIG_FIELD(archive, member) (archive)->Visit(#member, &(member))
+
 namespace tdm::common {
 
-enum class Activation { kRelu, kSoftplus };
+enum class Activation { kRelu = 1, kSoftplus = 2 };
 enum class OutputActivation { kLinear, kTanh };
 
 struct NetworkConfig {
   std::vector<int> hidden = {300, 300};    // hidden layer widths
   Activation activation = Activation::kRelu;  // hidden activation
+
+  template <typename Archive>
+  void Serialize(Archive* a) {
+    TDM_CONFIG_FIELD(a, hidden);
+    TDM_CONFIG_FIELD(a, activation);
+  }
 };
 
 // TDM, or a baseline in the same learner (REFERENCE.md §1, paper appendix A):
@@ -27,22 +42,34 @@ struct NetworkConfig {
 //                optim.dynamics_normalization_episodes episodes of random actions
 // Baselines have a scalar critic Q(s, a, g) with no output structure, no horizon input
 // (relabel.tau_max 0 keeps the tau input at 0) and bootstrap until a true terminal.
-enum class Algorithm { kTdm, kDdpg, kDdpgSparse, kHer, kModelBased };
+enum class Algorithm { kTdm = 1, kDdpg = 2, kDdpgSparse = 3, kHer = 4, kModelBased = 5 };
 inline bool IsTdm(Algorithm a) { return a == Algorithm::kTdm; }
 inline bool HasSparseReward(Algorithm a) { return a == Algorithm::kDdpgSparse || a == Algorithm::kHer; }
-enum class CriticStructure { kVectorized, kScalar };  // Q = -|f - g| per dim, or -sum_j |f_j - g_j|
-enum class GoalStrategy { kFuture, kBuffer, kRollout };
-enum class CriticLoss { kHuber, kMse };
-enum class TargetUpdate { kPolyak, kHard };
+enum class CriticStructure { kVectorized = 1, kScalar = 2 };  // Q = -|f - g| per dim, or -sum_j |f_j - g_j|
+enum class GoalStrategy { kFuture = 1, kBuffer = 2, kRollout = 3 };
+enum class CriticLoss { kHuber = 1, kMse = 2 };
+enum class TargetUpdate { kPolyak = 1, kHard = 2 };
 
 struct ReplayConfig {
   int64_t capacity = 200000;  // transitions kept (ring)
+
+  template <typename Archive>
+  void Serialize(Archive* a) {
+    TDM_CONFIG_FIELD(a, capacity);
+  }
 };
 
 struct RelabelConfig {
   GoalStrategy strategy = GoalStrategy::kFuture;  // for the non-rollout rows
   double rollout_goal_fraction = 0.25;            // rows of each batch that keep the rollout goal
   int tau_max = 15;                               // tau ~ U{0..tau_max}
+
+  template <typename Archive>
+  void Serialize(Archive* a) {
+    TDM_CONFIG_FIELD(a, strategy);
+    TDM_CONFIG_FIELD(a, rollout_goal_fraction);
+    TDM_CONFIG_FIELD(a, tau_max);
+  }
 };
 
 struct OptimConfig {
@@ -64,20 +91,52 @@ struct OptimConfig {
   double policy_pre_activation_weight = 0.0;  // penalty on pre-tanh^2 (HER); 0 for TDM
   double sparse_reward_threshold = 0.05;  // [metric units] DDPG-sparse/HER: reward 0 within, else -1
   int dynamics_normalization_episodes = 20;  // MODEL_BASED: random-action episodes for the statistics
+
+  template <typename Archive>
+  void Serialize(Archive* a) {
+    TDM_CONFIG_FIELD(a, batch_size);
+    TDM_CONFIG_FIELD(a, critic_lr);
+    TDM_CONFIG_FIELD(a, policy_lr);
+    TDM_CONFIG_FIELD(a, adam_beta1);
+    TDM_CONFIG_FIELD(a, adam_beta2);
+    TDM_CONFIG_FIELD(a, adam_eps);
+    TDM_CONFIG_FIELD(a, reward_scale);
+    TDM_CONFIG_FIELD(a, discount);
+    TDM_CONFIG_FIELD(a, loss);
+    TDM_CONFIG_FIELD(a, huber_delta);
+    TDM_CONFIG_FIELD(a, target_update);
+    TDM_CONFIG_FIELD(a, polyak);
+    TDM_CONFIG_FIELD(a, hard_update_period);
+    TDM_CONFIG_FIELD(a, policy_pre_activation_weight);
+    TDM_CONFIG_FIELD(a, sparse_reward_threshold);
+    TDM_CONFIG_FIELD(a, dynamics_normalization_episodes);
+  }
 };
 
 struct ExplorationConfig {
   double ou_theta = 0.1;  // x += theta * (0 - x) + sigma * N(0, 1), per env step
   double ou_sigma = 0.1;
+
+  template <typename Archive>
+  void Serialize(Archive* a) {
+    TDM_CONFIG_FIELD(a, ou_theta);
+    TDM_CONFIG_FIELD(a, ou_sigma);
+  }
 };
 
 struct EvalConfig {
   int64_t every_env_steps = 1000;  // evaluate after every this many env steps (and at 0); 0 = never
   int episodes = 5;                // noise-free evaluation episodes per evaluation
+
+  template <typename Archive>
+  void Serialize(Archive* a) {
+    TDM_CONFIG_FIELD(a, every_env_steps);
+    TDM_CONFIG_FIELD(a, episodes);
+  }
 };
 
 // How actions are chosen (planner/planner.h has the modes' definitions).
-enum class PlanMode { kDirect, kGoalSampling, kMultiStep, kModelBased, kPusherStages };
+enum class PlanMode { kDirect = 0, kGoalSampling = 1, kMultiStep = 2, kModelBased = 3, kPusherStages = 4 };
 
 // The action source of actors (exploration, noise added on top) or of evaluation.
 struct ControlConfig {
@@ -89,9 +148,21 @@ struct ControlConfig {
   int segment_steps = 0;              // multi_step K [env steps]; 0 = the planner's default
   bool best_effort = false;           // past the deadline, take the planner's best plan so far
   int num_planners = 0;               // > 0: actor i asks only planner-(i % num_planners); 0 = any
+
+  template <typename Archive>
+  void Serialize(Archive* a) {
+    TDM_CONFIG_FIELD(a, mode);
+    TDM_CONFIG_FIELD(a, use_planner_service);
+    TDM_CONFIG_FIELD(a, plan_timeout_ms);
+    TDM_CONFIG_FIELD(a, use_cem);
+    TDM_CONFIG_FIELD(a, num_candidates);
+    TDM_CONFIG_FIELD(a, segment_steps);
+    TDM_CONFIG_FIELD(a, best_effort);
+    TDM_CONFIG_FIELD(a, num_planners);
+  }
 };
 
-enum class PlannerPrecision { kFp32, kBf16 };
+enum class PlannerPrecision { kFp32 = 0, kBf16 = 1 };
 
 // The planner (in process or tdm-planner).
 struct PlannerConfig {
@@ -106,11 +177,32 @@ struct PlannerConfig {
   double constraint_weight = 0.0;   // lambda: feasibility penalty on |p - g| (0 = eq. 8 as published)
   int model_sequences = 512;        // model_based N
   int model_horizon = 15;           // model_based H [env steps]
+
+  template <typename Archive>
+  void Serialize(Archive* a) {
+    TDM_CONFIG_FIELD(a, threads);
+    TDM_CONFIG_FIELD(a, precision);
+    TDM_CONFIG_FIELD(a, num_candidates);
+    TDM_CONFIG_FIELD(a, cem_iterations);
+    TDM_CONFIG_FIELD(a, cem_population);
+    TDM_CONFIG_FIELD(a, cem_elite_fraction);
+    TDM_CONFIG_FIELD(a, segment_steps);
+    TDM_CONFIG_FIELD(a, intermediate_margin);
+    TDM_CONFIG_FIELD(a, constraint_weight);
+    TDM_CONFIG_FIELD(a, model_sequences);
+    TDM_CONFIG_FIELD(a, model_horizon);
+  }
 };
 
 struct TaskConfig {
   std::string name = "point2d";  // a registered task: point2d, reacher7dof
   int horizon = 0;               // episode length override; 0 = the task's own
+
+  template <typename Archive>
+  void Serialize(Archive* a) {
+    TDM_CONFIG_FIELD(a, name);
+    TDM_CONFIG_FIELD(a, horizon);
+  }
 };
 
 struct RunConfig {
@@ -120,9 +212,19 @@ struct RunConfig {
   int64_t checkpoint_every_env_steps = 5000;  // 0 = only at the end
   double progress_every_s = 5.0;    // progress line period [s]
   int threads = 2;                  // learner threads: 1, or 2 (policy and critic steps in parallel)
+
+  template <typename Archive>
+  void Serialize(Archive* a) {
+    TDM_CONFIG_FIELD(a, name);
+    TDM_CONFIG_FIELD(a, output_dir);
+    TDM_CONFIG_FIELD(a, env_steps);
+    TDM_CONFIG_FIELD(a, checkpoint_every_env_steps);
+    TDM_CONFIG_FIELD(a, progress_every_s);
+    TDM_CONFIG_FIELD(a, threads);
+  }
 };
 
-enum class ExpiryAction { kHold, kZeroTorque };  // a robot's answer to an expired command
+enum class ExpiryAction { kHold = 0, kZeroTorque = 1 };  // a robot's answer to an expired command
 
 // The hardware bridge actor and the tdm-robot-sim driver (actor/hardware). Limits come from the
 // task's MJCF, the robot description: torque limits = ctrlrange x gear, joint limits = range.
@@ -146,6 +248,28 @@ struct RobotConfig {
   double command_expiry_ms = 50;      // [ms] a command older than this is not applied
   ExpiryAction expiry_action = ExpiryAction::kHold;  // then: hold position, or zero torque
   double sim_heartbeat_ms = 100;      // [ms] lock-step: status period while no command comes
+
+  template <typename Archive>
+  void Serialize(Archive* a) {
+    TDM_CONFIG_FIELD(a, use_bridge);
+    TDM_CONFIG_FIELD(a, channel_prefix);
+    TDM_CONFIG_FIELD(a, lcm_url);
+    TDM_CONFIG_FIELD(a, status_timeout_ms);
+    TDM_CONFIG_FIELD(a, max_weights_lag);
+    TDM_CONFIG_FIELD(a, max_weights_age_s);
+    TDM_CONFIG_FIELD(a, torque_scale);
+    TDM_CONFIG_FIELD(a, joint_limit_margin);
+    TDM_CONFIG_FIELD(a, max_joint_velocity);
+    TDM_CONFIG_FIELD(a, reset_kp);
+    TDM_CONFIG_FIELD(a, reset_kd);
+    TDM_CONFIG_FIELD(a, reset_position_tolerance);
+    TDM_CONFIG_FIELD(a, reset_velocity_tolerance);
+    TDM_CONFIG_FIELD(a, reset_timeout_s);
+    TDM_CONFIG_FIELD(a, sim_rate_hz);
+    TDM_CONFIG_FIELD(a, command_expiry_ms);
+    TDM_CONFIG_FIELD(a, expiry_action);
+    TDM_CONFIG_FIELD(a, sim_heartbeat_ms);
+  }
 };
 
 struct ExperimentConfig {
@@ -166,6 +290,27 @@ struct ExperimentConfig {
   RobotConfig robot;
   uint64_t seed = 0;
   RunConfig run;
+
+  template <typename Archive>
+  void Serialize(Archive* a) {
+    TDM_CONFIG_FIELD(a, task);
+    TDM_CONFIG_FIELD(a, algorithm);
+    TDM_CONFIG_FIELD(a, critic_structure);
+    TDM_CONFIG_FIELD(a, critic);
+    TDM_CONFIG_FIELD(a, policy);
+    TDM_CONFIG_FIELD(a, replay);
+    TDM_CONFIG_FIELD(a, relabel);
+    TDM_CONFIG_FIELD(a, optim);
+    TDM_CONFIG_FIELD(a, updates_per_env_step);
+    TDM_CONFIG_FIELD(a, exploration);
+    TDM_CONFIG_FIELD(a, eval);
+    TDM_CONFIG_FIELD(a, control);
+    TDM_CONFIG_FIELD(a, eval_control);
+    TDM_CONFIG_FIELD(a, planner);
+    TDM_CONFIG_FIELD(a, robot);
+    TDM_CONFIG_FIELD(a, seed);
+    TDM_CONFIG_FIELD(a, run);
+  }
 };
 
 }  // namespace tdm::common

@@ -5,7 +5,8 @@
       --env-steps 20000 [--eval-every 1000] [--jobs 2] [--out runs/experiments/reacher7dof] \\
       [--variant NAME=field=value[,field=value...]] [--set field=value ...] [--report-at 5000,10000]
 
-* Algorithm A uses deploy/configs/<task>.pbtxt for tdm and <task>_<A>.pbtxt otherwise.
+* Algorithm A uses deploy/configs/<task>.pbtxt for tdm; other algorithms overlay
+  deploy/configs/algorithms/<A>.pbtxt on it (tdm-train --config TASK --config OVERLAY).
   --variant adds a labelled TDM run with overrides (ablations), e.g.
   --variant tau5=relabel.tau_max=5 --variant scalar=critic_structure=SCALAR.
 * Runs go to OUT/<label>_s<seed>/ (progress.csv, config.pbtxt, checkpoint.pb, train.log),
@@ -243,19 +244,27 @@ def main():
         return 2
     out = a.out or os.path.join(ROOT, "runs", "experiments", a.task)
     os.makedirs(out, exist_ok=True)
-    runs = []  # (label, config, overrides)
+    runs = []  # (label, config files, overrides)
+    task_config = os.path.join(ROOT, "deploy", "configs", a.task + ".pbtxt")
+    if not os.path.exists(task_config):
+        print(f"experiment: no config {task_config} for task {a.task}", file=sys.stderr)
+        return 2
     for algo in [x for x in a.algorithms.split(",") if x]:
-        config = os.path.join(ROOT, "deploy", "configs", a.task + ("" if algo == "tdm" else "_" + algo) + ".pbtxt")
-        if not os.path.exists(config):
-            print(f"experiment: no config {config} for algorithm {algo}", file=sys.stderr)
-            return 2
-        runs.append((algo, config, []))
+        configs = [task_config]
+        if algo != "tdm":
+            configs.append(os.path.join(ROOT, "deploy", "configs", "algorithms", algo + ".pbtxt"))
+            if not os.path.exists(configs[-1]):
+                known = sorted(f[:-6] for f in os.listdir(os.path.dirname(configs[-1])) if f.endswith(".pbtxt"))
+                print(f"experiment: no overlay {configs[-1]} for algorithm {algo} (expected tdm or one of "
+                      f"{', '.join(known)})", file=sys.stderr)
+                return 2
+        runs.append((algo, configs, []))
     for v in a.variant:
         label, _, sets = v.partition("=")
         if not label or not sets:
             print(f"experiment: --variant {v}: expected LABEL=field=value[,field=value]", file=sys.stderr)
             return 2
-        runs.append((label, os.path.join(ROOT, "deploy", "configs", a.task + ".pbtxt"), split_sets(sets)))
+        runs.append((label, [task_config], split_sets(sets)))
     labels = [r[0] for r in runs]
     if len(set(labels)) != len(labels):
         print(f"experiment: labels {','.join(labels)}: each algorithm and --variant label may appear once "
@@ -266,14 +275,14 @@ def main():
     queue = []
     stuck = []  # runs with a checkpoint but no snapshot: refused before anything starts
     from_steps = {}  # name -> env steps this leg starts from
-    for label, config, extra in runs:
+    for label, configs, extra in runs:
         for seed in seeds:
             name = f"{label}_s{seed}"
             run_dir = os.path.join(out, name)
             if finished(run_dir, a.env_steps):
                 print(f"experiment: {name} already finished, kept")
                 continue
-            cmd = [train, "--config", config, "--log-level", "info"]
+            cmd = [train] + [x for c in configs for x in ("--config", c)] + ["--log-level", "info"]
             from_steps[name] = 0
             if os.path.exists(os.path.join(run_dir, "checkpoint.pb")) and not resumable(run_dir):
                 stuck.append(name)

@@ -16,7 +16,11 @@
 # --key FILE / --robot-key FILE, else <logs>/run.key and <logs>/robot.key, made here
 # (tdm-keygen, mode 600). Give the run key to nodes started on other hosts (--key FILE).
 #
-#   deploy/launch.sh --config deploy/configs/point2d.pbtxt [--actors 3] [--planners 1] [--url URL]
+# A node that exits with code 2 (its config or command line refused) is not restarted: the
+# launch stops and exits 2. --config may be given several times (an algorithm overlay on a
+# task file, deploy/configs/algorithms/); the resolved config decides whether planners start.
+#
+#   deploy/launch.sh --config deploy/configs/point2d.pbtxt [--config OVERLAY]... [--actors 3] [--planners 1] [--url URL]
 #                    [--record] [--resume] [--logs DIR] [--set field=value ...]
 #                    [--key FILE] [--robot-key FILE]
 #                    [--bridge [--robot-sim] [--robot-rate HZ] [--robot-prefix ARM]]
@@ -33,11 +37,11 @@ if [[ -z ${TDM_LAUNCH_SIGNALS:-} ]]; then
 fi
 root=$(cd "$(dirname "$0")/.." && pwd)
 bin=${BUILD_DIR:-$root/build}
-config="" actors=2 planners="" url="udpm://239.255.76.67:7667?ttl=0" record=0 resume=() logs="" sets=()
+configs=() actors=2 planners="" url="udpm://239.255.76.67:7667?ttl=0" record=0 resume=() logs="" sets=()
 bridge=0 robot_sim=0 robot_rate="" robot_prefix=ARM key="" robot_key=""
 while (($#)); do
   case $1 in
-    --config) config=$2; shift 2 ;;
+    --config) configs+=(--config "$2"); shift 2 ;;
     --actors) actors=$2; shift 2 ;;
     --planners) planners=$2; shift 2 ;;
     --url) url=$2; shift 2 ;;
@@ -51,11 +55,11 @@ while (($#)); do
     --robot-prefix) robot_prefix=$2; shift 2 ;;
     --key) key=$2; shift 2 ;;
     --robot-key) robot_key=$2; shift 2 ;;
-    -h|--help) sed -n '2,25p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,29p' "$0"; exit 0 ;;
     *) echo "launch.sh: unknown argument $1 (see --help)" >&2; exit 2 ;;
   esac
 done
-[[ -n $config ]] || { echo "launch.sh: --config is required" >&2; exit 2; }
+((${#configs[@]})) || { echo "launch.sh: --config is required" >&2; exit 2; }
 if ((robot_sim && !bridge)); then echo "launch.sh: --robot-sim needs --bridge" >&2; exit 2; fi
 if ((bridge)); then
   sets+=(--set "robot.use_bridge=true")
@@ -73,16 +77,19 @@ if [[ $url == udpm://* ]]; then
     cat >&2 <<MSG
 launch.sh: this host has no route for multicast group $group, so LCM udpm cannot work.
 Fix (loopback only, until reboot):   sudo ip route add 224.0.0.0/4 dev lo
-Or run everything in one process:    $bin/learner/node/tdm-run --config $config
+Or run everything in one process:    $bin/learner/node/tdm-run ${configs[*]}
 MSG
     exit 1
   fi
 fi
 
 # planners: as asked, else one when the actors explore through the service
+# the resolved config (files, overlays and --set together), checked before any node starts
+resolved=$("$bin/learner/node/tdm-learner" "${configs[@]}" "${sets[@]}" --print-config) || exit 2
 if [[ -z $planners ]]; then
   planners=0
-  if grep -qE '^\s*use_planner_service:\s*true' "$config" || printf '%s\n' "${sets[@]}" | grep -q 'control.use_planner_service=true'; then
+  # evaluation never uses the service, so any use_planner_service: true is control's
+  if grep -qE '^\s*use_planner_service:\s*true' <<<"$resolved"; then
     planners=1
   fi
 fi
@@ -114,13 +121,13 @@ cleanup() {
   for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
   wait 2>/dev/null || true
 }
-trap 'cleanup; exit 130' INT TERM
+trap 'cleanup; [[ -e $logs/refused ]] && exit 2; exit 130' INT TERM
 
 if ((record)); then
   lcm-logger --lcm-url="$url" "$logs/run.lcmlog" > "$logs/lcm-logger.log" 2>&1 &
   pids+=($!)
 fi
-"$bin/learner/node/tdm-learner" --config "$config" --lcm-url "$url" --key "$key" "${resume[@]}" "${sets[@]}" \
+"$bin/learner/node/tdm-learner" "${configs[@]}" --lcm-url "$url" --key "$key" "${resume[@]}" "${sets[@]}" \
   > "$logs/learner.log" 2>&1 &
 learner_pid=$!
 # supervise NAME CMD...: run CMD, restart it 1 s after a crash; exit 0 means the run is over
@@ -132,12 +139,19 @@ supervise() {
     child=$!
     rc=0; wait "$child" || rc=$?
     ((rc == 0)) && break
+    if ((rc == 2)); then
+      # a bad config or command line: a restart would fail the same way
+      echo "$(date +%T) $name exited with code 2 (its config or command line was refused; see $logs/$name.log):" \
+        "stopping the launch" | tee -a "$logs/$name.log" "$logs/refused" >&2
+      kill -INT $$
+      exit 2
+    fi
     echo "$(date +%T) $name exited with code $rc; restarting in 1 s" | tee -a "$logs/$name.log" >&2
     sleep 1
   done
 }
 for ((i = 0; i < planners; i++)); do
-  supervise "planner-$i" "$bin/planner/node/tdm-planner" --config "$config" --lcm-url "$url" --key "$key" --planner-id "$i" \
+  supervise "planner-$i" "$bin/planner/node/tdm-planner" "${configs[@]}" --lcm-url "$url" --key "$key" --planner-id "$i" \
     "${sets[@]}" &
   pids+=($!)
 done
@@ -146,13 +160,13 @@ for ((i = 0; i < actors; i++)); do
   if ((bridge)); then
     robot_args=(--robot-prefix "${robot_prefix}${i}_")
     if ((robot_sim)); then
-      supervise "robot-sim-$i" "$bin/actor/hardware/tdm-robot-sim" --config "$config" --lcm-url "$url" \
+      supervise "robot-sim-$i" "$bin/actor/hardware/tdm-robot-sim" "${configs[@]}" --lcm-url "$url" \
         --key "$key" "${robot_key_args[@]}" \
         --robot-prefix "${robot_prefix}${i}_" --sender "robot-sim-$i" "${sets[@]}" &
       pids+=($!)
     fi
   fi
-  supervise "actor-$i" "$bin/actor/node/tdm-actor" --config "$config" --lcm-url "$url" --key "$key" --actor-id "$i" \
+  supervise "actor-$i" "$bin/actor/node/tdm-actor" "${configs[@]}" --lcm-url "$url" --key "$key" --actor-id "$i" \
     "${robot_key_args[@]}" \
     "${robot_args[@]}" "${sets[@]}" &
   pids+=($!)

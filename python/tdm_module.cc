@@ -39,16 +39,6 @@ namespace {
 using RowMajor = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 using Array = py::array_t<float, py::array::c_style | py::array::forcecast>;
 
-std::string AlgorithmName(common::Algorithm a) {
-  switch (a) {
-    case common::Algorithm::kTdm: return "TDM";
-    case common::Algorithm::kDdpg: return "DDPG";
-    case common::Algorithm::kDdpgSparse: return "DDPG_SPARSE";
-    case common::Algorithm::kHer: return "HER";
-    case common::Algorithm::kModelBased: return "MODEL_BASED";
-  }
-  return "?";
-}
 
 [[noreturn]] void Throw(const Status& status) {
   if (status.code() == StatusCode::kInvalidArgument || status.code() == StatusCode::kNotFound) {
@@ -207,7 +197,7 @@ class PyRun {
   Array F(const Array& obs, const Array& action, const Array& goal, const py::object& tau) {
     if (config_.algorithm != common::Algorithm::kTdm || config_.critic_structure != common::CriticStructure::kVectorized) {
       throw py::value_error("f: this run's critic is not a vectorized TDM (algorithm " +
-                            AlgorithmName(config_.algorithm) + "): it predicts no state");
+                            common::AlgorithmName(config_.algorithm) + "): it predicts no state");
     }
     const bool one = obs.ndim() == 1;
     const Eigen::MatrixXf s = Columns(obs, spec_.observation_dim, "obs");
@@ -229,7 +219,7 @@ class PyRun {
   }
 
   py::dict spec() const { return SpecDict(spec_); }
-  std::string algorithm() const { return AlgorithmName(config_.algorithm); }
+  std::string algorithm() const { return common::AlgorithmName(config_.algorithm); }
   int tau_max() const { return config_.relabel.tau_max; }
   int64_t updates() const { return run_.learner->counters().updates; }
   int64_t env_steps() const { return env_steps_; }

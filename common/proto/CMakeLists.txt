@@ -30,7 +30,8 @@ target_include_directories(tdm_proto_generated SYSTEM PUBLIC ${TDM_PROTO_GEN_DIR
 target_link_libraries(tdm_proto_generated PUBLIC protobuf::libprotobuf)
 
 add_library(tdm_proto)
-target_sources(tdm_proto PRIVATE config_io.cc cli.cc)
+target_sources(tdm_proto PRIVATE config_io.cc config_text.cc config_overrides.cc config_archive.cc
+                                 config_validate.cc cli.cc)
 target_include_directories(tdm_proto PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(tdm_proto
   PUBLIC tdm_common tdm_proto_generated protobuf::libprotobuf

@@ -12,8 +12,10 @@ namespace tdm::common {
 std::variant<CliResult, int> ParseCommandLine(int argc, char** argv, const std::string& program,
                                               const std::string& summary, const std::vector<CliFlag>& flags,
                                               const std::vector<std::string>& known_tasks) {
-  std::string usage = "usage: " + program + " --config FILE [--set field.path=value]... [options]\n" + summary +
-                      "\n  --config FILE      experiment config, protobuf text format (deploy/configs/*.pbtxt)\n"
+  std::string usage = "usage: " + program + " --config FILE [--config FILE]... [--set field.path=value]... [options]\n" +
+                      summary +
+                      "\n  --config FILE      experiment config, protobuf text format (deploy/configs/*.pbtxt); again\n"
+                      "                     to overlay another file (deploy/configs/algorithms/*.pbtxt) on it\n"
                       "  --set PATH=VALUE   override one config field, e.g. --set run.env_steps=2000\n"
                       "  --log-level LEVEL  trace, debug, info (default; or $TDM_LOG_LEVEL), warn, error\n"
                       "  --print-config     print the resolved config (every field) and exit\n";
@@ -23,7 +25,8 @@ std::variant<CliResult, int> ParseCommandLine(int argc, char** argv, const std::
   }
   CliResult result;
   for (const CliFlag& f : flags) result.flags[f.name] = f.default_value;
-  std::string config_path, log_level;
+  std::vector<std::string> config_paths;
+  std::string log_level;
   bool print_config = false;
   std::vector<std::string> overrides;
   const auto fail = [&](const std::string& message) {
@@ -46,7 +49,7 @@ std::variant<CliResult, int> ParseCommandLine(int argc, char** argv, const std::
       continue;
     }
     if (arg == "--config" && has_value) {
-      config_path = argv[++i];
+      config_paths.emplace_back(argv[++i]);
       continue;
     }
     if (arg == "--set" && has_value) {
@@ -72,8 +75,8 @@ std::variant<CliResult, int> ParseCommandLine(int argc, char** argv, const std::
     if (!known) return fail("unknown or incomplete argument '" + arg + "'");
   }
   if (!InitLogging(log_level)) return fail("--log-level '" + log_level + "' is not a level (expected trace..critical, off)");
-  if (config_path.empty()) return fail("--config is required");
-  auto config = LoadConfigFile(config_path, overrides, known_tasks);
+  if (config_paths.empty()) return fail("--config is required");
+  auto config = LoadConfigFiles(config_paths, overrides, known_tasks);
   if (!config.ok()) {
     Logger(program)->error("{}", config.status().ToString());
     return kConfigErrorExitCode;

@@ -43,6 +43,14 @@ Result<ExperimentConfig> LoadConfigFile(const std::string& path,
                                         const std::vector<std::string>& overrides,
                                         const std::vector<std::string>& known_tasks);
 
+// Several config files, each merged onto the ones before it with the rules of `overrides`
+// (a field a later file writes replaces the earlier value; lists are replaced whole), then
+// `overrides`, then the checks: a task file and an algorithm's small overlay make one config.
+// Required fields may come from any file. Errors as LoadConfigFile; messages name each file.
+Result<ExperimentConfig> LoadConfigFiles(const std::vector<std::string>& paths,
+                                         const std::vector<std::string>& overrides,
+                                         const std::vector<std::string>& known_tasks);
+
 // Like LoadConfigFile, for config text already in memory. `source_name` only labels the
 // line:col positions in error messages.
 Result<ExperimentConfig> ParseConfigText(const std::string& text,
@@ -67,5 +75,8 @@ std::string ToText(const ExperimentConfig& config);
 
 // Field-by-field equality (doubles compared exactly); for round-trip checks and tests.
 bool SameConfig(const ExperimentConfig& a, const ExperimentConfig& b);
+
+// The config-file spelling of an algorithm: "TDM", "DDPG", "DDPG_SPARSE", "HER", "MODEL_BASED".
+std::string AlgorithmName(Algorithm algorithm);
 
 }  // namespace tdm::common

@@ -16,17 +16,6 @@
 namespace tdm::learner {
 namespace {
 
-const char* AlgorithmName(common::Algorithm a) {
-  switch (a) {
-    case common::Algorithm::kTdm: return "TDM";
-    case common::Algorithm::kDdpg: return "DDPG";
-    case common::Algorithm::kDdpgSparse: return "DDPG-sparse";
-    case common::Algorithm::kHer: return "HER";
-    case common::Algorithm::kModelBased: return "model-based";
-  }
-  return "?";
-}
-
 double NowSeconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
@@ -319,7 +308,7 @@ Status Trainer::Run(bool resume) {
   TDM_RETURN_IF_ERROR(PrepareRunDir(resume));
   auto log = common::Logger("train");
   log->info("training {} on {} for {} env steps, I = {}, batch {}, {} thread(s); run folder {}",
-            AlgorithmName(config_.algorithm), env_->spec().name, config_.run.env_steps, config_.updates_per_env_step, config_.optim.batch_size,
+            common::AlgorithmName(config_.algorithm), env_->spec().name, config_.run.env_steps, config_.updates_per_env_step, config_.optim.batch_size,
             config_.run.threads, run_dir_);
   start_time_ = last_row_time_ = last_print_time_ = NowSeconds();
   if (resume) {

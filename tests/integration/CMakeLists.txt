@@ -54,3 +54,9 @@ add_test(NAME multihost.tcpq
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tcpq_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(multihost.tcpq PROPERTIES LABELS integration TIMEOUT 240 RUN_SERIAL TRUE
   PASS_REGULAR_EXPRESSION "PASS \\(tcpq\\)" FAIL_REGULAR_EXPRESSION "FAIL \\(" SKIP_REGULAR_EXPRESSION "SKIP \\(tcpq\\)")
+
+# deploy/launch.sh: overlays, planner start from the resolved config, refused configs stop it
+add_test(NAME launch.overlay_planner_refusal
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/launch_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(launch.overlay_planner_refusal PROPERTIES LABELS integration TIMEOUT 300 RUN_SERIAL TRUE
+  PASS_REGULAR_EXPRESSION "PASS \\(launch\\)" FAIL_REGULAR_EXPRESSION "FAIL \\(" SKIP_REGULAR_EXPRESSION "SKIP \\(launch\\)")

@@ -1,10 +1,17 @@
 #include "common/proto/config_io.h"
+#include "common/proto/config_internal.h"
 
 #include <gtest/gtest.h>
 
+#include <google/protobuf/descriptor.h>
+#include <google/protobuf/util/message_differencer.h>
+
 #include <cmath>
-#include <filesystem>
 #include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <map>
 #include <limits>
 #include <string>
 #include <vector>
@@ -423,6 +430,161 @@ TEST(ConfigIo, ToTextSpellsOutEveryFieldAndRoundTripsEdgeValues) {
   ASSERT_TRUE(again.ok()) << again.status().ToString() << "\n" << text;
   EXPECT_TRUE(SameConfig(config, *again)) << text;
   EXPECT_TRUE(again->critic.hidden.empty());
+}
+
+
+// Every field of the schema reaches the struct and back: a field missing from a Serialize
+// list would keep its default here, or abort in ToProto.
+TEST(ConfigIo, EveryProtoFieldChangesTheStructAndPrintsBack) {
+  namespace pb = ::google::protobuf;
+  const ExperimentConfig defaults;
+  const proto::ExperimentConfig base = config_internal::ToProto(defaults);
+  int leaves = 0;
+  std::function<void(const pb::Descriptor*, std::vector<const pb::FieldDescriptor*>)> walk =
+      [&](const pb::Descriptor* d, std::vector<const pb::FieldDescriptor*> trail) {
+        for (int i = 0; i < d->field_count(); ++i) {
+          const pb::FieldDescriptor* f = d->field(i);
+          std::vector<const pb::FieldDescriptor*> here = trail;
+          here.push_back(f);
+          if (f->cpp_type() == pb::FieldDescriptor::CPPTYPE_MESSAGE) {
+            walk(f->message_type(), here);
+            continue;
+          }
+          proto::ExperimentConfig changed = base;
+          pb::Message* m = &changed;
+          std::string path;
+          for (size_t k = 0; k + 1 < here.size(); ++k) {
+            m = m->GetReflection()->MutableMessage(m, here[k]);
+            path += here[k]->name() + ".";
+          }
+          path += f->name();
+          const pb::Reflection* r = m->GetReflection();
+          config_internal::PresentSet present;
+          switch (f->cpp_type()) {
+            case pb::FieldDescriptor::CPPTYPE_INT32:
+              if (f->is_repeated()) {
+                r->AddInt32(m, f, 17);
+                present.insert(path);
+              } else {
+                r->SetInt32(m, f, r->GetInt32(*m, f) + 1);
+              }
+              break;
+            case pb::FieldDescriptor::CPPTYPE_INT64: r->SetInt64(m, f, r->GetInt64(*m, f) + 1); break;
+            case pb::FieldDescriptor::CPPTYPE_UINT64: r->SetUInt64(m, f, r->GetUInt64(*m, f) + 1); break;
+            case pb::FieldDescriptor::CPPTYPE_DOUBLE: r->SetDouble(m, f, r->GetDouble(*m, f) + 0.5); break;
+            case pb::FieldDescriptor::CPPTYPE_BOOL: r->SetBool(m, f, !r->GetBool(*m, f)); break;
+            case pb::FieldDescriptor::CPPTYPE_STRING: r->SetString(m, f, r->GetString(*m, f) + "x"); break;
+            case pb::FieldDescriptor::CPPTYPE_ENUM: {
+              const pb::EnumDescriptor* e = f->enum_type();
+              const int now = r->GetEnum(*m, f)->index();
+              r->SetEnum(m, f, e->value((now + 1) % e->value_count()));
+              break;
+            }
+            default: FAIL() << path << ": a field type this test does not change";
+          }
+          const ExperimentConfig back = config_internal::FromProto(changed, present);
+          EXPECT_FALSE(SameConfig(defaults, back)) << path << " did not reach the struct";
+          const proto::ExperimentConfig again = config_internal::ToProto(back);
+          EXPECT_TRUE(pb::util::MessageDifferencer::Equals(again, changed)) << path << " did not print back";
+          ++leaves;
+        }
+      };
+  walk(proto::ExperimentConfig::descriptor(), {});
+  EXPECT_GE(leaves, 85);  // the schema's leaf fields when this test was written
+}
+
+// A task file and an algorithm overlay: scalars replaced, lists replaced whole, required fields
+// from any file.
+TEST(ConfigIo, OverlaysMergeLikeOverrides) {
+  const std::string dir = ::testing::TempDir() + "/overlay_test";
+  std::filesystem::create_directories(dir);
+  auto write = [&](const std::string& name, const std::string& text) {
+    std::ofstream(dir + "/" + name) << text;
+    return dir + "/" + name;
+  };
+  const std::string base = write("base.pbtxt", std::string(kMinimal) + R"pb(
+    critic { hidden: [400, 300] activation: SOFTPLUS }
+    optim { batch_size: 32 critic_lr: 0.01 }
+  )pb");
+  const std::string overlay = write("overlay.pbtxt", R"pb(
+    algorithm: HER
+    critic { hidden: [] }
+    optim { batch_size: 128 }
+    relabel { tau_max: 0 }
+  )pb");
+  Result<ExperimentConfig> config = LoadConfigFiles({base, overlay}, {"optim.critic_lr=0.5"}, kTasks);
+  ASSERT_TRUE(config.ok()) << config.status().ToString();
+  EXPECT_EQ(config->algorithm, Algorithm::kHer);
+  EXPECT_TRUE(config->critic.hidden.empty());                 // replaced whole, even by []
+  EXPECT_EQ(config->critic.activation, Activation::kSoftplus);  // the base's, not written again
+  EXPECT_EQ(config->optim.batch_size, 128);
+  EXPECT_EQ(config->optim.critic_lr, 0.5);  // --set comes last
+  EXPECT_EQ(config->task.name, "point2d");  // required, from the first file
+
+  // an overlay that leaves a list out keeps the base's list
+  const std::string no_list = write("no_list.pbtxt", "algorithm: DDPG\nrelabel { tau_max: 0 }\n");
+  Result<ExperimentConfig> kept = LoadConfigFiles({base, no_list}, {}, kTasks);
+  ASSERT_TRUE(kept.ok()) << kept.status().ToString();
+  EXPECT_EQ(kept->critic.hidden, (std::vector<int>{400, 300}));
+
+  // the order matters: the last file wins
+  Result<ExperimentConfig> reversed = LoadConfigFiles({overlay, base}, {}, kTasks);
+  ASSERT_TRUE(reversed.ok()) << reversed.status().ToString();
+  EXPECT_EQ(reversed->optim.batch_size, 32);
+  EXPECT_EQ(reversed->critic.hidden, (std::vector<int>{400, 300}));
+}
+
+TEST(ConfigIo, OverlayProblemsNameTheirFile) {
+  const std::string dir = ::testing::TempDir() + "/overlay_problems";
+  std::filesystem::create_directories(dir);
+  const std::string base = dir + "/base.pbtxt";
+  const std::string overlay = dir + "/bad.pbtxt";
+  std::ofstream(base) << kMinimal;
+  std::ofstream(overlay) << "optim { batchsize: 3 }\nalgorithm: DDPG\n";
+  Result<ExperimentConfig> config = LoadConfigFiles({base, overlay}, {}, kTasks);
+  ASSERT_FALSE(config.ok());
+  const std::string error = ErrorOf(config);
+  EXPECT_NE(error.find(overlay + ":1:"), std::string::npos) << error;
+  EXPECT_NE(error.find("optim.batchsize: unknown field"), std::string::npos) << error;
+  // DDPG with TDM's tau_max: the merged config is checked as one
+  EXPECT_NE(error.find("relabel.tau_max: 15 (expected 0 for a baseline"), std::string::npos) << error;
+  EXPECT_EQ(LoadConfigFiles({base, dir + "/missing.pbtxt"}, {}, kTasks).status().code(), StatusCode::kNotFound);
+  EXPECT_EQ(LoadConfigFiles({}, {}, kTasks).status().code(), StatusCode::kInvalidArgument);
+}
+
+// Every task with every algorithm overlay in deploy/configs/algorithms/ makes a valid config of
+// that algorithm, and round-trips.
+TEST(ConfigIo, EveryTaskTakesEveryAlgorithmOverlay) {
+  const std::vector<std::string> tasks = {"point2d", "reacher7dof", "pusher2d", "half_cheetah_vel", "ant_pos",
+                                          "ant_pos_vel"};
+  const std::map<std::string, Algorithm> overlays = {{"ddpg", Algorithm::kDdpg},
+                                                     {"ddpg_sparse", Algorithm::kDdpgSparse},
+                                                     {"her", Algorithm::kHer},
+                                                     {"model_based", Algorithm::kModelBased}};
+  int found = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(DeployConfig("algorithms"))) {
+    found += overlays.count(entry.path().stem().string()) > 0 ? 1 : 0;
+    EXPECT_EQ(overlays.count(entry.path().stem().string()), 1u) << entry.path() << " is not checked here";
+  }
+  EXPECT_EQ(found, 4);
+  for (const std::string& task : tasks) {
+    for (const auto& [name, algorithm] : overlays) {
+      Result<ExperimentConfig> config = LoadConfigFiles(
+          {DeployConfig(task + ".pbtxt"), DeployConfig("algorithms/" + name + ".pbtxt")}, {}, tasks);
+      ASSERT_TRUE(config.ok()) << task << " + " << name << ": " << config.status().ToString();
+      EXPECT_EQ(config->algorithm, algorithm);
+      EXPECT_EQ(config->relabel.tau_max, 0);
+      Result<ExperimentConfig> again = ParseConfigText(ToText(*config), {}, tasks, "roundtrip.pbtxt");
+      ASSERT_TRUE(again.ok()) << again.status().ToString();
+      EXPECT_TRUE(SameConfig(*config, *again)) << task << " + " << name;
+    }
+  }
+}
+
+TEST(ConfigIo, AlgorithmNamesAreTheFileSpelling) {
+  EXPECT_EQ(AlgorithmName(Algorithm::kTdm), "TDM");
+  EXPECT_EQ(AlgorithmName(Algorithm::kDdpgSparse), "DDPG_SPARSE");
+  EXPECT_EQ(AlgorithmName(Algorithm::kModelBased), "MODEL_BASED");
 }
 
 }  // namespace
