@@ -131,10 +131,11 @@ int main(int argc, char** argv) {
 
   for (int threads : thread_counts) {
     tdm::planner::PlannerOptions options;
-    options.threads = threads;
+    options.config.threads = threads;
     options.block = block;
-    options.num_candidates = candidates;
-    options.precision = precision == "bf16" ? tdm::planner::Precision::kBf16 : tdm::planner::Precision::kFp32;
+    options.config.num_candidates = candidates;
+    options.config.precision =
+        precision == "bf16" ? tdm::common::PlannerPrecision::kBf16 : tdm::common::PlannerPrecision::kFp32;
     auto planner = tdm::planner::Planner::Create(spec, tdm::planner::CriticScaling{}, options);
     if (!planner.ok() || !(*planner)->SetTdmNetworks(policy, critic, 1).ok()) {
       std::fprintf(stderr, "planner setup failed\n");

@@ -11,6 +11,7 @@ target_sources(tdm_common PRIVATE
   bus.cc
   drop_counters.cc
   stop_signal.cc
+  config_checks.cc
 )
 if(TDM_X86)
   target_sources(tdm_common PRIVATE gemm_avx2.cc gemm_avx512.cc)

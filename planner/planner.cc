@@ -6,6 +6,7 @@
 
 #include <fmt/format.h>
 
+#include "common/config_checks.h"
 #include "common/plan_mode.h"
 
 namespace tdm::planner {
@@ -32,58 +33,33 @@ Result<PlanMode> ParsePlanMode(const std::string& name) {
 }
 
 Status ValidatePlannerOptions(const PlannerOptions& o) {
-  if (o.threads != 1 && o.threads != 2) {
-    return InvalidArgumentError(fmt::format("planner.threads is {}, expected 1 or 2", o.threads));
+  common::ConfigProblems p;
+  common::CheckPlannerConfig(o.config, "planner", &p);
+  p.Expect(o.block >= 1, "planner block", o.block, ">= 1");
+  p.Expect(o.max_horizon >= 1, "planner max_horizon", o.max_horizon, ">= 1");
+  p.Expect(o.max_candidates >= 1, "planner max_candidates", o.max_candidates, ">= 1");
+  if (o.config.precision == common::PlannerPrecision::kBf16 && !Bf16GemmAvailable()) {
+    p.Add("planner.precision: BF16 (expected FP32 on this CPU: the BF16 kernel needs avx512_bf16)");
   }
-  if (o.block < 1) return InvalidArgumentError(fmt::format("planner.block is {}, expected >= 1", o.block));
-  if (o.num_candidates < 1) {
-    return InvalidArgumentError(fmt::format("planner.num_candidates is {}, expected >= 1", o.num_candidates));
-  }
-  TDM_RETURN_IF_ERROR(ValidateCemOptions(o.cem));
-  if (o.precision == Precision::kBf16 && !Bf16GemmAvailable()) {
-    return InvalidArgumentError("planner.precision is BF16, but this build has no AVX-512 BF16 kernel (expected FP32 "
-                                "on this CPU: it needs avx512_bf16)");
-  }
-  if (o.segment_steps < 1) {
-    return InvalidArgumentError(fmt::format("planner.segment_steps is {}, expected >= 1", o.segment_steps));
-  }
-  if (!(o.intermediate_margin >= 0) || !std::isfinite(o.intermediate_margin)) {
-    return InvalidArgumentError(
-        fmt::format("planner.intermediate_margin is {}, expected finite and >= 0", o.intermediate_margin));
-  }
-  if (!(o.constraint_weight >= 0) || !std::isfinite(o.constraint_weight)) {
-    return InvalidArgumentError(
-        fmt::format("planner.constraint_weight is {}, expected finite and >= 0", o.constraint_weight));
-  }
-  if (o.model_sequences < 1) {
-    return InvalidArgumentError(fmt::format("planner.model_sequences is {}, expected >= 1", o.model_sequences));
-  }
-  if (o.model_horizon < 1) {
-    return InvalidArgumentError(fmt::format("planner.model_horizon is {}, expected >= 1", o.model_horizon));
-  }
-  if (o.max_horizon < 1 || o.max_candidates < 1) {
-    return InvalidArgumentError(fmt::format("planner.max_horizon/max_candidates are {}/{}, expected >= 1",
-                                            o.max_horizon, o.max_candidates));
-  }
-  return OkStatus();
+  return common::ProblemsToStatus("planner options", p.lines());
 }
 
-PlannerOptions PlannerOptionsFromConfig(const common::PlannerConfig& c, uint64_t seed) {
-  PlannerOptions o;
-  o.threads = c.threads;
-  o.num_candidates = c.num_candidates;
-  o.cem.iterations = c.cem_iterations;
-  o.cem.population = c.cem_population;
-  o.cem.elite_fraction = c.cem_elite_fraction;
-  o.segment_steps = c.segment_steps;
-  o.intermediate_margin = c.intermediate_margin;
-  o.constraint_weight = c.constraint_weight;
-  o.model_sequences = c.model_sequences;
-  o.model_horizon = c.model_horizon;
-  o.precision = c.precision == common::PlannerPrecision::kBf16 ? Precision::kBf16 : Precision::kFp32;
-  o.seed = seed;
-  return o;
+namespace {
+
+Precision PrecisionOf(const common::PlannerConfig& c) {
+  return c.precision == common::PlannerPrecision::kBf16 ? Precision::kBf16 : Precision::kFp32;
 }
+
+// The refinement rounds after the uniform one; the uniform round's size is the request's.
+CemOptions CemOf(const common::PlannerConfig& c) {
+  CemOptions cem;
+  cem.iterations = c.cem_iterations;
+  cem.population = c.cem_population;
+  cem.elite_fraction = c.cem_elite_fraction;
+  return cem;
+}
+
+}  // namespace
 
 CriticScaling CriticScalingFromConfig(const common::ExperimentConfig& config, const common::EnvSpec& spec) {
   CriticScaling s;
@@ -96,7 +72,7 @@ CriticScaling CriticScalingFromConfig(const common::ExperimentConfig& config, co
 Planner::Planner(const common::EnvSpec& spec, const CriticScaling& scaling, const PlannerOptions& options)
     : spec_(spec),
       options_(options),
-      evaluator_(spec, scaling, options.threads, options.block, options.precision),
+      evaluator_(spec, scaling, options.config.threads, options.block, PrecisionOf(options.config)),
       single_(spec, scaling, 1, 1),
       rng_(options.seed) {
   std::vector<char> is_free(spec.goal_dim(), 0);
@@ -135,7 +111,10 @@ Result<std::unique_ptr<Planner>> Planner::Create(const common::EnvSpec& spec, co
 
 Result<std::unique_ptr<Planner>> Planner::CreateForRun(const common::EnvSpec& spec,
                                                        const common::ExperimentConfig& config, uint64_t seed) {
-  return Create(spec, CriticScalingFromConfig(config, spec), PlannerOptionsFromConfig(config.planner, seed));
+  PlannerOptions options;
+  options.config = config.planner;
+  options.seed = seed;
+  return Create(spec, CriticScalingFromConfig(config, spec), options);
 }
 
 Status Planner::SetTdmNetworks(const common::Mlp& policy, const common::Mlp& critic, int64_t version) {
@@ -192,7 +171,7 @@ Status Planner::CheckRequest(const PlanRequest& r) const {
     return InvalidArgumentError(fmt::format("segment_steps is {}, expected >= 0", r.segment_steps));
   }
   if (r.mode == PlanMode::kMultiStep) {
-    const int k = r.segment_steps > 0 ? r.segment_steps : options_.segment_steps;
+    const int k = r.segment_steps > 0 ? r.segment_steps : options_.config.segment_steps;
     const int segments = (r.horizon + k - 1) / k;
     if (segments > kMaxSegments) {
       return InvalidArgumentError(fmt::format("horizon {} / segment_steps {} gives {} segments, expected <= {}",
@@ -202,12 +181,12 @@ Status Planner::CheckRequest(const PlanRequest& r) const {
   // bound the memory one request can ask for: sampled values per round
   {
     const int64_t n = r.num_candidates > 0 ? r.num_candidates
-                      : r.mode == PlanMode::kModelBased ? options_.model_sequences
-                                                        : options_.num_candidates;
-    const int k = r.segment_steps > 0 ? r.segment_steps : options_.segment_steps;
+                      : r.mode == PlanMode::kModelBased ? options_.config.model_sequences
+                                                        : options_.config.num_candidates;
+    const int k = r.segment_steps > 0 ? r.segment_steps : options_.config.segment_steps;
     const int64_t segments = r.mode == PlanMode::kMultiStep ? (r.horizon + k - 1) / k : 1;
     const int64_t dims = r.mode == PlanMode::kModelBased
-                             ? static_cast<int64_t>(options_.model_horizon) * spec_.action_dim
+                             ? static_cast<int64_t>(options_.config.model_horizon) * spec_.action_dim
                              : (segments - 1) * g + static_cast<int64_t>(spec_.goal.free_dims.size()) + g;
     if (n * dims > kMaxSampledValues) {
       return InvalidArgumentError(fmt::format("num_candidates {} x {} sampled values each = {}, expected <= {}", n,
@@ -281,7 +260,7 @@ void Planner::PlanSubgoals(const PlanRequest& r, int k, PlanResult* result) {
   for (int s = 0; s + 1 < segments; ++s) {
     for (int d = 0; d < g; ++d) {
       const bool is_free = std::find(free.begin(), free.end(), d) != free.end();
-      const float margin = static_cast<float>(options_.intermediate_margin);
+      const float margin = static_cast<float>(options_.config.intermediate_margin);
       low[s * g + d] = is_free ? free_low[d] : std::min(now[d], goal[d]) - margin;
       high[s * g + d] = is_free ? free_high[d] : std::max(now[d], goal[d]) + margin;
     }
@@ -291,8 +270,8 @@ void Planner::PlanSubgoals(const PlanRequest& r, int k, PlanResult* result) {
     high[(segments - 1) * g + i] = free_high[free[i]];
   }
 
-  CemOptions cem = options_.cem;
-  cem.initial_population = r.num_candidates > 0 ? r.num_candidates : options_.num_candidates;
+  CemOptions cem = CemOf(options_.config);
+  cem.initial_population = r.num_candidates > 0 ? r.num_candidates : options_.config.num_candidates;
   if (!r.use_cem) cem.iterations = 0;
   // candidate 0: the request's own goal (its free dims as given, e.g. an actor's full rollout
   // goal), reached through subgoals on the straight line from the current goal-space state
@@ -315,7 +294,7 @@ void Planner::PlanSubgoals(const PlanRequest& r, int k, PlanResult* result) {
   VectorXf& penalty = scratch_.penalty;
   VectorXf& terminal = scratch_.terminal;
   std::vector<char>&done = scratch_.done, &all_done = scratch_.all_done;
-  const float lambda = static_cast<float>(options_.constraint_weight);
+  const float lambda = static_cast<float>(options_.config.constraint_weight);
   auto all_segments = [&](const MatrixXf& points, VectorXf* out) {
     const int n = static_cast<int>(points.cols());
     all_done.assign(n, 1);
@@ -386,7 +365,7 @@ void Planner::PlanSubgoals(const PlanRequest& r, int k, PlanResult* result) {
   };
   // With several segments, candidates go through all of them a wave at a time, so a deadline
   // leaves the waves already done scored (segment by segment over all N would leave none).
-  const int wave = std::max(1024, 4 * options_.block * options_.threads);
+  const int wave = std::max(1024, 4 * options_.block * options_.config.threads);
   MatrixXf wave_points;
   VectorXf wave_scores;
   auto objective = [&](const MatrixXf& points, VectorXf* out) {
@@ -412,10 +391,10 @@ void Planner::PlanSubgoals(const PlanRequest& r, int k, PlanResult* result) {
 
 void Planner::PlanModelBased(const PlanRequest& r, PlanResult* result) {
   const int a = spec_.action_dim;
-  const int steps = options_.model_horizon;
+  const int steps = options_.config.model_horizon;
   const VectorXf low = VectorXf::Constant(steps * a, -1.0f), high = VectorXf::Constant(steps * a, 1.0f);
-  CemOptions cem = options_.cem;
-  cem.initial_population = r.num_candidates > 0 ? r.num_candidates : options_.model_sequences;
+  CemOptions cem = CemOf(options_.config);
+  cem.initial_population = r.num_candidates > 0 ? r.num_candidates : options_.config.model_sequences;
   cem.population = cem.initial_population;
   if (!r.use_cem) cem.iterations = 0;
   const VectorXf goal = r.goal.cast<float>();
@@ -473,7 +452,7 @@ Result<PlanResult> Planner::Plan(const PlanRequest& r) {
       PlanSubgoals(r, r.horizon, &result);
       break;
     case PlanMode::kMultiStep:
-      PlanSubgoals(r, r.segment_steps > 0 ? r.segment_steps : options_.segment_steps, &result);
+      PlanSubgoals(r, r.segment_steps > 0 ? r.segment_steps : options_.config.segment_steps, &result);
       break;
     case PlanMode::kModelBased:
       PlanModelBased(r, &result);

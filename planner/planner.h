@@ -59,20 +59,15 @@ using common::PlanModeName;
 // InvalidArgument listing the names for anything else.
 Result<PlanMode> ParsePlanMode(const std::string& name);
 
+// The planner's settings: the run's planner block itself (common/config.h: threads, precision,
+// N, the CEM rounds, K, the margin, lambda, the model-based N and H), checked by the same
+// ranges as a config file (common/config_checks.h), and what only code sets.
 struct PlannerOptions {
-  int threads = 1;                  // 1 or 2 (the evaluator's second core)
-  Precision precision = Precision::kFp32;  // of the candidate batches (direct is always fp32)
-  int block = 256;                  // candidates per cache block
-  int num_candidates = 10000;       // goal_sampling / multi_step uniform round (the paper's N)
-  CemOptions cem{10000, 3, 2000, 0.1, 0.1, 1e-3};  // rounds after the uniform one, with use_cem
-  int segment_steps = 5;            // multi_step K when the request leaves it 0
-  double intermediate_margin = 0.1;  // [goal units] widening of intermediate fixed-dim boxes
-  double constraint_weight = 0.0;   // lambda: feasibility penalty (0 = eq. 8 as published)
-  int model_sequences = 512;        // model_based N when the request leaves it 0
-  int model_horizon = 15;           // model_based H [env steps]
-  int max_horizon = 10000;          // requests above are rejected
-  int max_candidates = 1 << 20;     // requests above are rejected (the wire limit)
+  common::PlannerConfig config;
   uint64_t seed = 0;
+  int block = 256;               // candidates per cache block
+  int max_horizon = 10000;       // requests above are rejected
+  int max_candidates = 1 << 20;  // requests above are rejected (the wire limit)
   // Make the request's goal as given (all dims, free ones too) candidate 0 of goal_sampling and
   // multi_step (with straight-line subgoals), so a plan can always pick what direct would aim
   // at. Off = eq. 8's purely uniform candidates.
@@ -82,10 +77,10 @@ struct PlannerOptions {
   bool keep_candidates = false;
 };
 
+// InvalidArgument listing every problem: the config block's ranges, the code-set fields, and
+// BF16 on a CPU without its kernel.
 Status ValidatePlannerOptions(const PlannerOptions& options);
 
-// The planner's options from a run config (common/config.h), seeded with `seed`.
-PlannerOptions PlannerOptionsFromConfig(const common::PlannerConfig& config, uint64_t seed);
 // How the run's critic output maps back to states (reward scale, goal weights, structure).
 CriticScaling CriticScalingFromConfig(const common::ExperimentConfig& config, const common::EnvSpec& spec);
 

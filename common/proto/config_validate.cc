@@ -26,6 +26,7 @@
 #include <fmt/format.h>
 
 #include "common/check.h"
+#include "common/config_checks.h"
 #include "common/plan_mode.h"
 #include "common/proto/config.pb.h"
 
@@ -33,19 +34,7 @@
 namespace tdm::common::config_internal {
 namespace {
 
-// collects "path: value (expected ...)" lines
-class Problems {
- public:
-  template <typename T>
-  void Expect(bool ok, const std::string& path, const T& value, const std::string& expected) {
-    if (!ok) lines_.push_back(fmt::format("{}: {} (expected {})", path, value, expected));
-  }
-  void Add(std::string line) { lines_.push_back(std::move(line)); }
-  std::vector<std::string>& lines() { return lines_; }
-
- private:
-  std::vector<std::string> lines_;
-};
+using Problems = ConfigProblems;
 
 std::string Quoted(const std::string& s) { return "\"" + s + "\""; }
 
@@ -196,25 +185,7 @@ std::vector<std::string> ValidationProblems(const ExperimentConfig& c, const std
   }
   p.Expect(!c.eval_control.use_planner_service, "eval_control.use_planner_service", "true",
            "false: evaluation plans in process");
-  const PlannerConfig& pl = c.planner;
-  p.Expect(pl.threads == 1 || pl.threads == 2, "planner.threads", pl.threads, "1 or 2");
-  p.Expect(pl.num_candidates >= 1 && pl.num_candidates <= 1000000, "planner.num_candidates", pl.num_candidates,
-           "in [1, 1000000]");
-  p.Expect(pl.cem_iterations >= 0 && pl.cem_iterations <= 100, "planner.cem_iterations", pl.cem_iterations,
-           "in [0, 100]");
-  p.Expect(pl.cem_population >= 2 && pl.cem_population <= 1000000, "planner.cem_population", pl.cem_population,
-           "in [2, 1000000]");
-  p.Expect(pl.cem_elite_fraction > 0 && pl.cem_elite_fraction <= 1, "planner.cem_elite_fraction",
-           pl.cem_elite_fraction, "in (0, 1]");
-  p.Expect(pl.segment_steps >= 1, "planner.segment_steps", pl.segment_steps, ">= 1");
-  p.Expect(pl.intermediate_margin >= 0 && std::isfinite(pl.intermediate_margin), "planner.intermediate_margin",
-           pl.intermediate_margin, ">= 0, finite");
-  p.Expect(pl.constraint_weight >= 0 && std::isfinite(pl.constraint_weight), "planner.constraint_weight",
-           pl.constraint_weight, ">= 0, finite");
-  p.Expect(pl.model_sequences >= 1 && pl.model_sequences <= 1000000, "planner.model_sequences", pl.model_sequences,
-           "in [1, 1000000]");
-  p.Expect(pl.model_horizon >= 1 && pl.model_horizon <= 1000, "planner.model_horizon", pl.model_horizon,
-           "in [1, 1000]");
+  CheckPlannerConfig(c.planner, "planner", &p);
 
   // the hardware bridge and the robot stand-in
   const RobotConfig& ro = c.robot;
@@ -250,9 +221,7 @@ std::vector<std::string> ValidationProblems(const ExperimentConfig& c, const std
 }
 
 Status ProblemsStatus(const std::string& where, const std::vector<std::string>& problems) {
-  std::string message = fmt::format("{}: {} problem{}:", where, problems.size(), problems.size() == 1 ? "" : "s");
-  for (const std::string& line : problems) message += "\n  " + line;
-  return InvalidArgumentError(std::move(message));
+  return ProblemsToStatus(where, problems);
 }
 
 }  // namespace tdm::common::config_internal

@@ -36,6 +36,13 @@ std::pair<common::Mlp, common::Mlp> HandMade(const common::EnvSpec& spec) {
   return {policy, critic};
 }
 
+// One evaluator thread, as the tests were written for (a run's config defaults to 2).
+PlannerOptions OneThread() {
+  PlannerOptions options;
+  options.config.threads = 1;
+  return options;
+}
+
 std::unique_ptr<Planner> MakePlanner(const common::EnvSpec& spec, PlannerOptions options) {
   auto planner = Planner::Create(spec, CriticScaling{}, options);
   EXPECT_TRUE(planner.ok()) << planner.status().ToString();
@@ -54,8 +61,8 @@ PlanRequest Request(PlanMode mode, VectorXd state, VectorXd goal, int horizon) {
 TEST(PlannerTest, GoalSamplingKeepsFixedDimsAndPicksTheBestCandidate) {
   const common::EnvSpec spec = FreeDimsSpec();
   auto [policy, critic] = HandMade(spec);
-  PlannerOptions options;
-  options.num_candidates = 2000;
+  PlannerOptions options = OneThread();
+  options.config.num_candidates = 2000;
   options.block = 128;
   options.keep_candidates = true;
   auto planner = MakePlanner(spec, options);
@@ -89,8 +96,8 @@ TEST(PlannerTest, GoalSamplingKeepsFixedDimsAndPicksTheBestCandidate) {
 TEST(PlannerTest, MultiStepWithOneSegmentIsGoalSampling) {
   const common::EnvSpec spec = FreeDimsSpec();
   auto [policy, critic] = HandMade(spec);
-  PlannerOptions options;
-  options.num_candidates = 500;
+  PlannerOptions options = OneThread();
+  options.config.num_candidates = 500;
   for (int k : {10, 13}) {  // K = T and K > T
     auto sampling = MakePlanner(spec, options), multi = MakePlanner(spec, options);
     ASSERT_TRUE(sampling->SetTdmNetworks(policy, critic, 1).ok());
@@ -130,9 +137,9 @@ TEST(PlannerTest, MultiStepChainsSegmentsThroughTheTdm) {
   policy.weight(0)(0, 0) = -1.0f;
   critic.weight(0)(0, 0) = 0.5f;   // f = 0.5 s + 0.5 g  (input [s a g tau])
   critic.weight(0)(0, 2) = 0.5f;
-  PlannerOptions options;
-  options.num_candidates = 4000;
-  options.intermediate_margin = 0.1;
+  PlannerOptions options = OneThread();
+  options.config.num_candidates = 4000;
+  options.config.intermediate_margin = 0.1;
   auto planner = MakePlanner(spec, options);
   ASSERT_TRUE(planner->SetTdmNetworks(policy, critic, 1).ok());
   const VectorXd start{{0.0}}, target{{1.0}};
@@ -160,10 +167,10 @@ TEST(PlannerTest, MultiStepChainsSegmentsThroughTheTdm) {
 TEST(PlannerTest, CemImprovesGoalSampling) {
   const common::EnvSpec spec = FreeDimsSpec();
   auto [policy, critic] = HandMade(spec);
-  PlannerOptions options;
-  options.num_candidates = 20;  // few uniform candidates leave room to improve
-  options.cem.population = 50;
-  options.cem.iterations = 4;
+  PlannerOptions options = OneThread();
+  options.config.num_candidates = 20;  // few uniform candidates leave room to improve
+  options.config.cem_population = 50;
+  options.config.cem_iterations = 4;
   auto plain = MakePlanner(spec, options), refined = MakePlanner(spec, options);
   ASSERT_TRUE(plain->SetTdmNetworks(policy, critic, 1).ok());
   ASSERT_TRUE(refined->SetTdmNetworks(policy, critic, 1).ok());
@@ -199,7 +206,7 @@ TEST(PlannerTest, ModelBasedShootsThroughTheDynamicsModel) {
   auto model = DynamicsModel::Create(spec, net, Normalizer::Identity(2), Normalizer::Identity(2),
                                      Normalizer::Identity(2), 9);
   ASSERT_TRUE(model.ok()) << model.status().ToString();
-  PlannerOptions options;
+  PlannerOptions options = OneThread();
   auto planner = MakePlanner(spec, options);
   EXPECT_EQ(planner->Plan(Request(PlanMode::kModelBased, VectorXd::Zero(2), VectorXd{{0.5, -0.3}}, 15)).status().code(),
             StatusCode::kFailedPrecondition);
@@ -218,7 +225,7 @@ TEST(PlannerTest, ModelBasedShootsThroughTheDynamicsModel) {
   refined.use_cem = true;
   const auto cem = planner->Plan(refined);
   ASSERT_TRUE(cem.ok());
-  EXPECT_EQ(cem->rounds, 1 + options.cem.iterations);
+  EXPECT_EQ(cem->rounds, 1 + options.config.cem_iterations);
 }
 
 TEST(PlannerTest, PusherStagesPicksTheStageGoal) {
@@ -234,7 +241,7 @@ TEST(PlannerTest, PusherStagesPicksTheStageGoal) {
   spec.stages.object_dims = {2, 3};
   spec.stages.threshold = 0.1;
   common::Mlp policy(common::TdmPolicyShape(spec, Affine())), critic(common::TdmCriticShape(spec, Affine()));
-  auto planner = MakePlanner(spec, PlannerOptions{});
+  auto planner = MakePlanner(spec, OneThread());
   ASSERT_TRUE(planner->SetTdmNetworks(policy, critic, 1).ok());
   const VectorXd target{{0, 0, -0.5, 0.2}};
   // stage 1: the hand is far from the puck: hand and puck both aim at the puck
@@ -246,7 +253,7 @@ TEST(PlannerTest, PusherStagesPicksTheStageGoal) {
   ASSERT_TRUE(near.ok());
   EXPECT_EQ(near->plan_goal.cast<float>(), (Eigen::VectorXf{{0.5f, 0.5f, -0.5f, 0.2f}}));
 
-  auto other = MakePlanner(FreeDimsSpec(), PlannerOptions{});
+  auto other = MakePlanner(FreeDimsSpec(), OneThread());
   auto [p2, c2] = HandMade(FreeDimsSpec());
   ASSERT_TRUE(other->SetTdmNetworks(p2, c2, 1).ok());
   const auto rejected = other->Plan(Request(PlanMode::kPusherStages, VectorXd::Zero(3), VectorXd::Zero(3), 5));
@@ -256,7 +263,7 @@ TEST(PlannerTest, PusherStagesPicksTheStageGoal) {
 
 TEST(PlannerTest, MalformedRequestsAreRejectedByName) {
   const common::EnvSpec spec = FreeDimsSpec();
-  auto planner = MakePlanner(spec, PlannerOptions{});
+  auto planner = MakePlanner(spec, OneThread());
   // no weights yet
   const auto not_ready = planner->Plan(Request(PlanMode::kDirect, VectorXd::Zero(3), VectorXd::Zero(3), 5));
   EXPECT_EQ(not_ready.status().code(), StatusCode::kFailedPrecondition);
@@ -302,7 +309,7 @@ TEST(PlannerTest, DeadlineStopsWithTheBestSoFar) {
   common::Rng rng(3);
   policy.InitRlkit(rng);
   critic.InitRlkit(rng);
-  PlannerOptions options;
+  PlannerOptions options = OneThread();
   options.max_candidates = 400000;
   auto planner = MakePlanner(spec, options);
   ASSERT_TRUE(planner->SetTdmNetworks(policy, critic, 1).ok());
@@ -342,7 +349,7 @@ TEST(PlanningControllerTest, DirectActsAsThePolicyAndFallsBackWithoutWeights) {
   critic.InitRlkit(rng, 0.3f);
   actor::Policy fallback(spec, policy);
   ASSERT_TRUE(fallback.SetParams(policy.params(), 3).ok());
-  auto planner = MakePlanner(spec, PlannerOptions{});
+  auto planner = MakePlanner(spec, OneThread());
   PlanningController controller(planner.get(), PlanningControllerOptions{}, &fallback);
   const VectorXd s{{0.2, -0.1, 0.4}}, g{{0.5, 0.5, -0.3}};
   // before any weights: the fallback acts
@@ -359,4 +366,21 @@ TEST(PlanningControllerTest, DirectActsAsThePolicyAndFallsBackWithoutWeights) {
 }
 
 }  // namespace
+// A planner built in code is held to the ranges of a config file's planner block, with the
+// config's messages, every problem at once.
+TEST(Planner, OptionsOutsideTheConfigRangesAreAllRefused) {
+  PlannerOptions options = OneThread();
+  options.config.threads = 3;
+  options.config.cem_elite_fraction = 0;
+  options.config.intermediate_margin = std::nan("");
+  options.block = 0;
+  auto planner = Planner::Create(FreeDimsSpec(), CriticScaling{}, options);
+  ASSERT_FALSE(planner.ok());
+  const std::string message = planner.status().message();
+  for (const char* line : {"planner.threads: 3 (expected 1 or 2)", "planner.cem_elite_fraction: 0 (expected in (0, 1])",
+                           "planner.intermediate_margin: nan (expected >= 0, finite)", "planner block: 0 (expected >= 1)"}) {
+    EXPECT_NE(message.find(line), std::string::npos) << line << "\n" << message;
+  }
+}
+
 }  // namespace tdm::planner
