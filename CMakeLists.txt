@@ -99,6 +99,7 @@ add_subdirectory(actor/node)
 add_subdirectory(planner)
 add_subdirectory(learner/node)
 add_subdirectory(planner/node)
+add_subdirectory(apps)
 
 # install rules, the exported CMake package (find_package(tdm)) and the Debian package (cpack)
 include(cmake/TdmInstall.cmake)

@@ -6,7 +6,7 @@
 # Env: BUILD (default ./build), EPISODES (10), THREADS (1).
 set -u
 here=$(cd "$(dirname "$0")/.." && pwd)
-bin=${BUILD:-$here/build}/learner/node/tdm-eval
+bin=${BUILD:-$here/build}/apps/tdm-eval
 for run in "$@"; do
   name=$(basename "$run")
   seed=$(grep -E '^seed:' "$run/config.pbtxt" | awk '{print $2}')

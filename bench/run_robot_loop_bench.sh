@@ -10,7 +10,7 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 build=${1:-$root/build} rate=${2:-100} seconds=${3:-60}
 url="udpm://239.255.76.67:7698?ttl=0"
 log=$(mktemp /tmp/tdm_robot_sim_XXXX.log)
-"$build/actor/hardware/tdm-robot-sim" --config "$root/deploy/configs/reacher7dof.pbtxt" --lcm-url "$url" \
+"$build/apps/tdm-robot-sim" --config "$root/deploy/configs/reacher7dof.pbtxt" --lcm-url "$url" \
   --run-id robot-loop --set robot.sim_rate_hz="$rate" --duration-s $((seconds + 3)) > "$log" 2>&1 &
 sim=$!
 sleep 1

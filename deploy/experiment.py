@@ -226,7 +226,7 @@ def main():
     p.add_argument("--build", default=os.environ.get("BUILD_DIR", os.path.join(ROOT, "build")))
     a = p.parse_args()
 
-    train = os.path.join(a.build, "learner", "node", "tdm-train")
+    train = os.path.join(a.build, "apps", "tdm-train")
     if not os.access(train, os.X_OK):
         print(f"experiment: {train} not built; run deploy/setup.sh", file=sys.stderr)
         return 2

@@ -64,10 +64,10 @@ if ((robot_sim && !bridge)); then echo "launch.sh: --robot-sim needs --bridge" >
 if ((bridge)); then
   sets+=(--set "robot.use_bridge=true")
   [[ -n $robot_rate ]] && sets+=(--set "robot.sim_rate_hz=$robot_rate")
-  ((robot_sim)) && { [[ -x $bin/actor/hardware/tdm-robot-sim ]] || { echo "launch.sh: tdm-robot-sim not built" >&2; exit 1; }; }
+  ((robot_sim)) && { [[ -x $bin/apps/tdm-robot-sim ]] || { echo "launch.sh: tdm-robot-sim not built" >&2; exit 1; }; }
 fi
 for b in tdm-learner tdm-actor; do
-  [[ -x $bin/learner/node/$b || -x $bin/actor/node/$b ]] || { echo "launch.sh: $b not built; run deploy/setup.sh" >&2; exit 1; }
+  [[ -x $bin/apps/$b ]] || { echo "launch.sh: $b not built; run deploy/setup.sh" >&2; exit 1; }
 done
 
 # udpm needs a route for multicast; a host with only loopback has none
@@ -77,7 +77,7 @@ if [[ $url == udpm://* ]]; then
     cat >&2 <<MSG
 launch.sh: this host has no route for multicast group $group, so LCM udpm cannot work.
 Fix (loopback only, until reboot):   sudo ip route add 224.0.0.0/4 dev lo
-Or run everything in one process:    $bin/learner/node/tdm-run ${configs[*]}
+Or run everything in one process:    $bin/apps/tdm-run ${configs[*]}
 MSG
     exit 1
   fi
@@ -85,7 +85,7 @@ fi
 
 # planners: as asked, else one when the actors explore through the service
 # the resolved config (files, overlays and --set together), checked before any node starts
-resolved=$("$bin/learner/node/tdm-learner" "${configs[@]}" "${sets[@]}" --print-config) || exit 2
+resolved=$("$bin/apps/tdm-learner" "${configs[@]}" "${sets[@]}" --print-config) || exit 2
 if [[ -z $planners ]]; then
   planners=0
   # evaluation never uses the service, so any use_planner_service: true is control's
@@ -93,14 +93,14 @@ if [[ -z $planners ]]; then
     planners=1
   fi
 fi
-((planners == 0)) || [[ -x $bin/planner/node/tdm-planner ]] || { echo "launch.sh: tdm-planner not built" >&2; exit 1; }
+((planners == 0)) || [[ -x $bin/apps/tdm-planner ]] || { echo "launch.sh: tdm-planner not built" >&2; exit 1; }
 # several planners: actor i asks planner-(i % N), so each request is planned once
 ((planners > 1)) && sets+=(--set "control.num_planners=$planners")
 
 logs=${logs:-$root/runs/launch-$(date +%Y%m%d-%H%M%S)}
 mkdir -p "$logs"
 # the run's keys: given, or made once in the log folder (kept for --resume with --logs)
-make_key() { [[ -f $1 ]] || "$bin/lcmtypes/tdm-keygen" "$1" > /dev/null || { echo "launch.sh: cannot make key $1" >&2; exit 1; }; }
+make_key() { [[ -f $1 ]] || "$bin/apps/tdm-keygen" "$1" > /dev/null || { echo "launch.sh: cannot make key $1" >&2; exit 1; }; }
 if [[ -z $key ]]; then key=$logs/run.key; make_key "$key"; fi
 robot_key_args=()
 if ((bridge)); then
@@ -127,7 +127,7 @@ if ((record)); then
   lcm-logger --lcm-url="$url" "$logs/run.lcmlog" > "$logs/lcm-logger.log" 2>&1 &
   pids+=($!)
 fi
-"$bin/learner/node/tdm-learner" "${configs[@]}" --lcm-url "$url" --key "$key" "${resume[@]}" "${sets[@]}" \
+"$bin/apps/tdm-learner" "${configs[@]}" --lcm-url "$url" --key "$key" "${resume[@]}" "${sets[@]}" \
   > "$logs/learner.log" 2>&1 &
 learner_pid=$!
 # supervise NAME CMD...: run CMD, restart it 1 s after a crash; exit 0 means the run is over
@@ -151,7 +151,7 @@ supervise() {
   done
 }
 for ((i = 0; i < planners; i++)); do
-  supervise "planner-$i" "$bin/planner/node/tdm-planner" "${configs[@]}" --lcm-url "$url" --key "$key" --planner-id "$i" \
+  supervise "planner-$i" "$bin/apps/tdm-planner" "${configs[@]}" --lcm-url "$url" --key "$key" --planner-id "$i" \
     "${sets[@]}" &
   pids+=($!)
 done
@@ -160,13 +160,13 @@ for ((i = 0; i < actors; i++)); do
   if ((bridge)); then
     robot_args=(--robot-prefix "${robot_prefix}${i}_")
     if ((robot_sim)); then
-      supervise "robot-sim-$i" "$bin/actor/hardware/tdm-robot-sim" "${configs[@]}" --lcm-url "$url" \
+      supervise "robot-sim-$i" "$bin/apps/tdm-robot-sim" "${configs[@]}" --lcm-url "$url" \
         --key "$key" "${robot_key_args[@]}" \
         --robot-prefix "${robot_prefix}${i}_" --sender "robot-sim-$i" "${sets[@]}" &
       pids+=($!)
     fi
   fi
-  supervise "actor-$i" "$bin/actor/node/tdm-actor" "${configs[@]}" --lcm-url "$url" --key "$key" --actor-id "$i" \
+  supervise "actor-$i" "$bin/apps/tdm-actor" "${configs[@]}" --lcm-url "$url" --key "$key" --actor-id "$i" \
     "${robot_key_args[@]}" \
     "${robot_args[@]}" "${sets[@]}" &
   pids+=($!)

@@ -12,4 +12,4 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 args=("$@")
 [[ " ${args[*]-} " == *" --config "* ]] || args=(--config "$root/deploy/configs/reacher7dof.pbtxt" "${args[@]}")
 cd "$root"
-exec "${BUILD_DIR:-$root/build}/learner/node/${TDM_TRAINER:-tdm-run}" "${args[@]}"
+exec "${BUILD_DIR:-$root/build}/apps/${TDM_TRAINER:-tdm-run}" "${args[@]}"

@@ -58,14 +58,6 @@ target_link_libraries(tdm_wire
   PUBLIC tdm_common tdm_lcmtypes
   PRIVATE ${LCM_LIBRARY} PkgConfig::SODIUM tdm_warnings)
 
-# tdm-keygen: a new 32-byte key file (mode 600) for --key / --robot-key
-add_executable(tdm-keygen keygen_main.cc)
-target_link_libraries(tdm-keygen PRIVATE tdm_wire tdm_warnings)
-
-# tdm-monitor: the TDM_STATS of a running run in the terminal
-add_executable(tdm-monitor monitor_main.cc)
-target_link_libraries(tdm-monitor PRIVATE tdm_wire tdm_warnings)
-
 # ---- Java jar for lcm-spy (optional: needs javac, jar and lcm.jar from liblcm-java)
 find_program(TDM_JAVAC javac)
 find_program(TDM_JAR jar)

@@ -3,7 +3,7 @@
 # PYTHONPATH=build/python makes it importable; cmake --install puts it in dist-packages.
 set(TDM_PY_DIR ${PROJECT_BINARY_DIR}/python/tdm)
 pybind11_add_module(_tdm MODULE tdm_module.cc)
-target_link_libraries(_tdm PRIVATE tdm_learner_node tdm_actor_mujoco tdm_planner tdm_wire tdm_proto tdm_warnings)
+target_link_libraries(_tdm PRIVATE tdm_apps tdm_actor_mujoco tdm_planner tdm_wire tdm_proto tdm_warnings)
 set_target_properties(_tdm PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${TDM_PY_DIR})
 
 set(TDM_PY_SOURCES tdm/__init__.py tdm/eventlog.py)

@@ -27,7 +27,7 @@
 #include "common/mlp.h"
 #include "common/proto/config_io.h"
 #include "common/rng.h"
-#include "learner/node/trained_run.h"
+#include "apps/trained_run.h"
 #include "lcmtypes/auth_bus.h"
 #include "lcmtypes/lcm_bus.h"
 
@@ -165,7 +165,7 @@ class PyBus {
 class PyRun {
  public:
   explicit PyRun(const std::string& dir) : dir_(dir) {
-    run_ = Take(learner::LoadTrainedRun(dir));  // as tdm-eval loads it
+    run_ = Take(apps::LoadTrainedRun(dir));  // as tdm-eval loads it
     const learner::CheckpointExtras& extras = run_.extras;
     config_ = run_.config;
     spec_ = run_.env->spec();
@@ -240,7 +240,7 @@ class PyRun {
   }
 
   std::string dir_;
-  learner::TrainedRun run_;
+  apps::TrainedRun run_;
   common::ExperimentConfig config_;
   common::EnvSpec spec_;
   int64_t env_steps_ = 0;

@@ -21,6 +21,7 @@ add_subdirectory(lcmtypes)
 add_subdirectory(learner)
 add_subdirectory(actor)
 add_subdirectory(planner)
+add_subdirectory(apps)
 add_subdirectory(integration)
 
 add_test(NAME layering.algorithm_code_has_no_transport
@@ -28,10 +29,10 @@ add_test(NAME layering.algorithm_code_has_no_transport
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(layering.algorithm_code_has_no_transport PROPERTIES LABELS unit)
 
-# the floors: the actor includes neither learner nor planner, the planner (node included) no
-# learner, and the learner's algorithm code neither actor nor planner; only learner/node, which
-# assembles runs, reaches across
+# the floors: nothing below apps/ includes apps/; the actor includes neither learner nor planner,
+# the planner (node included) no learner, and the learner's algorithm code neither actor nor
+# planner; only learner/node (it evaluates with an env and a planner) and apps/ reach across
 add_test(NAME layering.no_import_runs_back_up
-  COMMAND sh -c "! grep -rnE '#include \"(learner|planner)/' actor && ! grep -rnE '#include \"learner/' planner && ! grep -rnE '#include \"(actor|planner)/' learner --include=*.h --include=*.cc --exclude-dir=node"
+  COMMAND sh -c "! grep -rnE '#include \"apps/' common lcmtypes learner actor planner && ! grep -rnE '#include \"(learner|planner)/' actor && ! grep -rnE '#include \"learner/' planner && ! grep -rnE '#include \"(actor|planner)/' learner --include=*.h --include=*.cc --exclude-dir=node"
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(layering.no_import_runs_back_up PROPERTIES LABELS unit)

@@ -9,8 +9,3 @@ target_sources(tdm_actor_hardware PRIVATE
 target_include_directories(tdm_actor_hardware PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(tdm_actor_hardware PUBLIC tdm_actor tdm_actor_mujoco tdm_wire PRIVATE tdm_warnings)
 
-add_executable(tdm-robot-sim tdm_robot_sim_main.cc)
-target_link_libraries(tdm-robot-sim PRIVATE tdm_actor_hardware tdm_proto tdm_wire tdm_warnings)
-
-add_executable(tdm-estop tdm_estop_main.cc)
-target_link_libraries(tdm-estop PRIVATE tdm_wire tdm_warnings)

@@ -121,7 +121,7 @@ def test_tasks_step_as_the_actors_do():
 @pytest.fixture(scope="module")
 def trained_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("runs")
-    subprocess.run([os.path.join(BUILD, "learner", "node", "tdm-train"), "--config",
+    subprocess.run([os.path.join(BUILD, "apps", "tdm-train"), "--config",
                     os.path.join(SOURCE, "deploy", "configs", "point2d.pbtxt"), "--set", "run.env_steps=3000",
                     "--set", "run.output_dir=" + str(out)], check=True, capture_output=True)
     return out / "point2d"

@@ -1,9 +1,9 @@
 tdm_test(embedded_run_test SOURCES embedded_run_test.cc
-  LIBS tdm_learner_node tdm_planner_node tdm_actor_node tdm_actor_mujoco tdm_proto tdm_wire LABELS integration TIMEOUT 300)
+  LIBS tdm_apps tdm_planner_node tdm_actor_node tdm_actor_mujoco tdm_proto tdm_wire LABELS integration TIMEOUT 300)
 target_compile_definitions(embedded_run_test PRIVATE TDM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 tdm_test(bridge_learning_test SOURCES bridge_learning_test.cc
-  LIBS tdm_learner_node tdm_actor_node tdm_actor_hardware tdm_actor_mujoco tdm_proto tdm_wire LABELS integration TIMEOUT 900)
+  LIBS tdm_apps tdm_actor_node tdm_actor_hardware tdm_actor_mujoco tdm_proto tdm_wire LABELS integration TIMEOUT 900)
 target_compile_definitions(bridge_learning_test PRIVATE TDM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 add_executable(tdm-inject inject_main.cc)

@@ -18,7 +18,7 @@
 #include "actor/hardware/robot_sim.h"
 #include "actor/mujoco/tasks.h"
 #include "common/proto/config_io.h"
-#include "learner/node/embedded.h"
+#include "apps/embedded.h"
 #include "lcmtypes/lcm_bus.h"
 
 namespace tdm::learner {
@@ -59,7 +59,7 @@ TEST(BridgeRun, LearnsReacherThroughTheRobotProtocol) {
   ASSERT_TRUE(actor.ok()) << actor.status().ToString();
 
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(840);
-  ASSERT_TRUE(RunEmbedded(bus.get(), learner->get(), {actor->get()},
+  ASSERT_TRUE(apps::RunEmbedded(bus.get(), learner->get(), {actor->get()},
                           [deadline] { return std::chrono::steady_clock::now() > deadline; },
                           [&sim] { (*sim)->Tick(); })
                   .ok());

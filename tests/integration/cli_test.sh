@@ -6,9 +6,9 @@
 set -uo pipefail
 build=$1
 fail() { echo "FAIL (cli): $*"; exit 1; }
-for b in learner/node/tdm-learner learner/node/tdm-run learner/node/tdm-train actor/node/tdm-actor \
-         planner/node/tdm-planner learner/node/tdm-eval actor/hardware/tdm-robot-sim actor/hardware/tdm-estop \
-         lcmtypes/tdm-monitor lcmtypes/tdm-keygen; do
+for b in apps/tdm-learner apps/tdm-run apps/tdm-train apps/tdm-actor \
+         apps/tdm-planner apps/tdm-eval apps/tdm-robot-sim apps/tdm-estop \
+         apps/tdm-monitor apps/tdm-keygen; do
   name=$(basename "$b")
   out=$("$build/$b" --help 2>/dev/null); rc=$?
   ((rc == 0)) || fail "$name --help exited $rc"
@@ -20,13 +20,13 @@ for b in learner/node/tdm-learner learner/node/tdm-run learner/node/tdm-train ac
   ((rc == 2)) || fail "$name with a bad flag exited $rc, expected 2"
   [[ $err == *no-such-flag* ]] || fail "$name did not name the bad flag: $err"
 done
-err=$("$build/learner/node/tdm-learner" --config "$(dirname "$0")/../../deploy/configs/point2d.pbtxt" 2>&1); rc=$?
+err=$("$build/apps/tdm-learner" --config "$(dirname "$0")/../../deploy/configs/point2d.pbtxt" 2>&1); rc=$?
 ((rc == 2)) || fail "tdm-learner without a key exited $rc, expected 2"
 [[ $err == *"--key"*"--insecure"* ]] || fail "tdm-learner without a key did not say what to pass: $err"
 # numbers are read whole: "abc" and "5x" are errors naming the flag, not 0 and 5
 for bad in "--episodes abc" "--episodes 5x" "--threads 3" "--budget-ms -1"; do
   # shellcheck disable=SC2086
-  err=$("$build/learner/node/tdm-eval" --run /nonexistent $bad 2>&1); rc=$?
+  err=$("$build/apps/tdm-eval" --run /nonexistent $bad 2>&1); rc=$?
   ((rc == 2)) || fail "tdm-eval $bad exited $rc, expected 2"
   [[ $err == *"${bad%% *}"* ]] || fail "tdm-eval $bad did not name the flag: $err"
 done

@@ -13,7 +13,7 @@
 #include "common/proto/config_io.h"
 #include "bad_batches.h"
 #include "learner/node/checkpoint_io.h"
-#include "learner/node/embedded.h"
+#include "apps/embedded.h"
 #include "lcmtypes/channels.h"
 #include "lcmtypes/lcm_bus.h"
 #include "lcmtypes/weights.h"
@@ -107,7 +107,7 @@ TEST_F(EmbeddedRun, LearnerAndThreeActorsLearnPoint2d) {
   for (int i = 0; i < 3; ++i) actors.push_back(MakeActor(i));
   std::vector<actor::ActorNode*> ptrs;
   for (auto& a : actors) ptrs.push_back(a.get());
-  ASSERT_TRUE(RunEmbedded(bus_.get(), learner.get(), ptrs, Within(120)).ok());
+  ASSERT_TRUE(apps::RunEmbedded(bus_.get(), learner.get(), ptrs, Within(120)).ok());
   ASSERT_TRUE(learner->done());
 
   // it learned (a random policy ends ~0.91 away on point2d; tdm-train reaches ~0.01)
@@ -145,7 +145,7 @@ TEST_F(EmbeddedRun, ActorsPlanThroughThePlannerService) {
   auto spec_env = std::move(actor::MakeTask("point2d", config_.task.horizon)).value();
   auto planner = planner::PlannerNode::Create(config_, spec_env->spec(), options, bus_.get());
   ASSERT_TRUE(planner.ok()) << planner.status().ToString();
-  ASSERT_TRUE(RunEmbedded(bus_.get(), learner.get(), {actor_a.get(), actor_b.get()}, Within(120),
+  ASSERT_TRUE(apps::RunEmbedded(bus_.get(), learner.get(), {actor_a.get(), actor_b.get()}, Within(120),
                           [&] { (*planner)->Tick(); })
                   .ok());
   ASSERT_TRUE(learner->done());
@@ -170,7 +170,7 @@ TEST_F(EmbeddedRun, WithoutAPlannerActorsFallBackToThePolicy) {
   config_.control.plan_timeout_ms = 5;
   auto learner = MakeLearner();
   auto actor = MakeActor(0);
-  ASSERT_TRUE(RunEmbedded(bus_.get(), learner.get(), {actor.get()}, Within(120)).ok());
+  ASSERT_TRUE(apps::RunEmbedded(bus_.get(), learner.get(), {actor.get()}, Within(120)).ok());
   ASSERT_TRUE(learner->done());
   const actor::RemotePlannerCounters& c = actor->remote_planner()->counters();
   EXPECT_EQ(c.plans, 0);
@@ -206,7 +206,7 @@ TEST_F(EmbeddedRun, TheLearnerResumesOnlyItsOwnRun) {
   {
     auto learner = MakeLearner();
     auto actor = MakeActor(0);
-    ASSERT_TRUE(RunEmbedded(bus_.get(), learner.get(), {actor.get()}, Within(60)).ok());
+    ASSERT_TRUE(apps::RunEmbedded(bus_.get(), learner.get(), {actor.get()}, Within(60)).ok());
     ASSERT_TRUE(learner->done());
   }
   std::filesystem::copy_file(OnlySnapshot(run_dir), dir_ / "old.snapshot");
@@ -218,7 +218,7 @@ TEST_F(EmbeddedRun, TheLearnerResumesOnlyItsOwnRun) {
   {
     auto learner = MakeLearner(/*resume=*/true);
     auto actor = MakeActor(0);
-    ASSERT_TRUE(RunEmbedded(bus_.get(), learner.get(), {actor.get()}, Within(60)).ok());
+    ASSERT_TRUE(apps::RunEmbedded(bus_.get(), learner.get(), {actor.get()}, Within(60)).ok());
     ASSERT_TRUE(learner->done());
     EXPECT_GE(learner->counters().steps_received, 300);
   }
@@ -291,7 +291,7 @@ TEST_F(EmbeddedRun, BadMessagesAreDroppedCountedAndTheRunGoesOn) {
       (void)lcm_->Publish(wire::kWeightsChannel, wire::Encode(chunk));
     }
   };
-  ASSERT_TRUE(RunEmbedded(bus_.get(), learner.get(), {actor.get()}, Within(60), inject).ok());
+  ASSERT_TRUE(apps::RunEmbedded(bus_.get(), learner.get(), {actor.get()}, Within(60), inject).ok());
   ASSERT_TRUE(injected);
   EXPECT_TRUE(learner->done());
   const std::string channel = wire::kTransitionsChannel;
@@ -394,7 +394,7 @@ TEST_F(EmbeddedRun, AKeyHoldersBadValuesNeitherLatchNorFreeze) {
     }
   };
   const auto start = std::chrono::steady_clock::now();
-  ASSERT_TRUE(RunEmbedded(bus_.get(), learner.get(), {actor.get()}, Within(90), attack).ok());
+  ASSERT_TRUE(apps::RunEmbedded(bus_.get(), learner.get(), {actor.get()}, Within(90), attack).ok());
   ASSERT_TRUE(attacked);
   EXPECT_TRUE(learner->done()) << "the run reached its budget";
   EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(60));
@@ -440,7 +440,7 @@ TEST_F(EmbeddedRun, ReSendsStayWithinTheirByteBudget) {
     (void)lcm_->Publish(wire::kControlChannel, wire::Encode(control));
   };
   const auto start = std::chrono::steady_clock::now();
-  ASSERT_TRUE(RunEmbedded(bus_.get(), learner.get(), {actor.get()}, Within(60), storm).ok());
+  ASSERT_TRUE(apps::RunEmbedded(bus_.get(), learner.get(), {actor.get()}, Within(60), storm).ok());
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   EXPECT_TRUE(learner->done());
   // one storm per tick once 4 batches are out, at most 20: how many fit depends on the speed
@@ -461,7 +461,7 @@ TEST_F(EmbeddedRun, LostBatchesAreResentAndRecovered) {
     // lose every 7th first-time transition batch on the way out
     return channel == wire::kTransitionsChannel && ++seen % 7 == 3 && actor->counters().batches_resent < 1000;
   };
-  ASSERT_TRUE(RunEmbedded(bus_.get(), learner.get(), {actor.get()}, Within(60)).ok());
+  ASSERT_TRUE(apps::RunEmbedded(bus_.get(), learner.get(), {actor.get()}, Within(60)).ok());
   EXPECT_TRUE(learner->done());
   EXPECT_GT(bus_->dropped, 0);
   EXPECT_GT(learner->counters().resend_requests, 0);
@@ -480,7 +480,7 @@ TEST_F(EmbeddedRun, LostLastBatchIsResentWithoutALaterOneToRevealTheGap) {
     return channel == wire::kTransitionsChannel && actor->counters().env_steps >= 200 &&
            actor->counters().batches_resent == 0;
   };
-  ASSERT_TRUE(RunEmbedded(bus_.get(), learner.get(), {actor.get()}, Within(30)).ok());
+  ASSERT_TRUE(apps::RunEmbedded(bus_.get(), learner.get(), {actor.get()}, Within(30)).ok());
   EXPECT_TRUE(learner->done());
   EXPECT_GE(bus_->dropped, 1);  // the tail of the run (one episode, or two with the overshoot)
   EXPECT_GE(actor->counters().batches_resent, 1);
@@ -503,13 +503,13 @@ TEST_F(EmbeddedRun, RestartedActorIsRecognisedAndItsPartialEpisodeDiscarded) {
     }
     return false;
   };
-  ASSERT_TRUE(RunEmbedded(bus_.get(), learner.get(), {first.get()}, [&] { return killed; }).ok());
+  ASSERT_TRUE(apps::RunEmbedded(bus_.get(), learner.get(), {first.get()}, [&] { return killed; }).ok());
   ASSERT_TRUE(killed);
   const int64_t first_steps = first->counters().env_steps;
   first.reset();
   auto second = MakeActor(0, /*max_batch=*/10);
   ASSERT_NE(second->incarnation(), 0);
-  ASSERT_TRUE(RunEmbedded(bus_.get(), learner.get(), {second.get()}, Within(60)).ok());
+  ASSERT_TRUE(apps::RunEmbedded(bus_.get(), learner.get(), {second.get()}, Within(60)).ok());
   EXPECT_TRUE(learner->done());
   EXPECT_EQ(learner->drops().Get(wire::kTransitionsChannel, "actor_restart"), 1) << learner->drops().Summary();
   EXPECT_EQ(learner->counters().transitions_dropped, 20);

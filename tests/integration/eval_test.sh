@@ -12,10 +12,10 @@ train() {  # NAME STEPS OVERRIDES...
   local name=$1 steps=$2; shift 2
   local sets=(--set "run.output_dir=$out" --set "run.name=$name" --set "run.env_steps=$steps" --set eval.every_env_steps=0)
   for s in "$@"; do sets+=(--set "$s"); done
-  "$build/learner/node/tdm-train" --config "$src/deploy/configs/point2d.pbtxt" "${sets[@]}" --log-level warn ||
+  "$build/apps/tdm-train" --config "$src/deploy/configs/point2d.pbtxt" "${sets[@]}" --log-level warn ||
     fail "tdm-train $name exit $?"
 }
-evaluate() { "$build/learner/node/tdm-eval" --run "$out/$1" --episodes 3 --threads 1 "${@:2}" 2>&1; }
+evaluate() { "$build/apps/tdm-eval" --run "$out/$1" --episodes 3 --threads 1 "${@:2}" 2>&1; }
 
 train tdm 200
 train ddpg 200 algorithm=DDPG relabel.tau_max=0 relabel.strategy=ROLLOUT relabel.rollout_goal_fraction=1 optim.discount=0.99

@@ -26,16 +26,16 @@ for ns in "$a" "$b"; do ip -n "$ns" link set lo up; done
 ip -n "$a" link set "va$tag" up && ip -n "$b" link set "vb$tag" up || fail "links up"
 ip -n "$a" route add 224.0.0.0/4 dev "va$tag" && ip -n "$b" route add 224.0.0.0/4 dev "vb$tag" || fail "multicast routes"
 
-"$build/lcmtypes/tdm-keygen" "$work/run.key" > /dev/null || fail "tdm-keygen failed"
+"$build/apps/tdm-keygen" "$work/run.key" > /dev/null || fail "tdm-keygen failed"
 config=$src/deploy/configs/point2d.pbtxt
 run_case() {  # CASE URL
   local case=$1 url=$2
   local common=(--config "$config" --lcm-url "$url" --key "$work/run.key" --set run.output_dir="$work/runs_$case")
-  ip netns exec "$a" "$build/learner/node/tdm-learner" "${common[@]}" > "$work/$case-learner.log" 2>&1 &
+  ip netns exec "$a" "$build/apps/tdm-learner" "${common[@]}" > "$work/$case-learner.log" 2>&1 &
   learner=$!
   actors=()
   for i in 0 1; do
-    ip netns exec "$b" "$build/actor/node/tdm-actor" "${common[@]}" --actor-id "$i" > "$work/$case-actor-$i.log" 2>&1 &
+    ip netns exec "$b" "$build/apps/tdm-actor" "${common[@]}" --actor-id "$i" > "$work/$case-actor-$i.log" 2>&1 &
     actors+=($!)
   done
 }

@@ -13,8 +13,8 @@
 # policy's (0.91 on point2d), i.e. < 0.09.
 set -uo pipefail
 build=$1 src=$2 case=$3
-learner_bin=$build/learner/node/tdm-learner
-actor_bin=$build/actor/node/tdm-actor
+learner_bin=$build/apps/tdm-learner
+actor_bin=$build/apps/tdm-actor
 config=$src/deploy/configs/point2d.pbtxt
 work=$(mktemp -d /tmp/tdm_processes_${case}_XXXX)
 trap 'kill -9 $(jobs -p) 2>/dev/null; rm -rf "$work"' EXIT
@@ -37,19 +37,19 @@ if ! ip route get 239.255.76.67 >/dev/null 2>&1; then
   exit 0
 fi
 # every node signs and checks with the run key; the robot channels take the robot key
-"$build/lcmtypes/tdm-keygen" "$work/run.key" > /dev/null || fail "tdm-keygen failed"
-"$build/lcmtypes/tdm-keygen" "$work/robot.key" > /dev/null || fail "tdm-keygen failed"
+"$build/apps/tdm-keygen" "$work/run.key" > /dev/null || fail "tdm-keygen failed"
+"$build/apps/tdm-keygen" "$work/robot.key" > /dev/null || fail "tdm-keygen failed"
 common=(--config "$config" --lcm-url "$url" --key "$work/run.key" --set run.output_dir="$work/runs"
   --set run.checkpoint_every_env_steps=500)
 extra=()
 [[ $case == kill_learner ]] && extra=(--set run.env_steps=6000)
 [[ $case == planner ]] && extra=(--set control.mode=GOAL_SAMPLING --set control.use_planner_service=true
   --set control.plan_timeout_ms=200 --set planner.threads=1 --set planner.num_candidates=256 --set run.env_steps=6000)
-planner_bin=$build/planner/node/tdm-planner
+planner_bin=$build/apps/tdm-planner
 start_planner() { "$planner_bin" "${common[@]}" "${extra[@]}" >> planner.log 2>&1 & planner_pid=$!; }
 
 [[ $case == bridge ]] && extra=(--set robot.use_bridge=true --set robot.status_timeout_ms=100)
-robot_sim_bin=$build/actor/hardware/tdm-robot-sim
+robot_sim_bin=$build/apps/tdm-robot-sim
 start_robot_sim() {
   "$robot_sim_bin" "${common[@]}" "${extra[@]}" --robot-key "$work/robot.key" --robot-prefix "ARM$1_" \
     --sender "robot-sim-$1" >> "robot-sim-$1.log" 2>&1 &
@@ -114,12 +114,12 @@ if [[ $case == bridge ]]; then
   start_robot_sim 1
   # an operator's e-stop on robot 2 for 1 s: its bridge stops and waits, then resets and goes on
   # an outsider's forged release first: it must not count
-  "$build/actor/hardware/tdm-estop" release --run-id point2d --robot-prefix ARM2_ --lcm-url "$url" --insecure \
+  "$build/apps/tdm-estop" release --run-id point2d --robot-prefix ARM2_ --lcm-url "$url" --insecure \
     > /dev/null || fail "tdm-estop (unsigned) failed"
-  "$build/actor/hardware/tdm-estop" engage --run-id point2d --robot-prefix ARM2_ --lcm-url "$url" --reason test \
+  "$build/apps/tdm-estop" engage --run-id point2d --robot-prefix ARM2_ --lcm-url "$url" --reason test \
     --robot-key "$work/robot.key" > /dev/null || fail "tdm-estop engage failed"
   sleep 1
-  "$build/actor/hardware/tdm-estop" release --run-id point2d --robot-prefix ARM2_ --lcm-url "$url" \
+  "$build/apps/tdm-estop" release --run-id point2d --robot-prefix ARM2_ --lcm-url "$url" \
     --robot-key "$work/robot.key" > /dev/null || fail "tdm-estop release failed"
 fi
 if [[ $case == kill_learner ]]; then

@@ -24,12 +24,12 @@ java -cp "$lcm_jar" lcm.lcm.TCPService "$port" > service.log 2>&1 &
 for _ in $(seq 100); do (exec 3<> "/dev/tcp/127.0.0.1/$port") 2> /dev/null && break; sleep 0.1; done
 (exec 3<> "/dev/tcp/127.0.0.1/$port") 2> /dev/null || fail "LCM's TCP service did not listen on $port"
 
-"$build/lcmtypes/tdm-keygen" run.key > /dev/null || fail "tdm-keygen failed"
+"$build/apps/tdm-keygen" run.key > /dev/null || fail "tdm-keygen failed"
 common=(--config "$src/deploy/configs/point2d.pbtxt" --lcm-url "tcpq://127.0.0.1:$port" --key run.key
   --set run.output_dir="$work/runs")
-"$build/learner/node/tdm-learner" "${common[@]}" > learner.log 2>&1 &
+"$build/apps/tdm-learner" "${common[@]}" > learner.log 2>&1 &
 learner=$!
-for i in 0 1; do "$build/actor/node/tdm-actor" "${common[@]}" --actor-id "$i" > "actor-$i.log" 2>&1 & done
+for i in 0 1; do "$build/apps/tdm-actor" "${common[@]}" --actor-id "$i" > "actor-$i.log" 2>&1 & done
 timeout 120 bash -c "while kill -0 $learner 2>/dev/null; do sleep 0.2; done" || fail "the learner did not finish"
 wait "$learner" || fail "the learner failed"
 d=$(tail -n 1 runs/point2d/progress.csv | cut -d, -f4)

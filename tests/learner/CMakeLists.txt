@@ -4,9 +4,6 @@ tdm_test(tdm_targets_test SOURCES tdm_targets_test.cc LIBS tdm_learner)
 tdm_test(tdm_learner_test SOURCES tdm_learner_test.cc LIBS tdm_learner)
 tdm_test(dynamics_learner_test SOURCES dynamics_learner_test.cc LIBS tdm_learner)
 tdm_test(rate_limiter_test SOURCES rate_limiter_test.cc LIBS tdm_learner)
-tdm_test(trainer_test SOURCES node/trainer_test.cc
-  LIBS tdm_learner_node tdm_actor_mujoco tdm_proto LABELS learning TIMEOUT 300)
-target_compile_definitions(trainer_test PRIVATE TDM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # tdm-train's command line: a bad config exits with code 2 and names every bad field
 add_test(NAME tdm_train.bad_config_exits_2

@@ -27,7 +27,7 @@
 #include "common/proto/cli.h"
 #include "common/stop_signal.h"
 #include "common/proto/config_io.h"
-#include "learner/node/embedded.h"
+#include "apps/embedded.h"
 #include "learner/node/learner_node.h"
 #include "lcmtypes/auth_bus.h"
 #include "lcmtypes/lcm_bus.h"
@@ -205,7 +205,7 @@ int main(int argc, char** argv) {
   std::vector<tdm::actor::ActorNode*> actor_ptrs;
   for (auto& actor : actors) actor_ptrs.push_back(actor.get());
   const tdm::Status status =
-      tdm::learner::RunEmbedded(bus->get(), learner->get(), actor_ptrs, [] { return tdm::common::StopRequested(); },
+      tdm::apps::RunEmbedded(bus->get(), learner->get(), actor_ptrs, [] { return tdm::common::StopRequested(); },
                                 [&planner, &robot_sims] {
                                   if (planner) planner->Tick();
                                   for (auto& sim : robot_sims) sim->Tick();  // lock-step heartbeats

@@ -13,14 +13,14 @@
 #include "learner/node/checkpoint_io.h"
 #include "learner/tdm_learner.h"
 
-namespace tdm::learner {
+namespace tdm::apps {
 
 struct TrainedRun {
   common::ExperimentConfig config;
   std::unique_ptr<actor::Env> env;             // the run's task (its spec; evaluation)
-  std::unique_ptr<TdmLearner> learner;         // policy and critic as checkpointed
-  std::unique_ptr<DynamicsLearner> dynamics;   // a model-based run's dynamics model, else null
-  CheckpointExtras extras;                     // env steps, episodes, the config text, ...
+  std::unique_ptr<learner::TdmLearner> learner;         // policy and critic as checkpointed
+  std::unique_ptr<learner::DynamicsLearner> dynamics;   // a model-based run's dynamics model, else null
+  learner::CheckpointExtras extras;                     // env steps, episodes, the config text, ...
 };
 
 // Loads `dir`/config.pbtxt (parsed and validated as every config), makes the task and fresh
@@ -28,4 +28,4 @@ struct TrainedRun {
 // finiteness checks included). NotFound or InvalidArgument naming the file and the problem.
 Result<TrainedRun> LoadTrainedRun(const std::string& dir);
 
-}  // namespace tdm::learner
+}  // namespace tdm::apps

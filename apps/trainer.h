@@ -35,7 +35,16 @@
 #include "learner/dynamics_learner.h"
 #include "learner/tdm_learner.h"
 
-namespace tdm::learner {
+namespace tdm::apps {
+
+// the learner's parts the trainer assembles
+using learner::Batch;
+using learner::DynamicsLearner;
+using learner::EvalController;
+using learner::EvalRow;
+using learner::ReplayBuffer;
+using learner::TdmLearner;
+using learner::UpdateAverages;
 
 class Trainer {
  public:
@@ -106,4 +115,4 @@ class Trainer {
   int64_t last_row_updates_ = 0, last_row_steps_ = 0, last_print_updates_ = 0, last_print_steps_ = 0;
 };
 
-}  // namespace tdm::learner
+}  // namespace tdm::apps

@@ -34,7 +34,7 @@
 #include "common/log.h"
 #include "common/proto/config_io.h"
 #include "learner/node/eval_controller.h"
-#include "learner/node/trained_run.h"
+#include "apps/trained_run.h"
 #include "planner/planner.h"
 #include "planner/planning_controller.h"
 
@@ -129,12 +129,12 @@ int main(int argc, char** argv) {
   if (episodes < 1) return Usage("--episodes must be >= 1");
   auto log = tdm::common::Logger("eval");
 
-  auto loaded = tdm::learner::LoadTrainedRun(run);
+  auto loaded = tdm::apps::LoadTrainedRun(run);
   if (!loaded.ok()) {
     log->error("{}", loaded.status().ToString());
     return 2;
   }
-  tdm::learner::TrainedRun& trained = *loaded;
+  tdm::apps::TrainedRun& trained = *loaded;
   tdm::common::ExperimentConfig& config = trained.config;
   // the planner settings are the run's unless a flag overrides them (they change no network)
   config.planner.threads = threads;

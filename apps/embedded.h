@@ -12,11 +12,11 @@
 #include "common/status.h"
 #include "learner/node/learner_node.h"
 
-namespace tdm::learner {
+namespace tdm::apps {
 
 // `before_tick`, when set, runs once per iteration before the nodes tick (tests inject
 // faults there). Returns the first node error.
-Status RunEmbedded(common::Bus* bus, LearnerNode* learner, const std::vector<actor::ActorNode*>& actors,
+Status RunEmbedded(common::Bus* bus, learner::LearnerNode* learner, const std::vector<actor::ActorNode*>& actors,
                    const std::function<bool()>& interrupted, const std::function<void()>& before_tick = nullptr);
 
-}  // namespace tdm::learner
+}  // namespace tdm::apps

@@ -1,4 +1,4 @@
-#include "learner/node/trainer.h"
+#include "apps/trainer.h"
 
 #include <chrono>
 #include <cstdio>
@@ -13,7 +13,26 @@
 #include "learner/node/checkpoint_io.h"
 #include "learner/node/replay_snapshot.h"
 
-namespace tdm::learner {
+namespace tdm::apps {
+
+// checkpoints, progress files and the dynamics model, from the learner
+using learner::CheckResumeConfig;
+using learner::CheckResumeReplay;
+using learner::CheckpointExtras;
+using learner::ComputeDynamicsStats;
+using learner::DynamicsStats;
+using learner::ReadCheckpoint;
+using learner::ReadProgressCsv;
+using learner::RemoveStaleSnapshots;
+using learner::ReplaySnapshotPath;
+using learner::ResumeSnapshotPath;
+using learner::StartProgressCsv;
+using learner::UpdateStats;
+using learner::WriteCheckpoint;
+using learner::PlannerDynamics;
+using learner::ReadReplaySnapshot;
+using learner::WriteReplaySnapshot;
+
 namespace {
 
 double NowSeconds() {
@@ -387,4 +406,4 @@ Status Trainer::Run(bool resume) {
   return OkStatus();
 }
 
-}  // namespace tdm::learner
+}  // namespace tdm::apps

@@ -1,11 +1,11 @@
-#include "learner/node/trained_run.h"
+#include "apps/trained_run.h"
 
 #include "actor/mujoco/mujoco_env.h"
 #include "actor/mujoco/tasks.h"
 #include "common/proto/config_io.h"
 #include "common/rng.h"
 
-namespace tdm::learner {
+namespace tdm::apps {
 
 Result<TrainedRun> LoadTrainedRun(const std::string& dir) {
   actor::InstallMujocoLogHandlers();
@@ -14,12 +14,12 @@ Result<TrainedRun> LoadTrainedRun(const std::string& dir) {
   TDM_ASSIGN_OR_RETURN(run.env, actor::MakeTask(run.config.task.name, run.config.task.horizon));
   const common::EnvSpec& spec = run.env->spec();
   common::Rng init(0);  // overwritten by the checkpoint
-  TDM_ASSIGN_OR_RETURN(run.learner, TdmLearner::Create(spec, run.config, init));
+  TDM_ASSIGN_OR_RETURN(run.learner, learner::TdmLearner::Create(spec, run.config, init));
   if (run.config.algorithm == common::Algorithm::kModelBased) {
-    TDM_ASSIGN_OR_RETURN(run.dynamics, DynamicsLearner::Create(spec, run.config, init));
+    TDM_ASSIGN_OR_RETURN(run.dynamics, learner::DynamicsLearner::Create(spec, run.config, init));
   }
   TDM_RETURN_IF_ERROR(ReadCheckpoint(dir + "/checkpoint.pb", run.learner.get(), &run.extras, run.dynamics.get()));
   return run;
 }
 
-}  // namespace tdm::learner
+}  // namespace tdm::apps

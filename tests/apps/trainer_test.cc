@@ -3,7 +3,7 @@
 // uniformly random policy's on the same evaluation episodes (the bar), and the
 // run must be reproducible bit for bit.
 
-#include "learner/node/trainer.h"
+#include "apps/trainer.h"
 
 #include <cmath>
 #include <limits>
@@ -18,7 +18,12 @@
 #include "learner/node/checkpoint_io.h"
 #include "learner/node/progress.h"
 
-namespace tdm::learner {
+namespace tdm::apps {
+
+using learner::CheckpointExtras;
+using learner::ReadCheckpoint;
+using learner::ReadProgressCsv;
+using learner::WriteCheckpoint;
 namespace {
 
 common::ExperimentConfig Point2dConfig(const std::string& out_dir, const std::string& name) {
@@ -511,4 +516,4 @@ TEST_F(TrainerTest, ModelBasedRunResumesItsDynamicsModel) {
 }
 
 }  // namespace
-}  // namespace tdm::learner
+}  // namespace tdm::apps

@@ -1,8 +1,8 @@
-#include "learner/node/embedded.h"
+#include "apps/embedded.h"
 
-namespace tdm::learner {
+namespace tdm::apps {
 
-Status RunEmbedded(common::Bus* bus, LearnerNode* learner, const std::vector<actor::ActorNode*>& actors,
+Status RunEmbedded(common::Bus* bus, learner::LearnerNode* learner, const std::vector<actor::ActorNode*>& actors,
                    const std::function<bool()>& interrupted, const std::function<void()>& before_tick) {
   while (!interrupted()) {
     bool all_waiting = true;
@@ -20,4 +20,4 @@ Status RunEmbedded(common::Bus* bus, LearnerNode* learner, const std::vector<act
   return OkStatus();
 }
 
-}  // namespace tdm::learner
+}  // namespace tdm::apps
