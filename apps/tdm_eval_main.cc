@@ -32,6 +32,7 @@
 #include "actor/policy.h"
 #include "actor/rollout.h"
 #include "common/log.h"
+#include "common/proto/cli.h"
 #include "common/proto/config_io.h"
 #include "learner/node/eval_controller.h"
 #include "apps/trained_run.h"
@@ -40,26 +41,9 @@
 
 namespace {
 
-constexpr const char* kUsage =
-    "usage: tdm-eval --run DIR [--modes direct,goal_sampling,multi_step,multi_step+cem] [--episodes 10] [--seed 1] "
-    "[--candidates 0] [--segment-steps 0] [--threads 2] [--constraint-weight L] [--precision fp32|bf16] "
-    "[--budget-ms 0] [--trace FILE]\n";
-
-int Usage(const char* error) {
-  std::fprintf(stderr, "tdm-eval: %s\n%s", error, kUsage);
+int Usage(const std::string& error) {
+  std::fprintf(stderr, "tdm-eval: %s (see tdm-eval --help)\n", error.c_str());
   return 2;
-}
-
-// the whole of `value` as a number, else false (std::atoi read "abc" as 0 and "5x" as 5)
-template <typename T>
-bool ParseNumber(const std::string& value, T* out) {
-  if (value.empty()) return false;
-  std::istringstream in(value);
-  T parsed{};
-  in >> parsed;
-  if (in.fail() || !in.eof()) return false;
-  *out = parsed;
-  return true;
 }
 
 std::vector<std::string> Split(const std::string& s) {
@@ -74,59 +58,52 @@ std::vector<std::string> Split(const std::string& s) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string run, modes = "direct,goal_sampling,multi_step,multi_step+cem";
-  int episodes = 10, candidates = 0, segment_steps = 0, threads = 2;
-  double budget_ms = 0, constraint_weight = -1;
-  std::string precision, trace_path;
-  uint64_t seed = 1;
-  for (int i = 1; i < argc; ++i) {
-    const std::string flag = argv[i];
-    if (flag == "--help" || flag == "-h") {
-      std::printf("tdm-eval: evaluates a trained run folder under plan modes (eq. 9, eq. 8, eq. 7, ...).\n%s", kUsage);
-      return 0;
-    }
-    if (flag == "--version") {
-      std::printf("tdm-eval %s\n", TDM_VERSION);
-      return 0;
-    }
-    if (i + 1 >= argc) return Usage(("flag " + flag + " needs a value").c_str());
-    const std::string value = argv[++i];
-    if (flag == "--run") {
-      run = value;
-    } else if (flag == "--modes") {
-      modes = value;
-    } else if (flag == "--episodes") {
-      if (!ParseNumber(value, &episodes)) return Usage(("--episodes: '" + value + "' is not an integer").c_str());
-    } else if (flag == "--seed") {
-      if (!ParseNumber(value, &seed)) return Usage(("--seed: '" + value + "' is not an unsigned integer").c_str());
-    } else if (flag == "--candidates") {
-      if (!ParseNumber(value, &candidates)) return Usage(("--candidates: '" + value + "' is not an integer").c_str());
-    } else if (flag == "--segment-steps") {
-      if (!ParseNumber(value, &segment_steps)) {
-        return Usage(("--segment-steps: '" + value + "' is not an integer").c_str());
-      }
-    } else if (flag == "--threads") {
-      if (!ParseNumber(value, &threads) || (threads != 1 && threads != 2)) {
-        return Usage(("--threads: '" + value + "', expected 1 or 2").c_str());
-      }
-    } else if (flag == "--precision") {
-      precision = value;
-    } else if (flag == "--constraint-weight") {
-      if (!ParseNumber(value, &constraint_weight)) {
-        return Usage(("--constraint-weight: '" + value + "' is not a number").c_str());
-      }
-    } else if (flag == "--budget-ms") {
-      if (!ParseNumber(value, &budget_ms) || budget_ms < 0) {
-        return Usage(("--budget-ms: '" + value + "', expected a number >= 0").c_str());
-      }
-    } else if (flag == "--trace") {
-      trace_path = value;
-    } else {
-      return Usage(("unknown flag " + flag).c_str());
-    }
+  auto parsed = tdm::common::ParseFlags(
+      argc, argv, "tdm-eval", "Evaluates a trained run folder under plan modes (eq. 9, eq. 8, eq. 7, ...).",
+      {{"--run", "the run folder (config.pbtxt + checkpoint.pb); required", ""},
+       {"--modes", "comma-separated plan modes, each may carry +cem", "direct,goal_sampling,multi_step,multi_step+cem"},
+       {"--episodes", "evaluation episodes per mode, >= 1", "10"},
+       {"--seed", "the episodes' seed (same seed: same start states and goals)", "1"},
+       {"--candidates", "candidates per plan; 0 = the run's planner.num_candidates", "0"},
+       {"--segment-steps", "multi_step K; 0 = the run's planner.segment_steps", "0"},
+       {"--threads", "planner threads, 1 or 2", "2"},
+       {"--constraint-weight", "lambda; negative = the run's planner.constraint_weight", "-1"},
+       {"--precision", "fp32 or bf16; empty = the run's planner.precision", ""},
+       {"--budget-ms", "planning deadline per step [ms], >= 0; 0 = none", "0"},
+       {"--trace", "write one CSV row per step and mode to this file", ""}});
+  if (const int* code = std::get_if<int>(&parsed)) return *code;
+  const std::map<std::string, std::string>& flags = std::get<std::map<std::string, std::string>>(parsed);
+  const std::string run = flags.at("--run"), modes = flags.at("--modes"), precision = flags.at("--precision"),
+                    trace_path = flags.at("--trace");
+  const auto episodes_flag = tdm::common::FlagInteger(flags, "--episodes");
+  const auto seed_flag = tdm::common::FlagUnsigned(flags, "--seed");
+  const auto candidates_flag = tdm::common::FlagInteger(flags, "--candidates");
+  const auto segment_steps_flag = tdm::common::FlagInteger(flags, "--segment-steps");
+  const auto threads_flag = tdm::common::FlagInteger(flags, "--threads");
+  const auto constraint_weight_flag = tdm::common::FlagNumber(flags, "--constraint-weight");
+  const auto budget_ms_flag = tdm::common::FlagNumber(flags, "--budget-ms");
+  for (const tdm::Status& status : {episodes_flag.status(), seed_flag.status(), candidates_flag.status(), segment_steps_flag.status(),
+                                    threads_flag.status(), constraint_weight_flag.status(), budget_ms_flag.status()}) {
+    if (!status.ok()) return Usage(status.message());
   }
   if (run.empty()) return Usage("--run is required");
-  if (episodes < 1) return Usage("--episodes must be >= 1");
+  if (*episodes_flag < 1 || *episodes_flag > 1000000) {
+    return Usage(fmt::format("--episodes: {} (expected in [1, 1000000])", *episodes_flag));
+  }
+  if (*threads_flag != 1 && *threads_flag != 2) return Usage(fmt::format("--threads: {} (expected 1 or 2)", *threads_flag));
+  if (*budget_ms_flag < 0) return Usage(fmt::format("--budget-ms: {} (expected >= 0)", *budget_ms_flag));
+  if (!precision.empty() && precision != "fp32" && precision != "bf16") {
+    return Usage(fmt::format("--precision: '{}' (expected fp32 or bf16)", precision));
+  }
+  const auto in_int = [](int64_t v) { return v >= 0 && v <= 1000000; };
+  if (!in_int(*candidates_flag) || !in_int(*segment_steps_flag)) {
+    return Usage(fmt::format("--candidates {} / --segment-steps {} (expected each in [0, 1000000])", *candidates_flag,
+                             *segment_steps_flag));
+  }
+  const int episodes = static_cast<int>(*episodes_flag), threads = static_cast<int>(*threads_flag);
+  const int candidates = static_cast<int>(*candidates_flag), segment_steps = static_cast<int>(*segment_steps_flag);
+  const uint64_t seed = *seed_flag;
+  const double constraint_weight = *constraint_weight_flag, budget_ms = *budget_ms_flag;
   auto log = tdm::common::Logger("eval");
 
   auto loaded = tdm::apps::LoadTrainedRun(run);

@@ -1,37 +1,53 @@
 #include "common/proto/cli.h"
 
 #include <cstdio>
+#include <sstream>
+#include <type_traits>
+
+#include <fmt/format.h>
 
 #include <spdlog/spdlog.h>
 
+#include "common/check.h"
 #include "common/log.h"
 #include "common/proto/config_io.h"
 
 namespace tdm::common {
 
-std::variant<CliResult, int> ParseCommandLine(int argc, char** argv, const std::string& program,
-                                              const std::string& summary, const std::vector<CliFlag>& flags,
-                                              const std::vector<std::string>& known_tasks) {
-  std::string usage = "usage: " + program + " --config FILE [--config FILE]... [--set field.path=value]... [options]\n" +
-                      summary +
-                      "\n  --config FILE      experiment config, protobuf text format (deploy/configs/*.pbtxt); again\n"
-                      "                     to overlay another file (deploy/configs/algorithms/*.pbtxt) on it\n"
-                      "  --set PATH=VALUE   override one config field, e.g. --set run.env_steps=2000\n"
-                      "  --log-level LEVEL  trace, debug, info (default; or $TDM_LOG_LEVEL), warn, error\n"
-                      "  --print-config     print the resolved config (every field) and exit\n";
+namespace {
+
+// argv against the shared flags and the declared ones; `with_config` adds --config, --set
+// and --print-config. Returns the exit code when the program should exit now.
+struct Parsed {
+  std::map<std::string, std::string> flags;
+  std::vector<std::string> config_paths, overrides;
+  bool print_config = false;
+};
+
+std::variant<Parsed, int> ParseArgs(int argc, char** argv, const std::string& program, const std::string& summary,
+                                    const std::vector<CliFlag>& flags, bool with_config) {
+  std::string usage = "usage: " + program +
+                      (with_config ? " --config FILE [--config FILE]... [--set field.path=value]... [options]\n"
+                                   : " [options]\n") +
+                      summary + "\n";
+  if (with_config) {
+    usage +=
+        "  --config FILE      experiment config, protobuf text format (deploy/configs/*.pbtxt); again\n"
+        "                     to overlay another file (deploy/configs/algorithms/*.pbtxt) on it\n"
+        "  --set PATH=VALUE   override one config field, e.g. --set run.env_steps=2000\n"
+        "  --print-config     print the resolved config (every field) and exit\n";
+  }
+  usage += "  --log-level LEVEL  trace, debug, info (default; or $TDM_LOG_LEVEL), warn, error\n";
   for (const CliFlag& f : flags) {
     usage += "  " + f.name + (f.is_switch ? "" : " VALUE") + "  " + f.help +
              (f.default_value.empty() ? "" : " (default " + f.default_value + ")") + "\n";
   }
-  CliResult result;
-  for (const CliFlag& f : flags) result.flags[f.name] = f.default_value;
-  std::vector<std::string> config_paths;
+  Parsed parsed;
+  for (const CliFlag& f : flags) parsed.flags[f.name] = f.default_value;
   std::string log_level;
-  bool print_config = false;
-  std::vector<std::string> overrides;
   const auto fail = [&](const std::string& message) {
     std::fprintf(stderr, "%s: %s\n%s", program.c_str(), message.c_str(), usage.c_str());
-    return std::variant<CliResult, int>(kConfigErrorExitCode);
+    return std::variant<Parsed, int>(kConfigErrorExitCode);
   };
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
@@ -44,16 +60,16 @@ std::variant<CliResult, int> ParseCommandLine(int argc, char** argv, const std::
       std::printf("%s %s\n", program.c_str(), TDM_VERSION);
       return 0;
     }
-    if (arg == "--print-config") {
-      print_config = true;
+    if (with_config && arg == "--print-config") {
+      parsed.print_config = true;
       continue;
     }
-    if (arg == "--config" && has_value) {
-      config_paths.emplace_back(argv[++i]);
+    if (with_config && arg == "--config" && has_value) {
+      parsed.config_paths.emplace_back(argv[++i]);
       continue;
     }
-    if (arg == "--set" && has_value) {
-      overrides.emplace_back(argv[++i]);
+    if (with_config && arg == "--set" && has_value) {
+      parsed.overrides.emplace_back(argv[++i]);
       continue;
     }
     if (arg == "--log-level" && has_value) {
@@ -65,9 +81,9 @@ std::variant<CliResult, int> ParseCommandLine(int argc, char** argv, const std::
       if (arg != f.name) continue;
       known = true;
       if (f.is_switch) {
-        result.flags[f.name] = "true";
+        parsed.flags[f.name] = "true";
       } else if (has_value) {
-        result.flags[f.name] = argv[++i];
+        parsed.flags[f.name] = argv[++i];
       } else {
         return fail("flag " + arg + " needs a value");
       }
@@ -75,15 +91,61 @@ std::variant<CliResult, int> ParseCommandLine(int argc, char** argv, const std::
     if (!known) return fail("unknown or incomplete argument '" + arg + "'");
   }
   if (!InitLogging(log_level)) return fail("--log-level '" + log_level + "' is not a level (expected trace..critical, off)");
-  if (config_paths.empty()) return fail("--config is required");
-  auto config = LoadConfigFiles(config_paths, overrides, known_tasks);
+  if (with_config && parsed.config_paths.empty()) return fail("--config is required");
+  return parsed;
+}
+
+template <typename T>
+Result<T> FlagValue(const std::map<std::string, std::string>& flags, const std::string& name, const char* expected) {
+  const auto it = flags.find(name);
+  TDM_CHECK(it != flags.end(), "flag {} was not declared", name);
+  const std::string& text = it->second;
+  std::istringstream in(text);
+  T value{};
+  in >> value;
+  // the whole text: "5x", "" and "abc" are refused (std::atoi read them as 5, 0 and 0)
+  if (text.empty() || in.fail() || !in.eof() || (std::is_unsigned_v<T> && text[0] == '-')) {
+    return InvalidArgumentError(fmt::format("{}: '{}' (expected {})", name, text, expected));
+  }
+  return value;
+}
+
+}  // namespace
+
+std::variant<std::map<std::string, std::string>, int> ParseFlags(int argc, char** argv, const std::string& program,
+                                                                 const std::string& summary,
+                                                                 const std::vector<CliFlag>& flags) {
+  auto parsed = ParseArgs(argc, argv, program, summary, flags, /*with_config=*/false);
+  if (const int* code = std::get_if<int>(&parsed)) return *code;
+  return std::move(std::get<Parsed>(parsed).flags);
+}
+
+Result<int64_t> FlagInteger(const std::map<std::string, std::string>& flags, const std::string& name) {
+  return FlagValue<int64_t>(flags, name, "an integer");
+}
+Result<uint64_t> FlagUnsigned(const std::map<std::string, std::string>& flags, const std::string& name) {
+  return FlagValue<uint64_t>(flags, name, "an integer >= 0");
+}
+Result<double> FlagNumber(const std::map<std::string, std::string>& flags, const std::string& name) {
+  return FlagValue<double>(flags, name, "a number");
+}
+
+std::variant<CliResult, int> ParseCommandLine(int argc, char** argv, const std::string& program,
+                                              const std::string& summary, const std::vector<CliFlag>& flags,
+                                              const std::vector<std::string>& known_tasks) {
+  auto args = ParseArgs(argc, argv, program, summary, flags, /*with_config=*/true);
+  if (const int* code = std::get_if<int>(&args)) return *code;
+  Parsed& parsed = std::get<Parsed>(args);
+  CliResult result;
+  result.flags = std::move(parsed.flags);
+  auto config = LoadConfigFiles(parsed.config_paths, parsed.overrides, known_tasks);
   if (!config.ok()) {
     Logger(program)->error("{}", config.status().ToString());
     return kConfigErrorExitCode;
   }
   result.config = std::move(config).value();
   result.config_text = ToText(result.config);
-  if (print_config) {
+  if (parsed.print_config) {
     std::fputs(result.config_text.c_str(), stdout);
     return 0;
   }

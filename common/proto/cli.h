@@ -1,6 +1,7 @@
 #pragma once
-// The command line every tdm binary shares: --config FILE, --set path=value (repeatable),
-// --log-level LEVEL, plus binary-specific flags declared by the caller. Parses argv,
+// The command line every tdm binary shares: --config FILE (repeatable: overlays), --set
+// path=value (repeatable), --log-level LEVEL, --print-config, plus binary-specific flags
+// declared by the caller; ParseFlags is the same without a config. Parses argv,
 // loads and validates the config; on any problem prints it with the usage and returns
 // the exit code to use (2), so mains stay a few lines long.
 
@@ -11,6 +12,7 @@
 #include <vector>
 
 #include "common/config.h"
+#include "common/status.h"
 
 namespace tdm::common {
 
@@ -32,5 +34,17 @@ struct CliResult {
 std::variant<CliResult, int> ParseCommandLine(int argc, char** argv, const std::string& program,
                                               const std::string& summary, const std::vector<CliFlag>& flags,
                                               const std::vector<std::string>& known_tasks);
+
+// The same for a tool that takes no config (tdm-eval): --help, --version, --log-level and
+// the declared flags; every declared flag is in the map, given or default.
+std::variant<std::map<std::string, std::string>, int> ParseFlags(int argc, char** argv, const std::string& program,
+                                                                 const std::string& summary,
+                                                                 const std::vector<CliFlag>& flags);
+
+// A flag's value as a number: the whole text, else InvalidArgument naming the flag, the value
+// and what was expected ("--episodes: '5x' (expected an integer)"). No range check.
+Result<int64_t> FlagInteger(const std::map<std::string, std::string>& flags, const std::string& name);
+Result<uint64_t> FlagUnsigned(const std::map<std::string, std::string>& flags, const std::string& name);
+Result<double> FlagNumber(const std::map<std::string, std::string>& flags, const std::string& name);
 
 }  // namespace tdm::common
