@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include "actor/uniform_controller.h"
 #include "common/log.h"
 #include "common/proto/config_io.h"
 #include "learner/node/checkpoint_io.h"
@@ -92,28 +93,9 @@ Result<std::unique_ptr<Trainer>> Trainer::Create(const common::ExperimentConfig&
   return trainer;
 }
 
-namespace {
-
-// Uniform random actions in [-1, 1] (the model-based baseline's first episodes).
-class UniformController final : public common::Controller {
- public:
-  UniformController(int action_dim, uint64_t seed) : action_dim_(action_dim), rng_(seed) {}
-  Eigen::VectorXd Act(const Eigen::VectorXd&, const Eigen::VectorXd&, int) override {
-    Eigen::VectorXd a(action_dim_);
-    for (int i = 0; i < action_dim_; ++i) a[i] = rng_.Uniform(-1.0, 1.0);
-    return a;
-  }
-  int64_t version() const override { return 0; }
-
- private:
-  int action_dim_;
-  common::Rng rng_;
-};
-
-}  // namespace
 
 Status Trainer::CollectNormalizationEpisodes() {
-  UniformController uniform(env_->spec().action_dim, config_.seed * 7919 + 17);
+  actor::UniformController uniform(env_->spec().action_dim, config_.seed * 7919 + 17);
   std::vector<common::Episode> episodes;
   int64_t transitions = 0;
   while (worker_->counters().episodes < config_.optim.dynamics_normalization_episodes &&

@@ -5,16 +5,12 @@
 #include <fmt/format.h>
 
 #include "common/check.h"
+#include "common/tdm_networks.h"
 
 namespace tdm::learner {
 namespace {
 
 constexpr float kMinStd = 1e-6f;
-
-common::MlpShape DynamicsShape(const common::EnvSpec& spec, const common::NetworkConfig& net) {
-  return common::MlpShape{spec.observation_dim + spec.action_dim, net.hidden, spec.observation_dim,
-                          common::Activation::kRelu, common::OutputActivation::kLinear};
-}
 
 void MeanStd(const Eigen::MatrixXf& x, Eigen::VectorXf* mean, Eigen::VectorXf* std) {
   *mean = x.rowwise().mean();
@@ -43,7 +39,7 @@ Result<DynamicsStats> ComputeDynamicsStats(const Eigen::MatrixXf& obs, const Eig
 
 DynamicsLearner::DynamicsLearner(const common::EnvSpec& spec, const common::ExperimentConfig& config)
     : spec_(spec),
-      net_(DynamicsShape(spec, config.critic)),
+      net_(common::DynamicsShape(spec, config.critic)),
       adam_(net_.num_params(), common::AdamConfig{config.optim.critic_lr, config.optim.adam_beta1,
                                                   config.optim.adam_beta2, config.optim.adam_eps}) {}
 

@@ -53,4 +53,50 @@ void DynamicsModel::Predict(const Eigen::MatrixXf& states, const Eigen::MatrixXf
                     delta_.mean.array()).matrix();
 }
 
+Eigen::VectorXf PackDynamics(const DynamicsModel& model) {
+  const Eigen::VectorXf& params = model.network().params();
+  const Normalizer* parts[] = {&model.obs_normalizer(), &model.action_normalizer(), &model.delta_normalizer()};
+  int64_t size = params.size();
+  for (const Normalizer* n : parts) size += n->mean.size() + n->stddev.size();
+  Eigen::VectorXf packed(size);
+  int64_t at = 0;
+  const auto put = [&](const Eigen::VectorXf& v) {
+    packed.segment(at, v.size()) = v;
+    at += v.size();
+  };
+  put(params);
+  for (const Normalizer* n : parts) {
+    put(n->mean);
+    put(n->stddev);
+  }
+  return packed;
+}
+
+int64_t PackedDynamicsSize(const common::EnvSpec& spec, const common::MlpShape& shape) {
+  return common::Mlp(shape).num_params() + 4 * int64_t{spec.observation_dim} + 2 * int64_t{spec.action_dim};
+}
+
+Result<DynamicsModel> UnpackDynamics(const common::EnvSpec& spec, const common::MlpShape& shape,
+                                     const Eigen::VectorXf& packed, int64_t version) {
+  const int64_t expected = PackedDynamicsSize(spec, shape);
+  if (packed.size() != expected) {
+    return InvalidArgumentError(
+        fmt::format("dynamics model: {} packed values, expected {} (network and normalisers)", packed.size(), expected));
+  }
+  if (!packed.allFinite()) return InvalidArgumentError("dynamics model: a packed value is not finite");
+  common::Mlp net(shape);
+  int64_t at = 0;
+  const auto take = [&](int64_t n) {
+    Eigen::VectorXf v = packed.segment(at, n);
+    at += n;
+    return v;
+  };
+  net.params() = take(net.num_params());
+  const int o = spec.observation_dim, a = spec.action_dim;
+  Normalizer obs{take(o), take(o)};
+  Normalizer action{take(a), take(a)};
+  Normalizer delta{take(o), take(o)};
+  return DynamicsModel::Create(spec, std::move(net), std::move(obs), std::move(action), std::move(delta), version);
+}
+
 }  // namespace tdm::planner

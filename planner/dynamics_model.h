@@ -57,4 +57,14 @@ class DynamicsModel {
   int64_t version_;
 };
 
+// The model as one vector, for the weights channel (network "dynamics"): the network's
+// parameters, then the obs, action and delta normalisers, each mean then stddev.
+Eigen::VectorXf PackDynamics(const DynamicsModel& model);
+// The packed size for a network of `shape` on `spec`.
+int64_t PackedDynamicsSize(const common::EnvSpec& spec, const common::MlpShape& shape);
+// The model back from PackDynamics's vector; InvalidArgument (naming the part) for a wrong
+// size, a non-finite value or a non-positive stddev, with nothing built.
+Result<DynamicsModel> UnpackDynamics(const common::EnvSpec& spec, const common::MlpShape& shape,
+                                     const Eigen::VectorXf& packed, int64_t version);
+
 }  // namespace tdm::planner

@@ -8,6 +8,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "actor/uniform_controller.h"
 #include "common/log.h"
 #include "common/tdm_networks.h"
 #include "lcmtypes/channels.h"
@@ -62,9 +63,17 @@ Result<std::unique_ptr<ActorNode>> ActorNode::Create(const common::ExperimentCon
       return InvalidArgumentError("control.use_planner_service is true with control.mode DIRECT: direct needs no "
                                   "planner; set a planner mode (GOAL_SAMPLING, MULTI_STEP, ...) or turn it off");
     }
+    // a model-based run has no policy: until the planner has a model (and whenever it cannot
+    // answer) the actor acts uniformly, which is what the model's normalisation needs
+    common::Controller* fallback = node->policy_.get();
+    if (config.control.mode == common::PlanMode::kModelBased) {
+      node->uniform_ = std::make_unique<UniformController>(spec.action_dim, options.seed * 7919 + 17);
+      fallback = node->uniform_.get();
+      node->have_weights_ = true;  // no policy weights will come, and none are needed
+    }
     node->remote_ = std::make_unique<RemotePlanner>(
         bus, node->identity_, node->dims_, node->Channel(wire::kPlanRequestChannel),
-        node->Channel(wire::kPlanReplyChannel), config.control, node->policy_.get(), &node->drops_,
+        node->Channel(wire::kPlanReplyChannel), config.control, fallback, &node->drops_,
         config.control.num_planners > 0 ? fmt::format("planner-{}", options.actor_id % config.control.num_planners)
                                         : std::string());
   } else if (config.control.mode != common::PlanMode::kDirect) {

@@ -109,6 +109,7 @@ class ActorNode {
   wire::Dims dims_;
   std::unique_ptr<Policy> policy_;
   std::unique_ptr<RemotePlanner> remote_;  // control.use_planner_service
+  std::unique_ptr<common::Controller> uniform_;  // control.mode MODEL_BASED: the planner's fallback
   std::unique_ptr<RolloutWorker> worker_;
   std::unique_ptr<wire::WeightsAssembler> assembler_;
   common::DropCounters drops_;

@@ -104,8 +104,10 @@ std::vector<std::string> ValidationProblems(const ExperimentConfig& c, const std
                                        : "DIRECT for a baseline (the planner needs a TDM critic)";
     p.Expect(c.control.mode == mode, "control.mode", PlanModeName(c.control.mode), expected);
     p.Expect(c.eval_control.mode == mode, "eval_control.mode", PlanModeName(c.eval_control.mode), expected);
-    p.Expect(!c.control.use_planner_service, "control.use_planner_service", "true",
-             "false for a baseline (it plans in process)");
+    // a model-free baseline acts with its policy; the model-based one plans, in process (tdm-train)
+    // or through the planner service (a distributed run)
+    p.Expect(model_based || !c.control.use_planner_service, "control.use_planner_service", "true",
+             "false for a model-free baseline (it acts with its policy)");
   }
   p.Expect(c.critic_structure == CriticStructure::kVectorized || c.critic_structure == CriticStructure::kScalar,
            "critic_structure", static_cast<int>(c.critic_structure), "VECTORIZED or SCALAR");

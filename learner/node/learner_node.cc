@@ -64,9 +64,12 @@ Result<std::unique_ptr<LearnerNode>> LearnerNode::Create(const common::Experimen
                                                          const LearnerNodeOptions& options,
                                                          std::unique_ptr<actor::Env> eval_env, common::Bus* bus) {
   if (bus == nullptr) return InvalidArgumentError("LearnerNode::Create: bus is required");
-  if (config.algorithm == common::Algorithm::kModelBased) {
-    return InvalidArgumentError("algorithm: MODEL_BASED (expected TDM, DDPG, DDPG_SPARSE or HER: the model-based "
-                                "baseline trains in tdm-train only)");
+  const bool model_based = config.algorithm == common::Algorithm::kModelBased;
+  if (model_based && !(config.control.mode == common::PlanMode::kModelBased && config.control.use_planner_service)) {
+    return InvalidArgumentError(fmt::format(
+        "control: mode {}, use_planner_service {} with algorithm MODEL_BASED (expected mode MODEL_BASED through "
+        "the planner service: a distributed run's actors plan in tdm-planner; --set control.use_planner_service=true)",
+        common::PlanModeName(config.control.mode), config.control.use_planner_service));
   }
   if (spec.horizon > config.replay.capacity) {
     return InvalidArgumentError(
@@ -95,6 +98,10 @@ Result<std::unique_ptr<LearnerNode>> LearnerNode::Create(const common::Experimen
   node->sample_rng_.Seed(master.NextSeed());
   node->eval_rng_.Seed(master.NextSeed());
   TDM_ASSIGN_OR_RETURN(node->learner_, TdmLearner::Create(spec, config, init_rng));
+  // drawn after the TDM networks, as tdm-train does
+  if (model_based) {
+    TDM_ASSIGN_OR_RETURN(node->dynamics_, DynamicsLearner::Create(spec, config, init_rng));
+  }
   node->eval_policy_ = std::make_unique<actor::Policy>(spec, node->learner_->policy());
   TDM_ASSIGN_OR_RETURN(node->eval_controller_, EvalController::Create(config, spec));
 
@@ -111,9 +118,9 @@ Result<std::unique_ptr<LearnerNode>> LearnerNode::Create(const common::Experimen
   if (options.resume) {
     CheckpointExtras extras;
     const std::string path = options.run_dir + "/checkpoint.pb";
-    TDM_RETURN_IF_ERROR(ReadCheckpoint(path, node->learner_.get(), &extras));
+    TDM_RETURN_IF_ERROR(ReadCheckpoint(path, node->learner_.get(), &extras, node->dynamics_.get()));
     TDM_RETURN_IF_ERROR(CheckResumeConfig(extras.config_text, config));
-    node->resumed_updates_offset_ = node->learner_->counters().updates;
+    node->resumed_updates_offset_ = node->Updates();
     node->resumed_steps_ = extras.env_steps;
     if (!extras.learner_rng_state.empty()) TDM_RETURN_IF_ERROR(node->sample_rng_.RestoreState(extras.learner_rng_state));
     if (!extras.eval_rng_state.empty()) TDM_RETURN_IF_ERROR(node->eval_rng_.RestoreState(extras.eval_rng_state));
@@ -128,7 +135,7 @@ Result<std::unique_ptr<LearnerNode>> LearnerNode::Create(const common::Experimen
                 snapshot);
     }
     // the restored data has had its updates: only new data adds to the target
-    node->rate_.Resume(extras.env_steps, node->resumed_updates_offset_, node->replay_.size());
+    node->rate_.Resume(extras.env_steps, node->resumed_updates_offset_, node->TrainableReplaySize());
     std::ofstream(options.run_dir + "/config.pbtxt", std::ios::trunc) << options.config_text;
     log->info("resumed from {}: {} env steps, {} updates, {} transitions of replay restored", path, extras.env_steps,
               node->resumed_updates_offset_, node->replay_.size());
@@ -174,12 +181,34 @@ void LearnerNode::Store(std::vector<common::Episode> episodes) {
     Status added = replay_.AddEpisode(episode);
     if (added.ok()) {
       ++counters_.episodes_stored;
-      rate_.OnStored(rate_.stored_steps() + length, replay_.size());
+      if (dynamics_ && !dynamics_->has_stats() &&
+          counters_.episodes_stored >= config_.optim.dynamics_normalization_episodes) {
+        const Status normalized = NormalizeDynamics();
+        if (!normalized.ok()) drops_.Count(Channel(wire::kTransitionsChannel), "normalization_failed", normalized.message());
+      }
+      rate_.OnStored(rate_.stored_steps() + length, TrainableReplaySize());
     } else {
       counters_.transitions_dropped += length;
       drops_.Count(Channel(wire::kTransitionsChannel), "replay_rejected", added.message());
     }
   }
+}
+
+Status LearnerNode::NormalizeDynamics() {
+  const int64_t n = replay_.size();
+  Eigen::MatrixXf obs(spec_.observation_dim, n), act(spec_.action_dim, n), next(spec_.observation_dim, n);
+  for (int64_t i = 0; i < n; ++i) {
+    const int64_t g = replay_.oldest() + i;
+    obs.col(i) = replay_.observation(g);
+    act.col(i) = replay_.action(g);
+    next.col(i) = replay_.next_observation(g);
+  }
+  TDM_ASSIGN_OR_RETURN(DynamicsStats stats, ComputeDynamicsStats(obs, act, next));
+  dynamics_->SetStats(stats);
+  common::Logger("learner")->info("model-based: normalisation from the first {} episodes ({} transitions)",
+                                  counters_.episodes_stored, n);
+  PublishWeights(/*new_version=*/true);
+  return OkStatus();
 }
 
 LearnerNodeCounters LearnerNode::counters() const {
@@ -199,11 +228,16 @@ LearnerNodeCounters LearnerNode::counters() const {
 
 Status LearnerNode::RunUpdates() {
   const double deadline = NowSeconds() + options_.max_tick_s;
-  while (learner_->counters().updates < target_updates() && NowSeconds() < deadline) {
+  while (Updates() < target_updates() && NowSeconds() < deadline) {
     TDM_RETURN_IF_ERROR(SampleBatch(replay_, config_.relabel, config_.optim.batch_size, sample_rng_, &batch_));
-    const UpdateStats stats = learner_->Update(batch_);
+    UpdateStats stats;
+    if (dynamics_) {
+      stats.critic_loss = dynamics_->Update(batch_);  // the model's loss, as tdm-train reports it
+    } else {
+      stats = learner_->Update(batch_);
+    }
     averages_.Add(stats);
-    if ((learner_->counters().updates - resumed_updates_offset_) % options_.weights_every_updates == 0) {
+    if ((Updates() - resumed_updates_offset_) % options_.weights_every_updates == 0) {
       PublishWeights(true);
     }
   }
@@ -220,8 +254,14 @@ Status LearnerNode::MaybeEvaluate() {
     next_eval_steps_ += every;
   }
   if (pending_eval_steps_ < 0) return OkStatus();
-  if (learner_->counters().updates < rate_.UpdatesDueAt(pending_eval_steps_)) return OkStatus();
+  // a model-based run evaluates once it has a model (the first point waits for the normalisation)
+  if (dynamics_ && !dynamics_->has_stats()) return OkStatus();
+  if (Updates() < rate_.UpdatesDueAt(pending_eval_steps_)) return OkStatus();
   EvalRow row;
+  if (eval_env_ != nullptr && dynamics_ && eval_controller_->planner() != nullptr) {
+    TDM_ASSIGN_OR_RETURN(planner::DynamicsModel model, PlannerDynamics(spec_, *dynamics_));
+    eval_controller_->planner()->SetDynamics(std::move(model));
+  }
   if (eval_env_ != nullptr) {
     TDM_ASSIGN_OR_RETURN(actor::EvalResult eval,
                          eval_controller_->Evaluate(*learner_, eval_policy_.get(), *eval_env_, eval_rng_));
@@ -230,14 +270,15 @@ Status LearnerNode::MaybeEvaluate() {
   }
   const double now = NowSeconds();
   row.env_steps = pending_eval_steps_;
-  row.updates = learner_->counters().updates;
+  row.updates = Updates();
   row.episodes = counters_.episodes_stored;
   averages_.MoveInto(&row);
   row.updates_per_s = (row.updates - last_row_updates_) / std::max(1e-9, now - last_row_s_);
   row.env_steps_per_s = (row.env_steps - last_row_steps_) / std::max(1e-9, now - last_row_s_);
   row.wall_s = now - start_s_;
   row.replay_size = replay_.size();
-  row.nonfinite_updates = learner_->counters().critic_nonfinite + learner_->counters().policy_nonfinite;
+  row.nonfinite_updates = dynamics_ ? dynamics_->nonfinite()
+                                    : learner_->counters().critic_nonfinite + learner_->counters().policy_nonfinite;
   row.rejected_episodes = drops_.Total();
   rows_.push_back(row);
   last_row_s_ = now;
@@ -266,7 +307,7 @@ Status LearnerNode::SaveCheckpoint() {
     snapshot = ReplaySnapshotPath(options_.run_dir, extras.replay_inserted);
     TDM_RETURN_IF_ERROR(WriteReplaySnapshot(snapshot, replay_));
   }
-  TDM_RETURN_IF_ERROR(WriteCheckpoint(options_.run_dir + "/checkpoint.pb", *learner_, extras));
+  TDM_RETURN_IF_ERROR(WriteCheckpoint(options_.run_dir + "/checkpoint.pb", *learner_, extras, dynamics_.get()));
   if (!snapshot.empty()) RemoveStaleSnapshots(options_.run_dir, snapshot);
   return OkStatus();
 }
@@ -279,7 +320,22 @@ void LearnerNode::Publish(const char* channel, const std::vector<uint8_t>& bytes
 }
 
 void LearnerNode::PublishWeights(bool new_version) {
-  if (new_version) {
+  if (new_version && dynamics_) {
+    // the model, once it has a normalisation: the planner service plans through it
+    if (!dynamics_->has_stats()) return;
+    const Result<planner::DynamicsModel> model = PlannerDynamics(spec_, *dynamics_);
+    if (!model.ok()) {
+      drops_.Count(Channel(wire::kWeightsChannel), "unpublishable_model", model.status().message());
+      return;
+    }
+    published_version_ = Updates();
+    weights_cache_.clear();
+    for (const auto& chunk : wire::ChunkWeights("dynamics", published_version_, planner::PackDynamics(*model),
+                                                   identity_, incarnation_)) {
+      weights_cache_.push_back(wire::Encode(chunk));
+    }
+    ++counters_.weights_published;
+  } else if (new_version) {
     published_version_ = learner_->counters().updates;
     weights_cache_.clear();
     // the policy first (actors wait for it); the critic for the planner's eq. 8 / eq. 7
@@ -303,7 +359,7 @@ void LearnerNode::PublishControl() {
   control.step_budget = step_budget();
   last_budget_sent_ = control.step_budget;
   control.env_steps_received = steps_accounted();
-  control.updates = learner_->counters().updates;
+  control.updates = Updates();
   control.weights_version = published_version_;
   control.stop = done_;
   const double now = NowSeconds();
@@ -332,7 +388,7 @@ void LearnerNode::PublishStats(double now) {
   stats.role = "learner";
   stats.uptime_s = now - start_s_;
   stats.env_steps = rate_.stored_steps();
-  stats.updates = learner_->counters().updates;
+  stats.updates = Updates();
   stats.updates_per_s = (stats.updates - last_stats_updates_) / dt;
   stats.env_steps_per_s = (stats.env_steps - last_stats_steps_) / dt;
   stats.replay_size = replay_.size();
@@ -362,12 +418,12 @@ Status LearnerNode::Tick() {
     TDM_RETURN_IF_ERROR(RunUpdates());
     TDM_RETURN_IF_ERROR(MaybeEvaluate());
     if (config_.run.checkpoint_every_env_steps > 0 && rate_.stored_steps() >= next_checkpoint_steps_ &&
-        learner_->counters().updates >= target_updates()) {
+        Updates() >= target_updates()) {
       TDM_RETURN_IF_ERROR(SaveCheckpoint());
       next_checkpoint_steps_ = rate_.stored_steps() + config_.run.checkpoint_every_env_steps;
     }
     // the budget is stored and the updates for it done: wrap up
-    if (rate_.Finished(learner_->counters().updates)) {
+    if (rate_.Finished(Updates())) {
       if (config_.eval.every_env_steps > 0 && (rows_.empty() || rows_.back().env_steps < rate_.stored_steps())) {
         pending_eval_steps_ = rate_.stored_steps();  // the final point, all updates done
         TDM_RETURN_IF_ERROR(MaybeEvaluate());
@@ -376,7 +432,7 @@ Status LearnerNode::Tick() {
       PublishWeights(true);
       done_ = true;
       common::Logger("learner")->info("done: {} env steps stored ({} received), {} updates", rate_.stored_steps(),
-                                      counters().steps_received, learner_->counters().updates);
+                                      counters().steps_received, Updates());
     }
   }
   if (now - last_announce_s_ >= options_.weights_reannounce_s) PublishWeights(false);

@@ -10,6 +10,11 @@
 //    whatever their number. Only stored steps count toward run.env_steps.
 //  - Publishes policy weights (TDM_WEIGHTS, chunked + crc) every K updates and
 //    re-announces the newest version periodically; TDM_STATS_learner at 1 Hz.
+//  - MODEL_BASED: trains the dynamics model instead (learner/dynamics_learner.h). Its
+//    normalisation comes from the first optim.dynamics_normalization_episodes stored episodes,
+//    which the actors collect with uniform actions while no model exists; no update is due
+//    before it (the warm-up), as in tdm-train. The model (network and normalisers) goes out
+//    as network "dynamics", which the planner service plans through.
 //  - Evaluates with its own eval env (optional) every eval.every_env_steps and writes
 //    progress.csv; checkpoints (and --resume) through checkpoint_io.
 //
@@ -30,6 +35,7 @@
 #include "common/status.h"
 #include "learner/node/episode_assembler.h"
 #include "learner/node/progress.h"
+#include "learner/dynamics_learner.h"
 #include "learner/rate_limiter.h"
 #include "learner/relabel.h"
 #include "learner/replay_buffer.h"
@@ -96,8 +102,11 @@ class LearnerNode {
   // Actors (streams) this learner process has heard from.
   size_t actors_heard() const { return assembler_.num_streams(); }
   // Updates are due: the caller should not sleep on the bus.
-  bool busy() const { return !done_ && learner_->counters().updates < target_updates(); }
-  int64_t step_budget() const { return rate_.StepBudget(learner_->counters().updates, steps_held()); }
+  bool busy() const { return !done_ && Updates() < target_updates(); }
+  int64_t step_budget() const { return rate_.StepBudget(Updates(), steps_held()); }
+  // Updates done: the TDM learner's, or the dynamics model's (MODEL_BASED).
+  int64_t Updates() const { return dynamics_ ? dynamics_->updates() : learner_->counters().updates; }
+  const DynamicsLearner* dynamics() const { return dynamics_.get(); }
   // Env steps of episodes still arriving: neither stored nor thrown away yet.
   int64_t steps_held() const { return assembler_.held_steps(); }
   // The run-wide env steps the actors' accounting counts: stored plus held (a thrown-away
@@ -109,6 +118,11 @@ class LearnerNode {
               RateLimiter rate, int64_t incarnation, std::unique_ptr<actor::Env> eval_env, common::Bus* bus);
   void OnTransitions(lcmt_transition_batch batch);  // decoded and checked (wire::Subscribe)
   void Store(std::vector<common::Episode> episodes);
+  // MODEL_BASED: the replay's transitions (the first episodes) fix the model's normalisation.
+  Status NormalizeDynamics();
+  // The replay size the rate limiter sees: nothing while a dynamics model waits for its
+  // normalisation, so no update is due before it.
+  int64_t TrainableReplaySize() const { return dynamics_ && !dynamics_->has_stats() ? 0 : replay_.size(); }
   Status RunUpdates();
   Status MaybeEvaluate();
   void Publish(const char* channel, const std::vector<uint8_t>& bytes);  // counts failures
@@ -129,6 +143,7 @@ class LearnerNode {
   wire::Identity identity_;
   wire::Dims dims_;
   std::unique_ptr<TdmLearner> learner_;
+  std::unique_ptr<DynamicsLearner> dynamics_;  // MODEL_BASED
   ReplayBuffer replay_;
   common::Rng sample_rng_, eval_rng_;
   Batch batch_;

@@ -45,6 +45,14 @@ Result<std::unique_ptr<PlannerNode>> PlannerNode::Create(const common::Experimen
       std::make_unique<wire::WeightsAssembler>("policy", node->policy_shape_->num_params(), &node->drops_, weights);
   node->critic_assembler_ =
       std::make_unique<wire::WeightsAssembler>("critic", node->critic_shape_->num_params(), &node->drops_, weights);
+  // a model-based run's model: network and normalisers in one vector (planner/dynamics_model.h);
+  // a version that does not make a valid model is dropped before it replaces the last one
+  node->dynamics_shape_ = common::DynamicsShape(spec, config.critic);
+  node->dynamics_assembler_ = std::make_unique<wire::WeightsAssembler>(
+      "dynamics", PackedDynamicsSize(spec, node->dynamics_shape_), &node->drops_, weights);
+  node->dynamics_assembler_->SetValidator([spec, shape = node->dynamics_shape_](const Eigen::VectorXf& packed) {
+    return UnpackDynamics(spec, shape, packed, 0).status();
+  });
   node->start_s_ = node->last_stats_s_ = NowSeconds();
   PlannerNode* self = node.get();
   std::weak_ptr<int> alive = node->alive_;
@@ -72,8 +80,20 @@ void PlannerNode::OnWeights(const lcmt_weights_chunk& chunk) {
   } else if (chunk.network == "critic") {
     done = critic_assembler_->Add(chunk);
     if (done) critic_pending_ = std::move(done);
+  } else if (chunk.network == "dynamics") {
+    done = dynamics_assembler_->Add(chunk);
+    if (!done) return;
+    Result<DynamicsModel> model = UnpackDynamics(spec_, dynamics_shape_, done->params, done->version);
+    if (!model.ok()) {
+      drops_.Count(channel, "rejected_params", model.status().message());
+      return;
+    }
+    planner_->SetDynamics(std::move(model).value());
+    dynamics_version_ = done->version;
+    ++counters_.weights_applied;
+    return;
   } else {
-    return;  // other networks (dynamics) are not ours yet
+    return;  // another node's network
   }
   // install a policy and critic of the same version together
   if (!policy_pending_ || !critic_pending_ || policy_pending_->version != critic_pending_->version) return;
@@ -225,7 +245,7 @@ void PlannerNode::PublishStats() {
   stats.critic_loss = 0;
   stats.policy_loss = 0;
   stats.eval_final_distance = -1.0;
-  stats.weights_version = planner_->tdm_version();
+  stats.weights_version = weights_version();
   stats.weights_lag = 0;
   wire::SetStatsTables(drops_,
                        {{std::string("gemm_kernel_") + common::GemmKernelName(common::ActiveGemmKernel()), 1.0},

@@ -71,7 +71,8 @@ class PlannerNode {
   const common::DropCounters& drops() const { return drops_; }
   // Where the transport's own drops (the AuthBus's) go, so the stats show them too.
   common::DropCounters* mutable_drops() { return &drops_; }
-  int64_t weights_version() const { return planner_->tdm_version(); }
+  // The TDM networks' version, or the dynamics model's (a model-based run).
+  int64_t weights_version() const { return planner_->has_tdm() ? planner_->tdm_version() : dynamics_version_; }
   Planner& planner() { return *planner_; }
 
  private:
@@ -93,6 +94,9 @@ class PlannerNode {
   std::unique_ptr<common::Mlp> policy_shape_, critic_shape_;  // network shapes for the first install
   std::unique_ptr<wire::WeightsAssembler> policy_assembler_, critic_assembler_;
   std::optional<wire::AssembledWeights> policy_pending_, critic_pending_;
+  std::unique_ptr<wire::WeightsAssembler> dynamics_assembler_;  // network "dynamics" (model_based)
+  common::MlpShape dynamics_shape_;
+  int64_t dynamics_version_ = -1;
   common::DropCounters drops_;
   PlannerNodeCounters counters_;
   std::vector<double> plan_ms_;  // compute times since the last stats

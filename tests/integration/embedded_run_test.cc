@@ -161,6 +161,70 @@ TEST_F(EmbeddedRun, ActorsPlanThroughThePlannerService) {
   EXPECT_EQ((*planner)->drops().Total(), 0) << (*planner)->drops().Summary();
 }
 
+// The model-based baseline in the distributed runtime: the actors act uniformly while no model
+// exists (the first 20 episodes, its normalisation), the learner trains the dynamics model and
+// publishes it as network "dynamics", the planner service plans through it (512 x 15 random
+// shooting) and the actors explore with those plans. Tolerance: tdm-train's model-based run
+// on point2d ends at 0.03-0.04 after 2000 steps; a random policy ends ~0.91-1.3 away.
+TEST_F(EmbeddedRun, ModelBasedTrainsThroughThePlannerService) {
+  auto overlay = common::LoadConfigFiles({std::string(TDM_SOURCE_DIR) + "/deploy/configs/point2d.pbtxt",
+                                          std::string(TDM_SOURCE_DIR) + "/deploy/configs/algorithms/model_based.pbtxt"},
+                                         {"run.output_dir=" + dir_.string(), "control.use_planner_service=true",
+                                          "control.plan_timeout_ms=500", "planner.threads=1", "run.env_steps=2000"},
+                                         actor::TaskNames());
+  ASSERT_TRUE(overlay.ok()) << overlay.status().ToString();
+  config_ = *overlay;
+  auto learner = MakeLearner();
+  auto actor = MakeActor(0);
+  planner::PlannerNodeOptions options;
+  options.run_id = "test-run";
+  auto spec_env = std::move(actor::MakeTask("point2d", config_.task.horizon)).value();
+  auto planner = planner::PlannerNode::Create(config_, spec_env->spec(), options, bus_.get());
+  ASSERT_TRUE(planner.ok()) << planner.status().ToString();
+  ASSERT_TRUE(apps::RunEmbedded(bus_.get(), learner.get(), {actor.get()}, Within(120), [&] { (*planner)->Tick(); })
+                  .ok());
+  ASSERT_TRUE(learner->done());
+  ASSERT_NE(learner->dynamics(), nullptr);
+  EXPECT_TRUE(learner->dynamics()->has_stats());
+  // one update per env step after the normalisation episodes, none before (as tdm-train)
+  const int64_t normalization_steps = 20 * config_.task.horizon;
+  EXPECT_EQ(learner->Updates(), config_.run.env_steps - normalization_steps);
+  EXPECT_EQ(learner->Updates(), learner->target_updates());
+  std::printf("model-based, distributed: final distance %.4f\n", learner->rows().back().final_distance_mean);
+  EXPECT_LT(learner->rows().back().final_distance_mean, 0.1);
+  // the planner had the model and planned most steps; the uniform fallback covered the rest
+  const actor::RemotePlannerCounters& c = actor->remote_planner()->counters();
+  EXPECT_GT((*planner)->weights_version(), 0);
+  EXPECT_GT((*planner)->counters().weights_applied, 0);
+  EXPECT_GE(c.fallback_status, normalization_steps) << "the normalisation episodes were not the planner's";
+  EXPECT_GT(c.plans, config_.run.env_steps / 2);
+  EXPECT_EQ(c.plans + c.fallbacks(), actor->counters().env_steps);
+  EXPECT_EQ(learner->drops().Total(), 0) << learner->drops().Summary();
+  EXPECT_EQ((*planner)->drops().Total(), 0) << (*planner)->drops().Summary();
+
+  // a resumed model-based run keeps its model and normalisation and goes on to a larger budget
+  learner.reset();
+  config_.run.env_steps = 2500;
+  auto resumed = MakeLearner(/*resume=*/true);
+  ASSERT_NE(resumed, nullptr);
+  EXPECT_TRUE(resumed->dynamics()->has_stats());
+  EXPECT_EQ(resumed->Updates(), 2000 - normalization_steps);
+}
+
+// A model-based learner needs the planner service: its actors cannot plan in process.
+TEST_F(EmbeddedRun, ModelBasedWithoutThePlannerServiceIsRefused) {
+  auto overlay = common::LoadConfigFiles({std::string(TDM_SOURCE_DIR) + "/deploy/configs/point2d.pbtxt",
+                                          std::string(TDM_SOURCE_DIR) + "/deploy/configs/algorithms/model_based.pbtxt"},
+                                         {"run.output_dir=" + dir_.string()}, actor::TaskNames());
+  ASSERT_TRUE(overlay.ok()) << overlay.status().ToString();
+  config_ = *overlay;
+  auto learner = CreateLearner();
+  ASSERT_FALSE(learner.ok());
+  EXPECT_NE(learner.status().message().find("use_planner_service false with algorithm MODEL_BASED"),
+            std::string::npos)
+      << learner.status().message();
+}
+
 // No planner at all: every missing reply falls back to the policy and is counted; after three
 // timeouts the actor stops asking for a second at a time, and the run completes and learns.
 TEST_F(EmbeddedRun, WithoutAPlannerActorsFallBackToThePolicy) {

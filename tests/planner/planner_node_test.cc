@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "common/tdm_networks.h"
 #include "lcmtypes/channels.h"
 #include "lcmtypes/lcm_bus.h"
@@ -247,4 +249,76 @@ TEST_F(PlannerNodeTest, SeveralActorsEachGetTheirOwnReplies) {
 }
 
 }  // namespace
+
+// The model-based baseline's model arrives as network "dynamics" (network and normalisers in
+// one vector). model_based answers "not ready" until it does; a version that is the right size
+// but no valid model (a zero stddev, a NaN: signed by a key holder or broken in the learner) is
+// dropped by name and the last good model keeps planning.
+TEST_F(PlannerNodeTest, ModelBasedPlansThroughTheDynamicsFromTheWire) {
+  const wire::Identity learner{"run-a", "learner"};
+  const common::MlpShape shape = common::DynamicsShape(spec_, config_.critic);
+  common::Mlp net(shape);
+  common::Rng rng(3);
+  net.InitRlkit(rng);
+  const int o = spec_.observation_dim, a = spec_.action_dim;
+  auto model = DynamicsModel::Create(spec_, net, Normalizer::Identity(o), Normalizer::Identity(a),
+                                     Normalizer::Identity(o), 40);
+  ASSERT_TRUE(model.ok()) << model.status().ToString();
+  const auto publish = [&](int64_t version, const Eigen::VectorXf& packed) {
+    for (const auto& c : wire::ChunkWeights("dynamics", version, packed, learner, 1)) {
+      ASSERT_TRUE(bus_->Publish(wire::kWeightsChannel, wire::Encode(c)).ok());
+    }
+    Pump();
+  };
+
+  Send(Request("actor-0", 1, "model_based"));
+  Pump();
+  EXPECT_EQ(Only().status, 3);
+
+  const Eigen::VectorXf packed = PackDynamics(*model);
+  ASSERT_EQ(packed.size(), PackedDynamicsSize(spec_, shape));
+  publish(40, packed);
+  Send(Request("actor-0", 2, "model_based"));
+  Pump();
+  lcmt_plan_reply r = Only();
+  EXPECT_EQ(r.status, 0) << r.error;
+  EXPECT_EQ(node_->weights_version(), 40);
+
+  Eigen::VectorXf zero_std = packed;
+  zero_std[packed.size() - 1] = 0.0f;  // the last delta stddev
+  publish(41, zero_std);
+  Eigen::VectorXf not_finite = packed;
+  not_finite[0] = std::nanf("");
+  publish(42, not_finite);
+  // the NaN is caught by the weights assembler for every network, the zero stddev by the model
+  EXPECT_EQ(node_->drops().Get("TDM_WEIGHTS", "rejected_params"), 1) << node_->drops().Summary();
+  EXPECT_EQ(node_->drops().Get("TDM_WEIGHTS", "non_finite"), 1) << node_->drops().Summary();
+  EXPECT_EQ(node_->weights_version(), 40);
+  Send(Request("actor-0", 3, "model_based"));
+  Pump();
+  EXPECT_EQ(Only().status, 0);
+}
+
+TEST(DynamicsPacking, RoundTripsAndRefusesWrongSizes) {
+  const common::EnvSpec spec = FreeDimsSpec();
+  const common::MlpShape shape = common::DynamicsShape(spec, common::NetworkConfig{{8}, common::Activation::kRelu});
+  common::Mlp net(shape);
+  common::Rng rng(5);
+  net.InitRlkit(rng);
+  Normalizer obs{Eigen::VectorXf::Constant(3, 0.5f), Eigen::VectorXf::Constant(3, 2.0f)};
+  Normalizer act{Eigen::VectorXf::Constant(2, -0.1f), Eigen::VectorXf::Constant(2, 0.3f)};
+  Normalizer delta{Eigen::VectorXf::Constant(3, 0.01f), Eigen::VectorXf::Constant(3, 0.7f)};
+  auto model = DynamicsModel::Create(spec, net, obs, act, delta, 9);
+  ASSERT_TRUE(model.ok());
+  auto back = UnpackDynamics(spec, shape, PackDynamics(*model), 9);
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  EXPECT_EQ(back->network().params(), net.params());
+  EXPECT_EQ(back->obs_normalizer().stddev, obs.stddev);
+  EXPECT_EQ(back->action_normalizer().mean, act.mean);
+  EXPECT_EQ(back->delta_normalizer().stddev, delta.stddev);
+  const Eigen::VectorXf short_one = PackDynamics(*model).head(10);
+  EXPECT_NE(UnpackDynamics(spec, shape, short_one, 9).status().message().find("10 packed values, expected"),
+            std::string::npos);
+}
+
 }  // namespace tdm::planner
