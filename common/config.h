@@ -167,7 +167,8 @@ enum class PlannerPrecision { kFp32 = 0, kBf16 = 1 };
 // The planner (in process or tdm-planner).
 struct PlannerConfig {
   int threads = 2;                  // 1 or 2
-  PlannerPrecision precision = PlannerPrecision::kFp32;  // candidate batches; BF16 ~1.8x faster
+  // Candidate batches; BF16 is faster on AVX-512 BF16 CPUs (bench/RESULTS.md section 6).
+  PlannerPrecision precision = PlannerPrecision::kFp32;
   int num_candidates = 10000;       // eq. 8's N, multi_step's uniform round
   int cem_iterations = 3;           // refinement rounds with use_cem
   int cem_population = 2000;        // candidates per refinement round

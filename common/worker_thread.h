@@ -4,8 +4,8 @@
 // Run() and Wait() are called from one owner thread; the task runs on the worker.
 //
 // Hand-offs spin for up to `spin_us` before sleeping on a condition variable: a futex
-// wake-up costs ~0.3 ms on this VM, which at ~1 ms per half-update halved the two-core
-// speed-up. Idle for longer than the spin, the worker sleeps and costs nothing.
+// wake-up is a large part of a half-update (bench/RESULTS.md section 1 has the numbers).
+// Idle for longer than the spin, the worker sleeps and costs nothing.
 // Destruction waits for the running task and joins.
 
 #include <atomic>

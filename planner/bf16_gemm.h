@@ -1,7 +1,7 @@
 #pragma once
 // A bf16 inference GEMM for the planner's layers (AVX-512 BF16: vdpbf16ps, two bf16 products
-// per fp32 lane per instruction, 1.8x the fp32 FMA rate on this machine: 349 vs 192 GFLOP/s
-// measured). Weights are packed once per weights version; activations travel between layers
+// per fp32 lane per instruction, so about twice the fp32 FMA rate; bench/RESULTS.md section 6
+// has the measured rates). Weights are packed once per weights version; activations travel between layers
 // as bf16 (8-bit mantissa, ~0.4% relative error per value), accumulation is fp32.
 //   out = epilogue(W x + bias)
 // x is column-major bf16 with an even number of rows (pairs along k are what one lane

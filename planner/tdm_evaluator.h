@@ -40,8 +40,8 @@ struct CriticScaling {
 
 enum class Precision {
   kFp32,  // bit-for-bit the training networks' arithmetic (up to summation order)
-  kBf16,  // bf16 weights and activations, fp32 accumulation (planner/bf16_gemm.h): ~1.8x
-          // faster on AVX-512 BF16 machines, ~1% relative error in f
+  kBf16,  // bf16 weights and activations, fp32 accumulation (planner/bf16_gemm.h): faster on
+          // AVX-512 BF16 machines, ~1% relative error in f
 };
 
 class TdmEvaluator {
