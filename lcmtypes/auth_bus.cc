@@ -335,6 +335,14 @@ Status AuthBus::Publish(std::string_view channel, const std::vector<uint8_t>& by
   return inner_->Publish(channel, sealed);
 }
 
+std::optional<size_t> AuthBus::VerifiedBody(std::string_view channel, const uint8_t* data, size_t size) {
+  std::string reason;
+  Result<size_t> body = Verify(channel, data, size, &reason);
+  if (body.ok()) return *body;
+  drops_->Count(std::string(channel), reason, body.status().message());
+  return std::nullopt;
+}
+
 Status AuthBus::Subscribe(std::string_view channel, Handler handler) {
   if (options_.insecure) return inner_->Subscribe(channel, std::move(handler));
   if (KeyFor(channel) == nullptr) {
@@ -353,12 +361,8 @@ Status AuthBus::Subscribe(std::string_view channel, Handler handler) {
   list->push_back(std::move(handler));
   handlers_.emplace(std::string(channel), list);
   return inner_->Subscribe(channel, [this, list](std::string_view name, const uint8_t* data, size_t size) {
-    std::string reason;
-    Result<size_t> body = Verify(name, data, size, &reason);
-    if (!body.ok()) {
-      drops_->Count(std::string(name), reason, body.status().message());
-      return;
-    }
+    const std::optional<size_t> body = VerifiedBody(name, data, size);
+    if (!body) return;
     for (size_t i = 0; i < list->size(); ++i) (*list)[i](name, data, *body);
   });
 }
@@ -370,13 +374,8 @@ Status AuthBus::SubscribePrefix(std::string_view prefix, Handler handler) {
   // channels); one without a key here is auth_no_key
   return inner_->SubscribePrefix(prefix, [this, handler = std::move(handler)](std::string_view name,
                                                                                const uint8_t* data, size_t size) {
-    std::string reason;
-    Result<size_t> body = Verify(name, data, size, &reason);
-    if (!body.ok()) {
-      drops_->Count(std::string(name), reason, body.status().message());
-      return;
-    }
-    handler(name, data, *body);
+    const std::optional<size_t> body = VerifiedBody(name, data, size);
+    if (body) handler(name, data, *body);
   });
 }
 

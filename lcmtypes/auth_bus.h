@@ -107,6 +107,8 @@ class AuthBus final : public common::Bus {
   // Checks a received message; on success returns the length of its LCM encoding (the trailer
   // starts there). On failure `reason` gets the drop key and the Status says why.
   Result<size_t> Verify(std::string_view channel, const uint8_t* data, size_t size, std::string* reason);
+  // The verified body's length, or nullopt with the drop counted under its reason.
+  std::optional<size_t> VerifiedBody(std::string_view channel, const uint8_t* data, size_t size);
 
  private:
   struct SenderState {

@@ -16,12 +16,14 @@ inline constexpr const char* kPlanRequestChannel = "TDM_PLAN_REQUEST";
 inline constexpr const char* kPlanReplyChannel = "TDM_PLAN_REPLY";
 // TDM_STATS_<sender>, the sender's characters outside [A-Za-z0-9_] as '_' ("actor-0" ->
 // TDM_STATS_actor_0), so the name is one lcm-spy and LCM's regexes take as it is
+// The characters a channel name may hold without quoting in LCM's regexes.
+inline bool IsChannelWordChar(char c) {
+  return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_';
+}
+
 inline std::string StatsChannel(const std::string& sender) {
   std::string channel = kStatsChannel;
-  for (char c : sender) {
-    const bool word = (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_';
-    channel += word ? c : '_';
-  }
+  for (char c : sender) channel += IsChannelWordChar(c) ? c : '_';
   return channel;
 }
 

@@ -10,6 +10,7 @@
 #include <utility>
 #include <vector>
 
+#include "lcmtypes/channels.h"
 #include "common/check.h"
 
 namespace tdm::wire {
@@ -56,8 +57,7 @@ Status CheckChannel(std::string_view channel, const char* where) {
 std::string ExactChannelRegex(std::string_view channel) {
   std::string regex;
   for (char c : channel) {
-    const bool word = (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_';
-    if (!word) regex += '\\';
+    if (!IsChannelWordChar(c)) regex += '\\';
     regex += c;
   }
   return regex;

@@ -166,14 +166,10 @@ class PyRun {
  public:
   explicit PyRun(const std::string& dir) : dir_(dir) {
     run_ = Take(apps::LoadTrainedRun(dir));  // as tdm-eval loads it
-    const learner::CheckpointExtras& extras = run_.extras;
-    config_ = run_.config;
-    spec_ = run_.env->spec();
-    env_steps_ = extras.env_steps;
-    const int g = spec_.goal_dim();
+    const int g = spec().goal_dim();
     inverse_scale_.resize(g);
     for (int j = 0; j < g; ++j) {
-      const double s = config_.optim.reward_scale * spec_.goal.weights[j];
+      const double s = run_.config.optim.reward_scale * spec().goal.weights[j];
       inverse_scale_[j] = s > 0 ? static_cast<float>(1.0 / s) : 0.0f;
     }
   }
@@ -181,13 +177,13 @@ class PyRun {
   // a = pi(s, g, tau): rows of observations and goals, tau one int or one per row
   Array Act(const Array& obs, const Array& goal, const py::object& tau) {
     const bool one = obs.ndim() == 1;
-    const Eigen::MatrixXf s = Columns(obs, spec_.observation_dim, "obs");
-    const Eigen::MatrixXf g = Columns(goal, spec_.goal_dim(), "goal");
+    const Eigen::MatrixXf s = Columns(obs, spec().observation_dim, "obs");
+    const Eigen::MatrixXf g = Columns(goal, spec().goal_dim(), "goal");
     const int n = static_cast<int>(s.cols());
     if (g.cols() != n) throw py::value_error("goal: " + std::to_string(g.cols()) + " rows, expected " + std::to_string(n));
-    Eigen::MatrixXf in(spec_.observation_dim + spec_.goal_dim() + 1, n);
-    in.topRows(spec_.observation_dim) = s;
-    in.middleRows(spec_.observation_dim, spec_.goal_dim()) = g;
+    Eigen::MatrixXf in(spec().observation_dim + spec().goal_dim() + 1, n);
+    in.topRows(spec().observation_dim) = s;
+    in.middleRows(spec().observation_dim, spec().goal_dim()) = g;
     in.bottomRows(1) = Taus(tau, n);
     common::Forward(run_.learner->policy(), in, &policy_ws_);
     return ToArray(policy_ws_.output(), one);
@@ -195,17 +191,17 @@ class PyRun {
 
   // f(s, a, g, tau): the goal-space state the TDM predicts tau steps on (vectorized critics)
   Array F(const Array& obs, const Array& action, const Array& goal, const py::object& tau) {
-    if (config_.algorithm != common::Algorithm::kTdm || config_.critic_structure != common::CriticStructure::kVectorized) {
+    if (run_.config.algorithm != common::Algorithm::kTdm || run_.config.critic_structure != common::CriticStructure::kVectorized) {
       throw py::value_error("f: this run's critic is not a vectorized TDM (algorithm " +
-                            common::AlgorithmName(config_.algorithm) + "): it predicts no state");
+                            common::AlgorithmName(run_.config.algorithm) + "): it predicts no state");
     }
     const bool one = obs.ndim() == 1;
-    const Eigen::MatrixXf s = Columns(obs, spec_.observation_dim, "obs");
-    const Eigen::MatrixXf a = Columns(action, spec_.action_dim, "action");
-    const Eigen::MatrixXf g = Columns(goal, spec_.goal_dim(), "goal");
+    const Eigen::MatrixXf s = Columns(obs, spec().observation_dim, "obs");
+    const Eigen::MatrixXf a = Columns(action, spec().action_dim, "action");
+    const Eigen::MatrixXf g = Columns(goal, spec().goal_dim(), "goal");
     const int n = static_cast<int>(s.cols());
     if (a.cols() != n || g.cols() != n) throw py::value_error("obs, action and goal must have the same number of rows");
-    const int o = spec_.observation_dim, ad = spec_.action_dim, gd = spec_.goal_dim();
+    const int o = spec().observation_dim, ad = spec().action_dim, gd = spec().goal_dim();
     Eigen::MatrixXf in(o + ad + gd + 1, n);
     in.topRows(o) = s;
     in.middleRows(o, ad) = a;
@@ -218,14 +214,17 @@ class PyRun {
     return ToArray(p, one);
   }
 
-  py::dict spec() const { return SpecDict(spec_); }
-  std::string algorithm() const { return common::AlgorithmName(config_.algorithm); }
-  int tau_max() const { return config_.relabel.tau_max; }
+  py::dict spec_dict() const { return SpecDict(spec()); }
+  std::string algorithm() const { return common::AlgorithmName(run_.config.algorithm); }
+  int tau_max() const { return run_.config.relabel.tau_max; }
   int64_t updates() const { return run_.learner->counters().updates; }
-  int64_t env_steps() const { return env_steps_; }
-  std::string config_text() const { return common::ToText(config_); }
+  int64_t env_steps() const { return run_.extras.env_steps; }
+  std::string config_text() const { return common::ToText(run_.config); }
 
  private:
+  // the loaded run's, read where they are kept
+  const common::EnvSpec& spec() const { return run_.env->spec(); }
+
   Eigen::RowVectorXf Taus(const py::object& tau, int n) const {
     Eigen::RowVectorXf t(n);
     if (py::isinstance<py::int_>(tau) || py::isinstance<py::float_>(tau)) {
@@ -241,9 +240,6 @@ class PyRun {
 
   std::string dir_;
   apps::TrainedRun run_;
-  common::ExperimentConfig config_;
-  common::EnvSpec spec_;
-  int64_t env_steps_ = 0;
   Eigen::VectorXf inverse_scale_;
   common::MlpWorkspace policy_ws_, critic_ws_;
 };
@@ -310,7 +306,7 @@ PYBIND11_MODULE(_tdm, m) {
       .def(py::init<const std::string&>(), py::arg("dir"))
       .def("act", &PyRun::Act, py::arg("obs"), py::arg("goal"), py::arg("tau"))
       .def("f", &PyRun::F, py::arg("obs"), py::arg("action"), py::arg("goal"), py::arg("tau"))
-      .def_property_readonly("spec", &PyRun::spec)
+      .def_property_readonly("spec", &PyRun::spec_dict)
       .def_property_readonly("algorithm", &PyRun::algorithm)
       .def_property_readonly("tau_max", &PyRun::tau_max)
       .def_property_readonly("updates", &PyRun::updates)

@@ -16,7 +16,7 @@ SOURCE = os.environ.get("TDM_SOURCE_DIR", ".")
 
 
 def keygen(path):
-    subprocess.run([os.path.join(BUILD, "lcmtypes", "tdm-keygen"), str(path)], check=True, capture_output=True)
+    subprocess.run([os.path.join(BUILD, "apps", "tdm-keygen"), str(path)], check=True, capture_output=True)
     return str(path)
 
 
