@@ -96,7 +96,7 @@ void ChooseKernel() {
     }
   }
   active_kernel.store(static_cast<int>(chosen));
-  Logger("gemm")->info("gemm kernel: {} ({}; this CPU runs: {})", GemmKernelName(chosen), why,
+  Logger("gemm")->info("gemm kernel: {} (elementwise passes too; {}; this CPU runs: {})", GemmKernelName(chosen), why,
                        [] {
                          std::string runs;
                          for (GemmKernel k : RunnableGemmKernels()) runs += (runs.empty() ? "" : ", ") + std::string(GemmKernelName(k));
@@ -181,7 +181,7 @@ Status SetGemmKernel(GemmKernel kernel) {
   }
   if (static_cast<int>(kernel) != active_kernel.load()) {
     active_kernel.store(static_cast<int>(kernel));
-    Logger("gemm")->info("gemm kernel: {} (set)", GemmKernelName(kernel));
+    Logger("gemm")->info("gemm kernel: {} (elementwise passes too; set)", GemmKernelName(kernel));
   }
   return OkStatus();
 }

@@ -12,7 +12,9 @@
 // ISA, so one portable binary runs the best kernel on every x86-64 CPU. TDM_GEMM_KERNEL=
 // generic|avx2|avx512|auto in the environment forces one (a kernel this CPU cannot run falls
 // back to the best, with a warning in the log); SetGemmKernel does the same from code.
-// Products with n <= 4 columns (one-sample inference) always go to Eigen's GEMV.
+// The same choice selects the elementwise passes of the update (common/elementwise.h), so
+// forcing a kernel forces both. Products with n <= 4 columns (one-sample inference) always go
+// to Eigen's GEMV.
 // Reentrant; each thread uses its own packing buffer.
 
 #include <string>
