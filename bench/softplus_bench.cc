@@ -1,6 +1,7 @@
 // softplus over one 300 x 256 activation block (a planner block of a 2x300 softplus critic):
-// Eigen's log1p form, which the code used before, beside common::SoftplusInPlace, in the same
-// process. Prints ns per value for each and the ratio.
+// Eigen's log1p form, which the code used before, beside our softplus (common/elementwise.h)
+// under every kernel this CPU runs, in the same process. Prints ns per value for each and its
+// ratio to Eigen's.
 //   tdm_softplus_bench [--repeats 2000]
 
 #include <chrono>
@@ -10,7 +11,7 @@
 
 #include <Eigen/Core>
 
-#include "common/softplus.h"
+#include "common/elementwise.h"
 
 int main(int argc, char** argv) {
   int repeats = 2000;
@@ -24,12 +25,15 @@ int main(int argc, char** argv) {
     return s / repeats / static_cast<double>(u.size()) * 1e9;
   };
   const double eigen = time_ns([&] { out = u.array().max(0.0f) + (-u.array().abs()).exp().log1p(); });
-  const float check = out.sum();
-  const double ours = time_ns([&] {
-    out = u;
-    tdm::common::SoftplusInPlace(out.data(), out.size());
-  });
-  std::printf("softplus 300x256: eigen_log1p %.2f ns/value, tdm %.2f ns/value (incl. a copy), %.2fx; sums %.3f %.3f\n",
-              eigen, ours, eigen / ours, check, out.sum());
+  std::printf("softplus 300x256: eigen_log1p %.2f ns/value, sum %.3f\n", eigen, out.sum());
+  for (tdm::common::GemmKernel kernel : tdm::common::RunnableGemmKernels()) {
+    const tdm::common::ElementwiseKernels& k = tdm::common::ElementwiseWith(kernel);
+    const double ours = time_ns([&] {
+      out = u;
+      k.softplus_forward(out.data(), out.size());
+    });
+    std::printf("softplus 300x256: kernel=%s %.2f ns/value (incl. a copy), %.2fx eigen, sum %.3f\n", k.name, ours,
+                eigen / ours, out.sum());
+  }
   return 0;
 }

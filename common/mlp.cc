@@ -3,24 +3,10 @@
 #include <cmath>
 
 #include "common/check.h"
+#include "common/elementwise.h"
 #include "common/gemm.h"
-#include "common/softplus.h"
 
 namespace tdm::common {
-namespace {
-
-// delta <- delta .* act'(h), with h = act(z) the stored activation.
-void ActivationBackward(const MatrixXf& h, Activation activation, MatrixXf* delta) {
-  if (activation == Activation::kRelu) {
-    *delta = (h.array() > 0.0f).select(delta->array(), 0.0f);
-  } else {
-    // softplus'(z) = sigmoid(z) = 1 - exp(-softplus(z))
-    delta->array() *= 1.0f - (-h.array()).exp();
-  }
-}
-
-}  // namespace
-
 int64_t MlpShape::ForwardMacsPerSample() const {
   int64_t macs = 0;
   for (int l = 0; l < num_layers(); ++l) macs += int64_t{in_dim(l)} * out_dim(l);
@@ -111,11 +97,11 @@ void Forward(const Mlp& net, const MatrixXf& x, MlpWorkspace* ws) {
         LayerProduct(net, l, *input, GemmEpilogue::kBiasRelu, &out);
       } else {
         LayerProduct(net, l, *input, GemmEpilogue::kBias, &out);
-        SoftplusInPlace(out.data(), out.size());  // max(u, 0) + log1p(exp(-|u|)), stable
+        Elementwise().softplus_forward(out.data(), out.size());
       }
     } else if (shape.output_activation == OutputActivation::kTanh) {
       LayerProduct(net, l, *input, GemmEpilogue::kBias, &ws->pre_output_);
-      out = ws->pre_output_.array().tanh();
+      Elementwise().tanh_forward(ws->pre_output_.data(), out.size(), out.data());
     } else {
       LayerProduct(net, l, *input, GemmEpilogue::kBias, &out);
     }
@@ -135,7 +121,7 @@ void Backward(const Mlp& net, const MatrixXf& x, MlpWorkspace* ws, const MatrixX
   // output layer delta
   MatrixXf& top = ws->deltas[last];
   if (kind == OutputGradient::kPostActivation && shape.output_activation == OutputActivation::kTanh) {
-    top = d_output.array() * (1.0f - ws->output().array().square());
+    Elementwise().tanh_backward(ws->output().data(), d_output.data(), top.size(), top.data());
   } else {
     top = d_output;
   }
@@ -159,8 +145,7 @@ void Backward(const Mlp& net, const MatrixXf& x, MlpWorkspace* ws, const MatrixX
       g.c = param_grad->data() + net.weight_offset(l);
       g.ldc = out_dim;
       Gemm(g);
-      Eigen::Map<VectorXf> db(param_grad->data() + net.bias_offset(l), out_dim);
-      db = delta.rowwise().sum();
+      Elementwise().sum_columns(delta.data(), out_dim, batch, param_grad->data() + net.bias_offset(l));
     }
     // propagate to the layer below (ReLU mask fused), or to the requested input rows
     if (l > 0 || input_grad != nullptr) {
@@ -184,7 +169,8 @@ void Backward(const Mlp& net, const MatrixXf& x, MlpWorkspace* ws, const MatrixX
           Gemm(g);
         } else {
           Gemm(g);
-          ActivationBackward(ws->activations[l - 1], shape.activation, &below);
+          // times softplus'(z), read from the stored h = softplus(z)
+          Elementwise().softplus_backward(ws->activations[l - 1].data(), below.size(), below.data());
         }
       } else {
         TDM_CHECK(input_begin >= 0 && input_rows >= 0 && input_begin + input_rows <= shape.input_dim,

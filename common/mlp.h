@@ -7,9 +7,10 @@
 // All parameters live in one flat vector (per layer: W as (out x in) column-major, then
 // b), so Adam, polyak averaging and checkpoints are single passes over one buffer.
 //
-// Forward and Backward never allocate once a workspace has been sized for a batch; bias
-// and activation are applied in one pass after each GEMM, which writes into existing
-// storage.
+// Forward and Backward never allocate once a workspace has been sized for a batch. Bias and
+// ReLU (and the ReLU mask going back) are fused into each GEMM's store; softplus, tanh, their
+// derivatives and the bias gradients are one pass each, at the ISA the GEMM kernel runs
+// (common/elementwise.h).
 //
 // Thread-safety: an Mlp is read-only during Forward/Backward, so several threads may run
 // passes on one Mlp concurrently, each with its own MlpWorkspace. Writing the parameters

@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 
 #include "common/check.h"
+#include "common/elementwise.h"
 #include "common/tdm_networks.h"
 #include "learner/tdm_targets.h"
 
@@ -160,7 +161,8 @@ void TdmLearner::PolicyStep(const Batch& batch, UpdateStats* stats) {
   critic_reads_done_.store(true, std::memory_order_release);
 
   // through tanh, plus the optional pre-activation penalty w * mean_b sum_j z^2
-  dloss_dpre_ = dloss_da_.array() * (1.0f - a_pi.array().square());
+  dloss_dpre_.resize(dloss_da_.rows(), dloss_da_.cols());
+  common::Elementwise().tanh_backward(a_pi.data(), dloss_da_.data(), dloss_dpre_.size(), dloss_dpre_.data());
   const double w = config_.optim.policy_pre_activation_weight;
   if (w > 0) {
     const MatrixXf& z = ws_policy_.pre_output();
@@ -205,28 +207,26 @@ void TdmLearner::CriticGradients(const Batch& batch, UpdateStats* stats) {
   } else {
     q_ = f;
   }
-  const float n = static_cast<float>(q_.size());
-  const Eigen::ArrayXXf diff = (q_ - target_).array();
   double loss;
-  Eigen::ArrayXXf dloss_dq;
+  dloss_dq_.resize(q_.rows(), q_.cols());
   if (config_.optim.loss == common::CriticLoss::kHuber) {
     const float delta = static_cast<float>(config_.optim.huber_delta);
-    const Eigen::ArrayXXf a = diff.abs();
-    loss = (a <= delta).select(0.5f * diff.square(), delta * (a - 0.5f * delta)).cast<double>().sum() / n;
-    dloss_dq = diff.max(-delta).min(delta) / n;
+    loss = common::Elementwise().huber_loss(q_.data(), target_.data(), q_.size(), delta, dloss_dq_.data());
   } else {
+    const float n = static_cast<float>(q_.size());
+    const Eigen::ArrayXXf diff = (q_ - target_).array();
     loss = diff.square().cast<double>().sum() / n;
-    dloss_dq = 2.0f * diff / n;
+    dloss_dq_ = (2.0f * diff / n).matrix();
   }
   // dQ/df = -sign(f - g); the scalar Q's gradient is shared by every goal dim; a baseline's is 1
   if (!tdm_) {
-    dloss_df_ = dloss_dq.matrix();
+    dloss_df_ = dloss_dq_;
   } else {
     const Eigen::ArrayXXf sign = (f - batch.goal).array().sign();
     if (structure == CriticStructure::kVectorized) {
-      dloss_df_ = -(dloss_dq * sign).matrix();
+      dloss_df_ = -(dloss_dq_.array() * sign).matrix();
     } else {
-      dloss_df_ = -(sign.rowwise() * dloss_dq.row(0)).matrix();
+      dloss_df_ = -(sign.rowwise() * dloss_dq_.array().row(0)).matrix();
     }
   }
   common::Backward(critic_, critic_in_, &ws_critic_, dloss_df_, OutputGradient::kPostActivation, &critic_grad_);

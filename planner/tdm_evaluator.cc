@@ -4,8 +4,8 @@
 #include <atomic>
 
 #include "common/check.h"
+#include "common/elementwise.h"
 #include "common/gemm.h"
-#include "common/softplus.h"
 
 namespace tdm::planner {
 
@@ -73,9 +73,9 @@ const MatrixXf& TdmEvaluator::NetworkBlock(const Mlp& net, const VectorXf& bias0
     gemm.epilogue = relu ? common::GemmEpilogue::kBiasRelu : common::GemmEpilogue::kBias;
     common::Gemm(gemm);
     if (hidden && shape.activation == common::Activation::kSoftplus) {
-      common::SoftplusInPlace(out.data(), out.size());
+      common::Elementwise().softplus_forward(out.data(), out.size());
     } else if (!hidden && shape.output_activation == common::OutputActivation::kTanh) {
-      out = out.array().tanh();
+      common::Elementwise().tanh_forward(out.data(), out.size(), out.data());
     }
     input = &out;
   }
@@ -173,7 +173,9 @@ void TdmEvaluator::NetworkBf16(const Mlp& net, const PackedNet& packed, bool sha
     if (l + 1 == layers) {
       out->resize(layer.m, n);
       Bf16ForwardF32(layer, x, n, bias, Bf16Epilogue::kBias, out->data(), layer.m);
-      if (net.shape().output_activation == common::OutputActivation::kTanh) *out = out->array().tanh();
+      if (net.shape().output_activation == common::OutputActivation::kTanh) {
+        common::Elementwise().tanh_forward(out->data(), out->size(), out->data());
+      }
       return;
     }
     std::vector<uint16_t>& buf = (l % 2 == 0) ? scratch.hidden_a : scratch.hidden_b;
@@ -185,7 +187,7 @@ void TdmEvaluator::NetworkBf16(const Mlp& net, const PackedNet& packed, bool sha
       scratch.hidden_f32.setZero(layer.m_pad, n);
       Bf16ForwardF32(layer, x, n, bias, Bf16Epilogue::kBias, scratch.hidden_f32.data(), layer.m_pad);
       MatrixXf& h = scratch.hidden_f32;
-      common::SoftplusInPlace(h.data(), h.size());
+      common::Elementwise().softplus_forward(h.data(), h.size());
       h.bottomRows(layer.m_pad - layer.m).setZero();
       ToBf16(h.data(), buf.data(), h.size());
     }
