@@ -1,9 +1,13 @@
 #include "learner/tdm_learner.h"
 
 #include <cmath>
+#include <string>
+#include <tuple>
+#include <vector>
 
 #include <gtest/gtest.h>
 
+#include "common/gemm.h"
 #include "learner/relabel.h"
 #include "test_util.h"
 
@@ -172,6 +176,73 @@ TEST(TdmLearner, TwoThreadsGiveBitIdenticalResults) {
   EXPECT_EQ(learners[0]->critic().params(), learners[1]->critic().params());
   EXPECT_EQ(learners[0]->target_critic().params(), learners[1]->target_critic().params());
 }
+
+// Every kernel this CPU runs (GEMM and elementwise passes together, as TDM_GEMM_KERNEL selects
+// them) gives the same 30 updates as the generic kernel up to rounding: the kernels sum the
+// products in other orders, so the results are not bit-identical, but they must not drift.
+struct KernelRun {
+  std::vector<double> critic_loss, policy_loss;
+  Eigen::VectorXf policy, critic;
+};
+
+KernelRun RunUpdatesWith(common::GemmKernel kernel, common::Activation activation, common::CriticLoss loss) {
+  const auto spec = testing::SmallSpec();
+  ReplayBuffer replay(spec, 500);
+  for (int i = 0; i < 10; ++i) EXPECT_TRUE(replay.AddEpisode(testing::CountingEpisode(spec, i, 30, 0.01 * i)).ok());
+  common::ExperimentConfig config;
+  config.critic.hidden = {32, 32};
+  config.policy.hidden = {32, 32};
+  config.critic.activation = config.policy.activation = activation;
+  config.optim.loss = loss;
+  config.optim.batch_size = 16;
+  config.run.threads = 1;
+  EXPECT_TRUE(common::SetGemmKernel(kernel).ok());
+  common::Rng rng(9);
+  auto learner = std::move(TdmLearner::Create(spec, config, rng)).value();
+  common::Rng sample_rng(3);
+  Batch batch;
+  KernelRun run;
+  for (int i = 0; i < 30; ++i) {
+    EXPECT_TRUE(SampleBatch(replay, config.relabel, 16, sample_rng, &batch).ok());
+    const UpdateStats stats = learner->Update(batch);
+    run.critic_loss.push_back(stats.critic_loss);
+    run.policy_loss.push_back(stats.policy_loss);
+  }
+  run.policy = learner->policy().params();
+  run.critic = learner->critic().params();
+  return run;
+}
+
+class EveryKernel : public ::testing::TestWithParam<std::tuple<common::Activation, common::CriticLoss>> {};
+
+TEST_P(EveryKernel, GivesTheGenericKernelsUpdatesWithinRounding) {
+  const auto [activation, loss] = GetParam();
+  const common::GemmKernel before = common::ActiveGemmKernel();
+  const KernelRun want = RunUpdatesWith(common::GemmKernel::kGeneric, activation, loss);
+  for (common::GemmKernel kernel : common::RunnableGemmKernels()) {
+    const KernelRun got = RunUpdatesWith(kernel, activation, loss);
+    const char* name = common::GemmKernelName(kernel);
+    // losses within 1e-5 relative, parameters within 1e-6 of the generic run's (the kernels
+    // measured 1e-7 here); a drift (a wrong derivative, a lost tail element) is far larger:
+    // one Adam step moves a parameter by up to lr = 1e-3
+    for (size_t i = 0; i < want.critic_loss.size(); ++i) {
+      EXPECT_NEAR(got.critic_loss[i], want.critic_loss[i], 1e-5 * std::abs(want.critic_loss[i])) << name << " " << i;
+      EXPECT_NEAR(got.policy_loss[i], want.policy_loss[i], 1e-5 * std::abs(want.policy_loss[i])) << name << " " << i;
+    }
+    EXPECT_LT((got.policy - want.policy).cwiseAbs().maxCoeff(), 1e-6f) << name;
+    EXPECT_LT((got.critic - want.critic).cwiseAbs().maxCoeff(), 1e-6f) << name;
+  }
+  ASSERT_TRUE(common::SetGemmKernel(before).ok());
+}
+
+INSTANTIATE_TEST_SUITE_P(Networks, EveryKernel,
+                         ::testing::Combine(::testing::Values(common::Activation::kRelu, common::Activation::kSoftplus),
+                                            ::testing::Values(common::CriticLoss::kHuber, common::CriticLoss::kMse)),
+                         [](const auto& info) {
+                           const bool relu = std::get<0>(info.param) == common::Activation::kRelu;
+                           const bool huber = std::get<1>(info.param) == common::CriticLoss::kHuber;
+                           return std::string(relu ? "Relu" : "Softplus") + (huber ? "Huber" : "Mse");
+                         });
 
 TEST(TdmLearner, CreateRejectsConfigsThatDoNotFitTheSpec) {
   common::ExperimentConfig config;
