@@ -5,6 +5,7 @@
 #include "common/gemm.h"
 
 #include <algorithm>
+#include <cstdlib>
 #include <string>
 #include <vector>
 
@@ -127,7 +128,9 @@ TEST(Gemm, KernelsAreNamedParsedAndSetOnlyWhereTheyRun) {
   EXPECT_TRUE(GemmKernelRuns(GemmKernel::kGeneric)) << "the generic kernel runs everywhere";
   const GemmKernel before = ActiveGemmKernel();
   EXPECT_TRUE(GemmKernelRuns(before));
-  EXPECT_EQ(RunnableGemmKernels().back(), before) << "without TDM_GEMM_KERNEL the best kernel is chosen";
+  if (std::getenv("TDM_GEMM_KERNEL") == nullptr) {
+    EXPECT_EQ(RunnableGemmKernels().back(), before) << "without TDM_GEMM_KERNEL the best kernel is chosen";
+  }
   for (GemmKernel k : {GemmKernel::kGeneric, GemmKernel::kAvx2, GemmKernel::kAvx512}) {
     const Status set = SetGemmKernel(k);
     EXPECT_EQ(set.ok(), GemmKernelRuns(k)) << GemmKernelName(k);
