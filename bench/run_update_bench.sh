@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
-# One TDM learner update at reacher shapes, under every GEMM kernel this CPU runs (avx512,
-# avx2, generic; 1 and 2 threads), beside the PyTorch peer (../shared/peers/torch_tdm_update.py,
-# Debian torch 1.13 + OpenBLAS) in the same command, so the ratios are measured under the same
-# machine load. Prints the CPU, its ISA, each kernel's share of its own FMA peak (measured by
-# the bench) and a summary.
+# One TDM learner update at reacher shapes, under every kernel this CPU runs (the GEMMs and
+# the elementwise passes together: avx512, avx2, generic; 1 and 2 threads), beside the PyTorch
+# peer (../shared/peers/torch_tdm_update.py, Debian torch 1.13 + OpenBLAS) in the same command,
+# so the ratios are measured under the same machine load. Prints the CPU, its ISA, each
+# kernel's share of its own FMA peak (measured by the bench) and a summary.
 #   bench/run_update_bench.sh [build-dir]      (BATCH=128 by default)
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)

@@ -4,9 +4,11 @@
 // PyTorch peer (../shared/peers/torch_tdm_update.py) so the two time the same work.
 //
 //   tdm_update_bench [--batch 128] [--seconds 3] [--repeats 5] [--threads 1,2]
-//                    [--kernel auto|generic|avx2|avx512]
-// Prints the GEMM kernel and the one-core FMA peak of its ISA (measured here), then one line
-// per thread count: median updates/s over repeats, GFLOP/s and its share of the peak.
+//                    [--kernel auto|generic|avx2|avx512|all]
+// The kernel is the GEMM kernel and the elementwise passes together (common/elementwise.h);
+// "all" runs every kernel this CPU runs, one after the other in this process. For each kernel
+// prints its one-core FMA peak (measured here), then one line per thread count: median
+// updates/s over repeats, GFLOP/s and its share of the peak.
 
 #include <algorithm>
 #include <chrono>
@@ -17,16 +19,19 @@
 #include <vector>
 
 #include "bench_util.h"
+#include "common/config.h"
+#include "common/elementwise.h"
 #include "common/gemm.h"
 #include "fma_peak.h"
-#include "common/config.h"
 #include "common/env_spec.h"
 #include "common/rng.h"
 #include "learner/tdm_learner.h"
 
 namespace {
 
+using tdm::Result;
 using tdm::common::EnvSpec;
+using tdm::common::GemmKernel;
 
 tdm::learner::Batch RandomBatch(const EnvSpec& spec, int b, tdm::common::Rng& rng) {
   tdm::learner::Batch batch;
@@ -46,42 +51,24 @@ tdm::learner::Batch RandomBatch(const EnvSpec& spec, int b, tdm::common::Rng& rn
   return batch;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  int batch_size = 128;
-  double seconds = 3.0;
-  int repeats = 5;
-  std::vector<int> threads = {1, 2};
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string flag = argv[i];
-    if (flag == "--batch") batch_size = std::atoi(argv[i + 1]);
-    else if (flag == "--seconds") seconds = std::atof(argv[i + 1]);
-    else if (flag == "--repeats") repeats = std::atoi(argv[i + 1]);
-    else if (flag == "--kernel") {
-      if (std::string(argv[i + 1]) == "auto") continue;
-      auto kernel = tdm::common::ParseGemmKernel(argv[i + 1]);
-      tdm::Status set = kernel.ok() ? tdm::common::SetGemmKernel(*kernel) : kernel.status();
-      if (!set.ok()) {
-        std::fprintf(stderr, "--kernel: %s\n", set.ToString().c_str());
-        return 2;
-      }
-    } else if (flag == "--threads") {
-      threads.clear();
-      for (const char* p = argv[i + 1]; *p;) {
-        threads.push_back(std::atoi(p));
-        while (*p && *p != ',') ++p;
-        if (*p == ',') ++p;
-      }
-    } else {
-      std::fprintf(stderr, "unknown flag %s\n", flag.c_str());
-      return 2;
-    }
+// The kernels --kernel names: the active one (auto), every one this CPU runs (all), or one.
+Result<std::vector<GemmKernel>> KernelsToRun(const std::string& flag) {
+  if (flag == "auto") return std::vector<GemmKernel>{tdm::common::ActiveGemmKernel()};
+  if (flag == "all") return tdm::common::RunnableGemmKernels();
+  Result<GemmKernel> kernel = tdm::common::ParseGemmKernel(flag);
+  if (!kernel.ok()) return kernel.status();
+  if (!tdm::common::GemmKernelRuns(*kernel)) {
+    return tdm::InvalidArgumentError(std::string("kernel ") + flag + " cannot run on this CPU or build");
   }
-  const EnvSpec spec = tdm::bench::ReacherPlannerSpec();
-  const tdm::common::GemmKernel kernel = tdm::common::ActiveGemmKernel();
+  return std::vector<GemmKernel>{*kernel};
+}
+
+// The active kernel's lines: its peak, then one line per thread count. False on a setup error.
+bool RunKernel(const EnvSpec& spec, int batch_size, double seconds, int repeats, const std::vector<int>& threads) {
+  const GemmKernel kernel = tdm::common::ActiveGemmKernel();
   const double peak = tdm::bench::FmaPeakGflops(kernel);
-  std::printf("kernel=%s peak_GFLOP/s=%.1f\n", tdm::common::GemmKernelName(kernel), peak);
+  std::printf("kernel=%s elementwise=%s peak_GFLOP/s=%.1f\n", tdm::common::GemmKernelName(kernel),
+              tdm::common::Elementwise().name, peak);
   for (int t : threads) {
     tdm::common::ExperimentConfig config;
     config.optim.batch_size = batch_size;
@@ -90,7 +77,7 @@ int main(int argc, char** argv) {
     auto learner = tdm::learner::TdmLearner::Create(spec, config, rng);
     if (!learner.ok()) {
       std::fprintf(stderr, "%s\n", learner.status().ToString().c_str());
-      return 1;
+      return false;
     }
     std::vector<tdm::learner::Batch> pool;
     for (int i = 0; i < 16; ++i) pool.push_back(RandomBatch(spec, batch_size, rng));
@@ -106,6 +93,45 @@ int main(int argc, char** argv) {
                 tdm::common::GemmKernelName(kernel), t, batch_size, median, rates.min, rates.max, gflop,
                 median * gflop, peak > 0 ? 100 * median * gflop / (t * peak) : 0.0);
     std::fflush(stdout);
+  }
+  return true;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int batch_size = 128;
+  double seconds = 3.0;
+  int repeats = 5;
+  std::vector<int> threads = {1, 2};
+  std::string kernel_flag = "auto";
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string flag = argv[i];
+    if (flag == "--batch") batch_size = std::atoi(argv[i + 1]);
+    else if (flag == "--seconds") seconds = std::atof(argv[i + 1]);
+    else if (flag == "--repeats") repeats = std::atoi(argv[i + 1]);
+    else if (flag == "--kernel") kernel_flag = argv[i + 1];
+    else if (flag == "--threads") {
+      threads.clear();
+      for (const char* p = argv[i + 1]; *p;) {
+        threads.push_back(std::atoi(p));
+        while (*p && *p != ',') ++p;
+        if (*p == ',') ++p;
+      }
+    } else {
+      std::fprintf(stderr, "unknown flag %s\n", flag.c_str());
+      return 2;
+    }
+  }
+  Result<std::vector<GemmKernel>> kernels = KernelsToRun(kernel_flag);
+  if (!kernels.ok()) {
+    std::fprintf(stderr, "--kernel: %s\n", kernels.status().ToString().c_str());
+    return 2;
+  }
+  const EnvSpec spec = tdm::bench::ReacherPlannerSpec();
+  for (GemmKernel kernel : *kernels) {
+    if (!tdm::common::SetGemmKernel(kernel).ok()) return 1;  // KernelsToRun checked it runs
+    if (!RunKernel(spec, batch_size, seconds, repeats, threads)) return 1;
   }
   return 0;
 }
