@@ -30,8 +30,8 @@ struct StepResult {
 // How fresh the weights that produce the next actions are (the actor node says, before each
 // step). Envs that drive real hardware refuse to act on stale weights; simulators ignore it.
 struct WeightsInfo {
-  int64_t acting_version = 0;         // weights version of the policy choosing the actions
-  int64_t latest_version = 0;         // the learner's newest version, as last announced
+  int64_t acting_version = 0;          // weights version of the policy choosing the actions
+  int64_t latest_version = 0;          // the learner's newest version, as last announced
   double seconds_since_learner = 0.0;  // since the last learner control message
 };
 

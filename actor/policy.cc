@@ -34,12 +34,14 @@ Status Policy::TrialForward(const Eigen::VectorXf& params, int tau_max) const {
   const int o = spec_.observation_dim, g = spec_.goal_dim();
   for (double level : {0.0, 1.0, -1.0}) {
     for (int tau : {0, std::max(0, tau_max)}) {
-      const Eigen::VectorXd action = trial.Act(Eigen::VectorXd::Constant(o, level), Eigen::VectorXd::Constant(g, level), tau);
+      const Eigen::VectorXd action =
+          trial.Act(Eigen::VectorXd::Constant(o, level), Eigen::VectorXd::Constant(g, level), tau);
       for (Eigen::Index i = 0; i < action.size(); ++i) {
         if (!std::isfinite(action[i])) {
-          return InvalidArgumentError(fmt::format("trial forward pass (inputs {}, tau {}): action[{}] is {}, expected "
-                                                  "a finite value",
-                                                  level, tau, i, action[i]));
+          return InvalidArgumentError(
+              fmt::format("trial forward pass (inputs {}, tau {}): action[{}] is {}, expected "
+                          "a finite value",
+                          level, tau, i, action[i]));
         }
       }
     }

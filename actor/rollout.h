@@ -18,8 +18,8 @@
 #include "actor/env.h"
 #include "actor/exploration.h"
 #include "actor/policy.h"
-#include "common/controller.h"
 #include "common/config.h"
+#include "common/controller.h"
 #include "common/episode.h"
 #include "common/rng.h"
 
@@ -29,19 +29,19 @@ namespace tdm::actor {
 int NextRolloutTau(int tau, int tau_max);
 
 struct RolloutCounters {
-  int64_t env_steps = 0;          // real transitions taken
-  int64_t episodes = 0;           // episodes finished
-  int64_t sim_truncations = 0;    // episodes ended because the simulator reset a step
-  int64_t dropped_steps = 0;      // steps not stored (the failed step of those episodes)
-  int64_t empty_episodes = 0;     // episodes with no real transition (not handed on)
-  int64_t non_finite_actions = 0; // episodes ended because the controller gave a NaN/Inf action
+  int64_t env_steps = 0;           // real transitions taken
+  int64_t episodes = 0;            // episodes finished
+  int64_t sim_truncations = 0;     // episodes ended because the simulator reset a step
+  int64_t dropped_steps = 0;       // steps not stored (the failed step of those episodes)
+  int64_t empty_episodes = 0;      // episodes with no real transition (not handed on)
+  int64_t non_finite_actions = 0;  // episodes ended because the controller gave a NaN/Inf action
 };
 
 struct StepOutcome {
   bool episode_done = false;
   // Set when episode_done and the episode has at least one transition.
   std::optional<common::Episode> episode;
-  double final_distance = 0.0;    // task metric at the last real state (episode_done only)
+  double final_distance = 0.0;  // task metric at the last real state (episode_done only)
 };
 
 class RolloutWorker {
@@ -85,7 +85,7 @@ class RolloutWorker {
 struct EvalResult {
   std::vector<double> final_distances;  // one per episode
   double mean = 0.0;
-  double stddev = 0.0;  // population std over episodes
+  double stddev = 0.0;                          // population std over episodes
   std::vector<std::string> truncation_reasons;  // reasons other than time_limit, if any
 };
 

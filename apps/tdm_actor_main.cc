@@ -18,8 +18,8 @@
 #include "actor/node/actor_node.h"
 #include "common/log.h"
 #include "common/proto/cli.h"
-#include "common/stop_signal.h"
 #include "common/proto/config_io.h"
+#include "common/stop_signal.h"
 #include "lcmtypes/channels.h"
 #include "lcmtypes/codec.h"
 #include "lcmtypes/node_bus.h"
@@ -49,7 +49,8 @@ int main(int argc, char** argv) {
                                              : std::strtoull(cli.flags["--seed"].c_str(), nullptr, 10);
   auto log = tdm::common::Logger("actor-" + std::to_string(options.actor_id));
 
-  auto auth = tdm::wire::AuthOptionsFromFlags(cli.flags, "tdm-actor", /*need_run_key=*/true, /*need_robot_key=*/cli.config.robot.use_bridge);
+  auto auth = tdm::wire::AuthOptionsFromFlags(cli.flags, "tdm-actor", /*need_run_key=*/true,
+                                              /*need_robot_key=*/cli.config.robot.use_bridge);
   if (!auth.ok()) {
     log->error("{}", auth.status().ToString());
     return tdm::common::kConfigErrorExitCode;
@@ -83,9 +84,10 @@ int main(int argc, char** argv) {
     }
     *listening = false;
     if (!other->empty()) {
-      log->error("--actor-id {}: in use in run {} by another running process, {}: its data and ours would overwrite "
-                 "each other. Pick an unused --actor-id.",
-                 options.actor_id, options.run_id, *other);
+      log->error(
+          "--actor-id {}: in use in run {} by another running process, {}: its data and ours would overwrite "
+          "each other. Pick an unused --actor-id.",
+          options.actor_id, options.run_id, *other);
       return tdm::common::kConfigErrorExitCode;
     }
   }
@@ -149,7 +151,8 @@ int main(int argc, char** argv) {
               c.late_replies);
   }
   if (cli.config.robot.use_bridge) {
-    for (const auto& [name, value] : (*node)->env_counters()) log->info("actor {} {}: {}", options.actor_id, name, value);
+    for (const auto& [name, value] : (*node)->env_counters())
+      log->info("actor {} {}: {}", options.actor_id, name, value);
   }
   return 0;
 }

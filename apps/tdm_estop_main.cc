@@ -38,9 +38,10 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (arg == "--help" || arg == "-h") {
-      std::printf("tdm-estop: engages or releases a robot's e-stop (<prefix>ROBOT_ESTOP); the bridge and the driver "
-                  "both obey it.\n%s",
-                  kUsage);
+      std::printf(
+          "tdm-estop: engages or releases a robot's e-stop (<prefix>ROBOT_ESTOP); the bridge and the driver "
+          "both obey it.\n%s",
+          kUsage);
       return 0;
     }
     if (arg == "engage" || arg == "release") {

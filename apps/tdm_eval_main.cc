@@ -31,11 +31,11 @@
 #include "actor/mujoco/tasks.h"
 #include "actor/policy.h"
 #include "actor/rollout.h"
+#include "apps/trained_run.h"
 #include "common/log.h"
 #include "common/proto/cli.h"
 #include "common/proto/config_io.h"
 #include "learner/node/eval_controller.h"
-#include "apps/trained_run.h"
 #include "planner/planner.h"
 #include "planner/planning_controller.h"
 
@@ -82,15 +82,17 @@ int main(int argc, char** argv) {
   const auto threads_flag = tdm::common::FlagInteger(flags, "--threads");
   const auto constraint_weight_flag = tdm::common::FlagNumber(flags, "--constraint-weight");
   const auto budget_ms_flag = tdm::common::FlagNumber(flags, "--budget-ms");
-  for (const tdm::Status& status : {episodes_flag.status(), seed_flag.status(), candidates_flag.status(), segment_steps_flag.status(),
-                                    threads_flag.status(), constraint_weight_flag.status(), budget_ms_flag.status()}) {
+  for (const tdm::Status& status :
+       {episodes_flag.status(), seed_flag.status(), candidates_flag.status(), segment_steps_flag.status(),
+        threads_flag.status(), constraint_weight_flag.status(), budget_ms_flag.status()}) {
     if (!status.ok()) return Usage(status.message());
   }
   if (run.empty()) return Usage("--run is required");
   if (*episodes_flag < 1 || *episodes_flag > 1000000) {
     return Usage(fmt::format("--episodes: {} (expected in [1, 1000000])", *episodes_flag));
   }
-  if (*threads_flag != 1 && *threads_flag != 2) return Usage(fmt::format("--threads: {} (expected 1 or 2)", *threads_flag));
+  if (*threads_flag != 1 && *threads_flag != 2)
+    return Usage(fmt::format("--threads: {} (expected 1 or 2)", *threads_flag));
   if (*budget_ms_flag < 0) return Usage(fmt::format("--budget-ms: {} (expected >= 0)", *budget_ms_flag));
   if (!precision.empty() && precision != "fp32" && precision != "bf16") {
     return Usage(fmt::format("--precision: '{}' (expected fp32 or bf16)", precision));
@@ -144,9 +146,9 @@ int main(int argc, char** argv) {
     // the baselines: the model-free ones act with their policy (direct), the model-based one
     // plans through its dynamics model; the TDM modes need a TDM critic
     const bool tdm_run = algorithm == tdm::common::Algorithm::kTdm;
-    const bool allowed = tdm_run ? *mode != tdm::planner::PlanMode::kModelBased
-                                 : (dynamics ? *mode == tdm::planner::PlanMode::kModelBased
-                                             : *mode == tdm::planner::PlanMode::kDirect);
+    const bool allowed =
+        tdm_run ? *mode != tdm::planner::PlanMode::kModelBased
+                : (dynamics ? *mode == tdm::planner::PlanMode::kModelBased : *mode == tdm::planner::PlanMode::kDirect);
     if (!allowed) {
       return Usage(fmt::format("mode {} cannot evaluate this {} run (expected {})", name,
                                tdm_run ? "TDM" : (dynamics ? "model-based" : "model-free baseline"),
@@ -166,8 +168,7 @@ int main(int argc, char** argv) {
       }
       (*planner)->SetDynamics(std::move(model).value());
     } else if (tdm_run) {
-      if (const tdm::Status s = (*planner)->SetTdmNetworks(learner.policy(), learner.critic(), version);
-          !s.ok()) {
+      if (const tdm::Status s = (*planner)->SetTdmNetworks(learner.policy(), learner.critic(), version); !s.ok()) {
         log->error("{}", s.ToString());
         return 1;
       }
@@ -203,10 +204,11 @@ int main(int argc, char** argv) {
       return 1;
     }
     const double plans = static_cast<double>(std::max<int64_t>(1, controller.plans()));
-    std::printf("mode=%s episodes=%d final_distance mean=%.4f std=%.4f plan_ms mean=%.2f fallbacks=%lld wall_s=%.1f%s%s\n",
-                name.c_str(), episodes, result->mean, result->stddev, controller.total_plan_ms() / plans,
-                static_cast<long long>(controller.fallbacks()), wall,
-                controller.last_error().empty() ? "" : " last_error=", controller.last_error().c_str());
+    std::printf(
+        "mode=%s episodes=%d final_distance mean=%.4f std=%.4f plan_ms mean=%.2f fallbacks=%lld wall_s=%.1f%s%s\n",
+        name.c_str(), episodes, result->mean, result->stddev, controller.total_plan_ms() / plans,
+        static_cast<long long>(controller.fallbacks()), wall,
+        controller.last_error().empty() ? "" : " last_error=", controller.last_error().c_str());
     std::fflush(stdout);
   }
   return 0;

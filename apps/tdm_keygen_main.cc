@@ -13,9 +13,10 @@ int main(int argc, char** argv) {
     return 0;
   }
   if (arg == "--help" || arg == "-h") {
-    std::printf("usage: tdm-keygen FILE\nWrites a new 32-byte random key (mode 600) for --key or --robot-key.\n"
-                "Give the run key to every node of the run, the robot key only to the bridge, tdm-robot-sim and\n"
-                "tdm-estop. An existing file is never overwritten.\n");
+    std::printf(
+        "usage: tdm-keygen FILE\nWrites a new 32-byte random key (mode 600) for --key or --robot-key.\n"
+        "Give the run key to every node of the run, the robot key only to the bridge, tdm-robot-sim and\n"
+        "tdm-estop. An existing file is never overwritten.\n");
     return 0;
   }
   if (arg.empty() || arg[0] == '-') {

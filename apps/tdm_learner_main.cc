@@ -13,10 +13,10 @@
 #include "actor/mujoco/tasks.h"
 #include "common/log.h"
 #include "common/proto/cli.h"
-#include "common/stop_signal.h"
 #include "common/proto/config_io.h"
-#include "learner/node/learner_node.h"
+#include "common/stop_signal.h"
 #include "lcmtypes/node_bus.h"
+#include "learner/node/learner_node.h"
 
 int main(int argc, char** argv) {
   auto parsed = tdm::common::ParseCommandLine(
@@ -41,7 +41,8 @@ int main(int argc, char** argv) {
   options.config_text = cli.config_text;
   options.resume = cli.flags["--resume"] == "true";
 
-  auto auth = tdm::wire::AuthOptionsFromFlags(cli.flags, "tdm-learner", /*need_run_key=*/true, /*need_robot_key=*/false);
+  auto auth =
+      tdm::wire::AuthOptionsFromFlags(cli.flags, "tdm-learner", /*need_run_key=*/true, /*need_robot_key=*/false);
   if (!auth.ok()) {
     log->error("{}", auth.status().ToString());
     return tdm::common::kConfigErrorExitCode;
@@ -88,8 +89,10 @@ int main(int argc, char** argv) {
   }
   if (tdm::common::StopRequested() && !(*node)->done()) {
     const tdm::Status saved = (*node)->WriteCheckpointNow();
-    if (saved.ok()) log->info("interrupted: checkpoint written to {}/checkpoint.pb", options.run_dir);
-    else log->error("interrupted: checkpoint failed: {}", saved.ToString());
+    if (saved.ok())
+      log->info("interrupted: checkpoint written to {}/checkpoint.pb", options.run_dir);
+    else
+      log->error("interrupted: checkpoint failed: {}", saved.ToString());
   }
   return 0;
 }

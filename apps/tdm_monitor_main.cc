@@ -14,9 +14,9 @@
 #include <string>
 
 #include "common/drop_counters.h"
+#include "lcmtypes/auth_bus.h"
 #include "lcmtypes/channels.h"
 #include "lcmtypes/codec.h"
-#include "lcmtypes/auth_bus.h"
 #include "lcmtypes/lcm_bus.h"
 
 namespace {
@@ -33,11 +33,16 @@ int main(int argc, char** argv) {
   bool once = false;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
-    if (arg == "--lcm-url" && i + 1 < argc) url = argv[++i];
-    else if (arg == "--run-id" && i + 1 < argc) run_id = argv[++i];
-    else if (arg == "--channel-prefix" && i + 1 < argc) prefix = argv[++i];
-    else if (arg == "--key" && i + 1 < argc) key_path = argv[++i];
-    else if (arg == "--once") once = true;
+    if (arg == "--lcm-url" && i + 1 < argc)
+      url = argv[++i];
+    else if (arg == "--run-id" && i + 1 < argc)
+      run_id = argv[++i];
+    else if (arg == "--channel-prefix" && i + 1 < argc)
+      prefix = argv[++i];
+    else if (arg == "--key" && i + 1 < argc)
+      key_path = argv[++i];
+    else if (arg == "--once")
+      once = true;
     else if (arg == "--version") {
       std::printf("tdm-monitor %s\n", TDM_VERSION);
       return 0;
@@ -80,7 +85,8 @@ int main(int argc, char** argv) {
       ++rejected;
       return;
     }
-    auto stats = tdm::wire::DecodeNodeStats(d, static_cast<size_t>(used), run_id.empty() ? peek.run_id : run_id, &reason);
+    auto stats =
+        tdm::wire::DecodeNodeStats(d, static_cast<size_t>(used), run_id.empty() ? peek.run_id : run_id, &reason);
     if (!stats.ok()) {
       ++rejected;
       return;
@@ -112,9 +118,9 @@ int main(int argc, char** argv) {
     }
     if (latest.empty()) std::printf("(no TDM_STATS_* on %s yet)\n", url.c_str());
     std::printf("(%s)\n", key_path.empty() ? "unverified: give --key to show only stats signed with the run key"
-                                            : ("verified with " + key_path + "; " + std::to_string(drops.Total()) +
-                                               " unsigned or forged stats dropped")
-                                                  .c_str());
+                                           : ("verified with " + key_path + "; " + std::to_string(drops.Total()) +
+                                              " unsigned or forged stats dropped")
+                                                 .c_str());
     if (rejected > 0) std::printf("(%d malformed stats messages ignored)\n", rejected);
     std::printf("\n");
     std::fflush(stdout);

@@ -38,7 +38,8 @@ int main(int argc, char** argv) {
   options.channel_prefix = cli.flags["--channel-prefix"];
   auto log = tdm::common::Logger("planner-" + std::to_string(options.planner_id));
 
-  auto auth = tdm::wire::AuthOptionsFromFlags(cli.flags, "tdm-planner", /*need_run_key=*/true, /*need_robot_key=*/false);
+  auto auth =
+      tdm::wire::AuthOptionsFromFlags(cli.flags, "tdm-planner", /*need_run_key=*/true, /*need_robot_key=*/false);
   if (!auth.ok()) {
     log->error("{}", auth.status().ToString());
     return tdm::common::kConfigErrorExitCode;

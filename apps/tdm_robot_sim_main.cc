@@ -3,9 +3,9 @@
 // fixed-rate real-time control loop (e.g. --set robot.sim_rate_hz=100).
 //   tdm-robot-sim --config FILE --robot-key FILE [--key FILE] | --insecure [--robot-prefix ARM0_] [--lcm-url URL]
 //                 [--run-id ID] [--duration-s S]
-// With the run key (or --insecure) it publishes its stats (role robot-sim: ticks, tick lateness p50/p99, overruns, command
-// latency) on TDM_STATS_<sender> at 1 Hz and logs a summary at exit.
-// Exit codes: 0 on SIGINT/SIGTERM or after --duration-s, 1 runtime failure, 2 bad config.
+// With the run key (or --insecure) it publishes its stats (role robot-sim: ticks, tick lateness p50/p99, overruns,
+// command latency) on TDM_STATS_<sender> at 1 Hz and logs a summary at exit. Exit codes: 0 on SIGINT/SIGTERM or after
+// --duration-s, 1 runtime failure, 2 bad config.
 
 #include <algorithm>
 #include <chrono>
@@ -81,8 +81,8 @@ int main(int argc, char** argv) {
       "A MuJoCo stand-in robot driver on <prefix>ROBOT_COMMAND / ROBOT_STATUS / ROBOT_ESTOP (lock-step or real time).",
       tdm::wire::WithAuthFlags(
           {{"--robot-prefix", "robot channel prefix (default: robot.channel_prefix)", ""},
-           {"--lcm-url", "LCM URL (default: robot.lcm_url, else $LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0)",
-            ""},
+           {"--lcm-url",
+            "LCM URL (default: robot.lcm_url, else $LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0)", ""},
            {"--run-id", "run id on the wire (default: run.name)", ""},
            {"--sender", "name on the wire", "robot-sim"},
            {"--duration-s", "exit after this many seconds (0 = run until stopped)", "0"}},
@@ -176,12 +176,13 @@ int main(int argc, char** argv) {
   }
   const auto& c = s.counters();
   const std::vector<double> latency(s.command_latencies_us().begin(), s.command_latencies_us().end());
-  log->info("{} exits after {:.1f} s: {} ticks, {} statuses, {} commands applied, {} expired ticks, {} refused; "
-            "tick lateness p50 {:.0f} us p99 {:.0f} us max {:.0f} us, {} overruns; command latency p50 {:.0f} us p99 "
-            "{:.0f} us; drops: {}",
-            options.sender, elapsed_s(), c.ticks, c.statuses, c.commands_applied, c.commands_expired,
-            c.commands_refused, Percentile(loop.lateness_us, 0.5), Percentile(loop.lateness_us, 0.99),
-            Percentile(loop.lateness_us, 1.0), loop.overruns, Percentile(latency, 0.5), Percentile(latency, 0.99),
-            s.drops().Summary().empty() ? "none" : s.drops().Summary());
+  log->info(
+      "{} exits after {:.1f} s: {} ticks, {} statuses, {} commands applied, {} expired ticks, {} refused; "
+      "tick lateness p50 {:.0f} us p99 {:.0f} us max {:.0f} us, {} overruns; command latency p50 {:.0f} us p99 "
+      "{:.0f} us; drops: {}",
+      options.sender, elapsed_s(), c.ticks, c.statuses, c.commands_applied, c.commands_expired, c.commands_refused,
+      Percentile(loop.lateness_us, 0.5), Percentile(loop.lateness_us, 0.99), Percentile(loop.lateness_us, 1.0),
+      loop.overruns, Percentile(latency, 0.5), Percentile(latency, 0.99),
+      s.drops().Summary().empty() ? "none" : s.drops().Summary());
   return 0;
 }

@@ -23,14 +23,14 @@
 #include "actor/mujoco/mujoco_env.h"
 #include "actor/mujoco/tasks.h"
 #include "actor/node/actor_node.h"
+#include "apps/embedded.h"
 #include "common/log.h"
 #include "common/proto/cli.h"
-#include "common/stop_signal.h"
 #include "common/proto/config_io.h"
-#include "apps/embedded.h"
-#include "learner/node/learner_node.h"
+#include "common/stop_signal.h"
 #include "lcmtypes/auth_bus.h"
 #include "lcmtypes/lcm_bus.h"
+#include "learner/node/learner_node.h"
 #include "planner/node/planner_node.h"
 
 int main(int argc, char** argv) {
@@ -121,9 +121,10 @@ int main(int argc, char** argv) {
   std::vector<std::unique_ptr<tdm::wire::LcmBus>> robot_buses;
   std::vector<std::unique_ptr<tdm::actor::RobotSim>> robot_sims;
   if (robot.use_bridge && robot.lcm_url.empty() && robot.sim_rate_hz > 0) {
-    log->error("robot.sim_rate_hz: {} (expected 0 in tdm-run: in-process robots run lock-step; start tdm-robot-sim "
-               "for a real-time robot and set robot.lcm_url)",
-               robot.sim_rate_hz);
+    log->error(
+        "robot.sim_rate_hz: {} (expected 0 in tdm-run: in-process robots run lock-step; start tdm-robot-sim "
+        "for a real-time robot and set robot.lcm_url)",
+        robot.sim_rate_hz);
     return tdm::common::kConfigErrorExitCode;
   }
   std::vector<std::unique_ptr<tdm::actor::ActorNode>> actors;
@@ -158,7 +159,8 @@ int main(int argc, char** argv) {
         robot_sims.push_back(std::move(sim).value());
       }
       bridge_bus = node_bus("bridge-" + std::to_string(i), robot_bus->get());
-      auto bridge = tdm::actor::HardwareBridgeEnv::Create(actor_config, run_id, "bridge-" + std::to_string(i), bridge_bus);
+      auto bridge =
+          tdm::actor::HardwareBridgeEnv::Create(actor_config, run_id, "bridge-" + std::to_string(i), bridge_bus);
       if (!bridge.ok()) {
         log->error("{}", bridge.status().ToString());
         return tdm::common::kConfigErrorExitCode;
@@ -204,12 +206,12 @@ int main(int argc, char** argv) {
   // one thread pumps the bus and ticks every node
   std::vector<tdm::actor::ActorNode*> actor_ptrs;
   for (auto& actor : actors) actor_ptrs.push_back(actor.get());
-  const tdm::Status status =
-      tdm::apps::RunEmbedded(bus->get(), learner->get(), actor_ptrs, [] { return tdm::common::StopRequested(); },
-                                [&planner, &robot_sims] {
-                                  if (planner) planner->Tick();
-                                  for (auto& sim : robot_sims) sim->Tick();  // lock-step heartbeats
-                                });
+  const tdm::Status status = tdm::apps::RunEmbedded(
+      bus->get(), learner->get(), actor_ptrs, [] { return tdm::common::StopRequested(); },
+      [&planner, &robot_sims] {
+        if (planner) planner->Tick();
+        for (auto& sim : robot_sims) sim->Tick();  // lock-step heartbeats
+      });
   if (!status.ok()) {
     log->error("run failed: {}", status.ToString());
     return 1;

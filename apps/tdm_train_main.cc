@@ -13,10 +13,10 @@
 
 #include "actor/mujoco/mujoco_env.h"
 #include "actor/mujoco/tasks.h"
+#include "apps/trainer.h"
 #include "common/log.h"
 #include "common/proto/cli.h"
 #include "common/proto/config_io.h"
-#include "apps/trainer.h"
 
 namespace {
 
@@ -46,8 +46,8 @@ int main(int argc, char** argv) {
   auto eval_env = tdm::actor::MakeTask(config.task.name, config.task.horizon);
   if (!eval_env.ok()) return Fail(tdm::common::kConfigErrorExitCode, eval_env.status().ToString());
 
-  auto trainer = tdm::apps::Trainer::Create(config, cli.config_text, std::move(env).value(),
-                                               std::move(eval_env).value());
+  auto trainer =
+      tdm::apps::Trainer::Create(config, cli.config_text, std::move(env).value(), std::move(eval_env).value());
   if (!trainer.ok()) return Fail(tdm::common::kConfigErrorExitCode, trainer.status().ToString());
   const tdm::Status status = (*trainer)->Run(resume);
   if (!status.ok()) return Fail(1, "training failed: " + status.ToString());

@@ -17,10 +17,10 @@ namespace tdm::apps {
 
 struct TrainedRun {
   common::ExperimentConfig config;
-  std::unique_ptr<actor::Env> env;             // the run's task (its spec; evaluation)
-  std::unique_ptr<learner::TdmLearner> learner;         // policy and critic as checkpointed
-  std::unique_ptr<learner::DynamicsLearner> dynamics;   // a model-based run's dynamics model, else null
-  learner::CheckpointExtras extras;                     // env steps, episodes, the config text, ...
+  std::unique_ptr<actor::Env> env;                     // the run's task (its spec; evaluation)
+  std::unique_ptr<learner::TdmLearner> learner;        // policy and critic as checkpointed
+  std::unique_ptr<learner::DynamicsLearner> dynamics;  // a model-based run's dynamics model, else null
+  learner::CheckpointExtras extras;                    // env steps, episodes, the config text, ...
 };
 
 // Loads `dir`/config.pbtxt (parsed and validated as every config), makes the task and fresh

@@ -17,21 +17,21 @@
 namespace tdm::apps {
 
 // checkpoints, progress files and the dynamics model, from the learner
+using learner::CheckpointExtras;
 using learner::CheckResumeConfig;
 using learner::CheckResumeReplay;
-using learner::CheckpointExtras;
 using learner::ComputeDynamicsStats;
 using learner::DynamicsStats;
+using learner::PlannerDynamics;
 using learner::ReadCheckpoint;
 using learner::ReadProgressCsv;
+using learner::ReadReplaySnapshot;
 using learner::RemoveStaleSnapshots;
 using learner::ReplaySnapshotPath;
 using learner::ResumeSnapshotPath;
 using learner::StartProgressCsv;
 using learner::UpdateStats;
 using learner::WriteCheckpoint;
-using learner::PlannerDynamics;
-using learner::ReadReplaySnapshot;
 using learner::WriteReplaySnapshot;
 
 namespace {
@@ -53,14 +53,16 @@ Trainer::Trainer(const common::ExperimentConfig& config, std::string config_text
 Result<std::unique_ptr<Trainer>> Trainer::Create(const common::ExperimentConfig& config, std::string config_text,
                                                  std::unique_ptr<actor::Env> env,
                                                  std::unique_ptr<actor::Env> eval_env) {
-  if (env == nullptr || eval_env == nullptr) return InvalidArgumentError("Trainer::Create: env and eval_env are required");
+  if (env == nullptr || eval_env == nullptr)
+    return InvalidArgumentError("Trainer::Create: env and eval_env are required");
   if (env->spec().horizon > config.replay.capacity) {
     return InvalidArgumentError(fmt::format("replay.capacity: {} (expected >= the task horizon {})",
                                             config.replay.capacity, env->spec().horizon));
   }
   if (config.control.use_planner_service) {
-    return InvalidArgumentError("control.use_planner_service: tdm-train plans in process (set it false); the "
-                                "planner service runs with tdm-run or tdm-planner beside tdm-actor");
+    return InvalidArgumentError(
+        "control.use_planner_service: tdm-train plans in process (set it false); the "
+        "planner service runs with tdm-run or tdm-planner beside tdm-actor");
   }
   std::unique_ptr<Trainer> trainer(new Trainer(config, std::move(config_text), std::move(env), std::move(eval_env)));
   // independent streams for init, rollouts, batch sampling and evaluation, all from the seed
@@ -81,8 +83,8 @@ Result<std::unique_ptr<Trainer>> Trainer::Create(const common::ExperimentConfig&
     const common::EnvSpec& spec = trainer->env_->spec();
     TDM_ASSIGN_OR_RETURN(trainer->explore_planner_, planner::Planner::CreateForRun(spec, config, config.seed + 31));
     if (!trainer->dynamics_) {
-      TDM_RETURN_IF_ERROR(trainer->explore_planner_->SetTdmNetworks(trainer->learner_->policy(),
-                                                                    trainer->learner_->critic(), 0));
+      TDM_RETURN_IF_ERROR(
+          trainer->explore_planner_->SetTdmNetworks(trainer->learner_->policy(), trainer->learner_->critic(), 0));
     }
     trainer->explore_controller_ = std::make_unique<planner::PlanningController>(
         trainer->explore_planner_.get(), planner::PlanningControllerOptionsFromConfig(config.control),
@@ -92,7 +94,6 @@ Result<std::unique_ptr<Trainer>> Trainer::Create(const common::ExperimentConfig&
                                                             config.relabel.tau_max, rollout_seed);
   return trainer;
 }
-
 
 Status Trainer::CollectNormalizationEpisodes() {
   actor::UniformController uniform(env_->spec().action_dim, config_.seed * 7919 + 17);
@@ -119,14 +120,12 @@ Status Trainer::CollectNormalizationEpisodes() {
   }
   TDM_ASSIGN_OR_RETURN(DynamicsStats stats, ComputeDynamicsStats(obs, act, next));
   dynamics_->SetStats(stats);
-  common::Logger("train")->info("model-based: normalisation from {} random episodes ({} transitions)",
-                                episodes.size(), transitions);
+  common::Logger("train")->info("model-based: normalisation from {} random episodes ({} transitions)", episodes.size(),
+                                transitions);
   return InstallDynamics();
 }
 
-Result<planner::DynamicsModel> Trainer::CurrentDynamics() const {
-  return PlannerDynamics(env_->spec(), *dynamics_);
-}
+Result<planner::DynamicsModel> Trainer::CurrentDynamics() const { return PlannerDynamics(env_->spec(), *dynamics_); }
 
 Status Trainer::InstallDynamics() {
   if (!explore_planner_) return OkStatus();
@@ -160,9 +159,10 @@ Status Trainer::Resume() {
   const std::string snapshot = ResumeSnapshotPath(run_dir_, extras.replay_inserted);
   TDM_RETURN_IF_ERROR(CheckResumeConfig(extras.config_text, config_));
   if (extras.replay_inserted <= 0) {
-    return FailedPreconditionError(fmt::format("--resume: {} was written without a replay snapshot (an older "
-                                               "tdm-train); start the run again",
-                                               checkpoint));
+    return FailedPreconditionError(
+        fmt::format("--resume: {} was written without a replay snapshot (an older "
+                    "tdm-train); start the run again",
+                    checkpoint));
   }
   TDM_RETURN_IF_ERROR(ReadReplaySnapshot(snapshot, &replay_));
   TDM_RETURN_IF_ERROR(CheckResumeReplay(snapshot, replay_.total_inserted(), extras.replay_inserted));
@@ -201,9 +201,10 @@ Status Trainer::Resume() {
   wall_offset_ = rows_.empty() ? 0.0 : rows_.back().wall_s;
   TDM_RETURN_IF_ERROR(WriteConfigFile());  // the new budget
   if (extras.open_episode_steps > 0) {
-    common::Logger("train")->warn("resume: the checkpoint was written {} steps into an episode; those steps are not "
-                                  "in the replay, and training goes on with a new episode",
-                                  extras.open_episode_steps);
+    common::Logger("train")->warn(
+        "resume: the checkpoint was written {} steps into an episode; those steps are not "
+        "in the replay, and training goes on with a new episode",
+        extras.open_episode_steps);
   }
   last_row_updates_ = last_print_updates_ = Updates();
   last_row_steps_ = last_print_steps_ = extras.env_steps;
@@ -244,9 +245,8 @@ Status Trainer::EvaluateAndRecord() {
   last_row_steps_ = row.env_steps;
 
   TDM_RETURN_IF_ERROR(AppendProgressCsv(run_dir_ + "/progress.csv", row));
-  common::Logger("train")->info("eval at {} env steps: final distance {:.4f} +- {:.4f} over {} episodes",
-                                row.env_steps, row.final_distance_mean, row.final_distance_std,
-                                config_.eval.episodes);
+  common::Logger("train")->info("eval at {} env steps: final distance {:.4f} +- {:.4f} over {} episodes", row.env_steps,
+                                row.final_distance_mean, row.final_distance_std, config_.eval.episodes);
   return OkStatus();
 }
 
@@ -263,7 +263,8 @@ Status Trainer::SaveCheckpoint() {
   extras.rejected_episodes = rejected_episodes_;
   extras.open_episode_steps = worker_->episode_steps();
   if (explore_planner_) extras.explore_planner_rng_state = explore_planner_->SaveRngState();
-  if (eval_controller_->planner() != nullptr) extras.eval_planner_rng_state = eval_controller_->planner()->SaveRngState();
+  if (eval_controller_->planner() != nullptr)
+    extras.eval_planner_rng_state = eval_controller_->planner()->SaveRngState();
   // the snapshot first, under its own name: a crash at any point leaves a checkpoint on
   // disk beside the snapshot it recorded
   const std::string snapshot = ReplaySnapshotPath(run_dir_, extras.replay_inserted);
@@ -271,8 +272,7 @@ Status Trainer::SaveCheckpoint() {
   const std::string path = run_dir_ + "/checkpoint.pb";
   TDM_RETURN_IF_ERROR(WriteCheckpoint(path, *learner_, extras, dynamics_.get()));
   RemoveStaleSnapshots(run_dir_, snapshot);
-  common::Logger("train")->info("checkpoint written: {} ({} env steps, {} updates)", path, extras.env_steps,
-                                Updates());
+  common::Logger("train")->info("checkpoint written: {} ({} env steps, {} updates)", path, extras.env_steps, Updates());
   return OkStatus();
 }
 
@@ -292,8 +292,8 @@ void Trainer::PrintProgress(bool force) {
   const double ups = (updates - last_print_updates_) / dt;
   const double sps = (steps - last_print_steps_) / dt;
   const double eta = sps > 0 ? (config_.run.env_steps - steps) / sps : 0.0;
-  std::string eval = rows_.empty() ? "-" : fmt::format("{:.4f} (at {})", rows_.back().final_distance_mean,
-                                                       rows_.back().env_steps);
+  std::string eval =
+      rows_.empty() ? "-" : fmt::format("{:.4f} (at {})", rows_.back().final_distance_mean, rows_.back().env_steps);
   common::Logger("train")->info(
       "step {}/{} ({:.0f}%) | updates {} | {:.0f} updates/s {:.1f} steps/s | eval final distance {} | "
       "{} loss {:.4g} | eta {:.0f}s",
@@ -309,8 +309,8 @@ Status Trainer::Run(bool resume) {
   TDM_RETURN_IF_ERROR(PrepareRunDir(resume));
   auto log = common::Logger("train");
   log->info("training {} on {} for {} env steps, I = {}, batch {}, {} thread(s); run folder {}",
-            common::AlgorithmName(config_.algorithm), env_->spec().name, config_.run.env_steps, config_.updates_per_env_step, config_.optim.batch_size,
-            config_.run.threads, run_dir_);
+            common::AlgorithmName(config_.algorithm), env_->spec().name, config_.run.env_steps,
+            config_.updates_per_env_step, config_.optim.batch_size, config_.run.threads, run_dir_);
   start_time_ = last_row_time_ = last_print_time_ = NowSeconds();
   if (resume) {
     TDM_RETURN_IF_ERROR(Resume());
@@ -375,7 +375,8 @@ Status Trainer::Run(bool resume) {
     }
     PrintProgress(false);
   }
-  if (rows_.empty() || rows_.back().env_steps != worker_->counters().env_steps) TDM_RETURN_IF_ERROR(EvaluateAndRecord());
+  if (rows_.empty() || rows_.back().env_steps != worker_->counters().env_steps)
+    TDM_RETURN_IF_ERROR(EvaluateAndRecord());
   // A run that ends inside an episode keeps the checkpoint of its last episode boundary:
   // one written here would drop the open episode from the replay, and an extension would
   // then differ from a straight run. Its progress rows past that checkpoint are redone
@@ -383,8 +384,8 @@ Status Trainer::Run(bool resume) {
   if (!worker_->in_episode() || !boundary_in_last_stretch) TDM_RETURN_IF_ERROR(SaveCheckpoint());
   PrintProgress(true);
   log->info("done: {} env steps, {} updates in {:.1f}s; final distance {:.4f} +- {:.4f}; results in {}",
-            worker_->counters().env_steps, Updates(), NowSeconds() - start_time_,
-            rows_.back().final_distance_mean, rows_.back().final_distance_std, run_dir_);
+            worker_->counters().env_steps, Updates(), NowSeconds() - start_time_, rows_.back().final_distance_mean,
+            rows_.back().final_distance_std, run_dir_);
   return OkStatus();
 }
 

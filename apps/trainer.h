@@ -25,14 +25,14 @@
 
 #include "actor/env.h"
 #include "actor/policy.h"
-#include "learner/node/eval_controller.h"
 #include "actor/rollout.h"
 #include "common/config.h"
 #include "common/status.h"
+#include "learner/dynamics_learner.h"
+#include "learner/node/eval_controller.h"
 #include "learner/node/progress.h"
 #include "learner/relabel.h"
 #include "learner/replay_buffer.h"
-#include "learner/dynamics_learner.h"
 #include "learner/tdm_learner.h"
 
 namespace tdm::apps {
@@ -50,8 +50,7 @@ class Trainer {
  public:
   // `env` is trained on, `eval_env` (the same task) evaluated on; both owned.
   static Result<std::unique_ptr<Trainer>> Create(const common::ExperimentConfig& config, std::string config_text,
-                                                 std::unique_ptr<actor::Env> env,
-                                                 std::unique_ptr<actor::Env> eval_env);
+                                                 std::unique_ptr<actor::Env> env, std::unique_ptr<actor::Env> eval_env);
 
   // Trains until run.env_steps. Unavailable if the run folder cannot be written.
   // `resume`: continue the run in the folder from its checkpoint.pb, replay snapshot and

@@ -95,11 +95,16 @@ int main(int argc, char** argv) {
   }
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string flag = argv[i];
-    if (flag == "--config") config_path = argv[i + 1];
-    else if (flag == "--seconds") seconds = std::atof(argv[i + 1]);
-    else if (flag == "--repeats") repeats = std::atoi(argv[i + 1]);
-    else if (flag == "--action") fixed_action = std::atof(argv[i + 1]);
-    else if (flag == "--only") only = argv[i + 1];
+    if (flag == "--config")
+      config_path = argv[i + 1];
+    else if (flag == "--seconds")
+      seconds = std::atof(argv[i + 1]);
+    else if (flag == "--repeats")
+      repeats = std::atoi(argv[i + 1]);
+    else if (flag == "--action")
+      fixed_action = std::atof(argv[i + 1]);
+    else if (flag == "--only")
+      only = argv[i + 1];
     else {
       std::fprintf(stderr, "unknown flag %s\n", flag.c_str());
       return 2;
@@ -165,7 +170,8 @@ int main(int argc, char** argv) {
     Check(outcome.status(), "RolloutWorker::Step");
     if (!outcome->episode.has_value()) continue;
     ++episodes;
-    for (Eigen::Index t = 0; t < outcome->episode->actions.cols(); ++t) recorded.push_back(outcome->episode->actions.col(t));
+    for (Eigen::Index t = 0; t < outcome->episode->actions.cols(); ++t)
+      recorded.push_back(outcome->episode->actions.col(t));
   }
   episodes = 0;
   auto replay_env = MakeEnv(config);
@@ -185,21 +191,27 @@ int main(int argc, char** argv) {
   auto act = [&] { sink += policy.Act(s, g, 7)[0]; };
 
   const int frame_skip = static_cast<int>(spec.control_dt_s / raw_env->model()->opt.timestep + 0.5);
-  std::printf("# tdm_actor_bench: %s (frame_skip %d, horizon %d), policy %d -> %d x %d -> %d (%lld params), "
-              "OU theta %.2f sigma %.2f, %.1f s x %d repeats, fixed action %.2f\n",
-              spec.name.c_str(), frame_skip, spec.horizon, net.shape().input_dim,
-              static_cast<int>(config.policy.hidden.size()), config.policy.hidden.empty() ? 0 : config.policy.hidden[0],
-              spec.action_dim, static_cast<long long>(net.num_params()), config.exploration.ou_theta,
-              config.exploration.ou_sigma, seconds, repeats, fixed_action);
+  std::printf(
+      "# tdm_actor_bench: %s (frame_skip %d, horizon %d), policy %d -> %d x %d -> %d (%lld params), "
+      "OU theta %.2f sigma %.2f, %.1f s x %d repeats, fixed action %.2f\n",
+      spec.name.c_str(), frame_skip, spec.horizon, net.shape().input_dim, static_cast<int>(config.policy.hidden.size()),
+      config.policy.hidden.empty() ? 0 : config.policy.hidden[0], spec.action_dim,
+      static_cast<long long>(net.num_params()), config.exploration.ou_theta, config.exploration.ou_sigma, seconds,
+      repeats, fixed_action);
 
   if (!only.empty()) {
     // for perf: one loop for seconds x repeats
     double rate = 0;
-    if (only == "mj_step") rate = Rate(mj, seconds * repeats);
-    else if (only == "env_raw") rate = Rate(raw_step, seconds * repeats);
-    else if (only == "env_replay") rate = Rate(replay_step, seconds * repeats);
-    else if (only == "rollout") rate = Rate(rollout, seconds * repeats);
-    else if (only == "policy_act") rate = Rate(act, seconds * repeats);
+    if (only == "mj_step")
+      rate = Rate(mj, seconds * repeats);
+    else if (only == "env_raw")
+      rate = Rate(raw_step, seconds * repeats);
+    else if (only == "env_replay")
+      rate = Rate(replay_step, seconds * repeats);
+    else if (only == "rollout")
+      rate = Rate(rollout, seconds * repeats);
+    else if (only == "policy_act")
+      rate = Rate(act, seconds * repeats);
     else {
       std::fprintf(stderr, "unknown loop %s\n", only.c_str());
       return 2;

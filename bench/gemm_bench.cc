@@ -15,14 +15,15 @@
 #include "common/gemm.h"
 #include "fma_peak.h"
 
-
 int main(int argc, char** argv) {
   double seconds = 0.5;
   int repeats = 5;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string flag = argv[i];
-    if (flag == "--seconds") seconds = std::atof(argv[i + 1]);
-    else if (flag == "--repeats") repeats = std::atoi(argv[i + 1]);
+    if (flag == "--seconds")
+      seconds = std::atof(argv[i + 1]);
+    else if (flag == "--repeats")
+      repeats = std::atoi(argv[i + 1]);
   }
   struct Case {
     const char* name;
@@ -67,18 +68,24 @@ int main(int argc, char** argv) {
     g.ldc = c.m;
     const double sec = c.n >= 10000 ? seconds * 2 : seconds;
     const double eigen = tdm::bench::MeasureRate(
-        [&] {
-          if (c.ta) out.noalias() = a.transpose() * b;
-          else if (c.tb) out.noalias() = a * b.transpose();
-          else out.noalias() = a * b;
-        },
-        flops / 1e9, sec, repeats).median;
+                             [&] {
+                               if (c.ta)
+                                 out.noalias() = a.transpose() * b;
+                               else if (c.tb)
+                                 out.noalias() = a * b.transpose();
+                               else
+                                 out.noalias() = a * b;
+                             },
+                             flops / 1e9, sec, repeats)
+                             .median;
     std::printf("%-34s %12.1f", c.name, eigen);
     for (size_t i = 0; i < kernels.size(); ++i) {
       const double rate =
           tdm::bench::MeasureRate([&] { tdm::common::GemmWith(kernels[i], g); }, flops / 1e9, sec, repeats).median;
-      if (peaks[i] > 0) std::printf(" %14.1f (%3.0f%%)", rate, 100 * rate / peaks[i]);
-      else std::printf(" %14.1f       ", rate);
+      if (peaks[i] > 0)
+        std::printf(" %14.1f (%3.0f%%)", rate, 100 * rate / peaks[i]);
+      else
+        std::printf(" %14.1f       ", rate);
     }
     std::printf("\n");
   }

@@ -20,17 +20,16 @@
 #include <vector>
 
 #include "bench_util.h"
-#include "fma_peak.h"
 #include "common/gemm.h"
 #include "common/rng.h"
 #include "common/tdm_networks.h"
+#include "fma_peak.h"
 #include "planner/planner.h"
 
 namespace {
 
 using Clock = std::chrono::steady_clock;
 using tdm::common::EnvSpec;
-
 
 // Peak GFLOP/s of `threads` threads running independent chains at once: fp32 FMA at the width
 // of the active GEMM kernel (bench/fma_peak.h), or with `bf16` the bf16 dot product
@@ -180,8 +179,9 @@ int main(int argc, char** argv) {
     std::printf(
         "planner threads=%d candidates=%d activation=%s precision=%s block=%d p50_ms=%.2f p99_ms=%.2f  GFLOP/plan=%.3f "
         "(unfolded %.3f)  peak_GFLOP/s=%.0f roofline_ms=%.2f gemm_only_ms=%.2f  p50/roofline=%.2f  GFLOP/s=%.0f\n",
-        threads, candidates, activation.c_str(), precision.c_str(), block, p50, p99, gflop, 2.0 * unfolded_macs * candidates / 1e9, peak,
-        roofline_ms, tdm::bench::Percentile(gemm_ms, 0.5), roofline_ms > 0 ? p50 / roofline_ms : 0, gflop / p50 * 1e3);
+        threads, candidates, activation.c_str(), precision.c_str(), block, p50, p99, gflop,
+        2.0 * unfolded_macs * candidates / 1e9, peak, roofline_ms, tdm::bench::Percentile(gemm_ms, 0.5),
+        roofline_ms > 0 ? p50 / roofline_ms : 0, gflop / p50 * 1e3);
   }
   return 0;
 }

@@ -32,14 +32,12 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-
 tdm::common::ExperimentConfig Config(int threads) {
   tdm::common::ExperimentConfig config;
   config.planner.threads = threads;
   config.planner.num_candidates = 10000;
   return config;
 }
-
 
 int RunPlanner(const std::string& url, int threads) {
   tdm::common::InstallStopSignalHandlers();
@@ -97,7 +95,8 @@ int main(int argc, char** argv) {
   }
   if (role == "planner") return RunPlanner(url, threads);
 
-  auto planner = tdm::bench::ChildProcess::Spawn({"--role", "planner", "--url", url, "--threads", std::to_string(threads)});
+  auto planner =
+      tdm::bench::ChildProcess::Spawn({"--role", "planner", "--url", url, "--threads", std::to_string(threads)});
   if (planner->WaitLine(10) != std::optional<std::string>("ready")) {
     std::fprintf(stderr, "planner child did not start\n");
     return 1;
@@ -196,8 +195,9 @@ int main(int argc, char** argv) {
     std::printf(
         "planner_service clients=%d planner_threads=%d candidates=10000 requests/s=%.1f round_trip_ms p50=%.2f "
         "p99=%.2f compute_ms p50=%.2f p99=%.2f errors=%lld replies=%zu\n",
-        clients, threads, static_cast<double>(rt.size()) / elapsed, tdm::bench::Percentile(rt, 0.5), tdm::bench::Percentile(rt, 0.99),
-        tdm::bench::Percentile(cm, 0.5), tdm::bench::Percentile(cm, 0.99), static_cast<long long>(err), rt.size());
+        clients, threads, static_cast<double>(rt.size()) / elapsed, tdm::bench::Percentile(rt, 0.5),
+        tdm::bench::Percentile(rt, 0.99), tdm::bench::Percentile(cm, 0.5), tdm::bench::Percentile(cm, 0.99),
+        static_cast<long long>(err), rt.size());
     std::fflush(stdout);
   }
   planner->CloseStdin();

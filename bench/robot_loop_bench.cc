@@ -110,9 +110,10 @@ int main(int argc, char** argv) {
   }
   using tdm::bench::Percentile;
   const auto& c = bridge.counters();
-  std::printf("robot loop at %.0f Hz for %.0f s: %ld control steps in %ld episodes (%ld truncated), %ld reset commands\n",
-              rate_hz, seconds, static_cast<long>(steps), static_cast<long>(episodes), static_cast<long>(truncations),
-              static_cast<long>(c.commands_sent - steps));
+  std::printf(
+      "robot loop at %.0f Hz for %.0f s: %ld control steps in %ld episodes (%ld truncated), %ld reset commands\n",
+      rate_hz, seconds, static_cast<long>(steps), static_cast<long>(episodes), static_cast<long>(truncations),
+      static_cast<long>(c.commands_sent - steps));
   std::printf("period ms: p50 %.3f p99 %.3f max %.3f (nominal %.3f)\n", Percentile(period_ms, 0.5),
               Percentile(period_ms, 0.99), Percentile(period_ms, 1.0), nominal_ms);
   std::printf("jitter ms: p50 %.3f p99 %.3f max %.3f\n", Percentile(jitter_ms, 0.5), Percentile(jitter_ms, 0.99),
@@ -122,6 +123,7 @@ int main(int argc, char** argv) {
   std::printf("missed ticks %ld of %ld commands (%.4f%%); status timeouts %ld; expired %ld; drops %s\n",
               static_cast<long>(c.missed_ticks), static_cast<long>(c.commands_sent),
               c.commands_sent ? 100.0 * c.missed_ticks / c.commands_sent : 0.0, static_cast<long>(c.status_timeouts),
-              static_cast<long>(c.expired_truncations), bridge.drops().Summary().empty() ? "none" : bridge.drops().Summary().c_str());
+              static_cast<long>(c.expired_truncations),
+              bridge.drops().Summary().empty() ? "none" : bridge.drops().Summary().c_str());
   return 0;
 }

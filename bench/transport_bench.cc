@@ -61,26 +61,26 @@
 #include "common/drop_counters.h"
 #include "common/log.h"
 #include "common/proto/config_io.h"
-#include "learner/node/learner_node.h"
+#include "lcmtypes/auth_bus.h"
 #include "lcmtypes/channels.h"
 #include "lcmtypes/codec.h"
-#include "lcmtypes/auth_bus.h"
-#include "signed_bus.h"
 #include "lcmtypes/lcm_bus.h"
+#include "learner/node/learner_node.h"
+#include "signed_bus.h"
 
 namespace {
 
-using tdm::bench::ChildProcess;
 using tdm::lcmt_learner_control;
 using tdm::lcmt_transition_batch;
+using tdm::bench::ChildProcess;
 namespace wire = tdm::wire;
 
 constexpr int kObsDim = 17, kActionDim = 7, kGoalDim = 17;  // reacher7dof
-constexpr int kHorizon = 100;                                // reacher7dof episode length
-constexpr double kControlPeriodS = 0.05;                     // LearnerNodeOptions defaults
+constexpr int kHorizon = 100;                               // reacher7dof episode length
+constexpr double kControlPeriodS = 0.05;                    // LearnerNodeOptions defaults
 constexpr double kResendAfterS = 0.2;
 constexpr double kGiveUpGapS = 5.0;
-constexpr double kResendTailAfterS = 0.5;                    // ActorNodeOptions::resend_tail_after_s
+constexpr double kResendTailAfterS = 0.5;  // ActorNodeOptions::resend_tail_after_s
 
 double NowS() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
 
@@ -96,7 +96,7 @@ struct Flags {
   int batch = 50;
   int ring = 256;
   double busy_ms = 0;
-  double inject_loss = 0;  // publisher: fraction of first sends skipped on purpose (kept in the ring)
+  double inject_loss = 0;           // publisher: fraction of first sends skipped on purpose (kept in the ring)
   std::string receiver = "mirror";  // "mirror" (LearnerNode's protocol, here) or "learner" (the real one)
   std::string config = std::string(TDM_SOURCE_DIR) + "/deploy/configs/reacher7dof.pbtxt";
   int id = 0;
@@ -116,21 +116,36 @@ bool ParseFlags(int argc, char** argv, Flags* f) {
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string flag = argv[i];
     const char* v = argv[i + 1];
-    if (flag == "--role") f->role = v;
-    else if (flag == "--url") f->url = v;
-    else if (flag == "--run-id") f->run_id = v;
-    else if (flag == "--publishers") f->publishers = std::atoi(v);
-    else if (flag == "--rates") f->rates = ParseList(v);
-    else if (flag == "--rate") f->rate = std::atof(v);
-    else if (flag == "--seconds") f->seconds = std::atof(v);
-    else if (flag == "--batch") f->batch = std::atoi(v);
-    else if (flag == "--ring") f->ring = std::atoi(v);
-    else if (flag == "--busy-ms") f->busy_ms = std::atof(v);
-    else if (flag == "--inject-loss") f->inject_loss = std::atof(v);
-    else if (flag == "--receiver") f->receiver = v;
-    else if (flag == "--config") f->config = v;
-    else if (flag == "--id") f->id = std::atoi(v);
-    else if (flag == "--key") f->key = v;
+    if (flag == "--role")
+      f->role = v;
+    else if (flag == "--url")
+      f->url = v;
+    else if (flag == "--run-id")
+      f->run_id = v;
+    else if (flag == "--publishers")
+      f->publishers = std::atoi(v);
+    else if (flag == "--rates")
+      f->rates = ParseList(v);
+    else if (flag == "--rate")
+      f->rate = std::atof(v);
+    else if (flag == "--seconds")
+      f->seconds = std::atof(v);
+    else if (flag == "--batch")
+      f->batch = std::atoi(v);
+    else if (flag == "--ring")
+      f->ring = std::atoi(v);
+    else if (flag == "--busy-ms")
+      f->busy_ms = std::atof(v);
+    else if (flag == "--inject-loss")
+      f->inject_loss = std::atof(v);
+    else if (flag == "--receiver")
+      f->receiver = v;
+    else if (flag == "--config")
+      f->config = v;
+    else if (flag == "--id")
+      f->id = std::atoi(v);
+    else if (flag == "--key")
+      f->key = v;
     else {
       std::fprintf(stderr, "unknown flag %s\n", flag.c_str());
       return false;
@@ -157,8 +172,8 @@ double Field(const std::string& line, const std::string& key) {
 
 // batch `seq` of a stream of reacher-shaped transitions: transition t = seq * n + i is step
 // t % 100 of episode t / 100, the last step truncated by the time limit; values in [-1, 1]
-lcmt_transition_batch MakeBatch(const wire::Identity& identity, int actor_id, int64_t incarnation, int64_t seq,
-                                int n, uint32_t* lcg) {
+lcmt_transition_batch MakeBatch(const wire::Identity& identity, int actor_id, int64_t incarnation, int64_t seq, int n,
+                                uint32_t* lcg) {
   auto next = [lcg] {
     *lcg = *lcg * 1664525u + 1013904223u;
     return static_cast<float>(*lcg >> 8) * (2.0f / 16777216.0f) - 1.0f;
@@ -206,7 +221,8 @@ int RunPublisher(const Flags& f) {
     std::fprintf(stderr, "publisher %d: %s\n", f.id, bus.status().ToString().c_str());
     return 1;
   }
-  std::unique_ptr<wire::AuthBus> auth = tdm::bench::SignedBus(f.key, bus->get(), "actor-" + std::to_string(f.id), &drops);
+  std::unique_ptr<wire::AuthBus> auth =
+      tdm::bench::SignedBus(f.key, bus->get(), "actor-" + std::to_string(f.id), &drops);
   tdm::common::Bus* net = auth ? static_cast<tdm::common::Bus*>(auth.get()) : bus->get();
   const wire::Identity identity{f.run_id, "actor-" + std::to_string(f.id)};
   const wire::Dims dims{kObsDim, kActionDim, kGoalDim};
@@ -516,8 +532,8 @@ void BusyFor(double ms) {
 // no run folder, a budget the bench never reaches
 std::unique_ptr<tdm::learner::LearnerNode> MakeLearner(const Flags& f, const std::string& run_id,
                                                        tdm::common::Bus* bus) {
-  auto config = tdm::common::LoadConfigFile(f.config, {"run.env_steps=1000000000000", "run.threads=1"},
-                                            tdm::actor::TaskNames());
+  auto config =
+      tdm::common::LoadConfigFile(f.config, {"run.env_steps=1000000000000", "run.threads=1"}, tdm::actor::TaskNames());
   if (!config.ok()) {
     std::fprintf(stderr, "%s\n", config.status().ToString().c_str());
     std::exit(2);
@@ -553,7 +569,7 @@ Point RunPoint(const Flags& f, double offered, int index) {
     learner = MakeLearner(f, run_id, net);
   } else {
     (void)net->Subscribe(wire::kTransitionsChannel,
-                            [&](std::string_view, const uint8_t* d, size_t n) { receiver.OnTransitions(d, n); });
+                         [&](std::string_view, const uint8_t* d, size_t n) { receiver.OnTransitions(d, n); });
   }
 
   // start the publishers, wait until each has its bus, then let them go together
@@ -561,10 +577,16 @@ Point RunPoint(const Flags& f, double offered, int index) {
   char rate[64];
   std::snprintf(rate, sizeof(rate), "%.3f", offered / f.publishers);
   for (int i = 0; i < f.publishers; ++i) {
-    children.push_back(ChildProcess::Spawn({"--role", "publisher", "--id", std::to_string(i), "--url", f.url,
-                                            "--run-id", run_id, "--rate", rate, "--seconds",
-                                            std::to_string(f.seconds), "--batch", std::to_string(f.batch), "--ring",
-                                            std::to_string(f.ring), "--inject-loss", std::to_string(f.inject_loss), "--key", f.key.empty() ? "-" : f.key}));
+    children.push_back(ChildProcess::Spawn({"--role",        "publisher",
+                                            "--id",          std::to_string(i),
+                                            "--url",         f.url,
+                                            "--run-id",      run_id,
+                                            "--rate",        rate,
+                                            "--seconds",     std::to_string(f.seconds),
+                                            "--batch",       std::to_string(f.batch),
+                                            "--ring",        std::to_string(f.ring),
+                                            "--inject-loss", std::to_string(f.inject_loss),
+                                            "--key",         f.key.empty() ? "-" : f.key}));
   }
   for (int i = 0; i < f.publishers; ++i) {
     auto line = children[static_cast<size_t>(i)]->WaitLine(10.0);
@@ -659,8 +681,7 @@ Point RunPoint(const Flags& f, double offered, int index) {
   }
   p.published_rate = static_cast<double>(p.batches) * f.batch / max_elapsed;
   p.delivered_rate = static_cast<double>(transitions) / max_elapsed;
-  p.received_first_rate =
-      real ? p.delivered_rate : static_cast<double>(receiver.first_transitions()) / max_elapsed;
+  p.received_first_rate = real ? p.delivered_rate : static_cast<double>(receiver.first_transitions()) / max_elapsed;
   p.drain_s = std::max(0.0, last_consumed - start - max_elapsed);
   return p;
 }
@@ -668,28 +689,31 @@ Point RunPoint(const Flags& f, double offered, int index) {
 int RunReceiver(const Flags& f) {
   uint32_t lcg = 1;
   const size_t message_bytes = wire::Encode(MakeBatch({"run", "actor-0"}, 0, 0, 0, f.batch, &lcg)).size();
-  std::printf("# tdm_transport_bench: %d publisher processes -> 1 receiver, %s, batch %d transitions "
-              "(%zu-byte messages), %.1f s per rate, receiver %s (busy %.1f ms per pump), ring %d, injected loss %.4f\n",
-              f.publishers, f.url.c_str(), f.batch, message_bytes, f.seconds, f.receiver.c_str(), f.busy_ms, f.ring,
-              f.inject_loss);
+  std::printf(
+      "# tdm_transport_bench: %d publisher processes -> 1 receiver, %s, batch %d transitions "
+      "(%zu-byte messages), %.1f s per rate, receiver %s (busy %.1f ms per pump), ring %d, injected loss %.4f\n",
+      f.publishers, f.url.c_str(), f.batch, message_bytes, f.seconds, f.receiver.c_str(), f.busy_ms, f.ring,
+      f.inject_loss);
   int index = 0;
   for (double offered : f.rates) {
     const Point p = RunPoint(f, offered, index++);
-    std::printf("offered=%.0f published=%.0f delivered=%.0f first_time=%.0f transitions/s | batches=%lld "
-                "first_time_lost=%lld (%.3f%%) recovered=%lld unrecovered=%lld",
-                p.offered, p.published_rate, p.delivered_rate, p.received_first_rate, static_cast<long long>(p.batches),
-                static_cast<long long>(p.first_lost), 100.0 * p.first_lost / std::max<int64_t>(1, p.batches),
-                static_cast<long long>(p.recovered), static_cast<long long>(p.unrecovered));
+    std::printf(
+        "offered=%.0f published=%.0f delivered=%.0f first_time=%.0f transitions/s | batches=%lld "
+        "first_time_lost=%lld (%.3f%%) recovered=%lld unrecovered=%lld",
+        p.offered, p.published_rate, p.delivered_rate, p.received_first_rate, static_cast<long long>(p.batches),
+        static_cast<long long>(p.first_lost), 100.0 * p.first_lost / std::max<int64_t>(1, p.batches),
+        static_cast<long long>(p.recovered), static_cast<long long>(p.unrecovered));
     if (p.never_arrived >= 0) std::printf(" never_arrived=%lld", static_cast<long long>(p.never_arrived));
-    if (p.dropped_transitions >= 0) std::printf(" dropped_transitions=%lld", static_cast<long long>(p.dropped_transitions));
-    std::printf(" | resend_requests=%lld tail_resends=%lld resent=%lld resend_misses=%lld duplicates=%lld "
-                "decode_drops=%lld injected=%lld "
-                "| max_gap_open_ms=%.0f max_pending=%lld publisher_max_behind_ms=%.1f drain_after_publish_s=%.2f\n",
-                static_cast<long long>(p.resend_requests), static_cast<long long>(p.tail_resends),
-                static_cast<long long>(p.resent),
-                static_cast<long long>(p.resend_misses), static_cast<long long>(p.duplicates),
-                static_cast<long long>(p.decode_drops), static_cast<long long>(p.injected), p.max_gap_ms,
-                static_cast<long long>(p.max_pending), p.max_behind_ms, p.drain_s);
+    if (p.dropped_transitions >= 0)
+      std::printf(" dropped_transitions=%lld", static_cast<long long>(p.dropped_transitions));
+    std::printf(
+        " | resend_requests=%lld tail_resends=%lld resent=%lld resend_misses=%lld duplicates=%lld "
+        "decode_drops=%lld injected=%lld "
+        "| max_gap_open_ms=%.0f max_pending=%lld publisher_max_behind_ms=%.1f drain_after_publish_s=%.2f\n",
+        static_cast<long long>(p.resend_requests), static_cast<long long>(p.tail_resends),
+        static_cast<long long>(p.resent), static_cast<long long>(p.resend_misses), static_cast<long long>(p.duplicates),
+        static_cast<long long>(p.decode_drops), static_cast<long long>(p.injected), p.max_gap_ms,
+        static_cast<long long>(p.max_pending), p.max_behind_ms, p.drain_s);
     if (f.receiver == "learner") {
       std::printf("  learner: updates=%lld batches_lost=%lld drops={%s}\n", static_cast<long long>(p.learner_updates),
                   static_cast<long long>(p.learner_batches_lost), p.learner_drops.c_str());

@@ -21,10 +21,10 @@
 #include "bench_util.h"
 #include "common/config.h"
 #include "common/elementwise.h"
-#include "common/gemm.h"
-#include "fma_peak.h"
 #include "common/env_spec.h"
+#include "common/gemm.h"
 #include "common/rng.h"
+#include "fma_peak.h"
 #include "learner/tdm_learner.h"
 
 namespace {
@@ -84,14 +84,15 @@ bool RunKernel(const EnvSpec& spec, int batch_size, double seconds, int repeats,
     // warm up
     for (int i = 0; i < 50; ++i) (*learner)->Update(pool[i % pool.size()]);
     int64_t n = 0;
-    const tdm::bench::Rates rates = tdm::bench::MeasureRate(
-        [&] { (*learner)->Update(pool[n++ % pool.size()]); }, 1.0, seconds, repeats);
+    const tdm::bench::Rates rates =
+        tdm::bench::MeasureRate([&] { (*learner)->Update(pool[n++ % pool.size()]); }, 1.0, seconds, repeats);
     const double median = rates.median;
     const double gflop = (*learner)->FlopsPerUpdate(batch_size) / 1e9;
-    std::printf("tdm kernel=%s threads=%d batch=%d updates/s median=%.1f min=%.1f max=%.1f  GFLOP/update=%.3f  "
-                "GFLOP/s=%.1f  peak%%=%.0f\n",
-                tdm::common::GemmKernelName(kernel), t, batch_size, median, rates.min, rates.max, gflop,
-                median * gflop, peak > 0 ? 100 * median * gflop / (t * peak) : 0.0);
+    std::printf(
+        "tdm kernel=%s threads=%d batch=%d updates/s median=%.1f min=%.1f max=%.1f  GFLOP/update=%.3f  "
+        "GFLOP/s=%.1f  peak%%=%.0f\n",
+        tdm::common::GemmKernelName(kernel), t, batch_size, median, rates.min, rates.max, gflop, median * gflop,
+        peak > 0 ? 100 * median * gflop / (t * peak) : 0.0);
     std::fflush(stdout);
   }
   return true;
@@ -107,10 +108,14 @@ int main(int argc, char** argv) {
   std::string kernel_flag = "auto";
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string flag = argv[i];
-    if (flag == "--batch") batch_size = std::atoi(argv[i + 1]);
-    else if (flag == "--seconds") seconds = std::atof(argv[i + 1]);
-    else if (flag == "--repeats") repeats = std::atoi(argv[i + 1]);
-    else if (flag == "--kernel") kernel_flag = argv[i + 1];
+    if (flag == "--batch")
+      batch_size = std::atoi(argv[i + 1]);
+    else if (flag == "--seconds")
+      seconds = std::atof(argv[i + 1]);
+    else if (flag == "--repeats")
+      repeats = std::atoi(argv[i + 1]);
+    else if (flag == "--kernel")
+      kernel_flag = argv[i + 1];
     else if (flag == "--threads") {
       threads.clear();
       for (const char* p = argv[i + 1]; *p;) {

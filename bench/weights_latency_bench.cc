@@ -43,7 +43,6 @@
 #include "actor/node/actor_node.h"
 #include "actor/policy.h"
 #include "child_process.h"
-#include "signed_bus.h"
 #include "common/drop_counters.h"
 #include "common/log.h"
 #include "common/mlp.h"
@@ -53,17 +52,18 @@
 #include "lcmtypes/codec.h"
 #include "lcmtypes/lcm_bus.h"
 #include "lcmtypes/weights.h"
+#include "signed_bus.h"
 
 namespace {
 
-using tdm::bench::ChildProcess;
 using tdm::lcmt_learner_control;
 using tdm::lcmt_weights_chunk;
+using tdm::bench::ChildProcess;
 namespace wire = tdm::wire;
 namespace common = tdm::common;
 
-constexpr double kControlPeriodS = 0.05;   // LearnerNodeOptions::control_period_s
-constexpr double kReannounceS = 1.0;       // LearnerNodeOptions::weights_reannounce_s
+constexpr double kControlPeriodS = 0.05;  // LearnerNodeOptions::control_period_s
+constexpr double kReannounceS = 1.0;      // LearnerNodeOptions::weights_reannounce_s
 
 double NowS() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
 
@@ -87,14 +87,22 @@ bool ParseFlags(int argc, char** argv, Flags* f) {
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string flag = argv[i];
     const std::string v = argv[i + 1];
-    if (flag == "--role") f->role = v;
-    else if (flag == "--url") f->url = v;
-    else if (flag == "--run-id") f->run_id = v;
-    else if (flag == "--config") f->config = v;
-    else if (flag == "--versions") f->versions = std::atoi(v.c_str());
-    else if (flag == "--hz") f->hz = std::atof(v.c_str());
-    else if (flag == "--control") f->control = v == "1";
-    else if (flag == "--key") f->key = v;
+    if (flag == "--role")
+      f->role = v;
+    else if (flag == "--url")
+      f->url = v;
+    else if (flag == "--run-id")
+      f->run_id = v;
+    else if (flag == "--config")
+      f->config = v;
+    else if (flag == "--versions")
+      f->versions = std::atoi(v.c_str());
+    else if (flag == "--hz")
+      f->hz = std::atof(v.c_str());
+    else if (flag == "--control")
+      f->control = v == "1";
+    else if (flag == "--key")
+      f->key = v;
     else if (flag == "--receivers") {
       f->receivers.clear();
       std::istringstream in(v);
@@ -118,8 +126,8 @@ common::ExperimentConfig LoadConfig(const Flags& f) {
 
 // the actor's policy network (ActorNode's PolicyNetwork), rlkit-initialised
 common::Mlp PolicyNetwork(const common::EnvSpec& spec, const common::ExperimentConfig& config) {
-  common::Mlp net(common::MlpShape{spec.observation_dim + spec.goal_dim() + 1, config.policy.hidden,
-                                   spec.action_dim, config.policy.activation, common::OutputActivation::kTanh});
+  common::Mlp net(common::MlpShape{spec.observation_dim + spec.goal_dim() + 1, config.policy.hidden, spec.action_dim,
+                                   config.policy.activation, common::OutputActivation::kTanh});
   common::Rng rng(config.seed);
   net.InitRlkit(rng);
   return net;
@@ -296,16 +304,16 @@ Latencies RunOverUdpm(const Flags& f, const common::ExperimentConfig& config, bo
     }
     node = std::move(created).value();
     (void)net->Subscribe(wire::kWeightsChannel,
-                            [&](std::string_view, const uint8_t* d, size_t n) { (void)utimes.Record(d, n); });
+                         [&](std::string_view, const uint8_t* d, size_t n) { (void)utimes.Record(d, n); });
   } else {
     bare = std::make_unique<AssemblerReceiver>(spec, config, run_id);
     (void)net->Subscribe(wire::kWeightsChannel,
-                            [&](std::string_view, const uint8_t* d, size_t n) { bare->OnChunk(d, n); });
+                         [&](std::string_view, const uint8_t* d, size_t n) { bare->OnChunk(d, n); });
   }
 
   auto child = ChildProcess::Spawn({"--role", "publisher", "--url", f.url, "--run-id", run_id, "--config", f.config,
-                                    "--versions", std::to_string(f.versions), "--hz", std::to_string(f.hz),
-                                    "--control", actor ? "1" : "0", "--key", f.key.empty() ? "-" : f.key});
+                                    "--versions", std::to_string(f.versions), "--hz", std::to_string(f.hz), "--control",
+                                    actor ? "1" : "0", "--key", f.key.empty() ? "-" : f.key});
   auto ready = child->WaitLine(30.0);
   if (!ready || *ready != "ready") {
     std::fprintf(stderr, "publisher did not start\n");
@@ -401,10 +409,11 @@ int RunMain(const Flags& f) {
   {
     common::Mlp net = PolicyNetwork(TaskSpec(config), config);
     const auto chunks = wire::ChunkWeights("policy", 1, net.params(), {"x", "learner"}, 0);
-    std::printf("# tdm_weights_latency_bench: policy %lld floats (%lld bytes) in %zu chunks, %d versions at %.1f Hz, "
-                "%s\n",
-                static_cast<long long>(net.num_params()), static_cast<long long>(4 * net.num_params()), chunks.size(),
-                f.versions, f.hz, f.url.c_str());
+    std::printf(
+        "# tdm_weights_latency_bench: policy %lld floats (%lld bytes) in %zu chunks, %d versions at %.1f Hz, "
+        "%s\n",
+        static_cast<long long>(net.num_params()), static_cast<long long>(4 * net.num_params()), chunks.size(),
+        f.versions, f.hz, f.url.c_str());
   }
   for (const std::string& receiver : f.receivers) {
     Latencies r;
@@ -416,12 +425,13 @@ int RunMain(const Flags& f) {
       std::fprintf(stderr, "unknown receiver %s (expected assembler, actor, memq)\n", receiver.c_str());
       return 2;
     }
-    std::printf("receiver=%s p50_ms=%.3f p99_ms=%.3f max_ms=%.3f | applied=%lld published=%lld measured=%zu "
-                "drops=%lld duplicates=%lld",
-                receiver.c_str(), Percentile(r.ms, 0.5), Percentile(r.ms, 0.99),
-                r.ms.empty() ? 0.0 : *std::max_element(r.ms.begin(), r.ms.end()), static_cast<long long>(r.applied),
-                static_cast<long long>(r.published), r.ms.size(), static_cast<long long>(r.drops),
-                static_cast<long long>(r.duplicates));
+    std::printf(
+        "receiver=%s p50_ms=%.3f p99_ms=%.3f max_ms=%.3f | applied=%lld published=%lld measured=%zu "
+        "drops=%lld duplicates=%lld",
+        receiver.c_str(), Percentile(r.ms, 0.5), Percentile(r.ms, 0.99),
+        r.ms.empty() ? 0.0 : *std::max_element(r.ms.begin(), r.ms.end()), static_cast<long long>(r.applied),
+        static_cast<long long>(r.published), r.ms.size(), static_cast<long long>(r.drops),
+        static_cast<long long>(r.duplicates));
     if (receiver == "actor") std::printf(" actor_env_steps_per_s=%.0f", r.env_steps_per_s);
     if (!r.drop_summary.empty()) std::printf(" drop_reasons=%s", r.drop_summary.c_str());
     std::printf("\n");

@@ -11,8 +11,8 @@ Adam::Adam(int64_t num_params, const AdamConfig& config)
     : config_(config), m_(Eigen::VectorXf::Zero(num_params)), v_(Eigen::VectorXf::Zero(num_params)) {}
 
 void Adam::Step(Eigen::VectorXf* params, const Eigen::VectorXf& grad) {
-  TDM_CHECK(grad.size() == m_.size() && params->size() == m_.size(), "Adam::Step: sizes {} {} expected {}",
-            grad.size(), params->size(), m_.size());
+  TDM_CHECK(grad.size() == m_.size() && params->size() == m_.size(), "Adam::Step: sizes {} {} expected {}", grad.size(),
+            params->size(), m_.size());
   ++step_count_;
   const double bc1 = 1.0 - std::pow(config_.beta1, static_cast<double>(step_count_));
   const double bc2 = 1.0 - std::pow(config_.beta2, static_cast<double>(step_count_));

@@ -11,8 +11,8 @@ namespace tdm::internal {
 [[noreturn]] void CheckFailed(const char* file, int line, const char* condition, const std::string& message);
 }  // namespace tdm::internal
 
-#define TDM_CHECK(cond, ...)                                                                  \
-  do {                                                                                        \
+#define TDM_CHECK(cond, ...)                                                                        \
+  do {                                                                                              \
     if (!(cond)) ::tdm::internal::CheckFailed(__FILE__, __LINE__, #cond, fmt::format(__VA_ARGS__)); \
   } while (0)
 

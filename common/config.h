@@ -22,7 +22,7 @@ enum class Activation { kRelu = 1, kSoftplus = 2 };
 enum class OutputActivation { kLinear, kTanh };
 
 struct NetworkConfig {
-  std::vector<int> hidden = {300, 300};    // hidden layer widths
+  std::vector<int> hidden = {300, 300};       // hidden layer widths
   Activation activation = Activation::kRelu;  // hidden activation
 
   template <typename Archive>
@@ -79,18 +79,18 @@ struct OptimConfig {
   double adam_beta1 = 0.9;
   double adam_beta2 = 0.999;
   double adam_eps = 1e-8;
-  double reward_scale = 1.0;    // r = -scale * w .* |G(s') - g| at tau == 0
-  double discount = 1.0;        // gamma in the TD target (1 in every TDM run)
+  double reward_scale = 1.0;             // r = -scale * w .* |G(s') - g| at tau == 0
+  double discount = 1.0;                 // gamma in the TD target (1 in every TDM run)
   CriticLoss loss = CriticLoss::kHuber;  // Huber has delta 1 (SmoothL1)
   double huber_delta = 1.0;
   TargetUpdate target_update = TargetUpdate::kPolyak;
-  double polyak = 0.999;           // target <- polyak * target + (1 - polyak) * online
+  double polyak = 0.999;  // target <- polyak * target + (1 - polyak) * online
   // Updates between hard copies (kHard). rlkit's examples copied every 1000 *env steps*,
   // i.e. every 1000 * I updates; set it to that product to reproduce them.
   int64_t hard_update_period = 1000;
   double policy_pre_activation_weight = 0.0;  // penalty on pre-tanh^2 (HER); 0 for TDM
-  double sparse_reward_threshold = 0.05;  // [metric units] DDPG-sparse/HER: reward 0 within, else -1
-  int dynamics_normalization_episodes = 20;  // MODEL_BASED: random-action episodes for the statistics
+  double sparse_reward_threshold = 0.05;      // [metric units] DDPG-sparse/HER: reward 0 within, else -1
+  int dynamics_normalization_episodes = 20;   // MODEL_BASED: random-action episodes for the statistics
 
   template <typename Archive>
   void Serialize(Archive* a) {
@@ -166,18 +166,18 @@ enum class PlannerPrecision { kFp32 = 0, kBf16 = 1 };
 
 // The planner (in process or tdm-planner).
 struct PlannerConfig {
-  int threads = 2;                  // 1 or 2
+  int threads = 2;  // 1 or 2
   // Candidate batches; BF16 is faster on AVX-512 BF16 CPUs (bench/RESULTS.md section 6).
   PlannerPrecision precision = PlannerPrecision::kFp32;
-  int num_candidates = 10000;       // eq. 8's N, multi_step's uniform round
-  int cem_iterations = 3;           // refinement rounds with use_cem
-  int cem_population = 2000;        // candidates per refinement round
-  double cem_elite_fraction = 0.1;  // of each round
-  int segment_steps = 5;            // multi_step K [env steps]
+  int num_candidates = 10000;        // eq. 8's N, multi_step's uniform round
+  int cem_iterations = 3;            // refinement rounds with use_cem
+  int cem_population = 2000;         // candidates per refinement round
+  double cem_elite_fraction = 0.1;   // of each round
+  int segment_steps = 5;             // multi_step K [env steps]
   double intermediate_margin = 0.1;  // [goal units] widening of intermediate subgoal boxes
-  double constraint_weight = 0.0;   // lambda: feasibility penalty on |p - g| (0 = eq. 8 as published)
-  int model_sequences = 512;        // model_based N
-  int model_horizon = 15;           // model_based H [env steps]
+  double constraint_weight = 0.0;    // lambda: feasibility penalty on |p - g| (0 = eq. 8 as published)
+  int model_sequences = 512;         // model_based N
+  int model_horizon = 15;            // model_based H [env steps]
 
   template <typename Archive>
   void Serialize(Archive* a) {
@@ -207,12 +207,12 @@ struct TaskConfig {
 };
 
 struct RunConfig {
-  std::string name = "run";         // runs/<name>/ under output_dir
-  std::string output_dir = "runs";  // parent folder of run folders
-  int64_t env_steps = 10000;        // budget: total training env steps
+  std::string name = "run";                   // runs/<name>/ under output_dir
+  std::string output_dir = "runs";            // parent folder of run folders
+  int64_t env_steps = 10000;                  // budget: total training env steps
   int64_t checkpoint_every_env_steps = 5000;  // 0 = only at the end
-  double progress_every_s = 5.0;    // progress line period [s]
-  int threads = 2;                  // learner threads: 1, or 2 (policy and critic steps in parallel)
+  double progress_every_s = 5.0;              // progress line period [s]
+  int threads = 2;                            // learner threads: 1, or 2 (policy and critic steps in parallel)
 
   template <typename Archive>
   void Serialize(Archive* a) {
@@ -230,25 +230,25 @@ enum class ExpiryAction { kHold = 0, kZeroTorque = 1 };  // a robot's answer to 
 // The hardware bridge actor and the tdm-robot-sim driver (actor/hardware). Limits come from the
 // task's MJCF, the robot description: torque limits = ctrlrange x gear, joint limits = range.
 struct RobotConfig {
-  bool use_bridge = false;            // actors step the robot through the bridge, not MuJoCo
-  std::string channel_prefix;         // robot channels <prefix>ROBOT_COMMAND/_STATUS/_ESTOP
-  std::string lcm_url;                // the robot's LCM; "" = the actor's URL
-  double status_timeout_ms = 200;     // [ms] wait for the status that answers a command
-  int64_t max_weights_lag = 20;       // [versions] behind the learner's newest: refuse to act
-  double max_weights_age_s = 30;      // [s] without word from the learner: refuse to act
-  double torque_scale = 1.0;          // (0, 1]: fraction of the model's torque limits used
-  double joint_limit_margin = 0.05;   // [rad or m] no torque pushing further within this of a limit
-  double max_joint_velocity = 50;     // [rad/s or m/s] a status beyond it is rejected
-  double reset_kp = 25;               // [1/s^2] reset procedure: PD to the model's qpos0, gains per
-  double reset_kd = 10;               // [1/s]   unit of joint inertia (MJCF dof_M0): w0 5 rad/s, zeta 1
+  bool use_bridge = false;                 // actors step the robot through the bridge, not MuJoCo
+  std::string channel_prefix;              // robot channels <prefix>ROBOT_COMMAND/_STATUS/_ESTOP
+  std::string lcm_url;                     // the robot's LCM; "" = the actor's URL
+  double status_timeout_ms = 200;          // [ms] wait for the status that answers a command
+  int64_t max_weights_lag = 20;            // [versions] behind the learner's newest: refuse to act
+  double max_weights_age_s = 30;           // [s] without word from the learner: refuse to act
+  double torque_scale = 1.0;               // (0, 1]: fraction of the model's torque limits used
+  double joint_limit_margin = 0.05;        // [rad or m] no torque pushing further within this of a limit
+  double max_joint_velocity = 50;          // [rad/s or m/s] a status beyond it is rejected
+  double reset_kp = 25;                    // [1/s^2] reset procedure: PD to the model's qpos0, gains per
+  double reset_kd = 10;                    // [1/s]   unit of joint inertia (MJCF dof_M0): w0 5 rad/s, zeta 1
   double reset_position_tolerance = 0.02;  // [rad] reset done when every joint is this close
   double reset_velocity_tolerance = 0.05;  // [rad/s] and this slow
-  double reset_timeout_s = 5;         // [s of robot time] then the reset has failed
+  double reset_timeout_s = 5;              // [s of robot time] then the reset has failed
   // tdm-robot-sim
-  double sim_rate_hz = 0;             // status rate in real time; 0 = lock-step (a tick per command)
-  double command_expiry_ms = 50;      // [ms] a command older than this is not applied
+  double sim_rate_hz = 0;                            // status rate in real time; 0 = lock-step (a tick per command)
+  double command_expiry_ms = 50;                     // [ms] a command older than this is not applied
   ExpiryAction expiry_action = ExpiryAction::kHold;  // then: hold position, or zero torque
-  double sim_heartbeat_ms = 100;      // [ms] lock-step: status period while no command comes
+  double sim_heartbeat_ms = 100;                     // [ms] lock-step: status period while no command comes
 
   template <typename Archive>
   void Serialize(Archive* a) {

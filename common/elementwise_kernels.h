@@ -15,8 +15,8 @@ namespace tdm::common {
 struct AdamCoefficients {
   float beta1 = 0.9f;
   float beta2 = 0.999f;
-  float step_size = 1e-3f;                  // lr / (1 - beta1^t)
-  float inv_sqrt_bias_correction2 = 1.0f;   // 1 / sqrt(1 - beta2^t)
+  float step_size = 1e-3f;                 // lr / (1 - beta1^t)
+  float inv_sqrt_bias_correction2 = 1.0f;  // 1 / sqrt(1 - beta2^t)
   float eps = 1e-8f;
 };
 
@@ -42,8 +42,7 @@ struct ElementwiseKernels {
   // The mean Huber loss of d = prediction - target over n elements (0 when n is 0),
   //   mean(|d| <= delta ? d^2 / 2 : delta (|d| - delta / 2)),
   // summed in double; writes its gradient grad = clamp(d, -delta, delta) / n.
-  double (*huber_loss)(const float* prediction, const float* target, int64_t n, float delta,
-                       float* grad) = nullptr;
+  double (*huber_loss)(const float* prediction, const float* target, int64_t n, float delta, float* grad) = nullptr;
   // sums[i] = sum over j of x[i + j rows] (a bias gradient: column-major (rows x cols) summed
   // over the batch), adding the columns in order.
   void (*sum_columns)(const float* x, int64_t rows, int64_t cols, float* sums) = nullptr;

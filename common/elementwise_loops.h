@@ -33,9 +33,7 @@ inline int32_t BitsOf(float x) { return __builtin_bit_cast(int32_t, x); }
 
 // 2^k for k in [-126, 127], built from its exponent bits. Unsigned arithmetic: k may be any
 // value when the caller's input was NaN (the result is then discarded by a NaN product).
-inline float PowerOfTwo(int32_t k) {
-  return __builtin_bit_cast(float, (static_cast<uint32_t>(k) + 127u) << 23);
-}
+inline float PowerOfTwo(int32_t k) { return __builtin_bit_cast(float, (static_cast<uint32_t>(k) + 127u) << 23); }
 
 // e^x for float x. Range reduction e^x = 2^n e^r with n = round(x / ln 2), |r| <= ln 2 / 2,
 // r computed with ln 2 split in two (the high part has 16 significant bits, so n * high is
@@ -48,7 +46,7 @@ inline float Exp(float x) {
   // adding 1.5 * 2^23 rounds x / ln 2 to the nearest integer n and leaves n in the low bits
   constexpr float kRoundShift = 12582912.0f;
   constexpr float kLog2e = 1.44269504088896341f;
-  constexpr float kLn2High = 0.693145751953125f;     // 45426 / 2^16
+  constexpr float kLn2High = 0.693145751953125f;      // 45426 / 2^16
   constexpr float kLn2Low = 1.42860682028622680e-6f;  // ln 2 - kLn2High
   const float shifted = x * kLog2e + kRoundShift;
   const float n = shifted - kRoundShift;

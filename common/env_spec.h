@@ -27,7 +27,7 @@ struct GoalSpec {
   std::vector<int> indices;     // observation dims a goal constrains, in goal order
   std::vector<double> weights;  // per goal dim weight w in the TDM reward (same size)
   // Goal dims the planner may choose freely (eq. 8); the rest are fixed by the task goal.
-  std::vector<int> free_dims;   // indices into the goal vector
+  std::vector<int> free_dims;  // indices into the goal vector
   // The box the planner samples free dims from: free_low[i] <= g[free_dims[i]] <= free_high[i]
   // (same size as free_dims; units of the goal dim).
   std::vector<double> free_low, free_high;
@@ -50,13 +50,13 @@ struct StageGoalSpec {
 };
 
 struct EnvSpec {
-  std::string name;          // task name, e.g. "reacher7dof"
-  int observation_dim = 0;   // size of s (never includes the goal)
-  int action_dim = 0;        // size of a; actions are normalised to [-1, 1]
-  int horizon = 0;           // episode length in env steps (time limit)
-  double control_dt_s = 0;   // seconds of simulated time per env step
+  std::string name;         // task name, e.g. "reacher7dof"
+  int observation_dim = 0;  // size of s (never includes the goal)
+  int action_dim = 0;       // size of a; actions are normalised to [-1, 1]
+  int horizon = 0;          // episode length in env steps (time limit)
+  double control_dt_s = 0;  // seconds of simulated time per env step
   GoalSpec goal;
-  StageGoalSpec stages;      // pusher-like tasks only
+  StageGoalSpec stages;  // pusher-like tasks only
   // What the physics can give: |s_d| <= observation_bound[d] in every state a rollout can
   // reach (generous: a joint velocity bound is far above any seen). The learner refuses
   // data outside them (a goal dim is bounded as its observation dim). Empty: no bounds.

@@ -11,8 +11,8 @@
 
 #include <spdlog/spdlog.h>
 
-#include "common/gemm_kernels.h"
 #include "common/check.h"
+#include "common/gemm_kernels.h"
 #include "common/log.h"
 
 namespace tdm::common {
@@ -24,10 +24,14 @@ void GemmEigen(const GemmArgs& g) {
   Eigen::Map<Eigen::MatrixXf, 0, Eigen::OuterStride<>> c(g.c, g.m, g.n, Eigen::OuterStride<>(g.ldc));
   const Map a(g.a, g.transpose_a ? g.k : g.m, g.transpose_a ? g.m : g.k, Eigen::OuterStride<>(g.lda));
   const Map b(g.b, g.transpose_b ? g.n : g.k, g.transpose_b ? g.k : g.n, Eigen::OuterStride<>(g.ldb));
-  if (g.transpose_a && g.transpose_b) c.noalias() = a.transpose() * b.transpose();
-  else if (g.transpose_a) c.noalias() = a.transpose() * b;
-  else if (g.transpose_b) c.noalias() = a * b.transpose();
-  else c.noalias() = a * b;
+  if (g.transpose_a && g.transpose_b)
+    c.noalias() = a.transpose() * b.transpose();
+  else if (g.transpose_a)
+    c.noalias() = a.transpose() * b;
+  else if (g.transpose_b)
+    c.noalias() = a * b.transpose();
+  else
+    c.noalias() = a * b;
   for (int j = 0; j < g.n; ++j) {
     for (int i = 0; i < g.m; ++i) {
       float& v = c(i, j);
@@ -40,7 +44,6 @@ void GemmEigen(const GemmArgs& g) {
     }
   }
 }
-
 
 // One kernel per ISA, compiled only where the compiler can target it (TDM_GEMM_X86_KERNELS).
 bool Compiled(GemmKernel kernel) {
@@ -99,7 +102,8 @@ void ChooseKernel() {
   Logger("gemm")->info("gemm kernel: {} (elementwise passes too; {}; this CPU runs: {})", GemmKernelName(chosen), why,
                        [] {
                          std::string runs;
-                         for (GemmKernel k : RunnableGemmKernels()) runs += (runs.empty() ? "" : ", ") + std::string(GemmKernelName(k));
+                         for (GemmKernel k : RunnableGemmKernels())
+                           runs += (runs.empty() ? "" : ", ") + std::string(GemmKernelName(k));
                          return runs;
                        }());
 }
@@ -130,8 +134,10 @@ void Dispatch(GemmKernel kernel, const GemmArgs& g) {
   if (kernel != GemmKernel::kGeneric && g.k > 0 && g.n > 4) {
     const size_t need = static_cast<size_t>((g.m + 31) / 32 * 32) * static_cast<size_t>(g.k);
     float* panels = PanelScratch(need);
-    if (kernel == GemmKernel::kAvx512) gemm_internal::GemmAvx512(g, panels);
-    else gemm_internal::GemmAvx2(g, panels);
+    if (kernel == GemmKernel::kAvx512)
+      gemm_internal::GemmAvx512(g, panels);
+    else
+      gemm_internal::GemmAvx2(g, panels);
     return;
   }
 #else

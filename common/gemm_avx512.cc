@@ -16,7 +16,9 @@ constexpr int kCols = 12;  // columns of C per tile: 24 accumulators
 
 // Row masks of a 32-row block with `rows` valid rows: lanes 0-15 and 16-31.
 __mmask16 LowMask(int rows) { return rows >= 16 ? __mmask16(0xFFFF) : __mmask16((1u << rows) - 1); }
-__mmask16 HighMask(int rows) { return rows >= 32 ? __mmask16(0xFFFF) : rows > 16 ? __mmask16((1u << (rows - 16)) - 1) : 0; }
+__mmask16 HighMask(int rows) {
+  return rows >= 32 ? __mmask16(0xFFFF) : rows > 16 ? __mmask16((1u << (rows - 16)) - 1) : 0;
+}
 
 // In-register transpose of a 16 x 16 block: r[i][j] -> r[j][i].
 void Transpose16(__m512 r[16]) {
@@ -169,6 +171,5 @@ void GemmAvx512(const GemmArgs& g, float* panels) {
     }
   }
 }
-
 
 }  // namespace tdm::common::gemm_internal

@@ -14,8 +14,8 @@ int64_t MlpShape::ForwardMacsPerSample() const {
 }
 
 Mlp::Mlp(MlpShape shape) : shape_(std::move(shape)) {
-  TDM_CHECK(shape_.input_dim > 0 && shape_.output_dim > 0, "Mlp dims must be positive, got {} -> {}",
-            shape_.input_dim, shape_.output_dim);
+  TDM_CHECK(shape_.input_dim > 0 && shape_.output_dim > 0, "Mlp dims must be positive, got {} -> {}", shape_.input_dim,
+            shape_.output_dim);
   int64_t offset = 0;
   for (int l = 0; l < shape_.num_layers(); ++l) {
     TDM_CHECK(shape_.out_dim(l) > 0, "Mlp layer {} width must be positive", l);
@@ -47,9 +47,7 @@ Eigen::Map<const MatrixXf> Mlp::weight(int l) const {
   return {params_.data() + weight_offset_[l], shape_.out_dim(l), shape_.in_dim(l)};
 }
 Eigen::Map<VectorXf> Mlp::bias(int l) { return {params_.data() + bias_offset_[l], shape_.out_dim(l)}; }
-Eigen::Map<const VectorXf> Mlp::bias(int l) const {
-  return {params_.data() + bias_offset_[l], shape_.out_dim(l)};
-}
+Eigen::Map<const VectorXf> Mlp::bias(int l) const { return {params_.data() + bias_offset_[l], shape_.out_dim(l)}; }
 
 void MlpWorkspace::Resize(const MlpShape& shape, int batch) {
   const int layers = shape.num_layers();

@@ -106,8 +106,7 @@ enum class OutputGradient {
 // layout as params()). If `input_grad` is not null it receives dL/dx for input rows
 // [input_begin, input_begin + input_rows) as an (input_rows x B) matrix (the actor update
 // needs dQ/da only). Requires ws sized by the matching Forward.
-void Backward(const Mlp& net, const MatrixXf& x, MlpWorkspace* ws, const MatrixXf& d_output,
-              OutputGradient kind, VectorXf* param_grad, MatrixXf* input_grad = nullptr,
-              int input_begin = 0, int input_rows = 0);
+void Backward(const Mlp& net, const MatrixXf& x, MlpWorkspace* ws, const MatrixXf& d_output, OutputGradient kind,
+              VectorXf* param_grad, MatrixXf* input_grad = nullptr, int input_begin = 0, int input_rows = 0);
 
 }  // namespace tdm::common

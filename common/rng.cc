@@ -22,8 +22,9 @@ Status Rng::RestoreState(const std::string& state) {
   std::mt19937_64 engine;
   std::normal_distribution<double> normal;
   in >> engine >> normal;
-  if (in.fail()) return InvalidArgumentError("Rng::RestoreState: state string does not parse (" +
-                                             std::to_string(state.size()) + " bytes)");
+  if (in.fail())
+    return InvalidArgumentError("Rng::RestoreState: state string does not parse (" + std::to_string(state.size()) +
+                                " bytes)");
   engine_ = engine;
   normal_ = normal;
   return OkStatus();

@@ -25,12 +25,8 @@ class Rng {
     return lo + (hi - lo) * std::uniform_real_distribution<double>(0.0, 1.0)(engine_);
   }
   // Uniform integer in [lo, hi] (both inclusive). Requires lo <= hi.
-  int64_t UniformInt(int64_t lo, int64_t hi) {
-    return std::uniform_int_distribution<int64_t>(lo, hi)(engine_);
-  }
-  double Normal(double mean = 0.0, double stddev = 1.0) {
-    return mean + stddev * normal_(engine_);
-  }
+  int64_t UniformInt(int64_t lo, int64_t hi) { return std::uniform_int_distribution<int64_t>(lo, hi)(engine_); }
+  double Normal(double mean = 0.0, double stddev = 1.0) { return mean + stddev * normal_(engine_); }
   bool Bernoulli(double p) { return Uniform() < p; }
 
   std::mt19937_64& engine() { return engine_; }

@@ -56,20 +56,41 @@ inline Status InternalError(std::string m) { return {StatusCode::kInternal, std:
 template <typename T>
 class [[nodiscard]] Result {
  public:
-  Result(T value) : value_(std::move(value)) {}  // NOLINT: implicit by design
+  Result(T value) : value_(std::move(value)) {}         // NOLINT: implicit by design
   Result(Status status) : status_(std::move(status)) {  // NOLINT
     if (status_.ok()) status_ = InternalError("Result constructed from an OK status without a value");
   }
 
   bool ok() const { return status_.ok(); }
   const Status& status() const { return status_; }
-  T& value() & { Demand(); return *value_; }
-  const T& value() const& { Demand(); return *value_; }
-  T&& value() && { Demand(); return std::move(*value_); }
-  T* operator->() { Demand(); return &*value_; }
-  const T* operator->() const { Demand(); return &*value_; }
-  T& operator*() & { Demand(); return *value_; }
-  const T& operator*() const& { Demand(); return *value_; }
+  T& value() & {
+    Demand();
+    return *value_;
+  }
+  const T& value() const& {
+    Demand();
+    return *value_;
+  }
+  T&& value() && {
+    Demand();
+    return std::move(*value_);
+  }
+  T* operator->() {
+    Demand();
+    return &*value_;
+  }
+  const T* operator->() const {
+    Demand();
+    return &*value_;
+  }
+  T& operator*() & {
+    Demand();
+    return *value_;
+  }
+  const T& operator*() const& {
+    Demand();
+    return *value_;
+  }
 
  private:
   void Demand() const;
@@ -90,15 +111,14 @@ void Result<T>::Demand() const {
 #define TDM_STATUS_CONCAT(a, b) TDM_STATUS_CONCAT_INNER(a, b)
 
 // Returns the Status from the enclosing function when `expr` is not ok.
-#define TDM_RETURN_IF_ERROR(expr)                  \
-  do {                                             \
-    ::tdm::Status tdm_status_tmp_ = (expr);        \
+#define TDM_RETURN_IF_ERROR(expr)                      \
+  do {                                                 \
+    ::tdm::Status tdm_status_tmp_ = (expr);            \
     if (!tdm_status_tmp_.ok()) return tdm_status_tmp_; \
   } while (0)
 
 // `lhs = value of rexpr`, or return its Status from the enclosing function.
-#define TDM_ASSIGN_OR_RETURN(lhs, rexpr) \
-  TDM_ASSIGN_OR_RETURN_IMPL(TDM_STATUS_CONCAT(tdm_result_, __LINE__), lhs, rexpr)
+#define TDM_ASSIGN_OR_RETURN(lhs, rexpr) TDM_ASSIGN_OR_RETURN_IMPL(TDM_STATUS_CONCAT(tdm_result_, __LINE__), lhs, rexpr)
 #define TDM_ASSIGN_OR_RETURN_IMPL(tmp, lhs, rexpr) \
   auto tmp = (rexpr);                              \
   if (!tmp.ok()) return tmp.status();              \

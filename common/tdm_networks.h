@@ -1,6 +1,6 @@
 #pragma once
-// The networks' shapes (the TDM's two and the model-based baseline's), shared by the learner that trains them and the actors and
-// planner that run them:
+// The networks' shapes (the TDM's two and the model-based baseline's), shared by the learner that trains them and the
+// actors and planner that run them:
 //   policy pi: [s; g; tau] (obs + goal + 1) -> a (action_dim, tanh)
 //   critic f:  [s; a; g; tau] (obs + action + goal + 1) -> f (goal_dim, linear); Q = -|f - g|
 // Pure.

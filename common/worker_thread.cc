@@ -64,9 +64,7 @@ void WorkerThread::Wait() {
 void WorkerThread::Loop() {
   uint64_t done = 0;
   for (;;) {
-    Await([&] {
-      return submitted_.load(std::memory_order_acquire) > done || stop_.load(std::memory_order_acquire);
-    });
+    Await([&] { return submitted_.load(std::memory_order_acquire) > done || stop_.load(std::memory_order_acquire); });
     if (submitted_.load(std::memory_order_acquire) == done) return;  // stop with nothing pending
     task_();
     ++done;

@@ -36,11 +36,11 @@ class WorkerThread {
   void Await(Ready ready);
 
   const int spin_us_;
-  std::function<void()> task_;      // written by Run before submitted_ is released
+  std::function<void()> task_;  // written by Run before submitted_ is released
   std::atomic<uint64_t> submitted_{0};
   std::atomic<uint64_t> completed_{0};
   std::atomic<bool> stop_{false};
-  std::mutex mutex_;                // only for sleeping and waking
+  std::mutex mutex_;  // only for sleeping and waking
   std::condition_variable cv_;
   std::thread thread_;
 };

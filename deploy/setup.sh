@@ -14,7 +14,7 @@ packages=(
   libmujoco-dev libqhull-dev
   liblcm-dev liblcm-bin
   libsodium-dev
-  libgtest-dev libgmock-dev libbenchmark-dev
+  libgtest-dev libgmock-dev libbenchmark-dev clang-format
   iproute2 dpkg-dev file
   python3 gnuplot-nox
   pybind11-dev python3-dev python3-numpy python3-pytest

@@ -69,15 +69,17 @@ std::array<uint8_t, kAuthTagBytes> Tag(const AuthKey& key, std::string_view chan
 Result<AuthKey> ReadKeyFile(const std::string& path) {
   struct stat st {};
   if (::stat(path.c_str(), &st) != 0) {
-    return InvalidArgumentError(fmt::format("key file {}: {} (expected a 32-byte key; make one with "
-                                            "`tdm-keygen {}`)",
-                                            path, std::strerror(errno), path));
+    return InvalidArgumentError(
+        fmt::format("key file {}: {} (expected a 32-byte key; make one with "
+                    "`tdm-keygen {}`)",
+                    path, std::strerror(errno), path));
   }
   if (!S_ISREG(st.st_mode)) return InvalidArgumentError(fmt::format("key file {}: not a regular file", path));
   if ((st.st_mode & 077) != 0) {
-    return InvalidArgumentError(fmt::format("key file {}: mode {:o} lets group or others read it (expected 600: "
-                                            "chmod 600 {})",
-                                            path, st.st_mode & 0777, path));
+    return InvalidArgumentError(
+        fmt::format("key file {}: mode {:o} lets group or others read it (expected 600: "
+                    "chmod 600 {})",
+                    path, st.st_mode & 0777, path));
   }
   if (st.st_size != static_cast<off_t>(kKeyBytes)) {
     return InvalidArgumentError(
@@ -96,7 +98,8 @@ Status WriteNewKeyFile(const std::string& path) {
   TDM_CHECK(SodiumReady(), "libsodium failed to initialise");
   const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
   if (fd < 0) {
-    if (errno == EEXIST) return FailedPreconditionError(fmt::format("key file {} exists; it is never overwritten", path));
+    if (errno == EEXIST)
+      return FailedPreconditionError(fmt::format("key file {} exists; it is never overwritten", path));
     return UnavailableError(fmt::format("cannot create key file {}: {}", path, std::strerror(errno)));
   }
   std::array<uint8_t, kKeyBytes> bytes{};
@@ -153,18 +156,20 @@ Result<AuthOptions> AuthOptionsFromFlags(const std::map<std::string, std::string
     return options;
   }
   if (need_run_key && key.empty()) {
-    return InvalidArgumentError(role + ": --key: none given (expected --key FILE with the run's 32-byte key, as "
-                                       "launch.sh makes in its log folder, or tdm-keygen FILE; or --insecure to run "
-                                       "unauthenticated)");
+    return InvalidArgumentError(role +
+                                ": --key: none given (expected --key FILE with the run's 32-byte key, as "
+                                "launch.sh makes in its log folder, or tdm-keygen FILE; or --insecure to run "
+                                "unauthenticated)");
   }
   if (!key.empty()) {
     TDM_ASSIGN_OR_RETURN(AuthKey run_key, ReadKeyFile(key));
     options.run_key = run_key;
   }
   if (need_robot_key && robot_key.empty()) {
-    return InvalidArgumentError(role + ": --robot-key: none given (expected --robot-key FILE: the robot channels "
-                                       "take their own key, held by the bridge, tdm-robot-sim and tdm-estop; or "
-                                       "--insecure)");
+    return InvalidArgumentError(role +
+                                ": --robot-key: none given (expected --robot-key FILE: the robot channels "
+                                "take their own key, held by the bridge, tdm-robot-sim and tdm-estop; or "
+                                "--insecure)");
   }
   if (!robot_key.empty()) {
     TDM_ASSIGN_OR_RETURN(AuthKey robot, ReadKeyFile(robot_key));
@@ -280,9 +285,10 @@ Result<size_t> AuthBus::Verify(std::string_view channel, const uint8_t* data, si
   SenderState& state = it->second;
   if (incarnation < state.incarnation) {
     *reason = "auth_replay";
-    return FailedPreconditionError(fmt::format("{}: incarnation {} is older than its newest {} (a replay, or two "
-                                               "processes with one name)",
-                                               sender, incarnation, state.incarnation));
+    return FailedPreconditionError(
+        fmt::format("{}: incarnation {} is older than its newest {} (a replay, or two "
+                    "processes with one name)",
+                    sender, incarnation, state.incarnation));
   }
   if (incarnation > state.incarnation) {  // the sender restarted
     state.incarnation = incarnation;
@@ -304,10 +310,9 @@ Result<size_t> AuthBus::Verify(std::string_view channel, const uint8_t* data, si
     const uint64_t age = state.newest_seq - seq;
     if (age >= state.seen.size() || state.seen[age]) {
       *reason = "auth_replay";
-      return FailedPreconditionError(fmt::format("{}: seq {} {} (newest {})", sender, seq,
-                                                 age >= state.seen.size() ? "is older than the replay window"
-                                                                          : "was seen already",
-                                                 state.newest_seq));
+      return FailedPreconditionError(fmt::format(
+          "{}: seq {} {} (newest {})", sender, seq,
+          age >= state.seen.size() ? "is older than the replay window" : "was seen already", state.newest_seq));
     }
     state.seen[age] = true;
   }
@@ -372,11 +377,11 @@ Status AuthBus::SubscribePrefix(std::string_view prefix, Handler handler) {
   if (!handler) return InvalidArgumentError(fmt::format("AuthBus {}: empty handler for prefix {}", sender_, prefix));
   // each message is checked under the key of its own channel (a prefix may span run and robot
   // channels); one without a key here is auth_no_key
-  return inner_->SubscribePrefix(prefix, [this, handler = std::move(handler)](std::string_view name,
-                                                                               const uint8_t* data, size_t size) {
-    const std::optional<size_t> body = VerifiedBody(name, data, size);
-    if (body) handler(name, data, *body);
-  });
+  return inner_->SubscribePrefix(
+      prefix, [this, handler = std::move(handler)](std::string_view name, const uint8_t* data, size_t size) {
+        const std::optional<size_t> body = VerifiedBody(name, data, size);
+        if (body) handler(name, data, *body);
+      });
 }
 
 }  // namespace tdm::wire

@@ -141,8 +141,7 @@ class WireWalker {
   }
   void End() {
     if (ok() && pos_ != size_) {
-      Fail(std::to_string(size_ - pos_) + " trailing bytes after the message (" + std::to_string(pos_) +
-           " bytes)");
+      Fail(std::to_string(size_ - pos_) + " trailing bytes after the message (" + std::to_string(pos_) + " bytes)");
     }
   }
 
@@ -320,7 +319,8 @@ Status DecodeBytes(const uint8_t* data, size_t size, Message* message, std::stri
   } catch (...) {
     return Reject(reason, kDecodeFailed, where, "decode threw");
   }
-  if (decoded < 0) return Reject(reason, kDecodeFailed, where, "LCM decode failed (returned " + std::to_string(decoded) + ")");
+  if (decoded < 0)
+    return Reject(reason, kDecodeFailed, where, "LCM decode failed (returned " + std::to_string(decoded) + ")");
   if (static_cast<size_t>(decoded) != size) {
     return Reject(reason, kDecodeFailed, where,
                   "decoded " + std::to_string(decoded) + " of " + std::to_string(size) + " bytes (trailing bytes)");
@@ -333,9 +333,9 @@ Status DecodeBytes(const uint8_t* data, size_t size, Message* message, std::stri
 template <typename Message>
 Status CheckHeader(const Message& m, const std::string& run_id, const std::string& where, std::string* reason) {
   if (m.schema_version != kSchemaVersion) {
-    return Reject(reason, kSchemaVersionReason, where,
-                  "schema_version is " + std::to_string(m.schema_version) + ", expected " +
-                      std::to_string(kSchemaVersion));
+    return Reject(
+        reason, kSchemaVersionReason, where,
+        "schema_version is " + std::to_string(m.schema_version) + ", expected " + std::to_string(kSchemaVersion));
   }
   if (m.run_id != run_id) {
     return Reject(reason, kRunIdReason, where, "run_id is " + Quote(m.run_id) + ", expected " + Quote(run_id));
@@ -367,13 +367,12 @@ constexpr int64_t kNoMax = std::numeric_limits<int64_t>::max();
 Status CheckBool(int8_t value, const char* field, const std::string& where, std::string* reason) {
   return CheckRange(value, 0, 1, field, where, reason);
 }
-Status CheckBools(const std::vector<int8_t>& values, const char* field, const std::string& where,
-                  std::string* reason) {
+Status CheckBools(const std::vector<int8_t>& values, const char* field, const std::string& where, std::string* reason) {
   for (size_t i = 0; i < values.size(); ++i) {
     if (values[i] != 0 && values[i] != 1) {
-      return Reject(reason, kInconsistentReason, where,
-                    std::string(field) + "[" + std::to_string(i) + "] is " + std::to_string(values[i]) +
-                        ", expected 0 or 1");
+      return Reject(
+          reason, kInconsistentReason, where,
+          std::string(field) + "[" + std::to_string(i) + "] is " + std::to_string(values[i]) + ", expected 0 or 1");
     }
   }
   return OkStatus();
@@ -443,7 +442,8 @@ Status Validate(const lcmt_transition_batch& m, const std::string& run_id, const
   for (size_t i = 0; i < n; ++i) {
     TDM_RETURN_IF_ERROR(CheckRange(m.step_index[i], 0, kNoMax, Index("step_index", i).c_str(), where, reason));
     for (size_t j = 0; j < m.action[i].size(); ++j) {
-      TDM_RETURN_IF_ERROR(CheckAction(m.action[i][j], Index("action", i) + "[" + std::to_string(j) + "]", where, reason));
+      TDM_RETURN_IF_ERROR(
+          CheckAction(m.action[i][j], Index("action", i) + "[" + std::to_string(j) + "]", where, reason));
     }
     if (m.terminated[i] && m.truncated[i]) {
       return Reject(reason, kInconsistentReason, where,
@@ -500,8 +500,8 @@ Status Validate(const lcmt_weights_chunk& m, const std::string& run_id, std::str
   TDM_RETURN_IF_ERROR(CheckRange(m.num_params, 1, kMaxWeightParams, "num_params", where, reason));
   if (m.total_size != 4 * static_cast<int64_t>(m.num_params)) {
     return Reject(reason, kInconsistentReason, where,
-                  "total_size is " + std::to_string(m.total_size) + ", expected 4 * num_params = " +
-                      std::to_string(4 * static_cast<int64_t>(m.num_params)));
+                  "total_size is " + std::to_string(m.total_size) +
+                      ", expected 4 * num_params = " + std::to_string(4 * static_cast<int64_t>(m.num_params)));
   }
   TDM_RETURN_IF_ERROR(CheckRange(m.size, 1, kMaxChunkBytes, "size", where, reason));
   if (m.size > m.total_size) {
@@ -712,8 +712,8 @@ Status ValidatePlanRequest(const lcmt_plan_request& message, const std::string& 
   return Validate(message, run_id, dims, reason);
 }
 
-Result<lcmt_plan_reply> DecodePlanReply(const uint8_t* data, size_t size, const std::string& run_id,
-                                        const Dims& dims, std::string* reason) {
+Result<lcmt_plan_reply> DecodePlanReply(const uint8_t* data, size_t size, const std::string& run_id, const Dims& dims,
+                                        std::string* reason) {
   return DecodeAndValidate<lcmt_plan_reply>(data, size, reason, run_id, dims);
 }
 
@@ -722,8 +722,8 @@ Result<lcmt_robot_command> DecodeRobotCommand(const uint8_t* data, size_t size, 
   return DecodeAndValidate<lcmt_robot_command>(data, size, reason, run_id, num_joints);
 }
 
-Result<lcmt_robot_status> DecodeRobotStatus(const uint8_t* data, size_t size, const std::string& run_id,
-                                            int num_joints, std::string* reason) {
+Result<lcmt_robot_status> DecodeRobotStatus(const uint8_t* data, size_t size, const std::string& run_id, int num_joints,
+                                            std::string* reason) {
   return DecodeAndValidate<lcmt_robot_status>(data, size, reason, run_id, num_joints);
 }
 
@@ -732,8 +732,8 @@ Result<lcmt_robot_estop> DecodeRobotEstop(const uint8_t* data, size_t size, cons
   return DecodeAndValidate<lcmt_robot_estop>(data, size, reason, run_id);
 }
 
-void SetStatsTables(const common::DropCounters& drops,
-                    std::initializer_list<std::pair<const char*, double>> counters, lcmt_node_stats* stats) {
+void SetStatsTables(const common::DropCounters& drops, std::initializer_list<std::pair<const char*, double>> counters,
+                    lcmt_node_stats* stats) {
   std::vector<std::pair<std::string, double>> named;
   named.reserve(counters.size());
   for (const auto& [name, value] : counters) named.emplace_back(name, value);

@@ -71,19 +71,19 @@ Result<lcmt_plan_request> DecodePlanRequest(const uint8_t* data, size_t size, co
 Result<lcmt_plan_request> DecodePlanRequestUnvalidated(const uint8_t* data, size_t size, std::string* reason);
 Status ValidatePlanRequest(const lcmt_plan_request& message, const std::string& run_id, const Dims& dims,
                            std::string* reason);
-Result<lcmt_plan_reply> DecodePlanReply(const uint8_t* data, size_t size, const std::string& run_id,
-                                        const Dims& dims, std::string* reason);
+Result<lcmt_plan_reply> DecodePlanReply(const uint8_t* data, size_t size, const std::string& run_id, const Dims& dims,
+                                        std::string* reason);
 Result<lcmt_robot_command> DecodeRobotCommand(const uint8_t* data, size_t size, const std::string& run_id,
                                               int num_joints, std::string* reason);
-Result<lcmt_robot_status> DecodeRobotStatus(const uint8_t* data, size_t size, const std::string& run_id,
-                                            int num_joints, std::string* reason);
+Result<lcmt_robot_status> DecodeRobotStatus(const uint8_t* data, size_t size, const std::string& run_id, int num_joints,
+                                            std::string* reason);
 Result<lcmt_robot_estop> DecodeRobotEstop(const uint8_t* data, size_t size, const std::string& run_id,
                                           std::string* reason);
 
 // Fills the drop table of a stats message from `drops` (every (channel, reason) counted so
 // far) and its role counters from `counters` (name, value), setting num_drops/num_counters.
-void SetStatsTables(const common::DropCounters& drops,
-                    std::initializer_list<std::pair<const char*, double>> counters, lcmt_node_stats* stats);
+void SetStatsTables(const common::DropCounters& drops, std::initializer_list<std::pair<const char*, double>> counters,
+                    lcmt_node_stats* stats);
 // The same with counters built at run time (an Env's own counters, say).
 void SetStatsTables(const common::DropCounters& drops, const std::vector<std::pair<std::string, double>>& counters,
                     lcmt_node_stats* stats);

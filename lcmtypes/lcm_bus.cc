@@ -10,8 +10,8 @@
 #include <utility>
 #include <vector>
 
-#include "lcmtypes/channels.h"
 #include "common/check.h"
+#include "lcmtypes/channels.h"
 
 namespace tdm::wire {
 namespace {
@@ -45,8 +45,8 @@ Status CheckChannel(std::string_view channel, const char* where) {
   for (char c : channel) {
     const unsigned char u = static_cast<unsigned char>(c);
     if (u <= 0x20 || u >= 0x7f) {
-      return InvalidArgumentError(std::string(where) + ": channel '" + std::string(channel) +
-                                  "' has a byte " + std::to_string(u) + ", expected printable ASCII without spaces");
+      return InvalidArgumentError(std::string(where) + ": channel '" + std::string(channel) + "' has a byte " +
+                                  std::to_string(u) + ", expected printable ASCII without spaces");
     }
   }
   return OkStatus();
@@ -96,7 +96,7 @@ void DispatchRaw(const lcm_recv_buf_t* rbuf, const char* channel, void* user) {
 struct LcmBus::Impl {
   std::string url;
   common::DropCounters* drops = nullptr;
-  std::mutex mutex;                                                   // guards subscriptions
+  std::mutex mutex;                                                 // guards subscriptions
   std::vector<std::unique_ptr<SubscriptionContext>> subscriptions;  // outlive lcm (declared first)
   LcmPtr lcm;
 };
@@ -157,8 +157,8 @@ Status LcmBus::Publish(std::string_view channel, const std::vector<uint8_t>& byt
   }
   const int rc = lcm_publish(impl_->lcm.get(), name.c_str(), bytes.data(), static_cast<unsigned int>(bytes.size()));
   if (rc != 0) {
-    return UnavailableError("LcmBus::Publish(channel=" + name + ", " + std::to_string(bytes.size()) +
-                            " bytes) on '" + impl_->url + "' failed: lcm_publish returned " + std::to_string(rc));
+    return UnavailableError("LcmBus::Publish(channel=" + name + ", " + std::to_string(bytes.size()) + " bytes) on '" +
+                            impl_->url + "' failed: lcm_publish returned " + std::to_string(rc));
   }
   return OkStatus();
 }
@@ -190,8 +190,8 @@ Status LcmBus::SubscribeRegex(std::string_view channel, const std::string& regex
   // a flood take the memory
   if (lcm_subscription_set_queue_capacity(subscription, kQueueCapacity) != 0) {
     lcm_unsubscribe(impl_->lcm.get(), subscription);
-    return InternalError("LcmBus::Subscribe(channel=" + context->channel +
-                         "): lcm_subscription_set_queue_capacity(" + std::to_string(kQueueCapacity) + ") failed");
+    return InternalError("LcmBus::Subscribe(channel=" + context->channel + "): lcm_subscription_set_queue_capacity(" +
+                         std::to_string(kQueueCapacity) + ") failed");
   }
   impl_->subscriptions.push_back(std::move(context));
   return OkStatus();

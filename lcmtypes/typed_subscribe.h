@@ -30,8 +30,8 @@ template <typename Msg>
 using MessageDecoder = std::function<Result<Msg>(const uint8_t* data, size_t size, std::string* reason)>;
 
 template <typename Msg>
-Status Subscribe(common::Bus* bus, const std::string& channel, common::DropCounters* drops,
-                 MessageDecoder<Msg> decode, std::function<void(Msg)> handle, std::weak_ptr<int> alive) {
+Status Subscribe(common::Bus* bus, const std::string& channel, common::DropCounters* drops, MessageDecoder<Msg> decode,
+                 std::function<void(Msg)> handle, std::weak_ptr<int> alive) {
   if (bus == nullptr || drops == nullptr || !decode || !handle) {
     return InvalidArgumentError("wire::Subscribe(" + channel + "): bus, drops, decoder and handler are required");
   }

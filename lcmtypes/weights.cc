@@ -30,7 +30,8 @@ Eigen::VectorXf FromLittleEndianBytes(const std::vector<uint8_t>& bytes) {
   Eigen::VectorXf params(static_cast<Eigen::Index>(bytes.size() / 4));
   for (Eigen::Index i = 0; i < params.size(); ++i) {
     uint32_t bits = 0;
-    for (int b = 0; b < 4; ++b) bits |= static_cast<uint32_t>(bytes[static_cast<size_t>(i) * 4 + static_cast<size_t>(b)]) << (8 * b);
+    for (int b = 0; b < 4; ++b)
+      bits |= static_cast<uint32_t>(bytes[static_cast<size_t>(i) * 4 + static_cast<size_t>(b)]) << (8 * b);
     float value = 0.0f;
     std::memcpy(&value, &bits, 4);
     params[i] = value;
@@ -45,12 +46,11 @@ std::string Describe(const lcmt_weights_chunk& chunk) {
 
 }  // namespace
 
-std::vector<lcmt_weights_chunk> ChunkWeights(const std::string& network, int64_t version,
-                                             const Eigen::VectorXf& params, const Identity& identity,
-                                             int64_t learner_incarnation) {
+std::vector<lcmt_weights_chunk> ChunkWeights(const std::string& network, int64_t version, const Eigen::VectorXf& params,
+                                             const Identity& identity, int64_t learner_incarnation) {
   TDM_CHECK(params.size() > 0, "ChunkWeights({}, version {}): empty parameter vector", network, version);
-  TDM_CHECK(params.size() <= std::numeric_limits<int32_t>::max() / 4, "ChunkWeights({}): {} params do not fit",
-            network, params.size());
+  TDM_CHECK(params.size() <= std::numeric_limits<int32_t>::max() / 4, "ChunkWeights({}): {} params do not fit", network,
+            params.size());
   TDM_CHECK(version >= 0, "ChunkWeights({}): version {} < 0", network, version);
   // payload: float32 little endian, one crc32 over the whole of it
   const std::vector<uint8_t> payload = ToLittleEndianBytes(params);
@@ -71,7 +71,8 @@ std::vector<lcmt_weights_chunk> ChunkWeights(const std::string& network, int64_t
     c.num_params = static_cast<int32_t>(params.size());
     const size_t begin = i * static_cast<size_t>(kMaxChunkBytes);
     const size_t end = std::min(payload.size(), begin + static_cast<size_t>(kMaxChunkBytes));
-    c.data.assign(payload.begin() + static_cast<std::ptrdiff_t>(begin), payload.begin() + static_cast<std::ptrdiff_t>(end));
+    c.data.assign(payload.begin() + static_cast<std::ptrdiff_t>(begin),
+                  payload.begin() + static_cast<std::ptrdiff_t>(end));
     c.size = static_cast<int32_t>(c.data.size());
   }
   return chunks;
@@ -91,10 +92,11 @@ std::optional<AssembledWeights> WeightsAssembler::Add(const lcmt_weights_chunk& 
   };
 
   // who and what: only our network, at our size
-  if (chunk.network != network_) return drop("network", "network is '" + chunk.network + "', expected '" + network_ + "'");
+  if (chunk.network != network_)
+    return drop("network", "network is '" + chunk.network + "', expected '" + network_ + "'");
   if (chunk.num_params != expected_params_) {
-    return drop("dims", "num_params is " + std::to_string(chunk.num_params) + ", expected " +
-                            std::to_string(expected_params_));
+    return drop("dims",
+                "num_params is " + std::to_string(chunk.num_params) + ", expected " + std::to_string(expected_params_));
   }
   // a restarted learner counts versions from its checkpoint again: follow the newest one, but
   // only once a whole, valid version of it is in (a chunk alone changes nothing)
@@ -104,10 +106,10 @@ std::optional<AssembledWeights> WeightsAssembler::Add(const lcmt_weights_chunk& 
   }
   // an incarnation is its learner's start time: one from the future is no learner's
   if (chunk.learner_incarnation > WallClockMicros() + kMaxIncarnationAheadUs) {
-    return drop("implausible_incarnation",
-                "learner incarnation " + std::to_string(chunk.learner_incarnation) + " is more than " +
-                    std::to_string(kMaxIncarnationAheadUs / 1000000) + " s ahead of this node's clock (" +
-                    std::to_string(WallClockMicros()) + "): no learner started then");
+    return drop("implausible_incarnation", "learner incarnation " + std::to_string(chunk.learner_incarnation) +
+                                               " is more than " + std::to_string(kMaxIncarnationAheadUs / 1000000) +
+                                               " s ahead of this node's clock (" + std::to_string(WallClockMicros()) +
+                                               "): no learner started then");
   }
   const bool newer_learner = chunk.learner_incarnation > learner_incarnation_;
   // versions already applied: the newest one comes back with every re-announcement
@@ -126,8 +128,8 @@ std::optional<AssembledWeights> WeightsAssembler::Add(const lcmt_weights_chunk& 
       chunk.size > kMaxChunkBytes || static_cast<size_t>(chunk.size) != chunk.data.size() ||
       static_cast<int64_t>(chunk.chunk_count) * kMaxChunkBytes < total_size) {
     return drop("inconsistent", "total_size " + std::to_string(chunk.total_size) + " (expected " +
-                                    std::to_string(total_size) + "), size " + std::to_string(chunk.size) +
-                                    " with " + std::to_string(chunk.data.size()) + " data bytes");
+                                    std::to_string(total_size) + "), size " + std::to_string(chunk.size) + " with " +
+                                    std::to_string(chunk.data.size()) + " data bytes");
   }
   const uint32_t crc = static_cast<uint32_t>(chunk.crc32 & 0xFFFFFFFFLL);
 
@@ -155,8 +157,8 @@ std::optional<AssembledWeights> WeightsAssembler::Add(const lcmt_weights_chunk& 
   }
   Partial& partial = it->second;
   if (partial.chunk_count != chunk.chunk_count || partial.total_size != chunk.total_size || partial.crc32 != crc) {
-    return drop("inconsistent", "chunk_count " + std::to_string(chunk.chunk_count) + ", crc32 " +
-                                    std::to_string(crc) + " disagree with earlier chunks of this version (" +
+    return drop("inconsistent", "chunk_count " + std::to_string(chunk.chunk_count) + ", crc32 " + std::to_string(crc) +
+                                    " disagree with earlier chunks of this version (" +
                                     std::to_string(partial.chunk_count) + ", " + std::to_string(partial.crc32) + ")");
   }
   std::vector<uint8_t>& slot = partial.chunks[static_cast<size_t>(chunk.chunk_index)];
@@ -179,8 +181,8 @@ std::optional<AssembledWeights> WeightsAssembler::Add(const lcmt_weights_chunk& 
   const uint32_t expected_crc = partial.crc32;
   partial_.erase(it);
   if (static_cast<int64_t>(payload.size()) != total_size) {
-    return drop("inconsistent", "reassembled " + std::to_string(payload.size()) + " bytes, expected " +
-                                    std::to_string(total_size));
+    return drop("inconsistent",
+                "reassembled " + std::to_string(payload.size()) + " bytes, expected " + std::to_string(total_size));
   }
   const uint32_t actual_crc = Crc32(payload.data(), payload.size());
   if (actual_crc != expected_crc) {

@@ -32,9 +32,8 @@ inline constexpr float kMaxParamMagnitude = 1e4f;
 
 // The chunks for `params`, headers stamped with `identity`.
 // `learner_incarnation` identifies the publishing learner process (its start time [us]).
-std::vector<lcmt_weights_chunk> ChunkWeights(const std::string& network, int64_t version,
-                                             const Eigen::VectorXf& params, const Identity& identity,
-                                             int64_t learner_incarnation = 0);
+std::vector<lcmt_weights_chunk> ChunkWeights(const std::string& network, int64_t version, const Eigen::VectorXf& params,
+                                             const Identity& identity, int64_t learner_incarnation = 0);
 
 struct AssembledWeights {
   std::string network;
@@ -46,8 +45,7 @@ class WeightsAssembler {
  public:
   // `network` names the only network accepted; `expected_params` its size (others are
   // dropped as "dims"). Drops are counted in `drops` (must outlive this) on `channel`.
-  WeightsAssembler(std::string network, int64_t expected_params, common::DropCounters* drops,
-                   std::string channel);
+  WeightsAssembler(std::string network, int64_t expected_params, common::DropCounters* drops, std::string channel);
 
   // Adds one decoded chunk; returns the full weights when this chunk completed a version
   // newer than the last one returned.
@@ -75,9 +73,9 @@ class WeightsAssembler {
   std::string channel_;
   int64_t applied_version_ = -1;
   int64_t duplicates_ = 0;
-  int64_t learner_incarnation_ = 0;  // of the learner whose versions we follow
+  int64_t learner_incarnation_ = 0;         // of the learner whose versions we follow
   using Key = std::pair<int64_t, int64_t>;  // (learner incarnation, version)
-  std::map<Key, Partial> partial_;           // at most a few kept
+  std::map<Key, Partial> partial_;          // at most a few kept
   std::function<Status(const Eigen::VectorXf&)> validate_;
 };
 

@@ -26,9 +26,10 @@ Result<DynamicsStats> ComputeDynamicsStats(const Eigen::MatrixXf& obs, const Eig
                                            const Eigen::MatrixXf& next_obs) {
   if (obs.cols() == 0 || obs.cols() != action.cols() || obs.cols() != next_obs.cols() ||
       obs.rows() != next_obs.rows()) {
-    return InvalidArgumentError(fmt::format("ComputeDynamicsStats: {} states, {} actions, {} next states (expected "
-                                            "the same number > 0)",
-                                            obs.cols(), action.cols(), next_obs.cols()));
+    return InvalidArgumentError(
+        fmt::format("ComputeDynamicsStats: {} states, {} actions, {} next states (expected "
+                    "the same number > 0)",
+                    obs.cols(), action.cols(), next_obs.cols()));
   }
   DynamicsStats stats;
   MeanStd(obs, &stats.obs_mean, &stats.obs_std);
@@ -47,8 +48,8 @@ Result<std::unique_ptr<DynamicsLearner>> DynamicsLearner::Create(const common::E
                                                                  const common::ExperimentConfig& config,
                                                                  common::Rng& init_rng) {
   if (spec.observation_dim <= 0 || spec.action_dim <= 0) {
-    return InvalidArgumentError(fmt::format("DynamicsLearner: obs {} / action {} dims (expected > 0)",
-                                            spec.observation_dim, spec.action_dim));
+    return InvalidArgumentError(
+        fmt::format("DynamicsLearner: obs {} / action {} dims (expected > 0)", spec.observation_dim, spec.action_dim));
   }
   for (int w : config.critic.hidden) {
     if (w <= 0) return InvalidArgumentError(fmt::format("DynamicsLearner: hidden width {} (expected > 0)", w));
@@ -99,8 +100,8 @@ double DynamicsLearner::Update(const Batch& batch) {
 Eigen::MatrixXf DynamicsLearner::Predict(const Eigen::MatrixXf& obs, const Eigen::MatrixXf& action) {
   FillInput(obs, action);
   common::Forward(net_, input_, &ws_);
-  return obs + ((ws_.output().array().colwise() * stats_.delta_std.array()).colwise() + stats_.delta_mean.array())
-                   .matrix();
+  return obs +
+         ((ws_.output().array().colwise() * stats_.delta_std.array()).colwise() + stats_.delta_mean.array()).matrix();
 }
 
 }  // namespace tdm::learner

@@ -8,8 +8,7 @@ namespace tdm::learner {
 
 Result<RateLimiter> RateLimiter::Create(const RateLimiterOptions& options) {
   if (options.updates_per_env_step < 1) {
-    return InvalidArgumentError(
-        fmt::format("updates_per_env_step: {} (expected >= 1)", options.updates_per_env_step));
+    return InvalidArgumentError(fmt::format("updates_per_env_step: {} (expected >= 1)", options.updates_per_env_step));
   }
   if (options.step_slack < 0) {
     return InvalidArgumentError(fmt::format("step_slack: {} (expected >= 0)", options.step_slack));

@@ -47,11 +47,8 @@ Status SampleBatch(const ReplayBuffer& replay, const common::RelabelConfig& conf
           source = start + k - 1;  // s_k is the next observation of transition k - 1
           break;
         }
-        case common::GoalStrategy::kBuffer:
-          source = rng.UniformInt(oldest, newest);
-          break;
-        case common::GoalStrategy::kRollout:
-          break;
+        case common::GoalStrategy::kBuffer: source = rng.UniformInt(oldest, newest); break;
+        case common::GoalStrategy::kRollout: break;
       }
     }
     if (source >= 0) {

@@ -23,8 +23,8 @@ int SampleTau(int tau_max, common::Rng& rng);
 
 // Where a row's goal came from (for tests and stats).
 struct GoalProvenance {
-  int64_t transition = 0;   // global index of the sampled transition
-  int64_t goal_source = -1; // global index whose G(s') is the goal; -1 = the rollout goal
+  int64_t transition = 0;    // global index of the sampled transition
+  int64_t goal_source = -1;  // global index whose G(s') is the goal; -1 = the rollout goal
 };
 
 // Fills `batch` with `batch_size` samples, transitions uniform over the stored ones.

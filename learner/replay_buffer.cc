@@ -67,16 +67,15 @@ Status ReplayBuffer::AddEpisode(const common::Episode& episode) {
 
 ReplayBuffer::Raw ReplayBuffer::GetRaw(int64_t global) const {
   const int64_t s = slot(global);
-  return Raw{observation_.col(s),        action_.col(s),         next_observation_.col(s),
-             next_achieved_goal_.col(s), rollout_goal_.col(s),   terminated_[s] != 0,
-             episode_start_[s],          episode_end_[s]};
+  return Raw{observation_.col(s),  action_.col(s),      next_observation_.col(s), next_achieved_goal_.col(s),
+             rollout_goal_.col(s), terminated_[s] != 0, episode_start_[s],        episode_end_[s]};
 }
 
 Status ReplayBuffer::Restore(int64_t inserted, int64_t episodes, const std::vector<Raw>& transitions) {
   const int64_t size = static_cast<int64_t>(transitions.size());
   if (size > capacity_ || inserted < size || episodes < 0) {
-    return InvalidArgumentError(fmt::format("ReplayBuffer::Restore: {} transitions, inserted {}, capacity {}", size,
-                                            inserted, capacity_));
+    return InvalidArgumentError(
+        fmt::format("ReplayBuffer::Restore: {} transitions, inserted {}, capacity {}", size, inserted, capacity_));
   }
   const int64_t oldest = inserted - size;
   for (int64_t i = 0; i < size; ++i) {

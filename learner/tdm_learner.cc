@@ -20,9 +20,7 @@ using common::OutputActivation;
 using common::OutputGradient;
 
 int PolicyInputDim(const common::EnvSpec& spec) { return spec.observation_dim + spec.goal_dim() + 1; }
-int CriticInputDim(const common::EnvSpec& spec) {
-  return spec.observation_dim + spec.action_dim + spec.goal_dim() + 1;
-}
+int CriticInputDim(const common::EnvSpec& spec) { return spec.observation_dim + spec.action_dim + spec.goal_dim() + 1; }
 
 void FillPolicyInput(const MatrixXf& obs, const MatrixXf& goal, const Eigen::VectorXf& tau, float tau_offset,
                      MatrixXf* input) {
@@ -75,8 +73,7 @@ TdmLearner::TdmLearner(const common::EnvSpec& spec, const common::ExperimentConf
 }
 
 Result<std::unique_ptr<TdmLearner>> TdmLearner::Create(const common::EnvSpec& spec,
-                                                       const common::ExperimentConfig& config,
-                                                       common::Rng& init_rng) {
+                                                       const common::ExperimentConfig& config, common::Rng& init_rng) {
   std::string problems;
   if (spec.observation_dim <= 0 || spec.action_dim <= 0 || spec.goal_dim() <= 0) {
     problems += fmt::format(" spec dims obs={} action={} goal={} (expected > 0);", spec.observation_dim,
@@ -85,7 +82,8 @@ Result<std::unique_ptr<TdmLearner>> TdmLearner::Create(const common::EnvSpec& sp
   if (static_cast<int>(spec.goal.weights.size()) != spec.goal_dim()) {
     problems += fmt::format(" goal.weights has {} entries (expected {});", spec.goal.weights.size(), spec.goal_dim());
   }
-  if (config.optim.batch_size <= 0) problems += fmt::format(" optim.batch_size {} (expected > 0);", config.optim.batch_size);
+  if (config.optim.batch_size <= 0)
+    problems += fmt::format(" optim.batch_size {} (expected > 0);", config.optim.batch_size);
   if (!WidthsOk(config.policy.hidden) || !WidthsOk(config.critic.hidden)) problems += " hidden widths (expected > 0);";
   if (config.run.threads != 1 && config.run.threads != 2) {
     problems += fmt::format(" run.threads {} (expected 1 or 2);", config.run.threads);

@@ -36,10 +36,10 @@
 namespace tdm::learner {
 
 struct UpdateStats {
-  double critic_loss = 0;   // Huber/MSE of Q - y
-  double policy_loss = 0;   // -mean Q(s, pi(s, g, tau), g, tau) (+ penalty)
-  double q_mean = 0;        // mean Q(s, a, g, tau) over the batch
-  double target_mean = 0;   // mean y
+  double critic_loss = 0;       // Huber/MSE of Q - y
+  double policy_loss = 0;       // -mean Q(s, pi(s, g, tau), g, tau) (+ penalty)
+  double q_mean = 0;            // mean Q(s, a, g, tau) over the batch
+  double target_mean = 0;       // mean y
   bool critic_skipped = false;  // non-finite loss or gradient: no critic step
   bool policy_skipped = false;  // non-finite loss or gradient: no policy step
 };
@@ -63,8 +63,8 @@ class TdmLearner {
   // Builds and initialises the networks (rlkit initialisation drawn from `init_rng`).
   // InvalidArgument if the config does not fit the spec (batch or widths not positive,
   // threads not 1 or 2, goal weights of the wrong size).
-  static Result<std::unique_ptr<TdmLearner>> Create(const common::EnvSpec& spec,
-                                                    const common::ExperimentConfig& config, common::Rng& init_rng);
+  static Result<std::unique_ptr<TdmLearner>> Create(const common::EnvSpec& spec, const common::ExperimentConfig& config,
+                                                    common::Rng& init_rng);
   ~TdmLearner();
   TdmLearner(const TdmLearner&) = delete;
   TdmLearner& operator=(const TdmLearner&) = delete;
@@ -100,7 +100,7 @@ class TdmLearner {
   common::EnvSpec spec_;
   common::ExperimentConfig config_;
   Eigen::VectorXf goal_weights_;
-  bool tdm_ = true;                 // false: a baseline (scalar Q, its own reward, no horizon)
+  bool tdm_ = true;  // false: a baseline (scalar Q, its own reward, no horizon)
   BaselineReward baseline_reward_;
   common::Mlp policy_, critic_, target_policy_, target_critic_;
   common::Adam policy_adam_, critic_adam_;

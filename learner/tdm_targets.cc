@@ -21,8 +21,8 @@ TdmLabel ComputeTdmLabel(const Eigen::VectorXd& next_achieved_goal, const Eigen:
   return label;
 }
 
-void ComputeTdmLabels(const Batch& batch, const Eigen::VectorXf& weights, float reward_scale,
-                      CriticStructure structure, Eigen::MatrixXf* reward, Eigen::VectorXf* done) {
+void ComputeTdmLabels(const Batch& batch, const Eigen::VectorXf& weights, float reward_scale, CriticStructure structure,
+                      Eigen::MatrixXf* reward, Eigen::VectorXf* done) {
   const int b = batch.size();
   *done = ((batch.tau.array() == 0.0f) || (batch.terminated.array() != 0.0f)).cast<float>();
   const int rows = structure == CriticStructure::kVectorized ? static_cast<int>(weights.size()) : 1;

@@ -49,7 +49,6 @@ void TdTargets(const Eigen::MatrixXf& reward, const Eigen::VectorXf& done, const
 
 // Q from the critic's goal-space prediction f (goal_dim x B): -|f - g| (goal_dim x B) or
 // -sum_j |f_j - g_j| (1 x B).
-void TdmQ(const Eigen::MatrixXf& f, const Eigen::MatrixXf& goal, common::CriticStructure structure,
-          Eigen::MatrixXf* q);
+void TdmQ(const Eigen::MatrixXf& f, const Eigen::MatrixXf& goal, common::CriticStructure structure, Eigen::MatrixXf* q);
 
 }  // namespace tdm::learner

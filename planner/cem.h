@@ -37,13 +37,13 @@ Status ValidateCemOptions(const CemOptions& options);
 using BatchObjective = std::function<bool(const Eigen::MatrixXf& points, Eigen::VectorXf* scores)>;
 
 struct CemResult {
-  Eigen::VectorXf best;        // D
-  float best_score = 0;        // -infinity if nothing was evaluated
-  int best_index = -1;         // column of `best` in the round that found it
-  int best_round = -1;         // the round (0 = uniform) that found it
-  int rounds_done = 0;         // rounds whose objective call returned (fully or not)
-  int64_t evaluated = 0;       // points handed to the objective
-  bool stopped_early = false;  // the objective returned false
+  Eigen::VectorXf best;                       // D
+  float best_score = 0;                       // -infinity if nothing was evaluated
+  int best_index = -1;                        // column of `best` in the round that found it
+  int best_round = -1;                        // the round (0 = uniform) that found it
+  int rounds_done = 0;                        // rounds whose objective call returned (fully or not)
+  int64_t evaluated = 0;                      // points handed to the objective
+  bool stopped_early = false;                 // the objective returned false
   std::vector<float> best_score_after_round;  // running best after each round
 };
 

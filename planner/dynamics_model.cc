@@ -15,8 +15,10 @@ Status CheckNormalizer(const char* name, const Normalizer& n, int dim) {
   }
   for (int i = 0; i < dim; ++i) {
     if (!std::isfinite(n.mean[i]) || !std::isfinite(n.stddev[i]) || !(n.stddev[i] > 0)) {
-      return InvalidArgumentError(fmt::format("dynamics model: {} normaliser dim {} is mean {} std {}, expected finite "
-                                              "with std > 0", name, i, n.mean[i], n.stddev[i]));
+      return InvalidArgumentError(
+          fmt::format("dynamics model: {} normaliser dim {} is mean {} std {}, expected finite "
+                      "with std > 0",
+                      name, i, n.mean[i], n.stddev[i]));
     }
   }
   return OkStatus();
@@ -49,8 +51,9 @@ void DynamicsModel::Predict(const Eigen::MatrixXf& states, const Eigen::MatrixXf
   scratch->input.topRows(o) = (states.colwise() - obs_.mean).array().colwise() / obs_.stddev.array();
   scratch->input.bottomRows(a) = (actions.colwise() - action_.mean).array().colwise() / action_.stddev.array();
   common::Forward(net_, scratch->input, &scratch->workspace);
-  *next = states + ((scratch->workspace.output().array().colwise() * delta_.stddev.array()).colwise() +
-                    delta_.mean.array()).matrix();
+  *next =
+      states + ((scratch->workspace.output().array().colwise() * delta_.stddev.array()).colwise() + delta_.mean.array())
+                   .matrix();
 }
 
 Eigen::VectorXf PackDynamics(const DynamicsModel& model) {
@@ -80,8 +83,8 @@ Result<DynamicsModel> UnpackDynamics(const common::EnvSpec& spec, const common::
                                      const Eigen::VectorXf& packed, int64_t version) {
   const int64_t expected = PackedDynamicsSize(spec, shape);
   if (packed.size() != expected) {
-    return InvalidArgumentError(
-        fmt::format("dynamics model: {} packed values, expected {} (network and normalisers)", packed.size(), expected));
+    return InvalidArgumentError(fmt::format("dynamics model: {} packed values, expected {} (network and normalisers)",
+                                            packed.size(), expected));
   }
   if (!packed.allFinite()) return InvalidArgumentError("dynamics model: a packed value is not finite");
   common::Mlp net(shape);

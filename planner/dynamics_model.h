@@ -22,9 +22,7 @@ namespace tdm::planner {
 struct Normalizer {
   Eigen::VectorXf mean;    // per dim
   Eigen::VectorXf stddev;  // per dim, > 0
-  static Normalizer Identity(int dim) {
-    return {Eigen::VectorXf::Zero(dim), Eigen::VectorXf::Ones(dim)};
-  }
+  static Normalizer Identity(int dim) { return {Eigen::VectorXf::Zero(dim), Eigen::VectorXf::Ones(dim)}; }
 };
 
 class DynamicsModel {
@@ -51,7 +49,11 @@ class DynamicsModel {
 
  private:
   DynamicsModel(common::Mlp net, Normalizer obs, Normalizer action, Normalizer delta, int64_t version)
-      : net_(std::move(net)), obs_(std::move(obs)), action_(std::move(action)), delta_(std::move(delta)), version_(version) {}
+      : net_(std::move(net)),
+        obs_(std::move(obs)),
+        action_(std::move(action)),
+        delta_(std::move(delta)),
+        version_(version) {}
   common::Mlp net_;
   Normalizer obs_, action_, delta_;
   int64_t version_;

@@ -156,7 +156,8 @@ Status Planner::SetTdmParams(const VectorXf& policy, const VectorXf& critic, int
 
 Status Planner::CheckRequest(const PlanRequest& r) const {
   const int o = spec_.observation_dim, g = spec_.goal_dim();
-  if (r.state.size() != o) return InvalidArgumentError(fmt::format("state has {} values, expected {}", r.state.size(), o));
+  if (r.state.size() != o)
+    return InvalidArgumentError(fmt::format("state has {} values, expected {}", r.state.size(), o));
   if (!r.state.allFinite()) return InvalidArgumentError("state has a non-finite value, expected all finite");
   if (r.goal.size() != g) return InvalidArgumentError(fmt::format("goal has {} values, expected {}", r.goal.size(), g));
   if (!r.goal.allFinite()) return InvalidArgumentError("goal has a non-finite value, expected all finite");
@@ -180,7 +181,7 @@ Status Planner::CheckRequest(const PlanRequest& r) const {
   }
   // bound the memory one request can ask for: sampled values per round
   {
-    const int64_t n = r.num_candidates > 0 ? r.num_candidates
+    const int64_t n = r.num_candidates > 0              ? r.num_candidates
                       : r.mode == PlanMode::kModelBased ? options_.config.model_sequences
                                                         : options_.config.num_candidates;
     const int k = r.segment_steps > 0 ? r.segment_steps : options_.config.segment_steps;
@@ -207,7 +208,8 @@ Status Planner::CheckRequest(const PlanRequest& r) const {
 void Planner::TerminalReward(const MatrixXf& predicted, const VectorXf& goal, VectorXf* scores) const {
   const int n = static_cast<int>(predicted.cols());
   scores->resize(n);
-  for (int c = 0; c < n; ++c) (*scores)[c] = -static_cast<float>(common::MetricDistance(spec_.goal, predicted.col(c), goal));
+  for (int c = 0; c < n; ++c)
+    (*scores)[c] = -static_cast<float>(common::MetricDistance(spec_.goal, predicted.col(c), goal));
 }
 
 VectorXf Planner::StageGoal(const Eigen::VectorXd& state, const Eigen::VectorXd& goal) const {
@@ -442,28 +444,20 @@ Result<PlanResult> Planner::Plan(const PlanRequest& r) {
   TDM_RETURN_IF_ERROR(CheckRequest(r));
   PlanResult result;
   switch (r.mode) {
-    case PlanMode::kDirect:
-      PlanDirect(r, r.goal.cast<float>(), &result);
-      break;
-    case PlanMode::kPusherStages:
-      PlanDirect(r, StageGoal(r.state, r.goal), &result);
-      break;
-    case PlanMode::kGoalSampling:
-      PlanSubgoals(r, r.horizon, &result);
-      break;
+    case PlanMode::kDirect: PlanDirect(r, r.goal.cast<float>(), &result); break;
+    case PlanMode::kPusherStages: PlanDirect(r, StageGoal(r.state, r.goal), &result); break;
+    case PlanMode::kGoalSampling: PlanSubgoals(r, r.horizon, &result); break;
     case PlanMode::kMultiStep:
       PlanSubgoals(r, r.segment_steps > 0 ? r.segment_steps : options_.config.segment_steps, &result);
       break;
-    case PlanMode::kModelBased:
-      PlanModelBased(r, &result);
-      break;
+    case PlanMode::kModelBased: PlanModelBased(r, &result); break;
   }
   result.weights_version = r.mode == PlanMode::kModelBased ? dynamics_->version() : tdm_version_;
   result.compute_ms = MsSince(start);
   if (r.deadline && Clock::now() > *r.deadline) result.deadline_exceeded = true;
   if (result.action.size() == 0) {
-    return DeadlineExceededError(fmt::format("mode {}: the deadline passed before any candidate was scored",
-                                             PlanModeName(r.mode)));
+    return DeadlineExceededError(
+        fmt::format("mode {}: the deadline passed before any candidate was scored", PlanModeName(r.mode)));
   }
   return result;
 }

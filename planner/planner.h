@@ -41,8 +41,8 @@
 
 #include "common/config.h"
 #include "common/env_spec.h"
-#include "common/plan_mode.h"
 #include "common/mlp.h"
+#include "common/plan_mode.h"
 #include "common/rng.h"
 #include "common/status.h"
 #include "planner/cem.h"
@@ -86,12 +86,12 @@ CriticScaling CriticScalingFromConfig(const common::ExperimentConfig& config, co
 
 struct PlanRequest {
   PlanMode mode = PlanMode::kDirect;
-  Eigen::VectorXd state;  // observation
-  Eigen::VectorXd goal;   // task goal in goal space (free dims ignored except by direct)
-  int horizon = 1;        // T [env steps]; networks see tau = T - 1
+  Eigen::VectorXd state;   // observation
+  Eigen::VectorXd goal;    // task goal in goal space (free dims ignored except by direct)
+  int horizon = 1;         // T [env steps]; networks see tau = T - 1
   int num_candidates = 0;  // 0 = the planner's default for the mode
   bool use_cem = false;
-  int segment_steps = 0;   // multi_step K; 0 = the planner's default
+  int segment_steps = 0;  // multi_step K; 0 = the planner's default
   std::optional<Clock::time_point> deadline;
 };
 

@@ -41,7 +41,8 @@ Eigen::VectorXd PlanningController::Act(const Eigen::VectorXd& observation, cons
 }
 
 int64_t PlanningController::version() const {
-  return options_.mode == PlanMode::kModelBased || !planner_->has_tdm() ? fallback_->version() : planner_->tdm_version();
+  return options_.mode == PlanMode::kModelBased || !planner_->has_tdm() ? fallback_->version()
+                                                                        : planner_->tdm_version();
 }
 
 }  // namespace tdm::planner

@@ -18,9 +18,9 @@ namespace tdm::planner {
 struct PlanningControllerOptions {
   PlanMode mode = PlanMode::kDirect;
   bool use_cem = false;
-  int num_candidates = 0;   // 0 = the planner's default
-  int segment_steps = 0;    // multi_step K; 0 = the planner's default
-  double budget_ms = 0;     // per-plan deadline; 0 = none
+  int num_candidates = 0;  // 0 = the planner's default
+  int segment_steps = 0;   // multi_step K; 0 = the planner's default
+  double budget_ms = 0;    // per-plan deadline; 0 = none
 };
 
 // The options a run's control config (control or eval_control) asks for; no deadline.

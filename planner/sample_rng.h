@@ -62,7 +62,7 @@ class SampleRng {
     return r * std::cos(6.2831853f * u2);
   }
 
- // The whole state as text (the four words, the cached normal), for checkpoints.
+  // The whole state as text (the four words, the cached normal), for checkpoints.
   std::string SaveState() const {
     uint32_t spare_bits = 0;
     std::memcpy(&spare_bits, &spare_, sizeof(spare_bits));

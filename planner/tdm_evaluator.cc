@@ -83,9 +83,8 @@ const MatrixXf& TdmEvaluator::NetworkBlock(const Mlp& net, const VectorXf& bias0
 }
 
 void TdmEvaluator::RunBlocks(int thread, int num_threads, int num_blocks, const Mlp& policy, const Mlp& critic,
-                             const MatrixXf& states, const MatrixXf& goals, MatrixXf* actions,
-                             MatrixXf* predicted, std::optional<Clock::time_point> deadline,
-                             std::vector<char>* block_done) {
+                             const MatrixXf& states, const MatrixXf& goals, MatrixXf* actions, MatrixXf* predicted,
+                             std::optional<Clock::time_point> deadline, std::vector<char>* block_done) {
   const int o = spec_.observation_dim, g = spec_.goal_dim(), a = spec_.action_dim;
   const bool shared = states.cols() == 1;
   const int n_total = static_cast<int>(goals.cols());
@@ -113,7 +112,8 @@ void TdmEvaluator::RunBlocks(int thread, int num_threads, int num_blocks, const 
         scratch.policy_in.col(c).tail(g) = goals.col(src);
       }
     }
-    const MatrixXf& act = NetworkBlock(policy, policy_bias0_, shared ? o : 0, scratch.policy_in, &scratch.policy_layers);
+    const MatrixXf& act =
+        NetworkBlock(policy, policy_bias0_, shared ? o : 0, scratch.policy_in, &scratch.policy_layers);
     const int a_row = shared ? 0 : o;
     for (int c = 0; c < block_; ++c) {
       if (!shared) scratch.critic_in.col(c).head(o) = scratch.policy_in.col(c).head(o);
@@ -234,8 +234,8 @@ void TdmEvaluator::BlockBf16(Scratch& scratch, const Mlp& policy, const Mlp& cri
           .matrix();
 }
 
-bool TdmEvaluator::Evaluate(const Mlp& policy, const Mlp& critic, const MatrixXf& states, const MatrixXf& goals, int tau,
-                            MatrixXf* actions, MatrixXf* predicted, std::optional<Clock::time_point> deadline,
+bool TdmEvaluator::Evaluate(const Mlp& policy, const Mlp& critic, const MatrixXf& states, const MatrixXf& goals,
+                            int tau, MatrixXf* actions, MatrixXf* predicted, std::optional<Clock::time_point> deadline,
                             std::vector<char>* done_columns) {
   const int o = spec_.observation_dim, g = spec_.goal_dim(), a = spec_.action_dim;
   const int n = static_cast<int>(goals.cols());
@@ -259,8 +259,10 @@ bool TdmEvaluator::Evaluate(const Mlp& policy, const Mlp& critic, const MatrixXf
   if (precision_ == Precision::kBf16) {
     TDM_CHECK(packed_, "TdmEvaluator: bf16 precision needs Pack() after the weights change");
     const bool shared = states.cols() == 1;
-    policy_bias0_pad_ = PaddedBias(policy_bias0_, (shared ? packed_policy_.first_shared : packed_policy_.first_full).m_pad);
-    critic_bias0_pad_ = PaddedBias(critic_bias0_, (shared ? packed_critic_.first_shared : packed_critic_.first_full).m_pad);
+    policy_bias0_pad_ =
+        PaddedBias(policy_bias0_, (shared ? packed_policy_.first_shared : packed_policy_.first_full).m_pad);
+    critic_bias0_pad_ =
+        PaddedBias(critic_bias0_, (shared ? packed_critic_.first_shared : packed_critic_.first_full).m_pad);
   }
   // the tau column is excluded from the per-candidate GEMMs: with a per-candidate state the
   // varying rows are [s; g] / [s; a; g] = the first o + g / o + a + g columns
@@ -268,7 +270,8 @@ bool TdmEvaluator::Evaluate(const Mlp& policy, const Mlp& critic, const MatrixXf
   std::vector<char> block_done(num_blocks, 0);
   const int num_threads = (threads_ == 2 && num_blocks > 1) ? 2 : 1;
   if (num_threads == 2) {
-    worker_->Run([&] { RunBlocks(1, 2, num_blocks, policy, critic, states, goals, actions, predicted, deadline, &block_done); });
+    worker_->Run(
+        [&] { RunBlocks(1, 2, num_blocks, policy, critic, states, goals, actions, predicted, deadline, &block_done); });
   }
   RunBlocks(0, num_threads, num_blocks, policy, critic, states, goals, actions, predicted, deadline, &block_done);
   if (num_threads == 2) worker_->Wait();

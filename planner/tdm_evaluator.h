@@ -64,8 +64,7 @@ class TdmEvaluator {
   // columns and 0 for skipped ones; returns false when any block was skipped.
   bool Evaluate(const common::Mlp& policy, const common::Mlp& critic, const Eigen::MatrixXf& states,
                 const Eigen::MatrixXf& goals, int tau, Eigen::MatrixXf* actions, Eigen::MatrixXf* predicted,
-                std::optional<Clock::time_point> deadline = std::nullopt,
-                std::vector<char>* done_columns = nullptr);
+                std::optional<Clock::time_point> deadline = std::nullopt, std::vector<char>* done_columns = nullptr);
 
   // GEMM multiply-adds of Evaluate per candidate with a shared state (for rooflines).
   static int64_t MacsPerCandidate(const common::MlpShape& policy, const common::MlpShape& critic,
@@ -77,14 +76,14 @@ class TdmEvaluator {
  private:
   struct Scratch {
     std::vector<Eigen::MatrixXf> policy_layers, critic_layers;  // per layer output, (width x block)
-    Eigen::MatrixXf policy_in, critic_in;  // the varying first-layer rows of a block
+    Eigen::MatrixXf policy_in, critic_in;                       // the varying first-layer rows of a block
     // bf16 path: inputs, hidden activations (ping-pong), fp32 outputs and softplus scratch
     std::vector<uint16_t> in_bf16, hidden_a, hidden_b;
     Eigen::MatrixXf out_f32, act_f32, hidden_f32;
   };
   struct PackedNet {
-    Bf16Layer first_shared, first_full;  // layer 0 over the varying rows (shared / per-candidate state)
-    std::vector<Bf16Layer> rest;         // layers 1..L-1
+    Bf16Layer first_shared, first_full;         // layer 0 over the varying rows (shared / per-candidate state)
+    std::vector<Bf16Layer> rest;                // layers 1..L-1
     std::vector<std::vector<float>> rest_bias;  // their biases, zero-padded to m_pad
   };
   void BlockBf16(Scratch& scratch, const common::Mlp& policy, const common::Mlp& critic, const Eigen::MatrixXf& states,
@@ -111,7 +110,7 @@ class TdmEvaluator {
   Precision precision_;
   PackedNet packed_policy_, packed_critic_;
   bool packed_ = false;
-  std::vector<float> policy_bias0_pad_, critic_bias0_pad_;   // padded to the packed first layers
+  std::vector<float> policy_bias0_pad_, critic_bias0_pad_;  // padded to the packed first layers
 };
 
 }  // namespace tdm::planner

@@ -23,11 +23,11 @@
 
 #include "actor/mujoco/mujoco_env.h"
 #include "actor/mujoco/tasks.h"
+#include "apps/trained_run.h"
 #include "common/drop_counters.h"
 #include "common/mlp.h"
 #include "common/proto/config_io.h"
 #include "common/rng.h"
-#include "apps/trained_run.h"
 #include "lcmtypes/auth_bus.h"
 #include "lcmtypes/lcm_bus.h"
 
@@ -38,7 +38,6 @@ namespace {
 
 using RowMajor = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 using Array = py::array_t<float, py::array::c_style | py::array::forcecast>;
-
 
 [[noreturn]] void Throw(const Status& status) {
   if (status.code() == StatusCode::kInvalidArgument || status.code() == StatusCode::kNotFound) {
@@ -106,10 +105,12 @@ class PyBus {
     options.insecure = insecure;
     if (key) options.run_key = Take(wire::ReadKeyFile(*key));
     if (robot_key) options.robot_key = Take(wire::ReadKeyFile(*robot_key));
-    if (insecure && (key || robot_key)) throw py::value_error("Bus: insecure=True with a key (expected one or the other)");
+    if (insecure && (key || robot_key))
+      throw py::value_error("Bus: insecure=True with a key (expected one or the other)");
     if (!insecure && !key && !robot_key) {
-      throw py::value_error("Bus: no key (expected key=PATH to the run's run.key, or insecure=True for a run "
-                            "started with --insecure)");
+      throw py::value_error(
+          "Bus: no key (expected key=PATH to the run's run.key, or insecure=True for a run "
+          "started with --insecure)");
     }
     auth_ = std::make_unique<wire::AuthBus>(lcm_.get(), options, sender, &drops_);
   }
@@ -180,7 +181,8 @@ class PyRun {
     const Eigen::MatrixXf s = Columns(obs, spec().observation_dim, "obs");
     const Eigen::MatrixXf g = Columns(goal, spec().goal_dim(), "goal");
     const int n = static_cast<int>(s.cols());
-    if (g.cols() != n) throw py::value_error("goal: " + std::to_string(g.cols()) + " rows, expected " + std::to_string(n));
+    if (g.cols() != n)
+      throw py::value_error("goal: " + std::to_string(g.cols()) + " rows, expected " + std::to_string(n));
     Eigen::MatrixXf in(spec().observation_dim + spec().goal_dim() + 1, n);
     in.topRows(spec().observation_dim) = s;
     in.middleRows(spec().observation_dim, spec().goal_dim()) = g;
@@ -191,7 +193,8 @@ class PyRun {
 
   // f(s, a, g, tau): the goal-space state the TDM predicts tau steps on (vectorized critics)
   Array F(const Array& obs, const Array& action, const Array& goal, const py::object& tau) {
-    if (run_.config.algorithm != common::Algorithm::kTdm || run_.config.critic_structure != common::CriticStructure::kVectorized) {
+    if (run_.config.algorithm != common::Algorithm::kTdm ||
+        run_.config.critic_structure != common::CriticStructure::kVectorized) {
       throw py::value_error("f: this run's critic is not a vectorized TDM (algorithm " +
                             common::AlgorithmName(run_.config.algorithm) + "): it predicts no state");
     }
@@ -209,8 +212,7 @@ class PyRun {
     in.bottomRows(1) = Taus(tau, n);
     common::Forward(run_.learner->critic(), in, &critic_ws_);
     // as the planner reads it (planner/tdm_evaluator.cc): p = g + (f - g) / (scale w)
-    const Eigen::MatrixXf p =
-        g + ((critic_ws_.output() - g).array().colwise() * inverse_scale_.array()).matrix();
+    const Eigen::MatrixXf p = g + ((critic_ws_.output() - g).array().colwise() * inverse_scale_.array()).matrix();
     return ToArray(p, one);
   }
 
@@ -231,7 +233,8 @@ class PyRun {
       t.setConstant(tau.cast<float>());
     } else {
       const Array a = tau.cast<Array>();
-      if (a.ndim() != 1 || a.shape(0) != n) throw py::value_error("tau: one value, or one per row (" + std::to_string(n) + ")");
+      if (a.ndim() != 1 || a.shape(0) != n)
+        throw py::value_error("tau: one value, or one per row (" + std::to_string(n) + ")");
       for (int i = 0; i < n; ++i) t[i] = a.data()[i];
     }
     if (!t.allFinite() || (t.array() < 0).any()) throw py::value_error("tau: expected finite values >= 0");

@@ -36,3 +36,15 @@ add_test(NAME layering.no_import_runs_back_up
   COMMAND sh -c "! grep -rnE '#include \"apps/' common lcmtypes learner actor planner && ! grep -rnE '#include \"(learner|planner)/' actor && ! grep -rnE '#include \"learner/' planner && ! grep -rnE '#include \"(actor|planner)/' learner --include=*.h --include=*.cc --exclude-dir=node"
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(layering.no_import_runs_back_up PROPERTIES LABELS unit)
+
+# the house format (.clang-format) holds for every C++ file in the tree
+find_program(TDM_CLANG_FORMAT NAMES clang-format clang-format-14)
+if(TDM_CLANG_FORMAT)
+  add_test(NAME format.clang_format_clean
+    COMMAND sh -c "find common lcmtypes learner actor planner apps python tests bench \\( -name '*.h' -o -name '*.cc' \\) -print0 | xargs -0 ${TDM_CLANG_FORMAT} --style=file --dry-run -Werror"
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(format.clang_format_clean PROPERTIES LABELS unit)
+else()
+  add_test(NAME format.clang_format_clean COMMAND sh -c "echo 'SKIP (format): clang-format not installed (deploy/setup.sh installs it)'")
+  set_tests_properties(format.clang_format_clean PROPERTIES LABELS unit SKIP_REGULAR_EXPRESSION "SKIP \\(format\\)")
+endif()

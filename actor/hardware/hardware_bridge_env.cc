@@ -14,9 +14,9 @@
 namespace tdm::actor {
 namespace {
 
-constexpr double kStatusJointSlack = 0.5;         // [rad or m] beyond the model's joint limits
-constexpr double kStatusMaxReach = 10.0;          // [m] end-effector distance from the origin
-constexpr double kEndEffectorMismatch = 0.05;     // [m] status xyz vs the model's kinematics
+constexpr double kStatusJointSlack = 0.5;      // [rad or m] beyond the model's joint limits
+constexpr double kStatusMaxReach = 10.0;       // [m] end-effector distance from the origin
+constexpr double kEndEffectorMismatch = 0.05;  // [m] status xyz vs the model's kinematics
 
 int64_t SteadyMicros() {
   return std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now().time_since_epoch())
@@ -50,10 +50,11 @@ Result<std::unique_ptr<HardwareBridgeEnv>> HardwareBridgeEnv::Create(const commo
                                            [self, alive](std::string_view, const uint8_t* d, size_t n) {
                                              if (!alive.expired()) self->OnEstop(d, n);
                                            }));
-  common::Logger(sender)->info("{}: task {} through the robot on {}ROBOT_*: {} joints, torque limits x{}, status "
-                               "timeout {:.0f} ms",
-                               sender, config.task.name, config.robot.channel_prefix, env->robot_.num_joints,
-                               config.robot.torque_scale, config.robot.status_timeout_ms);
+  common::Logger(sender)->info(
+      "{}: task {} through the robot on {}ROBOT_*: {} joints, torque limits x{}, status "
+      "timeout {:.0f} ms",
+      sender, config.task.name, config.robot.channel_prefix, env->robot_.num_joints, config.robot.torque_scale,
+      config.robot.status_timeout_ms);
   return env;
 }
 
@@ -95,11 +96,11 @@ void HardwareBridgeEnv::OnStatus(const uint8_t* data, size_t size) {
   }
   const int64_t now_us = wire::WallClockMicros();
   if (status->utime > now_us + robot::kMaxFutureUs) {
-    drops_->Count(channel, "future_status",
-                  fmt::format("lcmt_robot_status(sender={}): utime {} is {:.1f} s ahead of this node's clock, "
-                              "expected at most {:.0f} s",
-                              status->sender, status->utime, (status->utime - now_us) / 1e6,
-                              robot::kMaxFutureUs / 1e6));
+    drops_->Count(
+        channel, "future_status",
+        fmt::format("lcmt_robot_status(sender={}): utime {} is {:.1f} s ahead of this node's clock, "
+                    "expected at most {:.0f} s",
+                    status->sender, status->utime, (status->utime - now_us) / 1e6, robot::kMaxFutureUs / 1e6));
     return;
   }
   if (have_seq_) {
@@ -169,7 +170,8 @@ bool HardwareBridgeEnv::NextStatus(int64_t deadline_us, lcmt_robot_status* statu
   }
 }
 
-std::string HardwareBridgeEnv::Command(const Eigen::VectorXd& torque, int64_t policy_version, lcmt_robot_status* status) {
+std::string HardwareBridgeEnv::Command(const Eigen::VectorXd& torque, int64_t policy_version,
+                                       lcmt_robot_status* status) {
   if (!torque.allFinite()) return "nonfinite_torque";  // ClampTorques already zeroes these; never send one
   lcmt_robot_command command;
   wire::StampHeader(identity_, &command);
@@ -288,8 +290,8 @@ Result<Eigen::VectorXd> HardwareBridgeEnv::Reset(uint64_t seed) {
 }
 
 Result<StepResult> HardwareBridgeEnv::Step(const Eigen::VectorXd& action) {
-  TDM_RETURN_IF_ERROR(ValidateAction(spec_, action, fmt::format("{}: HardwareBridgeEnv::Step(task={})",
-                                                                 identity_.sender, spec_.name)));
+  TDM_RETURN_IF_ERROR(
+      ValidateAction(spec_, action, fmt::format("{}: HardwareBridgeEnv::Step(task={})", identity_.sender, spec_.name)));
   if (!episode_running_) return FailedPreconditionError(fmt::format("{}: Step before Reset", identity_.sender));
   StepResult result;
   auto end = [&](const char* reason) {
@@ -308,10 +310,11 @@ Result<StepResult> HardwareBridgeEnv::Step(const Eigen::VectorXd& action) {
     ++counters_.stale_weight_refusals;
     if (counters_.stale_weight_refusals == 1 || counters_.stale_weight_refusals % 100 == 0) {
       common::Logger(identity_.sender)
-          ->warn("{}: refusing to act on weights v{} (learner newest v{}, max lag {}; learner silent {:.1f} s, max "
-                 "{} s) [{} refusals]",
-                 identity_.sender, weights_.acting_version, weights_.latest_version, config_.max_weights_lag,
-                 weights_.seconds_since_learner, config_.max_weights_age_s, counters_.stale_weight_refusals);
+          ->warn(
+              "{}: refusing to act on weights v{} (learner newest v{}, max lag {}; learner silent {:.1f} s, max "
+              "{} s) [{} refusals]",
+              identity_.sender, weights_.acting_version, weights_.latest_version, config_.max_weights_lag,
+              weights_.seconds_since_learner, config_.max_weights_age_s, counters_.stale_weight_refusals);
     }
     return end("stale_weights");
   }
@@ -323,7 +326,8 @@ Result<StepResult> HardwareBridgeEnv::Step(const Eigen::VectorXd& action) {
     torque[i] = 0.5 * (low + high) + 0.5 * (high - low) * a;
     q[i] = last_.joint_position[i];
   }
-  const robot::ClampResult clamp = robot::ClampTorques(robot_, config_.torque_scale, config_.joint_limit_margin, q, &torque);
+  const robot::ClampResult clamp =
+      robot::ClampTorques(robot_, config_.torque_scale, config_.joint_limit_margin, q, &torque);
   if (clamp.torque_clamped > 0) ++counters_.torque_clips;
   if (clamp.limit_zeroed > 0) ++counters_.joint_limit_clips;
 

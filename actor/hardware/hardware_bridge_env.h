@@ -50,15 +50,15 @@ namespace tdm::actor {
 
 struct BridgeCounters {
   int64_t commands_sent = 0;
-  int64_t statuses = 0;            // accepted statuses
-  int64_t missed_ticks = 0;        // statuses that did not carry our newest command
+  int64_t statuses = 0;      // accepted statuses
+  int64_t missed_ticks = 0;  // statuses that did not carry our newest command
   int64_t status_timeouts = 0;
   int64_t estop_truncations = 0;
   int64_t fault_truncations = 0;
   int64_t expired_truncations = 0;
   int64_t stale_weight_refusals = 0;
-  int64_t torque_clips = 0;        // steps with a torque clamped to its limit
-  int64_t joint_limit_clips = 0;   // steps with a torque zeroed at a joint limit
+  int64_t torque_clips = 0;       // steps with a torque clamped to its limit
+  int64_t joint_limit_clips = 0;  // steps with a torque zeroed at a joint limit
   int64_t resets = 0;
   int64_t reset_failures = 0;
   int64_t robot_restarts = 0;
@@ -117,10 +117,10 @@ class HardwareBridgeEnv final : public Env {
   std::deque<lcmt_robot_status> pending_;  // accepted, unread statuses
   lcmt_robot_status last_;                 // the newest status read
   bool have_last_ = false;
-  int64_t last_read_us_ = 0;               // steady clock when last_ was read
+  int64_t last_read_us_ = 0;  // steady clock when last_ was read
   int64_t last_seq_ = -1, last_utime_ = 0;
-  bool have_seq_ = false;  // a status was accepted: seq jumps are bounded from it
-  bool restarted_ = false;                 // a driver restart seen since the last step
+  bool have_seq_ = false;   // a status was accepted: seq jumps are bounded from it
+  bool restarted_ = false;  // a driver restart seen since the last step
   bool estop_engaged_ = false, robot_estopped_ = false;
   std::string estop_reason_;
   int64_t next_command_seq_ = 0;

@@ -21,7 +21,8 @@ std::string ModeName(int mode) {
 Result<RobotModel> DescribeRobot(const mjModel& m, const std::string& task) {
   std::vector<std::string> problems;
   if (m.njnt < 1) problems.push_back("it has no joints");
-  if (m.nu != m.njnt) problems.push_back(fmt::format("it has {} actuators for {} joints, expected one per joint", m.nu, m.njnt));
+  if (m.nu != m.njnt)
+    problems.push_back(fmt::format("it has {} actuators for {} joints, expected one per joint", m.nu, m.njnt));
   if (m.nq != m.njnt || m.nv != m.njnt) {
     problems.push_back(fmt::format("nq {} / nv {} differ from its {} joints: only hinges and slides can be measured",
                                    m.nq, m.nv, m.njnt));
@@ -33,7 +34,8 @@ Result<RobotModel> DescribeRobot(const mjModel& m, const std::string& task) {
   }
   for (int i = 0; i < m.nu && i < m.njnt; ++i) {
     if (m.actuator_trntype[i] != mjTRN_JOINT || m.actuator_trnid[2 * i] != i) {
-      problems.push_back(fmt::format("actuator {} does not drive joint {} directly (a motor per joint, in order)", i, i));
+      problems.push_back(
+          fmt::format("actuator {} does not drive joint {} directly (a motor per joint, in order)", i, i));
     }
     if (!m.actuator_ctrllimited[i]) problems.push_back(fmt::format("actuator {} has no ctrlrange", i));
     if (m.actuator_gear[6 * i] == 0) problems.push_back(fmt::format("actuator {} has gear 0", i));

@@ -33,13 +33,14 @@ RobotSimOptions RobotSimOptionsFromConfig(const common::RobotConfig& robot, cons
 Result<std::unique_ptr<RobotSim>> RobotSim::Create(MujocoTask task, const RobotSimOptions& options, common::Bus* bus) {
   if (bus == nullptr) return InvalidArgumentError("RobotSim::Create: bus is required");
   if (!(options.rate_hz >= 0 && options.rate_hz <= 2000)) {
-    return InvalidArgumentError(fmt::format("RobotSim: rate_hz is {}, expected in [0, 2000] (0 = lock-step)", options.rate_hz));
+    return InvalidArgumentError(
+        fmt::format("RobotSim: rate_hz is {}, expected in [0, 2000] (0 = lock-step)", options.rate_hz));
   }
   if (!(options.command_expiry_s > 0) || !(options.heartbeat_s > 0) || !(options.hold_kp >= 0) ||
       !(options.hold_kd >= 0)) {
-    return InvalidArgumentError(fmt::format(
-        "RobotSim: command_expiry_s {}, heartbeat_s {} expected > 0; hold_kp {}, hold_kd {} expected >= 0",
-        options.command_expiry_s, options.heartbeat_s, options.hold_kp, options.hold_kd));
+    return InvalidArgumentError(
+        fmt::format("RobotSim: command_expiry_s {}, heartbeat_s {} expected > 0; hold_kp {}, hold_kd {} expected >= 0",
+                    options.command_expiry_s, options.heartbeat_s, options.hold_kp, options.hold_kd));
   }
   std::unique_ptr<RobotSim> sim(new RobotSim(options, bus));
   if (!sim->options_.clock) sim->options_.clock = [] { return wire::WallClockMicros(); };
@@ -141,25 +142,28 @@ void RobotSim::OnCommand(const uint8_t* data, size_t size) {
       now - controller_heard_us_ < SecondsToMicros(options_.controller_switch_s)) {
     refuse("other_controller",
            fmt::format("command from {} while {} commands (heard {:.0f} ms ago, expected {:.0f} ms of silence)",
-                       command->sender, controller_, (now - controller_heard_us_) / 1e3, options_.controller_switch_s * 1e3),
+                       command->sender, controller_, (now - controller_heard_us_) / 1e3,
+                       options_.controller_switch_s * 1e3),
            0);
     return;
   }
   // a command stamped in the future, or a seq far past the controller's last one, comes from no
   // controller running now: followed, it would lock the real one out (out_of_order) for good
   if (command->utime > now + robot::kMaxFutureUs) {
-    refuse("future_command",
-           fmt::format("command seq {} from {} stamped {:.1f} s ahead of this driver's clock, expected at most {:.0f} s",
-                       command->seq, command->sender, (command->utime - now) / 1e6, robot::kMaxFutureUs / 1e6),
-           0);
+    refuse(
+        "future_command",
+        fmt::format("command seq {} from {} stamped {:.1f} s ahead of this driver's clock, expected at most {:.0f} s",
+                    command->seq, command->sender, (command->utime - now) / 1e6, robot::kMaxFutureUs / 1e6),
+        0);
     return;
   }
   if (command->sender == controller_ && command->seq > command_seq_) {
     // a bridge seeds its seqs with its clock: a restart jumps by the time it was away
     const int64_t allowed = robot::MaxSeqStep(command_utime_, command->utime);
     if (command->seq - command_seq_ > allowed) {
-      refuse("seq_jump", fmt::format("command seq {} from {} after {}, expected a step of at most {}", command->seq,
-                                     command->sender, command_seq_, allowed),
+      refuse("seq_jump",
+             fmt::format("command seq {} from {} after {}, expected a step of at most {}", command->seq,
+                         command->sender, command_seq_, allowed),
              0);
       return;
     }

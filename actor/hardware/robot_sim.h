@@ -43,30 +43,30 @@ namespace tdm::actor {
 struct RobotSimOptions {
   std::string run_id = "run";
   std::string sender = "robot-sim";
-  std::string channel_prefix;                 // <prefix>ROBOT_COMMAND, ...
-  double rate_hz = 0.0;                       // 0 = lock-step
+  std::string channel_prefix;  // <prefix>ROBOT_COMMAND, ...
+  double rate_hz = 0.0;        // 0 = lock-step
   double command_expiry_s = 0.05;
   common::ExpiryAction expiry_action = common::ExpiryAction::kHold;
-  double heartbeat_s = 0.1;                   // lock-step idle status period
-  double hold_kp = 25.0, hold_kd = 10.0;      // [1/s^2], [1/s] HOLD gains per unit of joint inertia
-  double controller_switch_s = 1.0;           // silence before another sender may command
-  double joint_limit_margin = 0.0;            // [rad] torque into a limit is zeroed this close (< 0: off)
-  std::function<int64_t()> clock;             // wall clock [us]; default wire::WallClockMicros
+  double heartbeat_s = 0.1;               // lock-step idle status period
+  double hold_kp = 25.0, hold_kd = 10.0;  // [1/s^2], [1/s] HOLD gains per unit of joint inertia
+  double controller_switch_s = 1.0;       // silence before another sender may command
+  double joint_limit_margin = 0.0;        // [rad] torque into a limit is zeroed this close (< 0: off)
+  std::function<int64_t()> clock;         // wall clock [us]; default wire::WallClockMicros
 };
 
 // Options from a run config's robot block.
 RobotSimOptions RobotSimOptionsFromConfig(const common::RobotConfig& robot, const std::string& run_id);
 
 struct RobotSimCounters {
-  int64_t ticks = 0;               // control ticks stepped
-  int64_t statuses = 0;            // statuses published (ticks + heartbeats)
+  int64_t ticks = 0;     // control ticks stepped
+  int64_t statuses = 0;  // statuses published (ticks + heartbeats)
   int64_t commands_applied = 0;
   int64_t commands_expired = 0;    // ticks without a live command after one had come
   int64_t commands_refused = 0;    // stale controller, another controller, out of order, e-stop
   int64_t torque_clamps = 0;       // ticks whose torques were clamped
   int64_t joint_limit_clamps = 0;  // ticks with a torque zeroed at a joint limit
   int64_t estops = 0;
-  int64_t sim_faults = 0;          // MuJoCo flagged a step (the state was reset)
+  int64_t sim_faults = 0;  // MuJoCo flagged a step (the state was reset)
 };
 
 class RobotSim {
@@ -126,13 +126,13 @@ class RobotSim {
 
   int64_t first_seq_ = 0, seq_ = 0;
   int8_t mode_ = robot::kIdle;
-  int32_t pending_flags_ = 0;    // reported with the next status
+  int32_t pending_flags_ = 0;  // reported with the next status
   bool estopped_ = false;
-  bool have_command_ = false;    // a live-or-expired command exists
-  bool was_live_ = false;        // the last tick applied a command
+  bool have_command_ = false;  // a live-or-expired command exists
+  bool was_live_ = false;      // the last tick applied a command
   Eigen::VectorXd command_torque_;
   int64_t command_utime_ = 0, command_seq_ = -1, applied_seq_ = -1;
-  std::string controller_;       // the latched sender
+  std::string controller_;  // the latched sender
   int64_t controller_heard_us_ = 0;
   Eigen::VectorXd hold_position_;
   int64_t last_publish_us_ = 0, last_command_us_ = 0;

@@ -120,8 +120,8 @@ std::vector<std::string> ValidateTask(const MujocoTask& task) {
   }
   for (size_t i = 0; i < task.observation_bound.size(); ++i) {
     if (!(task.observation_bound[i] > 0) || !std::isfinite(task.observation_bound[i])) {
-      problems.push_back(fmt::format("observation_bound[{}] is {}, expected finite and > 0", i,
-                                     task.observation_bound[i]));
+      problems.push_back(
+          fmt::format("observation_bound[{}] is {}, expected finite and > 0", i, task.observation_bound[i]));
     }
   }
   if (!task.bind) problems.push_back("bind is not set");
@@ -129,13 +129,13 @@ std::vector<std::string> ValidateTask(const MujocoTask& task) {
   if (goal.indices.empty()) problems.push_back("goal.indices is empty");
   for (size_t i = 0; i < goal.indices.size(); ++i) {
     if (goal.indices[i] < 0 || goal.indices[i] >= task.observation_dim) {
-      problems.push_back(fmt::format("goal.indices[{}] is {}, expected in [0, {})", i, goal.indices[i],
-                                     task.observation_dim));
+      problems.push_back(
+          fmt::format("goal.indices[{}] is {}, expected in [0, {})", i, goal.indices[i], task.observation_dim));
     }
   }
   if (goal.weights.size() != goal.indices.size()) {
-    problems.push_back(fmt::format("goal.weights has size {}, expected {} (goal.indices)", goal.weights.size(),
-                                   goal.indices.size()));
+    problems.push_back(
+        fmt::format("goal.weights has size {}, expected {} (goal.indices)", goal.weights.size(), goal.indices.size()));
   }
   for (size_t i = 0; i < goal.weights.size(); ++i) {
     if (!std::isfinite(goal.weights[i]) || goal.weights[i] < 0) {
@@ -150,8 +150,8 @@ std::vector<std::string> ValidateTask(const MujocoTask& task) {
     for (size_t i = 0; i < goal.free_dims.size(); ++i) {
       if (!(std::isfinite(goal.free_low[i]) && std::isfinite(goal.free_high[i]) &&
             goal.free_low[i] <= goal.free_high[i])) {
-        problems.push_back(fmt::format("goal.free_low/free_high[{}] is [{}, {}], expected finite with low <= high",
-                                       i, goal.free_low[i], goal.free_high[i]));
+        problems.push_back(fmt::format("goal.free_low/free_high[{}] is [{}, {}], expected finite with low <= high", i,
+                                       goal.free_low[i], goal.free_high[i]));
       }
     }
   }
@@ -161,10 +161,12 @@ std::vector<std::string> ValidateTask(const MujocoTask& task) {
                                      task.stages.hand_dims.size(), task.stages.object_dims.size()));
     }
     for (int d : task.stages.hand_dims) {
-      if (d < 0 || d >= goal.dim()) problems.push_back(fmt::format("stages.hand_dims has {}, expected in [0, {})", d, goal.dim()));
+      if (d < 0 || d >= goal.dim())
+        problems.push_back(fmt::format("stages.hand_dims has {}, expected in [0, {})", d, goal.dim()));
     }
     for (int d : task.stages.object_dims) {
-      if (d < 0 || d >= goal.dim()) problems.push_back(fmt::format("stages.object_dims has {}, expected in [0, {})", d, goal.dim()));
+      if (d < 0 || d >= goal.dim())
+        problems.push_back(fmt::format("stages.object_dims has {}, expected in [0, {})", d, goal.dim()));
     }
   }
   auto check_goal_dims = [&](const char* field, const std::vector<int>& dims) {
@@ -243,8 +245,8 @@ Result<std::unique_ptr<MujocoEnv>> MujocoEnv::Create(MujocoTask task) {
     const char* name = mj_id2name(model.get(), mjOBJ_ACTUATOR, i);
     const double lo = model->actuator_ctrlrange[2 * i], hi = model->actuator_ctrlrange[2 * i + 1];
     if (!model->actuator_ctrllimited[i]) {
-      problems.push_back(fmt::format("actuator {} ({}) is not ctrllimited, expected a ctrlrange", i,
-                                     name ? name : "unnamed"));
+      problems.push_back(
+          fmt::format("actuator {} ({}) is not ctrllimited, expected a ctrlrange", i, name ? name : "unnamed"));
     } else if (!(std::isfinite(lo) && std::isfinite(hi) && lo < hi)) {
       problems.push_back(fmt::format("actuator {} ({}) has ctrlrange [{}, {}], expected finite low < high", i,
                                      name ? name : "unnamed", lo, hi));
@@ -340,9 +342,9 @@ Result<Eigen::VectorXd> MujocoEnv::Reset(uint64_t seed) {
   }
   for (int i = 0; i < mjNWARNING; ++i) {
     if (d->warning[i].number > 0) {
-      return FailedPreconditionError(fmt::format("MujocoEnv::Reset(task={}, seed={}): MuJoCo warning {} ({}) after reset",
-                                                 spec_.name, seed, WarningName(i),
-                                                 mju_warningText(i, d->warning[i].lastinfo)));
+      return FailedPreconditionError(
+          fmt::format("MujocoEnv::Reset(task={}, seed={}): MuJoCo warning {} ({}) after reset", spec_.name, seed,
+                      WarningName(i), mju_warningText(i, d->warning[i].lastinfo)));
     }
   }
   Eigen::VectorXd observation = Observe();
@@ -360,10 +362,10 @@ Result<StepResult> MujocoEnv::Step(const Eigen::VectorXd& action) {
 
   // preconditions and input: reject before touching the state
   if (!episode_running_) {
-    return FailedPreconditionError(fmt::format(
-        "MujocoEnv::Step(task={}): no episode is running (steps={}); call Reset first (after construction "
-        "or after a step that returned truncated)",
-        spec_.name, steps_));
+    return FailedPreconditionError(
+        fmt::format("MujocoEnv::Step(task={}): no episode is running (steps={}); call Reset first (after construction "
+                    "or after a step that returned truncated)",
+                    spec_.name, steps_));
   }
   TDM_RETURN_IF_ERROR(ValidateAction(spec_, action, fmt::format("MujocoEnv::Step(task={})", spec_.name)));
 
@@ -430,8 +432,8 @@ Eigen::VectorXd MujocoEnv::SampleGoal(common::Rng& rng) const {
 }
 
 void MujocoEnv::SetGoal(const Eigen::VectorXd& goal) {
-  TDM_CHECK(goal.size() == spec_.goal_dim(), "MujocoEnv::SetGoal(task={}): goal has size {}, expected {}",
-            spec_.name, goal.size(), spec_.goal_dim());
+  TDM_CHECK(goal.size() == spec_.goal_dim(), "MujocoEnv::SetGoal(task={}): goal has size {}, expected {}", spec_.name,
+            goal.size(), spec_.goal_dim());
   TDM_CHECK(AllFinite(goal), "MujocoEnv::SetGoal(task={}): goal is not finite", spec_.name);
   goal_ = goal;
   // markers: mocap positions take effect through kinematics (harmless to the dynamics)

@@ -15,7 +15,7 @@ constexpr int kPusher2dHorizon = 100;
 constexpr int kHalfCheetahHorizon = 99;
 constexpr int kAntPosHorizon = 50;      // REFERENCE §1.5: 50
 constexpr int kAntPosVelHorizon = 100;  // REFERENCE §1.5: 100 in the code behind Fig. 2 (rlkit 99)
-constexpr int kFrameSkip = 5;  // every task: 0.01 s physics steps, 0.05 s env steps
+constexpr int kFrameSkip = 5;           // every task: 0.01 s physics steps, 0.05 s env steps
 // Observation bounds (EnvSpec::observation_bound): what no rollout of <= 100 steps of 0.05 s
 // can pass, with room to spare, so only impossible data is refused. Lengths [m], angles [rad],
 // velocities [m/s, rad/s]. Unlimited hinges and free bodies get the wide ones: 5 s at
@@ -111,7 +111,7 @@ MujocoTask Point2dTask(std::string mjcf) {
 // ---------------------------------------------------------------- reacher7dof
 
 constexpr int kReacherObservationDim = 2 * kReacher7DofJoints + 3;  // 17
-constexpr int kReacherXyz = 2 * kReacher7DofJoints;                  // obs/goal index of x
+constexpr int kReacherXyz = 2 * kReacher7DofJoints;                 // obs/goal index of x
 
 Result<MujocoTaskCallbacks> BindReacher7Dof(const mjModel& m) {
   // the model must start with 7 hinges driven by 7 motors and have an end-effector body
@@ -226,7 +226,8 @@ Result<MujocoTaskCallbacks> BindPusher2d(const mjModel& m) {
   }
   const int puck_x = mj_name2id(&m, mjOBJ_JOINT, "puck_x"), puck_y = mj_name2id(&m, mjOBJ_JOINT, "puck_y");
   for (const auto& [name, id] : {std::pair<const char*, int>{"puck_x", puck_x}, {"puck_y", puck_y}}) {
-    if (id < 0 || m.jnt_type[id] != mjJNT_SLIDE) problems.push_back(fmt::format("the model has no slide joint '{}'", name));
+    if (id < 0 || m.jnt_type[id] != mjJNT_SLIDE)
+      problems.push_back(fmt::format("the model has no slide joint '{}'", name));
   }
   const int hand = mj_name2id(&m, mjOBJ_SITE, "hand");
   const int puck = mj_name2id(&m, mjOBJ_BODY, "puck");
@@ -250,7 +251,8 @@ Result<MujocoTaskCallbacks> BindPusher2d(const mjModel& m) {
   };
   // arm qpos0 + U(+-0.1), puck x U(0.3, 0.8), y U(-0.8, -0.3), at rest
   callbacks.reset = [qadr, px, py](const mjModel&, common::Rng& rng, mjData* d) {
-    for (int j = 0; j < kPusherJoints; ++j) d->qpos[qadr[j]] += rng.Uniform(-kPusher2dResetJointNoise, kPusher2dResetJointNoise);
+    for (int j = 0; j < kPusherJoints; ++j)
+      d->qpos[qadr[j]] += rng.Uniform(-kPusher2dResetJointNoise, kPusher2dResetJointNoise);
     d->qpos[px] = rng.Uniform(kPusher2dPuckResetXLow, kPusher2dPuckResetXHigh);
     d->qpos[py] = rng.Uniform(kPusher2dPuckResetYLow, kPusher2dPuckResetYHigh);
   };
@@ -282,8 +284,8 @@ MujocoTask Pusher2dTask(std::string mjcf) {
   task.horizon = kPusher2dHorizon;
   task.observation_dim = kPusherObservationDim;
   // hinge angles (unlimited), their velocities, hand and puck xy on the table
-  task.observation_bound = {kBoundWide, kBoundWide, kBoundWide, kBoundVelocity, kBoundVelocity, kBoundVelocity,
-                            10, 10, 10, 10};
+  task.observation_bound = {kBoundWide, kBoundWide, kBoundWide, kBoundVelocity, kBoundVelocity, kBoundVelocity, 10,
+                            10,         10,         10};
   // goal = hand xy + puck xy (obs 6..9); the metric is the puck's distance (goal dims 2, 3);
   // the hand goal is what a planner may choose (the arm's full reach, 1.2 m)
   task.goal = MakeGoalSpec({kPusherHand, kPusherHand + 1, kPusherPuck, kPusherPuck + 1}, {2, 3}, {0, 1});
@@ -299,9 +301,9 @@ MujocoTask Pusher2dTask(std::string mjcf) {
 
 // ---------------------------------------------------------------- half_cheetah_vel
 
-constexpr int kCheetahQ = 9;                       // rootx, rootz, rooty, 6 leg hinges
+constexpr int kCheetahQ = 9;                               // rootx, rootz, rooty, 6 leg hinges
 constexpr int kCheetahObservationDim = 2 * kCheetahQ - 1;  // qpos[1:9] + qvel[0:9] = 17
-constexpr int kCheetahVelocity = kCheetahQ - 1;    // obs index of qvel[0], the root x velocity
+constexpr int kCheetahVelocity = kCheetahQ - 1;            // obs index of qvel[0], the root x velocity
 
 Result<MujocoTaskCallbacks> BindHalfCheetah(const mjModel& m) {
   std::vector<std::string> problems;
@@ -320,7 +322,8 @@ Result<MujocoTaskCallbacks> BindHalfCheetah(const mjModel& m) {
   };
   // qpos0 + U(+-0.1) per coordinate, qvel 0.1 N(0, 1) (gym's HalfCheetah reset)
   callbacks.reset = [](const mjModel&, common::Rng& rng, mjData* d) {
-    for (int i = 0; i < kCheetahQ; ++i) d->qpos[i] += rng.Uniform(-kHalfCheetahResetQposNoise, kHalfCheetahResetQposNoise);
+    for (int i = 0; i < kCheetahQ; ++i)
+      d->qpos[i] += rng.Uniform(-kHalfCheetahResetQposNoise, kHalfCheetahResetQposNoise);
     for (int i = 0; i < kCheetahQ; ++i) d->qvel[i] = kHalfCheetahResetQvelStd * rng.Normal();
   };
   // target velocity U(-6, 6) m/s, forward or backward
@@ -347,7 +350,7 @@ MujocoTask HalfCheetahVelTask(std::string mjcf) {
 
 // ---------------------------------------------------------------- ant_pos, ant_pos_vel
 
-constexpr int kAntQ = 15, kAntV = 14;      // free joint (7 / 6) + 8 hinges
+constexpr int kAntQ = 15, kAntV = 14;         // free joint (7 / 6) + 8 hinges
 constexpr int kAntCom = (kAntQ - 2) + kAntV;  // obs index of the torso COM x (27)
 constexpr int kAntVel = kAntCom + 3;          // obs index of the torso velocity x (pos_vel: 30)
 
@@ -413,9 +416,9 @@ MujocoTask AntPosTask(std::string mjcf) {
   task.mjcf_xml = std::move(mjcf);
   task.frame_skip = kFrameSkip;
   task.horizon = kAntPosHorizon;
-  task.observation_dim = kAntCom + 3;  // 30
+  task.observation_dim = kAntCom + 3;                               // 30
   task.observation_bound.assign(task.observation_dim, kBoundWide);  // poses, velocities, COM xyz
-  task.goal = MakeGoalSpec({kAntCom, kAntCom + 1}, {0, 1}, {});  // torso xy; metric: xy distance
+  task.goal = MakeGoalSpec({kAntCom, kAntCom + 1}, {0, 1}, {});     // torso xy; metric: xy distance
   task.bind = [goal = task.goal](const mjModel& m) { return BindAnt(m, false, "ant_pos", goal); };
   return task;
 }
@@ -426,7 +429,7 @@ MujocoTask AntPosVelTask(std::string mjcf) {
   task.mjcf_xml = std::move(mjcf);
   task.frame_skip = kFrameSkip;
   task.horizon = kAntPosVelHorizon;
-  task.observation_dim = kAntVel + 3;  // 33
+  task.observation_dim = kAntVel + 3;                               // 33
   task.observation_bound.assign(task.observation_dim, kBoundWide);  // as ant_pos, and the torso velocity x dt
   // torso xy + xy velocity (x dt); weights 0.1 / 0.9 in the TDM reward; the metric is the
   // paper's plotted "Final Weighted Error" (common::MetricKind::kSplitWeighted: position and
@@ -447,12 +450,9 @@ struct TaskEntry {
   MujocoTask (*make)(std::string mjcf);
 };
 constexpr TaskEntry kTasks[] = {
-    {"point2d", "point2d", &Point2dTask},
-    {"reacher7dof", "reacher7dof", &Reacher7DofTask},
-    {"pusher2d", "pusher2d", &Pusher2dTask},
-    {"half_cheetah_vel", "half_cheetah", &HalfCheetahVelTask},
-    {"ant_pos", "ant", &AntPosTask},
-    {"ant_pos_vel", "ant", &AntPosVelTask},
+    {"point2d", "point2d", &Point2dTask},    {"reacher7dof", "reacher7dof", &Reacher7DofTask},
+    {"pusher2d", "pusher2d", &Pusher2dTask}, {"half_cheetah_vel", "half_cheetah", &HalfCheetahVelTask},
+    {"ant_pos", "ant", &AntPosTask},         {"ant_pos_vel", "ant", &AntPosVelTask},
 };
 
 }  // namespace

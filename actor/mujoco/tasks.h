@@ -15,11 +15,11 @@
 //                body `tips_arm` (rlkit's released convention; in our MJCF tips_arm's only geom
 //                is centred on that origin, so it equals the body's subtree COM as well).
 //                goal = full 17-d state (weights 1); metric on xyz (goal dims 14, 15, 16);
-//                free dims 0..13 (planner box: joints in the goal limits, velocities U(+-1)). Reset: qpos = qpos0 (0), qvel U(+-0.005) for joints 0..5 and
-//                0 for the last joint. Goals: joints U(kReacher7DofGoalJointLow/High),
-//                velocities 0, xyz by forward kinematics. Horizon 100. The logged reward
-//                uses the post-step observation (rlkit measured it before the step's
-//                simulation; TDM relabels, so only logs see the difference).
+//                free dims 0..13 (planner box: joints in the goal limits, velocities U(+-1)). Reset: qpos = qpos0 (0),
+//                qvel U(+-0.005) for joints 0..5 and 0 for the last joint. Goals: joints
+//                U(kReacher7DofGoalJointLow/High), velocities 0, xyz by forward kinematics. Horizon 100. The logged
+//                reward uses the post-step observation (rlkit measured it before the step's simulation; TDM relabels,
+//                so only logs see the difference).
 //   pusher2d     TDM's 3-link planar pusher on our own MJCF (REFERENCE §5.5, §1.8): dt 0.05 s
 //                (0.01 x 5, Euler), gravity off, torques [-3, 3] N m, a nearly massless puck
 //                on damped slides, a static palm at the base; the arm rests bent with the U
@@ -64,8 +64,7 @@ inline constexpr double kPoint2dGoalHalfWidth = 0.8;
 // joint ranges), joints in order shoulder_pan, shoulder_lift, upper_arm_roll, elbow_flex,
 // forearm_roll, wrist_flex, wrist_roll.
 inline constexpr int kReacher7DofJoints = 7;
-inline constexpr double kReacher7DofGoalJointLow[kReacher7DofJoints] = {-2.28, -0.52, -1.4, -2.32,
-                                                                         -1.5,  -1.094, -1.5};
+inline constexpr double kReacher7DofGoalJointLow[kReacher7DofJoints] = {-2.28, -0.52, -1.4, -2.32, -1.5, -1.094, -1.5};
 inline constexpr double kReacher7DofGoalJointHigh[kReacher7DofJoints] = {1.71, 1.39, 1.7, 0.0, 1.5, 0.0, 1.5};
 // The planner samples reacher7dof's free velocity goal dims from U(-h, h) [rad/s] (REFERENCE §1.7).
 inline constexpr double kReacher7DofPlannerVelocityHalfWidth = 1.0;
@@ -89,14 +88,14 @@ inline constexpr double kHalfCheetahResetQvelStd = 0.1;    // [m/s, rad/s] 0.1 N
 inline constexpr double kHalfCheetahMaxSpeed = 6.0;        // [m/s] targets U(-6, 6)
 
 // the ant tasks' distributions and thresholds (REFERENCE §5.3)
-inline constexpr double kAntResetQposNoise = 0.1;         // U(+-0.1) per qpos coordinate
-inline constexpr double kAntResetQvelStd = 0.1;           // 0.1 N(0, 1)
+inline constexpr double kAntResetQposNoise = 0.1;                       // U(+-0.1) per qpos coordinate
+inline constexpr double kAntResetQvelStd = 0.1;                         // 0.1 N(0, 1)
 inline constexpr double kAntHealthyZLow = 0.2, kAntHealthyZHigh = 1.0;  // [m] ant_pos: outside = fallen (terminal)
-inline constexpr double kAntPosGoalHalfWidth = 6.0;       // [m] ant_pos goals U([-6, 6]^2)
-inline constexpr double kAntPosVelGoalHalfWidth = 1.0;    // [m] ant_pos_vel position goals U([-1, 1]^2)
+inline constexpr double kAntPosGoalHalfWidth = 6.0;                     // [m] ant_pos goals U([-6, 6]^2)
+inline constexpr double kAntPosVelGoalHalfWidth = 1.0;                  // [m] ant_pos_vel position goals U([-1, 1]^2)
 inline constexpr double kAntPosVelGoalVelHalfWidth = 0.05;  // [m per env step] velocity goals U(+-0.05) (= +-1 m/s)
 inline constexpr double kAntPosVelWeightPos = 0.1, kAntPosVelWeightVel = 0.9;  // goal weights
-inline constexpr double kAntPosVelReached = 0.005;        // weighted error that ends an episode (terminal)
+inline constexpr double kAntPosVelReached = 0.005;  // weighted error that ends an episode (terminal)
 
 // One MJCF model compiled into the library. Both strings are static (live forever).
 struct EmbeddedModel {

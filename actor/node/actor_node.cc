@@ -39,7 +39,8 @@ Result<std::unique_ptr<ActorNode>> ActorNode::Create(const common::ExperimentCon
   if (env == nullptr || bus == nullptr) return InvalidArgumentError("ActorNode::Create: env and bus are required");
   if (options.actor_id < 0) return InvalidArgumentError(fmt::format("actor_id: {} (expected >= 0)", options.actor_id));
   if (options.max_batch_transitions < 1 || options.resend_ring_batches < 1 || options.steps_per_tick < 1) {
-    return InvalidArgumentError("ActorNodeOptions: max_batch_transitions, resend_ring_batches, steps_per_tick must be >= 1");
+    return InvalidArgumentError(
+        "ActorNodeOptions: max_batch_transitions, resend_ring_batches, steps_per_tick must be >= 1");
   }
   if (!(options.resend_bytes_per_s > 0)) {
     return InvalidArgumentError(fmt::format("resend_bytes_per_s: {} (expected > 0)", options.resend_bytes_per_s));
@@ -49,8 +50,8 @@ Result<std::unique_ptr<ActorNode>> ActorNode::Create(const common::ExperimentCon
   node->identity_ = wire::Identity{options.run_id, fmt::format("actor-{}", options.actor_id)};
   node->dims_ = wire::Dims{spec.observation_dim, spec.action_dim, spec.goal_dim()};
   node->policy_ = std::make_unique<Policy>(spec, PolicyNetwork(spec, config.policy));
-  node->worker_ = std::make_unique<RolloutWorker>(node->env_.get(), config.exploration, config.relabel.tau_max,
-                                                  options.seed);
+  node->worker_ =
+      std::make_unique<RolloutWorker>(node->env_.get(), config.exploration, config.relabel.tau_max, options.seed);
   node->assembler_ = std::make_unique<wire::WeightsAssembler>("policy", node->policy_->network().num_params(),
                                                               &node->drops_, node->Channel(wire::kWeightsChannel));
   // weights whose forward pass gives a NaN action never reach the env
@@ -60,8 +61,9 @@ Result<std::unique_ptr<ActorNode>> ActorNode::Create(const common::ExperimentCon
       [policy, tau_max](const Eigen::VectorXf& params) { return policy->TrialForward(params, tau_max); });
   if (config.control.use_planner_service) {
     if (config.control.mode == common::PlanMode::kDirect) {
-      return InvalidArgumentError("control.use_planner_service is true with control.mode DIRECT: direct needs no "
-                                  "planner; set a planner mode (GOAL_SAMPLING, MULTI_STEP, ...) or turn it off");
+      return InvalidArgumentError(
+          "control.use_planner_service is true with control.mode DIRECT: direct needs no "
+          "planner; set a planner mode (GOAL_SAMPLING, MULTI_STEP, ...) or turn it off");
     }
     // a model-based run has no policy: until the planner has a model (and whenever it cannot
     // answer) the actor acts uniformly, which is what the model's normalisation needs
@@ -77,8 +79,9 @@ Result<std::unique_ptr<ActorNode>> ActorNode::Create(const common::ExperimentCon
         config.control.num_planners > 0 ? fmt::format("planner-{}", options.actor_id % config.control.num_planners)
                                         : std::string());
   } else if (config.control.mode != common::PlanMode::kDirect) {
-    return InvalidArgumentError("control.mode is not DIRECT but control.use_planner_service is false: actors plan "
-                                "only through tdm-planner (evaluation plans in process via eval_control)");
+    return InvalidArgumentError(
+        "control.mode is not DIRECT but control.use_planner_service is false: actors plan "
+        "only through tdm-planner (evaluation plans in process via eval_control)");
   }
   node->incarnation_ = wire::WallClockMicros();
   node->start_s_ = node->last_stats_s_ = node->last_control_s_ = node->resend_refill_s_ = NowSeconds();

@@ -36,7 +36,7 @@
 namespace tdm::actor {
 
 struct ActorNodeOptions {
-  int actor_id = 0;                 // unique in the run
+  int actor_id = 0;  // unique in the run
   std::string run_id = "run";
   std::string channel_prefix;       // prepended to every channel name
   int max_batch_transitions = 200;  // transitions per TDM_TRANSITIONS message
@@ -45,7 +45,7 @@ struct ActorNodeOptions {
   double stats_period_s = 1.0;
   double resend_tail_after_s = 0.5;  // re-send unacknowledged newest batches after this quiet time
   double resend_bytes_per_s = 16e6;  // re-sent bytes at most this fast (1 s burst); the rest waits for the next ask
-  uint64_t seed = 0;                // rollout seed (actor-specific)
+  uint64_t seed = 0;                 // rollout seed (actor-specific)
 };
 
 struct ActorNodeCounters {
@@ -53,10 +53,10 @@ struct ActorNodeCounters {
   int64_t episodes = 0;
   int64_t batches_sent = 0;
   int64_t batches_resent = 0;
-  int64_t resend_misses = 0;      // asked for a batch no longer in the ring
-  int64_t budget_waits = 0;       // ticks spent waiting on the step budget
+  int64_t resend_misses = 0;  // asked for a batch no longer in the ring
+  int64_t budget_waits = 0;   // ticks spent waiting on the step budget
   int64_t weights_applied = 0;
-  int64_t env_unavailable = 0;    // Reset/Step said the env cannot run now (waited, retried)
+  int64_t env_unavailable = 0;  // Reset/Step said the env cannot run now (waited, retried)
 };
 
 class ActorNode {
@@ -108,7 +108,7 @@ class ActorNode {
   wire::Identity identity_;
   wire::Dims dims_;
   std::unique_ptr<Policy> policy_;
-  std::unique_ptr<RemotePlanner> remote_;  // control.use_planner_service
+  std::unique_ptr<RemotePlanner> remote_;        // control.use_planner_service
   std::unique_ptr<common::Controller> uniform_;  // control.mode MODEL_BASED: the planner's fallback
   std::unique_ptr<RolloutWorker> worker_;
   std::unique_ptr<wire::WeightsAssembler> assembler_;

@@ -54,7 +54,8 @@ Eigen::VectorXd RemotePlanner::Act(const Eigen::VectorXd& observation, const Eig
   request.use_cem = control_.use_cem;
   request.best_effort = control_.best_effort;
   // the planner must finish early enough for the reply to travel: 80% of our wait
-  request.deadline_utime = request.utime + static_cast<int64_t>(control_.plan_timeout_ms * kPlannerShareOfTimeout * 1000);
+  request.deadline_utime =
+      request.utime + static_cast<int64_t>(control_.plan_timeout_ms * kPlannerShareOfTimeout * 1000);
   request.obs_dim = static_cast<int32_t>(observation.size());
   request.goal_dim = static_cast<int32_t>(goal.size());
   for (int i = 0; i < observation.size(); ++i) request.state.push_back(static_cast<float>(observation[i]));

@@ -26,10 +26,10 @@ struct Parsed {
 
 std::variant<Parsed, int> ParseArgs(int argc, char** argv, const std::string& program, const std::string& summary,
                                     const std::vector<CliFlag>& flags, bool with_config) {
-  std::string usage = "usage: " + program +
-                      (with_config ? " --config FILE [--config FILE]... [--set field.path=value]... [options]\n"
-                                   : " [options]\n") +
-                      summary + "\n";
+  std::string usage =
+      "usage: " + program +
+      (with_config ? " --config FILE [--config FILE]... [--set field.path=value]... [options]\n" : " [options]\n") +
+      summary + "\n";
   if (with_config) {
     usage +=
         "  --config FILE      experiment config, protobuf text format (deploy/configs/*.pbtxt); again\n"
@@ -90,7 +90,8 @@ std::variant<Parsed, int> ParseArgs(int argc, char** argv, const std::string& pr
     }
     if (!known) return fail("unknown or incomplete argument '" + arg + "'");
   }
-  if (!InitLogging(log_level)) return fail("--log-level '" + log_level + "' is not a level (expected trace..critical, off)");
+  if (!InitLogging(log_level))
+    return fail("--log-level '" + log_level + "' is not a level (expected trace..critical, off)");
   if (with_config && parsed.config_paths.empty()) return fail("--config is required");
   return parsed;
 }

@@ -7,8 +7,8 @@
 
 #include <map>
 #include <optional>
-#include <variant>
 #include <string>
+#include <variant>
 #include <vector>
 
 #include "common/config.h"
@@ -17,8 +17,8 @@
 namespace tdm::common {
 
 struct CliFlag {
-  std::string name;      // "--actors"
-  std::string help;      // one line
+  std::string name;  // "--actors"
+  std::string help;  // one line
   std::string default_value;
   bool is_switch = false;  // takes no value ("true" when given)
 };

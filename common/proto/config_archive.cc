@@ -62,15 +62,24 @@ constexpr bool kIsStruct = std::is_class_v<T> && !std::is_same_v<T, std::string>
 template <typename T>
 constexpr pb::FieldDescriptor::CppType CppTypeFor() {
   using C = pb::FieldDescriptor;
-  if constexpr (std::is_same_v<T, bool>) return C::CPPTYPE_BOOL;
-  else if constexpr (std::is_enum_v<T>) return C::CPPTYPE_ENUM;
-  else if constexpr (std::is_same_v<T, int32_t>) return C::CPPTYPE_INT32;
-  else if constexpr (std::is_same_v<T, int64_t>) return C::CPPTYPE_INT64;
-  else if constexpr (std::is_same_v<T, uint64_t>) return C::CPPTYPE_UINT64;
-  else if constexpr (std::is_same_v<T, double>) return C::CPPTYPE_DOUBLE;
-  else if constexpr (std::is_same_v<T, std::string>) return C::CPPTYPE_STRING;
-  else if constexpr (kIsStruct<T>) return C::CPPTYPE_MESSAGE;
-  else static_assert(sizeof(T) == 0, "a config field type the archives do not handle");
+  if constexpr (std::is_same_v<T, bool>)
+    return C::CPPTYPE_BOOL;
+  else if constexpr (std::is_enum_v<T>)
+    return C::CPPTYPE_ENUM;
+  else if constexpr (std::is_same_v<T, int32_t>)
+    return C::CPPTYPE_INT32;
+  else if constexpr (std::is_same_v<T, int64_t>)
+    return C::CPPTYPE_INT64;
+  else if constexpr (std::is_same_v<T, uint64_t>)
+    return C::CPPTYPE_UINT64;
+  else if constexpr (std::is_same_v<T, double>)
+    return C::CPPTYPE_DOUBLE;
+  else if constexpr (std::is_same_v<T, std::string>)
+    return C::CPPTYPE_STRING;
+  else if constexpr (kIsStruct<T>)
+    return C::CPPTYPE_MESSAGE;
+  else
+    static_assert(sizeof(T) == 0, "a config field type the archives do not handle");
 }
 
 template <typename T>
@@ -94,11 +103,14 @@ template <typename T>
 T GetOne(const pb::Message& m, const pb::FieldDescriptor* f, int index) {
   const pb::Reflection* r = m.GetReflection();
   const bool list = index >= 0;
-  if constexpr (std::is_same_v<T, bool>) return list ? r->GetRepeatedBool(m, f, index) : r->GetBool(m, f);
+  if constexpr (std::is_same_v<T, bool>)
+    return list ? r->GetRepeatedBool(m, f, index) : r->GetBool(m, f);
   else if constexpr (std::is_enum_v<T>) {
     return static_cast<T>(list ? r->GetRepeatedEnumValue(m, f, index) : r->GetEnumValue(m, f));
-  } else if constexpr (std::is_same_v<T, int32_t>) return list ? r->GetRepeatedInt32(m, f, index) : r->GetInt32(m, f);
-  else if constexpr (std::is_same_v<T, int64_t>) return list ? r->GetRepeatedInt64(m, f, index) : r->GetInt64(m, f);
+  } else if constexpr (std::is_same_v<T, int32_t>)
+    return list ? r->GetRepeatedInt32(m, f, index) : r->GetInt32(m, f);
+  else if constexpr (std::is_same_v<T, int64_t>)
+    return list ? r->GetRepeatedInt64(m, f, index) : r->GetInt64(m, f);
   else if constexpr (std::is_same_v<T, uint64_t>) {
     return list ? r->GetRepeatedUInt64(m, f, index) : r->GetUInt64(m, f);
   } else if constexpr (std::is_same_v<T, double>) {
@@ -114,7 +126,8 @@ template <typename T>
 void PutOne(const T& value, const pb::FieldDescriptor* f, pb::Message* m) {
   const pb::Reflection* r = m->GetReflection();
   const bool list = f->is_repeated();
-  if constexpr (std::is_same_v<T, bool>) list ? r->AddBool(m, f, value) : r->SetBool(m, f, value);
+  if constexpr (std::is_same_v<T, bool>)
+    list ? r->AddBool(m, f, value) : r->SetBool(m, f, value);
   else if constexpr (std::is_enum_v<T>) {
     // a number that is no enumerator would vanish into the unknown fields: that is a cast-in
     // value, a programmer error
@@ -122,10 +135,14 @@ void PutOne(const T& value, const pb::FieldDescriptor* f, pb::Message* m) {
     TDM_CHECK(e != nullptr, "config field {} holds {}, which is not a {} value ({})", f->full_name(),
               static_cast<int>(value), f->enum_type()->name(), EnumNames(f->enum_type()));
     list ? r->AddEnum(m, f, e) : r->SetEnum(m, f, e);
-  } else if constexpr (std::is_same_v<T, int32_t>) list ? r->AddInt32(m, f, value) : r->SetInt32(m, f, value);
-  else if constexpr (std::is_same_v<T, int64_t>) list ? r->AddInt64(m, f, value) : r->SetInt64(m, f, value);
-  else if constexpr (std::is_same_v<T, uint64_t>) list ? r->AddUInt64(m, f, value) : r->SetUInt64(m, f, value);
-  else if constexpr (std::is_same_v<T, double>) list ? r->AddDouble(m, f, value) : r->SetDouble(m, f, value);
+  } else if constexpr (std::is_same_v<T, int32_t>)
+    list ? r->AddInt32(m, f, value) : r->SetInt32(m, f, value);
+  else if constexpr (std::is_same_v<T, int64_t>)
+    list ? r->AddInt64(m, f, value) : r->SetInt64(m, f, value);
+  else if constexpr (std::is_same_v<T, uint64_t>)
+    list ? r->AddUInt64(m, f, value) : r->SetUInt64(m, f, value);
+  else if constexpr (std::is_same_v<T, double>)
+    list ? r->AddDouble(m, f, value) : r->SetDouble(m, f, value);
   else {
     static_assert(std::is_same_v<T, std::string>);
     list ? r->AddString(m, f, value) : r->SetString(m, f, value);

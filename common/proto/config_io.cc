@@ -32,7 +32,8 @@ Result<std::string> ReadFile(const std::string& path) {
   if (!file) return NotFoundError(fmt::format("LoadConfigFile: cannot open \"{}\": {}", path, std::strerror(errno)));
   std::ostringstream contents;
   contents << file.rdbuf();
-  if (file.bad()) return NotFoundError(fmt::format("LoadConfigFile: cannot read \"{}\": {}", path, std::strerror(errno)));
+  if (file.bad())
+    return NotFoundError(fmt::format("LoadConfigFile: cannot read \"{}\": {}", path, std::strerror(errno)));
   return contents.str();
 }
 
@@ -74,8 +75,7 @@ Result<ExperimentConfig> Resolve(const std::vector<std::pair<std::string, std::s
 }  // namespace
 
 Result<ExperimentConfig> ParseConfigText(const std::string& text, const std::vector<std::string>& overrides,
-                                         const std::vector<std::string>& known_tasks,
-                                         const std::string& source_name) {
+                                         const std::vector<std::string>& known_tasks, const std::string& source_name) {
   return Resolve({{source_name, text}}, overrides, known_tasks);
 }
 

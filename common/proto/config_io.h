@@ -39,8 +39,7 @@ inline int ExitCodeForConfigError() { return kConfigErrorExitCode; }
 //                     unknown fields ("<path>:<line>:<col>: optim.batchsize: unknown field
 //                     (OptimConfig has: ...)"), bad override paths and values, missing
 //                     required fields, and every Validate() problem.
-Result<ExperimentConfig> LoadConfigFile(const std::string& path,
-                                        const std::vector<std::string>& overrides,
+Result<ExperimentConfig> LoadConfigFile(const std::string& path, const std::vector<std::string>& overrides,
                                         const std::vector<std::string>& known_tasks);
 
 // Several config files, each merged onto the ones before it with the rules of `overrides`
@@ -53,8 +52,7 @@ Result<ExperimentConfig> LoadConfigFiles(const std::vector<std::string>& paths,
 
 // Like LoadConfigFile, for config text already in memory. `source_name` only labels the
 // line:col positions in error messages.
-Result<ExperimentConfig> ParseConfigText(const std::string& text,
-                                         const std::vector<std::string>& overrides,
+Result<ExperimentConfig> ParseConfigText(const std::string& text, const std::vector<std::string>& overrides,
                                          const std::vector<std::string>& known_tasks,
                                          const std::string& source_name = "<config>");
 

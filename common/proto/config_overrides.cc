@@ -29,7 +29,6 @@
 #include "common/plan_mode.h"
 #include "common/proto/config.pb.h"
 
-
 namespace tdm::common::config_internal {
 namespace {
 
@@ -152,8 +151,7 @@ bool SetValue(const pb::FieldDescriptor* field, const std::string& value, pb::Me
       // taken verbatim: the value may legitimately contain spaces or '='
       repeated ? reflection->AddString(message, field, value) : reflection->SetString(message, field, value);
       return true;
-    case pb::FieldDescriptor::CPPTYPE_MESSAGE:
-      return false;
+    case pb::FieldDescriptor::CPPTYPE_MESSAGE: return false;
   }
   return false;
 }
@@ -225,9 +223,10 @@ std::optional<std::string> ApplyOverride(const std::string& override_text, proto
       message->GetReflection()->ClearField(message, field);
       for (const std::string& item : SplitList(value)) {
         if (!SetValue(field, item, message)) {
-          return fmt::format("{}: {}: element \"{}\" of \"{}\" is not valid (expected a comma-separated list, "
-                             "each element {})",
-                             label, here, Trim(item), value, ExpectedForType(field));
+          return fmt::format(
+              "{}: {}: element \"{}\" of \"{}\" is not valid (expected a comma-separated list, "
+              "each element {})",
+              label, here, Trim(item), value, ExpectedForType(field));
         }
       }
       present_repeated->insert(here);
@@ -275,9 +274,11 @@ void MergeMessage(const pb::Message& overlay, const PresentSet& overlay_present,
       to->ClearField(base, field);
       for (int k = 0; k < from->FieldSize(overlay, field); ++k) {
         switch (field->cpp_type()) {
-          case pb::FieldDescriptor::CPPTYPE_INT32: to->AddInt32(base, field, from->GetRepeatedInt32(overlay, field, k)); break;
-          default: TDM_CHECK(false, "MergeOverlay: repeated field {} of type {} is not handled", path,
-                             field->cpp_type_name());
+          case pb::FieldDescriptor::CPPTYPE_INT32:
+            to->AddInt32(base, field, from->GetRepeatedInt32(overlay, field, k));
+            break;
+          default:
+            TDM_CHECK(false, "MergeOverlay: repeated field {} of type {} is not handled", path, field->cpp_type_name());
         }
       }
       base_present->insert(path);

@@ -29,7 +29,6 @@
 #include "common/plan_mode.h"
 #include "common/proto/config.pb.h"
 
-
 namespace tdm::common::config_internal {
 
 namespace pb = ::google::protobuf;
@@ -63,8 +62,8 @@ std::string EnumNames(const pb::EnumDescriptor* descriptor) {
 // every path in the schema whose last component is `name` (for "did you mean" hints)
 namespace {
 
-void FindFieldPaths(const pb::Descriptor* descriptor, const std::string& prefix,
-                    const std::string& name, std::vector<std::string>* paths) {
+void FindFieldPaths(const pb::Descriptor* descriptor, const std::string& prefix, const std::string& name,
+                    std::vector<std::string>* paths) {
   for (int i = 0; i < descriptor->field_count(); ++i) {
     const pb::FieldDescriptor* field = descriptor->field(i);
     const std::string path = JoinPath(prefix, field->name());
@@ -77,10 +76,8 @@ void FindFieldPaths(const pb::Descriptor* descriptor, const std::string& prefix,
 
 }  // namespace
 
-std::string UnknownFieldProblem(const std::string& path, const std::string& name,
-                                const pb::Descriptor* parent) {
-  std::string problem =
-      fmt::format("{}: unknown field (fields of {}: {})", path, parent->name(), FieldNames(parent));
+std::string UnknownFieldProblem(const std::string& path, const std::string& name, const pb::Descriptor* parent) {
+  std::string problem = fmt::format("{}: unknown field (fields of {}: {})", path, parent->name(), FieldNames(parent));
   std::vector<std::string> candidates;
   FindFieldPaths(proto::ExperimentConfig::descriptor(), "", name, &candidates);
   if (!candidates.empty()) problem += "; did you mean " + Join(candidates, " or ") + "?";
@@ -212,7 +209,6 @@ std::optional<std::string> UnknownEnumProblem(const std::string& text) {
                      EnumNames(enum_type));
 }
 
-
 }  // namespace
 
 ParsedText ParseText(const std::string& text, const std::string& source_name) {
@@ -240,8 +236,7 @@ ParsedText ParseText(const std::string& text, const std::string& source_name) {
       if (parent != nullptr) {
         const std::string prefix = EnclosingPath(proto::ExperimentConfig::descriptor(), &tree,
                                                  TextFormat::ParseLocation(m.line, m.column), "");
-        parsed.problems.push_back(
-            where + ": " + UnknownFieldProblem(JoinPath(prefix, field_name), field_name, parent));
+        parsed.problems.push_back(where + ": " + UnknownFieldProblem(JoinPath(prefix, field_name), field_name, parent));
         continue;
       }
     }

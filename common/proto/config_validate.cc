@@ -30,7 +30,6 @@
 #include "common/plan_mode.h"
 #include "common/proto/config.pb.h"
 
-
 namespace tdm::common::config_internal {
 namespace {
 
@@ -41,8 +40,8 @@ std::string Quoted(const std::string& s) { return "\"" + s + "\""; }
 bool IsSafeFolderName(const std::string& name) {
   if (name.empty() || name.size() > 128 || name[0] == '.') return false;
   for (char ch : name) {
-    const bool ok = (ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z') || (ch >= '0' && ch <= '9') ||
-                    ch == '.' || ch == '_' || ch == '-';
+    const bool ok = (ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z') || (ch >= '0' && ch <= '9') || ch == '.' ||
+                    ch == '_' || ch == '-';
     if (!ok) return false;
   }
   return true;
@@ -56,8 +55,8 @@ void CheckNetwork(const NetworkConfig& net, const std::string& path, Problems* p
                      fmt::format("a width in [1, {}]", kMaxWidth));
   }
   const int activation = static_cast<int>(net.activation);
-  problems->Expect(net.activation == Activation::kRelu || net.activation == Activation::kSoftplus,
-                   path + ".activation", activation, "RELU or SOFTPLUS");
+  problems->Expect(net.activation == Activation::kRelu || net.activation == Activation::kSoftplus, path + ".activation",
+                   activation, "RELU or SOFTPLUS");
 }
 
 }  // namespace
@@ -93,7 +92,8 @@ std::vector<std::string> ValidationProblems(const ExperimentConfig& c, const std
   // algorithm and networks
   p.Expect(c.optim.dynamics_normalization_episodes >= 1, "optim.dynamics_normalization_episodes",
            c.optim.dynamics_normalization_episodes, ">= 1");
-  p.Expect(c.optim.sparse_reward_threshold > 0 && std::isfinite(c.optim.sparse_reward_threshold), "optim.sparse_reward_threshold", c.optim.sparse_reward_threshold, "> 0, finite");
+  p.Expect(c.optim.sparse_reward_threshold > 0 && std::isfinite(c.optim.sparse_reward_threshold),
+           "optim.sparse_reward_threshold", c.optim.sparse_reward_threshold, "> 0, finite");
   if (!IsTdm(c.algorithm)) {
     // baselines have no horizon: the tau input stays 0; they plan with nothing but the policy
     p.Expect(c.relabel.tau_max == 0, "relabel.tau_max", c.relabel.tau_max,
@@ -135,8 +135,7 @@ std::vector<std::string> ValidationProblems(const ExperimentConfig& c, const std
   p.Expect(o.adam_beta1 >= 0.0 && o.adam_beta1 < 1.0, "optim.adam_beta1", o.adam_beta1, "in [0, 1)");
   p.Expect(o.adam_beta2 >= 0.0 && o.adam_beta2 < 1.0, "optim.adam_beta2", o.adam_beta2, "in [0, 1)");
   p.Expect(o.adam_eps > 0.0 && std::isfinite(o.adam_eps), "optim.adam_eps", o.adam_eps, "> 0, finite");
-  p.Expect(o.reward_scale > 0.0 && std::isfinite(o.reward_scale), "optim.reward_scale", o.reward_scale,
-           "> 0, finite");
+  p.Expect(o.reward_scale > 0.0 && std::isfinite(o.reward_scale), "optim.reward_scale", o.reward_scale, "> 0, finite");
   p.Expect(o.discount > 0.0 && o.discount <= 1.0, "optim.discount", o.discount, "in (0, 1]");
   p.Expect(o.loss == CriticLoss::kHuber || o.loss == CriticLoss::kMse, "optim.loss", static_cast<int>(o.loss),
            "HUBER or MSE");
@@ -174,16 +173,16 @@ std::vector<std::string> ValidationProblems(const ExperimentConfig& c, const std
   p.Expect(c.run.threads == 1 || c.run.threads == 2, "run.threads", c.run.threads, "1 or 2");
 
   // action sources and the planner
-  for (const auto& [path, control] : {std::pair<std::string, const ControlConfig*>{"control", &c.control},
-                                      {"eval_control", &c.eval_control}}) {
+  for (const auto& [path, control] :
+       {std::pair<std::string, const ControlConfig*>{"control", &c.control}, {"eval_control", &c.eval_control}}) {
     p.Expect(control->plan_timeout_ms > 0 && std::isfinite(control->plan_timeout_ms), path + ".plan_timeout_ms",
              control->plan_timeout_ms, "> 0 ms, finite");
     p.Expect(control->num_candidates >= 0 && control->num_candidates <= 1000000, path + ".num_candidates",
              control->num_candidates, "in [0, 1000000]; 0 = the planner's default");
     p.Expect(control->segment_steps >= 0, path + ".segment_steps", control->segment_steps,
              ">= 0; 0 = the planner's default");
-    p.Expect(control->num_planners >= 0 && control->num_planners <= 1024, path + ".num_planners",
-             control->num_planners, "in [0, 1024]; 0 = any planner");
+    p.Expect(control->num_planners >= 0 && control->num_planners <= 1024, path + ".num_planners", control->num_planners,
+             "in [0, 1024]; 0 = any planner");
   }
   p.Expect(!c.eval_control.use_planner_service, "eval_control.use_planner_service", "true",
            "false: evaluation plans in process");

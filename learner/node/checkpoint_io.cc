@@ -64,13 +64,15 @@ Status CheckNetwork(const std::string& name, const proto::NetworkState& in, cons
                              {"target_params", in.target_params_size()},
                              {"adam_m", in.adam_m_size()},
                              {"adam_v", in.adam_v_size()}}) {
-    if (size != n) return InvalidArgumentError(fmt::format("checkpoint {}.{}: {} values, expected {}", name, field, size, n));
+    if (size != n)
+      return InvalidArgumentError(fmt::format("checkpoint {}.{}: {} values, expected {}", name, field, size, n));
   }
   // every array finite (a NaN in Adam's state would surface as a dead learner seconds later)
-  for (auto [field, values] : {std::pair<const char*, const google::protobuf::RepeatedField<float>*>{"params", &in.params()},
-                               {"target_params", &in.target_params()},
-                               {"adam_m", &in.adam_m()},
-                               {"adam_v", &in.adam_v()}}) {
+  for (auto [field, values] :
+       {std::pair<const char*, const google::protobuf::RepeatedField<float>*>{"params", &in.params()},
+        {"target_params", &in.target_params()},
+        {"adam_m", &in.adam_m()},
+        {"adam_v", &in.adam_v()}}) {
     for (int i = 0; i < values->size(); ++i) {
       const float v = values->Get(i);
       if (!std::isfinite(v) || (std::string(field) == "adam_v" && v < 0)) {
@@ -122,7 +124,8 @@ Status CheckDynamics(const proto::Checkpoint& ckpt, const DynamicsLearner& dynam
                              {"adam_m", in.network().adam_m_size()},
                              {"adam_v", in.network().adam_v_size()}}) {
     if (size != n) {
-      return InvalidArgumentError(fmt::format("checkpoint dynamics.network.{}: {} values, expected {}", field, size, n));
+      return InvalidArgumentError(
+          fmt::format("checkpoint dynamics.network.{}: {} values, expected {}", field, size, n));
     }
   }
   const int o = dynamics.network().shape().output_dim;
@@ -133,15 +136,16 @@ Status CheckDynamics(const proto::Checkpoint& ckpt, const DynamicsLearner& dynam
                                    {"action_std", in.action_std_size(), a},
                                    {"delta_mean", in.delta_mean_size(), o},
                                    {"delta_std", in.delta_std_size(), o}}) {
-    if (size != want) return InvalidArgumentError(fmt::format("checkpoint dynamics.{}: {} values, expected {}", field, size, want));
+    if (size != want)
+      return InvalidArgumentError(fmt::format("checkpoint dynamics.{}: {} values, expected {}", field, size, want));
   }
-  for (auto [field, values, positive] : {std::tuple<const char*, const google::protobuf::RepeatedField<float>*, bool>{
-                                             "obs_mean", &in.obs_mean(), false},
-                                         {"obs_std", &in.obs_std(), true},
-                                         {"action_mean", &in.action_mean(), false},
-                                         {"action_std", &in.action_std(), true},
-                                         {"delta_mean", &in.delta_mean(), false},
-                                         {"delta_std", &in.delta_std(), true}}) {
+  for (auto [field, values, positive] :
+       {std::tuple<const char*, const google::protobuf::RepeatedField<float>*, bool>{"obs_mean", &in.obs_mean(), false},
+        {"obs_std", &in.obs_std(), true},
+        {"action_mean", &in.action_mean(), false},
+        {"action_std", &in.action_std(), true},
+        {"delta_mean", &in.delta_mean(), false},
+        {"delta_std", &in.delta_std(), true}}) {
     for (int i = 0; i < values->size(); ++i) {
       const float v = values->Get(i);
       if (!std::isfinite(v) || (positive && v <= 0)) {
@@ -197,13 +201,15 @@ Status WriteCheckpoint(const std::string& path, const TdmLearner& learner, const
     TDM_CHECK(dynamics->has_stats(), "WriteCheckpoint: the dynamics model has no normalisation yet");
     SaveDynamics(*dynamics, ckpt.mutable_dynamics());
   }
-  ckpt.set_utime(std::chrono::duration_cast<std::chrono::microseconds>(
-                     std::chrono::system_clock::now().time_since_epoch()).count());
+  ckpt.set_utime(
+      std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch())
+          .count());
 
   const std::string tmp = path + ".tmp";
   {
     std::string bytes;
-    if (!ckpt.SerializeToString(&bytes)) return UnavailableError("WriteCheckpoint: serialisation for " + tmp + " failed");
+    if (!ckpt.SerializeToString(&bytes))
+      return UnavailableError("WriteCheckpoint: serialisation for " + tmp + " failed");
     // a checksum trailer: the message, then "TDMC" and the crc32 of the message (little endian)
     const uint32_t crc = wire::Crc32(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size());
     bytes.append(kChecksumMagic, 4);
@@ -212,7 +218,8 @@ Status WriteCheckpoint(const std::string& path, const TdmLearner& learner, const
     if (!out) return UnavailableError(fmt::format("WriteCheckpoint: cannot open {}: {}", tmp, std::strerror(errno)));
     out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
     out.flush();
-    if (!out) return UnavailableError(fmt::format("WriteCheckpoint: write to {} failed: {}", tmp, std::strerror(errno)));
+    if (!out)
+      return UnavailableError(fmt::format("WriteCheckpoint: write to {} failed: {}", tmp, std::strerror(errno)));
   }
   if (std::rename(tmp.c_str(), path.c_str()) != 0) {
     return UnavailableError(fmt::format("WriteCheckpoint: rename {} -> {}: {}", tmp, path, std::strerror(errno)));
@@ -227,13 +234,15 @@ Status ReadCheckpoint(const std::string& path, TdmLearner* learner, CheckpointEx
   std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   if (bytes.size() >= 8 && bytes.compare(bytes.size() - 8, 4, kChecksumMagic, 4) == 0) {
     uint32_t stored = 0;
-    for (int i = 0; i < 4; ++i) stored |= static_cast<uint32_t>(static_cast<uint8_t>(bytes[bytes.size() - 4 + i])) << (8 * i);
+    for (int i = 0; i < 4; ++i)
+      stored |= static_cast<uint32_t>(static_cast<uint8_t>(bytes[bytes.size() - 4 + i])) << (8 * i);
     bytes.resize(bytes.size() - 8);
     const uint32_t actual = wire::Crc32(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size());
     if (actual != stored) {
-      return DataLossError(fmt::format("ReadCheckpoint: {} fails its checksum (crc32 {:08x}, stored {:08x}): the file "
-                                       "is corrupted; resume from a copy or start the run again",
-                                       path, actual, stored));
+      return DataLossError(
+          fmt::format("ReadCheckpoint: {} fails its checksum (crc32 {:08x}, stored {:08x}): the file "
+                      "is corrupted; resume from a copy or start the run again",
+                      path, actual, stored));
     }
   } else {
     common::Logger("checkpoint")->warn("{} has no checksum (written by an older tdm): read as it is", path);
@@ -241,11 +250,12 @@ Status ReadCheckpoint(const std::string& path, TdmLearner* learner, CheckpointEx
   proto::Checkpoint ckpt;
   if (!ckpt.ParseFromString(bytes)) return DataLossError("ReadCheckpoint: " + path + " does not parse as a Checkpoint");
   if (ckpt.format_version() != kCheckpointFormatVersion) {
-    return InvalidArgumentError(fmt::format("checkpoint format_version: {}, expected {}", ckpt.format_version(),
-                                            kCheckpointFormatVersion));
+    return InvalidArgumentError(
+        fmt::format("checkpoint format_version: {}, expected {}", ckpt.format_version(), kCheckpointFormatVersion));
   }
   if (ckpt.task() != learner->spec().name) {
-    return InvalidArgumentError(fmt::format("checkpoint task: \"{}\", expected \"{}\"", ckpt.task(), learner->spec().name));
+    return InvalidArgumentError(
+        fmt::format("checkpoint task: \"{}\", expected \"{}\"", ckpt.task(), learner->spec().name));
   }
   // validate everything before changing anything
   TDM_RETURN_IF_ERROR(CheckNetwork("policy", ckpt.policy(), learner->policy()));
@@ -273,7 +283,8 @@ Status ReadCheckpoint(const std::string& path, TdmLearner* learner, CheckpointEx
 }
 
 Status CheckResumeConfig(const std::string& checkpoint_config_text, const common::ExperimentConfig& config) {
-  Result<common::ExperimentConfig> before = common::ParseConfigText(checkpoint_config_text, {}, {}, "checkpoint config");
+  Result<common::ExperimentConfig> before =
+      common::ParseConfigText(checkpoint_config_text, {}, {}, "checkpoint config");
   if (!before.ok()) return InvalidArgumentError("--resume: the checkpoint's config: " + before.status().message());
   // what may change between the legs of a run: its budget, its speed, and where its folder lives (a run folder
   // may be moved or linked from elsewhere; the folder itself must be the run's)
@@ -300,9 +311,10 @@ Status CheckResumeConfig(const std::string& checkpoint_config_text, const common
 Status CheckResumeReplay(const std::string& snapshot_path, int64_t restored_inserted, int64_t checkpoint_inserted) {
   if (checkpoint_inserted <= 0 || restored_inserted == checkpoint_inserted) return OkStatus();
   if (restored_inserted < 0) {
-    return DataLossError(fmt::format("--resume: the checkpoint was written with a replay snapshot of {} inserted "
-                                     "transitions, but {} is missing",
-                                     checkpoint_inserted, snapshot_path));
+    return DataLossError(
+        fmt::format("--resume: the checkpoint was written with a replay snapshot of {} inserted "
+                    "transitions, but {} is missing",
+                    checkpoint_inserted, snapshot_path));
   }
   return DataLossError(fmt::format("--resume: {} holds {} inserted transitions, expected {} (the checkpoint's)",
                                    snapshot_path, restored_inserted, checkpoint_inserted));
@@ -343,8 +355,9 @@ int RemoveStaleSnapshots(const std::string& run_dir, const std::string& keep) {
     std::error_code removed;
     if (!fs::remove(path, removed) || removed) {
       ++failed;
-      common::Logger("checkpoint")->warn("could not remove the stale replay snapshot {}: {}", path.string(),
-                                         removed ? removed.message() : "not removed");
+      common::Logger("checkpoint")
+          ->warn("could not remove the stale replay snapshot {}: {}", path.string(),
+                 removed ? removed.message() : "not removed");
     }
   }
   return failed;

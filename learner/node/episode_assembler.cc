@@ -70,12 +70,13 @@ bool EpisodeAssembler::MakeRoom(int actor_id, double now) {
 std::map<EpisodeAssembler::Key, EpisodeAssembler::Stream>::iterator EpisodeAssembler::Expire(
     std::map<Key, Stream>::iterator it, double now) {
   Stream& idle = it->second;
-  DiscardPartial(idle, "stream_expired", fmt::format("actor {} incarnation {} idle for {:.0f} s", it->first.first,
-                                                     it->first.second, now - idle.last_heard_s));
+  DiscardPartial(idle, "stream_expired",
+                 fmt::format("actor {} incarnation {} idle for {:.0f} s", it->first.first, it->first.second,
+                             now - idle.last_heard_s));
   if (!idle.pending.empty()) {
     counters_.batches_lost += static_cast<int64_t>(idle.pending.size());
-    Count("stream_expired_pending", fmt::format("actor {}: {} batches behind a gap", it->first.first,
-                                                idle.pending.size()));
+    Count("stream_expired_pending",
+          fmt::format("actor {}: {} batches behind a gap", it->first.first, idle.pending.size()));
     DropPending(idle);
   }
   ++counters_.streams_expired;
@@ -99,8 +100,8 @@ std::vector<common::Episode> EpisodeAssembler::Add(lcmt_transition_batch batch, 
     auto newest = newest_.find(batch.actor_id);
     if (newest != newest_.end() && batch.incarnation < newest->second) {
       // an older process of an actor whose stream is gone (expired, or never had one here)
-      Count("stale_incarnation", fmt::format("actor {} incarnation {} < current {}", batch.actor_id,
-                                             batch.incarnation, newest->second));
+      Count("stale_incarnation",
+            fmt::format("actor {} incarnation {} < current {}", batch.actor_id, batch.incarnation, newest->second));
       return out;
     }
     if (!MakeRoom(batch.actor_id, now)) return out;
@@ -113,8 +114,9 @@ std::vector<common::Episode> EpisodeAssembler::Add(lcmt_transition_batch batch, 
       // stream stays (a live process claimed to be restarted goes on from its next episode)
       auto old = streams_.find(Key{batch.actor_id, newest->second});
       if (old != streams_.end()) {
-        DiscardPartial(old->second, "actor_restart", fmt::format("actor {} restarted (incarnation {} -> {})",
-                                                                 batch.actor_id, newest->second, batch.incarnation));
+        DiscardPartial(old->second, "actor_restart",
+                       fmt::format("actor {} restarted (incarnation {} -> {})", batch.actor_id, newest->second,
+                                   batch.incarnation));
         steps = old->second.steps_received;
       }
       ++counters_.actor_restarts;
@@ -150,8 +152,8 @@ std::vector<common::Episode> EpisodeAssembler::Add(lcmt_transition_batch batch, 
       Count("pending_overflow",
             fmt::format("actor {}: {} batches ({} bytes in all streams) already wait behind the gap at seq {} "
                         "(expected at most {} batches, {} bytes); seq {} dropped, a resend recovers it",
-                        actor_id, stream.pending.size(), pending_bytes_, stream.next_seq,
-                        options_.max_pending_batches, options_.max_pending_bytes, batch.seq));
+                        actor_id, stream.pending.size(), pending_bytes_, stream.next_seq, options_.max_pending_batches,
+                        options_.max_pending_bytes, batch.seq));
       return out;
     }
     if (stream.gap_since_s < 0) stream.gap_since_s = now;
@@ -330,7 +332,8 @@ void EpisodeAssembler::Consume(int actor_id, Stream& stream, const lcmt_transiti
     for (int d = 0; d < spec_.observation_dim; ++d) {
       episode.observations(d, length) = stream.partial.back().next_observation[d];
     }
-    episode.goal = Eigen::Map<const Eigen::VectorXf>(stream.partial.front().goal.data(), spec_.goal_dim()).cast<double>();
+    episode.goal =
+        Eigen::Map<const Eigen::VectorXf>(stream.partial.front().goal.data(), spec_.goal_dim()).cast<double>();
     episode.terminated = batch.terminated[i];
     episode.truncated = batch.truncated[i];
     episode.truncation_reason = batch.truncation_reason[i];

@@ -35,15 +35,15 @@
 namespace tdm::learner {
 
 struct EpisodeAssemblerOptions {
-  int64_t learner_incarnation = 0;    // [us] actors newer than this are heard from seq 0
-  size_t max_streams = 256;           // actor ids followed at once
-  double idle_expire_s = 30.0;        // [s] a stream this quiet may give its place to a new actor
-  size_t max_pending_batches = 1024;  // per stream, behind a gap
+  int64_t learner_incarnation = 0;       // [us] actors newer than this are heard from seq 0
+  size_t max_streams = 256;              // actor ids followed at once
+  double idle_expire_s = 30.0;           // [s] a stream this quiet may give its place to a new actor
+  size_t max_pending_batches = 1024;     // per stream, behind a gap
   size_t max_pending_bytes = 64u << 20;  // [bytes] behind gaps, all streams together
-  double resend_after_s = 0.2;        // [s] ask for a gap (again) after this
-  double give_up_gap_s = 5.0;         // [s] then count it lost and move on
-  int max_resend_ranges = 32;         // per actor per request
-  double bound_margin = 1.0;          // observation/goal bounds are the spec's times this
+  double resend_after_s = 0.2;           // [s] ask for a gap (again) after this
+  double give_up_gap_s = 5.0;            // [s] then count it lost and move on
+  int max_resend_ranges = 32;            // per actor per request
+  double bound_margin = 1.0;             // observation/goal bounds are the spec's times this
   // incarnations are their process's start [us, wall clock]: one more than this ahead of the
   // clock is from no process running now (as the weights' and the AuthBus's bound)
   int64_t max_incarnation_ahead_us = 10'000'000;
@@ -85,7 +85,7 @@ class EpisodeAssembler {
 
   std::vector<StreamState> Streams() const;  // by actor id
   size_t num_streams() const { return streams_.size(); }
-  int64_t held_steps() const;                // in episodes still arriving
+  int64_t held_steps() const;  // in episodes still arriving
   size_t pending_bytes() const { return pending_bytes_; }
   const EpisodeAssemblerCounters& counters() const { return counters_; }
 
@@ -102,7 +102,7 @@ class EpisodeAssembler {
     bool resend_wanted = false;
     int64_t episode_id = -1;
     int64_t refused_episode = INT64_MIN;  // out of bounds: its remaining transitions are dropped
-    std::vector<Transition> partial;  // the episode being received
+    std::vector<Transition> partial;      // the episode being received
     int64_t steps_received = 0;
   };
 

@@ -36,8 +36,6 @@ Result<actor::EvalResult> EvalController::Evaluate(const TdmLearner& learner, ac
   return actor::Evaluate(env, *controller_, episodes_, tau_max_, rng);
 }
 
-int64_t EvalController::fallbacks() const {
-  return past_fallbacks_ + (controller_ ? controller_->fallbacks() : 0);
-}
+int64_t EvalController::fallbacks() const { return past_fallbacks_ + (controller_ ? controller_->fallbacks() : 0); }
 
 }  // namespace tdm::learner

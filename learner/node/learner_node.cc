@@ -10,11 +10,11 @@
 #include "actor/rollout.h"
 #include "common/gemm.h"
 #include "common/log.h"
-#include "learner/node/checkpoint_io.h"
-#include "learner/node/replay_snapshot.h"
 #include "lcmtypes/channels.h"
 #include "lcmtypes/typed_subscribe.h"
 #include "lcmtypes/weights.h"
+#include "learner/node/checkpoint_io.h"
+#include "learner/node/replay_snapshot.h"
 
 namespace tdm::learner {
 namespace {
@@ -60,8 +60,7 @@ LearnerNode::LearnerNode(const common::ExperimentConfig& config, const common::E
       incarnation_(incarnation) {}
 
 Result<std::unique_ptr<LearnerNode>> LearnerNode::Create(const common::ExperimentConfig& config,
-                                                         const common::EnvSpec& spec,
-                                                         const LearnerNodeOptions& options,
+                                                         const common::EnvSpec& spec, const LearnerNodeOptions& options,
                                                          std::unique_ptr<actor::Env> eval_env, common::Bus* bus) {
   if (bus == nullptr) return InvalidArgumentError("LearnerNode::Create: bus is required");
   const bool model_based = config.algorithm == common::Algorithm::kModelBased;
@@ -122,7 +121,8 @@ Result<std::unique_ptr<LearnerNode>> LearnerNode::Create(const common::Experimen
     TDM_RETURN_IF_ERROR(CheckResumeConfig(extras.config_text, config));
     node->resumed_updates_offset_ = node->Updates();
     node->resumed_steps_ = extras.env_steps;
-    if (!extras.learner_rng_state.empty()) TDM_RETURN_IF_ERROR(node->sample_rng_.RestoreState(extras.learner_rng_state));
+    if (!extras.learner_rng_state.empty())
+      TDM_RETURN_IF_ERROR(node->sample_rng_.RestoreState(extras.learner_rng_state));
     if (!extras.eval_rng_state.empty()) TDM_RETURN_IF_ERROR(node->eval_rng_.RestoreState(extras.eval_rng_state));
     const std::string snapshot = ResumeSnapshotPath(options.run_dir, extras.replay_inserted);
     const bool have_snapshot = std::filesystem::exists(snapshot);
@@ -130,9 +130,10 @@ Result<std::unique_ptr<LearnerNode>> LearnerNode::Create(const common::Experimen
     TDM_RETURN_IF_ERROR(
         CheckResumeReplay(snapshot, have_snapshot ? node->replay_.total_inserted() : -1, extras.replay_inserted));
     if (have_snapshot && extras.replay_inserted <= 0) {
-      log->warn("{}: the checkpoint recorded no replay snapshot (an older tdm-learner), so this one cannot be checked "
-                "against it",
-                snapshot);
+      log->warn(
+          "{}: the checkpoint recorded no replay snapshot (an older tdm-learner), so this one cannot be checked "
+          "against it",
+          snapshot);
     }
     // the restored data has had its updates: only new data adds to the target
     node->rate_.Resume(extras.env_steps, node->resumed_updates_offset_, node->TrainableReplaySize());
@@ -184,7 +185,8 @@ void LearnerNode::Store(std::vector<common::Episode> episodes) {
       if (dynamics_ && !dynamics_->has_stats() &&
           counters_.episodes_stored >= config_.optim.dynamics_normalization_episodes) {
         const Status normalized = NormalizeDynamics();
-        if (!normalized.ok()) drops_.Count(Channel(wire::kTransitionsChannel), "normalization_failed", normalized.message());
+        if (!normalized.ok())
+          drops_.Count(Channel(wire::kTransitionsChannel), "normalization_failed", normalized.message());
       }
       rate_.OnStored(rate_.stored_steps() + length, TrainableReplaySize());
     } else {
@@ -224,7 +226,6 @@ LearnerNodeCounters LearnerNode::counters() const {
 }
 
 // ---- updates ----
-
 
 Status LearnerNode::RunUpdates() {
   const double deadline = NowSeconds() + options_.max_tick_s;
@@ -330,8 +331,8 @@ void LearnerNode::PublishWeights(bool new_version) {
     }
     published_version_ = Updates();
     weights_cache_.clear();
-    for (const auto& chunk : wire::ChunkWeights("dynamics", published_version_, planner::PackDynamics(*model),
-                                                   identity_, incarnation_)) {
+    for (const auto& chunk :
+         wire::ChunkWeights("dynamics", published_version_, planner::PackDynamics(*model), identity_, incarnation_)) {
       weights_cache_.push_back(wire::Encode(chunk));
     }
     ++counters_.weights_published;
@@ -339,12 +340,12 @@ void LearnerNode::PublishWeights(bool new_version) {
     published_version_ = learner_->counters().updates;
     weights_cache_.clear();
     // the policy first (actors wait for it); the critic for the planner's eq. 8 / eq. 7
-    for (const auto& chunk : wire::ChunkWeights("policy", published_version_, learner_->policy().params(), identity_,
-                                                   incarnation_)) {
+    for (const auto& chunk :
+         wire::ChunkWeights("policy", published_version_, learner_->policy().params(), identity_, incarnation_)) {
       weights_cache_.push_back(wire::Encode(chunk));
     }
-    for (const auto& chunk : wire::ChunkWeights("critic", published_version_, learner_->critic().params(), identity_,
-                                                   incarnation_)) {
+    for (const auto& chunk :
+         wire::ChunkWeights("critic", published_version_, learner_->critic().params(), identity_, incarnation_)) {
       weights_cache_.push_back(wire::Encode(chunk));
     }
     ++counters_.weights_published;
@@ -399,12 +400,12 @@ void LearnerNode::PublishStats(double now) {
   stats.weights_version = published_version_;
   stats.weights_lag = 0;
   // the GEMM kernel this learner runs (common/gemm.h), as a 1-valued counter named after it
-  wire::SetStatsTables(drops_, {{std::string("gemm_kernel_") + common::GemmKernelName(common::ActiveGemmKernel()), 1.0}},
-                       &stats);
+  wire::SetStatsTables(
+      drops_, {{std::string("gemm_kernel_") + common::GemmKernelName(common::ActiveGemmKernel()), 1.0}}, &stats);
   Publish(wire::StatsChannel(identity_.sender).c_str(), wire::Encode(stats));
   common::Logger("learner")->info(
-      "env steps {}/{} | updates {} ({:.0f}/s) | replay {} | actors {} | weights v{} | drops {}",
-      stats.env_steps, config_.run.env_steps, stats.updates, stats.updates_per_s, stats.replay_size, assembler_.num_streams(),
+      "env steps {}/{} | updates {} ({:.0f}/s) | replay {} | actors {} | weights v{} | drops {}", stats.env_steps,
+      config_.run.env_steps, stats.updates, stats.updates_per_s, stats.replay_size, assembler_.num_streams(),
       published_version_, drops_.Summary().empty() ? "none" : drops_.Summary());
   last_stats_s_ = now;
   last_stats_updates_ = stats.updates;

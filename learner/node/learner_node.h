@@ -28,46 +28,46 @@
 
 #include "actor/env.h"
 #include "actor/policy.h"
-#include "learner/node/eval_controller.h"
 #include "common/bus.h"
 #include "common/config.h"
 #include "common/drop_counters.h"
 #include "common/status.h"
-#include "learner/node/episode_assembler.h"
-#include "learner/node/progress.h"
+#include "lcmtypes/codec.h"
 #include "learner/dynamics_learner.h"
+#include "learner/node/episode_assembler.h"
+#include "learner/node/eval_controller.h"
+#include "learner/node/progress.h"
 #include "learner/rate_limiter.h"
 #include "learner/relabel.h"
 #include "learner/replay_buffer.h"
 #include "learner/tdm_learner.h"
-#include "lcmtypes/codec.h"
 
 namespace tdm::learner {
 
 struct LearnerNodeOptions {
   std::string run_id = "run";
   std::string channel_prefix;
-  std::string run_dir;                 // progress.csv, config.pbtxt, checkpoint.pb; "" = none
-  std::string config_text;             // written to run_dir/config.pbtxt and checkpoints
-  bool resume = false;                 // load run_dir/checkpoint.pb (+ its replay snapshot if there) at start
-  bool replay_snapshot = true;         // write run_dir/replay.<inserted>.snapshot with every checkpoint
-  int64_t weights_every_updates = 250; // publish a new policy version this often
-  double weights_reannounce_s = 1.0;   // re-send the newest version this often
-  double control_period_s = 0.05;      // TDM_CONTROL at least this often [s]
-  double control_min_gap_s = 0.002;    // and on every budget change, at most this often [s]
+  std::string run_dir;                  // progress.csv, config.pbtxt, checkpoint.pb; "" = none
+  std::string config_text;              // written to run_dir/config.pbtxt and checkpoints
+  bool resume = false;                  // load run_dir/checkpoint.pb (+ its replay snapshot if there) at start
+  bool replay_snapshot = true;          // write run_dir/replay.<inserted>.snapshot with every checkpoint
+  int64_t weights_every_updates = 250;  // publish a new policy version this often
+  double weights_reannounce_s = 1.0;    // re-send the newest version this often
+  double control_period_s = 0.05;       // TDM_CONTROL at least this often [s]
+  double control_min_gap_s = 0.002;     // and on every budget change, at most this often [s]
   double stats_period_s = 1.0;
-  int64_t step_slack = 0;              // env steps actors may run ahead; 0 = one horizon
-  double resend_after_s = 0.2;         // ask for a missing batch (again) after this
-  double give_up_gap_s = 5.0;          // then count it lost and move on
-  size_t max_actors = 256;             // actor ids followed at once (idle ones make room)
-  double actor_idle_expire_s = 30.0;   // [s] an actor this quiet may give its place to a new one
-  double bound_margin = 1.0;           // observations/goals within EnvSpec::observation_bound x this
-  double max_tick_s = 0.02;            // update time per Tick before pumping the bus again
+  int64_t step_slack = 0;             // env steps actors may run ahead; 0 = one horizon
+  double resend_after_s = 0.2;        // ask for a missing batch (again) after this
+  double give_up_gap_s = 5.0;         // then count it lost and move on
+  size_t max_actors = 256;            // actor ids followed at once (idle ones make room)
+  double actor_idle_expire_s = 30.0;  // [s] an actor this quiet may give its place to a new one
+  double bound_margin = 1.0;          // observations/goals within EnvSpec::observation_bound x this
+  double max_tick_s = 0.02;           // update time per Tick before pumping the bus again
 };
 
 struct LearnerNodeCounters {
-  int64_t steps_received = 0;     // transitions accepted in order (a resumed run's included)
-  int64_t steps_stored = 0;       // env steps in whole episodes stored: what the budget counts (the rate limiter's)
+  int64_t steps_received = 0;  // transitions accepted in order (a resumed run's included)
+  int64_t steps_stored = 0;    // env steps in whole episodes stored: what the budget counts (the rate limiter's)
   int64_t episodes_stored = 0;
   int64_t transitions_dropped = 0;  // accepted transitions thrown away (restart, lost gap, bounds)
   int64_t resend_requests = 0;
@@ -158,7 +158,7 @@ class LearnerNode {
   RateLimiter rate_;
   int64_t resumed_updates_offset_ = 0;
   int64_t next_eval_steps_ = 0;
-  int64_t pending_eval_steps_ = -1;     // an evaluation point reached, waiting for its updates
+  int64_t pending_eval_steps_ = -1;  // an evaluation point reached, waiting for its updates
   int64_t next_checkpoint_steps_ = 0;
   int64_t published_version_ = -1;
   int64_t incarnation_ = 0;  // [us] this learner process's start, stamped on weights

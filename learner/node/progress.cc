@@ -49,7 +49,8 @@ Result<std::vector<EvalRow>> ReadProgressCsv(const std::string& path) {
       char* end = nullptr;
       v.push_back(std::strtod(field.c_str(), &end));
       if (field.empty() || *end != '\0') {
-        return DataLossError(fmt::format("{} line {}: field {} is '{}', expected a number", path, number, v.size(), field));
+        return DataLossError(
+            fmt::format("{} line {}: field {} is '{}', expected a number", path, number, v.size(), field));
       }
     }
     if (static_cast<int>(v.size()) != kColumns) {

@@ -17,10 +17,10 @@ struct EvalRow {
   int64_t episodes = 0;
   double final_distance_mean = 0;
   double final_distance_std = 0;
-  double critic_loss = 0;   // mean over the updates since the previous row (MODEL_BASED: the dynamics loss)
+  double critic_loss = 0;  // mean over the updates since the previous row (MODEL_BASED: the dynamics loss)
   double policy_loss = 0;
   double q_mean = 0;
-  double updates_per_s = 0;   // since the previous row
+  double updates_per_s = 0;  // since the previous row
   double env_steps_per_s = 0;
   double wall_s = 0;
   int64_t replay_size = 0;

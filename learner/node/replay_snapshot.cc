@@ -105,14 +105,15 @@ Status ReadReplaySnapshot(const std::string& path, ReplayBuffer* replay) {
   int64_t version, obs, act, goal, capacity, size, inserted, episodes;
   for (int64_t* v : {&version, &obs, &act, &goal, &capacity, &size, &inserted, &episodes}) r.I64(v);
   const common::EnvSpec& spec = replay->spec();
-  if (version != kVersion) return InvalidArgumentError(fmt::format("replay snapshot version: {}, expected {}", version, kVersion));
+  if (version != kVersion)
+    return InvalidArgumentError(fmt::format("replay snapshot version: {}, expected {}", version, kVersion));
   if (obs != spec.observation_dim || act != spec.action_dim || goal != spec.goal_dim()) {
-    return InvalidArgumentError(fmt::format("replay snapshot dims: obs {} action {} goal {}, expected {} {} {}", obs, act,
-                                            goal, spec.observation_dim, spec.action_dim, spec.goal_dim()));
+    return InvalidArgumentError(fmt::format("replay snapshot dims: obs {} action {} goal {}, expected {} {} {}", obs,
+                                            act, goal, spec.observation_dim, spec.action_dim, spec.goal_dim()));
   }
   if (size < 0 || size > replay->capacity()) {
-    return InvalidArgumentError(fmt::format("replay snapshot size: {}, expected 0..{} (this buffer's capacity)", size,
-                                            replay->capacity()));
+    return InvalidArgumentError(
+        fmt::format("replay snapshot size: {}, expected 0..{} (this buffer's capacity)", size, replay->capacity()));
   }
   std::vector<ReplayBuffer::Raw> transitions(static_cast<size_t>(size));
   for (auto& t : transitions) {

@@ -26,13 +26,14 @@ double NowSeconds() {
 }  // namespace
 
 Result<std::unique_ptr<PlannerNode>> PlannerNode::Create(const common::ExperimentConfig& config,
-                                                         const common::EnvSpec& spec,
-                                                         const PlannerNodeOptions& options, common::Bus* bus) {
+                                                         const common::EnvSpec& spec, const PlannerNodeOptions& options,
+                                                         common::Bus* bus) {
   if (bus == nullptr) return InvalidArgumentError("PlannerNode::Create: bus is required");
   if (options.planner_id < 0 || !(options.stats_period_s > 0) || !(options.max_plan_ms > 0)) {
-    return InvalidArgumentError(fmt::format("PlannerNodeOptions: planner_id {} (expected >= 0), stats_period_s {} "
-                                            "(expected > 0), max_plan_ms {} (expected > 0)",
-                                            options.planner_id, options.stats_period_s, options.max_plan_ms));
+    return InvalidArgumentError(
+        fmt::format("PlannerNodeOptions: planner_id {} (expected >= 0), stats_period_s {} "
+                    "(expected > 0), max_plan_ms {} (expected > 0)",
+                    options.planner_id, options.stats_period_s, options.max_plan_ms));
   }
   std::unique_ptr<PlannerNode> node(new PlannerNode(spec, options, bus));
   TDM_ASSIGN_OR_RETURN(node->planner_, Planner::CreateForRun(spec, config, config.seed + 17));
@@ -97,9 +98,9 @@ void PlannerNode::OnWeights(const lcmt_weights_chunk& chunk) {
   }
   // install a policy and critic of the same version together
   if (!policy_pending_ || !critic_pending_ || policy_pending_->version != critic_pending_->version) return;
-  Status applied = planner_->has_tdm()
-                       ? planner_->SetTdmParams(policy_pending_->params, critic_pending_->params, policy_pending_->version)
-                       : OkStatus();
+  Status applied = planner_->has_tdm() ? planner_->SetTdmParams(policy_pending_->params, critic_pending_->params,
+                                                                policy_pending_->version)
+                                       : OkStatus();
   if (!planner_->has_tdm()) {
     policy_shape_->params() = policy_pending_->params;
     critic_shape_->params() = critic_pending_->params;
@@ -147,8 +148,8 @@ void PlannerNode::Answer(const lcmt_plan_request& m) {
   const int64_t now_us = wire::WallClockMicros();
   if (m.deadline_utime > 0 && now_us >= m.deadline_utime) {
     Reply(m, 1,
-          fmt::format("deadline_utime {} passed {:.1f} ms before planning began (sent {:.1f} ms ago)",
-                      m.deadline_utime, (now_us - m.deadline_utime) / 1e3, (now_us - m.utime) / 1e3),
+          fmt::format("deadline_utime {} passed {:.1f} ms before planning began (sent {:.1f} ms ago)", m.deadline_utime,
+                      (now_us - m.deadline_utime) / 1e3, (now_us - m.utime) / 1e3),
           nullptr);
     return;
   }
@@ -183,12 +184,14 @@ void PlannerNode::Answer(const lcmt_plan_request& m) {
   if (!plan->deadline_exceeded) {
     Reply(m, 0, "", &*plan);
   } else if (m.best_effort) {
-    Reply(m, 4, fmt::format("deadline reached after {:.1f} ms with {} candidates scored; best plan so far",
-                            plan->compute_ms, plan->evaluated),
+    Reply(m, 4,
+          fmt::format("deadline reached after {:.1f} ms with {} candidates scored; best plan so far", plan->compute_ms,
+                      plan->evaluated),
           &*plan);
   } else {
-    Reply(m, 1, fmt::format("deadline exceeded: planning took {:.1f} ms, {} candidates scored", plan->compute_ms,
-                            plan->evaluated),
+    Reply(m, 1,
+          fmt::format("deadline exceeded: planning took {:.1f} ms, {} candidates scored", plan->compute_ms,
+                      plan->evaluated),
           nullptr);
   }
 }

@@ -39,7 +39,7 @@
 namespace tdm::planner {
 
 struct PlannerNodeOptions {
-  int planner_id = 0;             // sender "planner-<id>"
+  int planner_id = 0;  // sender "planner-<id>"
   std::string run_id = "run";
   std::string channel_prefix;
   double stats_period_s = 1.0;
@@ -49,7 +49,7 @@ struct PlannerNodeOptions {
 };
 
 struct PlannerNodeCounters {
-  int64_t requests = 0;          // decoded requests
+  int64_t requests = 0;  // decoded requests
   int64_t replies_ok = 0;
   int64_t replies_deadline = 0;
   int64_t replies_invalid = 0;

@@ -11,8 +11,11 @@ using testing::LineEnv;
 
 // A policy whose network outputs tanh(bias) = constant action.
 Policy ConstantPolicy(const common::EnvSpec& spec, float pre_activation) {
-  common::Mlp net(common::MlpShape{spec.observation_dim + spec.goal_dim() + 1, {}, spec.action_dim,
-                                   common::Activation::kRelu, common::OutputActivation::kTanh});
+  common::Mlp net(common::MlpShape{spec.observation_dim + spec.goal_dim() + 1,
+                                   {},
+                                   spec.action_dim,
+                                   common::Activation::kRelu,
+                                   common::OutputActivation::kTanh});
   net.bias(0).setConstant(pre_activation);
   return Policy(spec, net);
 }

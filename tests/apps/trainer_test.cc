@@ -6,9 +6,9 @@
 #include "apps/trainer.h"
 
 #include <cmath>
-#include <limits>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 
 #include <gtest/gtest.h>
 
@@ -117,8 +117,8 @@ TEST_F(TrainerTest, BaselinesLearnPoint2d) {
   auto final_distance = [&](const std::string& name, std::vector<std::string> sets) {
     sets.insert(sets.end(), {"run.output_dir=" + dir_.string(), "run.name=" + name, "relabel.tau_max=0",
                              "optim.discount=0.99", "eval.episodes=50", "optim.sparse_reward_threshold=0.1"});
-    auto config = common::LoadConfigFile(std::string(TDM_SOURCE_DIR) + "/deploy/configs/point2d.pbtxt", sets,
-                                         actor::TaskNames());
+    auto config =
+        common::LoadConfigFile(std::string(TDM_SOURCE_DIR) + "/deploy/configs/point2d.pbtxt", sets, actor::TaskNames());
     EXPECT_TRUE(config.ok()) << config.status().ToString();
     auto trainer = MakeTrainer(*config);
     EXPECT_TRUE(trainer->Run().ok());
@@ -127,12 +127,14 @@ TEST_F(TrainerTest, BaselinesLearnPoint2d) {
                 random);
     return trainer->rows().back().final_distance_mean;
   };
-  const double ddpg = final_distance("ddpg", {"algorithm=DDPG", "relabel.strategy=ROLLOUT", "relabel.rollout_goal_fraction=1"});
-  const double her = final_distance("her", {"algorithm=HER", "relabel.strategy=FUTURE", "relabel.rollout_goal_fraction=0.2",
-                                            "optim.polyak=0.95", "optim.policy_pre_activation_weight=0.01"});
-  const double sparse = final_distance("ddpg_sparse", {"algorithm=DDPG_SPARSE", "relabel.strategy=ROLLOUT",
-                                                       "relabel.rollout_goal_fraction=1", "optim.polyak=0.95",
-                                                       "optim.policy_pre_activation_weight=0.01"});
+  const double ddpg =
+      final_distance("ddpg", {"algorithm=DDPG", "relabel.strategy=ROLLOUT", "relabel.rollout_goal_fraction=1"});
+  const double her =
+      final_distance("her", {"algorithm=HER", "relabel.strategy=FUTURE", "relabel.rollout_goal_fraction=0.2",
+                             "optim.polyak=0.95", "optim.policy_pre_activation_weight=0.01"});
+  const double sparse = final_distance(
+      "ddpg_sparse", {"algorithm=DDPG_SPARSE", "relabel.strategy=ROLLOUT", "relabel.rollout_goal_fraction=1",
+                      "optim.polyak=0.95", "optim.policy_pre_activation_weight=0.01"});
   EXPECT_LT(ddpg, 0.2 * random);
   EXPECT_LT(her, 0.2 * random);
   EXPECT_LT(her, sparse);
@@ -344,7 +346,6 @@ TEST_F(TrainerTest, CorruptedOrNonFiniteCheckpointsAreRefused) {
   EXPECT_EQ(fresh->policy().params(), before);
 }
 
-
 // A run stopped at a checkpoint and resumed to a larger budget gives the numbers of the run
 // that never stopped: the same evaluations, losses and final networks, bit for bit.
 TEST_F(TrainerTest, ResumedRunMatchesTheUninterruptedOne) {
@@ -458,7 +459,6 @@ TEST_F(TrainerTest, ResumeRefusesWhatItCannotContinue) {
   EXPECT_EQ(stale.code(), StatusCode::kDataLoss);
   EXPECT_NE(stale.message().find("holds 300 inserted transitions, expected 400"), std::string::npos) << stale.message();
 }
-
 
 // A model-based run checkpoints its dynamics model and normalisation and resumes them.
 TEST_F(TrainerTest, ModelBasedRunResumesItsDynamicsModel) {

@@ -47,8 +47,8 @@ double Softplus(double x) { return std::max(x, 0.0) + std::log1p(std::exp(-std::
   const double err = std::fabs(static_cast<double>(got) - want);
   const double allowed = std::fabs(want) >= FLT_MIN ? relative * std::fabs(want) : kDenormalStep;
   if (err <= allowed) return ::testing::AssertionSuccess();
-  return ::testing::AssertionFailure() << "at x = " << x << ": got " << got << ", want " << want << ", error "
-                                       << err << " > " << allowed;
+  return ::testing::AssertionFailure() << "at x = " << x << ": got " << got << ", want " << want << ", error " << err
+                                       << " > " << allowed;
 }
 
 // tanh, softplus and sigmoid inputs: a fine grid over everything that is not saturated, and
@@ -223,8 +223,8 @@ TEST_P(Kernels, TanhIsWithinItsBoundEverywhere) {
   }
   RecordProperty("tanh_max_relative_error", Scientific(worst));
   // saturation, zeros, denormals, infinities and NaN
-  const std::vector<float> special = {9.1f, -9.1f, 20.0f, FLT_MAX, -FLT_MAX, kInf, -kInf, 0.0f, -0.0f,
-                                      FLT_TRUE_MIN, -FLT_TRUE_MIN, 3e-39f, kNan};
+  const std::vector<float> special = {9.1f, -9.1f, 20.0f,        FLT_MAX,       -FLT_MAX, kInf, -kInf,
+                                      0.0f, -0.0f, FLT_TRUE_MIN, -FLT_TRUE_MIN, 3e-39f,   kNan};
   std::vector<float> out(special.size());
   k().tanh_forward(special.data(), static_cast<int64_t>(special.size()), out.data());
   EXPECT_EQ(out[0], 1.0f);
@@ -254,8 +254,8 @@ TEST_P(Kernels, SoftplusIsWithinItsBoundEverywhere) {
     if (want >= FLT_MIN) worst = std::max(worst, std::fabs(y[i] - want) / want);
   }
   RecordProperty("softplus_max_relative_error", Scientific(worst));
-  std::vector<float> special = {0.0f, -0.0f, FLT_TRUE_MIN, -FLT_TRUE_MIN, 100.0f, -100.0f, -104.0f, -200.0f,
-                                FLT_MAX, -FLT_MAX, kInf, -kInf, kNan};
+  std::vector<float> special = {0.0f,    -0.0f,   FLT_TRUE_MIN, -FLT_TRUE_MIN, 100.0f, -100.0f, -104.0f,
+                                -200.0f, FLT_MAX, -FLT_MAX,     kInf,          -kInf,  kNan};
   k().softplus_forward(special.data(), static_cast<int64_t>(special.size()));
   EXPECT_TRUE(Near(special[0], std::log(2.0), kSoftplusBound, 0.0f));
   EXPECT_TRUE(Near(special[1], std::log(2.0), kSoftplusBound, -0.0f));

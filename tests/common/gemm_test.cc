@@ -45,8 +45,8 @@ TEST_P(GemmKernels, MatchesAPlainProductForEveryVariant) {
   const Eigen::MatrixXf product = Reference(a, b).cast<float>();
   for (bool ta : {false, true}) {
     for (bool tb : {false, true}) {
-      for (GemmEpilogue e : {GemmEpilogue::kNone, GemmEpilogue::kBias, GemmEpilogue::kBiasRelu,
-                             GemmEpilogue::kReluMask}) {
+      for (GemmEpilogue e :
+           {GemmEpilogue::kNone, GemmEpilogue::kBias, GemmEpilogue::kBiasRelu, GemmEpilogue::kReluMask}) {
         // C lives inside a larger buffer: rows past m must stay untouched
         Eigen::MatrixXf big = Eigen::MatrixXf::Constant(s.m + 3, s.n, 123.0f);
         GemmArgs g;

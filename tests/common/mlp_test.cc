@@ -18,8 +18,7 @@ Eigen::MatrixXd RefForward(const Mlp& net, const Eigen::VectorXd& params, const 
     Eigen::Map<const Eigen::VectorXd> b(params.data() + net.bias_offset(l), s.out_dim(l));
     Eigen::MatrixXd z = (w * h).colwise() + b;
     if (l + 1 < s.num_layers()) {
-      h = s.activation == Activation::kRelu ? z.cwiseMax(0.0).eval()
-                                            : (z.array().exp() + 1.0).log().matrix().eval();
+      h = s.activation == Activation::kRelu ? z.cwiseMax(0.0).eval() : (z.array().exp() + 1.0).log().matrix().eval();
     } else {
       h = (s.output_activation == OutputActivation::kTanh && !pre_activation) ? z.array().tanh().matrix().eval() : z;
     }
@@ -76,8 +75,10 @@ TEST_P(MlpGradient, ParamAndInputGradientsMatchFiniteDifferences) {
       Eigen::MatrixXd xp = x.cast<double>(), xm = x.cast<double>();
       xp(1 + r, b) += eps;
       xm(1 + r, b) -= eps;
-      const double fd = ((RefForward(net, p, xp, false) - RefForward(net, p, xm, false)).array() *
-                         coef.cast<double>().array()).sum() / (2.0 * eps);
+      const double fd =
+          ((RefForward(net, p, xp, false) - RefForward(net, p, xm, false)).array() * coef.cast<double>().array())
+              .sum() /
+          (2.0 * eps);
       EXPECT_NEAR(dx(r, b), fd, 1e-4 + 1e-3 * std::abs(fd)) << "input " << 1 + r << "," << b;
     }
   }
@@ -119,8 +120,7 @@ TEST(Mlp, ForwardMatchesHandComputedNumbers) {
   net.weight(1) << 2, -1;
   net.bias(1) << 0.25;
   MatrixXf x(2, 2);
-  x << 1, 2,
-       3, 0;  // two samples: (1, 3) and (2, 0)
+  x << 1, 2, 3, 0;  // two samples: (1, 3) and (2, 0)
   MlpWorkspace ws;
   Forward(net, x, &ws);
   // sample 1: h = relu(1-3+0.5, 2+1.5-3) = (0, 0.5); y = 0 - 0.5 + 0.25 = -0.25

@@ -17,8 +17,8 @@
 #include "actor/hardware/hardware_bridge_env.h"
 #include "actor/hardware/robot_sim.h"
 #include "actor/mujoco/tasks.h"
-#include "common/proto/config_io.h"
 #include "apps/embedded.h"
+#include "common/proto/config_io.h"
 #include "lcmtypes/lcm_bus.h"
 
 namespace tdm::learner {
@@ -40,8 +40,9 @@ TEST(BridgeRun, LearnsReacherThroughTheRobotProtocol) {
   learner_options.run_dir = (dir / config->run.name).string();
   learner_options.config_text = common::ToText(*config);
   auto spec_env = std::move(actor::MakeTask("reacher7dof", config->task.horizon)).value();
-  auto learner = LearnerNode::Create(*config, spec_env->spec(), learner_options,
-                                     std::move(actor::MakeTask("reacher7dof", config->task.horizon)).value(), bus.get());
+  auto learner =
+      LearnerNode::Create(*config, spec_env->spec(), learner_options,
+                          std::move(actor::MakeTask("reacher7dof", config->task.horizon)).value(), bus.get());
   ASSERT_TRUE(learner.ok()) << learner.status().ToString();
 
   auto sim = actor::RobotSim::Create(std::move(actor::TaskDefinition("reacher7dof")).value(),
@@ -59,9 +60,9 @@ TEST(BridgeRun, LearnsReacherThroughTheRobotProtocol) {
   ASSERT_TRUE(actor.ok()) << actor.status().ToString();
 
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(840);
-  ASSERT_TRUE(apps::RunEmbedded(bus.get(), learner->get(), {actor->get()},
-                          [deadline] { return std::chrono::steady_clock::now() > deadline; },
-                          [&sim] { (*sim)->Tick(); })
+  ASSERT_TRUE(apps::RunEmbedded(
+                  bus.get(), learner->get(), {actor->get()},
+                  [deadline] { return std::chrono::steady_clock::now() > deadline; }, [&sim] { (*sim)->Tick(); })
                   .ok());
   ASSERT_TRUE((*learner)->done());
   const auto& rows = (*learner)->rows();

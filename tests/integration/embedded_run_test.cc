@@ -3,20 +3,20 @@
 // tolerance: under a tenth of a random policy's final distance (as tdm-train's test).
 
 #include <filesystem>
-#include <limits>
 #include <fstream>
 #include <functional>
+#include <limits>
 
 #include <gtest/gtest.h>
 
 #include "actor/mujoco/tasks.h"
-#include "common/proto/config_io.h"
-#include "bad_batches.h"
-#include "learner/node/checkpoint_io.h"
 #include "apps/embedded.h"
+#include "bad_batches.h"
+#include "common/proto/config_io.h"
 #include "lcmtypes/channels.h"
 #include "lcmtypes/lcm_bus.h"
 #include "lcmtypes/weights.h"
+#include "learner/node/checkpoint_io.h"
 #include "planner/node/planner_node.h"
 
 namespace tdm::learner {
@@ -84,8 +84,8 @@ class EmbeddedRun : public ::testing::Test {
     options.seed = 100 + id;
     options.max_batch_transitions = max_batch;
     options.steps_per_tick = steps_per_tick;
-    auto actor = actor::ActorNode::Create(config_, options,
-                                          std::move(actor::MakeTask("point2d", config_.task.horizon)).value(), bus_.get());
+    auto actor = actor::ActorNode::Create(
+        config_, options, std::move(actor::MakeTask("point2d", config_.task.horizon)).value(), bus_.get());
     EXPECT_TRUE(actor.ok()) << actor.status().ToString();
     return std::move(actor).value();
   }
@@ -145,9 +145,9 @@ TEST_F(EmbeddedRun, ActorsPlanThroughThePlannerService) {
   auto spec_env = std::move(actor::MakeTask("point2d", config_.task.horizon)).value();
   auto planner = planner::PlannerNode::Create(config_, spec_env->spec(), options, bus_.get());
   ASSERT_TRUE(planner.ok()) << planner.status().ToString();
-  ASSERT_TRUE(apps::RunEmbedded(bus_.get(), learner.get(), {actor_a.get(), actor_b.get()}, Within(120),
-                          [&] { (*planner)->Tick(); })
-                  .ok());
+  ASSERT_TRUE(apps::RunEmbedded(bus_.get(), learner.get(), {actor_a.get(), actor_b.get()}, Within(120), [&] {
+                (*planner)->Tick();
+              }).ok());
   ASSERT_TRUE(learner->done());
   EXPECT_LT(learner->rows().back().final_distance_mean, 0.09);
   for (auto* a : {actor_a.get(), actor_b.get()}) {
@@ -181,8 +181,8 @@ TEST_F(EmbeddedRun, ModelBasedTrainsThroughThePlannerService) {
   auto spec_env = std::move(actor::MakeTask("point2d", config_.task.horizon)).value();
   auto planner = planner::PlannerNode::Create(config_, spec_env->spec(), options, bus_.get());
   ASSERT_TRUE(planner.ok()) << planner.status().ToString();
-  ASSERT_TRUE(apps::RunEmbedded(bus_.get(), learner.get(), {actor.get()}, Within(120), [&] { (*planner)->Tick(); })
-                  .ok());
+  ASSERT_TRUE(
+      apps::RunEmbedded(bus_.get(), learner.get(), {actor.get()}, Within(120), [&] { (*planner)->Tick(); }).ok());
   ASSERT_TRUE(learner->done());
   ASSERT_NE(learner->dynamics(), nullptr);
   EXPECT_TRUE(learner->dynamics()->has_stats());
@@ -220,8 +220,7 @@ TEST_F(EmbeddedRun, ModelBasedWithoutThePlannerServiceIsRefused) {
   config_ = *overlay;
   auto learner = CreateLearner();
   ASSERT_FALSE(learner.ok());
-  EXPECT_NE(learner.status().message().find("use_planner_service false with algorithm MODEL_BASED"),
-            std::string::npos)
+  EXPECT_NE(learner.status().message().find("use_planner_service false with algorithm MODEL_BASED"), std::string::npos)
       << learner.status().message();
 }
 
@@ -343,7 +342,8 @@ TEST_F(EmbeddedRun, BadMessagesAreDroppedCountedAndTheRunGoesOn) {
     // wrong size
     const int64_t n = learner->learner().policy().num_params();
     const wire::Identity intruder{"test-run", "intruder"};
-    for (const auto& chunk : wire::ChunkWeights("policy", 0, Eigen::VectorXf::Zero(n), intruder, learner->incarnation())) {
+    for (const auto& chunk :
+         wire::ChunkWeights("policy", 0, Eigen::VectorXf::Zero(n), intruder, learner->incarnation())) {
       (void)lcm_->Publish(wire::kWeightsChannel, wire::Encode(chunk));
     }
     // and a newer version from a learner older than ours

@@ -87,9 +87,10 @@ int InjectValues(tdm::wire::NodeBus& bus, const std::string& run_id, int policy_
   huge.observation[1][0] = 1e30f;
   publish(tdm::wire::kTransitionsChannel, tdm::wire::Encode(huge));
   publish(tdm::wire::kTransitionsChannel, tdm::wire::Encode(Episode(run_id, 902, kPoint2dHorizon + 1, false)));
-  std::printf("injected, signed: a budget of INT64_MAX, a resend of [0, INT64_MAX] for actor %d, two bad policy "
-              "versions (%d params), an episode at 1e30 and one past the horizon\n",
-              heard->actor_id[0], policy_params);
+  std::printf(
+      "injected, signed: a budget of INT64_MAX, a resend of [0, INT64_MAX] for actor %d, two bad policy "
+      "versions (%d params), an episode at 1e30 and one past the horizon\n",
+      heard->actor_id[0], policy_params);
   return 0;
 }
 

@@ -45,9 +45,9 @@ class AuthBusTest : public ::testing::Test {
 
   // a receiver on `channel` that keeps every body it is handed
   void Listen(AuthBus& bus, const std::string& channel) {
-    ASSERT_TRUE(bus.Subscribe(channel, [this](std::string_view, const uint8_t* d, size_t n) {
-                     received_.emplace_back(d, d + n);
-                   }).ok());
+    ASSERT_TRUE(bus.Subscribe(channel, [this](std::string_view, const uint8_t* d,
+                                              size_t n) { received_.emplace_back(d, d + n); })
+                    .ok());
   }
   void Pump() {
     for (int i = 0; i < 5; ++i) ASSERT_TRUE(lcm_->HandleFor(std::chrono::milliseconds(1)).ok());
@@ -107,14 +107,15 @@ TEST_F(AuthBusTest, APrefixSubscriptionHearsEveryNodesChannelChecked) {
   AuthBus actor(lcm_.get(), Keys(), "actor-0", &drops_);
   AuthBus monitor(lcm_.get(), Keys(), "tdm-monitor", &drops_);
   std::vector<std::string> channels;
-  ASSERT_TRUE(monitor.SubscribePrefix(kStatsChannel, [&](std::string_view ch, const uint8_t*, size_t) {
-                       channels.emplace_back(ch);
-                     }).ok());
+  ASSERT_TRUE(monitor
+                  .SubscribePrefix(kStatsChannel,
+                                   [&](std::string_view ch, const uint8_t*, size_t) { channels.emplace_back(ch); })
+                  .ok());
   EXPECT_EQ(StatsChannel("actor-0"), "TDM_STATS_actor_0");
   ASSERT_TRUE(learner.Publish(StatsChannel("learner"), ControlBytes(1)).ok());
   ASSERT_TRUE(actor.Publish(StatsChannel("actor-0"), ControlBytes(2)).ok());
   ASSERT_TRUE(lcm_->Publish(StatsChannel("intruder"), ControlBytes(3)).ok());  // unsigned
-  ASSERT_TRUE(learner.Publish("TDM_STATX", ControlBytes(4)).ok());              // not the prefix
+  ASSERT_TRUE(learner.Publish("TDM_STATX", ControlBytes(4)).ok());             // not the prefix
   Pump();
   EXPECT_EQ(channels, (std::vector<std::string>{"TDM_STATS_learner", "TDM_STATS_actor_0"}));
   EXPECT_EQ(drops_.Get("TDM_STATS_intruder", "auth_missing"), 1) << drops_.Summary();
@@ -146,8 +147,7 @@ TEST_F(AuthBusTest, UnsignedForgedAndFlippedMessagesAreDroppedByReason) {
   EXPECT_TRUE(received_.empty());
   EXPECT_EQ(drops_.Get(kChannel, "auth_missing"), 1);
   EXPECT_GE(drops_.Get(kChannel, "auth_bad_tag"), 3);
-  EXPECT_EQ(drops_.Get(kChannel, "auth_bad_tag") + drops_.Get(kChannel, "auth_missing"), 5)
-      << drops_.Summary();
+  EXPECT_EQ(drops_.Get(kChannel, "auth_bad_tag") + drops_.Get(kChannel, "auth_missing"), 5) << drops_.Summary();
 }
 
 TEST_F(AuthBusTest, ReplaysAndMovesToAnotherChannelAreDropped) {

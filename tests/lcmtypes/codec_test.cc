@@ -379,8 +379,8 @@ TEST(Codec, EveryType_OtherRunId_Rejected) {
 // every single-byte corruption either decodes to something valid or is rejected with a
 // known reason: never a crash, a throw or a huge allocation
 TEST(Codec, EveryType_AnyCorruptedByte_RejectedOrValidNeverCrashes) {
-  const std::set<std::string> known = {"decode_failed", "schema_version", "run_id", "dims", "non_finite",
-                                       "inconsistent"};
+  const std::set<std::string> known = {"decode_failed", "schema_version", "run_id",
+                                       "dims",          "non_finite",     "inconsistent"};
   for (const Case& c : AllCases()) {
     int rejected = 0;
     for (size_t i = 0; i < c.good.size(); ++i) {
@@ -487,9 +487,10 @@ TEST(CodecTransitionBatch, NanOrInf_NonFiniteNamesFieldAndIndex) {
   using B = lcmt_transition_batch;
   ExpectRejected(&DecodeBatch, EncodeWith<B>(MakeBatch(), [](B& m) { m.observation[1][2] = kNan; }), good,
                  StatusCode::kInvalidArgument, "non_finite", "observation[1][2] is nan");
-  ExpectRejected(&DecodeBatch,
-                 EncodeWith<B>(MakeBatch(), [](B& m) { m.next_observation[3][16] = std::numeric_limits<float>::infinity(); }),
-                 good, StatusCode::kInvalidArgument, "non_finite", "next_observation[3][16] is inf");
+  ExpectRejected(
+      &DecodeBatch,
+      EncodeWith<B>(MakeBatch(), [](B& m) { m.next_observation[3][16] = std::numeric_limits<float>::infinity(); }),
+      good, StatusCode::kInvalidArgument, "non_finite", "next_observation[3][16] is inf");
   ExpectRejected(&DecodeBatch, EncodeWith<B>(MakeBatch(), [](B& m) { m.action[0][6] = kNan; }), good,
                  StatusCode::kInvalidArgument, "non_finite", "action[0][6]");
   ExpectRejected(&DecodeBatch, EncodeWith<B>(MakeBatch(), [](B& m) { m.rollout_goal[2][0] = -kNan; }), good,
@@ -527,7 +528,10 @@ TEST(CodecTransitionBatch, InconsistentFields_Inconsistent) {
       {[](B& m) { m.truncated[1] = 1, m.truncation_reason[1] = "time_limit"; }, "both terminated and truncated"},
       {[](B& m) { m.terminated[1] = 0; }, "did not end"},
       {[](B& m) { m.terminated[0] = 1; }, "continues episode 10 after it ended"},
-      {[](B& m) { m.episode_id = {10, 10, 9, 9}; }, "episode_id[2] is 9, expected > 10"},
+      {[](B& m) {
+         m.episode_id = {10, 10, 9, 9};
+       },
+       "episode_id[2] is 9, expected > 10"},
       {[](B& m) { m.action[2][3] = 1.5f; }, "action[2][3] is 1.5, expected within [-1, 1]"},
       {[](B& m) { m.action[0][0] = -1.01f; }, "action[0][0]"},
       {[](B& m) { m.terminated[2] = 2; }, "terminated[2] is 2, expected 0 or 1"},
@@ -627,7 +631,8 @@ TEST(CodecLearnerControl, InconsistentResend_Inconsistent) {
   const std::vector<uint8_t> good = Encode(MakeControl());
   using L = lcmt_learner_control;
   ExpectRejected(&DecodeControl, EncodeWith<L>(MakeControl(), [](L& m) { m.resend_last_seq[1] = 8; }), good,
-                 StatusCode::kInvalidArgument, "inconsistent", "resend_last_seq[1] is 8, expected >= resend_first_seq[1] = 9");
+                 StatusCode::kInvalidArgument, "inconsistent",
+                 "resend_last_seq[1] is 8, expected >= resend_first_seq[1] = 9");
   ExpectRejected(&DecodeControl, EncodeWith<L>(MakeControl(), [](L& m) { m.resend_actor[0] = -2; }), good,
                  StatusCode::kInvalidArgument, "inconsistent", "resend_actor[0] is -2");
   ExpectRejected(&DecodeControl, EncodeWith<L>(MakeControl(), [](L& m) { m.step_budget = -1; }), good,
@@ -748,7 +753,8 @@ TEST(CodecRobot, BadFields_Rejected) {
   const std::vector<uint8_t> command = Encode(MakeCommand());
   using C = lcmt_robot_command;
   ExpectRejected(&DecodeCommand, EncodeWith<C>(MakeCommand(), [](C& m) { m.num_joints = 6, m.joint_torque.resize(6); }),
-                 command, StatusCode::kInvalidArgument, "dims", "lcmt_robot_command(sender=bridge-0): num_joints is 6, expected 7");
+                 command, StatusCode::kInvalidArgument, "dims",
+                 "lcmt_robot_command(sender=bridge-0): num_joints is 6, expected 7");
   ExpectRejected(&DecodeCommand, EncodeWith<C>(MakeCommand(), [](C& m) { m.joint_torque[5] = std::nan(""); }), command,
                  StatusCode::kInvalidArgument, "non_finite", "joint_torque[5] is nan");
   ExpectRejected(&DecodeCommand, EncodeWith<C>(MakeCommand(), [](C& m) { m.seq = -1; }), command,

@@ -79,7 +79,7 @@ TEST_F(LcmBusTest, EmptyMessage_Delivered) {
 
 TEST_F(LcmBusTest, Subscribe_MatchesTheExactChannelOnly) {
   ASSERT_TRUE(bus_->Subscribe("TDM_STATS", Recorder()).ok());
-  ASSERT_TRUE(bus_->Subscribe("A.B", Recorder()).ok());   // '.' is literal, not a regex
+  ASSERT_TRUE(bus_->Subscribe("A.B", Recorder()).ok());  // '.' is literal, not a regex
   ASSERT_TRUE(bus_->Subscribe("RUN+1_X", Recorder()).ok());
   for (const char* other : {"TDM_STATSX", "XTDM_STATS", "TDM_STAT", "tdm_stats", "AxB", "A.BB", "RUNN1_X"}) {
     ASSERT_TRUE(bus_->Publish(other, Bytes(other)).ok()) << other;

@@ -29,9 +29,9 @@ TEST(LcmBusUdpm, Loopback_SmallAndChunkSizedMessagesArrive) {
   // a channel of our own, so concurrent runs on the same group do not cross
   const std::string channel = "TDM_TEST_UDPM_" + std::to_string(::getpid());
   std::vector<std::vector<uint8_t>> received;
-  ASSERT_TRUE(bus.Subscribe(channel, [&](std::string_view, const uint8_t* data, size_t size) {
-                   received.emplace_back(data, data + size);
-                 }).ok());
+  ASSERT_TRUE(bus.Subscribe(channel, [&](std::string_view, const uint8_t* data,
+                                         size_t size) { received.emplace_back(data, data + size); })
+                  .ok());
 
   // 1000 small messages (more than LCM's default queue of 30) and one weights-chunk-sized one
   constexpr int kSmall = 1000;

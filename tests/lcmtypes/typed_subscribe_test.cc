@@ -38,7 +38,7 @@ class TypedSubscribeTest : public ::testing::Test {
 TEST_F(TypedSubscribeTest, TheHandlerGetsDecodedMessagesOnly) {
   ASSERT_TRUE(bus_.Publish(kChannel, Encode(Control(kRun, 500))).ok());
   ASSERT_TRUE(bus_.Publish(kChannel, Encode(Control("another-run", 600))).ok());  // valid, not ours
-  ASSERT_TRUE(bus_.Publish(kChannel, {1, 2, 3}).ok());                           // not a control at all
+  ASSERT_TRUE(bus_.Publish(kChannel, {1, 2, 3}).ok());                            // not a control at all
   lcmt_learner_control negative = Control(kRun, 700);
   negative.env_steps_received = -5;  // decodes, but a value no learner sends
   ASSERT_TRUE(bus_.Publish(kChannel, Encode(negative)).ok());

@@ -13,16 +13,14 @@ namespace {
 
 TEST(DynamicsStats, PerDimMeanAndStdWithAFloorForConstantDims) {
   Eigen::MatrixXf obs(2, 4), act(1, 4), next(2, 4);
-  obs << 0, 1, 2, 3,
-         5, 5, 5, 5;
+  obs << 0, 1, 2, 3, 5, 5, 5, 5;
   act << -1, 1, -1, 1;
-  next << 1, 2, 3, 4,
-          5, 5, 5, 5;
+  next << 1, 2, 3, 4, 5, 5, 5, 5;
   auto stats = ComputeDynamicsStats(obs, act, next);
   ASSERT_TRUE(stats.ok());
   EXPECT_FLOAT_EQ(stats->obs_mean[0], 1.5f);
   EXPECT_NEAR(stats->obs_std[0], std::sqrt(1.25f), 1e-6);
-  EXPECT_FLOAT_EQ(stats->obs_std[1], 1.0f);    // constant: floored to 1
+  EXPECT_FLOAT_EQ(stats->obs_std[1], 1.0f);  // constant: floored to 1
   EXPECT_FLOAT_EQ(stats->delta_mean[0], 1.0f);
   EXPECT_FLOAT_EQ(stats->delta_std[0], 1.0f);  // constant change of 1: floored
   EXPECT_FLOAT_EQ(stats->action_std[0], 1.0f);
@@ -37,13 +35,9 @@ TEST(DynamicsLearner, FitsAKnownLinearSystem) {
   config.critic.hidden = {64, 64};
   config.optim.critic_lr = 1e-3;
   Eigen::Matrix3f a;
-  a << 0.9f, 0.1f, 0.0f,
-       -0.1f, 0.95f, 0.05f,
-       0.0f, 0.2f, 0.8f;
+  a << 0.9f, 0.1f, 0.0f, -0.1f, 0.95f, 0.05f, 0.0f, 0.2f, 0.8f;
   Eigen::Matrix<float, 3, 2> b;
-  b << 0.5f, 0.0f,
-       0.1f, 0.3f,
-       -0.2f, 0.4f;
+  b << 0.5f, 0.0f, 0.1f, 0.3f, -0.2f, 0.4f;
   common::Rng rng(3);
   auto sample = [&](int n, Eigen::MatrixXf* s, Eigen::MatrixXf* u, Eigen::MatrixXf* next) {
     s->resize(3, n);
@@ -75,8 +69,7 @@ TEST(DynamicsLearner, FitsAKnownLinearSystem) {
   sample(1000, &ts, &tu, &tnext);
   const Eigen::MatrixXf pred = learner->Predict(ts, tu);
   const Eigen::MatrixXf delta = tnext - ts;
-  const double unexplained = (pred - tnext).squaredNorm() /
-                             (delta.colwise() - delta.rowwise().mean()).squaredNorm();
+  const double unexplained = (pred - tnext).squaredNorm() / (delta.colwise() - delta.rowwise().mean()).squaredNorm();
   EXPECT_LT(unexplained, 0.02) << "fraction of the state change's variance left unexplained";
   EXPECT_EQ(learner->nonfinite(), 0);
   EXPECT_EQ(learner->updates(), 3000);

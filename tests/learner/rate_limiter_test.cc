@@ -5,8 +5,7 @@
 namespace tdm::learner {
 namespace {
 
-RateLimiterOptions Options(int updates_per_env_step, int64_t step_slack, int64_t env_steps,
-                           int64_t min_replay_size) {
+RateLimiterOptions Options(int updates_per_env_step, int64_t step_slack, int64_t env_steps, int64_t min_replay_size) {
   RateLimiterOptions options;
   options.updates_per_env_step = updates_per_env_step;
   options.step_slack = step_slack;

@@ -88,8 +88,8 @@ TEST_F(HandSizedUpdate, CriticStepMatchesHandComputedNumbers) {
   EXPECT_NEAR(learner_->critic().bias(0)[0], FirstAdamStep(0.0, g0 + g1, 0.1), 1e-6);
   // polyak 0.9: target = 0.9 * old + 0.1 * new
   for (int i = 0; i < 4; ++i) {
-    EXPECT_NEAR(learner_->target_critic().weight(0)(0, i),
-                0.9 * w0[i] + 0.1 * learner_->critic().weight(0)(0, i), 1e-6);
+    EXPECT_NEAR(learner_->target_critic().weight(0)(0, i), 0.9 * w0[i] + 0.1 * learner_->critic().weight(0)(0, i),
+                1e-6);
   }
   EXPECT_FALSE(stats.critic_skipped);
 }

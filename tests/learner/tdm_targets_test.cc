@@ -45,10 +45,8 @@ TEST(TdmLabel, EnvTerminalEndsAtAnyTauButTruncationDoesNot) {
 TEST(TdmLabels, BatchedMatchesTheSingleSampleFormula) {
   Batch batch;
   batch.Resize(2, 1, 2, 4);
-  batch.next_achieved_goal << 1, 2, 3, 4,
-                              -1, 0, 1, 2;
-  batch.goal << 0, 0, 1, 1,
-                1, 1, 0, 0;
+  batch.next_achieved_goal << 1, 2, 3, 4, -1, 0, 1, 2;
+  batch.goal << 0, 0, 1, 1, 1, 1, 0, 0;
   batch.tau << 0, 3, 0, 1;
   batch.terminated << 0, 0, 0, 1;
   Eigen::VectorXf weights(2);
@@ -59,8 +57,8 @@ TEST(TdmLabels, BatchedMatchesTheSingleSampleFormula) {
     ComputeTdmLabels(batch, weights, 3.0f, structure, &reward, &done);
     for (int c = 0; c < 4; ++c) {
       TdmLabel ref = ComputeTdmLabel(batch.next_achieved_goal.col(c).cast<double>(), batch.goal.col(c).cast<double>(),
-                                     static_cast<int>(batch.tau[c]), batch.terminated[c] != 0,
-                                     weights.cast<double>(), 3.0, structure);
+                                     static_cast<int>(batch.tau[c]), batch.terminated[c] != 0, weights.cast<double>(),
+                                     3.0, structure);
       EXPECT_EQ(done[c], ref.done ? 1.0f : 0.0f);
       for (int r = 0; r < reward.rows(); ++r) EXPECT_FLOAT_EQ(reward(r, c), static_cast<float>(ref.reward[r]));
     }
@@ -94,42 +92,36 @@ TEST(BaselineLabels, DenseAndSparseRewardsOnTheMetricDims) {
   sparse.sparse = true;
   ComputeBaselineLabels(batch, metric, dense, &reward, &done);
   ASSERT_EQ(reward.rows(), 1);
-  EXPECT_FLOAT_EQ(reward(0, 0), -2.0f * 5.0f);     // dense: -scale * ||(3, 4)||
+  EXPECT_FLOAT_EQ(reward(0, 0), -2.0f * 5.0f);  // dense: -scale * ||(3, 4)||
   EXPECT_FLOAT_EQ(reward(0, 1), -2.0f * 0.02f);
-  EXPECT_FLOAT_EQ(reward(0, 2), 0.0f);             // at the goal
-  EXPECT_EQ(done[0], 0.0f);                        // tau 0 ends nothing for a baseline
-  EXPECT_EQ(done[2], 1.0f);                        // a true terminal does
+  EXPECT_FLOAT_EQ(reward(0, 2), 0.0f);  // at the goal
+  EXPECT_EQ(done[0], 0.0f);             // tau 0 ends nothing for a baseline
+  EXPECT_EQ(done[2], 1.0f);             // a true terminal does
   ComputeBaselineLabels(batch, metric, sparse, &reward, &done);
-  EXPECT_FLOAT_EQ(reward(0, 0), -2.0f);            // sparse: -scale outside the threshold
-  EXPECT_FLOAT_EQ(reward(0, 1), 0.0f);             // 0.02 <= 0.05: reached
+  EXPECT_FLOAT_EQ(reward(0, 0), -2.0f);  // sparse: -scale outside the threshold
+  EXPECT_FLOAT_EQ(reward(0, 1), 0.0f);   // 0.02 <= 0.05: reached
   EXPECT_FLOAT_EQ(reward(0, 2), 0.0f);
 }
 
 TEST(TdTargets, MasksTheBootstrapWhereDone) {
   Eigen::MatrixXf reward(2, 3), next_q(2, 3), y;
-  reward << -1, 0, 0,
-            -2, 0, 0;
-  next_q << -5, -0.5, -3,
-            -6, -1.5, -4;
+  reward << -1, 0, 0, -2, 0, 0;
+  next_q << -5, -0.5, -3, -6, -1.5, -4;
   Eigen::VectorXf done(3);
   done << 1, 0, 0;
   TdTargets(reward, done, next_q, 0.5f, &y);
   Eigen::MatrixXf expected(2, 3);
-  expected << -1, -0.25, -1.5,
-              -2, -0.75, -2;
+  expected << -1, -0.25, -1.5, -2, -0.75, -2;
   EXPECT_TRUE(y.isApprox(expected));
 }
 
 TEST(TdmQ, VectorizedAndScalarForms) {
   Eigen::MatrixXf f(2, 2), g(2, 2), q;
-  f << 1, 0,
-       2, 5;
-  g << 0, 0,
-       4, 1;
+  f << 1, 0, 2, 5;
+  g << 0, 0, 4, 1;
   TdmQ(f, g, CriticStructure::kVectorized, &q);
   Eigen::MatrixXf expected(2, 2);
-  expected << -1, 0,
-              -2, -4;
+  expected << -1, 0, -2, -4;
   EXPECT_EQ(q, expected);
   TdmQ(f, g, CriticStructure::kScalar, &q);
   ASSERT_EQ(q.rows(), 1);

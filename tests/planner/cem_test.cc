@@ -113,13 +113,13 @@ TEST(CemTest, ZeroDimensionsEvaluatesOnce) {
   options.iterations = 3;
   SampleRng rng(0);
   int calls = 0;
-  const CemResult result =
-      CemMaximize(Eigen::VectorXf(), Eigen::VectorXf(), options, rng, [&](const Eigen::MatrixXf& x, Eigen::VectorXf* s) {
-        ++calls;
-        EXPECT_EQ(x.cols(), 1);
-        (*s)[0] = 2.5f;
-        return true;
-      });
+  const CemResult result = CemMaximize(Eigen::VectorXf(), Eigen::VectorXf(), options, rng,
+                                       [&](const Eigen::MatrixXf& x, Eigen::VectorXf* s) {
+                                         ++calls;
+                                         EXPECT_EQ(x.cols(), 1);
+                                         (*s)[0] = 2.5f;
+                                         return true;
+                                       });
   EXPECT_EQ(calls, 1);
   EXPECT_EQ(result.best_score, 2.5f);
 }

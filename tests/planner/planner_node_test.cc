@@ -33,15 +33,18 @@ class PlannerNodeTest : public ::testing::Test {
     auto node = PlannerNode::Create(config_, spec_, options, bus_.get());
     ASSERT_TRUE(node.ok()) << node.status().ToString();
     node_ = std::move(node).value();
-    ASSERT_TRUE(bus_->Subscribe(wire::kPlanReplyChannel, [this](std::string_view, const uint8_t* d, size_t n) {
-                      auto reply = wire::DecodePlanReply(d, n, "run-a", dims_, nullptr);
-                      ASSERT_TRUE(reply.ok()) << reply.status().ToString();
-                      replies_.push_back(*reply);
-                    }).ok());
+    ASSERT_TRUE(bus_->Subscribe(wire::kPlanReplyChannel,
+                                [this](std::string_view, const uint8_t* d, size_t n) {
+                                  auto reply = wire::DecodePlanReply(d, n, "run-a", dims_, nullptr);
+                                  ASSERT_TRUE(reply.ok()) << reply.status().ToString();
+                                  replies_.push_back(*reply);
+                                })
+                    .ok());
   }
 
   void PublishWeights(int64_t version, bool with_critic = true) {
-    common::Mlp policy(common::TdmPolicyShape(spec_, config_.policy)), critic(common::TdmCriticShape(spec_, config_.critic));
+    common::Mlp policy(common::TdmPolicyShape(spec_, config_.policy)),
+        critic(common::TdmCriticShape(spec_, config_.critic));
     common::Rng rng(version);
     policy.InitRlkit(rng);
     critic.InitRlkit(rng);
@@ -261,8 +264,8 @@ TEST_F(PlannerNodeTest, ModelBasedPlansThroughTheDynamicsFromTheWire) {
   common::Rng rng(3);
   net.InitRlkit(rng);
   const int o = spec_.observation_dim, a = spec_.action_dim;
-  auto model = DynamicsModel::Create(spec_, net, Normalizer::Identity(o), Normalizer::Identity(a),
-                                     Normalizer::Identity(o), 40);
+  auto model =
+      DynamicsModel::Create(spec_, net, Normalizer::Identity(o), Normalizer::Identity(a), Normalizer::Identity(o), 40);
   ASSERT_TRUE(model.ok()) << model.status().ToString();
   const auto publish = [&](int64_t version, const Eigen::VectorXf& packed) {
     for (const auto& c : wire::ChunkWeights("dynamics", version, packed, learner, 1)) {

@@ -133,9 +133,9 @@ common::EnvSpec LineSpec() {
 TEST(PlannerTest, MultiStepChainsSegmentsThroughTheTdm) {
   const common::EnvSpec spec = LineSpec();
   common::Mlp policy(common::TdmPolicyShape(spec, Affine())), critic(common::TdmCriticShape(spec, Affine()));
-  policy.weight(0)(0, 1) = 1.0f;   // a = tanh(g - s)
+  policy.weight(0)(0, 1) = 1.0f;  // a = tanh(g - s)
   policy.weight(0)(0, 0) = -1.0f;
-  critic.weight(0)(0, 0) = 0.5f;   // f = 0.5 s + 0.5 g  (input [s a g tau])
+  critic.weight(0)(0, 0) = 0.5f;  // f = 0.5 s + 0.5 g  (input [s a g tau])
   critic.weight(0)(0, 2) = 0.5f;
   PlannerOptions options = OneThread();
   options.config.num_candidates = 4000;
@@ -203,8 +203,8 @@ TEST(PlannerTest, ModelBasedShootsThroughTheDynamicsModel) {
   common::Mlp net(common::MlpShape{4, {}, 2});
   net.weight(0)(0, 2) = 0.1f;
   net.weight(0)(1, 3) = 0.1f;
-  auto model = DynamicsModel::Create(spec, net, Normalizer::Identity(2), Normalizer::Identity(2),
-                                     Normalizer::Identity(2), 9);
+  auto model =
+      DynamicsModel::Create(spec, net, Normalizer::Identity(2), Normalizer::Identity(2), Normalizer::Identity(2), 9);
   ASSERT_TRUE(model.ok()) << model.status().ToString();
   PlannerOptions options = OneThread();
   auto planner = MakePlanner(spec, options);
@@ -285,7 +285,8 @@ TEST(PlannerTest, MalformedRequestsAreRejectedByName) {
   const Bad cases[] = {
       {Request(PlanMode::kDirect, VectorXd::Zero(2), VectorXd::Zero(3), 5), "state has 2 values, expected 3"},
       {nan_goal, "goal has a non-finite value"},
-      {Request(PlanMode::kGoalSampling, VectorXd::Zero(3), VectorXd::Zero(3), 0), "horizon is 0, expected in [1, 10000]"},
+      {Request(PlanMode::kGoalSampling, VectorXd::Zero(3), VectorXd::Zero(3), 0),
+       "horizon is 0, expected in [1, 10000]"},
       {too_many, "gives 100 segments, expected <= 32"},
       {negative, "num_candidates is -4"},
       {huge, "x 77 sampled values each"},
@@ -377,8 +378,9 @@ TEST(Planner, OptionsOutsideTheConfigRangesAreAllRefused) {
   auto planner = Planner::Create(FreeDimsSpec(), CriticScaling{}, options);
   ASSERT_FALSE(planner.ok());
   const std::string message = planner.status().message();
-  for (const char* line : {"planner.threads: 3 (expected 1 or 2)", "planner.cem_elite_fraction: 0 (expected in (0, 1])",
-                           "planner.intermediate_margin: nan (expected >= 0, finite)", "planner block: 0 (expected >= 1)"}) {
+  for (const char* line :
+       {"planner.threads: 3 (expected 1 or 2)", "planner.cem_elite_fraction: 0 (expected in (0, 1])",
+        "planner.intermediate_margin: nan (expected >= 0, finite)", "planner block: 0 (expected >= 1)"}) {
     EXPECT_NE(message.find(line), std::string::npos) << line << "\n" << message;
   }
 }

@@ -36,7 +36,8 @@ void Reference(const common::EnvSpec& spec, const common::Mlp& policy, const com
   common::Forward(critic, cin, &wc);
   predicted->resize(g, n);
   for (int j = 0; j < g; ++j) {
-    predicted->row(j) = goals.row(j) + (wc.output().row(j) - goals.row(j)) / static_cast<float>(scale * spec.goal.weights[j]);
+    predicted->row(j) =
+        goals.row(j) + (wc.output().row(j) - goals.row(j)) / static_cast<float>(scale * spec.goal.weights[j]);
   }
 }
 

@@ -366,8 +366,7 @@ TEST_F(Bridge, TorquesBeyondLimitsAreClippedOnBothSides) {
   EXPECT_EQ(sim_->counters().commands_refused, refused_before + 1);  // another controller is latched
   sim_.reset();
   StartSim();
-  Publish(wire::kRobotCommandChannel,
-          wire::Encode(MakeCommand(wire::WallClockMicros(), sim_->last_seq(), 100.0)));
+  Publish(wire::kRobotCommandChannel, wire::Encode(MakeCommand(wire::WallClockMicros(), sim_->last_seq(), 100.0)));
   Pump();
   EXPECT_EQ(sim_->counters().commands_applied, 1);
   EXPECT_EQ(sim_->counters().torque_clamps, 1);
@@ -375,8 +374,7 @@ TEST_F(Bridge, TorquesBeyondLimitsAreClippedOnBothSides) {
 }
 
 TEST_F(Bridge, StartupGuardRefusesAControllerFromBeforeTheDriver) {
-  Publish(wire::kRobotCommandChannel,
-          wire::Encode(MakeCommand(wire::WallClockMicros(), sim_->first_seq() - 5, 1.0)));
+  Publish(wire::kRobotCommandChannel, wire::Encode(MakeCommand(wire::WallClockMicros(), sim_->first_seq() - 5, 1.0)));
   Publish(wire::kRobotCommandChannel, wire::Encode(MakeCommand(wire::WallClockMicros() + 1, -1, 1.0)));
   Pump();
   EXPECT_EQ(sim_->drops().Get(wire::kRobotCommandChannel, "stale_controller"), 2);
@@ -461,11 +459,13 @@ TEST(RobotSimRealTime, TicksApplyExpireAndStop) {
   common::DropCounters drops;
   auto bus = std::move(wire::LcmBus::Create("memq://", &drops)).value();
   std::vector<lcmt_robot_status> statuses;
-  ASSERT_TRUE(bus->Subscribe(wire::kRobotStatusChannel, [&](std::string_view, const uint8_t* d, size_t n) {
-                   auto s = wire::DecodeRobotStatus(d, n, kRun, 7, nullptr);
-                   ASSERT_TRUE(s.ok()) << s.status().ToString();
-                   statuses.push_back(*s);
-                 }).ok());
+  ASSERT_TRUE(bus->Subscribe(wire::kRobotStatusChannel,
+                             [&](std::string_view, const uint8_t* d, size_t n) {
+                               auto s = wire::DecodeRobotStatus(d, n, kRun, 7, nullptr);
+                               ASSERT_TRUE(s.ok()) << s.status().ToString();
+                               statuses.push_back(*s);
+                             })
+                  .ok());
   int64_t now = 1'000'000'000;
   RobotSimOptions options;
   options.run_id = kRun;

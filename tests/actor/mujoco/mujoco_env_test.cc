@@ -225,7 +225,8 @@ TEST_F(MujocoEnvTest, Step_NormalisedActionMapsOntoCtrlrange) {
   ASSERT_NE(env, nullptr);
   ASSERT_TRUE(env->Reset(1).ok());
   // ctrlrange [-3, 1]: -1 -> -3, 0 -> -1, +1 -> 1, out of range clipped
-  const std::pair<double, double> cases[] = {{1.0, 1.0}, {-1.0, -3.0}, {0.0, -1.0}, {0.5, 0.0}, {7.0, 1.0}, {-9.0, -3.0}};
+  const std::pair<double, double> cases[] = {{1.0, 1.0}, {-1.0, -3.0}, {0.0, -1.0},
+                                             {0.5, 0.0}, {7.0, 1.0},   {-9.0, -3.0}};
   for (const auto& [action, ctrl] : cases) {
     Result<StepResult> step = env->Step(Eigen::VectorXd::Constant(1, action));
     ASSERT_TRUE(step.ok()) << step.status().ToString();

@@ -55,7 +55,7 @@ fs::path MakeTempDir(const std::string& stem) {
 
 TEST_F(MujocoTasksTest, TaskNames_ListsBuiltInTasks) {
   EXPECT_EQ(TaskNames(), (std::vector<std::string>{"point2d", "reacher7dof", "pusher2d", "half_cheetah_vel", "ant_pos",
-                                                "ant_pos_vel"}));
+                                                   "ant_pos_vel"}));
 }
 
 TEST_F(MujocoTasksTest, MakeTask_UnknownName_ListsKnownNames) {
@@ -545,7 +545,6 @@ TEST_F(MujocoTasksTest, Pusher2d_TheArmPushesThePuck) {
   }
 }
 
-
 // half_cheetah_vel: dims, goal = the root x velocity, reset noise, goals, 14 kg, and the
 // task reward -|v - v*| (TDM relabels; the logged reward and the metric agree).
 TEST_F(MujocoTasksTest, HalfCheetahVel_SpecModelResetGoalsAndReward) {
@@ -608,7 +607,6 @@ TEST_F(MujocoTasksTest, HalfCheetahVel_SpecModelResetGoalsAndReward) {
   }
   EXPECT_GT(std::abs(env->data()->qpos[0]), 0.01) << "the cheetah moved";
 }
-
 
 // ant_pos: dims, goal = the torso COM xy, reset noise, goals, gear 30, and the fall terminal.
 TEST_F(MujocoTasksTest, AntPos_SpecResetGoalsAndFallTerminal) {
@@ -702,7 +700,6 @@ TEST_F(MujocoTasksTest, AntPosVel_WeightedGoalMetricAndReachedTerminal) {
   EXPECT_EQ(step->terminated, 2 * env->FinalDistance(step->observation, env->goal()) < 0.005);
 }
 
-
 // The stage heuristic's first stage can end: a puck seated in the U gripper's mouth, against
 // its base, has its centre at the hand site (within the 0.1 m threshold) and nothing
 // interpenetrates; the 0.32 m mouth leaves 6 cm of play either side of the 0.2 m puck; a puck
@@ -749,8 +746,10 @@ TEST_F(MujocoTasksTest, Pusher2d_APuckInTheMouthIsAtTheHand) {
   for (int c = 0; c < d->ncon; ++c) {
     const mjContact& con = d->contact[c];
     const bool pair = (con.geom1 == palm && con.geom2 == puck) || (con.geom1 == puck && con.geom2 == palm);
-    if (pair) palm_puck = con.dist < -0.05;
-    else EXPECT_FALSE(con.geom1 == palm || con.geom2 == palm) << "the palm touches only the puck";
+    if (pair)
+      palm_puck = con.dist < -0.05;
+    else
+      EXPECT_FALSE(con.geom1 == palm || con.geom2 == palm) << "the palm touches only the puck";
   }
   EXPECT_TRUE(palm_puck) << "the palm collides with the puck";
 }

@@ -6,8 +6,8 @@
 #include <cmath>
 #include <vector>
 
-#include <Eigen/Core>
 #include <gtest/gtest.h>
+#include <Eigen/Core>
 
 #include "actor/mujoco/tasks.h"
 
@@ -143,7 +143,6 @@ TEST(TaskPhysics, Pusher2d_AScriptedTwoStageControllerPushesThePuckHome) {
   EXPECT_GE(stage2, kEpisodes * 9 / 10) << "stage 1 should end in most episodes";
 }
 
-
 // ------------------------------------------------------------------ reacher7dof
 
 // A joint-space PD controller toward the goal's joint angles (goal dims 0..6) brings the end
@@ -164,7 +163,8 @@ TEST(TaskPhysics, Reacher7Dof_AJointSpacePdControllerReachesTheGoal) {
     for (int t = 0; t < env->spec().horizon; ++t) {
       const mjData* d = env->data();
       Eigen::VectorXd action(7);
-      for (int j = 0; j < 7; ++j) action[j] = std::clamp(kP * (goal[j] - d->qpos[j]) - kD * d->qvel[j], -kMax, kMax) / kMax;
+      for (int j = 0; j < 7; ++j)
+        action[j] = std::clamp(kP * (goal[j] - d->qpos[j]) - kD * d->qvel[j], -kMax, kMax) / kMax;
       step = env->Step(action);
       ASSERT_TRUE(step.ok());
     }

@@ -11,8 +11,8 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
-#include <map>
 #include <limits>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -21,9 +21,7 @@ namespace {
 
 const std::vector<std::string> kTasks = {"point2d", "reacher7dof"};
 
-std::string DeployConfig(const std::string& name) {
-  return std::string(TDM_SOURCE_DIR) + "/deploy/configs/" + name;
-}
+std::string DeployConfig(const std::string& name) { return std::string(TDM_SOURCE_DIR) + "/deploy/configs/" + name; }
 
 // the required fields, so each test adds only what it is about
 const char* const kMinimal = R"pb(
@@ -105,7 +103,7 @@ TEST(ConfigIo, SeveralBadFieldsAreAllListedWithPathAndValue) {
     task { name: "point2d" horizon: -1 }
     seed: 7
     run { name: "test" env_steps: 100 }
-    critic { hidden: [300, 0] }
+    critic { hidden: [ 300, 0 ] }
     replay { capacity: 10 }
     relabel { rollout_goal_fraction: 1.5 tau_max: -2 }
     optim { batch_size: -3 critic_lr: 2 polyak: 1.0 discount: 0 huber_delta: 0 }
@@ -148,7 +146,7 @@ TEST(ConfigIo, CapacityBelowBatchSizeIsAnError) {
 TEST(ConfigIo, UnknownFieldsAreAllNamedByPath) {
   const std::string text = std::string(kMinimal) + R"pb(
     optim { batchsize: 64 critic_lr: 1e-3 }
-    critic { hiden: [1, 2] }
+    critic { hiden: [ 1, 2 ] }
     foo: 1
     bar { baz: 2 }
   )pb";
@@ -156,8 +154,8 @@ TEST(ConfigIo, UnknownFieldsAreAllNamedByPath) {
   ASSERT_FALSE(config.ok());
   EXPECT_EQ(config.status().code(), StatusCode::kInvalidArgument);
   const std::string& m = config.status().message();
-  EXPECT_NE(m.find("optim.batchsize: unknown field (fields of OptimConfig: batch_size, critic_lr"),
-            std::string::npos) << m;
+  EXPECT_NE(m.find("optim.batchsize: unknown field (fields of OptimConfig: batch_size, critic_lr"), std::string::npos)
+      << m;
   EXPECT_NE(m.find("critic.hiden: unknown field (fields of NetworkConfig: hidden, activation)"), std::string::npos)
       << m;
   EXPECT_NE(m.find("foo: unknown field (fields of ExperimentConfig: task, algorithm"), std::string::npos) << m;
@@ -250,10 +248,10 @@ TEST(ConfigIo, HiddenAbsentKeepsDefaultAndEmptyListIsLinear) {
 }
 
 TEST(ConfigIo, OverridesSetScalarsEnumsStringsAndRepeatedFields) {
-  Result<ExperimentConfig> config = Parse(std::string(kMinimal) + "critic { hidden: [300, 300, 300] }\n",
-                                          {"optim.batch_size=64", "run.name=foo", "optim.loss=MSE",
-                                           "critic.hidden=400,400", "policy.hidden=[10, 20]", "optim.critic_lr=3e-4",
-                                           "seed=18446744073709551615", "optim.batch_size=32"});
+  Result<ExperimentConfig> config =
+      Parse(std::string(kMinimal) + "critic { hidden: [300, 300, 300] }\n",
+            {"optim.batch_size=64", "run.name=foo", "optim.loss=MSE", "critic.hidden=400,400", "policy.hidden=[10, 20]",
+             "optim.critic_lr=3e-4", "seed=18446744073709551615", "optim.batch_size=32"});
   ASSERT_TRUE(config.ok()) << config.status().ToString();
   EXPECT_EQ(config->optim.batch_size, 32);  // the later override wins
   EXPECT_EQ(config->run.name, "foo");
@@ -346,7 +344,8 @@ TEST(ConfigIo, MissingFileIsNotFound) {
 
 // Every config shipped in deploy/configs/ validates and round-trips through ToText.
 TEST(ConfigIo, EveryDeployConfigValidatesAndRoundTrips) {
-  const std::vector<std::string> tasks = {"point2d", "reacher7dof", "pusher2d", "half_cheetah_vel", "ant_pos", "ant_pos_vel"};
+  const std::vector<std::string> tasks = {"point2d",          "reacher7dof", "pusher2d",
+                                          "half_cheetah_vel", "ant_pos",     "ant_pos_vel"};
   int checked = 0;
   for (const auto& entry : std::filesystem::directory_iterator(std::filesystem::path(DeployConfig("")))) {
     if (entry.path().extension() != ".pbtxt") continue;
@@ -391,9 +390,10 @@ TEST(ConfigIo, RobotBlockIsValidated) {
   config.robot.status_timeout_ms = -1;
   const Status status = Validate(config, kTasks);
   ASSERT_FALSE(status.ok());
-  for (const char* line : {"robot.channel_prefix: \"ARM 0\" (expected at most 64 characters from [A-Za-z0-9_])",
-                           "robot.torque_scale: 0 (expected in (0, 1])", "robot.sim_rate_hz: 5000 (expected in [0, 2000]",
-                           "robot.status_timeout_ms: -1 (expected > 0 ms"}) {
+  for (const char* line :
+       {"robot.channel_prefix: \"ARM 0\" (expected at most 64 characters from [A-Za-z0-9_])",
+        "robot.torque_scale: 0 (expected in (0, 1])", "robot.sim_rate_hz: 5000 (expected in [0, 2000]",
+        "robot.status_timeout_ms: -1 (expected > 0 ms"}) {
     EXPECT_NE(status.message().find(line), std::string::npos) << line << "\n" << status.message();
   }
 }
@@ -415,14 +415,45 @@ TEST(ConfigIo, ToTextSpellsOutEveryFieldAndRoundTripsEdgeValues) {
   config.run.name = "edge-case_1.0";
   config.run.output_dir = "/tmp/some dir/with \"quotes\"";
   const std::string text = ToText(config);
-  for (const char* field : {"task {", "name:", "horizon:", "algorithm: TDM", "critic_structure: SCALAR", "critic {",
-                            "hidden: []", "activation: RELU", "policy {", "hidden: [7]", "activation: SOFTPLUS",
-                            "capacity:", "strategy: ROLLOUT", "rollout_goal_fraction:", "tau_max:", "batch_size:",
-                            "critic_lr:", "policy_lr:", "adam_beta1:", "adam_beta2:", "adam_eps:", "reward_scale:",
-                            "discount:", "loss: MSE", "huber_delta:", "target_update: HARD", "polyak:",
-                            "hard_update_period:", "policy_pre_activation_weight:", "updates_per_env_step:",
-                            "ou_theta:", "ou_sigma:", "every_env_steps:", "episodes:", "seed: 18446744073709551615",
-                            "output_dir:", "env_steps:", "checkpoint_every_env_steps:", "progress_every_s:",
+  for (const char* field : {"task {",
+                            "name:",
+                            "horizon:",
+                            "algorithm: TDM",
+                            "critic_structure: SCALAR",
+                            "critic {",
+                            "hidden: []",
+                            "activation: RELU",
+                            "policy {",
+                            "hidden: [7]",
+                            "activation: SOFTPLUS",
+                            "capacity:",
+                            "strategy: ROLLOUT",
+                            "rollout_goal_fraction:",
+                            "tau_max:",
+                            "batch_size:",
+                            "critic_lr:",
+                            "policy_lr:",
+                            "adam_beta1:",
+                            "adam_beta2:",
+                            "adam_eps:",
+                            "reward_scale:",
+                            "discount:",
+                            "loss: MSE",
+                            "huber_delta:",
+                            "target_update: HARD",
+                            "polyak:",
+                            "hard_update_period:",
+                            "policy_pre_activation_weight:",
+                            "updates_per_env_step:",
+                            "ou_theta:",
+                            "ou_sigma:",
+                            "every_env_steps:",
+                            "episodes:",
+                            "seed: 18446744073709551615",
+                            "output_dir:",
+                            "env_steps:",
+                            "checkpoint_every_env_steps:",
+                            "progress_every_s:",
                             "threads:"}) {
     EXPECT_NE(text.find(field), std::string::npos) << field << "\n" << text;
   }
@@ -431,7 +462,6 @@ TEST(ConfigIo, ToTextSpellsOutEveryFieldAndRoundTripsEdgeValues) {
   EXPECT_TRUE(SameConfig(config, *again)) << text;
   EXPECT_TRUE(again->critic.hidden.empty());
 }
-
 
 // Every field of the schema reaches the struct and back: a field missing from a Serialize
 // list would keep its default here, or abort in ToProto.
@@ -503,7 +533,10 @@ TEST(ConfigIo, OverlaysMergeLikeOverrides) {
     return dir + "/" + name;
   };
   const std::string base = write("base.pbtxt", std::string(kMinimal) + R"pb(
-    critic { hidden: [400, 300] activation: SOFTPLUS }
+    critic {
+      hidden: [ 400, 300 ]
+      activation: SOFTPLUS
+    }
     optim { batch_size: 32 critic_lr: 0.01 }
   )pb");
   const std::string overlay = write("overlay.pbtxt", R"pb(
@@ -515,7 +548,7 @@ TEST(ConfigIo, OverlaysMergeLikeOverrides) {
   Result<ExperimentConfig> config = LoadConfigFiles({base, overlay}, {"optim.critic_lr=0.5"}, kTasks);
   ASSERT_TRUE(config.ok()) << config.status().ToString();
   EXPECT_EQ(config->algorithm, Algorithm::kHer);
-  EXPECT_TRUE(config->critic.hidden.empty());                 // replaced whole, even by []
+  EXPECT_TRUE(config->critic.hidden.empty());                   // replaced whole, even by []
   EXPECT_EQ(config->critic.activation, Activation::kSoftplus);  // the base's, not written again
   EXPECT_EQ(config->optim.batch_size, 128);
   EXPECT_EQ(config->optim.critic_lr, 0.5);  // --set comes last
@@ -555,8 +588,8 @@ TEST(ConfigIo, OverlayProblemsNameTheirFile) {
 // Every task with every algorithm overlay in deploy/configs/algorithms/ makes a valid config of
 // that algorithm, and round-trips.
 TEST(ConfigIo, EveryTaskTakesEveryAlgorithmOverlay) {
-  const std::vector<std::string> tasks = {"point2d", "reacher7dof", "pusher2d", "half_cheetah_vel", "ant_pos",
-                                          "ant_pos_vel"};
+  const std::vector<std::string> tasks = {"point2d",          "reacher7dof", "pusher2d",
+                                          "half_cheetah_vel", "ant_pos",     "ant_pos_vel"};
   const std::map<std::string, Algorithm> overlays = {{"ddpg", Algorithm::kDdpg},
                                                      {"ddpg_sparse", Algorithm::kDdpgSparse},
                                                      {"her", Algorithm::kHer},
@@ -569,8 +602,8 @@ TEST(ConfigIo, EveryTaskTakesEveryAlgorithmOverlay) {
   EXPECT_EQ(found, 4);
   for (const std::string& task : tasks) {
     for (const auto& [name, algorithm] : overlays) {
-      Result<ExperimentConfig> config = LoadConfigFiles(
-          {DeployConfig(task + ".pbtxt"), DeployConfig("algorithms/" + name + ".pbtxt")}, {}, tasks);
+      Result<ExperimentConfig> config =
+          LoadConfigFiles({DeployConfig(task + ".pbtxt"), DeployConfig("algorithms/" + name + ".pbtxt")}, {}, tasks);
       ASSERT_TRUE(config.ok()) << task << " + " << name << ": " << config.status().ToString();
       EXPECT_EQ(config->algorithm, algorithm);
       EXPECT_EQ(config->relabel.tau_max, 0);

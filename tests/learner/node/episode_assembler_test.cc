@@ -20,8 +20,7 @@ common::EnvSpec Spec() {
 
 // Steps [first, first + n) of `episode` of actor `actor`, the last one ending the episode when
 // `ends`; observation s_t = (t, t, t).
-lcmt_transition_batch Batch(int actor, int64_t incarnation, int64_t seq, int64_t episode, int first, int n,
-                            bool ends) {
+lcmt_transition_batch Batch(int actor, int64_t incarnation, int64_t seq, int64_t episode, int first, int n, bool ends) {
   lcmt_transition_batch b{};
   b.actor_id = actor;
   b.incarnation = incarnation;
@@ -256,8 +255,8 @@ TEST_F(EpisodeAssemblerTest, EveryTransitionIsStoredOrCounted) {
   lcmt_transition_batch skip = Batch(0, 2000, 4, 4, 0, 3, true);
   skip.step_index[1] = 2;  // out of order
   add(skip, 0.0);
-  EXPECT_EQ(assembler.counters().steps_received, stored + assembler.counters().transitions_dropped +
-                                                     assembler.held_steps());
+  EXPECT_EQ(assembler.counters().steps_received,
+            stored + assembler.counters().transitions_dropped + assembler.held_steps());
   EXPECT_EQ(stored, 8);
   EXPECT_GT(Drops("episode_start_missing"), 0);
   EXPECT_EQ(Drops("episode_incomplete"), 1);
