@@ -10,69 +10,34 @@
 #include <map>
 #include <string>
 
+#include "common/proto/cli.h"
 #include "lcmtypes/channels.h"
 #include "lcmtypes/codec.h"
 #include "lcmtypes/node_bus.h"
 
-namespace {
-
-constexpr const char* kUsage =
-    "usage: tdm-estop engage|release --run-id ID --robot-key FILE|--insecure [--robot-prefix ARM0_] [--lcm-url URL] "
-    "[--reason TEXT]\n";
-
-}  // namespace
-
 int main(int argc, char** argv) {
-  std::string action, run_id, prefix, url, reason = "operator", robot_key;
-  bool insecure = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    auto value = [&](std::string* out) {
-      if (i + 1 >= argc) return false;
-      *out = argv[++i];
-      return true;
-    };
-    bool ok = true;
-    if (arg == "--version") {
-      std::printf("tdm-estop %s\n", TDM_VERSION);
-      return 0;
-    }
-    if (arg == "--help" || arg == "-h") {
-      std::printf(
-          "tdm-estop: engages or releases a robot's e-stop (<prefix>ROBOT_ESTOP); the bridge and the driver "
-          "both obey it.\n%s",
-          kUsage);
-      return 0;
-    }
-    if (arg == "engage" || arg == "release") {
-      action = arg;
-    } else if (arg == "--run-id") {
-      ok = value(&run_id);
-    } else if (arg == "--robot-prefix") {
-      ok = value(&prefix);
-    } else if (arg == "--lcm-url") {
-      ok = value(&url);
-    } else if (arg == "--reason") {
-      ok = value(&reason);
-    } else if (arg == "--robot-key") {
-      ok = value(&robot_key);
-    } else if (arg == "--insecure") {
-      insecure = true;
-    } else {
-      ok = false;
-    }
-    if (!ok) {
-      std::fprintf(stderr, "tdm-estop: bad argument '%s'\n", arg.c_str());
-      action.clear();
-      break;
-    }
-  }
-  if (action.empty() || run_id.empty()) {
-    std::fprintf(stderr, "%s", kUsage);
+  std::vector<std::string> words;
+  auto parsed = tdm::common::ParseFlags(
+      argc, argv, "tdm-estop",
+      "Engages or releases a robot's e-stop (<prefix>ROBOT_ESTOP); the bridge and the driver both obey it.",
+      {{"--run-id", "the run's id (required)", ""},
+       {"--robot-prefix", "the robot's channel prefix, e.g. ARM0_", ""},
+       {"--lcm-url", "LCM provider URL (default: $LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0)", ""},
+       {"--reason", "said in the e-stop message and the nodes' logs", "operator"},
+       {"--robot-key", "robot key file signing the e-stop", ""},
+       {"--insecure", "send it unsigned (robots that check signatures ignore it)", "", true}},
+      &words, "engage|release");
+  if (const int* code = std::get_if<int>(&parsed)) return *code;
+  const std::map<std::string, std::string>& given = std::get<std::map<std::string, std::string>>(parsed);
+  const std::string run_id = given.at("--run-id"), prefix = given.at("--robot-prefix"), url = given.at("--lcm-url"),
+                    reason = given.at("--reason"), robot_key = given.at("--robot-key");
+  const std::string action = words.size() == 1 ? words[0] : "";
+  if ((action != "engage" && action != "release") || run_id.empty()) {
+    std::fprintf(stderr, "tdm-estop: expected one of engage or release and --run-id ID (see --help)\n");
     return 2;
   }
   std::map<std::string, std::string> flags = {{"--robot-key", robot_key}};
-  if (insecure) flags["--insecure"] = "true";
+  if (given.at("--insecure") == "true") flags["--insecure"] = "true";
   auto auth = tdm::wire::AuthOptionsFromFlags(flags, "tdm-estop", /*need_run_key=*/false, /*need_robot_key=*/true);
   if (!auth.ok()) {
     std::fprintf(stderr, "tdm-estop: %s\n", auth.status().ToString().c_str());

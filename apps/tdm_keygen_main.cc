@@ -3,27 +3,27 @@
 // Exit codes: 0 written, 1 cannot write, 2 bad arguments or the file exists.
 #include <cstdio>
 #include <string>
+#include <variant>
+#include <vector>
 
+#include "common/proto/cli.h"
 #include "lcmtypes/auth_bus.h"
 
 int main(int argc, char** argv) {
-  const std::string arg = argc == 2 ? argv[1] : "";
-  if (arg == "--version") {
-    std::printf("tdm-keygen %s\n", TDM_VERSION);
-    return 0;
-  }
-  if (arg == "--help" || arg == "-h") {
-    std::printf(
-        "usage: tdm-keygen FILE\nWrites a new 32-byte random key (mode 600) for --key or --robot-key.\n"
-        "Give the run key to every node of the run, the robot key only to the bridge, tdm-robot-sim and\n"
-        "tdm-estop. An existing file is never overwritten.\n");
-    return 0;
-  }
-  if (arg.empty() || arg[0] == '-') {
-    std::fprintf(stderr, "tdm-keygen: %s\nusage: tdm-keygen FILE\n",
-                 argc != 2 ? "expected exactly one argument, the key file to write" : ("unknown flag " + arg).c_str());
+  std::vector<std::string> files;
+  auto parsed = tdm::common::ParseFlags(
+      argc, argv, "tdm-keygen",
+      "Writes a new 32-byte random key (mode 600) for --key or --robot-key. Give the run key to every node of\n"
+      "the run, the robot key only to the bridge, tdm-robot-sim and tdm-estop. An existing file is never "
+      "overwritten.",
+      {}, &files, "FILE");
+  if (const int* code = std::get_if<int>(&parsed)) return *code;
+  if (files.size() != 1) {
+    std::fprintf(stderr, "tdm-keygen: %zu arguments (expected exactly one, the key file to write; see --help)\n",
+                 files.size());
     return 2;
   }
+  const std::string& arg = files[0];
   const tdm::Status written = tdm::wire::WriteNewKeyFile(arg);
   if (!written.ok()) {
     std::fprintf(stderr, "tdm-keygen: %s\n", written.ToString().c_str());

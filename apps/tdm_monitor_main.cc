@@ -14,47 +14,26 @@
 #include <string>
 
 #include "common/drop_counters.h"
+#include "common/proto/cli.h"
 #include "lcmtypes/auth_bus.h"
 #include "lcmtypes/channels.h"
 #include "lcmtypes/codec.h"
 #include "lcmtypes/lcm_bus.h"
 
-namespace {
-
-constexpr const char* kUsage =
-    "usage: tdm-monitor [--lcm-url URL] [--run-id ID] [--channel-prefix P] [--key FILE] [--once]\n";
-
-}  // namespace
-
 int main(int argc, char** argv) {
   const char* env_url = std::getenv("LCM_DEFAULT_URL");
-  std::string url = env_url ? env_url : "udpm://239.255.76.67:7667?ttl=0";
-  std::string run_id, prefix, key_path;
-  bool once = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string arg = argv[i];
-    if (arg == "--lcm-url" && i + 1 < argc)
-      url = argv[++i];
-    else if (arg == "--run-id" && i + 1 < argc)
-      run_id = argv[++i];
-    else if (arg == "--channel-prefix" && i + 1 < argc)
-      prefix = argv[++i];
-    else if (arg == "--key" && i + 1 < argc)
-      key_path = argv[++i];
-    else if (arg == "--once")
-      once = true;
-    else if (arg == "--version") {
-      std::printf("tdm-monitor %s\n", TDM_VERSION);
-      return 0;
-    } else if (arg == "--help" || arg == "-h") {
-      std::printf("tdm-monitor: the TDM_STATS_<node> of the nodes on an LCM bus, one line per node, every second.\n%s",
-                  kUsage);
-      return 0;
-    } else {
-      std::fprintf(stderr, "tdm-monitor: unknown or incomplete argument '%s'\n%s", arg.c_str(), kUsage);
-      return 2;
-    }
-  }
+  auto parsed = tdm::common::ParseFlags(
+      argc, argv, "tdm-monitor", "The TDM_STATS_<node> of the nodes on an LCM bus, one line per node, every second.",
+      {{"--lcm-url", "LCM provider URL", env_url ? env_url : "udpm://239.255.76.67:7667?ttl=0"},
+       {"--run-id", "show only this run's nodes", ""},
+       {"--channel-prefix", "the run's channel prefix", ""},
+       {"--key", "run key file: check every message's signature (without: unchecked)", ""},
+       {"--once", "print one table and exit", "", true}});
+  if (const int* code = std::get_if<int>(&parsed)) return *code;
+  const std::map<std::string, std::string>& flags = std::get<std::map<std::string, std::string>>(parsed);
+  const std::string url = flags.at("--lcm-url"), run_id = flags.at("--run-id"), prefix = flags.at("--channel-prefix"),
+                    key_path = flags.at("--key");
+  const bool once = flags.at("--once") == "true";
   tdm::wire::AuthOptions auth;
   if (key_path.empty()) {
     auth.insecure = true;

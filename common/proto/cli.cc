@@ -25,9 +25,11 @@ struct Parsed {
 };
 
 std::variant<Parsed, int> ParseArgs(int argc, char** argv, const std::string& program, const std::string& summary,
-                                    const std::vector<CliFlag>& flags, bool with_config) {
+                                    const std::vector<CliFlag>& flags, bool with_config,
+                                    std::vector<std::string>* positional = nullptr,
+                                    const std::string& positional_usage = "") {
   std::string usage =
-      "usage: " + program +
+      "usage: " + program + (positional_usage.empty() ? "" : " " + positional_usage) +
       (with_config ? " --config FILE [--config FILE]... [--set field.path=value]... [options]\n" : " [options]\n") +
       summary + "\n";
   if (with_config) {
@@ -88,6 +90,10 @@ std::variant<Parsed, int> ParseArgs(int argc, char** argv, const std::string& pr
         return fail("flag " + arg + " needs a value");
       }
     }
+    if (!known && positional != nullptr && arg.rfind("-", 0) != 0) {
+      positional->push_back(arg);
+      continue;
+    }
     if (!known) return fail("unknown or incomplete argument '" + arg + "'");
   }
   if (!InitLogging(log_level))
@@ -115,8 +121,10 @@ Result<T> FlagValue(const std::map<std::string, std::string>& flags, const std::
 
 std::variant<std::map<std::string, std::string>, int> ParseFlags(int argc, char** argv, const std::string& program,
                                                                  const std::string& summary,
-                                                                 const std::vector<CliFlag>& flags) {
-  auto parsed = ParseArgs(argc, argv, program, summary, flags, /*with_config=*/false);
+                                                                 const std::vector<CliFlag>& flags,
+                                                                 std::vector<std::string>* positional,
+                                                                 const std::string& positional_usage) {
+  auto parsed = ParseArgs(argc, argv, program, summary, flags, /*with_config=*/false, positional, positional_usage);
   if (const int* code = std::get_if<int>(&parsed)) return *code;
   return std::move(std::get<Parsed>(parsed).flags);
 }

@@ -35,11 +35,15 @@ std::variant<CliResult, int> ParseCommandLine(int argc, char** argv, const std::
                                               const std::string& summary, const std::vector<CliFlag>& flags,
                                               const std::vector<std::string>& known_tasks);
 
-// The same for a tool that takes no config (tdm-eval): --help, --version, --log-level and
-// the declared flags; every declared flag is in the map, given or default.
+// The same for a tool that takes no config (tdm-eval, tdm-monitor): --help, --version,
+// --log-level and the declared flags; every declared flag is in the map, given or default.
+// With `positional`, words that are not flags are collected there in order (the usage line
+// shows them as `positional_usage`, e.g. "FILE"); without, they are errors.
 std::variant<std::map<std::string, std::string>, int> ParseFlags(int argc, char** argv, const std::string& program,
                                                                  const std::string& summary,
-                                                                 const std::vector<CliFlag>& flags);
+                                                                 const std::vector<CliFlag>& flags,
+                                                                 std::vector<std::string>* positional = nullptr,
+                                                                 const std::string& positional_usage = "");
 
 // A flag's value as a number: the whole text, else InvalidArgument naming the flag, the value
 // and what was expected ("--episodes: '5x' (expected an integer)"). No range check.
