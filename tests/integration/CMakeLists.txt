@@ -10,7 +10,7 @@ add_executable(tdm-inject inject_main.cc)
 target_link_libraries(tdm-inject PRIVATE tdm_wire tdm_warnings)
 
 # real processes over udpm on loopback (needs a multicast route; .ci/run adds it)
-foreach(case learn kill_actor kill_learner bad_messages planner bridge)
+foreach(case learn kill_actor kill_learner bad_messages planner bridge model_based)
   add_test(NAME processes.${case}
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/processes_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR} ${case})
   set_property(TEST processes.${case} APPEND PROPERTY DEPENDS tdm-inject)

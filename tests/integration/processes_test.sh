@@ -28,6 +28,7 @@ case $case in
   bad_messages) port=7694 ;;
   planner) port=7695 ;;
   bridge) port=7696 ;;
+  model_based) port=7697 ;;
   *) echo "unknown case $case"; exit 2 ;;
 esac
 url="udpm://239.255.76.67:$port?ttl=0"
@@ -45,6 +46,11 @@ extra=()
 [[ $case == kill_learner ]] && extra=(--set run.env_steps=6000)
 [[ $case == planner ]] && extra=(--set control.mode=GOAL_SAMPLING --set control.use_planner_service=true
   --set control.plan_timeout_ms=200 --set planner.threads=1 --set planner.num_candidates=256 --set run.env_steps=6000)
+# the model-based baseline across processes: the algorithm overlay, its model on the wire to the
+# planner service, which the actors plan through once the normalisation episodes are in
+[[ $case == model_based ]] && extra=(--config "$src/deploy/configs/algorithms/model_based.pbtxt"
+  --set control.use_planner_service=true --set control.plan_timeout_ms=200 --set planner.threads=1
+  --set run.env_steps=2000 --set eval.episodes=20)  # 20 episodes: less noise against the bar
 planner_bin=$build/apps/tdm-planner
 start_planner() { "$planner_bin" "${common[@]}" "${extra[@]}" >> planner.log 2>&1 & planner_pid=$!; }
 
@@ -67,7 +73,7 @@ wait_for_steps() {  # wait until the learner has evaluated at >= $1 env steps (t
   fail "learner never reached $1 env steps"
 }
 
-[[ $case == planner ]] && start_planner
+[[ $case == planner || $case == model_based ]] && start_planner
 if [[ $case == bridge ]]; then for i in 0 1 2; do start_robot_sim "$i"; done; fi
 "$learner_bin" "${common[@]}" "${extra[@]}" > learner.log 2>&1 &
 learner_pid=$!
@@ -164,6 +170,14 @@ case $case in
     for i in 0 1 2; do
       grep -qE "planner: [1-9][0-9]* planned steps" "actor-$i.log" || fail "actor $i never acted on a plan"
       grep -qE "fallbacks [1-9][0-9]* \(timeout [1-9]" "actor-$i.log" || fail "actor $i did not count the planner's absence"
+    done
+    ;;
+  model_based)
+    kill -TERM "$planner_pid"; wait "$planner_pid" 2>/dev/null
+    grep -q "model-based: normalisation from the first 20 episodes" learner.log || fail "no normalisation"
+    grep -qE "planner exits: [1-9][0-9]* requests; replies ok [1-9]" planner.log || fail "the planner answered nothing"
+    for i in 0 1 2; do
+      grep -qE "planner: [1-9][0-9]* planned steps" "actor-$i.log" || fail "actor $i never acted on a model-based plan"
     done
     ;;
   bridge)
