@@ -99,6 +99,16 @@ void CheckShape(const pb::FieldDescriptor* field) {
             field->is_repeated() ? "repeated " : "", field->cpp_type_name());
 }
 
+// The proto field a struct member of type T names; a missing or mismatched one aborts.
+template <typename T>
+const pb::FieldDescriptor* FieldFor(const pb::Descriptor* descriptor, const char* name) {
+  const pb::FieldDescriptor* field = descriptor->FindFieldByName(name);
+  TDM_CHECK(field != nullptr, "common/config.h lists '{}', which {} (config.proto) does not have", name,
+            descriptor->full_name());
+  CheckShape<T>(field);
+  return field;
+}
+
 template <typename T>
 T GetOne(const pb::Message& m, const pb::FieldDescriptor* f, int index) {
   const pb::Reflection* r = m.GetReflection();
@@ -157,10 +167,7 @@ class ProtoReader {
 
   template <typename T>
   void Visit(const char* name, T* value) {
-    const pb::FieldDescriptor* field = message_.GetDescriptor()->FindFieldByName(name);
-    TDM_CHECK(field != nullptr, "common/config.h lists '{}', which {} (config.proto) does not have", name,
-              message_.GetDescriptor()->full_name());
-    CheckShape<T>(field);
+    const pb::FieldDescriptor* field = FieldFor<T>(message_.GetDescriptor(), name);
     const pb::Reflection* r = message_.GetReflection();
     const std::string path = JoinPath(path_, name);
     if constexpr (IsList<T>::value) {
@@ -190,10 +197,7 @@ class ProtoWriter {
 
   template <typename T>
   void Visit(const char* name, T* value) {
-    const pb::FieldDescriptor* field = message_->GetDescriptor()->FindFieldByName(name);
-    TDM_CHECK(field != nullptr, "common/config.h lists '{}', which {} (config.proto) does not have", name,
-              message_->GetDescriptor()->full_name());
-    CheckShape<T>(field);
+    const pb::FieldDescriptor* field = FieldFor<T>(message_->GetDescriptor(), name);
     const pb::Reflection* r = message_->GetReflection();
     if constexpr (IsList<T>::value) {
       r->ClearField(message_, field);

@@ -62,7 +62,5 @@ std::vector<std::string> MissingRequired(const proto::ExperimentConfig& message,
                                          const std::vector<std::string>& known_tasks);
 std::vector<std::string> ValidationProblems(const ExperimentConfig& config,
                                             const std::vector<std::string>& known_tasks);
-// "<where>: N problems:" and one indented line per problem
-Status ProblemsStatus(const std::string& where, const std::vector<std::string>& problems);
 
 }  // namespace tdm::common::config_internal

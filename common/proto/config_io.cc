@@ -18,6 +18,7 @@
 #include <fmt/format.h>
 
 #include "common/check.h"
+#include "common/config_checks.h"
 #include "common/proto/config.pb.h"
 #include "common/proto/config_internal.h"
 
@@ -55,7 +56,7 @@ Result<ExperimentConfig> Resolve(const std::vector<std::pair<std::string, std::s
     if (!parsed.complete) complete = false;
     if (complete) ci::MergeOverlay(parsed.message, parsed.present_repeated, &merged, &present);
   }
-  if (!complete) return ci::ProblemsStatus("config " + where, problems);
+  if (!complete) return ProblemsToStatus("config " + where, problems);
 
   // overrides, in order; each bad one is listed
   for (const std::string& override_text : overrides) {
@@ -68,7 +69,7 @@ Result<ExperimentConfig> Resolve(const std::vector<std::pair<std::string, std::s
   ExperimentConfig config = ci::FromProto(merged, present);
   for (std::string& line : ci::ValidationProblems(config, known_tasks)) problems.push_back(std::move(line));
 
-  if (!problems.empty()) return ci::ProblemsStatus("config " + where, problems);
+  if (!problems.empty()) return ProblemsToStatus("config " + where, problems);
   return config;
 }
 
@@ -100,7 +101,7 @@ Result<ExperimentConfig> LoadConfigFiles(const std::vector<std::string>& paths,
 Status Validate(const ExperimentConfig& config, const std::vector<std::string>& known_tasks) {
   const std::vector<std::string> problems = ci::ValidationProblems(config, known_tasks);
   if (problems.empty()) return OkStatus();
-  return ci::ProblemsStatus("config", problems);
+  return ProblemsToStatus("config", problems);
 }
 
 std::string ToText(const ExperimentConfig& config) {

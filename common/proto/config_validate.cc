@@ -221,8 +221,4 @@ std::vector<std::string> ValidationProblems(const ExperimentConfig& c, const std
   return std::move(p.lines());
 }
 
-Status ProblemsStatus(const std::string& where, const std::vector<std::string>& problems) {
-  return ProblemsToStatus(where, problems);
-}
-
 }  // namespace tdm::common::config_internal

@@ -321,32 +321,30 @@ void LearnerNode::Publish(const char* channel, const std::vector<uint8_t>& bytes
 }
 
 void LearnerNode::PublishWeights(bool new_version) {
-  if (new_version && dynamics_) {
-    // the model, once it has a normalisation: the planner service plans through it
-    if (!dynamics_->has_stats()) return;
-    const Result<planner::DynamicsModel> model = PlannerDynamics(spec_, *dynamics_);
-    if (!model.ok()) {
-      drops_.Count(Channel(wire::kWeightsChannel), "unpublishable_model", model.status().message());
-      return;
+  if (new_version) {
+    // what goes out: the dynamics model, once it has a normalisation (the planner service plans
+    // through it); or the policy first (actors wait for it) and the critic (eq. 8 / eq. 7)
+    std::vector<std::pair<const char*, const Eigen::VectorXf*>> networks;
+    Eigen::VectorXf packed_model;
+    if (dynamics_) {
+      if (!dynamics_->has_stats()) return;
+      const Result<planner::DynamicsModel> model = PlannerDynamics(spec_, *dynamics_);
+      if (!model.ok()) {
+        drops_.Count(Channel(wire::kWeightsChannel), "unpublishable_model", model.status().message());
+        return;
+      }
+      packed_model = planner::PackDynamics(*model);
+      networks.emplace_back("dynamics", &packed_model);
+    } else {
+      networks.emplace_back("policy", &learner_->policy().params());
+      networks.emplace_back("critic", &learner_->critic().params());
     }
     published_version_ = Updates();
     weights_cache_.clear();
-    for (const auto& chunk :
-         wire::ChunkWeights("dynamics", published_version_, planner::PackDynamics(*model), identity_, incarnation_)) {
-      weights_cache_.push_back(wire::Encode(chunk));
-    }
-    ++counters_.weights_published;
-  } else if (new_version) {
-    published_version_ = learner_->counters().updates;
-    weights_cache_.clear();
-    // the policy first (actors wait for it); the critic for the planner's eq. 8 / eq. 7
-    for (const auto& chunk :
-         wire::ChunkWeights("policy", published_version_, learner_->policy().params(), identity_, incarnation_)) {
-      weights_cache_.push_back(wire::Encode(chunk));
-    }
-    for (const auto& chunk :
-         wire::ChunkWeights("critic", published_version_, learner_->critic().params(), identity_, incarnation_)) {
-      weights_cache_.push_back(wire::Encode(chunk));
+    for (const auto& [name, params] : networks) {
+      for (const auto& chunk : wire::ChunkWeights(name, published_version_, *params, identity_, incarnation_)) {
+        weights_cache_.push_back(wire::Encode(chunk));
+      }
     }
     ++counters_.weights_published;
   }
