@@ -32,16 +32,28 @@ void GemmEigen(const GemmArgs& g) {
     c.noalias() = a * b.transpose();
   else
     c.noalias() = a * b;
-  for (int j = 0; j < g.n; ++j) {
-    for (int i = 0; i < g.m; ++i) {
-      float& v = c(i, j);
-      switch (g.epilogue) {
-        case GemmEpilogue::kNone: break;
-        case GemmEpilogue::kBias: v += g.bias[i]; break;
-        case GemmEpilogue::kBiasRelu: v = std::max(v + g.bias[i], 0.0f); break;
-        case GemmEpilogue::kReluMask: v = g.mask[i + static_cast<size_t>(j) * g.ldm] > 0.0f ? v : 0.0f; break;
+  // the epilogue chosen once, outside the loops, so that each column loop vectorises
+  switch (g.epilogue) {
+    case GemmEpilogue::kNone: break;
+    case GemmEpilogue::kBias:
+      for (int j = 0; j < g.n; ++j) {
+        float* column = &c(0, j);
+        for (int i = 0; i < g.m; ++i) column[i] += g.bias[i];
       }
-    }
+      break;
+    case GemmEpilogue::kBiasRelu:
+      for (int j = 0; j < g.n; ++j) {
+        float* column = &c(0, j);
+        for (int i = 0; i < g.m; ++i) column[i] = std::max(column[i] + g.bias[i], 0.0f);
+      }
+      break;
+    case GemmEpilogue::kReluMask:
+      for (int j = 0; j < g.n; ++j) {
+        float* column = &c(0, j);
+        const float* mask = g.mask + static_cast<size_t>(j) * g.ldm;
+        for (int i = 0; i < g.m; ++i) column[i] = mask[i] > 0.0f ? column[i] : 0.0f;
+      }
+      break;
   }
 }
 
