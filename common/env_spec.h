@@ -49,6 +49,20 @@ struct StageGoalSpec {
   double threshold = 0.1;        // [goal units] hand-object distance that ends stage 1
 };
 
+// A dense shaped reward some baseline envs had in place of the task metric: the one the paper's
+// DDPG and model-based pusher curves were run on (REFERENCE.md §5.5, last point). With
+// d_h = |hand - object| and d_o = |object - goal|,
+//   r = -d_h + (d_h <= threshold ? bonus - d_o : 0).
+// A task fact, like the metric: the dense baselines learn on it (DDPG) and plan on it
+// (model-based); evaluation still reports the metric.
+struct ShapedReward {
+  bool enabled = false;
+  std::vector<int> hand_indices;  // observation dims of the hand (e.g. hand xy)
+  std::vector<int> object_dims;   // goal dims of the object, same size: G(s) against g
+  double threshold = 0.1;         // [goal units] d_h within which the bonus is paid
+  double bonus = 2.0;
+};
+
 struct EnvSpec {
   std::string name;         // task name, e.g. "reacher7dof"
   int observation_dim = 0;  // size of s (never includes the goal)
@@ -56,7 +70,8 @@ struct EnvSpec {
   int horizon = 0;          // episode length in env steps (time limit)
   double control_dt_s = 0;  // seconds of simulated time per env step
   GoalSpec goal;
-  StageGoalSpec stages;  // pusher-like tasks only
+  StageGoalSpec stages;        // pusher-like tasks only
+  ShapedReward shaped_reward;  // a baseline env's own reward, if the task has one
   // What the physics can give: |s_d| <= observation_bound[d] in every state a rollout can
   // reach (generous: a joint velocity bound is far above any seen). The learner refuses
   // data outside them (a goal dim is bounded as its observation dim). Empty: no bounds.
@@ -98,6 +113,24 @@ double MetricDistance(const GoalSpec& spec, const Achieved& achieved, const Goal
     sum += (spec.metric == MetricKind::kWeighted ? spec.weights[d] : 1.0) * e * e;
   }
   return std::sqrt(sum);
+}
+
+// The shaped reward of observation `observation` (any indexable vector, full observation) for
+// `goal` (goal space). Requires spec.shaped_reward.enabled and its dims valid for the spec.
+template <typename Observation, typename Goal>
+double ShapedRewardOf(const EnvSpec& spec, const Observation& observation, const Goal& goal) {
+  const ShapedReward& shaped = spec.shaped_reward;
+  double hand2 = 0.0, object2 = 0.0;
+  for (size_t i = 0; i < shaped.object_dims.size(); ++i) {
+    const int d = shaped.object_dims[i];
+    const double object = static_cast<double>(observation[spec.goal.indices[d]]);
+    const double h = static_cast<double>(observation[shaped.hand_indices[i]]) - object;
+    const double o = object - static_cast<double>(goal[d]);
+    hand2 += h * h;
+    object2 += o * o;
+  }
+  const double hand_gap = std::sqrt(hand2);
+  return -hand_gap + (hand_gap <= shaped.threshold ? shaped.bonus - std::sqrt(object2) : 0.0);
 }
 
 // Whether the stage heuristic's first stage is over for goal-space features `achieved`: the

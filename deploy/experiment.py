@@ -38,7 +38,8 @@ import sys
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-PAPER_KEYS = {"reacher7dof": "reacher", "pusher2d": "pusher", "half_cheetah_vel": "cheetah",
+PAPER_KEYS = {"reacher7dof": "reacher", "pusher2d": "pusher", "pusher2d_shaped": "pusher",
+              "half_cheetah_vel": "cheetah",
               "ant_pos": "ant_position", "ant_pos_vel": "ant_pos_vel"}
 PAPER_NAMES = {"tdm": "TDM", "ddpg": "DDPG", "her": "HER", "ddpg_sparse": "DDPG-Sparse",
                "model_based": "Model Based"}

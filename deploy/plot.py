@@ -24,7 +24,8 @@ import sys
 import tempfile
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-PAPER_KEYS = {"reacher7dof": "reacher", "pusher2d": "pusher", "half_cheetah_vel": "cheetah",
+PAPER_KEYS = {"reacher7dof": "reacher", "pusher2d": "pusher", "pusher2d_shaped": "pusher",
+              "half_cheetah_vel": "cheetah",
               "ant_pos": "ant_position", "ant_pos_vel": "ant_pos_vel"}
 NAMES = {"tdm": "TDM", "ddpg": "DDPG", "her": "HER", "ddpg_sparse": "DDPG-Sparse", "model_based": "Model Based"}
 COLOURS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f"]

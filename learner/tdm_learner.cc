@@ -192,7 +192,7 @@ void TdmLearner::CriticGradients(const Batch& batch, UpdateStats* stats) {
     ComputeTdmLabels(batch, goal_weights_, static_cast<float>(config_.optim.reward_scale), structure, &reward_, &done_);
   } else {
     next_q_ = ws_target_critic_.output();
-    ComputeBaselineLabels(batch, spec_.goal, baseline_reward_, &reward_, &done_);
+    ComputeBaselineLabels(batch, spec_, baseline_reward_, &reward_, &done_);
   }
   TdTargets(reward_, done_, next_q_, static_cast<float>(config_.optim.discount), &target_);
 

@@ -37,20 +37,23 @@ void ComputeTdmLabels(const Batch& batch, const Eigen::VectorXf& weights, float 
   }
 }
 
-float BaselineRewardOf(const Eigen::VectorXf& next_achieved_goal, const Eigen::VectorXf& goal,
-                       const common::GoalSpec& goal_spec, const BaselineReward& reward) {
-  const float distance = static_cast<float>(common::MetricDistance(goal_spec, next_achieved_goal, goal));
+float BaselineRewardOf(const Eigen::VectorXf& next_observation, const Eigen::VectorXf& next_achieved_goal,
+                       const Eigen::VectorXf& goal, const common::EnvSpec& spec, const BaselineReward& reward) {
+  if (!reward.sparse && spec.shaped_reward.enabled)
+    return reward.scale * static_cast<float>(common::ShapedRewardOf(spec, next_observation, goal));
+  const float distance = static_cast<float>(common::MetricDistance(spec.goal, next_achieved_goal, goal));
   if (reward.sparse) return distance <= reward.threshold ? 0.0f : -reward.scale;
   return -reward.scale * distance;
 }
 
-void ComputeBaselineLabels(const Batch& batch, const common::GoalSpec& goal_spec, const BaselineReward& reward,
+void ComputeBaselineLabels(const Batch& batch, const common::EnvSpec& spec, const BaselineReward& reward,
                            Eigen::MatrixXf* rewards, Eigen::VectorXf* done) {
   const int b = batch.size();
   *done = (batch.terminated.array() != 0.0f).cast<float>();
   rewards->resize(1, b);
   for (int c = 0; c < b; ++c) {
-    (*rewards)(0, c) = BaselineRewardOf(batch.next_achieved_goal.col(c), batch.goal.col(c), goal_spec, reward);
+    (*rewards)(0, c) = BaselineRewardOf(batch.next_observation.col(c), batch.next_achieved_goal.col(c),
+                                        batch.goal.col(c), spec, reward);
   }
 }
 

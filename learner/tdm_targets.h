@@ -31,16 +31,18 @@ void ComputeTdmLabels(const Batch& batch, const Eigen::VectorXf& weights, float 
                       common::CriticStructure structure, Eigen::MatrixXf* reward, Eigen::VectorXf* done);
 
 // A baseline's label (DDPG, DDPG-sparse, HER): done only at a true terminal; reward on the task
-// metric d = common::MetricDistance(goal_spec, G(s'), g) (its metric dims and weights, in float):
-// dense -scale * d, or sparse -scale unless d <= threshold (then 0). One row (scalar critic).
+// metric d = common::MetricDistance(spec.goal, G(s'), g) (its metric dims and weights, in float):
+// dense -scale * d, or sparse -scale unless d <= threshold (then 0). On a task with a shaped
+// reward (spec.shaped_reward) the dense reward is scale * common::ShapedRewardOf(spec, s', g)
+// instead. One row (scalar critic).
 struct BaselineReward {
   bool sparse = false;
   float threshold = 0.05f;
   float scale = 1.0f;
 };
-float BaselineRewardOf(const Eigen::VectorXf& next_achieved_goal, const Eigen::VectorXf& goal,
-                       const common::GoalSpec& goal_spec, const BaselineReward& reward);
-void ComputeBaselineLabels(const Batch& batch, const common::GoalSpec& goal_spec, const BaselineReward& reward,
+float BaselineRewardOf(const Eigen::VectorXf& next_observation, const Eigen::VectorXf& next_achieved_goal,
+                       const Eigen::VectorXf& goal, const common::EnvSpec& spec, const BaselineReward& reward);
+void ComputeBaselineLabels(const Batch& batch, const common::EnvSpec& spec, const BaselineReward& reward,
                            Eigen::MatrixXf* rewards, Eigen::VectorXf* done);
 
 // y = reward + (1 - done) * gamma * next_q, `done` broadcast over the rows.

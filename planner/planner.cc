@@ -391,6 +391,23 @@ void Planner::PlanSubgoals(const PlanRequest& r, int k, PlanResult* result) {
   if (cem_result.stopped_early) result->deadline_exceeded = true;
 }
 
+void Planner::AddShapedCost(const MatrixXf& states, const VectorXf& goal, VectorXf* cost) const {
+  // -r per column, r = common::ShapedRewardOf (the task's own reward), in float over the batch
+  const common::ShapedReward& shaped = spec_.shaped_reward;
+  const int n = static_cast<int>(states.cols());
+  Eigen::ArrayXf hand2 = Eigen::ArrayXf::Zero(n), object2 = Eigen::ArrayXf::Zero(n);
+  for (size_t i = 0; i < shaped.object_dims.size(); ++i) {
+    const int d = shaped.object_dims[i];
+    const Eigen::ArrayXf object = states.row(spec_.goal.indices[d]).transpose().array();
+    hand2 += (states.row(shaped.hand_indices[i]).transpose().array() - object).square();
+    object2 += (object - goal[d]).square();
+  }
+  const Eigen::ArrayXf hand_gap = hand2.sqrt();
+  const Eigen::ArrayXf bonus = (hand_gap <= static_cast<float>(shaped.threshold))
+                                   .select(static_cast<float>(shaped.bonus) - object2.sqrt(), Eigen::ArrayXf::Zero(n));
+  cost->array() += hand_gap - bonus;
+}
+
 void Planner::PlanModelBased(const PlanRequest& r, PlanResult* result) {
   const int a = spec_.action_dim;
   const int steps = options_.config.model_horizon;
@@ -412,9 +429,13 @@ void Planner::PlanModelBased(const PlanRequest& r, PlanResult* result) {
     cost.setZero(n);
     for (int t = 0; t < steps; ++t) {
       dynamics_->Predict(states, points.middleRows(t * a, a), &next, &scratch);
-      for (int d : fixed_dims_) {
-        const float w = static_cast<float>(spec_.goal.weights[d]);
-        cost += w * (next.row(spec_.goal.indices[d]).array() - goal[d]).square().matrix().transpose();
+      if (spec_.shaped_reward.enabled) {
+        AddShapedCost(next, goal, &cost);
+      } else {
+        for (int d : fixed_dims_) {
+          const float w = static_cast<float>(spec_.goal.weights[d]);
+          cost += w * (next.row(spec_.goal.indices[d]).array() - goal[d]).square().matrix().transpose();
+        }
       }
       states.swap(next);
     }

@@ -19,8 +19,9 @@
 // angles inconsistent with the target xyz).
 //   model_based    the baseline MPC (eq. 1): N action sequences of H steps, i.i.d. uniform in
 //                  [-1, 1], rolled through a DynamicsModel; cost = sum over steps of the
-//                  weighted squared error on the fixed goal dims; act with the first action of
-//                  the cheapest (N = 512, H = 15 as the reference).
+//                  weighted squared error on the fixed goal dims (on a task with a shaped
+//                  reward, common::ShapedReward: minus that reward); act with the first action
+//                  of the cheapest (N = 512, H = 15 as the reference).
 //   pusher_stages  the appendix's pusher heuristic (StageGoalSpec) picks the goal, then direct.
 // use_cem refines goal_sampling, multi_step and model_based with cross-entropy rounds
 // (planner/cem.h) after the uniform round.
@@ -149,6 +150,8 @@ class Planner {
   Eigen::VectorXf StageGoal(const Eigen::VectorXd& state, const Eigen::VectorXd& goal) const;
   // r_c per column of predicted goal-space states.
   void TerminalReward(const Eigen::MatrixXf& predicted, const Eigen::VectorXf& goal, Eigen::VectorXf* scores) const;
+  // model_based on a task with a shaped reward: cost += -r(state, goal) per column of `states`.
+  void AddShapedCost(const Eigen::MatrixXf& states, const Eigen::VectorXf& goal, Eigen::VectorXf* cost) const;
 
   common::EnvSpec spec_;
   PlannerOptions options_;

@@ -169,6 +169,26 @@ std::vector<std::string> ValidateTask(const MujocoTask& task) {
         problems.push_back(fmt::format("stages.object_dims has {}, expected in [0, {})", d, goal.dim()));
     }
   }
+  if (task.shaped_reward.enabled) {
+    const common::ShapedReward& shaped = task.shaped_reward;
+    if (shaped.hand_indices.empty() || shaped.hand_indices.size() != shaped.object_dims.size()) {
+      problems.push_back(fmt::format("shaped_reward.hand_indices/object_dims have sizes {}/{}, expected equal and > 0",
+                                     shaped.hand_indices.size(), shaped.object_dims.size()));
+    }
+    for (int d : shaped.hand_indices) {
+      if (d < 0 || d >= task.observation_dim)
+        problems.push_back(
+            fmt::format("shaped_reward.hand_indices has {}, expected in [0, {})", d, task.observation_dim));
+    }
+    for (int d : shaped.object_dims) {
+      if (d < 0 || d >= goal.dim())
+        problems.push_back(fmt::format("shaped_reward.object_dims has {}, expected in [0, {})", d, goal.dim()));
+    }
+    if (!(std::isfinite(shaped.threshold) && shaped.threshold >= 0 && std::isfinite(shaped.bonus))) {
+      problems.push_back(fmt::format("shaped_reward threshold {} / bonus {}, expected finite, threshold >= 0",
+                                     shaped.threshold, shaped.bonus));
+    }
+  }
   auto check_goal_dims = [&](const char* field, const std::vector<int>& dims) {
     for (size_t i = 0; i < dims.size(); ++i) {
       if (dims[i] < 0 || dims[i] >= goal.dim()) {
@@ -297,6 +317,7 @@ MujocoEnv::MujocoEnv(MujocoTask task, MjModelPtr model, MujocoTaskCallbacks call
   spec_.control_dt_s = model_->opt.timestep * task_.frame_skip;
   spec_.goal = task_.goal;
   spec_.stages = task_.stages;
+  spec_.shaped_reward = task_.shaped_reward;
   spec_.observation_bound = task_.observation_bound;
 
   // normalised action -> ctrl

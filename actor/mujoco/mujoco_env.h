@@ -82,14 +82,15 @@ struct MujocoTaskCallbacks {
 
 // A task definition: the model plus what turns it into a goal-conditioned Env.
 struct MujocoTask {
-  std::string name;              // task name, copied to EnvSpec::name
-  std::string mjcf_xml;          // MJCF text; exactly one of mjcf_xml and mjcf_path is non-empty
-  std::string mjcf_path;         // or an MJCF file (users' own models)
-  int frame_skip = 1;            // physics steps (of option.timestep) per env step, >= 1
-  int horizon = 0;               // env steps per episode (time limit), >= 1
-  int observation_dim = 0;       // size of the observation `observe` writes, >= 1
-  common::GoalSpec goal;         // goal space over the observation
-  common::StageGoalSpec stages;  // the pusher-like two-stage goal heuristic, if the task has one
+  std::string name;                    // task name, copied to EnvSpec::name
+  std::string mjcf_xml;                // MJCF text; exactly one of mjcf_xml and mjcf_path is non-empty
+  std::string mjcf_path;               // or an MJCF file (users' own models)
+  int frame_skip = 1;                  // physics steps (of option.timestep) per env step, >= 1
+  int horizon = 0;                     // env steps per episode (time limit), >= 1
+  int observation_dim = 0;             // size of the observation `observe` writes, >= 1
+  common::GoalSpec goal;               // goal space over the observation
+  common::StageGoalSpec stages;        // the pusher-like two-stage goal heuristic, if the task has one
+  common::ShapedReward shaped_reward;  // a baseline env's shaped reward, if the task has one
   // |observation[d]| <= observation_bound[d] in any reachable state (EnvSpec::observation_bound);
   // empty, or one value per observation dim
   std::vector<double> observation_bound;

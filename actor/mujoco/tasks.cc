@@ -210,7 +210,8 @@ constexpr int kPusherObservationDim = 10;  // qpos[0:3], qvel[0:3], hand xy, puc
 constexpr int kPusherHand = 6;             // obs index of the hand x
 constexpr int kPusherPuck = 8;             // obs index of the puck x
 
-Result<MujocoTaskCallbacks> BindPusher2d(const mjModel& m) {
+// Both pusher tasks: `shaped` = pusher2d_shaped (goal = the puck's xy alone, from its own box).
+Result<MujocoTaskCallbacks> BindPusher(const mjModel& m, bool shaped) {
   std::vector<std::string> problems;
   if (m.nu != kPusherJoints) problems.push_back(fmt::format("the model has {} actuators, expected 3", m.nu));
   const char* arm[kPusherJoints] = {"proximal_j_1", "distal_j_1", "distal_j_2"};
@@ -233,7 +234,7 @@ Result<MujocoTaskCallbacks> BindPusher2d(const mjModel& m) {
   const int puck = mj_name2id(&m, mjOBJ_BODY, "puck");
   if (hand < 0) problems.push_back("the model has no site 'hand' (in the gripper's mouth)");
   if (puck < 0) problems.push_back("the model has no body 'puck'");
-  if (!problems.empty()) return InvalidArgumentError("pusher2d: " + Join(problems));
+  if (!problems.empty()) return InvalidArgumentError((shaped ? "pusher2d_shaped: " : "pusher2d: ") + Join(problems));
   const int px = m.jnt_qposadr[puck_x], py = m.jnt_qposadr[puck_y];
   const int goal_mocap = MocapId(m, "goal"), hand_goal_mocap = MocapId(m, "hand_goal");
 
@@ -256,6 +257,21 @@ Result<MujocoTaskCallbacks> BindPusher2d(const mjModel& m) {
     d->qpos[px] = rng.Uniform(kPusher2dPuckResetXLow, kPusher2dPuckResetXHigh);
     d->qpos[py] = rng.Uniform(kPusher2dPuckResetYLow, kPusher2dPuckResetYHigh);
   };
+  if (shaped) {
+    // the puck's goal, U([-1, 1] x [-1, 0])
+    callbacks.sample_goal = [](const mjModel&, mjData*, common::Rng& rng) {
+      Eigen::VectorXd goal(2);
+      goal[0] = rng.Uniform(kPusher2dShapedGoalXLow, kPusher2dShapedGoalXHigh);
+      goal[1] = rng.Uniform(kPusher2dShapedGoalYLow, kPusher2dShapedGoalYHigh);
+      return goal;
+    };
+    if (goal_mocap >= 0) {
+      callbacks.show_goal = [goal_mocap](const mjModel&, const Eigen::VectorXd& goal, mjData* d) {
+        for (int k = 0; k < 2; ++k) d->mocap_pos[3 * goal_mocap + k] = goal[k];
+      };
+    }
+    return callbacks;
+  }
   // hand goal and puck goal, each U([-1, 0] x [-1, 1])
   callbacks.sample_goal = [](const mjModel&, mjData*, common::Rng& rng) {
     Eigen::VectorXd goal(4);
@@ -276,9 +292,10 @@ Result<MujocoTaskCallbacks> BindPusher2d(const mjModel& m) {
   return callbacks;
 }
 
-MujocoTask Pusher2dTask(std::string mjcf) {
+// What the two pusher tasks share: the model, the observation, its bounds, the horizon.
+MujocoTask PusherTask(const char* name, std::string mjcf) {
   MujocoTask task;
-  task.name = "pusher2d";
+  task.name = name;
   task.mjcf_xml = std::move(mjcf);
   task.frame_skip = kFrameSkip;
   task.horizon = kPusher2dHorizon;
@@ -286,6 +303,11 @@ MujocoTask Pusher2dTask(std::string mjcf) {
   // hinge angles (unlimited), their velocities, hand and puck xy on the table
   task.observation_bound = {kBoundWide, kBoundWide, kBoundWide, kBoundVelocity, kBoundVelocity, kBoundVelocity, 10,
                             10,         10,         10};
+  return task;
+}
+
+MujocoTask Pusher2dTask(std::string mjcf) {
+  MujocoTask task = PusherTask("pusher2d", std::move(mjcf));
   // goal = hand xy + puck xy (obs 6..9); the metric is the puck's distance (goal dims 2, 3);
   // the hand goal is what a planner may choose (the arm's full reach, 1.2 m)
   task.goal = MakeGoalSpec({kPusherHand, kPusherHand + 1, kPusherPuck, kPusherPuck + 1}, {2, 3}, {0, 1});
@@ -295,7 +317,21 @@ MujocoTask Pusher2dTask(std::string mjcf) {
   task.stages.hand_dims = {0, 1};
   task.stages.object_dims = {2, 3};
   task.stages.threshold = kPusher2dStageThreshold;
-  task.bind = &BindPusher2d;
+  task.bind = [](const mjModel& m) { return BindPusher(m, false); };
+  return task;
+}
+
+MujocoTask Pusher2dShapedTask(std::string mjcf) {
+  MujocoTask task = PusherTask("pusher2d_shaped", std::move(mjcf));
+  // goal = the puck's xy (obs 8, 9), also the metric; the hand has no goal, only the reward's
+  // approach term
+  task.goal = MakeGoalSpec({kPusherPuck, kPusherPuck + 1}, {0, 1}, {});
+  task.shaped_reward.enabled = true;
+  task.shaped_reward.hand_indices = {kPusherHand, kPusherHand + 1};
+  task.shaped_reward.object_dims = {0, 1};
+  task.shaped_reward.threshold = kPusher2dShapedThreshold;
+  task.shaped_reward.bonus = kPusher2dShapedBonus;
+  task.bind = [](const mjModel& m) { return BindPusher(m, true); };
   return task;
 }
 
@@ -450,9 +486,13 @@ struct TaskEntry {
   MujocoTask (*make)(std::string mjcf);
 };
 constexpr TaskEntry kTasks[] = {
-    {"point2d", "point2d", &Point2dTask},    {"reacher7dof", "reacher7dof", &Reacher7DofTask},
-    {"pusher2d", "pusher2d", &Pusher2dTask}, {"half_cheetah_vel", "half_cheetah", &HalfCheetahVelTask},
-    {"ant_pos", "ant", &AntPosTask},         {"ant_pos_vel", "ant", &AntPosVelTask},
+    {"point2d", "point2d", &Point2dTask},
+    {"reacher7dof", "reacher7dof", &Reacher7DofTask},
+    {"pusher2d", "pusher2d", &Pusher2dTask},
+    {"pusher2d_shaped", "pusher2d", &Pusher2dShapedTask},
+    {"half_cheetah_vel", "half_cheetah", &HalfCheetahVelTask},
+    {"ant_pos", "ant", &AntPosTask},
+    {"ant_pos_vel", "ant", &AntPosVelTask},
 };
 
 }  // namespace

@@ -31,6 +31,12 @@
 //                appendix (stages: hand to the puck until within 0.1 m, then the puck to its
 //                goal). Reset: arm qpos0 + U(+-0.1), puck x U(0.3, 0.8), y U(-0.8, -0.3), at
 //                rest. Goals: hand and puck each U([-1, 0] x [-1, 1]). Horizon 100.
+//   pusher2d_shaped  the env the paper's DDPG and model-based pusher curves were run on
+//                (REFERENCE §5.5, last point), on pusher2d's model, observation and reset: goal =
+//                the puck's xy alone (obs 8, 9), U([-1, 1] x [-1, 0]) (mean initial distance
+//                0.76, against pusher2d's 1.31); no stage heuristic; the dense reward shaped as
+//                -|hand - puck| + (|hand - puck| <= 0.1 ? 2 - |puck - goal| : 0)
+//                (common::ShapedReward). Metric: the puck's distance, as pusher2d's.
 //   half_cheetah_vel  TDM's target-velocity cheetah on our own planar MJCF (REFERENCE §5.2,
 //                §5.8): dt 0.05 s (0.01 x 5, Euler), gravity, 14 kg, 6 motors (gears 120 90 60
 //                120 60 30, ctrl +-1). obs 17 = qpos[1:9] (root z, pitch, 6 leg angles) + qvel[0:9].
@@ -81,6 +87,11 @@ inline constexpr double kPusher2dReach = 1.2;
 // [m] hand-puck distance that ends stage 1 (the authors' 0.1): the hand site is where a seated
 // puck's centre is, so within 0.1 the puck is in the mouth.
 inline constexpr double kPusher2dStageThreshold = 0.1;
+// pusher2d_shaped: the puck's goals and the shaped reward's bonus, paid within the threshold
+inline constexpr double kPusher2dShapedGoalXLow = -1.0, kPusher2dShapedGoalXHigh = 1.0;
+inline constexpr double kPusher2dShapedGoalYLow = -1.0, kPusher2dShapedGoalYHigh = 0.0;
+inline constexpr double kPusher2dShapedThreshold = 0.1;
+inline constexpr double kPusher2dShapedBonus = 2.0;
 
 // half_cheetah_vel's distributions (REFERENCE §5.2): reset noise and the target speed range.
 inline constexpr double kHalfCheetahResetQposNoise = 0.1;  // [m, rad] U(+-0.1) per coordinate

@@ -79,10 +79,10 @@ TEST(BaselineLabels, DenseAndSparseRewardsOnTheMetricDims) {
   batch.goal.col(2) << 1, 1, 7;  // dim 2 is not in the metric: ignored
   batch.tau << 0, 0, 0;
   batch.terminated << 0, 0, 1;
-  common::GoalSpec metric;  // metric on goal dims 0 and 1, unweighted
-  metric.indices = {0, 1, 2};
-  metric.weights = {1, 1, 1};
-  metric.metric_dims = {0, 1};
+  common::EnvSpec metric;  // metric on goal dims 0 and 1, unweighted
+  metric.goal.indices = {0, 1, 2};
+  metric.goal.weights = {1, 1, 1};
+  metric.goal.metric_dims = {0, 1};
   Eigen::MatrixXf reward;
   Eigen::VectorXf done;
   BaselineReward dense;
@@ -101,6 +101,47 @@ TEST(BaselineLabels, DenseAndSparseRewardsOnTheMetricDims) {
   EXPECT_FLOAT_EQ(reward(0, 0), -2.0f);  // sparse: -scale outside the threshold
   EXPECT_FLOAT_EQ(reward(0, 1), 0.0f);   // 0.02 <= 0.05: reached
   EXPECT_FLOAT_EQ(reward(0, 2), 0.0f);
+}
+
+// The shaped reward of a baseline env (the pusher's, REFERENCE.md §5.5): DDPG's dense reward
+// becomes scale * (-d_h + (d_h <= 0.1 ? 2 - d_o : 0)), from the hand in s' and the object in
+// G(s'); the sparse rewards stay on the metric.
+TEST(BaselineLabels, AShapedRewardReplacesTheDenseMetric) {
+  common::EnvSpec spec;  // obs: hand xy (0, 1), object xy (2, 3); goal = the object's xy
+  spec.observation_dim = 4;
+  spec.goal.indices = {2, 3};
+  spec.goal.weights = {1, 1};
+  spec.goal.metric_dims = {0, 1};
+  spec.shaped_reward.enabled = true;
+  spec.shaped_reward.hand_indices = {0, 1};
+  spec.shaped_reward.object_dims = {0, 1};
+  spec.shaped_reward.threshold = 0.1;
+  spec.shaped_reward.bonus = 2.0;
+  Batch batch;
+  batch.Resize(4, 1, 2, 3);
+  batch.next_observation.col(0) << 0.3f, 0.4f, 0, 0;        // hand 0.5 from the object: no bonus
+  batch.next_observation.col(1) << 0.06f, 0.08f, 0, 0;      // hand 0.1 away: at the threshold, paid
+  batch.next_observation.col(2) << 1.0f, 1.0f, 1.0f, 1.0f;  // hand on the object, object at the goal
+  for (int c = 0; c < 3; ++c) batch.next_achieved_goal.col(c) = batch.next_observation.col(c).tail(2);
+  batch.goal.col(0) << 3, 4;
+  batch.goal.col(1) << 0.6f, 0.8f;  // the object 1.0 from its goal
+  batch.goal.col(2) << 1, 1;
+  batch.tau << 0, 0, 0;
+  batch.terminated << 0, 0, 0;
+  BaselineReward dense;
+  dense.scale = 2.0f;
+  Eigen::MatrixXf reward;
+  Eigen::VectorXf done;
+  ComputeBaselineLabels(batch, spec, dense, &reward, &done);
+  EXPECT_FLOAT_EQ(reward(0, 0), 2.0f * -0.5f);
+  EXPECT_FLOAT_EQ(reward(0, 1), 2.0f * (-0.1f + 2.0f - 1.0f));
+  EXPECT_FLOAT_EQ(reward(0, 2), 2.0f * 2.0f);
+  BaselineReward sparse = dense;
+  sparse.sparse = true;
+  sparse.threshold = 0.05f;
+  ComputeBaselineLabels(batch, spec, sparse, &reward, &done);
+  EXPECT_FLOAT_EQ(reward(0, 0), -2.0f);  // 5 from the goal
+  EXPECT_FLOAT_EQ(reward(0, 2), 0.0f);   // at the goal
 }
 
 TEST(TdTargets, MasksTheBootstrapWhereDone) {

@@ -228,6 +228,50 @@ TEST(PlannerTest, ModelBasedShootsThroughTheDynamicsModel) {
   EXPECT_EQ(cem->rounds, 1 + options.config.cem_iterations);
 }
 
+// On a task with a shaped reward (the pusher baseline env's), model_based minimises minus that
+// reward: with the object's distance to its goal out of reach, the hand's approach term alone
+// decides, so the plan heads the hand to the object.
+TEST(PlannerTest, ModelBasedOnAShapedRewardApproachesTheObject) {
+  common::EnvSpec spec;
+  spec.name = "hand_and_object";
+  spec.observation_dim = 4;  // hand xy, object xy
+  spec.action_dim = 2;
+  spec.goal.indices = {2, 3};  // the object's xy
+  spec.goal.weights = {1, 1};
+  spec.goal.metric_dims = {0, 1};
+  spec.shaped_reward.enabled = true;
+  spec.shaped_reward.hand_indices = {0, 1};
+  spec.shaped_reward.object_dims = {0, 1};
+  // the hand moves by 0.1 a per step; the object stays
+  common::Mlp net(common::MlpShape{6, {}, 4});
+  net.weight(0)(0, 4) = 0.1f;
+  net.weight(0)(1, 5) = 0.1f;
+  auto model =
+      DynamicsModel::Create(spec, net, Normalizer::Identity(4), Normalizer::Identity(2), Normalizer::Identity(4), 1);
+  ASSERT_TRUE(model.ok()) << model.status().ToString();
+  auto planner = MakePlanner(spec, OneThread());
+  planner->SetDynamics(std::move(model).value());
+  // hand at the origin, the object 0.6 away along -y, its goal far off: only the hand's term
+  // differs between sequences (the bonus, paid within 0.1, would be 2 - 7.5 < 0)
+  const VectorXd state{{0.0, 0.0, 0.0, -0.6}};
+  const auto plan = planner->Plan(Request(PlanMode::kModelBased, state, VectorXd{{5.0, 5.0}}, 15));
+  ASSERT_TRUE(plan.ok()) << plan.status().ToString();
+  EXPECT_LT(plan->action[1], -0.3) << "toward the object";
+  EXPECT_LT(std::abs(plan->action[0]), std::abs(plan->action[1]));
+  // without the shaped reward every sequence costs the same (the object never moves), and the
+  // terminal score is the metric in both
+  common::EnvSpec unshaped = spec;
+  unshaped.shaped_reward.enabled = false;
+  auto plain = MakePlanner(unshaped, OneThread());
+  auto same_model = DynamicsModel::Create(unshaped, net, Normalizer::Identity(4), Normalizer::Identity(2),
+                                          Normalizer::Identity(4), 1);
+  ASSERT_TRUE(same_model.ok());
+  plain->SetDynamics(std::move(same_model).value());
+  const auto flat = plain->Plan(Request(PlanMode::kModelBased, state, VectorXd{{5.0, 5.0}}, 15));
+  ASSERT_TRUE(flat.ok());
+  EXPECT_NEAR(flat->score, plan->score, 1e-4) << "the object did not move in either";
+}
+
 TEST(PlannerTest, PusherStagesPicksTheStageGoal) {
   common::EnvSpec spec;
   spec.name = "pusher_like";

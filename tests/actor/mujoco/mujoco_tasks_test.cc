@@ -54,8 +54,8 @@ fs::path MakeTempDir(const std::string& stem) {
 // ------------------------------------------------------------------ registry
 
 TEST_F(MujocoTasksTest, TaskNames_ListsBuiltInTasks) {
-  EXPECT_EQ(TaskNames(), (std::vector<std::string>{"point2d", "reacher7dof", "pusher2d", "half_cheetah_vel", "ant_pos",
-                                                   "ant_pos_vel"}));
+  EXPECT_EQ(TaskNames(), (std::vector<std::string>{"point2d", "reacher7dof", "pusher2d", "pusher2d_shaped",
+                                                   "half_cheetah_vel", "ant_pos", "ant_pos_vel"}));
 }
 
 TEST_F(MujocoTasksTest, MakeTask_UnknownName_ListsKnownNames) {
@@ -64,7 +64,8 @@ TEST_F(MujocoTasksTest, MakeTask_UnknownName_ListsKnownNames) {
   EXPECT_EQ(env.status().code(), StatusCode::kInvalidArgument);
   const std::string& message = env.status().message();
   EXPECT_NE(message.find("'ant_maze'"), std::string::npos) << message;
-  EXPECT_NE(message.find("point2d, reacher7dof, pusher2d, half_cheetah_vel, ant_pos, ant_pos_vel"), std::string::npos)
+  EXPECT_NE(message.find("point2d, reacher7dof, pusher2d, pusher2d_shaped, half_cheetah_vel, ant_pos, ant_pos_vel"),
+            std::string::npos)
       << message;
 }
 
@@ -514,6 +515,54 @@ TEST_F(MujocoTasksTest, Pusher2d_GoalsInTheirBoxMetricIsThePuck) {
   achieved << 0.5, 0.5, -0.2, 0.1;
   goal << -0.9, 0.9, -0.5, 0.5;
   EXPECT_DOUBLE_EQ(common::MetricDistance(env->spec().goal, achieved, goal), 0.5);
+}
+
+// The paper's baseline pusher env (REFERENCE §5.5, last point): pusher2d's model and reset, the
+// puck's goal alone from the bottom half (mean initial distance 0.76), the shaped reward.
+TEST_F(MujocoTasksTest, Pusher2dShaped_GoalsResetAndShapedReward) {
+  auto env = Make("pusher2d_shaped");
+  auto tdm_env = Make("pusher2d");
+  ASSERT_NE(env, nullptr);
+  ASSERT_NE(tdm_env, nullptr);
+  const common::EnvSpec& spec = env->spec();
+  EXPECT_EQ(spec.observation_dim, 10);
+  EXPECT_EQ(spec.horizon, 100);
+  EXPECT_EQ(spec.goal.indices, (std::vector<int>{8, 9}));  // the puck's xy
+  EXPECT_EQ(spec.goal.metric_dims, (std::vector<int>{0, 1}));
+  EXPECT_TRUE(spec.goal.free_dims.empty());
+  EXPECT_FALSE(spec.stages.enabled);
+  ASSERT_TRUE(spec.shaped_reward.enabled);
+  EXPECT_EQ(spec.shaped_reward.hand_indices, (std::vector<int>{6, 7}));  // the hand site's xy
+  EXPECT_EQ(spec.shaped_reward.object_dims, (std::vector<int>{0, 1}));
+  common::Rng rng(11);
+  double distance = 0, tdm_distance = 0;
+  constexpr int kEpisodes = 4000;
+  for (int i = 0; i < kEpisodes; ++i) {
+    Result<Eigen::VectorXd> obs = env->Reset(i);
+    Result<Eigen::VectorXd> tdm_obs = tdm_env->Reset(i);
+    ASSERT_TRUE(obs.ok() && tdm_obs.ok());
+    EXPECT_EQ(*obs, *tdm_obs) << "the same model and reset as pusher2d";
+    const Eigen::VectorXd goal = env->SampleGoal(rng);
+    ASSERT_EQ(goal.size(), 2);
+    EXPECT_GE(goal[0], -1.0);
+    EXPECT_LE(goal[0], 1.0);
+    EXPECT_GE(goal[1], -1.0);
+    EXPECT_LE(goal[1], 0.0);
+    distance += common::MetricDistance(spec.goal, env->GoalOf(*obs), goal);
+    const Eigen::VectorXd tdm_goal = tdm_env->SampleGoal(rng);
+    tdm_distance += common::MetricDistance(tdm_env->spec().goal, tdm_env->GoalOf(*tdm_obs), tdm_goal);
+  }
+  // REFERENCE §5.5: 0.76 here, 1.31 on pusher2d; the standard error of each mean is ~0.005
+  EXPECT_NEAR(distance / kEpisodes, 0.76, 0.03);
+  EXPECT_NEAR(tdm_distance / kEpisodes, 1.31, 0.03);
+  // the reward: -|hand - puck|, plus 2 - |puck - goal| once the hand is within 0.1
+  Eigen::VectorXd obs = Eigen::VectorXd::Zero(10), goal(2);
+  obs.segment(6, 2) << 0.5, -0.5;  // hand
+  obs.segment(8, 2) << 0.5, -0.8;  // puck, 0.3 from the hand
+  goal << 0.5, -0.4;
+  EXPECT_NEAR(common::ShapedRewardOf(spec, obs, goal), -0.3, 1e-12);
+  obs.segment(6, 2) << 0.5, -0.75;  // hand 0.05 from the puck: the bonus, puck 0.4 from its goal
+  EXPECT_NEAR(common::ShapedRewardOf(spec, obs, goal), -0.05 + 2.0 - 0.4, 1e-12);
 }
 
 TEST_F(MujocoTasksTest, Pusher2d_TheArmPushesThePuck) {

@@ -344,7 +344,7 @@ TEST(ConfigIo, MissingFileIsNotFound) {
 
 // Every config shipped in deploy/configs/ validates and round-trips through ToText.
 TEST(ConfigIo, EveryDeployConfigValidatesAndRoundTrips) {
-  const std::vector<std::string> tasks = {"point2d",          "reacher7dof", "pusher2d",
+  const std::vector<std::string> tasks = {"point2d",          "reacher7dof", "pusher2d",   "pusher2d_shaped",
                                           "half_cheetah_vel", "ant_pos",     "ant_pos_vel"};
   int checked = 0;
   for (const auto& entry : std::filesystem::directory_iterator(std::filesystem::path(DeployConfig("")))) {
@@ -588,7 +588,7 @@ TEST(ConfigIo, OverlayProblemsNameTheirFile) {
 // Every task with every algorithm overlay in deploy/configs/algorithms/ makes a valid config of
 // that algorithm, and round-trips.
 TEST(ConfigIo, EveryTaskTakesEveryAlgorithmOverlay) {
-  const std::vector<std::string> tasks = {"point2d",          "reacher7dof", "pusher2d",
+  const std::vector<std::string> tasks = {"point2d",          "reacher7dof", "pusher2d",   "pusher2d_shaped",
                                           "half_cheetah_vel", "ant_pos",     "ant_pos_vel"};
   const std::map<std::string, Algorithm> overlays = {{"ddpg", Algorithm::kDdpg},
                                                      {"ddpg_sparse", Algorithm::kDdpgSparse},
