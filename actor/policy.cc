@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 
 #include "common/check.h"
+#include "common/elementwise.h"
 
 namespace tdm::actor {
 
@@ -22,7 +23,8 @@ Status Policy::SetParams(const Eigen::VectorXf& params, int64_t version) {
     return InvalidArgumentError(
         fmt::format("Policy::SetParams: {} parameters, expected {}", params.size(), network_.num_params()));
   }
-  if (!params.allFinite()) return InvalidArgumentError("Policy::SetParams: non-finite parameter");
+  if (!common::Elementwise().all_finite(params.data(), params.size()))
+    return InvalidArgumentError("Policy::SetParams: non-finite parameter");
   network_.params() = params;
   version_ = version;
   return OkStatus();

@@ -46,6 +46,9 @@ struct ElementwiseKernels {
   // sums[i] = sum over j of x[i + j rows] (a bias gradient: column-major (rows x cols) summed
   // over the batch), adding the columns in order.
   void (*sum_columns)(const float* x, int64_t rows, int64_t cols, float* sums) = nullptr;
+  // Whether every one of the n floats is finite (no NaN, no +-inf); true for n = 0. Reads all
+  // of them (no early exit, so it vectorises); a gradient check per update.
+  bool (*all_finite)(const float* x, int64_t n) = nullptr;
 };
 
 namespace elementwise_internal {

@@ -195,6 +195,15 @@ void SumColumns(const float* x, int64_t rows, int64_t cols, float* sums) {
   }
 }
 
+bool AllFinite(const float* x, int64_t n) {
+  // a float is NaN or +-inf exactly when its exponent bits are all ones; OR the verdicts in an
+  // integer (Eigen's allFinite stops at the first bad value, which keeps it scalar)
+  constexpr uint32_t kExponent = 0x7f800000u;
+  uint32_t bad = 0;
+  for (int64_t i = 0; i < n; ++i) bad |= (__builtin_bit_cast(uint32_t, x[i]) & kExponent) == kExponent ? 1u : 0u;
+  return bad == 0;
+}
+
 // The table of this translation unit's copies.
 constexpr ElementwiseKernels LoopKernels(const char* name) {
   ElementwiseKernels k;
@@ -207,6 +216,7 @@ constexpr ElementwiseKernels LoopKernels(const char* name) {
   k.tanh_backward = &TanhBackward;
   k.huber_loss = &HuberLoss;
   k.sum_columns = &SumColumns;
+  k.all_finite = &AllFinite;
   return k;
 }
 

@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 
 #include "common/check.h"
+#include "common/elementwise.h"
 #include "common/tdm_networks.h"
 
 namespace tdm::learner {
@@ -89,7 +90,7 @@ double DynamicsLearner::Update(const Batch& batch) {
   const double loss = (pred - target_).squaredNorm() / n;
   common::Backward(net_, input_, &ws_, dloss_, common::OutputGradient::kPostActivation, &grad_);
   ++updates_;
-  if (!std::isfinite(loss) || !grad_.allFinite()) {
+  if (!std::isfinite(loss) || !common::Elementwise().all_finite(grad_.data(), grad_.size())) {
     ++nonfinite_;
     return loss;
   }

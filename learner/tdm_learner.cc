@@ -170,7 +170,7 @@ void TdmLearner::PolicyStep(const Batch& batch, UpdateStats* stats) {
   common::Backward(policy_, policy_in_, &ws_policy_, dloss_dpre_, OutputGradient::kPreActivation, &policy_grad_);
 
   stats->policy_loss = loss;
-  if (!std::isfinite(loss) || !policy_grad_.allFinite()) {
+  if (!std::isfinite(loss) || !common::Elementwise().all_finite(policy_grad_.data(), policy_grad_.size())) {
     stats->policy_skipped = true;
     return;
   }
@@ -232,7 +232,7 @@ void TdmLearner::CriticGradients(const Batch& batch, UpdateStats* stats) {
   stats->critic_loss = loss;
   stats->q_mean = q_.mean();
   stats->target_mean = target_.mean();
-  critic_grad_ok_ = std::isfinite(loss) && critic_grad_.allFinite();
+  critic_grad_ok_ = std::isfinite(loss) && common::Elementwise().all_finite(critic_grad_.data(), critic_grad_.size());
 }
 
 void TdmLearner::CriticApply(UpdateStats* stats) {

@@ -211,6 +211,26 @@ TEST_P(Kernels, SumColumnsMatchesTheDoubleReference) {
   }
 }
 
+// One bad value anywhere (first, last, inside a vector, in the tail) is found; the extreme
+// finite values, denormals and signed zeros are finite.
+TEST_P(Kernels, AllFiniteFindsEveryNonFiniteValueAnywhere) {
+  const float edge[] = {FLT_MAX, -FLT_MAX, FLT_MIN, FLT_TRUE_MIN, -FLT_TRUE_MIN, 0.0f, -0.0f};
+  const float bad[] = {kInf, -kInf, kNan, -kNan};
+  for (int64_t n : kLengths) {
+    std::vector<float> x = Uniform(n, -1e30, 1e30, 16);
+    for (int64_t i = 0; i < n; ++i) x[i] = i % 3 == 0 ? edge[i % 7] : x[i];
+    EXPECT_TRUE(k().all_finite(x.data(), n)) << n;
+    for (int64_t at = 0; at < n; ++at) {
+      for (float b : bad) {
+        const float saved = x[at];
+        x[at] = b;
+        EXPECT_FALSE(k().all_finite(x.data(), n)) << n << " " << at << " " << b;
+        x[at] = saved;
+      }
+    }
+  }
+}
+
 TEST_P(Kernels, TanhIsWithinItsBoundEverywhere) {
   const std::vector<float> x = Sweep(-12, 12);
   std::vector<float> y(x.size());
