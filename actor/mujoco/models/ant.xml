@@ -2,7 +2,8 @@
      from the published facts of gym's Ant and TDM's low-gear variant (REFERENCE.md §5.3, §5.8):
      RK4 at 0.01 s with gravity, a torso sphere of radius 0.25 on a free joint, four legs of three
      capsules (radius 0.08, density 5) with a hip hinge about z (+-30 deg) and an ankle hinge
-     (30..70 deg), joints with armature 1 and damping 1, friction 1 0.5 0.5, margin 0.01, and 8
+     (30..70 deg), joints with armature 1 and damping 1, friction 1 0.5 0.5, margin 0.01, contacts
+     with the floor only, and 8
      motors with ctrlrange [-1, 1] and gear 30 (TDM's low gear ratio). As in the original model,
      qpos0 puts the ankles at 0, outside their range, so the limits push them in from step 0.
      Units SI; angles in degrees in this file (compiler angle="degree"). -->
@@ -12,13 +13,14 @@
 
   <default>
     <joint armature="1" damping="1" limited="true"/>
-    <geom density="5" friction="1 0.5 0.5" condim="3" margin="0.01" rgba="0.8 0.6 0.4 1"/>
+    <!-- contype 1, conaffinity 0 as gym's: a body geom meets only the floor (conaffinity 1) -->
+    <geom density="5" friction="1 0.5 0.5" condim="3" margin="0.01" contype="1" conaffinity="0" rgba="0.8 0.6 0.4 1"/>
     <motor ctrlrange="-1 1" gear="30"/>
   </default>
 
   <worldbody>
     <light pos="0 0 5" dir="0 0 -1" directional="true"/>
-    <geom name="floor" type="plane" size="40 40 0.1" pos="0 0 0" rgba="0.8 0.9 0.8 1"/>
+    <geom name="floor" type="plane" size="40 40 0.1" pos="0 0 0" conaffinity="1" rgba="0.8 0.9 0.8 1"/>
     <body name="torso" pos="0 0 0.75">
       <joint name="root" type="free" limited="false" armature="0" damping="0" margin="0.01"/>
       <geom name="torso" type="sphere" size="0.25"/>

@@ -2,7 +2,8 @@
      written for tdm from the published facts of gym's HalfCheetah (REFERENCE.md §5.2, §5.8):
      Euler at 0.01 s with gravity, total mass 14 kg split by geom volume, a root of two slides
      (x, z) and a hinge (pitch), six leg hinges about y with the table's range / stiffness /
-     damping, armature 0.1, capsules of radius 0.046, friction 0.4, motors with ctrlrange
+     damping, armature 0.1, capsules of radius 0.046, friction 0.4, contacts with the floor only,
+     motors with ctrlrange
      [-1, 1] and gears 120 90 60 120 60 30 N m. Units SI, angles in radians. -->
 <mujoco model="half_cheetah">
   <compiler angle="radian" autolimits="true" inertiafromgeom="true" settotalmass="14"/>
@@ -10,14 +11,16 @@
 
   <default>
     <joint armature="0.1" damping="0.01" stiffness="8" limited="true" solimplimit="0 0.8 0.03" solreflimit="0.02 1"/>
+    <!-- contype 1, conaffinity 0 as gym's: a body geom meets only the floor (conaffinity 1), never
+         another body geom -->
     <geom type="capsule" size="0.046" friction="0.4 0.1 0.1" condim="3" solimp="0 0.8 0.01" solref="0.02 1"
-          rgba="0.8 0.6 0.4 1"/>
+          contype="1" conaffinity="0" rgba="0.8 0.6 0.4 1"/>
     <motor ctrlrange="-1 1"/>
   </default>
 
   <worldbody>
     <light pos="0 0 3" dir="0 0 -1" directional="true"/>
-    <geom name="floor" type="plane" size="40 40 0.1" pos="0 0 0" rgba="0.8 0.9 0.8 1"/>
+    <geom name="floor" type="plane" size="40 40 0.1" pos="0 0 0" conaffinity="1" rgba="0.8 0.9 0.8 1"/>
     <body name="torso" pos="0 0 0.7">
       <joint name="rootx" type="slide" axis="1 0 0" limited="false" armature="0" damping="0" stiffness="0"/>
       <joint name="rootz" type="slide" axis="0 0 1" limited="false" armature="0" damping="0" stiffness="0"/>

@@ -4,6 +4,8 @@
 // first gripper the same two-stage script below ended at a mean 1.16, and no learner beat 0.8).
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -181,7 +183,8 @@ TEST(TaskPhysics, Reacher7Dof_AJointSpacePdControllerReachesTheGoal) {
 
 // Open-loop gaits (every joint a sine, at a few frequencies and phase lags along the leg and
 // between the legs) carry the cheetah forward and backward: the best of a small fixed grid
-// averages more than 1 m/s either way (1.45 and 2.13 as built) over the episode's second half, so the model can move
+// averages more than 1 m/s either way (2.21 and 2.19 as built; 1.45 and 2.13 while its geoms
+// still collided with each other, see the contacts test below) over the episode's second half, so the model can move
 // toward the targets U(-6, 6) m/s in both directions. The best speeds are printed; a trained
 // policy's closed loop does much better (gym's cheetah runs at ~10 m/s).
 TEST(TaskPhysics, HalfCheetahVel_ScriptedGaitsRunBothWays) {
@@ -213,6 +216,53 @@ TEST(TaskPhysics, HalfCheetahVel_ScriptedGaitsRunBothWays) {
   std::printf("half_cheetah_vel gaits: best forward %.2f m/s, best backward %.2f m/s\n", fastest, slowest);
   EXPECT_GT(fastest, 1.0);
   EXPECT_LT(slowest, -1.0);
+}
+
+// ------------------------------------------------------------------ contacts
+
+// Which geoms touch in gym's cheetah and ant: only a body geom and the floor. Their body geoms
+// are contype 1, conaffinity 0 and the floor conaffinity 1 (gym's half_cheetah.xml and ant.xml;
+// TDM's low-gear ant is gym's otherwise), so the legs pass through each other and the torso.
+// Ours collided everywhere until 2026-12-17: under the gaits below the cheetah's own geoms
+// touched in 98 of its 1188 steps (8%); the ant's in none of these (its hips share the torso's
+// weld, so they never counted). Bang-bang gaits at several frequencies, every contact counted.
+TEST(TaskPhysics, CheetahAndAnt_OnlyTheFloorTouchesTheBody) {
+  for (const std::string task : {"half_cheetah_vel", "ant_pos"}) {
+    auto env = Make(task);
+    ASSERT_NE(env, nullptr);
+    const mjModel* m = env->model();
+    const int floor = mj_name2id(m, mjOBJ_GEOM, "floor");
+    ASSERT_GE(floor, 0) << task;
+    int64_t steps = 0, self_steps = 0, floor_contacts = 0;
+    for (int episode = 0; episode < 12; ++episode) {
+      ASSERT_TRUE(env->Reset(episode).ok());
+      const double hz = 0.5 + 0.5 * episode;
+      for (int t = 0; t < env->spec().horizon; ++t) {
+        Eigen::VectorXd action(env->spec().action_dim);
+        for (int j = 0; j < action.size(); ++j)
+          action[j] = std::sin(2 * kPi * hz * t * env->spec().control_dt_s + 0.7 * j) > 0 ? 1.0 : -1.0;
+        Result<StepResult> step = env->Step(action);
+        ASSERT_TRUE(step.ok());
+        if (step->terminated) break;
+        ++steps;
+        bool self = false;
+        for (int c = 0; c < env->data()->ncon; ++c) {
+          const mjContact& contact = env->data()->contact[c];
+          if (contact.geom1 == floor || contact.geom2 == floor) {
+            ++floor_contacts;
+          } else {
+            self = true;
+          }
+        }
+        self_steps += self ? 1 : 0;
+      }
+    }
+    std::printf("%s: %lld steps, %lld with the body touching itself, %lld floor contacts\n", task.c_str(),
+                static_cast<long long>(steps), static_cast<long long>(self_steps),
+                static_cast<long long>(floor_contacts));
+    EXPECT_EQ(self_steps, 0) << task;
+    EXPECT_GT(floor_contacts, 0) << task << ": it stands on the floor";
+  }
 }
 
 }  // namespace
