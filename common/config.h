@@ -33,7 +33,8 @@ struct NetworkConfig {
 };
 
 // TDM, or a baseline in the same learner (REFERENCE.md §1, paper appendix A):
-//   kDdpg        dense task reward -d(G(s'), g) on the task metric, rollout goals only
+//   kDdpg        dense task reward -d(G(s'), g) on the task metric (or the task's shaped
+//                reward, common::ShapedReward), rollout goals only
 //   kDdpgSparse  sparse reward (-1 unless within optim.sparse_reward_threshold), rollout goals
 //   kHer         the sparse reward with hindsight (future) goals, pre-tanh penalty
 //   kModelBased  a delta-state dynamics MLP trained online, MPC through it (control and

@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include <fmt/format.h>
+
 namespace tdm::common {
 
 bool StageOneEnded(const StageGoalSpec& stages, const Eigen::VectorXd& achieved) {
@@ -11,6 +13,34 @@ bool StageOneEnded(const StageGoalSpec& stages, const Eigen::VectorXd& achieved)
     gap2 += e * e;
   }
   return std::sqrt(gap2) <= stages.threshold;
+}
+
+std::vector<std::string> ShapedRewardProblems(const EnvSpec& spec) {
+  std::vector<std::string> problems;
+  const ShapedReward& shaped = spec.shaped_reward;
+  if (!shaped.enabled) return problems;
+  if (shaped.hand_indices.empty() || shaped.hand_indices.size() != shaped.object_dims.size()) {
+    problems.push_back(fmt::format("shaped_reward.hand_indices/object_dims have sizes {}/{}, expected equal and > 0",
+                                   shaped.hand_indices.size(), shaped.object_dims.size()));
+  }
+  for (int d : shaped.hand_indices) {
+    if (d < 0 || d >= spec.observation_dim)
+      problems.push_back(
+          fmt::format("shaped_reward.hand_indices has {}, expected in [0, {})", d, spec.observation_dim));
+  }
+  for (int d : shaped.object_dims) {
+    if (d < 0 || d >= spec.goal_dim()) {
+      problems.push_back(fmt::format("shaped_reward.object_dims has {}, expected in [0, {})", d, spec.goal_dim()));
+    } else if (spec.goal.indices[d] < 0 || spec.goal.indices[d] >= spec.observation_dim) {
+      problems.push_back(fmt::format("shaped_reward.object_dims has {}, whose goal index {} is outside [0, {})", d,
+                                     spec.goal.indices[d], spec.observation_dim));
+    }
+  }
+  if (!(std::isfinite(shaped.threshold) && shaped.threshold >= 0 && std::isfinite(shaped.bonus))) {
+    problems.push_back(fmt::format("shaped_reward threshold {} / bonus {}, expected finite with threshold >= 0",
+                                   shaped.threshold, shaped.bonus));
+  }
+  return problems;
 }
 
 }  // namespace tdm::common

@@ -115,6 +115,10 @@ double MetricDistance(const GoalSpec& spec, const Achieved& achieved, const Goal
   return std::sqrt(sum);
 }
 
+// What is wrong with spec.shaped_reward against the rest of the spec (dims out of range, sizes,
+// values), one message per problem naming the field; empty when it is disabled or sound.
+std::vector<std::string> ShapedRewardProblems(const EnvSpec& spec);
+
 // The shaped reward of observation `observation` (any indexable vector, full observation) for
 // `goal` (goal space). Requires spec.shaped_reward.enabled and its dims valid for the spec.
 template <typename Observation, typename Goal>

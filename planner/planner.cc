@@ -99,6 +99,11 @@ Result<std::unique_ptr<Planner>> Planner::Create(const common::EnvSpec& spec, co
     return InvalidArgumentError(fmt::format("planner: task {} has {} goal weights and {} indices, expected {} each",
                                             spec.name, spec.goal.weights.size(), spec.goal.indices.size(), g));
   }
+  if (const std::vector<std::string> shaped = common::ShapedRewardProblems(spec); !shaped.empty()) {
+    std::string all;
+    for (const std::string& problem : shaped) all += (all.empty() ? "" : "; ") + problem;
+    return InvalidArgumentError(fmt::format("planner: task {}: {}", spec.name, all));
+  }
   if (!scaling.goal_weights.empty() && static_cast<int>(scaling.goal_weights.size()) != g) {
     return InvalidArgumentError(
         fmt::format("planner: {} goal weights, expected {} (goal dims)", scaling.goal_weights.size(), g));

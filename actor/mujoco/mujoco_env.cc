@@ -169,25 +169,12 @@ std::vector<std::string> ValidateTask(const MujocoTask& task) {
         problems.push_back(fmt::format("stages.object_dims has {}, expected in [0, {})", d, goal.dim()));
     }
   }
-  if (task.shaped_reward.enabled) {
-    const common::ShapedReward& shaped = task.shaped_reward;
-    if (shaped.hand_indices.empty() || shaped.hand_indices.size() != shaped.object_dims.size()) {
-      problems.push_back(fmt::format("shaped_reward.hand_indices/object_dims have sizes {}/{}, expected equal and > 0",
-                                     shaped.hand_indices.size(), shaped.object_dims.size()));
-    }
-    for (int d : shaped.hand_indices) {
-      if (d < 0 || d >= task.observation_dim)
-        problems.push_back(
-            fmt::format("shaped_reward.hand_indices has {}, expected in [0, {})", d, task.observation_dim));
-    }
-    for (int d : shaped.object_dims) {
-      if (d < 0 || d >= goal.dim())
-        problems.push_back(fmt::format("shaped_reward.object_dims has {}, expected in [0, {})", d, goal.dim()));
-    }
-    if (!(std::isfinite(shaped.threshold) && shaped.threshold >= 0 && std::isfinite(shaped.bonus))) {
-      problems.push_back(fmt::format("shaped_reward threshold {} / bonus {}, expected finite, threshold >= 0",
-                                     shaped.threshold, shaped.bonus));
-    }
+  {
+    common::EnvSpec shaped_spec;  // the fields ShapedRewardProblems reads
+    shaped_spec.observation_dim = task.observation_dim;
+    shaped_spec.goal = goal;
+    shaped_spec.shaped_reward = task.shaped_reward;
+    for (std::string& problem : common::ShapedRewardProblems(shaped_spec)) problems.push_back(std::move(problem));
   }
   auto check_goal_dims = [&](const char* field, const std::vector<int>& dims) {
     for (size_t i = 0; i < dims.size(); ++i) {
@@ -417,7 +404,10 @@ Result<StepResult> MujocoEnv::Step(const Eigen::VectorXd& action) {
     episode_running_ = false;
   }
   if (reason.empty() && !result.terminated && steps_ >= spec_.horizon) reason = "time_limit";
-  result.reward = finite ? -FinalDistance(result.observation, goal_) : 0.0;
+  // the task's own reward: its shaped reward where it has one, else minus the metric
+  result.reward = !finite                       ? 0.0
+                  : spec_.shaped_reward.enabled ? common::ShapedRewardOf(spec_, result.observation, goal_)
+                                                : -FinalDistance(result.observation, goal_);
   if (!reason.empty()) {
     result.truncated = true;
     result.truncation_reason = reason;

@@ -140,7 +140,8 @@ class MujocoEnv final : public Env {
   //   "time_limit": this step reached spec().horizon.
   // A sim reason takes precedence over "time_limit". terminated = true (and truncated false)
   // when the task's terminal callback says so after a real step, at any step.
-  // reward = -FinalDistance(observation, goal()) (logging only; TDM relabels).
+  // reward = -FinalDistance(observation, goal()), or the task's shaped reward where it has one
+  // (common::ShapedRewardOf; logging only, the learner computes its own).
   // FailedPrecondition if no episode is running (before the first Reset, or after a step
   // that returned truncated) with the state unchanged.
   Result<StepResult> Step(const Eigen::VectorXd& action) override;

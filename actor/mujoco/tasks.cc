@@ -266,8 +266,10 @@ Result<MujocoTaskCallbacks> BindPusher(const mjModel& m, bool shaped) {
       return goal;
     };
     if (goal_mocap >= 0) {
-      callbacks.show_goal = [goal_mocap](const mjModel&, const Eigen::VectorXd& goal, mjData* d) {
+      callbacks.show_goal = [goal_mocap, hand_goal_mocap](const mjModel&, const Eigen::VectorXd& goal, mjData* d) {
         for (int k = 0; k < 2; ++k) d->mocap_pos[3 * goal_mocap + k] = goal[k];
+        // no hand goal on this task: its marker goes out of view, under the table
+        if (hand_goal_mocap >= 0) d->mocap_pos[3 * hand_goal_mocap + 2] = -10.0;
       };
     }
     return callbacks;

@@ -36,7 +36,9 @@
 //                the puck's xy alone (obs 8, 9), U([-1, 1] x [-1, 0]) (mean initial distance
 //                0.76, against pusher2d's 1.31); no stage heuristic; the dense reward shaped as
 //                -|hand - puck| + (|hand - puck| <= 0.1 ? 2 - |puck - goal| : 0)
-//                (common::ShapedReward). Metric: the puck's distance, as pusher2d's.
+//                (common::ShapedReward). Metric: the puck's distance, as pusher2d's. The learner
+//                scores a transition by its next state s'; railrl's env scored the state before
+//                the step, one step earlier (the usual off-by-one between conventions).
 //   half_cheetah_vel  TDM's target-velocity cheetah on our own planar MJCF (REFERENCE §5.2,
 //                §5.8): dt 0.05 s (0.01 x 5, Euler), gravity, 14 kg, 6 motors (gears 120 90 60
 //                120 60 30, ctrl +-1). obs 17 = qpos[1:9] (root z, pitch, 6 leg angles) + qvel[0:9].

@@ -215,7 +215,14 @@ TEST_P(Kernels, SumColumnsMatchesTheDoubleReference) {
 // finite values, denormals and signed zeros are finite.
 TEST_P(Kernels, AllFiniteFindsEveryNonFiniteValueAnywhere) {
   const float edge[] = {FLT_MAX, -FLT_MAX, FLT_MIN, FLT_TRUE_MIN, -FLT_TRUE_MIN, 0.0f, -0.0f};
-  const float bad[] = {kInf, -kInf, kNan, -kNan};
+  // quiet and signalling NaNs of both signs and other payloads
+  const float bad[] = {kInf,
+                       -kInf,
+                       kNan,
+                       -kNan,
+                       __builtin_bit_cast(float, 0x7f800001u),
+                       __builtin_bit_cast(float, 0xffffffffu),
+                       __builtin_bit_cast(float, 0x7fa00000u)};
   for (int64_t n : kLengths) {
     std::vector<float> x = Uniform(n, -1e30, 1e30, 16);
     for (int64_t i = 0; i < n; ++i) x[i] = i % 3 == 0 ? edge[i % 7] : x[i];

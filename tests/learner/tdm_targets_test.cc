@@ -1,6 +1,13 @@
 #include "learner/tdm_targets.h"
 
+#include <cmath>
+#include <string>
+#include <vector>
+
 #include <gtest/gtest.h>
+
+#include "common/rng.h"
+#include "learner/tdm_learner.h"
 
 namespace tdm::learner {
 namespace {
@@ -104,8 +111,9 @@ TEST(BaselineLabels, DenseAndSparseRewardsOnTheMetricDims) {
 }
 
 // The shaped reward of a baseline env (the pusher's, REFERENCE.md §5.5): DDPG's dense reward
-// becomes scale * (-d_h + (d_h <= 0.1 ? 2 - d_o : 0)), from the hand in s' and the object in
-// G(s'); the sparse rewards stay on the metric.
+// becomes scale * (-d_h + (d_h <= threshold ? 2 - d_o : 0)), from the hand in s' and the object
+// in G(s'); the sparse rewards stay on the metric. The threshold 0.625 and the hand offsets are
+// exact in float, so the sample at the threshold tests the "<=".
 TEST(BaselineLabels, AShapedRewardReplacesTheDenseMetric) {
   common::EnvSpec spec;  // obs: hand xy (0, 1), object xy (2, 3); goal = the object's xy
   spec.observation_dim = 4;
@@ -115,12 +123,13 @@ TEST(BaselineLabels, AShapedRewardReplacesTheDenseMetric) {
   spec.shaped_reward.enabled = true;
   spec.shaped_reward.hand_indices = {0, 1};
   spec.shaped_reward.object_dims = {0, 1};
-  spec.shaped_reward.threshold = 0.1;
+  spec.shaped_reward.threshold = 0.625;
   spec.shaped_reward.bonus = 2.0;
+  ASSERT_TRUE(common::ShapedRewardProblems(spec).empty());
   Batch batch;
   batch.Resize(4, 1, 2, 3);
-  batch.next_observation.col(0) << 0.3f, 0.4f, 0, 0;        // hand 0.5 from the object: no bonus
-  batch.next_observation.col(1) << 0.06f, 0.08f, 0, 0;      // hand 0.1 away: at the threshold, paid
+  batch.next_observation.col(0) << 0.375f, 0.5625f, 0, 0;   // hand 0.676 from the object: no bonus
+  batch.next_observation.col(1) << 0.375f, 0.5f, 0, 0;      // hand exactly 0.625 away: paid
   batch.next_observation.col(2) << 1.0f, 1.0f, 1.0f, 1.0f;  // hand on the object, object at the goal
   for (int c = 0; c < 3; ++c) batch.next_achieved_goal.col(c) = batch.next_observation.col(c).tail(2);
   batch.goal.col(0) << 3, 4;
@@ -133,8 +142,8 @@ TEST(BaselineLabels, AShapedRewardReplacesTheDenseMetric) {
   Eigen::MatrixXf reward;
   Eigen::VectorXf done;
   ComputeBaselineLabels(batch, spec, dense, &reward, &done);
-  EXPECT_FLOAT_EQ(reward(0, 0), 2.0f * -0.5f);
-  EXPECT_FLOAT_EQ(reward(0, 1), 2.0f * (-0.1f + 2.0f - 1.0f));
+  EXPECT_FLOAT_EQ(reward(0, 0), 2.0f * -static_cast<float>(std::sqrt(0.375 * 0.375 + 0.5625 * 0.5625)));
+  EXPECT_FLOAT_EQ(reward(0, 1), 2.0f * (-0.625f + 2.0f - 1.0f));
   EXPECT_FLOAT_EQ(reward(0, 2), 2.0f * 2.0f);
   BaselineReward sparse = dense;
   sparse.sparse = true;
@@ -142,6 +151,30 @@ TEST(BaselineLabels, AShapedRewardReplacesTheDenseMetric) {
   ComputeBaselineLabels(batch, spec, sparse, &reward, &done);
   EXPECT_FLOAT_EQ(reward(0, 0), -2.0f);  // 5 from the goal
   EXPECT_FLOAT_EQ(reward(0, 2), 0.0f);   // at the goal
+}
+
+// A shaped reward whose dims fall outside the spec is named, never indexed.
+TEST(BaselineLabels, AShapedRewardOutsideTheSpecIsRefusedByName) {
+  common::EnvSpec spec;
+  spec.observation_dim = 4;
+  spec.goal.indices = {2, 3};
+  spec.goal.weights = {1, 1};
+  spec.goal.metric_dims = {0, 1};
+  spec.shaped_reward.enabled = true;
+  spec.shaped_reward.hand_indices = {0, 4};  // 4 is past the observation
+  spec.shaped_reward.object_dims = {0, 2};   // 2 is past the goal
+  spec.shaped_reward.threshold = -1;
+  const std::vector<std::string> problems = common::ShapedRewardProblems(spec);
+  ASSERT_EQ(problems.size(), 3u);
+  EXPECT_NE(problems[0].find("hand_indices has 4, expected in [0, 4)"), std::string::npos) << problems[0];
+  EXPECT_NE(problems[1].find("object_dims has 2, expected in [0, 2)"), std::string::npos) << problems[1];
+  EXPECT_NE(problems[2].find("threshold -1"), std::string::npos) << problems[2];
+  common::ExperimentConfig config;
+  config.algorithm = common::Algorithm::kDdpg;
+  common::Rng rng(1);
+  auto learner = TdmLearner::Create(spec, config, rng);
+  ASSERT_FALSE(learner.ok());
+  EXPECT_NE(learner.status().message().find("hand_indices has 4"), std::string::npos) << learner.status().ToString();
 }
 
 TEST(TdTargets, MasksTheBootstrapWhereDone) {

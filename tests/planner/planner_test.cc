@@ -258,18 +258,19 @@ TEST(PlannerTest, ModelBasedOnAShapedRewardApproachesTheObject) {
   ASSERT_TRUE(plan.ok()) << plan.status().ToString();
   EXPECT_LT(plan->action[1], -0.3) << "toward the object";
   EXPECT_LT(std::abs(plan->action[0]), std::abs(plan->action[1]));
-  // without the shaped reward every sequence costs the same (the object never moves), and the
-  // terminal score is the metric in both
-  common::EnvSpec unshaped = spec;
-  unshaped.shaped_reward.enabled = false;
-  auto plain = MakePlanner(unshaped, OneThread());
-  auto same_model = DynamicsModel::Create(unshaped, net, Normalizer::Identity(4), Normalizer::Identity(2),
-                                          Normalizer::Identity(4), 1);
-  ASSERT_TRUE(same_model.ok());
-  plain->SetDynamics(std::move(same_model).value());
-  const auto flat = plain->Plan(Request(PlanMode::kModelBased, state, VectorXd{{5.0, 5.0}}, 15));
-  ASSERT_TRUE(flat.ok());
-  EXPECT_NEAR(flat->score, plan->score, 1e-4) << "the object did not move in either";
+  // the object on the other side: the plan turns with it (not a draw that happened to point -y)
+  const VectorXd mirrored{{0.0, 0.0, 0.6, 0.0}};
+  const auto turned = planner->Plan(Request(PlanMode::kModelBased, mirrored, VectorXd{{5.0, 5.0}}, 15));
+  ASSERT_TRUE(turned.ok());
+  EXPECT_GT(turned->action[0], 0.3) << "toward the object";
+  EXPECT_LT(std::abs(turned->action[1]), std::abs(turned->action[0]));
+  // and a planner refuses a shaped reward whose dims are outside the spec, by name
+  common::EnvSpec bad = spec;
+  bad.shaped_reward.hand_indices = {0, 7};
+  auto refused = Planner::Create(bad, CriticScaling{}, OneThread());
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.status().message().find("shaped_reward.hand_indices has 7"), std::string::npos)
+      << refused.status().ToString();
 }
 
 TEST(PlannerTest, PusherStagesPicksTheStageGoal) {

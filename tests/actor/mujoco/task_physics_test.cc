@@ -233,6 +233,14 @@ TEST(TaskPhysics, CheetahAndAnt_OnlyTheFloorTouchesTheBody) {
     const mjModel* m = env->model();
     const int floor = mj_name2id(m, mjOBJ_GEOM, "floor");
     ASSERT_GE(floor, 0) << task;
+    // the filter itself, geom by geom: the body's geoms reach the floor's bit and nothing else's
+    EXPECT_EQ(m->geom_conaffinity[floor], 1) << task;
+    for (int g = 0; g < m->ngeom; ++g) {
+      if (g == floor) continue;
+      const char* name = mj_id2name(m, mjOBJ_GEOM, g);
+      EXPECT_EQ(m->geom_contype[g], 1) << task << " geom " << (name ? name : "(unnamed)");
+      EXPECT_EQ(m->geom_conaffinity[g], 0) << task << " geom " << (name ? name : "(unnamed)");
+    }
     int64_t steps = 0, self_steps = 0, floor_contacts = 0;
     for (int episode = 0; episode < 12; ++episode) {
       ASSERT_TRUE(env->Reset(episode).ok());
