@@ -1,7 +1,10 @@
 #include "apps/trained_run.h"
 
+#include <spdlog/spdlog.h>
+
 #include "actor/mujoco/mujoco_env.h"
 #include "actor/mujoco/tasks.h"
+#include "common/log.h"
 #include "common/proto/config_io.h"
 #include "common/rng.h"
 
@@ -19,6 +22,11 @@ Result<TrainedRun> LoadTrainedRun(const std::string& dir) {
     TDM_ASSIGN_OR_RETURN(run.dynamics, learner::DynamicsLearner::Create(spec, run.config, init));
   }
   TDM_RETURN_IF_ERROR(ReadCheckpoint(dir + "/checkpoint.pb", run.learner.get(), &run.extras, run.dynamics.get()));
+  // evaluating a policy on a model it did not train on is allowed (that may be the point), but said
+  bool unchecked = false;
+  if (Status same = learner::CheckResumeModel(run.extras.model_fingerprint, spec, &unchecked); !same.ok()) {
+    common::Logger("trained_run")->warn("{}: {}", dir, same.message());
+  }
   return run;
 }
 

@@ -72,6 +72,10 @@ struct EnvSpec {
   GoalSpec goal;
   StageGoalSpec stages;        // pusher-like tasks only
   ShapedReward shaped_reward;  // a baseline env's own reward, if the task has one
+  // What the simulator compiled, as a hash (MujocoEnv: FNV-1a 64 of the compiled model's MJB
+  // bytes, "mjb-fnv1a64:<16 hex>"), so a run cannot resume on a changed model unnoticed; ""
+  // for envs without one.
+  std::string model_fingerprint;
   // What the physics can give: |s_d| <= observation_bound[d] in every state a rollout can
   // reach (generous: a joint velocity bound is far above any seen). The learner refuses
   // data outside them (a goal dim is bounded as its observation dim). Empty: no bounds.

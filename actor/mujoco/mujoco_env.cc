@@ -58,6 +58,17 @@ std::string ErrorText(const char* buffer) {
   return text;
 }
 
+// FNV-1a 64 over the compiled model as MuJoCo saves it (MJB): every array the physics reads,
+// and nothing of the XML's layout or comments.
+std::string ModelFingerprint(const mjModel& model) {
+  const int size = mj_sizeModel(&model);
+  std::vector<unsigned char> bytes(static_cast<size_t>(size));
+  mj_saveModel(&model, nullptr, bytes.data(), size);
+  uint64_t hash = 14695981039346656037ull;
+  for (unsigned char byte : bytes) hash = (hash ^ byte) * 1099511628211ull;
+  return fmt::format("mjb-fnv1a64:{:016x}", hash);
+}
+
 Result<MjModelPtr> FinishLoad(mjModel* model, const char* error, const std::string& label) {
   if (model == nullptr) {
     const std::string text = ErrorText(error);
@@ -298,6 +309,7 @@ MujocoEnv::MujocoEnv(MujocoTask task, MjModelPtr model, MujocoTaskCallbacks call
   TDM_CHECK(data_ && scratch_, "mj_makeData failed for task {}", task_.name);
 
   spec_.name = task_.name;
+  spec_.model_fingerprint = ModelFingerprint(*model_);
   spec_.observation_dim = task_.observation_dim;
   spec_.action_dim = model_->nu;
   spec_.horizon = task_.horizon;

@@ -181,6 +181,7 @@ Status WriteCheckpoint(const std::string& path, const TdmLearner& learner, const
   ckpt.set_format_version(kCheckpointFormatVersion);
   ckpt.set_task(learner.spec().name);
   ckpt.set_config_text(extras.config_text);
+  ckpt.set_model_fingerprint(learner.spec().model_fingerprint);
   SaveNetwork(learner.policy(), learner.target_policy(), learner.policy_optimizer(), ckpt.mutable_policy());
   SaveNetwork(learner.critic(), learner.target_critic(), learner.critic_optimizer(), ckpt.mutable_critic());
   ckpt.set_env_steps(extras.env_steps);
@@ -268,6 +269,7 @@ Status ReadCheckpoint(const std::string& path, TdmLearner* learner, CheckpointEx
   learner->set_counters(LearnerCounters{ckpt.updates(), ckpt.critic_nonfinite(), ckpt.policy_nonfinite()});
   if (dynamics != nullptr) LoadDynamics(ckpt.dynamics(), dynamics);
   extras->config_text = ckpt.config_text();
+  extras->model_fingerprint = ckpt.model_fingerprint();
   extras->env_steps = ckpt.env_steps();
   extras->episodes = ckpt.episodes();
   extras->learner_rng_state = ckpt.learner_rng_state();
@@ -280,6 +282,15 @@ Status ReadCheckpoint(const std::string& path, TdmLearner* learner, CheckpointEx
   extras->rejected_episodes = ckpt.rejected_episodes();
   extras->open_episode_steps = ckpt.open_episode_steps();
   return OkStatus();
+}
+
+Status CheckResumeModel(const std::string& checkpoint_fingerprint, const common::EnvSpec& spec, bool* unchecked) {
+  *unchecked = checkpoint_fingerprint.empty() || spec.model_fingerprint.empty();
+  if (*unchecked || checkpoint_fingerprint == spec.model_fingerprint) return OkStatus();
+  return InvalidArgumentError(fmt::format(
+      "checkpoint model_fingerprint: \"{}\", expected \"{}\" (task {}): the task's model changed since this run "
+      "started; continue it with the build that started it, or start a new run",
+      checkpoint_fingerprint, spec.model_fingerprint, spec.name));
 }
 
 Status CheckResumeConfig(const std::string& checkpoint_config_text, const common::ExperimentConfig& config) {

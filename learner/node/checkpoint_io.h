@@ -26,6 +26,8 @@ struct CheckpointExtras {
   int64_t sim_truncations = 0;
   int64_t rejected_episodes = 0;
   int64_t open_episode_steps = 0;
+  // read back only: the spec's model_fingerprint when the checkpoint was written ("" = none)
+  std::string model_fingerprint;
 };
 
 // Writes the learner's networks, targets, Adam moments and counters plus `extras`, and the
@@ -46,6 +48,12 @@ Status ReadCheckpoint(const std::string& path, TdmLearner* learner, CheckpointEx
 // (run.env_steps, run.threads, run.progress_every_s, run.output_dir). InvalidArgument naming
 // the first differing line of the resolved config otherwise.
 Status CheckResumeConfig(const std::string& checkpoint_config_text, const common::ExperimentConfig& config);
+
+// Whether a run may continue on `spec`'s model from a checkpoint written on the model
+// `checkpoint_fingerprint`. InvalidArgument naming both fingerprints when they differ; OK
+// when they agree or either is "" (a checkpoint from before fingerprints, or an env with none:
+// `*unchecked` is then set, for the caller to say so).
+Status CheckResumeModel(const std::string& checkpoint_fingerprint, const common::EnvSpec& spec, bool* unchecked);
 
 // Whether the replay restored from `snapshot_path` (total_inserted `restored_inserted`, or -1
 // when there is no snapshot file) is the one written with a checkpoint that recorded

@@ -14,6 +14,7 @@
 
 #include "actor/mujoco/tasks.h"
 #include "common/gemm.h"
+#include "common/proto/checkpoint.pb.h"
 #include "common/proto/config_io.h"
 #include "learner/node/checkpoint_io.h"
 #include "learner/node/progress.h"
@@ -443,6 +444,28 @@ TEST_F(TrainerTest, ResumeRefusesWhatItCannotContinue) {
   std::ifstream kept(dir_ / "r" / "config.pbtxt");
   const std::string kept_text((std::istreambuf_iterator<char>(kept)), std::istreambuf_iterator<char>());
   EXPECT_EQ(kept_text, common::ToText(config)) << "a refused resume must leave the run's config alone";
+
+  // another model (the checkpoint written on a model whose fingerprint differs): refused,
+  // naming both; the run folder is left as it was
+  EXPECT_EQ(extras.model_fingerprint.rfind("mjb-fnv1a64:", 0), 0u) << extras.model_fingerprint;
+  const std::filesystem::path checkpoint = dir_ / "r" / "checkpoint.pb";
+  std::string original;
+  {
+    std::ifstream in(checkpoint, std::ios::binary);
+    original.assign((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  }
+  proto::Checkpoint tampered;  // the message before its 8-byte checksum trailer; written back without one
+  ASSERT_GT(original.size(), 8u);
+  ASSERT_TRUE(tampered.ParseFromString(original.substr(0, original.size() - 8)));
+  tampered.set_model_fingerprint("mjb-fnv1a64:0123456789abcdef");
+  std::ofstream(checkpoint, std::ios::binary | std::ios::trunc) << tampered.SerializeAsString();
+  Status other_model = MakeTrainer(config)->Run(/*resume=*/true);
+  EXPECT_EQ(other_model.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(other_model.message().find("model_fingerprint: \"mjb-fnv1a64:0123456789abcdef\", expected \"" +
+                                       extras.model_fingerprint),
+            std::string::npos)
+      << other_model.message();
+  std::ofstream(checkpoint, std::ios::binary | std::ios::trunc) << original;
 
   // a snapshot under the old unnumbered name (runs written before snapshots were numbered)
   // still resumes; a snapshot that does not match the checkpoint is data loss

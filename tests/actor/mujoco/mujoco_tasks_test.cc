@@ -108,6 +108,29 @@ TEST_F(MujocoTasksTest, TaskDefinition_OnUsersModelFile_MatchesEmbedded) {
   fs::remove_all(dir);
 }
 
+// The spec's model fingerprint follows what MuJoCo compiled: the same for the same model (and
+// for a copy whose XML differs only in a comment), different for another model or a changed
+// physical value.
+TEST_F(MujocoTasksTest, ModelFingerprint_FollowsTheCompiledModel) {
+  auto a = Make("half_cheetah_vel"), b = Make("half_cheetah_vel"), ant = Make("ant_pos");
+  ASSERT_TRUE(a && b && ant);
+  EXPECT_EQ(a->spec().model_fingerprint.rfind("mjb-fnv1a64:", 0), 0u) << a->spec().model_fingerprint;
+  EXPECT_EQ(a->spec().model_fingerprint, b->spec().model_fingerprint);
+  EXPECT_NE(a->spec().model_fingerprint, ant->spec().model_fingerprint);
+  auto variant = [](const std::string& from, const std::string& to) {
+    Result<MujocoTask> task = TaskDefinition("half_cheetah_vel");
+    EXPECT_TRUE(task.ok());
+    const size_t at = task->mjcf_xml.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    task->mjcf_xml.replace(at, from.size(), to);
+    Result<std::unique_ptr<MujocoEnv>> env = MujocoEnv::Create(std::move(task).value());
+    EXPECT_TRUE(env.ok()) << env.status().ToString();
+    return env.ok() ? (*env)->spec().model_fingerprint : std::string();
+  };
+  EXPECT_EQ(variant("<worldbody>", "<!-- a comment --><worldbody>"), a->spec().model_fingerprint);
+  EXPECT_NE(variant("friction=\"0.4 0.1 0.1\"", "friction=\"0.5 0.1 0.1\""), a->spec().model_fingerprint);
+}
+
 TEST_F(MujocoTasksTest, TaskDefinition_OnWrongModel_ListsWhatIsMissing) {
   Result<MujocoTask> task = TaskDefinition("reacher7dof");
   ASSERT_TRUE(task.ok());
