@@ -31,6 +31,11 @@ NAMES = {"tdm": "TDM", "ddpg": "DDPG", "her": "HER", "ddpg_sparse": "DDPG-Sparse
 COLOURS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f"]
 
 
+def gq(text):
+    """text as a gnuplot single-quoted string (a quote inside is written twice)."""
+    return "'" + str(text).replace("'", "''") + "'"
+
+
 def norm(name):
     return name.lower().replace(" ", "").replace("-", "").replace("_", "").replace("=", "")
 
@@ -121,7 +126,7 @@ def main():
                 f.write(f"{x} {m} {max(0.0, m - s)} {m + s}\n")
         name = NAMES.get(label, label)
         plots.append(f"'{path}' using 1:3:4 with filledcurves fc rgb '{colour}' fs transparent solid 0.2 noborder notitle")
-        plots.append(f"'{path}' using 1:2 with lines lw 2 lc rgb '{colour}' title '{name} (ours)'")
+        plots.append(f"'{path}' using 1:2 with lines lw 2 lc rgb '{colour}' title {gq(name + ' (ours)')}")
     for j, (name, points) in enumerate(paper.items()):
         match = next((i for i, l in enumerate(labels) if norm(NAMES.get(l, l)) == norm(name)), None)
         colour = COLOURS[match % len(COLOURS)] if match is not None else COLOURS[(len(labels) + j) % len(COLOURS)]
@@ -131,14 +136,14 @@ def main():
                 if not a.xmax or x <= a.xmax * 1.05:
                     f.write(f"{x} {y}\n")
         plots.append(f"'{path}' using 1:2 with linespoints dt 2 pt 7 ps 0.5 lw 1.5 lc rgb '{colour}' "
-                     f"title '{name} (paper)'")
+                     f"title {gq(name + ' (paper)')}")
     png = a.png or os.path.join(a.out, f"{task}.png")
     xmax = a.xmax or max(x for s in series.values() for x, _, _ in s)
     script = f"""set terminal pngcairo size 900,600 font 'sans,11' noenhanced
 set output '{png}'
-set title '{a.title or task}'
+set title {gq(a.title or task)}
 set xlabel 'env steps'
-set ylabel '{a.ylabel}'
+set ylabel {gq(a.ylabel)}
 set key top right
 set grid
 set xrange [0:{xmax}]
