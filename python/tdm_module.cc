@@ -91,6 +91,16 @@ py::dict SpecDict(const common::EnvSpec& spec) {
   d["goal_indices"] = spec.goal.indices;
   d["goal_weights"] = spec.goal.weights;
   d["observation_bound"] = spec.observation_bound;
+  d["metric_dims"] = spec.goal.metric_dims;
+  d["model_fingerprint"] = spec.model_fingerprint;
+  if (spec.shaped_reward.enabled) {  // the task's own reward is shaped (pusher2d_shaped); absent otherwise
+    py::dict shaped;
+    shaped["hand_indices"] = spec.shaped_reward.hand_indices;
+    shaped["object_dims"] = spec.shaped_reward.object_dims;
+    shaped["threshold"] = spec.shaped_reward.threshold;
+    shaped["bonus"] = spec.shaped_reward.bonus;
+    d["shaped_reward"] = shaped;
+  }
   return d;
 }
 

@@ -94,6 +94,21 @@ def test_event_log_reads_lcm_logger_files(tmp_path):
         list(tdm.EventLog(str(bad)))
 
 
+def test_pusher2d_shaped_steps_with_its_shaped_reward():
+    env = tdm.make_env("pusher2d_shaped")
+    spec = env.spec
+    assert spec["goal_indices"] == [8, 9] and spec["shaped_reward"]["hand_indices"] == [6, 7]
+    assert spec["model_fingerprint"].startswith("mjb-fnv1a64:")
+    assert "shaped_reward" not in tdm.make_env("pusher2d").spec
+    obs = env.reset(seed=1)
+    goal = env.sample_goal(seed=2)
+    env.set_goal(goal)
+    obs, reward, _, _, _ = env.step(np.zeros(3, dtype=np.float32))
+    hand_gap = float(np.linalg.norm(obs[6:8] - obs[8:10]))
+    bonus = 2.0 - float(np.linalg.norm(obs[8:10] - goal)) if hand_gap <= 0.1 else 0.0
+    assert math.isclose(reward, -hand_gap + bonus, rel_tol=1e-6)  # obs comes back in float32
+
+
 def test_tasks_step_as_the_actors_do():
     assert "reacher7dof" in tdm.task_names()
     env = tdm.make_env("point2d")
