@@ -21,10 +21,10 @@ Result<TrainedRun> LoadTrainedRun(const std::string& dir) {
   if (run.config.algorithm == common::Algorithm::kModelBased) {
     TDM_ASSIGN_OR_RETURN(run.dynamics, learner::DynamicsLearner::Create(spec, run.config, init));
   }
-  TDM_RETURN_IF_ERROR(ReadCheckpoint(dir + "/checkpoint.pb", run.learner.get(), &run.extras, run.dynamics.get()));
+  const std::string checkpoint = dir + "/checkpoint.pb";
+  TDM_RETURN_IF_ERROR(ReadCheckpoint(checkpoint, run.learner.get(), &run.extras, run.dynamics.get()));
   // evaluating a policy on a model it did not train on is allowed (that may be the point), but said
-  bool unchecked = false;
-  if (Status same = learner::CheckResumeModel(run.extras.model_fingerprint, spec, &unchecked); !same.ok()) {
+  if (Status same = learner::CheckResumeModel(checkpoint, run.extras.model_fingerprint, spec); !same.ok()) {
     common::Logger("trained_run")->warn("{}: {}", dir, same.message());
   }
   return run;

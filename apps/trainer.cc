@@ -158,14 +158,7 @@ Status Trainer::Resume() {
   TDM_RETURN_IF_ERROR(ReadCheckpoint(checkpoint, learner_.get(), &extras, dynamics_.get()));
   const std::string snapshot = ResumeSnapshotPath(run_dir_, extras.replay_inserted);
   TDM_RETURN_IF_ERROR(CheckResumeConfig(extras.config_text, config_));
-  bool model_unchecked = false;
-  TDM_RETURN_IF_ERROR(learner::CheckResumeModel(extras.model_fingerprint, learner_->spec(), &model_unchecked));
-  if (model_unchecked) {
-    common::Logger("train")->warn(
-        "--resume: {} holds no model fingerprint (written before they were kept); the "
-        "task's model is not checked against the run's",
-        checkpoint);
-  }
+  TDM_RETURN_IF_ERROR(learner::CheckResumeModel(checkpoint, extras.model_fingerprint, learner_->spec()));
   if (extras.replay_inserted <= 0) {
     return FailedPreconditionError(
         fmt::format("--resume: {} was written without a replay snapshot (an older "

@@ -15,25 +15,23 @@ bool StageOneEnded(const StageGoalSpec& stages, const Eigen::VectorXd& achieved)
   return std::sqrt(gap2) <= stages.threshold;
 }
 
-std::vector<std::string> ShapedRewardProblems(const EnvSpec& spec) {
+std::vector<std::string> ShapedRewardProblems(const ShapedReward& shaped, const GoalSpec& goal, int observation_dim) {
   std::vector<std::string> problems;
-  const ShapedReward& shaped = spec.shaped_reward;
   if (!shaped.enabled) return problems;
   if (shaped.hand_indices.empty() || shaped.hand_indices.size() != shaped.object_dims.size()) {
     problems.push_back(fmt::format("shaped_reward.hand_indices/object_dims have sizes {}/{}, expected equal and > 0",
                                    shaped.hand_indices.size(), shaped.object_dims.size()));
   }
   for (int d : shaped.hand_indices) {
-    if (d < 0 || d >= spec.observation_dim)
-      problems.push_back(
-          fmt::format("shaped_reward.hand_indices has {}, expected in [0, {})", d, spec.observation_dim));
+    if (d < 0 || d >= observation_dim)
+      problems.push_back(fmt::format("shaped_reward.hand_indices has {}, expected in [0, {})", d, observation_dim));
   }
   for (int d : shaped.object_dims) {
-    if (d < 0 || d >= spec.goal_dim()) {
-      problems.push_back(fmt::format("shaped_reward.object_dims has {}, expected in [0, {})", d, spec.goal_dim()));
-    } else if (spec.goal.indices[d] < 0 || spec.goal.indices[d] >= spec.observation_dim) {
+    if (d < 0 || d >= goal.dim()) {
+      problems.push_back(fmt::format("shaped_reward.object_dims has {}, expected in [0, {})", d, goal.dim()));
+    } else if (goal.indices[d] < 0 || goal.indices[d] >= observation_dim) {
       problems.push_back(fmt::format("shaped_reward.object_dims has {}, whose goal index {} is outside [0, {})", d,
-                                     spec.goal.indices[d], spec.observation_dim));
+                                     goal.indices[d], observation_dim));
     }
   }
   if (!(std::isfinite(shaped.threshold) && shaped.threshold >= 0 && std::isfinite(shaped.bonus))) {

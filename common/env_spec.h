@@ -119,9 +119,11 @@ double MetricDistance(const GoalSpec& spec, const Achieved& achieved, const Goal
   return std::sqrt(sum);
 }
 
-// What is wrong with spec.shaped_reward against the rest of the spec (dims out of range, sizes,
-// values), one message per problem naming the field; empty when it is disabled or sound.
-std::vector<std::string> ShapedRewardProblems(const EnvSpec& spec);
+// What is wrong with `shaped` against the goal space and the observation size it indexes (dims
+// out of range, sizes, values), one message per problem naming the field; empty when it is
+// disabled or sound. For a whole spec: ShapedRewardProblems(spec.shaped_reward, spec.goal,
+// spec.observation_dim).
+std::vector<std::string> ShapedRewardProblems(const ShapedReward& shaped, const GoalSpec& goal, int observation_dim);
 
 // The shaped reward of observation `observation` (any indexable vector, full observation) for
 // `goal` (goal space). Requires spec.shaped_reward.enabled and its dims valid for the spec.

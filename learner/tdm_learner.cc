@@ -82,7 +82,8 @@ Result<std::unique_ptr<TdmLearner>> TdmLearner::Create(const common::EnvSpec& sp
   if (static_cast<int>(spec.goal.weights.size()) != spec.goal_dim()) {
     problems += fmt::format(" goal.weights has {} entries (expected {});", spec.goal.weights.size(), spec.goal_dim());
   }
-  for (const std::string& problem : common::ShapedRewardProblems(spec)) problems += " " + problem + ";";
+  for (const std::string& problem : common::ShapedRewardProblems(spec.shaped_reward, spec.goal, spec.observation_dim))
+    problems += " " + problem + ";";
   if (config.optim.batch_size <= 0)
     problems += fmt::format(" optim.batch_size {} (expected > 0);", config.optim.batch_size);
   if (!WidthsOk(config.policy.hidden) || !WidthsOk(config.critic.hidden)) problems += " hidden widths (expected > 0);";

@@ -99,7 +99,9 @@ Result<std::unique_ptr<Planner>> Planner::Create(const common::EnvSpec& spec, co
     return InvalidArgumentError(fmt::format("planner: task {} has {} goal weights and {} indices, expected {} each",
                                             spec.name, spec.goal.weights.size(), spec.goal.indices.size(), g));
   }
-  if (const std::vector<std::string> shaped = common::ShapedRewardProblems(spec); !shaped.empty()) {
+  if (const std::vector<std::string> shaped =
+          common::ShapedRewardProblems(spec.shaped_reward, spec.goal, spec.observation_dim);
+      !shaped.empty()) {
     std::string all;
     for (const std::string& problem : shaped) all += (all.empty() ? "" : "; ") + problem;
     return InvalidArgumentError(fmt::format("planner: task {}: {}", spec.name, all));
@@ -397,20 +399,9 @@ void Planner::PlanSubgoals(const PlanRequest& r, int k, PlanResult* result) {
 }
 
 void Planner::AddShapedCost(const MatrixXf& states, const VectorXf& goal, VectorXf* cost) const {
-  // -r per column, r = common::ShapedRewardOf (the task's own reward), in float over the batch
-  const common::ShapedReward& shaped = spec_.shaped_reward;
-  const int n = static_cast<int>(states.cols());
-  Eigen::ArrayXf hand2 = Eigen::ArrayXf::Zero(n), object2 = Eigen::ArrayXf::Zero(n);
-  for (size_t i = 0; i < shaped.object_dims.size(); ++i) {
-    const int d = shaped.object_dims[i];
-    const Eigen::ArrayXf object = states.row(spec_.goal.indices[d]).transpose().array();
-    hand2 += (states.row(shaped.hand_indices[i]).transpose().array() - object).square();
-    object2 += (object - goal[d]).square();
-  }
-  const Eigen::ArrayXf hand_gap = hand2.sqrt();
-  const Eigen::ArrayXf bonus = (hand_gap <= static_cast<float>(shaped.threshold))
-                                   .select(static_cast<float>(shaped.bonus) - object2.sqrt(), Eigen::ArrayXf::Zero(n));
-  cost->array() += hand_gap - bonus;
+  // -r per column, r = common::ShapedRewardOf: the one definition the learner's labels use
+  for (int c = 0; c < states.cols(); ++c)
+    (*cost)[c] -= static_cast<float>(common::ShapedRewardOf(spec_, states.col(c), goal));
 }
 
 void Planner::PlanModelBased(const PlanRequest& r, PlanResult* result) {

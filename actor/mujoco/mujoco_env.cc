@@ -180,13 +180,8 @@ std::vector<std::string> ValidateTask(const MujocoTask& task) {
         problems.push_back(fmt::format("stages.object_dims has {}, expected in [0, {})", d, goal.dim()));
     }
   }
-  {
-    common::EnvSpec shaped_spec;  // the fields ShapedRewardProblems reads
-    shaped_spec.observation_dim = task.observation_dim;
-    shaped_spec.goal = goal;
-    shaped_spec.shaped_reward = task.shaped_reward;
-    for (std::string& problem : common::ShapedRewardProblems(shaped_spec)) problems.push_back(std::move(problem));
-  }
+  for (std::string& problem : common::ShapedRewardProblems(task.shaped_reward, goal, task.observation_dim))
+    problems.push_back(std::move(problem));
   auto check_goal_dims = [&](const char* field, const std::vector<int>& dims) {
     for (size_t i = 0; i < dims.size(); ++i) {
       if (dims[i] < 0 || dims[i] >= goal.dim()) {

@@ -284,9 +284,17 @@ Status ReadCheckpoint(const std::string& path, TdmLearner* learner, CheckpointEx
   return OkStatus();
 }
 
-Status CheckResumeModel(const std::string& checkpoint_fingerprint, const common::EnvSpec& spec, bool* unchecked) {
-  *unchecked = checkpoint_fingerprint.empty() || spec.model_fingerprint.empty();
-  if (*unchecked || checkpoint_fingerprint == spec.model_fingerprint) return OkStatus();
+Status CheckResumeModel(const std::string& checkpoint_path, const std::string& checkpoint_fingerprint,
+                        const common::EnvSpec& spec) {
+  if (checkpoint_fingerprint.empty() || spec.model_fingerprint.empty()) {
+    common::Logger("checkpoint")
+        ->warn(
+            "{} or the task {} holds no model fingerprint (a checkpoint written before they were kept); the "
+            "task's model is not checked against the run's",
+            checkpoint_path, spec.name);
+    return OkStatus();
+  }
+  if (checkpoint_fingerprint == spec.model_fingerprint) return OkStatus();
   return InvalidArgumentError(fmt::format(
       "checkpoint model_fingerprint: \"{}\", expected \"{}\" (task {}): the task's model changed since this run "
       "started; continue it with the build that started it, or start a new run",

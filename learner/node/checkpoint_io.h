@@ -49,11 +49,12 @@ Status ReadCheckpoint(const std::string& path, TdmLearner* learner, CheckpointEx
 // the first differing line of the resolved config otherwise.
 Status CheckResumeConfig(const std::string& checkpoint_config_text, const common::ExperimentConfig& config);
 
-// Whether a run may continue on `spec`'s model from a checkpoint written on the model
-// `checkpoint_fingerprint`. InvalidArgument naming both fingerprints when they differ; OK
-// when they agree or either is "" (a checkpoint from before fingerprints, or an env with none:
-// `*unchecked` is then set, for the caller to say so).
-Status CheckResumeModel(const std::string& checkpoint_fingerprint, const common::EnvSpec& spec, bool* unchecked);
+// Whether a run may continue on `spec`'s model from the checkpoint at `checkpoint_path`, written
+// on the model `checkpoint_fingerprint`. InvalidArgument naming both fingerprints when they
+// differ; OK when they agree, and OK with a logged warning that the model goes unchecked when
+// either is "" (a checkpoint from before fingerprints, or an env with none).
+Status CheckResumeModel(const std::string& checkpoint_path, const std::string& checkpoint_fingerprint,
+                        const common::EnvSpec& spec);
 
 // Whether the replay restored from `snapshot_path` (total_inserted `restored_inserted`, or -1
 // when there is no snapshot file) is the one written with a checkpoint that recorded

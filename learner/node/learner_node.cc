@@ -119,14 +119,7 @@ Result<std::unique_ptr<LearnerNode>> LearnerNode::Create(const common::Experimen
     const std::string path = options.run_dir + "/checkpoint.pb";
     TDM_RETURN_IF_ERROR(ReadCheckpoint(path, node->learner_.get(), &extras, node->dynamics_.get()));
     TDM_RETURN_IF_ERROR(CheckResumeConfig(extras.config_text, config));
-    bool model_unchecked = false;
-    TDM_RETURN_IF_ERROR(CheckResumeModel(extras.model_fingerprint, spec, &model_unchecked));
-    if (model_unchecked) {
-      common::Logger("learner")->warn(
-          "resume: {} holds no model fingerprint (written before they were kept); the "
-          "task's model is not checked against the run's",
-          path);
-    }
+    TDM_RETURN_IF_ERROR(CheckResumeModel(path, extras.model_fingerprint, spec));
     node->resumed_updates_offset_ = node->Updates();
     node->resumed_steps_ = extras.env_steps;
     if (!extras.learner_rng_state.empty())

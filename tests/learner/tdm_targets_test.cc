@@ -125,7 +125,7 @@ TEST(BaselineLabels, AShapedRewardReplacesTheDenseMetric) {
   spec.shaped_reward.object_dims = {0, 1};
   spec.shaped_reward.threshold = 0.625;
   spec.shaped_reward.bonus = 2.0;
-  ASSERT_TRUE(common::ShapedRewardProblems(spec).empty());
+  ASSERT_TRUE(common::ShapedRewardProblems(spec.shaped_reward, spec.goal, spec.observation_dim).empty());
   Batch batch;
   batch.Resize(4, 1, 2, 3);
   batch.next_observation.col(0) << 0.375f, 0.5625f, 0, 0;   // hand 0.676 from the object: no bonus
@@ -164,7 +164,8 @@ TEST(BaselineLabels, AShapedRewardOutsideTheSpecIsRefusedByName) {
   spec.shaped_reward.hand_indices = {0, 4};  // 4 is past the observation
   spec.shaped_reward.object_dims = {0, 2};   // 2 is past the goal
   spec.shaped_reward.threshold = -1;
-  const std::vector<std::string> problems = common::ShapedRewardProblems(spec);
+  const std::vector<std::string> problems =
+      common::ShapedRewardProblems(spec.shaped_reward, spec.goal, spec.observation_dim);
   ASSERT_EQ(problems.size(), 3u);
   EXPECT_NE(problems[0].find("hand_indices has 4, expected in [0, 4)"), std::string::npos) << problems[0];
   EXPECT_NE(problems[1].find("object_dims has 2, expected in [0, 2)"), std::string::npos) << problems[1];
