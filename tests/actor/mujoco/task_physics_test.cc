@@ -218,6 +218,74 @@ TEST(TaskPhysics, HalfCheetahVel_ScriptedGaitsRunBothWays) {
   EXPECT_LT(slowest, -1.0);
 }
 
+// ------------------------------------------------------------------ ant_pos
+
+// Open-loop trotting gaits carry the ant's torso toward its goals: for each fixed-seed
+// episode, the best of 48 sine gaits (two frequencies, two leg lags, three ankle phases, the
+// phase pattern started at each of the four legs) is kept, as an oracle that knows the goal.
+// From a mean start of 4.60 m they end at a mean 3.16 m (13 of the 960 gaits tip the ant
+// over); the paper's TDM reaches 3.36 at 100k steps, its DDPG 3.88. So the model's legs,
+// gears and contacts allow the paper's curve within one 50-step episode, and a closed-loop
+// policy can do better than these gaits.
+TEST(TaskPhysics, AntPos_OpenLoopGaitsWalkTowardTheGoal) {
+  auto env = Make("ant_pos");
+  ASSERT_NE(env, nullptr);
+  const double dt = env->spec().control_dt_s;
+  const int horizon = env->spec().horizon;
+  ASSERT_EQ(env->spec().action_dim, 8) << "four legs, a hip and an ankle each";
+  struct Gait {
+    double hz, lag, ankle;
+    int first_leg;
+  };
+  std::vector<Gait> gaits;
+  for (double hz : {1.0, 2.0})
+    for (double lag : {0.5 * kPi, -0.5 * kPi})
+      for (double ankle : {0.0, 0.5 * kPi, -0.5 * kPi})
+        for (int first = 0; first < 4; ++first) gaits.push_back({hz, lag, ankle, first});
+  constexpr int kEpisodes = 20;
+  common::Rng rng(5);
+  double start = 0, final = 0;
+  int falls = 0, tried = 0;
+  for (int e = 0; e < kEpisodes; ++e) {
+    const Eigen::VectorXd goal = env->SampleGoal(rng);
+    env->SetGoal(goal);
+    const uint64_t seed = rng.NextSeed();
+    Result<Eigen::VectorXd> obs = env->Reset(seed);
+    ASSERT_TRUE(obs.ok());
+    const double initial = env->FinalDistance(*obs, goal);
+    double best = initial;
+    for (const Gait& gait : gaits) {
+      ASSERT_TRUE(env->Reset(seed).ok());
+      ++tried;
+      Result<StepResult> step = StepResult{};
+      for (int t = 0; t < horizon; ++t) {
+        Eigen::VectorXd action(8);
+        for (int pair = 0; pair < 4; ++pair) {
+          const double phase = 2 * kPi * gait.hz * t * dt + ((pair + gait.first_leg) % 4) * gait.lag;
+          action[2 * pair] = std::sin(phase);                   // hip
+          action[2 * pair + 1] = std::sin(phase + gait.ankle);  // ankle
+        }
+        step = env->Step(action);
+        ASSERT_TRUE(step.ok());
+        if (step->terminated) break;
+      }
+      if (step->terminated) {
+        ++falls;
+        continue;
+      }
+      best = std::min(best, env->FinalDistance(step->observation, goal));
+    }
+    start += initial / kEpisodes;
+    final += best / kEpisodes;
+  }
+  RecordProperty("mean_final_distance", std::to_string(final));
+  std::printf("ant_pos open-loop gaits: start %.2f m -> best final %.2f m; %d of %d gaits fell\n", start, final,
+              falls, tried);
+  EXPECT_NEAR(start, 4.6, 0.4) << "goals U([-6, 6]^2) from the origin (REFERENCE §1.8)";
+  EXPECT_LE(final, 3.36) << "the paper's TDM reaches 3.36 at 100k steps";
+  EXPECT_LE(falls, tried / 20) << "trotting gaits should rarely tip the ant over";
+}
+
 // ------------------------------------------------------------------ contacts
 
 // Which geoms touch in gym's cheetah and ant: only a body geom and the floor. Their body geoms
