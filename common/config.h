@@ -47,7 +47,7 @@ enum class Algorithm { kTdm = 1, kDdpg = 2, kDdpgSparse = 3, kHer = 4, kModelBas
 inline bool IsTdm(Algorithm a) { return a == Algorithm::kTdm; }
 inline bool HasSparseReward(Algorithm a) { return a == Algorithm::kDdpgSparse || a == Algorithm::kHer; }
 enum class CriticStructure { kVectorized = 1, kScalar = 2 };  // Q = -|f - g| per dim, or -sum_j |f_j - g_j|
-enum class GoalStrategy { kFuture = 1, kBuffer = 2, kRollout = 3 };
+enum class GoalStrategy { kFuture = 1, kBuffer = 2, kRollout = 3, kStored = 4 };
 enum class CriticLoss { kHuber = 1, kMse = 2 };
 enum class TargetUpdate { kPolyak = 1, kHard = 2 };
 
@@ -60,16 +60,20 @@ struct ReplayConfig {
   }
 };
 
+inline constexpr int kMaxStoredGoals = 64;  // RelabelConfig::stored_goals' upper bound
+
 struct RelabelConfig {
   GoalStrategy strategy = GoalStrategy::kFuture;  // for the non-rollout rows
   double rollout_goal_fraction = 0.25;            // rows of each batch that keep the rollout goal
   int tau_max = 15;                               // tau ~ U{0..tau_max}
+  int stored_goals = 4;                           // kStored: future goals fixed per transition
 
   template <typename Archive>
   void Serialize(Archive* a) {
     TDM_CONFIG_FIELD(a, strategy);
     TDM_CONFIG_FIELD(a, rollout_goal_fraction);
     TDM_CONFIG_FIELD(a, tau_max);
+    TDM_CONFIG_FIELD(a, stored_goals);
   }
 };
 

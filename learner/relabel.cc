@@ -1,6 +1,9 @@
 #include "learner/relabel.h"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstdint>
 
 #include "common/check.h"
 
@@ -9,6 +12,49 @@ namespace tdm::learner {
 int SampleFutureGoalIndex(int t, int length, common::Rng& rng) {
   TDM_CHECK(t >= 0 && t < length, "SampleFutureGoalIndex: t={} outside [0, {})", t, length);
   return static_cast<int>(rng.UniformInt(t + 1, length));
+}
+
+namespace {
+
+// SplitMix64: a small counter-based generator, enough to turn an index into a few draws.
+struct SplitMix64 {
+  uint64_t state;
+  uint64_t Next() {
+    uint64_t z = (state += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+  }
+  // Uniform in [0, n) by rejection (no modulo bias). Requires n > 0.
+  uint64_t Below(uint64_t n) {
+    const uint64_t limit = UINT64_MAX - UINT64_MAX % n;
+    uint64_t x;
+    do {
+      x = Next();
+    } while (x >= limit);
+    return x % n;
+  }
+};
+
+}  // namespace
+
+int StoredFutureGoalIndex(int64_t global, int t, int length, int stored, int which) {
+  TDM_CHECK(t >= 0 && t < length, "StoredFutureGoalIndex: t={} outside [0, {})", t, length);
+  TDM_CHECK(stored >= 1 && stored <= common::kMaxStoredGoals, "StoredFutureGoalIndex: stored={} outside [1, {}]",
+            stored, common::kMaxStoredGoals);
+  const int futures = length - t;  // k in [t+1, length]
+  const int m = std::min(stored, futures);
+  TDM_CHECK(which >= 0 && which < m, "StoredFutureGoalIndex: which={} outside [0, {})", which, m);
+  // Floyd's sampling of m distinct offsets in [0, futures), in a fixed order per `global`
+  SplitMix64 gen{static_cast<uint64_t>(global) * 0xD1B54A32D192ED03ull + 0x5EED};
+  std::array<int, common::kMaxStoredGoals> picked{};
+  int count = 0;
+  for (int j = futures - m; j < futures; ++j) {
+    const int r = static_cast<int>(gen.Below(static_cast<uint64_t>(j) + 1));
+    const bool seen = std::find(picked.begin(), picked.begin() + count, r) != picked.begin() + count;
+    picked[count++] = seen ? j : r;
+  }
+  return t + 1 + picked[which];
 }
 
 int SampleTau(int tau_max, common::Rng& rng) {
@@ -45,6 +91,15 @@ Status SampleBatch(const ReplayBuffer& replay, const common::RelabelConfig& conf
           const int length = static_cast<int>(replay.episode_end(t) - start + 1);
           const int k = SampleFutureGoalIndex(static_cast<int>(t - start), length, rng);
           source = start + k - 1;  // s_k is the next observation of transition k - 1
+          break;
+        }
+        case common::GoalStrategy::kStored: {
+          const int64_t start = replay.episode_start(t);
+          const int length = static_cast<int>(replay.episode_end(t) - start + 1);
+          const int step = static_cast<int>(t - start);
+          const int m = std::min(config.stored_goals, length - step);
+          const int which = static_cast<int>(rng.UniformInt(0, m - 1));
+          source = start + StoredFutureGoalIndex(t, step, length, config.stored_goals, which) - 1;
           break;
         }
         case common::GoalStrategy::kBuffer: source = rng.UniformInt(oldest, newest); break;

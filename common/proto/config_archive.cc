@@ -36,6 +36,7 @@ static_assert(static_cast<int>(CriticStructure::kScalar) == proto::ExperimentCon
 static_assert(static_cast<int>(GoalStrategy::kFuture) == proto::RelabelConfig::FUTURE);
 static_assert(static_cast<int>(GoalStrategy::kBuffer) == proto::RelabelConfig::BUFFER);
 static_assert(static_cast<int>(GoalStrategy::kRollout) == proto::RelabelConfig::ROLLOUT);
+static_assert(static_cast<int>(GoalStrategy::kStored) == proto::RelabelConfig::STORED);
 static_assert(static_cast<int>(CriticLoss::kHuber) == proto::OptimConfig::HUBER);
 static_assert(static_cast<int>(CriticLoss::kMse) == proto::OptimConfig::MSE);
 static_assert(static_cast<int>(TargetUpdate::kPolyak) == proto::OptimConfig::POLYAK);

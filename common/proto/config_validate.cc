@@ -121,11 +121,13 @@ std::vector<std::string> ValidationProblems(const ExperimentConfig& c, const std
              fmt::format(">= optim.batch_size = {}", c.optim.batch_size));
   }
   p.Expect(c.relabel.strategy == GoalStrategy::kFuture || c.relabel.strategy == GoalStrategy::kBuffer ||
-               c.relabel.strategy == GoalStrategy::kRollout,
-           "relabel.strategy", static_cast<int>(c.relabel.strategy), "FUTURE, BUFFER or ROLLOUT");
+               c.relabel.strategy == GoalStrategy::kRollout || c.relabel.strategy == GoalStrategy::kStored,
+           "relabel.strategy", static_cast<int>(c.relabel.strategy), "FUTURE, BUFFER, ROLLOUT or STORED");
   p.Expect(c.relabel.rollout_goal_fraction >= 0.0 && c.relabel.rollout_goal_fraction <= 1.0,
            "relabel.rollout_goal_fraction", c.relabel.rollout_goal_fraction, "in [0, 1]");
   p.Expect(c.relabel.tau_max >= 0, "relabel.tau_max", c.relabel.tau_max, ">= 0");
+  p.Expect(c.relabel.stored_goals >= 1 && c.relabel.stored_goals <= kMaxStoredGoals, "relabel.stored_goals",
+           c.relabel.stored_goals, fmt::format("in [1, {}]", kMaxStoredGoals));
 
   // optimisation
   const OptimConfig& o = c.optim;

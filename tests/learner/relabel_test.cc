@@ -1,6 +1,9 @@
 #include "learner/relabel.h"
 
+#include <algorithm>
 #include <map>
+#include <set>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -27,6 +30,50 @@ TEST(Relabel, FutureGoalIndexCoversExactlyTheFuture) {
 TEST(Relabel, EpisodeOfLengthOneAlwaysPicksItsOnlyNextState) {
   common::Rng rng(2);
   for (int i = 0; i < 100; ++i) EXPECT_EQ(SampleFutureGoalIndex(0, 1, rng), 1);
+}
+
+TEST(Relabel, StoredGoalsAreAFixedDistinctSetOfTheFuture) {
+  const int length = 100, stored = 4;
+  for (int64_t global : {0, 7, 12345, 987654321}) {
+    for (int t = 0; t < length; ++t) {
+      const int m = std::min(stored, length - t);
+      std::set<int> set;
+      for (int which = 0; which < m; ++which) {
+        const int k = StoredFutureGoalIndex(global, t, length, stored, which);
+        EXPECT_GE(k, t + 1);
+        EXPECT_LE(k, length);
+        set.insert(k);
+        // the same transition always has the same goals
+        EXPECT_EQ(StoredFutureGoalIndex(global, t, length, stored, which), k);
+      }
+      EXPECT_EQ(static_cast<int>(set.size()), m) << "distinct, and all futures when fewer than 4 remain";
+    }
+  }
+  // near the end: the last transition keeps its one future, the one before both of its two
+  EXPECT_EQ(StoredFutureGoalIndex(3, length - 1, length, stored, 0), length);
+  std::set<int> last_two{StoredFutureGoalIndex(3, length - 2, length, stored, 0),
+                         StoredFutureGoalIndex(3, length - 2, length, stored, 1)};
+  EXPECT_EQ(last_two, (std::set<int>{length - 1, length}));
+}
+
+TEST(Relabel, StoredGoalSetsAreUniformOverTheFuture) {
+  // over many transitions (global indices), each future offset is stored equally often
+  const int length = 20, t = 4, stored = 4, futures = length - t;
+  std::vector<int> counts(futures, 0);
+  const int n = 40000;
+  for (int64_t global = 0; global < n; ++global) {
+    for (int which = 0; which < stored; ++which) counts[StoredFutureGoalIndex(global, t, length, stored, which) - t - 1]++;
+  }
+  for (int c : counts) EXPECT_NEAR(c, n * stored / futures, 0.04 * n * stored / futures);  // 4% tolerance
+  // and a transition's set is not the same for all transitions
+  std::set<std::vector<int>> sets;
+  for (int64_t global = 0; global < 50; ++global) {
+    std::vector<int> set;
+    for (int which = 0; which < stored; ++which) set.push_back(StoredFutureGoalIndex(global, t, length, stored, which));
+    std::sort(set.begin(), set.end());
+    sets.insert(set);
+  }
+  EXPECT_GT(sets.size(), 40u);
 }
 
 TEST(Relabel, TauIsUniformOverZeroToTauMax) {
@@ -108,6 +155,36 @@ TEST_F(RelabelBatch, BufferStrategyDrawsAnyStoredState) {
     }
   }
   EXPECT_GT(past, 0);  // unlike the future strategy, the past is allowed here
+}
+
+TEST_F(RelabelBatch, StoredStrategyDrawsOnlyEachTransitionsFewFutureGoals) {
+  common::RelabelConfig config;
+  config.strategy = common::GoalStrategy::kStored;
+  config.stored_goals = 4;
+  common::Rng rng(8);
+  Batch batch;
+  std::vector<GoalProvenance> provenance;
+  std::map<int64_t, std::set<int64_t>> goals_of;  // transition -> the goal sources seen
+  for (int round = 0; round < 400; ++round) {
+    ASSERT_TRUE(SampleBatch(replay_, config, 128, rng, &batch, &provenance).ok());
+    for (int row = 0; row < 128; ++row) {
+      const GoalProvenance& p = provenance[row];
+      if (p.goal_source < 0) continue;
+      EXPECT_GE(p.goal_source, p.transition);  // s_{t+1} at the earliest
+      EXPECT_LE(p.goal_source, replay_.episode_end(p.transition));
+      EXPECT_EQ(batch.goal.col(row), replay_.next_achieved_goal(p.goal_source));
+      goals_of[p.transition].insert(p.goal_source);
+    }
+  }
+  int full = 0;
+  for (const auto& [t, sources] : goals_of) {
+    const int64_t futures = replay_.episode_end(t) - t + 1;
+    EXPECT_LE(static_cast<int64_t>(sources.size()), std::min<int64_t>(4, futures)) << "transition " << t;
+    full += static_cast<int64_t>(sources.size()) == std::min<int64_t>(4, futures);
+  }
+  // ~384 draws of each of the 100 transitions: every one shows its whole set
+  EXPECT_EQ(full, static_cast<int>(goals_of.size()));
+  EXPECT_EQ(goals_of.size(), 100u);
 }
 
 TEST_F(RelabelBatch, BatchCarriesTheTransitionItNames) {

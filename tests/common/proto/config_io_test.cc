@@ -105,7 +105,7 @@ TEST(ConfigIo, SeveralBadFieldsAreAllListedWithPathAndValue) {
     run { name: "test" env_steps: 100 }
     critic { hidden: [ 300, 0 ] }
     replay { capacity: 10 }
-    relabel { rollout_goal_fraction: 1.5 tau_max: -2 }
+    relabel { rollout_goal_fraction: 1.5 tau_max: -2 stored_goals: 65 }
     optim { batch_size: -3 critic_lr: 2 polyak: 1.0 discount: 0 huber_delta: 0 }
     eval { every_env_steps: 1000 episodes: 0 }
   )pb";
@@ -121,6 +121,7 @@ TEST(ConfigIo, SeveralBadFieldsAreAllListedWithPathAndValue) {
       "critic.hidden[1]: 0 (expected a width in [1, 65536])",
       "relabel.rollout_goal_fraction: 1.5 (expected in [0, 1])",
       "relabel.tau_max: -2 (expected >= 0)",
+      "relabel.stored_goals: 65 (expected in [1, 64])",
       "optim.batch_size: -3 (expected > 0)",
       "optim.critic_lr: 2 (expected in (0, 1])",
       "optim.discount: 0 (expected in (0, 1])",
@@ -134,7 +135,7 @@ TEST(ConfigIo, SeveralBadFieldsAreAllListedWithPathAndValue) {
   for (const std::string& line : expected_lines) EXPECT_NE(m.find(line), std::string::npos) << line << "\n" << m;
   // one header line, then one line per problem
   EXPECT_EQ(CountLines(m), 1 + static_cast<int>(expected_lines.size())) << m;
-  EXPECT_NE(m.find("14 problems"), std::string::npos) << m;
+  EXPECT_NE(m.find("15 problems"), std::string::npos) << m;
 }
 
 TEST(ConfigIo, CapacityBelowBatchSizeIsAnError) {
