@@ -119,21 +119,34 @@ def labels_in(out, seeds):
     return sorted(found)
 
 
+def _paper_name(names, label):
+    """The paper's name among `names` for our label ('model_based' -> 'Model Based'), or None."""
+    name = PAPER_NAMES.get(label, label)
+    squash = lambda n: n.lower().replace(" ", "").replace("-", "")
+    return next((n for n in names if squash(n) == squash(name)), None)
+
+
 def paper_curve(task, label):
-    """(x in env steps, y) of the paper's curve for this task and label, or None."""
+    """The paper's curve for this task and label, or None: a dict with 'points', the plotted
+    subsample [(x in env steps, y)], and 'windows', [((lo, hi) in env steps, mean of the full
+    digitised curve over that window)] where the figure has them."""
     with open(os.path.join(ROOT, "docs", "paper_curves.json")) as f:
         figures = json.load(f)["figures"]
     key = PAPER_KEYS.get(task)
-    name = PAPER_NAMES.get(label, label)
     if key not in figures:
         return None
-    curves = figures[key]["curves"]
-    name = next((n for n in curves if n.lower().replace(" ", "").replace("-", "") ==
-                 name.lower().replace(" ", "").replace("-", "")), None)
+    figure = figures[key]
+    name = _paper_name(figure["curves"], label)
     if name is None:
         return None
-    xs = [1000 * x for x in figures[key]["x_k_steps"]]
-    return [(x, y) for x, y in zip(xs, curves[name]) if y is not None]
+    xs = [1000 * x for x in figure["x_k_steps"]]
+    curve = {"points": [(x, y) for x, y in zip(xs, figure["curves"][name]) if y is not None], "windows": []}
+    windows = figure.get("windows")
+    wname = _paper_name(windows["means"], label) if windows else None
+    if wname is not None:
+        curve["windows"] = [((1000 * lo, 1000 * hi), y) for (lo, hi), y in zip(windows["k_steps"], windows["means"][wname])
+                            if y is not None]
+    return curve
 
 
 def seed_cell(values, seeds):
@@ -167,16 +180,20 @@ def summarise(out, labels, seeds, budget, report_at, task):
         w.writerows(rows)
 
     def nearest(curve, steps):
-        """The paper's curve averaged over the window we use for ours, +-max(1k, 10%) around `steps`
-        (REFERENCE.md's tables use +-1k, so at 20k and past they can differ a little)."""
+        """The paper at `steps`: the full curve's mean over the window holding `steps` (the
+        tables of bench/RESULTS.md quote these); else the plotted subsample averaged over our
+        window, +-max(1k, 10%), which often holds a single point."""
         if not curve:
             return None
+        for (lo, hi), y in curve["windows"]:
+            if lo <= steps <= hi:
+                return y
         width = max(1000, 0.1 * steps)
-        ys = [y for x, y in curve if abs(x - steps) <= width]
+        ys = [y for x, y in curve["points"] if abs(x - steps) <= width]
         return sum(ys) / len(ys) if ys else None
 
     lines = [f"# {task}: final distance at the checkpoints, mean +- std over seeds {','.join(map(str, seeds))}", "",
-             "| label | " + " | ".join(step_label(s) for s in report_at) + " | paper (same points, windowed) |",
+             "| label | " + " | ".join(step_label(s) for s in report_at) + " | paper (windowed) |",
              "| --- | " + " | ".join("---" for _ in report_at) + " | --- |"]
     for label in labels:
         cells = []
