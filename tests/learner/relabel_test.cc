@@ -62,7 +62,8 @@ TEST(Relabel, StoredGoalSetsAreUniformOverTheFuture) {
   std::vector<int> counts(futures, 0);
   const int n = 40000;
   for (int64_t global = 0; global < n; ++global) {
-    for (int which = 0; which < stored; ++which) counts[StoredFutureGoalIndex(global, t, length, stored, which) - t - 1]++;
+    for (int which = 0; which < stored; ++which)
+      counts[StoredFutureGoalIndex(global, t, length, stored, which) - t - 1]++;
   }
   for (int c : counts) EXPECT_NEAR(c, n * stored / futures, 0.04 * n * stored / futures);  // 4% tolerance
   // and a transition's set is not the same for all transitions

@@ -279,8 +279,8 @@ TEST(TaskPhysics, AntPos_OpenLoopGaitsWalkTowardTheGoal) {
     final += best / kEpisodes;
   }
   RecordProperty("mean_final_distance", std::to_string(final));
-  std::printf("ant_pos open-loop gaits: start %.2f m -> best final %.2f m; %d of %d gaits fell\n", start, final,
-              falls, tried);
+  std::printf("ant_pos open-loop gaits: start %.2f m -> best final %.2f m; %d of %d gaits fell\n", start, final, falls,
+              tried);
   EXPECT_NEAR(start, 4.6, 0.4) << "goals U([-6, 6]^2) from the origin (REFERENCE §1.8)";
   EXPECT_LE(final, 3.36) << "the paper's TDM reaches 3.36 at 100k steps";
   EXPECT_LE(falls, tried / 20) << "trotting gaits should rarely tip the ant over";
