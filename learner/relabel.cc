@@ -86,20 +86,20 @@ Status SampleBatch(const ReplayBuffer& replay, const common::RelabelConfig& conf
     int64_t source = -1;
     if (row >= num_rollout) {
       switch (config.strategy) {
-        case common::GoalStrategy::kFuture: {
-          const int64_t start = replay.episode_start(t);
-          const int length = static_cast<int>(replay.episode_end(t) - start + 1);
-          const int k = SampleFutureGoalIndex(static_cast<int>(t - start), length, rng);
-          source = start + k - 1;  // s_k is the next observation of transition k - 1
-          break;
-        }
+        case common::GoalStrategy::kFuture:
         case common::GoalStrategy::kStored: {
           const int64_t start = replay.episode_start(t);
           const int length = static_cast<int>(replay.episode_end(t) - start + 1);
           const int step = static_cast<int>(t - start);
-          const int m = std::min(config.stored_goals, length - step);
-          const int which = static_cast<int>(rng.UniformInt(0, m - 1));
-          source = start + StoredFutureGoalIndex(t, step, length, config.stored_goals, which) - 1;
+          int k;
+          if (config.strategy == common::GoalStrategy::kFuture) {
+            k = SampleFutureGoalIndex(step, length, rng);
+          } else {
+            const int stored = std::min(config.stored_goals, length - step);
+            k = StoredFutureGoalIndex(t, step, length, config.stored_goals,
+                                      static_cast<int>(rng.UniformInt(0, stored - 1)));
+          }
+          source = start + k - 1;  // s_k is the next observation of transition k - 1
           break;
         }
         case common::GoalStrategy::kBuffer: source = rng.UniformInt(oldest, newest); break;
