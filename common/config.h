@@ -24,11 +24,13 @@ enum class OutputActivation { kLinear, kTanh };
 struct NetworkConfig {
   std::vector<int> hidden = {300, 300};       // hidden layer widths
   Activation activation = Activation::kRelu;  // hidden activation
+  double hidden_bias_init = 0.1;              // every hidden bias at the start (rlkit: 0.1)
 
   template <typename Archive>
   void Serialize(Archive* a) {
     TDM_CONFIG_FIELD(a, hidden);
     TDM_CONFIG_FIELD(a, activation);
+    TDM_CONFIG_FIELD(a, hidden_bias_init);
   }
 };
 

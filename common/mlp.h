@@ -53,9 +53,10 @@ class Mlp {
   Mlp& operator=(Mlp&&) = default;
 
   // The reference implementation's initialisation (REFERENCE.md §1.1): hidden weights
-  // U(+-1/sqrt(out_features)) (rlkit's fanin_init quirk), hidden biases 0.1, last layer
-  // weights and biases U(+-last_init).
-  void InitRlkit(Rng& rng, float last_init = 3e-3f, float hidden_bias = 0.1f);
+  // U(+-1/sqrt(out_features)) (rlkit's fanin_init quirk), hidden biases `hidden_bias`
+  // (rlkit: 0.1), last layer weights and biases U(+-last_init).
+  static constexpr float kRlkitLastInit = 3e-3f;
+  void InitRlkit(Rng& rng, float last_init = kRlkitLastInit, float hidden_bias = 0.1f);
 
   const MlpShape& shape() const { return shape_; }
   int num_layers() const { return shape_.num_layers(); }

@@ -56,7 +56,7 @@ Result<std::unique_ptr<DynamicsLearner>> DynamicsLearner::Create(const common::E
     if (w <= 0) return InvalidArgumentError(fmt::format("DynamicsLearner: hidden width {} (expected > 0)", w));
   }
   std::unique_ptr<DynamicsLearner> learner(new DynamicsLearner(spec, config));
-  learner->net_.InitRlkit(init_rng);
+  learner->net_.InitRlkit(init_rng, common::Mlp::kRlkitLastInit, static_cast<float>(config.critic.hidden_bias_init));
   return learner;
 }
 

@@ -93,8 +93,8 @@ Result<std::unique_ptr<TdmLearner>> TdmLearner::Create(const common::EnvSpec& sp
   if (!problems.empty()) return InvalidArgumentError("TdmLearner::Create:" + problems);
 
   std::unique_ptr<TdmLearner> learner(new TdmLearner(spec, config));
-  learner->policy_.InitRlkit(init_rng);
-  learner->critic_.InitRlkit(init_rng);
+  learner->policy_.InitRlkit(init_rng, common::Mlp::kRlkitLastInit, static_cast<float>(config.policy.hidden_bias_init));
+  learner->critic_.InitRlkit(init_rng, common::Mlp::kRlkitLastInit, static_cast<float>(config.critic.hidden_bias_init));
   learner->target_policy_ = learner->policy_;
   learner->target_critic_ = learner->critic_;
   if (config.run.threads == 2) learner->worker_ = std::make_unique<common::WorkerThread>();

@@ -147,6 +147,27 @@ TEST_F(HandSizedUpdate, HardTargetUpdateCopiesEveryNUpdates) {
   EXPECT_EQ(learner->target_policy().params(), learner->policy().params());
 }
 
+// network.hidden_bias_init sets each network's hidden biases (and only those) at the start:
+// the Oct-2017 softplus critics started at 0, rlkit's networks at 0.1.
+TEST(TdmLearner, HiddenBiasesStartAtTheConfiguredValue) {
+  const auto spec = testing::SmallSpec();
+  common::ExperimentConfig config;
+  config.critic.hidden = {8, 8};
+  config.policy.hidden = {8, 8};
+  config.critic.hidden_bias_init = 0.0;
+  config.policy.hidden_bias_init = -0.25;
+  common::Rng rng(4);
+  std::unique_ptr<TdmLearner> learner = std::move(TdmLearner::Create(spec, config, rng)).value();
+  for (const auto& [net, value] :
+       {std::pair<const common::Mlp*, float>{&learner->critic(), 0.0f}, {&learner->policy(), -0.25f}}) {
+    const int last = net->num_layers() - 1;
+    for (int l = 0; l < last; ++l) EXPECT_TRUE((net->bias(l).array() == value).all()) << "layer " << l;
+    EXPECT_LE(net->bias(last).cwiseAbs().maxCoeff(), common::Mlp::kRlkitLastInit) << "the last layer keeps U(+-3e-3)";
+    EXPECT_GT(net->bias(last).cwiseAbs().maxCoeff(), 0.0f);
+  }
+  EXPECT_EQ(learner->target_critic().params(), learner->critic().params());
+}
+
 // The two-core update runs the critic step on a worker thread; it must compute exactly
 // what the one-core update computes.
 TEST(TdmLearner, TwoThreadsGiveBitIdenticalResults) {

@@ -103,7 +103,10 @@ TEST(ConfigIo, SeveralBadFieldsAreAllListedWithPathAndValue) {
     task { name: "point2d" horizon: -1 }
     seed: 7
     run { name: "test" env_steps: 100 }
-    critic { hidden: [ 300, 0 ] }
+    critic {
+      hidden: [ 300, 0 ]
+      hidden_bias_init: 2
+    }
     replay { capacity: 10 }
     relabel { rollout_goal_fraction: 1.5 tau_max: -2 stored_goals: 65 }
     optim { batch_size: -3 critic_lr: 2 polyak: 1.0 discount: 0 huber_delta: 0 }
@@ -119,6 +122,7 @@ TEST(ConfigIo, SeveralBadFieldsAreAllListedWithPathAndValue) {
       "task.name: \"pointt2d\" (expected one of point2d, reacher7dof)",
       "task.horizon: -1 (expected >= 0",
       "critic.hidden[1]: 0 (expected a width in [1, 65536])",
+      "critic.hidden_bias_init: 2 (expected in [-1, 1])",
       "relabel.rollout_goal_fraction: 1.5 (expected in [0, 1])",
       "relabel.tau_max: -2 (expected >= 0)",
       "relabel.stored_goals: 65 (expected in [1, 64])",
@@ -135,7 +139,7 @@ TEST(ConfigIo, SeveralBadFieldsAreAllListedWithPathAndValue) {
   for (const std::string& line : expected_lines) EXPECT_NE(m.find(line), std::string::npos) << line << "\n" << m;
   // one header line, then one line per problem
   EXPECT_EQ(CountLines(m), 1 + static_cast<int>(expected_lines.size())) << m;
-  EXPECT_NE(m.find("15 problems"), std::string::npos) << m;
+  EXPECT_NE(m.find("16 problems"), std::string::npos) << m;
 }
 
 TEST(ConfigIo, CapacityBelowBatchSizeIsAnError) {
@@ -157,7 +161,7 @@ TEST(ConfigIo, UnknownFieldsAreAllNamedByPath) {
   const std::string& m = config.status().message();
   EXPECT_NE(m.find("optim.batchsize: unknown field (fields of OptimConfig: batch_size, critic_lr"), std::string::npos)
       << m;
-  EXPECT_NE(m.find("critic.hiden: unknown field (fields of NetworkConfig: hidden, activation)"), std::string::npos)
+  EXPECT_NE(m.find("critic.hiden: unknown field (fields of NetworkConfig: hidden, activation, hidden_bias_init)"), std::string::npos)
       << m;
   EXPECT_NE(m.find("foo: unknown field (fields of ExperimentConfig: task, algorithm"), std::string::npos) << m;
   EXPECT_NE(m.find("bar: unknown field"), std::string::npos) << m;
