@@ -161,7 +161,8 @@ TEST(ConfigIo, UnknownFieldsAreAllNamedByPath) {
   const std::string& m = config.status().message();
   EXPECT_NE(m.find("optim.batchsize: unknown field (fields of OptimConfig: batch_size, critic_lr"), std::string::npos)
       << m;
-  EXPECT_NE(m.find("critic.hiden: unknown field (fields of NetworkConfig: hidden, activation, hidden_bias_init)"), std::string::npos)
+  EXPECT_NE(m.find("critic.hiden: unknown field (fields of NetworkConfig: hidden, activation, hidden_bias_init)"),
+            std::string::npos)
       << m;
   EXPECT_NE(m.find("foo: unknown field (fields of ExperimentConfig: task, algorithm"), std::string::npos) << m;
   EXPECT_NE(m.find("bar: unknown field"), std::string::npos) << m;
