@@ -1,7 +1,7 @@
 add_executable(tdm_update_bench update_bench.cc)
-target_link_libraries(tdm_update_bench PRIVATE tdm_learner tdm_warnings)
+target_link_libraries(tdm_update_bench PRIVATE tdm_learner tdm_proto tdm_warnings)
 add_executable(tdm_gemm_bench gemm_bench.cc)
-target_link_libraries(tdm_gemm_bench PRIVATE tdm_common tdm_warnings)
+target_link_libraries(tdm_gemm_bench PRIVATE tdm_common tdm_proto tdm_warnings)
 
 # distributed runtime benches (bench/RESULTS.md section 4; bench/run_runtime_bench.sh)
 add_executable(tdm_transport_bench transport_bench.cc)
@@ -16,15 +16,29 @@ target_compile_definitions(tdm_actor_bench PRIVATE TDM_SOURCE_DIR="${PROJECT_SOU
 
 # planner latency (bench/RESULTS.md section 6; bench/run_planner_bench.sh)
 add_executable(tdm_planner_bench planner_bench.cc)
-target_link_libraries(tdm_planner_bench PRIVATE tdm_planner tdm_warnings)
+target_link_libraries(tdm_planner_bench PRIVATE tdm_planner tdm_proto tdm_warnings)
 add_executable(tdm_planner_service_bench planner_service_bench.cc)
-target_link_libraries(tdm_planner_service_bench PRIVATE tdm_planner_node tdm_warnings)
+target_link_libraries(tdm_planner_service_bench PRIVATE tdm_planner_node tdm_proto tdm_warnings)
 target_include_directories(tdm_planner_service_bench PRIVATE ${PROJECT_SOURCE_DIR})
 add_executable(tdm_softplus_bench softplus_bench.cc)
-target_link_libraries(tdm_softplus_bench PRIVATE tdm_common tdm_warnings)
+target_link_libraries(tdm_softplus_bench PRIVATE tdm_common tdm_proto tdm_warnings)
 
 # the hardware bridge's real-time control loop (bench/RESULTS.md section 8; bench/run_robot_loop_bench.sh)
 add_executable(tdm_robot_loop_bench robot_loop_bench.cc)
 target_link_libraries(tdm_robot_loop_bench PRIVATE tdm_actor_hardware tdm_proto tdm_wire tdm_warnings)
 target_include_directories(tdm_robot_loop_bench PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(tdm_robot_loop_bench PRIVATE TDM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# every bench binary's flags: --help, a bad value and an unknown flag (bench/check_flags.sh)
+if(TDM_BUILD_TESTS)
+  foreach(check IN ITEMS "update;--repeats;0" "gemm;--seconds;two" "softplus;--repeats;5x" "planner;--threads;1,3"
+                         "planner_service;--clients;" "actor;--action;2" "robot_loop;--rate-hz;0"
+                         "transport;--inject-loss;1.5" "weights_latency;--versions;-1")
+    list(GET check 0 name)
+    list(GET check 1 flag)
+    list(GET check 2 bad)
+    add_test(NAME bench.flags_${name} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/check_flags.sh
+             $<TARGET_FILE:tdm_${name}_bench> ${flag} "${bad}")
+    set_tests_properties(bench.flags_${name} PROPERTIES LABELS unit)
+  endforeach()
+endif()

@@ -34,6 +34,7 @@
 #include "actor/mujoco/tasks.h"
 #include "actor/policy.h"
 #include "actor/rollout.h"
+#include "bench_flags.h"
 #include "common/mlp.h"
 #include "common/proto/config_io.h"
 #include "common/rng.h"
@@ -85,31 +86,21 @@ void Check(const tdm::Status& status, const char* where) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string config_path = std::string(TDM_SOURCE_DIR) + "/deploy/configs/reacher7dof.pbtxt";
-  double seconds = 2.0, fixed_action = 0.1;
-  int repeats = 5;
-  std::string only;  // profiling: run just this loop (mj_step, env_raw, env_replay, rollout, policy_act)
-  if (argc % 2 == 0) {
-    std::fprintf(stderr, "flag %s has no value\n", argv[argc - 1]);
-    return 2;
-  }
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string flag = argv[i];
-    if (flag == "--config")
-      config_path = argv[i + 1];
-    else if (flag == "--seconds")
-      seconds = std::atof(argv[i + 1]);
-    else if (flag == "--repeats")
-      repeats = std::atoi(argv[i + 1]);
-    else if (flag == "--action")
-      fixed_action = std::atof(argv[i + 1]);
-    else if (flag == "--only")
-      only = argv[i + 1];
-    else {
-      std::fprintf(stderr, "unknown flag %s\n", flag.c_str());
-      return 2;
-    }
-  }
+  auto parsed = tdm::bench::BenchFlags::Parse(
+      argc, argv, "tdm_actor_bench", "Actor-side loops per second: mj_step, the env, replayed actions, rollouts.",
+      {{"--config", "the experiment config whose task and policy are measured",
+        std::string(TDM_SOURCE_DIR) + "/deploy/configs/reacher7dof.pbtxt"},
+       {"--seconds", "timed burst per repeat [s]", "2"},
+       {"--repeats", "repeats (the median is kept)", "5"},
+       {"--action", "the fixed normalised action of the raw loops", "0.1"},
+       {"--only", "profiling: run just this loop (mj_step, env_raw, env_replay, rollout, policy_act)", ""}});
+  if (const int* code = std::get_if<int>(&parsed)) return *code;
+  const tdm::bench::BenchFlags& flags = std::get<tdm::bench::BenchFlags>(parsed);
+  const std::string config_path = flags.Text("--config");
+  const double seconds = flags.Number("--seconds", 1e-3, 3600);
+  const int repeats = static_cast<int>(flags.Int("--repeats", 1, 10000));
+  const double fixed_action = flags.Number("--action", -1, 1);
+  const std::string only = flags.Text("--only");
   actor::InstallMujocoLogHandlers();
   auto loaded = common::LoadConfigFile(config_path, {}, actor::TaskNames());
   if (!loaded.ok()) {

@@ -11,20 +11,20 @@
 
 #include <Eigen/Core>
 
+#include "bench_flags.h"
 #include "bench_util.h"
 #include "common/gemm.h"
 #include "fma_peak.h"
 
 int main(int argc, char** argv) {
-  double seconds = 0.5;
-  int repeats = 5;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string flag = argv[i];
-    if (flag == "--seconds")
-      seconds = std::atof(argv[i + 1]);
-    else if (flag == "--repeats")
-      repeats = std::atoi(argv[i + 1]);
-  }
+  auto parsed = tdm::bench::BenchFlags::Parse(
+      argc, argv, "tdm_gemm_bench", "GEMM kernels at the learner's and planner's shapes, against the FMA peak.",
+      {{"--seconds", "timed burst per repeat [s]", "0.5"},
+       {"--repeats", "repeats per case (the median is kept)", "5"}});
+  if (const int* code = std::get_if<int>(&parsed)) return *code;
+  const tdm::bench::BenchFlags& flags = std::get<tdm::bench::BenchFlags>(parsed);
+  const double seconds = flags.Number("--seconds", 1e-3, 3600);
+  const int repeats = static_cast<int>(flags.Int("--repeats", 1, 10000));
   struct Case {
     const char* name;
     int m, n, k;

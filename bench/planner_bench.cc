@@ -19,6 +19,7 @@
 #include <thread>
 #include <vector>
 
+#include "bench_flags.h"
 #include "bench_util.h"
 #include "common/gemm.h"
 #include "common/rng.h"
@@ -87,32 +88,28 @@ void GemmOnly(const tdm::common::Mlp& policy, const tdm::common::Mlp& critic, co
 }  // namespace
 
 int main(int argc, char** argv) {
-  int candidates = 10000, repeats = 60, block = 256;
-  std::vector<int> thread_counts = {1, 2};
-  std::string activation = "relu", precision = "fp32";
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string flag = argv[i], value = argv[i + 1];
-    if (flag == "--candidates") {
-      candidates = std::atoi(value.c_str());
-    } else if (flag == "--repeats") {
-      repeats = std::atoi(value.c_str());
-    } else if (flag == "--block") {
-      block = std::atoi(value.c_str());
-    } else if (flag == "--precision") {
-      precision = value;
-    } else if (flag == "--activation") {
-      activation = value;
-    } else if (flag == "--threads") {
-      thread_counts.clear();
-      for (const char* p = value.c_str(); *p;) {
-        thread_counts.push_back(std::atoi(p));
-        while (*p && *p != ',') ++p;
-        if (*p == ',') ++p;
-      }
-    } else {
-      std::fprintf(stderr, "unknown flag %s\n", flag.c_str());
-      return 2;
-    }
+  auto parsed = tdm::bench::BenchFlags::Parse(
+      argc, argv, "tdm_planner_bench", "Eq. 8 plans per second over N goal candidates, against the roofline.",
+      {{"--candidates", "goal candidates per plan (eq. 8's N)", "10000"},
+       {"--repeats", "timed plans (the median is kept)", "60"},
+       {"--block", "candidates per block", "256"},
+       {"--precision", "fp32 or bf16", "fp32"},
+       {"--activation", "the critic's hidden activation: relu or softplus", "relu"},
+       {"--threads", "planner threads to measure, comma-separated (1, 2)", "1,2"}});
+  if (const int* code = std::get_if<int>(&parsed)) return *code;
+  const tdm::bench::BenchFlags& flags = std::get<tdm::bench::BenchFlags>(parsed);
+  const int candidates = static_cast<int>(flags.Int("--candidates", 1, 1000000));
+  const int repeats = static_cast<int>(flags.Int("--repeats", 1, 100000));
+  const int block = static_cast<int>(flags.Int("--block", 1, 1 << 16));
+  const std::string precision = flags.Text("--precision"), activation = flags.Text("--activation");
+  const std::vector<int> thread_counts = flags.IntList("--threads", 1, 2);
+  if (activation != "relu" && activation != "softplus") {
+    std::fprintf(stderr, "tdm_planner_bench: --activation: '%s' (expected relu or softplus)\n", activation.c_str());
+    return 2;
+  }
+  if (precision != "fp32" && precision != "bf16") {
+    std::fprintf(stderr, "tdm_planner_bench: --precision: '%s' (expected fp32 or bf16)\n", precision.c_str());
+    return 2;
   }
   const EnvSpec spec = tdm::bench::ReacherPlannerSpec();
   tdm::common::NetworkConfig net;

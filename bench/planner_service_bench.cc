@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "bench/child_process.h"
+#include "bench_flags.h"
 #include "bench_util.h"
 #include "common/rng.h"
 #include "common/stop_signal.h"
@@ -70,28 +71,23 @@ int RunPlanner(const std::string& url, int threads) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string url = "udpm://239.255.76.67:7669?ttl=0", role;
-  std::vector<int> client_counts = {1, 4};
-  double seconds = 8;
-  int threads = 2;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string flag = argv[i], value = argv[i + 1];
-    if (flag == "--url") {
-      url = value;
-    } else if (flag == "--role") {
-      role = value;
-    } else if (flag == "--seconds") {
-      seconds = std::atof(value.c_str());
-    } else if (flag == "--threads") {
-      threads = std::atoi(value.c_str());
-    } else if (flag == "--clients") {
-      client_counts.clear();
-      for (const char* p = value.c_str(); *p;) {
-        client_counts.push_back(std::atoi(p));
-        while (*p && *p != ',') ++p;
-        if (*p == ',') ++p;
-      }
-    }
+  auto parsed = tdm::bench::BenchFlags::Parse(
+      argc, argv, "tdm_planner_service_bench",
+      "Plans per second and latency through the planner service over LCM, for N clients.",
+      {{"--url", "the LCM the clients and the planner share", "udpm://239.255.76.67:7669?ttl=0"},
+       {"--role", "empty: the benchmark; planner: the child process it starts", ""},
+       {"--seconds", "timed run per client count [s]", "8"},
+       {"--threads", "planner threads (1, 2)", "2"},
+       {"--clients", "client counts to measure, comma-separated", "1,4"}});
+  if (const int* code = std::get_if<int>(&parsed)) return *code;
+  const tdm::bench::BenchFlags& flags = std::get<tdm::bench::BenchFlags>(parsed);
+  const std::string url = flags.Text("--url"), role = flags.Text("--role");
+  const double seconds = flags.Number("--seconds", 0.1, 3600);
+  const int threads = static_cast<int>(flags.Int("--threads", 1, 2));
+  const std::vector<int> client_counts = flags.IntList("--clients", 1, 64);
+  if (!role.empty() && role != "planner") {
+    std::fprintf(stderr, "tdm_planner_service_bench: --role: '%s' (expected empty or planner)\n", role.c_str());
+    return 2;
   }
   if (role == "planner") return RunPlanner(url, threads);
 

@@ -20,6 +20,7 @@
 #include "actor/hardware/hardware_bridge_env.h"
 #include "actor/mujoco/tasks.h"
 #include "actor/policy.h"
+#include "bench/bench_flags.h"
 #include "bench/bench_util.h"
 #include "common/log.h"
 #include "common/proto/config_io.h"
@@ -32,13 +33,17 @@ double Ms(Clock::duration d) { return std::chrono::duration<double, std::milli>(
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string url = "udpm://239.255.76.67:7698?ttl=0";
-  double rate_hz = 100, seconds = 60;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    if (!std::strcmp(argv[i], "--lcm-url")) url = argv[i + 1];
-    if (!std::strcmp(argv[i], "--rate-hz")) rate_hz = std::atof(argv[i + 1]);
-    if (!std::strcmp(argv[i], "--seconds")) seconds = std::atof(argv[i + 1]);
-  }
+  auto parsed = tdm::bench::BenchFlags::Parse(
+      argc, argv, "tdm_robot_loop_bench",
+      "The hardware bridge's control loop against tdm-robot-sim at a real-time rate: cycle latencies and misses.",
+      {{"--lcm-url", "the LCM the bridge and the simulated robot share", "udpm://239.255.76.67:7698?ttl=0"},
+       {"--rate-hz", "the robot's control rate [Hz]", "100"},
+       {"--seconds", "how long to run [s]", "60"}});
+  if (const int* code = std::get_if<int>(&parsed)) return *code;
+  const tdm::bench::BenchFlags& flags = std::get<tdm::bench::BenchFlags>(parsed);
+  const std::string url = flags.Text("--lcm-url");
+  const double rate_hz = flags.Number("--rate-hz", 1, 10000);
+  const double seconds = flags.Number("--seconds", 0.1, 86400);
   tdm::common::InitLogging("warn");
   auto config = tdm::common::LoadConfigFile(std::string(TDM_SOURCE_DIR) + "/deploy/configs/reacher7dof.pbtxt",
                                             {"robot.use_bridge=true", "robot.sim_rate_hz=" + std::to_string(rate_hz),

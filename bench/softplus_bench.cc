@@ -15,6 +15,7 @@
 
 #include <Eigen/Core>
 
+#include "bench_flags.h"
 #include "common/elementwise.h"
 
 namespace {
@@ -47,8 +48,11 @@ void EigenSeriesSoftplus(float* data, int64_t n) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  int repeats = 2000;
-  if (argc == 3 && std::string(argv[1]) == "--repeats") repeats = std::atoi(argv[2]);
+  auto parsed = tdm::bench::BenchFlags::Parse(
+      argc, argv, "tdm_softplus_bench", "Softplus forward and backward per kernel, against the pre-dispatch path.",
+      {{"--repeats", "timed passes over a 300 x 256 block", "2000"}});
+  if (const int* code = std::get_if<int>(&parsed)) return *code;
+  const int repeats = static_cast<int>(std::get<tdm::bench::BenchFlags>(parsed).Int("--repeats", 1, 10000000));
   const Eigen::MatrixXf u = Eigen::MatrixXf::Random(300, 256) * 8.0f;
   const Eigen::MatrixXf h = u.array().max(0.0f) + (-u.array().abs()).exp().log1p();
   const Eigen::MatrixXf delta = Eigen::MatrixXf::Random(300, 256);

@@ -57,6 +57,7 @@
 #include <vector>
 
 #include "actor/mujoco/tasks.h"
+#include "bench_flags.h"
 #include "child_process.h"
 #include "common/drop_counters.h"
 #include "common/log.h"
@@ -102,60 +103,53 @@ struct Flags {
   int id = 0;
 };
 
-std::vector<double> ParseList(const char* text) {
-  std::vector<double> values;
-  for (const char* p = text; *p;) {
-    values.push_back(std::atof(p));
-    while (*p && *p != ',') ++p;
-    if (*p == ',') ++p;
+// Parses the command line into `f`; returns -1 to go on, else the exit code.
+int ParseFlags(int argc, char** argv, Flags* f) {
+  const Flags d;
+  auto parsed = tdm::bench::BenchFlags::Parse(
+      argc, argv, "tdm_transport_bench",
+      "Transitions per second from N actor processes to one receiver over LCM, with the resend protocol.",
+      {{"--role", "receiver (the benchmark) or publisher (a child it starts)", d.role},
+       {"--url", "the LCM the processes share", d.url},
+       {"--run-id", "publisher: the run id to publish under", ""},
+       {"--publishers", "receiver: publisher processes", std::to_string(d.publishers)},
+       {"--rates", "receiver: offered transitions/s in total, comma-separated", "5000,10000,20000,40000"},
+       {"--rate", "publisher: its own transitions/s", "0"},
+       {"--seconds", "timed run per rate [s]", "5"},
+       {"--batch", "transitions per message", std::to_string(d.batch)},
+       {"--ring", "publisher: messages kept for resends", std::to_string(d.ring)},
+       {"--busy-ms", "receiver: extra work per message [ms]", "0"},
+       {"--inject-loss", "publisher: fraction of first sends skipped on purpose", "0"},
+       {"--receiver", "mirror (the learner's protocol, here) or learner (the real node)", d.receiver},
+       {"--config", "receiver learner: the experiment config", d.config},
+       {"--id", "publisher: its index", "0"},
+       {"--key", "sign and check every message with this key file; - or empty: plain LCM", ""}});
+  if (const int* code = std::get_if<int>(&parsed)) return *code;
+  const tdm::bench::BenchFlags& flags = std::get<tdm::bench::BenchFlags>(parsed);
+  f->role = flags.Text("--role");
+  if (f->role != "receiver" && f->role != "publisher") {
+    std::fprintf(stderr, "tdm_transport_bench: --role: '%s' (expected receiver or publisher)\n", f->role.c_str());
+    return 2;
   }
-  return values;
-}
-
-bool ParseFlags(int argc, char** argv, Flags* f) {
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string flag = argv[i];
-    const char* v = argv[i + 1];
-    if (flag == "--role")
-      f->role = v;
-    else if (flag == "--url")
-      f->url = v;
-    else if (flag == "--run-id")
-      f->run_id = v;
-    else if (flag == "--publishers")
-      f->publishers = std::atoi(v);
-    else if (flag == "--rates")
-      f->rates = ParseList(v);
-    else if (flag == "--rate")
-      f->rate = std::atof(v);
-    else if (flag == "--seconds")
-      f->seconds = std::atof(v);
-    else if (flag == "--batch")
-      f->batch = std::atoi(v);
-    else if (flag == "--ring")
-      f->ring = std::atoi(v);
-    else if (flag == "--busy-ms")
-      f->busy_ms = std::atof(v);
-    else if (flag == "--inject-loss")
-      f->inject_loss = std::atof(v);
-    else if (flag == "--receiver")
-      f->receiver = v;
-    else if (flag == "--config")
-      f->config = v;
-    else if (flag == "--id")
-      f->id = std::atoi(v);
-    else if (flag == "--key")
-      f->key = v;
-    else {
-      std::fprintf(stderr, "unknown flag %s\n", flag.c_str());
-      return false;
-    }
+  f->receiver = flags.Text("--receiver");
+  if (f->receiver != "mirror" && f->receiver != "learner") {
+    std::fprintf(stderr, "tdm_transport_bench: --receiver: '%s' (expected mirror or learner)\n", f->receiver.c_str());
+    return 2;
   }
-  if (argc % 2 == 0) {
-    std::fprintf(stderr, "flag %s has no value\n", argv[argc - 1]);
-    return false;
-  }
-  return true;
+  f->url = flags.Text("--url");
+  f->run_id = flags.Text("--run-id");
+  f->publishers = static_cast<int>(flags.Int("--publishers", 1, 64));
+  f->rates = flags.NumberList("--rates", 1, 1e7);
+  f->rate = flags.Number("--rate", 0, 1e7);
+  f->seconds = flags.Number("--seconds", 0.1, 3600);
+  f->batch = static_cast<int>(flags.Int("--batch", 1, 100000));
+  f->ring = static_cast<int>(flags.Int("--ring", 1, 1 << 20));
+  f->busy_ms = flags.Number("--busy-ms", 0, 10000);
+  f->inject_loss = flags.Number("--inject-loss", 0, 1);
+  f->config = flags.Text("--config");
+  f->id = static_cast<int>(flags.Int("--id", 0, 63));
+  f->key = flags.Text("--key");
+  return -1;
 }
 
 // "key=value key=value" -> value of key (0 if absent)
@@ -727,7 +721,7 @@ int RunReceiver(const Flags& f) {
 
 int main(int argc, char** argv) {
   Flags flags;
-  if (!ParseFlags(argc, argv, &flags)) return 2;
+  if (const int code = ParseFlags(argc, argv, &flags); code >= 0) return code;
   tdm::common::InitLogging();  // TDM_LOG_LEVEL (the learner and actor nodes log at info)
   if (flags.role == "publisher") return RunPublisher(flags);
   return RunReceiver(flags);

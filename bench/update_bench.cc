@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_flags.h"
 #include "bench_util.h"
 #include "common/config.h"
 #include "common/elementwise.h"
@@ -101,33 +102,20 @@ bool RunKernel(const EnvSpec& spec, int batch_size, double seconds, int repeats,
 }  // namespace
 
 int main(int argc, char** argv) {
-  int batch_size = 128;
-  double seconds = 3.0;
-  int repeats = 5;
-  std::vector<int> threads = {1, 2};
-  std::string kernel_flag = "auto";
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string flag = argv[i];
-    if (flag == "--batch")
-      batch_size = std::atoi(argv[i + 1]);
-    else if (flag == "--seconds")
-      seconds = std::atof(argv[i + 1]);
-    else if (flag == "--repeats")
-      repeats = std::atoi(argv[i + 1]);
-    else if (flag == "--kernel")
-      kernel_flag = argv[i + 1];
-    else if (flag == "--threads") {
-      threads.clear();
-      for (const char* p = argv[i + 1]; *p;) {
-        threads.push_back(std::atoi(p));
-        while (*p && *p != ',') ++p;
-        if (*p == ',') ++p;
-      }
-    } else {
-      std::fprintf(stderr, "unknown flag %s\n", flag.c_str());
-      return 2;
-    }
-  }
+  auto parsed = tdm::bench::BenchFlags::Parse(
+      argc, argv, "tdm_update_bench", "TDM learner updates per second at the paper's reacher shapes.",
+      {{"--batch", "transitions per update", "128"},
+       {"--seconds", "timed burst per repeat [s]", "3"},
+       {"--repeats", "repeats (the median is kept)", "5"},
+       {"--kernel", "GEMM kernel: auto, all, generic, avx2 or avx512", "auto"},
+       {"--threads", "learner threads to measure, comma-separated (1, 2)", "1,2"}});
+  if (const int* code = std::get_if<int>(&parsed)) return *code;
+  const tdm::bench::BenchFlags& flags = std::get<tdm::bench::BenchFlags>(parsed);
+  const int batch_size = static_cast<int>(flags.Int("--batch", 1, 1 << 16));
+  const double seconds = flags.Number("--seconds", 1e-3, 3600);
+  const int repeats = static_cast<int>(flags.Int("--repeats", 1, 10000));
+  const std::string kernel_flag = flags.Text("--kernel");
+  const std::vector<int> threads = flags.IntList("--threads", 1, 2);
   Result<std::vector<GemmKernel>> kernels = KernelsToRun(kernel_flag);
   if (!kernels.ok()) {
     std::fprintf(stderr, "--kernel: %s\n", kernels.status().ToString().c_str());

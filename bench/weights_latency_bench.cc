@@ -42,6 +42,7 @@
 #include "actor/mujoco/tasks.h"
 #include "actor/node/actor_node.h"
 #include "actor/policy.h"
+#include "bench_flags.h"
 #include "child_process.h"
 #include "common/drop_counters.h"
 #include "common/log.h"
@@ -79,40 +80,46 @@ struct Flags {
   bool control = false;  // publisher: also send TDM_CONTROL (actor receiver)
 };
 
-bool ParseFlags(int argc, char** argv, Flags* f) {
-  if (argc % 2 == 0) {
-    std::fprintf(stderr, "flag %s has no value\n", argv[argc - 1]);
-    return false;
+// Parses the command line into `f`; returns -1 to go on, else the exit code.
+int ParseFlags(int argc, char** argv, Flags* f) {
+  const Flags d;
+  auto parsed = tdm::bench::BenchFlags::Parse(
+      argc, argv, "tdm_weights_latency_bench",
+      "Weights broadcast latency: from the learner's publish to a receiver holding the new policy.",
+      {{"--role", "main (the benchmark) or publisher (the child it starts)", d.role},
+       {"--url", "the LCM the processes share", d.url},
+       {"--run-id", "the run id of the broadcast", d.run_id},
+       {"--config", "the experiment config whose networks are broadcast", d.config},
+       {"--versions", "weight versions to publish", std::to_string(d.versions)},
+       {"--hz", "versions per second", "10"},
+       {"--control", "publisher: 1 to also send TDM_CONTROL (for the actor receiver), else 0", "0"},
+       {"--key", "sign and check every message with this key file; - or empty: plain LCM", ""},
+       {"--receivers", "receivers to measure, comma-separated: assembler, actor, memq", "assembler,actor,memq"}});
+  if (const int* code = std::get_if<int>(&parsed)) return *code;
+  const tdm::bench::BenchFlags& flags = std::get<tdm::bench::BenchFlags>(parsed);
+  f->role = flags.Text("--role");
+  if (f->role != "main" && f->role != "publisher") {
+    std::fprintf(stderr, "tdm_weights_latency_bench: --role: '%s' (expected main or publisher)\n", f->role.c_str());
+    return 2;
   }
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string flag = argv[i];
-    const std::string v = argv[i + 1];
-    if (flag == "--role")
-      f->role = v;
-    else if (flag == "--url")
-      f->url = v;
-    else if (flag == "--run-id")
-      f->run_id = v;
-    else if (flag == "--config")
-      f->config = v;
-    else if (flag == "--versions")
-      f->versions = std::atoi(v.c_str());
-    else if (flag == "--hz")
-      f->hz = std::atof(v.c_str());
-    else if (flag == "--control")
-      f->control = v == "1";
-    else if (flag == "--key")
-      f->key = v;
-    else if (flag == "--receivers") {
-      f->receivers.clear();
-      std::istringstream in(v);
-      for (std::string r; std::getline(in, r, ',');) f->receivers.push_back(r);
-    } else {
-      std::fprintf(stderr, "unknown flag %s\n", flag.c_str());
-      return false;
+  f->url = flags.Text("--url");
+  f->run_id = flags.Text("--run-id");
+  f->config = flags.Text("--config");
+  f->versions = static_cast<int>(flags.Int("--versions", 1, 1000000));
+  f->hz = flags.Number("--hz", 0.01, 10000);
+  f->control = flags.Int("--control", 0, 1) == 1;
+  f->key = flags.Text("--key");
+  f->receivers.clear();
+  std::istringstream in(flags.Text("--receivers"));
+  for (std::string r; std::getline(in, r, ',');) {
+    if (r != "assembler" && r != "actor" && r != "memq") {
+      std::fprintf(stderr, "tdm_weights_latency_bench: --receivers: '%s' (expected assembler, actor or memq)\n",
+                   r.c_str());
+      return 2;
     }
+    f->receivers.push_back(r);
   }
-  return true;
+  return -1;
 }
 
 common::ExperimentConfig LoadConfig(const Flags& f) {
@@ -444,7 +451,7 @@ int RunMain(const Flags& f) {
 
 int main(int argc, char** argv) {
   Flags flags;
-  if (!ParseFlags(argc, argv, &flags)) return 2;
+  if (const int code = ParseFlags(argc, argv, &flags); code >= 0) return code;
   tdm::common::InitLogging();  // TDM_LOG_LEVEL (the learner and actor nodes log at info)
   tdm::actor::InstallMujocoLogHandlers();
   if (flags.role == "publisher") return RunPublisher(flags);
