@@ -340,7 +340,8 @@ Status Trainer::Run(bool resume) {
     // I updates per env step once the replay holds a batch
     if (dynamics_ && replay_.size() >= config_.optim.batch_size) {
       for (int i = 0; i < config_.updates_per_env_step; ++i) {
-        TDM_RETURN_IF_ERROR(SampleBatch(replay_, config_.relabel, config_.optim.batch_size, sample_rng_, &batch_));
+        TDM_RETURN_IF_ERROR(
+            SampleBatch(replay_, config_.relabel, config_.seed, config_.optim.batch_size, sample_rng_, &batch_));
         UpdateStats stats;
         stats.critic_loss = dynamics_->Update(batch_);
         averages_.Add(stats);
@@ -348,7 +349,8 @@ Status Trainer::Run(bool resume) {
       TDM_RETURN_IF_ERROR(InstallDynamics());
     } else if (replay_.size() >= config_.optim.batch_size) {
       for (int i = 0; i < config_.updates_per_env_step; ++i) {
-        TDM_RETURN_IF_ERROR(SampleBatch(replay_, config_.relabel, config_.optim.batch_size, sample_rng_, &batch_));
+        TDM_RETURN_IF_ERROR(
+            SampleBatch(replay_, config_.relabel, config_.seed, config_.optim.batch_size, sample_rng_, &batch_));
         const UpdateStats stats = learner_->Update(batch_);
         averages_.Add(stats);
       }

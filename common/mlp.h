@@ -56,7 +56,8 @@ class Mlp {
   // U(+-1/sqrt(out_features)) (rlkit's fanin_init quirk), hidden biases `hidden_bias`
   // (rlkit: 0.1), last layer weights and biases U(+-last_init).
   static constexpr float kRlkitLastInit = 3e-3f;
-  void InitRlkit(Rng& rng, float last_init = kRlkitLastInit, float hidden_bias = 0.1f);
+  static constexpr float kRlkitHiddenBias = 0.1f;
+  void InitRlkit(Rng& rng, float last_init = kRlkitLastInit, float hidden_bias = kRlkitHiddenBias);
 
   const MlpShape& shape() const { return shape_; }
   int num_layers() const { return shape_.num_layers(); }

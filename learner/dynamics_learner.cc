@@ -55,6 +55,10 @@ Result<std::unique_ptr<DynamicsLearner>> DynamicsLearner::Create(const common::E
   for (int w : config.critic.hidden) {
     if (w <= 0) return InvalidArgumentError(fmt::format("DynamicsLearner: hidden width {} (expected > 0)", w));
   }
+  if (!(std::abs(config.critic.hidden_bias_init) <= 1.0)) {
+    return InvalidArgumentError(fmt::format("DynamicsLearner: critic.hidden_bias_init {} (expected in [-1, 1])",
+                                            config.critic.hidden_bias_init));
+  }
   std::unique_ptr<DynamicsLearner> learner(new DynamicsLearner(spec, config));
   learner->net_.InitRlkit(init_rng, common::Mlp::kRlkitLastInit, static_cast<float>(config.critic.hidden_bias_init));
   return learner;

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <cstdint>
 
+#include <fmt/format.h>
+
 #include "common/check.h"
 
 namespace tdm::learner {
@@ -38,7 +40,7 @@ struct SplitMix64 {
 
 }  // namespace
 
-int StoredFutureGoalIndex(int64_t global, int t, int length, int stored, int which) {
+int StoredFutureGoalIndex(uint64_t run_seed, int64_t global, int t, int length, int stored, int which) {
   TDM_CHECK(t >= 0 && t < length, "StoredFutureGoalIndex: t={} outside [0, {})", t, length);
   TDM_CHECK(stored >= 1 && stored <= common::kMaxStoredGoals, "StoredFutureGoalIndex: stored={} outside [1, {}]",
             stored, common::kMaxStoredGoals);
@@ -46,7 +48,8 @@ int StoredFutureGoalIndex(int64_t global, int t, int length, int stored, int whi
   const int m = std::min(stored, futures);
   TDM_CHECK(which >= 0 && which < m, "StoredFutureGoalIndex: which={} outside [0, {})", which, m);
   // Floyd's sampling of m distinct offsets in [0, futures), in a fixed order per `global`
-  SplitMix64 gen{static_cast<uint64_t>(global) * 0xD1B54A32D192ED03ull + 0x5EED};
+  SplitMix64 salt{run_seed};
+  SplitMix64 gen{static_cast<uint64_t>(global) * 0xD1B54A32D192ED03ull + salt.Next()};
   std::array<int, common::kMaxStoredGoals> picked{};
   int count = 0;
   for (int j = futures - m; j < futures; ++j) {
@@ -62,9 +65,14 @@ int SampleTau(int tau_max, common::Rng& rng) {
   return static_cast<int>(rng.UniformInt(0, tau_max));
 }
 
-Status SampleBatch(const ReplayBuffer& replay, const common::RelabelConfig& config, int batch_size, common::Rng& rng,
-                   Batch* batch, std::vector<GoalProvenance>* provenance) {
+Status SampleBatch(const ReplayBuffer& replay, const common::RelabelConfig& config, uint64_t run_seed, int batch_size,
+                   common::Rng& rng, Batch* batch, std::vector<GoalProvenance>* provenance) {
   if (replay.size() == 0) return FailedPreconditionError("SampleBatch: the replay buffer is empty");
+  if (config.strategy == common::GoalStrategy::kStored &&
+      (config.stored_goals < 1 || config.stored_goals > common::kMaxStoredGoals)) {
+    return InvalidArgumentError(fmt::format("SampleBatch: relabel.stored_goals {} (expected in [1, {}])",
+                                            config.stored_goals, common::kMaxStoredGoals));
+  }
   const common::EnvSpec& spec = replay.spec();
   batch->Resize(spec.observation_dim, spec.action_dim, spec.goal_dim(), batch_size);
   if (provenance != nullptr) provenance->assign(batch_size, GoalProvenance{});
@@ -96,7 +104,7 @@ Status SampleBatch(const ReplayBuffer& replay, const common::RelabelConfig& conf
             k = SampleFutureGoalIndex(step, length, rng);
           } else {
             const int stored = std::min(config.stored_goals, length - step);
-            k = StoredFutureGoalIndex(t, step, length, config.stored_goals,
+            k = StoredFutureGoalIndex(run_seed, t, step, length, config.stored_goals,
                                       static_cast<int>(rng.UniformInt(0, stored - 1)));
           }
           source = start + k - 1;  // s_k is the next observation of transition k - 1

@@ -21,11 +21,11 @@ int SampleFutureGoalIndex(int t, int length, common::Rng& rng);
 // The `which`-th (0-based, < min(stored, length - t)) of the future goal indices fixed for the
 // transition with global replay index `global`, at t of an episode with `length` transitions:
 // min(stored, length - t) distinct indices in [t+1, length], uniform among such sets, drawn
-// from a hash of `global`. So each transition has the same few goals for as long as it is
-// stored, as if they were drawn when its episode ended, with nothing stored and nothing lost
-// on a snapshot (global indices survive one). Requires 0 <= t < length, 1 <= stored <=
-// common::kMaxStoredGoals.
-int StoredFutureGoalIndex(int64_t global, int t, int length, int stored, int which);
+// from a hash of `global` and the run's seed. So each transition has the same few goals for as
+// long as it is stored, as if they were drawn when its episode ended, with nothing stored and
+// nothing lost on a snapshot (global indices and the seed survive one), and runs of other
+// seeds draw other sets. Requires 0 <= t < length, 1 <= stored <= common::kMaxStoredGoals.
+int StoredFutureGoalIndex(uint64_t run_seed, int64_t global, int t, int length, int stored, int which);
 
 // tau ~ U{0, ..., tau_max}, independent of the goal. Requires tau_max >= 0.
 int SampleTau(int tau_max, common::Rng& rng);
@@ -41,9 +41,10 @@ struct GoalProvenance {
 // others take a goal by `config.strategy`: kFuture = G(s_k) with k from
 // SampleFutureGoalIndex in the same episode, kStored = G(s_k) with k one of the
 // transition's StoredFutureGoalIndex set, drawn uniformly, kBuffer = G(s') of a uniformly
-// drawn stored transition, kRollout = the rollout goal. FailedPrecondition if the buffer is empty.
+// drawn stored transition, kRollout = the rollout goal. `run_seed` (ExperimentConfig::seed)
+// salts kStored's sets. FailedPrecondition if the buffer is empty.
 // `provenance`, when not null, receives one entry per row.
-Status SampleBatch(const ReplayBuffer& replay, const common::RelabelConfig& config, int batch_size, common::Rng& rng,
-                   Batch* batch, std::vector<GoalProvenance>* provenance = nullptr);
+Status SampleBatch(const ReplayBuffer& replay, const common::RelabelConfig& config, uint64_t run_seed, int batch_size,
+                   common::Rng& rng, Batch* batch, std::vector<GoalProvenance>* provenance = nullptr);
 
 }  // namespace tdm::learner

@@ -87,6 +87,11 @@ Result<std::unique_ptr<TdmLearner>> TdmLearner::Create(const common::EnvSpec& sp
   if (config.optim.batch_size <= 0)
     problems += fmt::format(" optim.batch_size {} (expected > 0);", config.optim.batch_size);
   if (!WidthsOk(config.policy.hidden) || !WidthsOk(config.critic.hidden)) problems += " hidden widths (expected > 0);";
+  for (const auto& [name, net] :
+       {std::pair<const char*, const common::NetworkConfig*>{"critic", &config.critic}, {"policy", &config.policy}}) {
+    if (!(std::abs(net->hidden_bias_init) <= 1.0))
+      problems += fmt::format(" {}.hidden_bias_init {} (expected in [-1, 1]);", name, net->hidden_bias_init);
+  }
   if (config.run.threads != 1 && config.run.threads != 2) {
     problems += fmt::format(" run.threads {} (expected 1 or 2);", config.run.threads);
   }

@@ -231,7 +231,8 @@ LearnerNodeCounters LearnerNode::counters() const {
 Status LearnerNode::RunUpdates() {
   const double deadline = NowSeconds() + options_.max_tick_s;
   while (Updates() < target_updates() && NowSeconds() < deadline) {
-    TDM_RETURN_IF_ERROR(SampleBatch(replay_, config_.relabel, config_.optim.batch_size, sample_rng_, &batch_));
+    TDM_RETURN_IF_ERROR(
+        SampleBatch(replay_, config_.relabel, config_.seed, config_.optim.batch_size, sample_rng_, &batch_));
     UpdateStats stats;
     if (dynamics_) {
       stats.critic_loss = dynamics_->Update(batch_);  // the model's loss, as tdm-train reports it

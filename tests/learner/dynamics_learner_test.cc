@@ -27,6 +27,25 @@ TEST(DynamicsStats, PerDimMeanAndStdWithAFloorForConstantDims) {
   EXPECT_FALSE(ComputeDynamicsStats(obs, act.leftCols(2), next).ok());
 }
 
+// The model-based baseline's network starts its hidden biases at critic.hidden_bias_init.
+TEST(DynamicsLearner, HiddenBiasesStartAtTheCriticsConfiguredValue) {
+  common::EnvSpec spec;
+  spec.observation_dim = 3;
+  spec.action_dim = 2;
+  common::ExperimentConfig config;
+  config.critic.hidden = {8, 8};
+  config.critic.hidden_bias_init = 0.0;
+  common::Rng init(2);
+  Result<std::unique_ptr<DynamicsLearner>> created = DynamicsLearner::Create(spec, config, init);
+  ASSERT_TRUE(created.ok()) << created.status().ToString();
+  const common::Mlp& net = (*created)->network();
+  for (int l = 0; l + 1 < net.num_layers(); ++l) EXPECT_TRUE((net.bias(l).array() == 0.0f).all()) << "layer " << l;
+  config.critic.hidden_bias_init = -2;
+  Result<std::unique_ptr<DynamicsLearner>> refused = DynamicsLearner::Create(spec, config, init);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.status().message().find("critic.hidden_bias_init -2"), std::string::npos);
+}
+
 TEST(DynamicsLearner, FitsAKnownLinearSystem) {
   common::EnvSpec spec;
   spec.observation_dim = 3;

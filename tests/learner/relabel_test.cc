@@ -32,49 +32,64 @@ TEST(Relabel, EpisodeOfLengthOneAlwaysPicksItsOnlyNextState) {
   for (int i = 0; i < 100; ++i) EXPECT_EQ(SampleFutureGoalIndex(0, 1, rng), 1);
 }
 
-TEST(Relabel, StoredGoalsAreAFixedDistinctSetOfTheFuture) {
+// Transition `global`'s stored future indices under `run_seed`, sorted.
+std::vector<int> StoredSet(uint64_t run_seed, int64_t global, int t, int length, int stored) {
+  std::vector<int> set;
+  for (int which = 0; which < std::min(stored, length - t); ++which)
+    set.push_back(StoredFutureGoalIndex(run_seed, global, t, length, stored, which));
+  std::sort(set.begin(), set.end());
+  return set;
+}
+
+TEST(Relabel, StoredGoalsAreADistinctSetOfTheFuture) {
   const int length = 100, stored = 4;
   for (int64_t global : {0, 7, 12345, 987654321}) {
     for (int t = 0; t < length; ++t) {
+      const std::vector<int> set = StoredSet(1, global, t, length, stored);
       const int m = std::min(stored, length - t);
-      std::set<int> set;
-      for (int which = 0; which < m; ++which) {
-        const int k = StoredFutureGoalIndex(global, t, length, stored, which);
-        EXPECT_GE(k, t + 1);
-        EXPECT_LE(k, length);
-        set.insert(k);
-        // the same transition always has the same goals
-        EXPECT_EQ(StoredFutureGoalIndex(global, t, length, stored, which), k);
-      }
-      EXPECT_EQ(static_cast<int>(set.size()), m) << "distinct, and all futures when fewer than 4 remain";
+      ASSERT_EQ(static_cast<int>(set.size()), m);
+      EXPECT_GE(set.front(), t + 1) << "s_{t+1} at the earliest";
+      EXPECT_LE(set.back(), length) << "the episode's last state at the latest";
+      EXPECT_EQ(std::set<int>(set.begin(), set.end()).size(), set.size()) << "distinct";
     }
   }
-  // near the end: the last transition keeps its one future, the one before both of its two
-  EXPECT_EQ(StoredFutureGoalIndex(3, length - 1, length, stored, 0), length);
-  std::set<int> last_two{StoredFutureGoalIndex(3, length - 2, length, stored, 0),
-                         StoredFutureGoalIndex(3, length - 2, length, stored, 1)};
-  EXPECT_EQ(last_two, (std::set<int>{length - 1, length}));
+  // near the end a transition keeps all of its futures: the last one its one, the one before both
+  EXPECT_EQ(StoredSet(1, 3, length - 1, length, stored), (std::vector<int>{length}));
+  EXPECT_EQ(StoredSet(1, 3, length - 2, length, stored), (std::vector<int>{length - 1, length}));
+  EXPECT_EQ(StoredSet(1, 3, length - 4, length, stored),
+            (std::vector<int>{length - 3, length - 2, length - 1, length}));
 }
 
 TEST(Relabel, StoredGoalSetsAreUniformOverTheFuture) {
-  // over many transitions (global indices), each future offset is stored equally often
+  // over many transitions (global indices), every future offset and every pair of offsets is
+  // stored equally often: Floyd's sampling gives every 4-subset the same chance
   const int length = 20, t = 4, stored = 4, futures = length - t;
   std::vector<int> counts(futures, 0);
+  std::vector<std::vector<int>> pairs(futures, std::vector<int>(futures, 0));
   const int n = 40000;
   for (int64_t global = 0; global < n; ++global) {
-    for (int which = 0; which < stored; ++which)
-      counts[StoredFutureGoalIndex(global, t, length, stored, which) - t - 1]++;
+    const std::vector<int> set = StoredSet(9, global, t, length, stored);
+    for (size_t a = 0; a < set.size(); ++a) {
+      counts[set[a] - t - 1]++;
+      for (size_t b = a + 1; b < set.size(); ++b) pairs[set[a] - t - 1][set[b] - t - 1]++;
+    }
   }
   for (int c : counts) EXPECT_NEAR(c, n * stored / futures, 0.04 * n * stored / futures);  // 4% tolerance
-  // and a transition's set is not the same for all transitions
-  std::set<std::vector<int>> sets;
-  for (int64_t global = 0; global < 50; ++global) {
-    std::vector<int> set;
-    for (int which = 0; which < stored; ++which) set.push_back(StoredFutureGoalIndex(global, t, length, stored, which));
-    std::sort(set.begin(), set.end());
-    sets.insert(set);
+  const double per_pair = n * 6.0 / (futures * (futures - 1) / 2.0);                       // C(4,2) pairs of C(16,2)
+  for (int a = 0; a < futures; ++a)
+    for (int b = a + 1; b < futures; ++b) EXPECT_NEAR(pairs[a][b], per_pair, 0.12 * per_pair) << a << "," << b;
+}
+
+TEST(Relabel, StoredGoalSetsDifferBetweenTransitionsAndBetweenRunSeeds) {
+  const int length = 50, t = 10, stored = 4;
+  std::set<std::vector<int>> across_transitions;
+  int same_across_seeds = 0;
+  for (int64_t global = 0; global < 100; ++global) {
+    across_transitions.insert(StoredSet(1, global, t, length, stored));
+    same_across_seeds += StoredSet(1, global, t, length, stored) == StoredSet(2, global, t, length, stored);
   }
-  EXPECT_GT(sets.size(), 40u);
+  EXPECT_GT(across_transitions.size(), 95u);
+  EXPECT_LT(same_across_seeds, 3) << "another seed draws other sets (C(40,4) = 91390 of them)";
 }
 
 TEST(Relabel, TauIsUniformOverZeroToTauMax) {
@@ -107,7 +122,7 @@ TEST_F(RelabelBatch, FutureGoalsComeFromTheSameEpisodeAndNeverThePast) {
   EXPECT_EQ(replay_.size(), 100);
   int future_rows = 0;
   for (int round = 0; round < 200; ++round) {
-    ASSERT_TRUE(SampleBatch(replay_, config, 128, rng, &batch, &provenance).ok());
+    ASSERT_TRUE(SampleBatch(replay_, config, 0, 128, rng, &batch, &provenance).ok());
     for (int row = 0; row < 128; ++row) {
       const GoalProvenance& p = provenance[row];
       ASSERT_GE(p.transition, replay_.oldest());
@@ -131,7 +146,7 @@ TEST_F(RelabelBatch, QuarterOfRowsKeepTheRolloutGoal) {
   Batch batch;
   int rollout = 0, total = 0;
   for (int round = 0; round < 50; ++round) {
-    ASSERT_TRUE(SampleBatch(replay_, config, 128, rng, &batch).ok());
+    ASSERT_TRUE(SampleBatch(replay_, config, 0, 128, rng, &batch).ok());
     for (int row = 0; row < 128; ++row, ++total) {
       // rollout goals are negative in counting episodes, achieved states positive
       if (batch.goal(0, row) < 0) ++rollout;
@@ -148,7 +163,7 @@ TEST_F(RelabelBatch, BufferStrategyDrawsAnyStoredState) {
   std::vector<GoalProvenance> provenance;
   int past = 0;
   for (int round = 0; round < 20; ++round) {
-    ASSERT_TRUE(SampleBatch(replay_, config, 128, rng, &batch, &provenance).ok());
+    ASSERT_TRUE(SampleBatch(replay_, config, 0, 128, rng, &batch, &provenance).ok());
     for (const auto& p : provenance) {
       if (p.goal_source < 0) continue;
       EXPECT_GE(p.goal_source, replay_.oldest());
@@ -159,6 +174,7 @@ TEST_F(RelabelBatch, BufferStrategyDrawsAnyStoredState) {
 }
 
 TEST_F(RelabelBatch, StoredStrategyDrawsOnlyEachTransitionsFewFutureGoals) {
+  constexpr uint64_t kRunSeed = 77;
   common::RelabelConfig config;
   config.strategy = common::GoalStrategy::kStored;
   config.stored_goals = 4;
@@ -167,13 +183,19 @@ TEST_F(RelabelBatch, StoredStrategyDrawsOnlyEachTransitionsFewFutureGoals) {
   std::vector<GoalProvenance> provenance;
   std::map<int64_t, std::set<int64_t>> goals_of;  // transition -> the goal sources seen
   for (int round = 0; round < 400; ++round) {
-    ASSERT_TRUE(SampleBatch(replay_, config, 128, rng, &batch, &provenance).ok());
+    ASSERT_TRUE(SampleBatch(replay_, config, kRunSeed, 128, rng, &batch, &provenance).ok());
     for (int row = 0; row < 128; ++row) {
       const GoalProvenance& p = provenance[row];
       if (p.goal_source < 0) continue;
       EXPECT_GE(p.goal_source, p.transition);  // s_{t+1} at the earliest
       EXPECT_LE(p.goal_source, replay_.episode_end(p.transition));
       EXPECT_EQ(batch.goal.col(row), replay_.next_achieved_goal(p.goal_source));
+      // the goal is one of the transition's stored set: s_k, the next observation of k - 1
+      const int64_t start = replay_.episode_start(p.transition);
+      const int length = static_cast<int>(replay_.episode_end(p.transition) - start + 1);
+      const std::vector<int> set = StoredSet(kRunSeed, p.transition, static_cast<int>(p.transition - start), length, 4);
+      EXPECT_NE(std::find(set.begin(), set.end(), static_cast<int>(p.goal_source - start + 1)), set.end())
+          << "transition " << p.transition << " drew goal source " << p.goal_source;
       goals_of[p.transition].insert(p.goal_source);
     }
   }
@@ -188,13 +210,25 @@ TEST_F(RelabelBatch, StoredStrategyDrawsOnlyEachTransitionsFewFutureGoals) {
   EXPECT_EQ(goals_of.size(), 100u);
 }
 
+TEST_F(RelabelBatch, StoredStrategyRefusesAStoredGoalsOutOfRange) {
+  common::RelabelConfig config;
+  config.strategy = common::GoalStrategy::kStored;
+  config.stored_goals = 0;  // a config that skipped validation
+  common::Rng rng(8);
+  Batch batch;
+  const Status status = SampleBatch(replay_, config, 1, 16, rng, &batch);
+  EXPECT_EQ(status.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(status.message().find("relabel.stored_goals 0 (expected in [1, 64])"), std::string::npos)
+      << status.ToString();
+}
+
 TEST_F(RelabelBatch, BatchCarriesTheTransitionItNames) {
   common::RelabelConfig config;
   config.tau_max = 3;
   common::Rng rng(7);
   Batch batch;
   std::vector<GoalProvenance> provenance;
-  ASSERT_TRUE(SampleBatch(replay_, config, 64, rng, &batch, &provenance).ok());
+  ASSERT_TRUE(SampleBatch(replay_, config, 0, 64, rng, &batch, &provenance).ok());
   for (int row = 0; row < 64; ++row) {
     const int64_t t = provenance[row].transition;
     EXPECT_EQ(batch.observation.col(row), replay_.observation(t));
@@ -209,7 +243,7 @@ TEST(Relabel, EmptyBufferIsAFailedPrecondition) {
   ReplayBuffer replay(spec, 10);
   common::Rng rng(0);
   Batch batch;
-  EXPECT_EQ(SampleBatch(replay, common::RelabelConfig{}, 8, rng, &batch).code(), StatusCode::kFailedPrecondition);
+  EXPECT_EQ(SampleBatch(replay, common::RelabelConfig{}, 0, 8, rng, &batch).code(), StatusCode::kFailedPrecondition);
 }
 
 }  // namespace

@@ -157,7 +157,9 @@ TEST(TdmLearner, HiddenBiasesStartAtTheConfiguredValue) {
   config.critic.hidden_bias_init = 0.0;
   config.policy.hidden_bias_init = -0.25;
   common::Rng rng(4);
-  std::unique_ptr<TdmLearner> learner = std::move(TdmLearner::Create(spec, config, rng)).value();
+  Result<std::unique_ptr<TdmLearner>> created = TdmLearner::Create(spec, config, rng);
+  ASSERT_TRUE(created.ok()) << created.status().ToString();
+  std::unique_ptr<TdmLearner> learner = std::move(created).value();
   for (const auto& [net, value] :
        {std::pair<const common::Mlp*, float>{&learner->critic(), 0.0f}, {&learner->policy(), -0.25f}}) {
     const int last = net->num_layers() - 1;
@@ -166,6 +168,19 @@ TEST(TdmLearner, HiddenBiasesStartAtTheConfiguredValue) {
     EXPECT_GT(net->bias(last).cwiseAbs().maxCoeff(), 0.0f);
   }
   EXPECT_EQ(learner->target_critic().params(), learner->critic().params());
+}
+
+// A config that skipped validation cannot start a network outside [-1, 1].
+TEST(TdmLearner, CreateRefusesAHiddenBiasInitOutOfRange) {
+  common::ExperimentConfig config;
+  config.critic.hidden = {8};
+  config.policy.hidden = {8};
+  config.policy.hidden_bias_init = 3;
+  common::Rng rng(4);
+  Result<std::unique_ptr<TdmLearner>> created = TdmLearner::Create(testing::SmallSpec(), config, rng);
+  ASSERT_FALSE(created.ok());
+  EXPECT_NE(created.status().message().find("policy.hidden_bias_init 3 (expected in [-1, 1])"), std::string::npos)
+      << created.status().ToString();
 }
 
 // The two-core update runs the critic step on a worker thread; it must compute exactly
@@ -187,7 +202,7 @@ TEST(TdmLearner, TwoThreadsGiveBitIdenticalResults) {
   common::Rng sample_rng(3);
   Batch batch;
   for (int i = 0; i < 30; ++i) {
-    ASSERT_TRUE(SampleBatch(replay, config.relabel, 16, sample_rng, &batch).ok());
+    ASSERT_TRUE(SampleBatch(replay, config.relabel, 0, 16, sample_rng, &batch).ok());
     UpdateStats a = learners[0]->Update(batch);
     UpdateStats b = learners[1]->Update(batch);
     EXPECT_EQ(a.critic_loss, b.critic_loss);
@@ -224,7 +239,7 @@ KernelRun RunUpdatesWith(common::GemmKernel kernel, common::Activation activatio
   Batch batch;
   KernelRun run;
   for (int i = 0; i < 30; ++i) {
-    EXPECT_TRUE(SampleBatch(replay, config.relabel, 16, sample_rng, &batch).ok());
+    EXPECT_TRUE(SampleBatch(replay, config.relabel, 0, 16, sample_rng, &batch).ok());
     const UpdateStats stats = learner->Update(batch);
     run.critic_loss.push_back(stats.critic_loss);
     run.policy_loss.push_back(stats.policy_loss);
