@@ -121,8 +121,10 @@ def labels_in(out, seeds):
 
 def _paper_name(names, label):
     """The paper's name among `names` for our label ('model_based' -> 'Model Based'), or None."""
+    def squash(n):
+        return n.lower().replace(" ", "").replace("-", "")
+
     name = PAPER_NAMES.get(label, label)
-    squash = lambda n: n.lower().replace(" ", "").replace("-", "")
     return next((n for n in names if squash(n) == squash(name)), None)
 
 
@@ -144,9 +146,33 @@ def paper_curve(task, label):
     windows = figure.get("windows")
     wname = _paper_name(windows["means"], label) if windows else None
     if wname is not None:
-        curve["windows"] = [((1000 * lo, 1000 * hi), y) for (lo, hi), y in zip(windows["k_steps"], windows["means"][wname])
-                            if y is not None]
+        means = windows["means"][wname]
+        if len(means) != len(windows["k_steps"]):
+            sys.exit(f"docs/paper_curves.json: {key} {wname}: {len(means)} window means for "
+                     f"{len(windows['k_steps'])} windows")
+        curve["windows"] = [((1000 * lo, 1000 * hi), y) for (lo, hi), y in zip(windows["k_steps"], means)]
     return curve
+
+
+def paper_window(task, steps):
+    """The window (lo, hi) in env steps that the paper's numbers for this task use around
+    `steps` (REFERENCE.md §2: +-1k, +-5k for the ants' far points), or None where it has none."""
+    with open(os.path.join(ROOT, "docs", "paper_curves.json")) as f:
+        figure = json.load(f)["figures"].get(PAPER_KEYS.get(task), {})
+    for lo, hi in figure.get("windows", {}).get("k_steps", []):
+        if 1000 * lo <= steps <= 1000 * hi:
+            return 1000 * lo, 1000 * hi
+    return None
+
+
+def our_window(task, steps):
+    """Where our evaluations are averaged around `steps`: the paper's window where it has one,
+    else +-max(1k, 10%)."""
+    window = paper_window(task, steps)
+    if window is not None:
+        return window
+    width = max(1000, 0.1 * steps)
+    return steps - width, steps + width
 
 
 def seed_cell(values, seeds):
@@ -180,17 +206,16 @@ def summarise(out, labels, seeds, budget, report_at, task):
         w.writerows(rows)
 
     def nearest(curve, steps):
-        """The paper at `steps`: the full curve's mean over the window holding `steps` (the
-        tables of bench/RESULTS.md quote these); else the plotted subsample averaged over our
-        window, +-max(1k, 10%), which often holds a single point."""
-        if not curve:
-            return None
+        """The paper at `steps`, as text: the full curve's mean over the window holding `steps`
+        (the tables of bench/RESULTS.md quote these); else, marked *, the plotted subsample
+        averaged over +-max(1k, 10%), which often holds a single point; '-' where neither has
+        a value."""
         for (lo, hi), y in curve["windows"]:
-            if lo <= steps <= hi:
-                return y
+            if lo <= steps <= hi and y is not None:
+                return f"{y:.2f}"
         width = max(1000, 0.1 * steps)
         ys = [y for x, y in curve["points"] if abs(x - steps) <= width]
-        return sum(ys) / len(ys) if ys else None
+        return f"{sum(ys) / len(ys):.2f}*" if ys else "-"
 
     lines = [f"# {task}: final distance at the checkpoints, mean +- std over seeds {','.join(map(str, seeds))}", "",
              "| label | " + " | ".join(step_label(s) for s in report_at) + " | paper (windowed) |",
@@ -202,23 +227,26 @@ def summarise(out, labels, seeds, budget, report_at, task):
             values = [v for v in values if v is not None]
             cells.append(seed_cell(values, len(seeds)))
         paper = paper_curve(task, label)
-        paper_cells = [nearest(paper, s) for s in report_at] if paper else []
-        paper_text = " / ".join("-" if v is None else f"{v:.2f}" for v in paper_cells) if paper else "n/a"
+        paper_text = " / ".join(nearest(paper, s) for s in report_at) if paper else "n/a"
         lines.append(f"| {label} | " + " | ".join(cells) + f" | {paper_text} |")
     # the same points averaged over the paper's window, per seed: less noisy than one
     # evaluation of 10 episodes, and measured as the paper's numbers are
-    lines += ["", "Windowed: each seed's evaluations within the paper's window around the point "
-              "(+-max(1k, 10%)) averaged, then mean +- std over seeds.", "",
+    windows = [our_window(task, s) for s in report_at]
+    lines += ["", "The paper's column: its full digitised curves averaged over its windows; * = no window "
+              "there, the plotted subsample within +-max(1k, 10%) instead.", "",
+              "Windowed: each seed's evaluations within " +
+              ", ".join(f"[{lo / 1000:g}k, {hi / 1000:g}k]" for lo, hi in windows) +
+              " (the paper's windows where it has them, else +-max(1k, 10%)) averaged, then mean +- std "
+              "over seeds.", "",
               "| label | " + " | ".join(step_label(s) for s in report_at) + " |",
               "| --- | " + " | ".join("---" for _ in report_at) + " |"]
     for label in labels:
         cells = []
-        for s in report_at:
-            width = max(1000, 0.1 * s)
+        for s, (lo, hi) in zip(report_at, windows):
             values = []
             for seed in seeds:
                 ys = [per_label[label][x][seed] for x in per_label[label]
-                      if abs(x - s) <= width and seed in per_label[label][x]]
+                      if lo <= x <= hi and seed in per_label[label][x]]
                 if ys and s in per_label[label] and seed in per_label[label][s]:
                     values.append(sum(ys) / len(ys))
             cells.append(seed_cell(values, len(seeds)))
