@@ -47,6 +47,21 @@ class BenchFlags {
   }
   // The flag's text as given (or its default).
   const std::string& Text(const std::string& name) const { return values_.at(name); }
+  // The flag's text, which must be one of `allowed` ("" reads as "empty" in the message).
+  const std::string& Choice(const std::string& name, const std::vector<std::string>& allowed) const {
+    const std::string& text = values_.at(name);
+    if (std::find(allowed.begin(), allowed.end(), text) == allowed.end()) Fail(NotOneOf(name, text, allowed));
+    return text;
+  }
+  // A comma-separated list, each item one of `allowed`.
+  std::vector<std::string> ChoiceList(const std::string& name, const std::vector<std::string>& allowed) const {
+    std::vector<std::string> items = Items(name);
+    for (const std::string& item : items) {
+      if (std::find(allowed.begin(), allowed.end(), item) == allowed.end())
+        Fail(NotOneOf(name, values_.at(name), allowed) + ", comma-separated");
+    }
+    return items;
+  }
   // A comma-separated list of integers, each in [lo, hi] ("1,2").
   std::vector<int> IntList(const std::string& name, int lo, int hi) const {
     std::vector<int> out;
@@ -92,6 +107,14 @@ class BenchFlags {
     char buffer[32];
     std::snprintf(buffer, sizeof(buffer), "%g", x);
     return buffer;
+  }
+  static std::string NotOneOf(const std::string& name, const std::string& value,
+                              const std::vector<std::string>& allowed) {
+    std::string list;
+    for (size_t i = 0; i < allowed.size(); ++i) {
+      list += (i == 0 ? "" : i + 1 == allowed.size() ? " or " : ", ") + (allowed[i].empty() ? "empty" : allowed[i]);
+    }
+    return name + ": '" + value + "' (expected " + list + ")";
   }
   static std::string Range(const std::string& name, const std::string& value, const std::string& lo,
                            const std::string& hi) {

@@ -101,16 +101,9 @@ int main(int argc, char** argv) {
   const int candidates = static_cast<int>(flags.Int("--candidates", 1, 1000000));
   const int repeats = static_cast<int>(flags.Int("--repeats", 1, 100000));
   const int block = static_cast<int>(flags.Int("--block", 1, 1 << 16));
-  const std::string precision = flags.Text("--precision"), activation = flags.Text("--activation");
+  const std::string precision = flags.Choice("--precision", {"fp32", "bf16"});
+  const std::string activation = flags.Choice("--activation", {"relu", "softplus"});
   const std::vector<int> thread_counts = flags.IntList("--threads", 1, 2);
-  if (activation != "relu" && activation != "softplus") {
-    std::fprintf(stderr, "tdm_planner_bench: --activation: '%s' (expected relu or softplus)\n", activation.c_str());
-    return 2;
-  }
-  if (precision != "fp32" && precision != "bf16") {
-    std::fprintf(stderr, "tdm_planner_bench: --precision: '%s' (expected fp32 or bf16)\n", precision.c_str());
-    return 2;
-  }
   const EnvSpec spec = tdm::bench::ReacherPlannerSpec();
   tdm::common::NetworkConfig net;
   net.hidden = {300, 300};

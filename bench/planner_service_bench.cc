@@ -81,14 +81,10 @@ int main(int argc, char** argv) {
        {"--clients", "client counts to measure, comma-separated", "1,4"}});
   if (const int* code = std::get_if<int>(&parsed)) return *code;
   const tdm::bench::BenchFlags& flags = std::get<tdm::bench::BenchFlags>(parsed);
-  const std::string url = flags.Text("--url"), role = flags.Text("--role");
+  const std::string url = flags.Text("--url"), role = flags.Choice("--role", {"", "planner"});
   const double seconds = flags.Number("--seconds", 0.1, 3600);
   const int threads = static_cast<int>(flags.Int("--threads", 1, 2));
   const std::vector<int> client_counts = flags.IntList("--clients", 1, 64);
-  if (!role.empty() && role != "planner") {
-    std::fprintf(stderr, "tdm_planner_service_bench: --role: '%s' (expected empty or planner)\n", role.c_str());
-    return 2;
-  }
   if (role == "planner") return RunPlanner(url, threads);
 
   auto planner =

@@ -126,16 +126,8 @@ int ParseFlags(int argc, char** argv, Flags* f) {
        {"--key", "sign and check every message with this key file; - or empty: plain LCM", ""}});
   if (const int* code = std::get_if<int>(&parsed)) return *code;
   const tdm::bench::BenchFlags& flags = std::get<tdm::bench::BenchFlags>(parsed);
-  f->role = flags.Text("--role");
-  if (f->role != "receiver" && f->role != "publisher") {
-    std::fprintf(stderr, "tdm_transport_bench: --role: '%s' (expected receiver or publisher)\n", f->role.c_str());
-    return 2;
-  }
-  f->receiver = flags.Text("--receiver");
-  if (f->receiver != "mirror" && f->receiver != "learner") {
-    std::fprintf(stderr, "tdm_transport_bench: --receiver: '%s' (expected mirror or learner)\n", f->receiver.c_str());
-    return 2;
-  }
+  f->role = flags.Choice("--role", {"receiver", "publisher"});
+  f->receiver = flags.Choice("--receiver", {"mirror", "learner"});
   f->url = flags.Text("--url");
   f->run_id = flags.Text("--run-id");
   f->publishers = static_cast<int>(flags.Int("--publishers", 1, 64));

@@ -33,7 +33,6 @@
 #include <cstdlib>
 #include <map>
 #include <memory>
-#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -97,11 +96,7 @@ int ParseFlags(int argc, char** argv, Flags* f) {
        {"--receivers", "receivers to measure, comma-separated: assembler, actor, memq", "assembler,actor,memq"}});
   if (const int* code = std::get_if<int>(&parsed)) return *code;
   const tdm::bench::BenchFlags& flags = std::get<tdm::bench::BenchFlags>(parsed);
-  f->role = flags.Text("--role");
-  if (f->role != "main" && f->role != "publisher") {
-    std::fprintf(stderr, "tdm_weights_latency_bench: --role: '%s' (expected main or publisher)\n", f->role.c_str());
-    return 2;
-  }
+  f->role = flags.Choice("--role", {"main", "publisher"});
   f->url = flags.Text("--url");
   f->run_id = flags.Text("--run-id");
   f->config = flags.Text("--config");
@@ -109,16 +104,7 @@ int ParseFlags(int argc, char** argv, Flags* f) {
   f->hz = flags.Number("--hz", 0.01, 10000);
   f->control = flags.Int("--control", 0, 1) == 1;
   f->key = flags.Text("--key");
-  f->receivers.clear();
-  std::istringstream in(flags.Text("--receivers"));
-  for (std::string r; std::getline(in, r, ',');) {
-    if (r != "assembler" && r != "actor" && r != "memq") {
-      std::fprintf(stderr, "tdm_weights_latency_bench: --receivers: '%s' (expected assembler, actor or memq)\n",
-                   r.c_str());
-      return 2;
-    }
-    f->receivers.push_back(r);
-  }
+  f->receivers = flags.ChoiceList("--receivers", {"assembler", "actor", "memq"});
   return -1;
 }
 
