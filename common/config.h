@@ -21,6 +21,10 @@ namespace tdm::common {
 enum class Activation { kRelu = 1, kSoftplus = 2 };
 enum class OutputActivation { kLinear, kTanh };
 
+// NetworkConfig::hidden_bias_init's range, [-1, 1]: the one check the config validator and
+// the learners' own Create share (false for NaN and inf too).
+inline bool HiddenBiasInitOk(double value) { return value >= -1.0 && value <= 1.0; }
+
 struct NetworkConfig {
   std::vector<int> hidden = {300, 300};       // hidden layer widths
   Activation activation = Activation::kRelu;  // hidden activation

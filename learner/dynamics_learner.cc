@@ -55,7 +55,7 @@ Result<std::unique_ptr<DynamicsLearner>> DynamicsLearner::Create(const common::E
   for (int w : config.critic.hidden) {
     if (w <= 0) return InvalidArgumentError(fmt::format("DynamicsLearner: hidden width {} (expected > 0)", w));
   }
-  if (!(std::abs(config.critic.hidden_bias_init) <= 1.0)) {
+  if (!common::HiddenBiasInitOk(config.critic.hidden_bias_init)) {
     return InvalidArgumentError(fmt::format("DynamicsLearner: critic.hidden_bias_init {} (expected in [-1, 1])",
                                             config.critic.hidden_bias_init));
   }

@@ -89,7 +89,7 @@ Result<std::unique_ptr<TdmLearner>> TdmLearner::Create(const common::EnvSpec& sp
   if (!WidthsOk(config.policy.hidden) || !WidthsOk(config.critic.hidden)) problems += " hidden widths (expected > 0);";
   for (const auto& [name, net] :
        {std::pair<const char*, const common::NetworkConfig*>{"critic", &config.critic}, {"policy", &config.policy}}) {
-    if (!(std::abs(net->hidden_bias_init) <= 1.0))
+    if (!common::HiddenBiasInitOk(net->hidden_bias_init))
       problems += fmt::format(" {}.hidden_bias_init {} (expected in [-1, 1]);", name, net->hidden_bias_init);
   }
   if (config.run.threads != 1 && config.run.threads != 2) {

@@ -57,8 +57,8 @@ void CheckNetwork(const NetworkConfig& net, const std::string& path, Problems* p
   const int activation = static_cast<int>(net.activation);
   problems->Expect(net.activation == Activation::kRelu || net.activation == Activation::kSoftplus, path + ".activation",
                    activation, "RELU or SOFTPLUS");
-  problems->Expect(std::isfinite(net.hidden_bias_init) && std::abs(net.hidden_bias_init) <= 1.0,
-                   path + ".hidden_bias_init", net.hidden_bias_init, "in [-1, 1]");
+  problems->Expect(HiddenBiasInitOk(net.hidden_bias_init), path + ".hidden_bias_init", net.hidden_bias_init,
+                   "in [-1, 1]");
 }
 
 }  // namespace
