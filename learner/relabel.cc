@@ -45,7 +45,7 @@ int StoredFutureGoalIndex(uint64_t run_seed, int64_t global, int t, int length, 
   TDM_CHECK(stored >= 1 && stored <= common::kMaxStoredGoals, "StoredFutureGoalIndex: stored={} outside [1, {}]",
             stored, common::kMaxStoredGoals);
   const int futures = length - t;  // k in [t+1, length]
-  const int m = std::min(stored, futures);
+  const int m = StoredGoalCount(t, length, stored);
   TDM_CHECK(which >= 0 && which < m, "StoredFutureGoalIndex: which={} outside [0, {})", which, m);
   // Floyd's sampling of m distinct offsets in [0, futures), in a fixed order per `global`
   SplitMix64 salt{run_seed};
@@ -103,7 +103,7 @@ Status SampleBatch(const ReplayBuffer& replay, const common::RelabelConfig& conf
           if (config.strategy == common::GoalStrategy::kFuture) {
             k = SampleFutureGoalIndex(step, length, rng);
           } else {
-            const int stored = std::min(config.stored_goals, length - step);
+            const int stored = StoredGoalCount(step, length, config.stored_goals);
             k = StoredFutureGoalIndex(run_seed, t, step, length, config.stored_goals,
                                       static_cast<int>(rng.UniformInt(0, stored - 1)));
           }

@@ -2,6 +2,7 @@
 // Goal and horizon relabelling (paper appendix A.1; REFERENCE.md §1.2). Pure functions
 // over a ReplayBuffer and an injected Rng.
 
+#include <algorithm>
 #include <cstdint>
 #include <vector>
 
@@ -26,6 +27,9 @@ int SampleFutureGoalIndex(int t, int length, common::Rng& rng);
 // nothing lost on a snapshot (global indices and the seed survive one), and runs of other
 // seeds draw other sets. Requires 0 <= t < length, 1 <= stored <= common::kMaxStoredGoals.
 int StoredFutureGoalIndex(uint64_t run_seed, int64_t global, int t, int length, int stored, int which);
+
+// How many future goals that transition keeps: min(stored, length - t), its `which` range.
+inline int StoredGoalCount(int t, int length, int stored) { return std::min(stored, length - t); }
 
 // tau ~ U{0, ..., tau_max}, independent of the goal. Requires tau_max >= 0.
 int SampleTau(int tau_max, common::Rng& rng);

@@ -35,7 +35,7 @@ TEST(Relabel, EpisodeOfLengthOneAlwaysPicksItsOnlyNextState) {
 // Transition `global`'s stored future indices under `run_seed`, sorted.
 std::vector<int> StoredSet(uint64_t run_seed, int64_t global, int t, int length, int stored) {
   std::vector<int> set;
-  for (int which = 0; which < std::min(stored, length - t); ++which)
+  for (int which = 0; which < StoredGoalCount(t, length, stored); ++which)
     set.push_back(StoredFutureGoalIndex(run_seed, global, t, length, stored, which));
   std::sort(set.begin(), set.end());
   return set;
