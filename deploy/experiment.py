@@ -27,6 +27,7 @@ Exit codes: 0 every run finished, 1 a run failed, 2 bad arguments, 130 interrupt
 """
 import argparse
 import csv
+import functools
 import glob
 import json
 import math
@@ -128,12 +129,18 @@ def _paper_name(names, label):
     return next((n for n in names if squash(n) == squash(name)), None)
 
 
+@functools.lru_cache(maxsize=None)
+def _paper_figures():
+    """docs/paper_curves.json's figures, read once."""
+    with open(os.path.join(ROOT, "docs", "paper_curves.json")) as f:
+        return json.load(f)["figures"]
+
+
 def paper_curve(task, label):
     """The paper's curve for this task and label, or None: a dict with 'points', the plotted
-    subsample [(x in env steps, y)], and 'windows', [((lo, hi) in env steps, mean of the full
-    digitised curve over that window)] where the figure has them."""
-    with open(os.path.join(ROOT, "docs", "paper_curves.json")) as f:
-        figures = json.load(f)["figures"]
+    subsample [(x in env steps, y)], and 'windows', {(lo, hi) in env steps: mean of the full
+    digitised curve over that window, or None} where the figure has them."""
+    figures = _paper_figures()
     key = PAPER_KEYS.get(task)
     if key not in figures:
         return None
@@ -142,7 +149,7 @@ def paper_curve(task, label):
     if name is None:
         return None
     xs = [1000 * x for x in figure["x_k_steps"]]
-    curve = {"points": [(x, y) for x, y in zip(xs, figure["curves"][name]) if y is not None], "windows": []}
+    curve = {"points": [(x, y) for x, y in zip(xs, figure["curves"][name]) if y is not None], "windows": {}}
     windows = figure.get("windows")
     wname = _paper_name(windows["means"], label) if windows else None
     if wname is not None:
@@ -150,29 +157,30 @@ def paper_curve(task, label):
         if len(means) != len(windows["k_steps"]):
             sys.exit(f"docs/paper_curves.json: {key} {wname}: {len(means)} window means for "
                      f"{len(windows['k_steps'])} windows")
-        curve["windows"] = [((1000 * lo, 1000 * hi), y) for (lo, hi), y in zip(windows["k_steps"], means)]
+        curve["windows"] = {(1000 * lo, 1000 * hi): y for (lo, hi), y in zip(windows["k_steps"], means)}
     return curve
 
 
 def paper_window(task, steps):
     """The window (lo, hi) in env steps that the paper's numbers for this task use around
     `steps` (REFERENCE.md §2: +-1k, +-5k for the ants' far points), or None where it has none."""
-    with open(os.path.join(ROOT, "docs", "paper_curves.json")) as f:
-        figure = json.load(f)["figures"].get(PAPER_KEYS.get(task), {})
+    figure = _paper_figures().get(PAPER_KEYS.get(task), {})
     for lo, hi in figure.get("windows", {}).get("k_steps", []):
         if 1000 * lo <= steps <= 1000 * hi:
             return 1000 * lo, 1000 * hi
     return None
 
 
-def our_window(task, steps):
-    """Where our evaluations are averaged around `steps`: the paper's window where it has one,
-    else +-max(1k, 10%)."""
-    window = paper_window(task, steps)
-    if window is not None:
-        return window
+def wide_window(steps):
+    """+-max(1k, 10%) around `steps`: our window where the paper has none."""
     width = max(1000, 0.1 * steps)
     return steps - width, steps + width
+
+
+def our_window(task, steps):
+    """Where our evaluations are averaged around `steps`: the paper's window where it has one,
+    else wide_window."""
+    return paper_window(task, steps) or wide_window(steps)
 
 
 def seed_cell(values, seeds):
@@ -208,13 +216,13 @@ def summarise(out, labels, seeds, budget, report_at, task):
     def nearest(curve, steps):
         """The paper at `steps`, as text: the full curve's mean over the window holding `steps`
         (the tables of bench/RESULTS.md quote these); else, marked *, the plotted subsample
-        averaged over +-max(1k, 10%), which often holds a single point; '-' where neither has
-        a value."""
-        for (lo, hi), y in curve["windows"]:
-            if lo <= steps <= hi and y is not None:
-                return f"{y:.2f}"
-        width = max(1000, 0.1 * steps)
-        ys = [y for x, y in curve["points"] if abs(x - steps) <= width]
+        averaged over wide_window, which often holds a single point; '-' where neither has a
+        value."""
+        y = curve["windows"].get(paper_window(task, steps))
+        if y is not None:
+            return f"{y:.2f}"
+        lo, hi = wide_window(steps)
+        ys = [y for x, y in curve["points"] if lo <= x <= hi]
         return f"{sum(ys) / len(ys):.2f}*" if ys else "-"
 
     lines = [f"# {task}: final distance at the checkpoints, mean +- std over seeds {','.join(map(str, seeds))}", "",
