@@ -95,11 +95,15 @@ Result<std::unique_ptr<Trainer>> Trainer::Create(const common::ExperimentConfig&
   return trainer;
 }
 
+int Trainer::NormalizationEpisodes() const {
+  return dynamics_ ? config_.optim.dynamics_normalization_episodes : config_.optim.input_normalization_episodes;
+}
+
 Status Trainer::CollectNormalizationEpisodes() {
   actor::UniformController uniform(env_->spec().action_dim, config_.seed * 7919 + 17);
   std::vector<common::Episode> episodes;
   int64_t transitions = 0;
-  while (worker_->counters().episodes < config_.optim.dynamics_normalization_episodes &&
+  while (worker_->counters().episodes < NormalizationEpisodes() &&
          worker_->counters().env_steps < config_.run.env_steps) {
     TDM_ASSIGN_OR_RETURN(actor::StepOutcome outcome, worker_->Step(uniform));
     if (!outcome.episode.has_value()) continue;
@@ -118,11 +122,33 @@ Status Trainer::CollectNormalizationEpisodes() {
       act.col(col) = e.actions.col(t).cast<float>();
     }
   }
+  if (!dynamics_) {
+    // as many rollout goals as transitions, from their own stream of the seed (rlkit draws
+    // num_pretrain_paths x path length of them)
+    common::Rng goal_rng(config_.seed * 7919 + 29);
+    Eigen::MatrixXf goals(spec.goal_dim(), transitions);
+    for (int64_t i = 0; i < transitions; ++i) goals.col(i) = env_->SampleGoal(goal_rng).cast<float>();
+    TDM_ASSIGN_OR_RETURN(learner::InputNormalization normalization,
+                         learner::ComputeInputNormalization(obs, act, goals));
+    TDM_RETURN_IF_ERROR(learner_->SetInputNormalization(normalization));
+    common::Logger("train")->info("input normalisation from {} random episodes ({} transitions)", episodes.size(),
+                                  transitions);
+    return PublishNetworks();
+  }
   TDM_ASSIGN_OR_RETURN(DynamicsStats stats, ComputeDynamicsStats(obs, act, next));
   dynamics_->SetStats(stats);
   common::Logger("train")->info("model-based: normalisation from {} random episodes ({} transitions)", episodes.size(),
                                 transitions);
   return InstallDynamics();
+}
+
+Status Trainer::PublishNetworks() {
+  TDM_RETURN_IF_ERROR(policy_->SetParams(learner_->policy().params(), learner_->counters().updates));
+  if (explore_planner_) {
+    TDM_RETURN_IF_ERROR(explore_planner_->SetTdmParams(learner_->policy().params(), learner_->critic().params(),
+                                                       learner_->counters().updates));
+  }
+  return OkStatus();
 }
 
 Result<planner::DynamicsModel> Trainer::CurrentDynamics() const { return PlannerDynamics(env_->spec(), *dynamics_); }
@@ -183,12 +209,16 @@ Status Trainer::Resume() {
   counters.sim_truncations = extras.sim_truncations;
   worker_->RestoreCounters(counters);
   rejected_episodes_ = extras.rejected_episodes;
-  TDM_RETURN_IF_ERROR(policy_->SetParams(learner_->policy().params(), learner_->counters().updates));
+  if (config_.optim.input_normalization_episodes > 0 && !learner_->has_input_normalization()) {
+    return FailedPreconditionError(
+        fmt::format("--resume: {} holds no input normalisation, expected one (optim.input_normalization_episodes = {})",
+                    checkpoint, config_.optim.input_normalization_episodes));
+  }
   if (dynamics_) {
+    TDM_RETURN_IF_ERROR(policy_->SetParams(learner_->policy().params(), learner_->counters().updates));
     TDM_RETURN_IF_ERROR(InstallDynamics());
-  } else if (explore_planner_) {
-    TDM_RETURN_IF_ERROR(explore_planner_->SetTdmParams(learner_->policy().params(), learner_->critic().params(),
-                                                       learner_->counters().updates));
+  } else {
+    TDM_RETURN_IF_ERROR(PublishNetworks());
   }
   // the curve up to the checkpoint; rows written after it are measured again
   const std::string csv = run_dir_ + "/progress.csv";
@@ -316,7 +346,8 @@ Status Trainer::Run(bool resume) {
   if (resume) {
     TDM_RETURN_IF_ERROR(Resume());
   } else {
-    if (dynamics_) TDM_RETURN_IF_ERROR(CollectNormalizationEpisodes());  // evaluation needs a model
+    // evaluation needs a model, and the networks their normalisation
+    if (NormalizationEpisodes() > 0) TDM_RETURN_IF_ERROR(CollectNormalizationEpisodes());
     TDM_RETURN_IF_ERROR(EvaluateAndRecord());
   }
 
@@ -354,11 +385,7 @@ Status Trainer::Run(bool resume) {
         const UpdateStats stats = learner_->Update(batch_);
         averages_.Add(stats);
       }
-      TDM_RETURN_IF_ERROR(policy_->SetParams(learner_->policy().params(), learner_->counters().updates));
-      if (explore_planner_) {
-        TDM_RETURN_IF_ERROR(explore_planner_->SetTdmParams(learner_->policy().params(), learner_->critic().params(),
-                                                           learner_->counters().updates));
-      }
+      TDM_RETURN_IF_ERROR(PublishNetworks());
     }
 
     const int64_t steps = worker_->counters().env_steps;

@@ -76,8 +76,12 @@ class Trainer {
   Status Resume();
   Status EvaluateAndRecord();
   Status SaveCheckpoint();
-  // MODEL_BASED: the random-action episodes whose transitions fix the normalisation
+  // The random-action episodes before training whose transitions fix a normalisation: the
+  // dynamics model's (MODEL_BASED) or the networks' inputs' (optim.input_normalization_episodes)
   Status CollectNormalizationEpisodes();
+  int NormalizationEpisodes() const;  // how many; 0 = none
+  // The learner's networks (on raw inputs) into the exploration policy and planner
+  Status PublishNetworks();
   // MODEL_BASED: the current dynamics model (net + fixed normalisation)
   Result<planner::DynamicsModel> CurrentDynamics() const;
   // MODEL_BASED: the current dynamics model into the exploration planner (after each update;

@@ -102,6 +102,7 @@ struct OptimConfig {
   double policy_pre_activation_weight = 0.0;  // penalty on pre-tanh^2 (HER); 0 for TDM
   double sparse_reward_threshold = 0.05;      // [metric units] DDPG-sparse/HER: reward 0 within, else -1
   int dynamics_normalization_episodes = 20;   // MODEL_BASED: random-action episodes for the statistics
+  int input_normalization_episodes = 0;       // TDM and baselines: same for the input normalisation; 0 = none
 
   template <typename Archive>
   void Serialize(Archive* a) {
@@ -121,6 +122,7 @@ struct OptimConfig {
     TDM_CONFIG_FIELD(a, policy_pre_activation_weight);
     TDM_CONFIG_FIELD(a, sparse_reward_threshold);
     TDM_CONFIG_FIELD(a, dynamics_normalization_episodes);
+    TDM_CONFIG_FIELD(a, input_normalization_episodes);
   }
 };
 

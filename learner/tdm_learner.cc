@@ -43,6 +43,45 @@ void FillCriticInput(const MatrixXf& obs, const MatrixXf& action, const MatrixXf
 
 namespace {
 
+Status CheckPart(const char* name, const Eigen::VectorXf& mean, const Eigen::VectorXf& scale, int dim) {
+  if (mean.size() != dim || scale.size() != dim) {
+    return InvalidArgumentError(fmt::format("input normalisation {}: {} means and {} scales (expected {} each)", name,
+                                            mean.size(), scale.size(), dim));
+  }
+  for (int i = 0; i < dim; ++i) {
+    if (!std::isfinite(mean[i])) {
+      return InvalidArgumentError(
+          fmt::format("input normalisation {}_mean[{}]: {} (expected a finite value)", name, i, mean[i]));
+    }
+    if (!std::isfinite(scale[i]) || scale[i] <= 0) {
+      return InvalidArgumentError(
+          fmt::format("input normalisation {}_scale[{}]: {} (expected a finite value > 0)", name, i, scale[i]));
+    }
+  }
+  return OkStatus();
+}
+
+Status MomentsOf(const char* name, const MatrixXf& x, Eigen::VectorXf* mean, Eigen::VectorXf* scale) {
+  if (x.rows() == 0 || x.cols() == 0)
+    return InvalidArgumentError(fmt::format("input normalisation {}: no samples (expected at least one)", name));
+  if (!x.allFinite()) return InvalidArgumentError(fmt::format("input normalisation {}: a non-finite sample", name));
+  const Eigen::MatrixXd xd = x.cast<double>();
+  const Eigen::VectorXd m = xd.rowwise().mean();
+  const Eigen::VectorXd sd = ((xd.colwise() - m).array().square().rowwise().mean()).sqrt();
+  *mean = m.cast<float>();
+  *scale = (sd.array() < 1e-6).select(1.0, sd.array().inverse()).cast<float>().matrix();
+  return OkStatus();
+}
+
+// x_n = W (x - m) .* c + b  ==  (W diag(c)) x + (b - W (c .* m)): the first layer of `trained`
+// rewritten to take raw inputs.
+void FoldInto(const Mlp& trained, const Eigen::VectorXf& mean, const Eigen::VectorXf& scale, Mlp* folded) {
+  folded->params() = trained.params();
+  const Eigen::Map<const MatrixXf> w = trained.weight(0);
+  folded->weight(0) = w * scale.asDiagonal();
+  folded->bias(0) = trained.bias(0) - w * scale.cwiseProduct(mean);
+}
+
 common::AdamConfig AdamFor(const common::OptimConfig& optim, double lr) {
   return common::AdamConfig{lr, optim.adam_beta1, optim.adam_beta2, optim.adam_eps};
 }
@@ -55,6 +94,21 @@ bool WidthsOk(const std::vector<int>& hidden) {
 
 }  // namespace
 
+Result<InputNormalization> ComputeInputNormalization(const MatrixXf& obs, const MatrixXf& actions,
+                                                     const MatrixXf& goals) {
+  InputNormalization n;
+  TDM_RETURN_IF_ERROR(MomentsOf("obs", obs, &n.obs_mean, &n.obs_scale));
+  TDM_RETURN_IF_ERROR(MomentsOf("action", actions, &n.action_mean, &n.action_scale));
+  TDM_RETURN_IF_ERROR(MomentsOf("goal", goals, &n.goal_mean, &n.goal_scale));
+  return n;
+}
+
+Status CheckInputNormalization(const InputNormalization& n, const common::EnvSpec& spec) {
+  TDM_RETURN_IF_ERROR(CheckPart("obs", n.obs_mean, n.obs_scale, spec.observation_dim));
+  TDM_RETURN_IF_ERROR(CheckPart("action", n.action_mean, n.action_scale, spec.action_dim));
+  return CheckPart("goal", n.goal_mean, n.goal_scale, spec.goal_dim());
+}
+
 TdmLearner::TdmLearner(const common::EnvSpec& spec, const common::ExperimentConfig& config)
     : spec_(spec),
       config_(config),
@@ -63,7 +117,9 @@ TdmLearner::TdmLearner(const common::EnvSpec& spec, const common::ExperimentConf
       target_policy_(policy_),
       target_critic_(critic_),
       policy_adam_(policy_.num_params(), AdamFor(config.optim, config.optim.policy_lr)),
-      critic_adam_(critic_.num_params(), AdamFor(config.optim, config.optim.critic_lr)) {
+      critic_adam_(critic_.num_params(), AdamFor(config.optim, config.optim.critic_lr)),
+      folded_policy_(policy_),
+      folded_critic_(critic_) {
   tdm_ = common::IsTdm(config.algorithm);
   baseline_reward_.sparse = common::HasSparseReward(config.algorithm);
   baseline_reward_.threshold = static_cast<float>(config.optim.sparse_reward_threshold);
@@ -108,6 +164,53 @@ Result<std::unique_ptr<TdmLearner>> TdmLearner::Create(const common::EnvSpec& sp
 
 TdmLearner::~TdmLearner() = default;
 
+Status TdmLearner::SetInputNormalization(const InputNormalization& normalization) {
+  TDM_RETURN_IF_ERROR(CheckInputNormalization(normalization, spec_));
+  normalization_ = normalization;
+  normalized_ = true;
+  const InputNormalization& n = normalization_;
+  const Eigen::VectorXf zero = Eigen::VectorXf::Zero(1), one = Eigen::VectorXf::Ones(1);  // tau stays raw
+  policy_in_mean_.resize(PolicyInputDim(spec_));
+  policy_in_mean_ << n.obs_mean, n.goal_mean, zero;
+  policy_in_scale_.resize(PolicyInputDim(spec_));
+  policy_in_scale_ << n.obs_scale, n.goal_scale, one;
+  critic_in_mean_.resize(CriticInputDim(spec_));
+  critic_in_mean_ << n.obs_mean, n.action_mean, n.goal_mean, zero;
+  critic_in_scale_.resize(CriticInputDim(spec_));
+  critic_in_scale_ << n.obs_scale, n.action_scale, n.goal_scale, one;
+  folded_stale_ = true;
+  return OkStatus();
+}
+
+void TdmLearner::NormalizePolicyInput(MatrixXf* input) const {
+  if (!normalized_) return;
+  input->array() = (input->colwise() - policy_in_mean_).array().colwise() * policy_in_scale_.array();
+}
+
+void TdmLearner::NormalizeCriticInput(MatrixXf* input) const {
+  if (!normalized_) return;
+  input->array() = (input->colwise() - critic_in_mean_).array().colwise() * critic_in_scale_.array();
+}
+
+void TdmLearner::RefreshFolded() const {
+  if (!folded_stale_) return;
+  FoldInto(policy_, policy_in_mean_, policy_in_scale_, &folded_policy_);
+  FoldInto(critic_, critic_in_mean_, critic_in_scale_, &folded_critic_);
+  folded_stale_ = false;
+}
+
+const Mlp& TdmLearner::policy() const {
+  if (!normalized_) return policy_;
+  RefreshFolded();
+  return folded_policy_;
+}
+
+const Mlp& TdmLearner::critic() const {
+  if (!normalized_) return critic_;
+  RefreshFolded();
+  return folded_critic_;
+}
+
 UpdateStats TdmLearner::Update(const Batch& batch) {
   TDM_CHECK(batch.observation.rows() == spec_.observation_dim && batch.action.rows() == spec_.action_dim &&
                 batch.goal.rows() == spec_.goal_dim(),
@@ -131,6 +234,7 @@ UpdateStats TdmLearner::Update(const Batch& batch) {
   }
   UpdateTargets();
   ++counters_.updates;
+  folded_stale_ = true;
   if (stats.policy_skipped) ++counters_.policy_nonfinite;
   if (stats.critic_skipped) ++counters_.critic_nonfinite;
   return stats;
@@ -141,9 +245,11 @@ void TdmLearner::PolicyStep(const Batch& batch, UpdateStats* stats) {
   const CriticStructure structure = config_.critic_structure;
   // a_pi = pi(s, g, tau); f = critic(s, a_pi, g, tau)
   FillPolicyInput(batch.observation, batch.goal, batch.tau, 0.0f, &policy_in_);
+  NormalizePolicyInput(&policy_in_);
   common::Forward(policy_, policy_in_, &ws_policy_);
   const MatrixXf& a_pi = ws_policy_.output();
   FillCriticInput(batch.observation, a_pi, batch.goal, batch.tau, 0.0f, &critic_in_pi_);
+  NormalizeCriticInput(&critic_in_pi_);
   common::Forward(critic_, critic_in_pi_, &ws_critic_pi_);
   const MatrixXf& f = ws_critic_pi_.output();
 
@@ -164,6 +270,8 @@ void TdmLearner::PolicyStep(const Batch& batch, UpdateStats* stats) {
   common::Backward(critic_, critic_in_pi_, &ws_critic_pi_, dloss_df_pi_, OutputGradient::kPostActivation, nullptr,
                    &dloss_da_, spec_.observation_dim, spec_.action_dim);
   critic_reads_done_.store(true, std::memory_order_release);
+  // the critic saw (a - mean) .* scale: dL/da = dL/da_n .* scale
+  if (normalized_) dloss_da_.array().colwise() *= normalization_.action_scale.array();
 
   // through tanh, plus the optional pre-activation penalty w * mean_b sum_j z^2
   dloss_dpre_.resize(dloss_da_.rows(), dloss_da_.cols());
@@ -190,9 +298,11 @@ void TdmLearner::CriticGradients(const Batch& batch, UpdateStats* stats) {
   // no horizon (tau stays 0) and its own reward
   const float next_tau_offset = tdm_ ? -1.0f : 0.0f;
   FillPolicyInput(batch.next_observation, batch.goal, batch.tau, next_tau_offset, &next_policy_in_);
+  NormalizePolicyInput(&next_policy_in_);
   common::Forward(target_policy_, next_policy_in_, &ws_target_policy_);
   FillCriticInput(batch.next_observation, ws_target_policy_.output(), batch.goal, batch.tau, next_tau_offset,
                   &next_critic_in_);
+  NormalizeCriticInput(&next_critic_in_);
   common::Forward(target_critic_, next_critic_in_, &ws_target_critic_);
   if (tdm_) {
     TdmQ(ws_target_critic_.output(), batch.goal, structure, &next_q_);
@@ -205,6 +315,7 @@ void TdmLearner::CriticGradients(const Batch& batch, UpdateStats* stats) {
 
   // prediction Q(s, a, g, tau) and the regression loss
   FillCriticInput(batch.observation, batch.action, batch.goal, batch.tau, 0.0f, &critic_in_);
+  NormalizeCriticInput(&critic_in_);
   common::Forward(critic_, critic_in_, &ws_critic_);
   const MatrixXf& f = ws_critic_.output();
   if (tdm_) {

@@ -50,6 +50,27 @@ struct LearnerCounters {
   int64_t policy_nonfinite = 0;
 };
 
+// A fixed affine map of the networks' observation, action and goal inputs, x_n = (x - mean) .* scale
+// (rlkit's TdmNormalizer, REFERENCE.md §1.1; the tau input stays raw). The learner trains its
+// networks on normalised inputs; everyone else runs them on raw inputs through copies whose
+// first layer has the map folded in (TdmLearner::policy(), critic()).
+struct InputNormalization {
+  Eigen::VectorXf obs_mean, obs_scale;        // observation_dim each
+  Eigen::VectorXf action_mean, action_scale;  // action_dim each
+  Eigen::VectorXf goal_mean, goal_scale;      // goal_dim each
+};
+
+// The normalisation from sample columns (features x samples): each feature's mean, and
+// 1 / its standard deviation, or 1 where the deviation is below 1e-6 (a constant feature is
+// centred, not blown up). `goals` are rollout goals (rlkit draws them from the task's goal
+// distribution). InvalidArgument if a matrix is empty or holds a non-finite value.
+Result<InputNormalization> ComputeInputNormalization(const Eigen::MatrixXf& obs, const Eigen::MatrixXf& actions,
+                                                     const Eigen::MatrixXf& goals);
+
+// Whether `n` fits `spec` (sizes) and is usable (finite means, finite positive scales);
+// InvalidArgument naming the first bad field, index, value and what was expected.
+Status CheckInputNormalization(const InputNormalization& n, const common::EnvSpec& spec);
+
 // Network input layouts (rows of the column-per-sample matrices).
 int PolicyInputDim(const common::EnvSpec& spec);  // [s; g; tau]
 int CriticInputDim(const common::EnvSpec& spec);  // [s; a; g; tau]
@@ -72,12 +93,31 @@ class TdmLearner {
   // One update on `batch` (dims must match the spec; checked). Never throws.
   UpdateStats Update(const Batch& batch);
 
-  const common::Mlp& policy() const { return policy_; }
-  const common::Mlp& critic() const { return critic_; }
+  // Fixes the input normalisation (CheckInputNormalization first; on error nothing changes).
+  // Set it before the first update: the networks' meaning changes with it.
+  Status SetInputNormalization(const InputNormalization& normalization);
+  bool has_input_normalization() const { return normalized_; }
+  const InputNormalization& input_normalization() const { return normalization_; }
+
+  // The networks as actors, planners and evaluation run them, on raw inputs: the trained
+  // ones, or with an input normalisation copies of them with it folded into the first layer
+  // (made when asked for after a change).
+  const common::Mlp& policy() const;
+  const common::Mlp& critic() const;
+  // The networks as trained (on normalised inputs when there is a normalisation), their
+  // targets and optimisers: what a checkpoint keeps.
+  const common::Mlp& trained_policy() const { return policy_; }
+  const common::Mlp& trained_critic() const { return critic_; }
   const common::Mlp& target_policy() const { return target_policy_; }
   const common::Mlp& target_critic() const { return target_critic_; }
-  common::Mlp& mutable_policy() { return policy_; }
-  common::Mlp& mutable_critic() { return critic_; }
+  common::Mlp& mutable_policy() {
+    folded_stale_ = true;
+    return policy_;
+  }
+  common::Mlp& mutable_critic() {
+    folded_stale_ = true;
+    return critic_;
+  }
   common::Mlp& mutable_target_policy() { return target_policy_; }
   common::Mlp& mutable_target_critic() { return target_critic_; }
   common::Adam& policy_optimizer() { return policy_adam_; }
@@ -96,6 +136,9 @@ class TdmLearner {
   void CriticGradients(const Batch& batch, UpdateStats* stats);
   void CriticApply(UpdateStats* stats);
   void UpdateTargets();
+  void NormalizePolicyInput(Eigen::MatrixXf* input) const;
+  void NormalizeCriticInput(Eigen::MatrixXf* input) const;
+  void RefreshFolded() const;
 
   common::EnvSpec spec_;
   common::ExperimentConfig config_;
@@ -105,6 +148,11 @@ class TdmLearner {
   common::Mlp policy_, critic_, target_policy_, target_critic_;
   common::Adam policy_adam_, critic_adam_;
   LearnerCounters counters_;
+  bool normalized_ = false;
+  InputNormalization normalization_;
+  Eigen::VectorXf policy_in_mean_, policy_in_scale_, critic_in_mean_, critic_in_scale_;  // per input row
+  mutable common::Mlp folded_policy_, folded_critic_;  // raw-input copies (normalized_ only)
+  mutable bool folded_stale_ = true;
   std::unique_ptr<common::WorkerThread> worker_;  // only with threads == 2
   std::atomic<bool> critic_reads_done_{false};
 

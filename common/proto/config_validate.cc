@@ -94,6 +94,13 @@ std::vector<std::string> ValidationProblems(const ExperimentConfig& c, const std
   // algorithm and networks
   p.Expect(c.optim.dynamics_normalization_episodes >= 1, "optim.dynamics_normalization_episodes",
            c.optim.dynamics_normalization_episodes, ">= 1");
+  p.Expect(c.optim.input_normalization_episodes >= 0 && c.optim.input_normalization_episodes <= 1000,
+           "optim.input_normalization_episodes", c.optim.input_normalization_episodes, "in [0, 1000]; 0 = none");
+  if (c.algorithm == Algorithm::kModelBased) {
+    p.Expect(c.optim.input_normalization_episodes == 0, "optim.input_normalization_episodes",
+             c.optim.input_normalization_episodes,
+             "0 for MODEL_BASED (its model has its own, optim.dynamics_normalization_episodes)");
+  }
   p.Expect(c.optim.sparse_reward_threshold > 0 && std::isfinite(c.optim.sparse_reward_threshold),
            "optim.sparse_reward_threshold", c.optim.sparse_reward_threshold, "> 0, finite");
   if (!IsTdm(c.algorithm)) {

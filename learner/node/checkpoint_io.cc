@@ -157,6 +157,26 @@ Status CheckDynamics(const proto::Checkpoint& ckpt, const DynamicsLearner& dynam
   return OkStatus();
 }
 
+void SaveInputNormalization(const InputNormalization& n, proto::InputNormalizationState* out) {
+  Put(n.obs_mean, out->mutable_obs_mean());
+  Put(n.obs_scale, out->mutable_obs_scale());
+  Put(n.action_mean, out->mutable_action_mean());
+  Put(n.action_scale, out->mutable_action_scale());
+  Put(n.goal_mean, out->mutable_goal_mean());
+  Put(n.goal_scale, out->mutable_goal_scale());
+}
+
+InputNormalization LoadInputNormalization(const proto::InputNormalizationState& in) {
+  InputNormalization n;
+  n.obs_mean = Get(in.obs_mean());
+  n.obs_scale = Get(in.obs_scale());
+  n.action_mean = Get(in.action_mean());
+  n.action_scale = Get(in.action_scale());
+  n.goal_mean = Get(in.goal_mean());
+  n.goal_scale = Get(in.goal_scale());
+  return n;
+}
+
 void LoadDynamics(const proto::DynamicsState& in, DynamicsLearner* dynamics) {
   dynamics->mutable_network().params() = Get(in.network().params());
   dynamics->mutable_optimizer().m() = Get(in.network().adam_m());
@@ -182,8 +202,10 @@ Status WriteCheckpoint(const std::string& path, const TdmLearner& learner, const
   ckpt.set_task(learner.spec().name);
   ckpt.set_config_text(extras.config_text);
   ckpt.set_model_fingerprint(learner.spec().model_fingerprint);
-  SaveNetwork(learner.policy(), learner.target_policy(), learner.policy_optimizer(), ckpt.mutable_policy());
-  SaveNetwork(learner.critic(), learner.target_critic(), learner.critic_optimizer(), ckpt.mutable_critic());
+  SaveNetwork(learner.trained_policy(), learner.target_policy(), learner.policy_optimizer(), ckpt.mutable_policy());
+  SaveNetwork(learner.trained_critic(), learner.target_critic(), learner.critic_optimizer(), ckpt.mutable_critic());
+  if (learner.has_input_normalization())
+    SaveInputNormalization(learner.input_normalization(), ckpt.mutable_input_normalization());
   ckpt.set_env_steps(extras.env_steps);
   ckpt.set_updates(learner.counters().updates);
   ckpt.set_episodes(extras.episodes);
@@ -259,14 +281,28 @@ Status ReadCheckpoint(const std::string& path, TdmLearner* learner, CheckpointEx
         fmt::format("checkpoint task: \"{}\", expected \"{}\"", ckpt.task(), learner->spec().name));
   }
   // validate everything before changing anything
-  TDM_RETURN_IF_ERROR(CheckNetwork("policy", ckpt.policy(), learner->policy()));
-  TDM_RETURN_IF_ERROR(CheckNetwork("critic", ckpt.critic(), learner->critic()));
+  TDM_RETURN_IF_ERROR(CheckNetwork("policy", ckpt.policy(), learner->trained_policy()));
+  TDM_RETURN_IF_ERROR(CheckNetwork("critic", ckpt.critic(), learner->trained_critic()));
   if (dynamics != nullptr) TDM_RETURN_IF_ERROR(CheckDynamics(ckpt, *dynamics));
+  InputNormalization normalization;
+  if (ckpt.has_input_normalization()) {
+    normalization = LoadInputNormalization(ckpt.input_normalization());
+    const Status usable = CheckInputNormalization(normalization, learner->spec());
+    if (!usable.ok()) return InvalidArgumentError("checkpoint " + usable.message());
+  } else if (learner->has_input_normalization()) {
+    return InvalidArgumentError(
+        "checkpoint input_normalization: absent, expected one (the learner normalises its inputs; the file's "
+        "networks take raw inputs)");
+  }
   LoadNetwork(ckpt.policy(), &learner->mutable_policy(), &learner->mutable_target_policy(),
               &learner->policy_optimizer());
   LoadNetwork(ckpt.critic(), &learner->mutable_critic(), &learner->mutable_target_critic(),
               &learner->critic_optimizer());
   learner->set_counters(LearnerCounters{ckpt.updates(), ckpt.critic_nonfinite(), ckpt.policy_nonfinite()});
+  if (ckpt.has_input_normalization()) {
+    const Status set = learner->SetInputNormalization(normalization);  // checked above: cannot fail
+    TDM_CHECK(set.ok(), "ReadCheckpoint: {}", set.message());
+  }
   if (dynamics != nullptr) LoadDynamics(ckpt.dynamics(), dynamics);
   extras->config_text = ckpt.config_text();
   extras->model_fingerprint = ckpt.model_fingerprint();

@@ -74,6 +74,12 @@ Result<std::unique_ptr<LearnerNode>> LearnerNode::Create(const common::Experimen
     return InvalidArgumentError(
         fmt::format("replay.capacity: {} (expected >= the task horizon {})", config.replay.capacity, spec.horizon));
   }
+  if (config.optim.input_normalization_episodes != 0) {
+    return InvalidArgumentError(fmt::format(
+        "optim.input_normalization_episodes: {} (expected 0 in a distributed or embedded run, whose actors have no "
+        "random-action phase for a TDM; tdm-train supports it)",
+        config.optim.input_normalization_episodes));
+  }
   RateLimiterOptions rate_options;
   rate_options.updates_per_env_step = config.updates_per_env_step;
   rate_options.step_slack = options.step_slack > 0 ? options.step_slack : spec.horizon;

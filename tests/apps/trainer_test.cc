@@ -484,6 +484,73 @@ TEST_F(TrainerTest, ResumeRefusesWhatItCannotContinue) {
 }
 
 // A model-based run checkpoints its dynamics model and normalisation and resumes them.
+// optim.input_normalization_episodes: that many uniform-action episodes come first (counted, in the
+// replay), their observations and actions and as many task goals fix the networks' input
+// normalisation, which travels in the checkpoint; a resumed run equals the straight one, and
+// a checkpoint whose normalisation is missing or unusable is refused, naming the field.
+TEST_F(TrainerTest, InputNormalizationComesFromRandomEpisodesAndTravelsInTheCheckpoint) {
+  common::ExperimentConfig config = Point2dConfig(dir_.string(), "norm_straight");
+  config.optim.input_normalization_episodes = 4;  // 4 x 25 steps
+  config.run.env_steps = 300;
+  config.eval.every_env_steps = 100;
+  config.eval.episodes = 5;
+  config.run.checkpoint_every_env_steps = 100;
+  auto straight = MakeTrainer(config);
+  ASSERT_TRUE(straight->Run().ok());
+  const TdmLearner& learner = straight->learner();
+  ASSERT_TRUE(learner.has_input_normalization());
+  EXPECT_EQ(straight->rows().front().env_steps, 100) << "the first evaluation follows the random episodes";
+  EXPECT_EQ(straight->rows().front().updates, 0) << "no update during them";
+  const learner::InputNormalization& n = learner.input_normalization();
+  EXPECT_LT(n.action_mean.cwiseAbs().maxCoeff(), 0.2f) << "uniform actions in [-1, 1]";
+  EXPECT_NEAR(1.0f / n.action_scale[0], 1.0f / std::sqrt(3.0f), 0.1f) << "their deviation, 1/sqrt(3)";
+  EXPECT_GT(n.goal_scale.minCoeff(), 0.0f);
+  EXPECT_NE(learner.policy().params(), learner.trained_policy().params()) << "actors run the folded copy";
+
+  config.run.name = "norm_legs";
+  config.run.env_steps = 200;
+  ASSERT_TRUE(MakeTrainer(config)->Run().ok());
+  config.run.env_steps = 300;
+  auto resumed = MakeTrainer(config);
+  const Status status = resumed->Run(/*resume=*/true);
+  ASSERT_TRUE(status.ok()) << status.ToString();
+  EXPECT_EQ(resumed->learner().trained_policy().params(), learner.trained_policy().params());
+  EXPECT_EQ(resumed->learner().policy().params(), learner.policy().params());
+  EXPECT_EQ(resumed->learner().input_normalization().obs_scale, n.obs_scale);
+  ASSERT_EQ(resumed->rows().size(), straight->rows().size());
+  EXPECT_EQ(resumed->rows().back().final_distance_mean, straight->rows().back().final_distance_mean);
+
+  const std::string path = (dir_ / "norm_straight" / "checkpoint.pb").string();
+  common::Rng rng(3);
+  auto env = std::move(actor::MakeTask("point2d", 25)).value();
+  // a learner that normalises refuses a checkpoint of raw-input networks, and changes nothing
+  common::ExperimentConfig raw = Point2dConfig(dir_.string(), "raw");
+  raw.run.env_steps = 50;
+  ASSERT_TRUE(MakeTrainer(raw)->Run().ok());
+  auto normalising = std::move(TdmLearner::Create(env->spec(), config, rng)).value();
+  ASSERT_TRUE(normalising->SetInputNormalization(n).ok());
+  const Eigen::VectorXf before = normalising->trained_policy().params();
+  CheckpointExtras extras;
+  Status absent = ReadCheckpoint((dir_ / "raw" / "checkpoint.pb").string(), normalising.get(), &extras);
+  EXPECT_EQ(absent.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(absent.message().find("input_normalization: absent"), std::string::npos) << absent.message();
+  EXPECT_EQ(normalising->trained_policy().params(), before);
+
+  // a well-formed checkpoint with a zero scale (written without the checksum trailer, as an
+  // older tdm did) is refused by value
+  std::ifstream in(path, std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  proto::Checkpoint ckpt;
+  ASSERT_TRUE(ckpt.ParseFromString(bytes.substr(0, bytes.size() - 8)));
+  ckpt.mutable_input_normalization()->set_obs_scale(1, 0.0f);
+  std::ofstream(dir_ / "zero.pb", std::ios::binary) << ckpt.SerializeAsString();
+  auto fresh = std::move(TdmLearner::Create(env->spec(), config, rng)).value();
+  Status zero = ReadCheckpoint((dir_ / "zero.pb").string(), fresh.get(), &extras);
+  EXPECT_EQ(zero.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(zero.message().find("obs_scale[1]: 0 (expected a finite value > 0)"), std::string::npos) << zero.message();
+  EXPECT_FALSE(fresh->has_input_normalization());
+}
+
 TEST_F(TrainerTest, ModelBasedRunResumesItsDynamicsModel) {
   auto config = common::LoadConfigFile(
       std::string(TDM_SOURCE_DIR) + "/deploy/configs/point2d.pbtxt",

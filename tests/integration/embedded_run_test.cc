@@ -224,6 +224,18 @@ TEST_F(EmbeddedRun, ModelBasedWithoutThePlannerServiceIsRefused) {
       << learner.status().message();
 }
 
+// The input normalisation needs a random-action phase that only tdm-train has: a distributed or
+// embedded learner refuses the config at the start, naming the field, rather than train networks
+// its actors would run on other inputs.
+TEST_F(EmbeddedRun, InputNormalizationIsRefusedOutsideTdmTrain) {
+  config_.optim.input_normalization_episodes = 20;
+  auto learner = CreateLearner();
+  ASSERT_FALSE(learner.ok());
+  EXPECT_NE(learner.status().message().find("optim.input_normalization_episodes: 20 (expected 0 in a distributed"),
+            std::string::npos)
+      << learner.status().message();
+}
+
 // No planner at all: every missing reply falls back to the policy and is counted; after three
 // timeouts the actor stops asking for a second at a time, and the run completes and learns.
 TEST_F(EmbeddedRun, WithoutAPlannerActorsFallBackToThePolicy) {

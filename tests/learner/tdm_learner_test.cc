@@ -1,6 +1,7 @@
 #include "learner/tdm_learner.h"
 
 #include <cmath>
+#include <functional>
 #include <string>
 #include <tuple>
 #include <vector>
@@ -145,6 +146,183 @@ TEST_F(HandSizedUpdate, HardTargetUpdateCopiesEveryNUpdates) {
   learner->Update(batch_);
   EXPECT_EQ(learner->target_critic().params(), learner->critic().params());
   EXPECT_EQ(learner->target_policy().params(), learner->policy().params());
+}
+
+// The one-sample normalisation the hand-computed tests use: x_n = (x - mean) * scale.
+InputNormalization TinyNormalization() {
+  InputNormalization n;
+  n.obs_mean = Eigen::VectorXf::Constant(1, 0.1f);
+  n.obs_scale = Eigen::VectorXf::Constant(1, 2.0f);
+  n.action_mean = Eigen::VectorXf::Constant(1, -0.1f);
+  n.action_scale = Eigen::VectorXf::Constant(1, 0.5f);
+  n.goal_mean = Eigen::VectorXf::Constant(1, 0.3f);
+  n.goal_scale = Eigen::VectorXf::Constant(1, 4.0f);
+  return n;
+}
+
+// With an input normalisation both steps see (x - mean) * scale for s, a and g (tau raw), the
+// critic's Q keeps the raw goal (Q = -|f - g|), and the policy's gradient through the critic's
+// action input carries the action scale.
+TEST_F(HandSizedUpdate, StepsOnNormalisedInputsMatchHandComputedNumbers) {
+  ASSERT_TRUE(learner_->SetInputNormalization(TinyNormalization()).ok());
+  const UpdateStats stats = learner_->Update(batch_);
+  auto sn = [](double s) { return (s - 0.1) * 2; };
+  auto an = [](double a) { return (a + 0.1) * 0.5; };
+  auto gn = [](double g) { return (g - 0.3) * 4; };
+  const double s[2] = {0.5, -0.5}, a[2] = {0.2, -0.4}, s1[2] = {0.7, -0.3}, g[2] = {1.0, 0.2}, tau[2] = {0, 2};
+  auto policy = [&](double obs, double goal) { return std::tanh(0.1 * sn(obs) + 0.2 * gn(goal)); };
+  auto critic = [&](double obs, double act, double goal, double t) {
+    return 0.5 * sn(obs) + 1.0 * an(act) + 0.3 * gn(goal) + 0.1 * t;
+  };
+
+  // policy step (pre-update critic): dL/da = sign(f - g) / 2 * 1.0 * 0.5 (the action scale)
+  double policy_loss = 0, policy_grad[3] = {0, 0, 0};
+  for (int i = 0; i < 2; ++i) {
+    const double act = policy(s[i], g[i]);
+    const double f = critic(s[i], act, g[i], tau[i]);
+    policy_loss += std::abs(f - g[i]) / 2;
+    const double dpre = (f > g[i] ? 1.0 : -1.0) / 2 * 1.0 * 0.5 * (1 - act * act);
+    policy_grad[0] += dpre * sn(s[i]);
+    policy_grad[1] += dpre * gn(g[i]);
+    policy_grad[2] += dpre * tau[i];
+  }
+  EXPECT_NEAR(stats.policy_loss, policy_loss, 1e-6);
+  const double wp[3] = {0.1, 0.2, 0.0};
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NEAR(learner_->trained_policy().weight(0)(0, i), FirstAdamStep(wp[i], policy_grad[i], 0.01), 1e-6) << i;
+    // Adam's first step moves by lr * sign(g) whatever |g|; its first moment, (1 - beta1) g, shows g
+    EXPECT_NEAR(learner_->policy_optimizer().m()[i], 0.1 * policy_grad[i], 1e-7) << i;
+  }
+
+  // critic step: y0 = -|0.7 - 1.0| (the reward reads raw goals); y1 bootstraps at tau - 1 = 1
+  const double y[2] = {-0.3, -std::abs(critic(s1[1], policy(s1[1], g[1]), g[1], 1.0) - g[1])};
+  EXPECT_NEAR(stats.target_mean, (y[0] + y[1]) / 2, 1e-6);
+  double q_sum = 0, critic_grad[4] = {0, 0, 0, 0};
+  for (int i = 0; i < 2; ++i) {
+    const double f = critic(s[i], a[i], g[i], tau[i]);
+    const double q = -std::abs(f - g[i]);
+    q_sum += q;
+    const double dldf = (q - y[i]) / 2 * -(f > g[i] ? 1.0 : -1.0);  // Huber within delta: d / 2
+    const double in[4] = {sn(s[i]), an(a[i]), gn(g[i]), tau[i]};
+    for (int j = 0; j < 4; ++j) critic_grad[j] += dldf * in[j];
+  }
+  EXPECT_NEAR(stats.q_mean, q_sum / 2, 1e-6);
+  const double wc[4] = {0.5, 1.0, 0.3, 0.1};
+  for (int j = 0; j < 4; ++j) {
+    EXPECT_NEAR(learner_->trained_critic().weight(0)(0, j), FirstAdamStep(wc[j], critic_grad[j], 0.1), 1e-6) << j;
+    EXPECT_NEAR(learner_->critic_optimizer().m()[j], 0.1 * critic_grad[j], 1e-7) << j;
+  }
+
+  // what actors run: the same functions of raw inputs, the map folded into the first layer
+  const Eigen::Map<const Eigen::MatrixXf> w = learner_->trained_policy().weight(0);
+  EXPECT_NEAR(learner_->policy().weight(0)(0, 0), w(0, 0) * 2, 1e-6);
+  EXPECT_NEAR(learner_->policy().weight(0)(0, 1), w(0, 1) * 4, 1e-6);
+  EXPECT_NEAR(learner_->policy().weight(0)(0, 2), w(0, 2), 1e-6);
+  EXPECT_NEAR(learner_->policy().bias(0)[0],
+              learner_->trained_policy().bias(0)[0] - w(0, 0) * 2 * 0.1 - w(0, 1) * 4 * 0.3, 1e-6);
+}
+
+TEST_F(HandSizedUpdate, SetInputNormalizationRefusesWhatItCannotUse) {
+  struct Case {
+    std::function<void(InputNormalization*)> spoil;
+    std::string expected;
+  };
+  const std::vector<Case> cases = {
+      {[](InputNormalization* n) { n->obs_mean = Eigen::VectorXf::Zero(2); }, "obs: 2 means and 1 scales (expected 1"},
+      {[](InputNormalization* n) { n->action_scale[0] = 0; }, "action_scale[0]: 0 (expected a finite value > 0)"},
+      {[](InputNormalization* n) { n->goal_scale[0] = -1; }, "goal_scale[0]: -1 (expected a finite value > 0)"},
+      {[](InputNormalization* n) { n->goal_mean[0] = std::nanf(""); }, "goal_mean[0]: nan (expected a finite"},
+      {[](InputNormalization* n) { n->obs_scale[0] = INFINITY; }, "obs_scale[0]: inf"},
+  };
+  const Eigen::VectorXf policy_before = learner_->policy().params();
+  for (const Case& c : cases) {
+    InputNormalization n = TinyNormalization();
+    c.spoil(&n);
+    const Status status = learner_->SetInputNormalization(n);
+    EXPECT_EQ(status.code(), StatusCode::kInvalidArgument) << c.expected;
+    EXPECT_NE(status.message().find(c.expected), std::string::npos) << status.message();
+  }
+  EXPECT_FALSE(learner_->has_input_normalization());
+  EXPECT_EQ(&learner_->policy(), &learner_->trained_policy()) << "raw inputs: actors run the trained network";
+  EXPECT_EQ(learner_->policy().params(), policy_before);
+}
+
+TEST(InputNormalization, MeansAndInverseDeviationsOfTheSamples) {
+  Eigen::MatrixXf obs(2, 4), actions(1, 4), goals(1, 2);
+  obs << 1, 3, 1, 3,  //
+      5, 5, 5, 5;     // a constant feature is centred, not scaled
+  actions << 0, 4, 0, 4;
+  goals << -6, 6;
+  const Result<InputNormalization> n = ComputeInputNormalization(obs, actions, goals);
+  ASSERT_TRUE(n.ok()) << n.status().ToString();
+  EXPECT_FLOAT_EQ(n->obs_mean[0], 2);
+  EXPECT_FLOAT_EQ(n->obs_scale[0], 1);
+  EXPECT_FLOAT_EQ(n->obs_mean[1], 5);
+  EXPECT_FLOAT_EQ(n->obs_scale[1], 1);
+  EXPECT_FLOAT_EQ(n->action_mean[0], 2);
+  EXPECT_FLOAT_EQ(n->action_scale[0], 0.5f);
+  EXPECT_FLOAT_EQ(n->goal_mean[0], 0);
+  EXPECT_FLOAT_EQ(n->goal_scale[0], 1.0f / 6);
+
+  obs(0, 2) = std::nanf("");
+  const Result<InputNormalization> nan = ComputeInputNormalization(obs, actions, goals);
+  ASSERT_FALSE(nan.ok());
+  EXPECT_NE(nan.status().message().find("obs: a non-finite sample"), std::string::npos) << nan.status().ToString();
+  obs(0, 2) = 1;
+  const Result<InputNormalization> empty = ComputeInputNormalization(obs, actions, Eigen::MatrixXf(1, 0));
+  ASSERT_FALSE(empty.ok());
+  EXPECT_NE(empty.status().message().find("goal: no samples"), std::string::npos) << empty.status().ToString();
+}
+
+// Deep networks too: the folded copies on raw inputs compute what the trained networks compute
+// on normalised ones, after updates (the copies follow every change).
+TEST(InputNormalization, FoldedNetworksOnRawInputsEqualTrainedOnesOnNormalisedInputs) {
+  const auto spec = testing::SmallSpec();
+  ReplayBuffer replay(spec, 500);
+  for (int i = 0; i < 10; ++i) ASSERT_TRUE(replay.AddEpisode(testing::CountingEpisode(spec, i, 30, 0.01 * i)).ok());
+  common::ExperimentConfig config;
+  config.critic.hidden = {32, 32};
+  config.policy.hidden = {32, 32};
+  config.optim.batch_size = 16;
+  config.run.threads = 1;
+  common::Rng rng(9);
+  auto learner = std::move(TdmLearner::Create(spec, config, rng)).value();
+  InputNormalization n;
+  auto vec = [](std::vector<float> v) { return Eigen::VectorXf(Eigen::Map<Eigen::VectorXf>(v.data(), v.size())); };
+  n.obs_mean = vec({10, -2, 0.5f});
+  n.obs_scale = vec({0.1f, 3, 1});
+  n.action_mean = vec({0.2f, -0.3f});
+  n.action_scale = vec({1.5f, 2});
+  n.goal_mean = vec({10, 0.5f});
+  n.goal_scale = vec({0.1f, 1});
+  ASSERT_TRUE(learner->SetInputNormalization(n).ok());
+  common::Rng sample_rng(3);
+  Batch batch;
+  const Eigen::MatrixXf raw = Eigen::MatrixXf::Random(PolicyInputDim(spec), 7) * 5;
+  const Eigen::MatrixXf raw_critic = Eigen::MatrixXf::Random(CriticInputDim(spec), 7) * 5;
+  Eigen::VectorXf policy_mean(PolicyInputDim(spec)), policy_scale(PolicyInputDim(spec));
+  policy_mean << n.obs_mean, n.goal_mean, 0;
+  policy_scale << n.obs_scale, n.goal_scale, 1;
+  Eigen::VectorXf critic_mean(CriticInputDim(spec)), critic_scale(CriticInputDim(spec));
+  critic_mean << n.obs_mean, n.action_mean, n.goal_mean, 0;
+  critic_scale << n.obs_scale, n.action_scale, n.goal_scale, 1;
+  const Eigen::MatrixXf normalized = ((raw.colwise() - policy_mean).array().colwise() * policy_scale.array()).matrix();
+  const Eigen::MatrixXf normalized_critic =
+      ((raw_critic.colwise() - critic_mean).array().colwise() * critic_scale.array()).matrix();
+  for (int round = 0; round < 3; ++round) {
+    for (int i = 0; i < 5; ++i) {
+      ASSERT_TRUE(SampleBatch(replay, config.relabel, 0, 16, sample_rng, &batch).ok());
+      learner->Update(batch);
+    }
+    common::MlpWorkspace a, b;
+    common::Forward(learner->policy(), raw, &a);
+    common::Forward(learner->trained_policy(), normalized, &b);
+    EXPECT_LT((a.output() - b.output()).cwiseAbs().maxCoeff(), 1e-5f) << "round " << round;
+    common::Forward(learner->critic(), raw_critic, &a);
+    common::Forward(learner->trained_critic(), normalized_critic, &b);
+    EXPECT_LT((a.output() - b.output()).cwiseAbs().maxCoeff(), 1e-4f) << "round " << round;
+    EXPECT_GT(b.output().cwiseAbs().maxCoeff(), 1e-3f) << "a check on outputs that are not all 0";
+  }
 }
 
 // network.hidden_bias_init sets each network's hidden biases (and only those) at the start:

@@ -109,7 +109,7 @@ TEST(ConfigIo, SeveralBadFieldsAreAllListedWithPathAndValue) {
     }
     replay { capacity: 10 }
     relabel { rollout_goal_fraction: 1.5 tau_max: -2 stored_goals: 65 }
-    optim { batch_size: -3 critic_lr: 2 polyak: 1.0 discount: 0 huber_delta: 0 }
+    optim { batch_size: -3 critic_lr: 2 polyak: 1.0 discount: 0 huber_delta: 0 input_normalization_episodes: -1 }
     eval { every_env_steps: 1000 episodes: 0 }
   )pb";
   // task.name/run.name/threads also wrong, through the same parse
@@ -131,6 +131,7 @@ TEST(ConfigIo, SeveralBadFieldsAreAllListedWithPathAndValue) {
       "optim.discount: 0 (expected in (0, 1])",
       "optim.huber_delta: 0 (expected > 0",
       "optim.polyak: 1 (expected in [0, 1))",
+      "optim.input_normalization_episodes: -1 (expected in [0, 1000]; 0 = none)",
       "exploration.ou_sigma: nan (expected >= 0",
       "eval.episodes: 0 (expected >= 1 when eval.every_env_steps = 1000 > 0)",
       "run.name: \"a/b\" (expected",
@@ -139,7 +140,7 @@ TEST(ConfigIo, SeveralBadFieldsAreAllListedWithPathAndValue) {
   for (const std::string& line : expected_lines) EXPECT_NE(m.find(line), std::string::npos) << line << "\n" << m;
   // one header line, then one line per problem
   EXPECT_EQ(CountLines(m), 1 + static_cast<int>(expected_lines.size())) << m;
-  EXPECT_NE(m.find("16 problems"), std::string::npos) << m;
+  EXPECT_NE(m.find("17 problems"), std::string::npos) << m;
 }
 
 TEST(ConfigIo, CapacityBelowBatchSizeIsAnError) {
