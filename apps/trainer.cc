@@ -36,6 +36,9 @@ using learner::WriteReplaySnapshot;
 
 namespace {
 
+// salts the seed of the normalisation's goal stream, apart from every other stream of the seed
+constexpr uint64_t kNormalizationGoalSalt = 0x6e6f726d676f616cULL;  // "normgoal"
+
 double NowSeconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
@@ -122,10 +125,15 @@ Status Trainer::CollectNormalizationEpisodes() {
       act.col(col) = e.actions.col(t).cast<float>();
     }
   }
+  if (transitions == 0) {
+    return FailedPreconditionError(fmt::format(
+        "the normalisation needs at least one whole random episode, and run.env_steps {} ends before the first",
+        config_.run.env_steps));
+  }
   if (!dynamics_) {
     // as many rollout goals as transitions, from their own stream of the seed (rlkit draws
     // num_pretrain_paths x path length of them)
-    common::Rng goal_rng(config_.seed * 7919 + 29);
+    common::Rng goal_rng(common::Rng(config_.seed ^ kNormalizationGoalSalt).NextSeed());
     Eigen::MatrixXf goals(spec.goal_dim(), transitions);
     for (int64_t i = 0; i < transitions; ++i) goals.col(i) = env_->SampleGoal(goal_rng).cast<float>();
     TDM_ASSIGN_OR_RETURN(learner::InputNormalization normalization,
@@ -209,11 +217,6 @@ Status Trainer::Resume() {
   counters.sim_truncations = extras.sim_truncations;
   worker_->RestoreCounters(counters);
   rejected_episodes_ = extras.rejected_episodes;
-  if (config_.optim.input_normalization_episodes > 0 && !learner_->has_input_normalization()) {
-    return FailedPreconditionError(
-        fmt::format("--resume: {} holds no input normalisation, expected one (optim.input_normalization_episodes = {})",
-                    checkpoint, config_.optim.input_normalization_episodes));
-  }
   if (dynamics_) {
     TDM_RETURN_IF_ERROR(policy_->SetParams(learner_->policy().params(), learner_->counters().updates));
     TDM_RETURN_IF_ERROR(InstallDynamics());

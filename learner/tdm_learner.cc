@@ -49,13 +49,13 @@ Status CheckPart(const char* name, const Eigen::VectorXf& mean, const Eigen::Vec
                                             mean.size(), scale.size(), dim));
   }
   for (int i = 0; i < dim; ++i) {
-    if (!std::isfinite(mean[i])) {
-      return InvalidArgumentError(
-          fmt::format("input normalisation {}_mean[{}]: {} (expected a finite value)", name, i, mean[i]));
+    if (!(std::abs(mean[i]) <= kMaxInputMean)) {
+      return InvalidArgumentError(fmt::format("input normalisation {}_mean[{}]: {} (expected in [-{:g}, {:g}])", name,
+                                              i, mean[i], kMaxInputMean, kMaxInputMean));
     }
-    if (!std::isfinite(scale[i]) || scale[i] <= 0) {
-      return InvalidArgumentError(
-          fmt::format("input normalisation {}_scale[{}]: {} (expected a finite value > 0)", name, i, scale[i]));
+    if (!(scale[i] > 0 && scale[i] <= kMaxInputScale)) {
+      return InvalidArgumentError(fmt::format("input normalisation {}_scale[{}]: {} (expected in (0, {:g}])", name, i,
+                                              scale[i], kMaxInputScale));
     }
   }
   return OkStatus();
@@ -69,7 +69,7 @@ Status MomentsOf(const char* name, const MatrixXf& x, Eigen::VectorXf* mean, Eig
   const Eigen::VectorXd m = xd.rowwise().mean();
   const Eigen::VectorXd sd = ((xd.colwise() - m).array().square().rowwise().mean()).sqrt();
   *mean = m.cast<float>();
-  *scale = (sd.array() < 1e-6).select(1.0, sd.array().inverse()).cast<float>().matrix();
+  *scale = sd.array().max(static_cast<double>(kMinInputDeviation)).inverse().cast<float>().matrix();
   return OkStatus();
 }
 

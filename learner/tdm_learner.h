@@ -15,7 +15,8 @@
 //
 // A step whose loss or gradient is not finite is skipped (that network's parameters and
 // moments stay unchanged) and counted.
-// Not thread-safe: one owner thread calls Update(); it owns its worker thread.
+// Not thread-safe: one owner thread calls Update() and the accessors (policy() and critic()
+// refresh a cached copy when there is an input normalisation); it owns its worker thread.
 
 #include <atomic>
 #include <cstdint>
@@ -51,7 +52,8 @@ struct LearnerCounters {
 };
 
 // A fixed affine map of the networks' observation, action and goal inputs, x_n = (x - mean) .* scale
-// (rlkit's TdmNormalizer, REFERENCE.md §1.1; the tau input stays raw). The learner trains its
+// (after rlkit's TdmNormalizer, REFERENCE.md §1.1; the tau input stays raw, and Q = -|f - g|
+// keeps the raw goal, where rlkit's compares f with the normalised goal). The learner trains its
 // networks on normalised inputs; everyone else runs them on raw inputs through copies whose
 // first layer has the map folded in (TdmLearner::policy(), critic()).
 struct InputNormalization {
@@ -61,14 +63,19 @@ struct InputNormalization {
 };
 
 // The normalisation from sample columns (features x samples): each feature's mean, and
-// 1 / its standard deviation, or 1 where the deviation is below 1e-6 (a constant feature is
-// centred, not blown up). `goals` are rollout goals (rlkit draws them from the task's goal
-// distribution). InvalidArgument if a matrix is empty or holds a non-finite value.
+// 1 / max(its standard deviation, kMinInputDeviation), so a feature that hardly varies in the
+// samples (a puck the random arm never touched) is centred and scaled by at most 100, not blown
+// up. `goals` are rollout goals (rlkit draws them from the task's goal distribution).
+// InvalidArgument if a matrix is empty or holds a non-finite value.
+inline constexpr float kMinInputDeviation = 0.01f;
 Result<InputNormalization> ComputeInputNormalization(const Eigen::MatrixXf& obs, const Eigen::MatrixXf& actions,
                                                      const Eigen::MatrixXf& goals);
 
-// Whether `n` fits `spec` (sizes) and is usable (finite means, finite positive scales);
-// InvalidArgument naming the first bad field, index, value and what was expected.
+// Whether `n` fits `spec` (sizes) and is usable (means within +-kMaxInputMean, scales in
+// (0, kMaxInputScale]); InvalidArgument naming the first bad field, index, value and what was
+// expected.
+inline constexpr float kMaxInputMean = 1e6f;
+inline constexpr float kMaxInputScale = 1e4f;
 Status CheckInputNormalization(const InputNormalization& n, const common::EnvSpec& spec);
 
 // Network input layouts (rows of the column-per-sample matrices).
@@ -110,6 +117,8 @@ class TdmLearner {
   const common::Mlp& trained_critic() const { return critic_; }
   const common::Mlp& target_policy() const { return target_policy_; }
   const common::Mlp& target_critic() const { return target_critic_; }
+  // Writes through these must not outlive the next policy() / critic() call: the folded
+  // copies are marked stale here, when the reference is handed out.
   common::Mlp& mutable_policy() {
     folded_stale_ = true;
     return policy_;
@@ -127,6 +136,7 @@ class TdmLearner {
   const LearnerCounters& counters() const { return counters_; }
   void set_counters(const LearnerCounters& counters) { counters_ = counters; }
   const common::EnvSpec& spec() const { return spec_; }
+  const common::ExperimentConfig& config() const { return config_; }
   // Training FLOPs of one update at batch size B (GEMMs only), for reporting.
   double FlopsPerUpdate(int batch) const;
 

@@ -198,7 +198,8 @@ void LoadDynamics(const proto::DynamicsState& in, DynamicsLearner* dynamics) {
 Status WriteCheckpoint(const std::string& path, const TdmLearner& learner, const CheckpointExtras& extras,
                        const DynamicsLearner* dynamics) {
   proto::Checkpoint ckpt;
-  ckpt.set_format_version(kCheckpointFormatVersion);
+  ckpt.set_format_version(learner.has_input_normalization() ? kCheckpointFormatVersionNormalized
+                                                            : kCheckpointFormatVersion);
   ckpt.set_task(learner.spec().name);
   ckpt.set_config_text(extras.config_text);
   ckpt.set_model_fingerprint(learner.spec().model_fingerprint);
@@ -272,9 +273,12 @@ Status ReadCheckpoint(const std::string& path, TdmLearner* learner, CheckpointEx
   }
   proto::Checkpoint ckpt;
   if (!ckpt.ParseFromString(bytes)) return DataLossError("ReadCheckpoint: " + path + " does not parse as a Checkpoint");
-  if (ckpt.format_version() != kCheckpointFormatVersion) {
-    return InvalidArgumentError(
-        fmt::format("checkpoint format_version: {}, expected {}", ckpt.format_version(), kCheckpointFormatVersion));
+  const int expected_version =
+      ckpt.has_input_normalization() ? kCheckpointFormatVersionNormalized : kCheckpointFormatVersion;
+  if (ckpt.format_version() != expected_version) {
+    return InvalidArgumentError(fmt::format("checkpoint format_version: {}, expected {} (input_normalization {})",
+                                            ckpt.format_version(), expected_version,
+                                            ckpt.has_input_normalization() ? "present" : "absent"));
   }
   if (ckpt.task() != learner->spec().name) {
     return InvalidArgumentError(
@@ -289,10 +293,14 @@ Status ReadCheckpoint(const std::string& path, TdmLearner* learner, CheckpointEx
     normalization = LoadInputNormalization(ckpt.input_normalization());
     const Status usable = CheckInputNormalization(normalization, learner->spec());
     if (!usable.ok()) return InvalidArgumentError("checkpoint " + usable.message());
-  } else if (learner->has_input_normalization()) {
+  }
+  const bool expected = learner->has_input_normalization() || learner->config().optim.input_normalization_episodes > 0;
+  if (ckpt.has_input_normalization() != expected) {
     return InvalidArgumentError(
-        "checkpoint input_normalization: absent, expected one (the learner normalises its inputs; the file's "
-        "networks take raw inputs)");
+        expected ? "checkpoint input_normalization: absent, expected one (the learner normalises its inputs; the "
+                   "file's networks take raw inputs)"
+                 : "checkpoint input_normalization: present, expected none (optim.input_normalization_episodes is 0 "
+                   "in the learner's config)");
   }
   LoadNetwork(ckpt.policy(), &learner->mutable_policy(), &learner->mutable_target_policy(),
               &learner->policy_optimizer());

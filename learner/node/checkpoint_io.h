@@ -13,7 +13,11 @@
 
 namespace tdm::learner {
 
+// Version 2 marks a checkpoint whose networks were trained on normalised inputs (it holds an
+// input_normalization): a reader that predates it refuses the file instead of running those
+// networks on raw inputs. Files without one keep version 1, which every reader accepts.
 inline constexpr int kCheckpointFormatVersion = 1;
+inline constexpr int kCheckpointFormatVersionNormalized = 2;
 
 // Counters and RNG states that travel with the networks.
 struct CheckpointExtras {
@@ -37,9 +41,12 @@ Status WriteCheckpoint(const std::string& path, const TdmLearner& learner, const
                        const DynamicsLearner* dynamics = nullptr);
 
 // Restores into `learner` (built for the same spec and network shapes), and into `dynamics`
-// when given. DataLoss if the file does not parse; InvalidArgument (naming the field, got
-// and expected) if shapes, sizes, the task or the format version differ, or if `dynamics`
-// is given and the file holds none. On error `learner` and `dynamics` are unchanged.
+// when given; a file's input normalisation is set on the learner too. DataLoss if the file
+// does not parse; InvalidArgument (naming the field, got and expected) if shapes, sizes, the
+// task or the format version differ, if `dynamics` is given and the file holds none, or if
+// the file holds an input normalisation exactly when the learner expects none (its config's
+// optim.input_normalization_episodes is 0 and it has none) or the values are unusable. On
+// error `learner` and `dynamics` are unchanged.
 Status ReadCheckpoint(const std::string& path, TdmLearner* learner, CheckpointExtras* extras,
                       DynamicsLearner* dynamics = nullptr);
 

@@ -13,6 +13,7 @@
 #include <gtest/gtest.h>
 
 #include "actor/mujoco/tasks.h"
+#include "apps/trained_run.h"
 #include "common/gemm.h"
 #include "common/proto/checkpoint.pb.h"
 #include "common/proto/config_io.h"
@@ -483,7 +484,6 @@ TEST_F(TrainerTest, ResumeRefusesWhatItCannotContinue) {
   EXPECT_NE(stale.message().find("holds 300 inserted transitions, expected 400"), std::string::npos) << stale.message();
 }
 
-// A model-based run checkpoints its dynamics model and normalisation and resumes them.
 // optim.input_normalization_episodes: that many uniform-action episodes come first (counted, in the
 // replay), their observations and actions and as many task goals fix the networks' input
 // normalisation, which travels in the checkpoint; a resumed run equals the straight one, and
@@ -520,6 +520,13 @@ TEST_F(TrainerTest, InputNormalizationComesFromRandomEpisodesAndTravelsInTheChec
   ASSERT_EQ(resumed->rows().size(), straight->rows().size());
   EXPECT_EQ(resumed->rows().back().final_distance_mean, straight->rows().back().final_distance_mean);
 
+  // tdm-eval and the Python package load the run as trained: the folded networks, on raw inputs
+  Result<TrainedRun> loaded = LoadTrainedRun((dir_ / "norm_straight").string());
+  ASSERT_TRUE(loaded.ok()) << loaded.status().ToString();
+  ASSERT_TRUE(loaded->learner->has_input_normalization());
+  EXPECT_EQ(loaded->learner->policy().params(), learner.policy().params());
+  EXPECT_EQ(loaded->learner->critic().params(), learner.critic().params());
+
   const std::string path = (dir_ / "norm_straight" / "checkpoint.pb").string();
   common::Rng rng(3);
   auto env = std::move(actor::MakeTask("point2d", 25)).value();
@@ -527,14 +534,21 @@ TEST_F(TrainerTest, InputNormalizationComesFromRandomEpisodesAndTravelsInTheChec
   common::ExperimentConfig raw = Point2dConfig(dir_.string(), "raw");
   raw.run.env_steps = 50;
   ASSERT_TRUE(MakeTrainer(raw)->Run().ok());
-  auto normalising = std::move(TdmLearner::Create(env->spec(), config, rng)).value();
-  ASSERT_TRUE(normalising->SetInputNormalization(n).ok());
+  auto normalising = std::move(TdmLearner::Create(env->spec(), config, rng)).value();  // config: 4 episodes
   const Eigen::VectorXf before = normalising->trained_policy().params();
   CheckpointExtras extras;
   Status absent = ReadCheckpoint((dir_ / "raw" / "checkpoint.pb").string(), normalising.get(), &extras);
   EXPECT_EQ(absent.code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(absent.message().find("input_normalization: absent"), std::string::npos) << absent.message();
+  EXPECT_NE(absent.message().find("input_normalization: absent, expected one"), std::string::npos) << absent.message();
   EXPECT_EQ(normalising->trained_policy().params(), before);
+  EXPECT_FALSE(normalising->has_input_normalization());
+  // and one of raw inputs refuses a normalised checkpoint, rather than switch it on unasked
+  auto plain = std::move(TdmLearner::Create(env->spec(), raw, rng)).value();
+  Status present = ReadCheckpoint(path, plain.get(), &extras);
+  EXPECT_EQ(present.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(present.message().find("input_normalization: present, expected none"), std::string::npos)
+      << present.message();
+  EXPECT_FALSE(plain->has_input_normalization());
 
   // a well-formed checkpoint with a zero scale (written without the checksum trailer, as an
   // older tdm did) is refused by value
@@ -542,15 +556,17 @@ TEST_F(TrainerTest, InputNormalizationComesFromRandomEpisodesAndTravelsInTheChec
   std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   proto::Checkpoint ckpt;
   ASSERT_TRUE(ckpt.ParseFromString(bytes.substr(0, bytes.size() - 8)));
+  EXPECT_EQ(ckpt.format_version(), learner::kCheckpointFormatVersionNormalized) << "older readers refuse it";
   ckpt.mutable_input_normalization()->set_obs_scale(1, 0.0f);
   std::ofstream(dir_ / "zero.pb", std::ios::binary) << ckpt.SerializeAsString();
   auto fresh = std::move(TdmLearner::Create(env->spec(), config, rng)).value();
   Status zero = ReadCheckpoint((dir_ / "zero.pb").string(), fresh.get(), &extras);
   EXPECT_EQ(zero.code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(zero.message().find("obs_scale[1]: 0 (expected a finite value > 0)"), std::string::npos) << zero.message();
+  EXPECT_NE(zero.message().find("obs_scale[1]: 0 (expected in (0, 10000])"), std::string::npos) << zero.message();
   EXPECT_FALSE(fresh->has_input_normalization());
 }
 
+// A model-based run checkpoints its dynamics model and normalisation and resumes them.
 TEST_F(TrainerTest, ModelBasedRunResumesItsDynamicsModel) {
   auto config = common::LoadConfigFile(
       std::string(TDM_SOURCE_DIR) + "/deploy/configs/point2d.pbtxt",

@@ -229,9 +229,13 @@ TEST_F(HandSizedUpdate, SetInputNormalizationRefusesWhatItCannotUse) {
   };
   const std::vector<Case> cases = {
       {[](InputNormalization* n) { n->obs_mean = Eigen::VectorXf::Zero(2); }, "obs: 2 means and 1 scales (expected 1"},
-      {[](InputNormalization* n) { n->action_scale[0] = 0; }, "action_scale[0]: 0 (expected a finite value > 0)"},
-      {[](InputNormalization* n) { n->goal_scale[0] = -1; }, "goal_scale[0]: -1 (expected a finite value > 0)"},
-      {[](InputNormalization* n) { n->goal_mean[0] = std::nanf(""); }, "goal_mean[0]: nan (expected a finite"},
+      {[](InputNormalization* n) { n->action_scale[0] = 0; }, "action_scale[0]: 0 (expected in (0, 10000])"},
+      {[](InputNormalization* n) { n->goal_scale[0] = -1; }, "goal_scale[0]: -1 (expected in (0, 10000])"},
+      {[](InputNormalization* n) { n->obs_scale[0] = 1e5f; }, "obs_scale[0]: 100000 (expected in (0, 10000])"},
+      {[](InputNormalization* n) { n->goal_mean[0] = std::nanf(""); },
+       "goal_mean[0]: nan (expected in [-1e+06, 1e+06])"},
+      {[](InputNormalization* n) { n->action_mean[0] = -2e6f; },
+       "action_mean[0]: -2000000 (expected in [-1e+06, 1e+06])"},
       {[](InputNormalization* n) { n->obs_scale[0] = INFINITY; }, "obs_scale[0]: inf"},
   };
   const Eigen::VectorXf policy_before = learner_->policy().params();
@@ -250,7 +254,7 @@ TEST_F(HandSizedUpdate, SetInputNormalizationRefusesWhatItCannotUse) {
 TEST(InputNormalization, MeansAndInverseDeviationsOfTheSamples) {
   Eigen::MatrixXf obs(2, 4), actions(1, 4), goals(1, 2);
   obs << 1, 3, 1, 3,  //
-      5, 5, 5, 5;     // a constant feature is centred, not scaled
+      5, 5, 5, 5;     // a constant feature is centred, and scaled by 1 / kMinInputDeviation at most
   actions << 0, 4, 0, 4;
   goals << -6, 6;
   const Result<InputNormalization> n = ComputeInputNormalization(obs, actions, goals);
@@ -258,7 +262,7 @@ TEST(InputNormalization, MeansAndInverseDeviationsOfTheSamples) {
   EXPECT_FLOAT_EQ(n->obs_mean[0], 2);
   EXPECT_FLOAT_EQ(n->obs_scale[0], 1);
   EXPECT_FLOAT_EQ(n->obs_mean[1], 5);
-  EXPECT_FLOAT_EQ(n->obs_scale[1], 1);
+  EXPECT_FLOAT_EQ(n->obs_scale[1], 100);
   EXPECT_FLOAT_EQ(n->action_mean[0], 2);
   EXPECT_FLOAT_EQ(n->action_scale[0], 0.5f);
   EXPECT_FLOAT_EQ(n->goal_mean[0], 0);
@@ -371,24 +375,33 @@ TEST(TdmLearner, TwoThreadsGiveBitIdenticalResults) {
   config.critic.hidden = {32, 32};
   config.policy.hidden = {32, 32};
   config.optim.batch_size = 16;
-  std::unique_ptr<TdmLearner> learners[2];
-  for (int t = 0; t < 2; ++t) {
-    config.run.threads = t + 1;
-    common::Rng rng(9);
-    learners[t] = std::move(TdmLearner::Create(spec, config, rng)).value();
+  for (const bool normalized : {false, true}) {  // with an input normalisation as well
+    std::unique_ptr<TdmLearner> learners[2];
+    for (int t = 0; t < 2; ++t) {
+      config.run.threads = t + 1;
+      common::Rng rng(9);
+      learners[t] = std::move(TdmLearner::Create(spec, config, rng)).value();
+      if (normalized) {
+        InputNormalization n;
+        n.obs_mean = n.obs_scale = Eigen::VectorXf::LinSpaced(spec.observation_dim, 0.5f, 2.0f);
+        n.action_mean = n.action_scale = Eigen::VectorXf::LinSpaced(spec.action_dim, 0.5f, 3.0f);
+        n.goal_mean = n.goal_scale = Eigen::VectorXf::LinSpaced(spec.goal_dim(), 0.25f, 4.0f);
+        ASSERT_TRUE(learners[t]->SetInputNormalization(n).ok());
+      }
+    }
+    common::Rng sample_rng(3);
+    Batch batch;
+    for (int i = 0; i < 30; ++i) {
+      ASSERT_TRUE(SampleBatch(replay, config.relabel, 0, 16, sample_rng, &batch).ok());
+      UpdateStats a = learners[0]->Update(batch);
+      UpdateStats b = learners[1]->Update(batch);
+      EXPECT_EQ(a.critic_loss, b.critic_loss) << "normalized " << normalized;
+      EXPECT_EQ(a.policy_loss, b.policy_loss) << "normalized " << normalized;
+    }
+    EXPECT_EQ(learners[0]->policy().params(), learners[1]->policy().params());
+    EXPECT_EQ(learners[0]->critic().params(), learners[1]->critic().params());
+    EXPECT_EQ(learners[0]->target_critic().params(), learners[1]->target_critic().params());
   }
-  common::Rng sample_rng(3);
-  Batch batch;
-  for (int i = 0; i < 30; ++i) {
-    ASSERT_TRUE(SampleBatch(replay, config.relabel, 0, 16, sample_rng, &batch).ok());
-    UpdateStats a = learners[0]->Update(batch);
-    UpdateStats b = learners[1]->Update(batch);
-    EXPECT_EQ(a.critic_loss, b.critic_loss);
-    EXPECT_EQ(a.policy_loss, b.policy_loss);
-  }
-  EXPECT_EQ(learners[0]->policy().params(), learners[1]->policy().params());
-  EXPECT_EQ(learners[0]->critic().params(), learners[1]->critic().params());
-  EXPECT_EQ(learners[0]->target_critic().params(), learners[1]->target_critic().params());
 }
 
 // Every kernel this CPU runs (GEMM and elementwise passes together, as TDM_GEMM_KERNEL selects
