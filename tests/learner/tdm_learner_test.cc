@@ -278,16 +278,27 @@ TEST(InputNormalization, MeansAndInverseDeviationsOfTheSamples) {
   EXPECT_NE(empty.status().message().find("goal: no samples"), std::string::npos) << empty.status().ToString();
 }
 
+// The replay and networks of the multi-update tests: ten counting episodes of 30 steps, 2 x 32
+// nets, batch 16.
+void AddCountingEpisodes(const common::EnvSpec& spec, ReplayBuffer* replay) {
+  for (int i = 0; i < 10; ++i) EXPECT_TRUE(replay->AddEpisode(testing::CountingEpisode(spec, i, 30, 0.01 * i)).ok());
+}
+
+common::ExperimentConfig SmallNetworksConfig() {
+  common::ExperimentConfig config;
+  config.critic.hidden = {32, 32};
+  config.policy.hidden = {32, 32};
+  config.optim.batch_size = 16;
+  return config;
+}
+
 // Deep networks too: the folded copies on raw inputs compute what the trained networks compute
 // on normalised ones, after updates (the copies follow every change).
 TEST(InputNormalization, FoldedNetworksOnRawInputsEqualTrainedOnesOnNormalisedInputs) {
   const auto spec = testing::SmallSpec();
   ReplayBuffer replay(spec, 500);
-  for (int i = 0; i < 10; ++i) ASSERT_TRUE(replay.AddEpisode(testing::CountingEpisode(spec, i, 30, 0.01 * i)).ok());
-  common::ExperimentConfig config;
-  config.critic.hidden = {32, 32};
-  config.policy.hidden = {32, 32};
-  config.optim.batch_size = 16;
+  AddCountingEpisodes(spec, &replay);
+  common::ExperimentConfig config = SmallNetworksConfig();
   config.run.threads = 1;
   common::Rng rng(9);
   auto learner = std::move(TdmLearner::Create(spec, config, rng)).value();
@@ -370,11 +381,8 @@ TEST(TdmLearner, CreateRefusesAHiddenBiasInitOutOfRange) {
 TEST(TdmLearner, TwoThreadsGiveBitIdenticalResults) {
   const auto spec = testing::SmallSpec();
   ReplayBuffer replay(spec, 500);
-  for (int i = 0; i < 10; ++i) ASSERT_TRUE(replay.AddEpisode(testing::CountingEpisode(spec, i, 30, 0.01 * i)).ok());
-  common::ExperimentConfig config;
-  config.critic.hidden = {32, 32};
-  config.policy.hidden = {32, 32};
-  config.optim.batch_size = 16;
+  AddCountingEpisodes(spec, &replay);
+  common::ExperimentConfig config = SmallNetworksConfig();
   for (const bool normalized : {false, true}) {  // with an input normalisation as well
     std::unique_ptr<TdmLearner> learners[2];
     for (int t = 0; t < 2; ++t) {
@@ -415,13 +423,10 @@ struct KernelRun {
 KernelRun RunUpdatesWith(common::GemmKernel kernel, common::Activation activation, common::CriticLoss loss) {
   const auto spec = testing::SmallSpec();
   ReplayBuffer replay(spec, 500);
-  for (int i = 0; i < 10; ++i) EXPECT_TRUE(replay.AddEpisode(testing::CountingEpisode(spec, i, 30, 0.01 * i)).ok());
-  common::ExperimentConfig config;
-  config.critic.hidden = {32, 32};
-  config.policy.hidden = {32, 32};
+  AddCountingEpisodes(spec, &replay);
+  common::ExperimentConfig config = SmallNetworksConfig();
   config.critic.activation = config.policy.activation = activation;
   config.optim.loss = loss;
-  config.optim.batch_size = 16;
   config.run.threads = 1;
   EXPECT_TRUE(common::SetGemmKernel(kernel).ok());
   common::Rng rng(9);
