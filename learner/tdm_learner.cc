@@ -170,32 +170,27 @@ Status TdmLearner::SetInputNormalization(const InputNormalization& normalization
   normalized_ = true;
   const InputNormalization& n = normalization_;
   const Eigen::VectorXf zero = Eigen::VectorXf::Zero(1), one = Eigen::VectorXf::Ones(1);  // tau stays raw
-  policy_in_mean_.resize(PolicyInputDim(spec_));
-  policy_in_mean_ << n.obs_mean, n.goal_mean, zero;
-  policy_in_scale_.resize(PolicyInputDim(spec_));
-  policy_in_scale_ << n.obs_scale, n.goal_scale, one;
-  critic_in_mean_.resize(CriticInputDim(spec_));
-  critic_in_mean_ << n.obs_mean, n.action_mean, n.goal_mean, zero;
-  critic_in_scale_.resize(CriticInputDim(spec_));
-  critic_in_scale_ << n.obs_scale, n.action_scale, n.goal_scale, one;
+  policy_map_.mean.resize(PolicyInputDim(spec_));
+  policy_map_.mean << n.obs_mean, n.goal_mean, zero;
+  policy_map_.scale.resize(PolicyInputDim(spec_));
+  policy_map_.scale << n.obs_scale, n.goal_scale, one;
+  critic_map_.mean.resize(CriticInputDim(spec_));
+  critic_map_.mean << n.obs_mean, n.action_mean, n.goal_mean, zero;
+  critic_map_.scale.resize(CriticInputDim(spec_));
+  critic_map_.scale << n.obs_scale, n.action_scale, n.goal_scale, one;
   folded_stale_ = true;
   return OkStatus();
 }
 
-void TdmLearner::NormalizePolicyInput(MatrixXf* input) const {
+void TdmLearner::Normalize(const InputMap& map, MatrixXf* input) const {
   if (!normalized_) return;
-  input->array() = (input->colwise() - policy_in_mean_).array().colwise() * policy_in_scale_.array();
-}
-
-void TdmLearner::NormalizeCriticInput(MatrixXf* input) const {
-  if (!normalized_) return;
-  input->array() = (input->colwise() - critic_in_mean_).array().colwise() * critic_in_scale_.array();
+  input->array() = (input->colwise() - map.mean).array().colwise() * map.scale.array();
 }
 
 void TdmLearner::RefreshFolded() const {
   if (!folded_stale_) return;
-  FoldInto(policy_, policy_in_mean_, policy_in_scale_, &folded_policy_);
-  FoldInto(critic_, critic_in_mean_, critic_in_scale_, &folded_critic_);
+  FoldInto(policy_, policy_map_.mean, policy_map_.scale, &folded_policy_);
+  FoldInto(critic_, critic_map_.mean, critic_map_.scale, &folded_critic_);
   folded_stale_ = false;
 }
 
@@ -245,11 +240,11 @@ void TdmLearner::PolicyStep(const Batch& batch, UpdateStats* stats) {
   const CriticStructure structure = config_.critic_structure;
   // a_pi = pi(s, g, tau); f = critic(s, a_pi, g, tau)
   FillPolicyInput(batch.observation, batch.goal, batch.tau, 0.0f, &policy_in_);
-  NormalizePolicyInput(&policy_in_);
+  Normalize(policy_map_, &policy_in_);
   common::Forward(policy_, policy_in_, &ws_policy_);
   const MatrixXf& a_pi = ws_policy_.output();
   FillCriticInput(batch.observation, a_pi, batch.goal, batch.tau, 0.0f, &critic_in_pi_);
-  NormalizeCriticInput(&critic_in_pi_);
+  Normalize(critic_map_, &critic_in_pi_);
   common::Forward(critic_, critic_in_pi_, &ws_critic_pi_);
   const MatrixXf& f = ws_critic_pi_.output();
 
@@ -298,11 +293,11 @@ void TdmLearner::CriticGradients(const Batch& batch, UpdateStats* stats) {
   // no horizon (tau stays 0) and its own reward
   const float next_tau_offset = tdm_ ? -1.0f : 0.0f;
   FillPolicyInput(batch.next_observation, batch.goal, batch.tau, next_tau_offset, &next_policy_in_);
-  NormalizePolicyInput(&next_policy_in_);
+  Normalize(policy_map_, &next_policy_in_);
   common::Forward(target_policy_, next_policy_in_, &ws_target_policy_);
   FillCriticInput(batch.next_observation, ws_target_policy_.output(), batch.goal, batch.tau, next_tau_offset,
                   &next_critic_in_);
-  NormalizeCriticInput(&next_critic_in_);
+  Normalize(critic_map_, &next_critic_in_);
   common::Forward(target_critic_, next_critic_in_, &ws_target_critic_);
   if (tdm_) {
     TdmQ(ws_target_critic_.output(), batch.goal, structure, &next_q_);
@@ -315,7 +310,7 @@ void TdmLearner::CriticGradients(const Batch& batch, UpdateStats* stats) {
 
   // prediction Q(s, a, g, tau) and the regression loss
   FillCriticInput(batch.observation, batch.action, batch.goal, batch.tau, 0.0f, &critic_in_);
-  NormalizeCriticInput(&critic_in_);
+  Normalize(critic_map_, &critic_in_);
   common::Forward(critic_, critic_in_, &ws_critic_);
   const MatrixXf& f = ws_critic_.output();
   if (tdm_) {

@@ -146,8 +146,12 @@ class TdmLearner {
   void CriticGradients(const Batch& batch, UpdateStats* stats);
   void CriticApply(UpdateStats* stats);
   void UpdateTargets();
-  void NormalizePolicyInput(Eigen::MatrixXf* input) const;
-  void NormalizeCriticInput(Eigen::MatrixXf* input) const;
+  // x_n = (x - mean) .* scale per input row (tau's row: 0 and 1)
+  struct InputMap {
+    Eigen::VectorXf mean, scale;
+  };
+  // `input` (one network's input rows) through `map` when there is a normalisation
+  void Normalize(const InputMap& map, Eigen::MatrixXf* input) const;
   void RefreshFolded() const;
 
   common::EnvSpec spec_;
@@ -160,7 +164,7 @@ class TdmLearner {
   LearnerCounters counters_;
   bool normalized_ = false;
   InputNormalization normalization_;
-  Eigen::VectorXf policy_in_mean_, policy_in_scale_, critic_in_mean_, critic_in_scale_;  // per input row
+  InputMap policy_map_, critic_map_;                   // the normalisation laid out per network input row
   mutable common::Mlp folded_policy_, folded_critic_;  // raw-input copies (normalized_ only)
   mutable bool folded_stale_ = true;
   std::unique_ptr<common::WorkerThread> worker_;  // only with threads == 2
