@@ -146,9 +146,9 @@ int main(int argc, char** argv) {
       if (robot.lcm_url.empty()) {
         auto task = tdm::actor::TaskDefinition(cli.config.task.name);
         tdm::wire::AuthBus* sim_bus = node_bus("robot-sim-" + std::to_string(i), robot_bus->get());
-        auto sim = task.ok() ? tdm::actor::RobotSim::Create(
-                                   std::move(task).value(),
-                                   tdm::actor::RobotSimOptionsFromConfig(actor_config.robot, run_id), sim_bus)
+        tdm::actor::RobotSimOptions sim_options = tdm::actor::RobotSimOptionsFromConfig(actor_config.robot, run_id);
+        sim_options.start_engaged = false;  // a simulated arm inside this run, with no operator to release it
+        auto sim = task.ok() ? tdm::actor::RobotSim::Create(std::move(task).value(), sim_options, sim_bus)
                              : tdm::Result<std::unique_ptr<tdm::actor::RobotSim>>(task.status());
         if (!sim.ok()) {
           log->error("{}", sim.status().ToString());

@@ -36,6 +36,19 @@ class Bus {
     (void)handler;
     return FailedPreconditionError("this bus cannot subscribe by prefix (" + std::string(prefix) + ")");
   }
+  // For messages that must be acted on even when late or repeated (an e-stop engage): the
+  // handler gets every message whose origin the bus can vouch for, with `fresh` false when it
+  // failed the freshness checks (too old, from the future, a replay) and `stale_why` saying
+  // which. A bus without authentication vouches for nothing and calls every message fresh.
+  // One channel takes either Subscribe or SubscribeAuthentic on a bus, not both.
+  using AuthenticHandler = std::function<void(std::string_view channel, const uint8_t* data, size_t size, bool fresh,
+                                              const std::string& stale_why)>;
+  virtual Status SubscribeAuthentic(std::string_view channel, AuthenticHandler handler) {
+    return Subscribe(channel, [handler = std::move(handler)](std::string_view name, const uint8_t* data, size_t size) {
+      static const std::string kNone;
+      handler(name, data, size, /*fresh=*/true, kNone);
+    });
+  }
   // Dispatches pending messages to handlers, waiting up to `timeout` for the first one.
   // Returns how many messages were handled (0 on timeout).
   virtual Result<int> HandleFor(std::chrono::milliseconds timeout) = 0;

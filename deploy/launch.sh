@@ -5,7 +5,10 @@
 # --bridge makes the actors hardware bridges (robot.use_bridge): actor i drives the robot on
 # <prefix><i>_ROBOT_* (prefix ARM by default); --robot-sim also starts one tdm-robot-sim per
 # actor there (lock-step, or real time with --robot-rate HZ). Without --robot-sim, start your
-# robots' drivers on those channels (e.g. a real arm's LCM driver) before or after.
+# robots' drivers on those channels (e.g. a real arm's LCM driver) before or after. Drivers
+# come up e-stopped: launch.sh releases the tdm-robot-sims it started, once, at start (a sim
+# restarted after a crash stays stopped until you release it with tdm-estop); release your
+# own drivers yourself.
 # A crashed planner is restarted like an actor (actors fall back to their policy meanwhile).
 # Each node logs to <logs>/<node>.log; a crashed actor is restarted (new incarnation, the
 # learner discards its partial episode); Ctrl-C or SIGTERM stops everything cleanly (the
@@ -55,7 +58,7 @@ while (($#)); do
     --robot-prefix) robot_prefix=$2; shift 2 ;;
     --key) key=$2; shift 2 ;;
     --robot-key) robot_key=$2; shift 2 ;;
-    -h|--help) sed -n '2,29p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,32p' "$0"; exit 0 ;;
     *) echo "launch.sh: unknown argument $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -121,7 +124,8 @@ cleanup() {
   for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
   wait 2>/dev/null || true
 }
-trap 'cleanup; [[ -e $logs/refused ]] && exit 2; exit 130' INT TERM
+trap 'cleanup; [[ -e $logs/refused ]] && exit 2; exit 130' INT
+trap 'cleanup; [[ -e $logs/refused ]] && exit 2; exit 143' TERM
 
 if ((record)); then
   lcm-logger --lcm-url="$url" "$logs/run.lcmlog" > "$logs/lcm-logger.log" 2>&1 &
@@ -171,6 +175,20 @@ for ((i = 0; i < actors; i++)); do
     "${robot_args[@]}" "${sets[@]}" &
   pids+=($!)
 done
+
+if ((robot_sim)); then
+  run_id=$(awk '/^run \{/ { in_run = 1 } in_run && /^  name:/ { gsub(/"/, "", $2); print $2; exit }' <<<"$resolved")
+  # a driver comes up e-stopped (tdm-robot-sim does, as a real arm should): release the ones
+  # started here once each listens. One that crashes and is restarted stays stopped until the
+  # operator releases it.
+  for ((i = 0; i < actors; i++)); do
+    "$bin/apps/tdm-estop" release --run-id "$run_id" --robot-prefix "${robot_prefix}${i}_" --lcm-url "$url" \
+      "${robot_key_args[@]}" --reason "launch.sh start" --wait-s 60 >> "$logs/estop.log" 2>&1 &
+    pids+=($!)
+  done
+  echo "launch.sh: robots come up e-stopped; released once at start. Stop or release robot <i>:" \
+    "$bin/apps/tdm-estop engage|release --run-id $run_id --robot-prefix ${robot_prefix}<i>_ --robot-key $robot_key --lcm-url '$url'"
+fi
 
 rc=0; wait "$learner_pid" || rc=$?
 learner_pid=""

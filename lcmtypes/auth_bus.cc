@@ -220,7 +220,8 @@ Result<std::vector<uint8_t>> AuthBus::Seal(std::string_view channel, const std::
   return out;
 }
 
-Result<size_t> AuthBus::Verify(std::string_view channel, const uint8_t* data, size_t size, std::string* reason) {
+Result<AuthBus::Trailer> AuthBus::CheckTag(std::string_view channel, const uint8_t* data, size_t size,
+                                           std::string* reason) const {
   *reason = "auth_missing";
   if (size < kFixedBytes + kAuthTagBytes) {
     return DataLossError(fmt::format("{} bytes, expected an LCM message and a {}+ byte auth trailer", size,
@@ -251,11 +252,21 @@ Result<size_t> AuthBus::Verify(std::string_view channel, const uint8_t* data, si
     return InvalidArgumentError("the tag does not match (a forged or corrupted message, or another run's key)");
   }
   // authentic from here on: what follows may be trusted as the sender's own words
-  const std::string sender(reinterpret_cast<const char*>(data + body_size), sender_size);
-  const int64_t incarnation = static_cast<int64_t>(GetU64(fixed));
-  const uint64_t seq = GetU64(fixed + 8);
-  const int64_t timestamp = static_cast<int64_t>(GetU64(fixed + 16));
-  const double skew_s = static_cast<double>(timestamp - WallMicros()) * 1e-6;
+  Trailer trailer;
+  trailer.sender.assign(reinterpret_cast<const char*>(data + body_size), sender_size);
+  trailer.incarnation = static_cast<int64_t>(GetU64(fixed));
+  trailer.seq = GetU64(fixed + 8);
+  trailer.timestamp_us = static_cast<int64_t>(GetU64(fixed + 16));
+  trailer.body_size = body_size;
+  *reason = "";
+  return trailer;
+}
+
+Status AuthBus::CheckFresh(const Trailer& trailer, std::string* reason) {
+  const std::string& sender = trailer.sender;
+  const int64_t now = WallMicros();
+  const int64_t max_skew_us = static_cast<int64_t>(options_.max_skew_s * 1e6);
+  const double skew_s = static_cast<double>(trailer.timestamp_us - now) * 1e-6;
   if (std::abs(skew_s) > options_.max_skew_s) {
     *reason = "auth_clock_skew";
     return FailedPreconditionError(fmt::format(
@@ -263,6 +274,23 @@ Result<size_t> AuthBus::Verify(std::string_view channel, const uint8_t* data, si
         "with NTP)",
         sender, std::abs(skew_s), skew_s > 0 ? "ahead of" : "behind", options_.max_skew_s));
   }
+  // a sender's start time and sequence number are bounded by this node's clock: one message
+  // claiming a start in the future (or a seq no sender could have reached) would otherwise
+  // make every later message of the real sender look like a replay
+  if (trailer.incarnation > now + max_skew_us) {
+    *reason = "auth_clock_skew";
+    return FailedPreconditionError(fmt::format(
+        "{}: incarnation (start time) {} is {:.1f} s ahead of this node's clock (expected at most {:.0f} s)", sender,
+        trailer.incarnation, (trailer.incarnation - now) * 1e-6, options_.max_skew_s));
+  }
+  const uint64_t max_seq = static_cast<uint64_t>(std::max<int64_t>(1, now + max_skew_us - trailer.incarnation));
+  if (trailer.seq > max_seq) {
+    *reason = "auth_implausible_seq";
+    return FailedPreconditionError(fmt::format(
+        "{}: seq {} (expected at most {}: one message per microsecond since its start)", sender, trailer.seq, max_seq));
+  }
+  const int64_t incarnation = trailer.incarnation;
+  const uint64_t seq = trailer.seq;
   std::lock_guard<std::mutex> lock(mutex_);
   auto it = senders_.find(sender);
   if (it == senders_.end()) {
@@ -280,7 +308,7 @@ Result<size_t> AuthBus::Verify(std::string_view channel, const uint8_t* data, si
     it->second.seen[0] = true;
     it->second.last_used = ++uses_;
     *reason = "";
-    return body_size;
+    return OkStatus();
   }
   SenderState& state = it->second;
   if (incarnation < state.incarnation) {
@@ -318,7 +346,13 @@ Result<size_t> AuthBus::Verify(std::string_view channel, const uint8_t* data, si
   }
   state.last_used = ++uses_;
   *reason = "";
-  return body_size;
+  return OkStatus();
+}
+
+Result<size_t> AuthBus::Verify(std::string_view channel, const uint8_t* data, size_t size, std::string* reason) {
+  TDM_ASSIGN_OR_RETURN(Trailer trailer, CheckTag(channel, data, size, reason));
+  TDM_RETURN_IF_ERROR(CheckFresh(trailer, reason));
+  return trailer.body_size;
 }
 
 Status AuthBus::Publish(std::string_view channel, const std::vector<uint8_t>& bytes) {
@@ -355,6 +389,10 @@ Status AuthBus::Subscribe(std::string_view channel, Handler handler) {
                                                IsRobotChannel(channel) ? "robot" : "run", channel,
                                                IsRobotChannel(channel) ? "--robot-key FILE" : "--key FILE"));
   }
+  if (authentic_handlers_.count(channel) != 0) {
+    return FailedPreconditionError(
+        fmt::format("AuthBus {}: channel {} already has an authentic-message subscription", sender_, channel));
+  }
   // one inner subscription per channel: each message is verified once (a second check of the
   // same bytes would be a replay) and then handed to every handler of the channel
   auto it = handlers_.find(channel);
@@ -369,6 +407,39 @@ Status AuthBus::Subscribe(std::string_view channel, Handler handler) {
     const std::optional<size_t> body = VerifiedBody(name, data, size);
     if (!body) return;
     for (size_t i = 0; i < list->size(); ++i) (*list)[i](name, data, *body);
+  });
+}
+
+Status AuthBus::SubscribeAuthentic(std::string_view channel, AuthenticHandler handler) {
+  if (options_.insecure) return common::Bus::SubscribeAuthentic(channel, std::move(handler));
+  if (KeyFor(channel) == nullptr) {
+    return FailedPreconditionError(fmt::format("AuthBus {}: no {} key to check channel {} (expected {})", sender_,
+                                               IsRobotChannel(channel) ? "robot" : "run", channel,
+                                               IsRobotChannel(channel) ? "--robot-key FILE" : "--key FILE"));
+  }
+  if (handlers_.count(channel) != 0) {
+    return FailedPreconditionError(
+        fmt::format("AuthBus {}: channel {} already has a fresh-only subscription", sender_, channel));
+  }
+  auto it = authentic_handlers_.find(channel);
+  if (it != authentic_handlers_.end()) {
+    it->second->push_back(std::move(handler));
+    return OkStatus();
+  }
+  auto list = std::make_shared<std::vector<AuthenticHandler>>();
+  list->push_back(std::move(handler));
+  authentic_handlers_.emplace(std::string(channel), list);
+  return inner_->Subscribe(channel, [this, list](std::string_view name, const uint8_t* data, size_t size) {
+    std::string reason;
+    Result<Trailer> trailer = CheckTag(name, data, size, &reason);
+    if (!trailer.ok()) {
+      drops_->Count(std::string(name), reason, trailer.status().message());
+      return;
+    }
+    // authentic: handed on whatever its age or order, saying whether it was fresh
+    const Status fresh = CheckFresh(*trailer, &reason);
+    const std::string why = fresh.ok() ? std::string() : reason + ": " + std::string(fresh.message());
+    for (size_t i = 0; i < list->size(); ++i) (*list)[i](name, data, trailer->body_size, fresh.ok(), why);
   });
 }
 

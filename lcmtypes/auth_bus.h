@@ -16,6 +16,9 @@
 //   auth_bad_tag     the tag does not match (forged, corrupted, or another run's key)
 //   auth_clock_skew  the timestamp is more than max_skew_s from this node's clock (an old
 //                    message replayed late, or a sender whose clock is off: the detail says which way)
+//   auth_clock_skew  (also) the sender's incarnation (its start time) is ahead of this node's
+//                    clock by more than max_skew_s
+//   auth_implausible_seq  a seq above one per microsecond since the sender's incarnation
 //   auth_replay      the (sender, incarnation, seq) was seen already, is older than the replay
 //                    window, or the incarnation is older than the newest one of that sender
 // so no message that fails can change any state. The per-sender state is bounded
@@ -91,6 +94,9 @@ class AuthBus final : public common::Bus {
   Status Publish(std::string_view channel, const std::vector<uint8_t>& bytes) override;
   Status Subscribe(std::string_view channel, Handler handler) override;
   Status SubscribePrefix(std::string_view prefix, Handler handler) override;
+  // Every message with a good tag reaches `handler`, stale or replayed ones too (fresh = false,
+  // with the reason); bad tags are dropped and counted as in Subscribe.
+  Status SubscribeAuthentic(std::string_view channel, AuthenticHandler handler) override;
   Result<int> HandleFor(std::chrono::milliseconds timeout) override { return inner_->HandleFor(timeout); }
 
   // Counts drops into `drops` from now on (a node's own counters, so its stats show them).
@@ -111,6 +117,18 @@ class AuthBus final : public common::Bus {
   std::optional<size_t> VerifiedBody(std::string_view channel, const uint8_t* data, size_t size);
 
  private:
+  struct Trailer {
+    std::string sender;
+    int64_t incarnation = 0;
+    uint64_t seq = 0;
+    int64_t timestamp_us = 0;
+    size_t body_size = 0;
+  };
+  // The tag alone: auth_missing, auth_no_key, auth_bad_tag.
+  Result<Trailer> CheckTag(std::string_view channel, const uint8_t* data, size_t size, std::string* reason) const;
+  // Freshness of an authentic trailer: auth_clock_skew, auth_implausible_seq, auth_replay.
+  // Records it as seen when it passes.
+  Status CheckFresh(const Trailer& trailer, std::string* reason);
   struct SenderState {
     int64_t incarnation = 0;
     uint64_t newest_seq = 0;
@@ -130,6 +148,7 @@ class AuthBus final : public common::Bus {
   uint64_t uses_ = 0;
   // the handlers of each channel, behind one inner subscription (Subscribe's thread only)
   std::map<std::string, std::shared_ptr<std::vector<Handler>>, std::less<>> handlers_;
+  std::map<std::string, std::shared_ptr<std::vector<AuthenticHandler>>, std::less<>> authentic_handlers_;
 };
 
 }  // namespace tdm::wire

@@ -2,6 +2,7 @@
 # robot protocol in lcmtypes/ (lcmt_robot_command / _status / _estop).
 add_library(tdm_actor_hardware)
 target_sources(tdm_actor_hardware PRIVATE
+  estop_latch.cc
   hardware_bridge_env.cc
   robot_model.cc
   robot_sim.cc

@@ -46,10 +46,13 @@ Result<std::unique_ptr<HardwareBridgeEnv>> HardwareBridgeEnv::Create(const commo
                                            [self, alive](std::string_view, const uint8_t* d, size_t n) {
                                              if (!alive.expired()) self->OnStatus(d, n);
                                            }));
-  TDM_RETURN_IF_ERROR(robot_bus->Subscribe(env->Channel(wire::kRobotEstopChannel),
-                                           [self, alive](std::string_view, const uint8_t* d, size_t n) {
-                                             if (!alive.expired()) self->OnEstop(d, n);
-                                           }));
+  // the bridge's own latch starts released: the robot's status is what says stopped at start
+  env->latch_ = std::make_unique<EstopLatch>(wire::WallClockMicros(), /*engaged=*/false);
+  TDM_RETURN_IF_ERROR(robot_bus->SubscribeAuthentic(
+      env->Channel(wire::kRobotEstopChannel),
+      [self, alive](std::string_view, const uint8_t* d, size_t n, bool fresh, const std::string& stale_why) {
+        if (!alive.expired()) self->OnEstop(d, n, fresh, stale_why);
+      }));
   common::Logger(sender)->info(
       "{}: task {} through the robot on {}ROBOT_*: {} joints, torque limits x{}, status "
       "timeout {:.0f} ms",
@@ -130,12 +133,13 @@ void HardwareBridgeEnv::OnStatus(const uint8_t* data, size_t size) {
   last_utime_ = status->utime;
   have_seq_ = true;
   robot_estopped_ = status->mode == robot::kEstopped;
+  robot_heard_ = true;
   ++counters_.statuses;
   pending_.push_back(std::move(status).value());
   while (pending_.size() > 1024) pending_.pop_front();  // a bridge that stopped reading
 }
 
-void HardwareBridgeEnv::OnEstop(const uint8_t* data, size_t size) {
+void HardwareBridgeEnv::OnEstop(const uint8_t* data, size_t size, bool fresh, const std::string& stale_why) {
   std::string reason;
   auto estop = wire::DecodeRobotEstop(data, size, identity_.run_id, &reason);
   if (!estop.ok()) {
@@ -143,13 +147,18 @@ void HardwareBridgeEnv::OnEstop(const uint8_t* data, size_t size) {
     return;
   }
   auto log = common::Logger(identity_.sender);
-  if (estop->engaged) {
-    if (!estop_engaged_) log->warn("{}: e-stop engaged by {}: {}", identity_.sender, estop->sender, estop->reason);
-    estop_engaged_ = true;
-    estop_reason_ = estop->reason;  // Step truncates from now on; Reset waits for the release
-  } else if (estop_engaged_) {
-    log->info("{}: e-stop released by {}; the next episode resets first", identity_.sender, estop->sender);
-    estop_engaged_ = false;
+  std::string why;
+  switch (latch_->Apply(*estop, fresh, stale_why, wire::WallClockMicros(), &why)) {
+    case EstopLatch::Outcome::kEngaged:  // Step truncates from now on; Reset waits for the release
+      log->warn("{}: e-stop engaged by {}: {}{}", identity_.sender, estop->sender, estop->reason,
+                fresh ? "" : " (a late or repeated engage: obeyed)");
+      break;
+    case EstopLatch::Outcome::kReleased:
+      log->info("{}: e-stop released by {}; the next episode resets first", identity_.sender, estop->sender);
+      break;
+    case EstopLatch::Outcome::kRefused: drops_->Count(Channel(wire::kRobotEstopChannel), "release_refused", why); break;
+    case EstopLatch::Outcome::kAlreadyEngaged:
+    case EstopLatch::Outcome::kAlreadyReleased: break;
   }
 }
 
@@ -190,11 +199,12 @@ std::string HardwareBridgeEnv::Command(const Eigen::VectorXd& torque, int64_t po
   for (;;) {
     if (!NextStatus(deadline, status)) {
       ++counters_.status_timeouts;
-      have_last_ = false;  // the robot is gone: its last state is no longer news
+      have_last_ = false;    // the robot is gone: its last state is no longer news
+      robot_heard_ = false;  // and stopped, as far as we know, until a status says otherwise
       return "status_timeout";
     }
     if (restarted_) return "robot_restarted";
-    if (status->mode == robot::kEstopped || estop_engaged_) {
+    if (status->mode == robot::kEstopped || latch_->engaged()) {
       ++counters_.estop_truncations;
       return "estop";
     }
@@ -232,20 +242,26 @@ Eigen::VectorXd HardwareBridgeEnv::Observe(const lcmt_robot_status& status) {
 Result<Eigen::VectorXd> HardwareBridgeEnv::Reset(uint64_t seed) {
   (void)seed;  // the robot starts where the reset procedure leaves it
   episode_running_ = false;
-  if (estop_engaged()) {
+  const int64_t timeout_us = static_cast<int64_t>(config_.status_timeout_ms * 1000.0);
+  // read the robot channels before deciding: the e-stop channel is heard only here and in Step,
+  // so a reset that refused without reading would never hear the release. While stopped, wait
+  // up to the status timeout for a release (or a status saying released) before refusing.
+  (void)bus_->HandleFor(std::chrono::milliseconds(0));
+  for (const int64_t until = SteadyMicros() + timeout_us; estop_engaged() && SteadyMicros() < until;) {
+    (void)bus_->HandleFor(std::chrono::milliseconds(5));
+  }
+  if (latch_->engaged() || robot_estopped_) {
     return UnavailableError(fmt::format("{}: e-stop engaged ({}); release it to continue", identity_.sender,
-                                        estop_engaged_ ? estop_reason_ : "the robot reports mode estopped"));
+                                        latch_->engaged() ? latch_->reason() : "the robot reports mode estopped"));
   }
   // the newest state: the newest queued status, else the last one read if it is recent (a
   // lock-step robot only moves on command), else wait for one
   lcmt_robot_status status;
-  const int64_t timeout_us = static_cast<int64_t>(config_.status_timeout_ms * 1000.0);
-  (void)bus_->HandleFor(std::chrono::milliseconds(0));
   while (pending_.size() > 1) pending_.pop_front();
   const bool recent = pending_.empty() && have_last_ && SteadyMicros() - last_read_us_ <= timeout_us;
   if (recent) {
     status = last_;
-  } else if (!NextStatus(SteadyMicros() + timeout_us, &status)) {
+  } else if ((!robot_heard_ && pending_.empty()) || !NextStatus(SteadyMicros() + timeout_us, &status)) {
     ++counters_.status_timeouts;
     ++counters_.reset_failures;
     return UnavailableError(fmt::format("{}: no {} within {:.0f} ms; is the robot driver (tdm-robot-sim) running?",

@@ -39,6 +39,7 @@
 #include <vector>
 
 #include "actor/env.h"
+#include "actor/hardware/estop_latch.h"
 #include "actor/hardware/robot_model.h"
 #include "actor/mujoco/mujoco_env.h"
 #include "common/bus.h"
@@ -86,14 +87,17 @@ class HardwareBridgeEnv final : public Env {
   const BridgeCounters& counters() const { return counters_; }
   const common::DropCounters& drops() const { return *drops_; }
   const robot::RobotModel& robot() const { return robot_; }
-  bool estop_engaged() const { return estop_engaged_ || robot_estopped_; }
+  // Our e-stop channel's latch (estop_latch.h), or the robot's status says e-stopped, or no
+  // status has said otherwise yet (a bridge starts, and after a status timeout goes on, as if
+  // the robot were stopped until a status says it is not).
+  bool estop_engaged() const { return latch_->engaged() || robot_estopped_ || !robot_heard_; }
   // The torques of the newest command sent [N m].
   const Eigen::VectorXd& last_torque() const { return last_torque_; }
 
  private:
   HardwareBridgeEnv(const common::RobotConfig& config, common::Bus* bus) : config_(config), bus_(bus) {}
   void OnStatus(const uint8_t* data, size_t size);
-  void OnEstop(const uint8_t* data, size_t size);
+  void OnEstop(const uint8_t* data, size_t size, bool fresh, const std::string& stale_why);
   // The oldest unread status, pumping the bus until `deadline_us` (steady clock).
   bool NextStatus(int64_t deadline_us, lcmt_robot_status* status);
   // Sends `torque` (already clamped) answering status `answered`; then waits for the status
@@ -121,8 +125,9 @@ class HardwareBridgeEnv final : public Env {
   int64_t last_seq_ = -1, last_utime_ = 0;
   bool have_seq_ = false;   // a status was accepted: seq jumps are bounded from it
   bool restarted_ = false;  // a driver restart seen since the last step
-  bool estop_engaged_ = false, robot_estopped_ = false;
-  std::string estop_reason_;
+  std::unique_ptr<EstopLatch> latch_;
+  bool robot_estopped_ = false;  // the newest status says mode estopped
+  bool robot_heard_ = false;     // a status came since the start or the last status timeout
   int64_t next_command_seq_ = 0;
   Eigen::VectorXd last_torque_;
   bool episode_running_ = false;

@@ -67,16 +67,24 @@ Result<std::unique_ptr<RobotSim>> RobotSim::Create(MujocoTask task, const RobotS
                                      [self, alive](std::string_view, const uint8_t* d, size_t n) {
                                        if (!alive.expired()) self->OnCommand(d, n);
                                      }));
-  TDM_RETURN_IF_ERROR(bus->Subscribe(sim->Channel(wire::kRobotEstopChannel),
-                                     [self, alive](std::string_view, const uint8_t* d, size_t n) {
-                                       if (!alive.expired()) self->OnEstop(d, n);
-                                     }));
+  TDM_RETURN_IF_ERROR(bus->SubscribeAuthentic(
+      sim->Channel(wire::kRobotEstopChannel),
+      [self, alive](std::string_view, const uint8_t* d, size_t n, bool fresh, const std::string& stale_why) {
+        if (!alive.expired()) self->OnEstop(d, n, fresh, stale_why);
+      }));
+  sim->latch_ = std::make_unique<EstopLatch>(sim->options_.clock(), options.start_engaged);
+  sim->estopped_ = sim->latch_->engaged();
   common::Logger(options.sender)
       ->info("{} up: {} joints of {}, {} at {:.1f} ms per tick, command expiry {:.0f} ms ({}), first status seq {}",
              options.sender, sim->robot_.num_joints, task.name,
              options.rate_hz > 0 ? fmt::format("real time {:.0f} Hz", options.rate_hz) : std::string("lock-step"),
              sim->period_s_ * 1e3, options.command_expiry_s * 1e3,
              options.expiry_action == common::ExpiryAction::kHold ? "hold" : "zero torque", sim->first_seq_);
+  if (sim->estopped_) {
+    common::Logger(options.sender)
+        ->warn("{}: e-stopped until released (tdm-estop release --robot-prefix '{}' --run-id {} --robot-key FILE)",
+               options.sender, options.channel_prefix, options.run_id);
+  }
   return sim;
 }
 
@@ -188,7 +196,7 @@ void RobotSim::OnCommand(const uint8_t* data, size_t size) {
   if (lock_step()) StepAndPublish(now);  // one tick per command
 }
 
-void RobotSim::OnEstop(const uint8_t* data, size_t size) {
+void RobotSim::OnEstop(const uint8_t* data, size_t size, bool fresh, const std::string& stale_why) {
   std::string reason;
   auto estop = wire::DecodeRobotEstop(data, size, options_.run_id, &reason);
   if (!estop.ok()) {
@@ -196,19 +204,26 @@ void RobotSim::OnEstop(const uint8_t* data, size_t size) {
     return;
   }
   auto log = common::Logger(options_.sender);
-  if (estop->engaged) {
-    if (!estopped_) ++counters_.estops;
-    estopped_ = true;
-    log->warn("{}: e-stop engaged by {}: {}", options_.sender, estop->sender, estop->reason);
-  } else if (estopped_) {
-    // released: the old command is gone; a controller must command afresh
-    estopped_ = false;
-    mode_ = robot::kIdle;
-    have_command_ = false;
-    was_live_ = false;
-    hold_position_ = Position();
-    log->info("{}: e-stop released by {}", options_.sender, estop->sender);
+  std::string why;
+  switch (latch_->Apply(*estop, fresh, stale_why, options_.clock(), &why)) {
+    case EstopLatch::Outcome::kEngaged:
+      ++counters_.estops;
+      log->warn("{}: e-stop engaged by {}: {}{}", options_.sender, estop->sender, estop->reason,
+                fresh ? "" : " (a late or repeated engage: obeyed)");
+      break;
+    case EstopLatch::Outcome::kAlreadyEngaged: break;
+    case EstopLatch::Outcome::kReleased:
+      // released: the old command is gone; a controller must command afresh
+      mode_ = robot::kIdle;
+      have_command_ = false;
+      was_live_ = false;
+      hold_position_ = Position();
+      log->info("{}: e-stop released by {}", options_.sender, estop->sender);
+      break;
+    case EstopLatch::Outcome::kAlreadyReleased: break;
+    case EstopLatch::Outcome::kRefused: drops_.Count(Channel(wire::kRobotEstopChannel), "release_refused", why); break;
   }
+  estopped_ = latch_->engaged();
   Publish(options_.clock());
 }
 

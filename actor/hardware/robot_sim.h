@@ -19,6 +19,7 @@
 // another sender is refused until it has been silent for 1 s; command seqs must increase.
 // Torques are clamped to the model's limits and zeroed when pushing into a joint limit
 // (flags say so). E-stop engaged: no torque until released; commands are refused meanwhile.
+// The e-stop follows EstopLatch: engages always win, and the sim starts engaged.
 // Every refused or malformed message is counted in drops() by (channel, reason).
 //
 // Passive: bus handlers plus Tick(); the owner pumps the bus on the same thread. Not
@@ -30,6 +31,7 @@
 #include <memory>
 #include <string>
 
+#include "actor/hardware/estop_latch.h"
 #include "actor/hardware/robot_model.h"
 #include "actor/mujoco/mujoco_env.h"
 #include "common/bus.h"
@@ -51,7 +53,10 @@ struct RobotSimOptions {
   double hold_kp = 25.0, hold_kd = 10.0;  // [1/s^2], [1/s] HOLD gains per unit of joint inertia
   double controller_switch_s = 1.0;       // silence before another sender may command
   double joint_limit_margin = 0.0;        // [rad] torque into a limit is zeroed this close (< 0: off)
-  std::function<int64_t()> clock;         // wall clock [us]; default wire::WallClockMicros
+  // Comes up e-stopped (estop_latch.h): a driver that starts or restarts waits for an
+  // authenticated release. false only for a simulated arm owned by the run itself (tdm-run).
+  bool start_engaged = true;
+  std::function<int64_t()> clock;  // wall clock [us]; default wire::WallClockMicros
 };
 
 // Options from a run config's robot block.
@@ -104,7 +109,7 @@ class RobotSim {
  private:
   RobotSim(const RobotSimOptions& options, common::Bus* bus) : options_(options), bus_(bus) {}
   void OnCommand(const uint8_t* data, size_t size);
-  void OnEstop(const uint8_t* data, size_t size);
+  void OnEstop(const uint8_t* data, size_t size, bool fresh, const std::string& stale_why);
   // Steps one tick with the live command (or the expiry action) and publishes a status.
   void StepAndPublish(int64_t now);
   void Publish(int64_t now);
@@ -127,7 +132,8 @@ class RobotSim {
   int64_t first_seq_ = 0, seq_ = 0;
   int8_t mode_ = robot::kIdle;
   int32_t pending_flags_ = 0;  // reported with the next status
-  bool estopped_ = false;
+  bool estopped_ = true;       // latch_.engaged(), mirrored
+  std::unique_ptr<EstopLatch> latch_;
   bool have_command_ = false;  // a live-or-expired command exists
   bool was_live_ = false;      // the last tick applied a command
   Eigen::VectorXd command_torque_;

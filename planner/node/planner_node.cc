@@ -91,7 +91,10 @@ void PlannerNode::OnWeights(const lcmt_weights_chunk& chunk) {
     }
     planner_->SetDynamics(std::move(model).value());
     dynamics_version_ = done->version;
-    ++counters_.weights_applied;
+    if (++counters_.weights_applied == 1) {
+      common::Logger(identity_.sender)
+          ->info("{}: ready: serving plans with model v{}", identity_.sender, done->version);
+    }
     return;
   } else {
     return;  // another node's network
@@ -108,8 +111,9 @@ void PlannerNode::OnWeights(const lcmt_weights_chunk& chunk) {
   }
   if (!applied.ok()) {
     drops_.Count(channel, "rejected_params", applied.message());
-  } else {
-    ++counters_.weights_applied;
+  } else if (++counters_.weights_applied == 1) {
+    common::Logger(identity_.sender)
+        ->info("{}: ready: serving plans with weights v{}", identity_.sender, planner_->tdm_version());
   }
   policy_pending_.reset();
   critic_pending_.reset();

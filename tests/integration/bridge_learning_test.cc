@@ -19,6 +19,8 @@
 #include "actor/mujoco/tasks.h"
 #include "apps/embedded.h"
 #include "common/proto/config_io.h"
+#include "lcmtypes/channels.h"
+#include "lcmtypes/codec.h"
 #include "lcmtypes/lcm_bus.h"
 
 namespace tdm::learner {
@@ -52,6 +54,12 @@ TEST(BridgeRun, LearnsReacherThroughTheRobotProtocol) {
   auto bridge = actor::HardwareBridgeEnv::Create(*config, "bridge-run", "bridge-0", robot_bus.get());
   ASSERT_TRUE(bridge.ok()) << bridge.status().ToString();
   actor::HardwareBridgeEnv* env = bridge->get();
+  // the driver comes up e-stopped; the operator releases it once both ends listen
+  lcmt_robot_estop release;
+  wire::StampHeader(wire::Identity{"bridge-run", "operator"}, &release);
+  release.engaged = false;
+  release.reason = "start";
+  ASSERT_TRUE(robot_bus->Publish(wire::kRobotEstopChannel, wire::Encode(release)).ok());
   actor::ActorNodeOptions actor_options;
   actor_options.actor_id = 0;
   actor_options.run_id = "bridge-run";

@@ -44,4 +44,30 @@ grep -q "actor-0 exited with code 2" <<<"$out" || fail "no word of the refused a
 launch 30 logs3 --set optim.batch_size=-1
 ((rc == 2)) || fail "a bad --set: launch exited $rc, expected 2: $out"
 grep -q "optim.batch_size: -1" <<<"$out" || fail "the bad field is not named: $out"
-echo "PASS (launch): overlay starts the planner, refused configs stop the launch"
+# robots through launch.sh: the sims come up e-stopped and launch.sh releases them; an
+# operator's engage stops the bridge, which hears the release and goes on; the run finishes
+wait_for() {  # FILE TEXT: until FILE holds TEXT (60 s)
+  for _ in $(seq 600); do grep -qF "$2" "$1" 2>/dev/null && return 0; sleep 0.1; done
+  fail "$1 never said: $2 ($(tail -n 5 "$1" 2>/dev/null))"
+}
+arm_logs=$tmp/logs4
+# a budget no test reaches: the launch is stopped with SIGTERM once the bridge is released
+BUILD_DIR=$build "$src/deploy/launch.sh" --config "$src/deploy/configs/point2d.pbtxt" --url "$url" \
+  --logs "$arm_logs" --bridge --robot-sim --actors 1 --set run.env_steps=10000000 --set run.output_dir="$tmp/runs" \
+  --set run.name=arm --set robot.status_timeout_ms=100 > "$tmp/arm.out" 2>&1 &
+arm_pid=$!
+wait_for "$arm_logs/estop.log" "the robot's status shows it"
+wait_for "$arm_logs/learner.log" "actor 0 joined"  # the bridge listens: it steps the robot
+estop() {
+  "$build/apps/tdm-estop" "$1" --run-id arm --robot-prefix ARM0_ --lcm-url "$url" --reason test \
+    --robot-key "$arm_logs/robot.key" --wait-s 30 > /dev/null || fail "tdm-estop $1 failed"
+}
+estop engage
+wait_for "$arm_logs/actor-0.log" "e-stop engaged by tdm-estop: test"
+estop release
+wait_for "$arm_logs/actor-0.log" "e-stop released by tdm-estop"
+kill -TERM "$arm_pid"
+wait "$arm_pid"; rc=$?
+((rc == 143)) || fail "the bridge launch exited $rc on SIGTERM, expected 143: $(tail -n 20 "$tmp/arm.out")"
+[[ -s $tmp/runs/arm/checkpoint.pb ]] || fail "no checkpoint after the bridge launch was stopped"
+echo "PASS (launch): overlay starts the planner, refused configs stop the launch, a bridge hears the release"

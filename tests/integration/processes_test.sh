@@ -73,11 +73,22 @@ wait_for_steps() {  # wait until the learner has evaluated at >= $1 env steps (t
   fail "learner never reached $1 env steps"
 }
 
+wait_for_log() {  # wait until log $1 has the text $2 (timeout 60 s)
+  for _ in $(seq 600); do grep -qF "$2" "$1" 2>/dev/null && return 0; sleep 0.1; done
+  fail "$1 never said: $2"
+}
+# a driver comes up e-stopped: the operator releases it, repeating until its status shows it
+release_robot() {
+  "$build/apps/tdm-estop" release --run-id point2d --robot-prefix "ARM$1_" --lcm-url "$url" \
+    --robot-key "$work/robot.key" --wait-s 30 >> "estop.log" 2>&1 || fail "tdm-estop release of robot $1 failed"
+}
+
 [[ $case == planner || $case == model_based ]] && start_planner
 if [[ $case == bridge ]]; then for i in 0 1 2; do start_robot_sim "$i"; done; fi
 "$learner_bin" "${common[@]}" "${extra[@]}" > learner.log 2>&1 &
 learner_pid=$!
 for i in 0 1 2; do start_actor "$i"; done
+if [[ $case == bridge ]]; then for i in 0 1 2; do release_robot "$i"; done; fi
 
 if [[ $case == learn ]]; then
   # a second process with an actor id in use is refused, naming the running one
@@ -89,10 +100,15 @@ if [[ $case == learn ]]; then
 fi
 if [[ $case == kill_actor ]]; then
   wait_for_steps 1000
+  # actors 0 and 2 are paused until the learner has heard the restarted actor 1, so the run
+  # cannot end before it rejoins however fast the machine is
+  kill -STOP "$actor_pid_0" "$actor_pid_2"
   kill -9 "$actor_pid_1"
   wait "$actor_pid_1" 2>/dev/null
-  echo "killed actor 1 at $(env_steps_in_csv) env steps; restarting it"
+  echo "killed actor 1 at $(env_steps_in_csv) env steps (actors 0, 2 paused); restarting it"
   start_actor 1
+  wait_for_log learner.log "actor 1 rejoined"
+  kill -CONT "$actor_pid_0" "$actor_pid_2"
 fi
 if [[ $case == bad_messages ]]; then
   wait_for_steps 1000
@@ -108,25 +124,40 @@ if [[ $case == planner ]]; then
   kill -9 "$planner_pid"
   wait "$planner_pid" 2>/dev/null
   echo "killed the planner at $(env_steps_in_csv) env steps; restarting it in 0.5 s"
-  sleep 0.5
+  sleep 0.5  # every actor times out on it meanwhile (a 200 ms plan deadline)
+  # the actors pause until the restarted planner holds weights, so the run cannot end before
+  # it serves plans, however fast the machine
+  kill -STOP "$actor_pid_0" "$actor_pid_1" "$actor_pid_2"
+  mv planner.log planner-killed.log
   start_planner
+  wait_for_log planner.log "ready: serving plans"
+  kill -CONT "$actor_pid_0" "$actor_pid_1" "$actor_pid_2"
 fi
 if [[ $case == bridge ]]; then
   wait_for_steps 1000
+  # actors 0 and 2 pause while robot 1 is down, so the run cannot end before actor 1 has
+  # waited for it, however fast the machine
+  kill -STOP "$actor_pid_0" "$actor_pid_2"
   kill -9 "$robot_sim_pid_1"
   wait "$robot_sim_pid_1" 2>/dev/null
-  echo "killed robot-sim 1 at $(env_steps_in_csv) env steps; restarting it in 1 s"
-  sleep 1
+  echo "killed robot-sim 1 at $(env_steps_in_csv) env steps; restarting it once actor 1 waits"
+  wait_for_log actor-1.log "waits for its env"
   start_robot_sim 1
-  # an operator's e-stop on robot 2 for 1 s: its bridge stops and waits, then resets and goes on
+  # the restarted driver comes up e-stopped: actor 1 goes on only after the operator's release
+  release_robot 1
+  # an operator's e-stop on robot 2, with actors 0 and 1 paused: its bridge stops and waits,
+  # then resets and goes on after the release
+  kill -STOP "$actor_pid_1"
+  kill -CONT "$actor_pid_2"
   # an outsider's forged release first: it must not count
   "$build/apps/tdm-estop" release --run-id point2d --robot-prefix ARM2_ --lcm-url "$url" --insecure \
     > /dev/null || fail "tdm-estop (unsigned) failed"
   "$build/apps/tdm-estop" engage --run-id point2d --robot-prefix ARM2_ --lcm-url "$url" --reason test \
-    --robot-key "$work/robot.key" > /dev/null || fail "tdm-estop engage failed"
-  sleep 1
-  "$build/apps/tdm-estop" release --run-id point2d --robot-prefix ARM2_ --lcm-url "$url" \
-    --robot-key "$work/robot.key" > /dev/null || fail "tdm-estop release failed"
+    --robot-key "$work/robot.key" --wait-s 30 > /dev/null || fail "tdm-estop engage failed"
+  wait_for_log actor-2.log "e-stop engaged by tdm-estop: test"
+  release_robot 2
+  wait_for_log actor-2.log "e-stop released by tdm-estop"
+  kill -CONT "$actor_pid_0" "$actor_pid_1"
 fi
 if [[ $case == kill_learner ]]; then
   wait_for_steps 2000

@@ -3,12 +3,15 @@
 // message moved to another channel, one flipped bit), and the key files.
 #include "lcmtypes/auth_bus.h"
 
+#include <sodium.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include <chrono>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <string>
 #include <thread>
 #include <vector>
@@ -25,6 +28,37 @@ namespace {
 namespace fs = std::filesystem;
 
 constexpr const char* kChannel = "TDM_CONTROL";
+
+// What an insider holding the key can send: a trailer with any incarnation, seq and timestamp
+// (the layout of auth_bus.h, written out here independently of AuthBus::Seal).
+std::vector<uint8_t> SealAs(const AuthKey& key, const std::string& channel, std::vector<uint8_t> body,
+                            const std::string& sender, int64_t incarnation, uint64_t seq, int64_t timestamp_us) {
+  auto put = [&body](uint64_t v) {
+    for (int i = 7; i >= 0; --i) body.push_back(static_cast<uint8_t>(v >> (8 * i)));
+  };
+  body.insert(body.end(), sender.begin(), sender.end());
+  put(static_cast<uint64_t>(incarnation));
+  put(seq);
+  put(static_cast<uint64_t>(timestamp_us));
+  body.push_back(static_cast<uint8_t>(sender.size()));
+  body.push_back(1);
+  for (char c : std::string("TDMA")) body.push_back(static_cast<uint8_t>(c));
+  crypto_auth_hmacsha256_state state;
+  crypto_auth_hmacsha256_init(&state, key.bytes.data(), key.bytes.size());
+  const uint8_t length = static_cast<uint8_t>(channel.size());
+  crypto_auth_hmacsha256_update(&state, &length, 1);
+  crypto_auth_hmacsha256_update(&state, reinterpret_cast<const uint8_t*>(channel.data()), channel.size());
+  crypto_auth_hmacsha256_update(&state, body.data(), body.size());
+  uint8_t full[crypto_auth_hmacsha256_BYTES];
+  crypto_auth_hmacsha256_final(&state, full);
+  body.insert(body.end(), full, full + kAuthTagBytes);
+  return body;
+}
+
+int64_t NowMicros() {
+  return std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
 
 class AuthBusTest : public ::testing::Test {
  protected:
@@ -204,6 +238,69 @@ TEST_F(AuthBusTest, MessagesOutsideTheClockSkewBoundAreDropped) {
   Pump();
   EXPECT_TRUE(received_.empty());
   EXPECT_EQ(drops_.Get(kChannel, "auth_clock_skew"), 1);
+}
+
+// One message with a key and a real sender's name must not make the receiver drop that sender
+// for good: a start time in the future, or a seq no sender could have reached, is refused.
+TEST_F(AuthBusTest, AFutureStartTimeOrAnImpossibleSeqUnderARealNameLatchesNothing) {
+  AuthBus learner(lcm_.get(), Keys(), "learner", &drops_);
+  AuthBus receiver(lcm_.get(), Keys(), "actor-0", &drops_);
+  Listen(receiver, kChannel);
+  ASSERT_TRUE(learner.Publish(kChannel, ControlBytes(1)).ok());
+  Pump();
+  ASSERT_EQ(received_.size(), 1u);
+  const int64_t now = NowMicros();
+  ASSERT_TRUE(lcm_->Publish(kChannel, SealAs(run_key_, kChannel, ControlBytes(9), "learner",
+                                             std::numeric_limits<int64_t>::max(), 1, now))
+                  .ok());
+  ASSERT_TRUE(lcm_->Publish(kChannel, SealAs(run_key_, kChannel, ControlBytes(9), "learner", learner.incarnation(),
+                                             std::numeric_limits<uint64_t>::max(), now))
+                  .ok());
+  // a start 60 s ahead: past the 10 s skew
+  ASSERT_TRUE(
+      lcm_->Publish(kChannel, SealAs(run_key_, kChannel, ControlBytes(9), "learner", now + 60'000'000, 1, now)).ok());
+  Pump();
+  EXPECT_EQ(received_.size(), 1u);
+  EXPECT_EQ(drops_.Get(kChannel, "auth_clock_skew"), 2) << drops_.Summary();
+  EXPECT_EQ(drops_.Get(kChannel, "auth_implausible_seq"), 1) << drops_.Summary();
+  // the real learner goes on being heard
+  ASSERT_TRUE(learner.Publish(kChannel, ControlBytes(2)).ok());
+  ASSERT_TRUE(learner.Publish(kChannel, ControlBytes(3)).ok());
+  Pump();
+  EXPECT_EQ(received_.size(), 3u) << drops_.Summary();
+}
+
+// SubscribeAuthentic (the e-stop's): every authentic message is handed on, the late and the
+// repeated ones marked not fresh with the reason; forgeries are still dropped.
+TEST_F(AuthBusTest, AnAuthenticSubscriptionHandsOnLateAndRepeatedMessagesMarked) {
+  const std::string channel = "ARM0_ROBOT_ESTOP";
+  AuthBus robot(lcm_.get(), Keys(/*robot=*/true), "robot-sim", &drops_);
+  AuthBus operator_bus(lcm_.get(), Keys(/*robot=*/true), "tdm-estop", &drops_);
+  std::vector<std::pair<bool, std::string>> heard;
+  ASSERT_TRUE(robot
+                  .SubscribeAuthentic(channel, [&](std::string_view, const uint8_t*, size_t, bool fresh,
+                                                   const std::string& why) { heard.emplace_back(fresh, why); })
+                  .ok());
+  EXPECT_FALSE(robot.Subscribe(channel, [](std::string_view, const uint8_t*, size_t) {}).ok())
+      << "one channel takes one kind of subscription";
+  auto sealed = operator_bus.Seal(channel, ControlBytes(1));
+  ASSERT_TRUE(sealed.ok());
+  ASSERT_TRUE(lcm_->Publish(channel, *sealed).ok());
+  ASSERT_TRUE(lcm_->Publish(channel, *sealed).ok());  // replayed
+  const int64_t now = NowMicros();
+  ASSERT_TRUE(lcm_->Publish(channel, SealAs(robot_key_, channel, ControlBytes(1), "watchdog", now - 60'000'000, 1,
+                                            now - 60'000'000))
+                  .ok());  // a minute late
+  AuthKey wrong = RandomKey();
+  ASSERT_TRUE(lcm_->Publish(channel, SealAs(wrong, channel, ControlBytes(1), "tdm-estop", now, 1, now)).ok());
+  Pump();
+  ASSERT_EQ(heard.size(), 3u);
+  EXPECT_TRUE(heard[0].first);
+  EXPECT_FALSE(heard[1].first);
+  EXPECT_NE(heard[1].second.find("auth_replay"), std::string::npos) << heard[1].second;
+  EXPECT_FALSE(heard[2].first);
+  EXPECT_NE(heard[2].second.find("auth_clock_skew"), std::string::npos) << heard[2].second;
+  EXPECT_EQ(drops_.Get(channel, "auth_bad_tag"), 1);
 }
 
 TEST_F(AuthBusTest, TheRobotChannelsTakeTheirOwnKey) {
