@@ -383,10 +383,11 @@ Status Trainer::Run(bool resume) {
       TDM_RETURN_IF_ERROR(InstallDynamics());
     } else if (replay_.size() >= config_.optim.batch_size) {
       for (int i = 0; i < config_.updates_per_env_step; ++i) {
-        TDM_RETURN_IF_ERROR(
-            SampleBatch(replay_, config_.relabel, config_.seed, config_.optim.batch_size, sample_rng_, &batch_));
+        TDM_RETURN_IF_ERROR(SampleBatch(replay_, config_.relabel, config_.seed, config_.optim.batch_size, sample_rng_,
+                                        &batch_, &provenance_));
         const UpdateStats stats = learner_->Update(batch_);
         averages_.Add(stats);
+        averages_.AddHealth(stats, batch_, provenance_, replay_.total_inserted());
       }
       TDM_RETURN_IF_ERROR(PublishNetworks());
     }

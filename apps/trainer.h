@@ -112,7 +112,8 @@ class Trainer {
   int64_t rejected_episodes_ = 0;
 
   // running sums since the last row / progress line
-  UpdateAverages averages_;  // since the last progress row
+  UpdateAverages averages_;                          // since the last progress row
+  std::vector<learner::GoalProvenance> provenance_;  // of batch_
   double start_time_ = 0, last_row_time_ = 0, last_print_time_ = 0;
   double wall_offset_ = 0;  // wall seconds of the run before a resume
   int64_t last_row_updates_ = 0, last_row_steps_ = 0, last_print_updates_ = 0, last_print_steps_ = 0;

@@ -277,9 +277,11 @@ void TdmLearner::PolicyStep(const Batch& batch, UpdateStats* stats) {
     loss += w * static_cast<double>(z.squaredNorm()) / b;
     dloss_dpre_ += (2.0f * static_cast<float>(w) / static_cast<float>(b)) * z;
   }
+  stats->pre_tanh_saturated = (ws_policy_.pre_output().array().abs() > kSaturatedPreTanh).cast<double>().mean();
   common::Backward(policy_, policy_in_, &ws_policy_, dloss_dpre_, OutputGradient::kPreActivation, &policy_grad_);
 
   stats->policy_loss = loss;
+  stats->policy_grad_norm = static_cast<double>(policy_grad_.norm());
   if (!std::isfinite(loss) || !common::Elementwise().all_finite(policy_grad_.data(), policy_grad_.size())) {
     stats->policy_skipped = true;
     return;
@@ -344,7 +346,9 @@ void TdmLearner::CriticGradients(const Batch& batch, UpdateStats* stats) {
 
   stats->critic_loss = loss;
   stats->q_mean = q_.mean();
+  stats->q_min = q_.minCoeff();
   stats->target_mean = target_.mean();
+  stats->critic_grad_norm = static_cast<double>(critic_grad_.norm());
   critic_grad_ok_ = std::isfinite(loss) && common::Elementwise().all_finite(critic_grad_.data(), critic_grad_.size());
 }
 

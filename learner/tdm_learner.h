@@ -37,13 +37,21 @@
 namespace tdm::learner {
 
 struct UpdateStats {
-  double critic_loss = 0;       // Huber/MSE of Q - y
-  double policy_loss = 0;       // -mean Q(s, pi(s, g, tau), g, tau) (+ penalty)
-  double q_mean = 0;            // mean Q(s, a, g, tau) over the batch
-  double target_mean = 0;       // mean y
-  bool critic_skipped = false;  // non-finite loss or gradient: no critic step
-  bool policy_skipped = false;  // non-finite loss or gradient: no policy step
+  double critic_loss = 0;         // Huber/MSE of Q - y
+  double policy_loss = 0;         // -mean Q(s, pi(s, g, tau), g, tau) (+ penalty)
+  double q_mean = 0;              // mean Q(s, a, g, tau) over the batch
+  double q_min = 0;               // its smallest element
+  double target_mean = 0;         // mean y
+  double critic_grad_norm = 0;    // L2 norm of the critic's loss gradient (before Adam)
+  double policy_grad_norm = 0;    // L2 norm of the policy's loss gradient (before Adam)
+  double pre_tanh_saturated = 0;  // share of the policy's pre-tanh outputs with |z| > kSaturatedPreTanh
+  bool critic_skipped = false;    // non-finite loss or gradient: no critic step
+  bool policy_skipped = false;    // non-finite loss or gradient: no policy step
 };
+
+// A pre-tanh output this large has tanh within 0.5% of the bound: its gradient is < 1% of
+// the linear one, so a policy stuck there hardly learns (learning health, progress.csv).
+inline constexpr float kSaturatedPreTanh = 3.0f;
 
 struct LearnerCounters {
   int64_t updates = 0;

@@ -237,15 +237,17 @@ LearnerNodeCounters LearnerNode::counters() const {
 Status LearnerNode::RunUpdates() {
   const double deadline = NowSeconds() + options_.max_tick_s;
   while (Updates() < target_updates() && NowSeconds() < deadline) {
-    TDM_RETURN_IF_ERROR(
-        SampleBatch(replay_, config_.relabel, config_.seed, config_.optim.batch_size, sample_rng_, &batch_));
+    TDM_RETURN_IF_ERROR(SampleBatch(replay_, config_.relabel, config_.seed, config_.optim.batch_size, sample_rng_,
+                                    &batch_, &provenance_));
     UpdateStats stats;
     if (dynamics_) {
       stats.critic_loss = dynamics_->Update(batch_);  // the model's loss, as tdm-train reports it
+      averages_.Add(stats);
     } else {
       stats = learner_->Update(batch_);
+      averages_.Add(stats);
+      averages_.AddHealth(stats, batch_, provenance_, replay_.total_inserted());
     }
-    averages_.Add(stats);
     if ((Updates() - resumed_updates_offset_) % options_.weights_every_updates == 0) {
       PublishWeights(true);
     }

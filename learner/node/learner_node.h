@@ -167,7 +167,8 @@ class LearnerNode {
   bool done_ = false;
   double start_s_ = 0, last_control_s_ = -1e9, last_stats_s_ = 0, last_announce_s_ = 0;
   int64_t last_stats_updates_ = 0, last_stats_steps_ = 0;
-  UpdateAverages averages_;  // since the last progress row
+  UpdateAverages averages_;                 // since the last progress row
+  std::vector<GoalProvenance> provenance_;  // of batch_
   double last_row_s_ = 0;
   int64_t last_row_updates_ = 0, last_row_steps_ = 0;
 };

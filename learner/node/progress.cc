@@ -1,5 +1,6 @@
 #include "learner/node/progress.h"
 
+#include <algorithm>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
@@ -9,11 +10,58 @@
 namespace tdm::learner {
 
 namespace {
-constexpr const char* kHeader =
+// the columns before the learner's health: progress.csv files written before it have only these
+constexpr const char* kBaseHeader =
     "env_steps,updates,episodes,eval_final_distance_mean,eval_final_distance_std,critic_loss,policy_loss,q_mean,"
     "updates_per_s,env_steps_per_s,wall_s,replay_size,nonfinite_updates,sim_truncations,rejected_episodes";
-constexpr int kColumns = 15;
+constexpr int kBaseColumns = 15;
+constexpr const char* kHealthHeader =
+    ",q_min,target_mean,critic_grad_norm,policy_grad_norm,pre_tanh_saturated,actions_at_bound,replay_age_mean,"
+    "rollout_goal_share,tau_mean";
+constexpr int kColumns = kBaseColumns + 9;
+const std::string kHeader = std::string(kBaseHeader) + kHealthHeader;
 }  // namespace
+
+void UpdateAverages::AddHealth(const UpdateStats& stats, const Batch& batch,
+                               const std::vector<GoalProvenance>& provenance, int64_t inserted) {
+  q_min = health_count == 0 ? stats.q_min : std::min(q_min, stats.q_min);
+  target_sum += stats.target_mean;
+  critic_grad_sum += stats.critic_grad_norm;
+  policy_grad_sum += stats.policy_grad_norm;
+  saturated_sum += stats.pre_tanh_saturated;
+  at_bound_sum += (batch.action.array().abs() >= 0.999f).cast<double>().mean();
+  double age = 0, rollout = 0;
+  for (const GoalProvenance& p : provenance) {
+    age += static_cast<double>(inserted - 1 - p.transition);
+    rollout += p.goal_source < 0 ? 1.0 : 0.0;
+  }
+  const double n = std::max<size_t>(1, provenance.size());
+  age_sum += age / n;
+  rollout_sum += rollout / n;
+  tau_sum += batch.tau.size() > 0 ? static_cast<double>(batch.tau.mean()) : 0.0;
+  ++health_count;
+}
+
+void UpdateAverages::MoveInto(EvalRow* row) {
+  if (count > 0) {
+    row->critic_loss = critic_loss();
+    row->policy_loss = policy_loss();
+    row->q_mean = q_sum / count;
+  }
+  if (health_count > 0) {
+    const double n = static_cast<double>(health_count);
+    row->q_min = q_min;
+    row->target_mean = target_sum / n;
+    row->critic_grad_norm = critic_grad_sum / n;
+    row->policy_grad_norm = policy_grad_sum / n;
+    row->pre_tanh_saturated = saturated_sum / n;
+    row->actions_at_bound = at_bound_sum / n;
+    row->replay_age_mean = age_sum / n;
+    row->rollout_goal_share = rollout_sum / n;
+    row->tau_mean = tau_sum / n;
+  }
+  *this = UpdateAverages{};
+}
 
 Status StartProgressCsv(const std::string& path) {
   std::ofstream csv(path, std::ios::trunc);
@@ -24,10 +72,13 @@ Status StartProgressCsv(const std::string& path) {
 
 Status AppendProgressCsv(const std::string& path, const EvalRow& r) {
   std::ofstream csv(path, std::ios::app);
-  csv << fmt::format("{},{},{},{:.6f},{:.6f},{:.6g},{:.6g},{:.6g},{:.1f},{:.1f},{:.1f},{},{},{},{}\n", r.env_steps,
+  csv << fmt::format("{},{},{},{:.6f},{:.6f},{:.6g},{:.6g},{:.6g},{:.1f},{:.1f},{:.1f},{},{},{},{}", r.env_steps,
                      r.updates, r.episodes, r.final_distance_mean, r.final_distance_std, r.critic_loss, r.policy_loss,
                      r.q_mean, r.updates_per_s, r.env_steps_per_s, r.wall_s, r.replay_size, r.nonfinite_updates,
-                     r.sim_truncations, r.rejected_episodes);
+                     r.sim_truncations, r.rejected_episodes)
+      << fmt::format(",{:.6g},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g}\n", r.q_min, r.target_mean,
+                     r.critic_grad_norm, r.policy_grad_norm, r.pre_tanh_saturated, r.actions_at_bound,
+                     r.replay_age_mean, r.rollout_goal_share, r.tau_mean);
   if (!csv) return UnavailableError("cannot append to " + path);
   return OkStatus();
 }
@@ -36,9 +87,10 @@ Result<std::vector<EvalRow>> ReadProgressCsv(const std::string& path) {
   std::ifstream csv(path);
   if (!csv) return NotFoundError("no progress file " + path);
   std::string line;
-  if (!std::getline(csv, line) || line != kHeader) {
+  if (!std::getline(csv, line) || (line != kHeader && line != kBaseHeader)) {
     return DataLossError(fmt::format("{} line 1: not a progress header (expected '{}')", path, kHeader));
   }
+  const int columns = line == kHeader ? kColumns : kBaseColumns;  // an older file: no health columns
   std::vector<EvalRow> rows;
   for (int number = 2; std::getline(csv, line); ++number) {
     if (line.empty()) continue;
@@ -53,8 +105,8 @@ Result<std::vector<EvalRow>> ReadProgressCsv(const std::string& path) {
             fmt::format("{} line {}: field {} is '{}', expected a number", path, number, v.size(), field));
       }
     }
-    if (static_cast<int>(v.size()) != kColumns) {
-      return DataLossError(fmt::format("{} line {}: {} fields, expected {}", path, number, v.size(), kColumns));
+    if (static_cast<int>(v.size()) != columns) {
+      return DataLossError(fmt::format("{} line {}: {} fields, expected {}", path, number, v.size(), columns));
     }
     EvalRow r;
     r.env_steps = static_cast<int64_t>(v[0]);
@@ -72,6 +124,17 @@ Result<std::vector<EvalRow>> ReadProgressCsv(const std::string& path) {
     r.nonfinite_updates = static_cast<int64_t>(v[12]);
     r.sim_truncations = static_cast<int64_t>(v[13]);
     r.rejected_episodes = static_cast<int64_t>(v[14]);
+    if (columns == kColumns) {
+      r.q_min = v[15];
+      r.target_mean = v[16];
+      r.critic_grad_norm = v[17];
+      r.policy_grad_norm = v[18];
+      r.pre_tanh_saturated = v[19];
+      r.actions_at_bound = v[20];
+      r.replay_age_mean = v[21];
+      r.rollout_goal_share = v[22];
+      r.tau_mean = v[23];
+    }
     rows.push_back(r);
   }
   return rows;

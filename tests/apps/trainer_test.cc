@@ -88,6 +88,26 @@ TEST_F(TrainerTest, TdmLearnsPoint2dToATenthOfRandom) {
   EXPECT_EQ(rows.back().env_steps, config.run.env_steps);
   EXPECT_LT(last, 0.1 * random) << "untrained " << first << ", random " << random;
   EXPECT_EQ(rows.back().nonfinite_updates, 0);
+  // the learner's health on every row after updates began, in the ranges its definitions allow
+  for (size_t i = 1; i < rows.size(); ++i) {
+    const learner::EvalRow& r = rows[i];
+    SCOPED_TRACE("row at " + std::to_string(r.env_steps) + " env steps");
+    EXPECT_LE(r.q_min, r.q_mean);
+    EXPECT_LE(r.q_min, 0.0);  // Q = -|f - g| is never positive
+    EXPECT_LE(r.target_mean, 0.0);
+    EXPECT_GT(r.critic_grad_norm, 0.0);
+    EXPECT_GT(r.policy_grad_norm, 0.0);
+    EXPECT_GE(r.pre_tanh_saturated, 0.0);
+    EXPECT_LE(r.pre_tanh_saturated, 1.0);
+    EXPECT_GE(r.actions_at_bound, 0.0);
+    EXPECT_LE(r.actions_at_bound, 1.0);
+    // uniform over the stored transitions: the mean age is about half the replay
+    EXPECT_GT(r.replay_age_mean, 0.25 * r.replay_size);
+    EXPECT_LT(r.replay_age_mean, 0.75 * r.replay_size);
+    EXPECT_NEAR(r.rollout_goal_share, config.relabel.rollout_goal_fraction, 1e-6);  // the first rows, exactly
+    EXPECT_NEAR(r.tau_mean, 0.5 * config.relabel.tau_max, 0.5);  // U{0..tau_max}: mean 5, SE ~0.01 here
+  }
+  EXPECT_TRUE(std::isnan(rows.front().q_min)) << "no updates before the first row";
 
   // the run folder a user looks at
   const std::filesystem::path run = dir_ / "learn";
@@ -384,6 +404,14 @@ TEST_F(TrainerTest, ResumedRunMatchesTheUninterruptedOne) {
     EXPECT_EQ(a.replay_size, b.replay_size) << "row " << i;
     EXPECT_NEAR(a.final_distance_mean, b.final_distance_mean, 1e-6) << "row " << i;  // csv precision before 300
     EXPECT_NEAR(a.critic_loss, b.critic_loss, 1e-6 * std::abs(a.critic_loss)) << "row " << i;
+    for (auto [x, y] : {std::pair{a.q_min, b.q_min}, std::pair{a.policy_grad_norm, b.policy_grad_norm},
+                        std::pair{a.replay_age_mean, b.replay_age_mean}, std::pair{a.tau_mean, b.tau_mean}}) {
+      if (std::isnan(x)) {
+        EXPECT_TRUE(std::isnan(y)) << "row " << i;
+      } else {
+        EXPECT_NEAR(x, y, 1e-5 * std::abs(x)) << "row " << i;  // csv precision (6 digits) before the resume
+      }
+    }
   }
   EXPECT_EQ(resumed->learner().policy().params(), straight->learner().policy().params());
   EXPECT_EQ(resumed->learner().critic_optimizer().m(), straight->learner().critic_optimizer().m());
