@@ -3,7 +3,7 @@
 // interleave updates), and noise-free evaluation episodes.
 //
 // tau during rollouts cycles: it starts at tau_max, counts down each step and wraps to
-// tau_max after 0 (REFERENCE.md §1.6; the reference "cycle_taus_for_rollout").
+// tau_max after 0 (docs/reference.md §1.6; the reference "cycle_taus_for_rollout").
 // A step the simulator could not take (Env reports truncated with a reason other than
 // "time_limit", e.g. a MuJoCo instability reset) is not stored: the episode ends at the
 // last real state and keeps the reason.

@@ -3,14 +3,15 @@
 #   1. tdm_planner_bench: eq. 8 goal_sampling, 10,000 candidates, reacher shapes, 1 and 2
 #      threads, beside the fp32 FMA roofline and the same GEMMs alone (ReLU nets as the peer;
 #      then the softplus critic the reacher config trains)
-#   2. the PyTorch peer (../shared/peers/torch_planner_forward.py), same shapes, same command
+#   2. the PyTorch peer (torch_planner_forward.py from the folder TDM_PEERS names, outside this
+#      repository), same shapes, same command
 #   3. tdm_planner_service_bench: round trip through the tdm-planner node over udpm with 1
 #      and 4 closed-loop clients
 #   bench/run_planner_bench.sh [build-dir]
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 build=${1:-$here/build}
-peer=${TDM_PEERS:-$here/../shared/peers}/torch_planner_forward.py
+peer=${TDM_PEERS:-/nonexistent}/torch_planner_forward.py  # optional: the peer lives outside this repository
 url=${URL:-udpm://239.255.76.67:7669?ttl=0}
 export TDM_LOG_LEVEL=${TDM_LOG_LEVEL:-warn}
 date -u +"== %Y-%m-%d %H:%M:%S UTC, $(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg)"
@@ -49,7 +50,7 @@ if [[ -f $peer ]] && /usr/bin/python3 -c "import torch" 2>/dev/null; then
     printf "bf16 2 threads: tdm %6.2f = %.2fx bf16 roofline (%.2f); torch %6.2f -> tdm %.2fx faster; vs torch best (%.2f) %.2fx\n", b2, b2 / q2, q2, t2, t2 / b2, best, best / b2
   }'
 else
-  echo "(PyTorch peer not available: apt-get install python3-torch libopenblas0-pthread)"
+  echo "(PyTorch peer not available: set TDM_PEERS to its folder; apt-get install python3-torch libopenblas0-pthread)"
 fi
 
 echo "== 3. through the tdm-planner node over $url (route: $(ip route get "$(echo "$url" | sed -E 's|^udpm://([0-9.]+):.*|\1|')" 2>/dev/null | head -1 || echo '?'))"

@@ -1,14 +1,15 @@
 #!/usr/bin/env bash
 # One TDM learner update at reacher shapes, under every kernel this CPU runs (the GEMMs and
 # the elementwise passes together: avx512, avx2, generic; 1 and 2 threads), beside the PyTorch
-# peer (../shared/peers/torch_tdm_update.py, Debian torch 1.13 + OpenBLAS) in the same command,
+# peer (torch_tdm_update.py from the folder TDM_PEERS names, kept outside this repository;
+# Debian torch 1.13 + OpenBLAS) in the same command,
 # so the ratios are measured under the same machine load. Prints the CPU, its ISA, each
 # kernel's share of its own FMA peak (measured by the bench) and a summary.
 #   bench/run_update_bench.sh [build-dir]      (BATCH=128 by default)
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 build=${1:-$here/build}
-peer=${TDM_PEERS:-$here/../shared/peers}/torch_tdm_update.py
+peer=${TDM_PEERS:-/nonexistent}/torch_tdm_update.py  # optional: the peer lives outside this repository
 batch=${BATCH:-128}
 
 echo "== cpu: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'); avx2: $(grep -qw avx2 /proc/cpuinfo && echo yes || echo no); avx512: $(grep -o 'avx512[a-z_0-9]*' /proc/cpuinfo | sort -u | tr '\n' ' ')"
@@ -41,5 +42,5 @@ if [[ -f $peer ]] && /usr/bin/python3 -c "import torch" 2>/dev/null; then
     }'
   done
 else
-  echo "(PyTorch peer not available: apt-get install python3-torch libopenblas0-pthread)"
+  echo "(PyTorch peer not available: set TDM_PEERS to its folder; apt-get install python3-torch libopenblas0-pthread)"
 fi

@@ -1,7 +1,8 @@
 // One TDM learner update at the paper's reacher shapes (obs 17, action 7, goal 17,
 // 2 x 300 nets, batch 128 by default), reported as updates/s and effective GFLOP/s for
 // 1 and 2 threads. Batches are pre-sampled random data (no replay cost), as in the
-// PyTorch peer (../shared/peers/torch_tdm_update.py) so the two time the same work.
+// PyTorch peer (torch_tdm_update.py, kept outside this repository; bench/run_update_bench.sh
+// finds it through TDM_PEERS) so the two time the same work.
 //
 //   tdm_update_bench [--batch 128] [--seconds 3] [--repeats 5] [--threads 1,2]
 //                    [--kernel auto|generic|avx2|avx512|all]

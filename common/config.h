@@ -38,7 +38,7 @@ struct NetworkConfig {
   }
 };
 
-// TDM, or a baseline in the same learner (REFERENCE.md §1, paper appendix A):
+// TDM, or a baseline in the same learner (docs/reference.md §1, paper appendix A):
 //   kDdpg        dense task reward -d(G(s'), g) on the task metric (or the task's shaped
 //                reward, common::ShapedReward), rollout goals only
 //   kDdpgSparse  sparse reward (-1 unless within optim.sparse_reward_threshold), rollout goals

@@ -1,6 +1,6 @@
 #pragma once
 // DropCounters: every rejected message, sample or update is counted here by
-// (channel, reason), so nothing is lost silently (STYLE.md §6.4). The first occurrence of
+// (channel, reason), so nothing is lost silently. The first occurrence of
 // each key is logged at warn level with its detail; Summary() gives a line for periodic
 // logs; Snapshot() feeds lcmt_node_stats. Thread-safe.
 

@@ -15,7 +15,7 @@ namespace tdm::common {
 enum class MetricKind {
   kEuclidean,  // ||e||
   kWeighted,   // sqrt(sum_i w_i e_i^2), w = the goal weights
-  // The rlkit pos+vel ant's error as the paper's Fig. 2e plots it (REFERENCE.md section 1.8):
+  // The rlkit pos+vel ant's error as the paper's Fig. 2e plots it (docs/reference.md §1.8):
   // the env's error is w_a ||e[:k]|| + w_b ||e[k:]|| (k = metric_split, w_a and w_b the weights
   // of the first dim of each part; for the ant k = 3, so x velocity counts with the position,
   // an rlkit quirk), and the plotted "Final Weighted Error" is half of it (its logging
@@ -39,7 +39,7 @@ struct GoalSpec {
   int dim() const { return static_cast<int>(indices.size()); }
 };
 
-// The pusher's two-stage goal heuristic (paper appendix; REFERENCE.md §1.7): while the hand
+// The pusher's two-stage goal heuristic (paper appendix; docs/reference.md §1.7): while the hand
 // is farther than `threshold` from the object, aim hand and object at the object's current
 // position; then aim the hand at the object and the object at the task's target.
 struct StageGoalSpec {
@@ -50,7 +50,7 @@ struct StageGoalSpec {
 };
 
 // A dense shaped reward some baseline envs had in place of the task metric: the one the paper's
-// DDPG and model-based pusher curves were run on (REFERENCE.md §5.5, last point). With
+// DDPG and model-based pusher curves were run on (docs/reference.md §5.5, last point). With
 // d_h = |hand - object| and d_o = |object - goal|,
 //   r = -d_h + (d_h <= threshold ? bonus - d_o : 0).
 // A task fact, like the metric: the dense baselines learn on it (DDPG) and plan on it

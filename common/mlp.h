@@ -52,7 +52,7 @@ class Mlp {
   Mlp(Mlp&&) = default;
   Mlp& operator=(Mlp&&) = default;
 
-  // The reference implementation's initialisation (REFERENCE.md §1.1): hidden weights
+  // The reference implementation's initialisation (docs/reference.md §1.1): hidden weights
   // U(+-1/sqrt(out_features)) (rlkit's fanin_init quirk), hidden biases `hidden_bias`
   // (rlkit: 0.1), last layer weights and biases U(+-last_init).
   static constexpr float kRlkitLastInit = 3e-3f;

@@ -1,6 +1,6 @@
 #pragma once
 // DynamicsLearner: the model-based baseline's training (Nagabandi et al. 2017; paper appendix
-// A; REFERENCE.md §1.9). An MLP over the normalised [s; a] predicts the normalised state change
+// A; docs/reference.md §1.9). An MLP over the normalised [s; a] predicts the normalised state change
 // d = (s' - s - delta_mean) ./ delta_std; the loss is the mean squared error over dims and the
 // batch; Adam. The normalisation (per-dim mean and std of s, a and s' - s) comes from the
 // first episodes of random actions (20 in the paper) and is then fixed.

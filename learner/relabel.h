@@ -1,5 +1,5 @@
 #pragma once
-// Goal and horizon relabelling (paper appendix A.1; REFERENCE.md §1.2). Pure functions
+// Goal and horizon relabelling (paper appendix A.1; docs/reference.md §1.2). Pure functions
 // over a ReplayBuffer and an injected Rng.
 
 #include <algorithm>

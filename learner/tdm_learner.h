@@ -1,6 +1,6 @@
 #pragma once
 // TdmLearner: the TDM networks, their optimisers and target copies, and the DDPG-style
-// update of REFERENCE.md §1.3 (the reference implementation's order). The baselines
+// update of docs/reference.md §1.3 (the reference implementation's order). The baselines
 // (config.algorithm DDPG, DDPG_SPARSE, HER; common/config.h) run the same update with a
 // scalar critic Q(s, a, g) = f, their own reward and no horizon:
 //   1. policy step: a_pi = pi(s, g, tau); loss = -mean Q(s, a_pi, g, tau) (over batch and
@@ -60,7 +60,7 @@ struct LearnerCounters {
 };
 
 // A fixed affine map of the networks' observation, action and goal inputs, x_n = (x - mean) .* scale
-// (after rlkit's TdmNormalizer, REFERENCE.md §1.1; the tau input stays raw, and Q = -|f - g|
+// (after rlkit's TdmNormalizer, docs/reference.md §1.1; the tau input stays raw, and Q = -|f - g|
 // keeps the raw goal, where rlkit's compares f with the normalised goal). The learner trains its
 // networks on normalised inputs; everyone else runs them on raw inputs through copies whose
 // first layer has the map folded in (TdmLearner::policy(), critic()).

@@ -1,5 +1,5 @@
 #pragma once
-// TDM labels and TD targets (paper eq. 4-6 and appendix A.4; REFERENCE.md §1.2-1.3).
+// TDM labels and TD targets (paper eq. 4-6 and appendix A.4; docs/reference.md §1.2-1.3).
 //
 // For a relabelled sample (s, a, s', g, tau): done = (tau == 0) || terminated;
 // reward = done ? -scale * w .* |G(s') - g| : 0, per goal dim (vectorized) or summed

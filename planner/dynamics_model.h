@@ -1,6 +1,6 @@
 #pragma once
 // DynamicsModel: the model-based baseline's learned dynamics (Nagabandi et al. 2017;
-// REFERENCE.md §1.9): an MLP over the normalised [s; a] that predicts the normalised state
+// docs/reference.md §1.9): an MLP over the normalised [s; a] that predicts the normalised state
 // change, so
 //   s' = s + delta_mean + delta_std .* net([(s - obs_mean) ./ obs_std; (a - act_mean) ./ act_std]).
 // The statistics come from random-policy rollouts and the network is trained online by the

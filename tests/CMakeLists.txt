@@ -37,6 +37,10 @@ add_test(NAME layering.no_import_runs_back_up
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(layering.no_import_runs_back_up PROPERTIES LABELS unit)
 
+# the project documents itself: every document and section the tree cites is in docs/
+add_test(NAME docs.citations_resolve COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/docs_citations_test.sh ${PROJECT_SOURCE_DIR})
+set_tests_properties(docs.citations_resolve PROPERTIES LABELS unit FAIL_REGULAR_EXPRESSION "FAIL \\(")
+
 # the house format (.clang-format) holds for every C++ file in the tree
 find_program(TDM_CLANG_FORMAT NAMES clang-format clang-format-14)
 if(TDM_CLANG_FORMAT)

@@ -13,8 +13,8 @@ constexpr int kPoint2dHorizon = 25;
 constexpr int kReacher7DofHorizon = 100;
 constexpr int kPusher2dHorizon = 100;
 constexpr int kHalfCheetahHorizon = 99;
-constexpr int kAntPosHorizon = 50;      // REFERENCE §1.5: 50
-constexpr int kAntPosVelHorizon = 100;  // REFERENCE §1.5: 100 in the code behind Fig. 2 (rlkit 99)
+constexpr int kAntPosHorizon = 50;      // docs/reference.md §1.5: 50
+constexpr int kAntPosVelHorizon = 100;  // docs/reference.md §1.5: 100 in the code behind Fig. 2 (rlkit 99)
 constexpr int kFrameSkip = 5;           // every task: 0.01 s physics steps, 0.05 s env steps
 // Observation bounds (EnvSpec::observation_bound): what no rollout of <= 100 steps of 0.05 s
 // can pass, with room to spare, so only impossible data is refused. Lengths [m], angles [rad],
@@ -189,7 +189,7 @@ MujocoTask Reacher7DofTask(std::string mjcf) {
   for (int i = 0; i < kReacherObservationDim; ++i) all[i] = i;
   for (int i = 0; i < kReacherXyz; ++i) free[i] = i;
   task.goal = MakeGoalSpec(all, {kReacherXyz, kReacherXyz + 1, kReacherXyz + 2}, free);
-  // the planner's box for the free dims (REFERENCE.md §1.7, Reacher7DofGoalStateEverything):
+  // the planner's box for the free dims (docs/reference.md §1.7, Reacher7DofGoalStateEverything):
   // joint angles in the goal joint limits, velocities U(-1, 1) [rad/s]
   for (int j = 0; j < kReacher7DofJoints; ++j) {
     task.goal.free_low.push_back(kReacher7DofGoalJointLow[j]);

@@ -9,7 +9,7 @@
 //                obs 4 = (x, y, vx, vy). goal = (x, y) (obs 0, 1; weights 1; metric on both;
 //                no free dims). Reset: (x, y) ~ U([-0.8, 0.8]^2), velocity 0. Goals
 //                U([-0.8, 0.8]^2). Horizon 25. For fast learning tests.
-//   reacher7dof  TDM's 7-DoF reacher on our own PR2-like arm MJCF (REFERENCE §5.4, §5.8):
+//   reacher7dof  TDM's 7-DoF reacher on our own PR2-like arm MJCF (docs/reference.md §5.4, §5.8):
 //                dt 0.05 s (0.01 x 5, Euler), gravity off, torques ctrlrange [-2, 2] N m.
 //                obs 17 = qpos[0:7], qvel[0:7], end-effector xyz = the frame origin (xpos) of
 //                body `tips_arm` (rlkit's released convention; in our MJCF tips_arm's only geom
@@ -20,7 +20,7 @@
 //                U(kReacher7DofGoalJointLow/High), velocities 0, xyz by forward kinematics. Horizon 100. The logged
 //                reward uses the post-step observation (rlkit measured it before the step's simulation; TDM relabels,
 //                so only logs see the difference).
-//   pusher2d     TDM's 3-link planar pusher on our own MJCF (REFERENCE §5.5, §1.8): dt 0.05 s
+//   pusher2d     TDM's 3-link planar pusher on our own MJCF (docs/reference.md §5.5, §1.8): dt 0.05 s
 //                (0.01 x 5, Euler), gravity off, torques [-3, 3] N m, a nearly massless puck
 //                on damped slides, a static palm at the base; the arm rests bent with the U
 //                gripper's mouth facing the puck's reset box. obs 10 = arm qpos[0:3], qvel[0:3],
@@ -32,19 +32,19 @@
 //                goal). Reset: arm qpos0 + U(+-0.1), puck x U(0.3, 0.8), y U(-0.8, -0.3), at
 //                rest. Goals: hand and puck each U([-1, 0] x [-1, 1]). Horizon 100.
 //   pusher2d_shaped  the env the paper's DDPG and model-based pusher curves were run on
-//                (REFERENCE §5.5, last point), on pusher2d's model, observation and reset: goal =
+//                (docs/reference.md §5.5, last point), on pusher2d's model, observation and reset: goal =
 //                the puck's xy alone (obs 8, 9), U([-1, 1] x [-1, 0]) (mean initial distance
 //                0.76, against pusher2d's 1.31); no stage heuristic; the dense reward shaped as
 //                -|hand - puck| + (|hand - puck| <= 0.1 ? 2 - |puck - goal| : 0)
 //                (common::ShapedReward). Metric: the puck's distance, as pusher2d's. The learner
 //                scores a transition by its next state s'; railrl's env scored the state before
 //                the step, one step earlier (the usual off-by-one between conventions).
-//   half_cheetah_vel  TDM's target-velocity cheetah on our own planar MJCF (REFERENCE §5.2,
+//   half_cheetah_vel  TDM's target-velocity cheetah on our own planar MJCF (docs/reference.md §5.2,
 //                §5.8): dt 0.05 s (0.01 x 5, Euler), gravity, 14 kg, 6 motors (gears 120 90 60
 //                120 60 30, ctrl +-1). obs 17 = qpos[1:9] (root z, pitch, 6 leg angles) + qvel[0:9].
 //                goal = the root x velocity (obs 8); metric |v_x - v*|. Reset: qpos0 + U(+-0.1),
 //                qvel 0.1 N(0, 1). Goals U(-6, 6) m/s. Horizon 99. No termination.
-//   ant_pos      TDM's ant on our own MJCF (REFERENCE §5.3, §5.8): RK4 0.01 s x 5, gravity, gear
+//   ant_pos      TDM's ant on our own MJCF (docs/reference.md §5.3, §5.8): RK4 0.01 s x 5, gravity, gear
 //                30. obs 30 = qpos[2:15], qvel (14), torso COM xyz. goal = torso xy (obs 27, 28),
 //                U([-6, 6]^2); metric: xy distance. Terminal when the torso's height leaves
 //                [0.2, 1.0] m (a fall). Reset: qpos0 + U(+-0.1), qvel 0.1 N(0, 1). Horizon 50.
@@ -74,12 +74,12 @@ inline constexpr double kPoint2dGoalHalfWidth = 0.8;
 inline constexpr int kReacher7DofJoints = 7;
 inline constexpr double kReacher7DofGoalJointLow[kReacher7DofJoints] = {-2.28, -0.52, -1.4, -2.32, -1.5, -1.094, -1.5};
 inline constexpr double kReacher7DofGoalJointHigh[kReacher7DofJoints] = {1.71, 1.39, 1.7, 0.0, 1.5, 0.0, 1.5};
-// The planner samples reacher7dof's free velocity goal dims from U(-h, h) [rad/s] (REFERENCE §1.7).
+// The planner samples reacher7dof's free velocity goal dims from U(-h, h) [rad/s] (docs/reference.md §1.7).
 inline constexpr double kReacher7DofPlannerVelocityHalfWidth = 1.0;
 // reacher7dof's reset velocity noise: qvel_i ~ U(-h, h) for joints 0..5 [rad/s].
 inline constexpr double kReacher7DofResetQvelHalfWidth = 0.005;
 
-// pusher2d's distributions [m, rad] (REFERENCE §5.5) and planner constants.
+// pusher2d's distributions [m, rad] (docs/reference.md §5.5) and planner constants.
 inline constexpr double kPusher2dResetJointNoise = 0.1;
 inline constexpr double kPusher2dPuckResetXLow = 0.3, kPusher2dPuckResetXHigh = 0.8;
 inline constexpr double kPusher2dPuckResetYLow = -0.8, kPusher2dPuckResetYHigh = -0.3;
@@ -95,12 +95,12 @@ inline constexpr double kPusher2dShapedGoalYLow = -1.0, kPusher2dShapedGoalYHigh
 inline constexpr double kPusher2dShapedThreshold = 0.1;
 inline constexpr double kPusher2dShapedBonus = 2.0;
 
-// half_cheetah_vel's distributions (REFERENCE §5.2): reset noise and the target speed range.
+// half_cheetah_vel's distributions (docs/reference.md §5.2): reset noise and the target speed range.
 inline constexpr double kHalfCheetahResetQposNoise = 0.1;  // [m, rad] U(+-0.1) per coordinate
 inline constexpr double kHalfCheetahResetQvelStd = 0.1;    // [m/s, rad/s] 0.1 N(0, 1)
 inline constexpr double kHalfCheetahMaxSpeed = 6.0;        // [m/s] targets U(-6, 6)
 
-// the ant tasks' distributions and thresholds (REFERENCE §5.3)
+// the ant tasks' distributions and thresholds (docs/reference.md §5.3)
 inline constexpr double kAntResetQposNoise = 0.1;                       // U(+-0.1) per qpos coordinate
 inline constexpr double kAntResetQvelStd = 0.1;                         // 0.1 N(0, 1)
 inline constexpr double kAntHealthyZLow = 0.2, kAntHealthyZHigh = 1.0;  // [m] ant_pos: outside = fallen (terminal)

@@ -32,7 +32,7 @@ case $case in
   *) echo "unknown case $case"; exit 2 ;;
 esac
 url="udpm://239.255.76.67:$port?ttl=0"
-# without a multicast route udpm cannot open (DESIGN.md §4): skip, saying why
+# without a multicast route udpm cannot open (docs/design.md §4): skip, saying why
 if ! ip route get 239.255.76.67 >/dev/null 2>&1; then
   echo "SKIP ($case): no route for multicast; add one with: sudo ip route add 224.0.0.0/4 dev lo"
   exit 0

@@ -110,7 +110,7 @@ TEST(BaselineLabels, DenseAndSparseRewardsOnTheMetricDims) {
   EXPECT_FLOAT_EQ(reward(0, 2), 0.0f);
 }
 
-// The shaped reward of a baseline env (the pusher's, REFERENCE.md §5.5): DDPG's dense reward
+// The shaped reward of a baseline env (the pusher's, docs/reference.md §5.5): DDPG's dense reward
 // becomes scale * (-d_h + (d_h <= threshold ? 2 - d_o : 0)), from the hand in s' and the object
 // in G(s'); the sparse rewards stay on the metric. The threshold 0.625 and the hand offsets are
 // exact in float, so the sample at the threshold tests the "<=".

@@ -1,5 +1,5 @@
 <!-- ant: a four-legged walker for the target-position tasks (TDM Fig. 2d, 2e), written for tdm
-     from the published facts of gym's Ant and TDM's low-gear variant (REFERENCE.md §5.3, §5.8):
+     from the published facts of gym's Ant and TDM's low-gear variant (docs/reference.md §5.3, §5.8):
      RK4 at 0.01 s with gravity, a torso sphere of radius 0.25 on a free joint, four legs of three
      capsules (radius 0.08, density 5) with a hip hinge about z (+-30 deg) and an ankle hinge
      (30..70 deg), joints with armature 1 and damping 1, friction 1 0.5 0.5, margin 0.01, contacts

@@ -1,5 +1,5 @@
 <!-- half_cheetah: a planar two-legged runner for the target-velocity task (TDM Fig. 2c),
-     written for tdm from the published facts of gym's HalfCheetah (REFERENCE.md §5.2, §5.8):
+     written for tdm from the published facts of gym's HalfCheetah (docs/reference.md §5.2, §5.8):
      Euler at 0.01 s with gravity, total mass 14 kg split by geom volume, a root of two slides
      (x, z) and a hinge (pitch), six leg hinges about y with the table's range / stiffness /
      damping, armature 0.1, capsules of radius 0.046, friction 0.4, contacts with the floor only,

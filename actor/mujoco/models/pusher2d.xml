@@ -1,4 +1,4 @@
-<!-- pusher2d: TDM's 3-link planar pusher, written for tdm from the facts of REFERENCE.md §5.5
+<!-- pusher2d: TDM's 3-link planar pusher, written for tdm from the facts of docs/reference.md §5.5
      (the authors' model behind the paper's Fig. 2b TDM curve); units SI, angles in rad.
      - A static palm at the origin (capsule r 0.12, standing along z) that only the puck hits.
      - Three hinges about z in the plane z = -0.075, each link a 0.4 m capsule (r 0.06), damping 1,

@@ -1,5 +1,5 @@
 <!-- reacher7dof: a 7-DoF PR2-like right arm reaching in free space (TDM's 7-DoF reacher).
-     Written for tdm from the kinematic and inertial facts in REFERENCE.md sections 5.4 and 5.8:
+     Written for tdm from the kinematic and inertial facts in docs/reference.md §5.4 and §5.8:
      base at (0, -0.6, 0); shoulder pan (z), shoulder lift (y), upper-arm roll (x), 0.4 m upper arm,
      elbow flex (y), forearm roll (x), 0.321 m to the wrist flex (y), wrist roll (x), end effector
      body tips_arm 0.1 m beyond the wrist. Capsules at density 300 kg/m^3, armature 0.04,

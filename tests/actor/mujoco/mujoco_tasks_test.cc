@@ -308,7 +308,7 @@ TEST_F(MujocoTasksTest, Reacher7Dof_Spec) {
   EXPECT_EQ(spec.goal.free_dims, Range(0, 14));
 }
 
-// the MJCF carries the numbers of REFERENCE.md §5.4
+// the MJCF carries the numbers of docs/reference.md §5.4
 TEST_F(MujocoTasksTest, Reacher7Dof_ModelMatchesReferenceArm) {
   auto env = Make("reacher7dof");
   ASSERT_NE(env, nullptr);
@@ -505,7 +505,7 @@ TEST_F(MujocoTasksTest, Pusher2d_ResetDistributionAndGoalProjection) {
   EXPECT_GT(max_x, 0.7);
   Result<Eigen::VectorXd> a = env->Reset(7), b = env->Reset(7);
   EXPECT_EQ(*a, *b) << "deterministic per seed";
-  // the arm rests bent (REFERENCE §5.5): at qpos = 0 the gripper base is near (0.683, -0.117)
+  // the arm rests bent (docs/reference.md §5.5): at qpos = 0 the gripper base is near (0.683, -0.117)
   // and the mouth faces -y, over the puck's reset box (x 0.3..0.8, y -0.8..-0.3)
   mjData* d = env->data();
   for (int j = 0; j < 3; ++j) d->qpos[j] = 0;
@@ -540,7 +540,7 @@ TEST_F(MujocoTasksTest, Pusher2d_GoalsInTheirBoxMetricIsThePuck) {
   EXPECT_DOUBLE_EQ(common::MetricDistance(env->spec().goal, achieved, goal), 0.5);
 }
 
-// The paper's baseline pusher env (REFERENCE §5.5, last point): pusher2d's model and reset, the
+// The paper's baseline pusher env (docs/reference.md §5.5, last point): pusher2d's model and reset, the
 // puck's goal alone from the bottom half (mean initial distance 0.76), the shaped reward.
 TEST_F(MujocoTasksTest, Pusher2dShaped_GoalsResetAndShapedReward) {
   auto env = Make("pusher2d_shaped");
@@ -575,7 +575,7 @@ TEST_F(MujocoTasksTest, Pusher2dShaped_GoalsResetAndShapedReward) {
     const Eigen::VectorXd tdm_goal = tdm_env->SampleGoal(rng);
     tdm_distance += common::MetricDistance(tdm_env->spec().goal, tdm_env->GoalOf(*tdm_obs), tdm_goal);
   }
-  // REFERENCE §5.5: 0.76 here, 1.31 on pusher2d; the standard error of each mean is ~0.005
+  // docs/reference.md §5.5: 0.76 here, 1.31 on pusher2d; the standard error of each mean is ~0.005
   EXPECT_NEAR(distance / kEpisodes, 0.76, 0.03);
   EXPECT_NEAR(tdm_distance / kEpisodes, 1.31, 0.03);
   // the reward: -|hand - puck|, plus 2 - |puck - goal| once the hand is within 0.1

@@ -99,7 +99,7 @@ class ScriptedPusher {
 };
 
 // The authors' model allows a mean final puck distance of about 0.28 to such a script
-// (REFERENCE §5.5). Ours, rebuilt from its facts, must allow at most 0.35 over 200 fixed-seed
+// (docs/reference.md §5.5). Ours, rebuilt from its facts, must allow at most 0.35 over 200 fixed-seed
 // episodes (it reaches 0.22, with stage 2 begun in 194). Our first pusher (the arm straight
 // and turned -45 degrees, a funnel gripper whose centre of mass was the hand, the puck always
 // between gripper and base, the mouth facing away) allowed 1.16 to this same script with its
@@ -140,7 +140,7 @@ TEST(TaskPhysics, Pusher2d_AScriptedTwoStageControllerPushesThePuckHome) {
   RecordProperty("mean_final_puck_distance", std::to_string(mean));
   std::printf("pusher2d scripted: start %.3f -> final %.3f, stage 2 reached in %d/%d\n", start, mean, stage2,
               kEpisodes);
-  EXPECT_NEAR(start, 1.31, 0.1) << "the goal and reset boxes of REFERENCE §5.5";
+  EXPECT_NEAR(start, 1.31, 0.1) << "the goal and reset boxes of docs/reference.md §5.5";
   EXPECT_LE(mean, 0.35);
   EXPECT_GE(stage2, kEpisodes * 9 / 10) << "stage 1 should end in most episodes";
 }
@@ -281,7 +281,7 @@ TEST(TaskPhysics, AntPos_OpenLoopGaitsWalkTowardTheGoal) {
   RecordProperty("mean_final_distance", std::to_string(final));
   std::printf("ant_pos open-loop gaits: start %.2f m -> best final %.2f m; %d of %d gaits fell\n", start, final, falls,
               tried);
-  EXPECT_NEAR(start, 4.6, 0.4) << "goals U([-6, 6]^2) from the origin (REFERENCE §1.8)";
+  EXPECT_NEAR(start, 4.6, 0.4) << "goals U([-6, 6]^2) from the origin (docs/reference.md §1.8)";
   EXPECT_LE(final, 3.36) << "the paper's TDM reaches 3.36 at 100k steps";
   EXPECT_LE(falls, tried / 20) << "trotting gaits should rarely tip the ant over";
 }
