@@ -136,10 +136,24 @@ def _paper_figures():
         return json.load(f)["figures"]
 
 
+def _first_step(figure):
+    """The env steps behind the figure's first evaluation: 1000 for Fig. 2, whose first point
+    is the policy after one epoch; the paper has no evaluation before training."""
+    return 1000 * min(figure["x_k_steps"])
+
+
+def _clip(figure, lo, hi):
+    """Window [lo, hi] k steps as env steps, starting no earlier than the figure's first
+    evaluation (the [0, 1k] window holds the paper's 1k point only, and so should ours)."""
+    return max(1000 * lo, _first_step(figure)), 1000 * hi
+
+
 def paper_curve(task, label):
     """The paper's curve for this task and label, or None: a dict with 'points', the plotted
-    subsample [(x in env steps, y)], and 'windows', {(lo, hi) in env steps: mean of the full
-    digitised curve over that window, or None} where the figure has them."""
+    subsample [(env steps the evaluated policy had taken, y)], and 'windows', {(lo, hi) in env
+    steps: mean of the full digitised curve over that window, or None} where the figure has
+    them (docs/paper_curves.json: the paper's x is its epoch index, stored shifted to matched
+    env steps)."""
     figures = _paper_figures()
     key = PAPER_KEYS.get(task)
     if key not in figures:
@@ -149,7 +163,8 @@ def paper_curve(task, label):
     if name is None:
         return None
     xs = [1000 * x for x in figure["x_k_steps"]]
-    curve = {"points": [(x, y) for x, y in zip(xs, figure["curves"][name]) if y is not None], "windows": {}}
+    curve = {"points": [(x, y) for x, y in zip(xs, figure["curves"][name]) if y is not None], "windows": {},
+             "first": _first_step(figure)}
     windows = figure.get("windows")
     wname = _paper_name(windows["means"], label) if windows else None
     if wname is not None:
@@ -157,17 +172,20 @@ def paper_curve(task, label):
         if len(means) != len(windows["k_steps"]):
             sys.exit(f"docs/paper_curves.json: {key} {wname}: {len(means)} window means for "
                      f"{len(windows['k_steps'])} windows")
-        curve["windows"] = {(1000 * lo, 1000 * hi): y for (lo, hi), y in zip(windows["k_steps"], means)}
+        curve["windows"] = {_clip(figure, lo, hi): y for (lo, hi), y in zip(windows["k_steps"], means)}
     return curve
 
 
 def paper_window(task, steps):
     """The window (lo, hi) in env steps that the paper's numbers for this task use around
-    `steps` (REFERENCE.md §2: +-1k, +-5k for the ants' far points), or None where it has none."""
+    `steps` (docs/reference.md §2: +-1k, +-5k for the ants' far points), cut to start at the paper's
+    first evaluation; None where it has none, and before that first evaluation."""
     figure = _paper_figures().get(PAPER_KEYS.get(task), {})
+    if not figure or steps < _first_step(figure):
+        return None
     for lo, hi in figure.get("windows", {}).get("k_steps", []):
         if 1000 * lo <= steps <= 1000 * hi:
-            return 1000 * lo, 1000 * hi
+            return _clip(figure, lo, hi)
     return None
 
 
@@ -217,7 +235,9 @@ def summarise(out, labels, seeds, budget, report_at, task):
         """The paper at `steps`, as text: the full curve's mean over the window holding `steps`
         (the tables of bench/RESULTS.md quote these); else, marked *, the plotted subsample
         averaged over wide_window, which often holds a single point; '-' where neither has a
-        value."""
+        value, and before the paper's first evaluation (after 1k steps)."""
+        if steps < curve["first"]:
+            return "-"
         y = curve["windows"].get(paper_window(task, steps))
         if y is not None:
             return f"{y:.2f}"
@@ -240,8 +260,10 @@ def summarise(out, labels, seeds, budget, report_at, task):
     # the same points averaged over the paper's window, per seed: less noisy than one
     # evaluation of 10 episodes, and measured as the paper's numbers are
     windows = [our_window(task, s) for s in report_at]
-    lines += ["", "The paper's column: its full digitised curves averaged over its windows; * = no window "
-              "there, the plotted subsample within +-max(1k, 10%) instead.", "",
+    lines += ["", "The paper's column: its full digitised curves averaged over its windows, at matched env "
+              "steps (its plots' x is the epoch index: the point at x = k is the policy after k + 1 epochs "
+              "of 1k steps); * = no window there, the plotted subsample within +-max(1k, 10%) instead; - = "
+              "none, or before its first evaluation at 1k.", "",
               "Windowed: each seed's evaluations within " +
               ", ".join(f"[{lo / 1000:g}k, {hi / 1000:g}k]" for lo, hi in windows) +
               " (the paper's windows where it has them, else +-max(1k, 10%)) averaged, then mean +- std "

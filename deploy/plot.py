@@ -1,7 +1,9 @@
 #!/usr/bin/env python3
 """Learning curves of an experiment folder (deploy/experiment.py) as a PNG, like the paper's
 Fig. 2: per label, the mean over seeds with a shaded +-1 std band, one colour per label, and
-the paper's curves dashed in the same colour (docs/paper_curves.json).
+the paper's curves dashed in the same colour (docs/paper_curves.json), each point at the env
+steps its evaluated policy had taken (the paper's first is after 1k steps, so its curves start
+at 1k where ours start at 0, before training).
 
   deploy/plot.py OUT [--png docs/reacher7dof.png] [--title TEXT] [--paper reacher]
                  [--paper-labels TDM,DDPG] [--ylabel TEXT] [--xmax STEPS]
