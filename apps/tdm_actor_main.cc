@@ -154,5 +154,5 @@ int main(int argc, char** argv) {
     for (const auto& [name, value] : (*node)->env_counters())
       log->info("actor {} {}: {}", options.actor_id, name, value);
   }
-  return 0;
+  return tdm::common::StopExitCode();  // 0 unless a signal stopped it
 }

@@ -25,7 +25,9 @@ int main(int argc, char** argv) {
           {{"--lcm-url", "LCM provider URL (default: $LCM_DEFAULT_URL, else udpm://239.255.76.67:7667?ttl=0)", ""},
            {"--run-id", "run id on the wire (default: run.name)", ""},
            {"--channel-prefix", "prefix for every channel name", ""},
-           {"--resume", "continue from runs/<name>/checkpoint.pb", "", true}},
+           {"--resume", "continue from runs/<name>/checkpoint.pb", "", true},
+           {"--overwrite", "a new run even where the run folder holds one: move that folder aside to <folder>.<n>", "",
+            true}},
           /*robot_key_flag=*/false),
       tdm::actor::TaskNames());
   if (std::holds_alternative<int>(parsed)) return std::get<int>(parsed);
@@ -40,6 +42,11 @@ int main(int argc, char** argv) {
   options.run_dir = (std::filesystem::path(cli.config.run.output_dir) / cli.config.run.name).string();
   options.config_text = cli.config_text;
   options.resume = cli.flags["--resume"] == "true";
+  options.overwrite = cli.flags["--overwrite"] == "true";
+  if (options.resume && options.overwrite) {
+    log->error("--resume and --overwrite exclude each other");
+    return tdm::common::kConfigErrorExitCode;
+  }
 
   auto auth =
       tdm::wire::AuthOptionsFromFlags(cli.flags, "tdm-learner", /*need_run_key=*/true, /*need_robot_key=*/false);
@@ -63,7 +70,10 @@ int main(int argc, char** argv) {
                                                 bus->bus());
   if (!node.ok()) {
     log->error("{}", node.status().ToString());
-    return node.status().code() == tdm::StatusCode::kInvalidArgument ? tdm::common::kConfigErrorExitCode : 1;
+    const tdm::StatusCode code = node.status().code();
+    return code == tdm::StatusCode::kInvalidArgument || code == tdm::StatusCode::kAlreadyExists
+               ? tdm::common::kConfigErrorExitCode
+               : 1;
   }
   bus->auth->CountDropsInto((*node)->mutable_drops());
   int after_done = 0;
@@ -94,5 +104,5 @@ int main(int argc, char** argv) {
     else
       log->error("interrupted: checkpoint failed: {}", saved.ToString());
   }
-  return 0;
+  return tdm::common::StopExitCode();  // 0 unless a signal stopped it
 }

@@ -71,5 +71,5 @@ int main(int argc, char** argv) {
   const auto& c = (*node)->counters();
   log->info("planner exits: {} requests; replies ok {}, deadline {}, invalid {}, not ready {}, partial {}", c.requests,
             c.replies_ok, c.replies_deadline, c.replies_invalid, c.replies_not_ready, c.replies_partial);
-  return 0;
+  return tdm::common::StopExitCode();  // 0 unless a signal stopped it
 }

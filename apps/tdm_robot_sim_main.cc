@@ -184,5 +184,5 @@ int main(int argc, char** argv) {
       Percentile(loop.lateness_us, 0.5), Percentile(loop.lateness_us, 0.99), Percentile(loop.lateness_us, 1.0),
       loop.overruns, Percentile(latency, 0.5), Percentile(latency, 0.99),
       s.drops().Summary().empty() ? "none" : s.drops().Summary());
-  return 0;
+  return tdm::common::StopExitCode();  // 0 unless a signal stopped it
 }

@@ -31,6 +31,7 @@
 #include "lcmtypes/auth_bus.h"
 #include "lcmtypes/lcm_bus.h"
 #include "learner/node/learner_node.h"
+#include "learner/node/run_folder.h"
 #include "planner/node/planner_node.h"
 
 int main(int argc, char** argv) {
@@ -38,7 +39,12 @@ int main(int argc, char** argv) {
       argc, argv, "tdm-run", "Learner and actors in one process over LCM memq:// (the embedded setup).",
       tdm::wire::WithAuthFlags({{"--actors", "number of actors", "1"},
                                 {"--lcm-url", "LCM provider URL", "memq://"},
-                                {"--run-id", "run id on the wire (default: run.name)", ""}},
+                                {"--run-id", "run id on the wire (default: run.name)", ""},
+                                {"--resume", "continue the run in the run folder from its checkpoint", "", true},
+                                {"--overwrite",
+                                 "a new run even where the run folder holds one: move that folder aside to "
+                                 "<folder>.<n>",
+                                 "", true}},
                                /*robot_key_flag=*/true),
       tdm::actor::TaskNames());
   if (std::holds_alternative<int>(parsed)) return std::get<int>(parsed);
@@ -55,6 +61,24 @@ int main(int argc, char** argv) {
 
   const tdm::common::RobotConfig& robot = cli.config.robot;
   const std::string run_dir = (std::filesystem::path(cli.config.run.output_dir) / cli.config.run.name).string();
+  const bool resume = cli.flags["--resume"] == "true", overwrite = cli.flags["--overwrite"] == "true";
+  if (resume && overwrite) {
+    log->error("--resume and --overwrite exclude each other");
+    return tdm::common::kConfigErrorExitCode;
+  }
+  {  // before anything is written there (the run key)
+    std::string moved;
+    const tdm::Status claimed = tdm::learner::ClaimRunFolder(run_dir,
+                                                             resume      ? tdm::learner::RunFolderUse::kResume
+                                                             : overwrite ? tdm::learner::RunFolderUse::kOverwrite
+                                                                         : tdm::learner::RunFolderUse::kNew,
+                                                             &moved);
+    if (!claimed.ok()) {
+      log->error("{}", claimed.message());
+      return claimed.code() == tdm::StatusCode::kAlreadyExists ? tdm::common::kConfigErrorExitCode : 1;
+    }
+    if (!moved.empty()) log->warn("--overwrite: the old run in {} was moved aside to {}", run_dir, moved);
+  }
   auto auth = tdm::wire::AuthOptionsFromFlags(cli.flags, "tdm-run", /*need_run_key=*/false,
                                               /*need_robot_key=*/robot.use_bridge && !robot.lcm_url.empty());
   if (!auth.ok()) {
@@ -102,6 +126,7 @@ int main(int argc, char** argv) {
   learner_options.run_id = run_id;
   learner_options.run_dir = run_dir;
   learner_options.config_text = cli.config_text;
+  learner_options.resume = resume;  // the folder is claimed above
   auto spec_env = tdm::actor::MakeTask(cli.config.task.name, cli.config.task.horizon);
   auto eval_env = tdm::actor::MakeTask(cli.config.task.name, cli.config.task.horizon);
   if (!spec_env.ok() || !eval_env.ok()) {
@@ -225,5 +250,5 @@ int main(int argc, char** argv) {
   for (auto& actor : actors) {
     for (const auto& [name, value] : actor->env_counters()) log->info("{}: {}", name, value);
   }
-  return 0;
+  return tdm::common::StopExitCode();  // 0 unless a signal stopped it
 }

@@ -1,10 +1,14 @@
 // tdm-train: deterministic single-process TDM training on a MuJoCo task.
 //
 //   tdm-train --config deploy/configs/reacher7dof.pbtxt [--set field.path=value ...]
-//             [--resume] [--log-level info]
+//             [--resume | --overwrite] [--log-level info]
 // --resume continues the run in run.output_dir/run.name from its last checkpoint, to this
-// config's run.env_steps (a larger budget extends a finished run).
-// Exit codes: 0 done, 1 runtime failure, 2 bad config or command line.
+// config's run.env_steps (a larger budget extends a finished run). A folder that holds a run
+// is refused without --resume; --overwrite moves it aside to <folder>.<n> first.
+// SIGINT or SIGTERM: a checkpoint is written between two env steps and it exits 130 / 143;
+// --resume continues from there.
+// Exit codes: 0 done, 1 runtime failure, 2 bad config or command line (or a run folder that
+// holds a run), 130 / 143 stopped by SIGINT / SIGTERM.
 
 #include <string>
 #include <variant>
@@ -17,6 +21,7 @@
 #include "common/log.h"
 #include "common/proto/cli.h"
 #include "common/proto/config_io.h"
+#include "common/stop_signal.h"
 
 namespace {
 
@@ -33,13 +38,19 @@ int main(int argc, char** argv) {
       {{"--resume",
         "continue the run folder's run from its last checkpoint (checkpoint.pb, replay.<n>.snapshot, "
         "progress.csv) up to run.env_steps",
-        "", true}},
+        "", true},
+       {"--overwrite", "a new run even where the run folder holds one: move that folder aside to <folder>.<n>", "",
+        true}},
       tdm::actor::TaskNames());
   if (const int* code = std::get_if<int>(&parsed)) return *code;
   const tdm::common::CliResult& cli = std::get<tdm::common::CliResult>(parsed);
   const tdm::common::ExperimentConfig& config = cli.config;
   const bool resume = cli.flags.at("--resume") == "true";
+  const bool overwrite = cli.flags.at("--overwrite") == "true";
+  if (resume && overwrite)
+    return Fail(tdm::common::kConfigErrorExitCode, "--resume and --overwrite exclude each other");
   tdm::actor::InstallMujocoLogHandlers();
+  tdm::common::InstallStopSignalHandlers();
 
   auto env = tdm::actor::MakeTask(config.task.name, config.task.horizon);
   if (!env.ok()) return Fail(tdm::common::kConfigErrorExitCode, env.status().ToString());
@@ -49,7 +60,10 @@ int main(int argc, char** argv) {
   auto trainer =
       tdm::apps::Trainer::Create(config, cli.config_text, std::move(env).value(), std::move(eval_env).value());
   if (!trainer.ok()) return Fail(tdm::common::kConfigErrorExitCode, trainer.status().ToString());
-  const tdm::Status status = (*trainer)->Run(resume);
+  (*trainer)->set_stop([] { return tdm::common::StopRequested(); });
+  const tdm::Status status = (*trainer)->Run(resume, overwrite);
+  if (status.code() == tdm::StatusCode::kAlreadyExists)
+    return Fail(tdm::common::kConfigErrorExitCode, status.message());
   if (!status.ok()) return Fail(1, "training failed: " + status.ToString());
-  return 0;
+  return (*trainer)->interrupted() ? tdm::common::StopExitCode() : 0;
 }

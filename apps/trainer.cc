@@ -13,6 +13,7 @@
 #include "common/proto/config_io.h"
 #include "learner/node/checkpoint_io.h"
 #include "learner/node/replay_snapshot.h"
+#include "learner/node/run_folder.h"
 
 namespace tdm::apps {
 
@@ -168,12 +169,17 @@ Status Trainer::InstallDynamics() {
   return OkStatus();
 }
 
-Status Trainer::PrepareRunDir(bool resume) {
+Status Trainer::PrepareRunDir(bool resume, bool overwrite) {
   namespace fs = std::filesystem;
   run_dir_ = (fs::path(config_.run.output_dir) / config_.run.name).string();
-  std::error_code ec;
-  fs::create_directories(run_dir_, ec);
-  if (ec) return UnavailableError(fmt::format("cannot create run folder {}: {}", run_dir_, ec.message()));
+  std::string moved;
+  TDM_RETURN_IF_ERROR(learner::ClaimRunFolder(run_dir_,
+                                              resume      ? learner::RunFolderUse::kResume
+                                              : overwrite ? learner::RunFolderUse::kOverwrite
+                                                          : learner::RunFolderUse::kNew,
+                                              &moved));
+  if (!moved.empty())
+    common::Logger("train")->warn("--overwrite: the old run in {} was moved aside to {}", run_dir_, moved);
   if (resume) return OkStatus();  // the folder's files stay as they are until Resume accepts them
   TDM_RETURN_IF_ERROR(WriteConfigFile());
   return StartProgressCsv(run_dir_ + "/progress.csv");
@@ -339,8 +345,8 @@ void Trainer::PrintProgress(bool force) {
   last_print_steps_ = steps;
 }
 
-Status Trainer::Run(bool resume) {
-  TDM_RETURN_IF_ERROR(PrepareRunDir(resume));
+Status Trainer::Run(bool resume, bool overwrite) {
+  TDM_RETURN_IF_ERROR(PrepareRunDir(resume, overwrite));
   auto log = common::Logger("train");
   log->info("training {} on {} for {} env steps, I = {}, batch {}, {} thread(s); run folder {}",
             common::AlgorithmName(config_.algorithm), env_->spec().name, config_.run.env_steps,
@@ -358,6 +364,15 @@ Status Trainer::Run(bool resume) {
   int64_t last_checkpoint_steps = worker_->counters().env_steps;
   bool boundary_in_last_stretch = false;  // a checkpoint at a boundary < one horizon before the end
   while (worker_->counters().env_steps < budget) {
+    if (stop_ && stop_()) {
+      // asked to stop (SIGINT, SIGTERM): keep what was done; --resume continues from here (the
+      // steps of an open episode are not in the checkpoint, and a new episode starts)
+      TDM_RETURN_IF_ERROR(SaveCheckpoint());
+      interrupted_ = true;
+      log->warn("stopped at {} env steps, {} updates: checkpoint written to {}/checkpoint.pb; --resume continues",
+                worker_->counters().env_steps, Updates(), run_dir_);
+      return OkStatus();
+    }
     const int64_t steps_before = worker_->counters().env_steps;
     common::Controller& explorer =
         explore_controller_ ? static_cast<common::Controller&>(*explore_controller_) : *policy_;

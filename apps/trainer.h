@@ -19,6 +19,7 @@
 // Not thread-safe; Run() is called once.
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -61,7 +62,13 @@ class Trainer {
   // checkpoint without a replay snapshot; DataLoss if the snapshot does not match the
   // checkpoint. MODEL_BASED runs resume their dynamics model and its normalisation (their
   // MPC's random stream starts afresh, so their numbers after a resume differ).
-  Status Run(bool resume = false);
+  // A new run (not `resume`) in a folder that holds one is AlreadyExists, unless `overwrite`
+  // moves the old folder aside (learner/node/run_folder.h).
+  // When the stop predicate (set_stop) says so, between two env steps, it writes a checkpoint
+  // and returns OK with interrupted() true.
+  Status Run(bool resume = false, bool overwrite = false);
+  void set_stop(std::function<bool()> stop) { stop_ = std::move(stop); }
+  bool interrupted() const { return interrupted_; }
 
   const std::vector<EvalRow>& rows() const { return rows_; }
   const std::string& run_dir() const { return run_dir_; }
@@ -71,7 +78,7 @@ class Trainer {
  private:
   Trainer(const common::ExperimentConfig& config, std::string config_text, std::unique_ptr<actor::Env> env,
           std::unique_ptr<actor::Env> eval_env);
-  Status PrepareRunDir(bool resume);
+  Status PrepareRunDir(bool resume, bool overwrite);
   Status WriteConfigFile() const;
   Status Resume();
   Status EvaluateAndRecord();
@@ -112,6 +119,8 @@ class Trainer {
   int64_t rejected_episodes_ = 0;
 
   // running sums since the last row / progress line
+  std::function<bool()> stop_;  // set_stop
+  bool interrupted_ = false;
   UpdateAverages averages_;                          // since the last progress row
   std::vector<learner::GoalProvenance> provenance_;  // of batch_
   double start_time_ = 0, last_row_time_ = 0, last_print_time_ = 0;

@@ -14,6 +14,7 @@ enum class StatusCode {
   kOk = 0,
   kInvalidArgument,     // a bad value
   kFailedPrecondition,  // a valid value the current state forbids
+  kAlreadyExists,       // what would be created is there (a run folder holding a run)
   kOutOfRange,
   kNotFound,
   kUnavailable,
@@ -45,6 +46,7 @@ class [[nodiscard]] Status {
 inline Status OkStatus() { return Status(); }
 inline Status InvalidArgumentError(std::string m) { return {StatusCode::kInvalidArgument, std::move(m)}; }
 inline Status FailedPreconditionError(std::string m) { return {StatusCode::kFailedPrecondition, std::move(m)}; }
+inline Status AlreadyExistsError(std::string m) { return {StatusCode::kAlreadyExists, std::move(m)}; }
 inline Status OutOfRangeError(std::string m) { return {StatusCode::kOutOfRange, std::move(m)}; }
 inline Status NotFoundError(std::string m) { return {StatusCode::kNotFound, std::move(m)}; }
 inline Status UnavailableError(std::string m) { return {StatusCode::kUnavailable, std::move(m)}; }

@@ -5,8 +5,11 @@
 
 namespace tdm::common {
 namespace {
-std::atomic<bool> g_stop_requested{false};  // the one global: set from a signal handler
-void OnStopSignal(int) { g_stop_requested.store(true); }
+std::atomic<int> g_stop_signal{0};  // the one global: set from a signal handler (the first signal)
+void OnStopSignal(int signal) {
+  int none = 0;
+  g_stop_signal.compare_exchange_strong(none, signal);
+}
 }  // namespace
 
 void InstallStopSignalHandlers() {
@@ -14,6 +17,11 @@ void InstallStopSignalHandlers() {
   std::signal(SIGTERM, OnStopSignal);
 }
 
-bool StopRequested() { return g_stop_requested.load(); }
+bool StopRequested() { return g_stop_signal.load() != 0; }
+
+int StopExitCode() {
+  const int signal = g_stop_signal.load();
+  return signal == 0 ? 0 : 128 + signal;
+}
 
 }  // namespace tdm::common

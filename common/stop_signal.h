@@ -8,5 +8,8 @@ namespace tdm::common {
 void InstallStopSignalHandlers();
 // True once SIGINT or SIGTERM arrived.
 bool StopRequested();
+// The exit code of a process stopped by that signal, as a shell reports it: 128 + the signal
+// (130 for SIGINT, 143 for SIGTERM); 0 when none arrived.
+int StopExitCode();
 
 }  // namespace tdm::common

@@ -14,7 +14,8 @@
 # learner discards its partial episode); Ctrl-C or SIGTERM stops everything cleanly (the
 # learner writes a checkpoint first), in the foreground or the background (`launch.sh ... &`
 # from a script too: it restores SIGINT, which bash ignores in background jobs of scripts).
-# Resume a stopped run with --resume.
+# Resume a stopped run with --resume. A run folder that holds a run is refused (exit 2)
+# unless given --resume or --overwrite (the old folder is moved aside to <folder>.<n>).
 # Every message is signed with the run key (and the robot channels with the robot key):
 # --key FILE / --robot-key FILE, else <logs>/run.key and <logs>/robot.key, made here
 # (tdm-keygen, mode 600). Give the run key to nodes started on other hosts (--key FILE).
@@ -24,7 +25,7 @@
 # task file, deploy/configs/algorithms/); the resolved config decides whether planners start.
 #
 #   deploy/launch.sh --config deploy/configs/point2d.pbtxt [--config OVERLAY]... [--actors 3] [--planners 1] [--url URL]
-#                    [--record] [--resume] [--logs DIR] [--set field=value ...]
+#                    [--record] [--resume | --overwrite] [--logs DIR] [--set field=value ...]
 #                    [--key FILE] [--robot-key FILE]
 #                    [--bridge [--robot-sim] [--robot-rate HZ] [--robot-prefix ARM]]
 #
@@ -50,6 +51,7 @@ while (($#)); do
     --url) url=$2; shift 2 ;;
     --record) record=1; shift ;;
     --resume) resume=(--resume); shift ;;
+    --overwrite) resume=(--overwrite); shift ;;
     --logs) logs=$2; shift 2 ;;
     --set) sets+=(--set "$2"); shift 2 ;;
     --bridge) bridge=1; shift ;;
@@ -58,7 +60,7 @@ while (($#)); do
     --robot-prefix) robot_prefix=$2; shift 2 ;;
     --key) key=$2; shift 2 ;;
     --robot-key) robot_key=$2; shift 2 ;;
-    -h|--help) sed -n '2,32p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,34p' "$0"; exit 0 ;;
     *) echo "launch.sh: unknown argument $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -192,6 +194,7 @@ fi
 
 rc=0; wait "$learner_pid" || rc=$?
 learner_pid=""
+((rc == 2)) && echo "launch.sh: the learner refused to start: $(tail -n 1 "$logs/learner.log")" >&2
 ((stopping)) || echo "launch.sh: learner finished (exit $rc)"
 for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
 wait 2>/dev/null || true

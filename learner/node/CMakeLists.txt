@@ -4,6 +4,7 @@ add_library(tdm_learner_node)
 target_sources(tdm_learner_node PRIVATE
   checkpoint_io.cc
   progress.cc
+  run_folder.cc
   learner_node.cc
   episode_assembler.cc
   replay_snapshot.cc

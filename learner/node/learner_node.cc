@@ -15,6 +15,7 @@
 #include "lcmtypes/weights.h"
 #include "learner/node/checkpoint_io.h"
 #include "learner/node/replay_snapshot.h"
+#include "learner/node/run_folder.h"
 
 namespace tdm::learner {
 namespace {
@@ -112,9 +113,13 @@ Result<std::unique_ptr<LearnerNode>> LearnerNode::Create(const common::Experimen
 
   auto log = common::Logger("learner");
   if (!options.run_dir.empty()) {
-    std::error_code ec;
-    std::filesystem::create_directories(options.run_dir, ec);
-    if (ec) return UnavailableError(fmt::format("cannot create run folder {}: {}", options.run_dir, ec.message()));
+    std::string moved;
+    TDM_RETURN_IF_ERROR(ClaimRunFolder(options.run_dir,
+                                       options.resume      ? RunFolderUse::kResume
+                                       : options.overwrite ? RunFolderUse::kOverwrite
+                                                           : RunFolderUse::kNew,
+                                       &moved));
+    if (!moved.empty()) log->warn("--overwrite: the old run in {} was moved aside to {}", options.run_dir, moved);
     // a resumed run's config is written once the checkpoint has accepted it (below)
     if (!options.resume) std::ofstream(options.run_dir + "/config.pbtxt", std::ios::trunc) << options.config_text;
     const std::string csv = options.run_dir + "/progress.csv";

@@ -50,6 +50,7 @@ struct LearnerNodeOptions {
   std::string run_dir;                  // progress.csv, config.pbtxt, checkpoint.pb; "" = none
   std::string config_text;              // written to run_dir/config.pbtxt and checkpoints
   bool resume = false;                  // load run_dir/checkpoint.pb (+ its replay snapshot if there) at start
+  bool overwrite = false;               // a new run in a folder that holds one: move that aside (run_folder.h)
   bool replay_snapshot = true;          // write run_dir/replay.<inserted>.snapshot with every checkpoint
   int64_t weights_every_updates = 250;  // publish a new policy version this often
   double weights_reannounce_s = 1.0;    // re-send the newest version this often

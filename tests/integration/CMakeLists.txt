@@ -31,6 +31,12 @@ add_test(NAME eval.every_run_kind
 set_tests_properties(eval.every_run_kind PROPERTIES LABELS integration TIMEOUT 300
   PASS_REGULAR_EXPRESSION "PASS \\(eval\\)" FAIL_REGULAR_EXPRESSION "FAIL \\(")
 
+# run folders are never replaced silently; SIGTERM / SIGINT leave a checkpoint to resume
+add_test(NAME run_safety.folders_and_signals
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run_safety_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(run_safety.folders_and_signals PROPERTIES LABELS integration TIMEOUT 300
+  PASS_REGULAR_EXPRESSION "PASS \\(run_safety\\)" FAIL_REGULAR_EXPRESSION "FAIL \\(")
+
 # every binary: --help, --version, a bad flag; nodes refuse to start without a key
 add_test(NAME cli.help_version_bad_flag COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh ${PROJECT_BINARY_DIR})
 set_tests_properties(cli.help_version_bad_flag PROPERTIES LABELS integration TIMEOUT 60

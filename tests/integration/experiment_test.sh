@@ -38,8 +38,9 @@ shutil.copy(os.path.join(sys.argv[2], "tdm_s0", "progress.csv"), path)
 rows = e.read_progress(path)
 with open(path, "a") as f:
     f.write("450,999,9\n")              # cut short
-    f.write("600,1,2,3,4,5,6,7,8,9,10,11,12,13,14,15,16,17,18,19,20\n")  # too many fields
-assert e.read_progress(path) == rows, e.read_progress(path)[-1]
+    f.write(",".join(str(i) for i in range(40)) + "\n")  # too many fields
+# compared as text: rows before the first update hold NaN health, and NaN != NaN
+assert str(e.read_progress(path)) == str(rows), e.read_progress(path)[-1]
 assert e.split_sets("critic.hidden=400,400,relabel.tau_max=5") == ["critic.hidden=400,400", "relabel.tau_max=5"]
 assert e.step_label(2500) == "2.5k" and e.step_label(20000) == "20k" and e.step_label(500) == "500"
 os.remove(path)
