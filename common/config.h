@@ -100,9 +100,13 @@ struct OptimConfig {
   // i.e. every 1000 * I updates; set it to that product to reproduce them.
   int64_t hard_update_period = 1000;
   double policy_pre_activation_weight = 0.0;  // penalty on pre-tanh^2 (HER); 0 for TDM
-  double sparse_reward_threshold = 0.05;      // [metric units] DDPG-sparse/HER: reward 0 within, else -1
-  int dynamics_normalization_episodes = 20;   // MODEL_BASED: random-action episodes for the statistics
-  int input_normalization_episodes = 0;       // TDM and baselines: same for the input normalisation; 0 = none
+  // The penalty acts only past this |pre-tanh| (a hinge, max(0, |z| - margin)^2): 0 is the
+  // quadratic of HER and rlkit; 3 leaves every action up to tanh(3) = 0.995 unbiased and only
+  // pulls a saturated tanh back (docs/learning_health.md).
+  double policy_pre_activation_margin = 0.0;
+  double sparse_reward_threshold = 0.05;     // [metric units] DDPG-sparse/HER: reward 0 within, else -1
+  int dynamics_normalization_episodes = 20;  // MODEL_BASED: random-action episodes for the statistics
+  int input_normalization_episodes = 0;      // TDM and baselines: same for the input normalisation; 0 = none
 
   template <typename Archive>
   void Serialize(Archive* a) {
@@ -120,6 +124,7 @@ struct OptimConfig {
     TDM_CONFIG_FIELD(a, polyak);
     TDM_CONFIG_FIELD(a, hard_update_period);
     TDM_CONFIG_FIELD(a, policy_pre_activation_weight);
+    TDM_CONFIG_FIELD(a, policy_pre_activation_margin);
     TDM_CONFIG_FIELD(a, sparse_reward_threshold);
     TDM_CONFIG_FIELD(a, dynamics_normalization_episodes);
     TDM_CONFIG_FIELD(a, input_normalization_episodes);

@@ -13,6 +13,10 @@ OUT is an experiment folder (its summary.csv). Given run folders instead (each w
 progress.csv), each is one curve named after its folder, with the run's own evaluation std
 as the band, and the task read from its config.pbtxt.
 
+--health PNG also draws the learner's health (the health columns of progress.csv, see the
+README) as a 3x3 grid: for an experiment folder one panel line per label, the median over
+its seeds with the band from the lowest to the highest seed; for run folders one line each.
+
 --paper names the figure in docs/paper_curves.json (default: from the task in the folder
 name: reacher7dof -> reacher, pusher2d -> pusher, ...); --paper-labels picks its curves
 (default: the ones matching the folder's labels, TDM always). Needs gnuplot.
@@ -51,7 +55,12 @@ def main():
     p.add_argument("--paper-labels", default="")
     p.add_argument("--ylabel", default="final distance to goal")
     p.add_argument("--xmax", type=float, default=0)
+    p.add_argument("--health", default="", help="also write the learner-health grid to this PNG")
     a = p.parse_args()
+    if a.health:
+        code = plot_health(a.out, a.health, a.title)
+        if code:
+            return code
 
     series, seed_counts = {}, {}
     task = ""
@@ -156,6 +165,74 @@ plot {', '.join(plots)}
         f.write(script)
     try:
         subprocess.run(["gnuplot", os.path.join(tmp, "plot.gp")], check=True)
+    except FileNotFoundError:
+        print("plot: gnuplot not found (sudo apt-get install gnuplot-nox)", file=sys.stderr)
+        return 1
+    print(f"plot: wrote {png}")
+    return 0
+
+
+HEALTH = [("eval_final_distance_mean", "final distance"), ("q_min", "min Q"), ("target_mean", "mean TD target"),
+          ("critic_grad_norm", "critic gradient norm"), ("policy_grad_norm", "policy gradient norm"),
+          ("pre_tanh_saturated", "pre-tanh |z| > 3 (share)"), ("actions_at_bound", "actions at a bound (share)"),
+          ("replay_age_mean", "sampled age (transitions)"), ("tau_mean", "mean tau")]
+
+
+def health_runs(paths):
+    """{label: [run folder, ...]}: an experiment folder's runs grouped by label (<label>_s<seed>),
+    or each run folder as its own label."""
+    groups = {}
+    for path in paths:
+        if os.path.exists(os.path.join(path, "progress.csv")):
+            groups.setdefault(os.path.basename(os.path.normpath(path)), []).append(path)
+            continue
+        for name in sorted(os.listdir(path)):
+            run = os.path.join(path, name)
+            if "_s" in name and os.path.exists(os.path.join(run, "progress.csv")):
+                groups.setdefault(name.rsplit("_s", 1)[0], []).append(run)
+    return groups
+
+
+def plot_health(paths, png, title):
+    groups = health_runs(paths)
+    if not groups:
+        print("plot: --health found no progress.csv", file=sys.stderr)
+        return 2
+    tmp = tempfile.mkdtemp(prefix="tdm_health_")
+    panels = []
+    for k, (column, name) in enumerate(HEALTH):
+        plots = []
+        for i, (label, runs) in enumerate(sorted(groups.items())):
+            by_step = {}
+            for run in runs:
+                with open(os.path.join(run, "progress.csv")) as f:
+                    for row in csv.DictReader(f):
+                        try:
+                            x, y = float(row["env_steps"]), float(row[column])
+                        except (KeyError, ValueError, TypeError):
+                            continue
+                        if y == y:  # not NaN (no updates yet, or an older file)
+                            by_step.setdefault(x, []).append(y)
+            path = os.path.join(tmp, f"{k}_{i}.dat")
+            with open(path, "w") as f:
+                for x in sorted(by_step):
+                    ys = sorted(by_step[x])
+                    if len(ys) == len(runs):
+                        f.write(f"{x} {ys[len(ys) // 2]} {ys[0]} {ys[-1]}\n")
+            colour = COLOURS[i % len(COLOURS)]
+            plots.append(f"'{path}' using 1:3:4 with filledcurves fc rgb '{colour}' fs transparent solid 0.15 "
+                         "noborder notitle")
+            plots.append(f"'{path}' using 1:2 with lines lw 1.5 lc rgb '{colour}' "
+                         f"title {gq(label + (f' ({len(runs)} seeds)' if len(runs) > 1 else ''))}")
+        key = "set key top right font ',8'" if k == 0 else "unset key"
+        panels.append(f"set title {gq(name)}\n{key}\nplot {', '.join(plots)}")
+    script = (f"set terminal pngcairo size 1500,1000 font 'sans,9' noenhanced\nset output '{png}'\n"
+              f"set multiplot layout 3,3 title {gq(title or 'learner health: median over seeds, band min-max')}\n"
+              "set grid\nset xlabel 'env steps'\n" + "\n".join(panels) + "\nunset multiplot\n")
+    with open(os.path.join(tmp, "health.gp"), "w") as f:
+        f.write(script)
+    try:
+        subprocess.run(["gnuplot", os.path.join(tmp, "health.gp")], check=True)
     except FileNotFoundError:
         print("plot: gnuplot not found (sudo apt-get install gnuplot-nox)", file=sys.stderr)
         return 1

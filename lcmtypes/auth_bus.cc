@@ -357,9 +357,9 @@ Result<size_t> AuthBus::Verify(std::string_view channel, const uint8_t* data, si
 
 Status AuthBus::Publish(std::string_view channel, const std::vector<uint8_t>& bytes) {
   if (options_.insecure) {
-    // every stats message of an insecure node says so (counter "insecure" = 1)
-    const std::string_view stats = kStatsChannel;
-    if (channel.size() >= stats.size() && channel.substr(channel.size() - stats.size()) == stats) {
+    // every stats message of an insecure node says so (counter "insecure" = 1); stats go on
+    // [prefix]TDM_STATS_<node> (channels.h StatsChannel)
+    if (channel.find(kStatsChannel) != std::string_view::npos) {
       lcmt_node_stats message;
       if (message.decode(bytes.data(), 0, static_cast<int>(bytes.size())) == static_cast<int>(bytes.size())) {
         message.counter_name.push_back("insecure");

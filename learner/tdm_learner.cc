@@ -271,11 +271,18 @@ void TdmLearner::PolicyStep(const Batch& batch, UpdateStats* stats) {
   // through tanh, plus the optional pre-activation penalty w * mean_b sum_j z^2
   dloss_dpre_.resize(dloss_da_.rows(), dloss_da_.cols());
   common::Elementwise().tanh_backward(a_pi.data(), dloss_da_.data(), dloss_dpre_.size(), dloss_dpre_.data());
+  // (a hinge past `margin`: w * mean_b sum_j max(0, |z| - margin)^2)
   const double w = config_.optim.policy_pre_activation_weight;
-  if (w > 0) {
+  const float margin = static_cast<float>(config_.optim.policy_pre_activation_margin);
+  if (w > 0 && margin == 0.0f) {
     const MatrixXf& z = ws_policy_.pre_output();
     loss += w * static_cast<double>(z.squaredNorm()) / b;
     dloss_dpre_ += (2.0f * static_cast<float>(w) / static_cast<float>(b)) * z;
+  } else if (w > 0) {
+    const Eigen::ArrayXXf z = ws_policy_.pre_output().array();
+    const Eigen::ArrayXXf excess = (z.abs() - margin).max(0.0f);
+    loss += w * static_cast<double>(excess.square().sum()) / b;
+    dloss_dpre_.array() += (2.0f * static_cast<float>(w) / static_cast<float>(b)) * z.sign() * excess;
   }
   stats->pre_tanh_saturated = (ws_policy_.pre_output().array().abs() > kSaturatedPreTanh).cast<double>().mean();
   common::Backward(policy_, policy_in_, &ws_policy_, dloss_dpre_, OutputGradient::kPreActivation, &policy_grad_);

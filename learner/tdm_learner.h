@@ -4,7 +4,7 @@
 // (config.algorithm DDPG, DDPG_SPARSE, HER; common/config.h) run the same update with a
 // scalar critic Q(s, a, g) = f, their own reward and no horizon:
 //   1. policy step: a_pi = pi(s, g, tau); loss = -mean Q(s, a_pi, g, tau) (over batch and
-//      goal dims) + w * mean sum pre_tanh^2; Adam on the policy;
+//      goal dims) + w * mean sum max(0, |pre_tanh| - margin)^2; Adam on the policy;
 //   2. critic step: y = r + (1 - done) * gamma * Q'(s', pi'(s', g, tau-1), g, tau-1);
 //      Huber (or MSE) of Q(s, a, g, tau) - y, mean over every element; Adam on the critic;
 //   3. target update: polyak every update, or a hard copy every N updates.

@@ -157,6 +157,8 @@ std::vector<std::string> ValidationProblems(const ExperimentConfig& c, const std
   p.Expect(o.hard_update_period > 0, "optim.hard_update_period", o.hard_update_period, "> 0");
   p.Expect(o.policy_pre_activation_weight >= 0.0 && std::isfinite(o.policy_pre_activation_weight),
            "optim.policy_pre_activation_weight", o.policy_pre_activation_weight, ">= 0, finite");
+  p.Expect(o.policy_pre_activation_margin >= 0.0 && std::isfinite(o.policy_pre_activation_margin),
+           "optim.policy_pre_activation_margin", o.policy_pre_activation_margin, ">= 0, finite");
   p.Expect(c.updates_per_env_step > 0, "updates_per_env_step", c.updates_per_env_step, "> 0");
 
   // exploration and evaluation

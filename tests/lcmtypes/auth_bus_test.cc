@@ -339,6 +339,31 @@ TEST_F(AuthBusTest, InsecureMode_PassesThroughUnsigned) {
   EXPECT_TRUE(a.insecure());
 }
 
+// An insecure node's stats say so on every node's own channel, prefixed or not.
+TEST_F(AuthBusTest, InsecureModeMarksEveryStatsMessage) {
+  AuthOptions none;
+  none.insecure = true;
+  AuthBus a(lcm_.get(), none, "actor-3", &drops_), b(lcm_.get(), none, "monitor", &drops_);
+  for (const std::string& channel : {StatsChannel("actor-3"), "RUN7_" + StatsChannel("actor-3")}) {
+    received_.clear();
+    Listen(b, channel);
+    lcmt_node_stats stats{};
+    StampHeader(Identity{"run", "actor-3"}, &stats);
+    stats.counter_name = {"episodes"};
+    stats.counter_value = {4.0};
+    stats.num_counters = 1;
+    ASSERT_TRUE(a.Publish(channel, Encode(stats)).ok());
+    Pump();
+    ASSERT_EQ(received_.size(), 1u) << channel;
+    lcmt_node_stats got;
+    ASSERT_EQ(got.decode(received_[0].data(), 0, static_cast<int>(received_[0].size())),
+              static_cast<int>(received_[0].size()));
+    ASSERT_EQ(got.num_counters, 2) << channel;
+    EXPECT_EQ(got.counter_name[1], "insecure");
+    EXPECT_EQ(got.counter_value[1], 1.0);
+  }
+}
+
 TEST(AuthKeys, KeyFilesAreMadeOnceReadStrictlyAndRefusedWhenExposed) {
   const fs::path dir = fs::path(::testing::TempDir()) / ("tdm_keys_" + std::to_string(::getpid()));
   fs::create_directories(dir);

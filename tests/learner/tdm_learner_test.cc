@@ -1,5 +1,6 @@
 #include "learner/tdm_learner.h"
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <string>
@@ -118,6 +119,56 @@ TEST_F(HandSizedUpdate, PolicyStepMatchesHandComputedNumbers) {
   }
   EXPECT_NEAR(learner_->policy().bias(0)[0], FirstAdamStep(0.0, grad_b, 0.01), 1e-6);
   EXPECT_EQ(learner_->counters().updates, 1);
+}
+
+// The hinge pre-tanh penalty: w * mean_b sum_j max(0, |z| - margin)^2 acts on sample 0 only
+// (z0 = 3.45 past the margin 3.3, z1 = 3.19 inside it). Checked on the loss and on Adam's first
+// moment, 0.1 g, since Adam's first step moves by lr * sign(g) whatever the gradient's size.
+TEST_F(HandSizedUpdate, HingePenaltyActsOnlyPastItsMargin) {
+  config_.optim.policy_pre_activation_weight = 0.5;
+  config_.optim.policy_pre_activation_margin = 3.3;
+  common::Rng rng(0);
+  auto learner = std::move(TdmLearner::Create(TinySpec(), config_, rng)).value();
+  learner->mutable_policy() = learner_->policy();
+  learner->mutable_policy().bias(0) << 3.2f;
+  learner->mutable_critic() = learner_->critic();
+  learner->mutable_target_policy() = learner->policy();
+  learner->mutable_target_critic() = learner->critic();
+  UpdateStats stats = learner->Update(batch_);
+  const double s[2] = {0.5, -0.5}, g[2] = {1.0, 0.2}, tau[2] = {0, 2};
+  double loss = 0, grad_b = 0, grad_w0 = 0;
+  for (int i = 0; i < 2; ++i) {
+    const double z = 0.1 * s[i] + 0.2 * g[i] + 3.2;
+    const double a = std::tanh(z);
+    const double f = 0.5 * s[i] + a + 0.3 * g[i] + 0.1 * tau[i];
+    const double excess = std::max(0.0, std::abs(z) - 3.3);
+    loss += std::abs(f - g[i]) / 2 + 0.5 * excess * excess / 2;
+    const double dpre = (f > g[i] ? 1.0 : -1.0) / 2 * (1 - a * a) + 2 * 0.5 / 2 * excess;
+    grad_b += dpre;
+    grad_w0 += dpre * s[i];
+  }
+  EXPECT_NEAR(stats.policy_loss, loss, 1e-6);
+  const Eigen::VectorXf& m = learner->policy_optimizer().m();
+  // parameters are laid out weight then bias: [w_s, w_g, w_tau, b]
+  EXPECT_NEAR(m[3], 0.1 * grad_b, 1e-7);
+  EXPECT_NEAR(m[0], 0.1 * grad_w0, 1e-7);
+  EXPECT_GT(std::abs(grad_b), 0.05) << "the hinge's pull (0.15) dominates the tanh-damped Q gradient";
+
+  // a margin no output reaches is the same as no penalty, bit for bit
+  config_.optim.policy_pre_activation_margin = 100;
+  common::Rng rng2(0);
+  auto far = std::move(TdmLearner::Create(TinySpec(), config_, rng2)).value();
+  config_.optim.policy_pre_activation_weight = 0;
+  common::Rng rng3(0);
+  auto none = std::move(TdmLearner::Create(TinySpec(), config_, rng3)).value();
+  for (TdmLearner* l : {far.get(), none.get()}) {
+    l->mutable_policy() = learner_->policy();
+    l->mutable_critic() = learner_->critic();
+    l->mutable_target_policy() = learner_->policy();
+    l->mutable_target_critic() = learner_->critic();
+    (void)l->Update(batch_);
+  }
+  EXPECT_EQ(far->policy().params(), none->policy().params());
 }
 
 TEST_F(HandSizedUpdate, NonFiniteBatchSkipsBothStepsAndKeepsParameters) {
