@@ -85,6 +85,19 @@ Status ReplayBuffer::Restore(int64_t inserted, int64_t episodes, const std::vect
         r.rollout_goal.size() != spec_.goal_dim()) {
       return InvalidArgumentError(fmt::format("ReplayBuffer::Restore: transition {} has the wrong dims", oldest + i));
     }
+    // what AddEpisode refuses may not come in through a snapshot either
+    for (auto [name, column] : {std::pair<const char*, const Eigen::VectorXf*>{"observation", &r.observation},
+                                {"action", &r.action},
+                                {"next_observation", &r.next_observation},
+                                {"next_achieved_goal", &r.next_achieved_goal},
+                                {"rollout_goal", &r.rollout_goal}}) {
+      if (!column->allFinite()) {
+        return InvalidArgumentError(
+            fmt::format("ReplayBuffer::Restore: transition {} {}: a non-finite value, expected "
+                        "finite numbers",
+                        oldest + i, name));
+      }
+    }
     // a stored transition's future must be stored too (episode end inside the buffer)
     if (r.episode_start > oldest + i || r.episode_end < oldest + i || r.episode_end >= inserted) {
       return InvalidArgumentError(fmt::format("ReplayBuffer::Restore: transition {} has episode bounds [{}, {}]",

@@ -3,6 +3,7 @@
 add_library(tdm_learner_node)
 target_sources(tdm_learner_node PRIVATE
   checkpoint_io.cc
+  atomic_file.cc
   progress.cc
   run_folder.cc
   learner_node.cc

@@ -20,6 +20,7 @@
 #include "common/proto/checkpoint.pb.h"
 #include "common/proto/config_io.h"
 #include "lcmtypes/weights.h"
+#include "learner/node/atomic_file.h"
 
 namespace tdm::learner {
 namespace {
@@ -52,6 +53,50 @@ void SaveNetwork(const common::Mlp& net, const common::Mlp& target, const common
 
 constexpr char kChecksumMagic[4] = {'T', 'D', 'M', 'C'};
 
+// No trained network of ours comes near this in a weight or a gradient moment; a file that
+// does was made by hand (or by a learner that had already diverged).
+constexpr float kMaxCheckpointValue = 1e4f;
+// env steps beyond any run (ten billion: years of a fast simulator)
+constexpr int64_t kMaxCheckpointSteps = 10'000'000'000;
+
+// The counters must be ones a run could have reached: none negative, episodes and replay
+// inserts at most the env steps, updates at most I per env step, an open episode shorter
+// than the horizon.
+Status CheckCounters(const proto::Checkpoint& c, const common::ExperimentConfig& config, int horizon) {
+  auto bad = [](const char* field, int64_t value, const std::string& expected) {
+    return InvalidArgumentError(fmt::format("checkpoint {}: {}, expected {}", field, value, expected));
+  };
+  const int64_t steps = c.env_steps();
+  if (steps < 0 || steps > kMaxCheckpointSteps)
+    return bad("env_steps", steps, fmt::format("in [0, {}]", kMaxCheckpointSteps));
+  if (c.episodes() < 0 || c.episodes() > steps)
+    return bad("episodes", c.episodes(), fmt::format("in [0, env_steps {}]", steps));
+  if (c.replay_inserted() < 0 || c.replay_inserted() > steps) {
+    return bad("replay_inserted", c.replay_inserted(), fmt::format("in [0, env_steps {}]", steps));
+  }
+  const int64_t max_updates = steps * static_cast<int64_t>(config.updates_per_env_step);
+  if (c.updates() < 0 || c.updates() > max_updates) {
+    return bad("updates", c.updates(),
+               fmt::format("in [0, {}] (updates_per_env_step {} x env_steps {})", max_updates,
+                           config.updates_per_env_step, steps));
+  }
+  if (c.critic_nonfinite() < 0 || c.critic_nonfinite() > c.updates()) {
+    return bad("critic_nonfinite", c.critic_nonfinite(), "in [0, updates]");
+  }
+  if (c.policy_nonfinite() < 0 || c.policy_nonfinite() > c.updates()) {
+    return bad("policy_nonfinite", c.policy_nonfinite(), "in [0, updates]");
+  }
+  if (c.sim_truncations() < 0 || c.sim_truncations() > steps)
+    return bad("sim_truncations", c.sim_truncations(), "in [0, env_steps]");
+  if (c.rejected_episodes() < 0 || c.rejected_episodes() > steps) {
+    return bad("rejected_episodes", c.rejected_episodes(), "in [0, env_steps]");
+  }
+  if (c.open_episode_steps() < 0 || c.open_episode_steps() >= std::max(1, horizon)) {
+    return bad("open_episode_steps", c.open_episode_steps(), fmt::format("in [0, horizon {})", horizon));
+  }
+  return OkStatus();
+}
+
 Status CheckNetwork(const std::string& name, const proto::NetworkState& in, const common::Mlp& net) {
   const std::vector<int> expected = Widths(net);
   const std::vector<int> got(in.layer_widths().begin(), in.layer_widths().end());
@@ -75,9 +120,12 @@ Status CheckNetwork(const std::string& name, const proto::NetworkState& in, cons
         {"adam_v", &in.adam_v()}}) {
     for (int i = 0; i < values->size(); ++i) {
       const float v = values->Get(i);
-      if (!std::isfinite(v) || (std::string(field) == "adam_v" && v < 0)) {
-        return InvalidArgumentError(fmt::format("checkpoint {}.{}[{}]: {}, expected a finite{} value", name, field, i,
-                                                v, std::string(field) == "adam_v" ? ", non-negative" : ""));
+      const bool second_moment = std::string(field) == "adam_v";
+      const float limit = second_moment ? kMaxCheckpointValue * kMaxCheckpointValue : kMaxCheckpointValue;
+      if (!std::isfinite(v) || (second_moment && v < 0) || std::abs(v) > limit) {
+        return InvalidArgumentError(
+            fmt::format("checkpoint {}.{}[{}]: {}, expected a finite{} value of magnitude <= {}", name, field, i, v,
+                        second_moment ? ", non-negative" : "", limit));
       }
     }
   }
@@ -229,26 +277,21 @@ Status WriteCheckpoint(const std::string& path, const TdmLearner& learner, const
       std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch())
           .count());
 
-  const std::string tmp = path + ".tmp";
-  {
-    std::string bytes;
-    if (!ckpt.SerializeToString(&bytes))
-      return UnavailableError("WriteCheckpoint: serialisation for " + tmp + " failed");
-    // a checksum trailer: the message, then "TDMC" and the crc32 of the message (little endian)
-    const uint32_t crc = wire::Crc32(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size());
-    bytes.append(kChecksumMagic, 4);
-    for (int i = 0; i < 4; ++i) bytes.push_back(static_cast<char>((crc >> (8 * i)) & 0xff));
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) return UnavailableError(fmt::format("WriteCheckpoint: cannot open {}: {}", tmp, std::strerror(errno)));
-    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    out.flush();
-    if (!out)
-      return UnavailableError(fmt::format("WriteCheckpoint: write to {} failed: {}", tmp, std::strerror(errno)));
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    return UnavailableError(fmt::format("WriteCheckpoint: rename {} -> {}: {}", tmp, path, std::strerror(errno)));
-  }
+  std::string bytes;
+  if (!ckpt.SerializeToString(&bytes))
+    return UnavailableError("WriteCheckpoint: serialisation for " + path + " failed");
+  bytes = WithChecksum(std::move(bytes));
+  const Status written = WriteFileAtomically(path, bytes.data(), bytes.size());
+  if (!written.ok()) return UnavailableError("WriteCheckpoint: " + written.message());
   return OkStatus();
+}
+
+std::string WithChecksum(std::string message) {
+  // the message, then "TDMC" and the crc32 of the message (little endian)
+  const uint32_t crc = wire::Crc32(reinterpret_cast<const uint8_t*>(message.data()), message.size());
+  message.append(kChecksumMagic, 4);
+  for (int i = 0; i < 4; ++i) message.push_back(static_cast<char>((crc >> (8 * i)) & 0xff));
+  return message;
 }
 
 Status ReadCheckpoint(const std::string& path, TdmLearner* learner, CheckpointExtras* extras,
@@ -269,7 +312,12 @@ Status ReadCheckpoint(const std::string& path, TdmLearner* learner, CheckpointEx
                       path, actual, stored));
     }
   } else {
-    common::Logger("checkpoint")->warn("{} has no checksum (written by an older tdm): read as it is", path);
+    // every checkpoint tdm writes ends in one: a file without it was cut short, edited, or
+    // made by a tdm too old to resume from, and is not read as something it may not be
+    return DataLossError(
+        fmt::format("ReadCheckpoint: {} has no checksum trailer (expected one at its end: the file is truncated, "
+                    "edited, or from a tdm older than format {}); start the run again",
+                    path, kCheckpointFormatVersion));
   }
   proto::Checkpoint ckpt;
   if (!ckpt.ParseFromString(bytes)) return DataLossError("ReadCheckpoint: " + path + " does not parse as a Checkpoint");
@@ -285,6 +333,7 @@ Status ReadCheckpoint(const std::string& path, TdmLearner* learner, CheckpointEx
         fmt::format("checkpoint task: \"{}\", expected \"{}\"", ckpt.task(), learner->spec().name));
   }
   // validate everything before changing anything
+  TDM_RETURN_IF_ERROR(CheckCounters(ckpt, learner->config(), learner->spec().horizon));
   TDM_RETURN_IF_ERROR(CheckNetwork("policy", ckpt.policy(), learner->trained_policy()));
   TDM_RETURN_IF_ERROR(CheckNetwork("critic", ckpt.critic(), learner->trained_critic()));
   if (dynamics != nullptr) TDM_RETURN_IF_ERROR(CheckDynamics(ckpt, *dynamics));

@@ -40,9 +40,15 @@ struct CheckpointExtras {
 Status WriteCheckpoint(const std::string& path, const TdmLearner& learner, const CheckpointExtras& extras,
                        const DynamicsLearner* dynamics = nullptr);
 
+// A serialised Checkpoint with the checksum trailer every checkpoint file ends in (for tools
+// and tests that write one; ReadCheckpoint refuses a file without it).
+std::string WithChecksum(std::string message);
+
 // Restores into `learner` (built for the same spec and network shapes), and into `dynamics`
 // when given; a file's input normalisation is set on the learner too. DataLoss if the file
-// does not parse; InvalidArgument (naming the field, got and expected) if shapes, sizes, the
+// does not parse or lacks its checksum trailer; InvalidArgument (naming the field, got and
+// expected) if a value is out of what a run could hold (non-finite, |value| > 1e4, counters
+// no run reaches: env steps past 1e10, more updates than I per env step, ...), if shapes, sizes, the
 // task or the format version differ, if `dynamics` is given and the file holds none, or if
 // the file holds an input normalisation exactly when the learner expects none (its config's
 // optim.input_normalization_episodes is 0 and it has none) or the values are unusable. On

@@ -10,6 +10,7 @@
 #include <fmt/format.h>
 
 #include "lcmtypes/codec.h"
+#include "learner/node/atomic_file.h"
 
 namespace tdm::learner {
 namespace {
@@ -74,16 +75,8 @@ Status WriteReplaySnapshot(const std::string& path, const ReplayBuffer& replay) 
   const uint32_t crc = wire::Crc32(w.data.data(), w.data.size());
   w.Bytes(&crc, sizeof crc);
 
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out.write(reinterpret_cast<const char*>(w.data.data()), static_cast<std::streamsize>(w.data.size()));
-    out.flush();
-    if (!out) return UnavailableError(fmt::format("WriteReplaySnapshot: writing {}: {}", tmp, std::strerror(errno)));
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    return UnavailableError(fmt::format("WriteReplaySnapshot: rename {} -> {}: {}", tmp, path, std::strerror(errno)));
-  }
+  const Status written = WriteFileAtomically(path, w.data.data(), w.data.size());
+  if (!written.ok()) return UnavailableError("WriteReplaySnapshot: " + written.message());
   return OkStatus();
 }
 

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <limits>
 
 #include <gtest/gtest.h>
@@ -366,6 +367,35 @@ TEST_F(TrainerTest, CorruptedOrNonFiniteCheckpointsAreRefused) {
   EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
   EXPECT_NE(s.message().find("critic.adam_m[3]: nan"), std::string::npos) << s.message();
   EXPECT_EQ(fresh->policy().params(), before);
+
+  // an attacker's file: well-formed, with a valid checksum, and values no run holds. Each is
+  // refused naming the field; none changes the learner
+  proto::Checkpoint base;
+  ASSERT_TRUE(base.ParseFromString(good.substr(0, good.size() - 8)));
+  const std::vector<std::pair<std::function<void(proto::Checkpoint*)>, std::string>> crafted = {
+      {[](proto::Checkpoint* c) { c->mutable_policy()->set_params(5, 1e30f); }, "policy.params[5]: 1e+30"},
+      {[](proto::Checkpoint* c) { c->mutable_critic()->set_adam_v(0, 1e30f); }, "critic.adam_v[0]: 1e+30"},
+      {[](proto::Checkpoint* c) { c->set_env_steps(1'000'000'000'000'000); }, "env_steps: 1000000000000000"},
+      {[](proto::Checkpoint* c) { c->set_updates(c->env_steps() * 5 + 1); }, "updates: 501"},
+      {[](proto::Checkpoint* c) { c->set_episodes(-1); }, "episodes: -1"},
+      {[](proto::Checkpoint* c) { c->set_replay_inserted(c->env_steps() + 1); }, "replay_inserted: 101"},
+      {[](proto::Checkpoint* c) { c->set_open_episode_steps(25); }, "open_episode_steps: 25"},
+  };
+  const std::string crafted_path = (dir_ / "crafted.pb").string();
+  for (const auto& [edit, expected] : crafted) {
+    proto::Checkpoint c = base;
+    edit(&c);
+    std::ofstream(crafted_path, std::ios::binary | std::ios::trunc) << learner::WithChecksum(c.SerializeAsString());
+    const Status refused_value = ReadCheckpoint(crafted_path, fresh.get(), &extras);
+    EXPECT_EQ(refused_value.code(), StatusCode::kInvalidArgument) << expected;
+    EXPECT_NE(refused_value.message().find(expected), std::string::npos) << refused_value.message();
+  }
+  EXPECT_EQ(fresh->policy().params(), before);
+  // no silent downgrade: the same good message without its checksum trailer is refused
+  std::ofstream(crafted_path, std::ios::binary | std::ios::trunc) << base.SerializeAsString();
+  const Status bare = ReadCheckpoint(crafted_path, fresh.get(), &extras);
+  EXPECT_EQ(bare.code(), StatusCode::kDataLoss);
+  EXPECT_NE(bare.message().find("no checksum trailer"), std::string::npos) << bare.message();
 }
 
 // A run stopped at a checkpoint and resumed to a larger budget gives the numbers of the run
@@ -483,11 +513,11 @@ TEST_F(TrainerTest, ResumeRefusesWhatItCannotContinue) {
     std::ifstream in(checkpoint, std::ios::binary);
     original.assign((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   }
-  proto::Checkpoint tampered;  // the message before its 8-byte checksum trailer; written back without one
+  proto::Checkpoint tampered;  // the message before its 8-byte checksum trailer; written back with a new one
   ASSERT_GT(original.size(), 8u);
   ASSERT_TRUE(tampered.ParseFromString(original.substr(0, original.size() - 8)));
   tampered.set_model_fingerprint("mjb-fnv1a64:0123456789abcdef");
-  std::ofstream(checkpoint, std::ios::binary | std::ios::trunc) << tampered.SerializeAsString();
+  std::ofstream(checkpoint, std::ios::binary | std::ios::trunc) << learner::WithChecksum(tampered.SerializeAsString());
   Status other_model = MakeTrainer(config)->Run(/*resume=*/true);
   EXPECT_EQ(other_model.code(), StatusCode::kInvalidArgument);
   EXPECT_NE(other_model.message().find("model_fingerprint: \"mjb-fnv1a64:0123456789abcdef\", expected \"" +
@@ -586,7 +616,7 @@ TEST_F(TrainerTest, InputNormalizationComesFromRandomEpisodesAndTravelsInTheChec
   ASSERT_TRUE(ckpt.ParseFromString(bytes.substr(0, bytes.size() - 8)));
   EXPECT_EQ(ckpt.format_version(), learner::kCheckpointFormatVersionNormalized) << "older readers refuse it";
   ckpt.mutable_input_normalization()->set_obs_scale(1, 0.0f);
-  std::ofstream(dir_ / "zero.pb", std::ios::binary) << ckpt.SerializeAsString();
+  std::ofstream(dir_ / "zero.pb", std::ios::binary) << learner::WithChecksum(ckpt.SerializeAsString());
   auto fresh = std::move(TdmLearner::Create(env->spec(), config, rng)).value();
   Status zero = ReadCheckpoint((dir_ / "zero.pb").string(), fresh.get(), &extras);
   EXPECT_EQ(zero.code(), StatusCode::kInvalidArgument);

@@ -2,10 +2,13 @@
 
 #include <filesystem>
 #include <fstream>
+#include <limits>
+#include <string>
 
 #include <gtest/gtest.h>
 
 #include "../test_util.h"
+#include "lcmtypes/codec.h"
 
 namespace tdm::learner {
 namespace {
@@ -80,6 +83,22 @@ TEST_F(ReplaySnapshot, CorruptedTruncatedOrMismatchedFilesAreRefusedAndChangeNot
   ReplayBuffer small(spec, 5);
   EXPECT_EQ(ReadReplaySnapshot(path_, &small).code(), StatusCode::kInvalidArgument);
   EXPECT_EQ(ReadReplaySnapshot(path_ + ".missing", &b).code(), StatusCode::kNotFound);
+
+  // a NaN written with a valid checksum (a crafted file, or a buggy writer): refused as the
+  // replay itself refuses one, naming the transition, and nothing changes
+  const float first = a.observation(0)[0];
+  const size_t at = bytes.find(std::string(reinterpret_cast<const char*>(&first), sizeof first), 8);
+  ASSERT_NE(at, std::string::npos);
+  std::string poisoned = bytes;
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  poisoned.replace(at, sizeof nan, reinterpret_cast<const char*>(&nan), sizeof nan);
+  const uint32_t crc = wire::Crc32(reinterpret_cast<const uint8_t*>(poisoned.data()), poisoned.size() - 4);
+  poisoned.replace(poisoned.size() - 4, 4, reinterpret_cast<const char*>(&crc), 4);
+  std::ofstream(path_, std::ios::binary | std::ios::trunc) << poisoned;
+  s = ReadReplaySnapshot(path_, &b);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << s.ToString();
+  EXPECT_NE(s.message().find("transition 0 observation: a non-finite value"), std::string::npos) << s.message();
+  EXPECT_EQ(b.size(), 3);
 }
 
 }  // namespace
