@@ -6,7 +6,7 @@ pybind11_add_module(_tdm MODULE tdm_module.cc)
 target_link_libraries(_tdm PRIVATE tdm_apps tdm_actor_mujoco tdm_planner tdm_wire tdm_proto tdm_warnings)
 set_target_properties(_tdm PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${TDM_PY_DIR})
 
-set(TDM_PY_SOURCES tdm/__init__.py tdm/eventlog.py)
+set(TDM_PY_SOURCES tdm/__init__.py tdm/eventlog.py tdm/gym.py tdm/spaces.py)
 set(TDM_PY_COPIES "")
 foreach(f IN LISTS TDM_PY_SOURCES)
   add_custom_command(OUTPUT ${PROJECT_BINARY_DIR}/python/${f}

@@ -15,7 +15,7 @@ p.add_argument("--episodes", type=int, default=20)
 args = p.parse_args()
 
 run = tdm.load_run(args.run)
-env = tdm.make_env(run.spec["name"])
+env = tdm.Env(run.spec["name"])
 horizon = env.spec["horizon"]
 distances = []
 for episode in range(args.episodes):

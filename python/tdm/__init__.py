@@ -7,10 +7,14 @@
         bus.handle_timeout(1000)
 
     run = tdm.load_run("runs/point2d")           # a run folder: config.pbtxt + checkpoint.pb
-    env = tdm.make_env(run.spec["name"])
-    obs = env.reset(seed=0); goal = env.sample_goal(seed=1); env.set_goal(goal)
-    action = run.act(obs, goal, tau=0)           # rows of numpy arrays in, rows out
-    predicted = run.f(obs, action, goal, tau=5)  # the TDM's f(s, a, g, tau)
+    env = tdm.make_env("point2d")                # gymnasium's API (tdm/gym.py)
+    obs, info = env.reset(seed=0)                # obs: observation, achieved_goal, desired_goal
+    action = run.act(obs["observation"], obs["desired_goal"], tau=5)   # numpy rows in, rows out
+    obs, reward, terminated, truncated, info = env.step(action)
+    predicted = run.f(obs["observation"], action, obs["desired_goal"], tau=5)  # the TDM's f(s, a, g, tau)
+
+tdm.Env(name) is the task itself as the actors step it (reset(seed) -> obs, sample_goal,
+set_goal, step, final_distance), for code that wants no wrapper.
 
 Bus keeps lcm-python's method names (publish, subscribe, handle, handle_timeout); subscribe takes
 a channel name or PREFIX.* (each node's stats are on TDM_STATS_<node>); a message
@@ -20,9 +24,11 @@ in bus.drops().
 from ._tdm import Bus, Env, Run, __version__, task_names
 from . import lcmtypes
 from .eventlog import EventLog, Event
+from .gym import GoalEnv
+from . import spaces
 
-__all__ = ["Bus", "Env", "Run", "EventLog", "Event", "lcmtypes", "load_run", "make_env", "task_names",
-           "__version__"]
+__all__ = ["Bus", "Env", "GoalEnv", "Run", "EventLog", "Event", "lcmtypes", "load_run", "make_env", "spaces",
+           "task_names", "__version__"]
 
 
 def load_run(path):
@@ -30,6 +36,7 @@ def load_run(path):
     return Run(str(path))
 
 
-def make_env(name, horizon=0):
-    """Task `name` (see task_names()); horizon 0 keeps the task's own."""
-    return Env(name, horizon)
+def make_env(name, render_mode=None, horizon=0):
+    """Task `name` (see task_names()) with gymnasium's API (tdm.gym.GoalEnv); horizon 0 keeps
+    the task's own."""
+    return GoalEnv(name, render_mode=render_mode, horizon=horizon)

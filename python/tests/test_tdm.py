@@ -95,11 +95,11 @@ def test_event_log_reads_lcm_logger_files(tmp_path):
 
 
 def test_pusher2d_shaped_steps_with_its_shaped_reward():
-    env = tdm.make_env("pusher2d_shaped")
+    env = tdm.Env("pusher2d_shaped")
     spec = env.spec
     assert spec["goal_indices"] == [8, 9] and spec["shaped_reward"]["hand_indices"] == [6, 7]
     assert spec["model_fingerprint"].startswith("mjb-fnv1a64:")
-    assert "shaped_reward" not in tdm.make_env("pusher2d").spec
+    assert "shaped_reward" not in tdm.Env("pusher2d").spec
     obs = env.reset(seed=1)
     goal = env.sample_goal(seed=2)
     env.set_goal(goal)
@@ -111,7 +111,7 @@ def test_pusher2d_shaped_steps_with_its_shaped_reward():
 
 def test_tasks_step_as_the_actors_do():
     assert "reacher7dof" in tdm.task_names()
-    env = tdm.make_env("point2d")
+    env = tdm.Env("point2d")
     spec = env.spec
     assert (spec["observation_dim"], spec["action_dim"], spec["goal_dim"], spec["horizon"]) == (4, 2, 2, 25)
     obs = env.reset(seed=3)
@@ -126,11 +126,11 @@ def test_tasks_step_as_the_actors_do():
     assert steps == 25 and info["truncation_reason"] == "time_limit"
     assert math.isclose(reward, -env.final_distance(obs, goal), rel_tol=1e-5)
     # the same seed, the same start
-    np.testing.assert_array_equal(env.reset(seed=3), tdm.make_env("point2d").reset(seed=3))
+    np.testing.assert_array_equal(env.reset(seed=3), tdm.Env("point2d").reset(seed=3))
     with pytest.raises(ValueError, match="action"):
         env.step(np.array([0.0, 0.0, 0.0], dtype=np.float32))
     with pytest.raises(ValueError):
-        tdm.make_env("ant_maze")
+        tdm.Env("ant_maze")
 
 
 @pytest.fixture(scope="module")
@@ -163,7 +163,7 @@ def test_the_examples_run(trained_dir, tmp_path):
 def test_a_trained_policy_reaches_its_goals(trained_run):
     run = trained_run
     assert run.algorithm == "TDM" and run.env_steps == 3000 and run.updates > 0
-    env = tdm.make_env(run.spec["name"])
+    env = tdm.Env(run.spec["name"])
     distances = []
     for episode in range(10):
         obs = env.reset(seed=100 + episode)
@@ -204,3 +204,42 @@ def test_act_and_f_are_batched_and_agree_row_by_row(trained_run):
 def test_a_bad_run_folder_is_a_clear_error(tmp_path):
     with pytest.raises(ValueError, match="config.pbtxt"):
         tdm.load_run(tmp_path)
+
+
+def test_make_env_has_gymnasiums_api_with_goal_dicts():
+    env = tdm.make_env("point2d")
+    assert env.action_space.shape == (2,) and env.action_space.dtype == np.float32
+    assert np.all(env.action_space.low == -1) and np.all(env.action_space.high == 1)
+    spaces = env.observation_space.spaces
+    assert set(spaces) == {"observation", "achieved_goal", "desired_goal"}
+    assert spaces["observation"].shape == (4,) and spaces["desired_goal"].shape == (2,)
+    obs, info = env.reset(seed=7)
+    assert env.observation_space.contains(obs), obs
+    np.testing.assert_array_equal(obs["achieved_goal"], obs["observation"][[0, 1]])
+    assert info["distance"] == pytest.approx(float(np.linalg.norm(obs["achieved_goal"] - obs["desired_goal"])),
+                                             rel=1e-5)
+    # the same seed, the same episode start and goal; no seed continues the stream
+    again, _ = tdm.make_env("point2d").reset(seed=7)
+    for key in obs:
+        np.testing.assert_array_equal(obs[key], again[key])
+    other, _ = env.reset()
+    assert not np.array_equal(other["desired_goal"], obs["desired_goal"])
+    # a given goal
+    goal = np.array([0.3, -0.2], dtype=np.float32)
+    obs, _ = env.reset(seed=1, options={"goal": goal})
+    np.testing.assert_array_equal(obs["desired_goal"], goal)
+    steps, terminated, truncated = 0, False, False
+    while not (terminated or truncated):
+        action = env.action_space.sample()
+        assert env.action_space.contains(action)
+        obs, reward, terminated, truncated, info = env.step(action)
+        steps += 1
+        assert isinstance(reward, float) and reward == pytest.approx(-info["distance"], rel=1e-5)
+    assert truncated and steps == env.spec["horizon"]
+    with pytest.raises(ValueError, match="goal"):
+        env.reset(options={"goal": [1.0, 2.0, 3.0]})
+    with pytest.raises(ValueError, match="render_mode"):
+        tdm.make_env("point2d", render_mode="rgb_array")
+    with pytest.raises(NotImplementedError):
+        env.render()
+    env.close()

@@ -42,7 +42,7 @@ train_from_elsewhere "$prefix/bin/tdm-train" "$prefix/share/tdm/configs/point2d.
 py_check() {  # PYTHONPATH...: import tdm, step point2d, decode a message type
   PYTHONPATH="$1" /usr/bin/python3 -c '
 import numpy as np, tdm
-env = tdm.make_env("point2d"); env.reset(seed=0)
+env = tdm.make_env("point2d"); env.reset(seed=0); env.step(env.action_space.sample())
 obs, *_ = env.step(np.zeros(2, dtype=np.float32))
 m = tdm.lcmtypes.lcmt_learner_control(); m.step_budget = 5
 assert tdm.lcmtypes.lcmt_learner_control.decode(m.encode()).step_budget == 5
