@@ -192,6 +192,16 @@ if ((robot_sim)); then
     "$bin/apps/tdm-estop engage|release --run-id $run_id --robot-prefix ${robot_prefix}<i>_ --robot-key $robot_key --lcm-url '$url'"
 fi
 
+# the learner's progress (share of the budget, rate, time left) every 10 s, as plain lines
+(
+  trap 'exit 0' TERM
+  while sleep 10; do
+    line=$(grep -a "env steps [0-9]*/" "$logs/learner.log" 2>/dev/null | tail -n 1)
+    [[ -n $line ]] && echo "launch.sh: ${line#*\] \[t*\] }"
+  done
+) &
+pids+=($!)
+
 rc=0; wait "$learner_pid" || rc=$?
 learner_pid=""
 ((rc == 2)) && echo "launch.sh: the learner refused to start: $(tail -n 1 "$logs/learner.log")" >&2

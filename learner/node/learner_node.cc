@@ -416,10 +416,19 @@ void LearnerNode::PublishStats(double now) {
   wire::SetStatsTables(
       drops_, {{std::string("gemm_kernel_") + common::GemmKernelName(common::ActiveGemmKernel()), 1.0}}, &stats);
   Publish(wire::StatsChannel(identity_.sender).c_str(), wire::Encode(stats));
+  // progress as tdm-train prints it: the share of the budget, the env-step rate since this
+  // learner started (a resumed run counts from its resume) and the time left at that rate
+  const double budget = static_cast<double>(std::max<int64_t>(1, config_.run.env_steps));
+  const double run_s = std::max(1e-9, now - start_s_);
+  const double rate = static_cast<double>(stats.env_steps - resumed_steps_) / run_s;
+  const double left = std::max(0.0, budget - static_cast<double>(stats.env_steps));
+  const std::string eta = rate > 0 ? fmt::format("{:.0f}s", left / rate) : std::string("?");
   common::Logger("learner")->info(
-      "env steps {}/{} | updates {} ({:.0f}/s) | replay {} | actors {} | weights v{} | drops {}", stats.env_steps,
-      config_.run.env_steps, stats.updates, stats.updates_per_s, stats.replay_size, assembler_.num_streams(),
-      published_version_, drops_.Summary().empty() ? "none" : drops_.Summary());
+      "env steps {}/{} ({:.0f}%) {:.0f} steps/s eta {} | updates {} ({:.0f}/s) | replay {} | actors {} | weights v{} "
+      "| drops {}",
+      stats.env_steps, config_.run.env_steps, 100.0 * std::min(1.0, stats.env_steps / budget), rate, eta,
+      stats.updates, stats.updates_per_s, stats.replay_size, assembler_.num_streams(), published_version_,
+      drops_.Summary().empty() ? "none" : drops_.Summary());
   last_stats_s_ = now;
   last_stats_updates_ = stats.updates;
   last_stats_steps_ = stats.env_steps;
