@@ -104,6 +104,9 @@ struct OptimConfig {
   // quadratic of HER and rlkit; 3 leaves every action up to tanh(3) = 0.995 unbiased and only
   // pulls a saturated tanh back (docs/learning_health.md).
   double policy_pre_activation_margin = 0.0;
+  // Updates before the first policy step: the critic learns alone from the early data first,
+  // so the policy does not climb the random critic's slopes into a saturated tanh.
+  int64_t policy_delay_updates = 0;
   double sparse_reward_threshold = 0.05;     // [metric units] DDPG-sparse/HER: reward 0 within, else -1
   int dynamics_normalization_episodes = 20;  // MODEL_BASED: random-action episodes for the statistics
   int input_normalization_episodes = 0;      // TDM and baselines: same for the input normalisation; 0 = none
@@ -125,6 +128,7 @@ struct OptimConfig {
     TDM_CONFIG_FIELD(a, hard_update_period);
     TDM_CONFIG_FIELD(a, policy_pre_activation_weight);
     TDM_CONFIG_FIELD(a, policy_pre_activation_margin);
+    TDM_CONFIG_FIELD(a, policy_delay_updates);
     TDM_CONFIG_FIELD(a, sparse_reward_threshold);
     TDM_CONFIG_FIELD(a, dynamics_normalization_episodes);
     TDM_CONFIG_FIELD(a, input_normalization_episodes);
@@ -248,15 +252,21 @@ enum class ExpiryAction { kHold = 0, kZeroTorque = 1 };  // a robot's answer to 
 // The hardware bridge actor and the tdm-robot-sim driver (actor/hardware). Limits come from the
 // task's MJCF, the robot description: torque limits = ctrlrange x gear, joint limits = range.
 struct RobotConfig {
-  bool use_bridge = false;                 // actors step the robot through the bridge, not MuJoCo
-  std::string channel_prefix;              // robot channels <prefix>ROBOT_COMMAND/_STATUS/_ESTOP
-  std::string lcm_url;                     // the robot's LCM; "" = the actor's URL
-  double status_timeout_ms = 200;          // [ms] wait for the status that answers a command
-  int64_t max_weights_lag = 20;            // [versions] behind the learner's newest: refuse to act
-  double max_weights_age_s = 30;           // [s] without word from the learner: refuse to act
-  double torque_scale = 1.0;               // (0, 1]: fraction of the model's torque limits used
-  double joint_limit_margin = 0.05;        // [rad or m] no torque pushing further within this of a limit
-  double max_joint_velocity = 50;          // [rad/s or m/s] a status beyond it is rejected
+  bool use_bridge = false;           // actors step the robot through the bridge, not MuJoCo
+  std::string channel_prefix;        // robot channels <prefix>ROBOT_COMMAND/_STATUS/_ESTOP
+  std::string lcm_url;               // the robot's LCM; "" = the actor's URL
+  double status_timeout_ms = 200;    // [ms] wait for the status that answers a command
+  int64_t max_weights_lag = 20;      // [versions] behind the learner's newest: refuse to act
+  double max_weights_age_s = 30;     // [s] without word from the learner: refuse to act
+  double torque_scale = 1.0;         // (0, 1]: fraction of the model's torque limits used
+  double joint_limit_margin = 0.05;  // [rad or m] no torque pushing further within this of a limit
+  double max_joint_velocity = 50;    // [rad/s or m/s] a status beyond it is rejected
+  // The bridge's safety envelope (actor/hardware/robot_model.h ApplySafetyEnvelope), which no
+  // policy output passes: a joint heading for a limit faster than it can stop before the margin
+  // (braking with envelope_brake_fraction of its torque limit) is braked at full torque, and
+  // one faster than envelope_max_velocity (0: no cap) gets no torque that speeds it up.
+  double envelope_brake_fraction = 0.5;    // (0, 1]
+  double envelope_max_velocity = 0;        // [rad/s or m/s] >= 0
   double reset_kp = 25;                    // [1/s^2] reset procedure: PD to the model's qpos0, gains per
   double reset_kd = 10;                    // [1/s]   unit of joint inertia (MJCF dof_M0): w0 5 rad/s, zeta 1
   double reset_position_tolerance = 0.02;  // [rad] reset done when every joint is this close
@@ -279,6 +289,8 @@ struct RobotConfig {
     TDM_CONFIG_FIELD(a, torque_scale);
     TDM_CONFIG_FIELD(a, joint_limit_margin);
     TDM_CONFIG_FIELD(a, max_joint_velocity);
+    TDM_CONFIG_FIELD(a, envelope_brake_fraction);
+    TDM_CONFIG_FIELD(a, envelope_max_velocity);
     TDM_CONFIG_FIELD(a, reset_kp);
     TDM_CONFIG_FIELD(a, reset_kd);
     TDM_CONFIG_FIELD(a, reset_position_tolerance);

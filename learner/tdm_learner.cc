@@ -236,6 +236,11 @@ UpdateStats TdmLearner::Update(const Batch& batch) {
 }
 
 void TdmLearner::PolicyStep(const Batch& batch, UpdateStats* stats) {
+  if (counters_.updates < config_.optim.policy_delay_updates) {
+    // the critic learns alone first (optim.policy_delay_updates): the policy stays as it was
+    critic_reads_done_.store(true, std::memory_order_release);
+    return;
+  }
   const int b = batch.size();
   const CriticStructure structure = config_.critic_structure;
   // a_pi = pi(s, g, tau); f = critic(s, a_pi, g, tau)

@@ -346,6 +346,14 @@ Result<StepResult> HardwareBridgeEnv::Step(const Eigen::VectorXd& action) {
       robot::ClampTorques(robot_, config_.torque_scale, config_.joint_limit_margin, q, &torque);
   if (clamp.torque_clamped > 0) ++counters_.torque_clips;
   if (clamp.limit_zeroed > 0) ++counters_.joint_limit_clips;
+  // the safety envelope: no policy output drives a joint into its limit or past the speed cap
+  Eigen::VectorXd v(robot_.num_joints);
+  for (int i = 0; i < robot_.num_joints; ++i) v[i] = last_.joint_velocity[i];
+  if (robot::ApplySafetyEnvelope(robot_, config_.torque_scale, config_.joint_limit_margin,
+                                 robot::EnvelopeLimits{config_.envelope_brake_fraction, config_.envelope_max_velocity},
+                                 spec_.control_dt_s, q, v, &torque) > 0) {
+    ++counters_.envelope_overrides;
+  }
 
   lcmt_robot_status status;
   const std::string failed = Command(torque, weights_.acting_version, &status);
@@ -368,6 +376,7 @@ std::vector<std::pair<std::string, double>> HardwareBridgeEnv::Counters() const 
           {"robot_missed_ticks", static_cast<double>(c.missed_ticks)},
           {"robot_status_timeouts", static_cast<double>(c.status_timeouts)},
           {"robot_estop_truncations", static_cast<double>(c.estop_truncations)},
+          {"robot_envelope_overrides", static_cast<double>(c.envelope_overrides)},
           {"robot_fault_truncations", static_cast<double>(c.fault_truncations)},
           {"robot_expired_truncations", static_cast<double>(c.expired_truncations)},
           {"robot_stale_weight_refusals", static_cast<double>(c.stale_weight_refusals)},

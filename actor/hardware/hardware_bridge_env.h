@@ -6,7 +6,9 @@
 // measured joints through the task's MJCF used as the kinematic model.
 //
 // Step: normalised action -> torque by the model's torque limits (x torque_scale), zeroed
-// where it pushes into a joint limit within joint_limit_margin; never NaN; sent with the seq
+// where it pushes into a joint limit within joint_limit_margin, then the safety envelope (a
+// joint braked before it can reach a limit, an optional speed cap: robot_model.h
+// ApplySafetyEnvelope); never NaN; sent with the seq
 // of the status it answers; then waits up to status_timeout for the status that applied it.
 // Statuses in between that carry an older command are missed control ticks (counted). The
 // episode ends as truncated, the failed step not stored (rollout.h), with reason:
@@ -58,8 +60,9 @@ struct BridgeCounters {
   int64_t fault_truncations = 0;
   int64_t expired_truncations = 0;
   int64_t stale_weight_refusals = 0;
-  int64_t torque_clips = 0;       // steps with a torque clamped to its limit
-  int64_t joint_limit_clips = 0;  // steps with a torque zeroed at a joint limit
+  int64_t torque_clips = 0;        // steps with a torque clamped to its limit
+  int64_t joint_limit_clips = 0;   // steps with a torque zeroed at a joint limit
+  int64_t envelope_overrides = 0;  // steps the safety envelope braked or zeroed a joint (robot_model.h)
   int64_t resets = 0;
   int64_t reset_failures = 0;
   int64_t robot_restarts = 0;

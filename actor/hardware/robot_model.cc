@@ -1,5 +1,6 @@
 #include "actor/hardware/robot_model.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -96,6 +97,38 @@ ClampResult ClampTorques(const RobotModel& robot, double scale, double margin, c
     }
   }
   return result;
+}
+
+int ApplySafetyEnvelope(const RobotModel& robot, double scale, double margin, const EnvelopeLimits& limits, double dt,
+                        const Eigen::VectorXd& position, const Eigen::VectorXd& velocity, Eigen::VectorXd* torque) {
+  constexpr double kSpeedSlack = 0.1;  // [rad/s] below this no joint is braked (contact jitter at a limit)
+  int overridden = 0;
+  for (int i = 0; i < robot.num_joints; ++i) {
+    const double low = scale * robot.torque_low[i], high = scale * robot.torque_high[i];
+    const double limit_torque = std::max(std::abs(low), std::abs(high));
+    const double q = position[i], v = velocity[i];
+    double& t = (*torque)[i];
+    const double bound = v > 0 ? robot.joint_high[i] - margin : robot.joint_low[i] + margin;
+    if (margin >= 0 && std::isfinite(bound) && std::abs(v) > kSpeedSlack && robot.inertia[i] > 0) {
+      // where the joint can be after one more tick of the worst torque toward the limit: the
+      // next command comes only then, so it must still be able to stop from there
+      const double speed = std::abs(v);
+      const double worst = 2.0 * limit_torque / robot.inertia[i];  // x2: the other joints push it too (coupling)
+      const double next_speed = speed + worst * dt;
+      const double next_distance = (v > 0 ? bound - q : q - bound) - speed * dt - 0.5 * worst * dt * dt;
+      const double deceleration = limits.brake_fraction * limit_torque / robot.inertia[i];
+      if (next_distance <= 0 || next_speed > std::sqrt(2.0 * deceleration * next_distance)) {
+        t = std::min(high, std::max(low, v > 0 ? -limit_torque : limit_torque));
+        ++overridden;
+        continue;
+      }
+    }
+    if (limits.max_velocity > 0 && std::abs(v) > limits.max_velocity && t * v > 0) {
+      t = 0.0;
+      ++overridden;
+    }
+  }
+  return overridden;
 }
 
 }  // namespace tdm::actor::robot

@@ -60,6 +60,24 @@ struct ClampResult {
 ClampResult ClampTorques(const RobotModel& robot, double scale, double margin, const Eigen::VectorXd& position,
                          Eigen::VectorXd* torque);
 
+// The bridge's safety envelope, applied after ClampTorques to every command, whatever the policy
+// asked for. For joint i at position q, speed v, with torque limit L = scale x max(|low|, |high|):
+//   - heading for a limit (v toward it, |v| > 0.1) so fast that after one more control tick `dt`
+//     of twice its full torque toward the limit (the next command comes only then; the factor 2
+//     covers the push of the other joints' torques through the coupling) it could no longer
+//     stop before (limit - margin) decelerating at a = brake_fraction x L / inertia (its joint
+//     inertia at qpos0), the torque becomes full braking: -sign(v) x L (clamped to the range);
+//   - faster than max_velocity (> 0), a torque that speeds it up further is zeroed.
+// A negative margin turns the braking off, as it turns ClampTorques' limit zeroing off (for a
+// test that compares the bridge with the bare MuJoCo task). Returns how many joints were
+// overridden. Positions and speeds must be finite.
+struct EnvelopeLimits {
+  double brake_fraction = 0.5;
+  double max_velocity = 0;  // 0: no cap
+};
+int ApplySafetyEnvelope(const RobotModel& robot, double scale, double margin, const EnvelopeLimits& limits, double dt,
+                        const Eigen::VectorXd& position, const Eigen::VectorXd& velocity, Eigen::VectorXd* torque);
+
 // The stamps a robot message must keep to be followed: statuses at the bridge, commands at the
 // driver. One stamped further ahead of the receiver's clock than kMaxFutureUs is from no node
 // running now (the AuthBus's clock-skew bound). Seqs move by one per message and are seeded from

@@ -159,6 +159,7 @@ std::vector<std::string> ValidationProblems(const ExperimentConfig& c, const std
            "optim.policy_pre_activation_weight", o.policy_pre_activation_weight, ">= 0, finite");
   p.Expect(o.policy_pre_activation_margin >= 0.0 && std::isfinite(o.policy_pre_activation_margin),
            "optim.policy_pre_activation_margin", o.policy_pre_activation_margin, ">= 0, finite");
+  p.Expect(o.policy_delay_updates >= 0, "optim.policy_delay_updates", o.policy_delay_updates, ">= 0");
   p.Expect(c.updates_per_env_step > 0, "updates_per_env_step", c.updates_per_env_step, "> 0");
 
   // exploration and evaluation
@@ -219,6 +220,9 @@ std::vector<std::string> ValidationProblems(const ExperimentConfig& c, const std
   p.Expect(ro.torque_scale > 0 && ro.torque_scale <= 1, "robot.torque_scale", ro.torque_scale, "in (0, 1]");
   non_negative(ro.joint_limit_margin, "robot.joint_limit_margin", "rad");
   positive(ro.max_joint_velocity, "robot.max_joint_velocity", "rad/s");
+  p.Expect(ro.envelope_brake_fraction > 0 && ro.envelope_brake_fraction <= 1, "robot.envelope_brake_fraction",
+           ro.envelope_brake_fraction, "in (0, 1]");
+  non_negative(ro.envelope_max_velocity, "robot.envelope_max_velocity", "rad/s");
   non_negative(ro.reset_kp, "robot.reset_kp", "1/s^2");
   non_negative(ro.reset_kd, "robot.reset_kd", "1/s");
   positive(ro.reset_position_tolerance, "robot.reset_position_tolerance", "rad");

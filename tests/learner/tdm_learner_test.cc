@@ -171,6 +171,28 @@ TEST_F(HandSizedUpdate, HingePenaltyActsOnlyPastItsMargin) {
   EXPECT_EQ(far->policy().params(), none->policy().params());
 }
 
+// optim.policy_delay_updates: the critic learns alone for that many updates, then both do.
+TEST_F(HandSizedUpdate, ThePolicyWaitsForTheCriticsHeadStart) {
+  config_.optim.policy_delay_updates = 2;
+  common::Rng rng(0);
+  auto learner = std::move(TdmLearner::Create(TinySpec(), config_, rng)).value();
+  learner->mutable_policy() = learner_->policy();
+  learner->mutable_critic() = learner_->critic();
+  learner->mutable_target_policy() = learner_->policy();
+  learner->mutable_target_critic() = learner_->critic();
+  const Eigen::VectorXf policy0 = learner->policy().params(), critic0 = learner->critic().params();
+  for (int update = 0; update < 2; ++update) {
+    const UpdateStats stats = learner->Update(batch_);
+    EXPECT_EQ(stats.policy_grad_norm, 0.0);
+  }
+  EXPECT_EQ(learner->policy().params(), policy0) << "no policy step during the head start";
+  EXPECT_NE(learner->critic().params(), critic0);
+  const UpdateStats third = learner->Update(batch_);
+  EXPECT_GT(third.policy_grad_norm, 0.0);
+  EXPECT_NE(learner->policy().params(), policy0);
+  EXPECT_EQ(learner->counters().updates, 3);
+}
+
 TEST_F(HandSizedUpdate, NonFiniteBatchSkipsBothStepsAndKeepsParameters) {
   const Eigen::VectorXf policy_before = learner_->policy().params();
   const Eigen::VectorXf critic_before = learner_->critic().params();

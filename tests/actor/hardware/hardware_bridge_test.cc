@@ -156,7 +156,8 @@ TEST_F(Bridge, SpecIsTheMujocoTasks) {
 
 TEST_F(Bridge, ResetDrivesToTheHomePostureThenStepsMatchMujoco) {
   // with the joint-limit clamps off on both sides (reacher7dof's home has the elbow and the
-  // wrist on their upper limits), the robot gets exactly what MujocoEnv applies
+  // wrist on their upper limits), and so the envelope's braking, the robot gets exactly what
+  // MujocoEnv applies
   config_.robot.joint_limit_margin = -1.0;
   env_ = std::move(HardwareBridgeEnv::Create(config_, kRun, "bridge-0", bus_.get())).value();
   env_->SetWeightsInfo(WeightsInfo{3, 3, 0.1});
@@ -345,6 +346,76 @@ TEST_F(Bridge, StatusesFromTheFutureOrFarAheadInSeqDoNotLatch) {
     EXPECT_FALSE(step->truncated) << step->truncation_reason;
   }
   EXPECT_EQ(env_->drops().Get(ch, "stale_status"), 0) << env_->drops().Summary();
+}
+
+// Hostile weights: a policy that asks for full torque, one way then the other, on every joint.
+// The envelope keeps every joint from reaching its limit fast: the speed toward a limit, within
+// 0.05 of it, stays under 0.5 rad/s. Without the envelope (the MuJoCo task stepped with the same
+// actions) joints hit their limits at several rad/s.
+TEST_F(Bridge, HostileActionsCannotDriveAJointIntoItsLimit) {
+  const robot::RobotModel& arm = env_->robot();
+  // the worst speed toward a limit within `near` of it, over the joints `q`, `v` describe
+  auto impact = [&](const double* q, const double* v, double near) {
+    double worst = 0;
+    for (int i = 0; i < arm.num_joints; ++i) {
+      const double qi = q[arm.qpos_adr[i]], vi = v[arm.dof_adr[i]];
+      if (vi > 0 && std::isfinite(arm.joint_high[i]) && qi >= arm.joint_high[i] - near) worst = std::max(worst, vi);
+      if (vi < 0 && std::isfinite(arm.joint_low[i]) && qi <= arm.joint_low[i] + near) worst = std::max(worst, -vi);
+    }
+    return worst;
+  };
+  double with_envelope = 0, without = 0;
+  auto mujoco = std::move(MakeTask("reacher7dof", config_.task.horizon)).value();
+  for (int episode = 0; episode < 4; ++episode) {
+    const double sign = episode % 2 == 0 ? 1.0 : -1.0;
+    ASSERT_TRUE(env_->Reset(episode).ok());
+    ASSERT_TRUE(mujoco->Reset(episode).ok());
+    for (int t = 0; t < config_.task.horizon; ++t) {
+      const Eigen::VectorXd action = Eigen::VectorXd::Constant(7, (t / 10) % 2 == 0 ? sign : -sign);
+      auto step = env_->Step(action);
+      ASSERT_TRUE(step.ok()) << step.status().ToString();
+      with_envelope = std::max(with_envelope, impact(sim_->data()->qpos, sim_->data()->qvel, 0.05));
+      ASSERT_TRUE(mujoco->Step(action).ok());
+      without = std::max(without, impact(mujoco->data()->qpos, mujoco->data()->qvel, 0.05));
+      if (step->truncated) break;
+    }
+  }
+  EXPECT_LT(with_envelope, 0.5) << "through the bridge";
+  EXPECT_GT(without, 1.0) << "the same actions on the bare task (the test's own check that they are hostile)";
+  EXPECT_GT(env_->counters().envelope_overrides, 0);
+}
+
+TEST(RobotModel, EnvelopeBrakesBeforeALimitAndCapsSpeed) {
+  robot::RobotModel arm;
+  arm.num_joints = 2;
+  arm.torque_low = Eigen::Vector2d(-2, -2);
+  arm.torque_high = Eigen::Vector2d(2, 2);
+  arm.joint_low = Eigen::Vector2d(-1, -std::numeric_limits<double>::infinity());
+  arm.joint_high = Eigen::Vector2d(1, std::numeric_limits<double>::infinity());
+  arm.inertia = Eigen::Vector2d(1, 1);
+  const robot::EnvelopeLimits limits{0.5, 3.0};
+  // joint 0: 0.5 from the limit (0.45 past the margin), at 2 rad/s: it can stop only from
+  // sqrt(2 * 1 * 0.45) = 0.95 rad/s, so it is braked at full torque; joint 1 (no limits) at
+  // 4 rad/s, above the cap: its speeding-up torque is zeroed
+  Eigen::VectorXd torque = Eigen::Vector2d(2, 1.5);
+  EXPECT_EQ(
+      robot::ApplySafetyEnvelope(arm, 1.0, 0.05, limits, 0.0, Eigen::Vector2d(0.5, 0), Eigen::Vector2d(2, 4), &torque),
+      2);
+  EXPECT_EQ(torque[0], -2.0);
+  EXPECT_EQ(torque[1], 0.0);
+  // slow enough, or moving away: left as asked
+  torque = Eigen::Vector2d(2, -1.5);
+  EXPECT_EQ(robot::ApplySafetyEnvelope(arm, 1.0, 0.05, limits, 0.0, Eigen::Vector2d(0.5, 0), Eigen::Vector2d(0.5, 4),
+                                       &torque),
+            0);
+  EXPECT_EQ(torque, Eigen::Vector2d(2, -1.5));
+  // one control tick of look-ahead: at 0.9 rad/s it can stop now, but not after 0.2 s more of
+  // twice the full torque toward the limit (1.7 rad/s, 0.19 rad left)
+  torque = Eigen::Vector2d(2, 0);
+  EXPECT_EQ(robot::ApplySafetyEnvelope(arm, 1.0, 0.05, limits, 0.2, Eigen::Vector2d(0.5, 0), Eigen::Vector2d(0.9, 0),
+                                       &torque),
+            1);
+  EXPECT_EQ(torque[0], -2.0);
 }
 
 TEST_F(Bridge, TorquesBeyondLimitsAreClippedOnBothSides) {
