@@ -426,8 +426,8 @@ void LearnerNode::PublishStats(double now) {
   common::Logger("learner")->info(
       "env steps {}/{} ({:.0f}%) {:.0f} steps/s eta {} | updates {} ({:.0f}/s) | replay {} | actors {} | weights v{} "
       "| drops {}",
-      stats.env_steps, config_.run.env_steps, 100.0 * std::min(1.0, stats.env_steps / budget), rate, eta,
-      stats.updates, stats.updates_per_s, stats.replay_size, assembler_.num_streams(), published_version_,
+      stats.env_steps, config_.run.env_steps, 100.0 * std::min(1.0, stats.env_steps / budget), rate, eta, stats.updates,
+      stats.updates_per_s, stats.replay_size, assembler_.num_streams(), published_version_,
       drops_.Summary().empty() ? "none" : drops_.Summary());
   last_stats_s_ = now;
   last_stats_updates_ = stats.updates;

@@ -97,7 +97,11 @@ TEST_F(TrainerTest, TdmLearnsPoint2dToATenthOfRandom) {
     EXPECT_LE(r.q_min, 0.0);  // Q = -|f - g| is never positive
     EXPECT_LE(r.target_mean, 0.0);
     EXPECT_GT(r.critic_grad_norm, 0.0);
-    EXPECT_GT(r.policy_grad_norm, 0.0);
+    if (rows[i - 1].updates >= config.optim.policy_delay_updates) {
+      EXPECT_GT(r.policy_grad_norm, 0.0);  // past the critic's head start
+    } else if (r.updates <= config.optim.policy_delay_updates) {
+      EXPECT_EQ(r.policy_grad_norm, 0.0);  // within it: no policy step
+    }
     EXPECT_GE(r.pre_tanh_saturated, 0.0);
     EXPECT_LE(r.pre_tanh_saturated, 1.0);
     EXPECT_GE(r.actions_at_bound, 0.0);
@@ -131,7 +135,8 @@ TEST_F(TrainerTest, TdmLearnsPoint2dToATenthOfRandom) {
 
 // The baselines in the same learner on point2d, from the TDM deploy config with the paper's
 // baseline settings (appendix A: polyak 0.999 for DDPG, 0.95 plus the pre-tanh penalty for the
-// sparse ones; discount 0.99; no horizon). Fixed seed 0. Measured at this budget: DDPG 0.076,
+// sparse ones; discount 0.99; no horizon). Fixed seed 0. Measured at this budget (before point2d
+// gave its critic a head start; the bars hold with it): DDPG 0.076,
 // HER 0.015, DDPG-sparse 0.33, random 0.97. Tolerances: DDPG and HER under a fifth of random,
 // and HER below DDPG-sparse -- the paper's ordering (Fig. 2: HER significantly outperforms
 // DDPG-Sparse).
@@ -433,7 +438,7 @@ TEST_F(TrainerTest, ResumedRunMatchesTheUninterruptedOne) {
     EXPECT_EQ(a.episodes, b.episodes) << "row " << i;
     EXPECT_EQ(a.replay_size, b.replay_size) << "row " << i;
     EXPECT_NEAR(a.final_distance_mean, b.final_distance_mean, 1e-6) << "row " << i;  // csv precision before 300
-    EXPECT_NEAR(a.critic_loss, b.critic_loss, 1e-6 * std::abs(a.critic_loss)) << "row " << i;
+    EXPECT_NEAR(a.critic_loss, b.critic_loss, 5e-6 * std::abs(a.critic_loss)) << "row " << i;  // csv: 6 digits
     for (auto [x, y] : {std::pair{a.q_min, b.q_min}, std::pair{a.policy_grad_norm, b.policy_grad_norm},
                         std::pair{a.replay_age_mean, b.replay_age_mean}, std::pair{a.tau_mean, b.tau_mean}}) {
       if (std::isnan(x)) {

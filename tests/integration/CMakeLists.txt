@@ -37,6 +37,12 @@ add_test(NAME run_safety.folders_and_signals
 set_tests_properties(run_safety.folders_and_signals PROPERTIES LABELS integration TIMEOUT 300
   PASS_REGULAR_EXPRESSION "PASS \\(run_safety\\)" FAIL_REGULAR_EXPRESSION "FAIL \\(")
 
+# kill -9 at random moments during checkpointing, 100 times; a full disk (root only)
+add_test(NAME crash_safety.kill9_and_full_disk
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/crash_safety_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(crash_safety.kill9_and_full_disk PROPERTIES LABELS integration TIMEOUT 400
+  PASS_REGULAR_EXPRESSION "PASS \\(crash_safety\\)" FAIL_REGULAR_EXPRESSION "FAIL \\(")
+
 # every binary: --help, --version, a bad flag; nodes refuse to start without a key
 add_test(NAME cli.help_version_bad_flag COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh ${PROJECT_BINARY_DIR})
 set_tests_properties(cli.help_version_bad_flag PROPERTIES LABELS integration TIMEOUT 60

@@ -239,7 +239,7 @@ TEST_F(EmbeddedRun, InputNormalizationIsRefusedOutsideTdmTrain) {
 // No planner at all: every missing reply falls back to the policy and is counted; after three
 // timeouts the actor stops asking for a second at a time, and the run completes and learns.
 TEST_F(EmbeddedRun, WithoutAPlannerActorsFallBackToThePolicy) {
-  config_.run.env_steps = 1500;
+  config_.run.env_steps = 2500;  // point2d's critic learns alone for the first 1000
   config_.control.mode = common::PlanMode::kGoalSampling;
   config_.control.use_planner_service = true;
   config_.control.plan_timeout_ms = 5;
