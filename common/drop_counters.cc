@@ -10,9 +10,11 @@ void DropCounters::Count(const std::string& channel, const std::string& reason, 
   bool first = false;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    int64_t& n = counts_[{channel, reason}];
-    first = n == 0;
-    ++n;
+    auto it = counts_.find({channel, reason});
+    if (it == counts_.end() && counts_.size() >= kMaxKeys) it = counts_.try_emplace({kOtherChannels, reason}, 0).first;
+    if (it == counts_.end()) it = counts_.emplace(std::make_pair(channel, reason), 0).first;
+    first = it->second == 0;
+    ++it->second;
   }
   if (first) Logger("drops")->warn("dropped on {} ({}): {} [counted from now on]", channel, reason, detail);
 }

@@ -3,6 +3,9 @@
 // (channel, reason), so nothing is lost silently. The first occurrence of
 // each key is logged at warn level with its detail; Summary() gives a line for periodic
 // logs; Snapshot() feeds lcmt_node_stats. Thread-safe.
+// Bounded: at most kMaxKeys distinct (channel, reason) keys are kept by name. Past that, a
+// drop on a channel not yet named counts under (kOtherChannels, reason), so a flood of random
+// channel names cannot grow the counters (or the stats message that carries them).
 
 #include <cstdint>
 #include <map>
@@ -20,6 +23,9 @@ class DropCounters {
     std::string reason;
     int64_t count = 0;
   };
+
+  static constexpr size_t kMaxKeys = 256;
+  static constexpr const char* kOtherChannels = "<other channels>";
 
   // Counts one drop. `detail` is logged the first time this (channel, reason) is seen.
   void Count(const std::string& channel, const std::string& reason, const std::string& detail);

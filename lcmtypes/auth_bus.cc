@@ -355,6 +355,15 @@ Result<size_t> AuthBus::Verify(std::string_view channel, const uint8_t* data, si
   return trailer.body_size;
 }
 
+bool AuthBus::Oversize(std::string_view channel, size_t size) {
+  const size_t limit = MaxMessageBytes(channel);
+  if (size <= limit) return false;
+  drops_->Count(
+      std::string(channel), "oversize",
+      fmt::format("{} bytes, expected at most {} on this channel (dropped before authentication)", size, limit));
+  return true;
+}
+
 Status AuthBus::Publish(std::string_view channel, const std::vector<uint8_t>& bytes) {
   if (options_.insecure) {
     // every stats message of an insecure node says so (counter "insecure" = 1); stats go on
@@ -375,6 +384,7 @@ Status AuthBus::Publish(std::string_view channel, const std::vector<uint8_t>& by
 }
 
 std::optional<size_t> AuthBus::VerifiedBody(std::string_view channel, const uint8_t* data, size_t size) {
+  if (Oversize(channel, size)) return std::nullopt;
   std::string reason;
   Result<size_t> body = Verify(channel, data, size, &reason);
   if (body.ok()) return *body;
@@ -430,6 +440,7 @@ Status AuthBus::SubscribeAuthentic(std::string_view channel, AuthenticHandler ha
   list->push_back(std::move(handler));
   authentic_handlers_.emplace(std::string(channel), list);
   return inner_->Subscribe(channel, [this, list](std::string_view name, const uint8_t* data, size_t size) {
+    if (Oversize(name, size)) return;
     std::string reason;
     Result<Trailer> trailer = CheckTag(name, data, size, &reason);
     if (!trailer.ok()) {

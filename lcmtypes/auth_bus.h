@@ -11,6 +11,7 @@
 //
 // A subscriber's handler is called with the LCM encoding alone (the trailer stripped) and
 // only for messages that pass, in this order, each failure a drop counted on the channel:
+//   oversize         larger than any honest message on the channel (channels.h MaxMessageBytes)
 //   auth_missing     no trailer, or a malformed one
 //   auth_no_key      this node holds no key for the channel (it cannot check it)
 //   auth_bad_tag     the tag does not match (forged, corrupted, or another run's key)
@@ -136,6 +137,9 @@ class AuthBus final : public common::Bus {
     uint64_t last_used = 0;
   };
   const AuthKey* KeyFor(std::string_view channel) const;
+  // Counts and returns true for a datagram larger than the channel allows (channels.h
+  // MaxMessageBytes): checked first, so a flood of big datagrams costs no hashing.
+  bool Oversize(std::string_view channel, size_t size);
 
   common::Bus* inner_;
   AuthOptions options_;

@@ -2,7 +2,9 @@
 // Every LCM channel name, in one place. A run may put a prefix in front of all of them
 // (config / --channel-prefix) so runs sharing a multicast group stay apart.
 
+#include <cstddef>
 #include <string>
+#include <string_view>
 
 namespace tdm::wire {
 
@@ -31,5 +33,19 @@ inline std::string StatsChannel(const std::string& sender) {
 inline constexpr const char* kRobotCommandChannel = "ROBOT_COMMAND";
 inline constexpr const char* kRobotStatusChannel = "ROBOT_STATUS";
 inline constexpr const char* kRobotEstopChannel = "ROBOT_ESTOP";
+
+// The largest message an honest node sends on `channel` (prefix and all), trailer included:
+// weights chunks are under 64 KB, robot messages and plans a few KB, control and stats bounded
+// by their tables; transition batches may hold a long episode. A bigger datagram is dropped as
+// "oversize" before anything else is done with it (authentication would hash it all).
+inline size_t MaxMessageBytes(std::string_view channel) {
+  auto has = [&](const char* name) { return channel.find(name) != std::string_view::npos; };
+  if (has(kTransitionsChannel)) return size_t{16} << 20;
+  if (has(kWeightsChannel)) return size_t{80} << 10;
+  if (has(kControlChannel) || has(kStatsChannel)) return size_t{1} << 20;
+  if (has(kPlanRequestChannel) || has(kPlanReplyChannel)) return size_t{256} << 10;
+  if (has("ROBOT_")) return size_t{64} << 10;
+  return size_t{16} << 20;  // a channel of someone else's: LCM's own bound applies
+}
 
 }  // namespace tdm::wire

@@ -303,6 +303,26 @@ TEST_F(AuthBusTest, AnAuthenticSubscriptionHandsOnLateAndRepeatedMessagesMarked)
   EXPECT_EQ(drops_.Get(channel, "auth_bad_tag"), 1);
 }
 
+// A datagram bigger than any honest message on its channel is dropped as oversize before any
+// hashing; the same size on a channel that allows it is authenticated as usual.
+TEST_F(AuthBusTest, OversizeDatagramsAreDroppedBeforeAuthentication) {
+  AuthBus learner(lcm_.get(), Keys(), "learner", &drops_);
+  AuthBus receiver(lcm_.get(), Keys(), "actor-0", &drops_);
+  Listen(receiver, "TDM_WEIGHTS");
+  Listen(receiver, "TDM_TRANSITIONS");
+  const std::vector<uint8_t> big(200 << 10, 0x5a);  // 200 KB of junk, as a flood would send
+  ASSERT_TRUE(lcm_->Publish("TDM_WEIGHTS", big).ok());
+  ASSERT_TRUE(lcm_->Publish("TDM_TRANSITIONS", big).ok());
+  // a signed honest-sized message still passes
+  ASSERT_TRUE(learner.Publish("TDM_WEIGHTS", ControlBytes(3)).ok());
+  Pump();
+  EXPECT_EQ(drops_.Get("TDM_WEIGHTS", "oversize"), 1) << drops_.Summary();
+  EXPECT_EQ(drops_.Get("TDM_WEIGHTS", "auth_missing"), 0) << "no work past the size check";
+  EXPECT_EQ(drops_.Get("TDM_TRANSITIONS", "oversize"), 0);
+  EXPECT_EQ(drops_.Get("TDM_TRANSITIONS", "auth_missing"), 1) << "transitions may be this big: checked as usual";
+  EXPECT_EQ(received_.size(), 1u);
+}
+
 TEST_F(AuthBusTest, TheRobotChannelsTakeTheirOwnKey) {
   const std::string command = "ARM0_ROBOT_COMMAND";
   EXPECT_TRUE(IsRobotChannel(command));
