@@ -8,8 +8,11 @@ Status RunEmbedded(common::Bus* bus, learner::LearnerNode* learner, const std::v
     bool all_waiting = true;
     for (actor::ActorNode* actor : actors) all_waiting = all_waiting && (actor->waiting() || actor->stopped());
     const bool idle = all_waiting && !learner->busy();
-    TDM_ASSIGN_OR_RETURN(int handled, bus->HandleFor(std::chrono::milliseconds(idle ? 1 : 0)));
-    (void)handled;
+    const Result<int> handled = bus->HandleFor(std::chrono::milliseconds(idle ? 1 : 0));
+    if (!handled.ok()) {
+      if (interrupted()) break;  // the stop signal cut the wait short: stop as asked
+      return handled.status();
+    }
     if (before_tick) before_tick();
     TDM_RETURN_IF_ERROR(learner->Tick());
     for (actor::ActorNode* actor : actors) TDM_RETURN_IF_ERROR(actor->Tick());

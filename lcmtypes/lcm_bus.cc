@@ -3,6 +3,7 @@
 #include <lcm/lcm.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <climits>
 #include <cstdlib>
 #include <exception>
@@ -202,7 +203,11 @@ Result<int> LcmBus::HandleFor(std::chrono::milliseconds timeout) {
   lcm_t* lcm = impl_->lcm.get();
   // lcm_handle_timeout dispatches at most one message per call: >0 handled, 0 timed out
   // (with timeout 0: nothing pending), <0 error
+  errno = 0;
   int rc = lcm_handle_timeout(lcm, timeout_ms);
+  // a signal (SIGINT, SIGTERM: the node is asked to stop) interrupts LCM's wait: nothing was
+  // handled, and the caller sees its stop flag next
+  if (rc < 0 && errno == EINTR) return 0;
   if (rc < 0) {
     return UnavailableError("LcmBus::HandleFor on '" + impl_->url + "': lcm_handle_timeout returned " +
                             std::to_string(rc));
