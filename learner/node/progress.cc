@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cstdlib>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 
 #include <fmt/format.h>
@@ -15,11 +16,28 @@ constexpr const char* kBaseHeader =
     "env_steps,updates,episodes,eval_final_distance_mean,eval_final_distance_std,critic_loss,policy_loss,q_mean,"
     "updates_per_s,env_steps_per_s,wall_s,replay_size,nonfinite_updates,sim_truncations,rejected_episodes";
 constexpr int kBaseColumns = 15;
-constexpr const char* kHealthHeader =
-    ",q_min,target_mean,critic_grad_norm,policy_grad_norm,pre_tanh_saturated,actions_at_bound,replay_age_mean,"
-    "rollout_goal_share,tau_mean";
-constexpr int kColumns = kBaseColumns + 9;
-const std::string kHeader = std::string(kBaseHeader) + kHealthHeader;
+// the learner's health, one column each, after those: the name in the header and the row's field
+struct HealthColumn {
+  const char* name;
+  double EvalRow::*field;
+};
+constexpr HealthColumn kHealthColumns[] = {
+    {"q_min", &EvalRow::q_min},
+    {"target_mean", &EvalRow::target_mean},
+    {"critic_grad_norm", &EvalRow::critic_grad_norm},
+    {"policy_grad_norm", &EvalRow::policy_grad_norm},
+    {"pre_tanh_saturated", &EvalRow::pre_tanh_saturated},
+    {"actions_at_bound", &EvalRow::actions_at_bound},
+    {"replay_age_mean", &EvalRow::replay_age_mean},
+    {"rollout_goal_share", &EvalRow::rollout_goal_share},
+    {"tau_mean", &EvalRow::tau_mean},
+};
+constexpr int kColumns = kBaseColumns + static_cast<int>(std::size(kHealthColumns));
+const std::string kHeader = [] {
+  std::string header = kBaseHeader;
+  for (const HealthColumn& c : kHealthColumns) header += std::string(",") + c.name;
+  return header;
+}();
 }  // namespace
 
 void UpdateAverages::AddHealth(const UpdateStats& stats, const Batch& batch,
@@ -75,10 +93,9 @@ Status AppendProgressCsv(const std::string& path, const EvalRow& r) {
   csv << fmt::format("{},{},{},{:.6f},{:.6f},{:.6g},{:.6g},{:.6g},{:.1f},{:.1f},{:.1f},{},{},{},{}", r.env_steps,
                      r.updates, r.episodes, r.final_distance_mean, r.final_distance_std, r.critic_loss, r.policy_loss,
                      r.q_mean, r.updates_per_s, r.env_steps_per_s, r.wall_s, r.replay_size, r.nonfinite_updates,
-                     r.sim_truncations, r.rejected_episodes)
-      << fmt::format(",{:.6g},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g},{:.6g}\n", r.q_min, r.target_mean,
-                     r.critic_grad_norm, r.policy_grad_norm, r.pre_tanh_saturated, r.actions_at_bound,
-                     r.replay_age_mean, r.rollout_goal_share, r.tau_mean);
+                     r.sim_truncations, r.rejected_episodes);
+  for (const HealthColumn& c : kHealthColumns) csv << fmt::format(",{:.6g}", r.*c.field);
+  csv << '\n';
   if (!csv) return UnavailableError("cannot append to " + path);
   return OkStatus();
 }
@@ -125,15 +142,7 @@ Result<std::vector<EvalRow>> ReadProgressCsv(const std::string& path) {
     r.sim_truncations = static_cast<int64_t>(v[13]);
     r.rejected_episodes = static_cast<int64_t>(v[14]);
     if (columns == kColumns) {
-      r.q_min = v[15];
-      r.target_mean = v[16];
-      r.critic_grad_norm = v[17];
-      r.policy_grad_norm = v[18];
-      r.pre_tanh_saturated = v[19];
-      r.actions_at_bound = v[20];
-      r.replay_age_mean = v[21];
-      r.rollout_goal_share = v[22];
-      r.tau_mean = v[23];
+      for (size_t i = 0; i < std::size(kHealthColumns); ++i) r.*kHealthColumns[i].field = v[kBaseColumns + i];
     }
     rows.push_back(r);
   }
