@@ -394,52 +394,38 @@ std::optional<size_t> AuthBus::VerifiedBody(std::string_view channel, const uint
 
 Status AuthBus::Subscribe(std::string_view channel, Handler handler) {
   if (options_.insecure) return inner_->Subscribe(channel, std::move(handler));
-  if (KeyFor(channel) == nullptr) {
-    return FailedPreconditionError(fmt::format("AuthBus {}: no {} key to check channel {} (expected {})", sender_,
-                                               IsRobotChannel(channel) ? "robot" : "run", channel,
-                                               IsRobotChannel(channel) ? "--robot-key FILE" : "--key FILE"));
-  }
-  if (authentic_handlers_.count(channel) != 0) {
-    return FailedPreconditionError(
-        fmt::format("AuthBus {}: channel {} already has an authentic-message subscription", sender_, channel));
-  }
-  // one inner subscription per channel: each message is verified once (a second check of the
-  // same bytes would be a replay) and then handed to every handler of the channel
-  auto it = handlers_.find(channel);
-  if (it != handlers_.end()) {
-    it->second->push_back(std::move(handler));
-    return OkStatus();
-  }
-  auto list = std::make_shared<std::vector<Handler>>();
-  list->push_back(std::move(handler));
-  handlers_.emplace(std::string(channel), list);
-  return inner_->Subscribe(channel, [this, list](std::string_view name, const uint8_t* data, size_t size) {
-    const std::optional<size_t> body = VerifiedBody(name, data, size);
-    if (!body) return;
-    for (size_t i = 0; i < list->size(); ++i) (*list)[i](name, data, *body);
-  });
+  return SubscribeChecked(channel, /*authentic=*/false,
+                          [handler = std::move(handler)](std::string_view name, const uint8_t* data, size_t size, bool,
+                                                         const std::string&) { handler(name, data, size); });
 }
 
 Status AuthBus::SubscribeAuthentic(std::string_view channel, AuthenticHandler handler) {
   if (options_.insecure) return common::Bus::SubscribeAuthentic(channel, std::move(handler));
+  return SubscribeChecked(channel, /*authentic=*/true, std::move(handler));
+}
+
+Status AuthBus::SubscribeChecked(std::string_view channel, bool authentic, AuthenticHandler handler) {
   if (KeyFor(channel) == nullptr) {
     return FailedPreconditionError(fmt::format("AuthBus {}: no {} key to check channel {} (expected {})", sender_,
                                                IsRobotChannel(channel) ? "robot" : "run", channel,
                                                IsRobotChannel(channel) ? "--robot-key FILE" : "--key FILE"));
   }
-  if (handlers_.count(channel) != 0) {
-    return FailedPreconditionError(
-        fmt::format("AuthBus {}: channel {} already has a fresh-only subscription", sender_, channel));
-  }
-  auto it = authentic_handlers_.find(channel);
-  if (it != authentic_handlers_.end()) {
-    it->second->push_back(std::move(handler));
+  // one inner subscription per channel: each message is verified once (a second check of the
+  // same bytes would be a replay) and then handed to every handler of the channel
+  auto it = subscriptions_.find(channel);
+  if (it != subscriptions_.end()) {
+    if (it->second->authentic != authentic) {
+      return FailedPreconditionError(fmt::format("AuthBus {}: channel {} already has {} subscription", sender_, channel,
+                                                 authentic ? "a fresh-only" : "an authentic-message"));
+    }
+    it->second->handlers.push_back(std::move(handler));
     return OkStatus();
   }
-  auto list = std::make_shared<std::vector<AuthenticHandler>>();
-  list->push_back(std::move(handler));
-  authentic_handlers_.emplace(std::string(channel), list);
-  return inner_->Subscribe(channel, [this, list](std::string_view name, const uint8_t* data, size_t size) {
+  auto subscription = std::make_shared<ChannelSubscription>();
+  subscription->authentic = authentic;
+  subscription->handlers.push_back(std::move(handler));
+  subscriptions_.emplace(std::string(channel), subscription);
+  return inner_->Subscribe(channel, [this, subscription](std::string_view name, const uint8_t* data, size_t size) {
     if (Oversize(name, size)) return;
     std::string reason;
     Result<Trailer> trailer = CheckTag(name, data, size, &reason);
@@ -447,10 +433,15 @@ Status AuthBus::SubscribeAuthentic(std::string_view channel, AuthenticHandler ha
       drops_->Count(std::string(name), reason, trailer.status().message());
       return;
     }
-    // authentic: handed on whatever its age or order, saying whether it was fresh
     const Status fresh = CheckFresh(*trailer, &reason);
+    if (!fresh.ok() && !subscription->authentic) {
+      drops_->Count(std::string(name), reason, fresh.message());
+      return;
+    }
+    // an authentic subscription gets it whatever its age or order, told whether it was fresh
     const std::string why = fresh.ok() ? std::string() : reason + ": " + std::string(fresh.message());
-    for (size_t i = 0; i < list->size(); ++i) (*list)[i](name, data, trailer->body_size, fresh.ok(), why);
+    const std::vector<AuthenticHandler>& handlers = subscription->handlers;
+    for (size_t i = 0; i < handlers.size(); ++i) handlers[i](name, data, trailer->body_size, fresh.ok(), why);
   });
 }
 

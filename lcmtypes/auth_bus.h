@@ -137,6 +137,9 @@ class AuthBus final : public common::Bus {
     uint64_t last_used = 0;
   };
   const AuthKey* KeyFor(std::string_view channel) const;
+  // Subscribe and SubscribeAuthentic with keys: the key check, one inner subscription per
+  // channel, one kind of subscription per channel.
+  Status SubscribeChecked(std::string_view channel, bool authentic, AuthenticHandler handler);
   // Counts and returns true for a datagram larger than the channel allows (channels.h
   // MaxMessageBytes): checked first, so a flood of big datagrams costs no hashing.
   bool Oversize(std::string_view channel, size_t size);
@@ -150,9 +153,13 @@ class AuthBus final : public common::Bus {
   std::mutex mutex_;  // guards senders_ (handlers of several subscriptions)
   std::map<std::string, SenderState, std::less<>> senders_;
   uint64_t uses_ = 0;
-  // the handlers of each channel, behind one inner subscription (Subscribe's thread only)
-  std::map<std::string, std::shared_ptr<std::vector<Handler>>, std::less<>> handlers_;
-  std::map<std::string, std::shared_ptr<std::vector<AuthenticHandler>>, std::less<>> authentic_handlers_;
+  // the handlers of each channel, behind one inner subscription (Subscribe's thread only);
+  // `authentic`: stale messages reach them too (SubscribeAuthentic), else they are drops
+  struct ChannelSubscription {
+    bool authentic = false;
+    std::vector<AuthenticHandler> handlers;
+  };
+  std::map<std::string, std::shared_ptr<ChannelSubscription>, std::less<>> subscriptions_;
 };
 
 }  // namespace tdm::wire
