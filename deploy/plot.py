@@ -46,6 +46,19 @@ def norm(name):
     return name.lower().replace(" ", "").replace("-", "").replace("_", "").replace("=", "")
 
 
+def run_gnuplot(script, path, png):
+    """Writes `script` to `path` and runs gnuplot on it; 0 when it wrote `png`, 1 without gnuplot."""
+    with open(path, "w") as f:
+        f.write(script)
+    try:
+        subprocess.run(["gnuplot", path], check=True)
+    except FileNotFoundError:
+        print("plot: gnuplot not found (sudo apt-get install gnuplot-nox)", file=sys.stderr)
+        return 1
+    print(f"plot: wrote {png}")
+    return 0
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("out", nargs="+")
@@ -161,15 +174,7 @@ set xrange [0:{xmax}]
 set yrange [0:*]
 plot {', '.join(plots)}
 """
-    with open(os.path.join(tmp, "plot.gp"), "w") as f:
-        f.write(script)
-    try:
-        subprocess.run(["gnuplot", os.path.join(tmp, "plot.gp")], check=True)
-    except FileNotFoundError:
-        print("plot: gnuplot not found (sudo apt-get install gnuplot-nox)", file=sys.stderr)
-        return 1
-    print(f"plot: wrote {png}")
-    return 0
+    return run_gnuplot(script, os.path.join(tmp, "plot.gp"), png)
 
 
 HEALTH = [("eval_final_distance_mean", "final distance"), ("q_min", "min Q"), ("target_mean", "mean TD target"),
@@ -229,15 +234,7 @@ def plot_health(paths, png, title):
     script = (f"set terminal pngcairo size 1500,1000 font 'sans,9' noenhanced\nset output '{png}'\n"
               f"set multiplot layout 3,3 title {gq(title or 'learner health: median over seeds, band min-max')}\n"
               "set grid\nset xlabel 'env steps'\n" + "\n".join(panels) + "\nunset multiplot\n")
-    with open(os.path.join(tmp, "health.gp"), "w") as f:
-        f.write(script)
-    try:
-        subprocess.run(["gnuplot", os.path.join(tmp, "health.gp")], check=True)
-    except FileNotFoundError:
-        print("plot: gnuplot not found (sudo apt-get install gnuplot-nox)", file=sys.stderr)
-        return 1
-    print(f"plot: wrote {png}")
-    return 0
+    return run_gnuplot(script, os.path.join(tmp, "health.gp"), png)
 
 
 if __name__ == "__main__":
