@@ -67,17 +67,11 @@ int main(int argc, char** argv) {
     return tdm::common::kConfigErrorExitCode;
   }
   {  // before anything is written there (the run key)
-    std::string moved;
-    const tdm::Status claimed = tdm::learner::ClaimRunFolder(run_dir,
-                                                             resume      ? tdm::learner::RunFolderUse::kResume
-                                                             : overwrite ? tdm::learner::RunFolderUse::kOverwrite
-                                                                         : tdm::learner::RunFolderUse::kNew,
-                                                             &moved);
+    const tdm::Status claimed = tdm::learner::ClaimRunFolder(run_dir, tdm::learner::RunFolderUseOf(resume, overwrite));
     if (!claimed.ok()) {
       log->error("{}", claimed.message());
       return claimed.code() == tdm::StatusCode::kAlreadyExists ? tdm::common::kConfigErrorExitCode : 1;
     }
-    if (!moved.empty()) log->warn("--overwrite: the old run in {} was moved aside to {}", run_dir, moved);
   }
   auto auth = tdm::wire::AuthOptionsFromFlags(cli.flags, "tdm-run", /*need_run_key=*/false,
                                               /*need_robot_key=*/robot.use_bridge && !robot.lcm_url.empty());

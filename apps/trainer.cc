@@ -172,14 +172,7 @@ Status Trainer::InstallDynamics() {
 Status Trainer::PrepareRunDir(bool resume, bool overwrite) {
   namespace fs = std::filesystem;
   run_dir_ = (fs::path(config_.run.output_dir) / config_.run.name).string();
-  std::string moved;
-  TDM_RETURN_IF_ERROR(learner::ClaimRunFolder(run_dir_,
-                                              resume      ? learner::RunFolderUse::kResume
-                                              : overwrite ? learner::RunFolderUse::kOverwrite
-                                                          : learner::RunFolderUse::kNew,
-                                              &moved));
-  if (!moved.empty())
-    common::Logger("train")->warn("--overwrite: the old run in {} was moved aside to {}", run_dir_, moved);
+  TDM_RETURN_IF_ERROR(learner::ClaimRunFolder(run_dir_, learner::RunFolderUseOf(resume, overwrite)));
   if (resume) return OkStatus();  // the folder's files stay as they are until Resume accepts them
   TDM_RETURN_IF_ERROR(WriteConfigFile());
   return StartProgressCsv(run_dir_ + "/progress.csv");

@@ -113,13 +113,7 @@ Result<std::unique_ptr<LearnerNode>> LearnerNode::Create(const common::Experimen
 
   auto log = common::Logger("learner");
   if (!options.run_dir.empty()) {
-    std::string moved;
-    TDM_RETURN_IF_ERROR(ClaimRunFolder(options.run_dir,
-                                       options.resume      ? RunFolderUse::kResume
-                                       : options.overwrite ? RunFolderUse::kOverwrite
-                                                           : RunFolderUse::kNew,
-                                       &moved));
-    if (!moved.empty()) log->warn("--overwrite: the old run in {} was moved aside to {}", options.run_dir, moved);
+    TDM_RETURN_IF_ERROR(ClaimRunFolder(options.run_dir, RunFolderUseOf(options.resume, options.overwrite)));
     // a resumed run's config is written once the checkpoint has accepted it (below)
     if (!options.resume) std::ofstream(options.run_dir + "/config.pbtxt", std::ios::trunc) << options.config_text;
     const std::string csv = options.run_dir + "/progress.csv";

@@ -4,6 +4,9 @@
 #include <system_error>
 
 #include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include "common/log.h"
 
 namespace tdm::learner {
 
@@ -14,8 +17,7 @@ bool HoldsRun(const std::string& dir) {
   return fs::exists(fs::path(dir) / "checkpoint.pb", ec);
 }
 
-Status ClaimRunFolder(const std::string& dir, RunFolderUse use, std::string* moved_to) {
-  if (moved_to != nullptr) moved_to->clear();
+Status ClaimRunFolder(const std::string& dir, RunFolderUse use) {
   std::error_code ec;
   if (use == RunFolderUse::kNew && HoldsRun(dir)) {
     return AlreadyExistsError(fmt::format(
@@ -31,7 +33,7 @@ Status ClaimRunFolder(const std::string& dir, RunFolderUse use, std::string* mov
     }
     fs::rename(dir, aside, ec);
     if (ec) return UnavailableError(fmt::format("cannot move run folder {} aside to {}: {}", dir, aside, ec.message()));
-    if (moved_to != nullptr) *moved_to = aside;
+    common::Logger("run-folder")->warn("--overwrite: the old run in {} was moved aside to {}", dir, aside);
   }
   fs::create_directories(dir, ec);
   if (ec) return UnavailableError(fmt::format("cannot create run folder {}: {}", dir, ec.message()));

@@ -19,10 +19,16 @@ enum class RunFolderUse {
 // Whether `dir` holds a run: a checkpoint.pb.
 bool HoldsRun(const std::string& dir);
 
+// The use a command line asks for: kResume with --resume, kOverwrite with --overwrite (the
+// two exclude each other; mains refuse both), else kNew.
+inline RunFolderUse RunFolderUseOf(bool resume, bool overwrite) {
+  return resume ? RunFolderUse::kResume : overwrite ? RunFolderUse::kOverwrite : RunFolderUse::kNew;
+}
+
 // Makes `dir` ready for `use` and creates it. kNew: AlreadyExists naming the folder and both
 // choices (--resume, --overwrite) when it holds a run. kOverwrite: a non-empty folder is
-// renamed to <dir>.<n>, the first n >= 1 not taken, and `moved_to` (when not null) gets that
-// path ("" when nothing was moved). Unavailable when the folder cannot be made or moved.
-Status ClaimRunFolder(const std::string& dir, RunFolderUse use, std::string* moved_to = nullptr);
+// renamed to <dir>.<n>, the first n >= 1 not taken, and the move is logged. Unavailable when
+// the folder cannot be made or moved.
+Status ClaimRunFolder(const std::string& dir, RunFolderUse use);
 
 }  // namespace tdm::learner
