@@ -73,14 +73,13 @@ Result<std::unique_ptr<RobotSim>> RobotSim::Create(MujocoTask task, const RobotS
         if (!alive.expired()) self->OnEstop(d, n, fresh, stale_why);
       }));
   sim->latch_ = std::make_unique<EstopLatch>(sim->options_.clock(), options.start_engaged);
-  sim->estopped_ = sim->latch_->engaged();
   common::Logger(options.sender)
       ->info("{} up: {} joints of {}, {} at {:.1f} ms per tick, command expiry {:.0f} ms ({}), first status seq {}",
              options.sender, sim->robot_.num_joints, task.name,
              options.rate_hz > 0 ? fmt::format("real time {:.0f} Hz", options.rate_hz) : std::string("lock-step"),
              sim->period_s_ * 1e3, options.command_expiry_s * 1e3,
              options.expiry_action == common::ExpiryAction::kHold ? "hold" : "zero torque", sim->first_seq_);
-  if (sim->estopped_) {
+  if (sim->estopped()) {
     common::Logger(options.sender)
         ->warn("{}: e-stopped until released (tdm-estop release --robot-prefix '{}' --run-id {} --robot-key FILE)",
                options.sender, options.channel_prefix, options.run_id);
@@ -108,7 +107,7 @@ void RobotSim::Tick() {
     StepAndPublish(now);
   } else if (now - std::max(last_publish_us_, last_command_us_) >= SecondsToMicros(options_.heartbeat_s)) {
     // heartbeat: the state as it is (lock-step time only moves with commands)
-    if (have_command_ && !estopped_ && now - command_utime_ > SecondsToMicros(options_.command_expiry_s)) {
+    if (have_command_ && !estopped() && now - command_utime_ > SecondsToMicros(options_.command_expiry_s)) {
       mode_ = robot::kHolding;
       pending_flags_ |= robot::kCommandExpired;
     }
@@ -140,7 +139,7 @@ void RobotSim::OnCommand(const uint8_t* data, size_t size) {
            robot::kStaleController);
     return;
   }
-  if (estopped_) {
+  if (estopped()) {
     refuse("estopped", fmt::format("command seq {} from {} while the e-stop is engaged", command->seq, command->sender),
            robot::kEstop);
     if (lock_step()) StepAndPublish(now);  // the bridge waits for an answer: e-stopped
@@ -223,7 +222,6 @@ void RobotSim::OnEstop(const uint8_t* data, size_t size, bool fresh, const std::
     case EstopLatch::Outcome::kAlreadyReleased: break;
     case EstopLatch::Outcome::kRefused: drops_.Count(Channel(wire::kRobotEstopChannel), "release_refused", why); break;
   }
-  estopped_ = latch_->engaged();
   Publish(options_.clock());
 }
 
@@ -231,8 +229,8 @@ void RobotSim::StepAndPublish(int64_t now) {
   const mjModel& m = *model_;
   Eigen::VectorXd torque = Eigen::VectorXd::Zero(robot_.num_joints);
   const Eigen::VectorXd q = Position();
-  const bool live = have_command_ && !estopped_ && now - command_utime_ <= SecondsToMicros(options_.command_expiry_s);
-  if (estopped_) {
+  const bool live = have_command_ && !estopped() && now - command_utime_ <= SecondsToMicros(options_.command_expiry_s);
+  if (estopped()) {
     mode_ = robot::kEstopped;
     pending_flags_ |= robot::kEstop;
   } else if (live) {
@@ -282,8 +280,8 @@ void RobotSim::Publish(int64_t now) {
   status.utime = now;
   status.seq = seq_++;
   status.command_seq = applied_seq_;
-  status.mode = estopped_ ? static_cast<int8_t>(robot::kEstopped) : mode_;
-  status.fault_flags = pending_flags_ | (estopped_ ? robot::kEstop : 0);
+  status.mode = estopped() ? static_cast<int8_t>(robot::kEstopped) : mode_;
+  status.fault_flags = pending_flags_ | (estopped() ? robot::kEstop : 0);
   pending_flags_ = 0;
   const int n = robot_.num_joints;
   status.num_joints = n;

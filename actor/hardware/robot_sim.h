@@ -98,7 +98,7 @@ class RobotSim {
   const robot::RobotModel& robot() const { return robot_; }
   int64_t first_seq() const { return first_seq_; }
   int64_t last_seq() const { return seq_ - 1; }
-  int8_t mode() const { return estopped_ ? static_cast<int8_t>(robot::kEstopped) : mode_; }
+  int8_t mode() const { return estopped() ? static_cast<int8_t>(robot::kEstopped) : mode_; }
   // Microseconds from publishing a status to receiving the command answering it (the bridge's
   // reaction time over the wire), for each command applied; the newest 100000.
   const std::deque<double>& command_latencies_us() const { return latencies_us_; }
@@ -131,9 +131,9 @@ class RobotSim {
 
   int64_t first_seq_ = 0, seq_ = 0;
   int8_t mode_ = robot::kIdle;
-  int32_t pending_flags_ = 0;  // reported with the next status
-  bool estopped_ = true;       // latch_.engaged(), mirrored
-  std::unique_ptr<EstopLatch> latch_;
+  int32_t pending_flags_ = 0;          // reported with the next status
+  std::unique_ptr<EstopLatch> latch_;  // made in Create (it needs the clock)
+  bool estopped() const { return latch_->engaged(); }
   bool have_command_ = false;  // a live-or-expired command exists
   bool was_live_ = false;      // the last tick applied a command
   Eigen::VectorXd command_torque_;
