@@ -107,6 +107,12 @@ struct OptimConfig {
   // Updates before the first policy step: the critic learns alone from the early data first,
   // so the policy does not climb the random critic's slopes into a saturated tanh.
   int64_t policy_delay_updates = 0;
+  // The robust variant (deploy/configs/algorithms/tdm_robust.pbtxt, docs/robust_tdm.md), after
+  // TD3 (Fujimoto et al. 2018). All off by default, which is TDM as published:
+  bool twin_critics = false;          // a second critic; the target takes the elementwise min of both
+  double target_policy_noise = 0.0;   // std of N(0, s^2) on the target policy's action [action units]
+  double target_noise_clip = 0.5;     // that noise clipped to +-this [action units]
+  int policy_update_period = 1;       // policy step and polyak target update every this many updates
   double sparse_reward_threshold = 0.05;     // [metric units] DDPG-sparse/HER: reward 0 within, else -1
   int dynamics_normalization_episodes = 20;  // MODEL_BASED: random-action episodes for the statistics
   int input_normalization_episodes = 0;      // TDM and baselines: same for the input normalisation; 0 = none
@@ -129,6 +135,10 @@ struct OptimConfig {
     TDM_CONFIG_FIELD(a, policy_pre_activation_weight);
     TDM_CONFIG_FIELD(a, policy_pre_activation_margin);
     TDM_CONFIG_FIELD(a, policy_delay_updates);
+    TDM_CONFIG_FIELD(a, twin_critics);
+    TDM_CONFIG_FIELD(a, target_policy_noise);
+    TDM_CONFIG_FIELD(a, target_noise_clip);
+    TDM_CONFIG_FIELD(a, policy_update_period);
     TDM_CONFIG_FIELD(a, sparse_reward_threshold);
     TDM_CONFIG_FIELD(a, dynamics_normalization_episodes);
     TDM_CONFIG_FIELD(a, input_normalization_episodes);

@@ -1,5 +1,6 @@
 #include "learner/tdm_learner.h"
 
+#include <algorithm>
 #include <cmath>
 #include <thread>
 
@@ -118,6 +119,10 @@ TdmLearner::TdmLearner(const common::EnvSpec& spec, const common::ExperimentConf
       target_critic_(critic_),
       policy_adam_(policy_.num_params(), AdamFor(config.optim, config.optim.policy_lr)),
       critic_adam_(critic_.num_params(), AdamFor(config.optim, config.optim.critic_lr)),
+      twin_(config.optim.twin_critics),
+      critic2_(critic_),
+      target_critic2_(critic_),
+      critic2_adam_(twin_ ? critic_.num_params() : 0, AdamFor(config.optim, config.optim.critic_lr)),
       folded_policy_(policy_),
       folded_critic_(critic_) {
   tdm_ = common::IsTdm(config.algorithm);
@@ -158,6 +163,13 @@ Result<std::unique_ptr<TdmLearner>> TdmLearner::Create(const common::EnvSpec& sp
   learner->critic_.InitRlkit(init_rng, common::Mlp::kRlkitLastInit, static_cast<float>(config.critic.hidden_bias_init));
   learner->target_policy_ = learner->policy_;
   learner->target_critic_ = learner->critic_;
+  // drawn only when used, so a run without them initialises as before
+  if (learner->twin_) {
+    learner->critic2_.InitRlkit(init_rng, common::Mlp::kRlkitLastInit,
+                                static_cast<float>(config.critic.hidden_bias_init));
+    learner->target_critic2_ = learner->critic2_;
+  }
+  if (config.optim.target_policy_noise > 0) learner->target_noise_seed_ = init_rng.NextSeed();
   if (config.run.threads == 2) learner->worker_ = std::make_unique<common::WorkerThread>();
   return learner;
 }
@@ -235,10 +247,16 @@ UpdateStats TdmLearner::Update(const Batch& batch) {
   return stats;
 }
 
+bool TdmLearner::PolicyTurn() const {
+  // the critic learns alone first (optim.policy_delay_updates), then the policy steps every
+  // optim.policy_update_period-th update
+  return counters_.updates >= config_.optim.policy_delay_updates &&
+         counters_.updates % config_.optim.policy_update_period == 0;
+}
+
 void TdmLearner::PolicyStep(const Batch& batch, UpdateStats* stats) {
-  if (counters_.updates < config_.optim.policy_delay_updates) {
-    // the critic learns alone first (optim.policy_delay_updates): the policy stays as it was
-    critic_reads_done_.store(true, std::memory_order_release);
+  if (!PolicyTurn()) {
+    critic_reads_done_.store(true, std::memory_order_release);  // the policy stays as it was
     return;
   }
   const int b = batch.size();
@@ -309,24 +327,49 @@ void TdmLearner::CriticGradients(const Batch& batch, UpdateStats* stats) {
   FillPolicyInput(batch.next_observation, batch.goal, batch.tau, next_tau_offset, &next_policy_in_);
   Normalize(policy_map_, &next_policy_in_);
   common::Forward(target_policy_, next_policy_in_, &ws_target_policy_);
-  FillCriticInput(batch.next_observation, ws_target_policy_.output(), batch.goal, batch.tau, next_tau_offset,
-                  &next_critic_in_);
+  if (config_.optim.target_policy_noise > 0) {
+    noisy_action_ = ws_target_policy_.output();
+    AddTargetNoise(&noisy_action_);
+  }
+  const MatrixXf& next_action = config_.optim.target_policy_noise > 0 ? noisy_action_ : ws_target_policy_.output();
+  FillCriticInput(batch.next_observation, next_action, batch.goal, batch.tau, next_tau_offset, &next_critic_in_);
   Normalize(critic_map_, &next_critic_in_);
   common::Forward(target_critic_, next_critic_in_, &ws_target_critic_);
+  if (twin_) common::Forward(target_critic2_, next_critic_in_, &ws_target_critic2_);
   if (tdm_) {
     TdmQ(ws_target_critic_.output(), batch.goal, structure, &next_q_);
+    if (twin_) TdmQ(ws_target_critic2_.output(), batch.goal, structure, &next_q2_);
     ComputeTdmLabels(batch, goal_weights_, static_cast<float>(config_.optim.reward_scale), structure, &reward_, &done_);
   } else {
     next_q_ = ws_target_critic_.output();
+    if (twin_) next_q2_ = ws_target_critic2_.output();
     ComputeBaselineLabels(batch, spec_, baseline_reward_, &reward_, &done_);
   }
+  // the twin target: elementwise min, per goal dim for a vectorised critic
+  if (twin_) next_q_ = next_q_.cwiseMin(next_q2_);
   TdTargets(reward_, done_, next_q_, static_cast<float>(config_.optim.discount), &target_);
 
-  // prediction Q(s, a, g, tau) and the regression loss
   FillCriticInput(batch.observation, batch.action, batch.goal, batch.tau, 0.0f, &critic_in_);
   Normalize(critic_map_, &critic_in_);
-  common::Forward(critic_, critic_in_, &ws_critic_);
-  const MatrixXf& f = ws_critic_.output();
+  double loss = 0;
+  critic_grad_ok_ = CriticLossGradient(batch, critic_, &ws_critic_, &critic_grad_, &loss);
+  stats->critic_loss = loss;
+  stats->q_mean = q_.mean();
+  stats->q_min = q_.minCoeff();
+  stats->target_mean = target_.mean();
+  stats->critic_grad_norm = static_cast<double>(critic_grad_.norm());
+  if (twin_) {
+    double loss2 = 0;
+    critic2_grad_ok_ = CriticLossGradient(batch, critic2_, &ws_critic2_, &critic2_grad_, &loss2);
+  }
+}
+
+bool TdmLearner::CriticLossGradient(const Batch& batch, const Mlp& critic, common::MlpWorkspace* ws,
+                                    Eigen::VectorXf* grad, double* loss_out) {
+  // prediction Q(s, a, g, tau) and the regression loss against target_
+  const CriticStructure structure = config_.critic_structure;
+  common::Forward(critic, critic_in_, ws);
+  const MatrixXf& f = ws->output();
   if (tdm_) {
     TdmQ(f, batch.goal, structure, &q_);
   } else {
@@ -354,32 +397,41 @@ void TdmLearner::CriticGradients(const Batch& batch, UpdateStats* stats) {
       dloss_df_ = -(sign.rowwise() * dloss_dq_.array().row(0)).matrix();
     }
   }
-  common::Backward(critic_, critic_in_, &ws_critic_, dloss_df_, OutputGradient::kPostActivation, &critic_grad_);
+  common::Backward(critic, critic_in_, ws, dloss_df_, OutputGradient::kPostActivation, grad);
+  *loss_out = loss;
+  return std::isfinite(loss) && common::Elementwise().all_finite(grad->data(), grad->size());
+}
 
-  stats->critic_loss = loss;
-  stats->q_mean = q_.mean();
-  stats->q_min = q_.minCoeff();
-  stats->target_mean = target_.mean();
-  stats->critic_grad_norm = static_cast<double>(critic_grad_.norm());
-  critic_grad_ok_ = std::isfinite(loss) && common::Elementwise().all_finite(critic_grad_.data(), critic_grad_.size());
+void TdmLearner::AddTargetNoise(MatrixXf* action) {
+  // a stream per update, so the noise depends only on (seed, update count): resumable
+  common::Rng rng(target_noise_seed_ ^ (0x9e3779b97f4a7c15ULL * static_cast<uint64_t>(counters_.updates + 1)));
+  const double sigma = config_.optim.target_policy_noise;
+  const float clip = static_cast<float>(config_.optim.target_noise_clip);
+  for (Eigen::Index i = 0; i < action->size(); ++i) {
+    const float noise = std::clamp(static_cast<float>(rng.Normal(0.0, sigma)), -clip, clip);
+    action->data()[i] = std::clamp(action->data()[i] + noise, -1.0f, 1.0f);
+  }
 }
 
 void TdmLearner::CriticApply(UpdateStats* stats) {
-  if (!critic_grad_ok_) {
-    stats->critic_skipped = true;
-    return;
-  }
-  critic_adam_.Step(&critic_.params(), critic_grad_);
+  // one skip flag for both critics: either one's non-finite step is counted
+  if (!critic_grad_ok_ || (twin_ && !critic2_grad_ok_)) stats->critic_skipped = true;
+  if (critic_grad_ok_) critic_adam_.Step(&critic_.params(), critic_grad_);
+  if (twin_ && critic2_grad_ok_) critic2_adam_.Step(&critic2_.params(), critic2_grad_);
 }
 
 void TdmLearner::UpdateTargets() {
   if (config_.optim.target_update == common::TargetUpdate::kPolyak) {
+    // with a policy_update_period, on the updates whose policy step it is (or would be) only
+    if (counters_.updates % config_.optim.policy_update_period != 0) return;
     const float polyak = static_cast<float>(config_.optim.polyak);
     common::PolyakAverage(policy_.params(), polyak, &target_policy_.params());
     common::PolyakAverage(critic_.params(), polyak, &target_critic_.params());
+    if (twin_) common::PolyakAverage(critic2_.params(), polyak, &target_critic2_.params());
   } else if ((counters_.updates + 1) % config_.optim.hard_update_period == 0) {
     target_policy_.params() = policy_.params();
     target_critic_.params() = critic_.params();
+    if (twin_) target_critic2_.params() = critic2_.params();
   }
 }
 
@@ -394,8 +446,10 @@ double TdmLearner::FlopsPerUpdate(int batch) const {
   // policy step: fwd pi, fwd Q, Q backward to the action rows, pi backward with weights
   const double policy_step = pf + cf + (cf - c0 + c0_action) + (pf + pf - p0);
   // critic step: fwd pi', fwd Q', fwd Q, Q backward with weights (no input gradient)
-  const double critic_step = pf + cf + cf + (cf + cf - c0);
-  return 2.0 * batch * (policy_step + critic_step);
+  double critic_step = pf + cf + cf + (cf + cf - c0);
+  if (twin_) critic_step += cf + cf + (cf + cf - c0);  // the twin's target and online passes
+  // the policy steps every policy_update_period-th update
+  return 2.0 * batch * (policy_step / config_.optim.policy_update_period + critic_step);
 }
 
 }  // namespace tdm::learner

@@ -8,6 +8,13 @@
 //   2. critic step: y = r + (1 - done) * gamma * Q'(s', pi'(s', g, tau-1), g, tau-1);
 //      Huber (or MSE) of Q(s, a, g, tau) - y, mean over every element; Adam on the critic;
 //   3. target update: polyak every update, or a hard copy every N updates.
+// The robust variant (optim.twin_critics, target_policy_noise, policy_update_period;
+// docs/robust_tdm.md) changes three things, as TD3 did for DDPG: a second critic trained on the
+// same targets, with the target's Q' the elementwise min of both target critics; clipped Gaussian
+// noise on pi'(s', ...) in the target; the policy step and the polyak update only every
+// `policy_update_period` updates. Policy steps, evaluation and planners use the first critic.
+// The target noise is drawn from a stream seeded by (a seed drawn at Create, the update count),
+// so a resumed run draws what the uninterrupted one would.
 // Both steps read the parameters as they were before the update, so they are independent:
 // with threads = 2 the critic step runs on a second core while the policy step runs on
 // the calling thread; the only ordering is that the critic's Adam step waits until the
@@ -125,6 +132,13 @@ class TdmLearner {
   const common::Mlp& trained_critic() const { return critic_; }
   const common::Mlp& target_policy() const { return target_policy_; }
   const common::Mlp& target_critic() const { return target_critic_; }
+  // optim.twin_critics only: the second critic (nullptr otherwise), its target and optimiser
+  const common::Mlp* trained_critic2() const { return twin_ ? &critic2_ : nullptr; }
+  const common::Mlp* target_critic2() const { return twin_ ? &target_critic2_ : nullptr; }
+  const common::Adam* critic2_optimizer() const { return twin_ ? &critic2_adam_ : nullptr; }
+  common::Mlp* mutable_critic2() { return twin_ ? &critic2_ : nullptr; }
+  common::Mlp* mutable_target_critic2() { return twin_ ? &target_critic2_ : nullptr; }
+  common::Adam* mutable_critic2_optimizer() { return twin_ ? &critic2_adam_ : nullptr; }
   // Writes through these must not outlive the next policy() / critic() call: the folded
   // copies are marked stale here, when the reference is handed out.
   common::Mlp& mutable_policy() {
@@ -152,7 +166,13 @@ class TdmLearner {
   TdmLearner(const common::EnvSpec& spec, const common::ExperimentConfig& config);
   void PolicyStep(const Batch& batch, UpdateStats* stats);
   void CriticGradients(const Batch& batch, UpdateStats* stats);
+  // Q(s, a, g, tau) of `critic` against target_, its loss and gradient; false if not finite
+  bool CriticLossGradient(const Batch& batch, const common::Mlp& critic, common::MlpWorkspace* ws,
+                          Eigen::VectorXf* grad, double* loss);
   void CriticApply(UpdateStats* stats);
+  // pi'(s', g, tau - 1) plus the clipped target noise of this update (optim.target_policy_noise)
+  void AddTargetNoise(Eigen::MatrixXf* action);
+  bool PolicyTurn() const;
   void UpdateTargets();
   // x_n = (x - mean) .* scale per input row (tau's row: 0 and 1)
   struct InputMap {
@@ -169,6 +189,11 @@ class TdmLearner {
   BaselineReward baseline_reward_;
   common::Mlp policy_, critic_, target_policy_, target_critic_;
   common::Adam policy_adam_, critic_adam_;
+  bool twin_ = false;                        // optim.twin_critics
+  common::Mlp critic2_, target_critic2_;     // twin_ only (else empty copies)
+  common::Adam critic2_adam_;
+  uint64_t target_noise_seed_ = 0;           // optim.target_policy_noise > 0 only
+  Eigen::MatrixXf noisy_action_, next_q2_;
   LearnerCounters counters_;
   bool normalized_ = false;
   InputNormalization normalization_;
@@ -184,9 +209,9 @@ class TdmLearner {
   common::MlpWorkspace ws_policy_, ws_critic_pi_;
   // critic-step scratch (worker thread when threads == 2)
   Eigen::MatrixXf next_policy_in_, next_critic_in_, critic_in_, next_q_, reward_, target_, q_, dloss_dq_, dloss_df_;
-  Eigen::VectorXf done_, critic_grad_;
-  bool critic_grad_ok_ = false;
-  common::MlpWorkspace ws_target_policy_, ws_target_critic_, ws_critic_;
+  Eigen::VectorXf done_, critic_grad_, critic2_grad_;
+  bool critic_grad_ok_ = false, critic2_grad_ok_ = false;
+  common::MlpWorkspace ws_target_policy_, ws_target_critic_, ws_critic_, ws_target_critic2_, ws_critic2_;
 };
 
 }  // namespace tdm::learner

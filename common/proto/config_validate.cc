@@ -160,6 +160,12 @@ std::vector<std::string> ValidationProblems(const ExperimentConfig& c, const std
   p.Expect(o.policy_pre_activation_margin >= 0.0 && std::isfinite(o.policy_pre_activation_margin),
            "optim.policy_pre_activation_margin", o.policy_pre_activation_margin, ">= 0, finite");
   p.Expect(o.policy_delay_updates >= 0, "optim.policy_delay_updates", o.policy_delay_updates, ">= 0");
+  p.Expect(o.target_policy_noise >= 0.0 && std::isfinite(o.target_policy_noise), "optim.target_policy_noise",
+           o.target_policy_noise, ">= 0, finite");
+  p.Expect(o.target_noise_clip > 0.0 && std::isfinite(o.target_noise_clip), "optim.target_noise_clip",
+           o.target_noise_clip, "> 0, finite");
+  p.Expect(o.policy_update_period >= 1 && o.policy_update_period <= 1000, "optim.policy_update_period",
+           o.policy_update_period, "in [1, 1000]");
   p.Expect(c.updates_per_env_step > 0, "updates_per_env_step", c.updates_per_env_step, "> 0");
 
   // exploration and evaluation

@@ -253,6 +253,10 @@ Status WriteCheckpoint(const std::string& path, const TdmLearner& learner, const
   ckpt.set_model_fingerprint(learner.spec().model_fingerprint);
   SaveNetwork(learner.trained_policy(), learner.target_policy(), learner.policy_optimizer(), ckpt.mutable_policy());
   SaveNetwork(learner.trained_critic(), learner.target_critic(), learner.critic_optimizer(), ckpt.mutable_critic());
+  if (learner.trained_critic2() != nullptr) {
+    SaveNetwork(*learner.trained_critic2(), *learner.target_critic2(), *learner.critic2_optimizer(),
+                ckpt.mutable_critic2());
+  }
   if (learner.has_input_normalization())
     SaveInputNormalization(learner.input_normalization(), ckpt.mutable_input_normalization());
   ckpt.set_env_steps(extras.env_steps);
@@ -336,6 +340,14 @@ Status ReadCheckpoint(const std::string& path, TdmLearner* learner, CheckpointEx
   TDM_RETURN_IF_ERROR(CheckCounters(ckpt, learner->config(), learner->spec().horizon));
   TDM_RETURN_IF_ERROR(CheckNetwork("policy", ckpt.policy(), learner->trained_policy()));
   TDM_RETURN_IF_ERROR(CheckNetwork("critic", ckpt.critic(), learner->trained_critic()));
+  const bool twin = learner->trained_critic2() != nullptr;
+  if (ckpt.has_critic2() != twin) {
+    return InvalidArgumentError(fmt::format("checkpoint critic2: {}, expected {} (optim.twin_critics is {} in the "
+                                            "learner's config)",
+                                            ckpt.has_critic2() ? "present" : "absent", twin ? "one" : "none",
+                                            twin ? "true" : "false"));
+  }
+  if (twin) TDM_RETURN_IF_ERROR(CheckNetwork("critic2", ckpt.critic2(), *learner->trained_critic2()));
   if (dynamics != nullptr) TDM_RETURN_IF_ERROR(CheckDynamics(ckpt, *dynamics));
   InputNormalization normalization;
   if (ckpt.has_input_normalization()) {
@@ -355,6 +367,10 @@ Status ReadCheckpoint(const std::string& path, TdmLearner* learner, CheckpointEx
               &learner->policy_optimizer());
   LoadNetwork(ckpt.critic(), &learner->mutable_critic(), &learner->mutable_target_critic(),
               &learner->critic_optimizer());
+  if (twin) {
+    LoadNetwork(ckpt.critic2(), learner->mutable_critic2(), learner->mutable_target_critic2(),
+                learner->mutable_critic2_optimizer());
+  }
   learner->set_counters(LearnerCounters{ckpt.updates(), ckpt.critic_nonfinite(), ckpt.policy_nonfinite()});
   if (ckpt.has_input_normalization()) {
     const Status set = learner->SetInputNormalization(normalization);  // checked above: cannot fail

@@ -480,6 +480,44 @@ TEST_F(TrainerTest, ResumedRunMatchesTheUninterruptedOne) {
   EXPECT_EQ(csv->back().env_steps, 600);
 }
 
+// The robust variant (twin critics, target noise, delayed policy steps) resumes bit-identically:
+// the twin travels in the checkpoint and the target noise depends only on the update count.
+// A checkpoint with a twin is refused by a learner without one, naming the field.
+TEST_F(TrainerTest, RobustVariantResumesLikeTheUninterruptedRun) {
+  common::ExperimentConfig config = Point2dConfig(dir_.string(), "robust_straight");
+  config.optim.twin_critics = true;
+  config.optim.target_policy_noise = 0.2;
+  config.optim.policy_update_period = 2;
+  config.run.env_steps = 400;
+  config.eval.every_env_steps = 100;
+  config.run.checkpoint_every_env_steps = 100;
+  auto straight = MakeTrainer(config);
+  ASSERT_TRUE(straight->Run().ok());
+  config.run.name = "robust_legs";
+  config.run.env_steps = 200;
+  ASSERT_TRUE(MakeTrainer(config)->Run().ok());
+  config.run.env_steps = 400;
+  auto resumed = MakeTrainer(config);
+  const Status status = resumed->Run(/*resume=*/true);
+  ASSERT_TRUE(status.ok()) << status.ToString();
+  EXPECT_EQ(resumed->learner().policy().params(), straight->learner().policy().params());
+  ASSERT_NE(resumed->learner().trained_critic2(), nullptr);
+  EXPECT_EQ(resumed->learner().trained_critic2()->params(), straight->learner().trained_critic2()->params());
+  EXPECT_EQ(resumed->learner().target_critic2()->params(), straight->learner().target_critic2()->params());
+  EXPECT_NE(straight->learner().trained_critic2()->params(), straight->learner().trained_critic().params());
+
+  common::ExperimentConfig plain = config;
+  plain.optim.twin_critics = false;
+  common::Rng rng(3);
+  auto env = std::move(actor::MakeTask("point2d", 25)).value();
+  auto learner = std::move(TdmLearner::Create(env->spec(), plain, rng)).value();
+  CheckpointExtras extras;
+  const Status refused =
+      ReadCheckpoint((dir_ / "robust_legs" / "checkpoint.pb").string(), learner.get(), &extras);
+  EXPECT_FALSE(refused.ok());
+  EXPECT_NE(refused.message().find("critic2: present, expected none"), std::string::npos) << refused.message();
+}
+
 TEST_F(TrainerTest, ResumeRefusesWhatItCannotContinue) {
   common::ExperimentConfig config = Point2dConfig(dir_.string(), "r");
   config.run.env_steps = 310;  // ends 10 steps into an episode: the checkpoint stays at 300

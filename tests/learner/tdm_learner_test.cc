@@ -193,6 +193,88 @@ TEST_F(HandSizedUpdate, ThePolicyWaitsForTheCriticsHeadStart) {
   EXPECT_EQ(learner->counters().updates, 3);
 }
 
+// The robust variant's twin critics: the target takes the elementwise min of both target
+// critics' Q, and both critics regress to it. Sample 1 bootstraps (tau 2): critic 1's target
+// gives f' = 0.01 + tanh(0.01) (Q' = -|f' - 0.2| = -0.18); the twin, biased by -0.5, gives
+// Q2' = -|f' - 0.7| = -0.68, the lower one.
+TEST_F(HandSizedUpdate, TwinCriticsTakeTheLowerTargetAndBothLearn) {
+  config_.optim.twin_critics = true;
+  common::Rng rng(0);
+  auto learner = std::move(TdmLearner::Create(TinySpec(), config_, rng)).value();
+  ASSERT_NE(learner->trained_critic2(), nullptr);
+  learner->mutable_policy() = learner_->policy();
+  learner->mutable_critic() = learner_->critic();
+  learner->mutable_target_policy() = learner_->policy();
+  learner->mutable_target_critic() = learner_->critic();
+  *learner->mutable_critic2() = learner_->critic();
+  learner->mutable_critic2()->bias(0) << -0.5f;
+  *learner->mutable_target_critic2() = *learner->mutable_critic2();
+  const Eigen::VectorXf critic2_before = learner->trained_critic2()->params();
+  const UpdateStats stats = learner->Update(batch_);
+  const double f_next = 0.01 + std::tanh(0.01);
+  EXPECT_NEAR(stats.target_mean, (-0.3 + -std::abs(f_next - 0.7)) / 2, 1e-6);
+  EXPECT_NE(learner->trained_critic2()->params(), critic2_before) << "the twin learns too";
+
+  // the twin above the first critic: the first one's target counts
+  learner = std::move(TdmLearner::Create(TinySpec(), config_, rng)).value();
+  learner->mutable_policy() = learner_->policy();
+  learner->mutable_critic() = learner_->critic();
+  learner->mutable_target_policy() = learner_->policy();
+  learner->mutable_target_critic() = learner_->critic();
+  *learner->mutable_critic2() = learner_->critic();
+  learner->mutable_critic2()->bias(0) << 0.18f;  // f2' = f' + 0.18 = 0.2 + ~0: Q2' ~ 0 > -0.18
+  *learner->mutable_target_critic2() = *learner->mutable_critic2();
+  EXPECT_NEAR(learner->Update(batch_).target_mean, (-0.3 + -std::abs(f_next - 0.2)) / 2, 1e-6);
+  EXPECT_EQ(learner_->trained_critic2(), nullptr) << "no twin unless asked for";
+}
+
+// optim.policy_update_period: the policy and the polyak targets move on every 2nd update only;
+// the critic on every one.
+TEST_F(HandSizedUpdate, DelayedPolicyStepsMoveThePolicyAndTargetsEveryPeriod) {
+  config_.optim.policy_update_period = 2;
+  common::Rng rng(0);
+  auto learner = std::move(TdmLearner::Create(TinySpec(), config_, rng)).value();
+  std::vector<bool> policy_moved, target_moved, critic_moved;
+  for (int update = 0; update < 4; ++update) {
+    const Eigen::VectorXf policy = learner->policy().params(), critic = learner->critic().params();
+    const Eigen::VectorXf target = learner->target_policy().params();
+    const UpdateStats stats = learner->Update(batch_);
+    policy_moved.push_back(learner->policy().params() != policy);
+    target_moved.push_back(learner->target_policy().params() != target);
+    critic_moved.push_back(learner->critic().params() != critic);
+    EXPECT_EQ(stats.policy_grad_norm > 0, update % 2 == 0) << update;
+  }
+  EXPECT_EQ(policy_moved, (std::vector<bool>{true, false, true, false}));
+  EXPECT_EQ(target_moved, (std::vector<bool>{true, false, true, false}));
+  EXPECT_EQ(critic_moved, (std::vector<bool>{true, true, true, true}));
+}
+
+// optim.target_policy_noise: clipped Gaussian noise on pi'(s') changes the target; the same
+// seed draws the same noise; a clip of 1e-7 leaves the noise-free target.
+TEST_F(HandSizedUpdate, TargetPolicyNoiseIsSeededAndClipped) {
+  auto target_after_updates = [&](double noise, double clip, uint64_t seed) {
+    common::ExperimentConfig config = config_;
+    config.optim.target_policy_noise = noise;
+    config.optim.target_noise_clip = clip;
+    common::Rng rng(seed);
+    auto learner = std::move(TdmLearner::Create(TinySpec(), config, rng)).value();
+    learner->mutable_policy() = learner_->policy();
+    learner->mutable_critic() = learner_->critic();
+    learner->mutable_target_policy() = learner_->policy();
+    learner->mutable_target_critic() = learner_->critic();
+    std::vector<double> targets;
+    for (int update = 0; update < 3; ++update) targets.push_back(learner->Update(batch_).target_mean);
+    return targets;
+  };
+  const std::vector<double> none = target_after_updates(0.0, 0.5, 0);
+  const std::vector<double> noisy = target_after_updates(0.3, 0.5, 0);
+  EXPECT_EQ(noisy, target_after_updates(0.3, 0.5, 0)) << "same seed, same noise";
+  EXPECT_NE(noisy, target_after_updates(0.3, 0.5, 1)) << "another seed, other noise";
+  for (int i = 0; i < 3; ++i) EXPECT_NE(noisy[i], none[i]) << i;
+  const std::vector<double> clipped = target_after_updates(0.3, 1e-7, 0);
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(clipped[i], none[i], 1e-6) << i;
+}
+
 TEST_F(HandSizedUpdate, NonFiniteBatchSkipsBothStepsAndKeepsParameters) {
   const Eigen::VectorXf policy_before = learner_->policy().params();
   const Eigen::VectorXf critic_before = learner_->critic().params();

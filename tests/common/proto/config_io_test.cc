@@ -593,27 +593,33 @@ TEST(ConfigIo, OverlayProblemsNameTheirFile) {
 }
 
 // Every task with every algorithm overlay in deploy/configs/algorithms/ makes a valid config of
-// that algorithm, and round-trips.
+// that algorithm (tdm_robust: TDM with twin critics), and round-trips.
 TEST(ConfigIo, EveryTaskTakesEveryAlgorithmOverlay) {
   const std::vector<std::string> tasks = {"point2d",          "reacher7dof", "pusher2d",   "pusher2d_shaped",
                                           "half_cheetah_vel", "ant_pos",     "ant_pos_vel"};
   const std::map<std::string, Algorithm> overlays = {{"ddpg", Algorithm::kDdpg},
                                                      {"ddpg_sparse", Algorithm::kDdpgSparse},
                                                      {"her", Algorithm::kHer},
-                                                     {"model_based", Algorithm::kModelBased}};
+                                                     {"model_based", Algorithm::kModelBased},
+                                                     {"tdm_robust", Algorithm::kTdm}};
   int found = 0;
   for (const auto& entry : std::filesystem::directory_iterator(DeployConfig("algorithms"))) {
     found += overlays.count(entry.path().stem().string()) > 0 ? 1 : 0;
     EXPECT_EQ(overlays.count(entry.path().stem().string()), 1u) << entry.path() << " is not checked here";
   }
-  EXPECT_EQ(found, 4);
+  EXPECT_EQ(found, 5);
   for (const std::string& task : tasks) {
     for (const auto& [name, algorithm] : overlays) {
       Result<ExperimentConfig> config =
           LoadConfigFiles({DeployConfig(task + ".pbtxt"), DeployConfig("algorithms/" + name + ".pbtxt")}, {}, tasks);
       ASSERT_TRUE(config.ok()) << task << " + " << name << ": " << config.status().ToString();
       EXPECT_EQ(config->algorithm, algorithm);
-      EXPECT_EQ(config->relabel.tau_max, 0);
+      if (algorithm == Algorithm::kTdm) {
+        EXPECT_TRUE(config->optim.twin_critics) << task << " + " << name;  // the robust variant
+        EXPECT_GT(config->relabel.tau_max, 0) << task << " + " << name << " keeps the task's horizon";
+      } else {
+        EXPECT_EQ(config->relabel.tau_max, 0);
+      }
       Result<ExperimentConfig> again = ParseConfigText(ToText(*config), {}, tasks, "roundtrip.pbtxt");
       ASSERT_TRUE(again.ok()) << again.status().ToString();
       EXPECT_TRUE(SameConfig(*config, *again)) << task << " + " << name;
