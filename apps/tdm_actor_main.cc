@@ -49,7 +49,7 @@ int main(int argc, char** argv) {
                                              : std::strtoull(cli.flags["--seed"].c_str(), nullptr, 10);
   auto log = tdm::common::Logger("actor-" + std::to_string(options.actor_id));
 
-  auto auth = tdm::wire::AuthOptionsFromFlags(cli.flags, "tdm-actor", /*need_run_key=*/true,
+  auto auth = tdm::wire::AuthOptionsFromFlags(cli.flags, "tdm-actor", tdm::wire::Role::kActor, /*need_run_key=*/true,
                                               /*need_robot_key=*/cli.config.robot.use_bridge);
   if (!auth.ok()) {
     log->error("{}", auth.status().ToString());

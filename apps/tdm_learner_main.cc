@@ -49,7 +49,7 @@ int main(int argc, char** argv) {
   }
 
   auto auth =
-      tdm::wire::AuthOptionsFromFlags(cli.flags, "tdm-learner", /*need_run_key=*/true, /*need_robot_key=*/false);
+      tdm::wire::AuthOptionsFromFlags(cli.flags, "tdm-learner", tdm::wire::Role::kLearner, /*need_run_key=*/true, /*need_robot_key=*/false);
   if (!auth.ok()) {
     log->error("{}", auth.status().ToString());
     return tdm::common::kConfigErrorExitCode;

@@ -27,7 +27,7 @@ int main(int argc, char** argv) {
       {{"--lcm-url", "LCM provider URL", env_url ? env_url : "udpm://239.255.76.67:7667?ttl=0"},
        {"--run-id", "show only this run's nodes", ""},
        {"--channel-prefix", "the run's channel prefix", ""},
-       {"--key", "run key file: check every message's signature (without: unchecked)", ""},
+       {"--key", "run key or any role's key file: check every message's signature (without: unchecked)", ""},
        {"--once", "print one table and exit", "", true}});
   if (const int* code = std::get_if<int>(&parsed)) return *code;
   const std::map<std::string, std::string>& flags = std::get<std::map<std::string, std::string>>(parsed);
@@ -38,12 +38,14 @@ int main(int argc, char** argv) {
   if (key_path.empty()) {
     auth.insecure = true;
   } else {
-    auto key = tdm::wire::ReadKeyFile(key_path);
+    auto key = tdm::wire::ReadNodeKeyFile(key_path);  // the run key or any role's key file
     if (!key.ok()) {
       std::fprintf(stderr, "tdm-monitor: %s\n", key.status().ToString().c_str());
       return 2;
     }
-    auth.run_key = *key;
+    auth.run_key = key->run_key;
+    auth.role_key = key->role_key;
+    if (key->role_key) auth.role = key->role_key->role;
   }
   tdm::common::DropCounters drops;
   auto bus = tdm::wire::LcmBus::Create(url, &drops);

@@ -39,7 +39,7 @@ int main(int argc, char** argv) {
   auto log = tdm::common::Logger("planner-" + std::to_string(options.planner_id));
 
   auto auth =
-      tdm::wire::AuthOptionsFromFlags(cli.flags, "tdm-planner", /*need_run_key=*/true, /*need_robot_key=*/false);
+      tdm::wire::AuthOptionsFromFlags(cli.flags, "tdm-planner", tdm::wire::Role::kPlanner, /*need_run_key=*/true, /*need_robot_key=*/false);
   if (!auth.ok()) {
     log->error("{}", auth.status().ToString());
     return tdm::common::kConfigErrorExitCode;

@@ -102,7 +102,7 @@ int main(int argc, char** argv) {
   const double duration_s = std::atof(cli.flags["--duration-s"].c_str());
 
   // the robot key for the robot channels; the run key, when given, for its stats on TDM_STATS_<sender>
-  auto auth = tdm::wire::AuthOptionsFromFlags(cli.flags, "tdm-robot-sim", /*need_run_key=*/false,
+  auto auth = tdm::wire::AuthOptionsFromFlags(cli.flags, "tdm-robot-sim", tdm::wire::Role::kActor, /*need_run_key=*/false,
                                               /*need_robot_key=*/true);
   if (!auth.ok()) {
     log->error("{}", auth.status().ToString());

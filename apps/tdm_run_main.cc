@@ -73,7 +73,7 @@ int main(int argc, char** argv) {
       return claimed.code() == tdm::StatusCode::kAlreadyExists ? tdm::common::kConfigErrorExitCode : 1;
     }
   }
-  auto auth = tdm::wire::AuthOptionsFromFlags(cli.flags, "tdm-run", /*need_run_key=*/false,
+  auto auth = tdm::wire::AuthOptionsFromFlags(cli.flags, "tdm-run", tdm::wire::Role::kLearner, /*need_run_key=*/false,
                                               /*need_robot_key=*/robot.use_bridge && !robot.lcm_url.empty());
   if (!auth.ok()) {
     log->error("{}", auth.status().ToString());
@@ -111,8 +111,10 @@ int main(int argc, char** argv) {
   }
   // each node signs as itself over the one LCM instance
   std::vector<std::unique_ptr<tdm::wire::AuthBus>> node_buses;
-  auto node_bus = [&](const std::string& sender, tdm::common::Bus* inner) {
-    node_buses.push_back(std::make_unique<tdm::wire::AuthBus>(inner, *auth, sender, &bus_drops));
+  auto node_bus = [&](const std::string& sender, tdm::common::Bus* inner, tdm::wire::Role role) {
+    tdm::wire::AuthOptions options = *auth;
+    options.role = role;  // the run key signs as any role: each node as its own
+    node_buses.push_back(std::make_unique<tdm::wire::AuthBus>(inner, options, sender, &bus_drops));
     return node_buses.back().get();
   };
   // the learner
@@ -127,7 +129,7 @@ int main(int argc, char** argv) {
     log->error("{}", (spec_env.ok() ? eval_env.status() : spec_env.status()).ToString());
     return tdm::common::kConfigErrorExitCode;
   }
-  tdm::wire::AuthBus* learner_bus = node_bus("learner", bus->get());
+  tdm::wire::AuthBus* learner_bus = node_bus("learner", bus->get(), tdm::wire::Role::kLearner);
   auto learner = tdm::learner::LearnerNode::Create(cli.config, (*spec_env)->spec(), learner_options,
                                                    std::move(eval_env).value(), learner_bus);
   if (!learner.ok()) {
@@ -164,7 +166,7 @@ int main(int argc, char** argv) {
       }
       if (robot.lcm_url.empty()) {
         auto task = tdm::actor::TaskDefinition(cli.config.task.name);
-        tdm::wire::AuthBus* sim_bus = node_bus("robot-sim-" + std::to_string(i), robot_bus->get());
+        tdm::wire::AuthBus* sim_bus = node_bus("robot-sim-" + std::to_string(i), robot_bus->get(), tdm::wire::Role::kActor);
         tdm::actor::RobotSimOptions sim_options = tdm::actor::RobotSimOptionsFromConfig(actor_config.robot, run_id);
         sim_options.start_engaged = false;  // a simulated arm inside this run, with no operator to release it
         auto sim = task.ok() ? tdm::actor::RobotSim::Create(std::move(task).value(), sim_options, sim_bus)
@@ -177,7 +179,7 @@ int main(int argc, char** argv) {
         (*sim)->Start();
         robot_sims.push_back(std::move(sim).value());
       }
-      bridge_bus = node_bus("bridge-" + std::to_string(i), robot_bus->get());
+      bridge_bus = node_bus("bridge-" + std::to_string(i), robot_bus->get(), tdm::wire::Role::kActor);
       auto bridge =
           tdm::actor::HardwareBridgeEnv::Create(actor_config, run_id, "bridge-" + std::to_string(i), bridge_bus);
       if (!bridge.ok()) {
@@ -194,7 +196,7 @@ int main(int argc, char** argv) {
       }
       env = std::move(mujoco).value();
     }
-    tdm::wire::AuthBus* actor_bus = node_bus("actor-" + std::to_string(i), bus->get());
+    tdm::wire::AuthBus* actor_bus = node_bus("actor-" + std::to_string(i), bus->get(), tdm::wire::Role::kActor);
     auto actor = tdm::actor::ActorNode::Create(cli.config, options, std::move(env), actor_bus);
     if (!actor.ok()) {
       log->error("{}", actor.status().ToString());
@@ -209,7 +211,7 @@ int main(int argc, char** argv) {
   if (cli.config.control.use_planner_service) {
     tdm::planner::PlannerNodeOptions options;
     options.run_id = run_id;
-    tdm::wire::AuthBus* planner_bus = node_bus("planner-0", bus->get());
+    tdm::wire::AuthBus* planner_bus = node_bus("planner-0", bus->get(), tdm::wire::Role::kPlanner);
     auto node = tdm::planner::PlannerNode::Create(cli.config, (*spec_env)->spec(), options, planner_bus);
     if (!node.ok()) {
       log->error("{}", node.status().ToString());

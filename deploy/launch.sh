@@ -18,7 +18,9 @@
 # unless given --resume or --overwrite (the old folder is moved aside to <folder>.<n>).
 # Every message is signed with the run key (and the robot channels with the robot key):
 # --key FILE / --robot-key FILE, else <logs>/run.key and <logs>/robot.key, made here
-# (tdm-keygen, mode 600). Give the run key to nodes started on other hosts (--key FILE).
+# (tdm-keygen, mode 600). Only the learner gets the run key: actors and robot sims get
+# <logs>/actor.key, planners <logs>/planner.key, role key files derived from it (tdm-keygen
+# --role), which sign only their role's messages. Give nodes on other hosts those files.
 #
 # A node that exits with code 2 (its config or command line refused) is not restarted: the
 # launch stops and exits 2. --config may be given several times (an algorithm overlay on a
@@ -31,7 +33,7 @@
 #
 # Across hosts: use the same --url everywhere with ttl=1 (one LAN segment), e.g.
 #   udpm://239.255.76.67:7667?ttl=1, and start tdm-actor on the other hosts by hand
-#   (with --key and a copy of the run key).
+#   (with --key and a copy of <logs>/actor.key; never the run key).
 set -euo pipefail
 # a script's background job starts with SIGINT ignored, and no trap can undo an ignore
 # inherited at start: re-exec once with SIGINT at its default, so Ctrl-C / kill -INT stop
@@ -107,6 +109,14 @@ mkdir -p "$logs"
 # the run's keys: given, or made once in the log folder (kept for --resume with --logs)
 make_key() { [[ -f $1 ]] || "$bin/apps/tdm-keygen" "$1" > /dev/null || { echo "launch.sh: cannot make key $1" >&2; exit 1; }; }
 if [[ -z $key ]]; then key=$logs/run.key; make_key "$key"; fi
+# each role's key file, derived from the run key (the same run key gives the same files)
+make_role_key() {
+  [[ -f $2 ]] || "$bin/apps/tdm-keygen" --role "$1" --from "$key" "$2" > /dev/null ||
+    { echo "launch.sh: cannot derive the $1 key $2 from $key" >&2; exit 1; }
+}
+actor_key=$logs/actor.key planner_key=$logs/planner.key
+make_role_key actor "$actor_key"
+make_role_key planner "$planner_key"
 robot_key_args=()
 if ((bridge)); then
   if [[ -z $robot_key ]]; then robot_key=$logs/robot.key; make_key "$robot_key"; fi
@@ -157,7 +167,7 @@ supervise() {
   done
 }
 for ((i = 0; i < planners; i++)); do
-  supervise "planner-$i" "$bin/apps/tdm-planner" "${configs[@]}" --lcm-url "$url" --key "$key" --planner-id "$i" \
+  supervise "planner-$i" "$bin/apps/tdm-planner" "${configs[@]}" --lcm-url "$url" --key "$planner_key" --planner-id "$i" \
     "${sets[@]}" &
   pids+=($!)
 done
@@ -167,12 +177,12 @@ for ((i = 0; i < actors; i++)); do
     robot_args=(--robot-prefix "${robot_prefix}${i}_")
     if ((robot_sim)); then
       supervise "robot-sim-$i" "$bin/apps/tdm-robot-sim" "${configs[@]}" --lcm-url "$url" \
-        --key "$key" "${robot_key_args[@]}" \
+        --key "$actor_key" "${robot_key_args[@]}" \
         --robot-prefix "${robot_prefix}${i}_" --sender "robot-sim-$i" "${sets[@]}" &
       pids+=($!)
     fi
   fi
-  supervise "actor-$i" "$bin/apps/tdm-actor" "${configs[@]}" --lcm-url "$url" --key "$key" --actor-id "$i" \
+  supervise "actor-$i" "$bin/apps/tdm-actor" "${configs[@]}" --lcm-url "$url" --key "$actor_key" --actor-id "$i" \
     "${robot_key_args[@]}" \
     "${robot_args[@]}" "${sets[@]}" &
   pids+=($!)

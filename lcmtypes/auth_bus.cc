@@ -21,11 +21,18 @@
 namespace tdm::wire {
 namespace {
 
-constexpr uint8_t kVersion = 1;
+constexpr uint8_t kVersion = 2;
 constexpr char kMagic[4] = {'T', 'D', 'M', 'A'};
 constexpr size_t kMaxSender = 64;
-// the fixed part after the sender: incarnation, seq, timestamp, sender length, version, magic
-constexpr size_t kFixedBytes = 8 + 8 + 8 + 1 + 1 + 4;
+// the fixed part after the sender (and signature): incarnation, seq, timestamp, sender length,
+// role, version, magic
+constexpr size_t kFixedBytes = 8 + 8 + 8 + 1 + 1 + 1 + 4;
+constexpr size_t kRoleOffset = 25, kVersionOffset = 26, kMagicOffset = 27;
+constexpr char kRoleFileMagic[8] = {'T', 'D', 'M', 'R', 'O', 'L', 'E', '1'};
+// crypto_kdf subkey ids under the context below: the wire key, then each role's signing seed
+constexpr char kKdfContext[crypto_kdf_CONTEXTBYTES + 1] = "tdm_wire";
+constexpr uint64_t kWireSubkey = 1;
+uint64_t RoleSubkey(Role role) { return 1 + static_cast<uint64_t>(role); }
 
 int64_t WallMicros() {
   return std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch())
@@ -62,11 +69,48 @@ std::array<uint8_t, kAuthTagBytes> Tag(const AuthKey& key, std::string_view chan
   return tag;
 }
 
-}  // namespace
+std::array<uint8_t, kKeyBytes> Subkey(const AuthKey& run_key, uint64_t id) {
+  std::array<uint8_t, kKeyBytes> out{};
+  crypto_kdf_derive_from_key(out.data(), out.size(), id, kKdfContext, run_key.bytes.data());
+  return out;
+}
 
-// ---- keys
+void KeypairOf(const std::array<uint8_t, kKeyBytes>& seed, std::array<uint8_t, kKeyBytes>* public_key,
+               std::array<uint8_t, 64>* secret_key) {
+  crypto_sign_seed_keypair(public_key->data(), secret_key->data(), seed.data());
+}
 
-Result<AuthKey> ReadKeyFile(const std::string& path) {
+// Ed25519ph over len(channel) || channel || a || b
+void SignParts(const std::array<uint8_t, 64>& secret_key, std::string_view channel, const uint8_t* a, size_t na,
+               const uint8_t* b, size_t nb, uint8_t* signature) {
+  crypto_sign_state state;
+  crypto_sign_init(&state);
+  const uint8_t length = static_cast<uint8_t>(channel.size());
+  crypto_sign_update(&state, &length, 1);
+  crypto_sign_update(&state, reinterpret_cast<const uint8_t*>(channel.data()), channel.size());
+  crypto_sign_update(&state, a, na);
+  crypto_sign_update(&state, b, nb);
+  crypto_sign_final_create(&state, signature, nullptr, secret_key.data());
+}
+
+bool VerifyParts(const std::array<uint8_t, kKeyBytes>& public_key, std::string_view channel, const uint8_t* a,
+                 size_t na, const uint8_t* b, size_t nb, const uint8_t* signature) {
+  crypto_sign_state state;
+  crypto_sign_init(&state);
+  const uint8_t length = static_cast<uint8_t>(channel.size());
+  crypto_sign_update(&state, &length, 1);
+  crypto_sign_update(&state, reinterpret_cast<const uint8_t*>(channel.data()), channel.size());
+  crypto_sign_update(&state, a, na);
+  crypto_sign_update(&state, b, nb);
+  return crypto_sign_final_verify(&state, signature, public_key.data()) == 0;
+}
+
+bool EndsWith(std::string_view s, std::string_view suffix) {
+  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+// Checks shared by every key file: a regular file, mode 600 or stricter; its size
+Result<off_t> KeyFileSize(const std::string& path) {
   struct stat st {};
   if (::stat(path.c_str(), &st) != 0) {
     return InvalidArgumentError(
@@ -81,16 +125,166 @@ Result<AuthKey> ReadKeyFile(const std::string& path) {
                     "chmod 600 {})",
                     path, st.st_mode & 0777, path));
   }
-  if (st.st_size != static_cast<off_t>(kKeyBytes)) {
-    return InvalidArgumentError(
-        fmt::format("key file {}: {} bytes (expected exactly {} random bytes)", path, st.st_size, kKeyBytes));
-  }
+  return st.st_size;
+}
+
+Result<std::string> ReadBytes(const std::string& path, size_t n) {
   std::ifstream in(path, std::ios::binary);
+  std::string bytes(n, '\0');
+  if (!in.read(bytes.data(), static_cast<std::streamsize>(n)))
+    return InvalidArgumentError(fmt::format("key file {}: cannot read {} bytes", path, n));
+  return bytes;
+}
+
+}  // namespace
+
+// ---- roles
+
+std::string_view RoleName(Role role) {
+  switch (role) {
+    case Role::kLearner:
+      return "learner";
+    case Role::kActor:
+      return "actor";
+    case Role::kPlanner:
+      return "planner";
+    case Role::kNone:
+      break;
+  }
+  return "none";
+}
+
+std::optional<Role> RoleFromName(std::string_view name) {
+  for (Role role : {Role::kLearner, Role::kActor, Role::kPlanner}) {
+    if (RoleName(role) == name) return role;
+  }
+  return std::nullopt;
+}
+
+bool RoleMayPublish(Role role, std::string_view channel) {
+  if (role == Role::kLearner) return true;
+  // the learner's own channels first, whatever else the name holds
+  if (EndsWith(channel, kWeightsChannel) || EndsWith(channel, kControlChannel)) return false;
+  if (role == Role::kActor && (EndsWith(channel, kTransitionsChannel) || EndsWith(channel, kPlanRequestChannel)))
+    return true;
+  if (role == Role::kPlanner && EndsWith(channel, kPlanReplyChannel)) return true;
+  if (role == Role::kActor || role == Role::kPlanner) {
+    return channel.find(kStatsChannel) != std::string_view::npos && !EndsWith(channel, kTransitionsChannel) &&
+           !EndsWith(channel, kPlanRequestChannel) && !EndsWith(channel, kPlanReplyChannel);
+  }
+  return false;
+}
+
+AuthKey WireKeyOf(const AuthKey& run_key) {
+  TDM_CHECK(SodiumReady(), "libsodium failed to initialise");
+  AuthKey wire;
+  wire.bytes = Subkey(run_key, kWireSubkey);
+  return wire;
+}
+
+RoleKey DeriveRoleKey(const AuthKey& run_key, Role role) {
+  TDM_CHECK(SodiumReady(), "libsodium failed to initialise");
+  TDM_CHECK(role != Role::kNone, "DeriveRoleKey: a role is required");
+  RoleKey key;
+  key.role = role;
+  key.wire = Subkey(run_key, kWireSubkey);
+  key.seed = Subkey(run_key, RoleSubkey(role));
+  for (Role r : {Role::kLearner, Role::kActor, Role::kPlanner}) {
+    std::array<uint8_t, 64> secret{};
+    KeypairOf(Subkey(run_key, RoleSubkey(r)), &key.public_keys[static_cast<int>(r) - 1], &secret);
+    sodium_memzero(secret.data(), secret.size());
+  }
+  return key;
+}
+
+Status WriteRoleKeyFile(const std::string& path, const RoleKey& key) {
+  std::string bytes(kRoleFileMagic, sizeof(kRoleFileMagic));
+  bytes.push_back(static_cast<char>(key.role));
+  bytes.append(reinterpret_cast<const char*>(key.wire.data()), key.wire.size());
+  bytes.append(reinterpret_cast<const char*>(key.seed.data()), key.seed.size());
+  for (const auto& pk : key.public_keys) bytes.append(reinterpret_cast<const char*>(pk.data()), pk.size());
+  TDM_CHECK(bytes.size() == kRoleKeyFileBytes, "WriteRoleKeyFile: layout");
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
+  if (fd < 0) {
+    sodium_memzero(bytes.data(), bytes.size());
+    if (errno == EEXIST)
+      return FailedPreconditionError(fmt::format("key file {} exists; it is never overwritten", path));
+    return UnavailableError(fmt::format("cannot create key file {}: {}", path, std::strerror(errno)));
+  }
+  const ssize_t written = ::write(fd, bytes.data(), bytes.size());
+  sodium_memzero(bytes.data(), bytes.size());
+  const bool ok = written == static_cast<ssize_t>(kRoleKeyFileBytes) && ::fsync(fd) == 0;
+  ::close(fd);
+  if (!ok) {
+    ::unlink(path.c_str());
+    return UnavailableError(fmt::format("cannot write key file {}: {}", path, std::strerror(errno)));
+  }
+  return OkStatus();
+}
+
+Result<NodeKey> ReadNodeKeyFile(const std::string& path) {
+  TDM_ASSIGN_OR_RETURN(off_t size, KeyFileSize(path));
+  NodeKey out;
+  if (size == static_cast<off_t>(kKeyBytes)) {
+    TDM_ASSIGN_OR_RETURN(AuthKey key, ReadKeyFile(path));
+    out.run_key = key;
+    return out;
+  }
+  if (size != static_cast<off_t>(kRoleKeyFileBytes)) {
+    return InvalidArgumentError(fmt::format(
+        "key file {}: {} bytes (expected a run key of exactly {} bytes or a role key file of {} bytes)", path, size,
+        kKeyBytes, kRoleKeyFileBytes));
+  }
+  TDM_ASSIGN_OR_RETURN(std::string bytes, ReadBytes(path, kRoleKeyFileBytes));
+  if (bytes.compare(0, sizeof(kRoleFileMagic), kRoleFileMagic, sizeof(kRoleFileMagic)) != 0) {
+    sodium_memzero(bytes.data(), bytes.size());
+    return InvalidArgumentError(fmt::format("key file {}: {} bytes without the role key magic TDMROLE1", path, size));
+  }
+  RoleKey key;
+  key.path = path;
+  const uint8_t role = static_cast<uint8_t>(bytes[8]);
+  if (role < 1 || role > kNumRoles) {
+    sodium_memzero(bytes.data(), bytes.size());
+    return InvalidArgumentError(fmt::format("key file {}: role {} (expected 1 learner, 2 actor or 3 planner)", path,
+                                            static_cast<int>(role)));
+  }
+  key.role = static_cast<Role>(role);
+  size_t at = 9;
+  auto take = [&](std::array<uint8_t, kKeyBytes>* out) {
+    std::memcpy(out->data(), bytes.data() + at, kKeyBytes);
+    at += kKeyBytes;
+  };
+  take(&key.wire);
+  take(&key.seed);
+  for (auto& pk : key.public_keys) take(&pk);
+  sodium_memzero(bytes.data(), bytes.size());
+  // the seed must be the role's own: its public key is the one listed for the role
+  std::array<uint8_t, kKeyBytes> pk{};
+  std::array<uint8_t, 64> sk{};
+  KeypairOf(key.seed, &pk, &sk);
+  sodium_memzero(sk.data(), sk.size());
+  if (sodium_memcmp(pk.data(), key.public_keys[role - 1].data(), kKeyBytes) != 0) {
+    return InvalidArgumentError(
+        fmt::format("key file {}: the {} seed does not match the {} public key it lists (a damaged or edited file)",
+                    path, RoleName(key.role), RoleName(key.role)));
+  }
+  out.role_key = key;
+  return out;
+}
+
+// ---- keys
+
+Result<AuthKey> ReadKeyFile(const std::string& path) {
+  TDM_ASSIGN_OR_RETURN(off_t size, KeyFileSize(path));
+  if (size != static_cast<off_t>(kKeyBytes)) {
+    return InvalidArgumentError(
+        fmt::format("key file {}: {} bytes (expected exactly {} random bytes)", path, size, kKeyBytes));
+  }
+  TDM_ASSIGN_OR_RETURN(std::string bytes, ReadBytes(path, kKeyBytes));
   AuthKey key;
   key.path = path;
-  if (!in.read(reinterpret_cast<char*>(key.bytes.data()), kKeyBytes)) {
-    return InvalidArgumentError(fmt::format("key file {}: cannot read {} bytes", path, kKeyBytes));
-  }
+  std::memcpy(key.bytes.data(), bytes.data(), kKeyBytes);
+  sodium_memzero(bytes.data(), bytes.size());
   return key;
 }
 
@@ -126,7 +320,10 @@ bool IsRobotChannel(std::string_view channel) { return channel.find("ROBOT_") !=
 
 std::vector<common::CliFlag> AuthCliFlags(bool robot_key_flag) {
   std::vector<common::CliFlag> flags = {
-      {"--key", "run key file (32 bytes, mode 600) authenticating every TDM_* message", ""},
+      {"--key",
+       "key file (mode 600) authenticating every TDM_* message: the run key (32 bytes, any role), or this "
+       "role's key file (tdm-keygen --role)",
+       ""},
       {"--insecure", "run without keys: messages are neither signed nor checked (said in every stats message)", "",
        true}};
   if (robot_key_flag) {
@@ -140,13 +337,15 @@ std::vector<common::CliFlag> WithAuthFlags(std::vector<common::CliFlag> flags, b
   return flags;
 }
 
-Result<AuthOptions> AuthOptionsFromFlags(const std::map<std::string, std::string>& flags, const std::string& role,
-                                         bool need_run_key, bool need_robot_key) {
+Result<AuthOptions> AuthOptionsFromFlags(const std::map<std::string, std::string>& flags, const std::string& binary,
+                                         Role node_role, bool need_run_key, bool need_robot_key) {
+  const std::string& role = binary;
   auto get = [&flags](const char* name) {
     auto it = flags.find(name);
     return it == flags.end() ? std::string() : it->second;
   };
   AuthOptions options;
+  options.role = node_role;
   options.insecure = get("--insecure") == "true";
   const std::string key = get("--key"), robot_key = get("--robot-key");
   if (options.insecure) {
@@ -162,8 +361,15 @@ Result<AuthOptions> AuthOptionsFromFlags(const std::map<std::string, std::string
                                 "unauthenticated)");
   }
   if (!key.empty()) {
-    TDM_ASSIGN_OR_RETURN(AuthKey run_key, ReadKeyFile(key));
-    options.run_key = run_key;
+    TDM_ASSIGN_OR_RETURN(NodeKey node_key, ReadNodeKeyFile(key));
+    options.run_key = node_key.run_key;
+    options.role_key = node_key.role_key;
+    if (node_key.role_key && node_key.role_key->role != node_role) {
+      return InvalidArgumentError(fmt::format(
+          "{}: --key {} holds the {} role's key (expected the run key or the {} role's key file: a role key "
+          "signs as its own role only)",
+          role, key, RoleName(node_key.role_key->role), RoleName(node_role)));
+    }
   }
   if (need_robot_key && robot_key.empty()) {
     return InvalidArgumentError(role +
@@ -188,11 +394,33 @@ AuthBus::AuthBus(common::Bus* inner, AuthOptions options, std::string sender, co
   TDM_CHECK(SodiumReady(), "libsodium failed to initialise");
   TDM_CHECK(options_.replay_window >= 1 && options_.max_senders >= 1 && options_.max_skew_s > 0,
             "AuthBus: replay_window, max_senders and max_skew_s must be positive");
+  TDM_CHECK(!(options_.run_key && options_.role_key), "AuthBus: a run key or a role key, not both");
+  TDM_CHECK(!options_.role_key || options_.role_key->role == options_.role,
+            "AuthBus {}: a {} key file cannot sign as {}", sender_, RoleName(options_.role_key->role),
+            RoleName(options_.role));
+  TDM_CHECK(options_.role != Role::kNone, "AuthBus {}: a node signs as a role", sender_);
+  if (options_.run_key) {
+    const RoleKey derived = DeriveRoleKey(*options_.run_key, options_.role);
+    wire_key_ = AuthKey{derived.wire, ""};
+    public_keys_ = derived.public_keys;
+    std::array<uint8_t, kKeyBytes> pk{};
+    KeypairOf(derived.seed, &pk, &secret_key_);
+  } else if (options_.role_key) {
+    wire_key_ = AuthKey{options_.role_key->wire, ""};
+    public_keys_ = options_.role_key->public_keys;
+    std::array<uint8_t, kKeyBytes> pk{};
+    KeypairOf(options_.role_key->seed, &pk, &secret_key_);
+  }
   incarnation_ = WallMicros();
 }
 
+AuthBus::~AuthBus() {
+  sodium_memzero(secret_key_.data(), secret_key_.size());
+  if (wire_key_) sodium_memzero(wire_key_->bytes.data(), wire_key_->bytes.size());
+}
+
 const AuthKey* AuthBus::KeyFor(std::string_view channel) const {
-  const std::optional<AuthKey>& key = IsRobotChannel(channel) ? options_.robot_key : options_.run_key;
+  const std::optional<AuthKey>& key = IsRobotChannel(channel) ? options_.robot_key : wire_key_;
   return key ? &*key : nullptr;
 }
 
@@ -203,18 +431,30 @@ Result<std::vector<uint8_t>> AuthBus::Seal(std::string_view channel, const std::
                                                IsRobotChannel(channel) ? "robot" : "run", channel));
   }
   if (channel.size() > 255) return InvalidArgumentError(fmt::format("channel name of {} bytes", channel.size()));
+  const bool robot = IsRobotChannel(channel);
+  if (!robot && !RoleMayPublish(options_.role, channel)) {
+    return FailedPreconditionError(fmt::format("AuthBus {}: the {} role may not publish on {}", sender_,
+                                             RoleName(options_.role), channel));
+  }
   std::vector<uint8_t> out;
-  out.reserve(body.size() + sender_.size() + kFixedBytes + kAuthTagBytes);
+  out.reserve(body.size() + sender_.size() + kSignatureBytes + kFixedBytes + kAuthTagBytes);
   out = body;
   out.insert(out.end(), sender_.begin(), sender_.end());
+  const size_t signature_at = out.size();
+  if (!robot) out.resize(out.size() + kSignatureBytes);
   uint8_t fixed[kFixedBytes];
   PutU64(static_cast<uint64_t>(incarnation_), fixed);
   PutU64(next_seq_.fetch_add(1), fixed + 8);
   PutU64(static_cast<uint64_t>(WallMicros()), fixed + 16);
   fixed[24] = static_cast<uint8_t>(sender_.size());
-  fixed[25] = kVersion;
-  std::memcpy(fixed + 26, kMagic, 4);
+  fixed[kRoleOffset] = static_cast<uint8_t>(robot ? Role::kNone : options_.role);
+  fixed[kVersionOffset] = kVersion;
+  std::memcpy(fixed + kMagicOffset, kMagic, 4);
   out.insert(out.end(), fixed, fixed + kFixedBytes);
+  // the role's signature over everything the tag covers but the signature itself
+  if (!robot) {
+    SignParts(secret_key_, channel, out.data(), signature_at, fixed, kFixedBytes, out.data() + signature_at);
+  }
   const auto tag = Tag(*key, channel, out.data(), out.size());
   out.insert(out.end(), tag.begin(), tag.end());
   return out;
@@ -228,18 +468,27 @@ Result<AuthBus::Trailer> AuthBus::CheckTag(std::string_view channel, const uint8
                                      kFixedBytes + kAuthTagBytes));
   }
   const uint8_t* fixed = data + size - kAuthTagBytes - kFixedBytes;
-  if (std::memcmp(fixed + 26, kMagic, 4) != 0) {
+  if (std::memcmp(fixed + kMagicOffset, kMagic, 4) != 0) {
     return DataLossError("no auth trailer (expected one: is the sender running without --key, or not tdm?)");
   }
-  if (fixed[25] != kVersion) {
-    return DataLossError(fmt::format("auth trailer version {} (expected {})", fixed[25], kVersion));
+  if (fixed[kVersionOffset] != kVersion) {
+    return DataLossError(fmt::format("auth trailer version {} (expected {}: a tdm of another version)",
+                                     fixed[kVersionOffset], kVersion));
+  }
+  const bool robot = IsRobotChannel(channel);
+  const uint8_t role = fixed[kRoleOffset];
+  const size_t signature_size = robot ? 0 : kSignatureBytes;
+  if (robot ? role != 0 : (role < 1 || role > kNumRoles)) {
+    return DataLossError(fmt::format("auth trailer role {} (expected {} on this channel)", static_cast<int>(role),
+                                     robot ? "0, none" : "1..3"));
   }
   const size_t sender_size = fixed[24];
-  if (sender_size == 0 || sender_size > kMaxSender || size < kFixedBytes + kAuthTagBytes + sender_size) {
+  if (sender_size == 0 || sender_size > kMaxSender ||
+      size < kFixedBytes + kAuthTagBytes + sender_size + signature_size) {
     return DataLossError(fmt::format("auth trailer sender length {} (expected 1..{})", sender_size, kMaxSender));
   }
   const size_t signed_size = size - kAuthTagBytes;
-  const size_t body_size = signed_size - kFixedBytes - sender_size;
+  const size_t body_size = signed_size - kFixedBytes - signature_size - sender_size;
   const AuthKey* key = KeyFor(channel);
   if (key == nullptr) {
     *reason = "auth_no_key";
@@ -251,8 +500,28 @@ Result<AuthBus::Trailer> AuthBus::CheckTag(std::string_view channel, const uint8
     *reason = "auth_bad_tag";
     return InvalidArgumentError("the tag does not match (a forged or corrupted message, or another run's key)");
   }
+  // from a holder of this run's wire key; on the TDM_* channels, from a role allowed here?
+  if (!robot) {
+    const Role sender_role = static_cast<Role>(role);
+    if (!RoleMayPublish(sender_role, channel)) {
+      *reason = "auth_wrong_role";
+      return FailedPreconditionError(fmt::format("signed as {}, a role that may not publish on {} (expected {})",
+                                               RoleName(sender_role), channel,
+                                               RoleMayPublish(Role::kActor, channel)     ? "an actor or the learner"
+                                               : RoleMayPublish(Role::kPlanner, channel) ? "a planner or the learner"
+                                                                                         : "the learner"));
+    }
+    const uint8_t* signature = data + body_size + sender_size;
+    if (!VerifyParts(public_keys_[role - 1], channel, data, body_size + sender_size, fixed, kFixedBytes, signature)) {
+      *reason = "auth_bad_signature";
+      return InvalidArgumentError(fmt::format("the {} signature does not verify (a key holder of another role posing "
+                                              "as {}, or a corrupted message)",
+                                              RoleName(sender_role), RoleName(sender_role)));
+    }
+  }
   // authentic from here on: what follows may be trusted as the sender's own words
   Trailer trailer;
+  trailer.role = static_cast<Role>(role);
   trailer.sender.assign(reinterpret_cast<const char*>(data + body_size), sender_size);
   trailer.incarnation = static_cast<int64_t>(GetU64(fixed));
   trailer.seq = GetU64(fixed + 8);
@@ -289,10 +558,17 @@ Status AuthBus::CheckFresh(const Trailer& trailer, std::string* reason) {
     return FailedPreconditionError(fmt::format(
         "{}: seq {} (expected at most {}: one message per microsecond since its start)", sender, trailer.seq, max_seq));
   }
-  const int64_t incarnation = trailer.incarnation;
   const uint64_t seq = trailer.seq;
+  // one window per (role, sender, incarnation): a restart is a new window, and an old
+  // incarnation's messages are bounded by their timestamps, so nothing needs their order
+  std::string key(1, static_cast<char>(trailer.role));
+  key += sender;
+  key.push_back('\0');
+  uint8_t incarnation[8];
+  PutU64(static_cast<uint64_t>(trailer.incarnation), incarnation);
+  key.append(reinterpret_cast<const char*>(incarnation), 8);
   std::lock_guard<std::mutex> lock(mutex_);
-  auto it = senders_.find(sender);
+  auto it = senders_.find(key);
   if (it == senders_.end()) {
     if (senders_.size() >= options_.max_senders) {
       auto oldest = senders_.begin();
@@ -301,8 +577,7 @@ Status AuthBus::CheckFresh(const Trailer& trailer, std::string* reason) {
       }
       senders_.erase(oldest);
     }
-    it = senders_.emplace(sender, SenderState{}).first;
-    it->second.incarnation = incarnation;
+    it = senders_.emplace(std::move(key), SenderState{}).first;
     it->second.newest_seq = seq;
     it->second.seen.assign(options_.replay_window, false);
     it->second.seen[0] = true;
@@ -311,19 +586,7 @@ Status AuthBus::CheckFresh(const Trailer& trailer, std::string* reason) {
     return OkStatus();
   }
   SenderState& state = it->second;
-  if (incarnation < state.incarnation) {
-    *reason = "auth_replay";
-    return FailedPreconditionError(
-        fmt::format("{}: incarnation {} is older than its newest {} (a replay, or two "
-                    "processes with one name)",
-                    sender, incarnation, state.incarnation));
-  }
-  if (incarnation > state.incarnation) {  // the sender restarted
-    state.incarnation = incarnation;
-    state.newest_seq = seq;
-    state.seen.assign(options_.replay_window, false);
-    state.seen[0] = true;
-  } else if (seq > state.newest_seq) {
+  if (seq > state.newest_seq) {
     const uint64_t shift = seq - state.newest_seq;
     const size_t window = state.seen.size();
     if (shift >= window) {

@@ -113,7 +113,12 @@ class PyBus {
     lcm_ = Take(wire::LcmBus::Create(url, &drops_));
     wire::AuthOptions options;
     options.insecure = insecure;
-    if (key) options.run_key = Take(wire::ReadKeyFile(*key));
+    if (key) {  // the run key (signs as the learner) or a role's key file (signs as that role)
+      const wire::NodeKey node_key = Take(wire::ReadNodeKeyFile(*key));
+      options.run_key = node_key.run_key;
+      options.role_key = node_key.role_key;
+      if (node_key.role_key) options.role = node_key.role_key->role;
+    }
     if (robot_key) options.robot_key = Take(wire::ReadKeyFile(*robot_key));
     if (insecure && (key || robot_key))
       throw py::value_error("Bus: insecure=True with a key (expected one or the other)");

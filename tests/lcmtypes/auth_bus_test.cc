@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -30,22 +31,45 @@ namespace fs = std::filesystem;
 constexpr const char* kChannel = "TDM_CONTROL";
 
 // What an insider holding the key can send: a trailer with any incarnation, seq and timestamp
-// (the layout of auth_bus.h, written out here independently of AuthBus::Seal).
+// (the layout of auth_bus.h, written out here independently of AuthBus::Seal). On a TDM_*
+// channel `key` is the run key: the tag is made with its wire key and the message signed as
+// `role` (whose seed the run key gives); `sign_as`, when set, signs with another role's seed
+// (a role key holder posing as the learner). On a robot channel `key` is the robot key.
 std::vector<uint8_t> SealAs(const AuthKey& key, const std::string& channel, std::vector<uint8_t> body,
-                            const std::string& sender, int64_t incarnation, uint64_t seq, int64_t timestamp_us) {
-  auto put = [&body](uint64_t v) {
-    for (int i = 7; i >= 0; --i) body.push_back(static_cast<uint8_t>(v >> (8 * i)));
+                            const std::string& sender, int64_t incarnation, uint64_t seq, int64_t timestamp_us,
+                            Role role = Role::kLearner, std::optional<Role> sign_as = std::nullopt) {
+  const bool robot = IsRobotChannel(channel);
+  std::vector<uint8_t> fixed;
+  auto put = [&fixed](uint64_t v) {
+    for (int i = 7; i >= 0; --i) fixed.push_back(static_cast<uint8_t>(v >> (8 * i)));
   };
-  body.insert(body.end(), sender.begin(), sender.end());
   put(static_cast<uint64_t>(incarnation));
   put(seq);
   put(static_cast<uint64_t>(timestamp_us));
-  body.push_back(static_cast<uint8_t>(sender.size()));
-  body.push_back(1);
-  for (char c : std::string("TDMA")) body.push_back(static_cast<uint8_t>(c));
-  crypto_auth_hmacsha256_state state;
-  crypto_auth_hmacsha256_init(&state, key.bytes.data(), key.bytes.size());
+  fixed.push_back(static_cast<uint8_t>(sender.size()));
+  fixed.push_back(robot ? 0 : static_cast<uint8_t>(role));
+  fixed.push_back(2);
+  for (char c : std::string("TDMA")) fixed.push_back(static_cast<uint8_t>(c));
+  body.insert(body.end(), sender.begin(), sender.end());
   const uint8_t length = static_cast<uint8_t>(channel.size());
+  if (!robot) {
+    const RoleKey signer = DeriveRoleKey(key, sign_as.value_or(role));
+    uint8_t pk[crypto_sign_PUBLICKEYBYTES], sk[crypto_sign_SECRETKEYBYTES];
+    crypto_sign_seed_keypair(pk, sk, signer.seed.data());
+    crypto_sign_state state;
+    crypto_sign_init(&state);
+    crypto_sign_update(&state, &length, 1);
+    crypto_sign_update(&state, reinterpret_cast<const uint8_t*>(channel.data()), channel.size());
+    crypto_sign_update(&state, body.data(), body.size());
+    crypto_sign_update(&state, fixed.data(), fixed.size());
+    uint8_t signature[crypto_sign_BYTES];
+    crypto_sign_final_create(&state, signature, nullptr, sk);
+    body.insert(body.end(), signature, signature + crypto_sign_BYTES);
+  }
+  body.insert(body.end(), fixed.begin(), fixed.end());
+  const AuthKey tag_key = robot ? key : WireKeyOf(key);
+  crypto_auth_hmacsha256_state state;
+  crypto_auth_hmacsha256_init(&state, tag_key.bytes.data(), tag_key.bytes.size());
   crypto_auth_hmacsha256_update(&state, &length, 1);
   crypto_auth_hmacsha256_update(&state, reinterpret_cast<const uint8_t*>(channel.data()), channel.size());
   crypto_auth_hmacsha256_update(&state, body.data(), body.size());
@@ -205,7 +229,10 @@ TEST_F(AuthBusTest, ReplaysAndMovesToAnotherChannelAreDropped) {
   EXPECT_EQ(drops_.Get("TDM_WEIGHTS", "auth_bad_tag"), 1) << "the channel is inside the tag";
 }
 
-TEST_F(AuthBusTest, ARestartedSenderIsFollowedAndItsOldIncarnationIsNot) {
+// A restart is a new incarnation with its own replay window: the new one is heard, a replay
+// of the old one's delivered words is not; a message of the old one never delivered before is
+// as fresh as its timestamp (incarnations need no order: old ones age out by timestamp).
+TEST_F(AuthBusTest, ARestartedSenderIsFollowedAndReplaysOfItsOldIncarnationAreNot) {
   AuthBus receiver(lcm_.get(), Keys(), "actor-0", &drops_);
   Listen(receiver, kChannel);
   auto old_learner = std::make_unique<AuthBus>(lcm_.get(), Keys(), "learner", &drops_);
@@ -219,10 +246,157 @@ TEST_F(AuthBusTest, ARestartedSenderIsFollowedAndItsOldIncarnationIsNot) {
   ASSERT_GT(new_learner.incarnation(), old_learner->incarnation());
   ASSERT_TRUE(new_learner.Publish(kChannel, ControlBytes(2)).ok());
   Pump();
-  ASSERT_TRUE(lcm_->Publish(kChannel, *old_later).ok());  // the dead process's words, replayed
+  ASSERT_TRUE(lcm_->Publish(kChannel, *old_message).ok());  // the dead process's words, replayed
+  ASSERT_TRUE(new_learner.Publish(kChannel, ControlBytes(4)).ok());
   Pump();
-  EXPECT_EQ(received_.size(), 2u);
+  EXPECT_EQ(received_.size(), 3u);
   EXPECT_EQ(drops_.Get(kChannel, "auth_replay"), 1);
+  ASSERT_TRUE(lcm_->Publish(kChannel, *old_later).ok());  // late, but never heard and within the skew
+  Pump();
+  EXPECT_EQ(received_.size(), 4u);
+}
+
+// A key holder's message under the real learner's name with a start time just inside the skew
+// bound (9 s ahead) must not make the receiver drop the real learner afterwards.
+TEST_F(AuthBusTest, AStartTimeJustInsideTheSkewUnderARealNameLatchesNothing) {
+  AuthBus learner(lcm_.get(), Keys(), "learner", &drops_);
+  AuthBus receiver(lcm_.get(), Keys(), "actor-0", &drops_);
+  Listen(receiver, kChannel);
+  const int64_t now = NowMicros();
+  ASSERT_TRUE(
+      lcm_->Publish(kChannel, SealAs(run_key_, kChannel, ControlBytes(9), "learner", now + 9'000'000, 1, now)).ok());
+  for (int i = 0; i < 3; ++i) ASSERT_TRUE(learner.Publish(kChannel, ControlBytes(i)).ok());
+  Pump();
+  EXPECT_EQ(received_.size(), 4u) << drops_.Summary();
+  EXPECT_EQ(drops_.Total(), 0) << drops_.Summary();
+}
+
+// Roles: an actor host holds a role key file, not the run key. Its transitions are heard; it
+// cannot publish weights or control (refused before sending), and what an attacker with that
+// file seals by hand is dropped: signed as an actor on the learner's channel (auth_wrong_role),
+// or claiming the learner's role with the actor's signature (auth_bad_signature).
+TEST_F(AuthBusTest, AnActorKeyCannotSignTheLearnersMessages) {
+  AuthOptions actor_keys;
+  actor_keys.role_key = DeriveRoleKey(run_key_, Role::kActor);
+  actor_keys.role = Role::kActor;
+  AuthBus actor(lcm_.get(), actor_keys, "actor-0", &drops_);
+  AuthBus learner(lcm_.get(), Keys(), "learner", &drops_);
+  std::vector<std::string> heard;
+  for (const char* channel : {"TDM_TRANSITIONS", "TDM_WEIGHTS", "TDM_CONTROL", "TDM_PLAN_REPLY"}) {
+    ASSERT_TRUE(learner
+                    .Subscribe(channel, [&heard](std::string_view name, const uint8_t*, size_t) {
+                      heard.emplace_back(name);
+                    })
+                    .ok());
+  }
+  const std::vector<uint8_t> body = ControlBytes(1);
+  EXPECT_TRUE(actor.Publish("TDM_TRANSITIONS", body).ok());
+  EXPECT_TRUE(actor.Publish("TDM_STATS_actor_0", body).ok());
+  for (const char* channel : {"TDM_WEIGHTS", "TDM_CONTROL", "TDM_PLAN_REPLY", "PFX_TDM_WEIGHTS"}) {
+    const Status refused = actor.Publish(channel, body);
+    EXPECT_FALSE(refused.ok()) << channel;
+    EXPECT_NE(refused.message().find("the actor role may not publish"), std::string::npos) << refused.message();
+  }
+  const int64_t now = NowMicros();
+  ASSERT_TRUE(lcm_->Publish("TDM_WEIGHTS", SealAs(run_key_, "TDM_WEIGHTS", body, "actor-0", now, 1, now, Role::kActor))
+                  .ok());
+  ASSERT_TRUE(lcm_->Publish("TDM_CONTROL", SealAs(run_key_, "TDM_CONTROL", body, "learner", now, 2, now,
+                                                  Role::kLearner, /*sign_as=*/Role::kActor))
+                  .ok());
+  ASSERT_TRUE(lcm_->Publish("TDM_PLAN_REPLY",
+                            SealAs(run_key_, "TDM_PLAN_REPLY", body, "planner-0", now, 3, now, Role::kPlanner,
+                                   /*sign_as=*/Role::kActor))
+                  .ok());
+  Pump();
+  EXPECT_EQ(heard, std::vector<std::string>{"TDM_TRANSITIONS"});
+  EXPECT_EQ(drops_.Get("TDM_WEIGHTS", "auth_wrong_role"), 1) << drops_.Summary();
+  EXPECT_EQ(drops_.Get("TDM_CONTROL", "auth_bad_signature"), 1) << drops_.Summary();
+  EXPECT_EQ(drops_.Get("TDM_PLAN_REPLY", "auth_bad_signature"), 1) << drops_.Summary();
+
+  // the actor checks the learner's words with the learner's public key alone
+  AuthBus listener(lcm_.get(), actor_keys, "actor-1", &drops_);
+  int weights = 0;
+  ASSERT_TRUE(listener.Subscribe("TDM_WEIGHTS", [&weights](std::string_view, const uint8_t*, size_t) { ++weights; })
+                  .ok());
+  ASSERT_TRUE(learner.Publish("TDM_WEIGHTS", body).ok());
+  Pump();
+  EXPECT_EQ(weights, 1) << drops_.Summary();
+}
+
+TEST(AuthRoles, TheTableGivesEachRoleItsChannels) {
+  for (const char* channel : {"TDM_TRANSITIONS", "TDM_WEIGHTS", "TDM_CONTROL", "TDM_PLAN_REQUEST", "TDM_PLAN_REPLY",
+                              "TDM_STATS_x", "SOMETHING_ELSE"}) {
+    EXPECT_TRUE(RoleMayPublish(Role::kLearner, channel)) << channel;
+  }
+  EXPECT_TRUE(RoleMayPublish(Role::kActor, "P1_TDM_TRANSITIONS"));
+  EXPECT_TRUE(RoleMayPublish(Role::kActor, "TDM_PLAN_REQUEST"));
+  EXPECT_TRUE(RoleMayPublish(Role::kActor, "TDM_STATS_actor_0"));
+  EXPECT_FALSE(RoleMayPublish(Role::kActor, "TDM_PLAN_REPLY"));
+  EXPECT_FALSE(RoleMayPublish(Role::kActor, "TDM_STATS_x_TDM_WEIGHTS")) << "the weights name wins";
+  EXPECT_FALSE(RoleMayPublish(Role::kActor, "SOMETHING_ELSE"));
+  EXPECT_TRUE(RoleMayPublish(Role::kPlanner, "TDM_PLAN_REPLY"));
+  EXPECT_TRUE(RoleMayPublish(Role::kPlanner, "TDM_STATS_planner_0"));
+  EXPECT_FALSE(RoleMayPublish(Role::kPlanner, "TDM_TRANSITIONS"));
+  EXPECT_FALSE(RoleMayPublish(Role::kPlanner, "TDM_CONTROL"));
+}
+
+// Role key files: derived deterministically, written 600 and never over a file, read back as
+// a role key; a damaged one and a role that is not the node's are refused by name.
+TEST(AuthRoles, RoleKeyFilesRoundTripAndAreCheckedOnRead) {
+  const fs::path dir = fs::path(::testing::TempDir()) / "role_keys";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const AuthKey run = RandomKey();
+  const RoleKey actor = DeriveRoleKey(run, Role::kActor);
+  EXPECT_EQ(DeriveRoleKey(run, Role::kActor).seed, actor.seed) << "deterministic";
+  EXPECT_NE(DeriveRoleKey(run, Role::kPlanner).seed, actor.seed);
+  EXPECT_NE(actor.wire, run.bytes) << "the wire key is not the run key";
+  EXPECT_EQ(actor.wire, WireKeyOf(run).bytes);
+  const std::string path = (dir / "actor.key").string();
+  ASSERT_TRUE(WriteRoleKeyFile(path, actor).ok());
+  EXPECT_EQ(WriteRoleKeyFile(path, actor).code(), StatusCode::kFailedPrecondition) << "never overwritten";
+  struct stat st {};
+  ASSERT_EQ(::stat(path.c_str(), &st), 0);
+  EXPECT_EQ(st.st_mode & 0777, 0600u);
+  auto read = ReadNodeKeyFile(path);
+  ASSERT_TRUE(read.ok()) << read.status().ToString();
+  ASSERT_TRUE(read->role_key.has_value());
+  EXPECT_FALSE(read->run_key.has_value());
+  EXPECT_EQ(read->role_key->role, Role::kActor);
+  EXPECT_EQ(read->role_key->seed, actor.seed);
+  EXPECT_EQ(read->role_key->public_keys, actor.public_keys);
+
+  auto as_learner = AuthOptionsFromFlags({{"--key", path}}, "tdm-learner", Role::kLearner, true, false);
+  ASSERT_FALSE(as_learner.ok());
+  EXPECT_NE(as_learner.status().message().find("holds the actor role's key"), std::string::npos)
+      << as_learner.status().ToString();
+  auto as_actor = AuthOptionsFromFlags({{"--key", path}}, "tdm-actor", Role::kActor, true, false);
+  ASSERT_TRUE(as_actor.ok()) << as_actor.status().ToString();
+  EXPECT_EQ(as_actor->role, Role::kActor);
+
+  // one flipped byte of the seed: its public key no longer matches the listed one
+  std::string bytes;
+  {
+    std::ifstream in(path, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  bytes[8 + 1 + 32 + 5] ^= 1;
+  const std::string damaged = (dir / "damaged.key").string();
+  { std::ofstream(damaged, std::ios::binary) << bytes; }
+  ::chmod(damaged.c_str(), 0600);
+  auto bad = ReadNodeKeyFile(damaged);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("does not match the actor public key"), std::string::npos)
+      << bad.status().ToString();
+  bytes[8 + 1 + 32 + 5] ^= 1;
+  bytes[8] = 7;  // no such role
+  const std::string no_role = (dir / "no_role.key").string();
+  { std::ofstream(no_role, std::ios::binary) << bytes; }
+  ::chmod(no_role.c_str(), 0600);
+  auto unknown = ReadNodeKeyFile(no_role);
+  ASSERT_FALSE(unknown.ok());
+  EXPECT_NE(unknown.status().message().find("role 7"), std::string::npos) << unknown.status().ToString();
+  fs::remove_all(dir);
 }
 
 TEST_F(AuthBusTest, MessagesOutsideTheClockSkewBoundAreDropped) {
@@ -416,13 +590,13 @@ TEST(AuthKeys, KeyFilesAreMadeOnceReadStrictlyAndRefusedWhenExposed) {
 }
 
 TEST(AuthKeys, FlagsNeedAKeyOrAnExplicitInsecure) {
-  auto none = AuthOptionsFromFlags({}, "tdm-actor", true, false);
+  auto none = AuthOptionsFromFlags({}, "tdm-actor", Role::kActor, true, false);
   ASSERT_FALSE(none.ok());
   EXPECT_NE(none.status().message().find("--insecure"), std::string::npos);
-  auto insecure = AuthOptionsFromFlags({{"--insecure", "true"}}, "tdm-actor", true, false);
+  auto insecure = AuthOptionsFromFlags({{"--insecure", "true"}}, "tdm-actor", Role::kActor, true, false);
   ASSERT_TRUE(insecure.ok());
   EXPECT_TRUE(insecure->insecure);
-  EXPECT_FALSE(AuthOptionsFromFlags({{"--insecure", "true"}, {"--key", "/tmp/x"}}, "tdm-actor", true, false).ok());
+  EXPECT_FALSE(AuthOptionsFromFlags({{"--insecure", "true"}, {"--key", "/tmp/x"}}, "tdm-actor", Role::kActor, true, false).ok());
 }
 
 }  // namespace
