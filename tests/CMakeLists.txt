@@ -1,7 +1,11 @@
-# tdm_test(<name> SOURCES <files> LIBS <targets> [LABELS <labels>] [TIMEOUT <s>])
+# tdm_test(<name> SOURCES <files> LIBS <targets> [LABELS <labels>] [TIMEOUT <s>] [PROCESSORS <n>])
 # One executable per test file; gtest_discover_tests registers each TEST with its labels.
+# PROCESSORS: the cores a test keeps busy, so ctest -j does not run others beside it.
 function(tdm_test name)
-  cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(ARG "" "TIMEOUT;PROCESSORS" "SOURCES;LIBS;LABELS" ${ARGN})
+  if(NOT ARG_PROCESSORS)
+    set(ARG_PROCESSORS 1)
+  endif()
   if(NOT ARG_LABELS)
     set(ARG_LABELS unit)
   endif()
@@ -11,7 +15,7 @@ function(tdm_test name)
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main tdm_warnings)
   gtest_discover_tests(${name}
-    PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT}
+    PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT} PROCESSORS ${ARG_PROCESSORS}
                ENVIRONMENT "LCM_DEFAULT_URL=memq://"
     DISCOVERY_TIMEOUT 60)
 endfunction()

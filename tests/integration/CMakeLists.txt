@@ -3,7 +3,8 @@ tdm_test(embedded_run_test SOURCES embedded_run_test.cc
 target_compile_definitions(embedded_run_test PRIVATE TDM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 tdm_test(bridge_learning_test SOURCES bridge_learning_test.cc
-  LIBS tdm_apps tdm_actor_node tdm_actor_hardware tdm_actor_mujoco tdm_proto tdm_wire LABELS integration TIMEOUT 900)
+  LIBS tdm_apps tdm_actor_node tdm_actor_hardware tdm_actor_mujoco tdm_proto tdm_wire LABELS integration TIMEOUT 2400
+  PROCESSORS 2)  # a two-thread learner: nothing else beside it
 target_compile_definitions(bridge_learning_test PRIVATE TDM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 add_executable(tdm-inject inject_main.cc)

@@ -67,11 +67,21 @@ TEST(BridgeRun, LearnsReacherThroughTheRobotProtocol) {
   auto actor = actor::ActorNode::Create(*config, actor_options, std::move(bridge).value(), bus.get());
   ASSERT_TRUE(actor.ok()) << actor.status().ToString();
 
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(840);
-  ASSERT_TRUE(apps::RunEmbedded(
-                  bus.get(), learner->get(), {actor->get()},
-                  [deadline] { return std::chrono::steady_clock::now() > deadline; }, [&sim] { (*sim)->Tick(); })
-                  .ok());
+  // a hang guard, not a budget: the run stops early only when neither its steps nor its
+  // updates moved for 300 s, so a slow or loaded machine still finishes it
+  auto last_move = std::chrono::steady_clock::now();
+  int64_t last_seen = -1;
+  auto stalled = [&] {
+    const int64_t seen = (*learner)->steps_accounted() + (*learner)->Updates();
+    const auto now = std::chrono::steady_clock::now();
+    if (seen != last_seen) {
+      last_seen = seen;
+      last_move = now;
+    }
+    return now - last_move > std::chrono::seconds(300);
+  };
+  ASSERT_TRUE(
+      apps::RunEmbedded(bus.get(), learner->get(), {actor->get()}, stalled, [&sim] { (*sim)->Tick(); }).ok());
   ASSERT_TRUE((*learner)->done());
   const auto& rows = (*learner)->rows();
   ASSERT_FALSE(rows.empty());

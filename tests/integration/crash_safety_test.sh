@@ -25,7 +25,14 @@ for i in $(seq 100); do
   "${train[@]}" --set run.output_dir="$work/runs" --set run.env_steps=100000000 "${args[@]}" \
     > "$work/leg.log" 2>&1 &
   pid=$!
-  sleep "0.$((RANDOM % 40 + 5))"
+  # the random moment (0-0.44 s) counts from "training ..." (printed before the resume), so a
+  # slow start on a loaded machine cannot eat it; kills during the resume stay possible
+  for _ in $(seq 3000); do
+    grep -q "training TDM on point2d" "$work/leg.log" && break
+    kill -0 "$pid" 2>/dev/null || break
+    sleep 0.01
+  done
+  sleep "$(printf '0.%02d' $((RANDOM % 45)))"
   kill -9 "$pid" 2>/dev/null
   wait "$pid" 2>/dev/null; rc=$?
   if ((${#args[@]})); then

@@ -63,6 +63,9 @@ class EmbeddedRun : public ::testing::Test {
   Result<std::unique_ptr<LearnerNode>> CreateLearner(bool resume = false) {
     LearnerNodeOptions options;
     options.run_id = "test-run";
+    // every Tick runs all the updates due: which weights an actor acts on then depends on the
+    // update count, not on how fast this machine does them (the learning bars hold on any)
+    options.max_tick_s = 1e9;
     options.run_dir = (dir_ / config_.run.name).string();
     options.config_text = common::ToText(config_);
     options.resume = resume;

@@ -54,7 +54,7 @@ grep -q "actor 1 joined" "$work/ttl1-learner.log" || fail "ttl1: the learner did
 # ttl=0: the same, but nothing leaves a host
 run_case ttl0 "udpm://239.255.76.67:7703?ttl=0"
 hint="ttl=1 or more (ttl=0 stays on this host)"
-for _ in $(seq 200); do  # the hint comes 5 s after start; a loaded machine starts slower
+for _ in $(seq 600); do  # the hint comes 5 s after start; a loaded machine starts slower (60 s guard)
   grep -q "$hint" "$work/ttl0-learner.log" && grep -q "$hint" "$work/ttl0-actor-0.log" && break
   sleep 0.1
 done

@@ -77,6 +77,21 @@ wait_for_log() {  # wait until log $1 has the text $2 (timeout 60 s)
   for _ in $(seq 600); do grep -qF "$2" "$1" 2>/dev/null && return 0; sleep 0.1; done
   fail "$1 never said: $2"
 }
+wait_for_count() {  # wait until log $1 has at least $3 lines with the text $2 (timeout 60 s)
+  for _ in $(seq 600); do
+    local n; n=$(grep -cF "$2" "$1" 2>/dev/null); ((${n:-0} >= $3)) && return 0; sleep 0.1
+  done
+  fail "$1 never said (again): $2"
+}
+# until every actor's own stats (tdm-monitor) show the counter $1 above 0 (timeout 60 s)
+wait_for_actor_counters() {
+  for _ in $(seq 120); do
+    local table; table=$("$build/apps/tdm-monitor" --once --lcm-url "$url" --run-id point2d --key "$work/run.key" 2>/dev/null)
+    (($(grep -cE "actor-[012] .*$1=[1-9]" <<<"$table") == 3)) && return 0
+    sleep 0.5
+  done
+  fail "not every actor counted $1 (tdm-monitor: $("$build/apps/tdm-monitor" --once --lcm-url "$url" --run-id point2d --key "$work/run.key" 2>&1 | tr '\n' ' ' | cut -c1-600))"
+}
 # a driver comes up e-stopped: the operator releases it, repeating until its status shows it
 release_robot() {
   "$build/apps/tdm-estop" release --run-id point2d --robot-prefix "ARM$1_" --lcm-url "$url" \
@@ -93,7 +108,11 @@ if [[ $case == bridge ]]; then for i in 0 1 2; do release_robot "$i"; done; fi
 if [[ $case == learn ]]; then
   # a second process with an actor id in use is refused, naming the running one
   wait_for_steps 500
-  "$actor_bin" "${common[@]}" "${extra[@]}" --actor-id 1 > duplicate.log 2>&1; drc=$?
+  # the learner pauses while the duplicate checks, so the run cannot end before actor 1's stats
+  # (1 Hz) reach it, however fast the machine; the actors go on publishing stats meanwhile
+  kill -STOP "$learner_pid"
+  timeout 30 "$actor_bin" "${common[@]}" "${extra[@]}" --actor-id 1 > duplicate.log 2>&1; drc=$?
+  kill -CONT "$learner_pid"
   ((drc == 2)) || fail "a duplicate actor id exited $drc, expected 2"
   grep -q "in use in run point2d by another running process, actor-1" duplicate.log ||
     fail "the duplicate actor did not name the other process"
@@ -123,8 +142,8 @@ if [[ $case == planner ]]; then
   wait_for_steps 1000
   kill -9 "$planner_pid"
   wait "$planner_pid" 2>/dev/null
-  echo "killed the planner at $(env_steps_in_csv) env steps; restarting it in 0.5 s"
-  sleep 0.5  # every actor times out on it meanwhile (a 200 ms plan deadline)
+  echo "killed the planner at $(env_steps_in_csv) env steps; restarting it once every actor timed out"
+  wait_for_actor_counters plan_fallback_timeout  # each actor's own stats, however loaded the machine
   # the actors pause until the restarted planner holds weights, so the run cannot end before
   # it serves plans, however fast the machine
   kill -STOP "$actor_pid_0" "$actor_pid_1" "$actor_pid_2"
@@ -138,10 +157,12 @@ if [[ $case == bridge ]]; then
   # actors 0 and 2 pause while robot 1 is down, so the run cannot end before actor 1 has
   # waited for it, however fast the machine
   kill -STOP "$actor_pid_0" "$actor_pid_2"
+  waits_before=$(grep -cF "waits for its env" actor-1.log)
   kill -9 "$robot_sim_pid_1"
   wait "$robot_sim_pid_1" 2>/dev/null
   echo "killed robot-sim 1 at $(env_steps_in_csv) env steps; restarting it once actor 1 waits"
-  wait_for_log actor-1.log "waits for its env"
+  # a new line, not one from start-up (the driver may have been released after actor 1's first reset)
+  wait_for_count actor-1.log "waits for its env" $((waits_before + 1))
   start_robot_sim 1
   # the restarted driver comes up e-stopped: actor 1 goes on only after the operator's release
   release_robot 1

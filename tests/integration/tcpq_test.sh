@@ -21,7 +21,7 @@ grep -q "(9 types)" jar.log || fail "the types jar does not hold the 9 message t
 
 port=7731
 java -cp "$lcm_jar" lcm.lcm.TCPService "$port" > service.log 2>&1 &
-for _ in $(seq 100); do (exec 3<> "/dev/tcp/127.0.0.1/$port") 2> /dev/null && break; sleep 0.1; done
+for _ in $(seq 600); do (exec 3<> "/dev/tcp/127.0.0.1/$port") 2> /dev/null && break; kill -0 $! 2>/dev/null || break; sleep 0.1; done  # 60 s: a JVM starts slowly on a loaded machine
 (exec 3<> "/dev/tcp/127.0.0.1/$port") 2> /dev/null || fail "LCM's TCP service did not listen on $port"
 
 "$build/apps/tdm-keygen" run.key > /dev/null || fail "tdm-keygen failed"

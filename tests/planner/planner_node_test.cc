@@ -201,9 +201,19 @@ TEST_F(PlannerNodeTest, DeadlinesAreAnsweredAsSuchOrWithTheBestPlanSoFar) {
   EXPECT_NE(r.error.find("deadline"), std::string::npos) << r.error;
   EXPECT_EQ(r.action_dim, 0);
 
+  // best effort within half the time the whole plan takes on this machine (timed first, so the
+  // window fits a fast machine and a loaded one alike)
   big.request_id = 22;
   big.best_effort = true;
-  big.deadline_utime = wire::WallClockMicros() + 80'000;
+  big.deadline_utime = wire::WallClockMicros() + 60'000'000;
+  Send(big);
+  Pump();
+  r = Only();
+  ASSERT_EQ(r.status, 0) << r.error;
+  const double full_ms = r.compute_ms;
+  if (full_ms < 20) GTEST_SKIP() << "1M candidates take " << full_ms << " ms here: no window to cut";
+  big.request_id = 23;
+  big.deadline_utime = wire::WallClockMicros() + static_cast<int64_t>(full_ms * 1000 / 2);
   Send(big);
   Pump();
   r = Only();
@@ -211,7 +221,7 @@ TEST_F(PlannerNodeTest, DeadlinesAreAnsweredAsSuchOrWithTheBestPlanSoFar) {
   EXPECT_EQ(r.action_dim, 2);
   EXPECT_GT(r.evaluated, 0);
   EXPECT_LT(r.evaluated, 1'000'000);
-  EXPECT_LT(r.compute_ms, 500);
+  EXPECT_LT(r.compute_ms, full_ms);
   EXPECT_NE(r.error.find("best plan so far"), std::string::npos) << r.error;
 }
 
