@@ -137,6 +137,25 @@ void ActorNode::OnControl(const lcmt_learner_control& control) {
                              control.step_budget, control.env_steps_received, most, config_.run.env_steps, horizon));
     return;
   }
+  // a stop ends this actor only if it is meant for it: the learner lists this process (it has
+  // heard it), or the stop was sent well after this process started. An earlier run's stop,
+  // replayed with the same key and run id to a new run's actors before their learner has
+  // heard them, is neither (and none of it is followed).
+  if (control.stop) {
+    bool lists_me = false;
+    for (int i = 0; i < control.num_actors; ++i) {
+      lists_me |= control.actor_id[i] == options_.actor_id && control.actor_incarnation[i] == incarnation_;
+    }
+    const int64_t after_start_us = control.utime - incarnation_;
+    if (!lists_me && after_start_us < kStopAfterStartUs) {
+      drops_.Count(Channel(wire::kControlChannel), "stop_not_for_this_actor",
+                   fmt::format("a stop that does not list actor {} incarnation {} and was sent {:.1f} s after it "
+                               "started (expected one listing it, or sent at least {:.0f} s after its start: an "
+                               "earlier run's stop?)",
+                               options_.actor_id, incarnation_, after_start_us * 1e-6, kStopAfterStartUs * 1e-6));
+      return;
+    }
+  }
   have_control_ = true;
   last_control_s_ = NowSeconds();
   step_budget_ = control.step_budget;

@@ -73,6 +73,9 @@ class ActorNode {
   // A control message from the learner has arrived.
   bool heard_learner() const { return have_control_; }
   bool stopped() const { return stopped_; }  // the learner said the run is over
+  // A stop that does not list this process counts only when sent this long after its start
+  // [us]: past the wire's clock skew bound, so no earlier run's stop can be it.
+  static constexpr int64_t kStopAfterStartUs = 11'000'000;
   bool waiting() const { return waiting_; }  // the last Tick could not step (no weights / budget)
   const ActorNodeCounters& counters() const { return counters_; }
   const common::DropCounters& drops() const { return drops_; }

@@ -566,6 +566,43 @@ TEST_F(EmbeddedRun, LostLastBatchIsResentWithoutALaterOneToRevealTheGap) {
   EXPECT_EQ(learner->replay().total_inserted(), actor->counters().env_steps);
 }
 
+// An earlier run's stop, replayed (same key and run id) to a new run's actor before its
+// learner has heard it, does not end it: the stop lists another actor process. The new run's
+// own stop, which lists it, does.
+TEST_F(EmbeddedRun, AnEarlierRunsStopDoesNotEndTheNextRunsActor) {
+  config_.run.env_steps = 300;
+  std::vector<uint8_t> old_stop;
+  bus_->drop = [&](std::string_view channel, const std::vector<uint8_t>& bytes) {
+    if (channel == wire::kControlChannel) {
+      std::string reason;
+      auto control = wire::DecodeLearnerControl(bytes.data(), bytes.size(), "test-run", &reason);
+      if (control.ok() && control->stop) old_stop = bytes;
+    }
+    return false;
+  };
+  {
+    auto learner = MakeLearner();
+    auto actor = MakeActor(0);
+    ASSERT_TRUE(apps::RunEmbedded(bus_.get(), learner.get(), {actor.get()}, Within(60)).ok());
+    ASSERT_TRUE(learner->done());
+    ASSERT_TRUE(actor->stopped());
+  }
+  ASSERT_FALSE(old_stop.empty()) << "the first run sent a stop";
+  bus_->drop = nullptr;
+
+  config_.run.name = "second";
+  auto actor = MakeActor(0);
+  ASSERT_TRUE(lcm_->Publish(wire::kControlChannel, old_stop).ok());
+  for (int i = 0; i < 5; ++i) ASSERT_TRUE(lcm_->HandleFor(std::chrono::milliseconds(1)).ok());
+  EXPECT_FALSE(actor->stopped()) << "an earlier run's stop";
+  // (the first run's last stops may still be queued too: they are as old)
+  EXPECT_GE(actor->drops().Get(wire::kControlChannel, "stop_not_for_this_actor"), 1) << actor->drops().Summary();
+  auto learner = MakeLearner();
+  ASSERT_TRUE(apps::RunEmbedded(bus_.get(), learner.get(), {actor.get()}, Within(60)).ok());
+  EXPECT_TRUE(learner->done());
+  EXPECT_TRUE(actor->stopped()) << "its own run's stop lists it";
+}
+
 TEST_F(EmbeddedRun, RestartedActorIsRecognisedAndItsPartialEpisodeDiscarded) {
   config_.run.env_steps = 800;
   auto learner = MakeLearner();
