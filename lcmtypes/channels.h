@@ -3,6 +3,7 @@
 // (config / --channel-prefix) so runs sharing a multicast group stay apart.
 
 #include <cstddef>
+#include <optional>
 #include <string>
 #include <string_view>
 
@@ -36,16 +37,19 @@ inline constexpr const char* kRobotEstopChannel = "ROBOT_ESTOP";
 
 // The largest message an honest node sends on `channel` (prefix and all), trailer included:
 // weights chunks are under 64 KB, robot messages and plans a few KB, control and stats bounded
-// by their tables; transition batches may hold a long episode. A bigger datagram is dropped as
+// by their tables; transition batches hold at most 200 transitions (ActorNodeOptions). A bigger datagram is dropped as
 // "oversize" before anything else is done with it (authentication would hash it all).
-inline size_t MaxMessageBytes(std::string_view channel) {
+inline std::optional<size_t> KnownMaxMessageBytes(std::string_view channel) {
   auto has = [&](const char* name) { return channel.find(name) != std::string_view::npos; };
-  if (has(kTransitionsChannel)) return size_t{16} << 20;
+  if (has(kTransitionsChannel)) return size_t{4} << 20;  // 200 transitions of 1 KB (the ants) is 200 kB
   if (has(kWeightsChannel)) return size_t{80} << 10;
   if (has(kControlChannel) || has(kStatsChannel)) return size_t{1} << 20;
   if (has(kPlanRequestChannel) || has(kPlanReplyChannel)) return size_t{256} << 10;
   if (has("ROBOT_")) return size_t{64} << 10;
-  return size_t{16} << 20;  // a channel of someone else's: LCM's own bound applies
+  return std::nullopt;  // a channel of someone else's
+}
+inline size_t MaxMessageBytes(std::string_view channel) {
+  return KnownMaxMessageBytes(channel).value_or(size_t{16} << 20);  // else LCM's own bound applies
 }
 
 }  // namespace tdm::wire

@@ -1,11 +1,13 @@
 #include "lcmtypes/lcm_bus.h"
 
 #include <lcm/lcm.h>
+#include <malloc.h>
 
 #include <algorithm>
 #include <cerrno>
 #include <climits>
 #include <cstdlib>
+#include <deque>
 #include <exception>
 #include <mutex>
 #include <utility>
@@ -22,10 +24,17 @@ constexpr const char* kLcmDefaultUrl = "udpm://239.255.76.67:7667?ttl=0";
 // HandleFor stops draining after this many messages, so a flood (or a handler that publishes
 // to its own channel) cannot keep one call going and the node's own work still gets its turn
 constexpr int kMaxMessagesPerHandle = 4096;
-// messages waiting per subscription; beyond it LCM drops the newest. Far above any honest
-// burst (a weights version is < 100 chunks, actors send a batch per episode), it bounds what
-// a flood of datagrams, forged or not, can make a node hold before it checks them
+// messages waiting per subscription in LCM at most; beyond it LCM drops the newest. Far above any
+// honest burst (a weights version is < 100 chunks, actors send a batch per episode). Channels of
+// big messages get fewer (SubscribeMatching), so each holds at most about kQueueBytes.
 constexpr int kQueueCapacity = 16384;
+// bytes of messages taken from LCM and not yet handled, per bus. LCM keeps up to 2000 received
+// messages of any size (each a heap buffer): 1 MB datagrams took a node to gigabytes. HandleFor
+// therefore first moves everything LCM holds into its own queue (a copy, far faster than any
+// network) and drops past this many bytes, then hands the queue to the handlers.
+constexpr size_t kQueueBytes = size_t{64} << 20;
+// LCM messages moved into the queue per HandleFor, at most
+constexpr int kMaxDrainPerHandle = 4 * kMaxMessagesPerHandle;
 
 struct LcmDeleter {
   void operator()(lcm_t* lcm) const {
@@ -64,10 +73,25 @@ std::string ExactChannelRegex(std::string_view channel) {
   return regex;
 }
 
+struct SubscriptionContext;
+
+// Messages moved out of LCM, waiting for their handlers (HandleFor's thread only).
+struct PendingQueue {
+  struct Message {
+    SubscriptionContext* context;
+    std::string channel;
+    std::vector<uint8_t> bytes;
+    bool first = false;  // the first subscription's copy of one LCM message (what HandleFor counts)
+  };
+  std::deque<Message> messages;
+  size_t bytes = 0;
+};
+
 struct SubscriptionContext {
   std::string channel;
   common::Bus::Handler handler;
   common::DropCounters* drops = nullptr;
+  PendingQueue* queue = nullptr;
 };
 
 void CountException(SubscriptionContext* context, size_t size, const std::string& what) {
@@ -79,12 +103,34 @@ void CountException(SubscriptionContext* context, size_t size, const std::string
   }
 }
 
-// called by LCM (C) for every message on the subscribed channel
-void DispatchRaw(const lcm_recv_buf_t* rbuf, const char* channel, void* user) {
+// called by LCM (C) for every message on the subscribed channel: queued for HandleFor, or
+// dropped and counted when the queue holds kQueueBytes already
+void EnqueueRaw(const lcm_recv_buf_t* rbuf, const char* channel, void* user) {
   auto* context = static_cast<SubscriptionContext*>(user);
   const size_t size = rbuf->data_size;
+  PendingQueue* queue = context->queue;
   try {
-    context->handler(std::string_view(channel), static_cast<const uint8_t*>(rbuf->data), size);
+    if (queue->bytes + size > kQueueBytes) {
+      context->drops->Count(channel, "queue_full",
+                            std::to_string(size) + " bytes with " + std::to_string(queue->bytes) +
+                                " waiting (expected at most " + std::to_string(kQueueBytes) + " bytes waiting)");
+      return;
+    }
+    const auto* data = static_cast<const uint8_t*>(rbuf->data);
+    queue->messages.push_back({context, channel, std::vector<uint8_t>(data, data + size)});
+    queue->bytes += size;
+  } catch (const std::exception& e) {
+    CountException(context, size, e.what());
+  } catch (...) {
+    CountException(context, size, "an exception not derived from std::exception");
+  }
+}
+
+void Dispatch(const PendingQueue::Message& message) {
+  SubscriptionContext* context = message.context;
+  const size_t size = message.bytes.size();
+  try {
+    context->handler(std::string_view(message.channel), message.bytes.data(), size);
   } catch (const std::exception& e) {
     CountException(context, size, e.what());
   } catch (...) {
@@ -99,6 +145,7 @@ struct LcmBus::Impl {
   common::DropCounters* drops = nullptr;
   std::mutex mutex;                                                 // guards subscriptions
   std::vector<std::unique_ptr<SubscriptionContext>> subscriptions;  // outlive lcm (declared first)
+  PendingQueue queue;
   LcmPtr lcm;
 };
 
@@ -115,6 +162,12 @@ std::string WithReceiveBuffer(const std::string& url, int bytes) {
 
 Result<std::unique_ptr<LcmBus>> LcmBus::Create(const std::string& url, common::DropCounters* drops) {
   TDM_CHECK(drops != nullptr, "LcmBus::Create({}): drops must not be null", url);
+  // Message buffers of 32 kB and more are mapped and unmapped one by one, in this process. glibc
+  // otherwise raises its mmap threshold after the first big free and keeps freed buffers in the
+  // heaps of LCM's receive thread and ours: a flood of 60 kB datagrams left an actor at 500 MB
+  // that it never gave back. A node's other allocations are far smaller, or made once.
+  static const bool heap_bounded = mallopt(M_MMAP_THRESHOLD, 32 * 1024) == 1;
+  (void)heap_bounded;
   // the URL LCM would pick, made explicit so url() tells the truth and udpm gets a buffer
   std::string resolved = url;
   if (resolved.empty()) {
@@ -166,33 +219,49 @@ Status LcmBus::Publish(std::string_view channel, const std::vector<uint8_t>& byt
 
 Status LcmBus::Subscribe(std::string_view channel, Handler handler) {
   TDM_RETURN_IF_ERROR(CheckChannel(channel, "LcmBus::Subscribe"));
-  return SubscribeRegex(channel, ExactChannelRegex(channel), std::move(handler));
+  return SubscribeMatching(channel, ExactChannelRegex(channel), std::move(handler));
 }
 
 Status LcmBus::SubscribePrefix(std::string_view prefix, Handler handler) {
   TDM_RETURN_IF_ERROR(CheckChannel(prefix, "LcmBus::SubscribePrefix"));
-  return SubscribeRegex(prefix, ExactChannelRegex(prefix) + ".*", std::move(handler));
+  return SubscribeMatching(prefix, ExactChannelRegex(prefix) + ".*", std::move(handler));
 }
 
-Status LcmBus::SubscribeRegex(std::string_view channel, const std::string& regex, Handler handler) {
+Status LcmBus::SubscribeRegex(const std::string& regex, Handler handler) {
+  if (regex.empty() || regex.size() > 256)
+    return InvalidArgumentError("LcmBus::SubscribeRegex: a regex of " + std::to_string(regex.size()) +
+                                " characters (expected 1..256)");
+  return SubscribeMatching(regex, regex, std::move(handler), /*capacity=*/1024);
+}
+
+Status LcmBus::SubscribeMatching(std::string_view channel, const std::string& regex, Handler handler,
+                                 int capacity_override) {
   if (!handler) return InvalidArgumentError("LcmBus::Subscribe(channel=" + std::string(channel) + "): empty handler");
   auto context = std::make_unique<SubscriptionContext>();
   context->channel = std::string(channel);
   context->handler = std::move(handler);
   context->drops = impl_->drops;
+  context->queue = &impl_->queue;
 
   std::lock_guard<std::mutex> lock(impl_->mutex);
-  lcm_subscription_t* subscription = lcm_subscribe(impl_->lcm.get(), regex.c_str(), &DispatchRaw, context.get());
+  lcm_subscription_t* subscription = lcm_subscribe(impl_->lcm.get(), regex.c_str(), &EnqueueRaw, context.get());
   if (subscription == nullptr) {
-    return InternalError("LcmBus::Subscribe(channel=" + context->channel + "): lcm_subscribe failed for regex '" +
-                         regex + "'");
+    return InvalidArgumentError("LcmBus::Subscribe(channel=" + context->channel +
+                                "): lcm_subscribe failed for regex '" + regex + "' (not a regex LCM can compile?)");
   }
   // LCM's default of 30 queued messages per subscription drops honest bursts; unlimited lets
   // a flood take the memory
-  if (lcm_subscription_set_queue_capacity(subscription, kQueueCapacity) != 0) {
+  // in messages: for tdm's channels as many of the channel's largest as kQueueBytes holds, within
+  // [16, 16384] (LCM keeps each until HandleFor moves it: a flood of big datagrams between two
+  // calls must not pile up); other channels, whose sizes are not known here, 16384
+  const std::optional<size_t> largest = KnownMaxMessageBytes(channel);
+  const int capacity = capacity_override > 0 ? capacity_override
+                       : largest ? static_cast<int>(std::clamp<size_t>(kQueueBytes / *largest, 16, kQueueCapacity))
+                                 : kQueueCapacity;
+  if (lcm_subscription_set_queue_capacity(subscription, capacity) != 0) {
     lcm_unsubscribe(impl_->lcm.get(), subscription);
     return InternalError("LcmBus::Subscribe(channel=" + context->channel + "): lcm_subscription_set_queue_capacity(" +
-                         std::to_string(kQueueCapacity) + ") failed");
+                         std::to_string(capacity) + ") failed");
   }
   impl_->subscriptions.push_back(std::move(context));
   return OkStatus();
@@ -201,25 +270,36 @@ Status LcmBus::SubscribeRegex(std::string_view channel, const std::string& regex
 Result<int> LcmBus::HandleFor(std::chrono::milliseconds timeout) {
   const int timeout_ms = static_cast<int>(std::clamp<int64_t>(timeout.count(), 0, INT_MAX));
   lcm_t* lcm = impl_->lcm.get();
-  // lcm_handle_timeout dispatches at most one message per call: >0 handled, 0 timed out
-  // (with timeout 0: nothing pending), <0 error
+  PendingQueue& queue = impl_->queue;
+  // 1. move what LCM holds into the queue: lcm_handle_timeout dispatches (queues) at most one
+  // message per call, >0 one, 0 timed out (with timeout 0: nothing pending), <0 error. Wait
+  // only when nothing is queued already.
+  // one LCM message queues a copy per matching subscription; the first is marked
+  auto take = [&](int wait_ms) {
+    const size_t before = queue.messages.size();
+    const int got = lcm_handle_timeout(lcm, wait_ms);
+    if (queue.messages.size() > before) queue.messages[before].first = true;
+    return got;
+  };
   errno = 0;
-  int rc = lcm_handle_timeout(lcm, timeout_ms);
+  int rc = take(queue.messages.empty() ? timeout_ms : 0);
   // a signal (SIGINT, SIGTERM: the node is asked to stop) interrupts LCM's wait: nothing was
   // handled, and the caller sees its stop flag next
-  if (rc < 0 && errno == EINTR) return 0;
-  if (rc < 0) {
+  if (rc < 0 && errno == EINTR) rc = 0;
+  if (rc < 0 && queue.messages.empty()) {
     return UnavailableError("LcmBus::HandleFor on '" + impl_->url + "': lcm_handle_timeout returned " +
                             std::to_string(rc));
   }
-  if (rc == 0) return 0;
-  int handled = 1;
-  // then everything already waiting, without blocking
-  while (handled < kMaxMessagesPerHandle) {
-    // an error after some messages were delivered is left for the next call to report
-    rc = lcm_handle_timeout(lcm, 0);
-    if (rc <= 0) break;
-    ++handled;
+  // (an error after some messages arrived is left for the next call to report)
+  for (int drained = 0; rc > 0 && drained < kMaxDrainPerHandle; ++drained) rc = take(0);
+  // 2. hand the queue to the handlers, oldest first
+  int handled = 0;
+  while (!queue.messages.empty() && (handled < kMaxMessagesPerHandle || !queue.messages.front().first)) {
+    PendingQueue::Message message = std::move(queue.messages.front());
+    queue.messages.pop_front();
+    queue.bytes -= message.bytes.size();
+    handled += message.first ? 1 : 0;
+    Dispatch(message);
   }
   return handled;
 }

@@ -1,8 +1,11 @@
 #pragma once
 // LcmBus: the Bus over LCM 1.3.1. Subscriptions are raw (bytes to the handler; decoding is
-// the codec's job). Each holds at most 16384 waiting messages (LCM drops the newest past it:
-// a flood cannot take the memory; the transitions' seqs show the loss as a gap, resent) and
-// HandleFor handles at most 4096 per call. A handler that throws is caught here (handlers
+// the codec's job). HandleFor first moves every message LCM has received into the bus's own
+// queue, which holds at most 64 MB (past it a message is dropped and counted as
+// ("<channel>", "queue_full"): LCM alone keeps 2000 messages of any size, so a flood of big
+// datagrams could take gigabytes), and each subscription at most 16384 waiting messages in LCM;
+// then it hands at most 4096 queued messages to their handlers, oldest first. The transitions'
+// seqs show any loss as a gap, resent. A handler that throws is caught here (handlers
 // are called from C) and counted as ("<channel>", "handler_exception").
 // For udpm:// URLs without recv_buf_size, Create adds recv_buf_size=8388608 (the kernel
 // may clamp it to net.core.rmem_max; LCM then warns). An empty URL means $LCM_DEFAULT_URL,
@@ -29,11 +32,15 @@ class LcmBus : public common::Bus {
   Status Subscribe(std::string_view channel, Handler handler) override;
   Status SubscribePrefix(std::string_view prefix, Handler handler) override;
   Result<int> HandleFor(std::chrono::milliseconds timeout) override;
+  // Every channel whose name LCM's regex `regex` matches whole (lcm-python's subscribe), raw;
+  // up to 1024 messages wait in LCM for it. InvalidArgument if LCM cannot compile it.
+  Status SubscribeRegex(const std::string& regex, Handler handler);
 
   const std::string& url() const;
 
  private:
-  Status SubscribeRegex(std::string_view channel, const std::string& regex, Handler handler);
+  // `capacity`: LCM's queue for it [messages]; 0 = from the channel's largest message
+  Status SubscribeMatching(std::string_view channel, const std::string& regex, Handler handler, int capacity = 0);
   struct Impl;
   explicit LcmBus(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;

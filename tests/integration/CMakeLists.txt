@@ -9,6 +9,16 @@ target_compile_definitions(bridge_learning_test PRIVATE TDM_SOURCE_DIR="${PROJEC
 
 add_executable(tdm-inject inject_main.cc)
 target_link_libraries(tdm-inject PRIVATE tdm_wire tdm_warnings)
+add_executable(tdm-flood flood_main.cc)
+target_link_libraries(tdm-flood PRIVATE tdm_wire tdm_warnings)
+
+# floods of big, mid-sized and random-channel datagrams at a running point2d run: every node's
+# RSS stays under 300 MB and the run reaches its budget (TDM_FLOOD_S seconds each, default 10)
+add_test(NAME flood.rss_bounded
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/flood_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_property(TEST flood.rss_bounded APPEND PROPERTY DEPENDS tdm-flood)
+set_tests_properties(flood.rss_bounded PROPERTIES LABELS integration TIMEOUT 600 RUN_SERIAL TRUE
+  PASS_REGULAR_EXPRESSION "PASS \\(flood\\)" FAIL_REGULAR_EXPRESSION "FAIL \\(" SKIP_REGULAR_EXPRESSION "SKIP \\(flood\\)")
 
 # real processes over udpm on loopback (needs a multicast route; .ci/run adds it)
 foreach(case learn kill_actor kill_learner bad_messages planner bridge model_based)

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <stdexcept>
@@ -191,6 +192,32 @@ TEST_F(LcmBusTest, ThrowingHandler_CountedAndNextMessageDelivered) {
   ASSERT_EQ(received_.size(), 4u);
   EXPECT_EQ(received_[3].bytes, Bytes("ok2"));
   EXPECT_EQ(drops_.Get(kPlanRequestChannel, "handler_exception"), 2);
+}
+
+// What waits for the handlers is bounded in bytes: 100 one-MB messages published before any
+// HandleFor leave 64 MB queued (the rest dropped and counted as queue_full), delivered in order.
+TEST_F(LcmBusTest, AFloodOfBigMessagesIsBoundedInBytes) {
+  int count = 0;
+  size_t max_first_byte = 0;
+  ASSERT_TRUE(bus_->Subscribe(kTransitionsChannel,
+                              [&](std::string_view, const uint8_t* data, size_t size) {
+                                EXPECT_EQ(size, size_t{1} << 20);
+                                EXPECT_EQ(data[0], count % 256) << "in order";
+                                max_first_byte = std::max<size_t>(max_first_byte, data[0]);
+                                ++count;
+                              })
+                  .ok());
+  for (int i = 0; i < 100; ++i) {
+    std::vector<uint8_t> big(size_t{1} << 20, static_cast<uint8_t>(i));
+    ASSERT_TRUE(bus_->Publish(kTransitionsChannel, big).ok());
+  }
+  for (int i = 0; i < 10; ++i) ASSERT_TRUE(bus_->HandleFor(milliseconds(1)).ok());
+  EXPECT_EQ(count, 64);
+  EXPECT_EQ(drops_.Get(kTransitionsChannel, "queue_full"), 36) << drops_.Summary();
+  // and the bus goes on
+  ASSERT_TRUE(bus_->Publish(kTransitionsChannel, std::vector<uint8_t>(size_t{1} << 20, 64)).ok());
+  ASSERT_TRUE(bus_->HandleFor(milliseconds(100)).ok());
+  EXPECT_EQ(count, 65);
 }
 
 TEST_F(LcmBusTest, NothingPending_HandleForTimesOutWithZero) {
