@@ -142,14 +142,10 @@ Result<std::string> ReadBytes(const std::string& path, size_t n) {
 
 std::string_view RoleName(Role role) {
   switch (role) {
-    case Role::kLearner:
-      return "learner";
-    case Role::kActor:
-      return "actor";
-    case Role::kPlanner:
-      return "planner";
-    case Role::kNone:
-      break;
+    case Role::kLearner: return "learner";
+    case Role::kActor: return "actor";
+    case Role::kPlanner: return "planner";
+    case Role::kNone: break;
   }
   return "none";
 }
@@ -231,9 +227,9 @@ Result<NodeKey> ReadNodeKeyFile(const std::string& path) {
     return out;
   }
   if (size != static_cast<off_t>(kRoleKeyFileBytes)) {
-    return InvalidArgumentError(fmt::format(
-        "key file {}: {} bytes (expected a run key of exactly {} bytes or a role key file of {} bytes)", path, size,
-        kKeyBytes, kRoleKeyFileBytes));
+    return InvalidArgumentError(
+        fmt::format("key file {}: {} bytes (expected a run key of exactly {} bytes or a role key file of {} bytes)",
+                    path, size, kKeyBytes, kRoleKeyFileBytes));
   }
   TDM_ASSIGN_OR_RETURN(std::string bytes, ReadBytes(path, kRoleKeyFileBytes));
   if (bytes.compare(0, sizeof(kRoleFileMagic), kRoleFileMagic, sizeof(kRoleFileMagic)) != 0) {
@@ -245,8 +241,8 @@ Result<NodeKey> ReadNodeKeyFile(const std::string& path) {
   const uint8_t role = static_cast<uint8_t>(bytes[8]);
   if (role < 1 || role > kNumRoles) {
     sodium_memzero(bytes.data(), bytes.size());
-    return InvalidArgumentError(fmt::format("key file {}: role {} (expected 1 learner, 2 actor or 3 planner)", path,
-                                            static_cast<int>(role)));
+    return InvalidArgumentError(
+        fmt::format("key file {}: role {} (expected 1 learner, 2 actor or 3 planner)", path, static_cast<int>(role)));
   }
   key.role = static_cast<Role>(role);
   size_t at = 9;
@@ -433,8 +429,8 @@ Result<std::vector<uint8_t>> AuthBus::Seal(std::string_view channel, const std::
   if (channel.size() > 255) return InvalidArgumentError(fmt::format("channel name of {} bytes", channel.size()));
   const bool robot = IsRobotChannel(channel);
   if (!robot && !RoleMayPublish(options_.role, channel)) {
-    return FailedPreconditionError(fmt::format("AuthBus {}: the {} role may not publish on {}", sender_,
-                                             RoleName(options_.role), channel));
+    return FailedPreconditionError(
+        fmt::format("AuthBus {}: the {} role may not publish on {}", sender_, RoleName(options_.role), channel));
   }
   std::vector<uint8_t> out;
   out.reserve(body.size() + sender_.size() + kSignatureBytes + kFixedBytes + kAuthTagBytes);
@@ -506,17 +502,18 @@ Result<AuthBus::Trailer> AuthBus::CheckTag(std::string_view channel, const uint8
     if (!RoleMayPublish(sender_role, channel)) {
       *reason = "auth_wrong_role";
       return FailedPreconditionError(fmt::format("signed as {}, a role that may not publish on {} (expected {})",
-                                               RoleName(sender_role), channel,
-                                               RoleMayPublish(Role::kActor, channel)     ? "an actor or the learner"
-                                               : RoleMayPublish(Role::kPlanner, channel) ? "a planner or the learner"
-                                                                                         : "the learner"));
+                                                 RoleName(sender_role), channel,
+                                                 RoleMayPublish(Role::kActor, channel)     ? "an actor or the learner"
+                                                 : RoleMayPublish(Role::kPlanner, channel) ? "a planner or the learner"
+                                                                                           : "the learner"));
     }
     const uint8_t* signature = data + body_size + sender_size;
     if (!VerifyParts(public_keys_[role - 1], channel, data, body_size + sender_size, fixed, kFixedBytes, signature)) {
       *reason = "auth_bad_signature";
-      return InvalidArgumentError(fmt::format("the {} signature does not verify (a key holder of another role posing "
-                                              "as {}, or a corrupted message)",
-                                              RoleName(sender_role), RoleName(sender_role)));
+      return InvalidArgumentError(
+          fmt::format("the {} signature does not verify (a key holder of another role posing "
+                      "as {}, or a corrupted message)",
+                      RoleName(sender_role), RoleName(sender_role)));
     }
   }
   // authentic from here on: what follows may be trusted as the sender's own words
@@ -579,6 +576,7 @@ Status AuthBus::CheckFresh(const Trailer& trailer, std::string* reason) {
     }
     it = senders_.emplace(std::move(key), SenderState{}).first;
     it->second.newest_seq = seq;
+    it->second.newest_timestamp_us = trailer.timestamp_us;
     it->second.seen.assign(options_.replay_window, false);
     it->second.seen[0] = true;
     it->second.last_used = ++uses_;
@@ -597,6 +595,12 @@ Status AuthBus::CheckFresh(const Trailer& trailer, std::string* reason) {
     }
     state.seen[0] = true;
     state.newest_seq = seq;
+  } else if (state.newest_seq - seq >= state.seen.size() && trailer.timestamp_us > state.newest_timestamp_us) {
+    // below the window but stamped after everything accepted: the sender is behind a seq it
+    // never sent (a key holder's forgery far ahead); follow it from here, every earlier seq
+    // counting as seen (a replay of one stays refused)
+    state.seen.assign(state.seen.size(), true);
+    state.newest_seq = seq;
   } else {
     const uint64_t age = state.newest_seq - seq;
     if (age >= state.seen.size() || state.seen[age]) {
@@ -607,6 +611,7 @@ Status AuthBus::CheckFresh(const Trailer& trailer, std::string* reason) {
     }
     state.seen[age] = true;
   }
+  state.newest_timestamp_us = std::max(state.newest_timestamp_us, trailer.timestamp_us);
   state.last_used = ++uses_;
   *reason = "";
   return OkStatus();

@@ -34,7 +34,10 @@
 //                    clock by more than max_skew_s
 //   auth_implausible_seq  a seq above one per microsecond since the sender's incarnation
 //   auth_replay      the (role, sender, incarnation, seq) was seen already, or is older than the
-//                    replay window of that incarnation
+//                    replay window of that incarnation and not stamped later than every message
+//                    accepted from it (a seq below the window with a later timestamp re-anchors
+//                    the window: a forged seq far ahead silences the real sender at most until
+//                    its clock passes the forgery's timestamp, within max_skew_s)
 // so no message that fails can change any state. Each (role, sender, incarnation) has its own
 // window: a restart is a new one, and no message, however forged, can make the receiver refuse
 // another incarnation's messages (a message older than max_skew_s is refused by its timestamp,
@@ -189,7 +192,8 @@ class AuthBus final : public common::Bus {
   Status CheckFresh(const Trailer& trailer, std::string* reason);
   struct SenderState {  // one per (role, sender, incarnation)
     uint64_t newest_seq = 0;
-    std::vector<bool> seen;  // seen[newest - s] for s in (newest - window, newest]
+    int64_t newest_timestamp_us = 0;  // the latest timestamp accepted
+    std::vector<bool> seen;           // seen[newest - s] for s in (newest - window, newest]
     uint64_t last_used = 0;
   };
   // The HMAC key of the channel: the wire key (TDM_*) or the robot key; nullptr if none here.

@@ -271,6 +271,33 @@ TEST_F(AuthBusTest, AStartTimeJustInsideTheSkewUnderARealNameLatchesNothing) {
   EXPECT_EQ(drops_.Total(), 0) << drops_.Summary();
 }
 
+// A key holder's message under the real learner's name and incarnation, with the highest seq
+// the bound allows: the real learner's next message (stamped later) re-anchors the window, so
+// it is silenced for no message; a replay of one of its earlier messages is still refused.
+TEST_F(AuthBusTest, AForgedSeqFarAheadSilencesTheRealSenderOnlyUntilItsNextMessage) {
+  AuthBus learner(lcm_.get(), Keys(), "learner", &drops_);
+  AuthBus receiver(lcm_.get(), Keys(), "actor-0", &drops_);
+  Listen(receiver, kChannel);
+  auto early = learner.Seal(kChannel, ControlBytes(1));
+  ASSERT_TRUE(early.ok());
+  ASSERT_TRUE(lcm_->Publish(kChannel, *early).ok());
+  Pump();
+  ASSERT_EQ(received_.size(), 1u);
+  const int64_t now = NowMicros();
+  const uint64_t far = static_cast<uint64_t>(now - learner.incarnation());  // one per us since the start
+  ASSERT_TRUE(
+      lcm_->Publish(kChannel, SealAs(run_key_, kChannel, ControlBytes(9), "learner", learner.incarnation(), far, now))
+          .ok());
+  Pump();
+  EXPECT_EQ(received_.size(), 2u) << "the forgery itself passes (it holds the key): " << drops_.Summary();
+  std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  for (int i = 0; i < 3; ++i) ASSERT_TRUE(learner.Publish(kChannel, ControlBytes(10 + i)).ok());
+  ASSERT_TRUE(lcm_->Publish(kChannel, *early).ok());  // a replay of its first message
+  Pump();
+  EXPECT_EQ(received_.size(), 5u) << drops_.Summary();
+  EXPECT_EQ(drops_.Get(kChannel, "auth_replay"), 1) << drops_.Summary();
+}
+
 // Roles: an actor host holds a role key file, not the run key. Its transitions are heard; it
 // cannot publish weights or control (refused before sending), and what an attacker with that
 // file seals by hand is dropped: signed as an actor on the learner's channel (auth_wrong_role),
@@ -283,11 +310,10 @@ TEST_F(AuthBusTest, AnActorKeyCannotSignTheLearnersMessages) {
   AuthBus learner(lcm_.get(), Keys(), "learner", &drops_);
   std::vector<std::string> heard;
   for (const char* channel : {"TDM_TRANSITIONS", "TDM_WEIGHTS", "TDM_CONTROL", "TDM_PLAN_REPLY"}) {
-    ASSERT_TRUE(learner
-                    .Subscribe(channel, [&heard](std::string_view name, const uint8_t*, size_t) {
-                      heard.emplace_back(name);
-                    })
-                    .ok());
+    ASSERT_TRUE(
+        learner
+            .Subscribe(channel, [&heard](std::string_view name, const uint8_t*, size_t) { heard.emplace_back(name); })
+            .ok());
   }
   const std::vector<uint8_t> body = ControlBytes(1);
   EXPECT_TRUE(actor.Publish("TDM_TRANSITIONS", body).ok());
@@ -298,15 +324,15 @@ TEST_F(AuthBusTest, AnActorKeyCannotSignTheLearnersMessages) {
     EXPECT_NE(refused.message().find("the actor role may not publish"), std::string::npos) << refused.message();
   }
   const int64_t now = NowMicros();
-  ASSERT_TRUE(lcm_->Publish("TDM_WEIGHTS", SealAs(run_key_, "TDM_WEIGHTS", body, "actor-0", now, 1, now, Role::kActor))
+  ASSERT_TRUE(
+      lcm_->Publish("TDM_WEIGHTS", SealAs(run_key_, "TDM_WEIGHTS", body, "actor-0", now, 1, now, Role::kActor)).ok());
+  ASSERT_TRUE(lcm_->Publish("TDM_CONTROL", SealAs(run_key_, "TDM_CONTROL", body, "learner", now, 2, now, Role::kLearner,
+                                                  /*sign_as=*/Role::kActor))
                   .ok());
-  ASSERT_TRUE(lcm_->Publish("TDM_CONTROL", SealAs(run_key_, "TDM_CONTROL", body, "learner", now, 2, now,
-                                                  Role::kLearner, /*sign_as=*/Role::kActor))
-                  .ok());
-  ASSERT_TRUE(lcm_->Publish("TDM_PLAN_REPLY",
-                            SealAs(run_key_, "TDM_PLAN_REPLY", body, "planner-0", now, 3, now, Role::kPlanner,
-                                   /*sign_as=*/Role::kActor))
-                  .ok());
+  ASSERT_TRUE(
+      lcm_->Publish("TDM_PLAN_REPLY", SealAs(run_key_, "TDM_PLAN_REPLY", body, "planner-0", now, 3, now, Role::kPlanner,
+                                             /*sign_as=*/Role::kActor))
+          .ok());
   Pump();
   EXPECT_EQ(heard, std::vector<std::string>{"TDM_TRANSITIONS"});
   EXPECT_EQ(drops_.Get("TDM_WEIGHTS", "auth_wrong_role"), 1) << drops_.Summary();
@@ -316,8 +342,8 @@ TEST_F(AuthBusTest, AnActorKeyCannotSignTheLearnersMessages) {
   // the actor checks the learner's words with the learner's public key alone
   AuthBus listener(lcm_.get(), actor_keys, "actor-1", &drops_);
   int weights = 0;
-  ASSERT_TRUE(listener.Subscribe("TDM_WEIGHTS", [&weights](std::string_view, const uint8_t*, size_t) { ++weights; })
-                  .ok());
+  ASSERT_TRUE(
+      listener.Subscribe("TDM_WEIGHTS", [&weights](std::string_view, const uint8_t*, size_t) { ++weights; }).ok());
   ASSERT_TRUE(learner.Publish("TDM_WEIGHTS", body).ok());
   Pump();
   EXPECT_EQ(weights, 1) << drops_.Summary();
@@ -596,7 +622,8 @@ TEST(AuthKeys, FlagsNeedAKeyOrAnExplicitInsecure) {
   auto insecure = AuthOptionsFromFlags({{"--insecure", "true"}}, "tdm-actor", Role::kActor, true, false);
   ASSERT_TRUE(insecure.ok());
   EXPECT_TRUE(insecure->insecure);
-  EXPECT_FALSE(AuthOptionsFromFlags({{"--insecure", "true"}, {"--key", "/tmp/x"}}, "tdm-actor", Role::kActor, true, false).ok());
+  EXPECT_FALSE(
+      AuthOptionsFromFlags({{"--insecure", "true"}, {"--key", "/tmp/x"}}, "tdm-actor", Role::kActor, true, false).ok());
 }
 
 }  // namespace
