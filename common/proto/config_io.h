@@ -71,6 +71,21 @@ Status Validate(const ExperimentConfig& config, const std::vector<std::string>& 
 // cast-in value is a programmer error: TDM_CHECK aborts).
 std::string ToText(const ExperimentConfig& config);
 
+// A field a config text writes with the value it has anyway (its default in common/config.h),
+// and the text's line that writes it (1-based; 0 if not found by name).
+struct RestatedDefault {
+  std::string path;  // "optim.batch_size"
+  int line = 0;
+  std::string line_text;
+};
+// Every such field of one config text, alone (no overlays, overrides or checks), except the
+// required ones (task.name, seed, run.name, run.env_steps: written whatever their value); for
+// the check that task and overlay files say only what differs. InvalidArgument if it does not parse.
+Result<std::vector<RestatedDefault>> RestatedDefaults(const std::string& text, const std::string& source_name);
+// The paths of every field a config text writes (lists included), alone; InvalidArgument if
+// it does not parse.
+Result<std::vector<std::string>> WrittenFields(const std::string& text, const std::string& source_name);
+
 // Field-by-field equality (doubles compared exactly); for round-trip checks and tests.
 bool SameConfig(const ExperimentConfig& a, const ExperimentConfig& b);
 
