@@ -42,11 +42,17 @@ int main(int argc, char** argv) {
   tdm::actor::InstallMujocoLogHandlers();
 
   tdm::actor::ActorNodeOptions options;
-  options.actor_id = std::atoi(cli.flags["--actor-id"].c_str());
+  auto actor_id = tdm::common::FlagIntegerIn(cli.flags, "--actor-id", 0, 9999);
+  auto seed = cli.flags["--seed"].empty() ? tdm::Result<uint64_t>(0) : tdm::common::FlagUnsigned(cli.flags, "--seed");
+  for (const tdm::Status& bad : {actor_id.status(), seed.status()}) {
+    if (bad.ok()) continue;
+    tdm::common::Logger("tdm-actor")->error("{}", bad.message());
+    return tdm::common::kConfigErrorExitCode;
+  }
+  options.actor_id = static_cast<int>(*actor_id);
   options.run_id = cli.flags["--run-id"].empty() ? cli.config.run.name : cli.flags["--run-id"];
   options.channel_prefix = cli.flags["--channel-prefix"];
-  options.seed = cli.flags["--seed"].empty() ? cli.config.seed * 1000003ULL + 7919ULL * (options.actor_id + 1)
-                                             : std::strtoull(cli.flags["--seed"].c_str(), nullptr, 10);
+  options.seed = cli.flags["--seed"].empty() ? tdm::actor::ActorSeed(cli.config.seed, options.actor_id) : *seed;
   auto log = tdm::common::Logger("actor-" + std::to_string(options.actor_id));
 
   auto auth = tdm::wire::AuthOptionsFromFlags(cli.flags, "tdm-actor", tdm::wire::Role::kActor, /*need_run_key=*/true,

@@ -46,7 +46,8 @@ int main(int argc, char** argv) {
   }
   std::map<std::string, std::string> flags = {{"--robot-key", robot_key}};
   if (given.at("--insecure") == "true") flags["--insecure"] = "true";
-  auto auth = tdm::wire::AuthOptionsFromFlags(flags, "tdm-estop", tdm::wire::Role::kLearner, /*need_run_key=*/false, /*need_robot_key=*/true);
+  auto auth = tdm::wire::AuthOptionsFromFlags(flags, "tdm-estop", tdm::wire::Role::kLearner, /*need_run_key=*/false,
+                                              /*need_robot_key=*/true);
   if (!auth.ok()) {
     std::fprintf(stderr, "tdm-estop: %s\n", auth.status().ToString().c_str());
     return 2;

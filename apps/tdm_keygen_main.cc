@@ -44,8 +44,7 @@ int main(int argc, char** argv) {
   } else {
     const std::optional<tdm::wire::Role> role = tdm::wire::RoleFromName(role_name);
     if (!role || *role == tdm::wire::Role::kLearner) {
-      std::fprintf(stderr,
-                   "tdm-keygen: --role %s (expected actor or planner; the learner holds the run key itself)\n",
+      std::fprintf(stderr, "tdm-keygen: --role %s (expected actor or planner; the learner holds the run key itself)\n",
                    role_name.c_str());
       return 2;
     }

@@ -48,8 +48,8 @@ int main(int argc, char** argv) {
     return tdm::common::kConfigErrorExitCode;
   }
 
-  auto auth =
-      tdm::wire::AuthOptionsFromFlags(cli.flags, "tdm-learner", tdm::wire::Role::kLearner, /*need_run_key=*/true, /*need_robot_key=*/false);
+  auto auth = tdm::wire::AuthOptionsFromFlags(cli.flags, "tdm-learner", tdm::wire::Role::kLearner,
+                                              /*need_run_key=*/true, /*need_robot_key=*/false);
   if (!auth.ok()) {
     log->error("{}", auth.status().ToString());
     return tdm::common::kConfigErrorExitCode;

@@ -33,13 +33,18 @@ int main(int argc, char** argv) {
   tdm::actor::InstallMujocoLogHandlers();
 
   tdm::planner::PlannerNodeOptions options;
-  options.planner_id = std::atoi(cli.flags["--planner-id"].c_str());
+  auto planner_id = tdm::common::FlagIntegerIn(cli.flags, "--planner-id", 0, 1023);
+  if (!planner_id.ok()) {
+    tdm::common::Logger("tdm-planner")->error("{}", planner_id.status().message());
+    return tdm::common::kConfigErrorExitCode;
+  }
+  options.planner_id = static_cast<int>(*planner_id);
   options.run_id = cli.flags["--run-id"].empty() ? cli.config.run.name : cli.flags["--run-id"];
   options.channel_prefix = cli.flags["--channel-prefix"];
   auto log = tdm::common::Logger("planner-" + std::to_string(options.planner_id));
 
-  auto auth =
-      tdm::wire::AuthOptionsFromFlags(cli.flags, "tdm-planner", tdm::wire::Role::kPlanner, /*need_run_key=*/true, /*need_robot_key=*/false);
+  auto auth = tdm::wire::AuthOptionsFromFlags(cli.flags, "tdm-planner", tdm::wire::Role::kPlanner,
+                                              /*need_run_key=*/true, /*need_robot_key=*/false);
   if (!auth.ok()) {
     log->error("{}", auth.status().ToString());
     return tdm::common::kConfigErrorExitCode;

@@ -99,11 +99,17 @@ int main(int argc, char** argv) {
   tdm::actor::RobotSimOptions options = tdm::actor::RobotSimOptionsFromConfig(robot, run_id);
   options.sender = cli.flags["--sender"];
   if (!cli.flags["--robot-prefix"].empty()) options.channel_prefix = cli.flags["--robot-prefix"];
-  const double duration_s = std::atof(cli.flags["--duration-s"].c_str());
+  auto duration = tdm::common::FlagNumberIn(cli.flags, "--duration-s", 0, 1e9);
+  if (!duration.ok()) {
+    log->error("{}", duration.status().message());
+    return tdm::common::kConfigErrorExitCode;
+  }
+  const double duration_s = *duration;
 
   // the robot key for the robot channels; the run key, when given, for its stats on TDM_STATS_<sender>
-  auto auth = tdm::wire::AuthOptionsFromFlags(cli.flags, "tdm-robot-sim", tdm::wire::Role::kActor, /*need_run_key=*/false,
-                                              /*need_robot_key=*/true);
+  auto auth =
+      tdm::wire::AuthOptionsFromFlags(cli.flags, "tdm-robot-sim", tdm::wire::Role::kActor, /*need_run_key=*/false,
+                                      /*need_robot_key=*/true);
   if (!auth.ok()) {
     log->error("{}", auth.status().ToString());
     return tdm::common::kConfigErrorExitCode;

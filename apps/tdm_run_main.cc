@@ -52,11 +52,12 @@ int main(int argc, char** argv) {
   tdm::common::InstallStopSignalHandlers();
   tdm::actor::InstallMujocoLogHandlers();
   auto log = tdm::common::Logger("tdm-run");
-  const int num_actors = std::atoi(cli.flags["--actors"].c_str());
-  if (num_actors < 1 || num_actors > 64) {
-    log->error("--actors: {} (expected 1..64)", cli.flags["--actors"]);
+  auto actors_flag = tdm::common::FlagIntegerIn(cli.flags, "--actors", 1, 64);
+  if (!actors_flag.ok()) {
+    log->error("{}", actors_flag.status().message());
     return tdm::common::kConfigErrorExitCode;
   }
+  const int num_actors = static_cast<int>(*actors_flag);
   const std::string run_id = cli.flags["--run-id"].empty() ? cli.config.run.name : cli.flags["--run-id"];
 
   const tdm::common::RobotConfig& robot = cli.config.robot;
@@ -153,7 +154,7 @@ int main(int argc, char** argv) {
     tdm::actor::ActorNodeOptions options;
     options.actor_id = i;
     options.run_id = run_id;
-    options.seed = cli.config.seed * 1000003ULL + 7919ULL * (i + 1);
+    options.seed = tdm::actor::ActorSeed(cli.config.seed, i);
     std::unique_ptr<tdm::actor::Env> env;
     tdm::wire::AuthBus* bridge_bus = nullptr;
     if (robot.use_bridge) {
@@ -166,7 +167,8 @@ int main(int argc, char** argv) {
       }
       if (robot.lcm_url.empty()) {
         auto task = tdm::actor::TaskDefinition(cli.config.task.name);
-        tdm::wire::AuthBus* sim_bus = node_bus("robot-sim-" + std::to_string(i), robot_bus->get(), tdm::wire::Role::kActor);
+        tdm::wire::AuthBus* sim_bus =
+            node_bus("robot-sim-" + std::to_string(i), robot_bus->get(), tdm::wire::Role::kActor);
         tdm::actor::RobotSimOptions sim_options = tdm::actor::RobotSimOptionsFromConfig(actor_config.robot, run_id);
         sim_options.start_engaged = false;  // a simulated arm inside this run, with no operator to release it
         auto sim = task.ok() ? tdm::actor::RobotSim::Create(std::move(task).value(), sim_options, sim_bus)

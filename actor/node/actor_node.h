@@ -35,6 +35,12 @@
 
 namespace tdm::actor {
 
+// The seed of actor `actor_id`'s streams in a run of seed `run_seed` (tdm-actor without --seed,
+// tdm-run): distinct per actor, the same on every restart.
+inline uint64_t ActorSeed(uint64_t run_seed, int actor_id) {
+  return run_seed * 1000003ULL + 7919ULL * static_cast<uint64_t>(actor_id + 1);
+}
+
 struct ActorNodeOptions {
   int actor_id = 0;  // unique in the run
   std::string run_id = "run";

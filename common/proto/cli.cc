@@ -138,6 +138,20 @@ Result<uint64_t> FlagUnsigned(const std::map<std::string, std::string>& flags, c
 Result<double> FlagNumber(const std::map<std::string, std::string>& flags, const std::string& name) {
   return FlagValue<double>(flags, name, "a number");
 }
+Result<int64_t> FlagIntegerIn(const std::map<std::string, std::string>& flags, const std::string& name, int64_t lo,
+                              int64_t hi) {
+  TDM_ASSIGN_OR_RETURN(int64_t value, FlagInteger(flags, name));
+  if (value < lo || value > hi)
+    return InvalidArgumentError(fmt::format("{}: {} (expected an integer in [{}, {}])", name, value, lo, hi));
+  return value;
+}
+Result<double> FlagNumberIn(const std::map<std::string, std::string>& flags, const std::string& name, double lo,
+                            double hi) {
+  TDM_ASSIGN_OR_RETURN(double value, FlagNumber(flags, name));
+  if (!(value >= lo && value <= hi))
+    return InvalidArgumentError(fmt::format("{}: {} (expected a number in [{}, {}])", name, value, lo, hi));
+  return value;
+}
 
 std::variant<CliResult, int> ParseCommandLine(int argc, char** argv, const std::string& program,
                                               const std::string& summary, const std::vector<CliFlag>& flags,

@@ -46,9 +46,15 @@ std::variant<std::map<std::string, std::string>, int> ParseFlags(int argc, char*
                                                                  const std::string& positional_usage = "");
 
 // A flag's value as a number: the whole text, else InvalidArgument naming the flag, the value
-// and what was expected ("--episodes: '5x' (expected an integer)"). No range check.
+// and what was expected ("--episodes: '5x' (expected an integer)"). No range check (FlagIntegerIn).
 Result<int64_t> FlagInteger(const std::map<std::string, std::string>& flags, const std::string& name);
 Result<uint64_t> FlagUnsigned(const std::map<std::string, std::string>& flags, const std::string& name);
 Result<double> FlagNumber(const std::map<std::string, std::string>& flags, const std::string& name);
+// The same, in [lo, hi] (both inclusive): else InvalidArgument naming the flag, the value and
+// the range ("--actor-id: 70000 (expected an integer in [0, 1023])").
+Result<int64_t> FlagIntegerIn(const std::map<std::string, std::string>& flags, const std::string& name, int64_t lo,
+                              int64_t hi);
+Result<double> FlagNumberIn(const std::map<std::string, std::string>& flags, const std::string& name, double lo,
+                            double hi);
 
 }  // namespace tdm::common

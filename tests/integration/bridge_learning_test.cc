@@ -63,7 +63,7 @@ TEST(BridgeRun, LearnsReacherThroughTheRobotProtocol) {
   actor::ActorNodeOptions actor_options;
   actor_options.actor_id = 0;
   actor_options.run_id = "bridge-run";
-  actor_options.seed = config->seed * 1000003ULL + 7919ULL;
+  actor_options.seed = actor::ActorSeed(config->seed, 0);
   auto actor = actor::ActorNode::Create(*config, actor_options, std::move(bridge).value(), bus.get());
   ASSERT_TRUE(actor.ok()) << actor.status().ToString();
 
@@ -80,8 +80,7 @@ TEST(BridgeRun, LearnsReacherThroughTheRobotProtocol) {
     }
     return now - last_move > std::chrono::seconds(300);
   };
-  ASSERT_TRUE(
-      apps::RunEmbedded(bus.get(), learner->get(), {actor->get()}, stalled, [&sim] { (*sim)->Tick(); }).ok());
+  ASSERT_TRUE(apps::RunEmbedded(bus.get(), learner->get(), {actor->get()}, stalled, [&sim] { (*sim)->Tick(); }).ok());
   ASSERT_TRUE((*learner)->done());
   const auto& rows = (*learner)->rows();
   ASSERT_FALSE(rows.empty());
