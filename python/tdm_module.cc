@@ -15,7 +15,9 @@
 #include <chrono>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <optional>
+#include <regex>
 #include <string>
 #include <vector>
 
@@ -106,6 +108,38 @@ py::dict SpecDict(const common::EnvSpec& spec) {
 
 // ---------------------------------------------------------------- Bus
 
+// The Bus's subscriptions, shared with the Subscription objects handed out, so either may go first.
+struct Registry {
+  struct Entry {
+    std::regex regex;
+    std::function<void(const std::string&, py::bytes)> handler;
+  };
+  std::mutex mutex;
+  std::map<int64_t, Entry> entries;
+  int64_t next_id = 1;
+};
+
+class PySubscription {
+ public:
+  PySubscription(std::string channel, std::shared_ptr<Registry> registry)
+      : channel_(std::move(channel)), registry_(std::move(registry)) {
+    std::lock_guard<std::mutex> lock(registry_->mutex);
+    id_ = registry_->next_id++;
+  }
+  int64_t id() const { return id_; }
+  const std::string& channel() const { return channel_; }
+  // no more calls to its handler; a second call does nothing
+  void Unsubscribe() {
+    std::lock_guard<std::mutex> lock(registry_->mutex);
+    registry_->entries.erase(id_);
+  }
+
+ private:
+  std::string channel_;
+  std::shared_ptr<Registry> registry_;
+  int64_t id_ = 0;
+};
+
 class PyBus {
  public:
   PyBus(const std::string& url, const std::optional<std::string>& key, const std::optional<std::string>& robot_key,
@@ -135,18 +169,30 @@ class PyBus {
     const Status sent = auth_->Publish(channel, std::vector<uint8_t>(s.begin(), s.end()));
     if (!sent.ok()) Throw(sent);
   }
-  // handler(channel: str, data: bytes), called from handle()/handle_timeout() only. `channel`
-  // is a name, or PREFIX.* for every channel starting with PREFIX (lcm-python takes a regex;
-  // these two forms are the ones tdm's channels need, e.g. "TDM_STATS_.*")
-  void Subscribe(const std::string& channel, std::function<void(const std::string&, py::bytes)> handler) {
-    auto call = [handler](std::string_view ch, const uint8_t* d, size_t n) {
-      py::gil_scoped_acquire gil;
-      handler(std::string(ch), py::bytes(reinterpret_cast<const char*>(d), n));
-    };
-    const bool prefix = channel.size() > 2 && channel.compare(channel.size() - 2, 2, ".*") == 0;
-    const Status subscribed =
-        prefix ? auth_->SubscribePrefix(channel.substr(0, channel.size() - 2), call) : auth_->Subscribe(channel, call);
-    if (!subscribed.ok()) Throw(subscribed);
+  // handler(channel: str, data: bytes), called from handle()/handle_timeout() only, for every
+  // channel the regex `channel` matches whole, as lcm-python's (a plain name matches itself;
+  // "TDM_STATS_.*" every node's stats). Returns a Subscription with unsubscribe(). Every
+  // message is checked once, whatever number of subscriptions match it.
+  std::shared_ptr<PySubscription> Subscribe(const std::string& channel,
+                                            std::function<void(const std::string&, py::bytes)> handler) {
+    std::regex regex;
+    try {
+      regex = std::regex(channel, std::regex::extended);
+    } catch (const std::regex_error& e) {
+      throw py::value_error("Bus.subscribe: '" + channel + "' is not a regex (" + e.what() + ")");
+    }
+    if (!listening_) {
+      // one raw subscription to every channel: each message is verified once (a second check of
+      // the same bytes would be a replay) and handed to every subscription it matches
+      const Status subscribed = lcm_->SubscribeRegex(
+          ".*", [this](std::string_view ch, const uint8_t* d, size_t n) { Dispatch(std::string(ch), d, n); });
+      if (!subscribed.ok()) Throw(subscribed);
+      listening_ = true;
+    }
+    auto subscription = std::make_shared<PySubscription>(channel, registry_);
+    std::lock_guard<std::mutex> lock(registry_->mutex);
+    registry_->entries[subscription->id()] = Registry::Entry{std::move(regex), std::move(handler)};
+    return subscription;
   }
   // lcm-python: > 0 when messages were handled, 0 on timeout
   int HandleTimeout(int timeout_ms) {
@@ -174,6 +220,28 @@ class PyBus {
   common::DropCounters drops_;  // outlives both buses (declared first)
   std::unique_ptr<wire::LcmBus> lcm_;
   std::unique_ptr<wire::AuthBus> auth_;
+  std::shared_ptr<Registry> registry_ = std::make_shared<Registry>();
+  bool listening_ = false;
+
+  // on HandleFor's thread, the GIL released
+  void Dispatch(const std::string& channel, const uint8_t* data, size_t size) {
+    std::vector<std::function<void(const std::string&, py::bytes)>> matching;
+    {
+      std::lock_guard<std::mutex> lock(registry_->mutex);
+      for (const auto& [id, entry] : registry_->entries) {
+        if (std::regex_match(channel, entry.regex)) matching.push_back(entry.handler);
+      }
+    }
+    if (matching.empty()) return;  // a channel nobody asked for: not even checked
+    size_t body = size;
+    if (!auth_->insecure()) {
+      const std::optional<size_t> verified = auth_->VerifiedBody(channel, data, size);
+      if (!verified) return;  // counted in drops()
+      body = *verified;
+    }
+    py::gil_scoped_acquire gil;
+    for (const auto& handler : matching) handler(channel, py::bytes(reinterpret_cast<const char*>(data), body));
+  }
 };
 
 // ---------------------------------------------------------------- Run
@@ -309,13 +377,18 @@ PYBIND11_MODULE(_tdm, m) {
   using namespace tdm::python;
   m.doc() = "tdm's C++ core: the signed LCM bus, trained runs and tasks";
   m.attr("__version__") = TDM_VERSION;
+  py::class_<PySubscription, std::shared_ptr<PySubscription>>(m, "Subscription",
+                                                              "what Bus.subscribe returns; unsubscribe() ends it")
+      .def("unsubscribe", &PySubscription::Unsubscribe)
+      .def_property_readonly("channel", &PySubscription::channel);
   py::class_<PyBus>(m, "Bus", "tdm's LCM bus; every message signed and checked with the run's key")
       .def(py::init<const std::string&, const std::optional<std::string>&, const std::optional<std::string>&, bool,
                     const std::string&>(),
            py::arg("url") = "", py::arg("key") = py::none(), py::arg("robot_key") = py::none(),
            py::arg("insecure") = false, py::arg("sender") = "python")
       .def("publish", &PyBus::Publish, py::arg("channel"), py::arg("data"))
-      .def("subscribe", &PyBus::Subscribe, py::arg("channel"), py::arg("handler"))
+      .def("subscribe", &PyBus::Subscribe, py::arg("channel"), py::arg("handler"),
+           "handler(channel, data) for every channel the regex matches whole; returns a Subscription")
       .def("handle_timeout", &PyBus::HandleTimeout, py::arg("timeout_ms"))
       .def("handle", &PyBus::Handle)
       .def_property_readonly("url", &PyBus::url)

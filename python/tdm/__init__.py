@@ -17,17 +17,17 @@ tdm.Env(name) is the task itself as the actors step it (reset(seed) -> obs, samp
 set_goal, step, final_distance), for code that wants no wrapper.
 
 Bus keeps lcm-python's method names (publish, subscribe, handle, handle_timeout); subscribe takes
-a channel name or PREFIX.* (each node's stats are on TDM_STATS_<node>); a message
-that fails authentication or comes from another run never reaches a handler and is counted
-in bus.drops().
+a regex that must match the whole channel name, as lcm-python's does (each node's stats are on
+TDM_STATS_<node>: "TDM_STATS_.*"), and returns a Subscription whose unsubscribe() ends it. A
+message that fails authentication never reaches a handler and is counted in bus.drops().
 """
-from ._tdm import Bus, Env, Run, __version__, task_names
+from ._tdm import Bus, Env, Run, Subscription, __version__, task_names
 from . import lcmtypes
 from .eventlog import EventLog, Event
 from .gym import GoalEnv
 from . import spaces
 
-__all__ = ["Bus", "Env", "GoalEnv", "Run", "EventLog", "Event", "lcmtypes", "load_run", "make_env", "spaces",
+__all__ = ["Bus", "Env", "GoalEnv", "Run", "Subscription", "EventLog", "Event", "lcmtypes", "load_run", "make_env", "spaces",
            "task_names", "__version__"]
 
 

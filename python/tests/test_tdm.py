@@ -40,6 +40,36 @@ def test_signed_messages_reach_handlers_decoded(tmp_path):
     assert bus.drops() == {}
 
 
+def test_subscribe_takes_a_regex_and_returns_a_subscription(tmp_path):
+    bus = tdm.Bus("memq://", key=keygen(tmp_path / "run.key"))
+    stats, control_like, exact = [], [], []
+    all_stats = bus.subscribe("TDM_STATS_.*", lambda c, d: stats.append(c))
+    bus.subscribe("TDM_C.NTROL", lambda c, d: control_like.append(c))
+    one = bus.subscribe("TDM_CONTROL", lambda c, d: exact.append(c))
+    assert one.channel == "TDM_CONTROL"
+
+    def pump():
+        while bus.handle_timeout(20) > 0:
+            pass
+
+    for channel in ("TDM_STATS_actor_0", "TDM_STATS_learner", "TDM_CONTROL", "TDM_WEIGHTS"):
+        bus.publish(channel, control("r", 1))
+    pump()
+    assert sorted(stats) == ["TDM_STATS_actor_0", "TDM_STATS_learner"]
+    assert control_like == ["TDM_CONTROL"] and exact == ["TDM_CONTROL"]
+    assert bus.drops() == {}, "two subscriptions on one channel: the message is checked once"
+    one.unsubscribe()
+    one.unsubscribe()  # a second time does nothing
+    all_stats.unsubscribe()
+    bus.publish("TDM_CONTROL", control("r", 2))
+    bus.publish("TDM_STATS_actor_0", control("r", 2))
+    pump()
+    assert exact == ["TDM_CONTROL"] and len(stats) == 2, "unsubscribed handlers hear nothing more"
+    assert control_like == ["TDM_CONTROL", "TDM_CONTROL"]
+    with pytest.raises(ValueError, match="not a regex"):
+        bus.subscribe("TDM_(", lambda c, d: None)
+
+
 def test_another_keys_messages_are_dropped_and_counted(tmp_path):
     # two buses on one in-process LCM would be one provider per Bus here, so test across keys
     # over udpm when it can run; over memq check the unsigned path instead

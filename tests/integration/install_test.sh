@@ -51,6 +51,11 @@ print("python ok", tdm.__version__)' || fail "the installed Python package does 
 if [[ -d $build/python/tdm ]]; then
   [[ -f $prefix/lib/python3/dist-packages/tdm/__init__.py ]] || fail "the Python package was not installed"
   py_check "$prefix/lib/python3/dist-packages"
+  # and from the prefix's own site directory, as Debian's python3 reads /usr/local's: tdm.pth
+  site=$(/usr/bin/python3 -c 'import sys; print(f"lib/python3.{sys.version_info.minor}/dist-packages")')
+  [[ -f $prefix/$site/tdm.pth ]] || fail "no $site/tdm.pth under the prefix"
+  /usr/bin/python3 -c "import site; site.addsitedir('$prefix/$site'); import tdm; print('pth ok', tdm.__file__)" ||
+    fail "$prefix/$site/tdm.pth does not lead python3 to the package"
 fi
 
 # the Debian package
