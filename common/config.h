@@ -109,10 +109,10 @@ struct OptimConfig {
   int64_t policy_delay_updates = 0;
   // The robust variant (deploy/configs/algorithms/tdm_robust.pbtxt, docs/robust_tdm.md), after
   // TD3 (Fujimoto et al. 2018). All off by default, which is TDM as published:
-  bool twin_critics = false;          // a second critic; the target takes the elementwise min of both
-  double target_policy_noise = 0.0;   // std of N(0, s^2) on the target policy's action [action units]
-  double target_noise_clip = 0.5;     // that noise clipped to +-this [action units]
-  int policy_update_period = 1;       // policy step and polyak target update every this many updates
+  bool twin_critics = false;                 // a second critic; the target takes the elementwise min of both
+  double target_policy_noise = 0.0;          // std of N(0, s^2) on the target policy's action [action units]
+  double target_noise_clip = 0.5;            // that noise clipped to +-this [action units]
+  int policy_update_period = 1;              // policy step and polyak target update every this many updates
   double sparse_reward_threshold = 0.05;     // [metric units] DDPG-sparse/HER: reward 0 within, else -1
   int dynamics_normalization_episodes = 20;  // MODEL_BASED: random-action episodes for the statistics
   int input_normalization_episodes = 0;      // TDM and baselines: same for the input normalisation; 0 = none

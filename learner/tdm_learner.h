@@ -189,10 +189,10 @@ class TdmLearner {
   BaselineReward baseline_reward_;
   common::Mlp policy_, critic_, target_policy_, target_critic_;
   common::Adam policy_adam_, critic_adam_;
-  bool twin_ = false;                        // optim.twin_critics
-  common::Mlp critic2_, target_critic2_;     // twin_ only (else empty copies)
+  bool twin_ = false;                     // optim.twin_critics
+  common::Mlp critic2_, target_critic2_;  // twin_ only (else empty copies)
   common::Adam critic2_adam_;
-  uint64_t target_noise_seed_ = 0;           // optim.target_policy_noise > 0 only
+  uint64_t target_noise_seed_ = 0;  // optim.target_policy_noise > 0 only
   Eigen::MatrixXf noisy_action_, next_q2_;
   LearnerCounters counters_;
   bool normalized_ = false;

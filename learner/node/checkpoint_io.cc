@@ -342,10 +342,10 @@ Status ReadCheckpoint(const std::string& path, TdmLearner* learner, CheckpointEx
   TDM_RETURN_IF_ERROR(CheckNetwork("critic", ckpt.critic(), learner->trained_critic()));
   const bool twin = learner->trained_critic2() != nullptr;
   if (ckpt.has_critic2() != twin) {
-    return InvalidArgumentError(fmt::format("checkpoint critic2: {}, expected {} (optim.twin_critics is {} in the "
-                                            "learner's config)",
-                                            ckpt.has_critic2() ? "present" : "absent", twin ? "one" : "none",
-                                            twin ? "true" : "false"));
+    return InvalidArgumentError(
+        fmt::format("checkpoint critic2: {}, expected {} (optim.twin_critics is {} in the "
+                    "learner's config)",
+                    ckpt.has_critic2() ? "present" : "absent", twin ? "one" : "none", twin ? "true" : "false"));
   }
   if (twin) TDM_RETURN_IF_ERROR(CheckNetwork("critic2", ckpt.critic2(), *learner->trained_critic2()));
   if (dynamics != nullptr) TDM_RETURN_IF_ERROR(CheckDynamics(ckpt, *dynamics));

@@ -512,8 +512,7 @@ TEST_F(TrainerTest, RobustVariantResumesLikeTheUninterruptedRun) {
   auto env = std::move(actor::MakeTask("point2d", 25)).value();
   auto learner = std::move(TdmLearner::Create(env->spec(), plain, rng)).value();
   CheckpointExtras extras;
-  const Status refused =
-      ReadCheckpoint((dir_ / "robust_legs" / "checkpoint.pb").string(), learner.get(), &extras);
+  const Status refused = ReadCheckpoint((dir_ / "robust_legs" / "checkpoint.pb").string(), learner.get(), &extras);
   EXPECT_FALSE(refused.ok());
   EXPECT_NE(refused.message().find("critic2: present, expected none"), std::string::npos) << refused.message();
 }
