@@ -48,6 +48,7 @@ target_sources(tdm_wire PRIVATE
   weights.cc
   lcm_bus.cc
   auth_bus.cc
+  auth_keys.cc
   node_bus.cc
 )
 target_include_directories(tdm_wire PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>

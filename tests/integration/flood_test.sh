@@ -13,7 +13,7 @@ work=$(mktemp -d /tmp/tdm_flood_XXXX)
 trap 'kill -CONT $(jobs -p) 2>/dev/null; kill -9 $(jobs -p) 2>/dev/null; rm -rf "$work"' EXIT
 cd "$work"
 fail() { echo "FAIL (flood): $*"; for f in "$work"/*.log; do echo "--- $f"; tail -n 8 "$f"; done; exit 1; }
-url="udpm://239.255.76.67:7699?ttl=0"
+url="udpm://239.255.76.67:${TDM_FLOOD_PORT:-7699}?ttl=0"  # TDM_FLOOD_PORT: a port of its own
 if ! ip route get 239.255.76.67 >/dev/null 2>&1; then
   echo "SKIP (flood): no route for multicast; add one with: sudo ip route add 224.0.0.0/4 dev lo"
   exit 0
