@@ -45,6 +45,7 @@ target_include_directories(tdm_lcmtypes SYSTEM INTERFACE $<BUILD_INTERFACE:${GEN
 add_library(tdm_wire)
 target_sources(tdm_wire PRIVATE
   codec.cc
+  codec_validate.cc
   weights.cc
   lcm_bus.cc
   auth_bus.cc

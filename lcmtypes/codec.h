@@ -31,6 +31,9 @@
 
 namespace tdm::wire {
 
+// The largest payload of one weights chunk [bytes] (a chunk and its trailer stay under 64 KB).
+inline constexpr int kMaxChunkBytes = 60000;
+
 inline constexpr int32_t kSchemaVersion = 1;
 
 // Who is speaking: stamped into every outgoing header, and the run id every incoming

@@ -26,7 +26,7 @@
 
 namespace tdm::wire {
 
-inline constexpr int kMaxChunkBytes = 60000;
+// kMaxChunkBytes (codec.h): the largest chunk payload
 // No network trained here holds a weight this large; a version that does is refused.
 inline constexpr float kMaxParamMagnitude = 1e4f;
 

@@ -48,13 +48,14 @@ flood() {  # flood mode $1 for $seconds s while sampling RSS
   while kill -0 "$flooder" 2>/dev/null; do sample; sleep 0.2; done
   wait "$flooder" || fail "tdm-flood $1 failed"
 }
-for mode in big mid channels; do
+for mode in ${TDM_FLOOD_MODES:-big mid channels}; do  # TDM_FLOOD_MODES: a subset
   kill -STOP "$actor0" "$actor1"
   flood "$mode"  # at the learner
   kill -CONT "$actor0" "$actor1"
   kill -STOP "$learner"
   flood "$mode"  # at the actors (they run on to the budget and wait)
   kill -CONT "$learner"
+  echo "after the $mode floods: peak RSS learner $((peak[learner] / 1024)) MB, actor-0 $((peak[actor-0] / 1024)) MB, actor-1 $((peak[actor-1] / 1024)) MB"
   for node in learner actor-0 actor-1; do
     ((peak[$node] < 300 * 1024)) || fail "$node reached $((peak[$node] / 1024)) MB RSS under the $mode flood (expected < 300 MB)"
   done
@@ -68,4 +69,4 @@ for pid in $actor0 $actor1; do
   for _ in $(seq 300); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
 done
 echo "flood: $(tr '\n' ';' < flood.log)"
-echo "PASS (flood): 3 floods of ${seconds} s at the learner and at the actors; peak RSS learner $((peak[learner] / 1024)) MB, actor-0 $((peak[actor-0] / 1024)) MB, actor-1 $((peak[actor-1] / 1024)) MB; the run reached its budget"
+echo "PASS (flood): the floods (${TDM_FLOOD_MODES:-big mid channels}) of ${seconds} s at the learner and at the actors; peak RSS learner $((peak[learner] / 1024)) MB, actor-0 $((peak[actor-0] / 1024)) MB, actor-1 $((peak[actor-1] / 1024)) MB; the run reached its budget"
