@@ -2,15 +2,16 @@
 // (goal_sampling) and eq. 7 (multi_step), with or without CEM, are compared on the same
 // episodes (same seeds: same start states and goals).
 //   tdm-eval --run runs/reacher7dof [--modes direct,goal_sampling,multi_step,multi_step+cem]
-//            [--episodes 10] [--seed 1] [--candidates 0] [--segment-steps 0] [--threads 2]
-//            [--constraint-weight L] [--precision fp32|bf16] [--budget-ms 0] [--trace FILE]
+//            [--episodes 10] [--seed 1] [--set planner.FIELD=VALUE]... [--budget-ms 0] [--trace FILE]
 // Baseline runs evaluate too: a model-free baseline's (DDPG, HER, DDPG-sparse) with
 // --modes direct (its policy), a model-based run's with --modes model_based (MPC through the
 // dynamics model in its checkpoint). The weights are the run's checkpoint.pb: the end of the
 // run, or its last episode boundary when the budget ended inside an episode (tdm-train).
 // --trace writes one CSV row per step and mode: the goal-space features reached, the goal,
 // the task metric, and for stage tasks the stage the heuristic was in (1 reach, 2 push).
-// The planner settings are the run config's (planner { ... }) unless a flag overrides them.
+// The planner settings are the run config's (planner { ... }) unless --set planner.* overrides
+// them, with the config's own names and range checks (they change no network; nothing else
+// of the run may be set).
 // A mode name may carry "+cem". Prints one line per mode:
 //   mode=goal_sampling episodes=10 final_distance mean=0.0512 std=0.0213 plan_ms mean=14.2 fallbacks=0
 // Exit codes: 0 done, 1 runtime failure, 2 bad arguments or run folder.
@@ -58,54 +59,37 @@ std::vector<std::string> Split(const std::string& s) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  std::vector<std::string> overrides;  // --set planner.*=...
   auto parsed = tdm::common::ParseFlags(
       argc, argv, "tdm-eval", "Evaluates a trained run folder under plan modes (eq. 9, eq. 8, eq. 7, ...).",
       {{"--run", "the run folder (config.pbtxt + checkpoint.pb); required", ""},
        {"--modes", "comma-separated plan modes, each may carry +cem", "direct,goal_sampling,multi_step,multi_step+cem"},
        {"--episodes", "evaluation episodes per mode, >= 1", "10"},
        {"--seed", "the episodes' seed (same seed: same start states and goals)", "1"},
-       {"--candidates", "candidates per plan; 0 = the run's planner.num_candidates", "0"},
-       {"--segment-steps", "multi_step K; 0 = the run's planner.segment_steps", "0"},
-       {"--threads", "planner threads, 1 or 2", "2"},
-       {"--constraint-weight", "lambda; negative = the run's planner.constraint_weight", "-1"},
-       {"--precision", "fp32 or bf16; empty = the run's planner.precision", ""},
        {"--budget-ms", "planning deadline per step [ms], >= 0; 0 = none", "0"},
-       {"--trace", "write one CSV row per step and mode to this file", ""}});
+       {"--trace", "write one CSV row per step and mode to this file", ""}},
+      nullptr, "", &overrides);
   if (const int* code = std::get_if<int>(&parsed)) return *code;
   const std::map<std::string, std::string>& flags = std::get<std::map<std::string, std::string>>(parsed);
-  const std::string run = flags.at("--run"), modes = flags.at("--modes"), precision = flags.at("--precision"),
-                    trace_path = flags.at("--trace");
-  const auto episodes_flag = tdm::common::FlagInteger(flags, "--episodes");
+  const std::string run = flags.at("--run"), modes = flags.at("--modes"), trace_path = flags.at("--trace");
+  const auto episodes_flag = tdm::common::FlagIntegerIn(flags, "--episodes", 1, 1000000);
   const auto seed_flag = tdm::common::FlagUnsigned(flags, "--seed");
-  const auto candidates_flag = tdm::common::FlagInteger(flags, "--candidates");
-  const auto segment_steps_flag = tdm::common::FlagInteger(flags, "--segment-steps");
-  const auto threads_flag = tdm::common::FlagInteger(flags, "--threads");
-  const auto constraint_weight_flag = tdm::common::FlagNumber(flags, "--constraint-weight");
-  const auto budget_ms_flag = tdm::common::FlagNumber(flags, "--budget-ms");
-  for (const tdm::Status& status :
-       {episodes_flag.status(), seed_flag.status(), candidates_flag.status(), segment_steps_flag.status(),
-        threads_flag.status(), constraint_weight_flag.status(), budget_ms_flag.status()}) {
+  const auto budget_ms_flag = tdm::common::FlagNumberIn(flags, "--budget-ms", 0, 1e9);
+  for (const tdm::Status& status : {episodes_flag.status(), seed_flag.status(), budget_ms_flag.status()}) {
     if (!status.ok()) return Usage(status.message());
   }
   if (run.empty()) return Usage("--run is required");
-  if (*episodes_flag < 1 || *episodes_flag > 1000000) {
-    return Usage(fmt::format("--episodes: {} (expected in [1, 1000000])", *episodes_flag));
+  for (const std::string& o : overrides) {
+    if (o.rfind("planner.", 0) != 0) {
+      return Usage(
+          fmt::format("--set {}: tdm-eval takes planner.* only (anything else would change the run it "
+                      "evaluates)",
+                      o));
+    }
   }
-  if (*threads_flag != 1 && *threads_flag != 2)
-    return Usage(fmt::format("--threads: {} (expected 1 or 2)", *threads_flag));
-  if (*budget_ms_flag < 0) return Usage(fmt::format("--budget-ms: {} (expected >= 0)", *budget_ms_flag));
-  if (!precision.empty() && precision != "fp32" && precision != "bf16") {
-    return Usage(fmt::format("--precision: '{}' (expected fp32 or bf16)", precision));
-  }
-  const auto in_int = [](int64_t v) { return v >= 0 && v <= 1000000; };
-  if (!in_int(*candidates_flag) || !in_int(*segment_steps_flag)) {
-    return Usage(fmt::format("--candidates {} / --segment-steps {} (expected each in [0, 1000000])", *candidates_flag,
-                             *segment_steps_flag));
-  }
-  const int episodes = static_cast<int>(*episodes_flag), threads = static_cast<int>(*threads_flag);
-  const int candidates = static_cast<int>(*candidates_flag), segment_steps = static_cast<int>(*segment_steps_flag);
+  const int episodes = static_cast<int>(*episodes_flag);
   const uint64_t seed = *seed_flag;
-  const double constraint_weight = *constraint_weight_flag, budget_ms = *budget_ms_flag;
+  const double budget_ms = *budget_ms_flag;
   auto log = tdm::common::Logger("eval");
 
   auto loaded = tdm::apps::LoadTrainedRun(run);
@@ -115,11 +99,14 @@ int main(int argc, char** argv) {
   }
   tdm::apps::TrainedRun& trained = *loaded;
   tdm::common::ExperimentConfig& config = trained.config;
-  // the planner settings are the run's unless a flag overrides them (they change no network)
-  config.planner.threads = threads;
-  if (constraint_weight >= 0) config.planner.constraint_weight = constraint_weight;
-  if (precision == "bf16") config.planner.precision = tdm::common::PlannerPrecision::kBf16;
-  if (precision == "fp32") config.planner.precision = tdm::common::PlannerPrecision::kFp32;
+  // the planner settings are the run's unless --set overrides them (they change no network),
+  // through the config's own parser and checks
+  if (!overrides.empty()) {
+    auto overridden = tdm::common::ParseConfigText(tdm::common::ToText(config), overrides, tdm::actor::TaskNames(),
+                                                   run + "/config.pbtxt");
+    if (!overridden.ok()) return Usage(overridden.status().message());
+    config.planner = overridden->planner;
+  }
   tdm::actor::Env& env = *trained.env;
   const tdm::common::EnvSpec& spec = env.spec();
   const tdm::learner::TdmLearner& learner = *trained.learner;
@@ -176,9 +163,7 @@ int main(int argc, char** argv) {
     tdm::planner::PlanningControllerOptions options;
     options.mode = *mode;
     options.use_cem = cem;
-    options.num_candidates = candidates;
-    options.segment_steps = segment_steps;
-    options.budget_ms = budget_ms;
+    options.budget_ms = budget_ms;  // candidates and segments: the planner's (planner.*)
     tdm::planner::PlanningController controller(planner->get(), options, &policy);
     // a model-free baseline's direct mode is its policy alone (the planner needs a TDM critic)
     tdm::common::Controller& acting =

@@ -11,9 +11,9 @@ for run in "$@"; do
   name=$(basename "$run")
   seed=$(grep -E '^seed:' "$run/config.pbtxt" | awk '{print $2}')
   echo "== seed ${seed:-?} lambda 0 ($name)"
-  "$bin" --run "$run" --episodes "${EPISODES:-10}" --seed 1 --threads "${THREADS:-1}" --constraint-weight 0 \
+  "$bin" --run "$run" --episodes "${EPISODES:-10}" --seed 1 --set planner.threads="${THREADS:-1}" --set planner.constraint_weight=0 \
     --modes direct,goal_sampling,goal_sampling+cem,multi_step,multi_step+cem
   echo "== seed ${seed:-?} lambda 1 ($name)"
-  "$bin" --run "$run" --episodes "${EPISODES:-10}" --seed 1 --threads "${THREADS:-1}" --constraint-weight 1 \
+  "$bin" --run "$run" --episodes "${EPISODES:-10}" --seed 1 --set planner.threads="${THREADS:-1}" --set planner.constraint_weight=1 \
     --modes goal_sampling,goal_sampling+cem,multi_step,multi_step+cem
 done

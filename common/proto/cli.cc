@@ -27,11 +27,12 @@ struct Parsed {
 std::variant<Parsed, int> ParseArgs(int argc, char** argv, const std::string& program, const std::string& summary,
                                     const std::vector<CliFlag>& flags, bool with_config,
                                     std::vector<std::string>* positional = nullptr,
-                                    const std::string& positional_usage = "") {
-  std::string usage =
-      "usage: " + program + (positional_usage.empty() ? "" : " " + positional_usage) +
-      (with_config ? " --config FILE [--config FILE]... [--set field.path=value]... [options]\n" : " [options]\n") +
-      summary + "\n";
+                                    const std::string& positional_usage = "", bool with_overrides = false) {
+  std::string usage = "usage: " + program + (positional_usage.empty() ? "" : " " + positional_usage) +
+                      (with_config      ? " --config FILE [--config FILE]... [--set field.path=value]... [options]\n"
+                       : with_overrides ? " [--set field.path=value]... [options]\n"
+                                        : " [options]\n") +
+                      summary + "\n";
   if (with_config) {
     usage +=
         "  --config FILE      experiment config, protobuf text format (deploy/configs/*.pbtxt); again\n"
@@ -39,6 +40,8 @@ std::variant<Parsed, int> ParseArgs(int argc, char** argv, const std::string& pr
         "  --set PATH=VALUE   override one config field, e.g. --set run.env_steps=2000\n"
         "  --print-config     print the resolved config (every field) and exit\n";
   }
+  if (with_overrides)
+    usage += "  --set PATH=VALUE   override one field of the config the tool works on (again for more)\n";
   usage += "  --log-level LEVEL  trace, debug, info (default; or $TDM_LOG_LEVEL), warn, error\n";
   for (const CliFlag& f : flags) {
     usage += "  " + f.name + (f.is_switch ? "" : " VALUE") + "  " + f.help +
@@ -70,7 +73,7 @@ std::variant<Parsed, int> ParseArgs(int argc, char** argv, const std::string& pr
       parsed.config_paths.emplace_back(argv[++i]);
       continue;
     }
-    if (with_config && arg == "--set" && has_value) {
+    if ((with_config || with_overrides) && arg == "--set" && has_value) {
       parsed.overrides.emplace_back(argv[++i]);
       continue;
     }
@@ -119,13 +122,13 @@ Result<T> FlagValue(const std::map<std::string, std::string>& flags, const std::
 
 }  // namespace
 
-std::variant<std::map<std::string, std::string>, int> ParseFlags(int argc, char** argv, const std::string& program,
-                                                                 const std::string& summary,
-                                                                 const std::vector<CliFlag>& flags,
-                                                                 std::vector<std::string>* positional,
-                                                                 const std::string& positional_usage) {
-  auto parsed = ParseArgs(argc, argv, program, summary, flags, /*with_config=*/false, positional, positional_usage);
+std::variant<std::map<std::string, std::string>, int> ParseFlags(
+    int argc, char** argv, const std::string& program, const std::string& summary, const std::vector<CliFlag>& flags,
+    std::vector<std::string>* positional, const std::string& positional_usage, std::vector<std::string>* overrides) {
+  auto parsed = ParseArgs(argc, argv, program, summary, flags, /*with_config=*/false, positional, positional_usage,
+                          /*with_overrides=*/overrides != nullptr);
   if (const int* code = std::get_if<int>(&parsed)) return *code;
+  if (overrides != nullptr) *overrides = std::get<Parsed>(parsed).overrides;
   return std::move(std::get<Parsed>(parsed).flags);
 }
 

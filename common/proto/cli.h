@@ -43,7 +43,10 @@ std::variant<std::map<std::string, std::string>, int> ParseFlags(int argc, char*
                                                                  const std::string& summary,
                                                                  const std::vector<CliFlag>& flags,
                                                                  std::vector<std::string>* positional = nullptr,
-                                                                 const std::string& positional_usage = "");
+                                                                 const std::string& positional_usage = "",
+                                                                 std::vector<std::string>* overrides = nullptr);
+// (with `overrides`: --set PATH=VALUE may be given any number of times, collected in order,
+// for a tool that applies them to a config of its own, e.g. tdm-eval to the run's)
 
 // A flag's value as a number: the whole text, else InvalidArgument naming the flag, the value
 // and what was expected ("--episodes: '5x' (expected an integer)"). No range check (FlagIntegerIn).

@@ -15,7 +15,7 @@ train() {  # NAME STEPS OVERRIDES...
   "$build/apps/tdm-train" --config "$src/deploy/configs/point2d.pbtxt" "${sets[@]}" --log-level warn ||
     fail "tdm-train $name exit $?"
 }
-evaluate() { "$build/apps/tdm-eval" --run "$out/$1" --episodes 3 --threads 1 "${@:2}" 2>&1; }
+evaluate() { "$build/apps/tdm-eval" --run "$out/$1" --episodes 3 --set planner.threads=1 "${@:2}" 2>&1; }
 
 train tdm 200
 train ddpg 200 algorithm=DDPG relabel.tau_max=0 relabel.strategy=ROLLOUT relabel.rollout_goal_fraction=1 optim.discount=0.99
@@ -38,4 +38,12 @@ echo "$got" | grep -q "mode goal_sampling cannot evaluate this model-free baseli
 
 got=$(evaluate mb --modes model_based) || fail "model-based: $got"
 echo "$got" | grep -q "^mode=model_based episodes=3 final_distance mean=" || fail "model-based: $got"
-echo "PASS (eval): tdm modes + trace, ddpg direct and refusal, model-based MPC"
+# --set takes planner.* only, with the config's own names and ranges
+got=$(evaluate tdm --modes goal_sampling --set planner.num_candidates=64) || fail "--set planner.num_candidates: $got"
+got=$(evaluate tdm --modes direct --set run.env_steps=5)
+[[ $? == 2 ]] || fail "--set run.env_steps should be refused with exit 2: $got"
+echo "$got" | grep -q "tdm-eval takes planner.\* only" || fail "--set run.env_steps message: $got"
+got=$(evaluate tdm --modes direct --set planner.threads=7)
+[[ $? == 2 ]] || fail "--set planner.threads=7 should be refused with exit 2: $got"
+echo "$got" | grep -q "planner.threads: 7" || fail "--set planner.threads=7 message: $got"
+echo "PASS (eval): tdm modes + trace, ddpg direct and refusal, model-based MPC, --set planner.*"
