@@ -11,6 +11,7 @@
 #include "actor/uniform_controller.h"
 #include "common/log.h"
 #include "common/proto/config_io.h"
+#include "learner/node/atomic_file.h"
 #include "learner/node/checkpoint_io.h"
 #include "learner/node/replay_snapshot.h"
 #include "learner/node/run_folder.h"
@@ -179,10 +180,8 @@ Status Trainer::PrepareRunDir(bool resume, bool overwrite) {
 }
 
 Status Trainer::WriteConfigFile() const {
-  std::ofstream out(run_dir_ + "/config.pbtxt", std::ios::trunc);
-  out << config_text_;
-  if (!out) return UnavailableError("cannot write " + run_dir_ + "/config.pbtxt");
-  return OkStatus();
+  // atomically: a kill while a resume rewrites it leaves the old config or the new one
+  return learner::WriteFileAtomically(run_dir_ + "/config.pbtxt", config_text_.data(), config_text_.size());
 }
 
 Status Trainer::Resume() {
@@ -225,12 +224,12 @@ Status Trainer::Resume() {
   // the curve up to the checkpoint; rows written after it are measured again
   const std::string csv = run_dir_ + "/progress.csv";
   TDM_ASSIGN_OR_RETURN(std::vector<EvalRow> rows, ReadProgressCsv(csv));
-  TDM_RETURN_IF_ERROR(StartProgressCsv(csv));
   for (const EvalRow& row : rows) {
     if (row.env_steps > extras.env_steps) break;
     rows_.push_back(row);
-    TDM_RETURN_IF_ERROR(AppendProgressCsv(csv, row));
   }
+  // in one atomic replace: a kill during the resume leaves the old curve or the new one
+  TDM_RETURN_IF_ERROR(learner::WriteProgressCsv(csv, rows_));
   wall_offset_ = rows_.empty() ? 0.0 : rows_.back().wall_s;
   TDM_RETURN_IF_ERROR(WriteConfigFile());  // the new budget
   if (extras.open_episode_steps > 0) {

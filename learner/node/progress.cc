@@ -8,6 +8,8 @@
 
 #include <fmt/format.h>
 
+#include "learner/node/atomic_file.h"
+
 namespace tdm::learner {
 
 namespace {
@@ -88,16 +90,30 @@ Status StartProgressCsv(const std::string& path) {
   return OkStatus();
 }
 
+namespace {
+
+std::string RowText(const EvalRow& r) {
+  std::string line = fmt::format("{},{},{},{:.6f},{:.6f},{:.6g},{:.6g},{:.6g},{:.1f},{:.1f},{:.1f},{},{},{},{}",
+                                 r.env_steps, r.updates, r.episodes, r.final_distance_mean, r.final_distance_std,
+                                 r.critic_loss, r.policy_loss, r.q_mean, r.updates_per_s, r.env_steps_per_s, r.wall_s,
+                                 r.replay_size, r.nonfinite_updates, r.sim_truncations, r.rejected_episodes);
+  for (const HealthColumn& c : kHealthColumns) line += fmt::format(",{:.6g}", r.*c.field);
+  return line + '\n';
+}
+
+}  // namespace
+
 Status AppendProgressCsv(const std::string& path, const EvalRow& r) {
   std::ofstream csv(path, std::ios::app);
-  csv << fmt::format("{},{},{},{:.6f},{:.6f},{:.6g},{:.6g},{:.6g},{:.1f},{:.1f},{:.1f},{},{},{},{}", r.env_steps,
-                     r.updates, r.episodes, r.final_distance_mean, r.final_distance_std, r.critic_loss, r.policy_loss,
-                     r.q_mean, r.updates_per_s, r.env_steps_per_s, r.wall_s, r.replay_size, r.nonfinite_updates,
-                     r.sim_truncations, r.rejected_episodes);
-  for (const HealthColumn& c : kHealthColumns) csv << fmt::format(",{:.6g}", r.*c.field);
-  csv << '\n';
+  csv << RowText(r);
   if (!csv) return UnavailableError("cannot append to " + path);
   return OkStatus();
+}
+
+Status WriteProgressCsv(const std::string& path, const std::vector<EvalRow>& rows) {
+  std::string text = std::string(kHeader) + '\n';
+  for (const EvalRow& r : rows) text += RowText(r);
+  return WriteFileAtomically(path, text.data(), text.size());
 }
 
 Result<std::vector<EvalRow>> ReadProgressCsv(const std::string& path) {

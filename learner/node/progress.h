@@ -73,6 +73,9 @@ struct UpdateAverages {
 Status StartProgressCsv(const std::string& path);
 // Appends one row.
 Status AppendProgressCsv(const std::string& path, const EvalRow& row);
+// The header and `rows`, replacing the file atomically (atomic_file.h): a kill at any moment
+// leaves the old file or the new one, whole (a resume rewrites the curve up to its checkpoint).
+Status WriteProgressCsv(const std::string& path, const std::vector<EvalRow>& rows);
 // Reads a progress.csv written by the two above (for resuming a run). NotFound if missing;
 // DataLoss naming the line if the header or a row does not parse.
 Result<std::vector<EvalRow>> ReadProgressCsv(const std::string& path);
