@@ -1,6 +1,8 @@
 // tdm-flood (test tool): floods an LCM URL with datagrams no node should keep, as fast as it
 // can, for a number of seconds, and prints how many it sent.
-//   tdm-flood URL MODE SECONDS
+//   tdm-flood URL MODE SECONDS [MAX_DATAGRAMS]
+// (MAX_DATAGRAMS > 0 stops it earlier, after that many: the same flood on a fast machine and a
+// slow one)
 // MODE: big       1 MB datagrams on TDM_TRANSITIONS (within that channel's size bound) ending in
 //                 a well-formed but forged auth trailer, so every one must be hashed to be refused
 //       mid       60 kB datagrams on TDM_WEIGHTS, forged the same way
@@ -36,12 +38,13 @@ std::vector<uint8_t> Forged(size_t size, std::mt19937_64& rng) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc != 4) {
-    std::fprintf(stderr, "usage: tdm-flood URL big|mid|channels SECONDS\n");
+  if (argc != 4 && argc != 5) {
+    std::fprintf(stderr, "usage: tdm-flood URL big|mid|channels SECONDS [MAX_DATAGRAMS]\n");
     return 2;
   }
   const std::string url = argv[1], mode = argv[2];
   const double seconds = std::atof(argv[3]);
+  const long max_datagrams = argc == 5 ? std::atol(argv[4]) : 0;
   if (mode != "big" && mode != "mid" && mode != "channels") {
     std::fprintf(stderr, "tdm-flood: mode %s (expected big, mid or channels)\n", mode.c_str());
     return 2;
@@ -62,7 +65,7 @@ int main(int argc, char** argv) {
   for (int i = 0; i < 8; ++i) payloads.push_back(Forged(size, rng));
   const char* channel = mode == "big" ? tdm::wire::kTransitionsChannel : tdm::wire::kWeightsChannel;
   const char* letters = "ABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_";
-  while (std::chrono::steady_clock::now() < end) {
+  while (std::chrono::steady_clock::now() < end && (max_datagrams <= 0 || sent < max_datagrams)) {
     std::vector<uint8_t>& payload = payloads[sent % payloads.size()];
     payload[0] = static_cast<uint8_t>(sent);  // every datagram different
     std::string name = channel;
