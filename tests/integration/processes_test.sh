@@ -131,12 +131,18 @@ if [[ $case == kill_actor ]]; then
 fi
 if [[ $case == bad_messages ]]; then
   wait_for_steps 1000
+  kill -STOP "$actor_pid_0" "$actor_pid_1" "$actor_pid_2"
   # 4802 = point2d policy params (7 -> 64 -> 64 -> 2). An outsider's (unsigned), then the same
   # signed with the run key (an insider's, or a buggy node's): the decoders must catch those
   "$build/tests/integration/tdm-inject" "$url" point2d 4802 || fail "injector failed"
   "$build/tests/integration/tdm-inject" "$url" point2d 4802 "$work/run.key" || fail "injector failed"
   # and well-formed, signed messages with values no honest node sends
   "$build/tests/integration/tdm-inject" "$url" point2d 4802 "$work/run.key" values || fail "injector (values) failed"
+  # the actors pause until the learner has counted the last kinds injected, so the run cannot
+  # end before it reads them, however fast the machine
+  wait_for_log learner.log "(episode_too_long)"
+  wait_for_log learner.log "(out_of_bounds)"
+  kill -CONT "$actor_pid_0" "$actor_pid_1" "$actor_pid_2"
 fi
 if [[ $case == planner ]]; then
   wait_for_steps 1000
