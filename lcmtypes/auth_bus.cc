@@ -55,9 +55,8 @@ std::array<uint8_t, kAuthTagBytes> Tag(const AuthKey& key, std::string_view chan
   return tag;
 }
 
-// Ed25519ph over len(channel) || channel || a || b
-void SignParts(const std::array<uint8_t, 64>& secret_key, std::string_view channel, const uint8_t* a, size_t na,
-               const uint8_t* b, size_t nb, uint8_t* signature) {
+// Ed25519ph state over len(channel) || channel || a || b, what SignParts and VerifyParts sign
+crypto_sign_state SignatureState(std::string_view channel, const uint8_t* a, size_t na, const uint8_t* b, size_t nb) {
   crypto_sign_state state;
   crypto_sign_init(&state);
   const uint8_t length = static_cast<uint8_t>(channel.size());
@@ -65,18 +64,18 @@ void SignParts(const std::array<uint8_t, 64>& secret_key, std::string_view chann
   crypto_sign_update(&state, reinterpret_cast<const uint8_t*>(channel.data()), channel.size());
   crypto_sign_update(&state, a, na);
   crypto_sign_update(&state, b, nb);
+  return state;
+}
+
+void SignParts(const std::array<uint8_t, 64>& secret_key, std::string_view channel, const uint8_t* a, size_t na,
+               const uint8_t* b, size_t nb, uint8_t* signature) {
+  crypto_sign_state state = SignatureState(channel, a, na, b, nb);
   crypto_sign_final_create(&state, signature, nullptr, secret_key.data());
 }
 
 bool VerifyParts(const std::array<uint8_t, kKeyBytes>& public_key, std::string_view channel, const uint8_t* a,
                  size_t na, const uint8_t* b, size_t nb, const uint8_t* signature) {
-  crypto_sign_state state;
-  crypto_sign_init(&state);
-  const uint8_t length = static_cast<uint8_t>(channel.size());
-  crypto_sign_update(&state, &length, 1);
-  crypto_sign_update(&state, reinterpret_cast<const uint8_t*>(channel.data()), channel.size());
-  crypto_sign_update(&state, a, na);
-  crypto_sign_update(&state, b, nb);
+  crypto_sign_state state = SignatureState(channel, a, na, b, nb);
   return crypto_sign_final_verify(&state, signature, public_key.data()) == 0;
 }
 

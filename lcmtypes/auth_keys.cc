@@ -66,6 +66,25 @@ Result<std::string> ReadBytes(const std::string& path, size_t n) {
   return bytes;
 }
 
+// A new file `path` holding `data`, mode 0600, never over an existing one (FailedPrecondition);
+// Unavailable if it cannot be written whole (the partial file is removed).
+Status WriteSecretFile(const std::string& path, const void* data, size_t size) {
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
+  if (fd < 0) {
+    if (errno == EEXIST)
+      return FailedPreconditionError(fmt::format("key file {} exists; it is never overwritten", path));
+    return UnavailableError(fmt::format("cannot create key file {}: {}", path, std::strerror(errno)));
+  }
+  const ssize_t written = ::write(fd, data, size);
+  const bool ok = written == static_cast<ssize_t>(size) && ::fsync(fd) == 0;
+  ::close(fd);
+  if (!ok) {
+    ::unlink(path.c_str());
+    return UnavailableError(fmt::format("cannot write key file {}: {}", path, std::strerror(errno)));
+  }
+  return OkStatus();
+}
+
 }  // namespace
 
 // ---- roles
@@ -130,22 +149,9 @@ Status WriteRoleKeyFile(const std::string& path, const RoleKey& key) {
   bytes.append(reinterpret_cast<const char*>(key.seed.data()), key.seed.size());
   for (const auto& pk : key.public_keys) bytes.append(reinterpret_cast<const char*>(pk.data()), pk.size());
   TDM_CHECK(bytes.size() == kRoleKeyFileBytes, "WriteRoleKeyFile: layout");
-  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
-  if (fd < 0) {
-    sodium_memzero(bytes.data(), bytes.size());
-    if (errno == EEXIST)
-      return FailedPreconditionError(fmt::format("key file {} exists; it is never overwritten", path));
-    return UnavailableError(fmt::format("cannot create key file {}: {}", path, std::strerror(errno)));
-  }
-  const ssize_t written = ::write(fd, bytes.data(), bytes.size());
+  const Status written = WriteSecretFile(path, bytes.data(), bytes.size());
   sodium_memzero(bytes.data(), bytes.size());
-  const bool ok = written == static_cast<ssize_t>(kRoleKeyFileBytes) && ::fsync(fd) == 0;
-  ::close(fd);
-  if (!ok) {
-    ::unlink(path.c_str());
-    return UnavailableError(fmt::format("cannot write key file {}: {}", path, std::strerror(errno)));
-  }
-  return OkStatus();
+  return written;
 }
 
 Result<NodeKey> ReadNodeKeyFile(const std::string& path) {
@@ -216,23 +222,11 @@ Result<AuthKey> ReadKeyFile(const std::string& path) {
 
 Status WriteNewKeyFile(const std::string& path) {
   TDM_CHECK(SodiumReady(), "libsodium failed to initialise");
-  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
-  if (fd < 0) {
-    if (errno == EEXIST)
-      return FailedPreconditionError(fmt::format("key file {} exists; it is never overwritten", path));
-    return UnavailableError(fmt::format("cannot create key file {}: {}", path, std::strerror(errno)));
-  }
   std::array<uint8_t, kKeyBytes> bytes{};
   randombytes_buf(bytes.data(), bytes.size());
-  const ssize_t written = ::write(fd, bytes.data(), bytes.size());
+  const Status written = WriteSecretFile(path, bytes.data(), bytes.size());
   sodium_memzero(bytes.data(), bytes.size());
-  const bool ok = written == static_cast<ssize_t>(kKeyBytes) && ::fsync(fd) == 0;
-  ::close(fd);
-  if (!ok) {
-    ::unlink(path.c_str());
-    return UnavailableError(fmt::format("cannot write key file {}: {}", path, std::strerror(errno)));
-  }
-  return OkStatus();
+  return written;
 }
 
 AuthKey RandomKey() {
