@@ -9,7 +9,11 @@
 #include <cstdlib>
 #include <deque>
 #include <exception>
+#include <functional>
+#include <map>
 #include <mutex>
+#include <shared_mutex>
+#include <unordered_set>
 #include <utility>
 #include <vector>
 
@@ -35,6 +39,27 @@ constexpr int kQueueCapacity = 16384;
 constexpr size_t kQueueBytes = size_t{64} << 20;
 // LCM messages moved into the queue per HandleFor, at most
 constexpr int kMaxDrainPerHandle = 4 * kMaxMessagesPerHandle;
+
+// LCM 1.3.1 keeps an entry (the name and a handler list, about 100 bytes) for every channel name
+// it ever receives, subscribed or not, and never forgets one (lcm.c, lcm_get_handlers): 6.6
+// million random names in 60 s took a node to 673 MB. The bus therefore watches the names LCM
+// hears through a sentinel subscription (every name but tdm's fixed channels, whose big
+// messages it would otherwise reassemble) and renews its lcm_t, which drops the cache, once
+// kRenewAfterNewNames names it had not seen before have arrived since the last renewal, or
+// kRenewAfterNamesPerWindow of them within one kNameWindow. The sentinel holds few messages
+// (kSentinelCapacity), so between two HandleFor calls it may see only a sample of a fast
+// flood; the window rule bounds the cache by the flood's rate times kNameWindow all the same.
+// A network's honest channels are few and are learned once (kMaxKnownNames).
+constexpr size_t kRenewAfterNewNames = 4096;
+constexpr size_t kRenewAfterNamesPerWindow = 128;
+constexpr std::chrono::seconds kNameWindow{2};
+constexpr int kSentinelCapacity = 16;
+constexpr size_t kMaxKnownNames = 4096;
+// tdm's channels with a fixed name, which the sentinel leaves out (a run's prefix is not
+// known here; prefixed names are watched like any other, at the cost of reassembling them)
+constexpr const char* kFixedChannels[] = {kTransitionsChannel, kWeightsChannel,   kControlChannel,
+                                          kPlanRequestChannel, kPlanReplyChannel, kRobotCommandChannel,
+                                          kRobotStatusChannel, kRobotEstopChannel};
 
 struct LcmDeleter {
   void operator()(lcm_t* lcm) const {
@@ -73,6 +98,48 @@ std::string ExactChannelRegex(std::string_view channel) {
   return regex;
 }
 
+}  // namespace
+
+// A trie of names, for the regex of every name except them.
+struct NameTrie {
+  bool terminal = false;
+  std::map<char, NameTrie> children;
+};
+
+// ERE (LCM anchors it) for the complement of the trie's names below `node`: what continues a
+// prefix that is not itself a name. `node` has children, or is terminal (a leaf).
+static std::string ComplementBelow(const NameTrie& node) {
+  if (node.children.empty()) return ".+";  // past a leaf: any non-empty continuation
+  std::string excluded;
+  for (const auto& [c, child] : node.children) excluded += c;
+  std::string regex = "([^" + excluded + "].*";
+  for (const auto& [c, child] : node.children) {
+    regex += '|';
+    if (!IsChannelWordChar(c)) regex += '\\';
+    regex += c;
+    // the name may end at `child` unless `child` is itself one of the names
+    regex += "(" + ComplementBelow(child) + (child.terminal ? ")" : ")?");
+  }
+  return regex + ")";
+}
+
+std::string RegexOfEveryNameBut(const std::vector<std::string>& names) {
+  NameTrie root;
+  for (const std::string& name : names) {
+    TDM_CHECK(!name.empty(), "RegexOfEveryNameBut: an empty name");
+    NameTrie* node = &root;
+    for (char c : name) {
+      TDM_CHECK(IsChannelWordChar(c), "RegexOfEveryNameBut: '{}' holds '{}', expected [A-Za-z0-9_]", name, c);
+      node = &node->children[c];
+    }
+    node->terminal = true;
+  }
+  if (root.children.empty()) return ".+";
+  return ComplementBelow(root);
+}
+
+namespace {
+
 struct SubscriptionContext;
 
 // Messages moved out of LCM, waiting for their handlers (HandleFor's thread only).
@@ -89,10 +156,35 @@ struct PendingQueue {
 
 struct SubscriptionContext {
   std::string channel;
+  std::string regex;  // what LCM was given, kept to subscribe again on a renewed lcm_t
+  int capacity = 0;   // LCM's queue for it [messages]
   common::Bus::Handler handler;
   common::DropCounters* drops = nullptr;
   PendingQueue* queue = nullptr;
 };
+
+// The names the sentinel subscription saw (HandleFor's thread only; hashes, so a long name
+// costs no more than a short one).
+struct NameWatch {
+  std::unordered_set<uint64_t> known;  // names seen before, kept across renewals
+  size_t new_since_renewal = 0;
+  size_t new_in_window = 0;
+  std::chrono::steady_clock::time_point window_start = std::chrono::steady_clock::now();
+  int64_t renewals = 0;
+};
+
+void NoteChannelName(const lcm_recv_buf_t*, const char* channel, void* user) {
+  auto* watch = static_cast<NameWatch*>(user);
+  try {
+    const uint64_t hash = std::hash<std::string_view>{}(std::string_view(channel));
+    if (watch->known.count(hash) != 0) return;
+    if (watch->known.size() < kMaxKnownNames) watch->known.insert(hash);
+    ++watch->new_since_renewal;
+    ++watch->new_in_window;
+  } catch (...) {
+    // nothing may escape into LCM's C code (an insert that cannot allocate is skipped)
+  }
+}
 
 void CountException(SubscriptionContext* context, size_t size, const std::string& what) {
   try {
@@ -146,7 +238,73 @@ struct LcmBus::Impl {
   std::mutex mutex;                                                 // guards subscriptions
   std::vector<std::unique_ptr<SubscriptionContext>> subscriptions;  // outlive lcm (declared first)
   PendingQueue queue;
+  bool watch_names = false;  // not for memq://, which hears only its own process
+  NameWatch names;
+  std::shared_mutex lcm_mutex;  // Publish and Subscribe share it; a renewal replaces lcm under it
   LcmPtr lcm;
+
+  // Subscribes `context` on `target` with its regex and capacity; false if LCM refuses.
+  static bool SubscribeOn(lcm_t* target, SubscriptionContext* context) {
+    lcm_subscription_t* subscription = lcm_subscribe(target, context->regex.c_str(), &EnqueueRaw, context);
+    if (subscription == nullptr) return false;
+    if (lcm_subscription_set_queue_capacity(subscription, context->capacity) != 0) {
+      lcm_unsubscribe(target, subscription);
+      return false;
+    }
+    return true;
+  }
+  bool WatchOn(lcm_t* target) {
+    static const std::string regex = [] {
+      std::vector<std::string> fixed(std::begin(kFixedChannels), std::end(kFixedChannels));
+      return RegexOfEveryNameBut(fixed);
+    }();
+    lcm_subscription_t* subscription = lcm_subscribe(target, regex.c_str(), &NoteChannelName, &names);
+    return subscription != nullptr && lcm_subscription_set_queue_capacity(subscription, kSentinelCapacity) == 0;
+  }
+  // A fresh lcm_t with every subscription (and the sentinel) in place of the old one, whose
+  // name cache goes with it. Messages LCM received since the last drain are lost with it, as
+  // are datagrams that arrive while the sockets change over (a fraction of a millisecond).
+  void Renew(size_t new_names) {
+    std::lock_guard<std::mutex> lock(mutex);
+    LcmPtr fresh(lcm_create(url.c_str()));
+    bool ok = fresh != nullptr && WatchOn(fresh.get());
+    for (size_t i = 0; ok && i < subscriptions.size(); ++i) ok = SubscribeOn(fresh.get(), subscriptions[i].get());
+    if (!ok) {  // keep the old one: a cache that grows beats a bus that is gone
+      drops->Count(common::DropCounters::kOtherChannels, "lcm_renew_failed",
+                   "lcm_create or lcm_subscribe failed on '" + url + "' while renewing LCM's channel-name cache");
+      return;
+    }
+    {
+      std::unique_lock<std::shared_mutex> exclusive(lcm_mutex);
+      lcm.swap(fresh);
+    }
+    fresh.reset();   // lcm_destroy: joins the old receive thread, frees the old cache
+    malloc_trim(0);  // and gives the cache's pages back to the OS
+    ++names.renewals;
+    drops->Count(common::DropCounters::kOtherChannels, "channel_name_flood",
+                 std::to_string(new_names) +
+                     " channel names not seen before arrived since the last renewal (expected " + "fewer than " +
+                     std::to_string(kRenewAfterNewNames) + ", and fewer than " +
+                     std::to_string(kRenewAfterNamesPerWindow) + " in " + std::to_string(kNameWindow.count()) +
+                     " s): LCM's cache of names renewed");
+  }
+  // after a drain: renew when the names say so
+  void MaybeRenew() {
+    if (!watch_names) return;
+    const auto now = std::chrono::steady_clock::now();
+    const bool window_over = now - names.window_start >= kNameWindow;
+    const size_t in_window = names.new_in_window;
+    if (window_over) {
+      names.window_start = now;
+      names.new_in_window = 0;
+    }
+    if (names.new_since_renewal >= kRenewAfterNewNames || (window_over && in_window >= kRenewAfterNamesPerWindow)) {
+      const size_t count = names.new_since_renewal;
+      names.new_since_renewal = 0;
+      names.new_in_window = 0;
+      Renew(count);
+    }
+  }
 };
 
 std::string WithReceiveBuffer(const std::string& url, int bytes) {
@@ -192,6 +350,10 @@ Result<std::unique_ptr<LcmBus>> LcmBus::Create(const std::string& url, common::D
   auto impl = std::make_unique<Impl>();
   impl->url = resolved;
   impl->drops = drops;
+  impl->watch_names = !StartsWith(resolved, "memq://");
+  if (impl->watch_names && !impl->WatchOn(lcm.get())) {
+    return InternalError("LcmBus::Create: LCM refused the channel-name sentinel subscription on '" + resolved + "'");
+  }
   impl->lcm = std::move(lcm);
   return std::unique_ptr<LcmBus>(new LcmBus(std::move(impl)));
 }
@@ -209,6 +371,7 @@ Status LcmBus::Publish(std::string_view channel, const std::vector<uint8_t>& byt
     return InvalidArgumentError("LcmBus::Publish(channel=" + name + "): message of " + std::to_string(bytes.size()) +
                                 " bytes, expected at most " + std::to_string(LCM_MAX_MESSAGE_SIZE));
   }
+  std::shared_lock<std::shared_mutex> shared(impl_->lcm_mutex);
   const int rc = lcm_publish(impl_->lcm.get(), name.c_str(), bytes.data(), static_cast<unsigned int>(bytes.size()));
   if (rc != 0) {
     return UnavailableError("LcmBus::Publish(channel=" + name + ", " + std::to_string(bytes.size()) + " bytes) on '" +
@@ -239,37 +402,35 @@ Status LcmBus::SubscribeMatching(std::string_view channel, const std::string& re
   if (!handler) return InvalidArgumentError("LcmBus::Subscribe(channel=" + std::string(channel) + "): empty handler");
   auto context = std::make_unique<SubscriptionContext>();
   context->channel = std::string(channel);
+  context->regex = regex;
   context->handler = std::move(handler);
   context->drops = impl_->drops;
   context->queue = &impl_->queue;
-
-  std::lock_guard<std::mutex> lock(impl_->mutex);
-  lcm_subscription_t* subscription = lcm_subscribe(impl_->lcm.get(), regex.c_str(), &EnqueueRaw, context.get());
-  if (subscription == nullptr) {
-    return InvalidArgumentError("LcmBus::Subscribe(channel=" + context->channel +
-                                "): lcm_subscribe failed for regex '" + regex + "' (not a regex LCM can compile?)");
-  }
   // LCM's default of 30 queued messages per subscription drops honest bursts; unlimited lets
   // a flood take the memory
   // in messages: for tdm's channels as many of the channel's largest as kQueueBytes holds, within
   // [16, 16384] (LCM keeps each until HandleFor moves it: a flood of big datagrams between two
   // calls must not pile up); other channels, whose sizes are not known here, 16384
   const std::optional<size_t> largest = KnownMaxMessageBytes(channel);
-  const int capacity = capacity_override > 0 ? capacity_override
-                       : largest ? static_cast<int>(std::clamp<size_t>(kQueueBytes / *largest, 16, kQueueCapacity))
-                                 : kQueueCapacity;
-  if (lcm_subscription_set_queue_capacity(subscription, capacity) != 0) {
-    lcm_unsubscribe(impl_->lcm.get(), subscription);
-    return InternalError("LcmBus::Subscribe(channel=" + context->channel + "): lcm_subscription_set_queue_capacity(" +
-                         std::to_string(capacity) + ") failed");
+  context->capacity = capacity_override > 0 ? capacity_override
+                      : largest ? static_cast<int>(std::clamp<size_t>(kQueueBytes / *largest, 16, kQueueCapacity))
+                                : kQueueCapacity;
+
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  std::shared_lock<std::shared_mutex> shared(impl_->lcm_mutex);
+  if (!Impl::SubscribeOn(impl_->lcm.get(), context.get())) {
+    return InvalidArgumentError("LcmBus::Subscribe(channel=" + context->channel +
+                                "): lcm_subscribe failed for regex '" + regex + "' with a queue of " +
+                                std::to_string(context->capacity) + " (not a regex LCM can compile?)");
   }
   impl_->subscriptions.push_back(std::move(context));
   return OkStatus();
 }
 
+int64_t LcmBus::renewals() const { return impl_->names.renewals; }
+
 Result<int> LcmBus::HandleFor(std::chrono::milliseconds timeout) {
   const int timeout_ms = static_cast<int>(std::clamp<int64_t>(timeout.count(), 0, INT_MAX));
-  lcm_t* lcm = impl_->lcm.get();
   PendingQueue& queue = impl_->queue;
   // 1. move what LCM holds into the queue: lcm_handle_timeout dispatches (queues) at most one
   // message per call, >0 one, 0 timed out (with timeout 0: nothing pending), <0 error. Wait
@@ -277,7 +438,7 @@ Result<int> LcmBus::HandleFor(std::chrono::milliseconds timeout) {
   // one LCM message queues a copy per matching subscription; the first is marked
   auto take = [&](int wait_ms) {
     const size_t before = queue.messages.size();
-    const int got = lcm_handle_timeout(lcm, wait_ms);
+    const int got = lcm_handle_timeout(impl_->lcm.get(), wait_ms);
     if (queue.messages.size() > before) queue.messages[before].first = true;
     return got;
   };
@@ -292,6 +453,7 @@ Result<int> LcmBus::HandleFor(std::chrono::milliseconds timeout) {
   }
   // (an error after some messages arrived is left for the next call to report)
   for (int drained = 0; rc > 0 && drained < kMaxDrainPerHandle; ++drained) rc = take(0);
+  impl_->MaybeRenew();  // LCM's queue is empty now, or as good as: the moment to change it
   // 2. hand the queue to the handlers, oldest first
   int handled = 0;
   while (!queue.messages.empty() && (handled < kMaxMessagesPerHandle || !queue.messages.front().first)) {

@@ -7,6 +7,9 @@
 // then it hands at most 4096 queued messages to their handlers, oldest first. The transitions'
 // seqs show any loss as a gap, resent. A handler that throws is caught here (handlers
 // are called from C) and counted as ("<channel>", "handler_exception").
+// LCM caches every channel name it hears and never forgets one; a flood of new names (past
+// 4096 since the last renewal, or 128 in 2 s) makes HandleFor renew the lcm_t, subscriptions
+// and all, counted as ("<other channels>", "channel_name_flood").
 // For udpm:// URLs without recv_buf_size, Create adds recv_buf_size=8388608 (the kernel
 // may clamp it to net.core.rmem_max; LCM then warns). An empty URL means $LCM_DEFAULT_URL,
 // else LCM's default udpm://239.255.76.67:7667?ttl=0; url() is the URL actually opened.
@@ -14,6 +17,7 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "common/bus.h"
 #include "common/drop_counters.h"
@@ -37,6 +41,8 @@ class LcmBus : public common::Bus {
   Status SubscribeRegex(const std::string& regex, Handler handler);
 
   const std::string& url() const;
+  // How often the bus renewed its lcm_t because of a flood of channel names (HandleFor's thread).
+  int64_t renewals() const;
 
  private:
   // `capacity`: LCM's queue for it [messages]; 0 = from the channel's largest message
@@ -45,6 +51,10 @@ class LcmBus : public common::Bus {
   explicit LcmBus(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
 };
+
+// An LCM regex (POSIX extended, anchored by LCM) matching every channel name except `names`
+// (each of [A-Za-z0-9_]+).
+std::string RegexOfEveryNameBut(const std::vector<std::string>& names);
 
 // Adds recv_buf_size to a udpm URL that lacks it; other URLs are returned unchanged.
 std::string WithReceiveBuffer(const std::string& url, int bytes = 8 << 20);

@@ -42,10 +42,10 @@ for _ in $(seq 600); do
   kill -0 "$learner" 2>/dev/null || fail "the learner exited before the floods"
   sleep 0.1
 done
-# Random channel names are capped at a count (TDM_FLOOD_MAX_CHANNELS, default 500000; 0 = none):
-# LCM keeps an entry per name it hears, so that flood is bounded by its count, not its rate, and
-# the test must not depend on how fast this machine sends (bench/RESULTS.md section 30)
-max_channels=${TDM_FLOOD_MAX_CHANNELS:-500000}
+# Random channel names: LCM keeps an entry per name it hears, and the bus renews its lcm_t
+# under such a flood (lcmtypes/lcm_bus.h), so the flood needs no cap. TDM_FLOOD_MAX_CHANNELS
+# caps the names sent (0, the default: none).
+max_channels=${TDM_FLOOD_MAX_CHANNELS:-0}
 flood() {  # flood mode $1 for $seconds s while sampling RSS
   local cap=0; [[ $1 == channels ]] && cap=$max_channels
   "$build/tests/integration/tdm-flood" "$url" "$1" "$seconds" "$cap" >> flood.log 2>&1 &
