@@ -3,7 +3,11 @@
 //             [--set ...]
 // With robot.use_bridge the env is the hardware bridge (actor/hardware) on its own LCM
 // instance (robot.lcm_url, else the same URL) and the robot prefix (--robot-prefix overrides).
-// Exit codes: 0 the learner ended the run (or SIGINT/SIGTERM), 1 runtime failure, 2 bad config.
+// An actor waits for its learner, warning every 30 s, and exits 1 once none has been heard for
+// --learner-timeout-s (at the start, or after the learner went quiet): one started after its
+// run ended, or whose learner died, does not wait for ever.
+// Exit codes: 0 the learner ended the run, 130/143 SIGINT/SIGTERM, 1 runtime failure (no learner
+// included), 2 bad config.
 
 #include <chrono>
 #include <cstdlib>
@@ -33,6 +37,10 @@ int main(int argc, char** argv) {
            {"--run-id", "run id on the wire (default: run.name)", ""},
            {"--channel-prefix", "prefix for every channel name", ""},
            {"--seed", "rollout seed (default: derived from seed and actor id)", ""},
+           {"--learner-timeout-s",
+            "exit 1 when no learner has been heard for this long, at the start or after it went quiet "
+            "(0: wait for ever)",
+            "600"},
            {"--robot-prefix", "robot channel prefix with robot.use_bridge (default: robot.channel_prefix)", ""}},
           /*robot_key_flag=*/true),
       tdm::actor::TaskNames());
@@ -44,7 +52,8 @@ int main(int argc, char** argv) {
   tdm::actor::ActorNodeOptions options;
   auto actor_id = tdm::common::FlagIntegerIn(cli.flags, "--actor-id", 0, 9999);
   auto seed = cli.flags["--seed"].empty() ? tdm::Result<uint64_t>(0) : tdm::common::FlagUnsigned(cli.flags, "--seed");
-  for (const tdm::Status& bad : {actor_id.status(), seed.status()}) {
+  auto learner_timeout_s = tdm::common::FlagNumberIn(cli.flags, "--learner-timeout-s", 0, 1e7);
+  for (const tdm::Status& bad : {actor_id.status(), seed.status(), learner_timeout_s.status()}) {
     if (bad.ok()) continue;
     tdm::common::Logger("tdm-actor")->error("{}", bad.message());
     return tdm::common::kConfigErrorExitCode;
@@ -130,13 +139,27 @@ int main(int argc, char** argv) {
   }
   bus->auth->CountDropsInto((*node)->mutable_drops());
   if (robot_bus.auth) robot_bus.auth->CountDropsInto((*node)->mutable_drops());
-  const auto started = std::chrono::steady_clock::now();
-  bool warned_no_learner = false;
+  double next_warning_s = 5;  // of learner quiet: 5 s, then every 30 s
   while (!tdm::common::StopRequested() && !(*node)->stopped()) {
-    if (!warned_no_learner && !(*node)->heard_learner() &&
-        std::chrono::steady_clock::now() - started > std::chrono::seconds(5)) {
-      warned_no_learner = true;
-      log->warn("actor {}: {}", options.actor_id, tdm::wire::NoPeerHint("learner", bus->lcm->url(), options.run_id));
+    const double quiet_s = (*node)->learner_quiet_s();
+    if (quiet_s < next_warning_s - 30) next_warning_s = 5;  // heard again
+    if (*learner_timeout_s > 0 && quiet_s >= *learner_timeout_s) {
+      log->error(
+          "actor {}: no learner heard for {:.0f} s (--learner-timeout-s {}): {}. It exits; start it with the "
+          "learner, or with --learner-timeout-s 0 to wait for ever.",
+          options.actor_id, quiet_s, *learner_timeout_s,
+          (*node)->heard_learner() ? "the learner went quiet (ended, crashed or cut off)"
+                                   : "none was heard since the start (its run may be over)");
+      return 1;
+    }
+    if (quiet_s >= next_warning_s) {
+      next_warning_s = quiet_s + 30;
+      if ((*node)->heard_learner()) {
+        log->warn("actor {}: the learner has been quiet for {:.0f} s; waiting (exit after {:.0f} s)", options.actor_id,
+                  quiet_s, *learner_timeout_s);
+      } else {
+        log->warn("actor {}: {}", options.actor_id, tdm::wire::NoPeerHint("learner", bus->lcm->url(), options.run_id));
+      }
     }
     auto handled = bus->bus()->HandleFor(std::chrono::milliseconds((*node)->waiting() ? 5 : 0));
     if (!handled.ok() && !tdm::common::StopRequested()) log->error("{}", handled.status().ToString());

@@ -295,6 +295,8 @@ Status ActorNode::PublishEpisode(const common::Episode& episode) {
   return OkStatus();
 }
 
+double ActorNode::learner_quiet_s() const { return NowSeconds() - last_control_s_; }
+
 Status ActorNode::Tick() {
   waiting_ = false;
   if (!stopped_) {

@@ -78,6 +78,8 @@ class ActorNode {
 
   // A control message from the learner has arrived.
   bool heard_learner() const { return have_control_; }
+  // Seconds since the last control message from the learner, or since the node was made.
+  double learner_quiet_s() const;
   bool stopped() const { return stopped_; }  // the learner said the run is over
   // A stop that does not list this process counts only when sent this long after its start
   // [us]: past the wire's clock skew bound, so no earlier run's stop can be it.

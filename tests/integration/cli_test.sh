@@ -30,4 +30,9 @@ for bad in "--episodes abc" "--episodes 5x" "--threads 3" "--budget-ms -1"; do
   ((rc == 2)) || fail "tdm-eval $bad exited $rc, expected 2"
   [[ $err == *"${bad%% *}"* ]] || fail "tdm-eval $bad did not name the flag: $err"
 done
+# an actor with no learner (memq: none can be there) waits --learner-timeout-s, then exits 1 saying why
+err=$(timeout 60 "$build/apps/tdm-actor" --config "$(dirname "$0")/../../deploy/configs/point2d.pbtxt" --insecure \
+  --lcm-url memq:// --learner-timeout-s 1 2>&1); rc=$?
+((rc == 1)) || fail "tdm-actor with no learner and --learner-timeout-s 1 exited $rc, expected 1: $err"
+[[ $err == *"no learner heard for"*"its run may be over"* ]] || fail "tdm-actor did not say it heard no learner: $err"
 echo "PASS (cli)"
