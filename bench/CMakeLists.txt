@@ -4,7 +4,7 @@ add_executable(tdm_gemm_bench gemm_bench.cc)
 target_link_libraries(tdm_gemm_bench PRIVATE tdm_common tdm_proto tdm_warnings)
 
 # distributed runtime benches (bench/RESULTS.md section 4; bench/run_runtime_bench.sh)
-add_executable(tdm_transport_bench transport_bench.cc)
+add_executable(tdm_transport_bench transport_bench.cc transport_publisher.cc)
 target_link_libraries(tdm_transport_bench PRIVATE tdm_learner_node tdm_actor_mujoco tdm_proto tdm_wire tdm_warnings)
 target_compile_definitions(tdm_transport_bench PRIVATE TDM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_executable(tdm_weights_latency_bench weights_latency_bench.cc)

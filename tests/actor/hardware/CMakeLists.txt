@@ -1,1 +1,2 @@
 tdm_test(hardware_bridge_test SOURCES hardware_bridge_test.cc LIBS tdm_actor_hardware)
+tdm_test(bridge_estop_test SOURCES bridge_estop_test.cc LIBS tdm_actor_hardware)
