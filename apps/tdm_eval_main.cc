@@ -182,7 +182,8 @@ int main(int argc, char** argv) {
         trace << ',' << tdm::common::MetricDistance(spec.goal, reached, *step.goal) << '\n';
       };
     }
-    auto result = tdm::actor::Evaluate(env, acting, episodes, config.relabel.tau_max, rng, observer);
+    auto result = tdm::actor::Evaluate(env, acting, episodes, tdm::common::RolloutTauMax(config, config.eval_control),
+                                       rng, observer);
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (!result.ok()) {
       log->error("{}", result.status().ToString());

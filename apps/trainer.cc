@@ -95,8 +95,8 @@ Result<std::unique_ptr<Trainer>> Trainer::Create(const common::ExperimentConfig&
         trainer->explore_planner_.get(), planner::PlanningControllerOptionsFromConfig(config.control),
         trainer->policy_.get());
   }
-  trainer->worker_ = std::make_unique<actor::RolloutWorker>(trainer->env_.get(), config.exploration,
-                                                            config.relabel.tau_max, rollout_seed);
+  trainer->worker_ = std::make_unique<actor::RolloutWorker>(
+      trainer->env_.get(), config.exploration, common::RolloutTauMax(config, config.control), rollout_seed);
   return trainer;
 }
 

@@ -180,6 +180,9 @@ struct ControlConfig {
   int segment_steps = 0;              // multi_step K [env steps]; 0 = the planner's default
   bool best_effort = false;           // past the deadline, take the planner's best plan so far
   int num_planners = 0;               // > 0: actor i asks only planner-(i % num_planners); 0 = any
+  // The rollout horizon: the tau given at an episode's start, counting down each step and
+  // wrapping to it after 0 (docs/reference.md §1.6); -1 = relabel.tau_max, as the authors ran.
+  int rollout_tau_max = -1;
 
   template <typename Archive>
   void Serialize(Archive* a) {
@@ -191,6 +194,7 @@ struct ControlConfig {
     TDM_CONFIG_FIELD(a, segment_steps);
     TDM_CONFIG_FIELD(a, best_effort);
     TDM_CONFIG_FIELD(a, num_planners);
+    TDM_CONFIG_FIELD(a, rollout_tau_max);
   }
 };
 
@@ -353,5 +357,11 @@ struct ExperimentConfig {
     TDM_CONFIG_FIELD(a, run);
   }
 };
+
+// The tau a rollout under `control` (config.control or config.eval_control) starts from and
+// cycles down from: control.rollout_tau_max, or relabel.tau_max when that is -1.
+inline int RolloutTauMax(const ExperimentConfig& config, const ControlConfig& control) {
+  return control.rollout_tau_max >= 0 ? control.rollout_tau_max : config.relabel.tau_max;
+}
 
 }  // namespace tdm::common

@@ -301,7 +301,7 @@ class PyRun {
 
   py::dict spec_dict() const { return SpecDict(spec()); }
   std::string algorithm() const { return common::AlgorithmName(run_.config.algorithm); }
-  int tau_max() const { return run_.config.relabel.tau_max; }
+  int tau_max() const { return common::RolloutTauMax(run_.config, run_.config.eval_control); }
   int64_t updates() const { return run_.learner->counters().updates; }
   int64_t env_steps() const { return run_.extras.env_steps; }
   std::string config_text() const { return common::ToText(run_.config); }

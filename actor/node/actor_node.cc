@@ -50,13 +50,13 @@ Result<std::unique_ptr<ActorNode>> ActorNode::Create(const common::ExperimentCon
   node->identity_ = wire::Identity{options.run_id, fmt::format("actor-{}", options.actor_id)};
   node->dims_ = wire::Dims{spec.observation_dim, spec.action_dim, spec.goal_dim()};
   node->policy_ = std::make_unique<Policy>(spec, PolicyNetwork(spec, config.policy));
-  node->worker_ =
-      std::make_unique<RolloutWorker>(node->env_.get(), config.exploration, config.relabel.tau_max, options.seed);
+  node->worker_ = std::make_unique<RolloutWorker>(node->env_.get(), config.exploration,
+                                                  common::RolloutTauMax(config, config.control), options.seed);
   node->assembler_ = std::make_unique<wire::WeightsAssembler>("policy", node->policy_->network().num_params(),
                                                               &node->drops_, node->Channel(wire::kWeightsChannel));
   // weights whose forward pass gives a NaN action never reach the env
   const Policy* policy = node->policy_.get();
-  const int tau_max = config.relabel.tau_max;
+  const int tau_max = common::RolloutTauMax(config, config.control);
   node->assembler_->SetValidator(
       [policy, tau_max](const Eigen::VectorXf& params) { return policy->TrialForward(params, tau_max); });
   if (config.control.use_planner_service) {

@@ -203,6 +203,11 @@ std::vector<std::string> ValidationProblems(const ExperimentConfig& c, const std
              ">= 0; 0 = the planner's default");
     p.Expect(control->num_planners >= 0 && control->num_planners <= 1024, path + ".num_planners", control->num_planners,
              "in [0, 1024]; 0 = any planner");
+    // the critic and policy never see a tau past relabel.tau_max in training
+    p.Expect(control->rollout_tau_max == -1 ||
+                 (control->rollout_tau_max >= 0 && control->rollout_tau_max <= c.relabel.tau_max),
+             path + ".rollout_tau_max", control->rollout_tau_max,
+             fmt::format("in [-1, relabel.tau_max = {}]; -1 = relabel.tau_max", c.relabel.tau_max));
   }
   p.Expect(!c.eval_control.use_planner_service, "eval_control.use_planner_service", "true",
            "false: evaluation plans in process");

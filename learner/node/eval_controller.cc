@@ -15,7 +15,7 @@ Result<std::unique_ptr<EvalController>> EvalController::Create(const common::Exp
   auto eval = std::make_unique<EvalController>();
   eval->control_ = config.eval_control;
   eval->episodes_ = config.eval.episodes;
-  eval->tau_max_ = config.relabel.tau_max;
+  eval->tau_max_ = common::RolloutTauMax(config, config.eval_control);
   if (config.eval_control.mode != common::PlanMode::kDirect) {
     TDM_ASSIGN_OR_RETURN(eval->planner_, planner::Planner::CreateForRun(spec, config, config.seed + 29));
   }

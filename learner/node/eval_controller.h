@@ -32,7 +32,7 @@ class EvalController {
                                                         const common::EnvSpec& spec);
 
   // Installs the learner's current networks (into `policy` and the planner) and runs the
-  // run's noise-free evaluation episodes (eval.episodes, tau cycling from relabel.tau_max) on
+  // run's noise-free evaluation episodes (eval.episodes, tau cycling from eval_control.rollout_tau_max) on
   // `env` with the configured action source, seeds from `rng`.
   Result<actor::EvalResult> Evaluate(const TdmLearner& learner, actor::Policy* policy, actor::Env& env,
                                      common::Rng& rng);

@@ -337,6 +337,25 @@ TEST(ConfigIo, ValidateRejectsNonFiniteAndOutOfRangeNumbers) {
   EXPECT_NE(m.find("8 problems"), std::string::npos) << m;
 }
 
+// The rollout horizon is relabel.tau_max unless set, and never past what training sees.
+TEST(ConfigIo, RolloutTauMaxDefaultsToTauMaxAndStaysWithinIt) {
+  ExperimentConfig config;
+  config.relabel.tau_max = 15;
+  EXPECT_EQ(RolloutTauMax(config, config.control), 15);
+  config.control.rollout_tau_max = 4;
+  EXPECT_EQ(RolloutTauMax(config, config.control), 4);
+  EXPECT_EQ(RolloutTauMax(config, config.eval_control), 15) << "evaluation has its own";
+  EXPECT_TRUE(Validate(config, kTasks).ok());
+  config.control.rollout_tau_max = 16;
+  config.eval_control.rollout_tau_max = -2;
+  const Status status = Validate(config, kTasks);
+  ASSERT_FALSE(status.ok());
+  for (const char* line : {"control.rollout_tau_max: 16 (expected in [-1, relabel.tau_max = 15]",
+                           "eval_control.rollout_tau_max: -2 (expected in [-1, relabel.tau_max = 15]"}) {
+    EXPECT_NE(status.message().find(line), std::string::npos) << line << "\n" << status.message();
+  }
+}
+
 TEST(ConfigIo, ZeroHiddenLayersAndNoEvalAreValid) {
   ExperimentConfig config;
   config.critic.hidden.clear();
