@@ -4,8 +4,9 @@
 #   trainer      deterministic single-process training (tdm-train, the Python package's tests)
 #   embedded     learner and actors in one process over memq:// (tdm-run)
 #   trained_run  a finished run folder loaded back (tdm-eval, the Python package)
+#   video_writer frames into a video file through ffmpeg (tdm-eval --video)
 add_library(tdm_apps)
-target_sources(tdm_apps PRIVATE trainer.cc embedded.cc trained_run.cc)
+target_sources(tdm_apps PRIVATE trainer.cc embedded.cc trained_run.cc video_writer.cc)
 target_include_directories(tdm_apps PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(tdm_apps
   PUBLIC tdm_learner_node tdm_actor tdm_actor_node tdm_planner tdm_wire

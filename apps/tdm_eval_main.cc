@@ -9,6 +9,9 @@
 // run, or its last episode boundary when the budget ended inside an episode (tdm-train).
 // --trace writes one CSV row per step and mode: the goal-space features reached, the goal,
 // the task metric, and for stage tasks the stage the heuristic was in (1 reach, 2 push).
+// --video FILE.mp4 writes every evaluated episode (each mode in turn), one frame per env step
+// at the task's control rate, drawn by MuJoCo offscreen (actor/mujoco/renderer.h: EGL, no
+// display needed) with the goal markers, and encoded by ffmpeg.
 // The planner settings are the run config's (planner { ... }) unless --set planner.* overrides
 // them, with the config's own names and range checks (they change no network; nothing else
 // of the run may be set).
@@ -16,6 +19,7 @@
 //   mode=goal_sampling episodes=10 final_distance mean=0.0512 std=0.0213 plan_ms mean=14.2 fallbacks=0
 // Exit codes: 0 done, 1 runtime failure, 2 bad arguments or run folder.
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -29,10 +33,12 @@
 #include <spdlog/spdlog.h>
 
 #include "actor/mujoco/mujoco_env.h"
+#include "actor/mujoco/renderer.h"
 #include "actor/mujoco/tasks.h"
 #include "actor/policy.h"
 #include "actor/rollout.h"
 #include "apps/trained_run.h"
+#include "apps/video_writer.h"
 #include "common/log.h"
 #include "common/proto/cli.h"
 #include "common/proto/config_io.h"
@@ -67,7 +73,9 @@ int main(int argc, char** argv) {
        {"--episodes", "evaluation episodes per mode, >= 1", "10"},
        {"--seed", "the episodes' seed (same seed: same start states and goals)", "1"},
        {"--budget-ms", "planning deadline per step [ms], >= 0; 0 = none", "0"},
-       {"--trace", "write one CSV row per step and mode to this file", ""}},
+       {"--trace", "write one CSV row per step and mode to this file", ""},
+       {"--video", "write a video of the evaluated episodes to this file (.mp4; needs ffmpeg)", ""},
+       {"--video-size", "the video's frame, WIDTHxHEIGHT (even, at most 640x480)", "480x360"}},
       nullptr, "", &overrides);
   if (const int* code = std::get_if<int>(&parsed)) return *code;
   const std::map<std::string, std::string>& flags = std::get<std::map<std::string, std::string>>(parsed);
@@ -79,6 +87,11 @@ int main(int argc, char** argv) {
     if (!status.ok()) return Usage(status.message());
   }
   if (run.empty()) return Usage("--run is required");
+  tdm::actor::RenderOptions render;
+  const std::string video_path = flags.at("--video");
+  if (std::sscanf(flags.at("--video-size").c_str(), "%dx%d", &render.width, &render.height) != 2) {
+    return Usage(fmt::format("--video-size {}: expected WIDTHxHEIGHT, e.g. 480x360", flags.at("--video-size")));
+  }
   for (const std::string& o : overrides) {
     if (o.rfind("planner.", 0) != 0) {
       return Usage(
@@ -126,6 +139,33 @@ int main(int argc, char** argv) {
     for (int i = 0; i < spec.goal_dim(); ++i) trace << ",goal_" << i;
     trace << ",distance\n";
   }
+  // the video: frames of the env's MuJoCo state after every step
+  std::unique_ptr<tdm::actor::OffscreenRenderer> renderer;
+  std::unique_ptr<tdm::apps::VideoWriter> video;
+  auto* mujoco = dynamic_cast<tdm::actor::MujocoEnv*>(&env);
+  if (!video_path.empty()) {
+    if (mujoco == nullptr) return Usage("--video needs a MuJoCo task");
+    tdm::actor::RenderOptions options = tdm::actor::RenderOptionsForTask(spec.name, mujoco->model());
+    options.width = render.width;
+    options.height = render.height;
+    auto created = tdm::actor::OffscreenRenderer::Create(mujoco->model(), options);
+    if (!created.ok() && created.status().code() == tdm::StatusCode::kInvalidArgument) {
+      return Usage("--video-size: " + created.status().message());
+    }
+    if (!created.ok()) {
+      log->error("--video: {}", created.status().ToString());
+      return 1;
+    }
+    renderer = std::move(created).value();
+    const double fps = std::clamp(1.0 / std::max(1e-3, spec.control_dt_s), 5.0, 60.0);
+    auto opened = tdm::apps::VideoWriter::Open(video_path, options.width, options.height, fps);
+    if (!opened.ok()) {
+      log->error("{}", opened.status().ToString());
+      return 1;
+    }
+    video = std::move(opened).value();
+  }
+  tdm::Status video_status;
   for (const std::string& name : Split(modes)) {
     const bool cem = name.size() > 4 && name.substr(name.size() - 4) == "+cem";
     auto mode = tdm::planner::ParsePlanMode(cem ? name.substr(0, name.size() - 4) : name);
@@ -171,8 +211,13 @@ int main(int argc, char** argv) {
     tdm::common::Rng rng(seed);  // the same episodes for every mode
     const auto start = std::chrono::steady_clock::now();
     tdm::actor::EvalObserver observer;
-    if (trace.is_open()) {
+    if (trace.is_open() || video) {
       observer = [&](const tdm::actor::EvalStep& step) {
+        if (video && video_status.ok()) {
+          auto frame = renderer->Render(mujoco->data());
+          video_status = frame.ok() ? video->Write(*frame) : frame.status();
+        }
+        if (!trace.is_open()) return;
         const Eigen::VectorXd reached = env.GoalOf(*step.next_observation);
         int stage = 0;  // of the state the action was chosen in
         if (spec.stages.enabled) stage = tdm::common::StageOneEnded(spec.stages, env.GoalOf(*step.observation)) ? 2 : 1;
@@ -189,6 +234,10 @@ int main(int argc, char** argv) {
       log->error("{}", result.status().ToString());
       return 1;
     }
+    if (!video_status.ok()) {
+      log->error("--video {}: {}", video_path, video_status.ToString());
+      return 1;
+    }
     const double plans = static_cast<double>(std::max<int64_t>(1, controller.plans()));
     std::printf(
         "mode=%s episodes=%d final_distance mean=%.4f std=%.4f plan_ms mean=%.2f fallbacks=%lld wall_s=%.1f%s%s\n",
@@ -196,6 +245,15 @@ int main(int argc, char** argv) {
         static_cast<long long>(controller.fallbacks()), wall,
         controller.last_error().empty() ? "" : " last_error=", controller.last_error().c_str());
     std::fflush(stdout);
+  }
+  if (video) {
+    const int64_t frames = video->frames();
+    if (const tdm::Status closed = video->Close(); !closed.ok()) {
+      log->error("--video {}: {}", video_path, closed.ToString());
+      return 1;
+    }
+    std::printf("video=%s frames=%lld size=%dx%d\n", video_path.c_str(), static_cast<long long>(frames),
+                renderer->width(), renderer->height());
   }
   return 0;
 }

@@ -70,5 +70,7 @@ set(CPACK_DEBIAN_PACKAGE_DEPENDS "libeigen3-dev, libspdlog-dev, liblcm-dev, libs
 if(TDM_BUILD_PYTHON)
   string(APPEND CPACK_DEBIAN_PACKAGE_DEPENDS ", python3, python3-numpy")  # the tdm Python package
 endif()
+# tdm-eval --video and render(): MuJoCo offscreen on Mesa's EGL, encoded by ffmpeg
+set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "libegl-mesa0, libgl1-mesa-dri, ffmpeg")
 set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
 include(CPack)

@@ -56,10 +56,11 @@ constexpr std::chrono::seconds kNameWindow{2};
 constexpr int kSentinelCapacity = 16;
 constexpr size_t kMaxKnownNames = 4096;
 // tdm's channels with a fixed name, which the sentinel leaves out (a run's prefix is not
-// known here; prefixed names are watched like any other, at the cost of reassembling them)
-constexpr const char* kFixedChannels[] = {kTransitionsChannel, kWeightsChannel,   kControlChannel,
-                                          kPlanRequestChannel, kPlanReplyChannel, kRobotCommandChannel,
-                                          kRobotStatusChannel, kRobotEstopChannel};
+// known here; prefixed names are watched like any other, at the cost of reassembling them),
+// and LCM's own self test, which every udpm lcm_t sends when it starts receiving.
+constexpr const char* kFixedChannels[] = {kTransitionsChannel, kWeightsChannel,    kControlChannel,
+                                          kPlanRequestChannel, kPlanReplyChannel,  kRobotCommandChannel,
+                                          kRobotStatusChannel, kRobotEstopChannel, "LCM_SELF_TEST"};
 
 struct LcmDeleter {
   void operator()(lcm_t* lcm) const {
@@ -243,6 +244,15 @@ struct LcmBus::Impl {
   std::shared_mutex lcm_mutex;  // Publish and Subscribe share it; a renewal replaces lcm under it
   LcmPtr lcm;
 
+  // Moves one message from LCM into the queue (lcm_handle_timeout: >0 one, 0 none within
+  // wait_ms, <0 error). One LCM message queues a copy per matching subscription; the first is
+  // marked, so HandleFor counts messages, not copies.
+  int Take(int wait_ms) {
+    const size_t before = queue.messages.size();
+    const int got = lcm_handle_timeout(lcm.get(), wait_ms);
+    if (queue.messages.size() > before) queue.messages[before].first = true;
+    return got;
+  }
   // Subscribes `context` on `target` with its regex and capacity; false if LCM refuses.
   static bool SubscribeOn(lcm_t* target, SubscriptionContext* context) {
     lcm_subscription_t* subscription = lcm_subscribe(target, context->regex.c_str(), &EnqueueRaw, context);
@@ -267,8 +277,11 @@ struct LcmBus::Impl {
   void Renew(size_t new_names) {
     std::lock_guard<std::mutex> lock(mutex);
     LcmPtr fresh(lcm_create(url.c_str()));
-    bool ok = fresh != nullptr && WatchOn(fresh.get());
+    // the sentinel last: a message queued for it alone would take the queue slot of the next
+    // subscription that matches it (LCM counts queued messages per subscription, not per message)
+    bool ok = fresh != nullptr;
     for (size_t i = 0; ok && i < subscriptions.size(); ++i) ok = SubscribeOn(fresh.get(), subscriptions[i].get());
+    ok = ok && WatchOn(fresh.get());
     if (!ok) {  // keep the old one: a cache that grows beats a bus that is gone
       drops->Count(common::DropCounters::kOtherChannels, "lcm_renew_failed",
                    "lcm_create or lcm_subscribe failed on '" + url + "' while renewing LCM's channel-name cache");
@@ -435,13 +448,7 @@ Result<int> LcmBus::HandleFor(std::chrono::milliseconds timeout) {
   // 1. move what LCM holds into the queue: lcm_handle_timeout dispatches (queues) at most one
   // message per call, >0 one, 0 timed out (with timeout 0: nothing pending), <0 error. Wait
   // only when nothing is queued already.
-  // one LCM message queues a copy per matching subscription; the first is marked
-  auto take = [&](int wait_ms) {
-    const size_t before = queue.messages.size();
-    const int got = lcm_handle_timeout(impl_->lcm.get(), wait_ms);
-    if (queue.messages.size() > before) queue.messages[before].first = true;
-    return got;
-  };
+  auto take = [this](int wait_ms) { return impl_->Take(wait_ms); };
   errno = 0;
   int rc = take(queue.messages.empty() ? timeout_ms : 0);
   // a signal (SIGINT, SIGTERM: the node is asked to stop) interrupts LCM's wait: nothing was

@@ -13,6 +13,7 @@
 #include <pybind11/stl.h>
 
 #include <chrono>
+#include <cstring>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -24,6 +25,7 @@
 #include <Eigen/Core>
 
 #include "actor/mujoco/mujoco_env.h"
+#include "actor/mujoco/renderer.h"
 #include "actor/mujoco/tasks.h"
 #include "apps/trained_run.h"
 #include "common/drop_counters.h"
@@ -365,9 +367,24 @@ class PyEnv {
     return env_->FinalDistance(s.col(0).cast<double>(), g.col(0).cast<double>());
   }
   py::dict spec() const { return SpecDict(env_->spec()); }
+  // The current state drawn by MuJoCo offscreen (EGL): height x width x 3 uint8, top row first.
+  py::array_t<uint8_t> Render(int width, int height) {
+    if (!renderer_ || renderer_->width() != width || renderer_->height() != height) {
+      renderer_.reset();
+      actor::RenderOptions options = actor::RenderOptionsForTask(env_->spec().name, env_->model());
+      options.width = width;
+      options.height = height;
+      renderer_ = Take(actor::OffscreenRenderer::Create(env_->model(), options));
+    }
+    const std::vector<uint8_t> frame = Take(renderer_->Render(env_->data()));
+    py::array_t<uint8_t> out({height, width, 3});
+    std::memcpy(out.mutable_data(), frame.data(), frame.size());
+    return out;
+  }
 
  private:
   std::unique_ptr<actor::MujocoEnv> env_;
+  std::unique_ptr<actor::OffscreenRenderer> renderer_;  // made at the first render
 };
 
 }  // namespace
@@ -411,6 +428,8 @@ PYBIND11_MODULE(_tdm, m) {
       .def("set_goal", &PyEnv::SetGoal, py::arg("goal"))
       .def_property_readonly("goal", &PyEnv::goal)
       .def("final_distance", &PyEnv::FinalDistance, py::arg("obs"), py::arg("goal"))
-      .def_property_readonly("spec", &PyEnv::spec);
+      .def_property_readonly("spec", &PyEnv::spec)
+      .def("render", &PyEnv::Render, py::arg("width") = 480, py::arg("height") = 360,
+           "the current state drawn offscreen (MuJoCo on EGL): height x width x 3 uint8");
   m.def("task_names", [] { return tdm::actor::TaskNames(); });
 }

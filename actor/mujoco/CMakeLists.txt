@@ -46,10 +46,11 @@ std::vector<EmbeddedModel> EmbeddedModels() {
 add_library(tdm_actor_mujoco)
 target_sources(tdm_actor_mujoco PRIVATE
   mujoco_env.cc
+  renderer.cc
   tasks.cc
   ${tdm_embedded_cc}
 )
 target_include_directories(tdm_actor_mujoco PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(tdm_actor_mujoco
   PUBLIC tdm_actor tdm_common mujoco::mujoco
-  PRIVATE tdm_warnings)
+  PRIVATE tdm_warnings OpenGL::EGL)

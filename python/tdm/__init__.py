@@ -36,7 +36,8 @@ def load_run(path):
     return Run(str(path))
 
 
-def make_env(name, render_mode=None, horizon=0):
+def make_env(name, render_mode=None, horizon=0, **render_size):
     """Task `name` (see task_names()) with gymnasium's API (tdm.gym.GoalEnv); horizon 0 keeps
-    the task's own."""
-    return GoalEnv(name, render_mode=render_mode, horizon=horizon)
+    the task's own. render_mode="rgb_array" makes render() return frames (render_width,
+    render_height)."""
+    return GoalEnv(name, render_mode=render_mode, horizon=horizon, **render_size)

@@ -13,7 +13,10 @@ gymnasium-robotics' goal environments:
 
 Actions are normalised to [-1, 1] (the task maps them onto its actuators). The goal is drawn
 from the task's own distribution at reset, or given with reset(options={"goal": g}).
-render() is not available yet: tdm's Python package has no offscreen renderer.
+With render_mode="rgb_array", render() returns the current state as a height x width x 3 uint8
+frame, drawn by MuJoCo offscreen on EGL (no display needed; Debian: libegl-mesa0 and
+libgl1-mesa-dri), goal markers included. render_width / render_height (default 480 x 360, even,
+at most 640 x 480) set its size.
 """
 import numpy as np
 
@@ -22,13 +25,13 @@ from .spaces import Box, Dict
 
 
 class GoalEnv:
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": ["rgb_array"]}
 
-    def __init__(self, name, render_mode=None, horizon=0):
-        if render_mode is not None:
-            raise ValueError(f"render_mode={render_mode!r}: tdm environments cannot render yet "
-                             "(no offscreen renderer in the Python package); use render_mode=None")
-        self.render_mode = None
+    def __init__(self, name, render_mode=None, horizon=0, render_width=480, render_height=360):
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode={render_mode!r}: expected None or 'rgb_array'")
+        self.render_mode = render_mode
+        self.render_width, self.render_height = int(render_width), int(render_height)
         self._env = Env(name, horizon)
         spec = self._env.spec
         self.spec = spec
@@ -88,7 +91,11 @@ class GoalEnv:
         return float(self._env.final_distance(obs["observation"], self._goal))
 
     def render(self):
-        raise NotImplementedError("tdm environments cannot render yet (no offscreen renderer in the Python package)")
+        """The current state as a height x width x 3 uint8 frame (render_mode="rgb_array"), or
+        None when the env was made without a render mode (as gymnasium's)."""
+        if self.render_mode is None:
+            return None
+        return self._env.render(self.render_width, self.render_height)
 
     def close(self):
         self._env = None

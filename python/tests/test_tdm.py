@@ -269,7 +269,27 @@ def test_make_env_has_gymnasiums_api_with_goal_dicts():
     with pytest.raises(ValueError, match="goal"):
         env.reset(options={"goal": [1.0, 2.0, 3.0]})
     with pytest.raises(ValueError, match="render_mode"):
-        tdm.make_env("point2d", render_mode="rgb_array")
-    with pytest.raises(NotImplementedError):
-        env.render()
+        tdm.make_env("point2d", render_mode="human")
+    assert env.render() is None  # made without a render mode, as gymnasium's
+    env.close()
+
+
+def test_render_draws_the_state_and_the_goal():
+    """rgb_array frames from MuJoCo offscreen (EGL): the size asked for, and they change when
+    the point moves or the goal marker does."""
+    env = tdm.make_env("point2d", render_mode="rgb_array", render_width=160, render_height=120)
+    assert "rgb_array" in env.metadata["render_modes"]
+    env.reset(seed=3, options={"goal": np.array([0.5, 0.5], dtype=np.float32)})
+    first = env.render()
+    assert first.shape == (120, 160, 3) and first.dtype == np.uint8
+    assert first.std() > 5, "a blank frame"
+    for _ in range(10):
+        env.step(np.array([1.0, -1.0], dtype=np.float32))
+    moved = env.render()
+    assert np.abs(moved.astype(int) - first.astype(int)).sum() > 0, "the point moved; the frame did not"
+    env.reset(seed=3, options={"goal": np.array([-0.5, -0.5], dtype=np.float32)})
+    regoaled = env.render()
+    assert np.abs(regoaled.astype(int) - first.astype(int)).sum() > 0, "the goal moved; the frame did not"
+    with pytest.raises(Exception, match="even sizes"):
+        tdm.make_env("point2d", render_mode="rgb_array", render_width=161).render()
     env.close()

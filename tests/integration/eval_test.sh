@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # tdm-eval end to end on point2d runs of each kind: a TDM run in two modes with --trace, a
 # model-free baseline with its policy (and a TDM mode refused, naming what is expected), and
-# a model-based run through the dynamics model in its checkpoint.
+# a model-based run through the dynamics model in its checkpoint, and a video of a TDM run.
 #   eval_test.sh BUILD_DIR SOURCE_DIR
 set -uo pipefail
 build=$1 src=$2
@@ -46,4 +46,15 @@ echo "$got" | grep -q "tdm-eval takes planner.\* only" || fail "--set run.env_st
 got=$(evaluate tdm --modes direct --set planner.threads=7)
 [[ $? == 2 ]] || fail "--set planner.threads=7 should be refused with exit 2: $got"
 echo "$got" | grep -q "planner.threads: 7" || fail "--set planner.threads=7 message: $got"
-echo "PASS (eval): tdm modes + trace, ddpg direct and refusal, model-based MPC, --set planner.*"
+# --video: MuJoCo offscreen (EGL) through ffmpeg; the file decodes, one frame per step, frames change
+got=$(evaluate tdm --modes direct --episodes 2 --video "$out/eval.mp4" --video-size 320x240) || fail "--video: $got"
+echo "$got" | grep -q "^video=$out/eval.mp4 frames=50 size=320x240" || fail "--video line: $got"
+probe=$(ffprobe -v error -count_frames -select_streams v:0 -show_entries stream=nb_read_frames,width,height \
+  -of csv=p=0 "$out/eval.mp4") || fail "ffprobe cannot read the video: $probe"
+[[ $probe == "320,240,50" ]] || fail "the video is $probe, expected 320,240,50 (width, height, frames)"
+distinct=$(ffmpeg -v error -i "$out/eval.mp4" -f framemd5 - | grep -v '^#' | awk -F, '{print $NF}' | sort -u | wc -l)
+((distinct > 10)) || fail "only $distinct distinct frames of 50: the video does not move"
+got=$(evaluate tdm --modes direct --video "$out/bad.mp4" --video-size 333x240)
+[[ $? == 2 ]] || fail "--video-size 333x240 should be refused with exit 2: $got"
+echo "$got" | grep -q "expected even sizes" || fail "--video-size message: $got"
+echo "PASS (eval): tdm modes + trace, ddpg direct and refusal, model-based MPC, --set planner.*, --video"
