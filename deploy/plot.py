@@ -20,6 +20,10 @@ its seeds with the band from the lowest to the highest seed; for run folders one
 --paper names the figure in docs/paper_curves.json (default: from the task in the folder
 name: reacher7dof -> reacher, pusher2d -> pusher, ...); --paper-labels picks its curves
 (default: the ones matching the folder's labels, TDM always). Needs gnuplot.
+
+--filmstrip RUN_DIR puts a row of frames of one evaluation episode of that trained run under
+the curve (tdm-eval --video, then ffmpeg picks --frames evenly spaced frames): what the
+numbers look like. Needs ffmpeg and tdm-eval (BUILD_DIR/apps, build/apps, or PATH).
 """
 import argparse
 import csv
@@ -69,6 +73,8 @@ def main():
     p.add_argument("--ylabel", default="final distance to goal")
     p.add_argument("--xmax", type=float, default=0)
     p.add_argument("--health", default="", help="also write the learner-health grid to this PNG")
+    p.add_argument("--filmstrip", default="", help="a trained run folder: frames of one of its episodes under the curve")
+    p.add_argument("--frames", type=int, default=6, help="frames in the filmstrip")
     a = p.parse_args()
     if a.health:
         code = plot_health(a.out, a.health, a.title)
@@ -174,7 +180,60 @@ set xrange [0:{xmax}]
 set yrange [0:*]
 plot {', '.join(plots)}
 """
-    return run_gnuplot(script, os.path.join(tmp, "plot.gp"), png)
+    code = run_gnuplot(script, os.path.join(tmp, "plot.gp"), png)
+    if code or not a.filmstrip:
+        return code
+    return add_filmstrip(png, a.filmstrip, a.frames, tmp)
+
+
+def find_binary(name):
+    for d in (os.path.join(os.environ.get("BUILD_DIR", ""), "apps"), os.path.join(ROOT, "build", "apps")):
+        if os.path.exists(os.path.join(d, name)):
+            return os.path.join(d, name)
+    return name  # from PATH (the installed package)
+
+
+def add_filmstrip(png, run, frames, tmp):
+    """Appends under `png` a row of `frames` frames of one evaluation episode of `run`."""
+    if frames < 1:
+        print("plot: --frames must be >= 1", file=sys.stderr)
+        return 2
+    video = os.path.join(tmp, "episode.mp4")
+    config = open(os.path.join(run, "config.pbtxt")).read() if os.path.exists(os.path.join(run, "config.pbtxt")) else ""
+    mode = "model_based" if "MODEL_BASED" in config.split("control {")[0] else "direct"
+    cmd = [find_binary("tdm-eval"), "--run", run, "--modes", mode, "--episodes", "1", "--video", video,
+           "--video-size", "320x240"]
+    try:
+        done = subprocess.run(cmd, capture_output=True, text=True)
+    except FileNotFoundError:
+        print("plot: --filmstrip needs tdm-eval (build it, or install tdm)", file=sys.stderr)
+        return 1
+    if done.returncode != 0:
+        print(f"plot: --filmstrip: tdm-eval failed: {done.stderr.strip() or done.stdout.strip()}", file=sys.stderr)
+        return 1
+    count = next((int(w.split("=")[1]) for w in done.stdout.split() if w.startswith("frames=")), 0)
+    if count < 1:
+        print(f"plot: --filmstrip: tdm-eval wrote no frames: {done.stdout.strip()}", file=sys.stderr)
+        return 1
+    picks = sorted({round(i * (count - 1) / max(1, frames - 1)) for i in range(frames)})
+    select = "+".join(f"eq(n\\,{n})" for n in picks)
+    strip = os.path.join(tmp, "strip.png")
+    out = os.path.join(tmp, "with_strip.png")
+    try:
+        subprocess.run(["ffmpeg", "-v", "error", "-y", "-i", video, "-vf",
+                        f"select={select},tile={len(picks)}x1", "-frames:v", "1", strip], check=True)
+        # the strip scaled to the curve's width, under it
+        subprocess.run(["ffmpeg", "-v", "error", "-y", "-i", png, "-i", strip, "-filter_complex",
+                        "[1][0]scale2ref=w=iw:h=ow/mdar[s][c];[c][s]vstack", "-frames:v", "1", out], check=True)
+    except FileNotFoundError:
+        print("plot: --filmstrip needs ffmpeg (sudo apt-get install ffmpeg)", file=sys.stderr)
+        return 1
+    except subprocess.CalledProcessError as e:
+        print(f"plot: --filmstrip: ffmpeg failed ({e})", file=sys.stderr)
+        return 1
+    os.replace(out, png)
+    print(f"plot: put {len(picks)} frames of {run} under {png}")
+    return 0
 
 
 HEALTH = [("eval_final_distance_mean", "final distance"), ("q_min", "min Q"), ("target_mean", "mean TD target"),

@@ -161,7 +161,7 @@ RenderOptions RenderOptionsForTask(const std::string& task, const mjModel* model
     options.elevation_deg = -20;
   } else if (task == "point2d") {
     options.elevation_deg = -90;  // planar tasks: from above
-    options.distance_scale = 0.9;
+    options.distance_scale = 0.5;
   } else if (task.rfind("pusher", 0) == 0) {
     options.elevation_deg = -90;
     options.distance_scale = 1.5;

@@ -87,5 +87,13 @@ if command -v gnuplot >/dev/null; then
   python3 "$src/deploy/plot.py" "$out/tdm_s0" "$out/tdm_s1" --png "$out/runs.png" > /dev/null ||
     fail "plot of run folders failed"
   [[ -s $out/runs.png ]] || fail "no PNG from run folders"
+  # a filmstrip of one episode of a trained run under the curve: the PNG grows by a row
+  if command -v ffmpeg >/dev/null; then
+    BUILD_DIR=$build python3 "$src/deploy/plot.py" "$out" --png "$out/strip.png" --filmstrip "$out/tdm_s0" \
+      > /dev/null || fail "plot --filmstrip failed"
+    png_height() { python3 -c "import struct,sys; d=open(sys.argv[1],'rb').read(24); print(struct.unpack('>I', d[20:24])[0])" "$1"; }
+    (($(png_height "$out/strip.png") > $(png_height "$out/curves.png") + 100)) ||
+      fail "the filmstrip PNG is $(png_height "$out/strip.png") px high, the curve alone $(png_height "$out/curves.png")"
+  fi
 fi
 echo "PASS (experiment): 4 runs, summary, resume, extend$(command -v gnuplot >/dev/null && echo ', plot')"
