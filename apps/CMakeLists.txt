@@ -12,6 +12,17 @@ target_link_libraries(tdm_apps
   PUBLIC tdm_learner_node tdm_actor tdm_actor_node tdm_planner tdm_wire
   PRIVATE tdm_proto tdm_actor_mujoco tdm_warnings)
 
+# tdm_run: libtdm_run.so, the installed C++ interface to a trained run (run_reader.h). Only
+# tdm::run's symbols leave it; everything it is built from stays inside.
+add_library(tdm_run SHARED run_reader.cc)
+target_include_directories(tdm_run PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/apps>
+                                   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(tdm_run PRIVATE tdm_apps tdm_actor_mujoco tdm_proto tdm_warnings)
+target_link_options(tdm_run PRIVATE "-Wl,--version-script=${CMAKE_CURRENT_SOURCE_DIR}/run_reader.map"
+                    "-Wl,--exclude-libs,ALL")
+set_target_properties(tdm_run PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
+                      LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/run_reader.map)
+
 function(tdm_app name source)
   add_executable(${name} ${source})
   target_link_libraries(${name} PRIVATE ${ARGN} tdm_warnings)

@@ -33,12 +33,17 @@ import json
 import math
 import os
 import re
+import shutil
 import signal
 import subprocess
 import sys
 import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+# the source tree's deploy/configs, or the installed package's share/tdm/configs
+CONFIGS = os.path.join(ROOT, "deploy", "configs")
+if not os.path.isdir(CONFIGS):
+    CONFIGS = os.path.join(ROOT, "configs")
 PAPER_KEYS = {"reacher7dof": "reacher", "pusher2d": "pusher", "pusher2d_shaped": "pusher",
               "half_cheetah_vel": "cheetah",
               "ant_pos": "ant_position", "ant_pos_vel": "ant_pos_vel"}
@@ -303,6 +308,8 @@ def main():
     a = p.parse_args()
 
     train = os.path.join(a.build, "apps", "tdm-train")
+    if not os.access(train, os.X_OK) and shutil.which("tdm-train"):
+        train = shutil.which("tdm-train")  # the installed package
     if not os.access(train, os.X_OK):
         print(f"experiment: {train} not built; run deploy/setup.sh", file=sys.stderr)
         return 2
@@ -321,14 +328,14 @@ def main():
     out = a.out or os.path.join(ROOT, "runs", "experiments", a.task)
     os.makedirs(out, exist_ok=True)
     runs = []  # (label, config files, overrides)
-    task_config = os.path.join(ROOT, "deploy", "configs", a.task + ".pbtxt")
+    task_config = os.path.join(CONFIGS, a.task + ".pbtxt")
     if not os.path.exists(task_config):
         print(f"experiment: no config {task_config} for task {a.task}", file=sys.stderr)
         return 2
     for algo in [x for x in a.algorithms.split(",") if x]:
         configs = [task_config]
         if algo != "tdm":
-            configs.append(os.path.join(ROOT, "deploy", "configs", "algorithms", algo + ".pbtxt"))
+            configs.append(os.path.join(CONFIGS, "algorithms", algo + ".pbtxt"))
             if not os.path.exists(configs[-1]):
                 known = sorted(f[:-6] for f in os.listdir(os.path.dirname(configs[-1])) if f.endswith(".pbtxt"))
                 print(f"experiment: no overlay {configs[-1]} for algorithm {algo} (expected tdm or one of "

@@ -43,6 +43,9 @@ if [[ -z ${TDM_LAUNCH_SIGNALS:-} ]]; then
 fi
 root=$(cd "$(dirname "$0")/.." && pwd)
 bin=${BUILD_DIR:-$root/build}
+# the binaries: the build's, else (the installed package) the ones on PATH
+apps=$bin/apps
+if [[ ! -x $apps/tdm-learner ]] && command -v tdm-learner > /dev/null; then apps=$(dirname "$(command -v tdm-learner)"); fi
 configs=() actors=2 planners="" url="udpm://239.255.76.67:7667?ttl=0" record=0 resume=() logs="" sets=()
 bridge=0 robot_sim=0 robot_rate="" robot_prefix=ARM key="" robot_key=""
 while (($#)); do
@@ -71,10 +74,10 @@ if ((robot_sim && !bridge)); then echo "launch.sh: --robot-sim needs --bridge" >
 if ((bridge)); then
   sets+=(--set "robot.use_bridge=true")
   [[ -n $robot_rate ]] && sets+=(--set "robot.sim_rate_hz=$robot_rate")
-  ((robot_sim)) && { [[ -x $bin/apps/tdm-robot-sim ]] || { echo "launch.sh: tdm-robot-sim not built" >&2; exit 1; }; }
+  ((robot_sim)) && { [[ -x $apps/tdm-robot-sim ]] || { echo "launch.sh: tdm-robot-sim not built" >&2; exit 1; }; }
 fi
 for b in tdm-learner tdm-actor; do
-  [[ -x $bin/apps/$b ]] || { echo "launch.sh: $b not built; run deploy/setup.sh" >&2; exit 1; }
+  [[ -x $apps/$b ]] || { echo "launch.sh: $b not built; run deploy/setup.sh" >&2; exit 1; }
 done
 
 # udpm needs a route for multicast; a host with only loopback has none
@@ -84,7 +87,7 @@ if [[ $url == udpm://* ]]; then
     cat >&2 <<MSG
 launch.sh: this host has no route for multicast group $group, so LCM udpm cannot work.
 Fix (loopback only, until reboot):   sudo ip route add 224.0.0.0/4 dev lo
-Or run everything in one process:    $bin/apps/tdm-run ${configs[*]}
+Or run everything in one process:    $apps/tdm-run ${configs[*]}
 MSG
     exit 1
   fi
@@ -92,7 +95,7 @@ fi
 
 # planners: as asked, else one when the actors explore through the service
 # the resolved config (files, overlays and --set together), checked before any node starts
-resolved=$("$bin/apps/tdm-learner" "${configs[@]}" "${sets[@]}" --print-config) || exit 2
+resolved=$("$apps/tdm-learner" "${configs[@]}" "${sets[@]}" --print-config) || exit 2
 if [[ -z $planners ]]; then
   planners=0
   # evaluation never uses the service, so any use_planner_service: true is control's
@@ -100,18 +103,18 @@ if [[ -z $planners ]]; then
     planners=1
   fi
 fi
-((planners == 0)) || [[ -x $bin/apps/tdm-planner ]] || { echo "launch.sh: tdm-planner not built" >&2; exit 1; }
+((planners == 0)) || [[ -x $apps/tdm-planner ]] || { echo "launch.sh: tdm-planner not built" >&2; exit 1; }
 # several planners: actor i asks planner-(i % N), so each request is planned once
 ((planners > 1)) && sets+=(--set "control.num_planners=$planners")
 
 logs=${logs:-$root/runs/launch-$(date +%Y%m%d-%H%M%S)}
 mkdir -p "$logs"
 # the run's keys: given, or made once in the log folder (kept for --resume with --logs)
-make_key() { [[ -f $1 ]] || "$bin/apps/tdm-keygen" "$1" > /dev/null || { echo "launch.sh: cannot make key $1" >&2; exit 1; }; }
+make_key() { [[ -f $1 ]] || "$apps/tdm-keygen" "$1" > /dev/null || { echo "launch.sh: cannot make key $1" >&2; exit 1; }; }
 if [[ -z $key ]]; then key=$logs/run.key; make_key "$key"; fi
 # each role's key file, derived from the run key (the same run key gives the same files)
 make_role_key() {
-  [[ -f $2 ]] || "$bin/apps/tdm-keygen" --role "$1" --from "$key" "$2" > /dev/null ||
+  [[ -f $2 ]] || "$apps/tdm-keygen" --role "$1" --from "$key" "$2" > /dev/null ||
     { echo "launch.sh: cannot derive the $1 key $2 from $key" >&2; exit 1; }
 }
 actor_key=$logs/actor.key planner_key=$logs/planner.key
@@ -143,7 +146,7 @@ if ((record)); then
   lcm-logger --lcm-url="$url" "$logs/run.lcmlog" > "$logs/lcm-logger.log" 2>&1 &
   pids+=($!)
 fi
-"$bin/apps/tdm-learner" "${configs[@]}" --lcm-url "$url" --key "$key" "${resume[@]}" "${sets[@]}" \
+"$apps/tdm-learner" "${configs[@]}" --lcm-url "$url" --key "$key" "${resume[@]}" "${sets[@]}" \
   > "$logs/learner.log" 2>&1 &
 learner_pid=$!
 # supervise NAME CMD...: run CMD, restart it 1 s after a crash; exit 0 means the run is over
@@ -167,7 +170,7 @@ supervise() {
   done
 }
 for ((i = 0; i < planners; i++)); do
-  supervise "planner-$i" "$bin/apps/tdm-planner" "${configs[@]}" --lcm-url "$url" --key "$planner_key" --planner-id "$i" \
+  supervise "planner-$i" "$apps/tdm-planner" "${configs[@]}" --lcm-url "$url" --key "$planner_key" --planner-id "$i" \
     "${sets[@]}" &
   pids+=($!)
 done
@@ -176,13 +179,13 @@ for ((i = 0; i < actors; i++)); do
   if ((bridge)); then
     robot_args=(--robot-prefix "${robot_prefix}${i}_")
     if ((robot_sim)); then
-      supervise "robot-sim-$i" "$bin/apps/tdm-robot-sim" "${configs[@]}" --lcm-url "$url" \
+      supervise "robot-sim-$i" "$apps/tdm-robot-sim" "${configs[@]}" --lcm-url "$url" \
         --key "$actor_key" "${robot_key_args[@]}" \
         --robot-prefix "${robot_prefix}${i}_" --sender "robot-sim-$i" "${sets[@]}" &
       pids+=($!)
     fi
   fi
-  supervise "actor-$i" "$bin/apps/tdm-actor" "${configs[@]}" --lcm-url "$url" --key "$actor_key" --actor-id "$i" \
+  supervise "actor-$i" "$apps/tdm-actor" "${configs[@]}" --lcm-url "$url" --key "$actor_key" --actor-id "$i" \
     "${robot_key_args[@]}" \
     "${robot_args[@]}" "${sets[@]}" &
   pids+=($!)
@@ -194,12 +197,12 @@ if ((robot_sim)); then
   # started here once each listens. One that crashes and is restarted stays stopped until the
   # operator releases it.
   for ((i = 0; i < actors; i++)); do
-    "$bin/apps/tdm-estop" release --run-id "$run_id" --robot-prefix "${robot_prefix}${i}_" --lcm-url "$url" \
+    "$apps/tdm-estop" release --run-id "$run_id" --robot-prefix "${robot_prefix}${i}_" --lcm-url "$url" \
       "${robot_key_args[@]}" --reason "launch.sh start" --wait-s 60 >> "$logs/estop.log" 2>&1 &
     pids+=($!)
   done
   echo "launch.sh: robots come up e-stopped; released once at start. Stop or release robot <i>:" \
-    "$bin/apps/tdm-estop engage|release --run-id $run_id --robot-prefix ${robot_prefix}<i>_ --robot-key $robot_key --lcm-url '$url'"
+    "$apps/tdm-estop engage|release --run-id $run_id --robot-prefix ${robot_prefix}<i>_ --robot-key $robot_key --lcm-url '$url'"
 fi
 
 # the learner's progress (share of the budget, rate, time left) every 10 s, as plain lines

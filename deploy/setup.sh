@@ -17,7 +17,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev clang-format
   iproute2 dpkg-dev file
   python3 gnuplot-nox
-  libegl-dev libegl-mesa0 libgl1-mesa-dri ffmpeg
+  libegl-dev libegl-mesa0 libgl1-mesa-dri ffmpeg help2man
   pybind11-dev python3-dev python3-numpy python3-pytest python3-venv python3-pip
   liblcm-java default-jdk-headless
 )

@@ -5,9 +5,13 @@
 #     signed bus with tdm's codec (tests/integration/consumer);
 #  3. the installed tdm-train trains point2d from another directory on the installed config;
 #     the Python package imports from the prefix and steps a task;
-#  4. cpack makes the Debian package; its contents and dependencies are checked, and where this
-#     runs as root (CI) it is installed with dpkg, trains point2d from another directory, and is
-#     removed again.
+#  4. a C++ program outside the tree (examples/cpp) loads a trained run through tdm::tdm_run
+#     and acts;
+#  5. cpack makes the two Debian packages, tdm (runtime) and tdm-dev; their contents and
+#     dependencies are checked: tdm depends on no -dev package, and every library its binaries
+#     load belongs to a runtime package, so it runs where no -dev package is. Where this runs as
+#     root (CI), tdm alone is installed with dpkg and trains point2d from another directory,
+#     then tdm-dev, which builds the example against /usr; both are removed again.
 #   install_test.sh BUILD_DIR SOURCE_DIR
 set -euo pipefail
 build=$(cd "$1" && pwd) src=$(cd "$2" && pwd)
@@ -19,7 +23,10 @@ prefix=$work/prefix
 cmake --install "$build" --prefix "$prefix" > "$work/install.log" || fail "cmake --install failed"
 for f in bin/tdm-train bin/tdm-run bin/tdm-keygen lib/libtdm_wire.a include/tdm/lcmtypes/auth_bus.h \
          include/tdm/tdm/lcmt_learner_control.hpp lib/cmake/tdm/tdmConfig.cmake share/tdm/configs/point2d.pbtxt \
-         share/tdm/lcmtypes/lcmt_transition_batch.lcm share/doc/tdm/LICENSE share/doc/tdm/CITATION.cff; do
+         share/tdm/lcmtypes/lcmt_transition_batch.lcm share/doc/tdm/LICENSE share/doc/tdm/CITATION.cff \
+         lib/libtdm_run.so.0 lib/libtdm_run.so include/tdm/run_reader.h share/doc/tdm/examples/cpp/act.cc \
+         share/tdm/models/point2d.xml share/tdm/deploy/launch.sh share/tdm/deploy/plot.py \
+         share/tdm/deploy/experiment.py share/tdm/docs/paper_curves.json; do
   [[ -e $prefix/$f ]] || fail "$f was not installed"
 done
 
@@ -28,8 +35,16 @@ cmake -S "$src/tests/integration/consumer" -B "$work/consumer" -DCMAKE_PREFIX_PA
 cmake --build "$work/consumer" > "$work/consumer_build.log" 2>&1 || { tail -n 30 "$work/consumer_build.log"; fail "the consumer did not build"; }
 "$work/consumer/consumer" | grep -q "consumer ok" || fail "the consumer did not talk over the installed bus"
 
+if command -v help2man > /dev/null; then
+  [[ -s $prefix/share/man/man1/tdm-train.1 ]] || fail "no man page share/man/man1/tdm-train.1"
+  grep -q "experiment config, protobuf text format" "$prefix/share/man/man1/tdm-train.1" ||
+    fail "tdm-train.1 does not hold its --help"
+fi
+
+trained=""  # the last run folder train_from_elsewhere made
 train_from_elsewhere() {  # BIN CONFIG: a short point2d run in a fresh directory
   local dir; dir=$(mktemp -d "$work/elsewhere_XXXX")
+  trained=$dir/runs/point2d
   (cd "$dir" && "$1" --config "$2" --set run.env_steps=600 --set eval.every_env_steps=300 > train.log 2>&1) ||
     { tail -n 20 "$dir/train.log"; fail "$1 did not train"; }
   local d; d=$(tail -n 1 "$dir/runs/point2d/progress.csv" | cut -d, -f4)
@@ -37,6 +52,17 @@ train_from_elsewhere() {  # BIN CONFIG: a short point2d run in a fresh directory
   echo "$1: point2d 600 steps, final distance $d"
 }
 train_from_elsewhere "$prefix/bin/tdm-train" "$prefix/share/tdm/configs/point2d.pbtxt"
+
+act_example() {  # PREFIX: builds examples/cpp against the tdm installed there and acts on $trained
+  local b; b=$(mktemp -d "$work/example_XXXX")
+  cmake -S "$src/examples/cpp" -B "$b" -DCMAKE_PREFIX_PATH="$1" > "$b/cmake.log" 2>&1 ||
+    { cat "$b/cmake.log"; fail "examples/cpp: find_package(tdm) in $1 failed"; }
+  cmake --build "$b" > "$b/build.log" 2>&1 || { tail -n 30 "$b/build.log"; fail "examples/cpp did not build against $1"; }
+  local got; got=$(LD_LIBRARY_PATH="$1/lib" "$b/act" "$trained" 2 2>&1) || fail "act failed: $got"
+  [[ $got == *"TDM run of point2d"*"mean final distance"* ]] || fail "act printed: $got"
+  echo "examples/cpp against $1: $(echo "$got" | tail -n 1)"
+}
+act_example "$prefix"
 
 # the Python package, when the build has one: importable from the prefix, and it steps a task
 py_check() {  # PYTHONPATH...: import tdm, step point2d, decode a message type
@@ -58,32 +84,54 @@ if [[ -d $build/python/tdm ]]; then
     fail "$prefix/$site/tdm.pth does not lead python3 to the package"
 fi
 
-# the Debian package
+# the Debian packages
 (cd "$work" && cpack -G DEB --config "$build/CPackConfig.cmake" -B "$work/pkg" > "$work/cpack.log" 2>&1) ||
   { tail -n 30 "$work/cpack.log"; fail "cpack -G DEB failed"; }
-deb=$(ls "$work"/pkg/tdm_*.deb 2>/dev/null | head -1)
-[[ -n $deb ]] || fail "cpack made no .deb"
+deb=$(ls "$work"/pkg/tdm_*.deb 2>/dev/null | head -1 || true)
+dev_deb=$(ls "$work"/pkg/tdm-dev_*.deb 2>/dev/null | head -1 || true)
+[[ -n $deb && -n $dev_deb ]] || fail "cpack made $(ls "$work/pkg"), expected tdm_*.deb and tdm-dev_*.deb"
 depends=$(dpkg-deb -f "$deb" Depends)
 for lib in libmujoco libprotobuf liblcm libsodium; do
-  [[ $depends == *$lib* ]] || fail "the package does not depend on $lib (Depends: $depends)"
+  [[ $depends == *$lib* ]] || fail "tdm does not depend on $lib (Depends: $depends)"
 done
+[[ ! $depends =~ -dev ]] || fail "the runtime package depends on a -dev package: $depends"
+dev_depends=$(dpkg-deb -f "$dev_deb" Depends)
+[[ $dev_depends == *"tdm (= "* && $dev_depends == *libeigen3-dev* ]] || fail "tdm-dev Depends: $dev_depends"
 dpkg-deb -c "$deb" > "$work/contents.txt"
-grep -q "\./usr/bin/tdm-train$" "$work/contents.txt" || fail "the package has no /usr/bin/tdm-train"
-echo "package: $(basename "$deb"); Depends: $depends"
+dpkg-deb -c "$dev_deb" > "$work/dev_contents.txt"
+for f in usr/bin/tdm-train usr/lib/libtdm_run.so.0 usr/share/tdm/configs/point2d.pbtxt usr/share/tdm/models/point2d.xml \
+         usr/share/tdm/deploy/launch.sh; do
+  grep -q "\./$f\( \|$\)" "$work/contents.txt" || fail "tdm has no /$f"
+done
+for f in usr/include/tdm/run_reader.h usr/lib/libtdm_wire.a usr/lib/cmake/tdm/tdmConfig.cmake; do
+  grep -q "\./$f$" "$work/dev_contents.txt" || fail "tdm-dev has no /$f"
+  ! grep -q "\./$f$" "$work/contents.txt" || fail "the runtime package holds /$f"
+done
+# what the binaries load comes from runtime packages only: removing every -dev package leaves them whole
+for b in "$prefix"/bin/tdm-* "$prefix/lib/libtdm_run.so.0"; do
+  for so in $(ldd "$b" | awk '/=> \// {print $3}'); do
+    # (with Debian's merged /usr a library is known to dpkg under one of its two paths)
+    owner=$({ dpkg -S "$so" 2>/dev/null || dpkg -S "$(readlink -f "$so")" 2>/dev/null || true; } | head -1 | cut -d: -f1)
+    [[ -z $owner || ! $owner =~ -dev$ ]] || fail "$(basename "$b") loads $so from $owner, a -dev package"
+  done
+done
+echo "packages: $(basename "$deb") (Depends: $depends); $(basename "$dev_deb")"
 if [[ $(id -u) -ne 0 ]]; then
-  echo "SKIP (install): dpkg -i of the package needs root; contents and dependencies checked"
+  echo "SKIP (install): dpkg -i of the packages needs root; contents and dependencies checked"
   exit 0
 fi
-if dpkg -s tdm > /dev/null 2>&1; then
+if dpkg -s tdm > /dev/null 2>&1 || dpkg -s tdm-dev > /dev/null 2>&1; then
   echo "SKIP (install): a tdm package is installed on this machine already; not replacing it"
   exit 0
 fi
-dpkg -i "$deb" > "$work/dpkg.log" 2>&1 || { cat "$work/dpkg.log"; fail "dpkg -i failed"; }
-trap 'dpkg -r tdm > /dev/null 2>&1; rm -rf "$work"' EXIT
+trap 'dpkg -r tdm-dev tdm > /dev/null 2>&1; rm -rf "$work"' EXIT
+dpkg -i "$deb" > "$work/dpkg.log" 2>&1 || { cat "$work/dpkg.log"; fail "dpkg -i tdm failed"; }
 /usr/bin/tdm-train --version > "$work/version.txt"
 grep -q "$(dpkg-deb -f "$deb" Version)" "$work/version.txt" || fail "tdm-train --version does not match the package"
 train_from_elsewhere /usr/bin/tdm-train /usr/share/tdm/configs/point2d.pbtxt
 if [[ -d $build/python/tdm ]]; then py_check ""; fi  # Debian's python3 finds it in dist-packages
-dpkg -r tdm > /dev/null || fail "dpkg -r tdm failed"
-[[ ! -e /usr/bin/tdm-train ]] || fail "dpkg -r left /usr/bin/tdm-train"
+dpkg -i "$dev_deb" > "$work/dpkg_dev.log" 2>&1 || { cat "$work/dpkg_dev.log"; fail "dpkg -i tdm-dev failed"; }
+act_example /usr
+dpkg -r tdm-dev tdm > /dev/null || fail "dpkg -r tdm-dev tdm failed"
+[[ ! -e /usr/bin/tdm-train && ! -e /usr/include/tdm/run_reader.h ]] || fail "dpkg -r left files behind"
 echo "PASS (install)"
