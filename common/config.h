@@ -104,6 +104,10 @@ struct OptimConfig {
   // quadratic of HER and rlkit; 3 leaves every action up to tanh(3) = 0.995 unbiased and only
   // pulls a saturated tanh back (docs/learning_health.md).
   double policy_pre_activation_margin = 0.0;
+  // The penalty taxes each output's mean over the batch instead of each sample's: a policy
+  // stuck at a bound whatever the state pays; one that saturates either way by state (a
+  // bang-bang controller, point2d's best) pays nothing.
+  bool policy_pre_activation_on_batch_mean = false;
   // Updates before the first policy step: the critic learns alone from the early data first,
   // so the policy does not climb the random critic's slopes into a saturated tanh.
   int64_t policy_delay_updates = 0;
@@ -134,6 +138,7 @@ struct OptimConfig {
     TDM_CONFIG_FIELD(a, hard_update_period);
     TDM_CONFIG_FIELD(a, policy_pre_activation_weight);
     TDM_CONFIG_FIELD(a, policy_pre_activation_margin);
+    TDM_CONFIG_FIELD(a, policy_pre_activation_on_batch_mean);
     TDM_CONFIG_FIELD(a, policy_delay_updates);
     TDM_CONFIG_FIELD(a, twin_critics);
     TDM_CONFIG_FIELD(a, target_policy_noise);

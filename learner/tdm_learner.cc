@@ -297,7 +297,15 @@ void TdmLearner::PolicyStep(const Batch& batch, UpdateStats* stats) {
   // (a hinge past `margin`: w * mean_b sum_j max(0, |z| - margin)^2)
   const double w = config_.optim.policy_pre_activation_weight;
   const float margin = static_cast<float>(config_.optim.policy_pre_activation_margin);
-  if (w > 0 && margin == 0.0f) {
+  if (w > 0 && config_.optim.policy_pre_activation_on_batch_mean) {
+    // w * sum_j max(0, |mean_b z_j| - margin)^2: only an output stuck the same way across the batch
+    const Eigen::ArrayXf zbar = ws_policy_.pre_output().rowwise().mean().array();
+    const Eigen::ArrayXf excess = (zbar.abs() - margin).max(0.0f);
+    loss += w * static_cast<double>(excess.square().sum());
+    const Eigen::VectorXf grad =
+        ((2.0f * static_cast<float>(w) / static_cast<float>(b)) * zbar.sign() * excess).matrix();
+    dloss_dpre_.colwise() += grad;
+  } else if (w > 0 && margin == 0.0f) {
     const MatrixXf& z = ws_policy_.pre_output();
     loss += w * static_cast<double>(z.squaredNorm()) / b;
     dloss_dpre_ += (2.0f * static_cast<float>(w) / static_cast<float>(b)) * z;

@@ -171,6 +171,59 @@ TEST_F(HandSizedUpdate, HingePenaltyActsOnlyPastItsMargin) {
   EXPECT_EQ(far->policy().params(), none->policy().params());
 }
 
+// The batch-mean hinge: w * sum_j max(0, |mean_b z_j| - margin)^2. With bias 3.2 the outputs are
+// z0 = 3.45 and z1 = 3.19, mean 3.32: past the margin 3.3 by 0.02, and both samples get the same
+// pull. With opposite signs (a bang-bang policy) the mean is inside the margin: no penalty.
+TEST_F(HandSizedUpdate, BatchMeanHingeTaxesOnlyAnOutputStuckOneWay) {
+  config_.optim.policy_pre_activation_weight = 0.5;
+  config_.optim.policy_pre_activation_margin = 3.3;
+  config_.optim.policy_pre_activation_on_batch_mean = true;
+  common::Rng rng(0);
+  auto learner = std::move(TdmLearner::Create(TinySpec(), config_, rng)).value();
+  learner->mutable_policy() = learner_->policy();
+  learner->mutable_policy().bias(0) << 3.2f;
+  learner->mutable_critic() = learner_->critic();
+  learner->mutable_target_policy() = learner->policy();
+  learner->mutable_target_critic() = learner->critic();
+  UpdateStats stats = learner->Update(batch_);
+  const double s[2] = {0.5, -0.5}, g[2] = {1.0, 0.2}, tau[2] = {0, 2};
+  double z[2], zbar = 0;
+  for (int i = 0; i < 2; ++i) zbar += (z[i] = 0.1 * s[i] + 0.2 * g[i] + 3.2) / 2;
+  const double excess = std::max(0.0, std::abs(zbar) - 3.3);
+  ASSERT_GT(excess, 0.0);
+  double loss = 0.5 * excess * excess, grad_b = 0, grad_w0 = 0;
+  for (int i = 0; i < 2; ++i) {
+    const double a = std::tanh(z[i]);
+    const double f = 0.5 * s[i] + a + 0.3 * g[i] + 0.1 * tau[i];
+    loss += std::abs(f - g[i]) / 2;
+    const double dpre = (f > g[i] ? 1.0 : -1.0) / 2 * (1 - a * a) + 2 * 0.5 * excess / 2;
+    grad_b += dpre;
+    grad_w0 += dpre * s[i];
+  }
+  EXPECT_NEAR(stats.policy_loss, loss, 1e-6);
+  const Eigen::VectorXf& m = learner->policy_optimizer().m();
+  EXPECT_NEAR(m[3], 0.1 * grad_b, 1e-7);
+  EXPECT_NEAR(m[0], 0.1 * grad_w0, 1e-7);
+
+  // saturated both ways (z = +-3.5 by the sign of s): the per-sample hinge pulls, the batch mean does not
+  auto update_with = [&](bool batch_mean) {
+    config_.optim.policy_pre_activation_on_batch_mean = batch_mean;
+    common::Rng r(0);
+    auto l = std::move(TdmLearner::Create(TinySpec(), config_, r)).value();
+    l->mutable_policy() = learner_->policy();
+    l->mutable_policy().weight(0) << 7.0f, 0.0f, 0.0f;  // z = 7 s = +-3.5
+    l->mutable_critic() = learner_->critic();
+    l->mutable_target_policy() = l->policy();
+    l->mutable_target_critic() = l->critic();
+    return l->Update(batch_).policy_loss;
+  };
+  const double per_sample = update_with(false), batch_mean = update_with(true);
+  config_.optim.policy_pre_activation_weight = 0;
+  const double none = update_with(false);
+  EXPECT_NEAR(batch_mean, none, 1e-9) << "a bang-bang policy pays nothing";
+  EXPECT_NEAR(per_sample - none, 0.5 * 0.2 * 0.2 * 2 / 2, 1e-5) << "each sample 0.2 past the margin";
+}
+
 // optim.policy_delay_updates: the critic learns alone for that many updates, then both do.
 TEST_F(HandSizedUpdate, ThePolicyWaitsForTheCriticsHeadStart) {
   config_.optim.policy_delay_updates = 2;
