@@ -24,6 +24,7 @@
 #include "common/proto/cli.h"
 #include "common/proto/config_io.h"
 #include "common/stop_signal.h"
+#include "lcmtypes/auth_flags.h"
 #include "lcmtypes/channels.h"
 #include "lcmtypes/codec.h"
 #include "lcmtypes/node_bus.h"
@@ -79,30 +80,27 @@ int main(int argc, char** argv) {
   }
   // an actor id already in use is refused, naming the other process: its stats say who it is
   {
-    // the bus has no unsubscribe: the handler owns what it writes and goes quiet after the check
-    auto other = std::make_shared<std::string>();
-    auto listening = std::make_shared<bool>(true);
-    const tdm::Status subscribed = bus->bus()->SubscribePrefix(
+    std::string other;
+    auto subscribed = bus->bus()->SubscribePrefix(
         options.channel_prefix + tdm::wire::kStatsChannel,
-        [other, listening, sender, run_id = options.run_id](std::string_view, const uint8_t* d, size_t n) {
-          if (!*listening) return;
+        [&other, sender, run_id = options.run_id](std::string_view, const uint8_t* d, size_t n) {
           std::string reason;
           auto stats = tdm::wire::DecodeNodeStats(d, n, run_id, &reason);
           if (stats.ok() && stats->sender == sender && stats->role == "actor") {
-            *other = fmt::format("{} (up {:.0f} s, {} env steps)", stats->sender, stats->uptime_s, stats->env_steps);
+            other = fmt::format("{} (up {:.0f} s, {} env steps)", stats->sender, stats->uptime_s, stats->env_steps);
           }
         });
     const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(1500);
-    while (subscribed.ok() && other->empty() && std::chrono::steady_clock::now() < until &&
+    while (subscribed.ok() && other.empty() && std::chrono::steady_clock::now() < until &&
            !tdm::common::StopRequested()) {
       (void)bus->bus()->HandleFor(std::chrono::milliseconds(50));
     }
-    *listening = false;
-    if (!other->empty()) {
+    if (subscribed.ok()) subscribed->Cancel();  // the check is over
+    if (!other.empty()) {
       log->error(
           "--actor-id {}: in use in run {} by another running process, {}: its data and ours would overwrite "
           "each other. Pick an unused --actor-id.",
-          options.actor_id, options.run_id, *other);
+          options.actor_id, options.run_id, other);
       return tdm::common::kConfigErrorExitCode;
     }
   }

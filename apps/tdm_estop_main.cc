@@ -18,6 +18,7 @@
 #include <string>
 
 #include "common/proto/cli.h"
+#include "lcmtypes/auth_flags.h"
 #include "lcmtypes/channels.h"
 #include "lcmtypes/codec.h"
 #include "lcmtypes/node_bus.h"
@@ -66,8 +67,9 @@ int main(int argc, char** argv) {
   }
   const bool engage = action == "engage";
   bool seen = false;
+  tdm::common::Subscription statuses;
   if (wait_s > 0) {
-    const tdm::Status subscribed = bus->bus()->Subscribe(
+    auto subscribed = bus->bus()->Subscribe(
         prefix + tdm::wire::kRobotStatusChannel, [&](std::string_view, const uint8_t* data, size_t size) {
           tdm::lcmt_robot_status status;
           if (status.decode(data, 0, static_cast<int>(size)) != static_cast<int>(size) || status.run_id != run_id)
@@ -75,9 +77,10 @@ int main(int argc, char** argv) {
           if ((status.mode == 3 /* robot::kEstopped */) == engage) seen = true;
         });
     if (!subscribed.ok()) {
-      std::fprintf(stderr, "tdm-estop: %s\n", subscribed.ToString().c_str());
+      std::fprintf(stderr, "tdm-estop: %s\n", subscribed.status().ToString().c_str());
       return 1;
     }
+    statuses = std::move(subscribed).value();
   }
   const std::string channel = prefix + tdm::wire::kRobotEstopChannel;
   auto send = [&]() {

@@ -15,6 +15,7 @@
 #include "common/proto/cli.h"
 #include "common/proto/config_io.h"
 #include "common/stop_signal.h"
+#include "lcmtypes/auth_flags.h"
 #include "lcmtypes/node_bus.h"
 #include "learner/node/learner_node.h"
 

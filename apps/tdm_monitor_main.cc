@@ -56,24 +56,29 @@ int main(int argc, char** argv) {
   tdm::wire::AuthBus verified(bus->get(), auth, "tdm-monitor", &drops);
   std::map<std::string, tdm::lcmt_node_stats> latest;
   int rejected = 0;
-  (void)verified.SubscribePrefix(prefix + tdm::wire::kStatsChannel, [&](std::string_view, const uint8_t* d, size_t n) {
-    std::string reason;
-    // the run id is checked here only when one was asked for; unverified, the LCM message
-    // is what its decoder reads (a signed message's trailer follows it)
-    tdm::lcmt_node_stats peek;
-    const int used = peek.decode(d, 0, static_cast<int>(n));
-    if (used < 0) {
-      ++rejected;
-      return;
-    }
-    auto stats =
-        tdm::wire::DecodeNodeStats(d, static_cast<size_t>(used), run_id.empty() ? peek.run_id : run_id, &reason);
-    if (!stats.ok()) {
-      ++rejected;
-      return;
-    }
-    latest[stats->run_id + "/" + stats->sender] = *stats;
-  });
+  auto stats_subscription =
+      verified.SubscribePrefix(prefix + tdm::wire::kStatsChannel, [&](std::string_view, const uint8_t* d, size_t n) {
+        std::string reason;
+        // the run id is checked here only when one was asked for; unverified, the LCM message
+        // is what its decoder reads (a signed message's trailer follows it)
+        tdm::lcmt_node_stats peek;
+        const int used = peek.decode(d, 0, static_cast<int>(n));
+        if (used < 0) {
+          ++rejected;
+          return;
+        }
+        auto stats =
+            tdm::wire::DecodeNodeStats(d, static_cast<size_t>(used), run_id.empty() ? peek.run_id : run_id, &reason);
+        if (!stats.ok()) {
+          ++rejected;
+          return;
+        }
+        latest[stats->run_id + "/" + stats->sender] = *stats;
+      });
+  if (!stats_subscription.ok()) {
+    std::fprintf(stderr, "tdm-monitor: %s\n", stats_subscription.status().ToString().c_str());
+    return 1;
+  }
   auto last = std::chrono::steady_clock::now();
   for (;;) {
     (void)(*bus)->HandleFor(std::chrono::milliseconds(100));

@@ -23,6 +23,7 @@
 #include "common/proto/cli.h"
 #include "common/proto/config_io.h"
 #include "common/stop_signal.h"
+#include "lcmtypes/auth_flags.h"
 #include "lcmtypes/channels.h"
 #include "lcmtypes/node_bus.h"
 

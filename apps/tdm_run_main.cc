@@ -29,6 +29,7 @@
 #include "common/proto/config_io.h"
 #include "common/stop_signal.h"
 #include "lcmtypes/auth_bus.h"
+#include "lcmtypes/auth_flags.h"
 #include "lcmtypes/lcm_bus.h"
 #include "learner/node/learner_node.h"
 #include "learner/node/run_folder.h"

@@ -119,16 +119,17 @@ int main(int argc, char** argv) {
         const tdm::wire::Identity me{"bench", "actor-" + std::to_string(c)};
         int64_t waiting = -1;
         bool got = false;
-        (void)(*bus)->Subscribe(tdm::wire::kPlanReplyChannel, [&](std::string_view, const uint8_t* d, size_t n) {
-          auto reply = tdm::wire::DecodePlanReply(d, n, "bench", tdm::wire::Dims{17, 7, 17}, nullptr);
-          if (!reply.ok() || reply->requester != me.sender || reply->request_id != waiting) return;
-          if (reply->status == 0) {
-            compute[c].push_back(reply->compute_ms);
-          } else {
-            ++errors[c];
-          }
-          got = true;
-        });
+        auto replies =
+            (*bus)->Subscribe(tdm::wire::kPlanReplyChannel, [&](std::string_view, const uint8_t* d, size_t n) {
+              auto reply = tdm::wire::DecodePlanReply(d, n, "bench", tdm::wire::Dims{17, 7, 17}, nullptr);
+              if (!reply.ok() || reply->requester != me.sender || reply->request_id != waiting) return;
+              if (reply->status == 0) {
+                compute[c].push_back(reply->compute_ms);
+              } else {
+                ++errors[c];
+              }
+              got = true;
+            });
         ready.fetch_add(1);
         tdm::common::Rng r(c + 1);
         for (int64_t id = 1; !stop.load(); ++id) {

@@ -348,11 +348,13 @@ Point RunPoint(const Flags& f, double offered, int index) {
   const bool real = f.receiver == "learner";
   Receiver receiver(net, run_id, f.publishers);
   std::unique_ptr<tdm::learner::LearnerNode> learner;
+  tdm::common::Subscription transitions_subscription;
   if (real) {
     learner = MakeLearner(f, run_id, net);
   } else {
-    (void)net->Subscribe(wire::kTransitionsChannel,
-                         [&](std::string_view, const uint8_t* d, size_t n) { receiver.OnTransitions(d, n); });
+    auto subscribed = net->Subscribe(
+        wire::kTransitionsChannel, [&](std::string_view, const uint8_t* d, size_t n) { receiver.OnTransitions(d, n); });
+    if (subscribed.ok()) transitions_subscription = std::move(subscribed).value();
   }
 
   // start the publishers, wait until each has its bus, then let them go together

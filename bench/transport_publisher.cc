@@ -142,8 +142,9 @@ int RunPublisher(const Flags& f) {
       resend(control->resend_first_seq[i], control->resend_last_seq[i]);
     }
   };
-  if (auto s = net->Subscribe(wire::kControlChannel, on_control); !s.ok()) {
-    std::fprintf(stderr, "publisher %d: %s\n", f.id, s.ToString().c_str());
+  auto control_subscription = net->Subscribe(wire::kControlChannel, on_control);
+  if (!control_subscription.ok()) {
+    std::fprintf(stderr, "publisher %d: %s\n", f.id, control_subscription.status().ToString().c_str());
     return 1;
   }
   tdm::bench::TellParent("ready id=" + std::to_string(f.id) + " incarnation=" + std::to_string(incarnation));

@@ -284,6 +284,7 @@ Latencies RunOverUdpm(const Flags& f, const common::ExperimentConfig& config, bo
   std::unique_ptr<AssemblerReceiver> bare;
   std::unique_ptr<tdm::actor::ActorNode> node;
   Utimes utimes(run_id);
+  common::Subscription weights_subscription;
   if (actor) {
     tdm::actor::ActorNodeOptions options;
     options.actor_id = 0;
@@ -296,12 +297,14 @@ Latencies RunOverUdpm(const Flags& f, const common::ExperimentConfig& config, bo
       std::exit(1);
     }
     node = std::move(created).value();
-    (void)net->Subscribe(wire::kWeightsChannel,
-                         [&](std::string_view, const uint8_t* d, size_t n) { (void)utimes.Record(d, n); });
+    auto subscribed = net->Subscribe(wire::kWeightsChannel,
+                                     [&](std::string_view, const uint8_t* d, size_t n) { (void)utimes.Record(d, n); });
+    if (subscribed.ok()) weights_subscription = std::move(subscribed).value();
   } else {
     bare = std::make_unique<AssemblerReceiver>(spec, config, run_id);
-    (void)net->Subscribe(wire::kWeightsChannel,
-                         [&](std::string_view, const uint8_t* d, size_t n) { bare->OnChunk(d, n); });
+    auto subscribed = net->Subscribe(wire::kWeightsChannel,
+                                     [&](std::string_view, const uint8_t* d, size_t n) { bare->OnChunk(d, n); });
+    if (subscribed.ok()) weights_subscription = std::move(subscribed).value();
   }
 
   auto child = ChildProcess::Spawn({"--role", "publisher", "--url", f.url, "--run-id", run_id, "--config", f.config,
@@ -366,8 +369,8 @@ Latencies RunOverMemq(const Flags& f, const common::ExperimentConfig& config) {
   auto bus = wire::LcmBus::Create("memq://", &bus_drops);
   if (!bus.ok()) std::exit(1);
   AssemblerReceiver receiver(spec, config, f.run_id);
-  (void)(*bus)->Subscribe(wire::kWeightsChannel,
-                          [&](std::string_view, const uint8_t* d, size_t n) { receiver.OnChunk(d, n); });
+  auto weights_subscription = (*bus)->Subscribe(
+      wire::kWeightsChannel, [&](std::string_view, const uint8_t* d, size_t n) { receiver.OnChunk(d, n); });
   common::Mlp net = PolicyNetwork(spec, config);
   const wire::Identity identity{f.run_id, "learner"};
   const int64_t incarnation = wire::WallClockMicros();

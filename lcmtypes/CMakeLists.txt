@@ -50,6 +50,7 @@ target_sources(tdm_wire PRIVATE
   lcm_bus.cc
   auth_bus.cc
   auth_keys.cc
+  auth_flags.cc
   node_bus.cc
 )
 target_include_directories(tdm_wire PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <functional>
 #include <utility>
 
 #include <fmt/format.h>
@@ -364,60 +365,94 @@ std::optional<size_t> AuthBus::VerifiedBody(std::string_view channel, const uint
   return std::nullopt;
 }
 
-Status AuthBus::Subscribe(std::string_view channel, Handler handler) {
+Result<common::Subscription> AuthBus::Subscribe(std::string_view channel, Handler handler) {
   if (options_.insecure) return inner_->Subscribe(channel, std::move(handler));
   return SubscribeChecked(channel, /*authentic=*/false,
                           [handler = std::move(handler)](std::string_view name, const uint8_t* data, size_t size, bool,
                                                          const std::string&) { handler(name, data, size); });
 }
 
-Status AuthBus::SubscribeAuthentic(std::string_view channel, AuthenticHandler handler) {
+Result<common::Subscription> AuthBus::SubscribeAuthentic(std::string_view channel, AuthenticHandler handler) {
   if (options_.insecure) return common::Bus::SubscribeAuthentic(channel, std::move(handler));
   return SubscribeChecked(channel, /*authentic=*/true, std::move(handler));
 }
 
-Status AuthBus::SubscribeChecked(std::string_view channel, bool authentic, AuthenticHandler handler) {
+Result<common::Subscription> AuthBus::SubscribeChecked(std::string_view channel, bool authentic,
+                                                       AuthenticHandler handler) {
   if (KeyFor(channel) == nullptr) {
     return FailedPreconditionError(fmt::format("AuthBus {}: no {} key to check channel {} (expected {})", sender_,
                                                IsRobotChannel(channel) ? "robot" : "run", channel,
                                                IsRobotChannel(channel) ? "--robot-key FILE" : "--key FILE"));
   }
+  if (!handler) return InvalidArgumentError(fmt::format("AuthBus {}: empty handler for {}", sender_, channel));
   // one inner subscription per channel: each message is verified once (a second check of the
   // same bytes would be a replay) and then handed to every handler of the channel
-  auto it = subscriptions_.find(channel);
-  if (it != subscriptions_.end()) {
+  std::lock_guard<std::mutex> lock(channels_->mutex);
+  const uint64_t id = channels_->next_id++;
+  std::weak_ptr<Channels> weak_channels = channels_;
+  const std::string name(channel);
+  std::function<void()> cancel([weak_channels, name, id] {
+    std::shared_ptr<Channels> channels = weak_channels.lock();
+    if (!channels) return;
+    std::shared_ptr<ChannelSubscription> gone;  // cancelled outside the lock
+    {
+      std::lock_guard<std::mutex> lock(channels->mutex);
+      auto it = channels->by_name.find(name);
+      if (it == channels->by_name.end()) return;
+      it->second->handlers.erase(id);
+      if (it->second->handlers.empty()) {
+        gone = it->second;
+        channels->by_name.erase(it);
+      }
+    }
+    if (gone) gone->inner.Cancel();
+  });
+  auto it = channels_->by_name.find(channel);
+  if (it != channels_->by_name.end()) {
     if (it->second->authentic != authentic) {
       return FailedPreconditionError(fmt::format("AuthBus {}: channel {} already has {} subscription", sender_, channel,
                                                  authentic ? "a fresh-only" : "an authentic-message"));
     }
-    it->second->handlers.push_back(std::move(handler));
-    return OkStatus();
+    it->second->handlers.emplace(id, std::make_shared<AuthenticHandler>(std::move(handler)));
+    return common::Subscription(std::move(cancel));
   }
   auto subscription = std::make_shared<ChannelSubscription>();
   subscription->authentic = authentic;
-  subscription->handlers.push_back(std::move(handler));
-  subscriptions_.emplace(std::string(channel), subscription);
-  return inner_->Subscribe(channel, [this, subscription](std::string_view name, const uint8_t* data, size_t size) {
-    if (Oversize(name, size)) return;
-    std::string reason;
-    Result<Trailer> trailer = CheckTag(name, data, size, &reason);
-    if (!trailer.ok()) {
-      drops_->Count(std::string(name), reason, trailer.status().message());
-      return;
-    }
-    const Status fresh = CheckFresh(*trailer, &reason);
-    if (!fresh.ok() && !subscription->authentic) {
-      drops_->Count(std::string(name), reason, fresh.message());
-      return;
-    }
-    // an authentic subscription gets it whatever its age or order, told whether it was fresh
-    const std::string why = fresh.ok() ? std::string() : reason + ": " + std::string(fresh.message());
-    const std::vector<AuthenticHandler>& handlers = subscription->handlers;
-    for (size_t i = 0; i < handlers.size(); ++i) handlers[i](name, data, trailer->body_size, fresh.ok(), why);
-  });
+  subscription->handlers.emplace(id, std::make_shared<AuthenticHandler>(std::move(handler)));
+  std::weak_ptr<ChannelSubscription> weak = subscription;
+  Result<common::Subscription> inner =
+      inner_->Subscribe(channel, [this, weak, weak_channels](std::string_view name, const uint8_t* data, size_t size) {
+        std::shared_ptr<ChannelSubscription> subscription = weak.lock();
+        std::shared_ptr<Channels> channels = weak_channels.lock();
+        if (!subscription || !channels) return;  // cancelled
+        if (Oversize(name, size)) return;
+        std::string reason;
+        Result<Trailer> trailer = CheckTag(name, data, size, &reason);
+        if (!trailer.ok()) {
+          drops_->Count(std::string(name), reason, trailer.status().message());
+          return;
+        }
+        const Status fresh = CheckFresh(*trailer, &reason);
+        if (!fresh.ok() && !subscription->authentic) {
+          drops_->Count(std::string(name), reason, fresh.message());
+          return;
+        }
+        // an authentic subscription gets it whatever its age or order, told whether it was fresh
+        const std::string why = fresh.ok() ? std::string() : reason + ": " + std::string(fresh.message());
+        std::vector<std::shared_ptr<AuthenticHandler>> handlers;
+        {
+          std::lock_guard<std::mutex> lock(channels->mutex);
+          for (const auto& [id, h] : subscription->handlers) handlers.push_back(h);
+        }
+        for (const auto& h : handlers) (*h)(name, data, trailer->body_size, fresh.ok(), why);
+      });
+  if (!inner.ok()) return inner.status();
+  subscription->inner = std::move(inner).value();
+  channels_->by_name.emplace(std::string(channel), subscription);
+  return common::Subscription(std::move(cancel));
 }
 
-Status AuthBus::SubscribePrefix(std::string_view prefix, Handler handler) {
+Result<common::Subscription> AuthBus::SubscribePrefix(std::string_view prefix, Handler handler) {
   if (options_.insecure) return inner_->SubscribePrefix(prefix, std::move(handler));
   if (!handler) return InvalidArgumentError(fmt::format("AuthBus {}: empty handler for prefix {}", sender_, prefix));
   // each message is checked under the key of its own channel (a prefix may span run and robot

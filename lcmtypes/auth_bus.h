@@ -59,7 +59,6 @@
 
 #include "common/bus.h"
 #include "common/drop_counters.h"
-#include "common/proto/cli.h"
 #include "common/status.h"
 
 namespace tdm::wire {
@@ -132,18 +131,6 @@ struct AuthOptions {
   size_t max_senders = 1024;         // sender states kept
 };
 
-// The flags every node takes for this: --key FILE, --robot-key FILE, --insecure.
-std::vector<common::CliFlag> AuthCliFlags(bool robot_key_flag);
-// `flags` followed by AuthCliFlags(robot_key_flag).
-std::vector<common::CliFlag> WithAuthFlags(std::vector<common::CliFlag> flags, bool robot_key_flag);
-// AuthOptions from those flags. InvalidArgument (exit 2) when a key the node needs is missing
-// and --insecure is not given (`binary` names the binary in the message), when --insecure is
-// given with a key, when a key file is bad, or when --key is a role key file of another role
-// than `role` (the learner needs the run key itself). `need_run_key`: the node talks on TDM_*
-// channels; `need_robot_key`: on robot channels.
-Result<AuthOptions> AuthOptionsFromFlags(const std::map<std::string, std::string>& flags, const std::string& binary,
-                                         Role role, bool need_run_key, bool need_robot_key);
-
 class AuthBus final : public common::Bus {
  public:
   // `inner` and `drops` must outlive the bus. `sender` names this node in every trailer
@@ -152,11 +139,11 @@ class AuthBus final : public common::Bus {
   ~AuthBus() override;  // wipes the signing key
 
   Status Publish(std::string_view channel, const std::vector<uint8_t>& bytes) override;
-  Status Subscribe(std::string_view channel, Handler handler) override;
-  Status SubscribePrefix(std::string_view prefix, Handler handler) override;
+  Result<common::Subscription> Subscribe(std::string_view channel, Handler handler) override;
+  Result<common::Subscription> SubscribePrefix(std::string_view prefix, Handler handler) override;
   // Every message with a good tag reaches `handler`, stale or replayed ones too (fresh = false,
   // with the reason); bad tags are dropped and counted as in Subscribe.
-  Status SubscribeAuthentic(std::string_view channel, AuthenticHandler handler) override;
+  Result<common::Subscription> SubscribeAuthentic(std::string_view channel, AuthenticHandler handler) override;
   Result<int> HandleFor(std::chrono::milliseconds timeout) override { return inner_->HandleFor(timeout); }
 
   // Counts drops into `drops` from now on (a node's own counters, so its stats show them).
@@ -200,7 +187,7 @@ class AuthBus final : public common::Bus {
   const AuthKey* KeyFor(std::string_view channel) const;
   // Subscribe and SubscribeAuthentic with keys: the key check, one inner subscription per
   // channel, one kind of subscription per channel.
-  Status SubscribeChecked(std::string_view channel, bool authentic, AuthenticHandler handler);
+  Result<common::Subscription> SubscribeChecked(std::string_view channel, bool authentic, AuthenticHandler handler);
   // Counts and returns true for a datagram larger than the channel allows (channels.h
   // MaxMessageBytes): checked first, so a flood of big datagrams costs no hashing.
   bool Oversize(std::string_view channel, size_t size);
@@ -219,13 +206,21 @@ class AuthBus final : public common::Bus {
   std::mutex mutex_;  // guards senders_ (handlers of several subscriptions)
   std::map<std::string, SenderState, std::less<>> senders_;
   uint64_t uses_ = 0;
-  // the handlers of each channel, behind one inner subscription (Subscribe's thread only);
-  // `authentic`: stale messages reach them too (SubscribeAuthentic), else they are drops
+  // the handlers of each channel, behind one inner subscription; `authentic`: stale messages
+  // reach them too (SubscribeAuthentic), else they are drops. The last handler's Subscription
+  // going cancels the inner one. Shared with the Subscriptions (weakly), so one may outlive
+  // the bus.
   struct ChannelSubscription {
     bool authentic = false;
-    std::vector<AuthenticHandler> handlers;
+    std::map<uint64_t, std::shared_ptr<AuthenticHandler>> handlers;  // by id, guarded by Channels::mutex
+    common::Subscription inner;
   };
-  std::map<std::string, std::shared_ptr<ChannelSubscription>, std::less<>> subscriptions_;
+  struct Channels {
+    std::mutex mutex;
+    std::map<std::string, std::shared_ptr<ChannelSubscription>, std::less<>> by_name;
+    uint64_t next_id = 0;
+  };
+  std::shared_ptr<Channels> channels_ = std::make_shared<Channels>();
 };
 
 }  // namespace tdm::wire

@@ -4,6 +4,7 @@
 #include <malloc.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
 #include <climits>
 #include <cstdlib>
@@ -157,8 +158,10 @@ struct PendingQueue {
 
 struct SubscriptionContext {
   std::string channel;
-  std::string regex;  // what LCM was given, kept to subscribe again on a renewed lcm_t
-  int capacity = 0;   // LCM's queue for it [messages]
+  std::string regex;                               // what LCM was given, kept to subscribe again on a renewed lcm_t
+  int capacity = 0;                                // LCM's queue for it [messages]
+  lcm_subscription_t* lcm_subscription = nullptr;  // on the current lcm_t
+  std::atomic<bool> cancelled{false};              // its Subscription is gone: queued copies are dropped
   common::Bus::Handler handler;
   common::DropCounters* drops = nullptr;
   PendingQueue* queue = nullptr;
@@ -222,6 +225,7 @@ void EnqueueRaw(const lcm_recv_buf_t* rbuf, const char* channel, void* user) {
 void Dispatch(const PendingQueue::Message& message) {
   SubscriptionContext* context = message.context;
   const size_t size = message.bytes.size();
+  if (context->cancelled.load(std::memory_order_acquire)) return;
   try {
     context->handler(std::string_view(message.channel), message.bytes.data(), size);
   } catch (const std::exception& e) {
@@ -261,7 +265,25 @@ struct LcmBus::Impl {
       lcm_unsubscribe(target, subscription);
       return false;
     }
+    context->lcm_subscription = subscription;
     return true;
+  }
+  // What a Subscription's Cancel does: LCM stops calling the context at once; the context itself
+  // goes once no queued message points to it (ForgetCancelled, on the HandleFor thread).
+  void Cancel(SubscriptionContext* context) {
+    std::lock_guard<std::mutex> lock(mutex);
+    if (context->cancelled.exchange(true)) return;
+    std::shared_lock<std::shared_mutex> shared(lcm_mutex);
+    if (context->lcm_subscription != nullptr) lcm_unsubscribe(lcm.get(), context->lcm_subscription);
+    context->lcm_subscription = nullptr;
+  }
+  void ForgetCancelled() {
+    if (!queue.messages.empty()) return;
+    std::lock_guard<std::mutex> lock(mutex);
+    subscriptions.erase(
+        std::remove_if(subscriptions.begin(), subscriptions.end(),
+                       [](const std::unique_ptr<SubscriptionContext>& c) { return c->cancelled.load(); }),
+        subscriptions.end());
   }
   bool WatchOn(lcm_t* target) {
     static const std::string regex = [] {
@@ -280,7 +302,9 @@ struct LcmBus::Impl {
     // the sentinel last: a message queued for it alone would take the queue slot of the next
     // subscription that matches it (LCM counts queued messages per subscription, not per message)
     bool ok = fresh != nullptr;
-    for (size_t i = 0; ok && i < subscriptions.size(); ++i) ok = SubscribeOn(fresh.get(), subscriptions[i].get());
+    for (size_t i = 0; ok && i < subscriptions.size(); ++i) {
+      if (!subscriptions[i]->cancelled.load()) ok = SubscribeOn(fresh.get(), subscriptions[i].get());
+    }
     ok = ok && WatchOn(fresh.get());
     if (!ok) {  // keep the old one: a cache that grows beats a bus that is gone
       drops->Count(common::DropCounters::kOtherChannels, "lcm_renew_failed",
@@ -360,7 +384,7 @@ Result<std::unique_ptr<LcmBus>> LcmBus::Create(const std::string& url, common::D
     }
     return UnavailableError(message);
   }
-  auto impl = std::make_unique<Impl>();
+  auto impl = std::make_shared<Impl>();
   impl->url = resolved;
   impl->drops = drops;
   impl->watch_names = !StartsWith(resolved, "memq://");
@@ -371,7 +395,7 @@ Result<std::unique_ptr<LcmBus>> LcmBus::Create(const std::string& url, common::D
   return std::unique_ptr<LcmBus>(new LcmBus(std::move(impl)));
 }
 
-LcmBus::LcmBus(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+LcmBus::LcmBus(std::shared_ptr<Impl> impl) : impl_(std::move(impl)) {}
 
 LcmBus::~LcmBus() = default;
 
@@ -393,25 +417,25 @@ Status LcmBus::Publish(std::string_view channel, const std::vector<uint8_t>& byt
   return OkStatus();
 }
 
-Status LcmBus::Subscribe(std::string_view channel, Handler handler) {
+Result<common::Subscription> LcmBus::Subscribe(std::string_view channel, Handler handler) {
   TDM_RETURN_IF_ERROR(CheckChannel(channel, "LcmBus::Subscribe"));
   return SubscribeMatching(channel, ExactChannelRegex(channel), std::move(handler));
 }
 
-Status LcmBus::SubscribePrefix(std::string_view prefix, Handler handler) {
+Result<common::Subscription> LcmBus::SubscribePrefix(std::string_view prefix, Handler handler) {
   TDM_RETURN_IF_ERROR(CheckChannel(prefix, "LcmBus::SubscribePrefix"));
   return SubscribeMatching(prefix, ExactChannelRegex(prefix) + ".*", std::move(handler));
 }
 
-Status LcmBus::SubscribeRegex(const std::string& regex, Handler handler) {
+Result<common::Subscription> LcmBus::SubscribeRegex(const std::string& regex, Handler handler) {
   if (regex.empty() || regex.size() > 256)
     return InvalidArgumentError("LcmBus::SubscribeRegex: a regex of " + std::to_string(regex.size()) +
                                 " characters (expected 1..256)");
   return SubscribeMatching(regex, regex, std::move(handler), /*capacity=*/1024);
 }
 
-Status LcmBus::SubscribeMatching(std::string_view channel, const std::string& regex, Handler handler,
-                                 int capacity_override) {
+Result<common::Subscription> LcmBus::SubscribeMatching(std::string_view channel, const std::string& regex,
+                                                       Handler handler, int capacity_override) {
   if (!handler) return InvalidArgumentError("LcmBus::Subscribe(channel=" + std::string(channel) + "): empty handler");
   auto context = std::make_unique<SubscriptionContext>();
   context->channel = std::string(channel);
@@ -436,8 +460,12 @@ Status LcmBus::SubscribeMatching(std::string_view channel, const std::string& re
                                 "): lcm_subscribe failed for regex '" + regex + "' with a queue of " +
                                 std::to_string(context->capacity) + " (not a regex LCM can compile?)");
   }
+  SubscriptionContext* raw = context.get();
   impl_->subscriptions.push_back(std::move(context));
-  return OkStatus();
+  std::weak_ptr<Impl> weak = impl_;
+  return common::Subscription([weak, raw] {
+    if (std::shared_ptr<Impl> impl = weak.lock()) impl->Cancel(raw);
+  });
 }
 
 int64_t LcmBus::renewals() const { return impl_->names.renewals; }
@@ -470,6 +498,7 @@ Result<int> LcmBus::HandleFor(std::chrono::milliseconds timeout) {
     handled += message.first ? 1 : 0;
     Dispatch(message);
   }
+  impl_->ForgetCancelled();
   return handled;
 }
 

@@ -33,12 +33,12 @@ class LcmBus : public common::Bus {
   ~LcmBus() override;
 
   Status Publish(std::string_view channel, const std::vector<uint8_t>& bytes) override;
-  Status Subscribe(std::string_view channel, Handler handler) override;
-  Status SubscribePrefix(std::string_view prefix, Handler handler) override;
+  Result<common::Subscription> Subscribe(std::string_view channel, Handler handler) override;
+  Result<common::Subscription> SubscribePrefix(std::string_view prefix, Handler handler) override;
   Result<int> HandleFor(std::chrono::milliseconds timeout) override;
   // Every channel whose name LCM's regex `regex` matches whole (lcm-python's subscribe), raw;
   // up to 1024 messages wait in LCM for it. InvalidArgument if LCM cannot compile it.
-  Status SubscribeRegex(const std::string& regex, Handler handler);
+  Result<common::Subscription> SubscribeRegex(const std::string& regex, Handler handler);
 
   const std::string& url() const;
   // How often the bus renewed its lcm_t because of a flood of channel names (HandleFor's thread).
@@ -46,10 +46,11 @@ class LcmBus : public common::Bus {
 
  private:
   // `capacity`: LCM's queue for it [messages]; 0 = from the channel's largest message
-  Status SubscribeMatching(std::string_view channel, const std::string& regex, Handler handler, int capacity = 0);
+  Result<common::Subscription> SubscribeMatching(std::string_view channel, const std::string& regex, Handler handler,
+                                                 int capacity = 0);
   struct Impl;
-  explicit LcmBus(std::unique_ptr<Impl> impl);
-  std::unique_ptr<Impl> impl_;
+  explicit LcmBus(std::shared_ptr<Impl> impl);
+  std::shared_ptr<Impl> impl_;  // shared: Subscriptions hold it weakly
 };
 
 // An LCM regex (POSIX extended, anchored by LCM) matching every channel name except `names`

@@ -5,13 +5,13 @@
 // reaches the handler and is a drop counted on the channel under the decoder's reason
 // (run_id, decode_failed, dims, non_finite, ...), with its message as the detail.
 //
-//   TDM_RETURN_IF_ERROR(wire::Subscribe<lcmt_learner_control>(
+//   TDM_ASSIGN_OR_RETURN(control_subscription_, wire::Subscribe<lcmt_learner_control>(
 //       bus, channel, &drops_,
 //       [run_id](const uint8_t* d, size_t n, std::string* why) { return DecodeLearnerControl(d, n, run_id, why); },
-//       [self](lcmt_learner_control control) { self->OnControl(control); }, alive));
+//       [this](lcmt_learner_control control) { OnControl(control); }));
 //
-// `alive`: the handler is no longer called once it expires (a node destroyed before its bus,
-// which has no unsubscribe). Threading: as the bus (handlers on the HandleFor thread).
+// The Subscription it returns ends it: a node keeps its subscriptions as members, declared last
+// so they go first. Threading: as the bus (handlers on the HandleFor thread).
 
 #include <cstddef>
 #include <cstdint>
@@ -30,14 +30,13 @@ template <typename Msg>
 using MessageDecoder = std::function<Result<Msg>(const uint8_t* data, size_t size, std::string* reason)>;
 
 template <typename Msg>
-Status Subscribe(common::Bus* bus, const std::string& channel, common::DropCounters* drops, MessageDecoder<Msg> decode,
-                 std::function<void(Msg)> handle, std::weak_ptr<int> alive) {
+Result<common::Subscription> Subscribe(common::Bus* bus, const std::string& channel, common::DropCounters* drops,
+                                       MessageDecoder<Msg> decode, std::function<void(Msg)> handle) {
   if (bus == nullptr || drops == nullptr || !decode || !handle) {
     return InvalidArgumentError("wire::Subscribe(" + channel + "): bus, drops, decoder and handler are required");
   }
-  return bus->Subscribe(channel, [channel, drops, decode = std::move(decode), handle = std::move(handle),
-                                  alive = std::move(alive)](std::string_view, const uint8_t* data, size_t size) {
-    if (alive.expired()) return;
+  return bus->Subscribe(channel, [channel, drops, decode = std::move(decode), handle = std::move(handle)](
+                                     std::string_view, const uint8_t* data, size_t size) {
     std::string reason;
     Result<Msg> message = decode(data, size, &reason);
     if (!message.ok()) {

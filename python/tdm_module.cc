@@ -183,13 +183,11 @@ class PyBus {
     } catch (const std::regex_error& e) {
       throw py::value_error("Bus.subscribe: '" + channel + "' is not a regex (" + e.what() + ")");
     }
-    if (!listening_) {
+    if (!listening_.active()) {
       // one raw subscription to every channel: each message is verified once (a second check of
       // the same bytes would be a replay) and handed to every subscription it matches
-      const Status subscribed = lcm_->SubscribeRegex(
-          ".*", [this](std::string_view ch, const uint8_t* d, size_t n) { Dispatch(std::string(ch), d, n); });
-      if (!subscribed.ok()) Throw(subscribed);
-      listening_ = true;
+      listening_ = Take(lcm_->SubscribeRegex(
+          ".*", [this](std::string_view ch, const uint8_t* d, size_t n) { Dispatch(std::string(ch), d, n); }));
     }
     auto subscription = std::make_shared<PySubscription>(channel, registry_);
     std::lock_guard<std::mutex> lock(registry_->mutex);
@@ -223,7 +221,7 @@ class PyBus {
   std::unique_ptr<wire::LcmBus> lcm_;
   std::unique_ptr<wire::AuthBus> auth_;
   std::shared_ptr<Registry> registry_ = std::make_shared<Registry>();
-  bool listening_ = false;
+  common::Subscription listening_;  // the one raw subscription to every channel (ends first)
 
   // on HandleFor's thread, the GIL released
   void Dispatch(const std::string& channel, const uint8_t* data, size_t size) {

@@ -41,18 +41,17 @@ Result<std::unique_ptr<HardwareBridgeEnv>> HardwareBridgeEnv::Create(const commo
   env->last_torque_ = Eigen::VectorXd::Zero(env->robot_.num_joints);
 
   HardwareBridgeEnv* self = env.get();
-  std::weak_ptr<int> alive = env->alive_;
-  TDM_RETURN_IF_ERROR(robot_bus->Subscribe(env->Channel(wire::kRobotStatusChannel),
-                                           [self, alive](std::string_view, const uint8_t* d, size_t n) {
-                                             if (!alive.expired()) self->OnStatus(d, n);
-                                           }));
+  TDM_RETURN_IF_ERROR(
+      common::Keep(robot_bus->Subscribe(env->Channel(wire::kRobotStatusChannel),
+                                        [self](std::string_view, const uint8_t* d, size_t n) { self->OnStatus(d, n); }),
+                   &env->subscriptions_));
   // the bridge's own latch starts released: the robot's status is what says stopped at start
   env->latch_ = std::make_unique<EstopLatch>(wire::WallClockMicros(), /*engaged=*/false);
-  TDM_RETURN_IF_ERROR(robot_bus->SubscribeAuthentic(
-      env->Channel(wire::kRobotEstopChannel),
-      [self, alive](std::string_view, const uint8_t* d, size_t n, bool fresh, const std::string& stale_why) {
-        if (!alive.expired()) self->OnEstop(d, n, fresh, stale_why);
-      }));
+  TDM_RETURN_IF_ERROR(common::Keep(
+      robot_bus->SubscribeAuthentic(env->Channel(wire::kRobotEstopChannel),
+                                    [self](std::string_view, const uint8_t* d, size_t n, bool fresh,
+                                           const std::string& stale_why) { self->OnEstop(d, n, fresh, stale_why); }),
+      &env->subscriptions_));
   common::Logger(sender)->info(
       "{}: task {} through the robot on {}ROBOT_*: {} joints, torque limits x{}, status "
       "timeout {:.0f} ms",

@@ -108,7 +108,6 @@ class HardwareBridgeEnv final : public Env {
   std::string Command(const Eigen::VectorXd& torque, int64_t policy_version, lcmt_robot_status* status);
   Eigen::VectorXd Observe(const lcmt_robot_status& status);
   std::string Channel(const char* name) const { return config_.channel_prefix + name; }
-  std::shared_ptr<int> alive_ = std::make_shared<int>(0);
 
   common::RobotConfig config_;
   common::Bus* bus_;
@@ -135,6 +134,8 @@ class HardwareBridgeEnv final : public Env {
   Eigen::VectorXd last_torque_;
   bool episode_running_ = false;
   int64_t steps_ = 0;
+  // last, so they end first: no handler runs on a half-destroyed object
+  std::vector<common::Subscription> subscriptions_;
 };
 
 }  // namespace tdm::actor

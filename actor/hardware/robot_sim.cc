@@ -62,16 +62,15 @@ Result<std::unique_ptr<RobotSim>> RobotSim::Create(MujocoTask task, const RobotS
   sim->hold_position_ = sim->Position();
 
   RobotSim* self = sim.get();
-  std::weak_ptr<int> alive = sim->alive_;
-  TDM_RETURN_IF_ERROR(bus->Subscribe(sim->Channel(wire::kRobotCommandChannel),
-                                     [self, alive](std::string_view, const uint8_t* d, size_t n) {
-                                       if (!alive.expired()) self->OnCommand(d, n);
-                                     }));
-  TDM_RETURN_IF_ERROR(bus->SubscribeAuthentic(
-      sim->Channel(wire::kRobotEstopChannel),
-      [self, alive](std::string_view, const uint8_t* d, size_t n, bool fresh, const std::string& stale_why) {
-        if (!alive.expired()) self->OnEstop(d, n, fresh, stale_why);
-      }));
+  TDM_RETURN_IF_ERROR(
+      common::Keep(bus->Subscribe(sim->Channel(wire::kRobotCommandChannel),
+                                  [self](std::string_view, const uint8_t* d, size_t n) { self->OnCommand(d, n); }),
+                   &sim->subscriptions_));
+  TDM_RETURN_IF_ERROR(common::Keep(
+      bus->SubscribeAuthentic(sim->Channel(wire::kRobotEstopChannel),
+                              [self](std::string_view, const uint8_t* d, size_t n, bool fresh,
+                                     const std::string& stale_why) { self->OnEstop(d, n, fresh, stale_why); }),
+      &sim->subscriptions_));
   sim->latch_ = std::make_unique<EstopLatch>(sim->options_.clock(), options.start_engaged);
   common::Logger(options.sender)
       ->info("{} up: {} joints of {}, {} at {:.1f} ms per tick, command expiry {:.0f} ms ({}), first status seq {}",

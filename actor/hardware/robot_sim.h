@@ -116,7 +116,6 @@ class RobotSim {
   Eigen::VectorXd Position() const;
   Eigen::VectorXd Velocity() const;
   std::string Channel(const char* name) const { return options_.channel_prefix + name; }
-  std::shared_ptr<int> alive_ = std::make_shared<int>(0);
 
   RobotSimOptions options_;
   common::Bus* bus_;
@@ -144,6 +143,8 @@ class RobotSim {
   int64_t last_publish_us_ = 0, last_command_us_ = 0;
   std::deque<std::pair<int64_t, int64_t>> published_;  // (seq, publish time) of recent statuses
   std::deque<double> latencies_us_;
+  // last, so they end first: no handler runs on a half-destroyed object
+  std::vector<common::Subscription> subscriptions_;
 };
 
 }  // namespace tdm::actor

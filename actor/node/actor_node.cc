@@ -88,22 +88,27 @@ Result<std::unique_ptr<ActorNode>> ActorNode::Create(const common::ExperimentCon
   node->resend_tokens_ = options.resend_bytes_per_s;
   node->env_->UseDropCounters(&node->drops_);
   ActorNode* self = node.get();
-  std::weak_ptr<int> alive = node->alive_;
   const std::string run_id = options.run_id;
-  TDM_RETURN_IF_ERROR(wire::Subscribe<lcmt_weights_chunk>(
-      bus, node->Channel(wire::kWeightsChannel), &node->drops_,
-      [run_id](const uint8_t* d, size_t n, std::string* why) { return wire::DecodeWeightsChunk(d, n, run_id, why); },
-      [self](lcmt_weights_chunk chunk) { self->OnWeights(chunk); }, alive));
+  TDM_RETURN_IF_ERROR(common::Keep(wire::Subscribe<lcmt_weights_chunk>(
+                                       bus, node->Channel(wire::kWeightsChannel), &node->drops_,
+                                       [run_id](const uint8_t* d, size_t n, std::string* why) {
+                                         return wire::DecodeWeightsChunk(d, n, run_id, why);
+                                       },
+                                       [self](lcmt_weights_chunk chunk) { self->OnWeights(chunk); }),
+                                   &node->subscriptions_));
   if (node->remote_) {
-    TDM_RETURN_IF_ERROR(bus->Subscribe(node->Channel(wire::kPlanReplyChannel),
-                                       [self, alive](std::string_view, const uint8_t* d, size_t n) {
-                                         if (!alive.expired()) self->remote_->OnReply(d, n);
-                                       }));
+    TDM_RETURN_IF_ERROR(common::Keep(
+        bus->Subscribe(node->Channel(wire::kPlanReplyChannel),
+                       [self](std::string_view, const uint8_t* d, size_t n) { self->remote_->OnReply(d, n); }),
+        &node->subscriptions_));
   }
-  TDM_RETURN_IF_ERROR(wire::Subscribe<lcmt_learner_control>(
-      bus, node->Channel(wire::kControlChannel), &node->drops_,
-      [run_id](const uint8_t* d, size_t n, std::string* why) { return wire::DecodeLearnerControl(d, n, run_id, why); },
-      [self](lcmt_learner_control control) { self->OnControl(control); }, alive));
+  TDM_RETURN_IF_ERROR(common::Keep(wire::Subscribe<lcmt_learner_control>(
+                                       bus, node->Channel(wire::kControlChannel), &node->drops_,
+                                       [run_id](const uint8_t* d, size_t n, std::string* why) {
+                                         return wire::DecodeLearnerControl(d, n, run_id, why);
+                                       },
+                                       [self](lcmt_learner_control control) { self->OnControl(control); }),
+                                   &node->subscriptions_));
   common::Logger(node->identity_.sender)
       ->info("{} up: task {}, incarnation {}, run {}", node->identity_.sender, spec.name, node->incarnation_,
              options.run_id);

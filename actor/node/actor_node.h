@@ -108,9 +108,6 @@ class ActorNode {
   void Resend(int64_t first, int64_t last, std::set<int64_t>* done);
   void PublishStats();
   std::string Channel(const char* name) const { return options_.channel_prefix + name; }
-  // Bus handlers hold a weak reference to this: the bus has no unsubscribe, and a node may
-  // be destroyed before its bus (an actor restarting inside one process).
-  std::shared_ptr<int> alive_ = std::make_shared<int>(0);
 
   common::ExperimentConfig config_;
   ActorNodeOptions options_;
@@ -150,6 +147,8 @@ class ActorNode {
   double start_s_ = 0, last_stats_s_ = 0, last_publish_s_ = 0, last_tail_resend_s_ = 0;
   double resend_tokens_ = 0, resend_refill_s_ = 0;  // the resend byte budget (token bucket)
   int64_t last_stats_steps_ = 0;
+  // last, so they end first: no handler runs on a half-destroyed object
+  std::vector<common::Subscription> subscriptions_;
 };
 
 }  // namespace tdm::actor

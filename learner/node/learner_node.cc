@@ -152,15 +152,15 @@ Result<std::unique_ptr<LearnerNode>> LearnerNode::Create(const common::Experimen
   node->start_s_ = node->last_stats_s_ = node->last_row_s_ = NowSeconds();
 
   LearnerNode* self = node.get();
-  std::weak_ptr<int> alive = node->alive_;
   const std::string run_id = options.run_id;
   const wire::Dims dims = node->dims_;
-  TDM_RETURN_IF_ERROR(wire::Subscribe<lcmt_transition_batch>(
-      bus, node->Channel(wire::kTransitionsChannel), &node->drops_,
-      [run_id, dims](const uint8_t* d, size_t n, std::string* why) {
-        return wire::DecodeTransitionBatch(d, n, run_id, dims, why);
-      },
-      [self](lcmt_transition_batch batch) { self->OnTransitions(std::move(batch)); }, alive));
+  TDM_RETURN_IF_ERROR(common::Keep(wire::Subscribe<lcmt_transition_batch>(
+                                       bus, node->Channel(wire::kTransitionsChannel), &node->drops_,
+                                       [run_id, dims](const uint8_t* d, size_t n, std::string* why) {
+                                         return wire::DecodeTransitionBatch(d, n, run_id, dims, why);
+                                       },
+                                       [self](lcmt_transition_batch batch) { self->OnTransitions(std::move(batch)); }),
+                                   &node->subscriptions_));
   node->PublishWeights(/*new_version=*/true);
   log->info("learner up: task {}, I = {}, batch {}, budget {} env steps, run {}", spec.name,
             config.updates_per_env_step, config.optim.batch_size, config.run.env_steps, options.run_id);

@@ -132,9 +132,6 @@ class LearnerNode {
   void PublishStats(double now);
   Status SaveCheckpoint();
   std::string Channel(const char* name) const { return options_.channel_prefix + name; }
-  // Bus handlers hold a weak reference to this: the bus has no unsubscribe, and a node may
-  // be destroyed before its bus (an actor restarting inside one process).
-  std::shared_ptr<int> alive_ = std::make_shared<int>(0);
 
   common::ExperimentConfig config_;
   common::EnvSpec spec_;
@@ -172,6 +169,8 @@ class LearnerNode {
   std::vector<GoalProvenance> provenance_;  // of batch_
   double last_row_s_ = 0;
   int64_t last_row_updates_ = 0, last_row_steps_ = 0;
+  // last, so they end first: no handler runs on a half-destroyed object
+  std::vector<common::Subscription> subscriptions_;
 };
 
 }  // namespace tdm::learner

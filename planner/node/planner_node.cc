@@ -56,16 +56,18 @@ Result<std::unique_ptr<PlannerNode>> PlannerNode::Create(const common::Experimen
   });
   node->start_s_ = node->last_stats_s_ = NowSeconds();
   PlannerNode* self = node.get();
-  std::weak_ptr<int> alive = node->alive_;
   const std::string run_id = options.run_id;
-  TDM_RETURN_IF_ERROR(wire::Subscribe<lcmt_weights_chunk>(
-      bus, weights, &node->drops_,
-      [run_id](const uint8_t* d, size_t n, std::string* why) { return wire::DecodeWeightsChunk(d, n, run_id, why); },
-      [self](lcmt_weights_chunk chunk) { self->OnWeights(chunk); }, alive));
-  TDM_RETURN_IF_ERROR(bus->Subscribe(node->Channel(wire::kPlanRequestChannel),
-                                     [self, alive](std::string_view, const uint8_t* d, size_t n) {
-                                       if (!alive.expired()) self->OnRequest(d, n);
-                                     }));
+  TDM_RETURN_IF_ERROR(common::Keep(wire::Subscribe<lcmt_weights_chunk>(
+                                       bus, weights, &node->drops_,
+                                       [run_id](const uint8_t* d, size_t n, std::string* why) {
+                                         return wire::DecodeWeightsChunk(d, n, run_id, why);
+                                       },
+                                       [self](lcmt_weights_chunk chunk) { self->OnWeights(chunk); }),
+                                   &node->subscriptions_));
+  TDM_RETURN_IF_ERROR(
+      common::Keep(bus->Subscribe(node->Channel(wire::kPlanRequestChannel),
+                                  [self](std::string_view, const uint8_t* d, size_t n) { self->OnRequest(d, n); }),
+                   &node->subscriptions_));
   common::Logger(node->identity_.sender)
       ->info("{} up: task {}, run {}, {} candidates, {} thread(s)", node->identity_.sender, spec.name, options.run_id,
              config.planner.num_candidates, config.planner.threads);

@@ -101,7 +101,8 @@ class PlannerNode {
   PlannerNodeCounters counters_;
   std::vector<double> plan_ms_;  // compute times since the last stats
   double start_s_ = 0, last_stats_s_ = 0;
-  std::shared_ptr<int> alive_ = std::make_shared<int>(0);
+  // last, so they end first: no handler runs on a half-destroyed object
+  std::vector<common::Subscription> subscriptions_;
 };
 
 }  // namespace tdm::planner

@@ -33,7 +33,7 @@ class LossyBus : public common::Bus {
     }
     return inner_->Publish(channel, bytes);
   }
-  Status Subscribe(std::string_view channel, Handler handler) override {
+  Result<common::Subscription> Subscribe(std::string_view channel, Handler handler) override {
     return inner_->Subscribe(channel, std::move(handler));
   }
   Result<int> HandleFor(std::chrono::milliseconds timeout) override { return inner_->HandleFor(timeout); }

@@ -40,7 +40,7 @@ tdm::lcmt_transition_batch Episode(const std::string& run_id, int actor_id, int 
 int InjectValues(tdm::wire::NodeBus& bus, const std::string& run_id, int policy_params) {
   // a real control first: the budget to keep, and actor 0's incarnation to aim the resend at
   std::optional<tdm::lcmt_learner_control> heard;
-  (void)bus.bus()->Subscribe(tdm::wire::kControlChannel, [&](std::string_view, const uint8_t* d, size_t n) {
+  auto controls = bus.bus()->Subscribe(tdm::wire::kControlChannel, [&](std::string_view, const uint8_t* d, size_t n) {
     std::string reason;
     auto control = tdm::wire::DecodeLearnerControl(d, n, run_id, &reason);
     if (control.ok() && control->num_actors > 0) heard = *control;

@@ -2,6 +2,7 @@
 // tried the way an attacker on the multicast group would (no key, a wrong key, replays, a
 // message moved to another channel, one flipped bit), and the key files.
 #include "lcmtypes/auth_bus.h"
+#include "lcmtypes/auth_flags.h"
 
 #include <sodium.h>
 #include <sys/stat.h>
@@ -103,8 +104,9 @@ class AuthBusTest : public ::testing::Test {
 
   // a receiver on `channel` that keeps every body it is handed
   void Listen(AuthBus& bus, const std::string& channel) {
-    ASSERT_TRUE(bus.Subscribe(channel, [this](std::string_view, const uint8_t* d,
-                                              size_t n) { received_.emplace_back(d, d + n); })
+    ASSERT_TRUE(common::Keep(bus.Subscribe(channel, [this](std::string_view, const uint8_t* d,
+                                                           size_t n) { received_.emplace_back(d, d + n); }),
+                             &subs_)
                     .ok());
   }
   void Pump() {
@@ -122,6 +124,7 @@ class AuthBusTest : public ::testing::Test {
   std::unique_ptr<LcmBus> lcm_;
   AuthKey run_key_, robot_key_;
   std::vector<std::vector<uint8_t>> received_;
+  std::vector<common::Subscription> subs_;  // the test's subscriptions, kept to its end
 };
 
 TEST_F(AuthBusTest, AnAuthenticMessageArrivesAsItsPlainLcmEncoding) {
@@ -160,14 +163,46 @@ TEST_F(AuthBusTest, TwoHandlersOnOneChannelEachGetTheMessageOnce) {
 
 // every node's stats go on TDM_STATS_<node>: a prefix subscription hears them all, each
 // checked under its own channel's key, and a forged one is dropped on the channel it came on
+// Two handlers share one checked inner subscription per channel: cancelling one leaves the
+// other, and the last one going ends the inner subscription too.
+TEST_F(AuthBusTest, HandlersOfAChannelEndOneByOneAndTheLastEndsTheInnerSubscription) {
+  AuthBus learner(lcm_.get(), Keys(), "learner", &drops_);
+  AuthBus actor(lcm_.get(), Keys(), "actor-0", &drops_);
+  int first = 0, second = 0;
+  auto a = actor.Subscribe("TDM_CONTROL", [&](std::string_view, const uint8_t*, size_t) { ++first; });
+  auto b = actor.Subscribe("TDM_CONTROL", [&](std::string_view, const uint8_t*, size_t) { ++second; });
+  ASSERT_TRUE(a.ok() && b.ok());
+  ASSERT_TRUE(learner.Publish("TDM_CONTROL", ControlBytes(1)).ok());
+  Pump();
+  EXPECT_EQ(first, 1);
+  EXPECT_EQ(second, 1);
+  a->Cancel();
+  ASSERT_TRUE(learner.Publish("TDM_CONTROL", ControlBytes(2)).ok());
+  Pump();
+  EXPECT_EQ(first, 1);
+  EXPECT_EQ(second, 2);
+  b->Cancel();
+  ASSERT_TRUE(learner.Publish("TDM_CONTROL", ControlBytes(3)).ok());
+  EXPECT_EQ(*lcm_->HandleFor(std::chrono::milliseconds(20)), 0) << "the inner subscription ended too";
+  // and the channel can be subscribed again, as another kind even
+  int authentic = 0;
+  auto c = actor.SubscribeAuthentic(
+      "TDM_CONTROL", [&](std::string_view, const uint8_t*, size_t, bool, const std::string&) { ++authentic; });
+  ASSERT_TRUE(c.ok()) << c.status().ToString();
+  ASSERT_TRUE(learner.Publish("TDM_CONTROL", ControlBytes(4)).ok());
+  Pump();
+  EXPECT_EQ(authentic, 1);
+  EXPECT_EQ(drops_.Total(), 0) << drops_.Summary();
+}
+
 TEST_F(AuthBusTest, APrefixSubscriptionHearsEveryNodesChannelChecked) {
   AuthBus learner(lcm_.get(), Keys(), "learner", &drops_);
   AuthBus actor(lcm_.get(), Keys(), "actor-0", &drops_);
   AuthBus monitor(lcm_.get(), Keys(), "tdm-monitor", &drops_);
   std::vector<std::string> channels;
-  ASSERT_TRUE(monitor
-                  .SubscribePrefix(kStatsChannel,
-                                   [&](std::string_view ch, const uint8_t*, size_t) { channels.emplace_back(ch); })
+  ASSERT_TRUE(common::Keep(monitor.SubscribePrefix(kStatsChannel, [&](std::string_view ch, const uint8_t*,
+                                                                      size_t) { channels.emplace_back(ch); }),
+                           &subs_)
                   .ok());
   EXPECT_EQ(StatsChannel("actor-0"), "TDM_STATS_actor_0");
   ASSERT_TRUE(learner.Publish(StatsChannel("learner"), ControlBytes(1)).ok());
@@ -310,10 +345,10 @@ TEST_F(AuthBusTest, AnActorKeyCannotSignTheLearnersMessages) {
   AuthBus learner(lcm_.get(), Keys(), "learner", &drops_);
   std::vector<std::string> heard;
   for (const char* channel : {"TDM_TRANSITIONS", "TDM_WEIGHTS", "TDM_CONTROL", "TDM_PLAN_REPLY"}) {
-    ASSERT_TRUE(
-        learner
-            .Subscribe(channel, [&heard](std::string_view name, const uint8_t*, size_t) { heard.emplace_back(name); })
-            .ok());
+    ASSERT_TRUE(common::Keep(learner.Subscribe(channel, [&heard](std::string_view name, const uint8_t*,
+                                                                 size_t) { heard.emplace_back(name); }),
+                             &subs_)
+                    .ok());
   }
   const std::vector<uint8_t> body = ControlBytes(1);
   EXPECT_TRUE(actor.Publish("TDM_TRANSITIONS", body).ok());
@@ -342,8 +377,10 @@ TEST_F(AuthBusTest, AnActorKeyCannotSignTheLearnersMessages) {
   // the actor checks the learner's words with the learner's public key alone
   AuthBus listener(lcm_.get(), actor_keys, "actor-1", &drops_);
   int weights = 0;
-  ASSERT_TRUE(
-      listener.Subscribe("TDM_WEIGHTS", [&weights](std::string_view, const uint8_t*, size_t) { ++weights; }).ok());
+  ASSERT_TRUE(common::Keep(listener.Subscribe("TDM_WEIGHTS",
+                                              [&weights](std::string_view, const uint8_t*, size_t) { ++weights; }),
+                           &subs_)
+                  .ok());
   ASSERT_TRUE(learner.Publish("TDM_WEIGHTS", body).ok());
   Pump();
   EXPECT_EQ(weights, 1) << drops_.Summary();
@@ -477,10 +514,11 @@ TEST_F(AuthBusTest, AnAuthenticSubscriptionHandsOnLateAndRepeatedMessagesMarked)
   AuthBus robot(lcm_.get(), Keys(/*robot=*/true), "robot-sim", &drops_);
   AuthBus operator_bus(lcm_.get(), Keys(/*robot=*/true), "tdm-estop", &drops_);
   std::vector<std::pair<bool, std::string>> heard;
-  ASSERT_TRUE(robot
-                  .SubscribeAuthentic(channel, [&](std::string_view, const uint8_t*, size_t, bool fresh,
-                                                   const std::string& why) { heard.emplace_back(fresh, why); })
-                  .ok());
+  ASSERT_TRUE(
+      common::Keep(robot.SubscribeAuthentic(channel, [&](std::string_view, const uint8_t*, size_t, bool fresh,
+                                                         const std::string& why) { heard.emplace_back(fresh, why); }),
+                   &subs_)
+          .ok());
   EXPECT_FALSE(robot.Subscribe(channel, [](std::string_view, const uint8_t*, size_t) {}).ok())
       << "one channel takes one kind of subscription";
   auto sealed = operator_bus.Seal(channel, ControlBytes(1));
@@ -530,7 +568,7 @@ TEST_F(AuthBusTest, TheRobotChannelsTakeTheirOwnKey) {
   AuthBus learner(lcm_.get(), Keys(/*robot=*/false), "learner", &drops_);
   const Status refused = learner.Publish(command, ControlBytes(1));
   EXPECT_EQ(refused.code(), StatusCode::kFailedPrecondition) << refused.ToString();
-  EXPECT_EQ(learner.Subscribe(command, [](std::string_view, const uint8_t*, size_t) {}).code(),
+  EXPECT_EQ(learner.Subscribe(command, [](std::string_view, const uint8_t*, size_t) {}).status().code(),
             StatusCode::kFailedPrecondition);
   AuthBus robot(lcm_.get(), Keys(/*robot=*/true), "robot-sim-0", &drops_);
   Listen(robot, command);

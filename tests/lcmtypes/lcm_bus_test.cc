@@ -55,10 +55,11 @@ class LcmBusTest : public ::testing::Test {
   common::DropCounters drops_;
   std::unique_ptr<LcmBus> bus_;
   std::vector<Received> received_;
+  std::vector<common::Subscription> subs_;  // the test's subscriptions, kept to its end
 };
 
 TEST_F(LcmBusTest, PublishSubscribe_RoundTripsRawBytes) {
-  ASSERT_TRUE(bus_->Subscribe(kStatsChannel, Recorder()).ok());
+  ASSERT_TRUE(common::Keep(bus_->Subscribe(kStatsChannel, Recorder()), &subs_).ok());
   std::vector<uint8_t> payload = {0, 1, 2, 255, 0, 7};
   ASSERT_TRUE(bus_->Publish(kStatsChannel, payload).ok());
   Result<int> handled = bus_->HandleFor(milliseconds(1000));
@@ -71,7 +72,7 @@ TEST_F(LcmBusTest, PublishSubscribe_RoundTripsRawBytes) {
 }
 
 TEST_F(LcmBusTest, EmptyMessage_Delivered) {
-  ASSERT_TRUE(bus_->Subscribe(kControlChannel, Recorder()).ok());
+  ASSERT_TRUE(common::Keep(bus_->Subscribe(kControlChannel, Recorder()), &subs_).ok());
   ASSERT_TRUE(bus_->Publish(kControlChannel, {}).ok());
   EXPECT_EQ(HandleUntil(1), 1);
   ASSERT_EQ(received_.size(), 1u);
@@ -79,9 +80,9 @@ TEST_F(LcmBusTest, EmptyMessage_Delivered) {
 }
 
 TEST_F(LcmBusTest, Subscribe_MatchesTheExactChannelOnly) {
-  ASSERT_TRUE(bus_->Subscribe("TDM_STATS", Recorder()).ok());
-  ASSERT_TRUE(bus_->Subscribe("A.B", Recorder()).ok());  // '.' is literal, not a regex
-  ASSERT_TRUE(bus_->Subscribe("RUN+1_X", Recorder()).ok());
+  ASSERT_TRUE(common::Keep(bus_->Subscribe("TDM_STATS", Recorder()), &subs_).ok());
+  ASSERT_TRUE(common::Keep(bus_->Subscribe("A.B", Recorder()), &subs_).ok());  // '.' is literal, not a regex
+  ASSERT_TRUE(common::Keep(bus_->Subscribe("RUN+1_X", Recorder()), &subs_).ok());
   for (const char* other : {"TDM_STATSX", "XTDM_STATS", "TDM_STAT", "tdm_stats", "AxB", "A.BB", "RUNN1_X"}) {
     ASSERT_TRUE(bus_->Publish(other, Bytes(other)).ok()) << other;
   }
@@ -99,8 +100,10 @@ TEST_F(LcmBusTest, Subscribe_MatchesTheExactChannelOnly) {
 
 TEST_F(LcmBusTest, TwoSubscribersOnOneChannel_BothCalled) {
   int second = 0;
-  ASSERT_TRUE(bus_->Subscribe(kWeightsChannel, Recorder()).ok());
-  ASSERT_TRUE(bus_->Subscribe(kWeightsChannel, [&](std::string_view, const uint8_t*, size_t) { ++second; }).ok());
+  ASSERT_TRUE(common::Keep(bus_->Subscribe(kWeightsChannel, Recorder()), &subs_).ok());
+  ASSERT_TRUE(common::Keep(
+                  bus_->Subscribe(kWeightsChannel, [&](std::string_view, const uint8_t*, size_t) { ++second; }), &subs_)
+                  .ok());
   ASSERT_TRUE(bus_->Publish(kWeightsChannel, Bytes("w")).ok());
   EXPECT_EQ(HandleUntil(1), 1);  // one message, two handlers
   EXPECT_EQ(received_.size(), 1u);
@@ -109,8 +112,8 @@ TEST_F(LcmBusTest, TwoSubscribersOnOneChannel_BothCalled) {
 
 // a prefix is matched as text, not as a regex: "A.B" does not match "AxB_1"
 TEST_F(LcmBusTest, SubscribePrefix_MatchesEveryChannelStartingWithIt) {
-  ASSERT_TRUE(bus_->SubscribePrefix("TDM_STATS_", Recorder()).ok());
-  ASSERT_TRUE(bus_->SubscribePrefix("A.B", Recorder()).ok());
+  ASSERT_TRUE(common::Keep(bus_->SubscribePrefix("TDM_STATS_", Recorder()), &subs_).ok());
+  ASSERT_TRUE(common::Keep(bus_->SubscribePrefix("A.B", Recorder()), &subs_).ok());
   for (const char* c : {"TDM_STATS_learner", "TDM_STATS_actor_0", "TDM_STATS", "XTDM_STATS_a", "A.B_1", "AxB_1"}) {
     ASSERT_TRUE(bus_->Publish(c, Bytes(c)).ok());
   }
@@ -124,7 +127,7 @@ TEST_F(LcmBusTest, SubscribePrefix_MatchesEveryChannelStartingWithIt) {
 // LCM's default queue is 30 messages per subscription; ours holds 16384
 TEST_F(LcmBusTest, TenThousandMessagesBeforeHandling_AllArriveInOrder) {
   constexpr int kMessages = 10000;
-  ASSERT_TRUE(bus_->Subscribe(kTransitionsChannel, Recorder()).ok());
+  ASSERT_TRUE(common::Keep(bus_->Subscribe(kTransitionsChannel, Recorder()), &subs_).ok());
   for (int i = 0; i < kMessages; ++i) ASSERT_TRUE(bus_->Publish(kTransitionsChannel, Bytes(std::to_string(i))).ok());
   EXPECT_EQ(HandleUntil(kMessages), kMessages);
   ASSERT_EQ(received_.size(), static_cast<size_t>(kMessages));
@@ -135,7 +138,7 @@ TEST_F(LcmBusTest, TenThousandMessagesBeforeHandling_AllArriveInOrder) {
 // one HandleFor call handles at most 4096 messages, so a node gets its turn between drains
 TEST_F(LcmBusTest, AFloodIsDrainedInSlices) {
   constexpr int kMessages = 10000;
-  ASSERT_TRUE(bus_->Subscribe(kTransitionsChannel, Recorder()).ok());
+  ASSERT_TRUE(common::Keep(bus_->Subscribe(kTransitionsChannel, Recorder()), &subs_).ok());
   for (int i = 0; i < kMessages; ++i) ASSERT_TRUE(bus_->Publish(kTransitionsChannel, Bytes(std::to_string(i))).ok());
   std::vector<int> slices;
   for (;;) {
@@ -151,6 +154,7 @@ TEST_F(LcmBusTest, AFloodIsDrainedInSlices) {
 // over udpm a subscription holds at most 16384 waiting messages (memq:// has no receive
 // queue to bound): a flood sent before the node handles anything leaves at most that many
 TEST(LcmBusUdpm, AFloodBeforeHandlingIsHeldBounded) {
+  std::vector<common::Subscription> subs_;  // kept to the test's end
   if (system("ip route get 239.255.76.67 > /dev/null 2>&1") != 0) {
     GTEST_SKIP() << "no route for multicast; add one with: sudo ip route add 224.0.0.0/4 dev lo";
   }
@@ -158,7 +162,9 @@ TEST(LcmBusUdpm, AFloodBeforeHandlingIsHeldBounded) {
   auto bus = LcmBus::Create("udpm://239.255.76.67:7681?ttl=0", &drops);
   ASSERT_TRUE(bus.ok()) << bus.status().ToString();
   int received = 0;
-  ASSERT_TRUE((*bus)->Subscribe("FLOOD", [&](std::string_view, const uint8_t*, size_t) { ++received; }).ok());
+  ASSERT_TRUE(
+      common::Keep((*bus)->Subscribe("FLOOD", [&](std::string_view, const uint8_t*, size_t) { ++received; }), &subs_)
+          .ok());
   constexpr int kMessages = 30000;
   const std::vector<uint8_t> bytes(16, 0x5a);
   for (int i = 0; i < kMessages; ++i) ASSERT_TRUE((*bus)->Publish("FLOOD", bytes).ok());
@@ -177,14 +183,15 @@ TEST(LcmBusUdpm, AFloodBeforeHandlingIsHeldBounded) {
 
 TEST_F(LcmBusTest, ThrowingHandler_CountedAndNextMessageDelivered) {
   int calls = 0;
-  ASSERT_TRUE(bus_->Subscribe(kPlanRequestChannel,
-                              [&](std::string_view, const uint8_t* data, size_t size) {
-                                ++calls;
-                                if (size > 0 && data[0] == 'x') throw std::runtime_error("bad request");
-                                if (size > 0 && data[0] == 'y') throw 42;
-                              })
+  ASSERT_TRUE(common::Keep(bus_->Subscribe(kPlanRequestChannel,
+                                           [&](std::string_view, const uint8_t* data, size_t size) {
+                                             ++calls;
+                                             if (size > 0 && data[0] == 'x') throw std::runtime_error("bad request");
+                                             if (size > 0 && data[0] == 'y') throw 42;
+                                           }),
+                           &subs_)
                   .ok());
-  ASSERT_TRUE(bus_->Subscribe(kPlanRequestChannel, Recorder()).ok());
+  ASSERT_TRUE(common::Keep(bus_->Subscribe(kPlanRequestChannel, Recorder()), &subs_).ok());
   for (const char* m : {"x", "ok1", "y", "ok2"}) ASSERT_TRUE(bus_->Publish(kPlanRequestChannel, Bytes(m)).ok());
   EXPECT_EQ(HandleUntil(4), 4);
   EXPECT_EQ(calls, 4);
@@ -199,13 +206,14 @@ TEST_F(LcmBusTest, ThrowingHandler_CountedAndNextMessageDelivered) {
 TEST_F(LcmBusTest, AFloodOfBigMessagesIsBoundedInBytes) {
   int count = 0;
   size_t max_first_byte = 0;
-  ASSERT_TRUE(bus_->Subscribe(kTransitionsChannel,
-                              [&](std::string_view, const uint8_t* data, size_t size) {
-                                EXPECT_EQ(size, size_t{1} << 20);
-                                EXPECT_EQ(data[0], count % 256) << "in order";
-                                max_first_byte = std::max<size_t>(max_first_byte, data[0]);
-                                ++count;
-                              })
+  ASSERT_TRUE(common::Keep(bus_->Subscribe(kTransitionsChannel,
+                                           [&](std::string_view, const uint8_t* data, size_t size) {
+                                             EXPECT_EQ(size, size_t{1} << 20);
+                                             EXPECT_EQ(data[0], count % 256) << "in order";
+                                             max_first_byte = std::max<size_t>(max_first_byte, data[0]);
+                                             ++count;
+                                           }),
+                           &subs_)
                   .ok());
   for (int i = 0; i < 100; ++i) {
     std::vector<uint8_t> big(size_t{1} << 20, static_cast<uint8_t>(i));
@@ -220,8 +228,42 @@ TEST_F(LcmBusTest, AFloodOfBigMessagesIsBoundedInBytes) {
   EXPECT_EQ(count, 65);
 }
 
+// A Subscription ends its handler: cancelled (or destroyed), it is called no more, other
+// subscriptions of the channel go on, and one that outlives its bus does nothing.
+TEST_F(LcmBusTest, ASubscriptionEndsWhenCancelledOrDestroyed) {
+  int first = 0, second = 0;
+  auto a = bus_->Subscribe(kStatsChannel, [&](std::string_view, const uint8_t*, size_t) { ++first; });
+  auto b = bus_->Subscribe(kStatsChannel, [&](std::string_view, const uint8_t*, size_t) { ++second; });
+  ASSERT_TRUE(a.ok() && b.ok());
+  ASSERT_TRUE(bus_->Publish(kStatsChannel, Bytes("1")).ok());
+  ASSERT_TRUE(bus_->HandleFor(milliseconds(100)).ok());
+  EXPECT_EQ(first, 1);
+  EXPECT_EQ(second, 1);
+  a->Cancel();
+  ASSERT_TRUE(bus_->Publish(kStatsChannel, Bytes("2")).ok());
+  ASSERT_TRUE(bus_->HandleFor(milliseconds(100)).ok());
+  EXPECT_EQ(first, 1) << "cancelled";
+  EXPECT_EQ(second, 2);
+  { common::Subscription gone = std::move(b).value(); }
+  ASSERT_TRUE(bus_->Publish(kStatsChannel, Bytes("3")).ok());
+  EXPECT_EQ(*bus_->HandleFor(milliseconds(20)), 0) << "nobody subscribes any more";
+  EXPECT_EQ(second, 2) << "destroyed";
+  // a message already queued when its subscription goes is not handed to it
+  auto c = bus_->Subscribe(kStatsChannel, [&](std::string_view, const uint8_t*, size_t) { ++first; });
+  ASSERT_TRUE(c.ok());
+  ASSERT_TRUE(bus_->Publish(kStatsChannel, Bytes("4")).ok());
+  c->Cancel();
+  ASSERT_TRUE(bus_->HandleFor(milliseconds(20)).ok());
+  EXPECT_EQ(first, 1);
+  // outliving the bus
+  auto d = bus_->Subscribe(kStatsChannel, Recorder());
+  ASSERT_TRUE(d.ok());
+  bus_.reset();
+  d->Cancel();  // nothing to do, and no crash
+}
+
 TEST_F(LcmBusTest, NothingPending_HandleForTimesOutWithZero) {
-  ASSERT_TRUE(bus_->Subscribe(kStatsChannel, Recorder()).ok());
+  ASSERT_TRUE(common::Keep(bus_->Subscribe(kStatsChannel, Recorder()), &subs_).ok());
   const auto start = std::chrono::steady_clock::now();
   Result<int> handled = bus_->HandleFor(milliseconds(30));
   const auto elapsed = std::chrono::steady_clock::now() - start;
@@ -238,7 +280,7 @@ TEST_F(LcmBusTest, NothingPending_HandleForTimesOutWithZero) {
 }
 
 TEST_F(LcmBusTest, ZeroTimeout_DrainsEverythingPending) {
-  ASSERT_TRUE(bus_->Subscribe(kStatsChannel, Recorder()).ok());
+  ASSERT_TRUE(common::Keep(bus_->Subscribe(kStatsChannel, Recorder()), &subs_).ok());
   for (int i = 0; i < 50; ++i) ASSERT_TRUE(bus_->Publish(kStatsChannel, Bytes("s")).ok());
   Result<int> handled = bus_->HandleFor(milliseconds(0));
   ASSERT_TRUE(handled.ok());
@@ -249,11 +291,11 @@ TEST_F(LcmBusTest, BadChannelNames_InvalidArgument) {
   const std::string too_long(64, 'A');
   for (const std::string& bad : {std::string(""), too_long, std::string("HAS SPACE"), std::string("TAB\t")}) {
     EXPECT_EQ(bus_->Publish(bad, Bytes("x")).code(), StatusCode::kInvalidArgument) << "'" << bad << "'";
-    EXPECT_EQ(bus_->Subscribe(bad, Recorder()).code(), StatusCode::kInvalidArgument) << "'" << bad << "'";
+    EXPECT_EQ(bus_->Subscribe(bad, Recorder()).status().code(), StatusCode::kInvalidArgument) << "'" << bad << "'";
   }
-  EXPECT_EQ(bus_->Subscribe(kStatsChannel, nullptr).code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(bus_->Subscribe(kStatsChannel, nullptr).status().code(), StatusCode::kInvalidArgument);
   // the bus still works
-  ASSERT_TRUE(bus_->Subscribe(std::string(63, 'B'), Recorder()).ok());
+  ASSERT_TRUE(common::Keep(bus_->Subscribe(std::string(63, 'B'), Recorder()), &subs_).ok());
   ASSERT_TRUE(bus_->Publish(std::string(63, 'B'), Bytes("x")).ok());
   EXPECT_EQ(HandleUntil(1), 1);
 }

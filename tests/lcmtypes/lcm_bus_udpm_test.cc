@@ -22,6 +22,7 @@ namespace {
 using std::chrono::milliseconds;
 
 TEST(LcmBusUdpm, Loopback_SmallAndChunkSizedMessagesArrive) {
+  std::vector<common::Subscription> subs_;  // kept to the test's end
   common::DropCounters drops;
   // LCM's group on a port of its own: other tests' traffic on 7667 cannot fill this socket
   Result<std::unique_ptr<LcmBus>> created = LcmBus::Create("udpm://239.255.76.67:7670?ttl=0", &drops);
@@ -32,8 +33,9 @@ TEST(LcmBusUdpm, Loopback_SmallAndChunkSizedMessagesArrive) {
   // a channel of our own, so concurrent runs on the same group do not cross
   const std::string channel = "TDM_TEST_UDPM_" + std::to_string(::getpid());
   std::vector<std::vector<uint8_t>> received;
-  ASSERT_TRUE(bus.Subscribe(channel, [&](std::string_view, const uint8_t* data,
-                                         size_t size) { received.emplace_back(data, data + size); })
+  ASSERT_TRUE(common::Keep(bus.Subscribe(channel, [&](std::string_view, const uint8_t* data,
+                                                      size_t size) { received.emplace_back(data, data + size); }),
+                           &subs_)
                   .ok());
 
   // 1000 small messages (more than LCM's default queue of 30) and one weights-chunk-sized one
@@ -84,6 +86,7 @@ TEST(RegexOfEveryNameBut, MatchesAllButTheNamesThemselves) {
 // renew its lcm_t; its subscriptions go on working on the new one. The flood runs until the
 // bus has renewed (or a 120 s guard), so the test does not depend on the machine's speed.
 TEST(LcmBusUdpm, AFloodOfChannelNamesRenewsLcmAndSubscriptionsGoOn) {
+  std::vector<common::Subscription> subs_;  // kept to the test's end
   const std::string url = "udpm://239.255.76.67:7683?ttl=0";
   common::DropCounters drops;
   Result<std::unique_ptr<LcmBus>> created = LcmBus::Create(url, &drops);
@@ -95,8 +98,9 @@ TEST(LcmBusUdpm, AFloodOfChannelNamesRenewsLcmAndSubscriptionsGoOn) {
 
   const std::string channel = "TDM_TEST_NAMES_" + std::to_string(::getpid());
   std::vector<std::string> received;
-  ASSERT_TRUE(bus.Subscribe(channel, [&](std::string_view, const uint8_t* data,
-                                         size_t size) { received.emplace_back(data, data + size); })
+  ASSERT_TRUE(common::Keep(bus.Subscribe(channel, [&](std::string_view, const uint8_t* data,
+                                                      size_t size) { received.emplace_back(data, data + size); }),
+                           &subs_)
                   .ok());
 
   std::atomic<bool> renewed{false};
@@ -129,12 +133,16 @@ TEST(LcmBusUdpm, AFloodOfChannelNamesRenewsLcmAndSubscriptionsGoOn) {
 
 // A bus that hears only its own few channels never renews.
 TEST(LcmBusUdpm, HonestTrafficOnFewChannelsNeverRenews) {
+  std::vector<common::Subscription> subs_;  // kept to the test's end
   common::DropCounters drops;
   Result<std::unique_ptr<LcmBus>> created = LcmBus::Create("udpm://239.255.76.67:7684?ttl=0", &drops);
   if (!created.ok()) GTEST_SKIP() << "no LCM multicast on this host: " << created.status().message();
   LcmBus& bus = **created;
   int received = 0;
-  ASSERT_TRUE(bus.SubscribePrefix("TDM_TEST_FEW_", [&](std::string_view, const uint8_t*, size_t) { ++received; }).ok());
+  ASSERT_TRUE(
+      common::Keep(bus.SubscribePrefix("TDM_TEST_FEW_", [&](std::string_view, const uint8_t*, size_t) { ++received; }),
+                   &subs_)
+          .ok());
   const std::vector<uint8_t> payload(8, 0x22);
   for (int i = 0; i < 5000; ++i) {
     ASSERT_TRUE(bus.Publish("TDM_TEST_FEW_" + std::to_string(i % 50), payload).ok());

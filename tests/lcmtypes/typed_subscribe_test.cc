@@ -21,17 +21,18 @@ lcmt_learner_control Control(const std::string& run_id, int64_t budget) {
 class TypedSubscribeTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    ASSERT_TRUE(Subscribe<lcmt_learner_control>(
-                    &bus_, kChannel, &drops_,
-                    [](const uint8_t* d, size_t n, std::string* why) { return DecodeLearnerControl(d, n, kRun, why); },
-                    [this](lcmt_learner_control control) { budgets_.push_back(control.step_budget); }, alive_)
-                    .ok());
+    auto subscribed = Subscribe<lcmt_learner_control>(
+        &bus_, kChannel, &drops_,
+        [](const uint8_t* d, size_t n, std::string* why) { return DecodeLearnerControl(d, n, kRun, why); },
+        [this](lcmt_learner_control control) { budgets_.push_back(control.step_budget); });
+    ASSERT_TRUE(subscribed.ok()) << subscribed.status().ToString();
+    subscription_ = std::move(subscribed).value();
   }
   void Deliver() { ASSERT_TRUE(bus_.HandleFor(std::chrono::milliseconds(0)).ok()); }
 
   common::InMemoryBus bus_;
   common::DropCounters drops_;
-  std::shared_ptr<int> alive_ = std::make_shared<int>(0);
+  common::Subscription subscription_;
   std::vector<int64_t> budgets_;
 };
 
@@ -49,8 +50,14 @@ TEST_F(TypedSubscribeTest, TheHandlerGetsDecodedMessagesOnly) {
   EXPECT_EQ(drops_.Total(), 3) << drops_.Summary();
 }
 
-TEST_F(TypedSubscribeTest, NothingIsCalledOnceTheOwnerIsGone) {
-  alive_.reset();
+// a Subscription that is cancelled (or destroyed) calls its handler no more
+TEST_F(TypedSubscribeTest, NothingIsCalledOnceTheSubscriptionIsGone) {
+  ASSERT_TRUE(bus_.Publish(kChannel, Encode(Control(kRun, 400))).ok());
+  Deliver();
+  ASSERT_EQ(budgets_, (std::vector<int64_t>{400}));
+  budgets_.clear();
+  subscription_.Cancel();
+  EXPECT_FALSE(subscription_.active());
   ASSERT_TRUE(bus_.Publish(kChannel, Encode(Control(kRun, 500))).ok());
   Deliver();
   EXPECT_TRUE(budgets_.empty());
@@ -60,8 +67,8 @@ TEST_F(TypedSubscribeTest, NothingIsCalledOnceTheOwnerIsGone) {
 TEST(TypedSubscribe, MissingPartsAreRefused) {
   common::InMemoryBus bus;
   common::DropCounters drops;
-  const Status status = Subscribe<lcmt_learner_control>(&bus, kChannel, &drops, {}, {}, {});
-  EXPECT_EQ(status.code(), StatusCode::kInvalidArgument);
+  auto subscribed = Subscribe<lcmt_learner_control>(&bus, kChannel, &drops, {}, {});
+  EXPECT_EQ(subscribed.status().code(), StatusCode::kInvalidArgument);
 }
 
 }  // namespace

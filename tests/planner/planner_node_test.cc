@@ -33,12 +33,13 @@ class PlannerNodeTest : public ::testing::Test {
     auto node = PlannerNode::Create(config_, spec_, options, bus_.get());
     ASSERT_TRUE(node.ok()) << node.status().ToString();
     node_ = std::move(node).value();
-    ASSERT_TRUE(bus_->Subscribe(wire::kPlanReplyChannel,
-                                [this](std::string_view, const uint8_t* d, size_t n) {
-                                  auto reply = wire::DecodePlanReply(d, n, "run-a", dims_, nullptr);
-                                  ASSERT_TRUE(reply.ok()) << reply.status().ToString();
-                                  replies_.push_back(*reply);
-                                })
+    ASSERT_TRUE(common::Keep(bus_->Subscribe(wire::kPlanReplyChannel,
+                                             [this](std::string_view, const uint8_t* d, size_t n) {
+                                               auto reply = wire::DecodePlanReply(d, n, "run-a", dims_, nullptr);
+                                               ASSERT_TRUE(reply.ok()) << reply.status().ToString();
+                                               replies_.push_back(*reply);
+                                             }),
+                             &subs_)
                     .ok());
   }
 
@@ -100,6 +101,7 @@ class PlannerNodeTest : public ::testing::Test {
   std::unique_ptr<wire::LcmBus> bus_;
   std::unique_ptr<PlannerNode> node_;
   std::vector<lcmt_plan_reply> replies_;
+  std::vector<common::Subscription> subs_;  // the test's subscriptions, kept to its end
 };
 
 TEST_F(PlannerNodeTest, NotReadyUntilAPolicyAndCriticOfOneVersionArrive) {

@@ -134,15 +134,17 @@ TEST(BridgeSigned, EngagesAlwaysStopAndOnlyFreshReleasesRelease) {
 // The driver's real-time clock, stepped by hand: a tick applies the newest live command; one
 // older than the expiry is held; the e-stop zeroes torque. Statuses are read off the bus.
 TEST(RobotSimRealTime, TicksApplyExpireAndStop) {
+  std::vector<common::Subscription> subs_;  // kept to the test's end
   common::DropCounters drops;
   auto bus = std::move(wire::LcmBus::Create("memq://", &drops)).value();
   std::vector<lcmt_robot_status> statuses;
-  ASSERT_TRUE(bus->Subscribe(wire::kRobotStatusChannel,
-                             [&](std::string_view, const uint8_t* d, size_t n) {
-                               auto s = wire::DecodeRobotStatus(d, n, kRun, 7, nullptr);
-                               ASSERT_TRUE(s.ok()) << s.status().ToString();
-                               statuses.push_back(*s);
-                             })
+  ASSERT_TRUE(common::Keep(bus->Subscribe(wire::kRobotStatusChannel,
+                                          [&](std::string_view, const uint8_t* d, size_t n) {
+                                            auto s = wire::DecodeRobotStatus(d, n, kRun, 7, nullptr);
+                                            ASSERT_TRUE(s.ok()) << s.status().ToString();
+                                            statuses.push_back(*s);
+                                          }),
+                           &subs_)
                   .ok());
   int64_t now = 1'000'000'000;
   RobotSimOptions options;

@@ -104,6 +104,7 @@ class Bridge : public ::testing::Test {
   std::unique_ptr<RobotSim> sim_;
   std::unique_ptr<HardwareBridgeEnv> env_;
   int64_t clock_offset_us_ = 0;
+  std::vector<common::Subscription> subs_;  // the test's subscriptions, kept to its end
 };
 
 }  // namespace tdm::actor
