@@ -120,11 +120,12 @@ if [[ $(id -u) -ne 0 ]]; then
   echo "SKIP (install): dpkg -i of the packages needs root; contents and dependencies checked"
   exit 0
 fi
-if dpkg -s tdm > /dev/null 2>&1 || dpkg -s tdm-dev > /dev/null 2>&1; then
+installed() { dpkg-query -W -f='${Status}' "$1" 2>/dev/null | grep -q "install ok installed"; }
+if installed tdm || installed tdm-dev; then
   echo "SKIP (install): a tdm package is installed on this machine already; not replacing it"
   exit 0
 fi
-trap 'dpkg -r tdm-dev tdm > /dev/null 2>&1; rm -rf "$work"' EXIT
+trap 'dpkg --purge tdm-dev tdm > /dev/null 2>&1; rm -rf "$work"' EXIT
 dpkg -i "$deb" > "$work/dpkg.log" 2>&1 || { cat "$work/dpkg.log"; fail "dpkg -i tdm failed"; }
 /usr/bin/tdm-train --version > "$work/version.txt"
 grep -q "$(dpkg-deb -f "$deb" Version)" "$work/version.txt" || fail "tdm-train --version does not match the package"
@@ -132,6 +133,7 @@ train_from_elsewhere /usr/bin/tdm-train /usr/share/tdm/configs/point2d.pbtxt
 if [[ -d $build/python/tdm ]]; then py_check ""; fi  # Debian's python3 finds it in dist-packages
 dpkg -i "$dev_deb" > "$work/dpkg_dev.log" 2>&1 || { cat "$work/dpkg_dev.log"; fail "dpkg -i tdm-dev failed"; }
 act_example /usr
-dpkg -r tdm-dev tdm > /dev/null || fail "dpkg -r tdm-dev tdm failed"
-[[ ! -e /usr/bin/tdm-train && ! -e /usr/include/tdm/run_reader.h ]] || fail "dpkg -r left files behind"
+dpkg --purge tdm-dev tdm > /dev/null || fail "dpkg --purge tdm-dev tdm failed"
+[[ ! -e /usr/bin/tdm-train && ! -e /usr/include/tdm/run_reader.h ]] || fail "dpkg --purge left files behind"
+! installed tdm || fail "tdm still installed after dpkg --purge"
 echo "PASS (install)"
