@@ -107,7 +107,10 @@ fi
 # several planners: actor i asks planner-(i % N), so each request is planned once
 ((planners > 1)) && sets+=(--set "control.num_planners=$planners")
 
-logs=${logs:-$root/runs/launch-$(date +%Y%m%d-%H%M%S)}
+# logs under the source tree's runs/, or (the installed package) under ./runs
+runs_root=$root/runs
+[[ -d $root/deploy/configs ]] || runs_root=$PWD/runs
+logs=${logs:-$runs_root/launch-$(date +%Y%m%d-%H%M%S)}
 mkdir -p "$logs"
 # the run's keys: given, or made once in the log folder (kept for --resume with --logs)
 make_key() { [[ -f $1 ]] || "$apps/tdm-keygen" "$1" > /dev/null || { echo "launch.sh: cannot make key $1" >&2; exit 1; }; }
