@@ -87,9 +87,9 @@ int main(int argc, char** argv) {
     if (!status.ok()) return Usage(status.message());
   }
   if (run.empty()) return Usage("--run is required");
-  tdm::actor::RenderOptions render;
+  int video_width = 0, video_height = 0;
   const std::string video_path = flags.at("--video");
-  if (std::sscanf(flags.at("--video-size").c_str(), "%dx%d", &render.width, &render.height) != 2) {
+  if (std::sscanf(flags.at("--video-size").c_str(), "%dx%d", &video_width, &video_height) != 2) {
     return Usage(fmt::format("--video-size {}: expected WIDTHxHEIGHT, e.g. 480x360", flags.at("--video-size")));
   }
   for (const std::string& o : overrides) {
@@ -146,8 +146,8 @@ int main(int argc, char** argv) {
   if (!video_path.empty()) {
     if (mujoco == nullptr) return Usage("--video needs a MuJoCo task");
     tdm::actor::RenderOptions options = tdm::actor::RenderOptionsForTask(spec.name, mujoco->model());
-    options.width = render.width;
-    options.height = render.height;
+    options.width = video_width;
+    options.height = video_height;
     auto created = tdm::actor::OffscreenRenderer::Create(mujoco->model(), options);
     if (!created.ok() && created.status().code() == tdm::StatusCode::kInvalidArgument) {
       return Usage("--video-size: " + created.status().message());

@@ -399,8 +399,10 @@ Result<common::Subscription> AuthBus::SubscribeChecked(std::string_view channel,
       std::lock_guard<std::mutex> lock(channels->mutex);
       auto it = channels->by_name.find(name);
       if (it == channels->by_name.end()) return;
-      it->second->handlers.erase(id);
-      if (it->second->handlers.empty()) {
+      auto handlers = std::make_shared<ChannelSubscription::Handlers>(*it->second->handlers);
+      handlers->erase(id);
+      it->second->handlers = std::move(handlers);
+      if (it->second->handlers->empty()) {
         gone = it->second;
         channels->by_name.erase(it);
       }
@@ -413,12 +415,15 @@ Result<common::Subscription> AuthBus::SubscribeChecked(std::string_view channel,
       return FailedPreconditionError(fmt::format("AuthBus {}: channel {} already has {} subscription", sender_, channel,
                                                  authentic ? "a fresh-only" : "an authentic-message"));
     }
-    it->second->handlers.emplace(id, std::make_shared<AuthenticHandler>(std::move(handler)));
+    auto handlers = std::make_shared<ChannelSubscription::Handlers>(*it->second->handlers);
+    handlers->emplace(id, std::make_shared<AuthenticHandler>(std::move(handler)));
+    it->second->handlers = std::move(handlers);
     return common::Subscription(std::move(cancel));
   }
   auto subscription = std::make_shared<ChannelSubscription>();
   subscription->authentic = authentic;
-  subscription->handlers.emplace(id, std::make_shared<AuthenticHandler>(std::move(handler)));
+  subscription->handlers = std::make_shared<const ChannelSubscription::Handlers>(
+      ChannelSubscription::Handlers{{id, std::make_shared<AuthenticHandler>(std::move(handler))}});
   std::weak_ptr<ChannelSubscription> weak = subscription;
   Result<common::Subscription> inner =
       inner_->Subscribe(channel, [this, weak, weak_channels](std::string_view name, const uint8_t* data, size_t size) {
@@ -439,12 +444,12 @@ Result<common::Subscription> AuthBus::SubscribeChecked(std::string_view channel,
         }
         // an authentic subscription gets it whatever its age or order, told whether it was fresh
         const std::string why = fresh.ok() ? std::string() : reason + ": " + std::string(fresh.message());
-        std::vector<std::shared_ptr<AuthenticHandler>> handlers;
+        std::shared_ptr<const ChannelSubscription::Handlers> handlers;
         {
           std::lock_guard<std::mutex> lock(channels->mutex);
-          for (const auto& [id, h] : subscription->handlers) handlers.push_back(h);
+          handlers = subscription->handlers;
         }
-        for (const auto& h : handlers) (*h)(name, data, trailer->body_size, fresh.ok(), why);
+        for (const auto& [id, h] : *handlers) (*h)(name, data, trailer->body_size, fresh.ok(), why);
       });
   if (!inner.ok()) return inner.status();
   subscription->inner = std::move(inner).value();

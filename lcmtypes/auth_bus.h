@@ -212,7 +212,10 @@ class AuthBus final : public common::Bus {
   // the bus.
   struct ChannelSubscription {
     bool authentic = false;
-    std::map<uint64_t, std::shared_ptr<AuthenticHandler>> handlers;  // by id, guarded by Channels::mutex
+    // by id; replaced whole under Channels::mutex (copy on write), so a message takes the
+    // current set with one shared_ptr copy and no handler is freed while it is being called
+    using Handlers = std::map<uint64_t, std::shared_ptr<AuthenticHandler>>;
+    std::shared_ptr<const Handlers> handlers = std::make_shared<const Handlers>();
     common::Subscription inner;
   };
   struct Channels {

@@ -60,6 +60,19 @@ class HandSizedUpdate : public ::testing::Test {
     batch_.tau << 0.0f, 2.0f;
     batch_.terminated << 0.0f, 0.0f;
   }
+  // A learner of config_ with the fixture's hand-set networks; `adjust` changes its policy
+  // first, and the targets copy the result.
+  std::unique_ptr<TdmLearner> HandSizedLearner(const std::function<void(common::Mlp&)>& adjust = nullptr) {
+    common::Rng rng(0);
+    auto learner = std::move(TdmLearner::Create(TinySpec(), config_, rng)).value();
+    learner->mutable_policy() = learner_->policy();
+    if (adjust) adjust(learner->mutable_policy());
+    learner->mutable_critic() = learner_->critic();
+    learner->mutable_target_policy() = learner->policy();
+    learner->mutable_target_critic() = learner->critic();
+    return learner;
+  }
+
   common::ExperimentConfig config_;
   std::unique_ptr<TdmLearner> learner_;
   Batch batch_;
@@ -127,13 +140,7 @@ TEST_F(HandSizedUpdate, PolicyStepMatchesHandComputedNumbers) {
 TEST_F(HandSizedUpdate, HingePenaltyActsOnlyPastItsMargin) {
   config_.optim.policy_pre_activation_weight = 0.5;
   config_.optim.policy_pre_activation_margin = 3.3;
-  common::Rng rng(0);
-  auto learner = std::move(TdmLearner::Create(TinySpec(), config_, rng)).value();
-  learner->mutable_policy() = learner_->policy();
-  learner->mutable_policy().bias(0) << 3.2f;
-  learner->mutable_critic() = learner_->critic();
-  learner->mutable_target_policy() = learner->policy();
-  learner->mutable_target_critic() = learner->critic();
+  auto learner = HandSizedLearner([](common::Mlp& policy) { policy.bias(0) << 3.2f; });
   UpdateStats stats = learner->Update(batch_);
   const double s[2] = {0.5, -0.5}, g[2] = {1.0, 0.2}, tau[2] = {0, 2};
   double loss = 0, grad_b = 0, grad_w0 = 0;
@@ -156,18 +163,10 @@ TEST_F(HandSizedUpdate, HingePenaltyActsOnlyPastItsMargin) {
 
   // a margin no output reaches is the same as no penalty, bit for bit
   config_.optim.policy_pre_activation_margin = 100;
-  common::Rng rng2(0);
-  auto far = std::move(TdmLearner::Create(TinySpec(), config_, rng2)).value();
+  auto far = HandSizedLearner();
   config_.optim.policy_pre_activation_weight = 0;
-  common::Rng rng3(0);
-  auto none = std::move(TdmLearner::Create(TinySpec(), config_, rng3)).value();
-  for (TdmLearner* l : {far.get(), none.get()}) {
-    l->mutable_policy() = learner_->policy();
-    l->mutable_critic() = learner_->critic();
-    l->mutable_target_policy() = learner_->policy();
-    l->mutable_target_critic() = learner_->critic();
-    (void)l->Update(batch_);
-  }
+  auto none = HandSizedLearner();
+  for (TdmLearner* l : {far.get(), none.get()}) (void)l->Update(batch_);
   EXPECT_EQ(far->policy().params(), none->policy().params());
 }
 
@@ -178,13 +177,7 @@ TEST_F(HandSizedUpdate, BatchMeanHingeTaxesOnlyAnOutputStuckOneWay) {
   config_.optim.policy_pre_activation_weight = 0.5;
   config_.optim.policy_pre_activation_margin = 3.3;
   config_.optim.policy_pre_activation_on_batch_mean = true;
-  common::Rng rng(0);
-  auto learner = std::move(TdmLearner::Create(TinySpec(), config_, rng)).value();
-  learner->mutable_policy() = learner_->policy();
-  learner->mutable_policy().bias(0) << 3.2f;
-  learner->mutable_critic() = learner_->critic();
-  learner->mutable_target_policy() = learner->policy();
-  learner->mutable_target_critic() = learner->critic();
+  auto learner = HandSizedLearner([](common::Mlp& policy) { policy.bias(0) << 3.2f; });
   UpdateStats stats = learner->Update(batch_);
   const double s[2] = {0.5, -0.5}, g[2] = {1.0, 0.2}, tau[2] = {0, 2};
   double z[2], zbar = 0;
@@ -208,13 +201,7 @@ TEST_F(HandSizedUpdate, BatchMeanHingeTaxesOnlyAnOutputStuckOneWay) {
   // saturated both ways (z = +-3.5 by the sign of s): the per-sample hinge pulls, the batch mean does not
   auto update_with = [&](bool batch_mean) {
     config_.optim.policy_pre_activation_on_batch_mean = batch_mean;
-    common::Rng r(0);
-    auto l = std::move(TdmLearner::Create(TinySpec(), config_, r)).value();
-    l->mutable_policy() = learner_->policy();
-    l->mutable_policy().weight(0) << 7.0f, 0.0f, 0.0f;  // z = 7 s = +-3.5
-    l->mutable_critic() = learner_->critic();
-    l->mutable_target_policy() = l->policy();
-    l->mutable_target_critic() = l->critic();
+    auto l = HandSizedLearner([](common::Mlp& policy) { policy.weight(0) << 7.0f, 0.0f, 0.0f; });  // z = 7 s = +-3.5
     return l->Update(batch_).policy_loss;
   };
   const double per_sample = update_with(false), batch_mean = update_with(true);
