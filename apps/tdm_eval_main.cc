@@ -42,7 +42,7 @@
 #include "common/log.h"
 #include "common/proto/cli.h"
 #include "common/proto/config_io.h"
-#include "learner/node/eval_controller.h"
+#include "learner/run/eval_controller.h"
 #include "planner/planner.h"
 #include "planner/planning_controller.h"
 

@@ -32,7 +32,7 @@
 #include "lcmtypes/auth_flags.h"
 #include "lcmtypes/lcm_bus.h"
 #include "learner/node/learner_node.h"
-#include "learner/node/run_folder.h"
+#include "learner/run/run_folder.h"
 #include "planner/node/planner_node.h"
 
 int main(int argc, char** argv) {

@@ -10,7 +10,7 @@
 #include "common/config.h"
 #include "common/status.h"
 #include "learner/dynamics_learner.h"
-#include "learner/node/checkpoint_io.h"
+#include "learner/run/checkpoint_io.h"
 #include "learner/tdm_learner.h"
 
 namespace tdm::apps {

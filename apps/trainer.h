@@ -1,10 +1,10 @@
 #pragma once
-// Trainer: the deterministic single-process TDM loop behind `tdm-train` (also the baselines:
-// DDPG/HER through the same TdmLearner; MODEL_BASED trains a DynamicsLearner and explores and
-// evaluates by MPC through it, after optim.dynamics_normalization_episodes random episodes). One Env steps
-// with the current policy plus OU noise; after every env step the learner runs
-// I = updates_per_env_step relabelled updates (once the replay holds a batch); every
-// eval.every_env_steps a separate Env runs noise-free evaluation episodes.
+// Trainer: the deterministic single-process loop behind `tdm-train`, driving a TrainingRun
+// (learner/run/training_run.h: seeds, replay, what is trained, evaluation, checkpoints) with
+// its own rollouts. One Env steps with the current policy plus OU noise (or through an
+// in-process planner, and by MPC through the dynamics model for MODEL_BASED); after every env
+// step the run does I = updates_per_env_step relabelled updates (once the replay holds a
+// batch); every eval.every_env_steps the run evaluates on its own Env.
 //
 // Writes into runs/<name>/: config.pbtxt (the resolved config), progress.csv (one row
 // per evaluation), checkpoint.pb (with the dynamics model for MODEL_BASED) and its replay
@@ -29,23 +29,11 @@
 #include "actor/rollout.h"
 #include "common/config.h"
 #include "common/status.h"
-#include "learner/dynamics_learner.h"
-#include "learner/node/eval_controller.h"
-#include "learner/node/progress.h"
-#include "learner/relabel.h"
-#include "learner/replay_buffer.h"
-#include "learner/tdm_learner.h"
+#include "learner/run/training_run.h"
+#include "planner/planner.h"
+#include "planner/planning_controller.h"
 
 namespace tdm::apps {
-
-// the learner's parts the trainer assembles
-using learner::Batch;
-using learner::DynamicsLearner;
-using learner::EvalController;
-using learner::EvalRow;
-using learner::ReplayBuffer;
-using learner::TdmLearner;
-using learner::UpdateAverages;
 
 class Trainer {
  public:
@@ -60,72 +48,49 @@ class Trainer {
   // checkpoint's (run.threads and run.progress_every_s may differ): InvalidArgument naming
   // the first differing line. NotFound without a checkpoint; FailedPrecondition for a
   // checkpoint without a replay snapshot; DataLoss if the snapshot does not match the
-  // checkpoint. MODEL_BASED runs resume their dynamics model and its normalisation (their
-  // MPC's random stream starts afresh, so their numbers after a resume differ).
+  // checkpoint (learner/run/training_run.h). MODEL_BASED runs resume their dynamics model and
+  // its normalisation (their MPC's random stream starts afresh, so their numbers after a
+  // resume differ).
   // A new run (not `resume`) in a folder that holds one is AlreadyExists, unless `overwrite`
-  // moves the old folder aside (learner/node/run_folder.h).
+  // moves the old folder aside (learner/run/run_folder.h).
   // When the stop predicate (set_stop) says so, between two env steps, it writes a checkpoint
   // and returns OK with interrupted() true.
   Status Run(bool resume = false, bool overwrite = false);
   void set_stop(std::function<bool()> stop) { stop_ = std::move(stop); }
   bool interrupted() const { return interrupted_; }
 
-  const std::vector<EvalRow>& rows() const { return rows_; }
-  const std::string& run_dir() const { return run_dir_; }
-  const TdmLearner& learner() const { return *learner_; }
-  const DynamicsLearner* dynamics() const { return dynamics_.get(); }  // MODEL_BASED only
+  const std::vector<learner::EvalRow>& rows() const { return run_->rows(); }
+  const std::string& run_dir() const { return run_->run_dir(); }
+  const learner::TdmLearner& learner() const { return run_->tdm(); }
+  const learner::DynamicsLearner* dynamics() const { return run_->dynamics(); }  // MODEL_BASED only
 
  private:
-  Trainer(const common::ExperimentConfig& config, std::string config_text, std::unique_ptr<actor::Env> env,
-          std::unique_ptr<actor::Env> eval_env);
-  Status PrepareRunDir(bool resume, bool overwrite);
-  Status WriteConfigFile() const;
-  Status Resume();
-  Status EvaluateAndRecord();
-  Status SaveCheckpoint();
-  // The random-action episodes before training whose transitions fix a normalisation: the
-  // dynamics model's (MODEL_BASED) or the networks' inputs' (optim.input_normalization_episodes)
+  Trainer(const common::ExperimentConfig& config, std::unique_ptr<actor::Env> env);
+  // Applies a resumed checkpoint's rollout part: the rollout and exploration planner streams, the counters.
+  Status RestoreRollout(const learner::CheckpointExtras& extras);
+  // The random-action episodes before training whose transitions fix the learner's normalisation
   Status CollectNormalizationEpisodes();
-  int NormalizationEpisodes() const;  // how many; 0 = none
-  // The learner's networks (on raw inputs) into the exploration policy and planner
-  Status PublishNetworks();
-  // MODEL_BASED: the current dynamics model (net + fixed normalisation)
-  Result<planner::DynamicsModel> CurrentDynamics() const;
-  // MODEL_BASED: the current dynamics model into the exploration planner (after each update;
-  // the evaluation planner gets it when an evaluation starts)
-  Status InstallDynamics();
+  // Stores an episode the worker finished; a refusal is counted by the run and logged
+  void Store(const common::Episode& episode);
+  // What is trained, into the exploration policy and planner
+  Status InstallNetworks();
+  Status Evaluate();
+  Status SaveCheckpoint();
   void PrintProgress(bool force);
-  // Gradient steps so far and how many were refused as non-finite: the dynamics model's for
-  // MODEL_BASED (whose TdmLearner idles), else the TDM / DDPG / HER learner's.
-  int64_t Updates() const;
-  int64_t NonfiniteUpdates() const;
 
   common::ExperimentConfig config_;
-  std::string config_text_;
-  std::unique_ptr<actor::Env> env_, eval_env_;
-  std::unique_ptr<TdmLearner> learner_;
-  std::unique_ptr<DynamicsLearner> dynamics_;  // MODEL_BASED only (learner_ then idles)
+  std::unique_ptr<actor::Env> env_;
+  std::unique_ptr<learner::TrainingRun> run_;
   std::unique_ptr<actor::Policy> policy_;
-  std::unique_ptr<EvalController> eval_controller_;  // eval_control: the policy or a planner
   // control (exploration) through an in-process planner when control.mode is not DIRECT
   std::unique_ptr<planner::Planner> explore_planner_;
   std::unique_ptr<planner::PlanningController> explore_controller_;
   std::unique_ptr<actor::RolloutWorker> worker_;
-  ReplayBuffer replay_;
-  common::Rng sample_rng_, eval_rng_;
-  Batch batch_;
-  std::string run_dir_;
-  std::vector<EvalRow> rows_;
-  int64_t rejected_episodes_ = 0;
 
-  // running sums since the last row / progress line
   std::function<bool()> stop_;  // set_stop
   bool interrupted_ = false;
-  UpdateAverages averages_;                          // since the last progress row
-  std::vector<learner::GoalProvenance> provenance_;  // of batch_
-  double start_time_ = 0, last_row_time_ = 0, last_print_time_ = 0;
-  double wall_offset_ = 0;  // wall seconds of the run before a resume
-  int64_t last_row_updates_ = 0, last_row_steps_ = 0, last_print_updates_ = 0, last_print_steps_ = 0;
+  double start_time_ = 0, last_print_time_ = 0;
+  int64_t last_print_updates_ = 0, last_print_steps_ = 0;
 };
 
 }  // namespace tdm::apps

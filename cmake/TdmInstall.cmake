@@ -33,7 +33,7 @@ install(TARGETS ${TDM_EXPORTED} EXPORT tdmTargets
 foreach(dir common lcmtypes learner actor planner)
   install(DIRECTORY ${PROJECT_SOURCE_DIR}/${dir}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/tdm/${dir} COMPONENT dev
           FILES_MATCHING PATTERN "*.h"
-          PATTERN "node" EXCLUDE PATTERN "mujoco" EXCLUDE PATTERN "hardware" EXCLUDE)
+          PATTERN "node" EXCLUDE PATTERN "run" EXCLUDE PATTERN "mujoco" EXCLUDE PATTERN "hardware" EXCLUDE)
 endforeach()
 # auth_bus.h names the flags every node takes (common/proto/cli.h, protobuf-free)
 install(FILES ${PROJECT_SOURCE_DIR}/common/proto/cli.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/tdm/common/proto

@@ -47,7 +47,7 @@ class ReplayBuffer {
   auto rollout_goal(int64_t g) const { return rollout_goal_.col(slot(g)); }
   bool terminated(int64_t g) const { return terminated_[slot(g)] != 0; }
 
-  // Raw storage access for snapshots (learner/node/replay_snapshot.h): one stored
+  // Raw storage access for snapshots (learner/run/replay_snapshot.h): one stored
   // transition with its episode bounds, by global index.
   struct Raw {
     Eigen::VectorXf observation, action, next_observation, next_achieved_goal, rollout_goal;

@@ -29,15 +29,15 @@ add_subdirectory(apps)
 add_subdirectory(integration)
 
 add_test(NAME layering.algorithm_code_has_no_transport
-  COMMAND sh -c "! grep -rnE '#include [<\"]([^>\"]*lcmt_|lcm/|mujoco/|google/protobuf/)' common learner actor planner --include=*.h --include=*.cc --exclude-dir=node --exclude-dir=mujoco --exclude-dir=hardware --exclude-dir=proto"
+  COMMAND sh -c "! grep -rnE '#include [<\"]([^>\"]*lcmt_|lcm/|mujoco/|google/protobuf/)' common learner actor planner --include=*.h --include=*.cc --exclude-dir=node --exclude-dir=run --exclude-dir=mujoco --exclude-dir=hardware --exclude-dir=proto"
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(layering.algorithm_code_has_no_transport PROPERTIES LABELS unit)
 
 # the floors: nothing below apps/ includes apps/; the actor includes neither learner nor planner,
 # the planner (node included) no learner, and the learner's algorithm code neither actor nor
-# planner; only learner/node (it evaluates with an env and a planner) and apps/ reach across
+# planner; only learner/run (it evaluates with an env and a planner), learner/node above it and apps/ reach across
 add_test(NAME layering.no_import_runs_back_up
-  COMMAND sh -c "! grep -rnE '#include \"apps/' common lcmtypes learner actor planner && ! grep -rnE '#include \"(learner|planner)/' actor && ! grep -rnE '#include \"learner/' planner && ! grep -rnE '#include \"(actor|planner)/' learner --include=*.h --include=*.cc --exclude-dir=node"
+  COMMAND sh -c "! grep -rnE '#include \"apps/' common lcmtypes learner actor planner && ! grep -rnE '#include \"(learner|planner)/' actor && ! grep -rnE '#include \"learner/' planner && ! grep -rnE '#include \"(actor|planner)/' learner --include=*.h --include=*.cc --exclude-dir=node --exclude-dir=run"
   WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(layering.no_import_runs_back_up PROPERTIES LABELS unit)
 

@@ -1,8 +1,6 @@
 #include "learner/node/learner_node.h"
 
 #include <chrono>
-#include <filesystem>
-#include <fstream>
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -13,9 +11,6 @@
 #include "lcmtypes/channels.h"
 #include "lcmtypes/typed_subscribe.h"
 #include "lcmtypes/weights.h"
-#include "learner/node/checkpoint_io.h"
-#include "learner/node/replay_snapshot.h"
-#include "learner/node/run_folder.h"
 
 namespace tdm::learner {
 namespace {
@@ -47,14 +42,11 @@ double NowSeconds() {
 }  // namespace
 
 LearnerNode::LearnerNode(const common::ExperimentConfig& config, const common::EnvSpec& spec,
-                         const LearnerNodeOptions& options, RateLimiter rate, int64_t incarnation,
-                         std::unique_ptr<actor::Env> eval_env, common::Bus* bus)
+                         const LearnerNodeOptions& options, RateLimiter rate, int64_t incarnation, common::Bus* bus)
     : config_(config),
       spec_(spec),
       options_(options),
-      eval_env_(std::move(eval_env)),
       bus_(bus),
-      replay_(spec, config.replay.capacity),
       assembler_(spec, AssemblerOptions(options, incarnation), &drops_,
                  options.channel_prefix + wire::kTransitionsChannel),
       rate_(rate),
@@ -70,10 +62,6 @@ Result<std::unique_ptr<LearnerNode>> LearnerNode::Create(const common::Experimen
         "control: mode {}, use_planner_service {} with algorithm MODEL_BASED (expected mode MODEL_BASED through "
         "the planner service: a distributed run's actors plan in tdm-planner; --set control.use_planner_service=true)",
         common::PlanModeName(config.control.mode), config.control.use_planner_service));
-  }
-  if (spec.horizon > config.replay.capacity) {
-    return InvalidArgumentError(
-        fmt::format("replay.capacity: {} (expected >= the task horizon {})", config.replay.capacity, spec.horizon));
   }
   if (config.optim.input_normalization_episodes != 0) {
     return InvalidArgumentError(fmt::format(
@@ -93,63 +81,31 @@ Result<std::unique_ptr<LearnerNode>> LearnerNode::Create(const common::Experimen
   if (!(options.bound_margin >= 1.0)) {
     return InvalidArgumentError(fmt::format("bound_margin: {} (expected >= 1)", options.bound_margin));
   }
-  std::unique_ptr<LearnerNode> node(
-      new LearnerNode(config, spec, options, rate, wire::WallClockMicros(), std::move(eval_env), bus));
+  std::unique_ptr<LearnerNode> node(new LearnerNode(config, spec, options, rate, wire::WallClockMicros(), bus));
   node->identity_ = wire::Identity{options.run_id, "learner"};
   node->dims_ = wire::Dims{spec.observation_dim, spec.action_dim, spec.goal_dim()};
-  // the same seed streams as tdm-train: init, (rollout: actors), sampling, evaluation
-  common::Rng master(config.seed);
-  common::Rng init_rng(master.NextSeed());
-  master.NextSeed();
-  node->sample_rng_.Seed(master.NextSeed());
-  node->eval_rng_.Seed(master.NextSeed());
-  TDM_ASSIGN_OR_RETURN(node->learner_, TdmLearner::Create(spec, config, init_rng));
-  // drawn after the TDM networks, as tdm-train does
-  if (model_based) {
-    TDM_ASSIGN_OR_RETURN(node->dynamics_, DynamicsLearner::Create(spec, config, init_rng));
-  }
-  node->eval_policy_ = std::make_unique<actor::Policy>(spec, node->learner_->policy());
-  TDM_ASSIGN_OR_RETURN(node->eval_controller_, EvalController::Create(config, spec));
-
-  auto log = common::Logger("learner");
-  if (!options.run_dir.empty()) {
-    TDM_RETURN_IF_ERROR(ClaimRunFolder(options.run_dir, RunFolderUseOf(options.resume, options.overwrite)));
-    // a resumed run's config is written once the checkpoint has accepted it (below)
-    if (!options.resume) std::ofstream(options.run_dir + "/config.pbtxt", std::ios::trunc) << options.config_text;
-    const std::string csv = options.run_dir + "/progress.csv";
-    if (!(options.resume && std::filesystem::exists(csv))) TDM_RETURN_IF_ERROR(StartProgressCsv(csv));
-  }
+  // the same run as tdm-train's: seeds (the rollout stream is the actors'), replay, learner,
+  // evaluation, checkpoints
+  TrainingRunOptions run_options;
+  run_options.run_dir = options.run_dir;
+  run_options.config_text = options.config_text;
+  run_options.log_name = "learner";
+  TDM_ASSIGN_OR_RETURN(node->run_, TrainingRun::Create(config, spec, run_options, std::move(eval_env)));
+  TDM_ASSIGN_OR_RETURN(const CheckpointExtras resumed, node->run_->Open(options.resume, options.overwrite));
   if (options.resume) {
-    CheckpointExtras extras;
-    const std::string path = options.run_dir + "/checkpoint.pb";
-    TDM_RETURN_IF_ERROR(ReadCheckpoint(path, node->learner_.get(), &extras, node->dynamics_.get()));
-    TDM_RETURN_IF_ERROR(CheckResumeConfig(extras.config_text, config));
-    TDM_RETURN_IF_ERROR(CheckResumeModel(path, extras.model_fingerprint, spec));
     node->resumed_updates_offset_ = node->Updates();
-    node->resumed_steps_ = extras.env_steps;
-    if (!extras.learner_rng_state.empty())
-      TDM_RETURN_IF_ERROR(node->sample_rng_.RestoreState(extras.learner_rng_state));
-    if (!extras.eval_rng_state.empty()) TDM_RETURN_IF_ERROR(node->eval_rng_.RestoreState(extras.eval_rng_state));
-    const std::string snapshot = ResumeSnapshotPath(options.run_dir, extras.replay_inserted);
-    const bool have_snapshot = std::filesystem::exists(snapshot);
-    if (have_snapshot) TDM_RETURN_IF_ERROR(ReadReplaySnapshot(snapshot, &node->replay_));
-    TDM_RETURN_IF_ERROR(
-        CheckResumeReplay(snapshot, have_snapshot ? node->replay_.total_inserted() : -1, extras.replay_inserted));
-    if (have_snapshot && extras.replay_inserted <= 0) {
-      log->warn(
-          "{}: the checkpoint recorded no replay snapshot (an older tdm-learner), so this one cannot be checked "
-          "against it",
-          snapshot);
-    }
+    node->resumed_steps_ = resumed.env_steps;
+    node->counters_.episodes_stored = resumed.episodes;
     // the restored data has had its updates: only new data adds to the target
-    node->rate_.Resume(extras.env_steps, node->resumed_updates_offset_, node->TrainableReplaySize());
-    std::ofstream(options.run_dir + "/config.pbtxt", std::ios::trunc) << options.config_text;
-    log->info("resumed from {}: {} env steps, {} updates, {} transitions of replay restored", path, extras.env_steps,
-              node->resumed_updates_offset_, node->replay_.size());
+    node->rate_.Resume(resumed.env_steps, node->resumed_updates_offset_, node->run_->trainable_replay_size());
   }
-  node->next_eval_steps_ = node->rate_.stored_steps();
+  // the next evaluation point: the start, or the first one past the rows kept
+  const int64_t every = config.eval.every_env_steps;
+  const std::vector<EvalRow>& rows = node->run_->rows();
+  node->next_eval_steps_ =
+      rows.empty() || every <= 0 ? node->rate_.stored_steps() : (rows.back().env_steps / every + 1) * every;
   node->next_checkpoint_steps_ = node->rate_.stored_steps() + config.run.checkpoint_every_env_steps;
-  node->start_s_ = node->last_stats_s_ = node->last_row_s_ = NowSeconds();
+  node->start_s_ = node->last_stats_s_ = NowSeconds();
 
   LearnerNode* self = node.get();
   const std::string run_id = options.run_id;
@@ -162,8 +118,9 @@ Result<std::unique_ptr<LearnerNode>> LearnerNode::Create(const common::Experimen
                                        [self](lcmt_transition_batch batch) { self->OnTransitions(std::move(batch)); }),
                                    &node->subscriptions_));
   node->PublishWeights(/*new_version=*/true);
-  log->info("learner up: task {}, I = {}, batch {}, budget {} env steps, run {}", spec.name,
-            config.updates_per_env_step, config.optim.batch_size, config.run.env_steps, options.run_id);
+  common::Logger("learner")->info("learner up: task {}, I = {}, batch {}, budget {} env steps, run {}", spec.name,
+                                  config.updates_per_env_step, config.optim.batch_size, config.run.env_steps,
+                                  options.run_id);
   return node;
 }
 
@@ -185,38 +142,23 @@ void LearnerNode::OnTransitions(lcmt_transition_batch batch) {
 void LearnerNode::Store(std::vector<common::Episode> episodes) {
   for (common::Episode& episode : episodes) {
     const int length = episode.length();
-    Status added = replay_.AddEpisode(episode);
-    if (added.ok()) {
-      ++counters_.episodes_stored;
-      if (dynamics_ && !dynamics_->has_stats() &&
-          counters_.episodes_stored >= config_.optim.dynamics_normalization_episodes) {
-        const Status normalized = NormalizeDynamics();
-        if (!normalized.ok())
-          drops_.Count(Channel(wire::kTransitionsChannel), "normalization_failed", normalized.message());
-      }
-      rate_.OnStored(rate_.stored_steps() + length, TrainableReplaySize());
-    } else {
+    const Status added = run_->AddEpisode(episode);
+    if (!added.ok()) {
       counters_.transitions_dropped += length;
       drops_.Count(Channel(wire::kTransitionsChannel), "replay_rejected", added.message());
+      continue;
     }
+    ++counters_.episodes_stored;
+    if (run_->normalization_due()) {
+      const Status normalized = run_->Normalize();
+      if (normalized.ok()) {
+        PublishWeights(/*new_version=*/true);
+      } else {
+        drops_.Count(Channel(wire::kTransitionsChannel), "normalization_failed", normalized.message());
+      }
+    }
+    rate_.OnStored(rate_.stored_steps() + length, run_->trainable_replay_size());
   }
-}
-
-Status LearnerNode::NormalizeDynamics() {
-  const int64_t n = replay_.size();
-  Eigen::MatrixXf obs(spec_.observation_dim, n), act(spec_.action_dim, n), next(spec_.observation_dim, n);
-  for (int64_t i = 0; i < n; ++i) {
-    const int64_t g = replay_.oldest() + i;
-    obs.col(i) = replay_.observation(g);
-    act.col(i) = replay_.action(g);
-    next.col(i) = replay_.next_observation(g);
-  }
-  TDM_ASSIGN_OR_RETURN(DynamicsStats stats, ComputeDynamicsStats(obs, act, next));
-  dynamics_->SetStats(stats);
-  common::Logger("learner")->info("model-based: normalisation from the first {} episodes ({} transitions)",
-                                  counters_.episodes_stored, n);
-  PublishWeights(/*new_version=*/true);
-  return OkStatus();
 }
 
 LearnerNodeCounters LearnerNode::counters() const {
@@ -236,17 +178,7 @@ LearnerNodeCounters LearnerNode::counters() const {
 Status LearnerNode::RunUpdates() {
   const double deadline = NowSeconds() + options_.max_tick_s;
   while (Updates() < target_updates() && NowSeconds() < deadline) {
-    TDM_RETURN_IF_ERROR(SampleBatch(replay_, config_.relabel, config_.seed, config_.optim.batch_size, sample_rng_,
-                                    &batch_, &provenance_));
-    UpdateStats stats;
-    if (dynamics_) {
-      stats.critic_loss = dynamics_->Update(batch_);  // the model's loss, as tdm-train reports it
-      averages_.Add(stats);
-    } else {
-      stats = learner_->Update(batch_);
-      averages_.Add(stats);
-      averages_.AddHealth(stats, batch_, provenance_, replay_.total_inserted());
-    }
+    TDM_RETURN_IF_ERROR(run_->Update());
     if ((Updates() - resumed_updates_offset_) % options_.weights_every_updates == 0) {
       PublishWeights(true);
     }
@@ -265,61 +197,18 @@ Status LearnerNode::MaybeEvaluate() {
   }
   if (pending_eval_steps_ < 0) return OkStatus();
   // a model-based run evaluates once it has a model (the first point waits for the normalisation)
-  if (dynamics_ && !dynamics_->has_stats()) return OkStatus();
+  if (!run_->trained().ready()) return OkStatus();
   if (Updates() < rate_.UpdatesDueAt(pending_eval_steps_)) return OkStatus();
-  EvalRow row;
-  if (eval_env_ != nullptr && dynamics_ && eval_controller_->planner() != nullptr) {
-    TDM_ASSIGN_OR_RETURN(planner::DynamicsModel model, PlannerDynamics(spec_, *dynamics_));
-    eval_controller_->planner()->SetDynamics(std::move(model));
-  }
-  if (eval_env_ != nullptr) {
-    TDM_ASSIGN_OR_RETURN(actor::EvalResult eval,
-                         eval_controller_->Evaluate(*learner_, eval_policy_.get(), *eval_env_, eval_rng_));
-    row.final_distance_mean = eval.mean;
-    row.final_distance_std = eval.stddev;
-  }
-  const double now = NowSeconds();
-  row.env_steps = pending_eval_steps_;
-  row.updates = Updates();
-  row.episodes = counters_.episodes_stored;
-  averages_.MoveInto(&row);
-  row.updates_per_s = (row.updates - last_row_updates_) / std::max(1e-9, now - last_row_s_);
-  row.env_steps_per_s = (row.env_steps - last_row_steps_) / std::max(1e-9, now - last_row_s_);
-  row.wall_s = now - start_s_;
-  row.replay_size = replay_.size();
-  row.nonfinite_updates = dynamics_ ? dynamics_->nonfinite()
-                                    : learner_->counters().critic_nonfinite + learner_->counters().policy_nonfinite;
-  row.rejected_episodes = drops_.Total();
-  rows_.push_back(row);
-  last_row_s_ = now;
-  last_row_updates_ = row.updates;
-  last_row_steps_ = row.env_steps;
+  TDM_RETURN_IF_ERROR(run_->Evaluate(RunPosition{pending_eval_steps_, counters_.episodes_stored, 0}));
   pending_eval_steps_ = -1;
-  if (!options_.run_dir.empty()) TDM_RETURN_IF_ERROR(AppendProgressCsv(options_.run_dir + "/progress.csv", row));
-  common::Logger("learner")->info("eval at {} env steps ({} updates): final distance {:.4f} +- {:.4f}", row.env_steps,
-                                  row.updates, row.final_distance_mean, row.final_distance_std);
   return OkStatus();
 }
 
 Status LearnerNode::SaveCheckpoint() {
-  if (options_.run_dir.empty()) return OkStatus();
   CheckpointExtras extras;
-  extras.config_text = options_.config_text;
   extras.env_steps = rate_.stored_steps();
   extras.episodes = counters_.episodes_stored;
-  extras.learner_rng_state = sample_rng_.SaveState();
-  extras.eval_rng_state = eval_rng_.SaveState();
-  // the snapshot first, under its own name, as tdm-train does: a crash at any point leaves
-  // a checkpoint on disk beside the snapshot it recorded
-  std::string snapshot;
-  if (options_.replay_snapshot) {
-    extras.replay_inserted = replay_.total_inserted();
-    snapshot = ReplaySnapshotPath(options_.run_dir, extras.replay_inserted);
-    TDM_RETURN_IF_ERROR(WriteReplaySnapshot(snapshot, replay_));
-  }
-  TDM_RETURN_IF_ERROR(WriteCheckpoint(options_.run_dir + "/checkpoint.pb", *learner_, extras, dynamics_.get()));
-  if (!snapshot.empty()) RemoveStaleSnapshots(options_.run_dir, snapshot);
-  return OkStatus();
+  return run_->SaveCheckpoint(std::move(extras));
 }
 
 // ---- out ----
@@ -331,27 +220,18 @@ void LearnerNode::Publish(const char* channel, const std::vector<uint8_t>& bytes
 
 void LearnerNode::PublishWeights(bool new_version) {
   if (new_version) {
-    // what goes out: the dynamics model, once it has a normalisation (the planner service plans
-    // through it); or the policy first (actors wait for it) and the critic (eq. 8 / eq. 7)
-    std::vector<std::pair<const char*, const Eigen::VectorXf*>> networks;
-    Eigen::VectorXf packed_model;
-    if (dynamics_) {
-      if (!dynamics_->has_stats()) return;
-      const Result<planner::DynamicsModel> model = PlannerDynamics(spec_, *dynamics_);
-      if (!model.ok()) {
-        drops_.Count(Channel(wire::kWeightsChannel), "unpublishable_model", model.status().message());
-        return;
-      }
-      packed_model = planner::PackDynamics(*model);
-      networks.emplace_back("dynamics", &packed_model);
-    } else {
-      networks.emplace_back("policy", &learner_->policy().params());
-      networks.emplace_back("critic", &learner_->critic().params());
+    // what goes out: the policy first (actors wait for it) and the critic, or the dynamics
+    // model once it has a normalisation (the planner service plans through it)
+    const Result<std::vector<WireNetwork>> networks = run_->trained().WireNetworks();
+    if (!networks.ok()) {
+      drops_.Count(Channel(wire::kWeightsChannel), "unpublishable_model", networks.status().message());
+      return;
     }
+    if (networks->empty()) return;
     published_version_ = Updates();
     weights_cache_.clear();
-    for (const auto& [name, params] : networks) {
-      for (const auto& chunk : wire::ChunkWeights(name, published_version_, *params, identity_, incarnation_)) {
+    for (const auto& [name, params] : *networks) {
+      for (const auto& chunk : wire::ChunkWeights(name, published_version_, params, identity_, incarnation_)) {
         weights_cache_.push_back(wire::Encode(chunk));
       }
     }
@@ -399,11 +279,11 @@ void LearnerNode::PublishStats(double now) {
   stats.updates = Updates();
   stats.updates_per_s = (stats.updates - last_stats_updates_) / dt;
   stats.env_steps_per_s = (stats.env_steps - last_stats_steps_) / dt;
-  stats.replay_size = replay_.size();
+  stats.replay_size = run_->replay().size();
   stats.episodes = counters_.episodes_stored;
-  stats.critic_loss = averages_.critic_loss();
-  stats.policy_loss = averages_.policy_loss();
-  stats.eval_final_distance = rows_.empty() ? -1.0 : rows_.back().final_distance_mean;
+  stats.critic_loss = run_->averages().critic_loss();
+  stats.policy_loss = run_->averages().policy_loss();
+  stats.eval_final_distance = rows().empty() ? -1.0 : rows().back().final_distance_mean;
   stats.weights_version = published_version_;
   stats.weights_lag = 0;
   // the GEMM kernel this learner runs (common/gemm.h), as a 1-valued counter named after it
@@ -441,7 +321,7 @@ Status LearnerNode::Tick() {
     }
     // the budget is stored and the updates for it done: wrap up
     if (rate_.Finished(Updates())) {
-      if (config_.eval.every_env_steps > 0 && (rows_.empty() || rows_.back().env_steps < rate_.stored_steps())) {
+      if (config_.eval.every_env_steps > 0 && (rows().empty() || rows().back().env_steps < rate_.stored_steps())) {
         pending_eval_steps_ = rate_.stored_steps();  // the final point, all updates done
         TDM_RETURN_IF_ERROR(MaybeEvaluate());
       }

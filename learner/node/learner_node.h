@@ -10,13 +10,14 @@
 //    whatever their number. Only stored steps count toward run.env_steps.
 //  - Publishes policy weights (TDM_WEIGHTS, chunked + crc) every K updates and
 //    re-announces the newest version periodically; TDM_STATS_learner at 1 Hz.
-//  - MODEL_BASED: trains the dynamics model instead (learner/dynamics_learner.h). Its
-//    normalisation comes from the first optim.dynamics_normalization_episodes stored episodes,
-//    which the actors collect with uniform actions while no model exists; no update is due
-//    before it (the warm-up), as in tdm-train. The model (network and normalisers) goes out
-//    as network "dynamics", which the planner service plans through.
-//  - Evaluates with its own eval env (optional) every eval.every_env_steps and writes
-//    progress.csv; checkpoints (and --resume) through checkpoint_io.
+//  - What it trains, its seeds, replay, evaluation, progress rows, checkpoints and --resume are
+//    a TrainingRun's (learner/run/training_run.h), as in tdm-train: this node feeds it from
+//    the wire. MODEL_BASED trains the dynamics model; its normalisation comes from the first
+//    optim.dynamics_normalization_episodes stored episodes, which the actors collect with
+//    uniform actions while no model exists; no update is due before it (the warm-up). The
+//    model (network and normalisers) goes out as network "dynamics", which the planner
+//    service plans through.
+//  - Evaluates with its own eval env (optional) every eval.every_env_steps.
 //
 // Passive: bus handlers plus Tick(), on the thread that pumps the bus.
 
@@ -35,11 +36,10 @@
 #include "lcmtypes/codec.h"
 #include "learner/dynamics_learner.h"
 #include "learner/node/episode_assembler.h"
-#include "learner/node/eval_controller.h"
-#include "learner/node/progress.h"
 #include "learner/rate_limiter.h"
-#include "learner/relabel.h"
 #include "learner/replay_buffer.h"
+#include "learner/run/progress.h"
+#include "learner/run/training_run.h"
 #include "learner/tdm_learner.h"
 
 namespace tdm::learner {
@@ -51,7 +51,6 @@ struct LearnerNodeOptions {
   std::string config_text;              // written to run_dir/config.pbtxt and checkpoints
   bool resume = false;                  // load run_dir/checkpoint.pb (+ its replay snapshot if there) at start
   bool overwrite = false;               // a new run in a folder that holds one: move that aside (run_folder.h)
-  bool replay_snapshot = true;          // write run_dir/replay.<inserted>.snapshot with every checkpoint
   int64_t weights_every_updates = 250;  // publish a new policy version this often
   double weights_reannounce_s = 1.0;    // re-send the newest version this often
   double control_period_s = 0.05;       // TDM_CONTROL at least this often [s]
@@ -95,9 +94,9 @@ class LearnerNode {
   const common::DropCounters& drops() const { return drops_; }
   // Where the transport's own drops (the AuthBus's) go, so the stats show them too.
   common::DropCounters* mutable_drops() { return &drops_; }
-  const TdmLearner& learner() const { return *learner_; }
-  const ReplayBuffer& replay() const { return replay_; }
-  const std::vector<EvalRow>& rows() const { return rows_; }
+  const TdmLearner& learner() const { return run_->tdm(); }
+  const ReplayBuffer& replay() const { return run_->replay(); }
+  const std::vector<EvalRow>& rows() const { return run_->rows(); }
   int64_t target_updates() const { return rate_.TargetUpdates(); }
   int64_t incarnation() const { return incarnation_; }
   // Actors (streams) this learner process has heard from.
@@ -106,8 +105,8 @@ class LearnerNode {
   bool busy() const { return !done_ && Updates() < target_updates(); }
   int64_t step_budget() const { return rate_.StepBudget(Updates(), steps_held()); }
   // Updates done: the TDM learner's, or the dynamics model's (MODEL_BASED).
-  int64_t Updates() const { return dynamics_ ? dynamics_->updates() : learner_->counters().updates; }
-  const DynamicsLearner* dynamics() const { return dynamics_.get(); }
+  int64_t Updates() const { return run_->updates(); }
+  const DynamicsLearner* dynamics() const { return run_->dynamics(); }
   // Env steps of episodes still arriving: neither stored nor thrown away yet.
   int64_t steps_held() const { return assembler_.held_steps(); }
   // The run-wide env steps the actors' accounting counts: stored plus held (a thrown-away
@@ -116,14 +115,9 @@ class LearnerNode {
 
  private:
   LearnerNode(const common::ExperimentConfig& config, const common::EnvSpec& spec, const LearnerNodeOptions& options,
-              RateLimiter rate, int64_t incarnation, std::unique_ptr<actor::Env> eval_env, common::Bus* bus);
+              RateLimiter rate, int64_t incarnation, common::Bus* bus);
   void OnTransitions(lcmt_transition_batch batch);  // decoded and checked (wire::Subscribe)
   void Store(std::vector<common::Episode> episodes);
-  // MODEL_BASED: the replay's transitions (the first episodes) fix the model's normalisation.
-  Status NormalizeDynamics();
-  // The replay size the rate limiter sees: nothing while a dynamics model waits for its
-  // normalisation, so no update is due before it.
-  int64_t TrainableReplaySize() const { return dynamics_ && !dynamics_->has_stats() ? 0 : replay_.size(); }
   Status RunUpdates();
   Status MaybeEvaluate();
   void Publish(const char* channel, const std::vector<uint8_t>& bytes);  // counts failures
@@ -136,22 +130,14 @@ class LearnerNode {
   common::ExperimentConfig config_;
   common::EnvSpec spec_;
   LearnerNodeOptions options_;
-  std::unique_ptr<actor::Env> eval_env_;
   common::Bus* bus_;
   wire::Identity identity_;
   wire::Dims dims_;
-  std::unique_ptr<TdmLearner> learner_;
-  std::unique_ptr<DynamicsLearner> dynamics_;  // MODEL_BASED
-  ReplayBuffer replay_;
-  common::Rng sample_rng_, eval_rng_;
-  Batch batch_;
-  std::unique_ptr<actor::Policy> eval_policy_;
-  std::unique_ptr<EvalController> eval_controller_;  // eval_control: the policy or a planner
+  std::unique_ptr<TrainingRun> run_;
   common::DropCounters drops_;
   LearnerNodeCounters counters_;  // this node's part (the assembler and the rate limiter keep the rest)
   int64_t resumed_steps_ = 0;     // env steps before a resume
   EpisodeAssembler assembler_;
-  std::vector<EvalRow> rows_;
 
   RateLimiter rate_;
   int64_t resumed_updates_offset_ = 0;
@@ -165,10 +151,6 @@ class LearnerNode {
   bool done_ = false;
   double start_s_ = 0, last_control_s_ = -1e9, last_stats_s_ = 0, last_announce_s_ = 0;
   int64_t last_stats_updates_ = 0, last_stats_steps_ = 0;
-  UpdateAverages averages_;                 // since the last progress row
-  std::vector<GoalProvenance> provenance_;  // of batch_
-  double last_row_s_ = 0;
-  int64_t last_row_updates_ = 0, last_row_steps_ = 0;
   // last, so they end first: no handler runs on a half-destroyed object
   std::vector<common::Subscription> subscriptions_;
 };

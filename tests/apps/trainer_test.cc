@@ -18,15 +18,17 @@
 #include "common/gemm.h"
 #include "common/proto/checkpoint.pb.h"
 #include "common/proto/config_io.h"
-#include "learner/node/checkpoint_io.h"
-#include "learner/node/progress.h"
+#include "learner/run/checkpoint_io.h"
+#include "learner/run/progress.h"
 #include "trainer_test_util.h"
 
 namespace tdm::apps {
 
 using learner::CheckpointExtras;
+using learner::EvalRow;
 using learner::ReadCheckpoint;
 using learner::ReadProgressCsv;
+using learner::TdmLearner;
 using learner::WriteCheckpoint;
 using trainer_testing::MakeTrainer;
 using trainer_testing::Point2dConfig;

@@ -16,7 +16,7 @@
 #include "lcmtypes/channels.h"
 #include "lcmtypes/lcm_bus.h"
 #include "lcmtypes/weights.h"
-#include "learner/node/checkpoint_io.h"
+#include "learner/run/checkpoint_io.h"
 #include "planner/node/planner_node.h"
 
 namespace tdm::learner {

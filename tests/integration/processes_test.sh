@@ -232,7 +232,7 @@ case $case in
     ;;
   model_based)
     kill -TERM "$planner_pid"; wait "$planner_pid" 2>/dev/null
-    grep -q "model-based: normalisation from the first 20 episodes" learner.log || fail "no normalisation"
+    grep -q "dynamics model normalisation from the first 20 episodes" learner.log || fail "no normalisation"
     grep -qE "planner exits: [1-9][0-9]* requests; replies ok [1-9]" planner.log || fail "the planner answered nothing"
     for i in 0 1 2; do
       grep -qE "planner: [1-9][0-9]* planned steps" "actor-$i.log" || fail "actor $i never acted on a model-based plan"

@@ -1,4 +1,4 @@
-#include "learner/node/atomic_file.h"
+#include "learner/run/atomic_file.h"
 
 #include <fcntl.h>
 #include <unistd.h>

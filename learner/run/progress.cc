@@ -1,4 +1,4 @@
-#include "learner/node/progress.h"
+#include "learner/run/progress.h"
 
 #include <algorithm>
 #include <cstdlib>
@@ -8,7 +8,7 @@
 
 #include <fmt/format.h>
 
-#include "learner/node/atomic_file.h"
+#include "learner/run/atomic_file.h"
 
 namespace tdm::learner {
 

@@ -1,4 +1,4 @@
-#include "learner/node/replay_snapshot.h"
+#include "learner/run/replay_snapshot.h"
 
 #include <filesystem>
 #include <fstream>

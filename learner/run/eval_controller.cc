@@ -1,4 +1,4 @@
-#include "learner/node/eval_controller.h"
+#include "learner/run/eval_controller.h"
 
 namespace tdm::learner {
 

@@ -1,4 +1,4 @@
-#include "learner/node/replay_snapshot.h"
+#include "learner/run/replay_snapshot.h"
 
 #include <cerrno>
 #include <cstdio>
@@ -10,7 +10,7 @@
 #include <fmt/format.h>
 
 #include "lcmtypes/codec.h"
-#include "learner/node/atomic_file.h"
+#include "learner/run/atomic_file.h"
 
 namespace tdm::learner {
 namespace {

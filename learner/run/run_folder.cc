@@ -1,4 +1,4 @@
-#include "learner/node/run_folder.h"
+#include "learner/run/run_folder.h"
 
 #include <filesystem>
 #include <system_error>

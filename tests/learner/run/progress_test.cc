@@ -1,6 +1,6 @@
 // progress.csv: rows round-trip with the learner's health, and a file written before the
 // health columns existed still reads (its health NaN), so older runs resume.
-#include "learner/node/progress.h"
+#include "learner/run/progress.h"
 
 #include <unistd.h>
 

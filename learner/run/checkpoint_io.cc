@@ -1,4 +1,4 @@
-#include "learner/node/checkpoint_io.h"
+#include "learner/run/checkpoint_io.h"
 
 #include <cerrno>
 #include <chrono>
@@ -20,7 +20,7 @@
 #include "common/proto/checkpoint.pb.h"
 #include "common/proto/config_io.h"
 #include "lcmtypes/weights.h"
-#include "learner/node/atomic_file.h"
+#include "learner/run/atomic_file.h"
 
 namespace tdm::learner {
 namespace {
