@@ -28,6 +28,7 @@
 #include "lcmtypes/channels.h"
 #include "lcmtypes/codec.h"
 #include "lcmtypes/node_bus.h"
+#include "lcmtypes/typed_subscribe.h"
 
 int main(int argc, char** argv) {
   auto parsed = tdm::common::ParseCommandLine(
@@ -81,13 +82,15 @@ int main(int argc, char** argv) {
   // an actor id already in use is refused, naming the other process: its stats say who it is
   {
     std::string other;
-    auto subscribed = bus->bus()->SubscribePrefix(
-        options.channel_prefix + tdm::wire::kStatsChannel,
-        [&other, sender, run_id = options.run_id](std::string_view, const uint8_t* d, size_t n) {
-          std::string reason;
-          auto stats = tdm::wire::DecodeNodeStats(d, n, run_id, &reason);
-          if (stats.ok() && stats->sender == sender && stats->role == "actor") {
-            other = fmt::format("{} (up {:.0f} s, {} env steps)", stats->sender, stats->uptime_s, stats->env_steps);
+    tdm::common::DropCounters ignored;  // others' malformed stats are not this check's business
+    auto subscribed = tdm::wire::SubscribePrefix<tdm::lcmt_node_stats>(
+        bus->bus(), options.channel_prefix + tdm::wire::kStatsChannel, &ignored,
+        [run_id = options.run_id](const uint8_t* d, size_t n, std::string* why) {
+          return tdm::wire::DecodeNodeStats(d, n, run_id, why);
+        },
+        [&other, sender](std::string_view, tdm::lcmt_node_stats stats) {
+          if (stats.sender == sender && stats.role == "actor") {
+            other = fmt::format("{} (up {:.0f} s, {} env steps)", stats.sender, stats.uptime_s, stats.env_steps);
           }
         });
     const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(1500);

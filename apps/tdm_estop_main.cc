@@ -22,6 +22,7 @@
 #include "lcmtypes/channels.h"
 #include "lcmtypes/codec.h"
 #include "lcmtypes/node_bus.h"
+#include "lcmtypes/typed_subscribe.h"
 
 int main(int argc, char** argv) {
   std::vector<std::string> words;
@@ -68,12 +69,20 @@ int main(int argc, char** argv) {
   const bool engage = action == "engage";
   bool seen = false;
   tdm::common::Subscription statuses;
+  tdm::common::DropCounters refused;  // statuses that do not decode or fail their checks
   if (wait_s > 0) {
-    auto subscribed = bus->bus()->Subscribe(
-        prefix + tdm::wire::kRobotStatusChannel, [&](std::string_view, const uint8_t* data, size_t size) {
-          tdm::lcmt_robot_status status;
-          if (status.decode(data, 0, static_cast<int>(size)) != static_cast<int>(size) || status.run_id != run_id)
-            return;
+    auto subscribed = tdm::wire::Subscribe<tdm::lcmt_robot_status>(
+        bus->bus(), prefix + tdm::wire::kRobotStatusChannel, &refused,
+        [&run_id](const uint8_t* d, size_t n, std::string* why) -> tdm::Result<tdm::lcmt_robot_status> {
+          // the joint count is the robot's, which tdm-estop is not told: the status's own
+          tdm::lcmt_robot_status peek;
+          if (peek.decode(d, 0, static_cast<int>(n)) < 0) {
+            *why = "decode_failed";
+            return tdm::InvalidArgumentError("lcmt_robot_status: does not decode");
+          }
+          return tdm::wire::DecodeRobotStatus(d, n, run_id, peek.num_joints, why);
+        },
+        [&seen, engage](tdm::lcmt_robot_status status) {
           if ((status.mode == 3 /* robot::kEstopped */) == engage) seen = true;
         });
     if (!subscribed.ok()) {

@@ -19,6 +19,7 @@
 #include "lcmtypes/channels.h"
 #include "lcmtypes/codec.h"
 #include "lcmtypes/lcm_bus.h"
+#include "lcmtypes/typed_subscribe.h"
 
 int main(int argc, char** argv) {
   const char* env_url = std::getenv("LCM_DEFAULT_URL");
@@ -55,25 +56,22 @@ int main(int argc, char** argv) {
   }
   tdm::wire::AuthBus verified(bus->get(), auth, "tdm-monitor", &drops);
   std::map<std::string, tdm::lcmt_node_stats> latest;
-  int rejected = 0;
-  auto stats_subscription =
-      verified.SubscribePrefix(prefix + tdm::wire::kStatsChannel, [&](std::string_view, const uint8_t* d, size_t n) {
-        std::string reason;
-        // the run id is checked here only when one was asked for; unverified, the LCM message
-        // is what its decoder reads (a signed message's trailer follows it)
+  tdm::common::DropCounters malformed;  // stats messages that do not decode, or fail their checks
+  auto stats_subscription = tdm::wire::SubscribePrefix<tdm::lcmt_node_stats>(
+      &verified, prefix + tdm::wire::kStatsChannel, &malformed,
+      [&run_id](const uint8_t* d, size_t n, std::string* why) -> tdm::Result<tdm::lcmt_node_stats> {
+        // the run id is checked only when one was asked for; unverified, the LCM message is
+        // what its decoder reads (a signed message's trailer follows it)
         tdm::lcmt_node_stats peek;
         const int used = peek.decode(d, 0, static_cast<int>(n));
         if (used < 0) {
-          ++rejected;
-          return;
+          *why = "decode_failed";
+          return tdm::InvalidArgumentError("lcmt_node_stats: does not decode");
         }
-        auto stats =
-            tdm::wire::DecodeNodeStats(d, static_cast<size_t>(used), run_id.empty() ? peek.run_id : run_id, &reason);
-        if (!stats.ok()) {
-          ++rejected;
-          return;
-        }
-        latest[stats->run_id + "/" + stats->sender] = *stats;
+        return tdm::wire::DecodeNodeStats(d, static_cast<size_t>(used), run_id.empty() ? peek.run_id : run_id, why);
+      },
+      [&latest](std::string_view, tdm::lcmt_node_stats stats) {
+        latest[stats.run_id + "/" + stats.sender] = std::move(stats);
       });
   if (!stats_subscription.ok()) {
     std::fprintf(stderr, "tdm-monitor: %s\n", stats_subscription.status().ToString().c_str());
@@ -107,7 +105,8 @@ int main(int argc, char** argv) {
                                            : ("verified with " + key_path + "; " + std::to_string(drops.Total()) +
                                               " unsigned or forged stats dropped")
                                                  .c_str());
-    if (rejected > 0) std::printf("(%d malformed stats messages ignored)\n", rejected);
+    if (malformed.Total() > 0)
+      std::printf("(%lld malformed stats messages ignored)\n", static_cast<long long>(malformed.Total()));
     std::printf("\n");
     std::fflush(stdout);
     if (once) return latest.empty() ? 1 : 0;

@@ -10,8 +10,13 @@
 //       [run_id](const uint8_t* d, size_t n, std::string* why) { return DecodeLearnerControl(d, n, run_id, why); },
 //       [this](lcmt_learner_control control) { OnControl(control); }));
 //
-// The Subscription it returns ends it: a node keeps its subscriptions as members, declared last
-// so they go first. Threading: as the bus (handlers on the HandleFor thread).
+// SubscribePrefix does the same for every channel under a prefix (drops counted on the channel
+// the message came on; the handler is told that channel), and SubscribeAuthentic for a
+// channel whose handler also needs the bus's freshness verdict (Bus::SubscribeAuthentic: the
+// e-stop, whose engage is obeyed even when late).
+//
+// The Subscription each returns ends it: a node keeps its subscriptions as members, declared
+// last so they go first. Threading: as the bus (handlers on the HandleFor thread).
 
 #include <cstddef>
 #include <cstdint>
@@ -45,6 +50,46 @@ Result<common::Subscription> Subscribe(common::Bus* bus, const std::string& chan
     }
     handle(std::move(message).value());
   });
+}
+
+template <typename Msg>
+Result<common::Subscription> SubscribePrefix(common::Bus* bus, const std::string& prefix, common::DropCounters* drops,
+                                             MessageDecoder<Msg> decode,
+                                             std::function<void(std::string_view channel, Msg)> handle) {
+  if (bus == nullptr || drops == nullptr || !decode || !handle) {
+    return InvalidArgumentError("wire::SubscribePrefix(" + prefix + "): bus, drops, decoder and handler are required");
+  }
+  return bus->SubscribePrefix(prefix, [drops, decode = std::move(decode), handle = std::move(handle)](
+                                          std::string_view channel, const uint8_t* data, size_t size) {
+    std::string reason;
+    Result<Msg> message = decode(data, size, &reason);
+    if (!message.ok()) {
+      drops->Count(std::string(channel), reason.empty() ? "decode_failed" : reason, message.status().message());
+      return;
+    }
+    handle(channel, std::move(message).value());
+  });
+}
+
+template <typename Msg>
+Result<common::Subscription> SubscribeAuthentic(
+    common::Bus* bus, const std::string& channel, common::DropCounters* drops, MessageDecoder<Msg> decode,
+    std::function<void(Msg, bool fresh, const std::string& stale_why)> handle) {
+  if (bus == nullptr || drops == nullptr || !decode || !handle) {
+    return InvalidArgumentError("wire::SubscribeAuthentic(" + channel +
+                                "): bus, drops, decoder and handler are required");
+  }
+  return bus->SubscribeAuthentic(
+      channel, [channel, drops, decode = std::move(decode), handle = std::move(handle)](
+                   std::string_view, const uint8_t* data, size_t size, bool fresh, const std::string& stale_why) {
+        std::string reason;
+        Result<Msg> message = decode(data, size, &reason);
+        if (!message.ok()) {
+          drops->Count(channel, reason.empty() ? "decode_failed" : reason, message.status().message());
+          return;
+        }
+        handle(std::move(message).value(), fresh, stale_why);
+      });
 }
 
 }  // namespace tdm::wire

@@ -10,6 +10,7 @@
 #include "actor/mujoco/tasks.h"
 #include "common/log.h"
 #include "lcmtypes/channels.h"
+#include "lcmtypes/typed_subscribe.h"
 
 namespace tdm::actor {
 namespace {
@@ -40,18 +41,9 @@ Result<std::unique_ptr<HardwareBridgeEnv>> HardwareBridgeEnv::Create(const commo
   env->next_command_seq_ = wire::WallClockMicros();  // increasing across bridge restarts
   env->last_torque_ = Eigen::VectorXd::Zero(env->robot_.num_joints);
 
-  HardwareBridgeEnv* self = env.get();
-  TDM_RETURN_IF_ERROR(
-      common::Keep(robot_bus->Subscribe(env->Channel(wire::kRobotStatusChannel),
-                                        [self](std::string_view, const uint8_t* d, size_t n) { self->OnStatus(d, n); }),
-                   &env->subscriptions_));
   // the bridge's own latch starts released: the robot's status is what says stopped at start
   env->latch_ = std::make_unique<EstopLatch>(wire::WallClockMicros(), /*engaged=*/false);
-  TDM_RETURN_IF_ERROR(common::Keep(
-      robot_bus->SubscribeAuthentic(env->Channel(wire::kRobotEstopChannel),
-                                    [self](std::string_view, const uint8_t* d, size_t n, bool fresh,
-                                           const std::string& stale_why) { self->OnEstop(d, n, fresh, stale_why); }),
-      &env->subscriptions_));
+  TDM_RETURN_IF_ERROR(env->Subscribe());
   common::Logger(sender)->info(
       "{}: task {} through the robot on {}ROBOT_*: {} joints, torque limits x{}, status "
       "timeout {:.0f} ms",
@@ -60,22 +52,47 @@ Result<std::unique_ptr<HardwareBridgeEnv>> HardwareBridgeEnv::Create(const commo
   return env;
 }
 
-void HardwareBridgeEnv::OnStatus(const uint8_t* data, size_t size) {
+Status HardwareBridgeEnv::Subscribe() {
+  HardwareBridgeEnv* self = this;
+  const std::string run_id = identity_.run_id;
+  const int joints = robot_.num_joints;
+  std::vector<common::Subscription> subscriptions;
+  TDM_RETURN_IF_ERROR(common::Keep(wire::Subscribe<lcmt_robot_status>(
+                                       bus_, Channel(wire::kRobotStatusChannel), drops_,
+                                       [run_id, joints](const uint8_t* d, size_t n, std::string* why) {
+                                         return wire::DecodeRobotStatus(d, n, run_id, joints, why);
+                                       },
+                                       [self](lcmt_robot_status status) { self->OnStatus(std::move(status)); }),
+                                   &subscriptions));
+  TDM_RETURN_IF_ERROR(common::Keep(
+      wire::SubscribeAuthentic<lcmt_robot_estop>(
+          bus_, Channel(wire::kRobotEstopChannel), drops_,
+          [run_id](const uint8_t* d, size_t n, std::string* why) { return wire::DecodeRobotEstop(d, n, run_id, why); },
+          [self](lcmt_robot_estop estop, bool fresh, const std::string& stale_why) {
+            self->OnEstop(estop, fresh, stale_why);
+          }),
+      &subscriptions));
+  subscriptions_.swap(subscriptions);  // the old ones end here, after the new ones began
+  return OkStatus();
+}
+
+void HardwareBridgeEnv::UseDropCounters(common::DropCounters* drops) {
+  drops_ = drops ? drops : &own_drops_;
+  const Status subscribed = Subscribe();
+  // the old subscriptions stay (counting into the old counters) if new ones cannot be made
+  if (!subscribed.ok()) drops_->Count(Channel(wire::kRobotStatusChannel), "subscribe_failed", subscribed.message());
+}
+
+void HardwareBridgeEnv::OnStatus(lcmt_robot_status status) {
   const std::string channel = Channel(wire::kRobotStatusChannel);
-  std::string reason;
-  auto status = wire::DecodeRobotStatus(data, size, identity_.run_id, robot_.num_joints, &reason);
-  if (!status.ok()) {
-    drops_->Count(channel, reason, status.status().message());
-    return;
-  }
   // physically possible?
   for (int i = 0; i < robot_.num_joints; ++i) {
-    const double q = status->joint_position[i], v = status->joint_velocity[i];
+    const double q = status.joint_position[i], v = status.joint_velocity[i];
     if (q < robot_.joint_low[i] - kStatusJointSlack || q > robot_.joint_high[i] + kStatusJointSlack) {
       drops_->Count(channel, "out_of_range",
                     fmt::format("lcmt_robot_status(sender={}): joint_position[{}] is {}, expected in [{}, {}] (the "
                                 "model's limits +- {})",
-                                status->sender, i, q, robot_.joint_low[i] - kStatusJointSlack,
+                                status.sender, i, q, robot_.joint_low[i] - kStatusJointSlack,
                                 robot_.joint_high[i] + kStatusJointSlack, kStatusJointSlack));
       return;
     }
@@ -83,77 +100,70 @@ void HardwareBridgeEnv::OnStatus(const uint8_t* data, size_t size) {
       drops_->Count(channel, "out_of_range",
                     fmt::format("lcmt_robot_status(sender={}): joint_velocity[{}] is {}, expected |v| <= {} "
                                 "(robot.max_joint_velocity)",
-                                status->sender, i, v, config_.max_joint_velocity));
+                                status.sender, i, v, config_.max_joint_velocity));
       return;
     }
   }
-  const double reach = std::sqrt(status->end_effector_xyz[0] * status->end_effector_xyz[0] +
-                                 status->end_effector_xyz[1] * status->end_effector_xyz[1] +
-                                 status->end_effector_xyz[2] * status->end_effector_xyz[2]);
+  const double reach = std::sqrt(status.end_effector_xyz[0] * status.end_effector_xyz[0] +
+                                 status.end_effector_xyz[1] * status.end_effector_xyz[1] +
+                                 status.end_effector_xyz[2] * status.end_effector_xyz[2]);
   if (reach > kStatusMaxReach) {
     drops_->Count(channel, "out_of_range",
                   fmt::format("lcmt_robot_status(sender={}): end_effector_xyz is {} m from the origin, expected <= {}",
-                              status->sender, reach, kStatusMaxReach));
+                              status.sender, reach, kStatusMaxReach));
     return;
   }
   const int64_t now_us = wire::WallClockMicros();
-  if (status->utime > now_us + robot::kMaxFutureUs) {
-    drops_->Count(
-        channel, "future_status",
-        fmt::format("lcmt_robot_status(sender={}): utime {} is {:.1f} s ahead of this node's clock, "
-                    "expected at most {:.0f} s",
-                    status->sender, status->utime, (status->utime - now_us) / 1e6, robot::kMaxFutureUs / 1e6));
+  if (status.utime > now_us + robot::kMaxFutureUs) {
+    drops_->Count(channel, "future_status",
+                  fmt::format("lcmt_robot_status(sender={}): utime {} is {:.1f} s ahead of this node's clock, "
+                              "expected at most {:.0f} s",
+                              status.sender, status.utime, (status.utime - now_us) / 1e6, robot::kMaxFutureUs / 1e6));
     return;
   }
   if (have_seq_) {
-    const int64_t allowed = robot::MaxSeqStep(last_utime_, status->utime);
-    if (status->seq > last_seq_ && status->seq - last_seq_ > allowed) {
+    const int64_t allowed = robot::MaxSeqStep(last_utime_, status.utime);
+    if (status.seq > last_seq_ && status.seq - last_seq_ > allowed) {
       drops_->Count(channel, "seq_jump",
                     fmt::format("lcmt_robot_status(sender={}): seq {} after {}, expected a step of at most {}",
-                                status->sender, status->seq, last_seq_, allowed));
+                                status.sender, status.seq, last_seq_, allowed));
       return;
     }
   }
-  if (status->seq <= last_seq_) {
-    if (status->utime <= last_utime_) {
+  if (status.seq <= last_seq_) {
+    if (status.utime <= last_utime_) {
       drops_->Count(channel, "stale_status",
-                    fmt::format("lcmt_robot_status(sender={}): seq {} at utime {}, expected seq > {}", status->sender,
-                                status->seq, status->utime, last_seq_));
+                    fmt::format("lcmt_robot_status(sender={}): seq {} at utime {}, expected seq > {}", status.sender,
+                                status.seq, status.utime, last_seq_));
       return;
     }
     // seqs started over with a newer clock: a restarted driver
     ++counters_.robot_restarts;
     restarted_ = true;
     common::Logger(identity_.sender)
-        ->warn("{}: robot driver {} restarted (status seq {} after {})", identity_.sender, status->sender, status->seq,
+        ->warn("{}: robot driver {} restarted (status seq {} after {})", identity_.sender, status.sender, status.seq,
                last_seq_);
   }
-  last_seq_ = status->seq;
-  last_utime_ = status->utime;
+  last_seq_ = status.seq;
+  last_utime_ = status.utime;
   have_seq_ = true;
-  robot_estopped_ = status->mode == robot::kEstopped;
+  robot_estopped_ = status.mode == robot::kEstopped;
   robot_heard_ = true;
   ++counters_.statuses;
-  pending_.push_back(std::move(status).value());
+  pending_.push_back(std::move(status));
   while (pending_.size() > 1024) pending_.pop_front();  // a bridge that stopped reading
 }
 
-void HardwareBridgeEnv::OnEstop(const uint8_t* data, size_t size, bool fresh, const std::string& stale_why) {
-  std::string reason;
-  auto estop = wire::DecodeRobotEstop(data, size, identity_.run_id, &reason);
-  if (!estop.ok()) {
-    drops_->Count(Channel(wire::kRobotEstopChannel), reason, estop.status().message());
-    return;
-  }
+void HardwareBridgeEnv::OnEstop(const lcmt_robot_estop& estop, bool fresh, const std::string& stale_why) {
   auto log = common::Logger(identity_.sender);
   std::string why;
-  switch (latch_->Apply(*estop, fresh, stale_why, wire::WallClockMicros(), &why)) {
+  switch (latch_->Apply(estop, fresh, stale_why, wire::WallClockMicros(), &why)) {
     case EstopLatch::Outcome::kEngaged:  // Step truncates from now on; Reset waits for the release
-      log->warn("{}: e-stop engaged by {}: {}{}", identity_.sender, estop->sender, estop->reason,
+      log->warn("{}: e-stop engaged by {}: {}{}", identity_.sender, estop.sender, estop.reason,
                 fresh ? "" : " (a late or repeated engage: obeyed)");
       break;
     case EstopLatch::Outcome::kReleased:
-      log->info("{}: e-stop released by {}; the next episode resets first", identity_.sender, estop->sender);
+      log->info("{}: e-stop released by {}; the next episode resets first", identity_.sender, estop.sender);
       break;
     case EstopLatch::Outcome::kRefused: drops_->Count(Channel(wire::kRobotEstopChannel), "release_refused", why); break;
     case EstopLatch::Outcome::kAlreadyEngaged:

@@ -84,7 +84,8 @@ class HardwareBridgeEnv final : public Env {
   Eigen::VectorXd SampleGoal(common::Rng& rng) const override { return kinematics_->SampleGoal(rng); }
   void SetGoal(const Eigen::VectorXd& goal) override { kinematics_->SetGoal(goal); }
   void SetWeightsInfo(const WeightsInfo& info) override { weights_ = info; }
-  void UseDropCounters(common::DropCounters* drops) override { drops_ = drops ? drops : &own_drops_; }
+  // Counts from now on into `drops` (null: its own); its subscriptions move there too.
+  void UseDropCounters(common::DropCounters* drops) override;
   std::vector<std::pair<std::string, double>> Counters() const override;
 
   const BridgeCounters& counters() const { return counters_; }
@@ -99,8 +100,11 @@ class HardwareBridgeEnv final : public Env {
 
  private:
   HardwareBridgeEnv(const common::RobotConfig& config, common::Bus* bus) : config_(config), bus_(bus) {}
-  void OnStatus(const uint8_t* data, size_t size);
-  void OnEstop(const uint8_t* data, size_t size, bool fresh, const std::string& stale_why);
+  // Subscribes to the robot's statuses and e-stop, counting refused messages into drops_; the
+  // new subscriptions replace the old ones only once all are in place, so no e-stop is missed.
+  Status Subscribe();
+  void OnStatus(lcmt_robot_status status);
+  void OnEstop(const lcmt_robot_estop& estop, bool fresh, const std::string& stale_why);
   // The oldest unread status, pumping the bus until `deadline_us` (steady clock).
   bool NextStatus(int64_t deadline_us, lcmt_robot_status* status);
   // Sends `torque` (already clamped) answering status `answered`; then waits for the status

@@ -8,6 +8,7 @@
 
 #include "common/log.h"
 #include "lcmtypes/channels.h"
+#include "lcmtypes/typed_subscribe.h"
 
 namespace tdm::actor {
 namespace {
@@ -62,14 +63,22 @@ Result<std::unique_ptr<RobotSim>> RobotSim::Create(MujocoTask task, const RobotS
   sim->hold_position_ = sim->Position();
 
   RobotSim* self = sim.get();
-  TDM_RETURN_IF_ERROR(
-      common::Keep(bus->Subscribe(sim->Channel(wire::kRobotCommandChannel),
-                                  [self](std::string_view, const uint8_t* d, size_t n) { self->OnCommand(d, n); }),
-                   &sim->subscriptions_));
+  const std::string run_id = options.run_id;
+  const int joints = sim->robot_.num_joints;
+  TDM_RETURN_IF_ERROR(common::Keep(wire::Subscribe<lcmt_robot_command>(
+                                       bus, sim->Channel(wire::kRobotCommandChannel), &sim->drops_,
+                                       [run_id, joints](const uint8_t* d, size_t n, std::string* why) {
+                                         return wire::DecodeRobotCommand(d, n, run_id, joints, why);
+                                       },
+                                       [self](lcmt_robot_command command) { self->OnCommand(command); }),
+                                   &sim->subscriptions_));
   TDM_RETURN_IF_ERROR(common::Keep(
-      bus->SubscribeAuthentic(sim->Channel(wire::kRobotEstopChannel),
-                              [self](std::string_view, const uint8_t* d, size_t n, bool fresh,
-                                     const std::string& stale_why) { self->OnEstop(d, n, fresh, stale_why); }),
+      wire::SubscribeAuthentic<lcmt_robot_estop>(
+          bus, sim->Channel(wire::kRobotEstopChannel), &sim->drops_,
+          [run_id](const uint8_t* d, size_t n, std::string* why) { return wire::DecodeRobotEstop(d, n, run_id, why); },
+          [self](lcmt_robot_estop estop, bool fresh, const std::string& stale_why) {
+            self->OnEstop(estop, fresh, stale_why);
+          }),
       &sim->subscriptions_));
   sim->latch_ = std::make_unique<EstopLatch>(sim->options_.clock(), options.start_engaged);
   common::Logger(options.sender)
@@ -114,14 +123,8 @@ void RobotSim::Tick() {
   }
 }
 
-void RobotSim::OnCommand(const uint8_t* data, size_t size) {
+void RobotSim::OnCommand(const lcmt_robot_command& command) {
   const std::string channel = Channel(wire::kRobotCommandChannel);
-  std::string reason;
-  auto command = wire::DecodeRobotCommand(data, size, options_.run_id, robot_.num_joints, &reason);
-  if (!command.ok()) {
-    drops_.Count(channel, reason, command.status().message());
-    return;
-  }
   const int64_t now = options_.clock();
   last_command_us_ = now;
   auto refuse = [&](const char* why, const std::string& detail, int32_t flag) {
@@ -130,83 +133,77 @@ void RobotSim::OnCommand(const uint8_t* data, size_t size) {
     pending_flags_ |= flag;
   };
   // start-up guard: it must answer a status of this driver
-  if (command->status_seq < first_seq_) {
+  if (command.status_seq < first_seq_) {
     refuse("stale_controller",
            fmt::format("command seq {} from {} answers status seq {}, expected >= {} (this driver's first status): "
                        "a controller from before this driver started",
-                       command->seq, command->sender, command->status_seq, first_seq_),
+                       command.seq, command.sender, command.status_seq, first_seq_),
            robot::kStaleController);
     return;
   }
   if (estopped()) {
-    refuse("estopped", fmt::format("command seq {} from {} while the e-stop is engaged", command->seq, command->sender),
+    refuse("estopped", fmt::format("command seq {} from {} while the e-stop is engaged", command.seq, command.sender),
            robot::kEstop);
     if (lock_step()) StepAndPublish(now);  // the bridge waits for an answer: e-stopped
     return;
   }
-  if (!controller_.empty() && command->sender != controller_ &&
+  if (!controller_.empty() && command.sender != controller_ &&
       now - controller_heard_us_ < SecondsToMicros(options_.controller_switch_s)) {
     refuse("other_controller",
            fmt::format("command from {} while {} commands (heard {:.0f} ms ago, expected {:.0f} ms of silence)",
-                       command->sender, controller_, (now - controller_heard_us_) / 1e3,
+                       command.sender, controller_, (now - controller_heard_us_) / 1e3,
                        options_.controller_switch_s * 1e3),
            0);
     return;
   }
   // a command stamped in the future, or a seq far past the controller's last one, comes from no
   // controller running now: followed, it would lock the real one out (out_of_order) for good
-  if (command->utime > now + robot::kMaxFutureUs) {
+  if (command.utime > now + robot::kMaxFutureUs) {
     refuse(
         "future_command",
         fmt::format("command seq {} from {} stamped {:.1f} s ahead of this driver's clock, expected at most {:.0f} s",
-                    command->seq, command->sender, (command->utime - now) / 1e6, robot::kMaxFutureUs / 1e6),
+                    command.seq, command.sender, (command.utime - now) / 1e6, robot::kMaxFutureUs / 1e6),
         0);
     return;
   }
-  if (command->sender == controller_ && command->seq > command_seq_) {
+  if (command.sender == controller_ && command.seq > command_seq_) {
     // a bridge seeds its seqs with its clock: a restart jumps by the time it was away
-    const int64_t allowed = robot::MaxSeqStep(command_utime_, command->utime);
-    if (command->seq - command_seq_ > allowed) {
+    const int64_t allowed = robot::MaxSeqStep(command_utime_, command.utime);
+    if (command.seq - command_seq_ > allowed) {
       refuse("seq_jump",
-             fmt::format("command seq {} from {} after {}, expected a step of at most {}", command->seq,
-                         command->sender, command_seq_, allowed),
+             fmt::format("command seq {} from {} after {}, expected a step of at most {}", command.seq, command.sender,
+                         command_seq_, allowed),
              0);
       return;
     }
   }
-  if (command->sender == controller_ && command->seq <= command_seq_) {
+  if (command.sender == controller_ && command.seq <= command_seq_) {
     refuse("out_of_order",
-           fmt::format("command seq {} from {}, expected > {}", command->seq, command->sender, command_seq_), 0);
+           fmt::format("command seq {} from {}, expected > {}", command.seq, command.sender, command_seq_), 0);
     return;
   }
-  controller_ = command->sender;
+  controller_ = command.sender;
   controller_heard_us_ = now;
-  command_seq_ = command->seq;
+  command_seq_ = command.seq;
   for (const auto& [seq, at] : published_) {
-    if (seq == command->status_seq) {
+    if (seq == command.status_seq) {
       latencies_us_.push_back(static_cast<double>(now - at));
       if (latencies_us_.size() > kLatenciesKept) latencies_us_.pop_front();
     }
   }
   have_command_ = true;
-  command_utime_ = command->utime;
-  for (int i = 0; i < robot_.num_joints; ++i) command_torque_[i] = command->joint_torque[i];
+  command_utime_ = command.utime;
+  for (int i = 0; i < robot_.num_joints; ++i) command_torque_[i] = command.joint_torque[i];
   if (lock_step()) StepAndPublish(now);  // one tick per command
 }
 
-void RobotSim::OnEstop(const uint8_t* data, size_t size, bool fresh, const std::string& stale_why) {
-  std::string reason;
-  auto estop = wire::DecodeRobotEstop(data, size, options_.run_id, &reason);
-  if (!estop.ok()) {
-    drops_.Count(Channel(wire::kRobotEstopChannel), reason, estop.status().message());
-    return;
-  }
+void RobotSim::OnEstop(const lcmt_robot_estop& estop, bool fresh, const std::string& stale_why) {
   auto log = common::Logger(options_.sender);
   std::string why;
-  switch (latch_->Apply(*estop, fresh, stale_why, options_.clock(), &why)) {
+  switch (latch_->Apply(estop, fresh, stale_why, options_.clock(), &why)) {
     case EstopLatch::Outcome::kEngaged:
       ++counters_.estops;
-      log->warn("{}: e-stop engaged by {}: {}{}", options_.sender, estop->sender, estop->reason,
+      log->warn("{}: e-stop engaged by {}: {}{}", options_.sender, estop.sender, estop.reason,
                 fresh ? "" : " (a late or repeated engage: obeyed)");
       break;
     case EstopLatch::Outcome::kAlreadyEngaged: break;
@@ -216,7 +213,7 @@ void RobotSim::OnEstop(const uint8_t* data, size_t size, bool fresh, const std::
       have_command_ = false;
       was_live_ = false;
       hold_position_ = Position();
-      log->info("{}: e-stop released by {}", options_.sender, estop->sender);
+      log->info("{}: e-stop released by {}", options_.sender, estop.sender);
       break;
     case EstopLatch::Outcome::kAlreadyReleased: break;
     case EstopLatch::Outcome::kRefused: drops_.Count(Channel(wire::kRobotEstopChannel), "release_refused", why); break;

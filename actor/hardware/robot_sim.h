@@ -108,8 +108,8 @@ class RobotSim {
 
  private:
   RobotSim(const RobotSimOptions& options, common::Bus* bus) : options_(options), bus_(bus) {}
-  void OnCommand(const uint8_t* data, size_t size);
-  void OnEstop(const uint8_t* data, size_t size, bool fresh, const std::string& stale_why);
+  void OnCommand(const lcmt_robot_command& command);
+  void OnEstop(const lcmt_robot_estop& estop, bool fresh, const std::string& stale_why);
   // Steps one tick with the live command (or the expiry action) and publishes a status.
   void StepAndPublish(int64_t now);
   void Publish(int64_t now);

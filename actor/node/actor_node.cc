@@ -97,10 +97,14 @@ Result<std::unique_ptr<ActorNode>> ActorNode::Create(const common::ExperimentCon
                                        [self](lcmt_weights_chunk chunk) { self->OnWeights(chunk); }),
                                    &node->subscriptions_));
   if (node->remote_) {
-    TDM_RETURN_IF_ERROR(common::Keep(
-        bus->Subscribe(node->Channel(wire::kPlanReplyChannel),
-                       [self](std::string_view, const uint8_t* d, size_t n) { self->remote_->OnReply(d, n); }),
-        &node->subscriptions_));
+    const wire::Dims dims = node->dims_;
+    TDM_RETURN_IF_ERROR(common::Keep(wire::Subscribe<lcmt_plan_reply>(
+                                         bus, node->Channel(wire::kPlanReplyChannel), &node->drops_,
+                                         [run_id, dims](const uint8_t* d, size_t n, std::string* why) {
+                                           return wire::DecodePlanReply(d, n, run_id, dims, why);
+                                         },
+                                         [self](lcmt_plan_reply reply) { self->remote_->OnReply(std::move(reply)); }),
+                                     &node->subscriptions_));
   }
   TDM_RETURN_IF_ERROR(common::Keep(wire::Subscribe<lcmt_learner_control>(
                                        bus, node->Channel(wire::kControlChannel), &node->drops_,

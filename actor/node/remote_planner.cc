@@ -103,19 +103,13 @@ Eigen::VectorXd RemotePlanner::Act(const Eigen::VectorXd& observation, const Eig
   return action;
 }
 
-void RemotePlanner::OnReply(const uint8_t* data, size_t size) {
-  std::string reason;
-  auto reply = wire::DecodePlanReply(data, size, identity_.run_id, dims_, &reason);
-  if (!reply.ok()) {
-    drops_->Count(reply_channel_, reason, reply.status().message());
-    return;
-  }
-  if (reply->requester != identity_.sender) return;  // another actor's
-  if (waiting_for_ == 0 || reply->request_id != waiting_for_) {
+void RemotePlanner::OnReply(lcmt_plan_reply reply) {
+  if (reply.requester != identity_.sender) return;  // another actor's
+  if (waiting_for_ == 0 || reply.request_id != waiting_for_) {
     ++counters_.late_replies;
     return;
   }
-  reply_ = std::move(reply).value();
+  reply_ = std::move(reply);
 }
 
 }  // namespace tdm::actor

@@ -47,7 +47,7 @@ class RemotePlanner final : public common::Controller {
 
   Eigen::VectorXd Act(const Eigen::VectorXd& observation, const Eigen::VectorXd& goal, int tau) override;
   int64_t version() const override { return version_; }
-  void OnReply(const uint8_t* data, size_t size);
+  void OnReply(lcmt_plan_reply reply);  // decoded and checked (wire::Subscribe)
 
   const RemotePlannerCounters& counters() const { return counters_; }
   const std::string& last_error() const { return last_error_; }

@@ -64,10 +64,13 @@ Result<std::unique_ptr<PlannerNode>> PlannerNode::Create(const common::Experimen
                                        },
                                        [self](lcmt_weights_chunk chunk) { self->OnWeights(chunk); }),
                                    &node->subscriptions_));
-  TDM_RETURN_IF_ERROR(
-      common::Keep(bus->Subscribe(node->Channel(wire::kPlanRequestChannel),
-                                  [self](std::string_view, const uint8_t* d, size_t n) { self->OnRequest(d, n); }),
-                   &node->subscriptions_));
+  // decoded here, checked in OnRequest: a request that decodes gets an answer, even a refusal
+  TDM_RETURN_IF_ERROR(common::Keep(
+      wire::Subscribe<lcmt_plan_request>(
+          bus, node->Channel(wire::kPlanRequestChannel), &node->drops_,
+          [](const uint8_t* d, size_t n, std::string* why) { return wire::DecodePlanRequestUnvalidated(d, n, why); },
+          [self](lcmt_plan_request request) { self->OnRequest(request); }),
+      &node->subscriptions_));
   common::Logger(node->identity_.sender)
       ->info("{} up: task {}, run {}, {} candidates, {} thread(s)", node->identity_.sender, spec.name, options.run_id,
              config.planner.num_candidates, config.planner.threads);
@@ -121,28 +124,23 @@ void PlannerNode::OnWeights(const lcmt_weights_chunk& chunk) {
   critic_pending_.reset();
 }
 
-void PlannerNode::OnRequest(const uint8_t* data, size_t size) {
+void PlannerNode::OnRequest(const lcmt_plan_request& request) {
   const std::string channel = Channel(wire::kPlanRequestChannel);
-  std::string reason;
-  auto request = wire::DecodePlanRequestUnvalidated(data, size, &reason);
-  if (!request.ok()) {  // not a request at all: nobody to answer
-    drops_.Count(channel, reason, request.status().message());
-    return;
-  }
-  if (!request->planner.empty() && request->planner != identity_.sender) return;  // another planner's
+  if (!request.planner.empty() && request.planner != identity_.sender) return;  // another planner's
   ++counters_.requests;
-  const Status valid = wire::ValidatePlanRequest(*request, options_.run_id, dims_, &reason);
+  std::string reason;
+  const Status valid = wire::ValidatePlanRequest(request, options_.run_id, dims_, &reason);
   if (!valid.ok()) {
     drops_.Count(channel, reason, valid.message());
     // a request from another run is not ours to answer
-    if (reason != "run_id") Reply(*request, 2, valid.message(), nullptr);
+    if (reason != "run_id") Reply(request, 2, valid.message(), nullptr);
     return;
   }
   try {
-    Answer(*request);
+    Answer(request);
   } catch (const std::exception& e) {  // e.g. bad_alloc: a handler must not throw
     drops_.Count(channel, "plan_failed", e.what());
-    Reply(*request, 1, fmt::format("planning failed: {}", e.what()), nullptr);
+    Reply(request, 1, fmt::format("planning failed: {}", e.what()), nullptr);
   }
 }
 

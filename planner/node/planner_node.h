@@ -78,8 +78,8 @@ class PlannerNode {
  private:
   PlannerNode(const common::EnvSpec& spec, const PlannerNodeOptions& options, common::Bus* bus)
       : spec_(spec), options_(options), bus_(bus) {}
-  void OnWeights(const lcmt_weights_chunk& chunk);  // decoded and checked (wire::Subscribe)
-  void OnRequest(const uint8_t* data, size_t size);
+  void OnWeights(const lcmt_weights_chunk& chunk);   // decoded and checked (wire::Subscribe)
+  void OnRequest(const lcmt_plan_request& request);  // decoded (wire::Subscribe), not yet checked
   void Answer(const lcmt_plan_request& request);
   void Reply(const lcmt_plan_request& request, int8_t status, const std::string& error, const PlanResult* plan);
   void PublishStats();
