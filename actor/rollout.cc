@@ -42,7 +42,7 @@ Status RolloutWorker::BeginEpisode() {
   TDM_ASSIGN_OR_RETURN(observation_, env_->Reset(rng_.NextSeed()));
   goal_ = env_->SampleGoal(rng_);
   env_->SetGoal(goal_);
-  noise_.Reset();
+  noise_.BeginEpisode();
   tau_ = tau_max_;
   observations_.clear();
   actions_.clear();

@@ -59,6 +59,8 @@ class RolloutWorker {
   // Requires !in_episode() (TDM_CHECK).
   void RestoreCounters(const RolloutCounters& counters);
   common::Rng& rng() { return rng_; }
+  // The exploration noise, whose state a resumed run restores when it runs on across episodes.
+  OuNoise& noise() { return noise_; }
   // True between the first step of an episode and the step that ends it.
   bool in_episode() const { return in_episode_; }
   // Steps taken in the running episode (0 between episodes).

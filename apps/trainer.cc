@@ -85,6 +85,12 @@ Status Trainer::RestoreRollout(const learner::CheckpointExtras& extras) {
   counters.episodes = extras.episodes;
   counters.sim_truncations = extras.sim_truncations;
   worker_->RestoreCounters(counters);
+  // a noise that runs on across episodes continues where it was (one that restarts with each
+  // episode restarts anyway)
+  if (!extras.ou_noise_state.empty()) {
+    TDM_RETURN_IF_ERROR(worker_->noise().SetState(
+        Eigen::Map<const Eigen::VectorXd>(extras.ou_noise_state.data(), extras.ou_noise_state.size())));
+  }
   // the policy acts with the restored networks (a model-based run's idle ones included)
   TDM_RETURN_IF_ERROR(policy_->SetParams(run_->tdm().policy().params(), run_->tdm().counters().updates));
   TDM_RETURN_IF_ERROR(InstallNetworks());
@@ -111,6 +117,8 @@ Status Trainer::SaveCheckpoint() {
   extras.rollout_rng_state = worker_->rng().SaveState();
   extras.sim_truncations = worker_->counters().sim_truncations;
   extras.open_episode_steps = worker_->episode_steps();
+  const Eigen::VectorXd& noise = worker_->noise().state();
+  extras.ou_noise_state.assign(noise.data(), noise.data() + noise.size());
   if (explore_planner_) extras.explore_planner_rng_state = explore_planner_->SaveRngState();
   return run_->SaveCheckpoint(std::move(extras));
 }

@@ -153,11 +153,15 @@ struct OptimConfig {
 struct ExplorationConfig {
   double ou_theta = 0.1;  // x += theta * (0 - x) + sigma * N(0, 1), per env step
   double ou_sigma = 0.1;
+  // the process restarts at 0 with each episode; false: it runs on across episodes, as in the
+  // authors' cheetah and ant runs (docs/fidelity.md item 5)
+  bool ou_reset_each_episode = true;
 
   template <typename Archive>
   void Serialize(Archive* a) {
     TDM_CONFIG_FIELD(a, ou_theta);
     TDM_CONFIG_FIELD(a, ou_sigma);
+    TDM_CONFIG_FIELD(a, ou_reset_each_episode);
   }
 };
 

@@ -97,6 +97,23 @@ Status CheckCounters(const proto::Checkpoint& c, const common::ExperimentConfig&
   return OkStatus();
 }
 
+// The exploration noise's state: none, or one finite value per action dimension.
+Status CheckOuNoiseState(const proto::Checkpoint& c, int action_dim) {
+  if (c.ou_noise_state_size() != 0 && c.ou_noise_state_size() != action_dim) {
+    return InvalidArgumentError(
+        fmt::format("checkpoint ou_noise_state: {} values, expected 0 or the action dimension {}",
+                    c.ou_noise_state_size(), action_dim));
+  }
+  for (int i = 0; i < c.ou_noise_state_size(); ++i) {
+    const double x = c.ou_noise_state(i);
+    if (!std::isfinite(x) || std::abs(x) > kMaxCheckpointValue) {
+      return InvalidArgumentError(
+          fmt::format("checkpoint ou_noise_state[{}]: {}, expected finite and within {}", i, x, kMaxCheckpointValue));
+    }
+  }
+  return OkStatus();
+}
+
 Status CheckNetwork(const std::string& name, const proto::NetworkState& in, const common::Mlp& net) {
   const std::vector<int> expected = Widths(net);
   const std::vector<int> got(in.layer_widths().begin(), in.layer_widths().end());
@@ -273,6 +290,7 @@ Status WriteCheckpoint(const std::string& path, const TdmLearner& learner, const
   ckpt.set_sim_truncations(extras.sim_truncations);
   ckpt.set_rejected_episodes(extras.rejected_episodes);
   ckpt.set_open_episode_steps(extras.open_episode_steps);
+  for (double x : extras.ou_noise_state) ckpt.add_ou_noise_state(x);
   if (dynamics != nullptr) {
     TDM_CHECK(dynamics->has_stats(), "WriteCheckpoint: the dynamics model has no normalisation yet");
     SaveDynamics(*dynamics, ckpt.mutable_dynamics());
@@ -338,6 +356,7 @@ Status ReadCheckpoint(const std::string& path, TdmLearner* learner, CheckpointEx
   }
   // validate everything before changing anything
   TDM_RETURN_IF_ERROR(CheckCounters(ckpt, learner->config(), learner->spec().horizon));
+  TDM_RETURN_IF_ERROR(CheckOuNoiseState(ckpt, learner->spec().action_dim));
   TDM_RETURN_IF_ERROR(CheckNetwork("policy", ckpt.policy(), learner->trained_policy()));
   TDM_RETURN_IF_ERROR(CheckNetwork("critic", ckpt.critic(), learner->trained_critic()));
   const bool twin = learner->trained_critic2() != nullptr;
@@ -390,6 +409,7 @@ Status ReadCheckpoint(const std::string& path, TdmLearner* learner, CheckpointEx
   extras->sim_truncations = ckpt.sim_truncations();
   extras->rejected_episodes = ckpt.rejected_episodes();
   extras->open_episode_steps = ckpt.open_episode_steps();
+  extras->ou_noise_state.assign(ckpt.ou_noise_state().begin(), ckpt.ou_noise_state().end());
   return OkStatus();
 }
 

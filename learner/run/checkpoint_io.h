@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "common/config.h"
 #include "common/status.h"
@@ -30,6 +31,7 @@ struct CheckpointExtras {
   int64_t sim_truncations = 0;
   int64_t rejected_episodes = 0;
   int64_t open_episode_steps = 0;
+  std::vector<double> ou_noise_state;  // the rollout's exploration noise ("" = none saved)
   // read back only: the spec's model_fingerprint when the checkpoint was written ("" = none)
   std::string model_fingerprint;
 };

@@ -1,5 +1,7 @@
 #include "actor/exploration.h"
 
+#include <cmath>
+
 #include <gtest/gtest.h>
 
 namespace tdm::actor {
@@ -34,6 +36,36 @@ TEST(OuNoise, OutputIsClippedAndResetZeroes) {
   }
   noise.Reset();
   EXPECT_EQ(noise.state().norm(), 0.0);
+}
+
+TEST(OuNoise, AnEpisodeRestartsTheProcessUnlessItRunsOn) {
+  common::ExplorationConfig config;
+  common::Rng rng(2);
+  OuNoise resetting(2, config);
+  resetting.Apply(Eigen::VectorXd::Zero(2), rng);
+  ASSERT_GT(resetting.state().norm(), 0.0);
+  resetting.BeginEpisode();
+  EXPECT_EQ(resetting.state().norm(), 0.0);
+
+  config.ou_reset_each_episode = false;  // the authors' cheetah and ant runs
+  OuNoise running_on(2, config);
+  running_on.Apply(Eigen::VectorXd::Zero(2), rng);
+  const Eigen::VectorXd before = running_on.state();
+  running_on.BeginEpisode();
+  EXPECT_EQ(running_on.state(), before);
+}
+
+TEST(OuNoise, SetStateRefusesAWrongSizeOrValueAndKeepsItsState) {
+  OuNoise noise(2, common::ExplorationConfig{});
+  const Eigen::Vector2d good(0.3, -0.2);
+  ASSERT_TRUE(noise.SetState(good).ok());
+  EXPECT_EQ(noise.state(), Eigen::VectorXd(good));
+  const Status size = noise.SetState(Eigen::Vector3d(0, 0, 0));
+  EXPECT_NE(size.message().find("3 values, expected the action dimension 2"), std::string::npos) << size.message();
+  const Status nan = noise.SetState(Eigen::Vector2d(0.1, std::nan("")));
+  EXPECT_NE(nan.message().find("state[1]: nan"), std::string::npos) << nan.message();
+  EXPECT_FALSE(noise.SetState(Eigen::Vector2d(2e4, 0)).ok());
+  EXPECT_EQ(noise.state(), Eigen::VectorXd(good)) << "a refused state changes nothing";
 }
 
 TEST(OuNoise, StationaryStddevMatchesTheory) {

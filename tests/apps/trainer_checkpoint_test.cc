@@ -255,6 +255,53 @@ TEST_F(TrainerTest, RobustVariantResumesLikeTheUninterruptedRun) {
   EXPECT_NE(refused.message().find("critic2: present, expected none"), std::string::npos) << refused.message();
 }
 
+// The authors' cheetah and ant runs never reset their OU noise: the checkpoint carries its
+// state, so such a run resumed is the run never stopped, and a bad state in it is refused.
+TEST_F(TrainerTest, NoiseRunningOnAcrossEpisodesResumesLikeTheUninterruptedRun) {
+  common::ExperimentConfig config = Point2dConfig(dir_.string(), "ou_straight");
+  config.exploration.ou_reset_each_episode = false;
+  config.run.env_steps = 400;
+  config.eval.every_env_steps = 100;
+  config.run.checkpoint_every_env_steps = 100;
+  auto straight = MakeTrainer(config);
+  ASSERT_TRUE(straight->Run().ok());
+  config.run.name = "ou_legs";
+  config.run.env_steps = 200;
+  ASSERT_TRUE(MakeTrainer(config)->Run().ok());
+  config.run.env_steps = 400;
+  auto resumed = MakeTrainer(config);
+  const Status status = resumed->Run(/*resume=*/true);
+  ASSERT_TRUE(status.ok()) << status.ToString();
+  EXPECT_EQ(resumed->learner().policy().params(), straight->learner().policy().params());
+  EXPECT_EQ(resumed->learner().critic().params(), straight->learner().critic().params());
+  ASSERT_EQ(resumed->rows().size(), straight->rows().size());
+  EXPECT_EQ(resumed->rows().back().final_distance_mean, straight->rows().back().final_distance_mean);
+
+  // the same run with the noise restarting at each episode is another run
+  config.exploration.ou_reset_each_episode = true;
+  config.run.name = "ou_reset";
+  auto resetting = MakeTrainer(config);
+  ASSERT_TRUE(resetting->Run().ok());
+  EXPECT_NE(resetting->learner().critic().params(), straight->learner().critic().params());
+
+  // a checkpoint whose noise state has the wrong size, or a value no run reaches, is refused
+  const std::string path = (dir_ / "ou_legs" / "checkpoint.pb").string();
+  common::Rng rng(3);
+  auto env = std::move(actor::MakeTask("point2d", 25)).value();
+  auto learner = std::move(TdmLearner::Create(env->spec(), config, rng)).value();
+  CheckpointExtras extras;
+  ASSERT_TRUE(ReadCheckpoint(path, learner.get(), &extras).ok());
+  ASSERT_EQ(extras.ou_noise_state.size(), 2u);
+  for (const std::vector<double>& bad : {std::vector<double>{0.1, 0.2, 0.3}, std::vector<double>{0.1, 1e9}}) {
+    extras.ou_noise_state = bad;
+    ASSERT_TRUE(WriteCheckpoint(path, *learner, extras).ok());
+    CheckpointExtras read;
+    const Status refused = ReadCheckpoint(path, learner.get(), &read);
+    EXPECT_FALSE(refused.ok());
+    EXPECT_NE(refused.message().find("ou_noise_state"), std::string::npos) << refused.message();
+  }
+}
+
 TEST_F(TrainerTest, ResumeRefusesWhatItCannotContinue) {
   common::ExperimentConfig config = Point2dConfig(dir_.string(), "r");
   config.run.env_steps = 310;  // ends 10 steps into an episode: the checkpoint stays at 300
