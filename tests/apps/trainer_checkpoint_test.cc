@@ -34,6 +34,29 @@ using trainer_testing::Point2dConfig;
 using trainer_testing::TrainerTest;
 namespace {
 
+// `config` (run.name N) run straight to 400 env steps as N_straight, and as N_legs in two legs:
+// 200 steps, then --resume to 400; evaluations and checkpoints every 100. Nulls if a leg fails.
+std::pair<std::unique_ptr<Trainer>, std::unique_ptr<Trainer>> StraightAndInTwoLegs(common::ExperimentConfig config) {
+  const std::string name = config.run.name;
+  config.eval.every_env_steps = 100;
+  config.run.checkpoint_every_env_steps = 100;
+  config.run.env_steps = 400;
+  config.run.name = name + "_straight";
+  auto straight = MakeTrainer(config);
+  const Status straight_status = straight->Run();
+  EXPECT_TRUE(straight_status.ok()) << straight_status.ToString();
+  config.run.name = name + "_legs";
+  config.run.env_steps = 200;
+  const Status first = MakeTrainer(config)->Run();
+  EXPECT_TRUE(first.ok()) << first.ToString();
+  config.run.env_steps = 400;
+  auto resumed = MakeTrainer(config);
+  const Status second = resumed->Run(/*resume=*/true);
+  EXPECT_TRUE(second.ok()) << second.ToString();
+  if (!straight_status.ok() || !first.ok() || !second.ok()) return {nullptr, nullptr};
+  return {std::move(straight), std::move(resumed)};
+}
+
 TEST_F(TrainerTest, CheckpointRestoresNetworksOptimizerAndCounters) {
   common::ExperimentConfig config = Point2dConfig(dir_.string(), "ckpt");
   config.run.env_steps = 300;
@@ -222,22 +245,12 @@ TEST_F(TrainerTest, ResumedRunMatchesTheUninterruptedOne) {
 // the twin travels in the checkpoint and the target noise depends only on the update count.
 // A checkpoint with a twin is refused by a learner without one, naming the field.
 TEST_F(TrainerTest, RobustVariantResumesLikeTheUninterruptedRun) {
-  common::ExperimentConfig config = Point2dConfig(dir_.string(), "robust_straight");
+  common::ExperimentConfig config = Point2dConfig(dir_.string(), "robust");
   config.optim.twin_critics = true;
   config.optim.target_policy_noise = 0.2;
   config.optim.policy_update_period = 2;
-  config.run.env_steps = 400;
-  config.eval.every_env_steps = 100;
-  config.run.checkpoint_every_env_steps = 100;
-  auto straight = MakeTrainer(config);
-  ASSERT_TRUE(straight->Run().ok());
-  config.run.name = "robust_legs";
-  config.run.env_steps = 200;
-  ASSERT_TRUE(MakeTrainer(config)->Run().ok());
-  config.run.env_steps = 400;
-  auto resumed = MakeTrainer(config);
-  const Status status = resumed->Run(/*resume=*/true);
-  ASSERT_TRUE(status.ok()) << status.ToString();
+  auto [straight, resumed] = StraightAndInTwoLegs(config);
+  ASSERT_TRUE(straight && resumed);
   EXPECT_EQ(resumed->learner().policy().params(), straight->learner().policy().params());
   ASSERT_NE(resumed->learner().trained_critic2(), nullptr);
   EXPECT_EQ(resumed->learner().trained_critic2()->params(), straight->learner().trained_critic2()->params());
@@ -258,20 +271,10 @@ TEST_F(TrainerTest, RobustVariantResumesLikeTheUninterruptedRun) {
 // The authors' cheetah and ant runs never reset their OU noise: the checkpoint carries its
 // state, so such a run resumed is the run never stopped, and a bad state in it is refused.
 TEST_F(TrainerTest, NoiseRunningOnAcrossEpisodesResumesLikeTheUninterruptedRun) {
-  common::ExperimentConfig config = Point2dConfig(dir_.string(), "ou_straight");
+  common::ExperimentConfig config = Point2dConfig(dir_.string(), "ou");
   config.exploration.ou_reset_each_episode = false;
-  config.run.env_steps = 400;
-  config.eval.every_env_steps = 100;
-  config.run.checkpoint_every_env_steps = 100;
-  auto straight = MakeTrainer(config);
-  ASSERT_TRUE(straight->Run().ok());
-  config.run.name = "ou_legs";
-  config.run.env_steps = 200;
-  ASSERT_TRUE(MakeTrainer(config)->Run().ok());
-  config.run.env_steps = 400;
-  auto resumed = MakeTrainer(config);
-  const Status status = resumed->Run(/*resume=*/true);
-  ASSERT_TRUE(status.ok()) << status.ToString();
+  auto [straight, resumed] = StraightAndInTwoLegs(config);
+  ASSERT_TRUE(straight && resumed);
   EXPECT_EQ(resumed->learner().policy().params(), straight->learner().policy().params());
   EXPECT_EQ(resumed->learner().critic().params(), straight->learner().critic().params());
   ASSERT_EQ(resumed->rows().size(), straight->rows().size());
@@ -279,6 +282,7 @@ TEST_F(TrainerTest, NoiseRunningOnAcrossEpisodesResumesLikeTheUninterruptedRun) 
 
   // the same run with the noise restarting at each episode is another run
   config.exploration.ou_reset_each_episode = true;
+  config.run.env_steps = 400;
   config.run.name = "ou_reset";
   auto resetting = MakeTrainer(config);
   ASSERT_TRUE(resetting->Run().ok());
