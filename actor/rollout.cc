@@ -105,7 +105,7 @@ StepOutcome RolloutWorker::EndEpisode(const StepResult& step) {
 }
 
 Result<EvalResult> Evaluate(Env& env, common::Controller& policy, int episodes, int tau_max, common::Rng& rng,
-                            const EvalObserver& observer) {
+                            const EvalObserver& observer, bool tau_one_step_lag) {
   EvalResult eval;
   for (int e = 0; e < episodes; ++e) {
     TDM_ASSIGN_OR_RETURN(Eigen::VectorXd observation, env.Reset(rng.NextSeed()));
@@ -119,7 +119,7 @@ Result<EvalResult> Evaluate(Env& env, common::Controller& policy, int episodes, 
         if (observer) observer({e, t, tau, &observation, &action, &step.observation, &goal});
         observation = step.observation;
       }
-      tau = NextRolloutTau(tau, tau_max);
+      if (!(tau_one_step_lag && t == 0)) tau = NextRolloutTau(tau, tau_max);
       if (step.terminated || step.truncated) {
         if (IsSimFailure(step)) eval.truncation_reasons.push_back(step.truncation_reason);
         break;

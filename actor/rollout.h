@@ -106,8 +106,10 @@ using EvalObserver = std::function<void(const EvalStep&)>;
 
 // Runs `episodes` noise-free episodes with fresh goals; the metric is the task's distance
 // at the final state. Seeds come from `rng`. `observer`, if set, sees every real step
-// (not sim failures), in order.
+// (not sim failures), in order. tau counts down from tau_max each step (cycling back to it
+// after 0); with `tau_one_step_lag` it follows one step behind (steps 0 and 1 both see tau_max),
+// as the authors' evaluation rollouts did.
 Result<EvalResult> Evaluate(Env& env, common::Controller& policy, int episodes, int tau_max, common::Rng& rng,
-                            const EvalObserver& observer = nullptr);
+                            const EvalObserver& observer = nullptr, bool tau_one_step_lag = false);
 
 }  // namespace tdm::actor

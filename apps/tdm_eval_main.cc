@@ -228,7 +228,7 @@ int main(int argc, char** argv) {
       };
     }
     auto result = tdm::actor::Evaluate(env, acting, episodes, tdm::common::RolloutTauMax(config, config.eval_control),
-                                       rng, observer);
+                                       rng, observer, config.eval.tau_one_step_lag);
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (!result.ok()) {
       log->error("{}", result.status().ToString());

@@ -168,11 +168,15 @@ struct ExplorationConfig {
 struct EvalConfig {
   int64_t every_env_steps = 1000;  // evaluate after every this many env steps (and at 0); 0 = never
   int episodes = 5;                // noise-free evaluation episodes per evaluation
+  // the authors' evaluation rollouts hand the policy its tau one step late: steps 0 and 1 both
+  // see tau_max (docs/fidelity.md, "tau during evaluation"); false: tau counts down from step 0
+  bool tau_one_step_lag = false;
 
   template <typename Archive>
   void Serialize(Archive* a) {
     TDM_CONFIG_FIELD(a, every_env_steps);
     TDM_CONFIG_FIELD(a, episodes);
+    TDM_CONFIG_FIELD(a, tau_one_step_lag);
   }
 };
 

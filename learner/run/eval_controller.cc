@@ -16,6 +16,7 @@ Result<std::unique_ptr<EvalController>> EvalController::Create(const common::Exp
   eval->control_ = config.eval_control;
   eval->episodes_ = config.eval.episodes;
   eval->tau_max_ = common::RolloutTauMax(config, config.eval_control);
+  eval->tau_lag_ = config.eval.tau_one_step_lag;
   if (config.eval_control.mode != common::PlanMode::kDirect) {
     TDM_ASSIGN_OR_RETURN(eval->planner_, planner::Planner::CreateForRun(spec, config, config.seed + 29));
   }
@@ -26,14 +27,14 @@ Result<actor::EvalResult> EvalController::Evaluate(const TdmLearner& learner, ac
                                                    common::Rng& rng) {
   const int64_t version = learner.counters().updates;
   TDM_RETURN_IF_ERROR(policy->SetParams(learner.policy().params(), version));
-  if (!planner_) return actor::Evaluate(env, *policy, episodes_, tau_max_, rng);
+  if (!planner_) return actor::Evaluate(env, *policy, episodes_, tau_max_, rng, nullptr, tau_lag_);
   if (control_.mode != common::PlanMode::kModelBased) {
     TDM_RETURN_IF_ERROR(planner_->SetTdmNetworks(learner.policy(), learner.critic(), version));
   }
   if (controller_) past_fallbacks_ += controller_->fallbacks();
   controller_ = std::make_unique<planner::PlanningController>(
       planner_.get(), planner::PlanningControllerOptionsFromConfig(control_), policy);
-  return actor::Evaluate(env, *controller_, episodes_, tau_max_, rng);
+  return actor::Evaluate(env, *controller_, episodes_, tau_max_, rng, nullptr, tau_lag_);
 }
 
 int64_t EvalController::fallbacks() const { return past_fallbacks_ + (controller_ ? controller_->fallbacks() : 0); }

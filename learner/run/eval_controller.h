@@ -45,6 +45,7 @@ class EvalController {
  private:
   common::ControlConfig control_;
   int episodes_ = 0, tau_max_ = 0;
+  bool tau_lag_ = false;  // eval.tau_one_step_lag
   std::unique_ptr<planner::Planner> planner_;
   std::unique_ptr<planner::PlanningController> controller_;
   int64_t past_fallbacks_ = 0;

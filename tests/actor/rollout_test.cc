@@ -95,6 +95,21 @@ TEST(Rollout, TrueTerminalIsMarkedTerminated) {
   EXPECT_FALSE(outcome->episode->truncated);
 }
 
+TEST(Rollout, EvaluationTauCountsDownOrLagsOneStepAsTheAuthors) {
+  LineEnv env(6);
+  Policy policy = ConstantPolicy(env.spec(), 0.0f);
+  auto taus = [&](bool lag) {
+    std::vector<int> seen;
+    common::Rng rng(1);
+    auto eval = Evaluate(
+        env, policy, 1, 2, rng, [&seen](const EvalStep& step) { seen.push_back(step.tau); }, lag);
+    EXPECT_TRUE(eval.ok());
+    return seen;
+  };
+  EXPECT_EQ(taus(false), (std::vector<int>{2, 1, 0, 2, 1, 0}));
+  EXPECT_EQ(taus(true), (std::vector<int>{2, 2, 1, 0, 2, 1}));  // steps 0 and 1 both see tau_max
+}
+
 TEST(Rollout, EvaluateReportsMeanAndStdOfFinalDistances) {
   LineEnv env(4);
   Policy policy = ConstantPolicy(env.spec(), 100.0f);  // reaches 0.4 after 4 steps

@@ -181,6 +181,26 @@ TEST_F(TrainerTest, ModelBasedLearnsPoint2d) {
 // Evaluation with a plan mode (eval_control): training is untouched (same losses), and on
 // point2d -- no free goal dims, so eq. 8's only candidate is the task goal -- goal_sampling
 // evaluates as the policy does; multi_step (subgoals on the way) still reaches the goal.
+// eval.tau_one_step_lag (the authors' evaluation rollouts) changes what evaluation measures and
+// nothing of training.
+TEST_F(TrainerTest, TheEvaluationTauLagChangesOnlyTheEvaluation) {
+  common::ExperimentConfig config = Point2dConfig(dir_.string(), "no_lag");
+  config.run.env_steps = 300;
+  config.eval.every_env_steps = 100;
+  auto plain = MakeTrainer(config);
+  ASSERT_TRUE(plain->Run().ok());
+  config.run.name = "lag";
+  config.eval.tau_one_step_lag = true;
+  auto lagged = MakeTrainer(config);
+  ASSERT_TRUE(lagged->Run().ok());
+  EXPECT_EQ(lagged->learner().critic().params(), plain->learner().critic().params());
+  ASSERT_EQ(lagged->rows().size(), plain->rows().size());
+  bool differs = false;
+  for (size_t i = 0; i < plain->rows().size(); ++i)
+    differs = differs || lagged->rows()[i].final_distance_mean != plain->rows()[i].final_distance_mean;
+  EXPECT_TRUE(differs) << "the lag reaches the evaluation";
+}
+
 TEST_F(TrainerTest, EvaluationRunsAnyPlanMode) {
   common::ExperimentConfig config = Point2dConfig(dir_.string(), "direct");
   config.run.env_steps = 2000;
