@@ -126,7 +126,7 @@ int main(int argc, char** argv) {
     }
     env = std::move(bridge).value();
   } else {
-    auto mujoco = tdm::actor::MakeTask(cli.config.task.name, cli.config.task.horizon);
+    auto mujoco = tdm::actor::MakeTask(cli.config.task);
     if (!mujoco.ok()) {
       log->error("{}", mujoco.status().ToString());
       return tdm::common::kConfigErrorExitCode;

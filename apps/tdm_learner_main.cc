@@ -61,8 +61,8 @@ int main(int argc, char** argv) {
     log->error("{}", bus.status().ToString());
     return 1;
   }
-  auto spec_env = tdm::actor::MakeTask(cli.config.task.name, cli.config.task.horizon);
-  auto eval_env = tdm::actor::MakeTask(cli.config.task.name, cli.config.task.horizon);
+  auto spec_env = tdm::actor::MakeTask(cli.config.task);
+  auto eval_env = tdm::actor::MakeTask(cli.config.task);
   if (!spec_env.ok() || !eval_env.ok()) {
     log->error("{}", (spec_env.ok() ? eval_env.status() : spec_env.status()).ToString());
     return tdm::common::kConfigErrorExitCode;

@@ -58,7 +58,7 @@ int main(int argc, char** argv) {
     return 1;
   }
   // the task's spec (dims, free goal dims and their box, metric) comes from its definition
-  auto env = tdm::actor::MakeTask(cli.config.task.name, cli.config.task.horizon);
+  auto env = tdm::actor::MakeTask(cli.config.task);
   if (!env.ok()) {
     log->error("{}", env.status().ToString());
     return tdm::common::kConfigErrorExitCode;

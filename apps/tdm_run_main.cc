@@ -125,8 +125,8 @@ int main(int argc, char** argv) {
   learner_options.run_dir = run_dir;
   learner_options.config_text = cli.config_text;
   learner_options.resume = resume;  // the folder is claimed above
-  auto spec_env = tdm::actor::MakeTask(cli.config.task.name, cli.config.task.horizon);
-  auto eval_env = tdm::actor::MakeTask(cli.config.task.name, cli.config.task.horizon);
+  auto spec_env = tdm::actor::MakeTask(cli.config.task);
+  auto eval_env = tdm::actor::MakeTask(cli.config.task);
   if (!spec_env.ok() || !eval_env.ok()) {
     log->error("{}", (spec_env.ok() ? eval_env.status() : spec_env.status()).ToString());
     return tdm::common::kConfigErrorExitCode;
@@ -192,7 +192,7 @@ int main(int argc, char** argv) {
       env = std::move(bridge).value();
       robot_buses.push_back(std::move(robot_bus).value());
     } else {
-      auto mujoco = tdm::actor::MakeTask(cli.config.task.name, cli.config.task.horizon);
+      auto mujoco = tdm::actor::MakeTask(cli.config.task);
       if (!mujoco.ok()) {
         log->error("{}", mujoco.status().ToString());
         return 1;

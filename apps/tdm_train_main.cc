@@ -52,9 +52,9 @@ int main(int argc, char** argv) {
   tdm::actor::InstallMujocoLogHandlers();
   tdm::common::InstallStopSignalHandlers();
 
-  auto env = tdm::actor::MakeTask(config.task.name, config.task.horizon);
+  auto env = tdm::actor::MakeTask(config.task);
   if (!env.ok()) return Fail(tdm::common::kConfigErrorExitCode, env.status().ToString());
-  auto eval_env = tdm::actor::MakeTask(config.task.name, config.task.horizon);
+  auto eval_env = tdm::actor::MakeTask(config.task);
   if (!eval_env.ok()) return Fail(tdm::common::kConfigErrorExitCode, eval_env.status().ToString());
 
   auto trainer =

@@ -14,7 +14,7 @@ Result<TrainedRun> LoadTrainedRun(const std::string& dir) {
   actor::InstallMujocoLogHandlers();
   TrainedRun run;
   TDM_ASSIGN_OR_RETURN(run.config, common::LoadConfigFile(dir + "/config.pbtxt", {}, actor::TaskNames()));
-  TDM_ASSIGN_OR_RETURN(run.env, actor::MakeTask(run.config.task.name, run.config.task.horizon));
+  TDM_ASSIGN_OR_RETURN(run.env, actor::MakeTask(run.config.task));
   const common::EnvSpec& spec = run.env->spec();
   common::Rng init(0);  // overwritten by the checkpoint
   TDM_ASSIGN_OR_RETURN(run.learner, learner::TdmLearner::Create(spec, run.config, init));

@@ -68,7 +68,7 @@ double Rate(F&& f, double seconds) {
 }
 
 std::unique_ptr<actor::MujocoEnv> MakeEnv(const common::ExperimentConfig& config) {
-  auto env = actor::MakeTask(config.task.name, config.task.horizon);
+  auto env = actor::MakeTask(config.task);
   if (!env.ok()) {
     std::fprintf(stderr, "%s\n", env.status().ToString().c_str());
     std::exit(2);

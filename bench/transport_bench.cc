@@ -321,7 +321,7 @@ std::unique_ptr<tdm::learner::LearnerNode> MakeLearner(const Flags& f, const std
     std::fprintf(stderr, "%s\n", config.status().ToString().c_str());
     std::exit(2);
   }
-  auto env = tdm::actor::MakeTask(config->task.name, config->task.horizon);
+  auto env = tdm::actor::MakeTask(config->task);
   if (!env.ok()) std::exit(2);
   tdm::learner::LearnerNodeOptions options;
   options.run_id = run_id;

@@ -127,7 +127,7 @@ common::Mlp PolicyNetwork(const common::EnvSpec& spec, const common::ExperimentC
 }
 
 common::EnvSpec TaskSpec(const common::ExperimentConfig& config) {
-  auto env = tdm::actor::MakeTask(config.task.name, config.task.horizon);
+  auto env = tdm::actor::MakeTask(config.task);
   if (!env.ok()) {
     std::fprintf(stderr, "%s\n", env.status().ToString().c_str());
     std::exit(2);
@@ -290,7 +290,7 @@ Latencies RunOverUdpm(const Flags& f, const common::ExperimentConfig& config, bo
     options.actor_id = 0;
     options.run_id = run_id;
     options.seed = 1;
-    auto env = tdm::actor::MakeTask(config.task.name, config.task.horizon);
+    auto env = tdm::actor::MakeTask(config.task);
     auto created = tdm::actor::ActorNode::Create(config, options, std::move(env).value(), net);
     if (!created.ok()) {
       std::fprintf(stderr, "%s\n", created.status().ToString().c_str());

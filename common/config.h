@@ -247,11 +247,15 @@ struct PlannerConfig {
 struct TaskConfig {
   std::string name = "point2d";  // a registered task: point2d, reacher7dof
   int horizon = 0;               // episode length override; 0 = the task's own
+  // pusher2d tasks only: the palm also collides with the arm's distal links and gripper, as in
+  // the authors' model (docs/fidelity.md item 4); false: only the puck meets it
+  bool palm_hits_arm = false;
 
   template <typename Archive>
   void Serialize(Archive* a) {
     TDM_CONFIG_FIELD(a, name);
     TDM_CONFIG_FIELD(a, horizon);
+    TDM_CONFIG_FIELD(a, palm_hits_arm);
   }
 };
 

@@ -31,7 +31,7 @@ Result<std::unique_ptr<HardwareBridgeEnv>> HardwareBridgeEnv::Create(const commo
                                                                      const std::string& sender,
                                                                      common::Bus* robot_bus) {
   if (robot_bus == nullptr) return InvalidArgumentError("HardwareBridgeEnv::Create: robot_bus is required");
-  TDM_ASSIGN_OR_RETURN(std::unique_ptr<MujocoEnv> kinematics, MakeTask(config.task.name, config.task.horizon));
+  TDM_ASSIGN_OR_RETURN(std::unique_ptr<MujocoEnv> kinematics, MakeTask(config.task));
   std::unique_ptr<HardwareBridgeEnv> env(new HardwareBridgeEnv(config.robot, robot_bus));
   TDM_ASSIGN_OR_RETURN(env->robot_, robot::DescribeRobot(*kinematics->model(), config.task.name));
   env->kinematics_ = std::move(kinematics);

@@ -236,7 +236,10 @@ Result<MjModelPtr> LoadMjcfFile(const std::string& path) {
 }
 
 Result<MjModelPtr> LoadTaskModel(const MujocoTask& task) {
-  return task.mjcf_xml.empty() ? LoadMjcfFile(task.mjcf_path) : LoadMjcfString(task.mjcf_xml, task.name);
+  TDM_ASSIGN_OR_RETURN(MjModelPtr model,
+                       task.mjcf_xml.empty() ? LoadMjcfFile(task.mjcf_path) : LoadMjcfString(task.mjcf_xml, task.name));
+  if (task.edit_model) TDM_RETURN_IF_ERROR(task.edit_model(model.get()));
+  return model;
 }
 
 Result<std::unique_ptr<MujocoEnv>> MujocoEnv::Create(MujocoTask task) {

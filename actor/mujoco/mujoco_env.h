@@ -97,10 +97,13 @@ struct MujocoTask {
   // Resolves names against the compiled model and returns the callbacks, or InvalidArgument
   // when the model lacks what the task needs (say which body/joint, and the counts found).
   std::function<Result<MujocoTaskCallbacks>(const mjModel& model)> bind;
+  // Optional: changes the compiled model before anything reads it (a task variant's contacts,
+  // e.g. the pusher's palm). InvalidArgument when the model lacks what it changes.
+  std::function<Status(mjModel* model)> edit_model;
 };
 
 // Compiles the task's model: its mjcf_xml if set, else the file at mjcf_path (errors as
-// LoadMjcfString / LoadMjcfFile).
+// LoadMjcfString / LoadMjcfFile), then applies its edit_model.
 Result<MjModelPtr> LoadTaskModel(const MujocoTask& task);
 
 class MujocoEnv final : public Env {

@@ -523,6 +523,34 @@ Result<MujocoTask> TaskDefinition(const std::string& name) {
   return InvalidArgumentError(fmt::format("unknown task '{}'; known tasks: {}", name, Join(TaskNames())));
 }
 
+Status MakePalmHitArm(mjModel* model) {
+  constexpr int kPalmArmBit = 4;  // bits 1 (everything) and 2 (the puck's) are taken
+  auto geom = [model](const char* name) -> Result<int> {
+    const int id = mj_name2id(model, mjOBJ_GEOM, name);
+    if (id < 0) return InvalidArgumentError(fmt::format("task.palm_hits_arm: the model has no geom '{}'", name));
+    return id;
+  };
+  TDM_ASSIGN_OR_RETURN(const int palm, geom("palm"));
+  model->geom_conaffinity[palm] |= kPalmArmBit;
+  for (const char* name : {"distal_1", "distal_2", "gripper_base", "finger_right", "finger_left"}) {
+    TDM_ASSIGN_OR_RETURN(const int id, geom(name));
+    model->geom_contype[id] |= kPalmArmBit;
+  }
+  return OkStatus();
+}
+
+Result<std::unique_ptr<MujocoEnv>> MakeTask(const common::TaskConfig& config) {
+  if (config.horizon < 0) {
+    return InvalidArgumentError(
+        fmt::format("MakeTask({}): task.horizon is {}, expected 0 (default) or > 0", config.name, config.horizon));
+  }
+  Result<MujocoTask> task = TaskDefinition(config.name);
+  if (!task.ok()) return InvalidArgumentError(fmt::format("MakeTask: {}", task.status().message()));
+  if (config.horizon > 0) task->horizon = config.horizon;
+  if (config.palm_hits_arm) task->edit_model = MakePalmHitArm;
+  return MujocoEnv::Create(std::move(task).value());
+}
+
 Result<std::unique_ptr<MujocoEnv>> MakeTask(const std::string& name, int horizon_override) {
   if (horizon_override < 0) {
     return InvalidArgumentError(

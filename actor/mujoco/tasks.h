@@ -60,6 +60,7 @@
 #include <vector>
 
 #include "actor/mujoco/mujoco_env.h"
+#include "common/config.h"
 #include "common/status.h"
 
 namespace tdm::actor {
@@ -137,5 +138,14 @@ Result<MujocoTask> TaskDefinition(const std::string& name);
 // the default), compiled into an env. InvalidArgument for an unknown name (listing the known
 // names) or a negative override. The returned env owns its MuJoCo model and data.
 Result<std::unique_ptr<MujocoEnv>> MakeTask(const std::string& name, int horizon_override = 0);
+
+// The run config's task: MakeTask(task.name, task.horizon), with the pusher's palm made to hit
+// the arm when task.palm_hits_arm (InvalidArgument for a task without that palm).
+Result<std::unique_ptr<MujocoEnv>> MakeTask(const common::TaskConfig& task);
+
+// Makes a pusher2d task's palm collide with the distal links and the gripper as well as the
+// puck, as in the authors' model: a contact bit of their own (4), which the first link, held
+// by the palm, does not carry. InvalidArgument naming a geom the model lacks.
+Status MakePalmHitArm(mjModel* model);
 
 }  // namespace tdm::actor

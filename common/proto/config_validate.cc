@@ -90,6 +90,10 @@ std::vector<std::string> ValidationProblems(const ExperimentConfig& c, const std
     p.Expect(known, "task.name", Quoted(c.task.name), "one of " + Join(known_tasks, ", "));
   }
   p.Expect(c.task.horizon >= 0, "task.horizon", c.task.horizon, ">= 0; 0 = the task's own");
+  if (c.task.palm_hits_arm) {
+    p.Expect(c.task.name.rfind("pusher2d", 0) == 0, "task.palm_hits_arm", "true",
+             "false for task " + Quoted(c.task.name) + " (a pusher2d task's palm only)");
+  }
 
   // algorithm and networks
   p.Expect(c.optim.dynamics_normalization_episodes >= 1, "optim.dynamics_normalization_episodes",

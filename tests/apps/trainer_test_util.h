@@ -23,8 +23,8 @@ inline common::ExperimentConfig Point2dConfig(const std::string& out_dir, const 
 }
 
 inline std::unique_ptr<Trainer> MakeTrainer(const common::ExperimentConfig& config) {
-  auto env = actor::MakeTask(config.task.name, config.task.horizon);
-  auto eval_env = actor::MakeTask(config.task.name, config.task.horizon);
+  auto env = actor::MakeTask(config.task);
+  auto eval_env = actor::MakeTask(config.task);
   EXPECT_TRUE(env.ok() && eval_env.ok());
   auto trainer = Trainer::Create(config, common::ToText(config), std::move(env).value(), std::move(eval_env).value());
   EXPECT_TRUE(trainer.ok()) << trainer.status().ToString();

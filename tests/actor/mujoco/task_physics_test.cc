@@ -341,5 +341,53 @@ TEST(TaskPhysics, CheetahAndAnt_OnlyTheFloorTouchesTheBody) {
   }
 }
 
+// task.palm_hits_arm, the authors' pusher: with the arm's second link folded back over the
+// palm, the palm touches the distal links only when asked to, and never the first link it holds
+// (which overlaps it in every pose); the puck still meets it either way.
+TEST(TaskPhysics, Pusher2d_ThePalmHitsTheDistalLinksOnlyWhenAsked) {
+  for (const bool hits : {false, true}) {
+    common::TaskConfig config;
+    config.name = "pusher2d";
+    config.palm_hits_arm = hits;
+    auto made = MakeTask(config);
+    ASSERT_TRUE(made.ok()) << made.status().ToString();
+    MujocoEnv& env = **made;
+    const mjModel* m = env.model();
+    ASSERT_TRUE(env.Reset(1).ok());
+    mjData* d = env.data();
+    const int palm = mj_name2id(m, mjOBJ_GEOM, "palm");
+    const int proximal = mj_name2id(m, mjOBJ_GEOM, "proximal_1");
+    const int puck = mj_name2id(m, mjOBJ_GEOM, "puck");
+    d->qpos[m->jnt_qposadr[mj_name2id(m, mjOBJ_JOINT, "distal_j_1")]] = -2.3;  // back across the origin
+    mj_forward(m, d);
+    int palm_arm = 0, palm_proximal = 0;
+    for (int c = 0; c < d->ncon; ++c) {
+      const int g1 = d->contact[c].geom1, g2 = d->contact[c].geom2;
+      if (g1 != palm && g2 != palm) continue;
+      const int other = g1 == palm ? g2 : g1;
+      if (other == proximal)
+        ++palm_proximal;
+      else if (other != puck)
+        ++palm_arm;
+    }
+    EXPECT_EQ(palm_proximal, 0) << "palm_hits_arm " << hits;
+    if (hits) {
+      EXPECT_GT(palm_arm, 0) << "the folded link passes through the palm";
+    } else {
+      EXPECT_EQ(palm_arm, 0) << "the arm passes through the palm";
+    }
+    // the puck's filter bits are unchanged
+    EXPECT_TRUE((m->geom_contype[palm] & m->geom_conaffinity[puck]) != 0);
+  }
+  // a task without the pusher's palm refuses the switch, naming what it lacks
+  common::TaskConfig reacher;
+  reacher.name = "reacher7dof";
+  reacher.palm_hits_arm = true;
+  auto refused = MakeTask(reacher);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.status().message().find("task.palm_hits_arm: the model has no geom"), std::string::npos)
+      << refused.status().message();
+}
+
 }  // namespace
 }  // namespace tdm::actor
