@@ -74,8 +74,8 @@ Result<std::unique_ptr<ActorNode>> ActorNode::Create(const common::ExperimentCon
       node->have_weights_ = true;  // no policy weights will come, and none are needed
     }
     node->remote_ = std::make_unique<RemotePlanner>(
-        bus, node->identity_, node->dims_, node->Channel(wire::kPlanRequestChannel),
-        node->Channel(wire::kPlanReplyChannel), config.control, fallback, &node->drops_,
+        bus, node->identity_, node->dims_, node->Channel(wire::kPlanRequestChannel), config.control, fallback,
+        &node->drops_,
         config.control.num_planners > 0 ? fmt::format("planner-{}", options.actor_id % config.control.num_planners)
                                         : std::string());
   } else if (config.control.mode != common::PlanMode::kDirect) {

@@ -22,13 +22,12 @@ constexpr double kBackoffS = 1.0;
 }  // namespace
 
 RemotePlanner::RemotePlanner(common::Bus* bus, wire::Identity identity, wire::Dims dims, std::string request_channel,
-                             std::string reply_channel, const common::ControlConfig& control,
-                             common::Controller* fallback, common::DropCounters* drops, std::string planner)
+                             const common::ControlConfig& control, common::Controller* fallback,
+                             common::DropCounters* drops, std::string planner)
     : bus_(bus),
       identity_(std::move(identity)),
       dims_(dims),
       request_channel_(std::move(request_channel)),
-      reply_channel_(std::move(reply_channel)),
       control_(control),
       fallback_(fallback),
       drops_(drops),

@@ -38,12 +38,13 @@ struct RemotePlannerCounters {
 
 class RemotePlanner final : public common::Controller {
  public:
-  // `bus`, `fallback` and `drops` must outlive this. The owner subscribes OnReply to
-  // `reply_channel` (it holds the liveness guard).
+  // `bus`, `fallback` and `drops` must outlive this. The owner subscribes OnReply to the
+  // replies (wire::Subscribe<lcmt_plan_reply>, which counts the refused ones) and ends that
+  // subscription before this goes.
   // `planner` names the planner to ask ("planner-1"), "" = any.
   RemotePlanner(common::Bus* bus, wire::Identity identity, wire::Dims dims, std::string request_channel,
-                std::string reply_channel, const common::ControlConfig& control, common::Controller* fallback,
-                common::DropCounters* drops, std::string planner = "");
+                const common::ControlConfig& control, common::Controller* fallback, common::DropCounters* drops,
+                std::string planner = "");
 
   Eigen::VectorXd Act(const Eigen::VectorXd& observation, const Eigen::VectorXd& goal, int tau) override;
   int64_t version() const override { return version_; }
@@ -56,7 +57,7 @@ class RemotePlanner final : public common::Controller {
   common::Bus* bus_;
   wire::Identity identity_;
   wire::Dims dims_;
-  std::string request_channel_, reply_channel_;
+  std::string request_channel_;
   common::ControlConfig control_;
   common::Controller* fallback_;
   common::DropCounters* drops_;
