@@ -91,8 +91,7 @@ Status Trainer::RestoreRollout(const learner::CheckpointExtras& extras) {
     TDM_RETURN_IF_ERROR(worker_->noise().SetState(
         Eigen::Map<const Eigen::VectorXd>(extras.ou_noise_state.data(), extras.ou_noise_state.size())));
   }
-  // the policy acts with the restored networks (a model-based run's idle ones included)
-  TDM_RETURN_IF_ERROR(policy_->SetParams(run_->tdm().policy().params(), run_->tdm().counters().updates));
+  // the policy and the exploration planner act with what the checkpoint restored
   TDM_RETURN_IF_ERROR(InstallNetworks());
   if (extras.open_episode_steps > 0) {
     common::Logger("train")->warn(

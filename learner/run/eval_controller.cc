@@ -23,14 +23,10 @@ Result<std::unique_ptr<EvalController>> EvalController::Create(const common::Exp
   return eval;
 }
 
-Result<actor::EvalResult> EvalController::Evaluate(const TdmLearner& learner, actor::Policy* policy, actor::Env& env,
+Result<actor::EvalResult> EvalController::Evaluate(const RunLearner& trained, actor::Policy* policy, actor::Env& env,
                                                    common::Rng& rng) {
-  const int64_t version = learner.counters().updates;
-  TDM_RETURN_IF_ERROR(policy->SetParams(learner.policy().params(), version));
+  TDM_RETURN_IF_ERROR(trained.InstallInto(policy, planner_.get()));
   if (!planner_) return actor::Evaluate(env, *policy, episodes_, tau_max_, rng, nullptr, tau_lag_);
-  if (control_.mode != common::PlanMode::kModelBased) {
-    TDM_RETURN_IF_ERROR(planner_->SetTdmNetworks(learner.policy(), learner.critic(), version));
-  }
   if (controller_) past_fallbacks_ += controller_->fallbacks();
   controller_ = std::make_unique<planner::PlanningController>(
       planner_.get(), planner::PlanningControllerOptionsFromConfig(control_), policy);

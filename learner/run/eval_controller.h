@@ -15,7 +15,7 @@
 #include "common/env_spec.h"
 #include "common/status.h"
 #include "learner/dynamics_learner.h"
-#include "learner/tdm_learner.h"
+#include "learner/run/run_learner.h"
 #include "planner/planner.h"
 #include "planner/planning_controller.h"
 
@@ -31,10 +31,11 @@ class EvalController {
   static Result<std::unique_ptr<EvalController>> Create(const common::ExperimentConfig& config,
                                                         const common::EnvSpec& spec);
 
-  // Installs the learner's current networks (into `policy` and the planner) and runs the
-  // run's noise-free evaluation episodes (eval.episodes, tau cycling from eval_control.rollout_tau_max) on
-  // `env` with the configured action source, seeds from `rng`.
-  Result<actor::EvalResult> Evaluate(const TdmLearner& learner, actor::Policy* policy, actor::Env& env,
+  // Installs what is trained (its networks into `policy` and the planner, or its model into
+  // the planner: RunLearner::InstallInto) and runs the run's noise-free evaluation episodes
+  // (eval.episodes, tau cycling from eval_control.rollout_tau_max) on `env` with the configured
+  // action source, seeds from `rng`.
+  Result<actor::EvalResult> Evaluate(const RunLearner& trained, actor::Policy* policy, actor::Env& env,
                                      common::Rng& rng);
 
   // Plans that failed and fell back to the policy, over all evaluations.

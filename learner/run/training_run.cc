@@ -160,10 +160,8 @@ Status TrainingRun::Update() {
 Status TrainingRun::Evaluate(const RunPosition& at) {
   EvalRow row;
   if (eval_env_ != nullptr && config_.eval.every_env_steps > 0) {
-    // a planner that plans through a model gets the current one
-    TDM_RETURN_IF_ERROR(trained_->InstallInto(nullptr, eval_controller_->planner()));
     TDM_ASSIGN_OR_RETURN(actor::EvalResult eval,
-                         eval_controller_->Evaluate(*tdm_, eval_policy_.get(), *eval_env_, eval_rng_));
+                         eval_controller_->Evaluate(*trained_, eval_policy_.get(), *eval_env_, eval_rng_));
     row.final_distance_mean = eval.mean;
     row.final_distance_std = eval.stddev;
   }
