@@ -22,7 +22,9 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
+#include <string_view>
 #include <utility>
 
 #include "common/bus.h"
@@ -34,21 +36,37 @@ namespace tdm::wire {
 template <typename Msg>
 using MessageDecoder = std::function<Result<Msg>(const uint8_t* data, size_t size, std::string* reason)>;
 
+namespace typed_internal {
+
+// The decoded message, or nothing with the refusal counted on `channel` under the decoder's reason.
+template <typename Msg>
+std::optional<Msg> DecodeOrCount(const MessageDecoder<Msg>& decode, std::string_view channel,
+                                 common::DropCounters* drops, const uint8_t* data, size_t size) {
+  std::string reason;
+  Result<Msg> message = decode(data, size, &reason);
+  if (!message.ok()) {
+    drops->Count(std::string(channel), reason.empty() ? "decode_failed" : reason, message.status().message());
+    return std::nullopt;
+  }
+  return std::move(message).value();
+}
+
+inline Status Required(const char* what, const std::string& channel, bool present) {
+  if (present) return OkStatus();
+  return InvalidArgumentError(std::string("wire::") + what + "(" + channel +
+                              "): bus, drops, decoder and handler are required");
+}
+
+}  // namespace typed_internal
+
 template <typename Msg>
 Result<common::Subscription> Subscribe(common::Bus* bus, const std::string& channel, common::DropCounters* drops,
                                        MessageDecoder<Msg> decode, std::function<void(Msg)> handle) {
-  if (bus == nullptr || drops == nullptr || !decode || !handle) {
-    return InvalidArgumentError("wire::Subscribe(" + channel + "): bus, drops, decoder and handler are required");
-  }
+  TDM_RETURN_IF_ERROR(typed_internal::Required("Subscribe", channel, bus && drops && decode && handle));
   return bus->Subscribe(channel, [channel, drops, decode = std::move(decode), handle = std::move(handle)](
                                      std::string_view, const uint8_t* data, size_t size) {
-    std::string reason;
-    Result<Msg> message = decode(data, size, &reason);
-    if (!message.ok()) {
-      drops->Count(channel, reason.empty() ? "decode_failed" : reason, message.status().message());
-      return;
-    }
-    handle(std::move(message).value());
+    std::optional<Msg> message = typed_internal::DecodeOrCount(decode, channel, drops, data, size);
+    if (message) handle(std::move(*message));
   });
 }
 
@@ -56,18 +74,11 @@ template <typename Msg>
 Result<common::Subscription> SubscribePrefix(common::Bus* bus, const std::string& prefix, common::DropCounters* drops,
                                              MessageDecoder<Msg> decode,
                                              std::function<void(std::string_view channel, Msg)> handle) {
-  if (bus == nullptr || drops == nullptr || !decode || !handle) {
-    return InvalidArgumentError("wire::SubscribePrefix(" + prefix + "): bus, drops, decoder and handler are required");
-  }
+  TDM_RETURN_IF_ERROR(typed_internal::Required("SubscribePrefix", prefix, bus && drops && decode && handle));
   return bus->SubscribePrefix(prefix, [drops, decode = std::move(decode), handle = std::move(handle)](
                                           std::string_view channel, const uint8_t* data, size_t size) {
-    std::string reason;
-    Result<Msg> message = decode(data, size, &reason);
-    if (!message.ok()) {
-      drops->Count(std::string(channel), reason.empty() ? "decode_failed" : reason, message.status().message());
-      return;
-    }
-    handle(channel, std::move(message).value());
+    std::optional<Msg> message = typed_internal::DecodeOrCount(decode, channel, drops, data, size);
+    if (message) handle(channel, std::move(*message));
   });
 }
 
@@ -75,20 +86,12 @@ template <typename Msg>
 Result<common::Subscription> SubscribeAuthentic(
     common::Bus* bus, const std::string& channel, common::DropCounters* drops, MessageDecoder<Msg> decode,
     std::function<void(Msg, bool fresh, const std::string& stale_why)> handle) {
-  if (bus == nullptr || drops == nullptr || !decode || !handle) {
-    return InvalidArgumentError("wire::SubscribeAuthentic(" + channel +
-                                "): bus, drops, decoder and handler are required");
-  }
+  TDM_RETURN_IF_ERROR(typed_internal::Required("SubscribeAuthentic", channel, bus && drops && decode && handle));
   return bus->SubscribeAuthentic(
       channel, [channel, drops, decode = std::move(decode), handle = std::move(handle)](
                    std::string_view, const uint8_t* data, size_t size, bool fresh, const std::string& stale_why) {
-        std::string reason;
-        Result<Msg> message = decode(data, size, &reason);
-        if (!message.ok()) {
-          drops->Count(channel, reason.empty() ? "decode_failed" : reason, message.status().message());
-          return;
-        }
-        handle(std::move(message).value(), fresh, stale_why);
+        std::optional<Msg> message = typed_internal::DecodeOrCount(decode, channel, drops, data, size);
+        if (message) handle(std::move(*message), fresh, stale_why);
       });
 }
 
