@@ -178,9 +178,6 @@ TEST_F(TrainerTest, ModelBasedLearnsPoint2d) {
   EXPECT_GT(rows.back().updates_per_s, 0.0);
 }
 
-// Evaluation with a plan mode (eval_control): training is untouched (same losses), and on
-// point2d -- no free goal dims, so eq. 8's only candidate is the task goal -- goal_sampling
-// evaluates as the policy does; multi_step (subgoals on the way) still reaches the goal.
 // eval.tau_one_step_lag (the authors' evaluation rollouts) changes what evaluation measures and
 // nothing of training.
 TEST_F(TrainerTest, TheEvaluationTauLagChangesOnlyTheEvaluation) {
@@ -201,6 +198,9 @@ TEST_F(TrainerTest, TheEvaluationTauLagChangesOnlyTheEvaluation) {
   EXPECT_TRUE(differs) << "the lag reaches the evaluation";
 }
 
+// Evaluation with a plan mode (eval_control): training is untouched (same losses), and on
+// point2d -- no free goal dims, so eq. 8's only candidate is the task goal -- goal_sampling
+// evaluates as the policy does; multi_step (subgoals on the way) still reaches the goal.
 TEST_F(TrainerTest, EvaluationRunsAnyPlanMode) {
   common::ExperimentConfig config = Point2dConfig(dir_.string(), "direct");
   config.run.env_steps = 2000;
