@@ -539,27 +539,32 @@ Status MakePalmHitArm(mjModel* model) {
   return OkStatus();
 }
 
-Result<std::unique_ptr<MujocoEnv>> MakeTask(const common::TaskConfig& config) {
-  if (config.horizon < 0) {
-    return InvalidArgumentError(
-        fmt::format("MakeTask({}): task.horizon is {}, expected 0 (default) or > 0", config.name, config.horizon));
-  }
-  Result<MujocoTask> task = TaskDefinition(config.name);
-  if (!task.ok()) return InvalidArgumentError(fmt::format("MakeTask: {}", task.status().message()));
-  if (config.horizon > 0) task->horizon = config.horizon;
-  if (config.palm_hits_arm) task->edit_model = MakePalmHitArm;
-  return MujocoEnv::Create(std::move(task).value());
-}
+namespace {
 
-Result<std::unique_ptr<MujocoEnv>> MakeTask(const std::string& name, int horizon_override) {
-  if (horizon_override < 0) {
+// Task `name` with its horizon replaced when `horizon` > 0 and `edit` applied to its model,
+// compiled; `horizon_name` is what a negative horizon is called in the error.
+Result<std::unique_ptr<MujocoEnv>> CompileTask(const std::string& name, int horizon, const char* horizon_name,
+                                               std::function<Status(mjModel*)> edit) {
+  if (horizon < 0) {
     return InvalidArgumentError(
-        fmt::format("MakeTask({}): horizon_override is {}, expected 0 (default) or > 0", name, horizon_override));
+        fmt::format("MakeTask({}): {} is {}, expected 0 (default) or > 0", name, horizon_name, horizon));
   }
   Result<MujocoTask> task = TaskDefinition(name);
   if (!task.ok()) return InvalidArgumentError(fmt::format("MakeTask: {}", task.status().message()));
-  if (horizon_override > 0) task->horizon = horizon_override;
+  if (horizon > 0) task->horizon = horizon;
+  task->edit_model = std::move(edit);
   return MujocoEnv::Create(std::move(task).value());
+}
+
+}  // namespace
+
+Result<std::unique_ptr<MujocoEnv>> MakeTask(const common::TaskConfig& config) {
+  return CompileTask(config.name, config.horizon, "task.horizon",
+                     config.palm_hits_arm ? std::function<Status(mjModel*)>(MakePalmHitArm) : nullptr);
+}
+
+Result<std::unique_ptr<MujocoEnv>> MakeTask(const std::string& name, int horizon_override) {
+  return CompileTask(name, horizon_override, "horizon_override", nullptr);
 }
 
 }  // namespace tdm::actor
