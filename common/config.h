@@ -52,7 +52,9 @@ struct NetworkConfig {
 enum class Algorithm { kTdm = 1, kDdpg = 2, kDdpgSparse = 3, kHer = 4, kModelBased = 5 };
 inline bool IsTdm(Algorithm a) { return a == Algorithm::kTdm; }
 inline bool HasSparseReward(Algorithm a) { return a == Algorithm::kDdpgSparse || a == Algorithm::kHer; }
-enum class CriticStructure { kVectorized = 1, kScalar = 2 };  // Q = -|f - g| per dim, or -sum_j |f_j - g_j|
+// Q = -|f - g| per dim, -sum_j |f_j - g_j|, or -|f| per dim (the authors' plotted cheetah critic:
+// f is then no goal-space prediction, so no planner mode that reads one; docs/fidelity.md §3)
+enum class CriticStructure { kVectorized = 1, kScalar = 2, kNorm = 3 };
 enum class GoalStrategy { kFuture = 1, kBuffer = 2, kRollout = 3, kStored = 4 };
 enum class CriticLoss { kHuber = 1, kMse = 2 };
 enum class TargetUpdate { kPolyak = 1, kHard = 2 };

@@ -271,14 +271,14 @@ void TdmLearner::PolicyStep(const Batch& batch, UpdateStats* stats) {
   common::Forward(critic_, critic_in_pi_, &ws_critic_pi_);
   const MatrixXf& f = ws_critic_pi_.output();
 
-  // loss = -mean(Q); with Q = -|f - g| (summed over dims for scalar) dL/df = sign(f - g) / N;
-  // a baseline's Q is f itself: dL/df = -1 / N
+  // loss = -mean(Q); with Q = -|r|, r = f - g (summed over dims for scalar; r = f for norm)
+  // dL/df = sign(r) / N; a baseline's Q is f itself: dL/df = -1 / N
   double loss;
   if (tdm_) {
     TdmQ(f, batch.goal, structure, &q_pi_);
     const float n = static_cast<float>(q_pi_.size());
     loss = -static_cast<double>(q_pi_.mean());
-    dloss_df_pi_ = (f - batch.goal).array().sign() / n;
+    dloss_df_pi_ = TdmResidual(f, batch.goal, structure).array().sign() / n;
   } else {
     loss = -static_cast<double>(f.mean());
     dloss_df_pi_.setConstant(f.rows(), f.cols(), -1.0f / static_cast<float>(f.size()));
@@ -394,12 +394,13 @@ bool TdmLearner::CriticLossGradient(const Batch& batch, const Mlp& critic, commo
     loss = diff.square().cast<double>().sum() / n;
     dloss_dq_ = (2.0f * diff / n).matrix();
   }
-  // dQ/df = -sign(f - g); the scalar Q's gradient is shared by every goal dim; a baseline's is 1
+  // dQ/df = -sign(r), r = f - g (f for norm); the scalar Q's gradient is shared by every goal
+  // dim; a baseline's is 1
   if (!tdm_) {
     dloss_df_ = dloss_dq_;
   } else {
-    const Eigen::ArrayXXf sign = (f - batch.goal).array().sign();
-    if (structure == CriticStructure::kVectorized) {
+    const Eigen::ArrayXXf sign = TdmResidual(f, batch.goal, structure).array().sign();
+    if (structure != CriticStructure::kScalar) {
       dloss_df_ = -(dloss_dq_.array() * sign).matrix();
     } else {
       dloss_df_ = -(sign.rowwise() * dloss_dq_.array().row(0)).matrix();

@@ -13,7 +13,7 @@ TdmLabel ComputeTdmLabel(const Eigen::VectorXd& next_achieved_goal, const Eigen:
   label.done = tau == 0 || terminated;
   Eigen::VectorXd per_dim = Eigen::VectorXd::Zero(goal.size());
   if (label.done) per_dim = -reward_scale * weights.cwiseProduct((next_achieved_goal - goal).cwiseAbs());
-  if (structure == CriticStructure::kVectorized) {
+  if (structure != CriticStructure::kScalar) {
     label.reward = per_dim;
   } else {
     label.reward = Eigen::VectorXd::Constant(1, per_dim.sum());
@@ -25,11 +25,11 @@ void ComputeTdmLabels(const Batch& batch, const Eigen::VectorXf& weights, float 
                       Eigen::MatrixXf* reward, Eigen::VectorXf* done) {
   const int b = batch.size();
   *done = ((batch.tau.array() == 0.0f) || (batch.terminated.array() != 0.0f)).cast<float>();
-  const int rows = structure == CriticStructure::kVectorized ? static_cast<int>(weights.size()) : 1;
+  const int rows = TdmRows(structure, static_cast<int>(weights.size()));
   reward->resize(rows, b);
   for (int c = 0; c < b; ++c) {
     const float scale = -reward_scale * (*done)[c];
-    if (structure == CriticStructure::kVectorized) {
+    if (structure != CriticStructure::kScalar) {
       reward->col(c) = scale * weights.cwiseProduct((batch.next_achieved_goal.col(c) - batch.goal.col(c)).cwiseAbs());
     } else {
       (*reward)(0, c) = scale * weights.dot((batch.next_achieved_goal.col(c) - batch.goal.col(c)).cwiseAbs());
@@ -63,11 +63,18 @@ void TdTargets(const Eigen::MatrixXf& reward, const Eigen::VectorXf& done, const
   *y = reward + (next_q.array().rowwise() * keep.array()).matrix();
 }
 
+int TdmRows(CriticStructure structure, int goal_dim) { return structure == CriticStructure::kScalar ? 1 : goal_dim; }
+
+Eigen::MatrixXf TdmResidual(const Eigen::MatrixXf& f, const Eigen::MatrixXf& goal, CriticStructure structure) {
+  if (structure == CriticStructure::kNorm) return f;
+  return f - goal;
+}
+
 void TdmQ(const Eigen::MatrixXf& f, const Eigen::MatrixXf& goal, CriticStructure structure, Eigen::MatrixXf* q) {
-  if (structure == CriticStructure::kVectorized) {
-    *q = -(f - goal).cwiseAbs();
-  } else {
-    *q = -(f - goal).cwiseAbs().colwise().sum();
+  switch (structure) {
+    case CriticStructure::kVectorized: *q = -(f - goal).cwiseAbs(); break;
+    case CriticStructure::kScalar: *q = -(f - goal).cwiseAbs().colwise().sum(); break;
+    case CriticStructure::kNorm: *q = -f.cwiseAbs(); break;
   }
 }
 

@@ -4,7 +4,8 @@
 // For a relabelled sample (s, a, s', g, tau): done = (tau == 0) || terminated;
 // reward = done ? -scale * w .* |G(s') - g| : 0, per goal dim (vectorized) or summed
 // (scalar); target y = reward + (1 - done) * gamma * Q'(s', pi'(s', g, tau - 1), g, tau - 1).
-// The critic is Q = -|f(s, a, g, tau) - g| per dim (vectorized) or -sum_j |f_j - g_j|.
+// The critic is Q = -|f(s, a, g, tau) - g| per dim (vectorized), -sum_j |f_j - g_j| (scalar),
+// or -|f| per dim (norm: the authors' plotted cheetah critic, docs/fidelity.md §3).
 
 #include <vector>
 
@@ -17,7 +18,7 @@
 namespace tdm::learner {
 
 struct TdmLabel {
-  Eigen::VectorXd reward;  // goal_dim entries (vectorized) or 1 (scalar)
+  Eigen::VectorXd reward;  // goal_dim entries (vectorized, norm) or 1 (scalar)
   bool done = false;       // no bootstrap past this sample
 };
 
@@ -49,8 +50,15 @@ void ComputeBaselineLabels(const Batch& batch, const common::EnvSpec& spec, cons
 void TdTargets(const Eigen::MatrixXf& reward, const Eigen::VectorXf& done, const Eigen::MatrixXf& next_q, float gamma,
                Eigen::MatrixXf* y);
 
-// Q from the critic's goal-space prediction f (goal_dim x B): -|f - g| (goal_dim x B) or
-// -sum_j |f_j - g_j| (1 x B).
+// Rows of Q and of the reward: 1 for a scalar critic, goal_dim otherwise.
+int TdmRows(common::CriticStructure structure, int goal_dim);
+
+// What Q is minus the absolute value of, per goal dim (goal_dim x B): f - g, or f for NORM.
+// Q's gradient in f is -sign of it.
+Eigen::MatrixXf TdmResidual(const Eigen::MatrixXf& f, const Eigen::MatrixXf& goal, common::CriticStructure structure);
+
+// Q from the critic's output f (goal_dim x B): -|f - g| (goal_dim x B), -sum_j |f_j - g_j|
+// (1 x B), or -|f| (goal_dim x B).
 void TdmQ(const Eigen::MatrixXf& f, const Eigen::MatrixXf& goal, common::CriticStructure structure, Eigen::MatrixXf* q);
 
 }  // namespace tdm::learner

@@ -72,6 +72,7 @@ CriticScaling CriticScalingFromConfig(const common::ExperimentConfig& config, co
 Planner::Planner(const common::EnvSpec& spec, const CriticScaling& scaling, const PlannerOptions& options)
     : spec_(spec),
       options_(options),
+      structure_(scaling.structure),
       evaluator_(spec, scaling, options.config.threads, options.block, PrecisionOf(options.config)),
       single_(spec, scaling, 1, 1),
       rng_(options.seed) {
@@ -203,6 +204,12 @@ Status Planner::CheckRequest(const PlanRequest& r) const {
   }
   if (r.mode == PlanMode::kPusherStages && !spec_.stages.enabled) {
     return InvalidArgumentError(fmt::format("mode is pusher_stages, but task {} has no stage heuristic", spec_.name));
+  }
+  if (structure_ == common::CriticStructure::kNorm &&
+      (r.mode == PlanMode::kGoalSampling || r.mode == PlanMode::kMultiStep)) {
+    return InvalidArgumentError(fmt::format(
+        "mode is {}, but the critic is NORM (Q = -|f|, no predicted state): expected direct or pusher_stages",
+        PlanModeName(r.mode)));
   }
   if (r.mode == PlanMode::kModelBased) {
     if (!has_dynamics()) return FailedPreconditionError("mode model_based: no dynamics model yet");

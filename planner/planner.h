@@ -98,7 +98,8 @@ struct PlanRequest {
 
 struct PlanResult {
   Eigen::VectorXd action;          // in [-1, 1]
-  Eigen::VectorXd predicted_goal;  // predicted goal-space state at the end of the plan
+  Eigen::VectorXd predicted_goal;  // predicted goal-space state at the end of the plan (no state
+                                   // for a NORM critic: only its action is used, in process)
   Eigen::VectorXd plan_goal;       // the goal pi acted toward (chosen candidate / first subgoal)
   double score = 0;                // r_c(predicted_goal)
   int64_t weights_version = 0;
@@ -155,8 +156,9 @@ class Planner {
 
   common::EnvSpec spec_;
   PlannerOptions options_;
-  TdmEvaluator evaluator_;  // the candidate batches
-  TdmEvaluator single_;     // one candidate (direct, pusher_stages)
+  common::CriticStructure structure_;  // NORM: f predicts no state, so only direct modes
+  TdmEvaluator evaluator_;             // the candidate batches
+  TdmEvaluator single_;                // one candidate (direct, pusher_stages)
   SampleRng rng_;
   std::unique_ptr<common::Mlp> policy_, critic_;
   int64_t tdm_version_ = 0;

@@ -274,7 +274,8 @@ class PyRun {
     return ToArray(policy_ws_.output(), one);
   }
 
-  // f(s, a, g, tau): the goal-space state the TDM predicts tau steps on (vectorized critics)
+  // f(s, a, g, tau): the goal-space state the TDM predicts tau steps on (vectorized critics; a
+  // NORM critic's f is no state)
   Array F(const Array& obs, const Array& action, const Array& goal, const py::object& tau) {
     if (run_.config.algorithm != common::Algorithm::kTdm ||
         run_.config.critic_structure != common::CriticStructure::kVectorized) {

@@ -33,6 +33,7 @@ static_assert(static_cast<int>(Algorithm::kHer) == proto::ExperimentConfig::HER)
 static_assert(static_cast<int>(Algorithm::kModelBased) == proto::ExperimentConfig::MODEL_BASED);
 static_assert(static_cast<int>(CriticStructure::kVectorized) == proto::ExperimentConfig::VECTORIZED);
 static_assert(static_cast<int>(CriticStructure::kScalar) == proto::ExperimentConfig::SCALAR);
+static_assert(static_cast<int>(CriticStructure::kNorm) == proto::ExperimentConfig::NORM);
 static_assert(static_cast<int>(GoalStrategy::kFuture) == proto::RelabelConfig::FUTURE);
 static_assert(static_cast<int>(GoalStrategy::kBuffer) == proto::RelabelConfig::BUFFER);
 static_assert(static_cast<int>(GoalStrategy::kRollout) == proto::RelabelConfig::ROLLOUT);

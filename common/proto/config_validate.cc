@@ -29,6 +29,7 @@
 #include "common/config_checks.h"
 #include "common/plan_mode.h"
 #include "common/proto/config.pb.h"
+#include "common/proto/config_io.h"
 
 namespace tdm::common::config_internal {
 namespace {
@@ -122,8 +123,23 @@ std::vector<std::string> ValidationProblems(const ExperimentConfig& c, const std
     p.Expect(model_based || !c.control.use_planner_service, "control.use_planner_service", "true",
              "false for a model-free baseline (it acts with its policy)");
   }
-  p.Expect(c.critic_structure == CriticStructure::kVectorized || c.critic_structure == CriticStructure::kScalar,
-           "critic_structure", static_cast<int>(c.critic_structure), "VECTORIZED or SCALAR");
+  p.Expect(c.critic_structure == CriticStructure::kVectorized || c.critic_structure == CriticStructure::kScalar ||
+               c.critic_structure == CriticStructure::kNorm,
+           "critic_structure", static_cast<int>(c.critic_structure), "VECTORIZED, SCALAR or NORM");
+  if (c.critic_structure == CriticStructure::kNorm) {
+    // Q = -|f|: f is no goal-space state, so nothing may plan through it
+    p.Expect(IsTdm(c.algorithm), "critic_structure", "NORM",
+             "VECTORIZED or SCALAR for " + AlgorithmName(c.algorithm) + " (NORM is a TDM critic)");
+    for (const auto& [path, control] :
+         {std::pair<std::string, const ControlConfig*>{"control", &c.control}, {"eval_control", &c.eval_control}}) {
+      p.Expect(control->mode == PlanMode::kDirect || control->mode == PlanMode::kPusherStages, path + ".mode",
+               PlanModeName(control->mode),
+               "direct or pusher_stages with critic_structure NORM (its f predicts no state to plan with)");
+    }
+    // the service's replies carry a predicted goal-space state, which such a critic has not
+    p.Expect(!c.control.use_planner_service, "control.use_planner_service", "true",
+             "false with critic_structure NORM (a plan reply carries a predicted state; Q = -|f| predicts none)");
+  }
   CheckNetwork(c.critic, "critic", &p);
   CheckNetwork(c.policy, "policy", &p);
 

@@ -134,6 +134,45 @@ TEST_F(HandSizedUpdate, PolicyStepMatchesHandComputedNumbers) {
   EXPECT_EQ(learner_->counters().updates, 1);
 }
 
+// The authors' plotted cheetah critic, Q = -|f| (no goal subtracted): the same labels, but Q
+// and both gradients go through sign(f) in place of sign(f - g).
+TEST_F(HandSizedUpdate, NormCriticStepsOnMinusTheAbsoluteOutput) {
+  config_.critic_structure = common::CriticStructure::kNorm;
+  std::unique_ptr<TdmLearner> learner = HandSizedLearner();
+  UpdateStats stats = learner->Update(batch_);
+  // y0 = -|0.7 - 1.0| = -0.3 as before; y1 = -|f'| with f' = 0.01 + tanh(0.01) (no - g)
+  const double y1 = -std::abs(0.01 + std::tanh(0.01));
+  EXPECT_NEAR(stats.target_mean, (-0.3 + y1) / 2, 1e-6);
+  // f0 = 0.75 -> Q0 = -0.75; f1 = -0.39 -> Q1 = -0.39 (a VECTORIZED critic reads -0.25 / -0.59)
+  EXPECT_NEAR(stats.q_mean, -0.57, 1e-6);
+  const double d0 = -0.75 - -0.3, d1 = -0.39 - y1;
+  EXPECT_NEAR(stats.critic_loss, (0.5 * d0 * d0 + 0.5 * d1 * d1) / 2, 1e-6);
+  // dL/df = (d / 2) * -sign(f): f0 > 0, f1 < 0
+  const double g0 = -d0 / 2, g1 = d1 / 2;
+  const double grad_w[4] = {g0 * 0.5 + g1 * -0.5, g0 * 0.2 + g1 * -0.4, g0 * 1.0 + g1 * 0.2, g0 * 0.0 + g1 * 2.0};
+  const double w0[4] = {0.5, 1.0, 0.3, 0.1};
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_NEAR(learner->critic().weight(0)(0, i), FirstAdamStep(w0[i], grad_w[i], 0.1), 1e-6) << i;
+  }
+  // the policy: loss = mean |f_i| at a_pi, dL/dpre = sign(f_i) / 2 * (1 - a^2)
+  const double s[2] = {0.5, -0.5}, g[2] = {1.0, 0.2}, tau[2] = {0, 2};
+  double loss = 0, grad_p[3] = {0, 0, 0};
+  for (int i = 0; i < 2; ++i) {
+    const double a = std::tanh(0.1 * s[i] + 0.2 * g[i]);
+    const double f = 0.5 * s[i] + a + 0.3 * g[i] + 0.1 * tau[i];
+    loss += std::abs(f) / 2;
+    const double dpre = (f > 0 ? 1.0 : -1.0) / 2 * (1 - a * a);
+    grad_p[0] += dpre * s[i];
+    grad_p[1] += dpre * g[i];
+    grad_p[2] += dpre * tau[i];
+  }
+  EXPECT_NEAR(stats.policy_loss, loss, 1e-6);
+  const double p0[3] = {0.1, 0.2, 0.0};
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NEAR(learner->policy().weight(0)(0, i), FirstAdamStep(p0[i], grad_p[i], 0.01), 1e-6) << i;
+  }
+}
+
 // The hinge pre-tanh penalty: w * mean_b sum_j max(0, |z| - margin)^2 acts on sample 0 only
 // (z0 = 3.45 past the margin 3.3, z1 = 3.19 inside it). Checked on the loss and on Adam's first
 // moment, 0.1 g, since Adam's first step moves by lr * sign(g) whatever the gradient's size.

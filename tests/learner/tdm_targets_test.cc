@@ -58,7 +58,7 @@ TEST(TdmLabels, BatchedMatchesTheSingleSampleFormula) {
   batch.terminated << 0, 0, 0, 1;
   Eigen::VectorXf weights(2);
   weights << 1.0f, 0.25f;
-  for (auto structure : {CriticStructure::kVectorized, CriticStructure::kScalar}) {
+  for (auto structure : {CriticStructure::kVectorized, CriticStructure::kScalar, CriticStructure::kNorm}) {
     Eigen::MatrixXf reward;
     Eigen::VectorXf done;
     ComputeTdmLabels(batch, weights, 3.0f, structure, &reward, &done);
@@ -67,6 +67,7 @@ TEST(TdmLabels, BatchedMatchesTheSingleSampleFormula) {
                                      static_cast<int>(batch.tau[c]), batch.terminated[c] != 0, weights.cast<double>(),
                                      3.0, structure);
       EXPECT_EQ(done[c], ref.done ? 1.0f : 0.0f);
+      ASSERT_EQ(reward.rows(), TdmRows(structure, 2));
       for (int r = 0; r < reward.rows(); ++r) EXPECT_FLOAT_EQ(reward(r, c), static_cast<float>(ref.reward[r]));
     }
   }
@@ -202,6 +203,18 @@ TEST(TdmQ, VectorizedAndScalarForms) {
   ASSERT_EQ(q.rows(), 1);
   EXPECT_EQ(q(0, 0), -3);
   EXPECT_EQ(q(0, 1), -4);
+  TdmQ(f, g, CriticStructure::kNorm, &q);  // -|f|: the goal plays no part
+  expected << -1, 0, -2, -5;
+  EXPECT_EQ(q, expected);
+}
+
+TEST(TdmLabel, NormCriticGetsTheVectorizedRewardPerDim) {
+  TdmLabel norm = ComputeTdmLabel(V({1, 2}), V({0.5, 3}), 0, false, V({1, 0.5}), 10.0, CriticStructure::kNorm);
+  TdmLabel vectorized =
+      ComputeTdmLabel(V({1, 2}), V({0.5, 3}), 0, false, V({1, 0.5}), 10.0, CriticStructure::kVectorized);
+  EXPECT_EQ(norm.reward, vectorized.reward);
+  EXPECT_EQ(TdmRows(CriticStructure::kNorm, 3), 3);
+  EXPECT_EQ(TdmRows(CriticStructure::kScalar, 3), 1);
 }
 
 }  // namespace

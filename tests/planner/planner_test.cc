@@ -347,6 +347,28 @@ TEST(PlannerTest, MalformedRequestsAreRejectedByName) {
   EXPECT_EQ(planner->tdm_version(), 1);
 }
 
+// A NORM critic (Q = -|f|) predicts no state: the modes that score predicted states are refused,
+// and the direct mode still acts as the policy.
+TEST(PlannerTest, NormCriticPlansOnlyThroughThePolicy) {
+  const common::EnvSpec spec = FreeDimsSpec();
+  CriticScaling norm;
+  norm.structure = common::CriticStructure::kNorm;
+  auto created = Planner::Create(spec, norm, OneThread());
+  ASSERT_TRUE(created.ok()) << created.status().ToString();
+  std::unique_ptr<Planner> planner = std::move(created).value();
+  auto [policy, critic] = HandMade(spec);
+  ASSERT_TRUE(planner->SetTdmNetworks(policy, critic, 1).ok());
+  for (PlanMode mode : {PlanMode::kGoalSampling, PlanMode::kMultiStep}) {
+    const auto plan = planner->Plan(Request(mode, VectorXd::Zero(3), VectorXd::Zero(3), 5));
+    EXPECT_EQ(plan.status().code(), StatusCode::kInvalidArgument) << PlanModeName(mode);
+    EXPECT_NE(plan.status().message().find("but the critic is NORM"), std::string::npos) << plan.status().message();
+  }
+  const auto direct = planner->Plan(Request(PlanMode::kDirect, VectorXd::Zero(3), VectorXd{{0.8, -0.4, 0}}, 5));
+  ASSERT_TRUE(direct.ok()) << direct.status().ToString();
+  EXPECT_NEAR(direct->action[0], std::tanh(0.4), 1e-6);
+  EXPECT_NEAR(direct->action[1], std::tanh(-0.2), 1e-6);
+}
+
 TEST(PlannerTest, DeadlineStopsWithTheBestSoFar) {
   const common::EnvSpec spec = FreeDimsSpec();
   common::NetworkConfig net;

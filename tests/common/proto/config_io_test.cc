@@ -412,6 +412,33 @@ TEST(ConfigIo, BaselinesHaveNoHorizonAndNoPlanner) {
   EXPECT_EQ(parsed->algorithm, Algorithm::kDdpgSparse);
 }
 
+// Q = -|f| predicts no goal-space state: nothing may plan through it, and only TDM has it.
+TEST(ConfigIo, NormCriticRefusesEveryModeThatPlansThroughF) {
+  Result<ExperimentConfig> parsed = Parse(std::string(kMinimal) + "critic_structure: NORM\n");
+  ASSERT_TRUE(parsed.ok()) << ErrorOf(parsed);
+  EXPECT_EQ(parsed->critic_structure, CriticStructure::kNorm);
+  ExperimentConfig config = *parsed;
+  config.control.mode = PlanMode::kGoalSampling;
+  config.eval_control.mode = PlanMode::kMultiStep;
+  config.control.use_planner_service = true;
+  Status status = Validate(config, kTasks);
+  ASSERT_FALSE(status.ok());
+  for (const char* line : {"control.mode: goal_sampling (expected direct or pusher_stages with critic_structure NORM",
+                           "eval_control.mode: multi_step (expected direct or pusher_stages with critic_structure NORM",
+                           "control.use_planner_service: true (expected false with critic_structure NORM"}) {
+    EXPECT_NE(status.message().find(line), std::string::npos) << line << "\n" << status.message();
+  }
+  config.control = ControlConfig{};
+  config.eval_control = ControlConfig{};
+  EXPECT_TRUE(Validate(config, kTasks).ok());
+  config.algorithm = Algorithm::kDdpg;
+  config.relabel.tau_max = 0;
+  status = Validate(config, kTasks);
+  ASSERT_FALSE(status.ok());
+  EXPECT_NE(status.message().find("critic_structure: NORM (expected VECTORIZED or SCALAR for DDPG"), std::string::npos)
+      << status.message();
+}
+
 TEST(ConfigIo, RobotBlockIsValidated) {
   ExperimentConfig config;
   config.robot.channel_prefix = "ARM 0";
