@@ -122,6 +122,8 @@ struct OptimConfig {
   double sparse_reward_threshold = 0.05;     // [metric units] DDPG-sparse/HER: reward 0 within, else -1
   int dynamics_normalization_episodes = 20;  // MODEL_BASED: random-action episodes for the statistics
   int input_normalization_episodes = 0;      // TDM and baselines: same for the input normalisation; 0 = none
+  // Transitions stored before the first update; 0 = batch_size. Use MinReplayBeforeUpdates().
+  int64_t min_replay_size = 0;
 
   template <typename Archive>
   void Serialize(Archive* a) {
@@ -149,6 +151,7 @@ struct OptimConfig {
     TDM_CONFIG_FIELD(a, sparse_reward_threshold);
     TDM_CONFIG_FIELD(a, dynamics_normalization_episodes);
     TDM_CONFIG_FIELD(a, input_normalization_episodes);
+    TDM_CONFIG_FIELD(a, min_replay_size);
   }
 };
 
@@ -379,6 +382,11 @@ struct ExperimentConfig {
 
 // The tau a rollout under `control` (config.control or config.eval_control) starts from and
 // cycles down from: control.rollout_tau_max, or relabel.tau_max when that is -1.
+// Transitions the replay holds before the first update (optim.min_replay_size, 0 = a batch).
+inline int64_t MinReplayBeforeUpdates(const ExperimentConfig& config) {
+  return config.optim.min_replay_size > 0 ? config.optim.min_replay_size : config.optim.batch_size;
+}
+
 inline int RolloutTauMax(const ExperimentConfig& config, const ControlConfig& control) {
   return control.rollout_tau_max >= 0 ? control.rollout_tau_max : config.relabel.tau_max;
 }

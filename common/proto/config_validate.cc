@@ -145,6 +145,12 @@ std::vector<std::string> ValidationProblems(const ExperimentConfig& c, const std
 
   // replay and relabelling
   p.Expect(c.replay.capacity > 0, "replay.capacity", c.replay.capacity, "> 0");
+  if (c.optim.min_replay_size != 0) {
+    p.Expect(c.optim.min_replay_size >= c.optim.batch_size && c.optim.min_replay_size <= c.replay.capacity,
+             "optim.min_replay_size", c.optim.min_replay_size,
+             fmt::format("0 (= optim.batch_size) or in [optim.batch_size = {}, replay.capacity = {}]",
+                         c.optim.batch_size, c.replay.capacity));
+  }
   if (c.replay.capacity > 0 && c.optim.batch_size > 0) {
     p.Expect(c.replay.capacity >= c.optim.batch_size, "replay.capacity", c.replay.capacity,
              fmt::format(">= optim.batch_size = {}", c.optim.batch_size));

@@ -73,7 +73,7 @@ Result<std::unique_ptr<LearnerNode>> LearnerNode::Create(const common::Experimen
   rate_options.updates_per_env_step = config.updates_per_env_step;
   rate_options.step_slack = options.step_slack > 0 ? options.step_slack : spec.horizon;
   rate_options.env_steps = config.run.env_steps;
-  rate_options.min_replay_size = config.optim.batch_size;
+  rate_options.min_replay_size = common::MinReplayBeforeUpdates(config);
   TDM_ASSIGN_OR_RETURN(RateLimiter rate, RateLimiter::Create(rate_options));
   if (options.max_actors < 1) {
     return InvalidArgumentError(fmt::format("max_actors: {} (expected >= 1)", options.max_actors));

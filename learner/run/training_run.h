@@ -81,8 +81,9 @@ class TrainingRun {
   Status Normalize();
   // The replay size updates may be sampled from: 0 while the learner waits for its normalisation.
   int64_t trainable_replay_size() const { return trained_->ready() ? replay_.size() : 0; }
-  // Whether an update can run now: the learner is ready and the replay holds a batch.
-  bool can_update() const { return trainable_replay_size() >= config_.optim.batch_size; }
+  // Whether an update can run now: the learner is ready and the replay holds
+  // common::MinReplayBeforeUpdates transitions (a batch, unless optim.min_replay_size says more).
+  bool can_update() const { return trainable_replay_size() >= common::MinReplayBeforeUpdates(config_); }
 
   // One update: a relabelled batch sampled from the replay, one gradient step. Requires can_update().
   Status Update();

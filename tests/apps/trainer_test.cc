@@ -198,6 +198,32 @@ TEST_F(TrainerTest, TheEvaluationTauLagChangesOnlyTheEvaluation) {
   EXPECT_TRUE(differs) << "the lag reaches the evaluation";
 }
 
+// optim.min_replay_size: updates wait until the replay holds that many transitions (the
+// authors' pusher began about 600 env steps in), then run I per env step as before.
+TEST_F(TrainerTest, UpdatesWaitForTheMinimumReplaySize) {
+  common::ExperimentConfig config = Point2dConfig(dir_.string(), "a_batch");
+  config.run.env_steps = 300;
+  config.eval.every_env_steps = 100;
+  ASSERT_EQ(config.optim.batch_size, 128);
+  ASSERT_EQ(config.optim.input_normalization_episodes, 0);  // every stored step is a rollout step
+  const int64_t i = config.updates_per_env_step;
+  auto plain = MakeTrainer(config);
+  ASSERT_TRUE(plain->Run().ok());
+  config.run.name = "later";
+  config.optim.min_replay_size = 250;
+  auto later = MakeTrainer(config);
+  ASSERT_TRUE(later->Run().ok());
+  ASSERT_EQ(plain->rows().size(), 4u);
+  ASSERT_EQ(later->rows().size(), 4u);
+  // episodes (25 steps) are stored whole, so updates start at the step that ends the episode
+  // which brings the replay to the size: step 150 (150 >= 128 transitions), or step 250
+  EXPECT_EQ(plain->rows()[1].updates, 0);
+  EXPECT_EQ(plain->rows()[2].updates, (200 - 150 + 1) * i);
+  EXPECT_EQ(plain->rows()[3].updates, (300 - 150 + 1) * i);
+  EXPECT_EQ(later->rows()[2].updates, 0);
+  EXPECT_EQ(later->rows()[3].updates, (300 - 250 + 1) * i);
+}
+
 // Evaluation with a plan mode (eval_control): training is untouched (same losses), and on
 // point2d -- no free goal dims, so eq. 8's only candidate is the task goal -- goal_sampling
 // evaluates as the policy does; multi_step (subgoals on the way) still reaches the goal.

@@ -153,6 +153,23 @@ TEST(ConfigIo, CapacityBelowBatchSizeIsAnError) {
       << ErrorOf(config);
 }
 
+// updates start once the replay holds a batch, or optim.min_replay_size when set: never fewer
+// than a batch, never more than the replay keeps
+TEST(ConfigIo, MinReplaySizeLiesBetweenABatchAndTheCapacity) {
+  for (const char* bad : {"optim.min_replay_size=100", "optim.min_replay_size=2000", "optim.min_replay_size=-5"}) {
+    Result<ExperimentConfig> config = Parse(kMinimal, {"replay.capacity=1000", "optim.batch_size=128", bad});
+    EXPECT_NE(ErrorOf(config).find("(expected 0 (= optim.batch_size) or in [optim.batch_size = 128, "
+                                   "replay.capacity = 1000])"),
+              std::string::npos)
+        << bad << ": " << ErrorOf(config);
+  }
+  Result<ExperimentConfig> config = Parse(kMinimal, {"optim.batch_size=128", "optim.min_replay_size=600"});
+  ASSERT_TRUE(config.ok()) << ErrorOf(config);
+  EXPECT_EQ(MinReplayBeforeUpdates(*config), 600);
+  config->optim.min_replay_size = 0;
+  EXPECT_EQ(MinReplayBeforeUpdates(*config), 128);
+}
+
 TEST(ConfigIo, UnknownFieldsAreAllNamedByPath) {
   const std::string text = std::string(kMinimal) + R"pb(
     optim { batchsize: 64 critic_lr: 1e-3 }
