@@ -255,12 +255,16 @@ struct TaskConfig {
   // pusher2d tasks only: the palm also collides with the arm's distal links and gripper, as in
   // the authors' model (docs/fidelity.md item 4); false: only the puck meets it
   bool palm_hits_arm = false;
+  // ant tasks only: the COM observation (the goal position) is the whole ant's, as in the
+  // authors' env (docs/fidelity.md item 6); false: the torso body's own
+  bool ant_whole_body_com = false;
 
   template <typename Archive>
   void Serialize(Archive* a) {
     TDM_CONFIG_FIELD(a, name);
     TDM_CONFIG_FIELD(a, horizon);
     TDM_CONFIG_FIELD(a, palm_hits_arm);
+    TDM_CONFIG_FIELD(a, ant_whole_body_com);
   }
 };
 

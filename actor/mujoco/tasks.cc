@@ -395,8 +395,10 @@ constexpr int kAntVel = kAntCom + 3;          // obs index of the torso velocity
 // `with_velocity`: ant_pos_vel's 3 extra dims, the torso's velocity times the env step
 // (metres per env step, the scale of rlkit's per-step displacement).
 // `goal` is the task's goal spec (ant_pos_vel's terminal is its weighted metric).
+// `whole_body_com`: the COM slots hold the whole ant's centre of mass (the torso's subtree, which
+// holds every leg), as the authors' gym env's get_body_com read it; else the torso body's own.
 Result<MujocoTaskCallbacks> BindAnt(const mjModel& m, bool with_velocity, const char* task,
-                                    const common::GoalSpec& goal) {
+                                    const common::GoalSpec& goal, bool whole_body_com = false) {
   std::vector<std::string> problems;
   if (m.nq != kAntQ || m.nv != kAntV) {
     problems.push_back(fmt::format("the model has nq {} / nv {}, expected {} / {}", m.nq, m.nv, kAntQ, kAntV));
@@ -408,11 +410,14 @@ Result<MujocoTaskCallbacks> BindAnt(const mjModel& m, bool with_velocity, const 
   if (!problems.empty()) return InvalidArgumentError(std::string(task) + ": " + Join(problems));
   const double step_dt = m.opt.timestep * kFrameSkip;
   MujocoTaskCallbacks callbacks;
-  // obs = qpos[2:15] (z, quaternion, 8 joints), qvel (14), torso COM xyz [, torso velocity x dt]
-  callbacks.observe = [torso, with_velocity, step_dt](const mjModel&, const mjData& d, Eigen::VectorXd* observation) {
+  // obs = qpos[2:15] (z, quaternion, 8 joints), qvel (14), torso (or whole-ant) COM xyz [, torso
+  // velocity x dt]
+  callbacks.observe = [torso, with_velocity, step_dt, whole_body_com](const mjModel&, const mjData& d,
+                                                                      Eigen::VectorXd* observation) {
     for (int i = 2; i < kAntQ; ++i) (*observation)[i - 2] = d.qpos[i];
     for (int i = 0; i < kAntV; ++i) (*observation)[kAntQ - 2 + i] = d.qvel[i];
-    for (int k = 0; k < 3; ++k) (*observation)[kAntCom + k] = d.xipos[3 * torso + k];
+    const mjtNum* com = whole_body_com ? d.subtree_com + 3 * torso : d.xipos + 3 * torso;
+    for (int k = 0; k < 3; ++k) (*observation)[kAntCom + k] = com[k];
     if (with_velocity) {
       for (int k = 0; k < 3; ++k) (*observation)[kAntVel + k] = d.qvel[k] * step_dt;
     }
@@ -541,10 +546,11 @@ Status MakePalmHitArm(mjModel* model) {
 
 namespace {
 
-// Task `name` with its horizon replaced when `horizon` > 0 and `edit` applied to its model,
-// compiled; `horizon_name` is what a negative horizon is called in the error.
+// Task `name` with its horizon replaced when `horizon` > 0, `edit` applied to its model and, for
+// an ant task, `ant_whole_body_com` bound in, compiled; `horizon_name` is what a negative horizon
+// is called in the error.
 Result<std::unique_ptr<MujocoEnv>> CompileTask(const std::string& name, int horizon, const char* horizon_name,
-                                               std::function<Status(mjModel*)> edit) {
+                                               std::function<Status(mjModel*)> edit, bool ant_whole_body_com) {
   if (horizon < 0) {
     return InvalidArgumentError(
         fmt::format("MakeTask({}): {} is {}, expected 0 (default) or > 0", name, horizon_name, horizon));
@@ -553,6 +559,15 @@ Result<std::unique_ptr<MujocoEnv>> CompileTask(const std::string& name, int hori
   if (!task.ok()) return InvalidArgumentError(fmt::format("MakeTask: {}", task.status().message()));
   if (horizon > 0) task->horizon = horizon;
   task->edit_model = std::move(edit);
+  if (ant_whole_body_com) {
+    if (name != "ant_pos" && name != "ant_pos_vel") {
+      return InvalidArgumentError(
+          fmt::format("MakeTask({}): task.ant_whole_body_com is true, expected false (an ant task's only)", name));
+    }
+    task->bind = [goal = task->goal, name](const mjModel& m) {
+      return BindAnt(m, name == "ant_pos_vel", name.c_str(), goal, true);
+    };
+  }
   return MujocoEnv::Create(std::move(task).value());
 }
 
@@ -560,11 +575,12 @@ Result<std::unique_ptr<MujocoEnv>> CompileTask(const std::string& name, int hori
 
 Result<std::unique_ptr<MujocoEnv>> MakeTask(const common::TaskConfig& config) {
   return CompileTask(config.name, config.horizon, "task.horizon",
-                     config.palm_hits_arm ? std::function<Status(mjModel*)>(MakePalmHitArm) : nullptr);
+                     config.palm_hits_arm ? std::function<Status(mjModel*)>(MakePalmHitArm) : nullptr,
+                     config.ant_whole_body_com);
 }
 
 Result<std::unique_ptr<MujocoEnv>> MakeTask(const std::string& name, int horizon_override) {
-  return CompileTask(name, horizon_override, "horizon_override", nullptr);
+  return CompileTask(name, horizon_override, "horizon_override", nullptr, false);
 }
 
 }  // namespace tdm::actor

@@ -95,6 +95,10 @@ std::vector<std::string> ValidationProblems(const ExperimentConfig& c, const std
     p.Expect(c.task.name.rfind("pusher2d", 0) == 0, "task.palm_hits_arm", "true",
              "false for task " + Quoted(c.task.name) + " (a pusher2d task's palm only)");
   }
+  if (c.task.ant_whole_body_com) {
+    p.Expect(c.task.name == "ant_pos" || c.task.name == "ant_pos_vel", "task.ant_whole_body_com", "true",
+             "false for task " + Quoted(c.task.name) + " (an ant task's only)");
+  }
 
   // algorithm and networks
   p.Expect(c.optim.dynamics_normalization_episodes >= 1, "optim.dynamics_normalization_episodes",

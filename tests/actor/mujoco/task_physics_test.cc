@@ -344,6 +344,48 @@ TEST(TaskPhysics, CheetahAndAnt_OnlyTheFloorTouchesTheBody) {
 // task.palm_hits_arm, the authors' pusher: with the arm's second link folded back over the
 // palm, the palm touches the distal links only when asked to, and never the first link it holds
 // (which overlaps it in every pose); the puck still meets it either way.
+// task.ant_whole_body_com: the COM slots (the goal position) follow the whole ant's centre of
+// mass, the torso's subtree, instead of the torso body's own; the two differ once the legs move.
+TEST(TaskPhysics, Ant_TheGoalPositionIsTheWholeAntsComOnlyWhenAsked) {
+  for (const char* name : {"ant_pos", "ant_pos_vel"}) {
+    for (const bool whole : {false, true}) {
+      SCOPED_TRACE(std::string(name) + (whole ? " whole body" : " torso"));
+      common::TaskConfig config;
+      config.name = name;
+      config.ant_whole_body_com = whole;
+      auto made = MakeTask(config);
+      ASSERT_TRUE(made.ok()) << made.status().ToString();
+      MujocoEnv& env = **made;
+      const mjModel* m = env.model();
+      const int torso = mj_name2id(m, mjOBJ_BODY, "torso");
+      ASSERT_TRUE(env.Reset(3).ok());
+      Eigen::VectorXd action = Eigen::VectorXd::Constant(m->nu, 0.8);
+      Eigen::VectorXd obs;
+      for (int t = 0; t < 10; ++t) {
+        auto step = env.Step(action);
+        ASSERT_TRUE(step.ok());
+        obs = step->observation;
+      }
+      const mjData* d = env.data();
+      const mjtNum* expected = whole ? d->subtree_com + 3 * torso : d->xipos + 3 * torso;
+      const mjtNum* other = whole ? d->xipos + 3 * torso : d->subtree_com + 3 * torso;
+      const Eigen::VectorXd achieved = env.GoalOf(obs);
+      for (int k = 0; k < 2; ++k) {
+        EXPECT_EQ(achieved[k], expected[k]) << k;
+        EXPECT_GT(std::abs(achieved[k] - other[k]), 1e-4) << "the legs carry mass off the torso's centre, dim " << k;
+      }
+    }
+  }
+  common::TaskConfig pusher;
+  pusher.name = "pusher2d";
+  pusher.ant_whole_body_com = true;
+  auto refused = MakeTask(pusher);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.status().message().find("task.ant_whole_body_com is true, expected false (an ant task's only)"),
+            std::string::npos)
+      << refused.status().message();
+}
+
 TEST(TaskPhysics, Pusher2d_ThePalmHitsTheDistalLinksOnlyWhenAsked) {
   for (const bool hits : {false, true}) {
     common::TaskConfig config;

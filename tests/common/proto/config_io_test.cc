@@ -103,7 +103,7 @@ TEST(ConfigIo, MinimalConfigTakesTheDocumentedDefaults) {
 
 TEST(ConfigIo, SeveralBadFieldsAreAllListedWithPathAndValue) {
   const std::string text = R"pb(
-    task { name: "point2d" horizon: -1 palm_hits_arm: true }
+    task { name: "point2d" horizon: -1 palm_hits_arm: true ant_whole_body_com: true }
     seed: 7
     run { name: "test" env_steps: 100 }
     critic {
@@ -125,6 +125,7 @@ TEST(ConfigIo, SeveralBadFieldsAreAllListedWithPathAndValue) {
       "task.name: \"pointt2d\" (expected one of point2d, reacher7dof)",
       "task.horizon: -1 (expected >= 0",
       "task.palm_hits_arm: true (expected false for task \"pointt2d\" (a pusher2d task's palm only))",
+      "task.ant_whole_body_com: true (expected false for task \"pointt2d\" (an ant task's only))",
       "critic.hidden[1]: 0 (expected a width in [1, 65536])",
       "critic.hidden_bias_init: 2 (expected in [-1, 1])",
       "relabel.rollout_goal_fraction: 1.5 (expected in [0, 1])",
@@ -144,7 +145,7 @@ TEST(ConfigIo, SeveralBadFieldsAreAllListedWithPathAndValue) {
   for (const std::string& line : expected_lines) EXPECT_NE(m.find(line), std::string::npos) << line << "\n" << m;
   // one header line, then one line per problem
   EXPECT_EQ(CountLines(m), 1 + static_cast<int>(expected_lines.size())) << m;
-  EXPECT_NE(m.find("18 problems"), std::string::npos) << m;
+  EXPECT_NE(m.find("19 problems"), std::string::npos) << m;
 }
 
 TEST(ConfigIo, CapacityBelowBatchSizeIsAnError) {
