@@ -176,6 +176,14 @@ int main(int argc, char** argv) {
     const bool allowed =
         tdm_run ? *mode != tdm::planner::PlanMode::kModelBased
                 : (dynamics ? *mode == tdm::planner::PlanMode::kModelBased : *mode == tdm::planner::PlanMode::kDirect);
+    // a NORM critic (Q = -|f|) predicts no state, so no mode may plan through it
+    const bool norm = config.critic_structure == tdm::common::CriticStructure::kNorm;
+    if (tdm_run && norm && *mode != tdm::planner::PlanMode::kDirect && *mode != tdm::planner::PlanMode::kPusherStages) {
+      return Usage(fmt::format("mode {} cannot evaluate this run: its critic_structure is NORM, which predicts no "
+                               "state (expected direct or pusher_stages)",
+                               name)
+                       .c_str());
+    }
     if (!allowed) {
       return Usage(fmt::format("mode {} cannot evaluate this {} run (expected {})", name,
                                tdm_run ? "TDM" : (dynamics ? "model-based" : "model-free baseline"),

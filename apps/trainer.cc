@@ -181,7 +181,7 @@ Status Trainer::Run(bool resume, bool overwrite) {
     if (outcome.episode.has_value()) Store(*outcome.episode);
     if (worker_->counters().env_steps == steps_before) continue;  // a dropped sim step: no new data
 
-    // I updates per env step once the replay holds a batch
+    // I updates per env step once the replay holds a batch (or optim.min_replay_size)
     if (run_->can_update()) {
       for (int i = 0; i < config_.updates_per_env_step; ++i) TDM_RETURN_IF_ERROR(run_->Update());
       TDM_RETURN_IF_ERROR(InstallNetworks());

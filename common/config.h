@@ -255,7 +255,7 @@ struct TaskConfig {
   // pusher2d tasks only: the palm also collides with the arm's distal links and gripper, as in
   // the authors' model (docs/fidelity.md item 4); false: only the puck meets it
   bool palm_hits_arm = false;
-  // ant tasks only: the COM observation (the goal position) is the whole ant's, as in the
+  // ant_pos only: the COM observation (the goal position) is the whole ant's, as in the
   // authors' env (docs/fidelity.md item 6); false: the torso body's own
   bool ant_whole_body_com = false;
 
@@ -384,13 +384,13 @@ struct ExperimentConfig {
   }
 };
 
-// The tau a rollout under `control` (config.control or config.eval_control) starts from and
-// cycles down from: control.rollout_tau_max, or relabel.tau_max when that is -1.
 // Transitions the replay holds before the first update (optim.min_replay_size, 0 = a batch).
 inline int64_t MinReplayBeforeUpdates(const ExperimentConfig& config) {
   return config.optim.min_replay_size > 0 ? config.optim.min_replay_size : config.optim.batch_size;
 }
 
+// The tau a rollout under `control` (config.control or config.eval_control) starts from and
+// cycles down from: control.rollout_tau_max, or relabel.tau_max when that is -1.
 inline int RolloutTauMax(const ExperimentConfig& config, const ControlConfig& control) {
   return control.rollout_tau_max >= 0 ? control.rollout_tau_max : config.relabel.tau_max;
 }

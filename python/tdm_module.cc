@@ -3,7 +3,8 @@
 //    method names (publish, subscribe, handle, handle_timeout) so scripts carry over.
 //  - load_run(dir): a trained run folder; act() is the policy's action and f() the TDM's
 //    predicted goal-space state f(s, a, g, tau), both batched over numpy rows.
-//  - make_env(name): a task (the same MuJoCo models the actors step).
+//  - make_env(name): a task (the same MuJoCo models the actors step); Run.make_env() the one a
+//    run trained on, with its config's task switches.
 // Every error is a Python exception (ValueError for bad input, RuntimeError otherwise) with
 // tdm's own message; nothing here aborts the interpreter.
 
@@ -246,6 +247,8 @@ class PyBus {
 
 // ---------------------------------------------------------------- Run
 
+class PyEnv;
+
 class PyRun {
  public:
   explicit PyRun(const std::string& dir) : dir_(dir) {
@@ -279,8 +282,10 @@ class PyRun {
   Array F(const Array& obs, const Array& action, const Array& goal, const py::object& tau) {
     if (run_.config.algorithm != common::Algorithm::kTdm ||
         run_.config.critic_structure != common::CriticStructure::kVectorized) {
-      throw py::value_error("f: this run's critic is not a vectorized TDM (algorithm " +
-                            common::AlgorithmName(run_.config.algorithm) + "): it predicts no state");
+      throw py::value_error("f: this run's critic predicts no state (algorithm " +
+                            common::AlgorithmName(run_.config.algorithm) + ", critic_structure " +
+                            common::CriticStructureName(run_.config.critic_structure) +
+                            "; expected TDM with VECTORIZED)");
     }
     const bool one = obs.ndim() == 1;
     const Eigen::MatrixXf s = Columns(obs, spec().observation_dim, "obs");
@@ -306,6 +311,8 @@ class PyRun {
   int64_t updates() const { return run_.learner->counters().updates; }
   int64_t env_steps() const { return run_.extras.env_steps; }
   std::string config_text() const { return common::ToText(run_.config); }
+  // the task this run trained on, with its config's task switches (horizon, palm, ant COM)
+  PyEnv MakeEnv() const;
 
  private:
   // the loaded run's, read where they are kept
@@ -335,9 +342,11 @@ class PyRun {
 
 class PyEnv {
  public:
-  PyEnv(const std::string& name, int horizon) {
+  PyEnv(const std::string& name, int horizon, bool palm_hits_arm, bool ant_whole_body_com)
+      : PyEnv(TaskOf(name, horizon, palm_hits_arm, ant_whole_body_com)) {}
+  explicit PyEnv(const common::TaskConfig& task) {
     actor::InstallMujocoLogHandlers();
-    env_ = Take(actor::MakeTask(name, horizon));
+    env_ = Take(actor::MakeTask(task));
   }
   Array Reset(uint64_t seed) {
     const Eigen::VectorXd obs = Take(env_->Reset(seed));
@@ -382,9 +391,20 @@ class PyEnv {
   }
 
  private:
+  static common::TaskConfig TaskOf(const std::string& name, int horizon, bool palm_hits_arm, bool ant_whole_body_com) {
+    common::TaskConfig task;
+    task.name = name;
+    task.horizon = horizon;
+    task.palm_hits_arm = palm_hits_arm;
+    task.ant_whole_body_com = ant_whole_body_com;
+    return task;
+  }
+
   std::unique_ptr<actor::MujocoEnv> env_;
   std::unique_ptr<actor::OffscreenRenderer> renderer_;  // made at the first render
 };
+
+PyEnv PyRun::MakeEnv() const { return PyEnv(run_.config.task); }
 
 }  // namespace
 }  // namespace tdm::python
@@ -418,9 +438,12 @@ PYBIND11_MODULE(_tdm, m) {
       .def_property_readonly("tau_max", &PyRun::tau_max)
       .def_property_readonly("updates", &PyRun::updates)
       .def_property_readonly("env_steps", &PyRun::env_steps)
-      .def_property_readonly("config_text", &PyRun::config_text);
+      .def_property_readonly("config_text", &PyRun::config_text)
+      .def("make_env", &PyRun::MakeEnv, "the task this run trained on, with its config's task switches");
   py::class_<PyEnv>(m, "Env", "a tdm task on MuJoCo")
-      .def(py::init<const std::string&, int>(), py::arg("name"), py::arg("horizon") = 0)
+      .def(py::init<const std::string&, int, bool, bool>(), py::arg("name"), py::arg("horizon") = 0,
+           py::arg("palm_hits_arm") = false, py::arg("ant_whole_body_com") = false,
+           "a task by name; the switches are the config's task fields (a run's own: Run.make_env())")
       .def("reset", &PyEnv::Reset, py::arg("seed"))
       .def("step", &PyEnv::Step, py::arg("action"))
       .def("sample_goal", &PyEnv::SampleGoal, py::arg("seed"))

@@ -395,8 +395,9 @@ constexpr int kAntVel = kAntCom + 3;          // obs index of the torso velocity
 // `with_velocity`: ant_pos_vel's 3 extra dims, the torso's velocity times the env step
 // (metres per env step, the scale of rlkit's per-step displacement).
 // `goal` is the task's goal spec (ant_pos_vel's terminal is its weighted metric).
-// `whole_body_com`: the COM slots hold the whole ant's centre of mass (the torso's subtree, which
-// holds every leg), as the authors' gym env's get_body_com read it; else the torso body's own.
+// `whole_body_com` (ant_pos): the COM slots hold the whole ant's centre of mass (the torso's
+// subtree, which holds every leg), as the authors' gym env's get_body_com read it; else the
+// torso body's own.
 Result<MujocoTaskCallbacks> BindAnt(const mjModel& m, bool with_velocity, const char* task,
                                     const common::GoalSpec& goal, bool whole_body_com = false) {
   std::vector<std::string> problems;
@@ -560,13 +561,11 @@ Result<std::unique_ptr<MujocoEnv>> CompileTask(const std::string& name, int hori
   if (horizon > 0) task->horizon = horizon;
   task->edit_model = std::move(edit);
   if (ant_whole_body_com) {
-    if (name != "ant_pos" && name != "ant_pos_vel") {
+    if (name != "ant_pos") {
       return InvalidArgumentError(
-          fmt::format("MakeTask({}): task.ant_whole_body_com is true, expected false (an ant task's only)", name));
+          fmt::format("MakeTask({}): task.ant_whole_body_com is true, expected false (ant_pos only)", name));
     }
-    task->bind = [goal = task->goal, name](const mjModel& m) {
-      return BindAnt(m, name == "ant_pos_vel", name.c_str(), goal, true);
-    };
+    task->bind = [goal = task->goal](const mjModel& m) { return BindAnt(m, false, "ant_pos", goal, true); };
   }
   return MujocoEnv::Create(std::move(task).value());
 }

@@ -140,9 +140,9 @@ Result<MujocoTask> TaskDefinition(const std::string& name);
 Result<std::unique_ptr<MujocoEnv>> MakeTask(const std::string& name, int horizon_override = 0);
 
 // The run config's task: MakeTask(task.name, task.horizon), with the pusher's palm made to hit
-// the arm when task.palm_hits_arm (InvalidArgument for a task without that palm), and an ant's
+// the arm when task.palm_hits_arm (InvalidArgument for a task without that palm), and ant_pos's
 // COM observation (its goal position) on the whole ant when task.ant_whole_body_com
-// (InvalidArgument for a task that is not an ant).
+// (InvalidArgument for any other task).
 Result<std::unique_ptr<MujocoEnv>> MakeTask(const common::TaskConfig& task);
 
 // Makes a pusher2d task's palm collide with the distal links and the gripper as well as the

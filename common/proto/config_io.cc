@@ -256,4 +256,10 @@ std::string AlgorithmName(Algorithm algorithm) {
   return value == nullptr ? fmt::format("Algorithm({})", static_cast<int>(algorithm)) : value->name();
 }
 
+std::string CriticStructureName(CriticStructure structure) {
+  const pb::EnumValueDescriptor* value =
+      proto::ExperimentConfig::CriticStructure_descriptor()->FindValueByNumber(static_cast<int>(structure));
+  return value == nullptr ? fmt::format("CriticStructure({})", static_cast<int>(structure)) : value->name();
+}
+
 }  // namespace tdm::common

@@ -91,5 +91,7 @@ bool SameConfig(const ExperimentConfig& a, const ExperimentConfig& b);
 
 // The config-file spelling of an algorithm: "TDM", "DDPG", "DDPG_SPARSE", "HER", "MODEL_BASED".
 std::string AlgorithmName(Algorithm algorithm);
+// The same for a critic structure: "VECTORIZED", "SCALAR", "NORM".
+std::string CriticStructureName(CriticStructure structure);
 
 }  // namespace tdm::common

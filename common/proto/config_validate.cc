@@ -96,8 +96,8 @@ std::vector<std::string> ValidationProblems(const ExperimentConfig& c, const std
              "false for task " + Quoted(c.task.name) + " (a pusher2d task's palm only)");
   }
   if (c.task.ant_whole_body_com) {
-    p.Expect(c.task.name == "ant_pos" || c.task.name == "ant_pos_vel", "task.ant_whole_body_com", "true",
-             "false for task " + Quoted(c.task.name) + " (an ant task's only)");
+    p.Expect(c.task.name == "ant_pos", "task.ant_whole_body_com", "true",
+             "false for task " + Quoted(c.task.name) + " (ant_pos only)");
   }
 
   // algorithm and networks

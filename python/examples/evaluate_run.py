@@ -15,7 +15,7 @@ p.add_argument("--episodes", type=int, default=20)
 args = p.parse_args()
 
 run = tdm.load_run(args.run)
-env = tdm.Env(run.spec["name"])
+env = run.make_env()  # the task as the run's config built it (its horizon and task switches)
 horizon = env.spec["horizon"]
 distances = []
 for episode in range(args.episodes):

@@ -163,6 +163,22 @@ def test_tasks_step_as_the_actors_do():
         tdm.Env("ant_maze")
 
 
+def test_env_takes_the_configs_task_switches():
+    # the whole ant's COM (the authors' goal position) against the torso's own: the same start,
+    # the same joints, another position once the legs have moved
+    torso, whole = tdm.Env("ant_pos"), tdm.Env("ant_pos", ant_whole_body_com=True)
+    a, b = torso.reset(seed=5), whole.reset(seed=5)
+    np.testing.assert_array_equal(a[:27], b[:27])
+    action = np.full(8, 0.8, dtype=np.float32)
+    for _ in range(5):
+        a, b = torso.step(action)[0], whole.step(action)[0]
+    assert np.abs(a[27:29] - b[27:29]).max() > 1e-4
+    with pytest.raises(ValueError, match="ant_whole_body_com"):
+        tdm.Env("pusher2d", ant_whole_body_com=True)
+    with pytest.raises(ValueError, match="palm_hits_arm"):
+        tdm.Env("point2d", palm_hits_arm=True)
+
+
 @pytest.fixture(scope="module")
 def trained_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("runs")
@@ -193,7 +209,8 @@ def test_the_examples_run(trained_dir, tmp_path):
 def test_a_trained_policy_reaches_its_goals(trained_run):
     run = trained_run
     assert run.algorithm == "TDM" and run.env_steps == 3000 and run.updates > 0
-    env = tdm.Env(run.spec["name"])
+    env = run.make_env()  # the task as the run's config built it
+    assert env.spec["name"] == "point2d" and env.spec["horizon"] == 25
     distances = []
     for episode in range(10):
         obs = env.reset(seed=100 + episode)

@@ -262,6 +262,27 @@ TEST_F(EmbeddedRun, WithoutAPlannerActorsFallBackToThePolicy) {
   EXPECT_LT(learner->rows().back().final_distance_mean, 0.25);
 }
 
+// optim.min_replay_size in the distributed runtime: the node's updates wait until the replay
+// holds that many transitions (whole 25-step episodes: exactly 500 here), then run I per stored
+// step, as tdm-train's do.
+TEST_F(EmbeddedRun, TheLearnersUpdatesWaitForTheMinimumReplaySize) {
+  config_.run.env_steps = 1000;
+  config_.eval.every_env_steps = 250;
+  config_.optim.min_replay_size = 500;
+  auto learner = MakeLearner();
+  auto actor = MakeActor(0);
+  ASSERT_TRUE(apps::RunEmbedded(bus_.get(), learner.get(), {actor.get()}, Within(120)).ok());
+  ASSERT_TRUE(learner->done());
+  const int64_t stored = learner->replay().total_inserted();
+  ASSERT_GE(stored, 1000);
+  EXPECT_EQ(learner->Updates(), config_.updates_per_env_step * (stored - 500));
+  for (const EvalRow& row : learner->rows()) {
+    if (row.env_steps <= 500) {
+      EXPECT_EQ(row.updates, 0) << "at " << row.env_steps << " env steps";
+    }
+  }
+}
+
 // The one replay snapshot in a run folder (replay.<inserted>.snapshot); "" if there is not
 // exactly one.
 std::filesystem::path OnlySnapshot(const std::filesystem::path& run_dir) {

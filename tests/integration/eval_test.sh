@@ -36,6 +36,15 @@ got=$(evaluate ddpg --modes goal_sampling)
 echo "$got" | grep -q "mode goal_sampling cannot evaluate this model-free baseline run (expected direct)" ||
   fail "ddpg goal_sampling message: $got"
 
+# a NORM critic (Q = -|f|) predicts no state: direct evaluates, a planning mode is refused by name
+train norm 200 critic_structure=NORM
+got=$(evaluate norm --modes direct) || fail "norm direct: $got"
+echo "$got" | grep -q "^mode=direct episodes=3 final_distance mean=" || fail "norm direct: $got"
+got=$(evaluate norm --modes direct,goal_sampling)
+[[ $? == 2 ]] || fail "norm goal_sampling should be refused with exit 2: $got"
+echo "$got" | grep -q "mode goal_sampling cannot evaluate this run: its critic_structure is NORM" ||
+  fail "norm goal_sampling message: $got"
+
 got=$(evaluate mb --modes model_based) || fail "model-based: $got"
 echo "$got" | grep -q "^mode=model_based episodes=3 final_distance mean=" || fail "model-based: $got"
 # --set takes planner.* only, with the config's own names and ranges
@@ -57,4 +66,4 @@ distinct=$(ffmpeg -v error -i "$out/eval.mp4" -f framemd5 - | grep -v '^#' | awk
 got=$(evaluate tdm --modes direct --video "$out/bad.mp4" --video-size 333x240)
 [[ $? == 2 ]] || fail "--video-size 333x240 should be refused with exit 2: $got"
 echo "$got" | grep -q "expected even sizes" || fail "--video-size message: $got"
-echo "PASS (eval): tdm modes + trace, ddpg direct and refusal, model-based MPC, --set planner.*, --video"
+echo "PASS (eval): tdm modes + trace, ddpg direct and refusal, NORM refusal, model-based MPC, --set planner.*, --video"

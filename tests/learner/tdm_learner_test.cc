@@ -173,6 +173,68 @@ TEST_F(HandSizedUpdate, NormCriticStepsOnMinusTheAbsoluteOutput) {
   }
 }
 
+// NORM per goal dim, on two dims: a NORM critic f and a VECTORIZED one f + g (the identity added
+// on the goal inputs) have the same Q everywhere, so one update must move both alike, each row of
+// f by its own sign. A rule that mixed the rows (a scalar's shared gradient) would break this.
+TEST(TdmLearner, NormCriticOnTwoDimsStepsAsTheVectorizedCriticOfFPlusG) {
+  common::EnvSpec spec;
+  spec.name = "tiny2";
+  spec.observation_dim = 2;
+  spec.action_dim = 2;
+  spec.goal.indices = {0, 1};
+  spec.goal.weights = {1.0, 0.5};
+  spec.goal.metric_dims = {0, 1};
+  common::ExperimentConfig config;
+  config.policy.hidden = {};
+  config.critic.hidden = {};
+  config.optim.batch_size = 6;
+  config.optim.reward_scale = 2.0;
+  config.run.threads = 1;
+  auto make = [&](common::CriticStructure structure) {
+    config.critic_structure = structure;
+    common::Rng rng(5);
+    auto created = TdmLearner::Create(spec, config, rng);
+    EXPECT_TRUE(created.ok()) << created.status().ToString();
+    return std::move(created).value();
+  };
+  std::unique_ptr<TdmLearner> norm = make(common::CriticStructure::kNorm);
+  std::unique_ptr<TdmLearner> vectorized = make(common::CriticStructure::kVectorized);
+  common::Rng rng(11);
+  for (int i = 0; i < norm->critic().weight(0).size(); ++i)
+    norm->mutable_critic().weight(0).data()[i] = static_cast<float>(rng.Uniform(-0.5, 0.5));
+  norm->mutable_critic().bias(0) << 0.1f, -0.2f;
+  vectorized->mutable_critic() = norm->critic();
+  // critic input [s0 s1 a0 a1 g0 g1 tau]: f + g
+  vectorized->mutable_critic().weight(0)(0, 4) += 1.0f;
+  vectorized->mutable_critic().weight(0)(1, 5) += 1.0f;
+  vectorized->mutable_policy() = norm->policy();
+  for (TdmLearner* l : {norm.get(), vectorized.get()}) {
+    l->mutable_target_policy() = l->policy();
+    l->mutable_target_critic() = l->critic();
+  }
+  Batch batch;
+  batch.Resize(2, 2, 2, 6);
+  for (Eigen::MatrixXf* m : {&batch.observation, &batch.action, &batch.next_observation, &batch.goal})
+    for (int i = 0; i < m->size(); ++i) m->data()[i] = static_cast<float>(rng.Uniform(-1, 1));
+  batch.next_achieved_goal = batch.next_observation;
+  batch.tau << 0, 1, 3, 0, 2, 5;
+  batch.terminated.setZero();
+  const UpdateStats a = norm->Update(batch);
+  const UpdateStats b = vectorized->Update(batch);
+  EXPECT_NEAR(a.q_mean, b.q_mean, 1e-5);
+  EXPECT_NEAR(a.target_mean, b.target_mean, 1e-5);
+  EXPECT_NEAR(a.critic_loss, b.critic_loss, 1e-5);
+  EXPECT_NEAR(a.policy_loss, b.policy_loss, 1e-5);
+  Eigen::MatrixXf moved = vectorized->critic().weight(0);
+  moved(0, 4) -= 1.0f;
+  moved(1, 5) -= 1.0f;
+  EXPECT_TRUE(moved.isApprox(norm->critic().weight(0), 1e-5f)) << moved << "\n\n" << norm->critic().weight(0);
+  EXPECT_TRUE(vectorized->critic().bias(0).isApprox(norm->critic().bias(0), 1e-5f));
+  EXPECT_TRUE(vectorized->policy().params().isApprox(norm->policy().params(), 1e-5f));
+  // and the update really moved the critic (the relation is not that of two frozen nets)
+  EXPECT_GT((norm->critic().params() - norm->target_critic().params()).norm(), 0.0f);
+}
+
 // The hinge pre-tanh penalty: w * mean_b sum_j max(0, |z| - margin)^2 acts on sample 0 only
 // (z0 = 3.45 past the margin 3.3, z1 = 3.19 inside it). Checked on the loss and on Adam's first
 // moment, 0.1 g, since Adam's first step moves by lr * sign(g) whatever the gradient's size.

@@ -347,7 +347,7 @@ TEST(TaskPhysics, CheetahAndAnt_OnlyTheFloorTouchesTheBody) {
 // task.ant_whole_body_com: the COM slots (the goal position) follow the whole ant's centre of
 // mass, the torso's subtree, instead of the torso body's own; the two differ once the legs move.
 TEST(TaskPhysics, Ant_TheGoalPositionIsTheWholeAntsComOnlyWhenAsked) {
-  for (const char* name : {"ant_pos", "ant_pos_vel"}) {
+  for (const char* name : {"ant_pos"}) {
     for (const bool whole : {false, true}) {
       SCOPED_TRACE(std::string(name) + (whole ? " whole body" : " torso"));
       common::TaskConfig config;
@@ -376,14 +376,16 @@ TEST(TaskPhysics, Ant_TheGoalPositionIsTheWholeAntsComOnlyWhenAsked) {
       }
     }
   }
-  common::TaskConfig pusher;
-  pusher.name = "pusher2d";
-  pusher.ant_whole_body_com = true;
-  auto refused = MakeTask(pusher);
-  ASSERT_FALSE(refused.ok());
-  EXPECT_NE(refused.status().message().find("task.ant_whole_body_com is true, expected false (an ant task's only)"),
-            std::string::npos)
-      << refused.status().message();
+  for (const char* name : {"pusher2d", "ant_pos_vel"}) {
+    common::TaskConfig other;
+    other.name = name;
+    other.ant_whole_body_com = true;
+    auto refused = MakeTask(other);
+    ASSERT_FALSE(refused.ok()) << name;
+    EXPECT_NE(refused.status().message().find("task.ant_whole_body_com is true, expected false (ant_pos only)"),
+              std::string::npos)
+        << refused.status().message();
+  }
 }
 
 TEST(TaskPhysics, Pusher2d_ThePalmHitsTheDistalLinksOnlyWhenAsked) {

@@ -125,7 +125,7 @@ TEST(ConfigIo, SeveralBadFieldsAreAllListedWithPathAndValue) {
       "task.name: \"pointt2d\" (expected one of point2d, reacher7dof)",
       "task.horizon: -1 (expected >= 0",
       "task.palm_hits_arm: true (expected false for task \"pointt2d\" (a pusher2d task's palm only))",
-      "task.ant_whole_body_com: true (expected false for task \"pointt2d\" (an ant task's only))",
+      "task.ant_whole_body_com: true (expected false for task \"pointt2d\" (ant_pos only))",
       "critic.hidden[1]: 0 (expected a width in [1, 65536])",
       "critic.hidden_bias_init: 2 (expected in [-1, 1])",
       "relabel.rollout_goal_fraction: 1.5 (expected in [0, 1])",
