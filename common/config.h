@@ -75,6 +75,10 @@ struct RelabelConfig {
   double rollout_goal_fraction = 0.25;            // rows of each batch that keep the rollout goal
   int tau_max = 15;                               // tau ~ U{0..tau_max}
   int stored_goals = 4;                           // kStored: future goals fixed per transition
+  // Share of the future-goal rows (kFuture, kStored) whose tau is the goal's own offset: a goal
+  // taken j steps after s' gets min(tau_max, j) instead of U{0..tau_max}, so the goal is where
+  // the episode really was tau steps on. 0 = the paper's sampling.
+  double tau_from_goal_offset = 0.0;
 
   template <typename Archive>
   void Serialize(Archive* a) {
@@ -82,6 +86,7 @@ struct RelabelConfig {
     TDM_CONFIG_FIELD(a, rollout_goal_fraction);
     TDM_CONFIG_FIELD(a, tau_max);
     TDM_CONFIG_FIELD(a, stored_goals);
+    TDM_CONFIG_FIELD(a, tau_from_goal_offset);
   }
 };
 

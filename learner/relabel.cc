@@ -108,6 +108,10 @@ Status SampleBatch(const ReplayBuffer& replay, const common::RelabelConfig& conf
                                       static_cast<int>(rng.UniformInt(0, stored - 1)));
           }
           source = start + k - 1;  // s_k is the next observation of transition k - 1
+          // the goal's own horizon: s_k is k - step - 1 steps after s' = s_{step + 1}
+          if (config.tau_from_goal_offset > 0 && rng.Uniform() < config.tau_from_goal_offset) {
+            batch->tau[row] = static_cast<float>(std::min(config.tau_max, k - step - 1));
+          }
           break;
         }
         case common::GoalStrategy::kBuffer: source = rng.UniformInt(oldest, newest); break;

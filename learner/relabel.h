@@ -46,7 +46,10 @@ struct GoalProvenance {
 // SampleFutureGoalIndex in the same episode, kStored = G(s_k) with k one of the
 // transition's StoredFutureGoalIndex set, drawn uniformly, kBuffer = G(s') of a uniformly
 // drawn stored transition, kRollout = the rollout goal. `run_seed` (ExperimentConfig::seed)
-// salts kStored's sets. FailedPrecondition if the buffer is empty.
+// salts kStored's sets. Each row's tau is SampleTau(tau_max), except that a kFuture or kStored
+// row takes min(tau_max, goal_source - transition), its goal's own offset from s', with
+// probability config.tau_from_goal_offset (one more draw per such row when that is > 0).
+// FailedPrecondition if the buffer is empty.
 // `provenance`, when not null, receives one entry per row.
 Status SampleBatch(const ReplayBuffer& replay, const common::RelabelConfig& config, uint64_t run_seed, int batch_size,
                    common::Rng& rng, Batch* batch, std::vector<GoalProvenance>* provenance = nullptr);

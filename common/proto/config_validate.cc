@@ -165,6 +165,8 @@ std::vector<std::string> ValidationProblems(const ExperimentConfig& c, const std
   p.Expect(c.relabel.rollout_goal_fraction >= 0.0 && c.relabel.rollout_goal_fraction <= 1.0,
            "relabel.rollout_goal_fraction", c.relabel.rollout_goal_fraction, "in [0, 1]");
   p.Expect(c.relabel.tau_max >= 0, "relabel.tau_max", c.relabel.tau_max, ">= 0");
+  p.Expect(c.relabel.tau_from_goal_offset >= 0.0 && c.relabel.tau_from_goal_offset <= 1.0,
+           "relabel.tau_from_goal_offset", c.relabel.tau_from_goal_offset, "in [0, 1]");
   p.Expect(c.relabel.stored_goals >= 1 && c.relabel.stored_goals <= kMaxStoredGoals, "relabel.stored_goals",
            c.relabel.stored_goals, fmt::format("in [1, {}]", kMaxStoredGoals));
 

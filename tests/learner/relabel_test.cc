@@ -140,6 +140,55 @@ TEST_F(RelabelBatch, FutureGoalsComeFromTheSameEpisodeAndNeverThePast) {
   EXPECT_EQ(future_rows, 200 * 96);
 }
 
+// relabel.tau_from_goal_offset: a future-goal row may take its goal's own offset from s' as its
+// tau (capped at tau_max), so the goal is where the episode was tau steps on; rollout rows, and
+// the other future rows, keep tau ~ U{0..tau_max}. 0 leaves every draw as it was.
+TEST_F(RelabelBatch, TauFromTheGoalsOffsetOnTheShareAsked) {
+  common::RelabelConfig config;  // future, 25% rollout
+  config.tau_max = 10;
+  for (const double share : {1.0, 0.5}) {
+    SCOPED_TRACE(share);
+    config.tau_from_goal_offset = share;
+    common::Rng rng(8);
+    Batch batch;
+    std::vector<GoalProvenance> provenance;
+    int future = 0, matched = 0, capped = 0;
+    for (int round = 0; round < 100; ++round) {
+      ASSERT_TRUE(SampleBatch(replay_, config, 0, 128, rng, &batch, &provenance).ok());
+      for (int row = 0; row < 128; ++row) {
+        const GoalProvenance& p = provenance[row];
+        const int tau = static_cast<int>(batch.tau[row]);
+        ASSERT_GE(tau, 0);
+        ASSERT_LE(tau, config.tau_max);
+        if (p.goal_source < 0) continue;
+        ++future;
+        const int64_t offset = p.goal_source - p.transition;
+        if (tau == std::min<int64_t>(config.tau_max, offset)) ++matched;
+        if (offset > config.tau_max) capped += tau == config.tau_max;
+      }
+    }
+    ASSERT_EQ(future, 100 * 96);
+    if (share == 1.0) {
+      EXPECT_EQ(matched, future);
+      EXPECT_GT(capped, 0);  // goals further than tau_max stay at tau_max
+    } else {
+      // half take the offset; the other half match it by chance 1 time in 11
+      const double expected = future * (0.5 + 0.5 / 11.0);
+      EXPECT_NEAR(matched, expected, 0.05 * expected);  // fixed seed, 5% tolerance
+    }
+  }
+  // 0 draws exactly what the paper's sampling draws
+  config.tau_from_goal_offset = 0.0;
+  common::RelabelConfig plain;
+  plain.tau_max = 10;
+  common::Rng a(3), b(3);
+  Batch with_field, without;
+  ASSERT_TRUE(SampleBatch(replay_, config, 0, 128, a, &with_field).ok());
+  ASSERT_TRUE(SampleBatch(replay_, plain, 0, 128, b, &without).ok());
+  EXPECT_EQ(with_field.tau, without.tau);
+  EXPECT_EQ(with_field.goal, without.goal);
+}
+
 TEST_F(RelabelBatch, QuarterOfRowsKeepTheRolloutGoal) {
   common::RelabelConfig config;
   common::Rng rng(5);

@@ -171,6 +171,13 @@ TEST(ConfigIo, MinReplaySizeLiesBetweenABatchAndTheCapacity) {
   EXPECT_EQ(MinReplayBeforeUpdates(*config), 128);
 }
 
+TEST(ConfigIo, TauFromGoalOffsetIsAShare) {
+  for (const char* bad : {"relabel.tau_from_goal_offset=1.5", "relabel.tau_from_goal_offset=-0.1"}) {
+    EXPECT_NE(ErrorOf(Parse(kMinimal, {bad})).find("(expected in [0, 1])"), std::string::npos) << bad;
+  }
+  EXPECT_TRUE(Parse(kMinimal, {"relabel.tau_from_goal_offset=0.5"}).ok());
+}
+
 TEST(ConfigIo, UnknownFieldsAreAllNamedByPath) {
   const std::string text = std::string(kMinimal) + R"pb(
     optim { batchsize: 64 critic_lr: 1e-3 }
