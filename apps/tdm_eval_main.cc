@@ -40,6 +40,7 @@
 #include "apps/trained_run.h"
 #include "apps/video_writer.h"
 #include "common/log.h"
+#include "common/plan_mode.h"
 #include "common/proto/cli.h"
 #include "common/proto/config_io.h"
 #include "learner/run/eval_controller.h"
@@ -178,7 +179,7 @@ int main(int argc, char** argv) {
                 : (dynamics ? *mode == tdm::planner::PlanMode::kModelBased : *mode == tdm::planner::PlanMode::kDirect);
     // a NORM critic (Q = -|f|) predicts no state, so no mode may plan through it
     const bool norm = config.critic_structure == tdm::common::CriticStructure::kNorm;
-    if (tdm_run && norm && *mode != tdm::planner::PlanMode::kDirect && *mode != tdm::planner::PlanMode::kPusherStages) {
+    if (tdm_run && norm && !tdm::common::ActsWithoutPredictedState(*mode)) {
       return Usage(fmt::format("mode {} cannot evaluate this run: its critic_structure is NORM, which predicts no "
                                "state (expected direct or pusher_stages)",
                                name)

@@ -28,6 +28,12 @@ inline const char* PlanModeName(PlanMode mode) {
   return "unknown";
 }
 
+// The modes a NORM critic (Q = -|f|, no predicted state) can act in: they plan through the
+// policy alone, never through the critic's f.
+inline bool ActsWithoutPredictedState(PlanMode mode) {
+  return mode == PlanMode::kDirect || mode == PlanMode::kPusherStages;
+}
+
 inline std::optional<PlanMode> PlanModeFromName(std::string_view name) {
   for (const auto& m : kPlanModes) {
     if (name == m.name) return m.mode;

@@ -130,16 +130,11 @@ std::vector<std::string> ValidationProblems(const ExperimentConfig& c, const std
   p.Expect(c.critic_structure == CriticStructure::kVectorized || c.critic_structure == CriticStructure::kScalar ||
                c.critic_structure == CriticStructure::kNorm,
            "critic_structure", static_cast<int>(c.critic_structure), "VECTORIZED, SCALAR or NORM");
-  if (c.critic_structure == CriticStructure::kNorm) {
-    // Q = -|f|: f is no goal-space state, so nothing may plan through it
+  const bool norm = c.critic_structure == CriticStructure::kNorm;
+  if (norm) {
+    // Q = -|f|: f is no goal-space state, so nothing may plan through it (the modes: below)
     p.Expect(IsTdm(c.algorithm), "critic_structure", "NORM",
              "VECTORIZED or SCALAR for " + AlgorithmName(c.algorithm) + " (NORM is a TDM critic)");
-    for (const auto& [path, control] :
-         {std::pair<std::string, const ControlConfig*>{"control", &c.control}, {"eval_control", &c.eval_control}}) {
-      p.Expect(control->mode == PlanMode::kDirect || control->mode == PlanMode::kPusherStages, path + ".mode",
-               PlanModeName(control->mode),
-               "direct or pusher_stages with critic_structure NORM (its f predicts no state to plan with)");
-    }
     // the service's replies carry a predicted goal-space state, which such a critic has not
     p.Expect(!c.control.use_planner_service, "control.use_planner_service", "true",
              "false with critic_structure NORM (a plan reply carries a predicted state; Q = -|f| predicts none)");
@@ -235,6 +230,10 @@ std::vector<std::string> ValidationProblems(const ExperimentConfig& c, const std
              ">= 0; 0 = the planner's default");
     p.Expect(control->num_planners >= 0 && control->num_planners <= 1024, path + ".num_planners", control->num_planners,
              "in [0, 1024]; 0 = any planner");
+    if (norm) {
+      p.Expect(ActsWithoutPredictedState(control->mode), path + ".mode", PlanModeName(control->mode),
+               "direct or pusher_stages with critic_structure NORM (its f predicts no state to plan with)");
+    }
     // the critic and policy never see a tau past relabel.tau_max in training
     p.Expect(control->rollout_tau_max == -1 ||
                  (control->rollout_tau_max >= 0 && control->rollout_tau_max <= c.relabel.tau_max),
