@@ -278,7 +278,8 @@ void TdmLearner::PolicyStep(const Batch& batch, UpdateStats* stats) {
     TdmQ(f, batch.goal, structure, &q_pi_);
     const float n = static_cast<float>(q_pi_.size());
     loss = -static_cast<double>(q_pi_.mean());
-    dloss_df_pi_ = TdmResidual(f, batch.goal, structure).array().sign() / n;
+    TdmResidualSign(f, batch.goal, structure, &dloss_df_pi_);
+    dloss_df_pi_ /= n;
   } else {
     loss = -static_cast<double>(f.mean());
     dloss_df_pi_.setConstant(f.rows(), f.cols(), -1.0f / static_cast<float>(f.size()));
@@ -399,11 +400,12 @@ bool TdmLearner::CriticLossGradient(const Batch& batch, const Mlp& critic, commo
   if (!tdm_) {
     dloss_df_ = dloss_dq_;
   } else {
-    const Eigen::ArrayXXf sign = TdmResidual(f, batch.goal, structure).array().sign();
+    Eigen::MatrixXf sign;
+    TdmResidualSign(f, batch.goal, structure, &sign);
     if (structure != CriticStructure::kScalar) {
-      dloss_df_ = -(dloss_dq_.array() * sign).matrix();
+      dloss_df_ = -(dloss_dq_.array() * sign.array()).matrix();
     } else {
-      dloss_df_ = -(sign.rowwise() * dloss_dq_.array().row(0)).matrix();
+      dloss_df_ = -(sign.array().rowwise() * dloss_dq_.array().row(0)).matrix();
     }
   }
   common::Backward(critic, critic_in_, ws, dloss_df_, OutputGradient::kPostActivation, grad);

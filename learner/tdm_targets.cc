@@ -65,9 +65,13 @@ void TdTargets(const Eigen::MatrixXf& reward, const Eigen::VectorXf& done, const
 
 int TdmRows(CriticStructure structure, int goal_dim) { return structure == CriticStructure::kScalar ? 1 : goal_dim; }
 
-Eigen::MatrixXf TdmResidual(const Eigen::MatrixXf& f, const Eigen::MatrixXf& goal, CriticStructure structure) {
-  if (structure == CriticStructure::kNorm) return f;
-  return f - goal;
+void TdmResidualSign(const Eigen::MatrixXf& f, const Eigen::MatrixXf& goal, CriticStructure structure,
+                     Eigen::MatrixXf* sign) {
+  if (structure == CriticStructure::kNorm) {
+    *sign = f.array().sign().matrix();
+  } else {
+    *sign = (f - goal).array().sign().matrix();
+  }
 }
 
 void TdmQ(const Eigen::MatrixXf& f, const Eigen::MatrixXf& goal, CriticStructure structure, Eigen::MatrixXf* q) {

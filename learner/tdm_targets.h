@@ -53,9 +53,11 @@ void TdTargets(const Eigen::MatrixXf& reward, const Eigen::VectorXf& done, const
 // Rows of Q and of the reward: 1 for a scalar critic, goal_dim otherwise.
 int TdmRows(common::CriticStructure structure, int goal_dim);
 
-// What Q is minus the absolute value of, per goal dim (goal_dim x B): f - g, or f for NORM.
-// Q's gradient in f is -sign of it.
-Eigen::MatrixXf TdmResidual(const Eigen::MatrixXf& f, const Eigen::MatrixXf& goal, common::CriticStructure structure);
+// The sign of what Q is minus the absolute value of, per goal dim (goal_dim x B): sign(f - g),
+// or sign(f) for NORM. Q's gradient in f is minus it. Writes into `sign` (resized), so a caller's
+// buffer is reused.
+void TdmResidualSign(const Eigen::MatrixXf& f, const Eigen::MatrixXf& goal, common::CriticStructure structure,
+                     Eigen::MatrixXf* sign);
 
 // Q from the critic's output f (goal_dim x B): -|f - g| (goal_dim x B), -sum_j |f_j - g_j|
 // (1 x B), or -|f| (goal_dim x B).
