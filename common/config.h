@@ -115,6 +115,10 @@ struct OptimConfig {
   // stuck at a bound whatever the state pays; one that saturates either way by state (a
   // bang-bang controller, point2d's best) pays nothing.
   bool policy_pre_activation_on_batch_mean = false;
+  // The policy gradient that would move an action toward 0 passes the tanh undamped (its
+  // derivative taken as 1); one that pushes the action out is damped by 1 - a^2 as usual. A
+  // saturated output can come back when the critic asks for it; nothing is taxed.
+  bool policy_tanh_inward_straight_through = false;
   // Updates before the first policy step: the critic learns alone from the early data first,
   // so the policy does not climb the random critic's slopes into a saturated tanh.
   int64_t policy_delay_updates = 0;
@@ -148,6 +152,7 @@ struct OptimConfig {
     TDM_CONFIG_FIELD(a, policy_pre_activation_weight);
     TDM_CONFIG_FIELD(a, policy_pre_activation_margin);
     TDM_CONFIG_FIELD(a, policy_pre_activation_on_batch_mean);
+    TDM_CONFIG_FIELD(a, policy_tanh_inward_straight_through);
     TDM_CONFIG_FIELD(a, policy_delay_updates);
     TDM_CONFIG_FIELD(a, twin_critics);
     TDM_CONFIG_FIELD(a, target_policy_noise);

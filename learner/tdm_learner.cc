@@ -295,6 +295,11 @@ void TdmLearner::PolicyStep(const Batch& batch, UpdateStats* stats) {
   // through tanh, plus the optional pre-activation penalty w * mean_b sum_j z^2
   dloss_dpre_.resize(dloss_da_.rows(), dloss_da_.cols());
   common::Elementwise().tanh_backward(a_pi.data(), dloss_da_.data(), dloss_dpre_.size(), dloss_dpre_.data());
+  if (config_.optim.policy_tanh_inward_straight_through) {
+    // a descent step moves a by -dL/da: toward 0 where dL/da has a's sign. There the tanh's
+    // derivative is taken as 1, so a saturated output gets the critic's full pull back inside.
+    dloss_dpre_ = (dloss_da_.array() * a_pi.array() > 0.0f).select(dloss_da_.array(), dloss_dpre_.array()).matrix();
+  }
   // (a hinge past `margin`: w * mean_b sum_j max(0, |z| - margin)^2)
   const double w = config_.optim.policy_pre_activation_weight;
   const float margin = static_cast<float>(config_.optim.policy_pre_activation_margin);

@@ -312,6 +312,52 @@ TEST_F(HandSizedUpdate, BatchMeanHingeTaxesOnlyAnOutputStuckOneWay) {
   EXPECT_NEAR(per_sample - none, 0.5 * 0.2 * 0.2 * 2 / 2, 1e-5) << "each sample 0.2 past the margin";
 }
 
+// optim.policy_tanh_inward_straight_through: where the step moves an action toward 0 (dL/da has
+// a's sign), dL/dz = dL/da; elsewhere the usual dL/da (1 - a^2). The fixture's policy has one of
+// each: z0 = 0.25 with f0 < g0 pushes a0 up, away from 0; z1 = -0.01 with f1 < g1 pushes a1 up,
+// toward 0. Saturated near +1 (bias 3.2) both steps pull inward, with the critic's full gradient.
+TEST_F(HandSizedUpdate, TheInwardPullPassesTheTanhUndamped) {
+  config_.optim.policy_tanh_inward_straight_through = true;
+  const double s[2] = {0.5, -0.5}, g[2] = {1.0, 0.2}, tau[2] = {0, 2};
+  auto expected_grads = [&](double bias, int* inward_count) {
+    double grad_b = 0, grad_w0 = 0;
+    *inward_count = 0;
+    for (int i = 0; i < 2; ++i) {
+      const double a = std::tanh(0.1 * s[i] + 0.2 * g[i] + bias);
+      const double f = 0.5 * s[i] + a + 0.3 * g[i] + 0.1 * tau[i];
+      const double dloss_da = (f > g[i] ? 1.0 : -1.0) / 2;
+      const bool inward = dloss_da * a > 0;
+      *inward_count += inward;
+      const double dpre = inward ? dloss_da : dloss_da * (1 - a * a);
+      grad_b += dpre;
+      grad_w0 += dpre * s[i];
+    }
+    return std::make_pair(grad_b, grad_w0);
+  };
+  int inward = 0;
+  auto mixed = HandSizedLearner();
+  (void)mixed->Update(batch_);
+  const auto [grad_b, grad_w0] = expected_grads(0.0, &inward);
+  ASSERT_EQ(inward, 1) << "the fixture's policy has one inward and one outward sample";
+  const Eigen::VectorXf& m = mixed->policy_optimizer().m();  // Adam's first moment, 0.1 g
+  EXPECT_NEAR(m[3], 0.1 * grad_b, 1e-7);
+  EXPECT_NEAR(m[0], 0.1 * grad_w0, 1e-7);
+
+  auto saturated = HandSizedLearner([](common::Mlp& policy) { policy.bias(0) << 3.2f; });
+  (void)saturated->Update(batch_);
+  const auto [sat_b, sat_w0] = expected_grads(3.2, &inward);
+  ASSERT_EQ(inward, 2);
+  EXPECT_NEAR(saturated->policy_optimizer().m()[3], 0.1 * sat_b, 1e-7);
+  EXPECT_NEAR(saturated->policy_optimizer().m()[0], 0.1 * sat_w0, 1e-7);
+  EXPECT_NEAR(sat_b, 1.0, 1e-9) << "two samples, each pulled back with the full 1/2";
+
+  // off, the same saturated policy gets the tanh-damped gradient only (1 - a^2 < 0.01)
+  config_.optim.policy_tanh_inward_straight_through = false;
+  auto damped = HandSizedLearner([](common::Mlp& policy) { policy.bias(0) << 3.2f; });
+  (void)damped->Update(batch_);
+  EXPECT_LT(std::abs(damped->policy_optimizer().m()[3]), 0.1 * 0.01);
+}
+
 // optim.policy_delay_updates: the critic learns alone for that many updates, then both do.
 TEST_F(HandSizedUpdate, ThePolicyWaitsForTheCriticsHeadStart) {
   config_.optim.policy_delay_updates = 2;
