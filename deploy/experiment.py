@@ -215,6 +215,22 @@ def seed_cell(values, seeds):
     return f"{mean:.3f} +- {std:.3f}" + (f" (n={len(values)})" if len(values) < seeds else "")
 
 
+def se_cell(by_seed, seeds, signed=False):
+    """'mean (SE), worst W (seed s)' over a {seed: value} map; a paired difference (signed)
+    gives 'mean (SE)' with its sign. The SE is the sample std / sqrt(n); blank for no value."""
+    if not by_seed:
+        return ""
+    values = list(by_seed.values())
+    n = len(values)
+    mean = sum(values) / n
+    se = math.sqrt(sum((v - mean) ** 2 for v in values) / (n - 1) / n) if n > 1 else 0.0
+    more = f" (n={n})" if n < seeds else ""
+    if signed:
+        return f"{mean:+.3f} ({se:.3f})" + more
+    worst = max(by_seed, key=by_seed.get)
+    return f"{mean:.3f} ({se:.3f}), worst {by_seed[worst]:.3f} (seed {worst})" + more
+
+
 def summarise(out, labels, seeds, budget, report_at, task):
     """Writes summary.csv and summary.md; returns the summary rows."""
     rows = []
@@ -275,17 +291,33 @@ def summarise(out, labels, seeds, budget, report_at, task):
               "over seeds.", "",
               "| label | " + " | ".join(step_label(s) for s in report_at) + " |",
               "| --- | " + " | ".join("---" for _ in report_at) + " |"]
+    windowed = {}  # label -> [{seed: that seed's windowed value} per report point]
     for label in labels:
         cells = []
+        windowed[label] = []
         for s, (lo, hi) in zip(report_at, windows):
-            values = []
+            by_seed = {}
             for seed in seeds:
                 ys = [per_label[label][x][seed] for x in per_label[label]
                       if lo <= x <= hi and seed in per_label[label][x]]
                 if ys and s in per_label[label] and seed in per_label[label][s]:
-                    values.append(sum(ys) / len(ys))
-            cells.append(seed_cell(values, len(seeds)))
+                    by_seed[seed] = sum(ys) / len(ys)
+            windowed[label].append(by_seed)
+            cells.append(seed_cell(list(by_seed.values()), len(seeds)))
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    lines += ["", "The same windows as bench/RESULTS.md quotes them: mean (standard error) and the worst seed; "
+              f"then each label's paired difference from `{labels[0]}` (label minus it, seed by seed, over "
+              "the seeds both have): mean (SE).", "",
+              "| label | " + " | ".join(step_label(s) for s in report_at) + " |",
+              "| --- | " + " | ".join("---" for _ in report_at) + " |"]
+    for label in labels:
+        lines.append(f"| {label} | " + " | ".join(se_cell(v, len(seeds)) for v in windowed[label]) + " |")
+    for label in labels[1:]:
+        cells = []
+        for ours, ref in zip(windowed[label], windowed[labels[0]]):
+            both = sorted(set(ours) & set(ref))
+            cells.append(se_cell({seed: ours[seed] - ref[seed] for seed in both}, len(seeds), signed=True))
+        lines.append(f"| {label} - {labels[0]} | " + " | ".join(cells) + " |")
     with open(os.path.join(out, "summary.md"), "w") as f:
         f.write("\n".join(lines) + "\n")
     return lines

@@ -23,6 +23,20 @@ done
 [[ $(grep -c "^tdm," "$out/summary.csv") == 3 ]] || fail "summary.csv: $(cat "$out/summary.csv")"
 grep -q "^dense,300,2," "$out/summary.csv" || fail "summary.csv lacks dense at 300 over 2 seeds"
 grep -q "| tdm | " "$out/summary.md" || fail "summary.md lacks the tdm row"
+# the paired row: dense minus tdm, seed by seed, each seed's evaluations averaged over the window
+# (point2d has no paper window: +-1k around 300 holds the evaluations at 0, 150 and 300)
+want=$(python3 - "$out" <<'PY'
+import csv, statistics, sys
+def w(label, seed):
+    rows = csv.DictReader(open(f"{sys.argv[1]}/{label}_s{seed}/progress.csv"))
+    return statistics.mean(float(r["eval_final_distance_mean"]) for r in rows)
+d = [w("dense", s) - w("tdm", s) for s in (0, 1)]
+print(f"{statistics.mean(d):+.3f} ({statistics.stdev(d) / 2 ** 0.5:.3f})")
+PY
+)
+got=$(grep "^| dense - tdm | " "$out/summary.md" | awk -F'|' '{gsub(/^ +| +$/, "", $4); print $4}')
+[[ -n $want && $got == "$want" ]] || fail "paired row at 300: got '$got', want '$want'"
+grep -q "^| tdm | .*, worst [0-9.]* (seed [01]) |" "$out/summary.md" || fail "summary.md lacks the SE / worst-seed row"
 # each run folder holds one replay snapshot, named by its insert count
 for name in tdm_s0 dense_s1; do
   snaps=$(cd "$out/$name" && ls replay.*snapshot)
