@@ -29,12 +29,16 @@ struct NetworkConfig {
   std::vector<int> hidden = {300, 300};       // hidden layer widths
   Activation activation = Activation::kRelu;  // hidden activation
   double hidden_bias_init = 0.1;              // every hidden bias at the start (rlkit: 0.1)
+  // Each hidden pre-activation normalised per sample (layer norm, no gain or bias; MlpShape);
+  // not in the paper (docs/robust_tdm.md §5).
+  bool layer_norm = false;
 
   template <typename Archive>
   void Serialize(Archive* a) {
     TDM_CONFIG_FIELD(a, hidden);
     TDM_CONFIG_FIELD(a, activation);
     TDM_CONFIG_FIELD(a, hidden_bias_init);
+    TDM_CONFIG_FIELD(a, layer_norm);
   }
 };
 

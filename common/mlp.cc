@@ -58,7 +58,26 @@ void MlpWorkspace::Resize(const MlpShape& shape, int batch) {
     deltas[l].resize(shape.out_dim(l), batch);
   }
   if (shape.output_activation == OutputActivation::kTanh) pre_output_.resize(shape.output_dim, batch);
+  const int normed = shape.layer_norm ? layers - 1 : 0;
+  normalized.resize(normed);
+  inv_std.resize(normed);
+  for (int l = 0; l < normed; ++l) {
+    normalized[l].resize(shape.out_dim(l), batch);
+    inv_std[l].resize(batch);
+  }
   batch_ = batch;
+}
+
+void LayerNormColumns(MatrixXf* z, VectorXf* inv_std) {
+  const float n = static_cast<float>(z->rows());
+  for (Eigen::Index b = 0; b < z->cols(); ++b) {
+    auto col = z->col(b);
+    const float mean = col.sum() / n;
+    col.array() -= mean;
+    const float r = 1.0f / std::sqrt(col.squaredNorm() / n + kLayerNormEps);
+    col *= r;
+    if (inv_std != nullptr) (*inv_std)[b] = r;
+  }
 }
 
 namespace {
@@ -80,6 +99,18 @@ void LayerProduct(const Mlp& net, int layer, const MatrixXf& input, GemmEpilogue
   Gemm(g);
 }
 
+// In place, per column: dL/dy -> dL/dz for y = LayerNormColumns(z), from y and 1 / sqrt(var + eps):
+// dL/dz = r (g - mean(g) - y mean(g .* y)), the means over the rows.
+void LayerNormBackward(const MatrixXf& y, const VectorXf& inv_std, MatrixXf* grad) {
+  const float n = static_cast<float>(y.rows());
+  for (Eigen::Index b = 0; b < y.cols(); ++b) {
+    auto g = grad->col(b);
+    const float mean_g = g.sum() / n;
+    const float mean_gy = g.dot(y.col(b)) / n;
+    g = inv_std[b] * (g.array() - mean_g - y.col(b).array() * mean_gy).matrix();
+  }
+}
+
 }  // namespace
 
 void Forward(const Mlp& net, const MatrixXf& x, MlpWorkspace* ws) {
@@ -90,7 +121,17 @@ void Forward(const Mlp& net, const MatrixXf& x, MlpWorkspace* ws) {
   const MatrixXf* input = &x;
   for (int l = 0; l <= last; ++l) {
     MatrixXf& out = ws->activations[l];
-    if (l < last) {
+    if (l < last && shape.layer_norm) {
+      MatrixXf& normed = ws->normalized[l];
+      LayerProduct(net, l, *input, GemmEpilogue::kBias, &normed);
+      LayerNormColumns(&normed, &ws->inv_std[l]);
+      if (shape.activation == Activation::kRelu) {
+        out = normed.cwiseMax(0.0f);
+      } else {
+        out = normed;
+        Elementwise().softplus_forward(out.data(), out.size());
+      }
+    } else if (l < last) {
       if (shape.activation == Activation::kRelu) {
         LayerProduct(net, l, *input, GemmEpilogue::kBiasRelu, &out);
       } else {
@@ -170,6 +211,8 @@ void Backward(const Mlp& net, const MatrixXf& x, MlpWorkspace* ws, const MatrixX
           // times softplus'(z), read from the stored h = softplus(z)
           Elementwise().softplus_backward(ws->activations[l - 1].data(), below.size(), below.data());
         }
+        // (the mask and softplus' above read the activation of the normalised value, as they should)
+        if (shape.layer_norm) LayerNormBackward(ws->normalized[l - 1], ws->inv_std[l - 1], &below);
       } else {
         TDM_CHECK(input_begin >= 0 && input_rows >= 0 && input_begin + input_rows <= shape.input_dim,
                   "Backward: input rows [{}, {}) outside [0, {})", input_begin, input_begin + input_rows,

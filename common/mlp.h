@@ -35,6 +35,10 @@ struct MlpShape {
   int output_dim = 0;
   Activation activation = Activation::kRelu;
   OutputActivation output_activation = OutputActivation::kLinear;
+  // Each hidden layer's pre-activation is normalised per sample over its units (zero mean, unit
+  // variance, eps kLayerNormEps) before the activation: layer norm without a gain or bias, so
+  // the parameters are those of the plain network (the next layer's weights carry the scale).
+  bool layer_norm = false;
 
   int num_layers() const { return static_cast<int>(hidden.size()) + 1; }
   int in_dim(int layer) const { return layer == 0 ? input_dim : hidden[layer - 1]; }
@@ -92,8 +96,18 @@ struct MlpWorkspace {
   std::vector<MatrixXf> activations;  // [l] = layer l's output after its activation
   MatrixXf pre_output_;               // output layer before tanh (tanh nets only)
   std::vector<MatrixXf> deltas;       // [l] = dL/d(pre-activation of layer l)
+  // layer_norm only, per hidden layer l: the normalised pre-activation and each sample's
+  // 1 / sqrt(var + eps)
+  std::vector<MatrixXf> normalized;
+  std::vector<VectorXf> inv_std;
   int batch_ = 0;
 };
+
+inline constexpr float kLayerNormEps = 1e-5f;
+
+// In place, per column (sample): z <- (z - mean) / sqrt(var + eps), the mean and variance over
+// the rows (MlpShape::layer_norm). `inv_std`, if not null, receives each column's 1 / sqrt(var + eps).
+void LayerNormColumns(MatrixXf* z, VectorXf* inv_std);
 
 // y = net(x) for x of shape (input_dim x B); the result is ws->output(). Resizes ws.
 void Forward(const Mlp& net, const MatrixXf& x, MlpWorkspace* ws);

@@ -12,13 +12,21 @@
 namespace tdm::common {
 
 inline MlpShape TdmPolicyShape(const EnvSpec& spec, const NetworkConfig& net) {
-  return MlpShape{spec.observation_dim + spec.goal_dim() + 1, net.hidden, spec.action_dim, net.activation,
-                  OutputActivation::kTanh};
+  return MlpShape{spec.observation_dim + spec.goal_dim() + 1,
+                  net.hidden,
+                  spec.action_dim,
+                  net.activation,
+                  OutputActivation::kTanh,
+                  net.layer_norm};
 }
 
 inline MlpShape TdmCriticShape(const EnvSpec& spec, const NetworkConfig& net) {
-  return MlpShape{spec.observation_dim + spec.action_dim + spec.goal_dim() + 1, net.hidden, spec.goal_dim(),
-                  net.activation, OutputActivation::kLinear};
+  return MlpShape{spec.observation_dim + spec.action_dim + spec.goal_dim() + 1,
+                  net.hidden,
+                  spec.goal_dim(),
+                  net.activation,
+                  OutputActivation::kLinear,
+                  net.layer_norm};
 }
 
 // The model-based baseline's dynamics MLP: [s; a] -> the normalised state change, the critic

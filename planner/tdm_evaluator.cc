@@ -69,10 +69,14 @@ const MatrixXf& TdmEvaluator::NetworkBlock(const Mlp& net, const VectorXf& bias0
     gemm.c = out.data();
     gemm.ldc = gemm.m;
     gemm.bias = l == 0 ? bias0.data() : net.bias(l).data();
+    const bool normed = hidden && shape.layer_norm;
     const bool relu = hidden && shape.activation == common::Activation::kRelu;
-    gemm.epilogue = relu ? common::GemmEpilogue::kBiasRelu : common::GemmEpilogue::kBias;
+    gemm.epilogue = relu && !normed ? common::GemmEpilogue::kBiasRelu : common::GemmEpilogue::kBias;
     common::Gemm(gemm);
-    if (hidden && shape.activation == common::Activation::kSoftplus) {
+    if (normed) common::LayerNormColumns(&out, nullptr);
+    if (normed && relu) {
+      out = out.cwiseMax(0.0f);
+    } else if (hidden && shape.activation == common::Activation::kSoftplus) {
       common::Elementwise().softplus_forward(out.data(), out.size());
     } else if (!hidden && shape.output_activation == common::OutputActivation::kTanh) {
       common::Elementwise().tanh_forward(out.data(), out.size(), out.data());

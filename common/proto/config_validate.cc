@@ -243,6 +243,13 @@ std::vector<std::string> ValidationProblems(const ExperimentConfig& c, const std
   p.Expect(!c.eval_control.use_planner_service, "eval_control.use_planner_service", "true",
            "false: evaluation plans in process");
   CheckPlannerConfig(c.planner, "planner", &p);
+  for (const auto& [path, net] :
+       {std::pair<std::string, const NetworkConfig*>{"critic", &c.critic}, {"policy", &c.policy}}) {
+    if (net->layer_norm) {
+      p.Expect(c.planner.precision != PlannerPrecision::kBf16, "planner.precision", "BF16",
+               "FP32 with " + path + ".layer_norm (the BF16 kernels have no layer norm)");
+    }
+  }
 
   // the hardware bridge and the robot stand-in
   const RobotConfig& ro = c.robot;

@@ -1,5 +1,7 @@
 #include "common/mlp.h"
 
+#include <cmath>
+
 #include <gtest/gtest.h>
 
 #include "common/adam.h"
@@ -17,6 +19,13 @@ Eigen::MatrixXd RefForward(const Mlp& net, const Eigen::VectorXd& params, const 
     Eigen::Map<const Eigen::MatrixXd> w(params.data() + net.weight_offset(l), s.out_dim(l), s.in_dim(l));
     Eigen::Map<const Eigen::VectorXd> b(params.data() + net.bias_offset(l), s.out_dim(l));
     Eigen::MatrixXd z = (w * h).colwise() + b;
+    if (l + 1 < s.num_layers() && s.layer_norm) {  // per sample, over the layer's units
+      for (Eigen::Index j = 0; j < z.cols(); ++j) {
+        const double mean = z.col(j).mean();
+        const double var = (z.col(j).array() - mean).square().mean();
+        z.col(j) = ((z.col(j).array() - mean) / std::sqrt(var + kLayerNormEps)).matrix();
+      }
+    }
     if (l + 1 < s.num_layers()) {
       h = s.activation == Activation::kRelu ? z.cwiseMax(0.0).eval() : (z.array().exp() + 1.0).log().matrix().eval();
     } else {
@@ -36,13 +45,14 @@ struct Case {
   std::vector<int> hidden;
   Activation activation;
   OutputActivation output;
+  bool layer_norm = false;
 };
 
 class MlpGradient : public ::testing::TestWithParam<Case> {};
 
 TEST_P(MlpGradient, ParamAndInputGradientsMatchFiniteDifferences) {
   const Case& c = GetParam();
-  MlpShape shape{5, c.hidden, 3, c.activation, c.output};
+  MlpShape shape{5, c.hidden, 3, c.activation, c.output, c.layer_norm};
   Mlp net(shape);
   Rng rng(11);
   net.InitRlkit(rng, /*last_init=*/0.5f, /*hidden_bias=*/0.05f);
@@ -88,7 +98,42 @@ INSTANTIATE_TEST_SUITE_P(Shapes, MlpGradient,
                          ::testing::Values(Case{{7, 6}, Activation::kRelu, OutputActivation::kLinear},
                                            Case{{7, 6}, Activation::kRelu, OutputActivation::kTanh},
                                            Case{{8}, Activation::kSoftplus, OutputActivation::kTanh},
-                                           Case{{}, Activation::kRelu, OutputActivation::kLinear}));
+                                           Case{{}, Activation::kRelu, OutputActivation::kLinear},
+                                           Case{{7, 6}, Activation::kRelu, OutputActivation::kLinear, true},
+                                           Case{{8}, Activation::kSoftplus, OutputActivation::kTanh, true}));
+
+// Layer norm: each hidden pre-activation column has mean 0 and variance 1 (up to eps) before the
+// activation, whatever the scale of the input; and the output does not change when a hidden
+// layer's weights and biases are scaled, which is what the normalisation is for.
+TEST(Mlp, LayerNormNormalisesEachSampleAndIgnoresTheLayersScale) {
+  Mlp net(MlpShape{4, {6, 5}, 2, Activation::kRelu, OutputActivation::kLinear, /*layer_norm=*/true});
+  Rng rng(3);
+  net.InitRlkit(rng, 0.5f, 0.05f);
+  const MatrixXf x = 100.0f * MatrixXf::Random(4, 3);
+  MlpWorkspace ws;
+  Forward(net, x, &ws);
+  ASSERT_EQ(ws.normalized.size(), 2u);
+  for (const MatrixXf& y : ws.normalized) {
+    EXPECT_LT(y.colwise().mean().cwiseAbs().maxCoeff(), 1e-5f);
+    EXPECT_LT(((y.array().square().colwise().mean()) - 1.0f).abs().maxCoeff(), 1e-3f);
+  }
+  const MatrixXf before = ws.output();
+  Mlp plain(MlpShape{4, {6, 5}, 2, Activation::kRelu, OutputActivation::kLinear});
+  plain.params() = net.params();
+  MlpWorkspace ws_plain;
+  Forward(plain, x, &ws_plain);
+  const MatrixXf plain_before = ws_plain.output();
+  for (Mlp* m : {&net, &plain}) {
+    m->weight(1) *= 7.0f;
+    m->bias(1) *= 7.0f;
+  }
+  Forward(net, x, &ws);
+  // (up to eps: 1e-5 against the variance)
+  EXPECT_LT((ws.output() - before).cwiseAbs().maxCoeff(), 1e-3f * before.cwiseAbs().maxCoeff());
+  // without it the same scaling changes the output
+  Forward(plain, x, &ws_plain);
+  EXPECT_GT((ws_plain.output() - plain_before).cwiseAbs().maxCoeff(), 0.1f * plain_before.cwiseAbs().maxCoeff());
+}
 
 TEST(Mlp, PreActivationGradientSkipsTheTanh) {
   MlpShape shape{3, {4}, 2, Activation::kRelu, OutputActivation::kTanh};

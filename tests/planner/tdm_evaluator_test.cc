@@ -45,6 +45,7 @@ struct Case {
   common::Activation activation;
   int threads;
   bool shared_state;
+  bool layer_norm = false;  // the hidden layers normalised (network.layer_norm)
 };
 
 class TdmEvaluatorTest : public ::testing::TestWithParam<Case> {};
@@ -55,6 +56,7 @@ TEST_P(TdmEvaluatorTest, MatchesFullForwardPasses) {
   common::NetworkConfig net;
   net.hidden = {32, 24};
   net.activation = param.activation;
+  net.layer_norm = param.layer_norm;
   common::Mlp policy(common::TdmPolicyShape(spec, net)), critic(common::TdmCriticShape(spec, net));
   common::Rng rng(11);
   policy.InitRlkit(rng, 0.5f);
@@ -77,12 +79,12 @@ TEST_P(TdmEvaluatorTest, MatchesFullForwardPasses) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Shapes, TdmEvaluatorTest,
-                         ::testing::Values(Case{common::Activation::kRelu, 1, true},
-                                           Case{common::Activation::kRelu, 2, true},
-                                           Case{common::Activation::kRelu, 2, false},
-                                           Case{common::Activation::kSoftplus, 1, false},
-                                           Case{common::Activation::kSoftplus, 2, true}));
+INSTANTIATE_TEST_SUITE_P(
+    Shapes, TdmEvaluatorTest,
+    ::testing::Values(Case{common::Activation::kRelu, 1, true}, Case{common::Activation::kRelu, 2, true},
+                      Case{common::Activation::kRelu, 2, false}, Case{common::Activation::kSoftplus, 1, false},
+                      Case{common::Activation::kSoftplus, 2, true}, Case{common::Activation::kRelu, 2, true, true},
+                      Case{common::Activation::kSoftplus, 1, false, true}));
 
 // bf16 weights and activations (fp32 sums): outputs within a few bf16 ulps of the fp32 passes
 TEST(TdmEvaluatorBf16Test, CloseToTheFp32Passes) {

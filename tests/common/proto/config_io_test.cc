@@ -148,6 +148,19 @@ TEST(ConfigIo, SeveralBadFieldsAreAllListedWithPathAndValue) {
   EXPECT_NE(m.find("19 problems"), std::string::npos) << m;
 }
 
+// layer norm runs in common::Forward and the planner's fp32 passes; the BF16 kernels have none
+TEST(ConfigIo, LayerNormRefusesTheBf16Planner) {
+  for (const char* net : {"critic", "policy"}) {
+    const std::string field = std::string(net) + ".layer_norm=true";
+    EXPECT_TRUE(Parse(kMinimal, {field}).ok()) << field;
+    const std::string error = ErrorOf(Parse(kMinimal, {field, "planner.precision=BF16"}));
+    EXPECT_NE(error.find(std::string("planner.precision: BF16 (expected FP32 with ") + net +
+                         ".layer_norm (the BF16 kernels have no layer norm))"),
+              std::string::npos)
+        << error;
+  }
+}
+
 TEST(ConfigIo, CapacityBelowBatchSizeIsAnError) {
   Result<ExperimentConfig> config = Parse(kMinimal, {"replay.capacity=64", "optim.batch_size=128"});
   EXPECT_NE(ErrorOf(config).find("replay.capacity: 64 (expected >= optim.batch_size = 128)"), std::string::npos)
@@ -191,8 +204,9 @@ TEST(ConfigIo, UnknownFieldsAreAllNamedByPath) {
   const std::string& m = config.status().message();
   EXPECT_NE(m.find("optim.batchsize: unknown field (fields of OptimConfig: batch_size, critic_lr"), std::string::npos)
       << m;
-  EXPECT_NE(m.find("critic.hiden: unknown field (fields of NetworkConfig: hidden, activation, hidden_bias_init)"),
-            std::string::npos)
+  EXPECT_NE(
+      m.find("critic.hiden: unknown field (fields of NetworkConfig: hidden, activation, hidden_bias_init, layer_norm)"),
+      std::string::npos)
       << m;
   EXPECT_NE(m.find("foo: unknown field (fields of ExperimentConfig: task, algorithm"), std::string::npos) << m;
   EXPECT_NE(m.find("bar: unknown field"), std::string::npos) << m;
@@ -668,29 +682,35 @@ TEST(ConfigIo, OverlayProblemsNameTheirFile) {
 }
 
 // Every task with every algorithm overlay in deploy/configs/algorithms/ makes a valid config of
-// that algorithm (tdm_robust: TDM with twin critics), and round-trips.
+// that algorithm (tdm_robust: TDM with twin critics; tdm_layernorm: TDM with a layer-normalised
+// critic), and round-trips.
 TEST(ConfigIo, EveryTaskTakesEveryAlgorithmOverlay) {
   const std::vector<std::string> tasks = {"point2d",          "reacher7dof", "pusher2d",   "pusher2d_shaped",
                                           "half_cheetah_vel", "ant_pos",     "ant_pos_vel"};
-  const std::map<std::string, Algorithm> overlays = {{"ddpg", Algorithm::kDdpg},
-                                                     {"ddpg_sparse", Algorithm::kDdpgSparse},
-                                                     {"her", Algorithm::kHer},
-                                                     {"model_based", Algorithm::kModelBased},
-                                                     {"tdm_robust", Algorithm::kTdm}};
+  const std::map<std::string, Algorithm> overlays = {
+      {"ddpg", Algorithm::kDdpg},      {"ddpg_sparse", Algorithm::kDdpgSparse},
+      {"her", Algorithm::kHer},        {"model_based", Algorithm::kModelBased},
+      {"tdm_robust", Algorithm::kTdm}, {"tdm_layernorm", Algorithm::kTdm}};
   int found = 0;
   for (const auto& entry : std::filesystem::directory_iterator(DeployConfig("algorithms"))) {
     found += overlays.count(entry.path().stem().string()) > 0 ? 1 : 0;
     EXPECT_EQ(overlays.count(entry.path().stem().string()), 1u) << entry.path() << " is not checked here";
   }
-  EXPECT_EQ(found, 5);
+  EXPECT_EQ(found, 6);
   for (const std::string& task : tasks) {
     for (const auto& [name, algorithm] : overlays) {
       Result<ExperimentConfig> config =
           LoadConfigFiles({DeployConfig(task + ".pbtxt"), DeployConfig("algorithms/" + name + ".pbtxt")}, {}, tasks);
       ASSERT_TRUE(config.ok()) << task << " + " << name << ": " << config.status().ToString();
       EXPECT_EQ(config->algorithm, algorithm);
+      if (name == "tdm_robust") {
+        EXPECT_TRUE(config->optim.twin_critics) << task << " + " << name;
+        EXPECT_FALSE(config->critic.layer_norm) << task << " + " << name;
+      } else if (name == "tdm_layernorm") {
+        EXPECT_TRUE(config->critic.layer_norm) << task << " + " << name;
+        EXPECT_FALSE(config->optim.twin_critics) << task << " + " << name;
+      }
       if (algorithm == Algorithm::kTdm) {
-        EXPECT_TRUE(config->optim.twin_critics) << task << " + " << name;  // the robust variant
         EXPECT_GT(config->relabel.tau_max, 0) << task << " + " << name << " keeps the task's horizon";
       } else {
         EXPECT_EQ(config->relabel.tau_max, 0);
