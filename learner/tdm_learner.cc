@@ -405,12 +405,11 @@ bool TdmLearner::CriticLossGradient(const Batch& batch, const Mlp& critic, commo
   if (!tdm_) {
     dloss_df_ = dloss_dq_;
   } else {
-    Eigen::MatrixXf sign;
-    TdmResidualSign(f, batch.goal, structure, &sign);
+    TdmResidualSign(f, batch.goal, structure, &residual_sign_);
     if (structure != CriticStructure::kScalar) {
-      dloss_df_ = -(dloss_dq_.array() * sign.array()).matrix();
+      dloss_df_ = -(dloss_dq_.array() * residual_sign_.array()).matrix();
     } else {
-      dloss_df_ = -(sign.array().rowwise() * dloss_dq_.array().row(0)).matrix();
+      dloss_df_ = -(residual_sign_.array().rowwise() * dloss_dq_.array().row(0)).matrix();
     }
   }
   common::Backward(critic, critic_in_, ws, dloss_df_, OutputGradient::kPostActivation, grad);

@@ -208,7 +208,8 @@ class TdmLearner {
   Eigen::VectorXf policy_grad_;
   common::MlpWorkspace ws_policy_, ws_critic_pi_;
   // critic-step scratch (worker thread when threads == 2)
-  Eigen::MatrixXf next_policy_in_, next_critic_in_, critic_in_, next_q_, reward_, target_, q_, dloss_dq_, dloss_df_;
+  Eigen::MatrixXf next_policy_in_, next_critic_in_, critic_in_, next_q_, reward_, target_, q_, dloss_dq_, dloss_df_,
+      residual_sign_;
   Eigen::VectorXf done_, critic_grad_, critic2_grad_;
   bool critic_grad_ok_ = false, critic2_grad_ok_ = false;
   common::MlpWorkspace ws_target_policy_, ws_target_critic_, ws_critic_, ws_target_critic2_, ws_critic2_;
