@@ -28,6 +28,27 @@ got=$(evaluate tdm --modes direct,goal_sampling --trace "$out/trace.csv") || fai
   fail "trace header: $(head -n 1 "$out/trace.csv")"
 # 2 modes x 3 episodes x 25 steps (point2d has no terminal)
 [[ $(tail -n +2 "$out/trace.csv" | wc -l) == 150 ]] || fail "trace rows: $(tail -n +2 "$out/trace.csv" | wc -l)"
+# deploy/tools/trace_bins.py reads the trace back: the direct mode's 3 final distances, binned by
+# the goal's x in two bins that split them, average to tdm-eval's own mean, and the bins' shares
+# of the mean add up to it
+direct_mean=$(echo "$got" | sed -n 's/^mode=direct episodes=3 final_distance mean=\([0-9.]*\).*/\1/p')
+[[ -n $direct_mean ]] || fail "no direct mean in: $got"
+split=$(python3 -c 'import csv, sys
+last = {r["episode"]: float(r["goal_0"]) for r in csv.DictReader(open(sys.argv[1])) if r["mode"] == "direct"}
+v = sorted(last.values()); print(f"{(v[0] + v[1]) / 2:.9g}")' "$out/trace.csv")
+bins=$(python3 "$src/deploy/tools/trace_bins.py" --mode direct --column goal_0 --edges="-1e9,$split,1e9" "$out/trace.csv") ||
+  fail "trace_bins: $bins"
+echo "$bins" | grep -q "^1 trace(s), 3 episodes, mean final distance " || fail "trace_bins head: $bins"
+python3 - "$direct_mean" <<PY || fail "trace_bins disagrees with tdm-eval ($direct_mean): $bins"
+import sys
+lines = '''$bins'''.splitlines()
+mean = float(lines[0].rsplit("mean final distance ", 1)[1].split(",")[0])
+rows = [l.split("|") for l in lines[3:] if l.startswith("| [")]
+assert len(rows) == 2, rows
+assert sum(int(r[5].split(" of ")[1]) for r in rows) == 3, rows
+assert abs(mean - float(sys.argv[1])) < 2e-3, (mean, sys.argv[1])
+assert abs(sum(float(r[4]) for r in rows) - mean) < 3e-3, (rows, mean)
+PY
 
 got=$(evaluate ddpg --modes direct) || fail "ddpg direct: $got"
 echo "$got" | grep -q "^mode=direct episodes=3 final_distance mean=" || fail "ddpg direct: $got"
@@ -66,4 +87,4 @@ distinct=$(ffmpeg -v error -i "$out/eval.mp4" -f framemd5 - | grep -v '^#' | awk
 got=$(evaluate tdm --modes direct --video "$out/bad.mp4" --video-size 333x240)
 [[ $? == 2 ]] || fail "--video-size 333x240 should be refused with exit 2: $got"
 echo "$got" | grep -q "expected even sizes" || fail "--video-size message: $got"
-echo "PASS (eval): tdm modes + trace, ddpg direct and refusal, NORM refusal, model-based MPC, --set planner.*, --video"
+echo "PASS (eval): tdm modes + trace (and trace_bins.py on it), ddpg direct and refusal, NORM refusal, model-based MPC, --set planner.*, --video"
