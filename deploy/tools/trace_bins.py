@@ -42,11 +42,11 @@ def main(argv):
         p.error(f"--edges: {args.edges!r} (expected at least two, strictly ascending)")
     nbins = len(edges) - 1
 
-    def bin_of(v):
+    def bin_of(v):  # 0..nbins-1, or nbins outside the edges
         for i in range(nbins):
             if edges[i] <= v < edges[i + 1] or (i == nbins - 1 and v == edges[-1]):
                 return i
-        return None
+        return nbins
 
     per_trace = []
     everything = []  # (bin, final distance)
@@ -67,7 +67,7 @@ def main(argv):
     print("| --- | --- | --- | --- | --- |")
     labels = [f"[{edges[i]:g}, {edges[i + 1]:g}{']' if i == nbins - 1 else ')'}" for i in range(nbins)] + ["outside"]
     for i, label in enumerate(labels):
-        ds = [d for b, d in everything if b == (i if i < nbins else None)]
+        ds = [d for b, d in everything if b == i]
         if not ds:
             continue
         print(f"| {label} | {len(ds) / n:.2f} | {sum(ds) / len(ds):.3f} | {sum(ds) / n:.3f} | "
