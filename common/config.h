@@ -246,6 +246,9 @@ struct PlannerConfig {
   double constraint_weight = 0.0;    // lambda: feasibility penalty on |p - g| (0 = eq. 8 as published)
   int model_sequences = 512;         // model_based N
   int model_horizon = 15;            // model_based H [env steps]
+  // pusher_stages, stage 2: the hand's goal leads the object this fraction of the way to the
+  // object's target (0 = the authors' heuristic, the hand on the object; docs/learning_health.md §8)
+  double stage_hand_lead = 0.0;
 
   template <typename Archive>
   void Serialize(Archive* a) {
@@ -260,6 +263,7 @@ struct PlannerConfig {
     TDM_CONFIG_FIELD(a, constraint_weight);
     TDM_CONFIG_FIELD(a, model_sequences);
     TDM_CONFIG_FIELD(a, model_horizon);
+    TDM_CONFIG_FIELD(a, stage_hand_lead);
   }
 };
 

@@ -25,6 +25,8 @@ void CheckPlannerConfig(const PlannerConfig& pl, const std::string& path, Config
             "in [1, 1000000]");
   p->Expect(pl.model_horizon >= 1 && pl.model_horizon <= 1000, path + ".model_horizon", pl.model_horizon,
             "in [1, 1000]");
+  p->Expect(pl.stage_hand_lead >= 0 && pl.stage_hand_lead <= 1, path + ".stage_hand_lead", pl.stage_hand_lead,
+            "in [0, 1]");
 }
 
 Status ProblemsToStatus(const std::string& what, const std::vector<std::string>& problems) {

@@ -231,10 +231,15 @@ VectorXf Planner::StageGoal(const Eigen::VectorXd& state, const Eigen::VectorXd&
   const auto& st = spec_.stages;
   VectorXf stage = goal.cast<float>();
   const bool reached = common::StageOneEnded(st, now);
+  // stage 1: hand and object both to the object. Stage 2: the object to its target, the hand
+  // to the object moved `stage_hand_lead` of the way there (0: on the object, the authors').
+  // With lead 0 and the vector critic's summed |error|, every step the object moves toward its
+  // target moves the hand as far from its goal, so pushing gains nothing (learning_health §8).
+  const double lead = options_.config.stage_hand_lead;
   for (size_t i = 0; i < st.hand_dims.size(); ++i) {
-    // stage 1: hand and object both to the object; stage 2: hand to the object, object to the target
-    stage[st.hand_dims[i]] = static_cast<float>(now[st.object_dims[i]]);
-    stage[st.object_dims[i]] = static_cast<float>(reached ? goal[st.object_dims[i]] : now[st.object_dims[i]]);
+    const double object = now[st.object_dims[i]], target = goal[st.object_dims[i]];
+    stage[st.hand_dims[i]] = static_cast<float>(reached ? object + lead * (target - object) : object);
+    stage[st.object_dims[i]] = static_cast<float>(reached ? target : object);
   }
   return stage;
 }

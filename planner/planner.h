@@ -22,7 +22,8 @@
 //                  weighted squared error on the fixed goal dims (on a task with a shaped
 //                  reward, common::ShapedReward: minus that reward); act with the first action
 //                  of the cheapest (N = 512, H = 15 as the reference).
-//   pusher_stages  the appendix's pusher heuristic (StageGoalSpec) picks the goal, then direct.
+//   pusher_stages  the appendix's pusher heuristic (StageGoalSpec) picks the goal, then direct;
+//                  `stage_hand_lead` > 0 leads stage 2's hand goal toward the object's target.
 // use_cem refines goal_sampling, multi_step and model_based with cross-entropy rounds
 // (planner/cem.h) after the uniform round.
 // r_c on the terminal state = -common::MetricDistance(p, goal) (the task metric), the

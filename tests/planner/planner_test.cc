@@ -297,6 +297,19 @@ TEST(PlannerTest, PusherStagesPicksTheStageGoal) {
   auto near = planner->Plan(Request(PlanMode::kPusherStages, VectorXd{{0.45, 0.5, 0.5, 0.5}}, target, 10));
   ASSERT_TRUE(near.ok());
   EXPECT_EQ(near->plan_goal.cast<float>(), (Eigen::VectorXf{{0.5f, 0.5f, -0.5f, 0.2f}}));
+  // with a lead, stage 2's hand goal moves that fraction of the way from the puck to its target;
+  // stage 1 is unchanged
+  PlannerOptions leading = OneThread();
+  leading.config.stage_hand_lead = 0.25;
+  auto led = MakePlanner(spec, leading);
+  ASSERT_TRUE(led->SetTdmNetworks(policy, critic, 1).ok());
+  auto led_near = led->Plan(Request(PlanMode::kPusherStages, VectorXd{{0.45, 0.5, 0.5, 0.5}}, target, 10));
+  ASSERT_TRUE(led_near.ok());
+  EXPECT_TRUE(led_near->plan_goal.isApprox(VectorXd{{0.25, 0.425, -0.5, 0.2}}, 1e-6))
+      << led_near->plan_goal.transpose();
+  auto led_far = led->Plan(Request(PlanMode::kPusherStages, VectorXd{{0, 0, 0.5, 0.5}}, target, 10));
+  ASSERT_TRUE(led_far.ok());
+  EXPECT_EQ(led_far->plan_goal.cast<float>(), (Eigen::VectorXf{{0.5f, 0.5f, 0.5f, 0.5f}}));
 
   auto other = MakePlanner(FreeDimsSpec(), OneThread());
   auto [p2, c2] = HandMade(FreeDimsSpec());
@@ -441,13 +454,14 @@ TEST(Planner, OptionsOutsideTheConfigRangesAreAllRefused) {
   options.config.threads = 3;
   options.config.cem_elite_fraction = 0;
   options.config.intermediate_margin = std::nan("");
+  options.config.stage_hand_lead = 1.5;
   options.block = 0;
   auto planner = Planner::Create(FreeDimsSpec(), CriticScaling{}, options);
   ASSERT_FALSE(planner.ok());
   const std::string message = planner.status().message();
-  for (const char* line :
-       {"planner.threads: 3 (expected 1 or 2)", "planner.cem_elite_fraction: 0 (expected in (0, 1])",
-        "planner.intermediate_margin: nan (expected >= 0, finite)", "planner block: 0 (expected >= 1)"}) {
+  for (const char* line : {"planner.threads: 3 (expected 1 or 2)", "planner.cem_elite_fraction: 0 (expected in (0, 1])",
+                           "planner.intermediate_margin: nan (expected >= 0, finite)",
+                           "planner.stage_hand_lead: 1.5 (expected in [0, 1])", "planner block: 0 (expected >= 1)"}) {
     EXPECT_NE(message.find(line), std::string::npos) << line << "\n" << message;
   }
 }
