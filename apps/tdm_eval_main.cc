@@ -8,7 +8,8 @@
 // dynamics model in its checkpoint). The weights are the run's checkpoint.pb: the end of the
 // run, or its last episode boundary when the budget ended inside an episode (tdm-train).
 // --trace writes one CSV row per step and mode: the goal-space features reached, the goal,
-// the task metric, and for stage tasks the stage the heuristic was in (1 reach, 2 push).
+// the task metric, for stage tasks the stage the heuristic was in (1 reach, 2 push), and the
+// whole observation after the step (obs_0...; the pusher's joint angles are obs_0-2).
 // --video FILE.mp4 writes every evaluated episode (each mode in turn), one frame per env step
 // at the task's control rate, drawn by MuJoCo offscreen (actor/mujoco/renderer.h: EGL, no
 // display needed) with the goal markers, and encoded by ffmpeg.
@@ -138,7 +139,9 @@ int main(int argc, char** argv) {
     trace << "mode,episode,step,tau,stage";
     for (int i = 0; i < spec.goal_dim(); ++i) trace << ",reached_" << i;
     for (int i = 0; i < spec.goal_dim(); ++i) trace << ",goal_" << i;
-    trace << ",distance\n";
+    trace << ",distance";
+    for (int i = 0; i < spec.observation_dim; ++i) trace << ",obs_" << i;
+    trace << '\n';
   }
   // the video: frames of the env's MuJoCo state after every step
   std::unique_ptr<tdm::actor::OffscreenRenderer> renderer;
@@ -233,7 +236,9 @@ int main(int argc, char** argv) {
         trace << name << ',' << step.episode << ',' << step.step << ',' << step.tau << ',' << stage;
         for (int i = 0; i < reached.size(); ++i) trace << ',' << reached[i];
         for (int i = 0; i < step.goal->size(); ++i) trace << ',' << (*step.goal)[i];
-        trace << ',' << tdm::common::MetricDistance(spec.goal, reached, *step.goal) << '\n';
+        trace << ',' << tdm::common::MetricDistance(spec.goal, reached, *step.goal);
+        for (int i = 0; i < step.next_observation->size(); ++i) trace << ',' << (*step.next_observation)[i];
+        trace << '\n';
       };
     }
     auto result = tdm::actor::Evaluate(env, acting, episodes, tdm::common::RolloutTauMax(config, config.eval_control),

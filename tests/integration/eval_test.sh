@@ -24,10 +24,17 @@ train mb 600 algorithm=MODEL_BASED relabel.tau_max=0 control.mode=MODEL_BASED ev
 
 got=$(evaluate tdm --modes direct,goal_sampling --trace "$out/trace.csv") || fail "tdm run: $got"
 [[ $(echo "$got" | grep -c "^mode=") == 2 ]] || fail "tdm run, two modes expected: $got"
-[[ $(head -n 1 "$out/trace.csv") == mode,episode,step,tau,stage,reached_0,reached_1,goal_0,goal_1,distance ]] ||
+[[ $(head -n 1 "$out/trace.csv") == mode,episode,step,tau,stage,reached_0,reached_1,goal_0,goal_1,distance,obs_0,obs_1,obs_2,obs_3 ]] ||
   fail "trace header: $(head -n 1 "$out/trace.csv")"
 # 2 modes x 3 episodes x 25 steps (point2d has no terminal)
 [[ $(tail -n +2 "$out/trace.csv" | wc -l) == 150 ]] || fail "trace rows: $(tail -n +2 "$out/trace.csv" | wc -l)"
+# the observation columns are the state after the step: point2d's goal is its position (obs 0-1)
+python3 -c 'import csv, sys
+rows = list(csv.reader(open(sys.argv[1])))
+assert all(len(r) == len(rows[0]) for r in rows), "ragged rows"
+for r in csv.DictReader(open(sys.argv[1])):
+    assert r["obs_0"] == r["reached_0"] and r["obs_1"] == r["reached_1"], r' "$out/trace.csv" ||
+  fail "trace observation columns disagree with the reached position"
 # deploy/tools/trace_bins.py reads the trace back: the direct mode's 3 final distances, binned by
 # the goal's x in two bins that split them, average to tdm-eval's own mean, and the bins' shares
 # of the mean add up to it
