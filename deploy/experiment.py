@@ -86,6 +86,26 @@ def resumable(run_dir):
     return all(os.path.exists(os.path.join(run_dir, f)) for f in files) and bool(snapshots(run_dir))
 
 
+def leg_error(run_dir, offset):
+    """': <message>' from the last error line tdm-train logged past `offset` in the run's
+    train.log (a resume refused because the config changed, a bad field), or '' if none."""
+    stamped = re.compile(r"^\d{4}-\d\d-\d\d \S+ [A-Z] ")
+    last, current = "", None
+    try:
+        with open(os.path.join(run_dir, "train.log"), errors="replace") as f:
+            f.seek(offset)
+            for line in f:
+                if stamped.match(line):
+                    current = [line.split("] ", 2)[-1].strip()] if line.split()[2] == "E" else None
+                    if current:
+                        last = current
+                elif current is not None and line.strip():
+                    current.append(line.strip())  # a message's continuation lines (config problems)
+    except OSError:
+        return ""
+    return ": " + " ".join(last) if last else ""
+
+
 def resumed_from(log_path, offset):
     """The env steps a resumed leg started from, read from its train.log past `offset` (where
     the leg's output begins); None if it did not say (it failed before resuming)."""
@@ -453,7 +473,8 @@ def main():
             walls[name] = leg_result(proc, start, run_dir)
             if proc.returncode != 0:
                 failed.append(name)
-                print(f"experiment: {name} FAILED (exit {proc.returncode}); see {run_dir}/train.log")
+                print(f"experiment: {name} FAILED (exit {proc.returncode}){leg_error(run_dir, log_start[name])}; "
+                      f"see {run_dir}/train.log")
             else:
                 rows = read_progress(os.path.join(run_dir, "progress.csv"))
                 print(f"experiment: {name} done in {walls[name][0]:.0f} s: final distance "
