@@ -90,7 +90,7 @@ def leg_error(run_dir, offset):
     """': <message>' from the last error line tdm-train logged past `offset` in the run's
     train.log (a resume refused because the config changed, a bad field), or '' if none."""
     stamped = re.compile(r"^\d{4}-\d\d-\d\d \S+ [A-Z] ")
-    last, current = "", None
+    last, current = [], None
     try:
         with open(os.path.join(run_dir, "train.log"), errors="replace") as f:
             f.seek(offset)
