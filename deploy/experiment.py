@@ -251,13 +251,18 @@ def se_cell(by_seed, seeds, signed=False):
     return f"{mean:.3f} ({se:.3f}), worst {by_seed[worst]:.3f} (seed {worst})" + more
 
 
+def windows_label(windows):
+    """'[19k, 21k], ...': (lo, hi) env-step windows as the summary writes them."""
+    return ", ".join(f"[{lo / 1000:g}k, {hi / 1000:g}k]" for lo, hi in windows)
+
+
 def cut_windows_note(windows, budget):
     """' <note>' naming the windows that end past the runs' budget, which therefore average
     fewer evaluations than the paper's (a 20k run fills [19k, 21k] with 19k and 20k only), or ''."""
     cut = [(lo, hi) for lo, hi in windows if hi > budget]
     if not cut:
         return ""
-    spans = ", ".join(f"[{lo / 1000:g}k, {hi / 1000:g}k]" for lo, hi in cut)
+    spans = windows_label(cut)
     return (f" The window{'s' if len(cut) > 1 else ''} {spans} end{'' if len(cut) > 1 else 's'} past the runs' "
             f"{step_label(budget)} and hold{'' if len(cut) > 1 else 's'} only the evaluations up to it; "
             f"--env-steps {max(hi for _, hi in cut)} fills {'them' if len(cut) > 1 else 'it'}.")
@@ -318,7 +323,7 @@ def summarise(out, labels, seeds, budget, report_at, task):
               "of 1k steps); * = no window there, the plotted subsample within +-max(1k, 10%) instead; - = "
               "none, or before its first evaluation at 1k.", "",
               "Windowed: each seed's evaluations within " +
-              ", ".join(f"[{lo / 1000:g}k, {hi / 1000:g}k]" for lo, hi in windows) +
+              windows_label(windows) +
               " (the paper's windows where it has them, else +-max(1k, 10%)) averaged, then mean +- std "
               "over seeds." + cut_windows_note(windows, budget), "",
               "| label | " + " | ".join(step_label(s) for s in report_at) + " |",
