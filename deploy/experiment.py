@@ -215,9 +215,10 @@ def paper_window(task, steps):
 
 
 def wide_window(steps):
-    """+-max(1k, 10%) around `steps`: our window where the paper has none."""
+    """+-max(1k, 10%) around `steps`, starting no earlier than 0: our window where the paper
+    has none."""
     width = max(1000, 0.1 * steps)
-    return steps - width, steps + width
+    return max(0, steps - width), steps + width
 
 
 def our_window(task, steps):

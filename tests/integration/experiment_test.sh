@@ -23,8 +23,8 @@ done
 [[ $(grep -c "^tdm," "$out/summary.csv") == 3 ]] || fail "summary.csv: $(cat "$out/summary.csv")"
 grep -q "^dense,300,2," "$out/summary.csv" || fail "summary.csv lacks dense at 300 over 2 seeds"
 grep -q "| tdm | " "$out/summary.md" || fail "summary.md lacks the tdm row"
-# point2d's windows (+-1k) end past the 300-step runs, and the summary says so
-grep -q "The windows \[-0.85k, 1.15k\], \[-0.7k, 1.3k\] end past the runs' 300 and hold only the evaluations up to it; --env-steps 1300 fills them." "$out/summary.md" ||
+# point2d's windows (+-1k, from 0 at the earliest) end past the 300-step runs, and the summary says so
+grep -q "The windows \[0k, 1.15k\], \[0k, 1.3k\] end past the runs' 300 and hold only the evaluations up to it; --env-steps 1300 fills them." "$out/summary.md" ||
   fail "summary.md does not name the cut windows: $(grep -o 'The window.*' "$out/summary.md")"
 # the paired row: dense minus tdm, seed by seed, each seed's evaluations averaged over the window
 # (point2d has no paper window: +-1k around 300 holds the evaluations at 0, 150 and 300)
