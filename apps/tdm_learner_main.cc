@@ -71,10 +71,7 @@ int main(int argc, char** argv) {
                                                 bus->bus());
   if (!node.ok()) {
     log->error("{}", node.status().ToString());
-    const tdm::StatusCode code = node.status().code();
-    return code == tdm::StatusCode::kInvalidArgument || code == tdm::StatusCode::kAlreadyExists
-               ? tdm::common::kConfigErrorExitCode
-               : 1;
+    return tdm::common::ExitCodeForOpenFailure(node.status());
   }
   bus->auth->CountDropsInto((*node)->mutable_drops());
   int after_done = 0;

@@ -11,7 +11,8 @@
 // drives its own in-process tdm-robot-sim (lock-step) over a private memq:// bus; with
 // robot.lcm_url set they drive external robot drivers there (prefix robot.channel_prefix +
 // "<actor id>_" when there are several actors).
-// Exit codes: 0 done, 1 runtime failure, 2 bad config.
+// Exit codes: 0 done, 1 runtime failure, 2 bad config (or a run folder that does not fit it, as
+// in tdm-train).
 
 #include <filesystem>
 #include <thread>
@@ -72,7 +73,7 @@ int main(int argc, char** argv) {
     const tdm::Status claimed = tdm::learner::ClaimRunFolder(run_dir, tdm::learner::RunFolderUseOf(resume, overwrite));
     if (!claimed.ok()) {
       log->error("{}", claimed.message());
-      return claimed.code() == tdm::StatusCode::kAlreadyExists ? tdm::common::kConfigErrorExitCode : 1;
+      return tdm::common::ExitCodeForOpenFailure(claimed);
     }
   }
   auto auth = tdm::wire::AuthOptionsFromFlags(cli.flags, "tdm-run", tdm::wire::Role::kLearner, /*need_run_key=*/false,
@@ -136,7 +137,7 @@ int main(int argc, char** argv) {
                                                    std::move(eval_env).value(), learner_bus);
   if (!learner.ok()) {
     log->error("{}", learner.status().ToString());
-    return 1;
+    return tdm::common::ExitCodeForOpenFailure(learner.status());
   }
   // each node's transport drops go into its own counters (its stats show them)
   learner_bus->CountDropsInto((*learner)->mutable_drops());

@@ -8,7 +8,8 @@
 // SIGINT or SIGTERM: a checkpoint is written between two env steps and it exits 130 / 143;
 // --resume continues from there.
 // Exit codes: 0 done, 1 runtime failure, 2 bad config or command line (or a run folder that
-// holds a run), 130 / 143 stopped by SIGINT / SIGTERM.
+// does not fit it: a run without --resume, a --resume whose config or task model differs from
+// the checkpoint's), 130 / 143 stopped by SIGINT / SIGTERM.
 
 #include <string>
 #include <variant>
@@ -62,8 +63,7 @@ int main(int argc, char** argv) {
   if (!trainer.ok()) return Fail(tdm::common::kConfigErrorExitCode, trainer.status().ToString());
   (*trainer)->set_stop([] { return tdm::common::StopRequested(); });
   const tdm::Status status = (*trainer)->Run(resume, overwrite);
-  if (status.code() == tdm::StatusCode::kAlreadyExists)
-    return Fail(tdm::common::kConfigErrorExitCode, status.message());
+  if ((*trainer)->refused()) return Fail(tdm::common::ExitCodeForOpenFailure(status), status.message());
   if (!status.ok()) return Fail(1, "training failed: " + status.ToString());
   return (*trainer)->interrupted() ? tdm::common::StopExitCode() : 0;
 }

@@ -147,7 +147,12 @@ void Trainer::PrintProgress(bool force) {
 }
 
 Status Trainer::Run(bool resume, bool overwrite) {
-  TDM_ASSIGN_OR_RETURN(const learner::CheckpointExtras resumed, run_->Open(resume, overwrite));
+  Result<learner::CheckpointExtras> opened = run_->Open(resume, overwrite);
+  if (!opened.ok()) {
+    refused_ = true;
+    return opened.status();
+  }
+  const learner::CheckpointExtras resumed = std::move(opened).value();
   auto log = common::Logger("train");
   log->info("training {} on {} for {} env steps, I = {}, batch {}, {} thread(s); run folder {}",
             common::AlgorithmName(config_.algorithm), env_->spec().name, config_.run.env_steps,

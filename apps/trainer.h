@@ -55,9 +55,12 @@ class Trainer {
   // moves the old folder aside (learner/run/run_folder.h).
   // When the stop predicate (set_stop) says so, between two env steps, it writes a checkpoint
   // and returns OK with interrupted() true.
+  // A failure before the first env step (the folder's claim or the resume's checks above) leaves
+  // the folder as it was and sets refused().
   Status Run(bool resume = false, bool overwrite = false);
   void set_stop(std::function<bool()> stop) { stop_ = std::move(stop); }
   bool interrupted() const { return interrupted_; }
+  bool refused() const { return refused_; }
 
   const std::vector<learner::EvalRow>& rows() const { return run_->rows(); }
   const std::string& run_dir() const { return run_->run_dir(); }
@@ -89,6 +92,7 @@ class Trainer {
 
   std::function<bool()> stop_;  // set_stop
   bool interrupted_ = false;
+  bool refused_ = false;
   double start_time_ = 0, last_print_time_ = 0;
   int64_t last_print_updates_ = 0, last_print_steps_ = 0;
 };

@@ -27,6 +27,17 @@ namespace tdm::common {
 inline constexpr int kConfigErrorExitCode = 2;
 inline int ExitCodeForConfigError() { return kConfigErrorExitCode; }
 
+// Exit code of a main() whose run folder refused to open (learner/run/training_run.h Open):
+// kConfigErrorExitCode where the command does not fit the folder, which the user fixes by
+// changing the command (a new run where one is, AlreadyExists; a --resume whose config or task
+// model differs from the checkpoint's, InvalidArgument); 1 for every other failure (a file that
+// cannot be read or written, a checkpoint without its replay snapshot).
+inline int ExitCodeForOpenFailure(const Status& status) {
+  return status.code() == StatusCode::kAlreadyExists || status.code() == StatusCode::kInvalidArgument
+             ? kConfigErrorExitCode
+             : 1;
+}
+
 // Reads the text-format config at `path`, applies `overrides` in order, converts to the plain
 // struct and validates it against `known_tasks` (see Validate).
 // `overrides` are command-line strings "path.to.field=value":

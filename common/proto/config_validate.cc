@@ -243,6 +243,13 @@ std::vector<std::string> ValidationProblems(const ExperimentConfig& c, const std
   p.Expect(!c.eval_control.use_planner_service, "eval_control.use_planner_service", "true",
            "false: evaluation plans in process");
   CheckPlannerConfig(c.planner, "planner", &p);
+  if (c.planner.stage_hand_lead != 0) {
+    // it moves pusher_stages' stage-2 hand goal and nothing else: set where no mode reads it,
+    // it would be taken for a setting that acts
+    p.Expect(c.control.mode == PlanMode::kPusherStages || c.eval_control.mode == PlanMode::kPusherStages,
+             "planner.stage_hand_lead", c.planner.stage_hand_lead,
+             "0 unless control.mode or eval_control.mode is PUSHER_STAGES (it moves that mode's stage-2 hand goal)");
+  }
   for (const auto& [path, net] :
        {std::pair<std::string, const NetworkConfig*>{"critic", &c.critic}, {"policy", &c.policy}}) {
     if (net->layer_norm) {

@@ -92,8 +92,8 @@ done
 # field, the value asked for and the checkpoint's; the run is left as it was
 before=$(md5sum < "$out/tdm_s0/progress.csv")
 changed=$(BUILD_DIR=$build python3 "$src/deploy/experiment.py" --task point2d --algorithms tdm --seeds 0 \
-  --env-steps 600 --eval-every 150 --out "$out" --set eval.episodes=3 --set planner.stage_hand_lead=0.5 2>&1)
-echo "$changed" | grep -q "tdm_s0 FAILED (exit 1): .*the config differs from the checkpoint's.*stage_hand_lead: 0.5.*(expected '  stage_hand_lead: 0')" ||
+  --env-steps 600 --eval-every 150 --out "$out" --set eval.episodes=3 --set planner.constraint_weight=0.5 2>&1)
+echo "$changed" | grep -q "tdm_s0 FAILED (exit 2): .*the config differs from the checkpoint's.*constraint_weight: 0.5.*(expected '  constraint_weight: 0')" ||
   fail "changed-config resume: $changed"
 [[ $(md5sum < "$out/tdm_s0/progress.csv") == "$before" ]] || fail "the refused resume changed tdm_s0's progress.csv"
 # a run with a checkpoint and no snapshot (an older tdm-train) is not overwritten

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Nothing a user does loses a run:
 #  1. tdm-train, tdm-run and tdm-learner refuse a run folder that holds a run (exit 2, naming
-#     the folder, --resume and --overwrite); --overwrite moves it aside to <folder>.1, .2, ...
+#     the folder, --resume and --overwrite); --overwrite moves it aside to <folder>.1, .2, ...;
+#     a --resume whose config differs from the checkpoint's is refused (exit 2, naming the line)
 #  2. SIGTERM and SIGINT stop them with a checkpoint (exit 143 / 130), also when started in the
 #     background by a script (SIGINT inherited ignored); --resume continues to the budget.
 # Every wait is on an event (a progress row, a log line), never on a clock.
@@ -41,6 +42,18 @@ for b in tdm-run tdm-learner; do
     --lcm-url memq:// > "$work/$b-refused.log" 2>&1; rc=$?
   ((rc == 2)) || fail "$b into a folder holding a run exited $rc, expected 2"
   grep -q "holds a run" "$work/$b-refused.log" || fail "$b did not say why it refused"
+done
+# a --resume whose config differs from the checkpoint's is a command that does not fit the folder:
+# exit 2 from each binary, naming the line asked for and the checkpoint's; the run is left as it was
+before=$(md5sum < "$work/runs/twice/checkpoint.pb")
+for b in tdm-train tdm-run tdm-learner; do
+  bus=(); [[ $b == tdm-train ]] || bus=(--insecure --lcm-url memq://)
+  "$build/apps/$b" --config "$config" --set run.output_dir="$work/runs" --set run.name=twice \
+    --set optim.batch_size=37 --resume "${bus[@]}" > "$work/$b-changed.log" 2>&1; rc=$?
+  ((rc == 2)) || fail "$b --resume with a changed config exited $rc, expected 2: $(tail -n 2 "$work/$b-changed.log")"
+  grep -q "the config differs from the checkpoint's .*'  batch_size: 37' (expected '  batch_size: " \
+    "$work/$b-changed.log" || fail "$b did not name the changed line: $(tail -n 2 "$work/$b-changed.log")"
+  [[ $(md5sum < "$work/runs/twice/checkpoint.pb") == "$before" ]] || fail "$b's refused resume changed the checkpoint"
 done
 
 # --- 2. SIGTERM / SIGINT: a checkpoint, exit 128 + signal, and --resume goes on

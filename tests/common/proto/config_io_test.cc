@@ -148,6 +148,21 @@ TEST(ConfigIo, SeveralBadFieldsAreAllListedWithPathAndValue) {
   EXPECT_NE(m.find("19 problems"), std::string::npos) << m;
 }
 
+// the lead acts only on pusher_stages' stage 2: set without that mode, it is refused
+TEST(ConfigIo, StageHandLeadNeedsThePusherStages) {
+  const std::string error = ErrorOf(Parse(kMinimal, {"planner.stage_hand_lead=0.25"}));
+  EXPECT_NE(error.find("planner.stage_hand_lead: 0.25 (expected 0 unless control.mode or eval_control.mode is "
+                       "PUSHER_STAGES (it moves that mode's stage-2 hand goal))"),
+            std::string::npos)
+      << error;
+  EXPECT_TRUE(Parse(kMinimal, {"planner.stage_hand_lead=0"}).ok());
+  for (const char* mode : {"control.mode=PUSHER_STAGES", "eval_control.mode=PUSHER_STAGES"}) {
+    Result<ExperimentConfig> config = Parse(kMinimal, {"planner.stage_hand_lead=0.25", mode});
+    ASSERT_TRUE(config.ok()) << mode << ": " << config.status().ToString();
+    EXPECT_EQ(config->planner.stage_hand_lead, 0.25);
+  }
+}
+
 // layer norm runs in common::Forward and the planner's fp32 passes; the BF16 kernels have none
 TEST(ConfigIo, LayerNormRefusesTheBf16Planner) {
   for (const char* net : {"critic", "policy"}) {
