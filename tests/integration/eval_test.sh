@@ -56,6 +56,25 @@ assert sum(int(r[5].split(" of ")[1]) for r in rows) == 3, rows
 assert abs(mean - float(sys.argv[1])) < 2e-3, (mean, sys.argv[1])
 assert abs(sum(float(r[4]) for r in rows) - mean) < 3e-3, (rows, mean)
 PY
+# deploy/tools/trace_tau.py groups the direct mode's steps from step 5 by their tau: each tau's
+# count and mean distance are the trace's own, and a negative --from-step is refused
+taus=$(python3 "$src/deploy/tools/trace_tau.py" --mode direct --from-step 5 "$out/trace.csv") || fail "trace_tau: $taus"
+python3 - "$out/trace.csv" <<PY || fail "trace_tau disagrees with the trace: $taus"
+import csv, sys
+want = {}
+for r in csv.DictReader(open(sys.argv[1])):
+    if r["mode"] == "direct" and int(r["step"]) >= 5:
+        want.setdefault(int(r["tau"]), []).append(float(r["distance"]))
+lines = '''$taus'''.splitlines()
+assert lines[0].startswith(f"1 trace(s), {sum(map(len, want.values()))} steps from step 5, "), lines[0]
+rows = {int(l.split("|")[1]): l.split("|") for l in lines[3:]}
+assert sorted(rows) == sorted(want) and len(want) > 1, (sorted(rows), sorted(want))
+for tau, ds in want.items():
+    assert int(rows[tau][2]) == len(ds), (tau, rows[tau], len(ds))
+    assert abs(float(rows[tau][3]) - sum(ds) / len(ds)) < 6e-4, (tau, rows[tau], sum(ds) / len(ds))
+PY
+refused=$(python3 "$src/deploy/tools/trace_tau.py" --from-step -1 "$out/trace.csv" 2>&1); rc=$?
+((rc == 2)) && [[ $refused == *"--from-step: -1 (expected >= 0)"* ]] || fail "trace_tau and --from-step -1: $rc $refused"
 
 got=$(evaluate ddpg --modes direct) || fail "ddpg direct: $got"
 echo "$got" | grep -q "^mode=direct episodes=3 final_distance mean=" || fail "ddpg direct: $got"
@@ -94,4 +113,4 @@ distinct=$(ffmpeg -v error -i "$out/eval.mp4" -f framemd5 - | grep -v '^#' | awk
 got=$(evaluate tdm --modes direct --video "$out/bad.mp4" --video-size 333x240)
 [[ $? == 2 ]] || fail "--video-size 333x240 should be refused with exit 2: $got"
 echo "$got" | grep -q "expected even sizes" || fail "--video-size message: $got"
-echo "PASS (eval): tdm modes + trace (and trace_bins.py on it), ddpg direct and refusal, NORM refusal, model-based MPC, --set planner.*, --video"
+echo "PASS (eval): tdm modes + trace (and trace_bins.py, trace_tau.py on it), ddpg direct and refusal, NORM refusal, model-based MPC, --set planner.*, --video"
