@@ -269,6 +269,24 @@ def cut_windows_note(windows, budget):
             f"--env-steps {max(hi for _, hi in cut)} fills {'them' if len(cut) > 1 else 'it'}.")
 
 
+def every_evaluation_line(ours, theirs, our_label, their_label):
+    """'- A below B at n of m evaluations[; not at 1k (0.950 against 0.900), ...]': curves are
+    {env steps: {seed: final distance}}; each evaluation after 0 that both have compares the two
+    means over the seeds both have there."""
+    compared, behind = 0, []
+    for steps in sorted(set(ours) & set(theirs)):
+        both = sorted(set(ours[steps]) & set(theirs[steps]))
+        if steps <= 0 or not both:
+            continue
+        compared += 1
+        a = sum(ours[steps][s] for s in both) / len(both)
+        b = sum(theirs[steps][s] for s in both) / len(both)
+        if not a < b:
+            behind.append(f"{step_label(steps)} ({a:.3f} against {b:.3f})")
+    line = f"- {our_label} below {their_label} at {compared - len(behind)} of {compared} evaluations"
+    return line + (f"; not at {', '.join(behind)}" if behind else "")
+
+
 def summarise(out, labels, seeds, budget, report_at, task):
     """Writes summary.csv and summary.md; returns the summary rows."""
     rows = []
@@ -356,6 +374,11 @@ def summarise(out, labels, seeds, budget, report_at, task):
             both = sorted(set(ours) & set(ref))
             cells.append(se_cell({seed: ours[seed] - ref[seed] for seed in both}, len(seeds), signed=True))
         lines.append(f"| {label} - {labels[0]} | " + " | ".join(cells) + " |")
+    if len(labels) > 1:
+        lines += ["", f"Every evaluation after the start (env steps > 0, no windows): where `{labels[0]}`'s mean is "
+                  "below each other label's, over the seeds both have at that step.", ""]
+        lines += [every_evaluation_line(per_label[labels[0]], per_label[label], labels[0], label)
+                  for label in labels[1:]]
     with open(os.path.join(out, "summary.md"), "w") as f:
         f.write("\n".join(lines) + "\n")
     return lines

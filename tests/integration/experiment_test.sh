@@ -40,6 +40,22 @@ PY
 got=$(grep "^| dense - tdm | " "$out/summary.md" | awk -F'|' '{gsub(/^ +| +$/, "", $4); print $4}')
 [[ -n $want && $got == "$want" ]] || fail "paired row at 300: got '$got', want '$want'"
 grep -q "^| tdm | .*, worst [0-9.]* (seed [01]) |" "$out/summary.md" || fail "summary.md lacks the SE / worst-seed row"
+# every evaluation after 0: tdm's mean against dense's, step by step, from the runs' own rows
+want=$(python3 - "$out" <<'PY'
+import csv, sys
+def mean_at(label):
+    by = {}
+    for seed in (0, 1):
+        for r in csv.DictReader(open(f"{sys.argv[1]}/{label}_s{seed}/progress.csv")):
+            by.setdefault(int(r["env_steps"]), []).append(float(r["eval_final_distance_mean"]))
+    return {x: sum(v) / len(v) for x, v in by.items() if x > 0}
+t, d = mean_at("tdm"), mean_at("dense")
+behind = [f"{x} ({t[x]:.3f} against {d[x]:.3f})" for x in sorted(t) if not t[x] < d[x]]
+print(f"- tdm below dense at {len(t) - len(behind)} of {len(t)} evaluations" + (f"; not at {', '.join(behind)}" if behind else ""))
+PY
+)
+grep -qxF -- "$want" "$out/summary.md" || fail "every-evaluation line: want '$want', got '$(grep "^- tdm below" "$out/summary.md")'"
+[[ $want == "- tdm below dense at "*" of 2 evaluations"* ]] || fail "every-evaluation line compares $want"
 # each run folder holds one replay snapshot, named by its insert count
 for name in tdm_s0 dense_s1; do
   snaps=$(cd "$out/$name" && ls replay.*snapshot)
