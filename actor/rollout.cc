@@ -112,12 +112,16 @@ Result<EvalResult> Evaluate(Env& env, common::Controller& policy, int episodes, 
     const Eigen::VectorXd goal = env.SampleGoal(rng);
     env.SetGoal(goal);
     int tau = tau_max;
+    double step_distance_sum = 0;
+    int steps = 0;
     for (int t = 0;; ++t) {
       const Eigen::VectorXd action = policy.Act(observation, goal, tau);
       TDM_ASSIGN_OR_RETURN(StepResult step, env.Step(action));
       if (!IsSimFailure(step)) {
         if (observer) observer({e, t, tau, &observation, &action, &step.observation, &goal});
         observation = step.observation;
+        step_distance_sum += common::MetricDistance(env.spec().goal, env.GoalOf(observation), goal);
+        ++steps;
       }
       if (!(tau_one_step_lag && t == 0)) tau = NextRolloutTau(tau, tau_max);
       if (step.terminated || step.truncated) {
@@ -126,7 +130,10 @@ Result<EvalResult> Evaluate(Env& env, common::Controller& policy, int episodes, 
       }
     }
     eval.final_distances.push_back(common::MetricDistance(env.spec().goal, env.GoalOf(observation), goal));
+    // an episode whose every step failed in the simulator counts as the state it stayed in
+    eval.step_distance_mean += steps > 0 ? step_distance_sum / steps : eval.final_distances.back();
   }
+  if (episodes > 0) eval.step_distance_mean /= episodes;
   double sum = 0, sum_sq = 0;
   for (double d : eval.final_distances) sum += d;
   eval.mean = eval.final_distances.empty() ? 0.0 : sum / eval.final_distances.size();

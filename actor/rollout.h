@@ -87,7 +87,9 @@ class RolloutWorker {
 struct EvalResult {
   std::vector<double> final_distances;  // one per episode
   double mean = 0.0;
-  double stddev = 0.0;                          // population std over episodes
+  double stddev = 0.0;  // population std over episodes
+  // each episode's distance averaged over its steps (the state after each), then over episodes
+  double step_distance_mean = 0.0;
   std::vector<std::string> truncation_reasons;  // reasons other than time_limit, if any
 };
 

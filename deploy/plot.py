@@ -236,10 +236,38 @@ def add_filmstrip(png, run, frames, tmp):
     return 0
 
 
-HEALTH = [("eval_final_distance_mean", "final distance"), ("q_min", "min Q"), ("target_mean", "mean TD target"),
-          ("critic_grad_norm", "critic gradient norm"), ("policy_grad_norm", "policy gradient norm"),
-          ("pre_tanh_saturated", "pre-tanh |z| > 3 (share)"), ("actions_at_bound", "actions at a bound (share)"),
-          ("replay_age_mean", "sampled age (transitions)"), ("tau_mean", "mean tau")]
+HEALTH = [("eval_final_distance_mean", "final distance (dashed: over every step)"), ("q_min", "min Q"),
+          ("target_mean", "mean TD target"), ("critic_grad_norm", "critic gradient norm"),
+          ("policy_grad_norm", "policy gradient norm"), ("pre_tanh_saturated", "pre-tanh |z| > 3 (share)"),
+          ("actions_at_bound", "actions at a bound (share)"), ("replay_age_mean", "sampled age (transitions)"),
+          ("tau_mean", "mean tau")]
+# drawn dashed in a panel beside its column: the distance over every evaluation step beside the
+# final one (a policy that only passes through its goal at the end has the first far above the
+# second; docs/learning_health.md §9)
+HEALTH_COMPANIONS = {"eval_final_distance_mean": "eval_step_distance_mean"}
+
+
+def median_band(runs, column, path):
+    """Writes 'x median min max' over the runs' `column` to `path`, at the steps every run has
+    (NaN, missing and unreadable values left out); returns whether any line was written."""
+    by_step = {}
+    for run in runs:
+        with open(os.path.join(run, "progress.csv")) as f:
+            for row in csv.DictReader(f):
+                try:
+                    x, y = float(row["env_steps"]), float(row[column])
+                except (KeyError, ValueError, TypeError):
+                    continue
+                if y == y:  # not NaN (no updates yet, or an older file)
+                    by_step.setdefault(x, []).append(y)
+    written = False
+    with open(path, "w") as f:
+        for x in sorted(by_step):
+            ys = sorted(by_step[x])
+            if len(ys) == len(runs):
+                f.write(f"{x} {ys[len(ys) // 2]} {ys[0]} {ys[-1]}\n")
+                written = True
+    return written
 
 
 def health_runs(paths):
@@ -267,27 +295,16 @@ def plot_health(paths, png, title):
     for k, (column, name) in enumerate(HEALTH):
         plots = []
         for i, (label, runs) in enumerate(sorted(groups.items())):
-            by_step = {}
-            for run in runs:
-                with open(os.path.join(run, "progress.csv")) as f:
-                    for row in csv.DictReader(f):
-                        try:
-                            x, y = float(row["env_steps"]), float(row[column])
-                        except (KeyError, ValueError, TypeError):
-                            continue
-                        if y == y:  # not NaN (no updates yet, or an older file)
-                            by_step.setdefault(x, []).append(y)
             path = os.path.join(tmp, f"{k}_{i}.dat")
-            with open(path, "w") as f:
-                for x in sorted(by_step):
-                    ys = sorted(by_step[x])
-                    if len(ys) == len(runs):
-                        f.write(f"{x} {ys[len(ys) // 2]} {ys[0]} {ys[-1]}\n")
+            median_band(runs, column, path)
             colour = COLOURS[i % len(COLOURS)]
             plots.append(f"'{path}' using 1:3:4 with filledcurves fc rgb '{colour}' fs transparent solid 0.15 "
                          "noborder notitle")
             plots.append(f"'{path}' using 1:2 with lines lw 1.5 lc rgb '{colour}' "
                          f"title {gq(label + (f' ({len(runs)} seeds)' if len(runs) > 1 else ''))}")
+            companion = os.path.join(tmp, f"{k}_{i}_companion.dat")
+            if column in HEALTH_COMPANIONS and median_band(runs, HEALTH_COMPANIONS[column], companion):
+                plots.append(f"'{companion}' using 1:2 with lines lw 1.5 dt 2 lc rgb '{colour}' notitle")
         key = "set key top right font ',8'" if k == 0 else "unset key"
         panels.append(f"set title {gq(name)}\n{key}\nplot {', '.join(plots)}")
     script = (f"set terminal pngcairo size 1500,1000 font 'sans,9' noenhanced\nset output '{png}'\n"

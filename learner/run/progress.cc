@@ -18,12 +18,14 @@ constexpr const char* kBaseHeader =
     "env_steps,updates,episodes,eval_final_distance_mean,eval_final_distance_std,critic_loss,policy_loss,q_mean,"
     "updates_per_s,env_steps_per_s,wall_s,replay_size,nonfinite_updates,sim_truncations,rejected_episodes";
 constexpr int kBaseColumns = 15;
-// the learner's health, one column each, after those: the name in the header and the row's field
-struct HealthColumn {
+// the columns after those, one each: the name in the header and the row's field. Files of each
+// generation hold a prefix of this list: kGenerations counts its columns (the 15 above, the
+// learner's health, then the distance over every evaluation step)
+struct TrailingColumn {
   const char* name;
   double EvalRow::*field;
 };
-constexpr HealthColumn kHealthColumns[] = {
+constexpr TrailingColumn kTrailingColumns[] = {
     {"q_min", &EvalRow::q_min},
     {"target_mean", &EvalRow::target_mean},
     {"critic_grad_norm", &EvalRow::critic_grad_norm},
@@ -33,13 +35,17 @@ constexpr HealthColumn kHealthColumns[] = {
     {"replay_age_mean", &EvalRow::replay_age_mean},
     {"rollout_goal_share", &EvalRow::rollout_goal_share},
     {"tau_mean", &EvalRow::tau_mean},
+    {"eval_step_distance_mean", &EvalRow::step_distance_mean},
 };
-constexpr int kColumns = kBaseColumns + static_cast<int>(std::size(kHealthColumns));
-const std::string kHeader = [] {
+constexpr int kColumns = kBaseColumns + static_cast<int>(std::size(kTrailingColumns));
+constexpr int kGenerations[] = {kBaseColumns, kBaseColumns + 9, kColumns};
+// the header of a file with the first `columns` columns
+std::string HeaderOf(int columns) {
   std::string header = kBaseHeader;
-  for (const HealthColumn& c : kHealthColumns) header += std::string(",") + c.name;
+  for (int i = 0; i < columns - kBaseColumns; ++i) header += std::string(",") + kTrailingColumns[i].name;
   return header;
-}();
+}
+const std::string kHeader = HeaderOf(kColumns);
 }  // namespace
 
 void UpdateAverages::AddHealth(const UpdateStats& stats, const Batch& batch,
@@ -97,7 +103,7 @@ std::string RowText(const EvalRow& r) {
                                  r.env_steps, r.updates, r.episodes, r.final_distance_mean, r.final_distance_std,
                                  r.critic_loss, r.policy_loss, r.q_mean, r.updates_per_s, r.env_steps_per_s, r.wall_s,
                                  r.replay_size, r.nonfinite_updates, r.sim_truncations, r.rejected_episodes);
-  for (const HealthColumn& c : kHealthColumns) line += fmt::format(",{:.6g}", r.*c.field);
+  for (const TrailingColumn& c : kTrailingColumns) line += fmt::format(",{:.6g}", r.*c.field);
   return line + '\n';
 }
 
@@ -120,10 +126,13 @@ Result<std::vector<EvalRow>> ReadProgressCsv(const std::string& path) {
   std::ifstream csv(path);
   if (!csv) return NotFoundError("no progress file " + path);
   std::string line;
-  if (!std::getline(csv, line) || (line != kHeader && line != kBaseHeader)) {
+  int columns = 0;  // an older file has fewer: its rows keep NaN in the columns it lacks
+  if (std::getline(csv, line)) {
+    for (int generation : kGenerations) columns = line == HeaderOf(generation) ? generation : columns;
+  }
+  if (columns == 0) {
     return DataLossError(fmt::format("{} line 1: not a progress header (expected '{}')", path, kHeader));
   }
-  const int columns = line == kHeader ? kColumns : kBaseColumns;  // an older file: no health columns
   std::vector<EvalRow> rows;
   for (int number = 2; std::getline(csv, line); ++number) {
     if (line.empty()) continue;
@@ -157,9 +166,7 @@ Result<std::vector<EvalRow>> ReadProgressCsv(const std::string& path) {
     r.nonfinite_updates = static_cast<int64_t>(v[12]);
     r.sim_truncations = static_cast<int64_t>(v[13]);
     r.rejected_episodes = static_cast<int64_t>(v[14]);
-    if (columns == kColumns) {
-      for (size_t i = 0; i < std::size(kHealthColumns); ++i) r.*kHealthColumns[i].field = v[kBaseColumns + i];
-    }
+    for (int i = kBaseColumns; i < columns; ++i) r.*kTrailingColumns[i - kBaseColumns].field = v[i];
     rows.push_back(r);
   }
   return rows;

@@ -128,6 +128,26 @@ TEST(Rollout, EvaluateReportsMeanAndStdOfFinalDistances) {
   EXPECT_GE(eval->stddev, 0.0);
 }
 
+// the distance at every step: 0.1, 0.2, 0.3, 0.4 on the way, so goal - 0.25 on average; a step
+// the simulator failed is not a state the policy was in, and is left out
+TEST(Rollout, EvaluateAveragesTheDistanceOverEveryStep) {
+  for (const int fail_at : {0, 3}) {
+    LineEnv env(4);
+    env.fail_at_step = fail_at;
+    Policy policy = ConstantPolicy(env.spec(), 100.0f);
+    common::Rng rng(5), ref(5);
+    auto eval = Evaluate(env, policy, 3, 2, rng);
+    ASSERT_TRUE(eval.ok());
+    const double mean_position = fail_at == 0 ? 0.25 : 0.15;  // steps 1-4, or 1-2 before the failure
+    double want = 0;
+    for (int e = 0; e < 3; ++e) {
+      ref.NextSeed();
+      want += (ref.Uniform(0.5, 1.0) - mean_position) / 3;
+    }
+    EXPECT_NEAR(eval->step_distance_mean, want, 1e-6) << "fail_at_step " << fail_at;
+  }
+}
+
 TEST(Policy, SetParamsRejectsWrongSizeAndNonFinite) {
   LineEnv env;
   Policy policy = ConstantPolicy(env.spec(), 0.0f);

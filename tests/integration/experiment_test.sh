@@ -78,6 +78,24 @@ assert e.split_sets("critic.hidden=400,400,relabel.tau_max=5") == ["critic.hidde
 assert e.step_label(2500) == "2.5k" and e.step_label(20000) == "20k" and e.step_label(500) == "500"
 os.remove(path)
 PY
+# every evaluation row holds the distance over every step, and plot.py's median band reads it
+python3 - "$src/deploy" "$out" <<'PY' || fail "eval_step_distance_mean"
+import csv, os, sys, tempfile
+sys.path.insert(0, sys.argv[1])
+import plot
+runs = [os.path.join(sys.argv[2], f"tdm_s{s}") for s in (0, 1)]
+rows = [list(csv.DictReader(open(os.path.join(r, "progress.csv")))) for r in runs]
+for r in rows[0] + rows[1]:
+    v = float(r["eval_step_distance_mean"])
+    assert 0 <= v < 10, r  # a distance, at every row (evaluations run at each)
+path = os.path.join(tempfile.mkdtemp(), "band.dat")
+assert plot.median_band(runs, "eval_step_distance_mean", path)
+band = [list(map(float, l.split())) for l in open(path)]
+assert len(band) == len(rows[0]), (band, len(rows[0]))
+for (x, med, lo, hi), a, b in zip(band, rows[0], rows[1]):
+    ys = sorted([float(a["eval_step_distance_mean"]), float(b["eval_step_distance_mean"])])
+    assert x == float(a["env_steps"]) and lo == ys[0] and hi == ys[1] and med == ys[1], (x, med, lo, hi, ys)
+PY
 # refused: two runs in one folder, and no jobs
 dup=$(run 300 --variant tdm=relabel.tau_max=2 2>&1); [[ $? == 2 ]] || fail "duplicate label not refused: $dup"
 echo "$dup" | grep -q "may appear once" || fail "duplicate label message: $dup"
@@ -128,6 +146,10 @@ if command -v gnuplot >/dev/null; then
   python3 "$src/deploy/plot.py" "$out/tdm_s0" "$out/tdm_s1" --png "$out/runs.png" > /dev/null ||
     fail "plot of run folders failed"
   [[ -s $out/runs.png ]] || fail "no PNG from run folders"
+  # the health grid, with the distance over every step dashed beside the final one
+  python3 "$src/deploy/plot.py" "$out" --health "$out/health.png" --png "$out/curves2.png" > /dev/null ||
+    fail "plot --health failed"
+  [[ $(head -c 4 "$out/health.png" | od -An -c | tr -d ' ') == *PNG* ]] || fail "--health wrote no PNG"
   # a filmstrip of one episode of a trained run under the curve: the PNG grows by a row
   if command -v ffmpeg >/dev/null; then
     BUILD_DIR=$build python3 "$src/deploy/plot.py" "$out" --png "$out/strip.png" --filmstrip "$out/tdm_s0" \

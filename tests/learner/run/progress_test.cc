@@ -40,6 +40,7 @@ TEST_F(ProgressCsv, RowsRoundTripWithTheirHealth) {
   r.replay_age_mean = 249.5;
   r.rollout_goal_share = 0.25;
   r.tau_mean = 5.0;
+  r.step_distance_mean = 0.375;
   ASSERT_TRUE(AppendProgressCsv(path_, before).ok());
   ASSERT_TRUE(AppendProgressCsv(path_, r).ok());
   auto rows = ReadProgressCsv(path_);
@@ -58,6 +59,7 @@ TEST_F(ProgressCsv, RowsRoundTripWithTheirHealth) {
   EXPECT_EQ(b.replay_age_mean, 249.5);
   EXPECT_EQ(b.rollout_goal_share, 0.25);
   EXPECT_EQ(b.tau_mean, 5.0);
+  EXPECT_EQ(b.step_distance_mean, 0.375);
 }
 
 TEST_F(ProgressCsv, AFileFromBeforeTheHealthColumnsReadsWithNaNHealth) {
@@ -75,6 +77,43 @@ TEST_F(ProgressCsv, AFileFromBeforeTheHealthColumnsReadsWithNaNHealth) {
   EXPECT_TRUE(std::isnan((*rows)[0].rollout_goal_share));
 }
 
+// a file with the health columns and no per-step distance (before docs/learning_health.md §9)
+TEST_F(ProgressCsv, AFileFromBeforeTheStepDistanceReadsWithItNaN) {
+  {
+    std::ofstream f(path_);
+    f << "env_steps,updates,episodes,eval_final_distance_mean,eval_final_distance_std,critic_loss,policy_loss,q_mean,"
+         "updates_per_s,env_steps_per_s,wall_s,replay_size,nonfinite_updates,sim_truncations,rejected_episodes,"
+         "q_min,target_mean,critic_grad_norm,policy_grad_norm,pre_tanh_saturated,actions_at_bound,replay_age_mean,"
+         "rollout_goal_share,tau_mean\n"
+         "1000,5000,40,0.1,0.05,0.01,0.2,-0.3,900.0,180.0,5.5,1000,0,0,0,-2,-1,0.5,0.25,0.1,0.2,300,0.3,4.5\n";
+  }
+  auto rows = ReadProgressCsv(path_);
+  ASSERT_TRUE(rows.ok()) << rows.status().ToString();
+  ASSERT_EQ(rows->size(), 1u);
+  EXPECT_EQ((*rows)[0].tau_mean, 4.5);
+  EXPECT_TRUE(std::isnan((*rows)[0].step_distance_mean));
+  // written back (as a resume does), the row takes today's header, its missing column NaN
+  ASSERT_TRUE(WriteProgressCsv(path_, *rows).ok());
+  auto again = ReadProgressCsv(path_);
+  ASSERT_TRUE(again.ok()) << again.status().ToString();
+  EXPECT_EQ((*again)[0].tau_mean, 4.5);
+  EXPECT_TRUE(std::isnan((*again)[0].step_distance_mean));
+}
+
+TEST_F(ProgressCsv, AHeaderOfNoGenerationIsRefused) {
+  {
+    std::ofstream f(path_);  // the health columns cut short: no tdm ever wrote this
+    f << "env_steps,updates,episodes,eval_final_distance_mean,eval_final_distance_std,critic_loss,policy_loss,q_mean,"
+         "updates_per_s,env_steps_per_s,wall_s,replay_size,nonfinite_updates,sim_truncations,rejected_episodes,"
+         "q_min\n";
+  }
+  auto rows = ReadProgressCsv(path_);
+  ASSERT_FALSE(rows.ok());
+  EXPECT_EQ(rows.status().code(), StatusCode::kDataLoss);
+  EXPECT_NE(rows.status().message().find("line 1: not a progress header"), std::string::npos)
+      << rows.status().ToString();
+}
+
 TEST_F(ProgressCsv, ARowWithTheWrongFieldCountIsRefusedNamingTheLine) {
   ASSERT_TRUE(StartProgressCsv(path_).ok());
   {
@@ -83,7 +122,7 @@ TEST_F(ProgressCsv, ARowWithTheWrongFieldCountIsRefusedNamingTheLine) {
   }
   auto rows = ReadProgressCsv(path_);
   ASSERT_FALSE(rows.ok());
-  EXPECT_NE(rows.status().message().find("line 2: 15 fields, expected 24"), std::string::npos)
+  EXPECT_NE(rows.status().message().find("line 2: 15 fields, expected 25"), std::string::npos)
       << rows.status().ToString();
 }
 
