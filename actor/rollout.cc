@@ -112,16 +112,14 @@ Result<EvalResult> Evaluate(Env& env, common::Controller& policy, int episodes, 
     const Eigen::VectorXd goal = env.SampleGoal(rng);
     env.SetGoal(goal);
     int tau = tau_max;
-    double step_distance_sum = 0;
-    int steps = 0;
+    std::vector<double> distances;  // after each step the simulator did not fail
     for (int t = 0;; ++t) {
       const Eigen::VectorXd action = policy.Act(observation, goal, tau);
       TDM_ASSIGN_OR_RETURN(StepResult step, env.Step(action));
       if (!IsSimFailure(step)) {
         if (observer) observer({e, t, tau, &observation, &action, &step.observation, &goal});
         observation = step.observation;
-        step_distance_sum += common::MetricDistance(env.spec().goal, env.GoalOf(observation), goal);
-        ++steps;
+        distances.push_back(common::MetricDistance(env.spec().goal, env.GoalOf(observation), goal));
       }
       if (!(tau_one_step_lag && t == 0)) tau = NextRolloutTau(tau, tau_max);
       if (step.terminated || step.truncated) {
@@ -130,10 +128,18 @@ Result<EvalResult> Evaluate(Env& env, common::Controller& policy, int episodes, 
       }
     }
     eval.final_distances.push_back(common::MetricDistance(env.spec().goal, env.GoalOf(observation), goal));
-    // an episode whose every step failed in the simulator counts as the state it stayed in
-    eval.step_distance_mean += steps > 0 ? step_distance_sum / steps : eval.final_distances.back();
+    // the second half of the steps; an episode whose every step failed in the simulator counts
+    // as the state it stayed in
+    const size_t half = distances.size() / 2;
+    double late = eval.final_distances.back();
+    if (!distances.empty()) {
+      late = 0;
+      for (size_t i = half; i < distances.size(); ++i) late += distances[i];
+      late /= static_cast<double>(distances.size() - half);
+    }
+    eval.late_distance_mean += late;
   }
-  if (episodes > 0) eval.step_distance_mean /= episodes;
+  if (episodes > 0) eval.late_distance_mean /= episodes;
   double sum = 0, sum_sq = 0;
   for (double d : eval.final_distances) sum += d;
   eval.mean = eval.final_distances.empty() ? 0.0 : sum / eval.final_distances.size();

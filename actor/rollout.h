@@ -88,8 +88,9 @@ struct EvalResult {
   std::vector<double> final_distances;  // one per episode
   double mean = 0.0;
   double stddev = 0.0;  // population std over episodes
-  // each episode's distance averaged over its steps (the state after each), then over episodes
-  double step_distance_mean = 0.0;
+  // each episode's distance averaged over the second half of its steps (the state after each;
+  // from step n / 2 of n, rounded down), then over episodes
+  double late_distance_mean = 0.0;
   std::vector<std::string> truncation_reasons;  // reasons other than time_limit, if any
 };
 

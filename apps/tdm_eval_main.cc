@@ -18,7 +18,7 @@
 // of the run may be set).
 // A mode name may carry "+cem". Prints one line per mode:
 //   mode=goal_sampling episodes=10 final_distance mean=0.0512 std=0.0213 plan_ms mean=14.2 fallbacks=0 wall_s=1.2
-//     step_distance mean=0.0930        (on one line: the distance over every step, progress.h)
+//     late_distance mean=0.0930  (one line; the distance over each episode's second half, progress.h)
 // Exit codes: 0 done, 1 runtime failure, 2 bad arguments or run folder.
 
 #include <algorithm>
@@ -256,9 +256,9 @@ int main(int argc, char** argv) {
     const double plans = static_cast<double>(std::max<int64_t>(1, controller.plans()));
     std::printf(
         "mode=%s episodes=%d final_distance mean=%.4f std=%.4f plan_ms mean=%.2f fallbacks=%lld wall_s=%.1f "
-        "step_distance mean=%.4f%s%s\n",
+        "late_distance mean=%.4f%s%s\n",
         name.c_str(), episodes, result->mean, result->stddev, controller.total_plan_ms() / plans,
-        static_cast<long long>(controller.fallbacks()), wall, result->step_distance_mean,
+        static_cast<long long>(controller.fallbacks()), wall, result->late_distance_mean,
         controller.last_error().empty() ? "" : " last_error=", controller.last_error().c_str());
     std::fflush(stdout);
   }

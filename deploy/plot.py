@@ -236,15 +236,15 @@ def add_filmstrip(png, run, frames, tmp):
     return 0
 
 
-HEALTH = [("eval_final_distance_mean", "final distance (dashed: over every step)"), ("q_min", "min Q"),
+HEALTH = [("eval_final_distance_mean", "final distance (dashed: second halves)"), ("q_min", "min Q"),
           ("target_mean", "mean TD target"), ("critic_grad_norm", "critic gradient norm"),
           ("policy_grad_norm", "policy gradient norm"), ("pre_tanh_saturated", "pre-tanh |z| > 3 (share)"),
           ("actions_at_bound", "actions at a bound (share)"), ("replay_age_mean", "sampled age (transitions)"),
           ("tau_mean", "mean tau")]
-# drawn dashed in a panel beside its column: the distance over every evaluation step beside the
-# final one (a policy that only passes through its goal at the end has the first far above the
-# second; docs/learning_health.md §9)
-HEALTH_COMPANIONS = {"eval_final_distance_mean": "eval_step_distance_mean"}
+# drawn dashed in a panel beside its column: the distance over the second half of each
+# evaluation episode beside the final one (a policy that only passes through its goal at the
+# end has the first far above the second; docs/learning_health.md §9)
+HEALTH_COMPANIONS = {"eval_final_distance_mean": "eval_late_distance_mean"}
 
 
 def median_band(runs, column, path):

@@ -20,7 +20,7 @@ constexpr const char* kBaseHeader =
 constexpr int kBaseColumns = 15;
 // the columns after those, one each: the name in the header and the row's field. Files of each
 // generation hold a prefix of this list: kGenerations counts its columns (the 15 above, the
-// learner's health, then the distance over every evaluation step)
+// learner's health, then the distance over the evaluation episodes' second halves)
 struct TrailingColumn {
   const char* name;
   double EvalRow::*field;
@@ -35,7 +35,7 @@ constexpr TrailingColumn kTrailingColumns[] = {
     {"replay_age_mean", &EvalRow::replay_age_mean},
     {"rollout_goal_share", &EvalRow::rollout_goal_share},
     {"tau_mean", &EvalRow::tau_mean},
-    {"eval_step_distance_mean", &EvalRow::step_distance_mean},
+    {"eval_late_distance_mean", &EvalRow::late_distance_mean},
 };
 constexpr int kColumns = kBaseColumns + static_cast<int>(std::size(kTrailingColumns));
 constexpr int kGenerations[] = {kBaseColumns, kBaseColumns + 9, kColumns};

@@ -42,11 +42,12 @@ struct EvalRow {
   double replay_age_mean = kNone;     // mean age of the sampled transitions [transitions inserted since]
   double rollout_goal_share = kNone;  // share of sampled rows that kept their rollout goal
   double tau_mean = kNone;            // mean sampled tau
-  // The evaluation's distance at every step (the state after it), averaged over each episode's
-  // steps, then over the episodes: low only for a policy that holds its goal, where the final
-  // distance is one moment (docs/learning_health.md §9). NaN without an evaluation, and in a row
-  // of an older progress.csv.
-  double step_distance_mean = kNone;
+  // The evaluation's distance over the second half of each episode's steps (the state after
+  // each), then over the episodes: near the final distance for a policy that arrives and holds
+  // its goal, far above it for one that only passes through it at the last step, where the
+  // final distance is one moment (docs/learning_health.md §9). NaN without an evaluation, and in
+  // a row of an older progress.csv.
+  double late_distance_mean = kNone;
 };
 
 // Running means of the update losses and the learner's health between two progress rows.

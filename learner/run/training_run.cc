@@ -164,7 +164,7 @@ Status TrainingRun::Evaluate(const RunPosition& at) {
                          eval_controller_->Evaluate(*trained_, eval_policy_.get(), *eval_env_, eval_rng_));
     row.final_distance_mean = eval.mean;
     row.final_distance_std = eval.stddev;
-    row.step_distance_mean = eval.step_distance_mean;
+    row.late_distance_mean = eval.late_distance_mean;
   }
   const double now = NowSeconds();
   row.env_steps = at.env_steps;

@@ -128,9 +128,9 @@ TEST(Rollout, EvaluateReportsMeanAndStdOfFinalDistances) {
   EXPECT_GE(eval->stddev, 0.0);
 }
 
-// the distance at every step: 0.1, 0.2, 0.3, 0.4 on the way, so goal - 0.25 on average; a step
-// the simulator failed is not a state the policy was in, and is left out
-TEST(Rollout, EvaluateAveragesTheDistanceOverEveryStep) {
+// the positions after each step are 0.1, 0.2, 0.3, 0.4: the second half averages goal - 0.35; a
+// step the simulator failed is not a state the policy was in, and is left out (0.1, 0.2: goal - 0.2)
+TEST(Rollout, EvaluateAveragesTheDistanceOverEachEpisodesSecondHalf) {
   for (const int fail_at : {0, 3}) {
     LineEnv env(4);
     env.fail_at_step = fail_at;
@@ -138,13 +138,13 @@ TEST(Rollout, EvaluateAveragesTheDistanceOverEveryStep) {
     common::Rng rng(5), ref(5);
     auto eval = Evaluate(env, policy, 3, 2, rng);
     ASSERT_TRUE(eval.ok());
-    const double mean_position = fail_at == 0 ? 0.25 : 0.15;  // steps 1-4, or 1-2 before the failure
+    const double mean_position = fail_at == 0 ? 0.35 : 0.2;  // steps 3-4, or 2 of the 1-2 before the failure
     double want = 0;
     for (int e = 0; e < 3; ++e) {
       ref.NextSeed();
       want += (ref.Uniform(0.5, 1.0) - mean_position) / 3;
     }
-    EXPECT_NEAR(eval->step_distance_mean, want, 1e-6) << "fail_at_step " << fail_at;
+    EXPECT_NEAR(eval->late_distance_mean, want, 1e-6) << "fail_at_step " << fail_at;
   }
 }
 

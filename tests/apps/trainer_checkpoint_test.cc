@@ -202,7 +202,7 @@ TEST_F(TrainerTest, ResumedRunMatchesTheUninterruptedOne) {
     EXPECT_NEAR(a.critic_loss, b.critic_loss, 5e-6 * std::abs(a.critic_loss)) << "row " << i;  // csv: 6 digits
     for (auto [x, y] : {std::pair{a.q_min, b.q_min}, std::pair{a.policy_grad_norm, b.policy_grad_norm},
                         std::pair{a.replay_age_mean, b.replay_age_mean}, std::pair{a.tau_mean, b.tau_mean},
-                        std::pair{a.step_distance_mean, b.step_distance_mean}}) {
+                        std::pair{a.late_distance_mean, b.late_distance_mean}}) {
       if (std::isnan(x)) {
         EXPECT_TRUE(std::isnan(y)) << "row " << i;
       } else {

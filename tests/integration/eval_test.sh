@@ -56,17 +56,17 @@ assert sum(int(r[5].split(" of ")[1]) for r in rows) == 3, rows
 assert abs(mean - float(sys.argv[1])) < 2e-3, (mean, sys.argv[1])
 assert abs(sum(float(r[4]) for r in rows) - mean) < 3e-3, (rows, mean)
 PY
-# the distance over every step that tdm-eval prints is the trace's: each episode's mean over its
-# steps, then the mean over episodes
-step_mean=$(echo "$got" | sed -n 's/^mode=direct episodes=3 .* step_distance mean=\([0-9.]*\).*/\1/p')
-[[ -n $step_mean ]] || fail "no direct step_distance in: $got"
-python3 - "$out/trace.csv" "$step_mean" <<'PY' || fail "step_distance $step_mean disagrees with the trace"
+# the late distance that tdm-eval prints is the trace's: each episode's mean over the second
+# half of its steps, then the mean over episodes
+step_mean=$(echo "$got" | sed -n 's/^mode=direct episodes=3 .* late_distance mean=\([0-9.]*\).*/\1/p')
+[[ -n $step_mean ]] || fail "no direct late_distance in: $got"
+python3 - "$out/trace.csv" "$step_mean" <<'PY' || fail "late_distance $step_mean disagrees with the trace"
 import csv, sys
 eps = {}
 for r in csv.DictReader(open(sys.argv[1])):
     if r["mode"] == "direct":
         eps.setdefault(r["episode"], []).append(float(r["distance"]))
-want = sum(sum(d) / len(d) for d in eps.values()) / len(eps)
+want = sum(sum(d[len(d) // 2:]) / len(d[len(d) // 2:]) for d in eps.values()) / len(eps)
 assert len(eps) == 3 and abs(want - float(sys.argv[2])) < 2e-4, (want, sys.argv[2])
 PY
 # deploy/tools/trace_tau.py groups the direct mode's steps from step 5 by their tau: each tau's

@@ -79,21 +79,21 @@ assert e.step_label(2500) == "2.5k" and e.step_label(20000) == "20k" and e.step_
 os.remove(path)
 PY
 # every evaluation row holds the distance over every step, and plot.py's median band reads it
-python3 - "$src/deploy" "$out" <<'PY' || fail "eval_step_distance_mean"
+python3 - "$src/deploy" "$out" <<'PY' || fail "eval_late_distance_mean"
 import csv, os, sys, tempfile
 sys.path.insert(0, sys.argv[1])
 import plot
 runs = [os.path.join(sys.argv[2], f"tdm_s{s}") for s in (0, 1)]
 rows = [list(csv.DictReader(open(os.path.join(r, "progress.csv")))) for r in runs]
 for r in rows[0] + rows[1]:
-    v = float(r["eval_step_distance_mean"])
+    v = float(r["eval_late_distance_mean"])
     assert 0 <= v < 10, r  # a distance, at every row (evaluations run at each)
 path = os.path.join(tempfile.mkdtemp(), "band.dat")
-assert plot.median_band(runs, "eval_step_distance_mean", path)
+assert plot.median_band(runs, "eval_late_distance_mean", path)
 band = [list(map(float, l.split())) for l in open(path)]
 assert len(band) == len(rows[0]), (band, len(rows[0]))
 for (x, med, lo, hi), a, b in zip(band, rows[0], rows[1]):
-    ys = sorted([float(a["eval_step_distance_mean"]), float(b["eval_step_distance_mean"])])
+    ys = sorted([float(a["eval_late_distance_mean"]), float(b["eval_late_distance_mean"])])
     assert x == float(a["env_steps"]) and lo == ys[0] and hi == ys[1] and med == ys[1], (x, med, lo, hi, ys)
 PY
 # refused: two runs in one folder, and no jobs

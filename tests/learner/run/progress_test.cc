@@ -40,7 +40,7 @@ TEST_F(ProgressCsv, RowsRoundTripWithTheirHealth) {
   r.replay_age_mean = 249.5;
   r.rollout_goal_share = 0.25;
   r.tau_mean = 5.0;
-  r.step_distance_mean = 0.375;
+  r.late_distance_mean = 0.375;
   ASSERT_TRUE(AppendProgressCsv(path_, before).ok());
   ASSERT_TRUE(AppendProgressCsv(path_, r).ok());
   auto rows = ReadProgressCsv(path_);
@@ -59,7 +59,7 @@ TEST_F(ProgressCsv, RowsRoundTripWithTheirHealth) {
   EXPECT_EQ(b.replay_age_mean, 249.5);
   EXPECT_EQ(b.rollout_goal_share, 0.25);
   EXPECT_EQ(b.tau_mean, 5.0);
-  EXPECT_EQ(b.step_distance_mean, 0.375);
+  EXPECT_EQ(b.late_distance_mean, 0.375);
 }
 
 TEST_F(ProgressCsv, AFileFromBeforeTheHealthColumnsReadsWithNaNHealth) {
@@ -91,13 +91,13 @@ TEST_F(ProgressCsv, AFileFromBeforeTheStepDistanceReadsWithItNaN) {
   ASSERT_TRUE(rows.ok()) << rows.status().ToString();
   ASSERT_EQ(rows->size(), 1u);
   EXPECT_EQ((*rows)[0].tau_mean, 4.5);
-  EXPECT_TRUE(std::isnan((*rows)[0].step_distance_mean));
+  EXPECT_TRUE(std::isnan((*rows)[0].late_distance_mean));
   // written back (as a resume does), the row takes today's header, its missing column NaN
   ASSERT_TRUE(WriteProgressCsv(path_, *rows).ok());
   auto again = ReadProgressCsv(path_);
   ASSERT_TRUE(again.ok()) << again.status().ToString();
   EXPECT_EQ((*again)[0].tau_mean, 4.5);
-  EXPECT_TRUE(std::isnan((*again)[0].step_distance_mean));
+  EXPECT_TRUE(std::isnan((*again)[0].late_distance_mean));
 }
 
 TEST_F(ProgressCsv, AHeaderOfNoGenerationIsRefused) {
