@@ -14,8 +14,9 @@
 // at the task's control rate, drawn by MuJoCo offscreen (actor/mujoco/renderer.h: EGL, no
 // display needed) with the goal markers, and encoded by ffmpeg.
 // The planner settings are the run config's (planner { ... }) unless --set planner.* overrides
-// them, with the config's own names and range checks (they change no network; nothing else
-// of the run may be set).
+// them, with the config's own names and range checks; so is the evaluation's tau schedule
+// (eval_control.rollout_tau_max, eval.tau_one_step_lag). They change no network; nothing else
+// of the run may be set.
 // A mode name may carry "+cem". Prints one line per mode:
 //   mode=goal_sampling episodes=10 final_distance mean=0.0512 std=0.0213 plan_ms mean=14.2 fallbacks=0 wall_s=1.2
 //     late_distance mean=0.0930  (one line; the distance over each episode's second half, progress.h)
@@ -68,7 +69,7 @@ std::vector<std::string> Split(const std::string& s) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::vector<std::string> overrides;  // --set planner.*=...
+  std::vector<std::string> overrides;  // --set planner.*=..., and the evaluation's tau schedule
   auto parsed = tdm::common::ParseFlags(
       argc, argv, "tdm-eval", "Evaluates a trained run folder under plan modes (eq. 9, eq. 8, eq. 7, ...).",
       {{"--run", "the run folder (config.pbtxt + checkpoint.pb); required", ""},
@@ -95,11 +96,16 @@ int main(int argc, char** argv) {
   if (std::sscanf(flags.at("--video-size").c_str(), "%dx%d", &video_width, &video_height) != 2) {
     return Usage(fmt::format("--video-size {}: expected WIDTHxHEIGHT, e.g. 480x360", flags.at("--video-size")));
   }
+  // what changes how the episodes are acted, and no network: the planner's settings and the
+  // evaluation's tau schedule
+  constexpr const char* kEvalFields[] = {"eval_control.rollout_tau_max=", "eval.tau_one_step_lag="};
   for (const std::string& o : overrides) {
-    if (o.rfind("planner.", 0) != 0) {
+    bool allowed = o.rfind("planner.", 0) == 0;
+    for (const char* field : kEvalFields) allowed = allowed || o.rfind(field, 0) == 0;
+    if (!allowed) {
       return Usage(
-          fmt::format("--set {}: tdm-eval takes planner.* only (anything else would change the run it "
-                      "evaluates)",
+          fmt::format("--set {}: tdm-eval takes planner.*, eval_control.rollout_tau_max and eval.tau_one_step_lag "
+                      "only (anything else would change the run it evaluates)",
                       o));
     }
   }
@@ -122,6 +128,8 @@ int main(int argc, char** argv) {
                                                    run + "/config.pbtxt");
     if (!overridden.ok()) return Usage(overridden.status().message());
     config.planner = overridden->planner;
+    config.eval_control.rollout_tau_max = overridden->eval_control.rollout_tau_max;
+    config.eval.tau_one_step_lag = overridden->eval.tau_one_step_lag;
   }
   tdm::actor::Env& env = *trained.env;
   const tdm::common::EnvSpec& spec = env.spec();

@@ -107,11 +107,21 @@ echo "$got" | grep -q "mode goal_sampling cannot evaluate this run: its critic_s
 
 got=$(evaluate mb --modes model_based) || fail "model-based: $got"
 echo "$got" | grep -q "^mode=model_based episodes=3 final_distance mean=" || fail "model-based: $got"
-# --set takes planner.* only, with the config's own names and ranges
+# --set takes planner.* and the tau schedule only, with the config's own names and ranges
 got=$(evaluate tdm --modes goal_sampling --set planner.num_candidates=64) || fail "--set planner.num_candidates: $got"
 got=$(evaluate tdm --modes direct --set run.env_steps=5)
 [[ $? == 2 ]] || fail "--set run.env_steps should be refused with exit 2: $got"
-echo "$got" | grep -q "tdm-eval takes planner.\* only" || fail "--set run.env_steps message: $got"
+echo "$got" | grep -q "tdm-eval takes planner.\*, eval_control.rollout_tau_max and eval.tau_one_step_lag only" ||
+  fail "--set run.env_steps message: $got"
+# and the evaluation's tau schedule: tau 0 at every step, or the authors' one-step lag
+got=$(evaluate tdm --modes direct --set eval_control.rollout_tau_max=0 --trace "$out/tau0.csv") || fail "tau 0: $got"
+[[ $(tail -n +2 "$out/tau0.csv" | cut -d, -f4 | sort -u) == 0 ]] || fail "rollout_tau_max=0 left taus $(tail -n +2 "$out/tau0.csv" | cut -d, -f4 | sort -u | tr '\n' ' ')"
+got=$(evaluate tdm --modes direct --set eval.tau_one_step_lag=true --trace "$out/lag.csv") || fail "lag: $got"
+[[ $(awk -F, '$2 == 0 && $3 < 3 {printf "%s ", $4}' "$out/lag.csv") == "10 10 9 " ]] ||
+  fail "the lag's first taus: $(awk -F, '$2 == 0 && $3 < 3 {printf "%s ", $4}' "$out/lag.csv")"
+got=$(evaluate tdm --modes direct --set eval_control.rollout_tau_max=11)
+[[ $? == 2 ]] || fail "--set eval_control.rollout_tau_max=11 should be refused with exit 2: $got"
+echo "$got" | grep -q "eval_control.rollout_tau_max: 11" || fail "--set eval_control.rollout_tau_max=11 message: $got"
 got=$(evaluate tdm --modes direct --set planner.threads=7)
 [[ $? == 2 ]] || fail "--set planner.threads=7 should be refused with exit 2: $got"
 echo "$got" | grep -q "planner.threads: 7" || fail "--set planner.threads=7 message: $got"
