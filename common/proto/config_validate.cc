@@ -244,11 +244,11 @@ std::vector<std::string> ValidationProblems(const ExperimentConfig& c, const std
            "false: evaluation plans in process");
   CheckPlannerConfig(c.planner, "planner", &p);
   if (c.planner.stage_hand_lead != 0) {
-    // it moves pusher_stages' stage-2 hand goal and nothing else: set where no mode reads it,
-    // it would be taken for a setting that acts
-    p.Expect(c.control.mode == PlanMode::kPusherStages || c.eval_control.mode == PlanMode::kPusherStages,
-             "planner.stage_hand_lead", c.planner.stage_hand_lead,
-             "0 unless control.mode or eval_control.mode is PUSHER_STAGES (it moves that mode's stage-2 hand goal)");
+    // it moves the pusher's stage-2 hand goal and nothing else: on a task without stages it
+    // would be taken for a setting that acts. On the pusher it stays allowed under any mode, so
+    // the config that ships it takes a baseline overlay (whose policy acts without stages)
+    p.Expect(c.task.name.rfind("pusher2d", 0) == 0, "planner.stage_hand_lead", c.planner.stage_hand_lead,
+             "0 for task " + Quoted(c.task.name) + " (the pusher2d tasks' stage heuristic only)");
   }
   for (const auto& [path, net] :
        {std::pair<std::string, const NetworkConfig*>{"critic", &c.critic}, {"policy", &c.policy}}) {

@@ -148,16 +148,18 @@ TEST(ConfigIo, SeveralBadFieldsAreAllListedWithPathAndValue) {
   EXPECT_NE(m.find("19 problems"), std::string::npos) << m;
 }
 
-// the lead acts only on pusher_stages' stage 2: set without that mode, it is refused
-TEST(ConfigIo, StageHandLeadNeedsThePusherStages) {
+// the lead acts only on the pusher's stage heuristic: on another task it is refused; on the
+// pusher it is taken under any mode (a baseline overlay on pusher2d.pbtxt, which ships it)
+TEST(ConfigIo, StageHandLeadIsThePushersOnly) {
   const std::string error = ErrorOf(Parse(kMinimal, {"planner.stage_hand_lead=0.25"}));
-  EXPECT_NE(error.find("planner.stage_hand_lead: 0.25 (expected 0 unless control.mode or eval_control.mode is "
-                       "PUSHER_STAGES (it moves that mode's stage-2 hand goal))"),
+  EXPECT_NE(error.find("planner.stage_hand_lead: 0.25 (expected 0 for task \"point2d\" (the pusher2d tasks' stage "
+                       "heuristic only))"),
             std::string::npos)
       << error;
   EXPECT_TRUE(Parse(kMinimal, {"planner.stage_hand_lead=0"}).ok());
-  for (const char* mode : {"control.mode=PUSHER_STAGES", "eval_control.mode=PUSHER_STAGES"}) {
-    Result<ExperimentConfig> config = Parse(kMinimal, {"planner.stage_hand_lead=0.25", mode});
+  for (const char* mode : {"control.mode=DIRECT", "eval_control.mode=PUSHER_STAGES"}) {
+    Result<ExperimentConfig> config =  // every task name taken: this list of known tasks has no pusher
+        ParseConfigText(kMinimal, {"task.name=pusher2d", "planner.stage_hand_lead=0.25", mode}, {}, "test.pbtxt");
     ASSERT_TRUE(config.ok()) << mode << ": " << config.status().ToString();
     EXPECT_EQ(config->planner.stage_hand_lead, 0.25);
   }
