@@ -5,6 +5,7 @@
 #include <fstream>
 #include <iterator>
 #include <sstream>
+#include <string_view>
 
 #include <fmt/format.h>
 
@@ -38,7 +39,11 @@ constexpr TrailingColumn kTrailingColumns[] = {
     {"eval_late_distance_mean", &EvalRow::late_distance_mean},
 };
 constexpr int kColumns = kBaseColumns + static_cast<int>(std::size(kTrailingColumns));
-constexpr int kGenerations[] = {kBaseColumns, kBaseColumns + 9, kColumns};
+// the second generation ends with the learner's health, at tau_mean
+constexpr int kHealthColumns = 9;
+static_assert(std::string_view(kTrailingColumns[kHealthColumns - 1].name) == "tau_mean",
+              "kHealthColumns must end the second generation's columns at tau_mean");
+constexpr int kGenerations[] = {kBaseColumns, kBaseColumns + kHealthColumns, kColumns};
 // the header of a file with the first `columns` columns
 std::string HeaderOf(int columns) {
   std::string header = kBaseHeader;

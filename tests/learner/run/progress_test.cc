@@ -77,8 +77,8 @@ TEST_F(ProgressCsv, AFileFromBeforeTheHealthColumnsReadsWithNaNHealth) {
   EXPECT_TRUE(std::isnan((*rows)[0].rollout_goal_share));
 }
 
-// a file with the health columns and no per-step distance (before docs/learning_health.md §9)
-TEST_F(ProgressCsv, AFileFromBeforeTheStepDistanceReadsWithItNaN) {
+// a file with the health columns and no late distance (before docs/learning_health.md §9)
+TEST_F(ProgressCsv, AFileFromBeforeTheLateDistanceReadsWithItNaN) {
   {
     std::ofstream f(path_);
     f << "env_steps,updates,episodes,eval_final_distance_mean,eval_final_distance_std,critic_loss,policy_loss,q_mean,"
