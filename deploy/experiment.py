@@ -21,6 +21,10 @@
   the paper's numbers), over every label with runs in OUT for these seeds; OUT/wall_times.csv
   gains a row per run leg (run, the env steps it started from and reached, wall seconds, exit
   code). Plot with deploy/plot.py OUT.
+* The summary's paired differences and its every-evaluation lines compare each label against
+  the command's first label (tdm, unless --algorithms leaves it out); --reference LABEL picks
+  another, e.g. a variant against the baselines. With every run finished, the same command
+  with --reference only rewrites the summary.
 * A run folder with a checkpoint but no replay snapshot (an older tdm-train) cannot be
   continued, and the runner refuses to overwrite it (exit 2): move it aside first.
 Exit codes: 0 every run finished, 1 a run failed, 2 bad arguments, 130 interrupted.
@@ -397,6 +401,7 @@ def main():
     p.add_argument("--set", action="append", default=[], dest="sets")
     p.add_argument("--report-at", default="")
     p.add_argument("--progress-s", type=float, default=30.0)
+    p.add_argument("--reference", default="", help="the label the paired rows and every-evaluation lines compare against")
     p.add_argument("--build", default=os.environ.get("BUILD_DIR", os.path.join(ROOT, "build")))
     a = p.parse_args()
 
@@ -445,6 +450,11 @@ def main():
     if len(set(labels)) != len(labels):
         print(f"experiment: labels {','.join(labels)}: each algorithm and --variant label may appear once "
               "(two runs would share a folder)", file=sys.stderr)
+        return 2
+    if a.reference and a.reference not in labels + labels_in(out, seeds):
+        print(f"experiment: --reference {a.reference}: not a label of this command and no runs of it in {out} "
+              f"for these seeds (expected one of {', '.join(sorted(set(labels + labels_in(out, seeds))))})",
+              file=sys.stderr)
         return 2
     # the learner threads per run, unless --set gives them (a --set run.threads wins, as every --set does)
     threads = [] if any(s.startswith("run.threads=") for s in a.sets) else [f"run.threads={2 if a.jobs == 1 else 1}"]
@@ -559,6 +569,8 @@ def main():
     report_at = [int(x) for x in a.report_at.split(",") if x] or [a.env_steps]
     # every label with runs in OUT for these seeds, not only this command's
     labels += [label for label in labels_in(out, seeds) if label not in labels]
+    if a.reference:  # checked above: a label of this command or of runs already in OUT
+        labels = [a.reference] + [label for label in labels if label != a.reference]
     for line in summarise(out, labels, seeds, a.env_steps, report_at, a.task):
         print(line)
     if interrupted:

@@ -56,6 +56,16 @@ PY
 )
 grep -qxF -- "$want" "$out/summary.md" || fail "every-evaluation line: want '$want', got '$(grep "^- tdm below" "$out/summary.md")'"
 [[ $want == "- tdm below dense at "*" of 2 evaluations"* ]] || fail "every-evaluation line compares $want"
+# --reference turns the comparison round: the same runs (all kept), dense against tdm
+again=$(run 300 --reference dense) || fail "runner with --reference dense: exit $?: $again"
+[[ $again == *"tdm_s0 already finished, kept"* ]] || fail "--reference reran a finished run: $again"
+grep -q "^| tdm - dense | " "$out/summary.md" || fail "--reference dense: no 'tdm - dense' row: $(grep ' - ' "$out/summary.md")"
+grep -q "^- dense below tdm at [0-9]* of 2 evaluations" "$out/summary.md" ||
+  fail "--reference dense: every-evaluation line: $(grep '^- ' "$out/summary.md")"
+bad=$(run 300 --reference nope 2>&1); code=$?
+[[ $code == 2 && $bad == *"--reference nope: not a label"*"expected one of dense, tdm"* ]] ||
+  fail "--reference nope: exit $code: $bad"
+run >/dev/null || fail "runner exit $? rewriting the summary against tdm"
 # each run folder holds one replay snapshot, named by its insert count
 for name in tdm_s0 dense_s1; do
   snaps=$(cd "$out/$name" && ls replay.*snapshot)
