@@ -451,11 +451,12 @@ def main():
         print(f"experiment: labels {','.join(labels)}: each algorithm and --variant label may appear once "
               "(two runs would share a folder)", file=sys.stderr)
         return 2
-    if a.reference and a.reference not in labels + labels_in(out, seeds):
-        print(f"experiment: --reference {a.reference}: not a label of this command and no runs of it in {out} "
-              f"for these seeds (expected one of {', '.join(sorted(set(labels + labels_in(out, seeds))))})",
-              file=sys.stderr)
-        return 2
+    if a.reference:
+        known = sorted(set(labels + labels_in(out, seeds)))
+        if a.reference not in known:
+            print(f"experiment: --reference {a.reference}: not a label of this command and no runs of it in {out} "
+                  f"for these seeds (expected one of {', '.join(known)})", file=sys.stderr)
+            return 2
     # the learner threads per run, unless --set gives them (a --set run.threads wins, as every --set does)
     threads = [] if any(s.startswith("run.threads=") for s in a.sets) else [f"run.threads={2 if a.jobs == 1 else 1}"]
     queue = []
