@@ -114,6 +114,104 @@ Status CheckOuNoiseState(const proto::Checkpoint& c, int action_dim) {
   return OkStatus();
 }
 
+// The update statistics since the last progress row: counts a run could have reached (at most
+// its updates), shares within their counts, norms, losses and ages not negative, and no mean
+// beyond kMaxStatisticMean. A sum may be non-finite only in a run that has had a non-finite
+// update (whose statistics the straight run's row holds too). A file that breaks one was
+// edited: it is refused, naming the field, rather than let into the next progress row.
+constexpr double kMaxStatisticMean = 1e12;
+
+Status CheckUpdateAverages(const proto::Checkpoint& c, const common::ExperimentConfig& config) {
+  if (!c.has_update_averages()) return OkStatus();
+  const proto::UpdateAveragesState& a = c.update_averages();
+  const int64_t max_updates = c.env_steps() * static_cast<int64_t>(config.updates_per_env_step);
+  auto bad = [](const char* field, double value, const std::string& expected) {
+    return InvalidArgumentError(fmt::format("checkpoint update_averages.{}: {}, expected {}", field, value, expected));
+  };
+  if (a.count() < 0 || a.count() > max_updates)
+    return bad("count", static_cast<double>(a.count()),
+               fmt::format("in [0, {}] (the run's updates at most)", max_updates));
+  if (a.health_count() < 0 || a.health_count() > a.count())
+    return bad("health_count", static_cast<double>(a.health_count()), fmt::format("in [0, count {}]", a.count()));
+  struct Sum {
+    const char* field;
+    double value;
+    int64_t n;   // the count it sums over
+    double low;  // per sample
+    double high;
+  };
+  constexpr double kAny = kMaxStatisticMean;
+  const bool had_nonfinite = c.critic_nonfinite() > 0 || c.policy_nonfinite() > 0;
+  const double max_age = static_cast<double>(std::max(c.replay_inserted(), c.env_steps()));
+  const Sum sums[] = {
+      {"critic_loss_sum", a.critic_loss_sum(), a.count(), 0, kAny},
+      {"policy_loss_sum", a.policy_loss_sum(), a.count(), -kAny, kAny},
+      {"q_sum", a.q_sum(), a.count(), -kAny, kAny},
+      {"target_sum", a.target_sum(), a.health_count(), -kAny, kAny},
+      {"critic_grad_sum", a.critic_grad_sum(), a.health_count(), 0, kAny},
+      {"policy_grad_sum", a.policy_grad_sum(), a.health_count(), 0, kAny},
+      {"saturated_sum", a.saturated_sum(), a.health_count(), 0, 1},
+      {"at_bound_sum", a.at_bound_sum(), a.health_count(), 0, 1},
+      {"age_sum", a.age_sum(), a.health_count(), 0, std::max(1.0, max_age)},
+      {"rollout_sum", a.rollout_sum(), a.health_count(), 0, 1},
+      {"tau_sum", a.tau_sum(), a.health_count(), 0, kAny},
+  };
+  for (const Sum& s : sums) {
+    const double n = static_cast<double>(s.n);
+    if (!std::isfinite(s.value) && had_nonfinite) continue;
+    if (!std::isfinite(s.value) || s.value < s.low * n || s.value > s.high * n) {
+      return bad(s.field, s.value,
+                 fmt::format("in [{} x {}, {} x {}] (its count times the per-update range; non-finite only after a "
+                             "non-finite update, and the run has had none)",
+                             s.low, s.n, s.high, s.n));
+    }
+  }
+  const bool q_min_ok = a.health_count() == 0 ? std::isnan(a.q_min())
+                                              : (!std::isfinite(a.q_min()) && had_nonfinite) ||
+                                                    (std::isfinite(a.q_min()) && std::abs(a.q_min()) <= kAny);
+  if (!q_min_ok) {
+    return bad("q_min", a.q_min(),
+               a.health_count() == 0 ? "NaN (no health sample yet)" : fmt::format("finite and within {}", kAny));
+  }
+  return OkStatus();
+}
+
+void SaveUpdateAverages(const UpdateAverages& in, proto::UpdateAveragesState* out) {
+  out->set_critic_loss_sum(in.critic_loss_sum);
+  out->set_policy_loss_sum(in.policy_loss_sum);
+  out->set_q_sum(in.q_sum);
+  out->set_count(in.count);
+  out->set_q_min(in.q_min);
+  out->set_target_sum(in.target_sum);
+  out->set_critic_grad_sum(in.critic_grad_sum);
+  out->set_policy_grad_sum(in.policy_grad_sum);
+  out->set_saturated_sum(in.saturated_sum);
+  out->set_at_bound_sum(in.at_bound_sum);
+  out->set_age_sum(in.age_sum);
+  out->set_rollout_sum(in.rollout_sum);
+  out->set_tau_sum(in.tau_sum);
+  out->set_health_count(in.health_count);
+}
+
+UpdateAverages LoadUpdateAverages(const proto::UpdateAveragesState& in) {
+  UpdateAverages out;
+  out.critic_loss_sum = in.critic_loss_sum();
+  out.policy_loss_sum = in.policy_loss_sum();
+  out.q_sum = in.q_sum();
+  out.count = in.count();
+  out.q_min = in.q_min();
+  out.target_sum = in.target_sum();
+  out.critic_grad_sum = in.critic_grad_sum();
+  out.policy_grad_sum = in.policy_grad_sum();
+  out.saturated_sum = in.saturated_sum();
+  out.at_bound_sum = in.at_bound_sum();
+  out.age_sum = in.age_sum();
+  out.rollout_sum = in.rollout_sum();
+  out.tau_sum = in.tau_sum();
+  out.health_count = in.health_count();
+  return out;
+}
+
 Status CheckNetwork(const std::string& name, const proto::NetworkState& in, const common::Mlp& net) {
   const std::vector<int> expected = Widths(net);
   const std::vector<int> got(in.layer_widths().begin(), in.layer_widths().end());
@@ -291,6 +389,7 @@ Status WriteCheckpoint(const std::string& path, const TdmLearner& learner, const
   ckpt.set_rejected_episodes(extras.rejected_episodes);
   ckpt.set_open_episode_steps(extras.open_episode_steps);
   for (double x : extras.ou_noise_state) ckpt.add_ou_noise_state(x);
+  SaveUpdateAverages(extras.update_averages, ckpt.mutable_update_averages());
   if (dynamics != nullptr) {
     TDM_CHECK(dynamics->has_stats(), "WriteCheckpoint: the dynamics model has no normalisation yet");
     SaveDynamics(*dynamics, ckpt.mutable_dynamics());
@@ -357,6 +456,7 @@ Status ReadCheckpoint(const std::string& path, TdmLearner* learner, CheckpointEx
   // validate everything before changing anything
   TDM_RETURN_IF_ERROR(CheckCounters(ckpt, learner->config(), learner->spec().horizon));
   TDM_RETURN_IF_ERROR(CheckOuNoiseState(ckpt, learner->spec().action_dim));
+  TDM_RETURN_IF_ERROR(CheckUpdateAverages(ckpt, learner->config()));
   TDM_RETURN_IF_ERROR(CheckNetwork("policy", ckpt.policy(), learner->trained_policy()));
   TDM_RETURN_IF_ERROR(CheckNetwork("critic", ckpt.critic(), learner->trained_critic()));
   const bool twin = learner->trained_critic2() != nullptr;
@@ -410,6 +510,7 @@ Status ReadCheckpoint(const std::string& path, TdmLearner* learner, CheckpointEx
   extras->rejected_episodes = ckpt.rejected_episodes();
   extras->open_episode_steps = ckpt.open_episode_steps();
   extras->ou_noise_state.assign(ckpt.ou_noise_state().begin(), ckpt.ou_noise_state().end());
+  extras->update_averages = ckpt.has_update_averages() ? LoadUpdateAverages(ckpt.update_averages()) : UpdateAverages{};
   return OkStatus();
 }
 

@@ -10,6 +10,7 @@
 #include "common/config.h"
 #include "common/status.h"
 #include "learner/dynamics_learner.h"
+#include "learner/run/progress.h"
 #include "learner/tdm_learner.h"
 
 namespace tdm::learner {
@@ -32,6 +33,8 @@ struct CheckpointExtras {
   int64_t rejected_episodes = 0;
   int64_t open_episode_steps = 0;
   std::vector<double> ou_noise_state;  // the rollout's exploration noise ("" = none saved)
+  // the update statistics since the last progress row (empty in older checkpoints)
+  UpdateAverages update_averages;
   // read back only: the spec's model_fingerprint when the checkpoint was written ("" = none)
   std::string model_fingerprint;
 };

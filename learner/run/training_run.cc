@@ -99,6 +99,8 @@ Result<CheckpointExtras> TrainingRun::Resume() {
     TDM_RETURN_IF_ERROR(eval_controller_->planner()->RestoreRngState(extras.eval_planner_rng_state));
   }
   rejected_episodes_ = extras.rejected_episodes;
+  // the updates since the last row, so the next row averages what a run that never stopped would
+  averages_ = extras.update_averages;
   // the curve up to the checkpoint; rows written after it are measured again
   const std::string csv = options_.run_dir + "/progress.csv";
   TDM_ASSIGN_OR_RETURN(std::vector<EvalRow> rows, ReadProgressCsv(csv));
@@ -197,6 +199,7 @@ Status TrainingRun::SaveCheckpoint(CheckpointExtras extras) {
   extras.eval_rng_state = eval_rng_.SaveState();
   extras.replay_inserted = replay_.total_inserted();
   extras.rejected_episodes = rejected_episodes_;
+  extras.update_averages = averages_;
   if (eval_controller_->planner() != nullptr)
     extras.eval_planner_rng_state = eval_controller_->planner()->SaveRngState();
   // the snapshot first, under its own name: a crash at any point leaves a checkpoint on

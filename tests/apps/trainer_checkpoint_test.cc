@@ -146,6 +146,28 @@ TEST_F(TrainerTest, CorruptedOrNonFiniteCheckpointsAreRefused) {
       {[](proto::Checkpoint* c) { c->set_episodes(-1); }, "episodes: -1"},
       {[](proto::Checkpoint* c) { c->set_replay_inserted(c->env_steps() + 1); }, "replay_inserted: 101"},
       {[](proto::Checkpoint* c) { c->set_open_episode_steps(25); }, "open_episode_steps: 25"},
+      {[](proto::Checkpoint* c) { c->mutable_update_averages()->set_count(501); }, "update_averages.count: 501"},
+      {[](proto::Checkpoint* c) {
+         auto* a = c->mutable_update_averages();
+         a->set_count(2);
+         a->set_health_count(3);
+       },
+       "update_averages.health_count: 3"},
+      {[](proto::Checkpoint* c) {
+         auto* a = c->mutable_update_averages();
+         a->set_count(1);
+         a->set_health_count(1);
+         a->set_q_min(-1);
+         a->set_saturated_sum(2);  // a share of 2 over one update
+       },
+       "update_averages.saturated_sum: 2"},
+      {[](proto::Checkpoint* c) {
+         auto* a = c->mutable_update_averages();
+         a->set_count(1);
+         a->set_critic_loss_sum(std::numeric_limits<double>::quiet_NaN());  // the run had no non-finite update
+       },
+       "update_averages.critic_loss_sum: nan"},
+      {[](proto::Checkpoint* c) { c->mutable_update_averages()->set_q_min(-5); }, "update_averages.q_min: -5"},
   };
   const std::string crafted_path = (dir_ / "crafted.pb").string();
   for (const auto& [edit, expected] : crafted) {
@@ -220,19 +242,33 @@ TEST_F(TrainerTest, ResumedRunMatchesTheUninterruptedOne) {
   }
   EXPECT_EQ(snapshots, std::vector<std::string>{"replay.600.snapshot"});
 
-  // a first leg that ends inside an episode (310, horizon 25) keeps its checkpoint at the
-  // last boundary (300), so the extension still equals the straight run, row for row
+  // a first leg that ends inside an episode (340, horizon 25) keeps its checkpoint at the
+  // last boundary (325, between two rows), so the extension still equals the straight run, row
+  // for row, the update statistics of the row after the checkpoint (300-400) included
   config.run.name = "odd";
-  config.run.env_steps = 310;
+  config.run.env_steps = 340;
   ASSERT_TRUE(MakeTrainer(config)->Run().ok());
   config.run.env_steps = 600;
   auto extended = MakeTrainer(config);
   const Status extended_status = extended->Run(/*resume=*/true);
   ASSERT_TRUE(extended_status.ok()) << extended_status.ToString();
-  ASSERT_EQ(extended->rows().size(), straight->rows().size()) << "the 310 row is redone past, not kept";
+  ASSERT_EQ(extended->rows().size(), straight->rows().size()) << "the 340 row is redone past, not kept";
   for (size_t i = 0; i < straight->rows().size(); ++i) {
-    EXPECT_EQ(extended->rows()[i].env_steps, straight->rows()[i].env_steps) << "row " << i;
-    EXPECT_NEAR(extended->rows()[i].final_distance_mean, straight->rows()[i].final_distance_mean, 1e-6) << "row " << i;
+    const EvalRow& a = straight->rows()[i];
+    const EvalRow& b = extended->rows()[i];
+    EXPECT_EQ(a.env_steps, b.env_steps) << "row " << i;
+    EXPECT_NEAR(a.final_distance_mean, b.final_distance_mean, 1e-6) << "row " << i;
+    EXPECT_NEAR(a.critic_loss, b.critic_loss, 5e-6 * std::abs(a.critic_loss)) << "row " << i;
+    EXPECT_NEAR(a.q_mean, b.q_mean, 5e-6 * std::abs(a.q_mean)) << "row " << i;
+    for (auto [x, y] : {std::pair{a.q_min, b.q_min}, std::pair{a.critic_grad_norm, b.critic_grad_norm},
+                        std::pair{a.pre_tanh_saturated, b.pre_tanh_saturated},
+                        std::pair{a.replay_age_mean, b.replay_age_mean}, std::pair{a.tau_mean, b.tau_mean}}) {
+      if (std::isnan(x)) {
+        EXPECT_TRUE(std::isnan(y)) << "row " << i;
+      } else {
+        EXPECT_NEAR(x, y, 1e-5 * std::abs(x)) << "row " << i;
+      }
+    }
   }
   EXPECT_EQ(extended->learner().policy().params(), straight->learner().policy().params());
   // progress.csv holds the whole curve once
