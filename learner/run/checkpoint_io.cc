@@ -159,11 +159,12 @@ Status CheckUpdateAverages(const proto::Checkpoint& c, const common::ExperimentC
   for (const Sum& s : sums) {
     const double n = static_cast<double>(s.n);
     if (!std::isfinite(s.value) && had_nonfinite) continue;
-    if (!std::isfinite(s.value) || s.value < s.low * n || s.value > s.high * n) {
+    if (!std::isfinite(s.value)) {
+      return bad(s.field, s.value, "finite (the run has had no non-finite update)");
+    }
+    if (s.value < s.low * n || s.value > s.high * n) {
       return bad(s.field, s.value,
-                 fmt::format("in [{} x {}, {} x {}] (its count times the per-update range; non-finite only after a "
-                             "non-finite update, and the run has had none)",
-                             s.low, s.n, s.high, s.n));
+                 fmt::format("in [{} x {}, {} x {}] (its count times the per-update range)", s.low, s.n, s.high, s.n));
     }
   }
   const bool q_min_ok = a.health_count() == 0 ? std::isnan(a.q_min())
