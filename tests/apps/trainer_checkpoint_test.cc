@@ -34,6 +34,30 @@ using trainer_testing::Point2dConfig;
 using trainer_testing::TrainerTest;
 namespace {
 
+// Row i of a resumed run against the same row of the uninterrupted one: the counters exactly,
+// the evaluation and the update statistics to the csv's 6 digits (rows before the resume were
+// read back from it); a column with no value (NaN) must have none in both.
+void ExpectSameRow(const EvalRow& a, const EvalRow& b, size_t i) {
+  EXPECT_EQ(a.env_steps, b.env_steps) << "row " << i;
+  EXPECT_EQ(a.updates, b.updates) << "row " << i;
+  EXPECT_EQ(a.episodes, b.episodes) << "row " << i;
+  EXPECT_EQ(a.replay_size, b.replay_size) << "row " << i;
+  EXPECT_NEAR(a.final_distance_mean, b.final_distance_mean, 1e-6) << "row " << i;
+  EXPECT_NEAR(a.critic_loss, b.critic_loss, 5e-6 * std::abs(a.critic_loss)) << "row " << i;
+  EXPECT_NEAR(a.q_mean, b.q_mean, 5e-6 * std::abs(a.q_mean)) << "row " << i;
+  for (auto [x, y] :
+       {std::pair{a.q_min, b.q_min}, std::pair{a.critic_grad_norm, b.critic_grad_norm},
+        std::pair{a.policy_grad_norm, b.policy_grad_norm}, std::pair{a.pre_tanh_saturated, b.pre_tanh_saturated},
+        std::pair{a.replay_age_mean, b.replay_age_mean}, std::pair{a.tau_mean, b.tau_mean},
+        std::pair{a.late_distance_mean, b.late_distance_mean}}) {
+    if (std::isnan(x)) {
+      EXPECT_TRUE(std::isnan(y)) << "row " << i;
+    } else {
+      EXPECT_NEAR(x, y, 1e-5 * std::abs(x)) << "row " << i;
+    }
+  }
+}
+
 // `config` (run.name N) run straight to 400 env steps as N_straight, and as N_legs in two legs:
 // 200 steps, then --resume to 400; evaluations and checkpoints every 100. Nulls if a leg fails.
 std::pair<std::unique_ptr<Trainer>, std::unique_ptr<Trainer>> StraightAndInTwoLegs(common::ExperimentConfig config) {
@@ -213,25 +237,7 @@ TEST_F(TrainerTest, ResumedRunMatchesTheUninterruptedOne) {
   ASSERT_TRUE(status.ok()) << status.ToString();
 
   ASSERT_EQ(resumed->rows().size(), straight->rows().size());
-  for (size_t i = 0; i < straight->rows().size(); ++i) {
-    const EvalRow& a = straight->rows()[i];
-    const EvalRow& b = resumed->rows()[i];
-    EXPECT_EQ(a.env_steps, b.env_steps) << "row " << i;
-    EXPECT_EQ(a.updates, b.updates) << "row " << i;
-    EXPECT_EQ(a.episodes, b.episodes) << "row " << i;
-    EXPECT_EQ(a.replay_size, b.replay_size) << "row " << i;
-    EXPECT_NEAR(a.final_distance_mean, b.final_distance_mean, 1e-6) << "row " << i;  // csv precision before 300
-    EXPECT_NEAR(a.critic_loss, b.critic_loss, 5e-6 * std::abs(a.critic_loss)) << "row " << i;  // csv: 6 digits
-    for (auto [x, y] : {std::pair{a.q_min, b.q_min}, std::pair{a.policy_grad_norm, b.policy_grad_norm},
-                        std::pair{a.replay_age_mean, b.replay_age_mean}, std::pair{a.tau_mean, b.tau_mean},
-                        std::pair{a.late_distance_mean, b.late_distance_mean}}) {
-      if (std::isnan(x)) {
-        EXPECT_TRUE(std::isnan(y)) << "row " << i;
-      } else {
-        EXPECT_NEAR(x, y, 1e-5 * std::abs(x)) << "row " << i;  // csv precision (6 digits) before the resume
-      }
-    }
-  }
+  for (size_t i = 0; i < straight->rows().size(); ++i) ExpectSameRow(straight->rows()[i], resumed->rows()[i], i);
   EXPECT_EQ(resumed->learner().policy().params(), straight->learner().policy().params());
   EXPECT_EQ(resumed->learner().critic_optimizer().m(), straight->learner().critic_optimizer().m());
   // its checkpoints replaced the stray and the old snapshot: one is left, the last one's
@@ -253,23 +259,7 @@ TEST_F(TrainerTest, ResumedRunMatchesTheUninterruptedOne) {
   const Status extended_status = extended->Run(/*resume=*/true);
   ASSERT_TRUE(extended_status.ok()) << extended_status.ToString();
   ASSERT_EQ(extended->rows().size(), straight->rows().size()) << "the 340 row is redone past, not kept";
-  for (size_t i = 0; i < straight->rows().size(); ++i) {
-    const EvalRow& a = straight->rows()[i];
-    const EvalRow& b = extended->rows()[i];
-    EXPECT_EQ(a.env_steps, b.env_steps) << "row " << i;
-    EXPECT_NEAR(a.final_distance_mean, b.final_distance_mean, 1e-6) << "row " << i;
-    EXPECT_NEAR(a.critic_loss, b.critic_loss, 5e-6 * std::abs(a.critic_loss)) << "row " << i;
-    EXPECT_NEAR(a.q_mean, b.q_mean, 5e-6 * std::abs(a.q_mean)) << "row " << i;
-    for (auto [x, y] : {std::pair{a.q_min, b.q_min}, std::pair{a.critic_grad_norm, b.critic_grad_norm},
-                        std::pair{a.pre_tanh_saturated, b.pre_tanh_saturated},
-                        std::pair{a.replay_age_mean, b.replay_age_mean}, std::pair{a.tau_mean, b.tau_mean}}) {
-      if (std::isnan(x)) {
-        EXPECT_TRUE(std::isnan(y)) << "row " << i;
-      } else {
-        EXPECT_NEAR(x, y, 1e-5 * std::abs(x)) << "row " << i;
-      }
-    }
-  }
+  for (size_t i = 0; i < straight->rows().size(); ++i) ExpectSameRow(straight->rows()[i], extended->rows()[i], i);
   EXPECT_EQ(extended->learner().policy().params(), straight->learner().policy().params());
   // progress.csv holds the whole curve once
   auto csv = ReadProgressCsv((dir_ / "moved" / "legs" / "progress.csv").string());
