@@ -727,6 +727,15 @@ TEST(ConfigIo, EveryTaskTakesEveryAlgorithmOverlay) {
         EXPECT_TRUE(config->critic.layer_norm) << task << " + " << name;
         EXPECT_FALSE(config->optim.twin_critics) << task << " + " << name;
       }
+      if (algorithm == Algorithm::kHer || algorithm == Algorithm::kDdpgSparse) {
+        // the authors' sparse baselines copied their targets every 1000 env steps
+        // (docs/reference.md §1.4); appendix A's polyak 0.95 lets HER's critic diverge
+        EXPECT_EQ(config->optim.target_update, TargetUpdate::kHard) << task << " + " << name;
+        EXPECT_EQ(config->optim.hard_update_period, 1000 * config->updates_per_env_step) << task << " + " << name;
+      } else if (algorithm == Algorithm::kDdpg) {
+        EXPECT_EQ(config->optim.target_update, TargetUpdate::kPolyak) << task << " + " << name;
+        EXPECT_EQ(config->optim.polyak, 0.999) << task << " + " << name;
+      }
       if (algorithm == Algorithm::kTdm) {
         EXPECT_GT(config->relabel.tau_max, 0) << task << " + " << name << " keeps the task's horizon";
       } else {
