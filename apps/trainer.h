@@ -66,6 +66,7 @@ class Trainer {
   const std::string& run_dir() const { return run_->run_dir(); }
   const learner::TdmLearner& learner() const { return run_->tdm(); }
   const learner::DynamicsLearner* dynamics() const { return run_->dynamics(); }  // MODEL_BASED only
+  int64_t critic_out_of_range_rows() const { return run_->critic_out_of_range_rows(); }
 
  private:
   Trainer(const common::ExperimentConfig& config, std::unique_ptr<actor::Env> env);

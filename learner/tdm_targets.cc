@@ -1,6 +1,8 @@
 #include "learner/tdm_targets.h"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace tdm::learner {
 
@@ -44,6 +46,17 @@ float BaselineRewardOf(const Eigen::VectorXf& next_observation, const Eigen::Vec
   const float distance = static_cast<float>(common::MetricDistance(spec.goal, next_achieved_goal, goal));
   if (reward.sparse) return distance <= reward.threshold ? 0.0f : -reward.scale;
   return -reward.scale * distance;
+}
+
+double LargestReturn(const common::ExperimentConfig& config, const common::EnvSpec& spec) {
+  // only the dense baseline reward on a shaped task can be positive: -d_h + bonus - d_o at
+  // d_h = d_o = 0
+  const bool shaped = config.algorithm != common::Algorithm::kTdm && !common::HasSparseReward(config.algorithm) &&
+                      spec.shaped_reward.enabled;
+  const double best_step = shaped ? config.optim.reward_scale * std::max(0.0, spec.shaped_reward.bonus) : 0.0;
+  if (best_step == 0.0) return 0.0;
+  if (config.optim.discount >= 1.0) return std::numeric_limits<double>::infinity();
+  return best_step / (1.0 - config.optim.discount);
 }
 
 void ComputeBaselineLabels(const Batch& batch, const common::EnvSpec& spec, const BaselineReward& reward,

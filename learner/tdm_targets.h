@@ -46,6 +46,13 @@ float BaselineRewardOf(const Eigen::VectorXf& next_observation, const Eigen::Vec
 void ComputeBaselineLabels(const Batch& batch, const common::EnvSpec& spec, const BaselineReward& reward,
                            Eigen::MatrixXf* rewards, Eigen::VectorXf* done);
 
+// The largest return any state, action and goal can have under `config`'s rewards on `spec`
+// [critic output units]: the ceiling a sound critic's Q stays under. 0 where no reward is
+// positive (TDM's labels, the baselines' minus-distance and sparse rewards); where a shaped
+// reward pays a bonus, the bonus at every step, scale * bonus / (1 - discount), or +infinity at
+// discount 1. A batch Q mean above it means the critic is diverging (docs/learning_health.md §12).
+double LargestReturn(const common::ExperimentConfig& config, const common::EnvSpec& spec);
+
 // y = reward + (1 - done) * gamma * next_q, `done` broadcast over the rows.
 void TdTargets(const Eigen::MatrixXf& reward, const Eigen::VectorXf& done, const Eigen::MatrixXf& next_q, float gamma,
                Eigen::MatrixXf* y);

@@ -11,6 +11,7 @@
 #include "learner/run/atomic_file.h"
 #include "learner/run/replay_snapshot.h"
 #include "learner/run/run_folder.h"
+#include "learner/tdm_targets.h"
 
 namespace tdm::learner {
 namespace {
@@ -53,6 +54,7 @@ Result<std::unique_ptr<TrainingRun>> TrainingRun::Create(const common::Experimen
   }
   run->eval_policy_ = std::make_unique<actor::Policy>(spec, run->tdm_->policy());
   TDM_ASSIGN_OR_RETURN(run->eval_controller_, EvalController::Create(config, spec));
+  run->largest_return_ = LargestReturn(config, spec);
   run->start_s_ = run->last_row_s_ = NowSeconds();
   return run;
 }
@@ -189,7 +191,26 @@ Status TrainingRun::Evaluate(const RunPosition& at) {
   common::Logger(options_.log_name)
       ->info("eval at {} env steps ({} updates): final distance {:.4f} +- {:.4f} over {} episodes", row.env_steps,
              row.updates, row.final_distance_mean, row.final_distance_std, config_.eval.episodes);
+  CheckCriticRange(row);
   return OkStatus();
+}
+
+void TrainingRun::CheckCriticRange(const EvalRow& row) {
+  // an untrained critic's outputs scatter around 0 by a fraction of a reward unit; one unit
+  // above the ceiling is no longer noise
+  const bool out = row.q_mean > largest_return_ + config_.optim.reward_scale;
+  if (out) ++critic_out_of_range_rows_;
+  if (out && !critic_out_of_range_) {
+    common::Logger(options_.log_name)
+        ->warn(
+            "critic diverging at {} env steps: batch Q mean {:.4g}, above {:.4g}, the largest return this "
+            "task's rewards allow (docs/learning_health.md §12)",
+            row.env_steps, row.q_mean, largest_return_);
+  } else if (!out && critic_out_of_range_) {
+    common::Logger(options_.log_name)
+        ->info("critic back in range at {} env steps: batch Q mean {:.4g}", row.env_steps, row.q_mean);
+  }
+  critic_out_of_range_ = out;
 }
 
 Status TrainingRun::SaveCheckpoint(CheckpointExtras extras) {

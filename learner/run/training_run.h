@@ -108,12 +108,17 @@ class TrainingRun {
   const std::vector<EvalRow>& rows() const { return rows_; }
   const UpdateAverages& averages() const { return averages_; }  // since the last row
   int64_t rejected_episodes() const { return rejected_episodes_; }
+  // Rows of this process whose batch Q mean is above LargestReturn (learner/tdm_targets.h) by
+  // more than one reward unit (reward_scale): the critic is diverging. Each first such row after
+  // one in range is logged as a warning.
+  int64_t critic_out_of_range_rows() const { return critic_out_of_range_rows_; }
   const actor::Env* eval_env() const { return eval_env_.get(); }
 
  private:
   TrainingRun(const common::ExperimentConfig& config, const common::EnvSpec& spec, const TrainingRunOptions& options,
               std::unique_ptr<actor::Env> eval_env);
   Status WriteConfigFile() const;
+  void CheckCriticRange(const EvalRow& row);  // counts and logs a diverging critic
   Result<CheckpointExtras> Resume();
 
   common::ExperimentConfig config_;
@@ -133,7 +138,10 @@ class TrainingRun {
   std::vector<EvalRow> rows_;
   UpdateAverages averages_;
   int64_t rejected_episodes_ = 0;
-  int64_t episodes_stored_ = 0;  // by this process (for the normalisation)
+  double largest_return_ = 0;  // LargestReturn(config_, spec_)
+  int64_t critic_out_of_range_rows_ = 0;
+  bool critic_out_of_range_ = false;  // at the last row
+  int64_t episodes_stored_ = 0;       // by this process (for the normalisation)
   double start_s_ = 0, last_row_s_ = 0;
   double wall_offset_ = 0;  // wall seconds of the run before a resume
   int64_t last_row_updates_ = 0, last_row_steps_ = 0;

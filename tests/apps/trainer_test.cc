@@ -149,6 +149,32 @@ TEST_F(TrainerTest, BaselinesLearnPoint2d) {
   EXPECT_LT(her, sparse);
 }
 
+// A diverging critic is counted and logged: HER with appendix A's polyak 0.95 on the reacher,
+// whose batch Q mean passes 1000 in the first 1000 env steps (RESULTS §62), where HER's
+// rewards (-1 or 0) allow no return above 0. With the overlay's hard targets, as the authors
+// ran HER, the same run stays in range. Seed 0; tolerance: the critic's ceiling plus one reward unit.
+TEST_F(TrainerTest, ADivergingCriticIsCountedAndTheAuthorsHerStaysInRange) {
+  auto run = [&](const std::string& name, std::vector<std::string> sets) {
+    sets.insert(sets.end(), {"run.output_dir=" + dir_.string(), "run.name=" + name, "run.env_steps=1000",
+                             "eval.every_env_steps=1000", "eval.episodes=2"});
+    const std::string configs = std::string(TDM_SOURCE_DIR) + "/deploy/configs/";
+    auto config = common::LoadConfigFiles({configs + "reacher7dof.pbtxt", configs + "algorithms/her.pbtxt"}, sets,
+                                          actor::TaskNames());
+    EXPECT_TRUE(config.ok()) << config.status().ToString();
+    auto trainer = MakeTrainer(*config);
+    EXPECT_TRUE(trainer->Run().ok());
+    std::printf("%s: batch Q mean %.4g at %lld env steps\n", name.c_str(), trainer->rows().back().q_mean,
+                static_cast<long long>(trainer->rows().back().env_steps));
+    return std::make_pair(trainer->rows().back().q_mean, trainer->critic_out_of_range_rows());
+  };
+  const auto [polyak_q, polyak_out] = run("her_polyak", {"optim.target_update=POLYAK", "optim.polyak=0.95"});
+  EXPECT_GT(polyak_q, 1.0);
+  EXPECT_EQ(polyak_out, 1);  // the 1000-step row; the one at 0 has no updates
+  const auto [hard_q, hard_out] = run("her_hard", {});
+  EXPECT_LE(hard_q, 0.0);
+  EXPECT_EQ(hard_out, 0);
+}
+
 // The model-based baseline on point2d: 20 random episodes fix the normalisation, then a
 // delta-state MLP trains one step per env step and MPC (512 random sequences x 15 steps through
 // it) explores and evaluates. Seed 0, 1500 env steps (fewer planner sequences than the paper's

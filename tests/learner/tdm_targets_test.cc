@@ -1,6 +1,7 @@
 #include "learner/tdm_targets.h"
 
 #include <cmath>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -109,6 +110,30 @@ TEST(BaselineLabels, DenseAndSparseRewardsOnTheMetricDims) {
   EXPECT_FLOAT_EQ(reward(0, 0), -2.0f);  // sparse: -scale outside the threshold
   EXPECT_FLOAT_EQ(reward(0, 1), 0.0f);   // 0.02 <= 0.05: reached
   EXPECT_FLOAT_EQ(reward(0, 2), 0.0f);
+}
+
+// The ceiling of a sound critic: no reward of TDM or of the distance and sparse baselines is
+// positive; the shaped reward's best step is its bonus, paid at every step.
+TEST(LargestReturn, ZeroUnlessAShapedBonusCanBePaid) {
+  common::ExperimentConfig config;
+  config.optim.reward_scale = 3;
+  config.optim.discount = 0.99;
+  common::EnvSpec spec;
+  for (const auto a : {common::Algorithm::kTdm, common::Algorithm::kDdpg, common::Algorithm::kDdpgSparse,
+                       common::Algorithm::kHer, common::Algorithm::kModelBased}) {
+    config.algorithm = a;
+    EXPECT_EQ(LargestReturn(config, spec), 0.0) << static_cast<int>(a);
+  }
+  spec.shaped_reward.enabled = true;
+  spec.shaped_reward.bonus = 2;
+  config.algorithm = common::Algorithm::kDdpg;
+  EXPECT_NEAR(LargestReturn(config, spec), 3 * 2 / 0.01, 1e-6);
+  config.optim.discount = 1;
+  EXPECT_EQ(LargestReturn(config, spec), std::numeric_limits<double>::infinity());
+  for (const auto a : {common::Algorithm::kTdm, common::Algorithm::kDdpgSparse, common::Algorithm::kHer}) {
+    config.algorithm = a;  // their rewards ignore the shaping
+    EXPECT_EQ(LargestReturn(config, spec), 0.0) << static_cast<int>(a);
+  }
 }
 
 // The shaped reward of a baseline env (the pusher's, docs/reference.md §5.5): DDPG's dense reward
