@@ -126,9 +126,7 @@ TdmLearner::TdmLearner(const common::EnvSpec& spec, const common::ExperimentConf
       folded_policy_(policy_),
       folded_critic_(critic_) {
   tdm_ = common::IsTdm(config.algorithm);
-  baseline_reward_.sparse = common::HasSparseReward(config.algorithm);
-  baseline_reward_.threshold = static_cast<float>(config.optim.sparse_reward_threshold);
-  baseline_reward_.scale = static_cast<float>(config.optim.reward_scale);
+  baseline_reward_ = BaselineRewardFor(config);
   goal_weights_.resize(spec.goal_dim());
   for (int i = 0; i < spec.goal_dim(); ++i) goal_weights_[i] = static_cast<float>(spec.goal.weights[i]);
 }

@@ -41,18 +41,26 @@ void ComputeTdmLabels(const Batch& batch, const Eigen::VectorXf& weights, float 
 
 float BaselineRewardOf(const Eigen::VectorXf& next_observation, const Eigen::VectorXf& next_achieved_goal,
                        const Eigen::VectorXf& goal, const common::EnvSpec& spec, const BaselineReward& reward) {
-  if (!reward.sparse && spec.shaped_reward.enabled)
+  if (PaysShapedReward(reward, spec))
     return reward.scale * static_cast<float>(common::ShapedRewardOf(spec, next_observation, goal));
   const float distance = static_cast<float>(common::MetricDistance(spec.goal, next_achieved_goal, goal));
   if (reward.sparse) return distance <= reward.threshold ? 0.0f : -reward.scale;
   return -reward.scale * distance;
 }
 
+BaselineReward BaselineRewardFor(const common::ExperimentConfig& config) {
+  BaselineReward reward;
+  reward.sparse = common::HasSparseReward(config.algorithm);
+  reward.threshold = static_cast<float>(config.optim.sparse_reward_threshold);
+  reward.scale = static_cast<float>(config.optim.reward_scale);
+  return reward;
+}
+
 double LargestReturn(const common::ExperimentConfig& config, const common::EnvSpec& spec) {
-  // only the dense baseline reward on a shaped task can be positive: -d_h + bonus - d_o at
-  // d_h = d_o = 0
-  const bool shaped = config.algorithm != common::Algorithm::kTdm && !common::HasSparseReward(config.algorithm) &&
-                      spec.shaped_reward.enabled;
+  // TDM's labels are never positive, and a model-based run has no critic; of the baselines'
+  // rewards only the shaped one can be: -d_h + bonus - d_o at d_h = d_o = 0
+  const bool baseline = !common::IsTdm(config.algorithm) && config.algorithm != common::Algorithm::kModelBased;
+  const bool shaped = baseline && PaysShapedReward(BaselineRewardFor(config), spec);
   const double best_step = shaped ? config.optim.reward_scale * std::max(0.0, spec.shaped_reward.bonus) : 0.0;
   if (best_step == 0.0) return 0.0;
   if (config.optim.discount >= 1.0) return std::numeric_limits<double>::infinity();

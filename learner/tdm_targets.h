@@ -41,6 +41,12 @@ struct BaselineReward {
   float threshold = 0.05f;
   float scale = 1.0f;
 };
+// The baseline reward `config` asks for: sparse for HER and DDPG-sparse, its threshold and scale.
+BaselineReward BaselineRewardFor(const common::ExperimentConfig& config);
+// Whether `reward` is the task's shaped reward on `spec` rather than the metric's.
+inline bool PaysShapedReward(const BaselineReward& reward, const common::EnvSpec& spec) {
+  return !reward.sparse && spec.shaped_reward.enabled;
+}
 float BaselineRewardOf(const Eigen::VectorXf& next_observation, const Eigen::VectorXf& next_achieved_goal,
                        const Eigen::VectorXf& goal, const common::EnvSpec& spec, const BaselineReward& reward);
 void ComputeBaselineLabels(const Batch& batch, const common::EnvSpec& spec, const BaselineReward& reward,
