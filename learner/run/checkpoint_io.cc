@@ -114,103 +114,84 @@ Status CheckOuNoiseState(const proto::Checkpoint& c, int action_dim) {
   return OkStatus();
 }
 
-// The update statistics since the last progress row: counts a run could have reached (at most
-// its updates), shares within their counts, norms, losses and ages not negative, and no mean
-// beyond kMaxStatisticMean. A sum may be non-finite only in a run that has had a non-finite
-// update (whose statistics the straight run's row holds too). A file that breaks one was
-// edited: it is refused, naming the field, rather than let into the next progress row.
+// The update statistics since the last progress row, one entry per field of
+// proto::UpdateAveragesState (the proto and UpdateAverages share the names): the member, the
+// count it sums over and the range of one update's value. Save, Load and the check walk this
+// list, so a field added to both types needs one line here; UpdateAveragesState's round-trip test
+// fails on a proto field the list misses.
 constexpr double kMaxStatisticMean = 1e12;
+struct AverageSum {
+  const char* field;
+  double UpdateAverages::*sum;
+  int64_t UpdateAverages::*count;  // the count it sums over
+  double low, high;                // one update's range
+};
+constexpr double kNoBound = kMaxStatisticMean;
+constexpr double kAge = -1;  // as `high`: the run's largest replay age
+constexpr AverageSum kAverageSums[] = {
+    {"critic_loss_sum", &UpdateAverages::critic_loss_sum, &UpdateAverages::count, 0, kNoBound},
+    {"policy_loss_sum", &UpdateAverages::policy_loss_sum, &UpdateAverages::count, -kNoBound, kNoBound},
+    {"q_sum", &UpdateAverages::q_sum, &UpdateAverages::count, -kNoBound, kNoBound},
+    {"target_sum", &UpdateAverages::target_sum, &UpdateAverages::health_count, -kNoBound, kNoBound},
+    {"critic_grad_sum", &UpdateAverages::critic_grad_sum, &UpdateAverages::health_count, 0, kNoBound},
+    {"policy_grad_sum", &UpdateAverages::policy_grad_sum, &UpdateAverages::health_count, 0, kNoBound},
+    {"saturated_sum", &UpdateAverages::saturated_sum, &UpdateAverages::health_count, 0, 1},
+    {"at_bound_sum", &UpdateAverages::at_bound_sum, &UpdateAverages::health_count, 0, 1},
+    {"age_sum", &UpdateAverages::age_sum, &UpdateAverages::health_count, 0, kAge},
+    {"rollout_sum", &UpdateAverages::rollout_sum, &UpdateAverages::health_count, 0, 1},
+    {"tau_sum", &UpdateAverages::tau_sum, &UpdateAverages::health_count, 0, kNoBound},
+};
+// the fields outside the sums: the two counts and the smallest Q (NaN before a health sample)
+constexpr std::pair<const char*, int64_t UpdateAverages::*> kAverageCounts[] = {
+    {"count", &UpdateAverages::count}, {"health_count", &UpdateAverages::health_count}};
 
+const google::protobuf::FieldDescriptor& AverageField(const char* name) {
+  const google::protobuf::FieldDescriptor* field = proto::UpdateAveragesState::descriptor()->FindFieldByName(name);
+  TDM_CHECK(field != nullptr, "UpdateAveragesState has no field {}", name);
+  return *field;
+}
+
+// Counts a run could have reached (at most its updates), shares within their counts, norms,
+// losses and ages not negative, and no mean beyond kMaxStatisticMean. A sum may be non-finite
+// only in a run that has had a non-finite update (whose statistics the straight run's row holds
+// too). A file that breaks one was edited: it is refused, naming the field, rather than let into
+// the next progress row.
 Status CheckUpdateAverages(const proto::Checkpoint& c, const common::ExperimentConfig& config) {
   if (!c.has_update_averages()) return OkStatus();
-  const proto::UpdateAveragesState& a = c.update_averages();
+  const UpdateAverages a = LoadUpdateAverages(c.update_averages());
   const int64_t max_updates = c.env_steps() * static_cast<int64_t>(config.updates_per_env_step);
   auto bad = [](const char* field, double value, const std::string& expected) {
     return InvalidArgumentError(fmt::format("checkpoint update_averages.{}: {}, expected {}", field, value, expected));
   };
-  if (a.count() < 0 || a.count() > max_updates)
-    return bad("count", static_cast<double>(a.count()),
+  if (a.count < 0 || a.count > max_updates)
+    return bad("count", static_cast<double>(a.count),
                fmt::format("in [0, {}] (the run's updates at most)", max_updates));
-  if (a.health_count() < 0 || a.health_count() > a.count())
-    return bad("health_count", static_cast<double>(a.health_count()), fmt::format("in [0, count {}]", a.count()));
-  struct Sum {
-    const char* field;
-    double value;
-    int64_t n;   // the count it sums over
-    double low;  // per sample
-    double high;
-  };
-  constexpr double kAny = kMaxStatisticMean;
+  if (a.health_count < 0 || a.health_count > a.count)
+    return bad("health_count", static_cast<double>(a.health_count), fmt::format("in [0, count {}]", a.count));
   const bool had_nonfinite = c.critic_nonfinite() > 0 || c.policy_nonfinite() > 0;
-  const double max_age = static_cast<double>(std::max(c.replay_inserted(), c.env_steps()));
-  const Sum sums[] = {
-      {"critic_loss_sum", a.critic_loss_sum(), a.count(), 0, kAny},
-      {"policy_loss_sum", a.policy_loss_sum(), a.count(), -kAny, kAny},
-      {"q_sum", a.q_sum(), a.count(), -kAny, kAny},
-      {"target_sum", a.target_sum(), a.health_count(), -kAny, kAny},
-      {"critic_grad_sum", a.critic_grad_sum(), a.health_count(), 0, kAny},
-      {"policy_grad_sum", a.policy_grad_sum(), a.health_count(), 0, kAny},
-      {"saturated_sum", a.saturated_sum(), a.health_count(), 0, 1},
-      {"at_bound_sum", a.at_bound_sum(), a.health_count(), 0, 1},
-      {"age_sum", a.age_sum(), a.health_count(), 0, std::max(1.0, max_age)},
-      {"rollout_sum", a.rollout_sum(), a.health_count(), 0, 1},
-      {"tau_sum", a.tau_sum(), a.health_count(), 0, kAny},
-  };
-  for (const Sum& s : sums) {
-    const double n = static_cast<double>(s.n);
-    if (!std::isfinite(s.value) && had_nonfinite) continue;
-    if (!std::isfinite(s.value)) {
-      return bad(s.field, s.value, "finite (the run has had no non-finite update)");
-    }
-    if (s.value < s.low * n || s.value > s.high * n) {
-      return bad(s.field, s.value,
-                 fmt::format("in [{} x {}, {} x {}] (its count times the per-update range)", s.low, s.n, s.high, s.n));
+  const double max_age = std::max(1.0, static_cast<double>(std::max(c.replay_inserted(), c.env_steps())));
+  for (const AverageSum& s : kAverageSums) {
+    const double value = a.*s.sum;
+    const int64_t count = a.*s.count;
+    const double n = static_cast<double>(count);
+    const double high = s.high == kAge ? max_age : s.high;
+    if (!std::isfinite(value) && had_nonfinite) continue;
+    if (!std::isfinite(value)) return bad(s.field, value, "finite (the run has had no non-finite update)");
+    if (value < s.low * n || value > high * n) {
+      return bad(
+          s.field, value,
+          fmt::format("in [{} x {}, {} x {}] (its count times the per-update range)", s.low, count, high, count));
     }
   }
-  const bool q_min_ok = a.health_count() == 0 ? std::isnan(a.q_min())
-                                              : (!std::isfinite(a.q_min()) && had_nonfinite) ||
-                                                    (std::isfinite(a.q_min()) && std::abs(a.q_min()) <= kAny);
+  const bool q_min_ok = a.health_count == 0 ? std::isnan(a.q_min)
+                                            : (!std::isfinite(a.q_min) && had_nonfinite) ||
+                                                  (std::isfinite(a.q_min) && std::abs(a.q_min) <= kMaxStatisticMean);
   if (!q_min_ok) {
-    return bad("q_min", a.q_min(),
-               a.health_count() == 0 ? "NaN (no health sample yet)" : fmt::format("finite and within {}", kAny));
+    return bad(
+        "q_min", a.q_min,
+        a.health_count == 0 ? "NaN (no health sample yet)" : fmt::format("finite and within {}", kMaxStatisticMean));
   }
   return OkStatus();
-}
-
-void SaveUpdateAverages(const UpdateAverages& in, proto::UpdateAveragesState* out) {
-  out->set_critic_loss_sum(in.critic_loss_sum);
-  out->set_policy_loss_sum(in.policy_loss_sum);
-  out->set_q_sum(in.q_sum);
-  out->set_count(in.count);
-  out->set_q_min(in.q_min);
-  out->set_target_sum(in.target_sum);
-  out->set_critic_grad_sum(in.critic_grad_sum);
-  out->set_policy_grad_sum(in.policy_grad_sum);
-  out->set_saturated_sum(in.saturated_sum);
-  out->set_at_bound_sum(in.at_bound_sum);
-  out->set_age_sum(in.age_sum);
-  out->set_rollout_sum(in.rollout_sum);
-  out->set_tau_sum(in.tau_sum);
-  out->set_health_count(in.health_count);
-}
-
-UpdateAverages LoadUpdateAverages(const proto::UpdateAveragesState& in) {
-  UpdateAverages out;
-  out.critic_loss_sum = in.critic_loss_sum();
-  out.policy_loss_sum = in.policy_loss_sum();
-  out.q_sum = in.q_sum();
-  out.count = in.count();
-  out.q_min = in.q_min();
-  out.target_sum = in.target_sum();
-  out.critic_grad_sum = in.critic_grad_sum();
-  out.policy_grad_sum = in.policy_grad_sum();
-  out.saturated_sum = in.saturated_sum();
-  out.at_bound_sum = in.at_bound_sum();
-  out.age_sum = in.age_sum();
-  out.rollout_sum = in.rollout_sum();
-  out.tau_sum = in.tau_sum();
-  out.health_count = in.health_count();
-  return out;
 }
 
 Status CheckNetwork(const std::string& name, const proto::NetworkState& in, const common::Mlp& net) {
@@ -358,6 +339,22 @@ void LoadDynamics(const proto::DynamicsState& in, DynamicsLearner* dynamics) {
 }
 
 }  // namespace
+
+void SaveUpdateAverages(const UpdateAverages& in, proto::UpdateAveragesState* out) {
+  const google::protobuf::Reflection& r = *out->GetReflection();
+  for (const AverageSum& s : kAverageSums) r.SetDouble(out, &AverageField(s.field), in.*s.sum);
+  for (const auto& [field, count] : kAverageCounts) r.SetInt64(out, &AverageField(field), in.*count);
+  out->set_q_min(in.q_min);
+}
+
+UpdateAverages LoadUpdateAverages(const proto::UpdateAveragesState& in) {
+  const google::protobuf::Reflection& r = *in.GetReflection();
+  UpdateAverages out;
+  for (const AverageSum& s : kAverageSums) out.*s.sum = r.GetDouble(in, &AverageField(s.field));
+  for (const auto& [field, count] : kAverageCounts) out.*count = r.GetInt64(in, &AverageField(field));
+  out.q_min = in.q_min();
+  return out;
+}
 
 Status WriteCheckpoint(const std::string& path, const TdmLearner& learner, const CheckpointExtras& extras,
                        const DynamicsLearner* dynamics) {

@@ -13,6 +13,10 @@
 #include "learner/run/progress.h"
 #include "learner/tdm_learner.h"
 
+namespace tdm::proto {
+class UpdateAveragesState;
+}  // namespace tdm::proto
+
 namespace tdm::learner {
 
 // Version 2 marks a checkpoint whose networks were trained on normalised inputs (it holds an
@@ -44,6 +48,11 @@ struct CheckpointExtras {
 // Unavailable (with the OS error) if the file cannot be written.
 Status WriteCheckpoint(const std::string& path, const TdmLearner& learner, const CheckpointExtras& extras,
                        const DynamicsLearner* dynamics = nullptr);
+
+// The update statistics to and from their checkpoint field, every field of the message (one
+// table in checkpoint_io.cc names them). Load does not check the values; ReadCheckpoint does.
+void SaveUpdateAverages(const UpdateAverages& in, proto::UpdateAveragesState* out);
+UpdateAverages LoadUpdateAverages(const proto::UpdateAveragesState& in);
 
 // A serialised Checkpoint with the checksum trailer every checkpoint file ends in (for tools
 // and tests that write one; ReadCheckpoint refuses a file without it).

@@ -13,4 +13,4 @@ set_tests_properties(tdm_train.bad_config_exits_2 PROPERTIES LABELS unit
   PASS_REGULAR_EXPRESSION "relabel.tau_max: -2.*optim.batch_size: -1.*exit_code=2")
 tdm_test(replay_snapshot_test SOURCES run/replay_snapshot_test.cc LIBS tdm_learner_run tdm_wire)
 tdm_test(episode_assembler_test SOURCES node/episode_assembler_test.cc LIBS tdm_learner_node)
-tdm_test(progress_test SOURCES run/progress_test.cc LIBS tdm_learner_run)
+tdm_test(progress_test SOURCES run/progress_test.cc LIBS tdm_learner_run tdm_proto)

@@ -11,6 +11,9 @@
 
 #include <gtest/gtest.h>
 
+#include "common/proto/checkpoint.pb.h"
+#include "learner/run/checkpoint_io.h"
+
 namespace tdm::learner {
 namespace {
 
@@ -157,6 +160,34 @@ TEST(UpdateAverages, HealthIsTheMeanOverUpdatesAndTheMinOfQ) {
   EvalRow next;  // restarted: a row without updates keeps NaN health
   averages.MoveInto(&next);
   EXPECT_TRUE(std::isnan(next.q_min));
+}
+
+// A checkpoint's update statistics: every field of the message survives Load and Save, so a
+// field added to the proto and to UpdateAverages but not to checkpoint_io.cc's table fails here.
+TEST(UpdateAveragesState, EveryFieldRoundTrips) {
+  proto::UpdateAveragesState in;
+  const google::protobuf::Descriptor& d = *in.GetDescriptor();
+  const google::protobuf::Reflection& r = *in.GetReflection();
+  for (int i = 0; i < d.field_count(); ++i) {
+    const google::protobuf::FieldDescriptor* f = d.field(i);
+    if (f->cpp_type() == google::protobuf::FieldDescriptor::CPPTYPE_DOUBLE) {
+      r.SetDouble(&in, f, 0.5 + i);  // a different value in each field
+    } else {
+      ASSERT_EQ(f->cpp_type(), google::protobuf::FieldDescriptor::CPPTYPE_INT64) << f->name();
+      r.SetInt64(&in, f, 100 + i);
+    }
+  }
+  proto::UpdateAveragesState out;
+  SaveUpdateAverages(LoadUpdateAverages(in), &out);
+  for (int i = 0; i < d.field_count(); ++i) {
+    const google::protobuf::FieldDescriptor* f = d.field(i);
+    EXPECT_TRUE(r.HasField(out, f)) << f->name() << " is not saved";
+    if (f->cpp_type() == google::protobuf::FieldDescriptor::CPPTYPE_DOUBLE) {
+      EXPECT_EQ(r.GetDouble(out, f), 0.5 + i) << f->name();
+    } else {
+      EXPECT_EQ(r.GetInt64(out, f), 100 + i) << f->name();
+    }
+  }
 }
 
 }  // namespace
