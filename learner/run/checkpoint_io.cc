@@ -141,7 +141,8 @@ constexpr AverageSum kAverageSums[] = {
     {"rollout_sum", &UpdateAverages::rollout_sum, &UpdateAverages::health_count, 0, 1},
     {"tau_sum", &UpdateAverages::tau_sum, &UpdateAverages::health_count, 0, kNoBound},
 };
-// the fields outside the sums: the two counts and the smallest Q (NaN before a health sample)
+// the two counts; q_min (the smallest Q, NaN before a health sample) is the one field in neither
+// table, saved, loaded and checked on its own
 constexpr std::pair<const char*, int64_t UpdateAverages::*> kAverageCounts[] = {
     {"count", &UpdateAverages::count}, {"health_count", &UpdateAverages::health_count}};
 
